@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# System packages naogait needs on a Debian/Ubuntu machine: Python 3.11 with venv, and the
+# Mesa EGL libraries for headless MuJoCo rendering. Installs only what is missing.
+set -euo pipefail
+need=()
+command -v python3.11 >/dev/null 2>&1 || need+=(python3.11 python3.11-venv)
+python3.11 -c "import venv, ensurepip" >/dev/null 2>&1 || need+=(python3.11-venv)
+ldconfig -p 2>/dev/null | grep -q 'libEGL.so.1' || need+=(libegl1)
+ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0' || need+=(libegl-mesa0)
+ldconfig -p 2>/dev/null | grep -q 'libOpenGL.so.0' || need+=(libopengl0)
+[ -e /usr/lib/x86_64-linux-gnu/dri ] || [ -e /usr/lib/aarch64-linux-gnu/dri ] || need+=(libgl1-mesa-dri)
+if [ ${#need[@]} -gt 0 ]; then
+  echo "installing system packages: ${need[*]}"
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need[@]}"
+fi

@@ -1,0 +1,74 @@
+"""The one definition of NAO joint names and orders.
+
+NAOqi order (26 names) is the canonical order inside naogait. ``RHipYawPitch`` is in it
+because NAOqi lists it, but it is not an independent degree of freedom: one motor drives both
+HipYawPitch joints, so ``RHipYawPitch`` always equals ``LHipYawPitch`` (25 independent joints).
+
+LoLA (NAO V6) order has 25 entries and no ``RHipYawPitch`` (see ``shared/nao/lola.md``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: NAOqi joint order for the NAO H25 (ALMotion "Body" names).
+JOINT_NAMES: tuple[str, ...] = (
+    "HeadYaw", "HeadPitch",
+    "LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll", "LWristYaw", "LHand",
+    "LHipYawPitch", "LHipRoll", "LHipPitch", "LKneePitch", "LAnklePitch", "LAnkleRoll",
+    "RHipYawPitch", "RHipRoll", "RHipPitch", "RKneePitch", "RAnklePitch", "RAnkleRoll",
+    "RShoulderPitch", "RShoulderRoll", "RElbowYaw", "RElbowRoll", "RWristYaw", "RHand",
+)  # fmt: skip
+
+#: LoLA joint order (25 entries, no RHipYawPitch; right leg before right arm).
+LOLA_JOINT_NAMES: tuple[str, ...] = (
+    "HeadYaw", "HeadPitch",
+    "LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll", "LWristYaw",
+    "LHipYawPitch", "LHipRoll", "LHipPitch", "LKneePitch", "LAnklePitch", "LAnkleRoll",
+    "RHipRoll", "RHipPitch", "RKneePitch", "RAnklePitch", "RAnkleRoll",
+    "RShoulderPitch", "RShoulderRoll", "RElbowYaw", "RElbowRoll", "RWristYaw",
+    "LHand", "RHand",
+)  # fmt: skip
+
+#: Index of each joint in :data:`JOINT_NAMES`.
+JOINT_INDEX: dict[str, int] = {name: i for i, name in enumerate(JOINT_NAMES)}
+
+#: Leg joints of each side, hip to ankle, in NAOqi names.
+LEG_JOINTS: dict[str, tuple[str, ...]] = {
+    side: tuple(f"{p}{j}" for j in ("HipYawPitch", "HipRoll", "HipPitch", "KneePitch",
+                                     "AnklePitch", "AnkleRoll"))
+    for side, p in (("left", "L"), ("right", "R"))
+}  # fmt: skip
+
+#: The 11 independent leg joints (both legs, RHipYawPitch omitted).
+LEG_JOINT_NAMES: tuple[str, ...] = LEG_JOINTS["left"] + LEG_JOINTS["right"][1:]
+
+#: For each LoLA index, the index of the same joint in NAOqi order.
+LOLA_TO_NAOQI: np.ndarray = np.array([JOINT_INDEX[n] for n in LOLA_JOINT_NAMES], dtype=np.intp)
+
+#: Joints that are an opening fraction in [0, 1], not an angle.
+HAND_JOINTS: tuple[str, ...] = ("LHand", "RHand")
+
+SIDES: tuple[str, str] = ("left", "right")
+
+
+def other_side(side: str) -> str:
+    """Return the other foot: ``"left"`` <-> ``"right"``."""
+    return "right" if side == "left" else "left"
+
+
+def naoqi_from_lola(values_lola: np.ndarray) -> np.ndarray:
+    """Reorder a 25-vector in LoLA order to a 26-vector in NAOqi order.
+
+    ``RHipYawPitch`` is copied from ``LHipYawPitch`` (one motor drives both).
+    """
+    values_lola = np.asarray(values_lola, dtype=float)
+    out = np.empty(len(JOINT_NAMES))
+    out[LOLA_TO_NAOQI] = values_lola
+    out[JOINT_INDEX["RHipYawPitch"]] = out[JOINT_INDEX["LHipYawPitch"]]
+    return out
+
+
+def lola_from_naoqi(values_naoqi: np.ndarray) -> np.ndarray:
+    """Reorder a 26-vector in NAOqi order to a 25-vector in LoLA order (RHipYawPitch dropped)."""
+    return np.asarray(values_naoqi, dtype=float)[LOLA_TO_NAOQI]

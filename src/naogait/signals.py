@@ -1,0 +1,109 @@
+"""The two messages between the engine and a backend: :class:`SensorFrame` and
+:class:`JointCommand`.
+
+Both are frozen dataclasses of numpy arrays in NAOqi joint order (``naogait.model.JOINT_NAMES``,
+26 entries, ``RHipYawPitch == LHipYawPitch``) and SI units. A backend (the MuJoCo simulation or
+the NAO V6 LoLA client) only converts between its own world and these two types.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from naogait.errors import InvalidInput
+from naogait.model.joints import JOINT_INDEX, JOINT_NAMES
+
+N_JOINTS = len(JOINT_NAMES)
+N_FSR = 8
+
+
+def _array(value, shape: tuple[int, ...], name: str) -> np.ndarray:  # noqa: ANN001
+    arr = np.array(value, dtype=float)
+    if arr.shape != shape:
+        raise InvalidInput(f"{name} must have shape {shape}, got {arr.shape}")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class SensorFrame:
+    """One cycle of sensor readings, as a backend delivers them.
+
+    Missing or invalid readings are NaN; consumers hold their last good estimate (see
+    :mod:`naogait.balance`). Construction checks shapes, not values.
+
+    Attributes:
+        time: Backend time stamp [s].
+        joint_positions: Measured joint angles in NAOqi order [rad] (hands 0..1), (26,).
+        gyro: Angular rate about torso x, y, z [rad/s], (3,).
+        accel: Specific force along torso x, y, z [m/s^2], (3,); about (0, 0, +9.81) upright.
+        fsr: Foot pressure sensors [N], (8,): left FL, FR, RL, RR, then right FL, FR, RL, RR.
+        torso_angles: Torso roll and pitch from the IMU board's own fusion [rad], (2,);
+            NaN where the backend has none.
+        temperature_status: Per-joint temperature status (0 normal .. 3 critical), (26,).
+        chest_button: Chest button pressed.
+    """
+
+    time: float
+    joint_positions: np.ndarray
+    gyro: np.ndarray
+    accel: np.ndarray
+    fsr: np.ndarray
+    torso_angles: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    temperature_status: np.ndarray = field(default_factory=lambda: np.zeros(N_JOINTS))
+    chest_button: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "joint_positions",
+                           _array(self.joint_positions, (N_JOINTS,), "joint_positions"))
+        object.__setattr__(self, "gyro", _array(self.gyro, (3,), "gyro"))
+        object.__setattr__(self, "accel", _array(self.accel, (3,), "accel"))
+        object.__setattr__(self, "fsr", _array(self.fsr, (N_FSR,), "fsr"))
+        object.__setattr__(self, "torso_angles", _array(self.torso_angles, (2,), "torso_angles"))
+        object.__setattr__(self, "temperature_status",
+                           _array(self.temperature_status, (N_JOINTS,), "temperature_status"))
+
+    def joint(self, name: str) -> float:
+        """Measured angle of one joint by NAOqi name [rad]."""
+        return float(self.joint_positions[JOINT_INDEX[name]])
+
+    @property
+    def fsr_left(self) -> np.ndarray:
+        """Left-foot FSRs [N], (4,)."""
+        return self.fsr[:4]
+
+    @property
+    def fsr_right(self) -> np.ndarray:
+        """Right-foot FSRs [N], (4,)."""
+        return self.fsr[4:]
+
+
+@dataclass(frozen=True)
+class JointCommand:
+    """Joint position targets and stiffness for all joints, in NAOqi order.
+
+    Attributes:
+        positions: Target angles [rad] (hands: opening 0..1), (26,).
+        stiffness: Per-joint stiffness 0..1 (NAOqi: fraction of the maximum torque), (26,).
+        state: What the engine is doing, for LEDs and logs: ``"standing"``, ``"walking"``,
+            ``"fallen"``, ``"error"``.
+    """
+
+    positions: np.ndarray
+    stiffness: np.ndarray
+    state: str = "standing"
+
+    def __post_init__(self) -> None:
+        pos = _array(self.positions, (N_JOINTS,), "positions")
+        object.__setattr__(self, "positions", pos)
+        object.__setattr__(self, "stiffness", _array(self.stiffness, (N_JOINTS,), "stiffness"))
+
+    def is_finite(self) -> bool:
+        """True when every position and stiffness is finite (safe to send to motors)."""
+        return bool(np.all(np.isfinite(self.positions)) and np.all(np.isfinite(self.stiffness)))
+
+    def as_dict(self) -> dict[str, float]:
+        """Positions as a NAOqi-name mapping [rad]."""
+        return {n: float(v) for n, v in zip(JOINT_NAMES, self.positions, strict=True)}
