@@ -216,3 +216,238 @@ def forward_kinematics(model: NaoModel, q: Mapping[str, float] | np.ndarray | No
         support=support,
         in_torso=in_torso,
     )
+
+
+# ---------------------------------------------------------------------- fast leg path
+#: Leg joints hip to ankle and the rotation axis each one must have for the fast path
+#: (HipYawPitch: any axis in the y-z plane; the rest along x or y of the parent frame).
+_FAST_LEG_AXES: tuple[tuple[str, tuple[float, float, float] | None], ...] = (
+    ("HipYawPitch", None), ("HipRoll", (1.0, 0.0, 0.0)), ("HipPitch", (0.0, 1.0, 0.0)),
+    ("KneePitch", (0.0, 1.0, 0.0)), ("AnklePitch", (0.0, 1.0, 0.0)),
+    ("AnkleRoll", (1.0, 0.0, 0.0)),
+)  # fmt: skip
+
+#: Tolerance on the axis checks of the fast path [-] (axes are unit vectors).
+_AXIS_TOLERANCE = 1e-9
+
+
+def leg_link_names(side: str) -> tuple[str, ...]:
+    """Links moved by ``side``'s leg joints, hip to foot (Aldebaran names)."""
+    p = "L" if side == "left" else "R"
+    return tuple(f"{p}{n}" for n in ("Pelvis", "Hip", "Thigh", "Tibia", "AnklePitch", "Foot"))
+
+
+class FastLegKinematics:
+    """Forward kinematics of both legs in unrolled float arithmetic, upper body fixed.
+
+    The per-cycle inverse kinematics needs, for one joint configuration, only the whole-body
+    CoM and the two sole poses in the torso frame. With the head and arms held in a fixed
+    posture, their mass moment ``sum_i m_i C_i`` (thesis 3.4, 3.5) is constant and is computed
+    once here; each call then chains the six leg joints of each side with the same
+    ``Trans(origin) Rot(axis, q)`` products as :func:`link_poses_in_torso`, written out as
+    scalar arithmetic (a numpy call on a 3x3 costs about 1 us in CPython, more than the
+    arithmetic it does). Results equal :func:`forward_kinematics` to rounding (tested).
+
+    Rotations are 9-tuples in row-major order, positions 3-tuples, all in the torso frame.
+
+    Args:
+        model: The NAO model. Its legs must have the NAO structure (HipYawPitch axis in the
+            torso's y-z plane, roll joints about x, pitch joints about y).
+        upper_body_q: Joint angles in NAOqi order, (26,) [rad]; only the non-leg entries are
+            used (they fix the head and arm posture).
+
+    Raises:
+        ModelDataError: the model's legs do not have the NAO joint structure.
+    """
+
+    def __init__(self, model: NaoModel, upper_body_q: np.ndarray) -> None:
+        from naogait.errors import ModelDataError
+
+        qv = np.asarray(upper_body_q, dtype=float)
+        leg_links = set(leg_link_names("left")) | set(leg_link_names("right"))
+        poses = link_poses_in_torso(model, qv)
+        moment = np.zeros(3)
+        for name, link in model.links.items():
+            if name not in leg_links:
+                t = poses[name]
+                moment += link.mass * (t[:3, :3] @ link.com + t[:3, 3])
+        self.total_mass: float = model.total_mass
+        self.upper_body_moment: tuple[float, float, float] = tuple(float(v) for v in moment)
+        self.foot_height: float = model.foot.foot_height
+        self._params: dict[str, tuple[float, ...]] = {}
+        self.hip_in_torso: dict[str, tuple[float, float, float]] = {}
+        self.leg_mass: dict[str, float] = {}
+        for side in SIDES:
+            prefix = "L" if side == "left" else "R"
+            values: list[float] = []
+            for k, (short, axis_needed) in enumerate(_FAST_LEG_AXES):
+                joint = model.joints[prefix + short]
+                axis = np.asarray(joint.axis, dtype=float)
+                if axis_needed is None:
+                    if abs(axis[0]) > _AXIS_TOLERANCE:
+                        raise ModelDataError(
+                            f"joints.{joint.name}.axis: the leg kinematics needs an axis in "
+                            f"the y-z plane, got {axis.tolist()}")
+                    origin_values = [float(v) for v in joint.origin]
+                    values += [*origin_values, float(axis[1]), float(axis[2])]
+                    self.hip_in_torso[side] = tuple(origin_values)
+                else:
+                    if np.max(np.abs(axis - np.array(axis_needed))) > _AXIS_TOLERANCE:
+                        raise ModelDataError(
+                            f"joints.{joint.name}.axis: the leg kinematics needs "
+                            f"{list(axis_needed)}, got {axis.tolist()}")
+                    if k > 0:
+                        values += [float(v) for v in joint.origin]
+            mass = 0.0
+            for link_name in leg_link_names(side):
+                link = model.links[link_name]
+                values.append(link.mass)
+                values += [float(link.mass * c) for c in link.com]
+                mass += link.mass
+            values.append(self.foot_height)
+            self._params[side] = tuple(values)
+            self.leg_mass[side] = mass
+
+    def leg(self, side: str, q: tuple[float, ...] | list[float]) -> tuple[
+            tuple[float, float, float], tuple[float, ...], tuple[float, float, float]]:
+        """Mass moment, sole rotation and sole position of one leg in the torso frame.
+
+        Args:
+            side: ``"left"`` or ``"right"``.
+            q: The six leg angles hip to ankle [rad]: HipYawPitch, HipRoll, HipPitch,
+                KneePitch, AnklePitch, AnkleRoll.
+
+        Returns:
+            ``(sum_i m_i C_i [kg m], R_torso_sole (9-tuple), p_torso_sole [m])``.
+        """
+        return _leg_chain(self._params[side], q[0], q[1], q[2], q[3], q[4], q[5])
+
+    def com_and_soles(self, q_left: tuple[float, ...] | list[float],
+                      q_right: tuple[float, ...] | list[float]) -> tuple[
+            tuple[float, float, float], tuple[float, ...], tuple[float, float, float],
+            tuple[float, ...], tuple[float, float, float]]:
+        """Whole-body CoM and both sole poses in the torso frame (thesis 3.5, 3.6).
+
+        Args:
+            q_left: Left leg angles hip to ankle [rad] (see :meth:`leg`).
+            q_right: Right leg angles hip to ankle [rad].
+
+        Returns:
+            ``(com [m], R_left (9-tuple), p_left [m], R_right, p_right)``, torso frame.
+        """
+        (ml, rl, pl) = _leg_chain(self._params["left"], *q_left)
+        (mr, rr, pr) = _leg_chain(self._params["right"], *q_right)
+        um = self.upper_body_moment
+        inv_m = 1.0 / self.total_mass
+        com = ((um[0] + ml[0] + mr[0]) * inv_m, (um[1] + ml[1] + mr[1]) * inv_m,
+               (um[2] + ml[2] + mr[2]) * inv_m)  # fmt: skip
+        return com, rl, pl, rr, pr
+
+    def com_and_soles_numpy(self, q: Mapping[str, float] | np.ndarray) -> tuple[
+            np.ndarray, dict[str, np.ndarray]]:
+        """:meth:`com_and_soles` from a full joint vector, as numpy arrays.
+
+        The upper-body entries of ``q`` are ignored (the posture is fixed at construction).
+
+        Returns:
+            ``(com (3,), {"left": 4x4, "right": 4x4})`` in the torso frame.
+        """
+        qv = joint_vector(q)
+        legs = [[float(qv[JOINT_INDEX[n]]) for n in _leg_names(side)] for side in SIDES]
+        com, rl, pl, rr, pr = self.com_and_soles(legs[0], legs[1])
+        soles = {}
+        for side, r, p in (("left", rl, pl), ("right", rr, pr)):
+            t = np.eye(4)
+            t[:3, :3] = np.array(r).reshape(3, 3)
+            t[:3, 3] = p
+            soles[side] = t
+        return np.array(com), soles
+
+
+def _leg_names(side: str) -> tuple[str, ...]:
+    from naogait.model.joints import LEG_JOINTS
+
+    return LEG_JOINTS[side]
+
+
+def _leg_chain(params: tuple[float, ...], q1: float, q2: float, q3: float, q4: float,
+               q5: float, q6: float) -> tuple[tuple[float, float, float], tuple[float, ...],
+                                              tuple[float, float, float]]:
+    """One leg, torso to sole: ``T_i = T_(i-1) Trans(o_i) Rot(axis_i, q_i)`` (thesis 3.4, 3.6).
+
+    Joint 1 rotates about (0, ay, az) (Rodrigues' formula), joints 2 and 6 about x, joints
+    3-5 about y. Returns the links' mass moment ``sum m_i (p_i + R_i c_i)``, the sole rotation
+    (row-major 9-tuple) and the sole position (ankle moved by -FootHeight along its z axis).
+    """
+    (px, py, pz, ay, az,
+     o2x, o2y, o2z, o3x, o3y, o3z, o4x, o4y, o4z, o5x, o5y, o5z, o6x, o6y, o6z,
+     m1, k1x, k1y, k1z, m2, k2x, k2y, k2z, m3, k3x, k3y, k3z,
+     m4, k4x, k4y, k4z, m5, k5x, k5y, k5z, m6, k6x, k6y, k6z, fh) = params  # fmt: skip
+    cos, sin = math.cos, math.sin
+    # Joint 1: rotation about (0, ay, az).
+    c, s = cos(q1), sin(q1)
+    v = 1.0 - c
+    a00, a01, a02 = c, -az * s, ay * s
+    a10, a11, a12 = az * s, c + ay * ay * v, ay * az * v
+    a20, a21, a22 = -ay * s, ay * az * v, c + az * az * v
+    mx = m1 * px + a00 * k1x + a01 * k1y + a02 * k1z
+    my = m1 * py + a10 * k1x + a11 * k1y + a12 * k1z
+    mz = m1 * pz + a20 * k1x + a21 * k1y + a22 * k1z
+    # Joint 2: translate by o2, roll about x (columns 1 and 2 mix).
+    px += a00 * o2x + a01 * o2y + a02 * o2z
+    py += a10 * o2x + a11 * o2y + a12 * o2z
+    pz += a20 * o2x + a21 * o2y + a22 * o2z
+    c, s = cos(q2), sin(q2)
+    a01, a02 = c * a01 + s * a02, c * a02 - s * a01
+    a11, a12 = c * a11 + s * a12, c * a12 - s * a11
+    a21, a22 = c * a21 + s * a22, c * a22 - s * a21
+    mx += m2 * px + a00 * k2x + a01 * k2y + a02 * k2z
+    my += m2 * py + a10 * k2x + a11 * k2y + a12 * k2z
+    mz += m2 * pz + a20 * k2x + a21 * k2y + a22 * k2z
+    # Joint 3: translate by o3, pitch about y (columns 0 and 2 mix).
+    px += a00 * o3x + a01 * o3y + a02 * o3z
+    py += a10 * o3x + a11 * o3y + a12 * o3z
+    pz += a20 * o3x + a21 * o3y + a22 * o3z
+    c, s = cos(q3), sin(q3)
+    a00, a02 = c * a00 - s * a02, s * a00 + c * a02
+    a10, a12 = c * a10 - s * a12, s * a10 + c * a12
+    a20, a22 = c * a20 - s * a22, s * a20 + c * a22
+    mx += m3 * px + a00 * k3x + a01 * k3y + a02 * k3z
+    my += m3 * py + a10 * k3x + a11 * k3y + a12 * k3z
+    mz += m3 * pz + a20 * k3x + a21 * k3y + a22 * k3z
+    # Joint 4 (knee): translate by o4, pitch about y.
+    px += a00 * o4x + a01 * o4y + a02 * o4z
+    py += a10 * o4x + a11 * o4y + a12 * o4z
+    pz += a20 * o4x + a21 * o4y + a22 * o4z
+    c, s = cos(q4), sin(q4)
+    a00, a02 = c * a00 - s * a02, s * a00 + c * a02
+    a10, a12 = c * a10 - s * a12, s * a10 + c * a12
+    a20, a22 = c * a20 - s * a22, s * a20 + c * a22
+    mx += m4 * px + a00 * k4x + a01 * k4y + a02 * k4z
+    my += m4 * py + a10 * k4x + a11 * k4y + a12 * k4z
+    mz += m4 * pz + a20 * k4x + a21 * k4y + a22 * k4z
+    # Joint 5 (ankle pitch): translate by o5, pitch about y.
+    px += a00 * o5x + a01 * o5y + a02 * o5z
+    py += a10 * o5x + a11 * o5y + a12 * o5z
+    pz += a20 * o5x + a21 * o5y + a22 * o5z
+    c, s = cos(q5), sin(q5)
+    a00, a02 = c * a00 - s * a02, s * a00 + c * a02
+    a10, a12 = c * a10 - s * a12, s * a10 + c * a12
+    a20, a22 = c * a20 - s * a22, s * a20 + c * a22
+    mx += m5 * px + a00 * k5x + a01 * k5y + a02 * k5z
+    my += m5 * py + a10 * k5x + a11 * k5y + a12 * k5z
+    mz += m5 * pz + a20 * k5x + a21 * k5y + a22 * k5z
+    # Joint 6 (ankle roll): translate by o6, roll about x.
+    px += a00 * o6x + a01 * o6y + a02 * o6z
+    py += a10 * o6x + a11 * o6y + a12 * o6z
+    pz += a20 * o6x + a21 * o6y + a22 * o6z
+    c, s = cos(q6), sin(q6)
+    a01, a02 = c * a01 + s * a02, c * a02 - s * a01
+    a11, a12 = c * a11 + s * a12, c * a12 - s * a11
+    a21, a22 = c * a21 + s * a22, c * a22 - s * a21
+    mx += m6 * px + a00 * k6x + a01 * k6y + a02 * k6z
+    my += m6 * py + a10 * k6x + a11 * k6y + a12 * k6z
+    mz += m6 * pz + a20 * k6x + a21 * k6y + a22 * k6z
+    # Sole frame: the ankle moved by FootHeight against the foot's z axis (thesis 3.6).
+    return ((mx, my, mz), (a00, a01, a02, a10, a11, a12, a20, a21, a22),
+            (px - fh * a02, py - fh * a12, pz - fh * a22))  # fmt: skip

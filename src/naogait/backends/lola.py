@@ -1,0 +1,81 @@
+"""NAO V6 backend over LoLA: the public names in one place.
+
+``naogait.backends.lola`` needs only numpy, scipy and msgpack (it runs on the robot). The
+parts:
+
+- :mod:`~naogait.backends.lola_config`: :class:`LolaConfig` (every setting, with its unit and
+  reason) and :class:`LedScheme`;
+- :mod:`~naogait.backends.lola_protocol`: the wire format (896-byte sensor packet, actuator
+  map, LEDs), encode and decode;
+- :mod:`~naogait.backends.lola_safety`: :class:`SafetySupervisor`, the per-frame state
+  machine (ramps, stale-frame fallback, safe crouch);
+- :mod:`~naogait.backends.lola_client`: :class:`LolaClient`, the socket loop with the
+  engine on its own thread and the deadline watchdog.
+
+Example::
+
+    import naogait
+    from naogait.backends.lola import LolaClient
+
+    engine = naogait.WalkEngine(model, config_with_12_ms_cycle)
+    client = LolaClient(engine)                 # socket /tmp/robocup
+    client.command(0.1, 0.0, 0.0)
+    result = client.run(duration=20.0)
+    result.log.save("run.npz")
+"""
+
+from naogait.backends.lola_client import (
+    END_REASONS,
+    LED_STATES,
+    EngineWorker,
+    LolaClient,
+    LolaConnectionError,
+    LolaLog,
+    LolaRunResult,
+    PacketReader,
+)
+from naogait.backends.lola_config import FSR_UNIT_TO_NEWTON, LedScheme, LolaConfig
+from naogait.backends.lola_protocol import (
+    ACTUATOR_KEY_LENGTHS,
+    SENSOR_KEY_LENGTHS,
+    SENSOR_PACKET_SIZE,
+    LedFrame,
+    LolaActuatorPacket,
+    LolaSensorPacket,
+    MalformedPacket,
+    decode_actuator_packet,
+    decode_sensor_packet,
+    encode_actuator_packet,
+    pack_sensor_map,
+    sensor_map,
+)
+from naogait.backends.lola_safety import Phase, SafetySupervisor, crouch_pose
+
+__all__ = [
+    "ACTUATOR_KEY_LENGTHS",
+    "END_REASONS",
+    "FSR_UNIT_TO_NEWTON",
+    "LED_STATES",
+    "SENSOR_KEY_LENGTHS",
+    "SENSOR_PACKET_SIZE",
+    "EngineWorker",
+    "LedFrame",
+    "LedScheme",
+    "LolaActuatorPacket",
+    "LolaClient",
+    "LolaConfig",
+    "LolaConnectionError",
+    "LolaLog",
+    "LolaRunResult",
+    "LolaSensorPacket",
+    "MalformedPacket",
+    "PacketReader",
+    "Phase",
+    "SafetySupervisor",
+    "crouch_pose",
+    "decode_actuator_packet",
+    "decode_sensor_packet",
+    "encode_actuator_packet",
+    "pack_sensor_map",
+    "sensor_map",
+]

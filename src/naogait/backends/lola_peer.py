@@ -1,0 +1,438 @@
+"""The simulated NAO behind a LoLA-compatible socket, so any LoLA client can be tested on it.
+
+:class:`LolaPeer` plays LoLA's part (``shared/nao/lola.md``) for a simulation that offers the
+low-level backend interface of :class:`naogait.sim.Simulation` (``reset()``,
+``sensor_frame()``, ``apply(cmd)``, ``advance()``, ``time``, ``fallen``, ``period``). Each cycle:
+
+1. ``sim.sensor_frame()`` (through the reality gap) becomes an 896-byte sensor packet in
+   LoLA's raw conventions (accelerometer pointing like gravity, FSR in kg, ``Status`` as
+   integers, LoLA joint order) and is sent to the client;
+2. the client's actuator maps are read; the newest valid one becomes the command, which
+   ``sim.apply`` passes through the reality gap (command delay, soft servos). Without a new
+   valid map the previous command is held, as LoLA holds its last actuator values; a map that
+   LoLA would refuse (unknown key, wrong length, non-finite value, stiffness outside [0, 1])
+   is counted and dropped;
+3. ``sim.advance()`` simulates one 12 ms period.
+
+Two pacings. ``realtime=False`` (lockstep, the default): simulated time only; after each
+packet the peer waits for one answer (up to ``answer_timeout`` of wall time), so a slow
+client slows the simulation instead of missing frames and results do not depend on the
+machine. ``realtime=True``: packets leave every 12 ms of wall clock and answers are taken
+until ``answer_window`` after each packet, as on the robot; a late answer is used in the next
+cycle. LoLA messages carry no sequence number, so in lockstep an answer that comes after its
+timeout is also used one cycle late.
+
+Readings the simulation does not model are reported as documented constants
+(:class:`PeerConfig`): motor temperature, current, battery, sonar, touch (all released).
+
+The peer serves one client at a time, like LoLA. When the client leaves, the peer holds the
+last command; in real time the simulation keeps running while it waits for the next client,
+in lockstep it pauses.
+
+This module imports no simulator itself; ``naogait sim-lola`` builds the simulation.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import os
+import socket
+import stat
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import msgpack
+import numpy as np
+
+from naogait.backends.lola_config import LolaConfig
+from naogait.backends.lola_protocol import (
+    LedFrame,
+    MalformedPacket,
+    actuator_packet_from_map,
+    pack_sensor_map,
+    sensor_map,
+)
+from naogait.errors import InvalidInput
+from naogait.signals import N_JOINTS, JointCommand, SensorFrame
+
+logger = logging.getLogger("naogait.backends.lola_peer")
+
+
+class SimulatedRobot(Protocol):
+    """The low-level interface of :class:`naogait.sim.Simulation` that the peer drives."""
+
+    period: float
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+
+    @property
+    def fallen(self) -> bool:
+        """The robot has fallen."""
+
+    def reset(self) -> None:
+        """Stand the robot in its start pose."""
+
+    def sensor_frame(self) -> SensorFrame:
+        """This cycle's readings through the reality gap."""
+
+    def apply(self, command: JointCommand) -> bool:
+        """Send a command through the reality gap."""
+
+    def advance(self) -> None:
+        """Simulate one period."""
+
+
+@dataclass(frozen=True)
+class PeerConfig:
+    """Settings of the simulated LoLA.
+
+    Attributes:
+        socket_path: Where to serve (LoLA's path on the robot by default).
+        realtime: Pace packets to the wall clock (else lockstep in simulated time).
+        answer_timeout: Lockstep: longest wall-clock wait for an answer before the cycle goes
+            on with the held command [s]; long, since a slow client only slows the test.
+        answer_window: Real time: answers are read until this long after a packet was sent
+            [s]; the rest of the 12 ms cycle is left for the physics (about 3 ms here).
+        accept_timeout: Longest wait for a client [s]; None waits forever.
+        wire: Raw conventions of the packets (accelerometer sign, FSR unit, battery layout).
+            The defaults are the documented LoLA ones.
+        temperature: Reported motor temperature [deg C]; not simulated (a NAO after warm-up).
+        battery: Reported ``charge`` (0..1), ``status`` (bits), ``current`` [A],
+            ``temperature`` [deg C]; not simulated (full battery, discharging at 1 A).
+        sonar: Reported echo distances left, right [m]; not simulated (nothing in range).
+        robot_config: Body ID, body version, head ID, head version (20 and 5 characters,
+            like a V6, so the packet is exactly 896 bytes without padding).
+        max_answer_bytes: Buffer for unread answer bytes; beyond it they are discarded as
+            garbage [bytes].
+    """
+
+    socket_path: str = "/tmp/robocup"
+    realtime: bool = False
+    answer_timeout: float = 1.0
+    answer_window: float = 0.009
+    accept_timeout: float | None = None
+    wire: LolaConfig = field(default_factory=LolaConfig)
+    temperature: float = 35.0
+    battery: tuple[tuple[str, float], ...] = (("charge", 1.0), ("status", 0.0),
+                                              ("current", -1.0), ("temperature", 30.0))
+    sonar: tuple[float, float] = (5.0, 5.0)
+    robot_config: tuple[str, str, str, str] = ("SIMULATEDNAOBODY0001", "6.0.0",
+                                               "SIMULATEDNAOHEAD0001", "6.0.0")
+    max_answer_bytes: int = 65536
+
+    def __post_init__(self) -> None:
+        for name in ("answer_timeout", "answer_window"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise InvalidInput(f"PeerConfig.{name} must be a finite number > 0 [s], "
+                                   f"got {value!r}")
+        if self.accept_timeout is not None and not self.accept_timeout > 0:
+            raise InvalidInput("PeerConfig.accept_timeout must be > 0 [s] or None, "
+                               f"got {self.accept_timeout!r}")
+
+
+@dataclass
+class PeerResult:
+    """What happened while serving.
+
+    Attributes:
+        frames: Sensor packets sent (= simulated periods).
+        answers: Actuator maps received.
+        applied: Cycles that applied a new valid map.
+        held: Cycles without a new valid map (the previous command held).
+        bad_packets: Maps refused (or undecodable bytes discarded).
+        clients: Clients served.
+        disconnects: Clients that left.
+        overruns: Real time: cycles that started late by more than a period.
+        sim_time: Simulated time at the end [s].
+        fell: The simulated robot fell.
+        fall_time: When [s], or None.
+        leds: The last LEDs received, or None.
+    """
+
+    frames: int = 0
+    answers: int = 0
+    applied: int = 0
+    held: int = 0
+    bad_packets: int = 0
+    clients: int = 0
+    disconnects: int = 0
+    overruns: int = 0
+    sim_time: float = 0.0
+    fell: bool = False
+    fall_time: float | None = None
+    leds: LedFrame | None = None
+
+    def summary(self) -> dict[str, Any]:
+        """The counters as a JSON-friendly mapping."""
+        return {"frames": self.frames, "answers": self.answers, "applied": self.applied,
+                "held": self.held, "bad_packets": self.bad_packets, "clients": self.clients,
+                "disconnects": self.disconnects, "overruns": self.overruns,
+                "sim_time": self.sim_time, "fell": self.fell, "fall_time": self.fall_time}
+
+
+class _Gone(Exception):
+    """The client left."""
+
+
+class LolaPeer:
+    """Serve a simulated NAO on a LoLA socket (see the module docstring)."""
+
+    def __init__(self, sim: SimulatedRobot, config: PeerConfig | None = None,
+                 initial_stiffness: np.ndarray | None = None) -> None:
+        """Create the peer (nothing is bound yet).
+
+        Args:
+            sim: The simulation (its ``period`` must be LoLA's 12 ms cycle).
+            config: Peer settings.
+            initial_stiffness: Stiffness reported before the first command, NAOqi order
+                (26,); default what :class:`naogait.sim.Simulation` holds after ``reset()``.
+
+        Raises:
+            InvalidInput: The simulation's period differs from ``config.wire.period``.
+        """
+        self.config = config or PeerConfig()
+        period = float(getattr(sim, "period", math.nan))
+        if not math.isclose(period, self.config.wire.period, rel_tol=1e-9):
+            raise InvalidInput(f"sim.period must be the LoLA cycle {self.config.wire.period} s, "
+                               f"got {period!r}")
+        self.sim = sim
+        if initial_stiffness is None:
+            from naogait.sim.runner import DEFAULT_STIFFNESS
+
+            initial_stiffness = DEFAULT_STIFFNESS
+        self._initial_stiffness = np.array(initial_stiffness, dtype=float).reshape(N_JOINTS)
+        self.result = PeerResult()
+        self.ready = threading.Event()  # set once the socket accepts connections
+        self._stop = threading.Event()
+
+    def stop(self) -> None:
+        """Ask :meth:`serve` to return at the end of the current cycle (any thread)."""
+        self._stop.set()
+
+    def serve(self, duration: float | None = None, max_clients: int | None = None,
+              ) -> PeerResult:
+        """Bind the socket, reset the simulation and serve until done.
+
+        Args:
+            duration: Stop after this much simulated time [s]; None: until :meth:`stop`.
+            max_clients: Stop when this many clients have left; None: keep accepting.
+
+        Returns:
+            The counters (also in :attr:`result`).
+
+        Raises:
+            InvalidInput: ``socket_path`` exists and is not a socket.
+        """
+        cfg = self.config
+        listener = _bind(cfg.socket_path)
+        self.sim.reset()
+        self._stiffness = self._initial_stiffness.copy()
+        self._sent_since_connect = self._answers_since_connect = 0
+        n_frames = None if duration is None else round(duration / self.sim.period)
+        self.ready.set()
+        try:
+            self._run(listener, n_frames, max_clients)
+        finally:
+            listener.close()
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(cfg.socket_path)
+        res = self.result
+        res.sim_time = float(self.sim.time)
+        res.fell = bool(self.sim.fallen)
+        res.fall_time = getattr(self.sim, "fall_time", None)
+        return res
+
+    # ------------------------------------------------------------------ the loop
+    def _run(self, listener: socket.socket, n_frames: int | None,
+             max_clients: int | None) -> None:
+        cfg = self.config
+        res = self.result
+        period = self.sim.period
+        conn: socket.socket | None = None
+        t_next = time.perf_counter()
+        while not self._stop.is_set():
+            if n_frames is not None and res.frames >= n_frames:
+                break
+            if max_clients is not None and res.disconnects >= max_clients:
+                break
+            if conn is None:
+                running_alone = cfg.realtime and res.frames > 0
+                conn = self._accept(listener, wait=not running_alone)
+                if conn is None:
+                    if running_alone:  # nobody connected, but the robot goes on
+                        t_next = self._pace(t_next, period)
+                        self._advance(None)
+                        continue
+                    if cfg.accept_timeout is not None:
+                        break
+                    continue
+                t_next = time.perf_counter()
+            if cfg.realtime:
+                t_next = self._pace(t_next, period)
+            try:
+                command = self._exchange(conn)
+            except _Gone as exc:
+                res.disconnects += 1
+                logger.info("client left after %d packets (%s)", self._sent_since_connect, exc)
+                conn.close()
+                conn = None
+                if cfg.realtime:
+                    self._advance(None)
+                continue
+            self._advance(command)
+        if conn is not None:
+            conn.close()
+
+    def _exchange(self, conn: socket.socket) -> JointCommand | None:
+        """Send this cycle's packet and collect the answers (see the module docstring).
+
+        Raises:
+            _Gone: The client closed the connection, reset it or stopped reading.
+        """
+        cfg = self.config
+        packet = self._sensor_packet()
+        conn.settimeout(cfg.answer_timeout)
+        try:
+            conn.sendall(packet)
+        except TimeoutError:
+            raise _Gone("the client stopped reading") from None
+        except (BrokenPipeError, ConnectionResetError) as exc:
+            raise _Gone(str(exc)) from None
+        self.result.frames += 1
+        self._sent_since_connect += 1
+        window = cfg.answer_window if cfg.realtime else cfg.answer_timeout
+        return self._read_answers(conn, time.perf_counter() + window)
+
+    def _advance(self, command: JointCommand | None) -> None:
+        res = self.result
+        if command is None:
+            res.held += 1
+        else:
+            res.applied += 1
+            self.sim.apply(command)
+            self._stiffness = command.stiffness.copy()
+        self.sim.advance()
+
+    def _pace(self, t_next: float, period: float) -> float:
+        """Sleep until ``t_next``; return the next cycle's start (counting overruns)."""
+        now = time.perf_counter()
+        if now < t_next:
+            time.sleep(t_next - now)
+        elif now - t_next > period:
+            self.result.overruns += 1
+            return now + period  # start afresh rather than send a burst to catch up
+        return t_next + period
+
+    def _accept(self, listener: socket.socket, wait: bool) -> socket.socket | None:
+        """A new client; None after ``accept_timeout`` (0.1 s slices if None), or at once."""
+        if not wait:
+            listener.settimeout(0.0)
+        else:
+            timeout = self.config.accept_timeout
+            listener.settimeout(0.1 if timeout is None else timeout)
+        try:
+            conn, _ = listener.accept()
+        except (TimeoutError, BlockingIOError):
+            return None
+        self.result.clients += 1
+        self._unpacker = msgpack.Unpacker(raw=False, strict_map_key=True,
+                                          max_buffer_size=self.config.max_answer_bytes)
+        self._sent_since_connect = self._answers_since_connect = 0
+        logger.info("client connected")
+        return conn
+
+    def _sensor_packet(self) -> bytes:
+        cfg = self.config
+        frame = self.sim.sensor_frame()
+        angles = frame.torso_angles
+        if not np.all(np.isfinite(angles)):
+            # the IMU board always reports angles; without them, tilt from the accelerometer
+            a = frame.accel
+            angles = np.array([math.atan2(a[1], a[2]),
+                               math.atan2(-a[0], math.hypot(a[1], a[2]))])
+            frame = SensorFrame(time=frame.time, joint_positions=frame.joint_positions,
+                                gyro=frame.gyro, accel=frame.accel, fsr=frame.fsr,
+                                torso_angles=angles, temperature_status=frame.temperature_status,
+                                chest_button=frame.chest_button)
+        message = sensor_map(frame, cfg.wire, stiffness=self._stiffness,
+                             temperature=cfg.temperature, current=0.0,
+                             battery=dict(cfg.battery), sonar=cfg.sonar,
+                             robot_config=cfg.robot_config)
+        return pack_sensor_map(message)
+
+    def _read_answers(self, conn: socket.socket, deadline: float) -> JointCommand | None:
+        """Read answers until ``deadline`` (lockstep: until this packet is answered).
+
+        Returns:
+            The newest valid command received, or None.
+
+        Raises:
+            _Gone: The client closed or reset the connection.
+        """
+        res = self.result
+        newest: JointCommand | None = None
+        lockstep = not self.config.realtime
+        while True:
+            if lockstep and self._answers_since_connect >= self._sent_since_connect:
+                return newest
+            remaining = deadline - time.perf_counter()
+            if remaining <= 0.0:
+                if lockstep:  # LoLA has no sequence numbers: forgive and go on
+                    self._answers_since_connect = self._sent_since_connect
+                return newest
+            conn.settimeout(remaining)
+            try:
+                chunk = conn.recv(65536)
+            except TimeoutError:
+                continue
+            except (ConnectionResetError, BrokenPipeError) as exc:
+                raise _Gone(str(exc)) from None
+            if not chunk:
+                raise _Gone("closed by the client")
+            try:
+                self._unpacker.feed(chunk)
+                for message in self._unpacker:
+                    res.answers += 1
+                    self._answers_since_connect += 1
+                    try:
+                        if not isinstance(message, dict):
+                            raise MalformedPacket("undecodable", "an answer must be a map")
+                        packet = actuator_packet_from_map(message)
+                    except MalformedPacket as exc:
+                        res.bad_packets += 1
+                        logger.warning("refused actuator packet: %s", exc)
+                        continue
+                    newest = packet.command
+                    if packet.leds is not None:
+                        res.leds = packet.leds
+            except (msgpack.UnpackException, ValueError) as exc:
+                res.bad_packets += 1
+                self._answers_since_connect += 1
+                logger.warning("undecodable bytes from the client discarded: %s", exc)
+                self._unpacker = msgpack.Unpacker(raw=False, strict_map_key=True,
+                                                  max_buffer_size=self.config.max_answer_bytes)
+
+
+def _bind(path: str) -> socket.socket:
+    """A listening Unix socket at ``path``; a stale socket file there is replaced.
+
+    Raises:
+        InvalidInput: ``path`` exists and is not a socket.
+    """
+    p = Path(path)
+    if p.exists() or p.is_symlink():
+        if not stat.S_ISSOCK(p.lstat().st_mode):
+            raise InvalidInput(f"socket_path {path!r} exists and is not a socket")
+        p.unlink()
+    listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    listener.bind(path)
+    listener.listen(1)
+    return listener

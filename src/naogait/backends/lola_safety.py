@@ -1,0 +1,355 @@
+"""What the LoLA client sends each frame: ramps, the engine's command, fallbacks, safe crouch.
+
+:class:`SafetySupervisor` is the client's state machine, free of sockets and threads so that
+every rule is tested frame by frame. One frame is one LoLA packet (12 ms); all times count
+frames, never the wall clock.
+
+Phases:
+
+- ``WAITING``: no valid packet yet; nothing is sent (the robot keeps what it has).
+- ``RAMP_UP``: from the measured pose and stiffness of the first valid packet to the engine's
+  command, blended by a smoothstep ``s = 3x^2 - 2x^3``, ``x = k / N`` over
+  ``ramp_up_duration``: ``q = q_meas + s (q_engine - q_meas)``, same for stiffness.
+- ``RUNNING``: the engine's command.
+- ``STOPPING``: the engine was asked to stand; its command until it reports ``standing`` (or
+  ``stop_walk_timeout``).
+- ``CROUCHING``: from the last command to the crouch pose (smoothstep, ``crouch_duration``) at
+  the stiffness it had; then ``RELEASING``: stiffness to 0 (``release_duration``); ``DONE``.
+- ``SAFE`` (latched): from the last command to the crouch while the stiffness goes down to
+  ``min(stiffness, safe_stiffness)`` over ``safe_crouch_duration``, then held. Entered after
+  more than ``max_stale_frames`` consecutive frames without a fresh engine command (late,
+  malformed packet, engine error or non-finite output), on a fall (torso tilt over
+  ``fall_tilt`` for ``fall_confirm_frames`` frames, or the engine reporting ``fallen``), or when
+  a joint's temperature status reaches ``temperature_status_limit``.
+
+A stale frame is answered with the last good command: the newest engine command that arrived
+(even late), else the last one sent. The last guard clips positions to the joint limits and
+stiffness to [0, 1]; a non-finite engine command is never used.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from naogait.backends.lola_config import LolaConfig
+from naogait.backends.lola_protocol import LolaSensorPacket
+from naogait.model.joints import JOINT_INDEX
+from naogait.signals import N_JOINTS, JointCommand
+
+
+class Phase(Enum):
+    """Phase of the client (see the module docstring)."""
+
+    WAITING = 0
+    RAMP_UP = 1
+    RUNNING = 2
+    STOPPING = 3
+    CROUCHING = 4
+    RELEASING = 5
+    SAFE = 6
+    DONE = 7
+
+
+#: Why the client entered the safe crouch.
+SAFE_REASONS: tuple[str, ...] = ("missed_frames", "fall", "temperature", "engine_error")
+
+
+def crouch_pose(knee_pitch: float = 2.0) -> np.ndarray:
+    """The crouch: knees bent by ``knee_pitch`` [rad], hip and ankle pitch ``-knee_pitch / 2``.
+
+    With equal thigh and tibia pitch the torso stays parallel to the soles and the hips stay
+    above the ankles, so the CoM stays over the feet (checked against FK in the tests). Arms
+    hang beside the body (shoulder pitch 1.5 rad, slightly abducted, elbows a little bent),
+    head straight, hands closed.
+
+    Returns:
+        Joint angles in NAOqi order [rad], (26,).
+    """
+    q = np.zeros(N_JOINTS)
+    for side, sign in (("L", 1.0), ("R", -1.0)):
+        q[JOINT_INDEX[f"{side}KneePitch"]] = knee_pitch
+        q[JOINT_INDEX[f"{side}HipPitch"]] = -0.5 * knee_pitch
+        q[JOINT_INDEX[f"{side}AnklePitch"]] = -0.5 * knee_pitch
+        q[JOINT_INDEX[f"{side}ShoulderPitch"]] = 1.5
+        q[JOINT_INDEX[f"{side}ShoulderRoll"]] = sign * 0.15
+        q[JOINT_INDEX[f"{side}ElbowYaw"]] = -sign * 1.2
+        q[JOINT_INDEX[f"{side}ElbowRoll"]] = -sign * 0.5
+    return q
+
+
+def smoothstep(x: float) -> float:
+    """``3x^2 - 2x^3`` for x clipped to [0, 1]: 0 -> 1 with zero slope at both ends."""
+    x = min(max(x, 0.0), 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def torso_tilt(torso_angles: np.ndarray, accel: np.ndarray) -> float:
+    """Angle between the torso z axis and the vertical [rad], NaN if unknown.
+
+    From the IMU's roll r and pitch p: ``acos(cos r cos p)``; without them, from the specific
+    force a (upright: along +z): ``acos(a_z / |a|)``.
+    """
+    roll, pitch = float(torso_angles[0]), float(torso_angles[1])
+    if math.isfinite(roll) and math.isfinite(pitch):
+        return math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch))))
+    norm = float(np.linalg.norm(accel))
+    if not math.isfinite(norm) or norm < 1e-6:
+        return math.nan
+    return math.acos(max(-1.0, min(1.0, float(accel[2]) / norm)))
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What :meth:`SafetySupervisor.observe` found in a packet.
+
+    Attributes:
+        stand_requested: The chest button was pressed while walking: the engine must stand.
+        tilt: Torso tilt [rad] (NaN if unknown).
+    """
+
+    stand_requested: bool
+    tilt: float
+
+
+class SafetySupervisor:
+    """Per-frame state machine of the LoLA client (see the module docstring).
+
+    Call :meth:`observe` with each valid packet, then :meth:`step` once per packet (valid or
+    not) with the engine's command or None; send what :meth:`step` returns.
+    """
+
+    def __init__(self, config: LolaConfig, lower: np.ndarray, upper: np.ndarray) -> None:
+        """Create the supervisor.
+
+        Args:
+            config: Durations, thresholds and stiffness of the ramps and the safe crouch.
+            lower: Lower joint limits in NAOqi order [rad], (26,).
+            upper: Upper joint limits [rad], (26,).
+        """
+        self.config = config
+        self._lower = np.asarray(lower, dtype=float)
+        self._upper = np.asarray(upper, dtype=float)
+        self._crouch = np.clip(crouch_pose(config.crouch_knee_pitch), self._lower, self._upper)
+        self._n_ramp = self._frames(config.ramp_up_duration)
+        self._n_stop_walk = self._frames(config.stop_walk_timeout)
+        self._n_crouch = self._frames(config.crouch_duration)
+        self._n_release = self._frames(config.release_duration)
+        self._n_safe = self._frames(config.safe_crouch_duration)
+        self.reset()
+
+    def _frames(self, duration: float) -> int:
+        return max(1, round(duration / self.config.period))
+
+    def reset(self) -> None:
+        """Back to ``WAITING`` with no command sent."""
+        self.phase = Phase.WAITING
+        self.safe_reason: str | None = None
+        self.stale_frames = 0
+        self.non_finite_commands = 0
+        self._k = 0
+        self._tilted_frames = 0
+        self._button_was_pressed = False
+        self._stop_requested = False
+        self._engine_state = "standing"
+        self._last: JointCommand | None = None
+        self._latest_engine: JointCommand | None = None
+        self._start_q = np.zeros(N_JOINTS)
+        self._start_stiffness = np.zeros(N_JOINTS)
+        self._target_stiffness = np.zeros(N_JOINTS)
+
+    # --------------------------------------------------------------------- queries
+    @property
+    def wants_engine(self) -> bool:
+        """True in the phases that use the engine's command."""
+        return self.phase in (Phase.RAMP_UP, Phase.RUNNING, Phase.STOPPING)
+
+    @property
+    def done(self) -> bool:
+        """True once a stop has ended in the released crouch."""
+        return self.phase is Phase.DONE
+
+    @property
+    def last_command(self) -> JointCommand | None:
+        """The last command :meth:`step` returned (None before the first valid packet)."""
+        return self._last
+
+    @property
+    def led_state(self) -> str:
+        """``"standing"``, ``"walking"``, ``"fallen"`` or ``"error"`` for the LEDs."""
+        if self.phase is Phase.SAFE:
+            return "fallen" if self.safe_reason == "fall" else "error"
+        if self.phase in (Phase.RUNNING, Phase.STOPPING) and self._engine_state == "walking":
+            return "walking"
+        return "standing"
+
+    @property
+    def progress(self) -> float:
+        """Ramp progress 0..1 shown on the ears (1 while the engine runs, 0 in a fault)."""
+        if self.phase is Phase.RAMP_UP:
+            return self._k / self._n_ramp
+        if self.phase in (Phase.RUNNING, Phase.STOPPING):
+            return 1.0
+        if self.phase is Phase.CROUCHING:
+            return 1.0 - 0.5 * self._k / self._n_crouch
+        if self.phase is Phase.RELEASING:
+            return 0.5 * (1.0 - self._k / self._n_release)
+        return 0.0
+
+    @property
+    def crouch(self) -> np.ndarray:
+        """The crouch pose in NAOqi order [rad], (26,)."""
+        return self._crouch.copy()
+
+    # --------------------------------------------------------------------- events
+    def request_stop(self) -> None:
+        """Stop: stand, crouch, release (or release the safe crouch). Idempotent."""
+        self._stop_requested = True
+        if self.phase is Phase.WAITING:
+            self._enter(Phase.DONE)
+        elif self.phase is Phase.RAMP_UP:
+            self._enter(Phase.CROUCHING)
+        elif self.phase is Phase.RUNNING:
+            self._enter(Phase.STOPPING)
+        elif self.phase is Phase.SAFE:
+            self._enter(Phase.RELEASING)
+
+    @property
+    def stop_requested(self) -> bool:
+        """True once :meth:`request_stop` was called."""
+        return self._stop_requested
+
+    def observe(self, packet: LolaSensorPacket) -> Observation:
+        """Check one valid packet: start, fall, temperature and the chest button.
+
+        Args:
+            packet: The decoded packet.
+
+        Returns:
+            Whether the engine must be told to stand (chest button while walking).
+        """
+        frame = packet.frame
+        if self.phase is Phase.WAITING and not self._stop_requested:
+            self._start_q = frame.joint_positions.copy()
+            self._start_stiffness = np.clip(packet.stiffness, 0.0, 1.0)
+            self._last = self._guard(self._start_q, self._start_stiffness)
+            self._enter(Phase.RAMP_UP)
+        tilt = torso_tilt(frame.torso_angles, frame.accel)
+        watched = self.phase in (Phase.RAMP_UP, Phase.RUNNING, Phase.STOPPING,
+                                 Phase.CROUCHING)  # fmt: skip
+        self._tilted_frames = self._tilted_frames + 1 if tilt > self.config.fall_tilt else 0
+        if watched and self._tilted_frames >= self.config.fall_confirm_frames:
+            self._enter_safe("fall")
+        elif watched and np.any(frame.temperature_status >= self.config.temperature_status_limit):
+            self._enter_safe("temperature")
+        pressed = frame.chest_button
+        edge = pressed and not self._button_was_pressed
+        self._button_was_pressed = pressed
+        return Observation(stand_requested=edge and self.phase is Phase.RUNNING, tilt=tilt)
+
+    # --------------------------------------------------------------------- the output
+    def step(self, engine_command: JointCommand | None, fresh: bool = True,
+             ) -> JointCommand | None:
+        """The command to send for this packet; None only in ``WAITING``.
+
+        Args:
+            engine_command: The engine's newest command (None if it has none for this frame).
+            fresh: The command answers this frame in time. A late command (``fresh=False``)
+                still replaces the held one, but the frame counts as stale.
+
+        Returns:
+            Finite targets within the joint limits and stiffness in [0, 1].
+        """
+        if self.phase is Phase.WAITING or self._last is None:
+            return None  # nothing was ever sent: the robot keeps what it has
+        if engine_command is not None and not engine_command.is_finite():
+            self.non_finite_commands += 1
+            engine_command, fresh = None, False
+        if engine_command is not None:
+            self._latest_engine = engine_command
+            self._engine_state = engine_command.state
+        if self.wants_engine:
+            self.stale_frames = 0 if (fresh and engine_command is not None) else (
+                self.stale_frames + 1)
+            if self.stale_frames > self.config.max_stale_frames:
+                self._enter_safe("missed_frames")
+            elif engine_command is not None and engine_command.state == "fallen":
+                self._enter_safe("fall")
+            elif engine_command is not None and engine_command.state == "error":
+                self._enter_safe("engine_error")
+        self._k += 1
+        out = self._output(engine_command, fresh)
+        self._last = out
+        return out
+
+    def _output(self, engine_command: JointCommand | None, fresh: bool) -> JointCommand:
+        """This frame's command by phase; ``self._last`` is set (checked in :meth:`step`)."""
+        last = self._last
+        phase = self.phase
+        if phase is Phase.RAMP_UP:
+            if engine_command is None:
+                return last
+            s = smoothstep(self._k / self._n_ramp)
+            q = self._start_q + s * (engine_command.positions - self._start_q)
+            kp = self._start_stiffness + s * (engine_command.stiffness - self._start_stiffness)
+            if self._k >= self._n_ramp and fresh:
+                self._enter(Phase.RUNNING)
+            return self._guard(q, kp)
+        if phase in (Phase.RUNNING, Phase.STOPPING):
+            if engine_command is None:
+                return last
+            if phase is Phase.STOPPING and (
+                    (fresh and engine_command.state == "standing" and self._k > 1)
+                    or self._k >= self._n_stop_walk):
+                self._enter(Phase.CROUCHING)
+            return self._guard(engine_command.positions, engine_command.stiffness)
+        if phase is Phase.CROUCHING:
+            s = smoothstep(self._k / self._n_crouch)
+            q = self._start_q + s * (self._crouch - self._start_q)
+            if self._k >= self._n_crouch:
+                self._enter(Phase.RELEASING)
+            return self._guard(q, self._start_stiffness)
+        if phase is Phase.RELEASING:
+            s = smoothstep(self._k / self._n_release)
+            q = self._start_q + s * (self._crouch - self._start_q)
+            kp = (1.0 - s) * self._start_stiffness
+            if self._k >= self._n_release:
+                self._enter(Phase.DONE)
+            return self._guard(q, kp)
+        if phase is Phase.SAFE:
+            s = smoothstep(self._k / self._n_safe)
+            q = self._start_q + s * (self._crouch - self._start_q)
+            kp = self._start_stiffness + s * (self._target_stiffness - self._start_stiffness)
+            return self._guard(q, kp)
+        return self._guard(last.positions, np.zeros(N_JOINTS))  # DONE: released crouch
+
+    # --------------------------------------------------------------------- helpers
+    def _guard(self, positions: np.ndarray, stiffness: np.ndarray) -> JointCommand:
+        q = np.clip(positions, self._lower, self._upper)
+        kp = np.clip(stiffness, 0.0, 1.0)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(kp))):
+            # unreachable from finite inputs; the last line of defence against NaN on the wire
+            self.non_finite_commands += 1
+            q = np.where(np.isfinite(q), q, self._crouch)
+            kp = np.where(np.isfinite(kp), kp, 0.0)
+        return JointCommand(positions=q, stiffness=kp, state=self.led_state)
+
+    def _enter(self, phase: Phase) -> None:
+        """Switch phase; the new phase starts from the last command sent."""
+        self.phase = phase
+        self._k = 0
+        if self._last is not None and phase not in (Phase.RAMP_UP,):
+            self._start_q = self._last.positions.copy()
+            self._start_stiffness = self._last.stiffness.copy()
+
+    def _enter_safe(self, reason: str) -> None:
+        if self.phase in (Phase.SAFE, Phase.DONE, Phase.WAITING):
+            return
+        self.safe_reason = reason
+        self._enter(Phase.SAFE)
+        self._target_stiffness = np.minimum(self._start_stiffness, self.config.safe_stiffness)
+        if self._latest_engine is not None:
+            self._engine_state = self._latest_engine.state

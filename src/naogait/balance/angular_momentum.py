@@ -1,0 +1,270 @@
+"""Angular-momentum controller: shifts the MPC's CoM state with the sole tilt (thesis 5.3).
+
+Tilting-base inverted pendulum (thesis 5.3.2). A point mass M at ``(x, z)`` in the sole frame,
+the sole rocking about its edge at ``x_b`` with tilt ``theta`` (right-handed about the sole's
+y axis: **positive pitch = toe down**, the sole then rocks on its toe edge). The torque about
+the edge is (thesis 5.6)
+
+    tau = M (g (z sin(theta) + (x - x_b) cos(theta)) - z x_dd),   I theta_dd = tau.
+
+The CoM acceleration enters the torque directly, so the controller adds ``x_dd_c = P theta_d``
+(5.8), a damper on the tilt rate; integrated once and discretised, the CoM moves by
+
+    x_AM,k = P theta_k T                                                  (thesis 5.9-5.10)
+
+each cycle, written into the MPC's internal state (thesis Fig. 5.7); the MPC then pulls the
+CoM back to its reference, which removes the offset the shift leaves (thesis 5.3.4).
+
+Frontal plane. Roll is right-handed about x (**positive roll lifts the sole's left edge**, the
+robot tips to its right); the same derivation about x gives ``tau_x = M(g(z sin(rho) -
+(y - y_b) cos(rho)) + z y_dd)``, so the damping shift has the opposite sign:
+``y_AM = -P rho T``. In words: the CoM yields in the direction the sole tips (toe down ->
+forward, right edge down -> right), which is the "yielding motion away from the push" of 5.3.4.
+
+Choice of P (not given in the thesis). Linearised about rotation on an edge at distance d
+from the CoM's projection, ``(d^2 + z^2) theta_dd = g(z theta - d) - z P theta_d``: the
+controller is a damper of rate ``c = z P / (d^2 + z^2)`` [1/s]. Acting through the 40 ms
+sensorimotor lag ``tau``, a damper ``s + c e^{-s tau}`` keeps a phase margin of
+``pi/2 - c tau``. With c = 9 1/s the margin is 69 degrees (c tau = 0.36 rad), and a tilt
+rate decays by 1/e in 1/c = 0.11 s. For z = 0.26 m and d = 55-100 mm (heel and toe edges
+from the ankle, ``model.foot``; the frontal edges lie at similar distances from the swaying
+CoM), ``(d^2 + z^2) / z`` is 0.27-0.30 m, hence P = 2.5 m/(s rad) in both planes.
+
+Phase-space bounds (thesis Fig. 5.6). The yielding motion must not carry the CoM where the
+gait cannot recover it. In the support-sole frame, per axis, both the CoM position and its
+LIPM capture point ``xi = c + c_d / k`` (``k = sqrt(g/z)``; a state whose capture point lies
+in a region can be stopped with the ZMP in that region) must stay inside an interval:
+sagittal ``[heel + margin, toe - margin]`` of the support sole; frontal from the support
+sole's outer edge (minus a margin) to ``inward_limit`` toward the swing side. The controller
+only ever limits its own shift: it never moves the state out of the bounds, nor deeper out
+when the MPC has put it there, and it never moves it by more than ``P theta T``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from naogait.balance.lipm import GRAVITY, pendulum_rate
+from naogait.errors import InvalidInput
+from naogait.model.joints import SIDES
+
+if TYPE_CHECKING:
+    from naogait.model import NaoModel
+
+
+@dataclass(frozen=True)
+class AngularMomentumConfig:
+    """Tunables of the angular-momentum controller (thesis 5.3).
+
+    Attributes:
+        gain_sagittal: P of (5.8)-(5.10) for pitch [m/(s rad)]; 2.5, a damper of about 9 1/s
+            on the tilting-base pendulum with a 69 degree phase margin against the 40 ms lag
+            (module docstring).
+        gain_frontal: P for roll [m/(s rad)]; 2.5, same derivation (edges 50-100 mm from the
+            CoM's projection).
+        com_height: CoM height z for the capture point [m]; 0.26 m (thesis Table 4.1).
+        gravity: g [m/s^2].
+        sagittal_margin: Distance kept from the toe and heel edges [m]; 0.01 m, where the
+            sole still carries load when the ZMP gets there (the rubber rounds the edge).
+        frontal_outer_margin: Distance kept inside the support sole's outer edge [m]; 0.01 m,
+            as above.
+        frontal_inward_limit: Farthest lateral CoM (and capture point) toward the swing side,
+            from the support-sole origin [m]; 0.15 m: the 0.10 m stance plus the largest
+            thesis side step (50 mm, 6.2), the farthest place the next support can catch it.
+        tilt_deadband: Tilt magnitude ignored (soft threshold) [rad]; 0.0 as in the thesis.
+            Raise it if a residual estimator bias makes the CoM creep.
+    """
+
+    gain_sagittal: float = 2.5
+    gain_frontal: float = 2.5
+    com_height: float = 0.26
+    gravity: float = GRAVITY
+    sagittal_margin: float = 0.01
+    frontal_outer_margin: float = 0.01
+    frontal_inward_limit: float = 0.15
+    tilt_deadband: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("gain_sagittal", "gain_frontal", "sagittal_margin", "frontal_outer_margin",
+                     "tilt_deadband"):  # fmt: skip
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise InvalidInput(f"AngularMomentumConfig.{name} must be finite and >= 0, "
+                                   f"got {value!r}")  # fmt: skip
+        for name in ("com_height", "gravity", "frontal_inward_limit"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise InvalidInput(f"AngularMomentumConfig.{name} must be positive and finite, "
+                                   f"got {value!r}")  # fmt: skip
+
+
+@dataclass(frozen=True)
+class AngularMomentumOutput:
+    """Result of one :meth:`AngularMomentumController.step`.
+
+    Attributes:
+        com_x: New MPC state of the x axis ``(c, c_d, c_dd)`` in the MPC frame, (3,).
+        com_y: New MPC state of the y axis, (3,).
+        shift_requested: ``(P pitch T, -P roll T)`` in the support-sole frame [m], (2,).
+        shift_applied: The shift after the phase-space bounds [m], (2,).
+        bounded: Per plane (sagittal, frontal), whether the bounds cut the shift.
+    """
+
+    com_x: np.ndarray
+    com_y: np.ndarray
+    shift_requested: np.ndarray
+    shift_applied: np.ndarray
+    bounded: tuple[bool, bool]
+
+
+def angular_momentum_shift(roll: float, pitch: float, gain_sagittal: float, gain_frontal: float,
+                           period: float, deadband: float = 0.0) -> tuple[float, float]:
+    """CoM shift of one cycle in the support-sole frame (thesis 5.10), ``(x_AM, y_AM)`` [m].
+
+    ``x_AM = P_s pitch T`` and ``y_AM = -P_f roll T`` (signs: module docstring); a tilt
+    within ``deadband`` [rad] gives no shift (soft threshold). Non-finite tilt gives 0.
+    """
+    if not (math.isfinite(roll) and math.isfinite(pitch)):
+        return 0.0, 0.0
+    if deadband > 0.0:
+        roll = math.copysign(max(abs(roll) - deadband, 0.0), roll)
+        pitch = math.copysign(max(abs(pitch) - deadband, 0.0), pitch)
+    return gain_sagittal * pitch * period, -gain_frontal * roll * period
+
+
+def bounded_shift(position: float, velocity: float, shift: float, lower: float, upper: float,
+                  k: float) -> float:
+    """Limit a position shift so the state stays in the phase-space bounds (thesis Fig. 5.6).
+
+    Feasible positions: ``lower <= c <= upper`` and ``lower <= c + c_d / k <= upper``. A shift
+    toward a side stops at that side's limit; a state already beyond it is not moved further.
+
+    Args:
+        position: Current position c along the axis [m].
+        velocity: Current velocity c_d [m/s].
+        shift: Requested shift [m].
+        lower: Lower bound [m].
+        upper: Upper bound [m].
+        k: LIPM rate sqrt(g/z) [1/s].
+
+    Returns:
+        The allowed shift [m] (same sign as ``shift`` or 0, never larger in magnitude).
+    """
+    xi_offset = velocity / k
+    if shift > 0.0:
+        limit = max(min(upper, upper - xi_offset), position)
+        return min(position + shift, limit) - position
+    if shift < 0.0:
+        limit = min(max(lower, lower - xi_offset), position)
+        return max(position + shift, limit) - position
+    return 0.0
+
+
+class AngularMomentumController:
+    """Per-cycle CoM shift from the support-sole tilt, written into the MPC state (thesis 5.3).
+
+    Args:
+        model: NAO model (support-sole extents from ``model.foot``).
+        period: Control period T [s].
+        config: Tunables; defaults per :class:`AngularMomentumConfig`.
+
+    Raises:
+        InvalidInput: non-positive or non-finite period.
+    """
+
+    def __init__(self, model: NaoModel, period: float,
+                 config: AngularMomentumConfig | None = None) -> None:
+        if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0.0):
+            raise InvalidInput(f"period must be a positive finite number [s], got {period!r}")
+        self.config = config or AngularMomentumConfig()
+        self.period = float(period)
+        c = self.config
+        foot = model.foot
+        self._k = pendulum_rate(c.com_height, c.gravity)
+        self._sagittal_bounds = (foot.heel_x + c.sagittal_margin, foot.toe_x - c.sagittal_margin)
+        # Frontal bounds in the "outward" coordinate o = s y (s = +1 left, -1 right).
+        self._frontal_bounds = (-c.frontal_inward_limit, foot.outer_y - c.frontal_outer_margin)
+        self.last: AngularMomentumOutput | None = None
+
+    @property
+    def sagittal_bounds(self) -> tuple[float, float]:
+        """``(lower, upper)`` on x and on its capture point, support-sole frame [m]."""
+        return self._sagittal_bounds
+
+    def frontal_bounds(self, support: str) -> tuple[float, float]:
+        """``(lower, upper)`` on y and on its capture point, support-sole frame [m]."""
+        lo, hi = self._frontal_bounds
+        return (lo, hi) if support == "left" else (-hi, -lo)
+
+    def reset(self) -> None:
+        """Forget the last output (the controller has no other state)."""
+        self.last = None
+
+    def step(self, roll: float, pitch: float, com_x: np.ndarray, com_y: np.ndarray,
+             support_pose: tuple[float, float, float], support: str) -> AngularMomentumOutput:
+        """Shift the MPC's CoM state by ``P theta T`` per plane, within bounds (thesis 5.10).
+
+        Args:
+            roll: Estimated support-sole roll [rad] (:class:`AttitudeEstimate`).
+            pitch: Estimated support-sole pitch [rad].
+            com_x: MPC state of the x axis ``(c, c_d, c_dd)`` [m, m/s, m/s^2] in the MPC
+                (world/odometry) frame, (3,), e.g. ``mpc_x.state``.
+            com_y: MPC state of the y axis, (3,).
+            support_pose: Support-sole origin and heading in the MPC frame
+                ``(x [m], y [m], yaw [rad])``.
+            support: ``"left"`` or ``"right"``.
+
+        Returns:
+            New states (only the positions change) and the shifts.
+
+        Raises:
+            InvalidInput: wrong shapes, unknown ``support``, or a non-finite state or pose.
+                Non-finite tilt gives no shift.
+        """
+        if support not in SIDES:
+            raise InvalidInput(f"support must be 'left' or 'right', got {support!r}")
+        sx = _state(com_x, "com_x")
+        sy = _state(com_y, "com_y")
+        try:
+            px, py, yaw = (float(v) for v in support_pose)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInput(f"support_pose must be (x, y, yaw), got {support_pose!r}") from exc
+        if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(yaw)):
+            raise InvalidInput(f"support_pose must be finite, got {support_pose!r}")
+        c = self.config
+        req_x, req_y = angular_momentum_shift(roll, pitch, c.gain_sagittal, c.gain_frontal,
+                                              self.period, c.tilt_deadband)  # fmt: skip
+        cy_, sy_ = math.cos(yaw), math.sin(yaw)
+        # State in the support-sole frame.
+        dx, dy = sx[0] - px, sy[0] - py
+        pos_s = (cy_ * dx + sy_ * dy, -sy_ * dx + cy_ * dy)
+        vel_s = (cy_ * sx[1] + sy_ * sy[1], -sy_ * sx[1] + cy_ * sy[1])
+        k = self._k
+        lo, hi = self._sagittal_bounds
+        app_x = bounded_shift(pos_s[0], vel_s[0], req_x, lo, hi, k)
+        side = 1.0 if support == "left" else -1.0
+        lo, hi = self._frontal_bounds
+        app_y = side * bounded_shift(side * pos_s[1], side * vel_s[1], side * req_y, lo, hi, k)
+        new_x, new_y = sx.copy(), sy.copy()
+        new_x[0] += cy_ * app_x - sy_ * app_y
+        new_y[0] += sy_ * app_x + cy_ * app_y
+        out = AngularMomentumOutput(
+            com_x=new_x, com_y=new_y, shift_requested=np.array([req_x, req_y]),
+            shift_applied=np.array([app_x, app_y]),
+            bounded=(abs(app_x - req_x) > 1e-15, abs(app_y - req_y) > 1e-15))  # fmt: skip
+        self.last = out
+        return out
+
+
+def _state(value: np.ndarray, name: str) -> np.ndarray:
+    arr = np.array(value, dtype=float)
+    if arr.shape != (3,):
+        raise InvalidInput(f"{name} must be (position, velocity, acceleration) with shape (3,), "
+                           f"got shape {arr.shape}")  # fmt: skip
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInput(f"{name} must be finite [m, m/s, m/s^2], got {arr.tolist()}")
+    return arr

@@ -1,0 +1,571 @@
+"""Attitude estimator: Kalman filter on the support sole's tilt to the ground (thesis 5.2).
+
+Frames and signs. The ground frame has z up (against gravity) and the heading of the support
+sole. The support sole's tilt is ``R_ground_sole = Ry(pitch) Rx(roll)`` (yaw is not
+observable from gravity and is left out), right-handed about the sole's axes (x forward,
+y left): **positive pitch tilts the sole toe-down**, **positive roll lifts its left edge** (the
+sole tips to the right). The IMU gives the torso; the caller's forward kinematics gives the
+torso in the support-sole frame ``R_sole_torso``; the sole tilt follows from both (the thesis
+assumes ``R_sole_torso = I``, a torso kept parallel to the sole).
+
+Measurements per plane (thesis 5.2, errata: the measurement matrix is the identity):
+
+- tilt rate: the gyro minus its offset (calibrated while standing), rotated into the sole,
+  minus the torso's rate relative to the sole (finite difference of ``R_sole_torso``), then
+  turned into roll/pitch rates with the ZYX Euler kinematics
+  ``roll_d = w_x + tan(p)(sin(r) w_y + cos(r) w_z)``, ``pitch_d = cos(r) w_y - sin(r) w_z``.
+- tilt: the gravity direction from the accelerometer (its specific force, +g z when
+  upright, is assumed to be gravity; thesis 3.1-3.2, 5.2) expressed in the sole,
+  ``up = R_sole_torso f / |f|``: ``pitch = atan2(-up_x, hypot(up_y, up_z))``,
+  ``roll = atan2(up_y, up_z)``. In the frontal plane it is replaced by 0 with a smaller noise
+  whenever both feet's FSRs detect contact (thesis 5.2). Accelerometer readings whose norm is
+  far from g (impacts, free fall) are not used for the angle.
+
+Model per plane (thesis 5.1): constant rate, ``x = (theta, theta_d)``,
+``x_{k+1} = [[1, T], [0, 1]] x_k + w_k``; ``w`` is white angular acceleration of standard
+deviation ``sigma_a``: ``Q = sigma_a^2 [[T^4/4, T^3/2], [T^3/2, T^2]]``. Textbook predict and
+update (thesis 2.68-2.72) with ``H = I`` and a diagonal ``R``, done as two scalar updates
+(equivalent, and cheap enough for every cycle).
+
+Robustness: a cycle whose gyro (x, y), accelerometer or kinematics is missing (NaN, or no
+frame at all) holds the last estimate, grows its covariance by ``Q`` and counts a dropout.
+:attr:`AttitudeEstimate.sensors_lost` is raised after ``max_consecutive_dropouts`` dropouts in
+a row or ``max_dropouts_in_window`` within the last ``dropout_window`` cycles; the engine then
+runs open loop. A missing gyro z reads as 0 (it only enters through small cross terms); a
+missing FSR reading means no double contact.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from naogait.balance.lipm import GRAVITY
+from naogait.errors import InvalidInput
+from naogait.model.joints import SIDES
+from naogait.model.transforms import rot_x, rot_y
+
+if TYPE_CHECKING:
+    from naogait.model import ForwardKinematics, NaoModel
+    from naogait.signals import SensorFrame
+
+
+@dataclass(frozen=True)
+class AttitudeConfig:
+    """Tunables of the attitude estimator (thesis 5.2); noise values are standard deviations.
+
+    Attributes:
+        gyro_rate_noise: Tilt-rate measurement noise [rad/s]; 0.02: sensor noise of a few
+            mrad/s plus the 5 % gain error (thesis 3.3.3) at the 0.2-0.4 rad/s tilt rates of
+            walking and recoveries.
+        tilt_acceleration_noise: Process noise, white tilt acceleration [rad/s^2]; 10: the
+            restoring acceleration of a NAO rocking on a sole edge is g d / (d^2 + z^2)
+            = 8-14 rad/s^2 (d = 55-100 mm, z = 0.26 m, thesis 5.3.2), so the rate follows the
+            gyro within a cycle.
+        accel_angle_noise_sagittal: Sagittal angle-from-accelerometer noise [rad]; 0.08.
+            Quantisation alone gives (0.175 m/s^2 / sqrt(12)) / g = 0.005 rad (thesis 3.3.2),
+            but the walk's own CoM accelerations (about 0.75 m/s^2, ZMP-CoM offsets of 2 cm
+            times g/z) enter as 0.08 rad at step frequency; this value filters them out
+            (thesis 5.2) with an accelerometer time constant of about 4 s.
+        accel_angle_noise_frontal: Frontal angle-from-accelerometer noise [rad]; 0.2: the
+            lateral CoM sway of walking accelerates the torso by up to about 2 m/s^2
+            (k^2 times 50 mm), i.e. 0.2 rad (thesis 5.2: the accelerometer cannot stabilise
+            the frontal plane on its own).
+        double_contact_angle_noise: Noise of the "roll = 0" measurement on double FSR contact
+            [rad]; 0.003: with both soles flat on the ground the sole roll is zero up to
+            uneven compression of the sole rubber (a few tenths of a mm over the 90 mm sole
+            width). Small enough that the few double-contact cycles of each support exchange
+            remove the drift that a residual gyro offset builds up during the step.
+        contact_force_threshold: Per-foot contact threshold on the sum of its four FSRs [N];
+            5 N: about 10 % of the NAO's 52 N weight, thirteen times one FSR's 0.39 N
+            (0.04 kg) sensitivity and well inside its 0-25 N range (nao_h25_v5.json), a
+            low threshold as in thesis 3.3.1.
+        accel_magnitude_gate: Largest ``| |f| - g |`` for which the accelerometer angle is used
+            [m/s^2]; 2.0: walking adds at most about 0.2 m/s^2 to |f| (horizontal
+            accelerations add in quadrature), impacts and falls far more.
+        gravity: g [m/s^2].
+        calibration_duration: Still, standing time needed for the gyro offset [s]; 1.0 s:
+            averages 100 samples (at 10 ms), cutting the gyro noise by 10 in the offset.
+        still_gyro_tolerance: Largest deviation of a gyro sample from the calibration window's
+            running mean for the robot to count as still [rad/s]; 0.05 (about 3 deg/s), five
+            times the gyro noise; a swaying or walking robot exceeds it.
+        still_accel_tolerance: Same for each accelerometer axis [m/s^2]; 0.7: four
+            quantisation steps (0.175 m/s^2), below walking accelerations.
+        calibrate_accel_offset: Also estimate the accelerometer's x/y offset during the still
+            calibration, assuming the standing robot's soles are flat on the ground (the same
+            assumption as the double-contact reset); removes the offset tilt bias (thesis
+            3.3.2 shows a positive x offset).
+        compensate_leg_rate: Subtract the torso's rotation rate relative to the sole (from
+            successive ``R_sole_torso``) from the gyro rate; False reproduces the thesis'
+            "torso parallel to the sole" assumption.
+        max_consecutive_dropouts: Consecutive missing cycles that raise ``sensors_lost``; 5:
+            beyond 50 ms (more than the 40 ms sensorimotor lag) a held tilt is older than
+            anything the controllers were designed for.
+        dropout_window: Length of the sliding window for intermittent dropouts [cycles]; 100
+            (1 s at 10 ms).
+        max_dropouts_in_window: Dropouts within the window that raise ``sensors_lost``; 20
+            (20 % of the cycles).
+        initial_rate_std: Rate standard deviation of the first estimate [rad/s]; 0.1.
+    """
+
+    gyro_rate_noise: float = 0.02
+    tilt_acceleration_noise: float = 10.0
+    accel_angle_noise_sagittal: float = 0.08
+    accel_angle_noise_frontal: float = 0.2
+    double_contact_angle_noise: float = 0.003
+    contact_force_threshold: float = 5.0
+    accel_magnitude_gate: float = 2.0
+    gravity: float = GRAVITY
+    calibration_duration: float = 1.0
+    still_gyro_tolerance: float = 0.05
+    still_accel_tolerance: float = 0.7
+    calibrate_accel_offset: bool = True
+    compensate_leg_rate: bool = True
+    max_consecutive_dropouts: int = 5
+    dropout_window: int = 100
+    max_dropouts_in_window: int = 20
+    initial_rate_std: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("gyro_rate_noise", "tilt_acceleration_noise", "accel_angle_noise_sagittal",
+                     "accel_angle_noise_frontal", "double_contact_angle_noise",
+                     "contact_force_threshold", "accel_magnitude_gate", "gravity",
+                     "calibration_duration", "still_gyro_tolerance", "still_accel_tolerance",
+                     "initial_rate_std"):  # fmt: skip
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise InvalidInput(f"AttitudeConfig.{name} must be positive and finite, "
+                                   f"got {value!r}")  # fmt: skip
+        for name in ("max_consecutive_dropouts", "dropout_window", "max_dropouts_in_window"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise InvalidInput(f"AttitudeConfig.{name} must be a positive integer, "
+                                   f"got {value!r}")  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Sensor offsets removed from every reading.
+
+    Attributes:
+        gyro_offset: Gyro zero offset in the torso frame [rad/s], (3,).
+        accel_offset: Accelerometer offset in the torso frame [m/s^2], (3,) (z stays 0).
+    """
+
+    gyro_offset: np.ndarray
+    accel_offset: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("gyro_offset", "accel_offset"):
+            arr = np.array(getattr(self, name), dtype=float)
+            if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+                raise InvalidInput(f"Calibration.{name} must be 3 finite numbers, "
+                                   f"got {getattr(self, name)!r}")  # fmt: skip
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+
+@dataclass(frozen=True)
+class AttitudeEstimate:
+    """Support-sole tilt relative to the ground, one cycle (thesis 5.2).
+
+    Attributes:
+        roll: Sole roll [rad] (positive: left edge up).
+        pitch: Sole pitch [rad] (positive: toe down).
+        roll_rate: [rad/s].
+        pitch_rate: [rad/s].
+        roll_std: Standard deviation of the roll estimate [rad].
+        pitch_std: Standard deviation of the pitch estimate [rad].
+        support: Support side the tilt refers to.
+        double_contact: Both feet's FSRs detected contact this cycle.
+        held: This cycle's readings were missing; the values are the last good ones.
+        consecutive_dropouts: Missing cycles in a row.
+        total_dropouts: Missing cycles since the last reset.
+        sensors_lost: Dropouts exceeded the configured limits: run open loop.
+        calibrated: The gyro offset has been calibrated (or set).
+        initialised: At least one good reading has been filtered.
+    """
+
+    roll: float
+    pitch: float
+    roll_rate: float
+    pitch_rate: float
+    roll_std: float
+    pitch_std: float
+    support: str
+    double_contact: bool
+    held: bool
+    consecutive_dropouts: int
+    total_dropouts: int
+    sensors_lost: bool
+    calibrated: bool
+    initialised: bool
+
+    @property
+    def valid(self) -> bool:
+        """True when the controllers may use the tilt (initialised and sensors not lost)."""
+        return self.initialised and not self.sensors_lost
+
+    def sole_in_ground(self) -> np.ndarray:
+        """Rotation of the support sole in the ground frame ``Ry(pitch) Rx(roll)``, 3x3."""
+        return rot_y(self.pitch) @ rot_x(self.roll)
+
+
+class _PlaneFilter:
+    """Two-state Kalman filter (angle, rate) with H = I, as scalar float arithmetic."""
+
+    __slots__ = ("angle", "p00", "p01", "p11", "q00", "q01", "q11", "rate", "t")
+
+    def __init__(self, period: float, accel_noise: float) -> None:
+        t = period
+        s2 = accel_noise * accel_noise
+        self.t = t
+        self.q00, self.q01, self.q11 = s2 * t**4 / 4.0, s2 * t**3 / 2.0, s2 * t * t
+        self.angle = self.rate = 0.0
+        self.p00 = self.p01 = self.p11 = 0.0
+
+    def init(self, angle: float, rate: float, angle_var: float, rate_var: float) -> None:
+        self.angle, self.rate = angle, rate
+        self.p00, self.p01, self.p11 = angle_var, 0.0, rate_var
+
+    def predict_covariance(self) -> None:
+        t = self.t
+        p00, p01, p11 = self.p00, self.p01, self.p11
+        self.p00 = p00 + 2.0 * t * p01 + t * t * p11 + self.q00
+        self.p01 = p01 + t * p11 + self.q01
+        self.p11 = p11 + self.q11
+
+    def predict(self) -> None:
+        self.angle += self.t * self.rate
+        self.predict_covariance()
+
+    def update_angle(self, z: float, var: float) -> None:
+        s = self.p00 + var
+        k0, k1 = self.p00 / s, self.p01 / s
+        innov = z - self.angle
+        self.angle += k0 * innov
+        self.rate += k1 * innov
+        p00, p01, p11 = self.p00, self.p01, self.p11
+        self.p00, self.p01, self.p11 = p00 - k0 * p00, p01 - k0 * p01, p11 - k1 * p01
+
+    def update_rate(self, z: float, var: float) -> None:
+        s = self.p11 + var
+        k0, k1 = self.p01 / s, self.p11 / s
+        innov = z - self.rate
+        self.angle += k0 * innov
+        self.rate += k1 * innov
+        p00, p01, p11 = self.p00, self.p01, self.p11
+        self.p00, self.p01, self.p11 = p00 - k0 * p01, p01 - k0 * p11, p11 - k1 * p11
+
+
+class AttitudeEstimator:
+    """Per-plane Kalman filters on the support sole's tilt (thesis 5.1-5.2).
+
+    Call :meth:`step` once per control cycle. The gyro offset is calibrated automatically
+    from the first ``calibration_duration`` seconds of cycles flagged ``standing`` in which
+    the robot is still (see :class:`AttitudeConfig`); until then the offset is zero and
+    :attr:`AttitudeEstimate.calibrated` is false.
+
+    Args:
+        period: Control period T [s] (10 ms on V5, 12 ms on V6).
+        config: Tunables; defaults per :class:`AttitudeConfig`.
+        calibration: Known offsets (e.g. from an earlier run); skips the calibration phase.
+
+    Raises:
+        InvalidInput: non-positive or non-finite period.
+    """
+
+    def __init__(self, period: float, config: AttitudeConfig | None = None,
+                 calibration: Calibration | None = None) -> None:
+        if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0.0):
+            raise InvalidInput(f"period must be a positive finite number [s], got {period!r}")
+        self.config = config or AttitudeConfig()
+        self.period = float(period)
+        c = self.config
+        self._calibration_samples = max(1, round(c.calibration_duration / self.period))
+        self._var_sag = c.accel_angle_noise_sagittal**2
+        self._var_front = c.accel_angle_noise_frontal**2
+        self._var_double = c.double_contact_angle_noise**2
+        self._var_rate = c.gyro_rate_noise**2
+        self._calibration = calibration
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self, calibration: Calibration | None = None) -> None:
+        """Forget the estimate and the dropout counters; keep or set the calibration.
+
+        Args:
+            calibration: Offsets to use; ``None`` keeps the current (or constructor) ones.
+        """
+        c = self.config
+        if calibration is not None:
+            self._calibration = calibration
+        self._sag = _PlaneFilter(self.period, c.tilt_acceleration_noise)
+        self._front = _PlaneFilter(self.period, c.tilt_acceleration_noise)
+        self._initialised = False
+        self._prev_rotation: np.ndarray | None = None
+        self._prev_support: str | None = None
+        self._consecutive = 0
+        self._total = 0
+        self._window: deque[bool] = deque(maxlen=c.dropout_window)
+        self._window_count = 0
+        self._restart_calibration_window()
+        self.last: AttitudeEstimate | None = None
+
+    def recalibrate(self) -> None:
+        """Drop the current offsets and calibrate again from the next still, standing cycles."""
+        self._calibration = None
+        self._restart_calibration_window()
+
+    @property
+    def calibration(self) -> Calibration | None:
+        """Current offsets, or ``None`` before the calibration has completed."""
+        return self._calibration
+
+    @property
+    def calibrated(self) -> bool:
+        """True once offsets are known."""
+        return self._calibration is not None
+
+    def _restart_calibration_window(self) -> None:
+        self._cal_n = 0
+        self._cal_gyro = np.zeros(3)
+        self._cal_accel = np.zeros(3)
+        self._cal_up = np.zeros(3)
+
+    # ------------------------------------------------------------------ one cycle
+    def step(self, frame: SensorFrame | None, torso_in_support: np.ndarray, support: str, *,
+             standing: bool = False) -> AttitudeEstimate:
+        """Filter one cycle of IMU and FSR readings (thesis 5.2).
+
+        Args:
+            frame: The cycle's :class:`naogait.signals.SensorFrame`, or ``None`` when the
+                backend delivered nothing (counts as a dropout).
+            torso_in_support: Torso orientation in the support-sole frame from the caller's
+                forward kinematics, 3x3 (or a 4x4 pose, whose rotation is used). NaN counts as
+                a dropout.
+            support: ``"left"`` or ``"right"``, the foot whose sole tilt is estimated.
+            standing: True while the engine commands the static stand posture; only such
+                cycles feed the gyro-offset calibration.
+
+        Returns:
+            The estimate (also kept in :attr:`last`).
+
+        Raises:
+            InvalidInput: unknown ``support`` or a ``torso_in_support`` of the wrong shape.
+        """
+        if support not in SIDES:
+            raise InvalidInput(f"support must be 'left' or 'right', got {support!r}")
+        rot = np.asarray(torso_in_support, dtype=float)
+        if rot.shape == (4, 4):
+            rot = rot[:3, :3]
+        elif rot.shape != (3, 3):
+            raise InvalidInput(f"torso_in_support must be a 3x3 rotation or a 4x4 pose, "
+                               f"got shape {rot.shape}")  # fmt: skip
+        if frame is None:
+            return self._dropout(support)
+        gyro, accel = frame.gyro, frame.accel
+        gx, gy, gz = float(gyro[0]), float(gyro[1]), float(gyro[2])
+        if not (math.isfinite(gx) and math.isfinite(gy) and np.all(np.isfinite(accel))
+                and np.all(np.isfinite(rot))):  # fmt: skip
+            return self._dropout(support)
+        if not math.isfinite(gz):
+            gz = 0.0
+        self._record(False)
+        self._consecutive = 0
+        c = self.config
+        if standing and self._calibration is None:
+            self._calibrate_sample(np.array([gx, gy, gz]), accel, rot)
+        cal = self._calibration
+        if cal is not None:
+            go, ao = cal.gyro_offset, cal.accel_offset
+            gx, gy, gz = gx - go[0], gy - go[1], gz - go[2]
+            fx, fy, fz = (float(accel[0] - ao[0]), float(accel[1] - ao[1]),
+                          float(accel[2] - ao[2]))  # fmt: skip
+        else:
+            fx, fy, fz = float(accel[0]), float(accel[1]), float(accel[2])
+        # Sole angular velocity in the sole frame: R w_gyro - w_rel (torso vs sole).
+        r = rot.tolist()
+        wx = r[0][0] * gx + r[0][1] * gy + r[0][2] * gz
+        wy = r[1][0] * gx + r[1][1] * gy + r[1][2] * gz
+        wz = r[2][0] * gx + r[2][1] * gy + r[2][2] * gz
+        prev = self._prev_rotation
+        if c.compensate_leg_rate and prev is not None and self._prev_support == support:
+            d = rot @ prev.T  # ~ I + [w_rel]x T
+            inv_t = 0.5 / self.period
+            wx -= (d[2, 1] - d[1, 2]) * inv_t
+            wy -= (d[0, 2] - d[2, 0]) * inv_t
+            wz -= (d[1, 0] - d[0, 1]) * inv_t
+        self._prev_rotation = rot.copy()
+        self._prev_support = support
+        # Gravity direction in the sole frame.
+        ux = r[0][0] * fx + r[0][1] * fy + r[0][2] * fz
+        uy = r[1][0] * fx + r[1][1] * fy + r[1][2] * fz
+        uz = r[2][0] * fx + r[2][1] * fy + r[2][2] * fz
+        norm = math.sqrt(ux * ux + uy * uy + uz * uz)
+        accel_ok = abs(norm - c.gravity) <= c.accel_magnitude_gate
+        pitch_acc = math.atan2(-ux, math.hypot(uy, uz))
+        roll_acc = math.atan2(uy, uz)
+        fsr = frame.fsr
+        left, right = float(np.sum(fsr[:4])), float(np.sum(fsr[4:]))
+        double = (left > c.contact_force_threshold) and (right > c.contact_force_threshold)
+        sag, front = self._sag, self._front
+        if not self._initialised:
+            rate_var = c.initial_rate_std**2
+            roll0 = 0.0 if double else (roll_acc if accel_ok else 0.0)
+            pitch0 = pitch_acc if accel_ok else 0.0
+            front.init(roll0, 0.0, self._var_double if double else self._var_front, rate_var)
+            sag.init(pitch0, 0.0, self._var_sag, rate_var)
+            self._initialised = True
+        else:
+            sag.predict()
+            front.predict()
+        roll, pitch = front.angle, sag.angle
+        cr, sr = math.cos(roll), math.sin(roll)
+        tp = math.tan(pitch)
+        roll_rate = wx + tp * (sr * wy + cr * wz)
+        pitch_rate = cr * wy - sr * wz
+        if accel_ok:
+            sag.update_angle(pitch_acc, self._var_sag)
+        if double:
+            front.update_angle(0.0, self._var_double)
+        elif accel_ok:
+            front.update_angle(roll_acc, self._var_front)
+        sag.update_rate(pitch_rate, self._var_rate)
+        front.update_rate(roll_rate, self._var_rate)
+        return self._emit(support, double, held=False)
+
+    # ------------------------------------------------------------------ helpers
+    def _calibrate_sample(self, gyro: np.ndarray, accel: np.ndarray, rot: np.ndarray) -> None:
+        c = self.config
+        n = self._cal_n
+        if n > 0:
+            mean_g = self._cal_gyro / n
+            mean_a = self._cal_accel / n
+            if (np.max(np.abs(gyro - mean_g)) > c.still_gyro_tolerance
+                    or np.max(np.abs(accel - mean_a)) > c.still_accel_tolerance):  # fmt: skip
+                self._restart_calibration_window()
+                n = 0
+        self._cal_gyro += gyro
+        self._cal_accel += accel
+        self._cal_up += rot[2, :]  # gravity direction in the torso: R_sole_torso^T e_z
+        self._cal_n = n + 1
+        if self._cal_n >= self._calibration_samples:
+            n = self._cal_n
+            gyro_offset = self._cal_gyro / n
+            accel_offset = np.zeros(3)
+            if c.calibrate_accel_offset:
+                expected = self._cal_up / n * c.gravity
+                accel_offset[:2] = self._cal_accel[:2] / n - expected[:2]
+            self._calibration = Calibration(gyro_offset=gyro_offset, accel_offset=accel_offset)
+            self._restart_calibration_window()
+
+    def _record(self, dropped: bool) -> None:
+        window = self._window
+        if len(window) == window.maxlen and window[0]:
+            self._window_count -= 1
+        window.append(dropped)
+        if dropped:
+            self._window_count += 1
+
+    def _dropout(self, support: str) -> AttitudeEstimate:
+        self._record(True)
+        self._consecutive += 1
+        self._total += 1
+        self._prev_rotation = None
+        if self._initialised:
+            self._sag.predict_covariance()
+            self._front.predict_covariance()
+        return self._emit(support, False, held=True)
+
+    def _emit(self, support: str, double: bool, held: bool) -> AttitudeEstimate:
+        c = self.config
+        lost = (self._consecutive >= c.max_consecutive_dropouts
+                or self._window_count >= c.max_dropouts_in_window)  # fmt: skip
+        sag, front = self._sag, self._front
+        est = AttitudeEstimate(
+            roll=front.angle, pitch=sag.angle, roll_rate=front.rate, pitch_rate=sag.rate,
+            roll_std=math.sqrt(max(front.p00, 0.0)), pitch_std=math.sqrt(max(sag.p00, 0.0)),
+            support=support, double_contact=double, held=held,
+            consecutive_dropouts=self._consecutive, total_dropouts=self._total,
+            sensors_lost=lost, calibrated=self._calibration is not None,
+            initialised=self._initialised)  # fmt: skip
+        self.last = est
+        return est
+
+
+# ---------------------------------------------------------------------- poses in the ground
+@dataclass(frozen=True)
+class GroundPoses:
+    """Estimated poses in the ground frame (thesis 5.2: "through FK").
+
+    The ground frame has z up along gravity, the support sole's heading, its origin on the
+    ground plane straight below the support-sole origin; the support sole touches the plane
+    at its lowest outline point (the edge it rocks on).
+
+    Attributes:
+        ground_from_support: Pose of the support-sole frame in the ground frame, 4x4.
+        com: CoM position [m], (3,).
+        torso: Torso pose, 4x4.
+        sole: ``{"left": 4x4, "right": 4x4}`` sole poses.
+    """
+
+    ground_from_support: np.ndarray
+    com: np.ndarray
+    torso: np.ndarray
+    sole: Mapping[str, np.ndarray]
+
+
+def ground_from_support(roll: float, pitch: float, sole_outline: np.ndarray) -> np.ndarray:
+    """Pose of the tilted support-sole frame in the ground frame, 4x4.
+
+    ``R = Ry(pitch) Rx(roll)``; the translation lifts the sole origin so that the lowest
+    point of the sole outline (rotated by R) lies on the ground plane z = 0.
+
+    Args:
+        roll: Estimated sole roll [rad].
+        pitch: Estimated sole pitch [rad].
+        sole_outline: Support-sole outline in its own frame [m], (n, 2).
+    """
+    rotation = rot_y(pitch) @ rot_x(roll)
+    outline = np.asarray(sole_outline, dtype=float)
+    heights = outline @ rotation[2, :2]
+    out = np.eye(4)
+    out[:3, :3] = rotation
+    out[2, 3] = -float(np.min(heights))
+    return out
+
+
+def estimated_poses_in_ground(fk: ForwardKinematics, roll: float, pitch: float,
+                              model: NaoModel) -> GroundPoses:
+    """Feet, torso and CoM in the ground frame from the estimated sole tilt and FK (thesis 5.2).
+
+    Args:
+        fk: Forward kinematics in the support-sole frame
+            (:class:`naogait.model.ForwardKinematics`: ``.com``, ``.torso``, ``.sole``,
+            ``.support``).
+        roll: Estimated support-sole roll [rad].
+        pitch: Estimated support-sole pitch [rad].
+        model: The NAO model (sole outline).
+
+    Returns:
+        The poses in the ground frame.
+
+    Raises:
+        InvalidInput: non-finite tilt.
+    """
+    if not (math.isfinite(roll) and math.isfinite(pitch)):
+        raise InvalidInput(f"roll and pitch must be finite [rad], got {roll!r}, {pitch!r}")
+    g_s = ground_from_support(roll, pitch, model.foot.sole_outline(fk.support))
+    rotation, offset = g_s[:3, :3], g_s[:3, 3]
+    return GroundPoses(
+        ground_from_support=g_s,
+        com=rotation @ np.asarray(fk.com, dtype=float) + offset,
+        torso=g_s @ fk.torso,
+        sole={side: g_s @ pose for side, pose in fk.sole.items()},
+    )

@@ -1,0 +1,66 @@
+"""Fixed postures and per-joint constants used while walking.
+
+The gait moves only the legs (thesis 3.5: the head and arms are not used by the gait); the
+head and arms hold :data:`WALKING_UPPER_BODY`. The standing walking pose itself depends on
+the leg inverse kinematics: :func:`walking_stance` (re-exported from
+:mod:`naogait.model.ik`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from types import MappingProxyType
+
+from naogait.model.joints import JOINT_NAMES, LEG_JOINTS
+
+#: Head and arm angles held while walking [rad] (hands: opening fraction 0..1).
+#:
+#: - Head straight (HeadYaw = HeadPitch = 0): the head is 0.6 kg on top of the torso; any
+#:   offset moves the CoM the MPC has to carry, and a straight head keeps the model simple.
+#: - Arms hanging slightly in front of the body (ShoulderPitch 1.45 rad, 83 deg; +pi/2 is
+#:   straight down) and away from it (ShoulderRoll +-0.20 rad, 11 deg): the hands clear the
+#:   thighs when the hip flexes and rolls during the step, and the arms' CoM sits a little
+#:   forward, over the feet rather than behind the ankles.
+#: - Elbows bent (ElbowRoll -+0.55 rad, 32 deg), with ElbowYaw -+1.40 rad turning the
+#:   elbow's bending plane close to the sagittal plane: the forearms point forward and down,
+#:   so the hands stay in front of the hips and outside the thighs.
+#: - Wrists neutral and hands closed (WristYaw 0, Hand 0): nothing for the gait to move.
+#: - Left and right mirror each other, so the posture adds no lateral CoM offset.
+WALKING_UPPER_BODY: Mapping[str, float] = MappingProxyType({
+    "HeadYaw": 0.0,
+    "HeadPitch": 0.0,
+    "LShoulderPitch": 1.45,
+    "LShoulderRoll": 0.20,
+    "LElbowYaw": -1.40,
+    "LElbowRoll": -0.55,
+    "LWristYaw": 0.0,
+    "LHand": 0.0,
+    "RShoulderPitch": 1.45,
+    "RShoulderRoll": -0.20,
+    "RElbowYaw": 1.40,
+    "RElbowRoll": 0.55,
+    "RWristYaw": 0.0,
+    "RHand": 0.0,
+})
+
+#: Upper-body joint names (every NAOqi joint that is not a leg joint), NAOqi order.
+UPPER_BODY_JOINTS: tuple[str, ...] = tuple(
+    n for n in JOINT_NAMES if n not in LEG_JOINTS["left"] and n not in LEG_JOINTS["right"])
+
+#: Stiffness while walking [0..1]: 0.7 on the legs and 0.3 on the head and arms, the values
+#: the thesis found best on the NAO (thesis 3.4.2): stiff enough legs to track the gait,
+#: soft arms and head that carry no weight and are the most exposed in a fall.
+WALKING_STIFFNESS: Mapping[str, float] = MappingProxyType({
+    n: (0.7 if n in LEG_JOINTS["left"] or n in LEG_JOINTS["right"] else 0.3)
+    for n in JOINT_NAMES
+})
+
+#: CoM height of the gait above the support sole [m] (thesis Table 4.1: 260 mm).
+WALKING_COM_HEIGHT = 0.26
+
+
+def walking_stance(*args, **kwargs) -> dict[str, float]:
+    """The standing walking pose; see :func:`naogait.model.ik.walking_stance`."""
+    from naogait.model.ik import walking_stance as _walking_stance
+
+    return _walking_stance(*args, **kwargs)

@@ -1,0 +1,1 @@
+"""Figures of naogait (matplotlib, Agg backend; needs the ``sim`` extra)."""

@@ -1,0 +1,45 @@
+"""MuJoCo simulation of the NAO with an honest reality gap (thesis chapter 3).
+
+``Simulation(model, preset="thesis", seed=0).run(engine, duration, command=...)`` runs a walking
+engine in closed loop and returns a :class:`SimResult`; see :mod:`naogait.sim.runner`. The gap
+(sensorimotor lag, gear play, soft servos, sensor errors, model error) is described in
+:mod:`naogait.sim.gap`, the model in :mod:`naogait.sim.builder`, the disturbances of the
+thesis' chapter 6 in :mod:`naogait.sim.disturbances`.
+
+Importing this package selects MuJoCo's headless EGL renderer (``MUJOCO_GL=egl``) when no
+display is available and MuJoCo has not been imported yet.
+"""
+
+import os
+import sys
+
+if "mujoco" not in sys.modules and not os.environ.get("DISPLAY"):
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+from naogait.sim.disturbances import PendulumBall, Push, TiltRelease  # noqa: E402
+from naogait.sim.gap import PRESETS, RealityGap, harsh, ideal, thesis  # noqa: E402
+from naogait.sim.runner import (  # noqa: E402
+    DEFAULT_STIFFNESS,
+    Event,
+    FallConfig,
+    HoldPose,
+    SimResult,
+    Simulation,
+)
+
+__all__ = [
+    "DEFAULT_STIFFNESS",
+    "PRESETS",
+    "Event",
+    "FallConfig",
+    "HoldPose",
+    "PendulumBall",
+    "Push",
+    "RealityGap",
+    "SimResult",
+    "Simulation",
+    "TiltRelease",
+    "harsh",
+    "ideal",
+    "thesis",
+]

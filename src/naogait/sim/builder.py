@@ -1,0 +1,495 @@
+"""The MuJoCo model of the NAO, built with ``mujoco.MjSpec`` from :class:`~naogait.model.NaoModel`.
+
+Sources: the NAO data file (``model/data/nao_h25_v5.json``: links, masses, CoMs, full inertia
+tensors about the CoM, joint origins, axes and limits, sole extents, FSR and IMU positions),
+``shared/nao/servos.md`` (servo model) and :mod:`naogait.sim.gap` (reality gap).
+
+The model:
+
+* A floating ``Torso`` (free joint) and one body per link, named as in Aldebaran's
+  documentation; every joint carries its NAOqi name, limits from the data file, and the
+  servo's armature, damping and dry friction on the motor side.
+* Gear play (:class:`~naogait.sim.gap.BacklashConfig`): a second, unactuated hinge
+  ``<joint>_play`` on the same axis in the same body, free within +-width/2. The body's
+  rotation is motor angle + play; the encoders read the sum.
+* ``RHipYawPitch`` follows ``LHipYawPitch`` through a joint equality (one motor drives both).
+* One torque actuator per motor, named after its joint (no ``RHipYawPitch``). The position
+  servo law runs in the simulation loop because the NAO closes it on the output angle, behind
+  the play (:class:`~naogait.sim.gap.ServoConfig`).
+* Collision shapes: a box per sole spanning the sole outline's extents, capsules for thighs,
+  shins and arms, a box for the torso and a sphere for the head. Robot shapes touch the floor
+  and the pendulum ball; the two feet also touch each other; nothing else self-collides.
+* Sites ``imu`` (accelerometer position), ``gyrometer``, ``l_sole``, ``r_sole`` and one per FSR
+  (``LFsrFL`` ...); sensors ``gyro`` and ``accelerometer`` on the IMU and the whole-robot CoM
+  (``com``). FSR loads come from the sole contact forces (:mod:`naogait.sim.sensors`).
+* A floor with rubber-on-carpet friction, a pendulum ball parked out of the way
+  (:class:`~naogait.sim.disturbances.PendulumBall`), a camera ``follow`` that tracks the robot.
+
+Integrator and time step: ``implicitfast`` at 2 ms. The servos' damping and the stiff contact
+and play limits are the stiff parts; ``implicitfast`` integrates joint damping implicitly
+(stable at large steps for the price of one factorisation per step, which the constraint
+solver does anyway) and is several times cheaper than RK4 (``shared/notes/tooling.md``).
+2 ms resolves the fastest servo mode (kp 300 N m/rad on 0.005 kg m^2: 245 rad/s, 0.5 rad a
+step) and the contact time constant (20 ms, ten steps), and divides the 10 ms NAOqi and
+12 ms LoLA cycles.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from naogait.model.joints import JOINT_NAMES
+from naogait.model.nao import FSR_NAMES, NaoModel
+from naogait.sim.gap import RealityGap
+
+#: Short FSR site names in the order of :data:`naogait.model.nao.FSR_NAMES`.
+FSR_SITES: tuple[str, ...] = ("LFsrFL", "LFsrFR", "LFsrRL", "LFsrRR",
+                              "RFsrFL", "RFsrFR", "RFsrRL", "RFsrRR")  # fmt: skip
+
+_HAND_CHILD = {"LHand": "LFingers", "RHand": "RFingers"}
+
+# Contact sensor encoding (mjsSensor.intprm = [data field bits, reduction, slots]).
+_CONTACT_FOUND = 1 << int(mujoco.mjtConDataField.mjCONDATA_FOUND)
+_CONTACT_FORCE = 1 << int(mujoco.mjtConDataField.mjCONDATA_FORCE)
+_CONTACT_POS = 1 << int(mujoco.mjtConDataField.mjCONDATA_POS)
+_REDUCE_NETFORCE = 3  # "netforce": one synthetic contact at the force-weighted centroid
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Physics options and the scene around the robot.
+
+    Attributes:
+        timestep: Physics step [s] (see the module docstring).
+        floor_friction: Sliding, torsional, rolling friction of the floor (rubber soles on
+            carpet: sliding 1.0, assumed; MuJoCo's defaults for the other two).
+        sole_thickness: Height of the sole collision box [m] (the NAO sole plate, assumed).
+        torso_box: Torso collision box (x_min, x_max, y_min, y_max, z_min, z_max) in the torso
+            frame [m] (NAO chest outline, about 110 x 140 mm from the hips to the neck;
+            assumed from the H25 drawings).
+        head_sphere: Head sphere (x, y, z, radius) in the head frame [m] (assumed).
+        thigh_radius: Thigh capsule radius [m] (assumed).
+        tibia_radius: Shin capsule radius [m] (assumed).
+        arm_radius: Upper-arm capsule radius [m] (assumed).
+        forearm_radius: Forearm and hand capsule radius [m] (assumed).
+        fingers_mass: Mass of the body the hand-opening joint moves [kg] (the URDF's 2e-6 kg
+            placeholder: the fingers' mass is part of the hand link).
+        ball_park: Position of the pendulum pivot when no ball is used [m].
+        offscreen_size: Largest offscreen frame (width, height) [px].
+        stop_solref: Constraint time constant [s] and damping ratio of the gear-play stops
+            (metal teeth meeting: as stiff as the 2 ms step allows, two steps).
+        stop_solimp: Constraint impedance of the play stops (near-hard: 99-99.9 %).
+        camera_offset: Position of the ``follow`` camera relative to the robot CoM, world
+            axes [m] (front left, slightly above, looking at the CoM).
+    """
+
+    timestep: float = 0.002
+    floor_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
+    sole_thickness: float = 0.012
+    torso_box: tuple[float, float, float, float, float, float] = (
+        -0.055, 0.055, -0.07, 0.07, -0.065, 0.115)
+    head_sphere: tuple[float, float, float, float] = (0.0, 0.0, 0.055, 0.068)
+    thigh_radius: float = 0.035
+    tibia_radius: float = 0.03
+    arm_radius: float = 0.026
+    forearm_radius: float = 0.022
+    fingers_mass: float = 2e-6
+    ball_park: tuple[float, float, float] = (0.0, 50.0, 4.29)
+    offscreen_size: tuple[int, int] = (1280, 720)
+    camera_offset: tuple[float, float, float] = (0.6, -1.1, 0.3)
+    stop_solref: tuple[float, float] = (0.004, 1.0)
+    stop_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.001, 0.5, 2.0)
+
+
+@dataclass(frozen=True)
+class BallConfig:
+    """The thesis' pendulum ball (6.3.2.2, Fig. 6.5).
+
+    Attributes:
+        mass: Ball mass [kg] (450 g, 10 % of the robot).
+        radius: Ball radius [m] (200 mm diameter).
+        cord_length: Pivot to ball centre [m] (4 m nylon cords).
+    """
+
+    mass: float = 0.45
+    radius: float = 0.10
+    cord_length: float = 4.0
+
+
+@dataclass(frozen=True)
+class RobotFrames:
+    """Where the sensors and soles sit on the bodies of one robot description.
+
+    Attributes:
+        link_body: Aldebaran link name -> MuJoCo body name.
+        sole: Side -> sole frame origin in its foot body [m].
+        fsr: FSR site name (:data:`FSR_SITES`) -> position in its foot body [m].
+        accelerometer: Accelerometer position in the torso body [m].
+        gyrometer: Gyrometer position in the torso body [m].
+    """
+
+    link_body: Mapping[str, str]
+    sole: Mapping[str, np.ndarray]
+    fsr: Mapping[str, np.ndarray]
+    accelerometer: np.ndarray
+    gyrometer: np.ndarray
+
+
+@dataclass
+class Materials:
+    """Colours of the robot (NAO: white shell, grey joints and feet, dark visor)."""
+
+    shell: tuple = (0.93, 0.93, 0.95, 1.0)
+    joint: tuple = (0.45, 0.47, 0.50, 1.0)
+    foot: tuple = (0.30, 0.32, 0.35, 1.0)
+    accent: tuple = (0.95, 0.55, 0.15, 1.0)
+    visor: tuple = (0.10, 0.10, 0.12, 1.0)
+    ball: tuple = (0.95, 0.95, 0.30, 1.0)
+    extra: dict = field(default_factory=dict)
+
+
+def nao_frames(model: NaoModel) -> RobotFrames:
+    """The :class:`RobotFrames` of a model built by :func:`build_spec`."""
+    fh = model.foot.foot_height
+    return RobotFrames(
+        link_body={name: name for name in model.links},
+        sole={"left": np.array([0.0, 0.0, -fh]), "right": np.array([0.0, 0.0, -fh])},
+        fsr={site: np.array(model.foot.fsr_positions[full])
+             for site, full in zip(FSR_SITES, FSR_NAMES, strict=True)},
+        accelerometer=np.array(model.imu.accelerometer),
+        gyrometer=np.array(model.imu.gyrometer),
+    )  # fmt: skip
+
+
+def build_spec(model: NaoModel, gap: RealityGap, scene: SceneConfig | None = None,
+               ball: BallConfig | None = None) -> mujoco.MjSpec:
+    """Build the NAO MuJoCo model from ``model`` with the servos and play of ``gap``.
+
+    The model error of the gap is applied later, to the compiled model
+    (:func:`apply_model_error`), so one spec serves every seed.
+
+    Args:
+        model: The NAO description.
+        gap: Reality gap (servo and backlash parameters are used here).
+        scene: Physics options and shapes; default :class:`SceneConfig`.
+        ball: Pendulum ball; default :class:`BallConfig`.
+
+    Returns:
+        The complete spec (robot, floor, ball, sensors, camera), ready to compile.
+    """
+    scene = scene or SceneConfig()
+    spec = mujoco.MjSpec()
+    spec.modelname = "nao_h25"
+    spec.compiler.degree = False  # every angle in radians
+    torso = spec.worldbody.add_body(name="Torso", pos=[0.0, 0.0, 0.35])
+    torso.add_freejoint(name="root")
+    _set_inertial(torso, model.links["Torso"])
+    bodies = {"Torso": torso}
+    pending = [j for j in model.joints.values()]
+    while pending:
+        for joint in list(pending):
+            if joint.parent_link not in bodies:
+                continue
+            pending.remove(joint)
+            parent = bodies[joint.parent_link]
+            child_name = joint.child_link or _HAND_CHILD[joint.name]
+            body = parent.add_body(name=child_name, pos=list(joint.origin))
+            if joint.child_link is None:
+                body.mass = scene.fingers_mass
+                body.inertia = [scene.fingers_mass * 1e-4] * 3
+                body.explicitinertial = True
+            else:
+                _set_inertial(body, model.links[joint.child_link])
+            body.add_joint(name=joint.name, type=mujoco.mjtJoint.mjJNT_HINGE,
+                           axis=list(joint.axis), range=[joint.lower, joint.upper],
+                           limited=mujoco.mjtLimited.mjLIMITED_TRUE)  # fmt: skip
+            bodies[child_name] = body
+    finish_spec(spec, model, gap, nao_frames(model), scene=scene, ball=ball)
+    return spec
+
+
+def _set_inertial(body: mujoco.MjsBody, link) -> None:  # noqa: ANN001
+    body.mass = float(link.mass)
+    body.ipos = list(link.com)
+    i = link.inertia
+    body.fullinertia = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]
+    body.explicitinertial = True
+
+
+def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: RobotFrames,
+                scene: SceneConfig | None = None, ball: BallConfig | None = None,
+                couple_hip_yaw_pitch: bool = True) -> None:
+    """Add servos, play, coupling, shapes, sites, sensors, floor, ball and camera to a spec
+    whose bodies carry the NAO joints under their NAOqi names.
+
+    Shared by :func:`build_spec` and :func:`naogait.sim.urdf.spec_from_urdf`.
+
+    Args:
+        spec: Spec with the robot's bodies and NAOqi-named hinge joints; root body = torso.
+        model: NAO description (shape extents, foot outline, joint order).
+        gap: Servo and backlash parameters.
+        frames: Where soles, FSRs and the IMU sit on the bodies.
+        scene: Physics options and shapes.
+        ball: Pendulum ball.
+        couple_hip_yaw_pitch: Add the RHipYawPitch = LHipYawPitch equality (False when the
+            source description already has it, e.g. a URDF ``<mimic>``).
+    """
+    scene = scene or SceneConfig()
+    ball = ball or BallConfig()
+    colors = Materials()
+    spec.option.timestep = scene.timestep
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.gravity = [0.0, 0.0, -9.81]
+    spec.visual.global_.offwidth = scene.offscreen_size[0]
+    spec.visual.global_.offheight = scene.offscreen_size[1]
+    spec.visual.quality.shadowsize = 0
+    _add_floor(spec, scene)
+    _add_joint_dynamics(spec, gap, scene)
+    if couple_hip_yaw_pitch:
+        spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1="RHipYawPitch",
+                          name2="LHipYawPitch", data=[0.0, 1.0, 0.0, 0.0, 0.0] + [0.0] * 7)
+    servo = gap.servo
+    for name in JOINT_NAMES:
+        if name == "RHipYawPitch":
+            continue
+        limit = _torque_limit(model, name, servo.torque_limit)
+        act = spec.add_actuator(name=name, target=name,
+                                trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.set_to_motor()
+        act.ctrlrange = [-limit, limit]
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    _add_shapes(spec, model, frames, scene, colors)
+    torso = spec.body(frames.link_body["Torso"])
+    torso.add_site(name="imu", pos=list(frames.accelerometer), size=[0.006] * 3,
+                   rgba=[1, 0, 0, 1], group=4)
+    torso.add_site(name="gyrometer", pos=list(frames.gyrometer), size=[0.005] * 3, group=4)
+    for side, link in (("left", "LFoot"), ("right", "RFoot")):
+        foot = spec.body(frames.link_body[link])
+        foot.add_site(name=f"{side[0]}_sole", pos=list(frames.sole[side]), size=[0.005] * 3,
+                      group=4)
+    for site, pos in frames.fsr.items():
+        link = "LFoot" if site.startswith("L") else "RFoot"
+        spec.body(frames.link_body[link]).add_site(name=site, pos=list(pos),
+                                                   size=[0.004] * 3, group=4)
+    spec.add_sensor(name="gyro", type=mujoco.mjtSensor.mjSENS_GYRO, objname="gyrometer",
+                    objtype=mujoco.mjtObj.mjOBJ_SITE)
+    spec.add_sensor(name="accelerometer", type=mujoco.mjtSensor.mjSENS_ACCELEROMETER,
+                    objname="imu", objtype=mujoco.mjtObj.mjOBJ_SITE)
+    spec.add_sensor(name="com", type=mujoco.mjtSensor.mjSENS_SUBTREECOM,
+                    objname=frames.link_body["Torso"], objtype=mujoco.mjtObj.mjOBJ_BODY)
+    _add_contact_sensors(spec, frames)
+    _add_ball(spec, scene, ball, colors)
+    offset = np.asarray(scene.camera_offset)
+    torso.add_camera(name="follow", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
+                     pos=list(offset), xyaxes=camera_xyaxes(-offset))
+
+
+def _torque_limit(model: NaoModel, joint: str, limit: float) -> float:
+    """Servo torque at stiffness 1 [N m]: ``limit``, capped by the joint's datasheet stall
+    torque (motor stall torque times gear ratio) where the data file has one."""
+    stall = _stall_torques(model).get(joint)
+    return min(limit, stall) if stall else limit
+
+
+def _stall_torques(model: NaoModel) -> dict[str, float]:
+    cached = model._cache.get("sim_stall_torques")
+    if cached is None:
+        import json
+        from importlib import resources
+
+        cached = {}
+        try:
+            text = resources.files("naogait.model").joinpath("data", "nao_h25_v5.json")
+            joints = json.loads(text.read_text())["joints"]
+            for name, j in joints.items():
+                motor = j.get("motor_V6_datasheet") or {}
+                if "joint_stall_torque_derived" in motor:
+                    cached[name] = float(motor["joint_stall_torque_derived"])
+        except (OSError, KeyError, ValueError):  # pragma: no cover - shipped file
+            cached = {}
+        model._cache["sim_stall_torques"] = cached
+    return cached
+
+
+def _add_joint_dynamics(spec: mujoco.MjSpec, gap: RealityGap, scene: SceneConfig) -> None:
+    servo, play = gap.servo, gap.backlash
+    for name in JOINT_NAMES:
+        joint = spec.joint(name)
+        joint.armature = servo.armature
+        joint.damping = [servo.damping, 0.0, 0.0]
+        joint.frictionloss = servo.frictionloss
+        width = play.width(name)
+        if width > 0.0:
+            body = joint.parent
+            body.add_joint(name=f"{name}_play", type=mujoco.mjtJoint.mjJNT_HINGE,
+                           axis=list(joint.axis), pos=list(joint.pos),
+                           range=[-0.5 * width, 0.5 * width],
+                           limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                           armature=play.play_armature,
+                           damping=[play.play_damping, 0.0, 0.0],
+                           solref_limit=list(scene.stop_solref),
+                           solimp_limit=list(scene.stop_solimp))  # fmt: skip
+
+
+def _add_floor(spec: mujoco.MjSpec, scene: SceneConfig) -> None:
+    spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D,
+                     builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, width=512, height=512,
+                     rgb1=[0.20, 0.45, 0.22], rgb2=[0.17, 0.40, 0.19],
+                     mark=mujoco.mjtMark.mjMARK_EDGE, markrgb=[0.85, 0.90, 0.85])
+    mat = spec.add_material(name="grid", texrepeat=[10, 10], texuniform=True,
+                            reflectance=0.0)
+    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
+    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+                     builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, width=256, height=256,
+                     rgb1=[0.75, 0.85, 0.95], rgb2=[0.35, 0.45, 0.60])
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE,
+                            size=[0.0, 0.0, 0.05], material="grid",
+                            friction=list(scene.floor_friction), contype=0, conaffinity=1)
+    spec.worldbody.add_light(name="sun", pos=[0.0, 0.0, 4.0], dir=[0.3, 0.2, -1.0],
+                             type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, castshadow=False,
+                             diffuse=[0.7, 0.7, 0.7], ambient=[0.3, 0.3, 0.3])
+
+
+def _capsule(body: mujoco.MjsBody, name: str, a, b, radius: float, rgba) -> None:  # noqa: ANN001
+    body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                  fromto=[*a, *b], size=[radius, 0.0, 0.0], rgba=list(rgba),
+                  contype=1, conaffinity=0, density=0.0)  # fmt: skip
+
+
+def _visual(body: mujoco.MjsBody, **kwargs) -> None:  # noqa: ANN003
+    body.add_geom(contype=0, conaffinity=0, density=0.0, group=1, **kwargs)
+
+
+def _add_shapes(spec: mujoco.MjSpec, model: NaoModel, frames: RobotFrames, scene: SceneConfig,
+                colors: Materials) -> None:
+    lb = frames.link_body
+    box = scene.torso_box
+    torso = spec.body(lb["Torso"])
+    torso.add_geom(name="torso", type=mujoco.mjtGeom.mjGEOM_BOX,
+                   pos=[(box[0] + box[1]) / 2, (box[2] + box[3]) / 2, (box[4] + box[5]) / 2],
+                   size=[(box[1] - box[0]) / 2, (box[3] - box[2]) / 2, (box[5] - box[4]) / 2],
+                   rgba=list(colors.shell), contype=1, conaffinity=0, density=0.0)
+    _visual(torso, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.018, 0, 0],
+            pos=[box[1] - 0.004, 0.0, 0.06], rgba=list(colors.accent))  # chest button
+    for side, sign in (("L", 1.0), ("R", -1.0)):
+        _visual(torso, type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.03, 0.012, 0],
+                pos=[0.0, sign * (model.lengths["ShoulderOffsetY"] - 0.012),
+                     model.lengths["ShoulderOffsetZ"]],
+                quat=[0.7071068, 0.7071068, 0.0, 0.0], rgba=list(colors.joint))
+    hx, hy, hz, hr = scene.head_sphere
+    head = spec.body(lb["Head"])
+    head.add_geom(name="head", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[hr, 0, 0],
+                  pos=[hx, hy, hz], rgba=list(colors.shell), contype=1, conaffinity=0,
+                  density=0.0)
+    _visual(head, type=mujoco.mjtGeom.mjGEOM_ELLIPSOID, size=[0.02, 0.05, 0.022],
+            pos=[hx + hr - 0.014, hy, hz + 0.008], rgba=list(colors.visor))
+    for prefix in ("L", "R"):
+        j = model.joints
+        _capsule(spec.body(lb[f"{prefix}Thigh"]), f"{prefix}Thigh", [0, 0, 0],
+                 list(j[f"{prefix}KneePitch"].origin), scene.thigh_radius, colors.shell)
+        _capsule(spec.body(lb[f"{prefix}Tibia"]), f"{prefix}Tibia", [0, 0, 0],
+                 list(j[f"{prefix}AnklePitch"].origin), scene.tibia_radius, colors.shell)
+        _visual(spec.body(lb[f"{prefix}Tibia"]), type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                size=[scene.tibia_radius + 0.004, 0, 0], rgba=list(colors.joint))
+        _capsule(spec.body(lb[f"{prefix}Bicep"]), f"{prefix}Bicep", [0.01, 0, 0],
+                 list(j[f"{prefix}ElbowYaw"].origin), scene.arm_radius, colors.shell)
+        _capsule(spec.body(lb[f"{prefix}ForeArm"]), f"{prefix}ForeArm", [0, 0, 0],
+                 list(j[f"{prefix}WristYaw"].origin), scene.forearm_radius, colors.shell)
+        _capsule(spec.body(lb[f"{prefix}Hand"]), f"{prefix}Hand", [0, 0, 0],
+                 list(j[f"{prefix}Hand"].origin), scene.forearm_radius * 0.9, colors.joint)
+        side = "left" if prefix == "L" else "right"
+        x0, x1, y0, y1 = model.foot.sole_rectangle(side)
+        sole = frames.sole[side]
+        t = scene.sole_thickness
+        foot = spec.body(lb[f"{prefix}Foot"])
+        foot.add_geom(name=f"{prefix}Sole", type=mujoco.mjtGeom.mjGEOM_BOX,
+                      pos=[sole[0] + (x0 + x1) / 2, sole[1] + (y0 + y1) / 2, sole[2] + t / 2],
+                      size=[(x1 - x0) / 2, (y1 - y0) / 2, t / 2], rgba=list(colors.foot),
+                      contype=3, conaffinity=2, density=0.0)  # fmt: skip
+        top = -sole[2] - t
+        _visual(foot, type=mujoco.mjtGeom.mjGEOM_BOX,
+                pos=[sole[0] + (x0 + x1) / 2 - 0.01, sole[1] + (y0 + y1) / 2,
+                     sole[2] + t + top * 0.35],
+                size=[(x1 - x0) / 2 - 0.015, (y1 - y0) / 2 - 0.006, top * 0.35],
+                rgba=list(colors.shell))  # fmt: skip
+
+
+def _add_contact_sensors(spec: mujoco.MjSpec, frames: RobotFrames) -> None:
+    """Contact sensors: net sole-floor wrench and centroid per foot; any robot-floor contact;
+    the ball touching the robot. (The ball sensor is added in :func:`_add_ball`.)"""
+    for prefix in ("L", "R"):
+        spec.add_sensor(name=f"{prefix}SoleContact", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                        objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=f"{prefix}Sole",
+                        reftype=mujoco.mjtObj.mjOBJ_GEOM, refname="floor",
+                        intprm=[_CONTACT_FOUND | _CONTACT_FORCE | _CONTACT_POS,
+                                _REDUCE_NETFORCE, 1])  # fmt: skip
+    spec.add_sensor(name="RobotFloorContact", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                    objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=frames.link_body["Torso"],
+                    reftype=mujoco.mjtObj.mjOBJ_GEOM, refname="floor",
+                    intprm=[_CONTACT_FOUND, 0, 1])
+
+
+def _add_ball(spec: mujoco.MjSpec, scene: SceneConfig, ball: BallConfig,
+              colors: Materials) -> None:
+    pivot = spec.worldbody.add_body(name="ball_pivot", pos=list(scene.ball_park))
+    pivot.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.01, 0, 0], contype=0,
+                   conaffinity=0, density=0.0, rgba=[0.3, 0.3, 0.3, 1])
+    body = pivot.add_body(name="ball", pos=[0.0, 0.0, -ball.cord_length])
+    body.add_joint(name="ball_swing", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 1.0, 0.0])
+    body.mass = ball.mass
+    shell = 2.0 / 3.0 * ball.mass * ball.radius**2  # thin shell (soccer ball)
+    body.inertia = [shell, shell, shell]
+    body.explicitinertial = True
+    body.add_geom(name="ball", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[ball.radius, 0, 0],
+                  rgba=list(colors.ball), contype=1, conaffinity=1, density=0.0)
+    spec.add_sensor(name="BallContact", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                    objtype=mujoco.mjtObj.mjOBJ_GEOM, objname="ball",
+                    reftype=mujoco.mjtObj.mjOBJ_XBODY, refname="Torso",
+                    intprm=[_CONTACT_FOUND, 0, 1])
+    body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, 0, 0, ball.cord_length],
+                  size=[0.002, 0, 0], contype=0, conaffinity=0, density=0.0,
+                  rgba=[0.9, 0.9, 0.9, 0.6], group=1)
+
+
+def apply_model_error(m: mujoco.MjModel, link_bodies: list[int], gap: RealityGap,
+                      rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """Perturb link masses, inertias and CoMs of the compiled model in place (seeded).
+
+    ``m_i <- m_i (1 + e_i)``, ``e_i ~ N(0, mass_std)`` clipped to +-3 std, inertia scaled by the
+    same factor; ``c_i <- c_i + N(0, com_std)`` per axis. Call ``mj_setConst`` afterwards.
+
+    Returns:
+        ``{"mass_factor": (n,), "com_offset": (n, 3)}`` for the listed bodies.
+    """
+    err = gap.model_error
+    n = len(link_bodies)
+    factor = np.ones(n)
+    offset = np.zeros((n, 3))
+    if err.mass_std > 0.0:
+        factor = 1.0 + np.clip(rng.normal(0.0, err.mass_std, n), -3 * err.mass_std,
+                               3 * err.mass_std)
+    if err.com_std > 0.0:
+        offset = rng.normal(0.0, err.com_std, (n, 3))
+    for k, b in enumerate(link_bodies):
+        m.body_mass[b] *= factor[k]
+        m.body_inertia[b] *= factor[k]
+        m.body_ipos[b] += offset[k]
+    return {"mass_factor": factor, "com_offset": offset}
+
+
+def camera_xyaxes(direction: np.ndarray) -> list[float]:
+    """``xyaxes`` of a camera looking along ``direction`` with the world z axis up."""
+    f = np.asarray(direction, dtype=float)
+    f = f / np.linalg.norm(f)
+    x = np.cross(f, [0.0, 0.0, 1.0])
+    x = x / np.linalg.norm(x)
+    y = np.cross(x, f)
+    return [*x, *y]
+
+
+__all__ = ["FSR_SITES", "BallConfig", "RobotFrames", "SceneConfig", "apply_model_error",
+           "build_spec", "finish_spec", "nao_frames"]

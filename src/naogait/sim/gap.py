@@ -1,0 +1,377 @@
+"""The reality gap: what separates the simulated NAO from a perfect model (thesis 3.3-3.4).
+
+The thesis' open-loop gait walked in simulation and failed on the real robot; chapter 3 measured
+why. :class:`RealityGap` gathers every effect it measured, each as a named parameter with its
+source, in small frozen configs:
+
+* :class:`LagConfig`: sensorimotor lag. The thesis commanded a 2 Hz sinusoid to a joint and
+  found the cross-correlation with the joint reading peaking at 40 ms (3.4.1, Fig. 3.8). Here
+  that total is a one-cycle command transport, a one-cycle sensor transport and the servo's
+  own response (:class:`ServoConfig`), which together give 40 ms at 2 Hz (measured by
+  ``tests/sim/test_gap.py`` the way the thesis did).
+* :class:`BacklashConfig`: gear play in the leg joints, modelled physically as an unactuated
+  hinge in series with each joint, free within its range. Sized so that the play accumulated
+  along one leg is 10 degrees of torso pitch and 4 of roll (3.4.2, Fig. 3.9).
+* :class:`ServoConfig`: position servos of finite stiffness. NAOqi stiffness is a fraction of
+  the maximum torque (``shared/nao/servos.md``); the proportional gain and the torque limit
+  both scale with it.
+* :class:`ImuConfig`: accelerometer quantised at 0.175 m/s^2 with offset and gain error
+  (3.3.2, Fig. 3.4), gyro with offset, noise and 5 % gain error (3.3.3).
+* :class:`FsrConfig`: FSRs noisy and uneven per sensor, fine for contact, useless for the CoP
+  (3.3.1, Figs. 3.2-3.3).
+* :class:`ModelErrorConfig`: the simulated body differs from the controller's ``NaoModel``
+  (link masses and CoMs), seeded.
+
+Presets: :func:`ideal` (every effect off, stiff servos), :func:`thesis` (default: the values of
+chapter 3 and the NAO facts) and :func:`harsh` (a worn robot). Values without a measured
+source are marked "assumed" in their comment; none was chosen to make a gait work.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from naogait.errors import InvalidInput
+
+_DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True)
+class LagConfig:
+    """Transport delays between the controller and the joints.
+
+    Attributes:
+        command_delay: Time from a command leaving the controller to its reaching the servo
+            [s]. One 10 ms DCM cycle: the DCM applies a command in the cycle after it is
+            written (thesis 3.4.1 setup; HULKs report about 3 LoLA frames in total on V6,
+            ``shared/nao/servos.md``).
+        sensor_delay: Age of the readings a controller receives [s]: one control cycle, the
+            readings of a cycle are sampled before the middleware update (thesis 3.4.1). Rounded
+            to whole control periods.
+    """
+
+    command_delay: float = 0.010
+    sensor_delay: float = 0.010
+
+
+@dataclass(frozen=True)
+class ServoConfig:
+    """Joint position servo: ``tau = clip(kp (q_cmd - q_out), -s tau_max, s tau_max)``.
+
+    ``s`` is the commanded NAOqi stiffness (0..1): a fraction of the maximum torque. NAOqi
+    documents stiffness as a torque limitation: the joint reaches its target unless that needs
+    more torque than the limit (``shared/nao/servos.md``), so the proportional gain of the motor
+    board's loop stays ``kp`` and only the limit scales (``gain_follows_stiffness`` switches to
+    ``s kp`` as well). ``q_out`` is the joint output angle (after the gear play), which the
+    NAO's magnetic rotary encoders measure and its motor boards regulate; the torque acts on
+    the motor side of the play.
+
+    Attributes:
+        kp: Proportional gain at stiffness 1 [N m/rad]: 21.1, identified on a NAO V6 by HULKs
+            (``shared/nao/servos.md``).
+        torque_limit: Torque at stiffness 1 [N m]: the HULKs force range of 5 N m, capped per
+            joint by the joint stall torque from the V6 datasheet (``motor_V6_datasheet``).
+        damping: Viscous damping on the motor side [N m s/rad]. The HULKs identification (1.084)
+            lumps the transport delay into damping and armature: with them a 2 Hz command lags
+            60-80 ms before any delay, above the 40 ms the thesis measured in total. This value
+            gives the servo the share of the 40 ms left after the two transport cycles
+            (about 20 ms at 2 Hz for a leg joint at stiffness 0.7).
+        armature: Rotor inertia reflected through the gear [kg m^2]. Order of a 22 mm coreless
+            motor's rotor (about 3 g cm^2, assumed) times the leg gear ratio squared (130.85^2,
+            datasheet).
+        frictionloss: Dry friction of the gear train [N m] (HULKs identification).
+        encoder_resolution: Joint reading quantum [rad]: 12-bit magnetic rotary encoders,
+            2 pi / 4096 (V6 datasheet, ``other_sensor_frames.encoders``); 0 for exact readings.
+        gain_follows_stiffness: Scale the gain with stiffness too (``s kp``). Off by default:
+            NAOqi defines stiffness as a torque limit. With it on, the walking stance held at
+            leg stiffness 0.7 sags 15 degrees backwards and, with the gear play, falls.
+    """
+
+    kp: float = 21.1
+    torque_limit: float = 5.0
+    damping: float = 0.30
+    armature: float = 0.005
+    frictionloss: float = 0.03
+    encoder_resolution: float = 2.0 * math.pi / 4096.0
+    gain_follows_stiffness: bool = False
+
+
+@dataclass(frozen=True)
+class BacklashConfig:
+    """Gear play, split evenly over the joints of each chain of one leg (thesis 3.4.2).
+
+    Attributes:
+        pitch_chain: Total play of HipPitch + KneePitch + AnklePitch [rad]: 10 degrees of torso
+            pitch when the standing robot is pushed (Fig. 3.9a).
+        roll_chain: Total play of HipRoll + AnkleRoll [rad]: 4 degrees of torso roll (Fig. 3.9b).
+        hip_yaw_pitch: Play of the HipYawPitch joints [rad]: not measured in the thesis; 0 so
+            the chains carry exactly the measured totals.
+        play_damping: Viscous friction inside the play [N m s/rad] (assumed: grease between
+            the teeth; small against the servo's damping).
+        play_armature: Inertia added to each play joint [kg m^2] (numerical regularisation,
+            well below the output links' own inertia).
+    """
+
+    pitch_chain: float = 10.0 * _DEG
+    roll_chain: float = 4.0 * _DEG
+    hip_yaw_pitch: float = 0.0
+    play_damping: float = 0.005
+    play_armature: float = 1e-5
+
+    def width(self, joint: str) -> float:
+        """Full play width of one joint [rad] (0 for joints without play)."""
+        if joint.endswith(("HipPitch", "KneePitch", "AnklePitch")):
+            return self.pitch_chain / 3.0
+        if joint.endswith(("HipRoll", "AnkleRoll")):
+            return self.roll_chain / 2.0
+        if joint.endswith("HipYawPitch"):
+            return self.hip_yaw_pitch
+        return 0.0
+
+
+@dataclass(frozen=True)
+class ImuConfig:
+    """Inertial unit errors. Offsets and gains are drawn once per seed, noise every cycle.
+
+    Attributes:
+        accel_step: Accelerometer quantisation step [m/s^2] (thesis 3.3.2, Fig. 3.4); 0 = none.
+        accel_offset_std: Std of the per-axis accelerometer offset [m/s^2] (assumed; Fig. 3.4
+            shows a positive mean on x and more than g on z, so offset and gain need tuning).
+        accel_gain_error: Bound of the per-axis gain error (uniform) [-]: 1 % accuracy in the
+            2 g range (datasheet, thesis 3.3.2).
+        accel_noise_std: White noise std before quantisation [m/s^2] (assumed: about half a
+            quantisation step, so the raw signal toggles between neighbouring steps as in
+            Fig. 3.4).
+        gyro_offset_std: Std of the per-axis gyro offset [rad/s] (assumed, about 1 deg/s; Fig.
+            3.7 shows integrated gyro angles drifting within seconds).
+        gyro_gain_error: Bound of the per-axis gain error (uniform) [-]: 5 % accuracy
+            (datasheet, thesis 3.3.3).
+        gyro_noise_std: White noise std [rad/s] (assumed, about 0.3 deg/s).
+        gyro_range: Saturation [rad/s]: 500 deg/s (``imu.V5_V6_specs``).
+        accel_range: Saturation [m/s^2]: 2 g (``imu.V5_V6_specs``).
+        angle_time_constant: Time constant of the complementary filter that stands in for the
+            inertial board's own roll/pitch output [s] (assumed); 0 reports the true angles.
+    """
+
+    accel_step: float = 0.175
+    accel_offset_std: float = 0.10
+    accel_gain_error: float = 0.01
+    accel_noise_std: float = 0.08
+    gyro_offset_std: float = 0.017
+    gyro_gain_error: float = 0.05
+    gyro_noise_std: float = 0.005
+    gyro_range: float = 500.0 * _DEG
+    accel_range: float = 2.0 * 9.81
+    angle_time_constant: float = 0.5
+
+
+@dataclass(frozen=True)
+class FsrConfig:
+    """Foot pressure sensor errors, per sensor (thesis 3.3.1: uneven, abrupt, one sensor shows
+    only peaks at the start and end of each support phase).
+
+    The reading is ``clip(g_i max(0, f_i - d_i) + noise, 0, range)`` with a per-sensor gain
+    ``g_i`` and dead band ``d_i`` drawn once per seed.
+
+    Attributes:
+        gain_min: Lowest per-sensor gain [-] (assumed: a sensor that barely responds, Fig. 3.2).
+        gain_max: Highest per-sensor gain [-] (assumed).
+        deadband_max: Largest per-sensor dead band [N] (assumed: a sensor silent under half
+            the robot's weight spread over four corners, Fig. 3.2's "only peaks").
+        noise_std: White noise std [N] (assumed; abrupt oscillations of Fig. 3.2).
+        range_max: Saturation [N]: 25 N (Aldebaran FSR page, V6 datasheet).
+    """
+
+    gain_min: float = 0.3
+    gain_max: float = 1.4
+    deadband_max: float = 4.0
+    noise_std: float = 0.5
+    range_max: float = 25.0
+
+
+@dataclass(frozen=True)
+class ModelErrorConfig:
+    """Differences between the simulated body and the controller's ``NaoModel``, seeded.
+
+    Attributes:
+        mass_std: Relative std of each link's mass [-] (assumed; the V6 datasheet weighs 5.48 kg
+            against a 5.36 kg model sum, 2 % unmodelled mass: cables, screws, wear).
+        com_std: Std of each link CoM offset per axis [m] (assumed).
+    """
+
+    mass_std: float = 0.05
+    com_std: float = 0.003
+
+
+@dataclass(frozen=True)
+class RealityGap:
+    """Every effect between the simulated NAO and a perfect model; see the module docstring.
+
+    Attributes:
+        name: Preset name (for logs).
+        lag: Transport delays.
+        servo: Servo model.
+        backlash: Gear play in the legs.
+        imu: Inertial unit errors.
+        fsr: Foot pressure sensor errors.
+        model_error: Simulated body vs controller model.
+        enabled: False turns every effect off except the servo model (used by :func:`ideal`).
+    """
+
+    name: str = "thesis"
+    lag: LagConfig = field(default_factory=LagConfig)
+    servo: ServoConfig = field(default_factory=ServoConfig)
+    backlash: BacklashConfig = field(default_factory=BacklashConfig)
+    imu: ImuConfig = field(default_factory=ImuConfig)
+    fsr: FsrConfig = field(default_factory=FsrConfig)
+    model_error: ModelErrorConfig = field(default_factory=ModelErrorConfig)
+
+
+def thesis() -> RealityGap:
+    """The default gap: chapter 3's measurements and the NAO facts."""
+    return RealityGap()
+
+
+def ideal() -> RealityGap:
+    """Every effect off: no lag, no play, exact sensors, exact model, stiff servos.
+
+    The servos stay position servos (something has to hold the joints) but are stiff and fast:
+    kp 300 N m/rad and 20 N m at stiffness 1, damped for a response of a few milliseconds.
+    """
+    return RealityGap(
+        name="ideal",
+        lag=LagConfig(command_delay=0.0, sensor_delay=0.0),
+        servo=ServoConfig(kp=300.0, torque_limit=20.0, damping=1.5, armature=0.005,
+                          frictionloss=0.0, encoder_resolution=0.0),
+        backlash=BacklashConfig(pitch_chain=0.0, roll_chain=0.0, hip_yaw_pitch=0.0),
+        imu=ImuConfig(accel_step=0.0, accel_offset_std=0.0, accel_gain_error=0.0,
+                      accel_noise_std=0.0, gyro_offset_std=0.0, gyro_gain_error=0.0,
+                      gyro_noise_std=0.0, gyro_range=math.inf, accel_range=math.inf,
+                      angle_time_constant=0.0),
+        fsr=FsrConfig(gain_min=1.0, gain_max=1.0, deadband_max=0.0, noise_std=0.0,
+                      range_max=math.inf),
+        model_error=ModelErrorConfig(mass_std=0.0, com_std=0.0),
+    )  # fmt: skip
+
+
+def harsh() -> RealityGap:
+    """A worn robot (assumed scalings of :func:`thesis`, not measured).
+
+    Half as much play again (15 / 6 degrees), 20 % weaker servos with twice the gear
+    friction, one more cycle of command lag, twice the sensor errors and the model error.
+    """
+    base = thesis()
+    return RealityGap(
+        name="harsh",
+        lag=replace(base.lag, command_delay=0.020),
+        servo=replace(base.servo, kp=0.8 * base.servo.kp,
+                      torque_limit=0.8 * base.servo.torque_limit,
+                      frictionloss=2.0 * base.servo.frictionloss),
+        backlash=replace(base.backlash, pitch_chain=15.0 * _DEG, roll_chain=6.0 * _DEG),
+        imu=replace(base.imu, accel_offset_std=2 * base.imu.accel_offset_std,
+                    accel_gain_error=2 * base.imu.accel_gain_error,
+                    gyro_offset_std=2 * base.imu.gyro_offset_std,
+                    gyro_noise_std=2 * base.imu.gyro_noise_std),
+        fsr=replace(base.fsr, gain_min=0.1, deadband_max=8.0, noise_std=1.0),
+        model_error=ModelErrorConfig(mass_std=0.10, com_std=0.006),
+    )  # fmt: skip
+
+
+PRESETS = {"ideal": ideal, "thesis": thesis, "harsh": harsh}
+
+
+def resolve_gap(preset: str | RealityGap) -> RealityGap:
+    """A :class:`RealityGap` from a preset name or an instance.
+
+    Raises:
+        InvalidInput: unknown preset name or wrong type.
+    """
+    if isinstance(preset, RealityGap):
+        return preset
+    if isinstance(preset, str) and preset in PRESETS:
+        return PRESETS[preset]()
+    raise InvalidInput(
+        f"preset must be one of {sorted(PRESETS)} or a RealityGap, got {preset!r}")
+
+
+# ---------------------------------------------------------------------- per-run gap state
+class DelayLine:
+    """A first-in first-out delay of ``n`` pushes: :meth:`push` returns the value pushed ``n``
+    calls earlier (the first value until the line has filled)."""
+
+    def __init__(self, n: int) -> None:
+        if n < 0:
+            raise InvalidInput(f"delay length must be >= 0, got {n}")
+        self.n = n
+        self._items: deque = deque(maxlen=n + 1)
+
+    def reset(self) -> None:
+        """Forget the stored values."""
+        self._items.clear()
+
+    def push(self, value: object) -> object:
+        """Store ``value`` and return the value from ``n`` pushes ago."""
+        if not self._items:
+            for _ in range(self.n):
+                self._items.append(value)
+        self._items.append(value)
+        return self._items[0]
+
+
+class SensorErrors:
+    """The seeded, per-robot sensor errors of one simulation and their per-cycle noise.
+
+    Offsets, gains and dead bands are drawn once from ``rng`` (a robot's calibration); each
+    :meth:`imu` / :meth:`fsr` call adds fresh noise.
+    """
+
+    def __init__(self, gap: RealityGap, rng: np.random.Generator) -> None:
+        imu, fsr = gap.imu, gap.fsr
+        self.gap = gap
+        self.rng = rng
+        self.accel_offset = rng.normal(0.0, imu.accel_offset_std, 3) if imu.accel_offset_std \
+            else np.zeros(3)
+        self.accel_gain = 1.0 + rng.uniform(-imu.accel_gain_error, imu.accel_gain_error, 3)
+        self.gyro_offset = rng.normal(0.0, imu.gyro_offset_std, 3) if imu.gyro_offset_std \
+            else np.zeros(3)
+        self.gyro_gain = 1.0 + rng.uniform(-imu.gyro_gain_error, imu.gyro_gain_error, 3)
+        self.fsr_gain = rng.uniform(fsr.gain_min, fsr.gain_max, 8)
+        self.fsr_deadband = rng.uniform(0.0, fsr.deadband_max, 8)
+
+    def imu(self, gyro_true: np.ndarray, accel_true: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Measured gyro [rad/s] and accelerometer [m/s^2] from the true values.
+
+        ``gyro = clip(k_g w + o_g + n_g)``, ``accel = step round(clip(k_a a + o_a + n_a) / step)``
+        (thesis 3.3.2-3.3.3).
+        """
+        c = self.gap.imu
+        gyro = self.gyro_gain * gyro_true + self.gyro_offset
+        accel = self.accel_gain * accel_true + self.accel_offset
+        if c.gyro_noise_std:
+            gyro = gyro + self.rng.normal(0.0, c.gyro_noise_std, 3)
+        if c.accel_noise_std:
+            accel = accel + self.rng.normal(0.0, c.accel_noise_std, 3)
+        gyro = np.clip(gyro, -c.gyro_range, c.gyro_range)
+        accel = np.clip(accel, -c.accel_range, c.accel_range)
+        if c.accel_step > 0.0:
+            accel = c.accel_step * np.round(accel / c.accel_step)
+        return gyro, accel
+
+    def fsr(self, force_true: np.ndarray) -> np.ndarray:
+        """Measured FSR forces [N], (8,), from the true per-sensor loads."""
+        c = self.gap.fsr
+        out = self.fsr_gain * np.maximum(force_true - self.fsr_deadband, 0.0)
+        if c.noise_std:
+            out = out + self.rng.normal(0.0, c.noise_std, 8)
+        return np.clip(out, 0.0, c.range_max)
+
+
+def quantize(values: np.ndarray, step: float) -> np.ndarray:
+    """Round ``values`` to multiples of ``step`` (no-op for ``step <= 0``)."""
+    if step <= 0.0:
+        return values
+    return step * np.round(values / step)

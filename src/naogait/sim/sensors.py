@@ -1,0 +1,270 @@
+"""True sensor values of the simulated NAO, before the reality gap.
+
+:class:`NaoIndex` looks up every id the simulation needs once, by name. :class:`TrueSensors`
+reads one cycle of ground truth from ``mjData``:
+
+* joint output angles: motor angle + gear play (what the encoders see), NAOqi order;
+* gyro and accelerometer at the IMU sites (MuJoCo ``gyro``/``accelerometer`` sensors: body
+  rate and specific force in the torso frame, ``+9.81`` on z upright);
+* per-foot contact force and centre of pressure from the sole-floor contacts, and the load
+  each FSR carries: the sole plate is rigid, so the four sensors share the foot's normal
+  force ``F`` and moment as the minimum-norm solution of
+  ``sum f_i = F``, ``sum f_i x_i = F x_cop``, ``sum f_i y_i = F y_cop`` (negative shares,
+  when the CoP leaves the FSR quadrilateral, are dropped and the rest rescaled to ``F``);
+* whole-robot CoM, torso pose, sole poses and tilts, net CoP (the true ZMP on flat ground).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from naogait.model.joints import JOINT_NAMES
+from naogait.sim.builder import FSR_SITES
+
+_SIDES = ("left", "right")
+
+
+class NaoIndex:
+    """Ids and addresses of the NAO model's joints, actuators, sites, geoms and sensors.
+
+    Attributes:
+        motor_qadr: qpos address of each NAOqi joint's motor-side hinge, (26,).
+        motor_dof: dof address of the same, (26,).
+        play_qadr: qpos address of the joint's play hinge, (26,); -1 without play.
+        has_play: Mask of joints with play, (26,).
+        actuated: Indices (NAOqi order) of the joints with an actuator, (25,).
+        actuator_id: Actuator id of each entry of ``actuated``, (25,).
+        lower: Motor joint lower limits in NAOqi order [rad], (26,).
+        upper: Motor joint upper limits [rad], (26,).
+        torso_body: Body id of the torso.
+        robot_bodies: Body ids of the robot (torso subtree).
+        sole_geom: ``{"left": id, "right": id}`` sole collision geoms.
+        robot_geoms: Mask over geoms: True for robot geoms.
+        floor_geom: Floor geom id.
+        sole_site: ``{"left": id, "right": id}`` sole frame sites.
+        fsr_site: Site ids of the FSRs in :data:`FSR_SITES` order, (8,).
+        foot_body: ``{"left": id, "right": id}`` foot bodies.
+        gyro_adr, accel_adr, com_adr: sensordata addresses.
+        ball_pivot, ball_body, ball_geom, ball_qadr, ball_dof: pendulum ball ids.
+    """
+
+    def __init__(self, m: mujoco.MjModel, torso_body: str = "Torso") -> None:
+        def jid(name: str) -> int:
+            return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+
+        motor = [jid(n) for n in JOINT_NAMES]
+        play = [jid(f"{n}_play") for n in JOINT_NAMES]
+        self.motor_qadr = np.array([m.jnt_qposadr[j] for j in motor], dtype=np.intp)
+        self.motor_dof = np.array([m.jnt_dofadr[j] for j in motor], dtype=np.intp)
+        self.play_qadr = np.array([m.jnt_qposadr[j] if j >= 0 else -1 for j in play],
+                                  dtype=np.intp)
+        self.play_dof = np.array([m.jnt_dofadr[j] if j >= 0 else -1 for j in play],
+                                 dtype=np.intp)
+        self.has_play = self.play_qadr >= 0
+        self.play_width = np.array([m.jnt_range[j, 1] - m.jnt_range[j, 0] if j >= 0 else 0.0
+                                    for j in play])
+        self.lower = np.array([m.jnt_range[j, 0] for j in motor])
+        self.upper = np.array([m.jnt_range[j, 1] for j in motor])
+        act, act_ids = [], []
+        for i, name in enumerate(JOINT_NAMES):
+            a = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+            if a >= 0:
+                act.append(i)
+                act_ids.append(a)
+        self.actuated = np.array(act, dtype=np.intp)
+        self.actuator_id = np.array(act_ids, dtype=np.intp)
+        self.torque_limit = np.array([m.actuator_ctrlrange[a, 1] for a in act_ids])
+        self.torso_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, torso_body)
+        self.robot_bodies = np.array([b for b in range(m.nbody) if _in_subtree(m, b,
+                                                                               self.torso_body)],
+                                     dtype=np.intp)  # fmt: skip
+        robot = set(self.robot_bodies.tolist())
+        self.robot_geoms = np.array([m.geom_bodyid[g] in robot for g in range(m.ngeom)])
+        self.sole_geom = {s: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{s[0].upper()}Sole")
+                          for s in _SIDES}  # fmt: skip
+        self.floor_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        self.sole_site = {s: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{s[0]}_sole")
+                          for s in _SIDES}  # fmt: skip
+        self.foot_body = {s: int(m.site_bodyid[self.sole_site[s]]) for s in _SIDES}
+        self.fsr_site = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, n)
+                                  for n in FSR_SITES], dtype=np.intp)  # fmt: skip
+        self.imu_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "imu")
+
+        def sadr(name: str) -> int:
+            return int(m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name)])
+
+        self.gyro_adr = sadr("gyro")
+        self.accel_adr = sadr("accelerometer")
+        self.com_adr = sadr("com")
+        self.sole_contact_adr = (sadr("LSoleContact"), sadr("RSoleContact"))
+        self.robot_floor_adr = sadr("RobotFloorContact")
+        self.ball_contact_adr = sadr("BallContact")
+        self.ball_pivot = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "ball_pivot")
+        self.ball_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "ball")
+        self.ball_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ball")
+        ball_joint = jid("ball_swing")
+        self.ball_qadr = int(m.jnt_qposadr[ball_joint])
+        self.ball_dof = int(m.jnt_dofadr[ball_joint])
+        root = m.body_jntadr[self.torso_body]
+        self.root_qadr = int(m.jnt_qposadr[root])
+        self.root_dof = int(m.jnt_dofadr[root])
+
+
+def _in_subtree(m: mujoco.MjModel, body: int, root: int) -> bool:
+    while body > 0:
+        if body == root:
+            return True
+        body = int(m.body_parentid[body])
+    return False
+
+
+@dataclass(frozen=True)
+class FootContact:
+    """Contact state of the two feet.
+
+    Attributes:
+        force: Normal force per foot [N], (2,) left, right.
+        cop_world: Centre of pressure per foot in the world [m], (2, 3); NaN without contact.
+        cop_in_sole: The same in each sole frame [m], (2, 2); NaN without contact.
+        fsr: Load on each FSR [N], (8,) in :data:`FSR_SITES` order.
+        zmp_world: Net centre of pressure of both feet [m], (3,); NaN without contact.
+        other_contact: True when a robot geom other than the soles touches the floor.
+        ball_contact: True when the pendulum ball touches the robot.
+    """
+
+    force: np.ndarray
+    cop_world: np.ndarray
+    cop_in_sole: np.ndarray
+    fsr: np.ndarray
+    zmp_world: np.ndarray
+    other_contact: bool
+    ball_contact: bool
+
+
+class TrueSensors:
+    """Reads ground truth from ``mjData`` (after ``mj_step``, sensors are current)."""
+
+    def __init__(self, m: mujoco.MjModel, index: NaoIndex) -> None:
+        self.m = m
+        self.ix = index
+        self._geom_foot = np.full(m.ngeom, -1, dtype=np.intp)
+        for k, side in enumerate(_SIDES):
+            self._geom_foot[index.sole_geom[side]] = k
+        # FSR load sharing: pseudo-inverse of [1; x; y] per foot, positions in the sole frame.
+        self._fsr_pinv = []
+        self._fsr_xy = []
+        for k, side in enumerate(_SIDES):
+            sole = index.sole_site[side]
+            pts = []
+            for s in index.fsr_site[4 * k: 4 * k + 4]:
+                pts.append(m.site_pos[s][:2] - m.site_pos[sole][:2])
+            pts = np.array(pts)
+            a = np.vstack([np.ones(4), pts[:, 0], pts[:, 1]])
+            self._fsr_pinv.append(np.linalg.pinv(a))
+            self._fsr_xy.append(pts)
+
+    def joint_positions(self, d: mujoco.MjData) -> np.ndarray:
+        """Joint output angles (motor + play) in NAOqi order [rad], (26,)."""
+        ix = self.ix
+        q = d.qpos[ix.motor_qadr].copy()
+        q[ix.has_play] += d.qpos[ix.play_qadr[ix.has_play]]
+        return q
+
+    def motor_positions(self, d: mujoco.MjData) -> np.ndarray:
+        """Motor-side angles (before the play) in NAOqi order [rad], (26,)."""
+        return d.qpos[self.ix.motor_qadr].copy()
+
+    def gyro(self, d: mujoco.MjData) -> np.ndarray:
+        """Torso angular rate in the torso frame [rad/s], (3,)."""
+        a = self.ix.gyro_adr
+        return d.sensordata[a:a + 3].copy()
+
+    def accel(self, d: mujoco.MjData) -> np.ndarray:
+        """Specific force at the accelerometer in the torso frame [m/s^2], (3,)."""
+        a = self.ix.accel_adr
+        return d.sensordata[a:a + 3].copy()
+
+    def com(self, d: mujoco.MjData) -> np.ndarray:
+        """Whole-robot CoM in the world [m], (3,)."""
+        a = self.ix.com_adr
+        return d.sensordata[a:a + 3].copy()
+
+    def torso_rotation(self, d: mujoco.MjData) -> np.ndarray:
+        """Torso orientation in the world, 3x3."""
+        return d.xmat[self.ix.torso_body].reshape(3, 3).copy()
+
+    def torso_position(self, d: mujoco.MjData) -> np.ndarray:
+        """Torso frame origin in the world [m], (3,)."""
+        return d.xpos[self.ix.torso_body].copy()
+
+    def sole_pose(self, d: mujoco.MjData, side: str) -> tuple[np.ndarray, np.ndarray]:
+        """Position [m] and rotation (3x3) of ``side``'s sole frame in the world."""
+        s = self.ix.sole_site[side]
+        return d.site_xpos[s].copy(), d.site_xmat[s].reshape(3, 3).copy()
+
+    def sole_tilt(self, d: mujoco.MjData) -> np.ndarray:
+        """Angle between each sole's normal and the vertical [rad], (2,)."""
+        out = np.empty(2)
+        for k, side in enumerate(_SIDES):
+            zz = d.site_xmat[self.ix.sole_site[side]][8]
+            out[k] = math.acos(min(1.0, max(-1.0, zz)))
+        return out
+
+    def contacts(self, d: mujoco.MjData) -> FootContact:
+        """Foot forces, centres of pressure and FSR loads from the contact sensors.
+
+        Each sole's ``netforce`` contact sensor gives the net sole-floor force and the
+        force-weighted centroid of the contact points, which on the flat floor is the foot's
+        centre of pressure.
+        """
+        ix = self.ix
+        sd = d.sensordata
+        force = np.zeros(2)
+        cop_world = np.full((2, 3), np.nan)
+        cop_sole = np.full((2, 2), np.nan)
+        fsr = np.zeros(8)
+        for k, side in enumerate(_SIDES):
+            a = ix.sole_contact_adr[k]
+            if sd[a] > 0.0:
+                fz = abs(float(sd[a + 3]))
+                force[k] = fz
+                if fz > 1e-6:
+                    cop = sd[a + 4:a + 7].copy()
+                    cop_world[k] = cop
+                    p = d.site_xpos[ix.sole_site[side]]
+                    r = d.site_xmat[ix.sole_site[side]].reshape(3, 3)
+                    local = r.T @ (cop - p)
+                    cop_sole[k] = local[:2]
+                    shares = self._fsr_pinv[k] @ np.array([fz, fz * local[0], fz * local[1]])
+                    shares = np.maximum(shares, 0.0)
+                    total = shares.sum()
+                    if total > 0.0:
+                        shares *= fz / total
+                    fsr[4 * k: 4 * k + 4] = shares
+        total = force[0] + force[1]
+        if total > 1e-6:
+            zmp = (np.nan_to_num(cop_world[0]) * force[0] + np.nan_to_num(cop_world[1]) *
+                   force[1]) / total
+        else:
+            zmp = np.full(3, np.nan)
+        n_robot = sd[ix.robot_floor_adr]
+        n_soles = sd[ix.sole_contact_adr[0]] + sd[ix.sole_contact_adr[1]]
+        return FootContact(force=force, cop_world=cop_world, cop_in_sole=cop_sole, fsr=fsr,
+                           zmp_world=zmp, other_contact=bool(n_robot > n_soles),
+                           ball_contact=bool(sd[ix.ball_contact_adr] > 0.0))
+
+
+def rotation_tilt(rotation: np.ndarray) -> float:
+    """Angle between a frame's z axis and the world vertical [rad]."""
+    return math.acos(min(1.0, max(-1.0, float(rotation[2, 2]))))
+
+
+def roll_pitch(rotation: np.ndarray) -> tuple[float, float]:
+    """Roll and pitch [rad] of a rotation ``Rz Ry Rx`` (yaw discarded)."""
+    pitch = math.asin(max(-1.0, min(1.0, -float(rotation[2, 0]))))
+    roll = math.atan2(float(rotation[2, 1]), float(rotation[2, 2]))
+    return roll, pitch

@@ -1,0 +1,181 @@
+"""Phase scheduler: which step runs at which cycle, and when the support exchanges (4.2, 4.5).
+
+The scheduler pulls real footsteps from the :class:`~naogait.walk.footsteps.FootstepPlanner`
+once they start within the queue time (0.5 s, thesis 4.5), runs them one after the other, and
+swaps the support foot at the end of each step. A step covers the ticks ``[start, end)``: at
+``end`` its swing foot has landed and becomes the support of the next step.
+
+:meth:`PhaseScheduler.delay_exchange` moves the end of the current step one cycle later; the
+steps queued behind it move with it. The step-timing controller of chapter 5 uses it (thesis
+5.4: exchanges are delayed one cycle at a time, never advanced).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+from naogait.walk.footsteps import Footstep, FootstepPlanner
+from naogait.walk.ground import GroundPose
+from naogait.walk.zmp_reference import SupportSegment, segments_from_steps
+
+
+@dataclass(frozen=True)
+class PhaseEvent:
+    """What happened when the scheduler moved to a new tick.
+
+    Attributes:
+        exchanged: The support foot changed (a step ended or the first step started).
+        started: A new step started at this tick.
+        stopped: The walk ended at this tick (feet side by side, standing).
+    """
+
+    exchanged: bool = False
+    started: bool = False
+    stopped: bool = False
+
+
+class PhaseScheduler:
+    """Runs the committed footsteps tick by tick.
+
+    Args:
+        planner: The footstep planner to pull steps from.
+        queue_ticks: How far ahead real steps are committed [cycles] (0.5 s, thesis 4.5).
+    """
+
+    def __init__(self, planner: FootstepPlanner, queue_ticks: int) -> None:
+        self.planner = planner
+        self.queue_ticks = int(queue_ticks)
+        self.reset()
+
+    def reset(self) -> None:
+        """Standing, feet as the planner's state, nothing queued; support on the right foot."""
+        state = self.planner.state
+        self.feet = {"left": state.left, "right": state.right}
+        self.current: Footstep | None = None
+        self.current_start = 0
+        self.current_end = 0
+        self.pending: deque[Footstep] = deque()
+        self.first_start = 0  # start tick of pending[0] when no step runs
+        self.support_side = "right"
+        self.standing_odometry = state.odometry
+        self._version = 0  # bumped whenever the committed steps or their timing change
+        self._timeline_key: tuple | None = None
+        self._timeline: list[SupportSegment] = []
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def walking(self) -> bool:
+        """A step runs or is queued."""
+        return self.current is not None or bool(self.pending)
+
+    def phase(self, tick: int) -> float:
+        """Fraction of the current step's nominal duration elapsed at ``tick`` [-].
+
+        0 when standing; it stays at 1 while a delayed exchange waits.
+        """
+        if self.current is None:
+            return 0.0
+        return min(1.0, (tick - self.current_start) / self.current.duration_ticks)
+
+    def swing_time(self, tick: int, period: float) -> float:
+        """Time since the current step's lift-off [s]."""
+        return (tick - self.current_start) * period
+
+    def odometry(self, tick: int) -> GroundPose:
+        """Planned robot pose at ``tick``: blended over the current step by its phase."""
+        if self.current is None:
+            return self.standing_odometry
+        return self.current.odometry_before.interpolate(self.current.odometry_after,
+                                                        self.phase(tick))  # fmt: skip
+
+    def next_start(self) -> int:
+        """Tick at which the next pending (or next planned) step starts."""
+        if self.current is not None:
+            end = self.current_end
+        else:
+            end = self.first_start
+        return end + sum(step.duration_ticks for step in self.pending)
+
+    def timeline(self, horizon: int) -> list[SupportSegment]:
+        """Support timeline covering at least ``horizon`` cycles past the queued steps.
+
+        Real steps (running and queued), then artificial ones repeating the command in force
+        (thesis 4.5), then the standing midpoint if the walk ends. Cached until the queue,
+        its timing or the command changes.
+        """
+        key = (self._version, self.planner.command, horizon)
+        if key != self._timeline_key:
+            self._timeline = self._build_timeline(horizon)
+            self._timeline_key = key
+        return self._timeline
+
+    def _build_timeline(self, horizon: int) -> list[SupportSegment]:
+        steps: list[Footstep] = []
+        durations: list[int] = []
+        if self.current is not None:
+            first = self.current_start
+            steps.append(self.current)
+            durations.append(self.current_end - self.current_start)  # delays included
+            before = None
+        else:
+            first = self.first_start
+            mid = self.standing_odometry
+            before = (mid.x, mid.y)
+        steps.extend(self.pending)
+        if not (steps and steps[-1].final):
+            steps.extend(self.planner.artificial(horizon // self.planner.duration_ticks + 2))
+        if not steps:
+            mid = self.standing_odometry
+            return [SupportSegment(-(2**62), mid.x, mid.y)]
+        durations.extend(step.duration_ticks for step in steps[len(durations):])
+        return segments_from_steps(first, steps, before, durations)
+
+    # ------------------------------------------------------------------ control
+    def delay_exchange(self) -> bool:
+        """Delay the end of the current step by one cycle (thesis 5.4).
+
+        Returns:
+            True if a step was running and was extended, False when standing.
+        """
+        if self.current is None:
+            return False
+        self.current_end += 1
+        self._version += 1
+        return True
+
+    def advance(self, tick: int) -> PhaseEvent:
+        """Move to ``tick``: commit real steps within the queue time, exchange supports."""
+        self._commit(tick)
+        exchanged = started = stopped = False
+        if self.current is not None and tick >= self.current_end:
+            step = self.current
+            self.feet[step.swing_side] = step.target
+            self.support_side = step.swing_side
+            self.current = None
+            self.first_start = tick
+            exchanged = True
+            if not self.pending:
+                self.standing_odometry = step.odometry_after
+                stopped = True
+        if self.current is None and self.pending and tick >= self.first_start:
+            step = self.pending.popleft()
+            self.current = step
+            self.current_start = tick
+            self.current_end = tick + step.duration_ticks
+            self.support_side = step.support_side
+            started = exchanged = True
+            stopped = False
+        if exchanged:
+            self._version += 1
+        return PhaseEvent(exchanged=exchanged, started=started, stopped=stopped)
+
+    def _commit(self, tick: int) -> None:
+        if not self.walking:  # (the standing timeline does not depend on first_start)
+            self.first_start = tick + self.queue_ticks
+        while self.next_start() - tick <= self.queue_ticks:
+            step = self.planner.plan_real()
+            if step is None:
+                return
+            self.pending.append(step)
+            self._version += 1

@@ -1,0 +1,49 @@
+"""ZMP reference (thesis 4.5): support ankles over the preview, jumps at the exchanges."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from naogait.walk import FootstepPlanner, WalkCommand, segments_from_steps, zmp_reference
+from naogait.walk.zmp_reference import SupportSegment
+
+
+def _lookup(segments, tick):
+    """Brute force: the last segment that started at or before ``tick``."""
+    current = None
+    for seg in segments:
+        if seg.start_tick <= tick:
+            current = seg
+    return current.x, current.y
+
+
+def test_sampling_matches_lookup() -> None:
+    segments = [SupportSegment(-100, 0.0, 0.0), SupportSegment(5, 0.1, -0.05),
+                SupportSegment(30, 0.2, 0.05), SupportSegment(55, 0.3, -0.05)]
+    for first in (-3, 0, 4, 5, 29, 54, 70):
+        ref = zmp_reference(segments, first, 40)
+        expected = np.array([_lookup(segments, first + i) for i in range(40)]).T
+        np.testing.assert_array_equal(ref, expected)
+
+
+def test_steps_give_support_ankles_and_standing_midpoint(limits, footstep_config) -> None:
+    planner = FootstepPlanner(limits, footstep_config, 0.01)
+    planner.set_command(WalkCommand(0.1, 0.0, 0.0))
+    steps = [planner.plan_real() for _ in range(4)]
+    planner.set_command(None)
+    while (step := planner.plan_real()) is not None:
+        steps.append(step)
+    assert steps[-1].final
+    segments = segments_from_steps(50, steps, before=(0.0, 0.0))
+    ref = zmp_reference(segments, 0, 50 + 25 * len(steps) + 30)
+    assert np.all(ref[:, :50] == 0.0)  # standing: midpoint of the ankles
+    for i, step in enumerate(steps):  # during each step: its support ankle, constant
+        block = ref[:, 50 + 25 * i: 50 + 25 * (i + 1)]
+        np.testing.assert_array_equal(block, np.array([[step.support.x], [step.support.y]])
+                                      * np.ones((1, 25)))
+    last = steps[-1]
+    mid = (0.5 * (last.support.x + last.target.x), 0.5 * (last.support.y + last.target.y))
+    np.testing.assert_allclose(ref[:, -1], mid)
+    # the reference jumps (no double support): one value change per exchange
+    changes = np.count_nonzero(np.any(np.diff(ref, axis=1) != 0.0, axis=0))
+    assert changes == len(steps) + 1
