@@ -322,6 +322,24 @@ def test_com_state_is_writable_and_ik_trouble_is_recorded(engine) -> None:
         engine.com_state = np.zeros(3)
 
 
+def test_com_shift_in_the_support_frame(engine) -> None:
+    engine.reset((0.0, 0.0, 0.7))
+    engine.command(0.0, 0.0, 0.0)
+    _run(engine, 80)  # walking on the spot: a support foot rotated by 0.7 rad in the world
+    support = engine.support_pose()
+    before = engine.com_state
+    engine.shift_com_in_support(0.01, -0.002)
+    after = engine.com_state
+    delta_world = after[0] - before[0]
+    c, s = math.cos(support.yaw), math.sin(support.yaw)
+    delta_support = (c * delta_world[0] + s * delta_world[1],
+                     -s * delta_world[0] + c * delta_world[1])
+    assert delta_support == pytest.approx((0.01, -0.002), abs=1e-15)
+    np.testing.assert_array_equal(after[1:], before[1:])  # velocity, acceleration unchanged
+    with pytest.raises(InvalidInput, match="shift must be finite"):
+        engine.shift_com_in_support(math.nan, 0.0)
+
+
 def test_reset_returns_to_standing(model, engine) -> None:
     engine.command(0.1, 0.0, 0.0)
     _run(engine, 150)

@@ -1,6 +1,6 @@
 """The walk engine: one control cycle from velocity command to joint positions (thesis 4.2).
 
-Per cycle, in this order (thesis Fig. 4.1; design.md "Data flow"):
+Per cycle, in this order (thesis Fig. 4.1):
 
 1. **Phase scheduler** (:mod:`naogait.walk.schedule`): commits real footsteps from the
    planner 0.5 s ahead and exchanges the support foot when a step ends.
@@ -22,139 +22,33 @@ step-timing controller delays the exchange (:meth:`WalkEngine.delay_exchange`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from naogait.errors import InvalidInput
-from naogait.model.ik import IKConfig, IKResult, IKStatus, LegIK, walking_stance
+from naogait.model.ik import IKResult, IKStatus, LegIK, walking_stance
 from naogait.model.joints import JOINT_NAMES, LEG_JOINTS
 from naogait.model.nao import NaoModel
 from naogait.model.postures import WALKING_UPPER_BODY
 from naogait.signals import JointCommand, SensorFrame
-from naogait.walk.com_mpc import CoMMpc, MpcConfig
-from naogait.walk.command import CommandLimits, WalkCommand, clip_command
-from naogait.walk.footsteps import FootstepConfig, FootstepPlanner
+from naogait.walk.com_mpc import CoMMpc
+from naogait.walk.command import WalkCommand, clip_command
+from naogait.walk.config import PostureConfig, StiffnessConfig, WalkConfig
+from naogait.walk.footsteps import FootstepPlanner
 from naogait.walk.ground import GroundPose
 from naogait.walk.reach import FootstepLimits
 from naogait.walk.schedule import PhaseScheduler
-from naogait.walk.swing import SwingConfig, SwingTrajectory
+from naogait.walk.swing import SwingTrajectory
+from naogait.walk.telemetry import WalkTelemetry
 from naogait.walk.zmp_reference import zmp_reference
 
 __all__ = ["PostureConfig", "StiffnessConfig", "WalkConfig", "WalkEngine", "WalkTelemetry"]
 
 
-@dataclass(frozen=True)
-class PostureConfig:
-    """Body posture of the gait.
 
-    Attributes:
-        com_height: CoM height above the support sole [m]; 260 mm (thesis Table 4.1). The
-            MPC's cart-table height and the IK's CoM target.
-        torso_roll: Torso roll in the support-sole frame [rad]; 0, upright (thesis 4.2).
-        torso_pitch: Torso pitch in the support-sole frame [rad]; 0, upright (thesis 4.2).
-    """
-
-    com_height: float = 0.26
-    torso_roll: float = 0.0
-    torso_pitch: float = 0.0
-
-
-@dataclass(frozen=True)
-class StiffnessConfig:
-    """Joint stiffness while walking, 0..1 (NAOqi's fraction of the maximum torque).
-
-    Attributes:
-        legs: Leg joints; 0.7 (thesis 3.4.2: accurate tracking under load).
-        upper_body: Head and arm joints; 0.3 (thesis 3.4.2: they carry no weight and are the
-            most exposed in a fall).
-    """
-
-    legs: float = 0.7
-    upper_body: float = 0.3
-
-
-@dataclass(frozen=True)
-class WalkConfig:
-    """Everything the engine can tune, one frozen config per stage.
-
-    Override with :func:`dataclasses.replace`, e.g.
-    ``replace(cfg, swing=replace(cfg.swing, step_height=0.015))``.
-
-    Attributes:
-        period: Control cycle [s]; 10 ms on the NAO V5 (thesis Table 4.1), 12 ms on the
-            V6 (LoLA, see :meth:`nao_v6`). The MPC period follows it, and the preview,
-            queue and step durations are converted to cycles of it.
-        command: Command clipping ellipsoid.
-        footsteps: Footstep planner.
-        swing: Swing-foot trajectory.
-        mpc: CoM MPC.
-        posture: CoM height and torso orientation.
-        stiffness: Joint stiffness.
-        ik: Leg inverse kinematics.
-    """
-
-    period: float = 0.01
-    command: CommandLimits = field(default_factory=CommandLimits)
-    footsteps: FootstepConfig = field(default_factory=FootstepConfig)
-    swing: SwingConfig = field(default_factory=SwingConfig)
-    mpc: MpcConfig = field(default_factory=MpcConfig)
-    posture: PostureConfig = field(default_factory=PostureConfig)
-    stiffness: StiffnessConfig = field(default_factory=StiffnessConfig)
-    ik: IKConfig = field(default_factory=IKConfig)
-
-    @classmethod
-    def nao_v6(cls) -> WalkConfig:
-        """The NAO V6 cycle: LoLA runs at 12 ms (``shared/nao/lola.md``)."""
-        return cls(period=0.012)
-
-
-@dataclass(frozen=True)
-class WalkTelemetry:
-    """The last cycle, in the world (odometry) frame unless a name says otherwise.
-
-    Attributes:
-        time: Time of the cycle [s] (tick x period).
-        tick: Cycle counter [-].
-        state: ``"standing"`` or ``"walking"``.
-        support: Support foot, ``"left"`` or ``"right"``.
-        phase: Fraction of the current step elapsed [-] (0 when standing).
-        exchanged: The support foot changed at this cycle.
-        command: Clipped command in force ``(vx, vy, vtheta)`` [m/s, m/s, rad/s], or ``None``
-            after :meth:`WalkEngine.stand`.
-        com: CoM reference (MPC state) [m], (3,); z is the gait's CoM height.
-        com_velocity: CoM velocity ``(x, y)`` [m/s], (2,).
-        com_acceleration: CoM acceleration ``(x, y)`` [m/s^2], (2,).
-        zmp_mpc: ZMP of the MPC state ``c - (h/g) c_dd`` [m], (2,).
-        zmp_ref: ZMP reference for this cycle [m], (2,).
-        left_sole: Planned left-sole pose, 4x4.
-        right_sole: Planned right-sole pose, 4x4.
-        swing_target: Landing pose of the current step, 4x4 (``None`` when standing).
-        odometry: Planned robot pose on the ground ``(x, y, theta)`` [m, m, rad], (3,).
-        ik_status: Status of this cycle's IK.
-        ik_com_error: CoM residual of the IK [m].
-        held: The IK result was unusable and the previous joint positions were sent.
-    """
-
-    time: float
-    tick: int
-    state: str
-    support: str
-    phase: float
-    exchanged: bool
-    command: tuple[float, float, float] | None
-    com: np.ndarray
-    com_velocity: np.ndarray
-    com_acceleration: np.ndarray
-    zmp_mpc: np.ndarray
-    zmp_ref: np.ndarray
-    left_sole: np.ndarray
-    right_sole: np.ndarray
-    swing_target: np.ndarray | None
-    odometry: np.ndarray
-    ik_status: IKStatus
-    ik_com_error: float
-    held: bool
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    arr.setflags(write=False)
+    return arr
 
 
 def _six(pose: GroundPose) -> np.ndarray:
@@ -222,6 +116,8 @@ class WalkEngine:
         self._command: WalkCommand | None = None
         self._swing: SwingTrajectory | None = None
         self._positions = np.array([self.stance[n] for n in JOINT_NAMES])
+        self._support_matrix = _readonly(self.support_pose().matrix())
+        self._target_matrix: np.ndarray | None = None
         self.telemetry: WalkTelemetry | None = None
 
     def command(self, vx: float, vy: float, vtheta: float) -> WalkCommand:
@@ -281,6 +177,23 @@ class WalkEngine:
         self.mpc_x.set_state(arr[:, 0])
         self.mpc_y.set_state(arr[:, 1])
 
+    def shift_com_in_support(self, dx: float, dy: float) -> None:
+        """Move the MPC's CoM position by ``(dx, dy)`` given in the support-sole frame [m].
+
+        The angular-momentum controller's per-cycle correction (thesis 5.8-5.10, errata: the
+        CoM state of the MPC is shifted by ``P theta T`` in each plane of the support sole).
+
+        Raises:
+            InvalidInput: a component is not finite.
+        """
+        if not (math.isfinite(dx) and math.isfinite(dy)):
+            raise InvalidInput(f"shift must be finite [m], got ({dx!r}, {dy!r})")
+        yaw = self.support_pose().yaw
+        c, s = math.cos(yaw), math.sin(yaw)
+        x, y = self.mpc_x.state, self.mpc_y.state
+        self.mpc_x.set_state(np.array([x[0] + c * dx - s * dy, x[1], x[2]]))
+        self.mpc_y.set_state(np.array([y[0] + s * dx + c * dy, y[1], y[2]]))
+
     def support_pose(self) -> GroundPose:
         """World pose of the current support sole (the frame of the IK targets)."""
         return self.scheduler.feet[self.scheduler.support_side]
@@ -308,6 +221,9 @@ class WalkEngine:
         step = sched.current
         # 2. swing foot, in the support-sole frame
         support = sched.feet[sched.support_side]
+        if event.exchanged:  # shared by the telemetry of the step's cycles: read-only
+            self._support_matrix = _readonly(support.matrix())
+            self._target_matrix = None if step is None else _readonly(step.target.matrix())
         if event.started and step is not None:
             self._swing = SwingTrajectory(_six(support.relative(step.start)),
                                           _six(support.relative(step.target)),
@@ -343,7 +259,7 @@ class WalkEngine:
                    swing_in_support: np.ndarray, result: IKResult, held: bool) -> WalkTelemetry:
         sched = self.scheduler
         h_over_g = self.config.posture.com_height / self.config.mpc.gravity
-        support_m = support.matrix()
+        support_m = self._support_matrix
         swing_world = support_m @ swing_in_support
         feet = {sched.support_side: support_m,
                 ("left" if sched.support_side == "right" else "right"): swing_world}
@@ -359,6 +275,6 @@ class WalkEngine:
             zmp_mpc=np.array([sx[0] - h_over_g * sx[2], sy[0] - h_over_g * sy[2]]),
             zmp_ref=np.array([ref[0, 0], ref[1, 0]]), left_sole=feet["left"],
             right_sole=feet["right"],
-            swing_target=None if step is None else step.target.matrix(),
+            swing_target=None if step is None else self._target_matrix,
             odometry=np.array([odo.x, odo.y, odo.yaw]), ik_status=result.status,
             ik_com_error=result.com_error, held=held)  # fmt: skip

@@ -314,6 +314,10 @@ def test_bad_inputs_raise():
         est.step(frame, np.eye(3), "middle")
     with pytest.raises(InvalidInput, match="torso_in_support"):
         est.step(frame, np.eye(2), "left")
+    with pytest.raises(InvalidInput, match="sole_outline must have shape"):
+        ground_from_support(0.0, 0.0, np.zeros((4, 3)))
+    with pytest.raises(InvalidInput, match="sole_outline must be finite"):
+        ground_from_support(0.0, 0.0, [[0.0, np.nan]])
     with pytest.raises(InvalidInput, match="roll and pitch"):
         estimated_poses_in_ground(NaoModel.default().forward_kinematics(None), np.nan, 0.0,
                                   NaoModel.default())

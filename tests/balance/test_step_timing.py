@@ -211,6 +211,9 @@ def test_insufficient_progress_delays_a_due_exchange():
     d = ctrl.step(y, -0.25, "left", -W, 0.004)
     assert d.progress == pytest.approx(0.40)
     assert d.delay and d.reason is DelayReason.INSUFFICIENT_PROGRESS
+    # Due in the next cycle (an engine that advances its schedule first): also delayed.
+    d = ctrl.step(y, -0.25, "left", -W, T)
+    assert d.delay and d.reason is DelayReason.INSUFFICIENT_PROGRESS
     # The same state with the exchange not yet due is not delayed by this rule.
     d = ctrl.step(y, -0.25, "left", -W, 0.05)
     assert d.reason is not DelayReason.INSUFFICIENT_PROGRESS
@@ -296,6 +299,12 @@ def test_bad_inputs_raise():
         StepTimingConfig(min_progress=1.5)
     with pytest.raises(InvalidInput, match="max_delay_per_step"):
         StepTimingConfig(max_delay_per_step=-1.0)
+    with pytest.raises(InvalidInput, match="step_duration"):
+        nominal_target_energy(0.0, W, EDGE, Z)
+    with pytest.raises(InvalidInput, match="ankle_distance"):
+        nominal_target_energy(TS, -0.1, EDGE, Z)
+    with pytest.raises(InvalidInput, match="com_height"):
+        nominal_target_energy(TS, W, EDGE, math.nan)
 
 
 def test_pendulum_rate_and_target_energy_values():

@@ -20,8 +20,8 @@ from naogait.experiments.scenarios import SECTION_ORDER, parse_only, run_section
 PLAN = replace(QUICK, gait_steps=(0.0, 0.01, 0.02, 0.03, 0.04, 0.05), gait_seeds=(0, 1),
                tilt_angles=tuple(math.radians(a) for a in (5, 10, 15, 20, 25)),
                tilt_duration=12.0, push_impulses=(0.5, 1.0, 1.5, 2.0, 2.5), push_time=3.0,
-               push_after=4.0,
-               map_tolerance=0.05, speed_tolerance=(0.01, 0.01, 0.02))  # fmt: skip
+               push_after=4.0, map_tolerance=0.05, speed_tolerance=(0.01, 0.01, 0.02),
+               videos=("6.2",))  # fmt: skip
 
 
 @pytest.fixture(scope="module")

@@ -70,3 +70,19 @@ def test_controller_configurations_report_what_they_set():
                 assert (switch in applied["missing"]) == value
     with pytest.raises(ValueError, match="controller must be one of"):
         controller_config("closed_loop")
+
+
+def test_reproduce_on_a_dask_cluster(tmp_path):
+    # The command line's --cluster path: the same campaign on a LocalCluster's scheduler.
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:  # fmt: skip
+        result = CliRunner().invoke(main, [
+            "reproduce", "--quick", "--only", "6.3.1", "--no-video", "--no-progress", "--json",
+            "--cluster", cluster.scheduler_address, "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output + repr(result.exception)
+    summary = json.loads(result.output.strip().splitlines()[-1])
+    assert summary["errors"] == 0 and summary["trials"] == 6
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["run"]["executor"].startswith("Dask cluster at tcp://")
+    assert list(metrics["sections"]) == ["6.3.1"]

@@ -202,7 +202,7 @@ def test_fk_input_validation(model: NaoModel) -> None:
         forward_kinematics(model, {"LKneePitch": math.nan})
     with pytest.raises(InvalidInput, match=r"shape \(26,\)"):
         forward_kinematics(model, np.zeros(25))
-    with pytest.raises(InvalidInput, match="RHipYawPitch .* must equal LHipYawPitch"):
+    with pytest.raises(InvalidInput, match=r"RHipYawPitch .* must equal LHipYawPitch"):
         forward_kinematics(model, {"LHipYawPitch": 0.1, "RHipYawPitch": -0.1})
     # RHipYawPitch alone drives both hips (one motor).
     fk = forward_kinematics(model, {"RHipYawPitch": -0.3})

@@ -79,7 +79,8 @@ def test_closed_form_inverts_fk_on_its_branch(model: NaoModel) -> None:
         sole = fk.sole[swing]
         ankle = sole[:3, 3] + sole[:3, 2] * geo.foot_height
         pelvis = fk.links[("L" if swing == "left" else "R") + "Pelvis"]
-        if hip[2] - geo.foot_height <= 0.02 or (pelvis[:3, :3].T @ (ankle - pelvis[:3, 3]))[2] >= 0:
+        ankle_in_pelvis = pelvis[:3, :3].T @ (ankle - pelvis[:3, 3])
+        if hip[2] - geo.foot_height <= 0.02 or ankle_in_pelvis[2] >= 0:
             continue  # off the branch
         sol = solve_legs(geo, support, tuple(hip), tuple(fk.torso[:3, :3].ravel()),
                          tuple(ankle), tuple(sole[:3, 2]))
@@ -118,7 +119,7 @@ def _walking_workspace_targets(model: NaoModel, support: str, n: int, seed: int)
         offset = np.array([rng.uniform(-0.08, 0.08), rng.uniform(-0.05, 0.05),
                            rng.uniform(0.0, 0.04)])
         tilt = matrix_from_rpy(*rng.uniform(-math.radians(5), math.radians(5), 2), 0.0)
-        position = offset + (0.0, nominal_y, 0.0)
+        position = offset + np.array([0.0, nominal_y, 0.0])
         normal = tilt[:, 2]
         sol = solve_legs(geo, support, tuple(hip), tuple(torso.ravel()),
                          tuple(position + normal * geo.foot_height), tuple(normal))
@@ -154,7 +155,8 @@ def _errors(model: NaoModel, result: IKResult, support: str, com: np.ndarray,
 
 @pytest.mark.parametrize("support", SIDES)
 def test_round_trip_walking_workspace(model: NaoModel, support: str) -> None:
-    samples = _walking_workspace_targets(model, support, N_ROUND_TRIP, seed=SIDES.index(support) + 1)
+    seed = SIDES.index(support) + 1
+    samples = _walking_workspace_targets(model, support, N_ROUND_TRIP, seed=seed)
     errors = np.empty((len(samples), 4))
     iterations = np.empty(len(samples))
     for i, (_, com, sole, rp) in enumerate(samples):
@@ -453,3 +455,35 @@ def test_extra_cycle_iterations_reduce_the_lag(model: NaoModel) -> None:
         errors = [ik.step(*target).com_error for target in _walk(model, 0.05, 150)][5:]
         worst[iterations] = max(errors)
     assert worst[2] < 0.2 * worst[1]
+
+
+def test_step_never_raises_or_returns_nan_on_arbitrary_input(model: NaoModel) -> None:
+    """Fuzz the per-cycle path: any finite numbers (and junk) give a finite, in-limit pose."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    ik = LegIK(model)
+    finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+    small = st.floats(min_value=-0.5, max_value=0.5)
+    lower, upper = model.joint_limits()
+
+    @settings(max_examples=150, deadline=None, database=None,
+              suppress_health_check=list(HealthCheck))
+    @given(support=st.sampled_from(["left", "right"]),
+           com=st.lists(st.one_of(finite, small), min_size=3, max_size=3),
+           sole=st.lists(st.one_of(finite, small), min_size=16, max_size=16),
+           rp=st.lists(st.one_of(finite, small), min_size=2, max_size=2))
+    def check(support: str, com: list[float], sole: list[float], rp: list[float]) -> None:
+        result = ik.step(support, com, np.array(sole).reshape(4, 4), rp)
+        q = result.q_vector
+        assert np.all(np.isfinite(q)) and np.all(q >= lower - LIMIT_SLACK)
+        assert np.all(q <= upper + LIMIT_SLACK)
+        assert not any(math.isnan(v) for v in (
+            result.com_error, result.swing_position_error, result.swing_orientation_error,
+            result.torso_roll_error, result.torso_pitch_error))
+
+    check()
+    for junk in (None, object(), {"x": 1.0}, "com", [[1.0, 2.0]], np.array(["a", "b", "c"])):
+        assert ik.step("left", junk, np.eye(4)).status is IKStatus.HELD_PREVIOUS
+    assert ik.step(np.array(["left"]), [0.0, 0.0, 0.2], np.eye(4)).status \
+        is IKStatus.HELD_PREVIOUS

@@ -39,7 +39,7 @@ def test_upper_body_posture_is_complete_mirrored_and_within_limits(model: NaoMod
 def test_arms_hang_beside_and_in_front_of_the_legs(model: NaoModel) -> None:
     q = walking_stance(model)
     fk = forward_kinematics(model, q)
-    for side, p in (("left", "L"), ("right", "R")):
+    for p in ("L", "R"):
         hand = fk.in_torso.links[p + "Hand"][:3, 3]
         hip = fk.in_torso.links[p + "Hip"][:3, 3]
         # Below the shoulders, in front of the hip joint, and laterally outside the hip
@@ -93,5 +93,5 @@ def test_walking_stance_refuses_bad_arguments(model: NaoModel) -> None:
         walking_stance(model, com_height=-0.2)
     with pytest.raises(InvalidInput, match="foot_separation must be a finite number > 0"):
         walking_stance(model, foot_separation=0.0)
-    with pytest.raises(InvalidInput, match="com_height=0.35 m.* is not reachable"):
+    with pytest.raises(InvalidInput, match=r"com_height=0\.35 m.* is not reachable"):
         walking_stance(model, com_height=0.35)

@@ -28,12 +28,16 @@ def _rollout_matrices(period: float, horizon: int, com_height: float):
         for i in range(horizon):
             x = a @ x
             px[i, col] = c @ x
+    # time-invariant system: the response to a jerk at cycle j is the response to a jerk at
+    # cycle 0 delayed by j cycles
+    impulse = np.zeros(horizon)
+    x = np.zeros(3)
+    for i in range(horizon):
+        x = a @ x + b * (1.0 if i == 0 else 0.0)
+        impulse[i] = c @ x
     pu = np.zeros((horizon, horizon))
     for j in range(horizon):
-        x = np.zeros(3)
-        for i in range(horizon):
-            x = a @ x + b * (1.0 if i == j else 0.0)
-            pu[i, j] = c @ x
+        pu[j:, j] = impulse[: horizon - j]
     return px, pu
 
 

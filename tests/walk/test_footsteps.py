@@ -7,9 +7,9 @@ import math
 
 import numpy as np
 import pytest
-from geometry import rectangles_overlap, sole_corners
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from walk_geometry import rectangles_overlap, sole_corners
 
 from naogait.errors import InvalidCommand
 from naogait.walk import (

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from geometry import rectangles_overlap, sole_corners
+from walk_geometry import rectangles_overlap, sole_corners
 
 from naogait.walk import FootstepLimits, is_feasible, nearest_feasible
 from naogait.walk.reach import in_collision_wedge, swing_hip

@@ -141,3 +141,13 @@ def test_retarget_after_touchdown_is_ignored() -> None:
     swing = SwingTrajectory(START, TARGET, DURATION)
     swing.retarget(DURATION, np.zeros(6))
     np.testing.assert_allclose(swing.pose(DURATION), TARGET)
+
+
+def test_pose_matrix_matches_the_model_convention() -> None:
+    from naogait.model.transforms import matrix_from_rpy
+    from naogait.walk.swing import pose_matrix
+
+    m = pose_matrix(0.1, -0.2, 0.03, 0.05, -0.1, 0.7)
+    np.testing.assert_allclose(m[:3, :3], matrix_from_rpy(0.05, -0.1, 0.7), atol=1e-15)
+    np.testing.assert_array_equal(m[:3, 3], [0.1, -0.2, 0.03])
+    np.testing.assert_array_equal(m[3], [0.0, 0.0, 0.0, 1.0])

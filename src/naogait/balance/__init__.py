@@ -4,8 +4,9 @@ Modules:
 
 - :mod:`~naogait.balance.attitude` — :class:`AttitudeEstimator` (5.2): per-plane Kalman
   filter on the support sole's tilt relative to the ground from gyro, accelerometer, FSRs and
-  the caller's forward kinematics; :func:`estimated_poses_in_ground` (feet, torso, CoM in the
-  ground frame).
+  the caller's forward kinematics.
+- :mod:`~naogait.balance.ground` — :func:`estimated_poses_in_ground`: feet, torso and CoM in
+  the ground frame from the estimated tilt and FK.
 - :mod:`~naogait.balance.angular_momentum` — :class:`AngularMomentumController` (5.3): shifts
   the CoM MPC's state by ``P theta T`` per plane, inside phase-space bounds.
 - :mod:`~naogait.balance.step_timing` — :class:`StepTimingController` (5.4): delays the
@@ -35,16 +36,19 @@ Each cycle, in this order, before the MPC step:
    start only once ``est.calibrated``. If ``est.sensors_lost`` (repeated dropouts) or not
    ``est.valid``, skip steps 3 and 4 this cycle (open loop) and report it.
 3. **Angular momentum** (if enabled). ``out = am.step(est.roll, est.pitch, mpc_x.state,
-   mpc_y.state, (sole_x, sole_y, sole_yaw), support)`` with the support sole's pose in the
-   MPC's frame, then ``mpc_x.set_state(out.com_x)`` and ``mpc_y.set_state(out.com_y)``
-   (thesis Fig. 5.7). Only positions change.
-4. **Step timing** (if enabled, while walking, in single support). Express the (shifted) MPC
-   state in the support-sole frame: lateral position ``y_s`` and velocity ``vy_s``; take the
-   next footstep's ankle lateral position in the same frame ``y_next``, and the time from now
-   to the scheduled support exchange ``t_x`` (delays already granted included).
+   mpc_y.state, engine.support_pose(), support)``; the support pose is the support sole's
+   ``(x, y, yaw)`` in the MPC's (world) frame (a ``GroundPose`` works as is). Then
+   ``mpc_x.set_state(out.com_x)`` and ``mpc_y.set_state(out.com_y)`` (thesis Fig. 5.7),
+   before the MPC steps from that state. Only positions change.
+4. **Step timing** (if enabled, while a step runs). Express the (shifted) MPC state in the
+   support-sole frame: lateral position ``y_s`` and velocity ``vy_s``; take the current
+   step's landing ankle (the next support's sole origin) lateral position in the same frame
+   ``y_next``, and the time from this cycle to the cycle of the scheduled support exchange
+   ``t_x`` (delays already granted included; 0 when it is this cycle).
    ``d = timing.step(y_s, vy_s, support, y_next, t_x)``; if ``d.delay``, move the scheduled
-   exchange and every later footstep ``d.delay_time`` (one period) later, so the ZMP
-   reference keeps the current support one more cycle. Steps are never shortened.
+   exchange and every later footstep ``d.delay_time`` (one period) later
+   (``engine.delay_exchange()``), so the ZMP reference keeps the current support one more
+   cycle. Steps are never shortened.
 5. **MPC, swing foot, IK** as in the open-loop engine, from the updated state and schedule.
    When the (possibly delayed) exchange is reached, the support side swaps; the next cycle
    passes the new ``support`` to steps 1-4 (the estimator carries its tilt over and the
@@ -67,10 +71,8 @@ from naogait.balance.attitude import (
     AttitudeEstimate,
     AttitudeEstimator,
     Calibration,
-    GroundPoses,
-    estimated_poses_in_ground,
-    ground_from_support,
 )
+from naogait.balance.ground import GroundPoses, estimated_poses_in_ground, ground_from_support
 from naogait.balance.lipm import nominal_target_energy, orbital_energy, pendulum_rate
 from naogait.balance.step_timing import (
     DelayReason,

@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -51,8 +50,12 @@ from naogait.model.joints import SIDES
 from naogait.model.transforms import rot_x, rot_y
 
 if TYPE_CHECKING:
-    from naogait.model import ForwardKinematics, NaoModel
     from naogait.signals import SensorFrame
+
+
+#: Pitch clip in the ZYX rate map [rad]: keeps tan(pitch) finite near gimbal lock (only a
+#: robot lying on the ground gets there; it is a numerical guard, not a tunable).
+_MAX_EULER_PITCH = 1.4
 
 
 @dataclass(frozen=True)
@@ -427,7 +430,7 @@ class AttitudeEstimator:
             front.predict()
         roll, pitch = front.angle, sag.angle
         cr, sr = math.cos(roll), math.sin(roll)
-        tp = math.tan(pitch)
+        tp = math.tan(max(-_MAX_EULER_PITCH, min(_MAX_EULER_PITCH, pitch)))
         roll_rate = wx + tp * (sr * wy + cr * wz)
         pitch_rate = cr * wy - sr * wz
         if accel_ok:
@@ -463,6 +466,15 @@ class AttitudeEstimator:
                 expected = self._cal_up / n * c.gravity
                 accel_offset[:2] = self._cal_accel[:2] / n - expected[:2]
             self._calibration = Calibration(gyro_offset=gyro_offset, accel_offset=accel_offset)
+            # Restart the filters from the window's mean gravity direction, at rest: the
+            # estimate integrated with a zero offset during the window is discarded.
+            up = rot @ (self._cal_accel / n - accel_offset)
+            pitch = math.atan2(-up[0], math.hypot(up[1], up[2]))
+            roll = math.atan2(up[1], up[2])
+            rate_var = c.initial_rate_std**2 / n
+            self._sag.init(pitch, 0.0, self._var_sag / n, rate_var)
+            self._front.init(roll, 0.0, self._var_front / n, rate_var)
+            self._initialised = True
             self._restart_calibration_window()
 
     def _record(self, dropped: bool) -> None:
@@ -497,75 +509,3 @@ class AttitudeEstimator:
             initialised=self._initialised)  # fmt: skip
         self.last = est
         return est
-
-
-# ---------------------------------------------------------------------- poses in the ground
-@dataclass(frozen=True)
-class GroundPoses:
-    """Estimated poses in the ground frame (thesis 5.2: "through FK").
-
-    The ground frame has z up along gravity, the support sole's heading, its origin on the
-    ground plane straight below the support-sole origin; the support sole touches the plane
-    at its lowest outline point (the edge it rocks on).
-
-    Attributes:
-        ground_from_support: Pose of the support-sole frame in the ground frame, 4x4.
-        com: CoM position [m], (3,).
-        torso: Torso pose, 4x4.
-        sole: ``{"left": 4x4, "right": 4x4}`` sole poses.
-    """
-
-    ground_from_support: np.ndarray
-    com: np.ndarray
-    torso: np.ndarray
-    sole: Mapping[str, np.ndarray]
-
-
-def ground_from_support(roll: float, pitch: float, sole_outline: np.ndarray) -> np.ndarray:
-    """Pose of the tilted support-sole frame in the ground frame, 4x4.
-
-    ``R = Ry(pitch) Rx(roll)``; the translation lifts the sole origin so that the lowest
-    point of the sole outline (rotated by R) lies on the ground plane z = 0.
-
-    Args:
-        roll: Estimated sole roll [rad].
-        pitch: Estimated sole pitch [rad].
-        sole_outline: Support-sole outline in its own frame [m], (n, 2).
-    """
-    rotation = rot_y(pitch) @ rot_x(roll)
-    outline = np.asarray(sole_outline, dtype=float)
-    heights = outline @ rotation[2, :2]
-    out = np.eye(4)
-    out[:3, :3] = rotation
-    out[2, 3] = -float(np.min(heights))
-    return out
-
-
-def estimated_poses_in_ground(fk: ForwardKinematics, roll: float, pitch: float,
-                              model: NaoModel) -> GroundPoses:
-    """Feet, torso and CoM in the ground frame from the estimated sole tilt and FK (thesis 5.2).
-
-    Args:
-        fk: Forward kinematics in the support-sole frame
-            (:class:`naogait.model.ForwardKinematics`: ``.com``, ``.torso``, ``.sole``,
-            ``.support``).
-        roll: Estimated support-sole roll [rad].
-        pitch: Estimated support-sole pitch [rad].
-        model: The NAO model (sole outline).
-
-    Returns:
-        The poses in the ground frame.
-
-    Raises:
-        InvalidInput: non-finite tilt.
-    """
-    if not (math.isfinite(roll) and math.isfinite(pitch)):
-        raise InvalidInput(f"roll and pitch must be finite [rad], got {roll!r}, {pitch!r}")
-    g_s = ground_from_support(roll, pitch, model.foot.sole_outline(fk.support))
-    rotation, offset = g_s[:3, :3], g_s[:3, 3]
-    return GroundPoses(
-        ground_from_support=g_s,
-        com=rotation @ np.asarray(fk.com, dtype=float) + offset,
-        torso=g_s @ fk.torso,
-        sole={side: g_s @ pose for side, pose in fk.sole.items()},
-    )

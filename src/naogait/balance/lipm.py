@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import math
 
+from naogait.errors import InvalidInput
+
 #: Standard gravity [m/s^2] (same value as the CoM MPC, thesis Table 4.1 context).
 GRAVITY = 9.81
 
@@ -192,7 +194,19 @@ def nominal_target_energy(step_duration: float, ankle_distance: float, edge_offs
         edge_offset: Lateral distance e from an ankle to its sole's outer edge [m].
         com_height: CoM height z of the MPC [m] (0.26 m, thesis Table 4.1).
         gravity: g [m/s^2].
+
+    Raises:
+        InvalidInput: a non-finite argument, a non-positive duration, height or gravity, or
+            a negative distance.
     """
+    for name, value, positive in (("step_duration", step_duration, True),
+                                  ("ankle_distance", ankle_distance, False),
+                                  ("edge_offset", edge_offset, False),
+                                  ("com_height", com_height, True),
+                                  ("gravity", gravity, True)):  # fmt: skip
+        if not (math.isfinite(value) and (value > 0.0 if positive else value >= 0.0)):
+            bound = "> 0" if positive else ">= 0"
+            raise InvalidInput(f"{name} must be finite and {bound}, got {value!r}")
     k = pendulum_rate(com_height, gravity)
     u_ankle, velocity = nominal_exchange_state(step_duration, ankle_distance, k)
     step_length = ankle_distance + 2.0 * edge_offset

@@ -14,8 +14,10 @@ sole). Each cycle:
    predicted time to the exchange is ``dt_s = t_s - t_n``.
 3. Delay rule (thesis 5.4, errata): if ``dt_s - dt_scheduled`` exceeds the sensorimotor lag
    (40 ms), the scheduled exchange is delayed by one control cycle. It is also delayed by one
-   cycle when the exchange is due while the CoM has covered less than 45 % of ``S``. Steps
-   are never shortened.
+   cycle when the exchange is due (in this cycle or the next: less than 1.5 periods away,
+   whichever side of its scheduler update the engine calls this) while the CoM has covered
+   less than 45 % of ``S``. Steps are never shortened. Delays added to one step are capped at
+   ``max_delay_per_step`` (an addition to the thesis; ``inf`` removes it).
 
 The target ``E_t`` is the energy, in the same outer-edge geometry, of the undisturbed gait at
 its scheduled exchange (:func:`naogait.balance.lipm.nominal_target_energy`); the undisturbed
@@ -63,6 +65,11 @@ from naogait.model.joints import SIDES
 
 if TYPE_CHECKING:
     from naogait.model import NaoModel
+
+
+#: The exchange counts as due when it is less than this many periods away: in this cycle or
+#: the next (a convention of the call interface, not a tunable).
+_DUE_PERIODS = 1.5
 
 
 @dataclass(frozen=True)
@@ -275,8 +282,8 @@ class StepTimingController:
             support: ``"left"`` or ``"right"``; a change starts a new step.
             next_ankle_y: Lateral position of the next support's ankle (sole origin) in the
                 current support-sole frame [m] (negative for a left support).
-            time_to_exchange: Scheduled time from now to the support exchange [s], including
-                the delays already granted.
+            time_to_exchange: Time from this cycle to the cycle of the scheduled support
+                exchange [s], including the delays already granted (0: this cycle).
             target_energy: E_t [m^2/s^2]; ``None`` computes it from the nominal gait for this
                 step's ankle distance (:meth:`target_energy`).
 
@@ -321,7 +328,7 @@ class StepTimingController:
         reason = DelayReason.NONE
         if pred.remaining - time_to_exchange > c.sensorimotor_lag:
             reason = DelayReason.LATE_PREDICTION
-        elif time_to_exchange < self.period and progress < c.min_progress:
+        elif time_to_exchange < _DUE_PERIODS * self.period and progress < c.min_progress:
             reason = DelayReason.INSUFFICIENT_PROGRESS
         delay = reason is not DelayReason.NONE
         if delay and self._step_delay + self.period > c.max_delay_per_step + 1e-12:

@@ -21,12 +21,14 @@ def _register() -> None:
     from naogait.cli.plan import plan
     from naogait.cli.pose import pose
     from naogait.cli.reproduce import reproduce
+    from naogait.cli.walk import walk
 
     main.add_command(bench)
     main.add_command(demo)
     main.add_command(plan)
     main.add_command(pose)
     main.add_command(reproduce)
+    main.add_command(walk)
 
 
 _register()

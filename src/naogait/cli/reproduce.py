@@ -51,7 +51,7 @@ def reproduce(out: str, quick: bool, jobs: int | None, cluster: str | None, only
         raise click.BadParameter(str(exc), param_hint="--only") from exc
     plan = QUICK if quick else FULL
     if no_video:
-        plan = replace(plan, videos=False)
+        plan = replace(plan, videos=())
     workers = jobs if jobs is not None else (os.cpu_count() or 1)
     started = time.perf_counter()
     try:

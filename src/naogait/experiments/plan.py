@@ -60,8 +60,8 @@ class Plan:
         speed_progress: Fraction of the commanded displacement a walk must achieve [-] (the
             balance issue's acceptance: 80 %).
         speed_tolerance: Final bracket widths (forward and sideways [m/s], turning [rad/s]).
-        videos: Render one MP4 per key scenario.
-        video_fps: Video frame rate [1/s].
+        videos: Sections that render an MP4 of one of their trials (rendering costs about
+            as much as the physics of the trial).
     """
 
     name: str
@@ -95,8 +95,7 @@ class Plan:
     speed_duration: float = 20.0
     speed_progress: float = 0.8
     speed_tolerance: tuple[float, float, float] = (0.01, 0.01, 0.05)
-    videos: bool = True
-    video_fps: float = 30.0
+    videos: tuple[str, ...] = ("6.2", "6.3.1", "6.3.2.1", "6.3.2.2", "6.3.3")
 
 
 FULL = Plan(name="full")
@@ -122,11 +121,11 @@ QUICK = Plan(
     map_modes=("on_spot",),
     map_seeds=(0,),
     map_bracket=(0.0, 4.0),
-    map_tolerance=1.0,
-    map_push_time=2.0,
+    map_tolerance=2.0,
+    map_push_time=3.0,
     map_after=2.0,
     speed_seeds=(0,),
     speed_duration=5.0,
     speed_tolerance=(0.05, 0.05, 0.25),
-    videos=True,
+    videos=("6.3.2.1",),
 )

@@ -40,7 +40,7 @@ _COLOURS = {"open_loop": "tab:red", "am": "tab:blue", "am_timing": "tab:green"}
 #: Sampling rate of the thesis' film strips (Figs. 6.3 and 6.7) [Hz].
 FILMSTRIP_RATE = 12.0
 #: Frames in a film strip [-].
-FILMSTRIP_FRAMES = 8
+FILMSTRIP_FRAMES = 12
 
 
 # --------------------------------------------------------------------------------------------
@@ -238,8 +238,8 @@ def _map(data: Mapping[str, Any], path: Path) -> Path:
         ax.set_theta_zero_location("N")
         ax.set_title(mode.replace("_", " "), pad=14)
     axes[0, 0].legend(loc="lower left", bbox_to_anchor=(-0.2, -0.2), fontsize=8)
-    fig.suptitle("Largest survived impulse [N s] by the direction the push moves the robot "
-                 "(up = forward, left = left)", fontsize=9)
+    fig.suptitle("Largest survived impulse [N s] by the direction the push moves the robot\n"
+                 "(up = forward, left = to the robot's left)", fontsize=9)
     return _save(fig, path)
 
 
@@ -386,6 +386,27 @@ def _plain(value: Any) -> str:
     return str(value)
 
 
+def _controllers_md(sections: Sequence[SectionResult]) -> list[str]:
+    """What each controller configuration really was, from the trials' own records."""
+    realised: dict[str, str] = {}
+    for s in sections:
+        for name, text in s.realised.items():
+            realised.setdefault(name, text)
+    if not realised:
+        return []
+    lines = ["Controller configurations as the trials set them:", ""]
+    lines += [f"- {_NAMES.get(k, k)}: {v}" for k, v in realised.items()]
+    lines.append("")
+    unreal = [k for k, v in realised.items() if "not applied" in v]
+    if unreal:
+        names = ", ".join(_NAMES.get(k, k) for k in unreal)
+        lines.append(f"**The engine lacks switches requested by {names}: those configurations "
+                     "ran without them, so their results show the engine as it is, not the "
+                     "controllers they are named after.**")
+        lines.append("")
+    return lines
+
+
 def write_report(out: str | Path, sections: Sequence[SectionResult],
                  run_info: Mapping[str, Any]) -> Path:  # fmt: skip
     """Write ``report.md``, ``metrics.json``, the figures and the videos into ``out``.
@@ -431,6 +452,7 @@ def write_report(out: str | Path, sections: Sequence[SectionResult],
     lines.append("")
     lines += [f"- {k}: {_plain(v)}" for k, v in run_info.items()]
     lines.append("")
+    lines += _controllers_md(sections)
     lines += ["| section | trials | agrees | differs | undetermined | errors |",
               "|---|---|---|---|---|---|"]
     for s in sections:

@@ -49,6 +49,7 @@ from naogait.experiments.results import (
     compare_rate,
     compare_value,
 )
+from naogait.experiments.trials import DEFAULT_TRIAL
 
 __all__ = ["CONTROLLER_NAMES", "SECTIONS", "SECTION_ORDER", "parse_only", "run_sections"]
 
@@ -121,8 +122,8 @@ def _videos(records: Sequence[TrialRecord], names: dict[TrialSpec, str]) -> dict
     return out
 
 
-def _video_flag(plan: Plan, chosen: bool) -> dict[str, Any]:
-    return {"video": True, "fps": plan.video_fps} if (plan.videos and chosen) else {}
+def _video_flag(plan: Plan, section: str, chosen: bool) -> dict[str, Any]:
+    return {"video": True} if (chosen and section in plan.videos) else {}
 
 
 # ============================================================================================
@@ -155,9 +156,9 @@ def _gait_specs(plan: Plan) -> tuple[list[TrialSpec], dict[TrialSpec, str]]:
                         vx=vx, vy=vy, vtheta=0.0, duration=duration,
                         discard=plan.gait_discard, window=plan.gait_window,
                         step_duration=plan.step_duration,
-                        **_video_flag(plan, chosen))  # fmt: skip
+                        **_video_flag(plan, "6.2", chosen))  # fmt: skip
                     specs.append(spec)
-                    if chosen and plan.videos:
+                    if chosen and "6.2" in plan.videos:
                         videos[spec] = "6.2_forward_walk.mp4"
     return specs, videos
 
@@ -172,7 +173,8 @@ def _gait_analyse(plan: Plan, records: Sequence[TrialRecord],
         "forward_command": "vx = step / T_step", "sideways_command": "vy = step / (2 T_step)",
     }  # fmt: skip
     res.summary = (
-        f"Walks of {plan.gait_discard + plan.gait_window:g} s at step sizes "
+        f"After standing {DEFAULT_TRIAL.lead_in:g} s, walks of "
+        f"{plan.gait_discard + plan.gait_window:g} s at step sizes "
         f"{', '.join(f'{1000 * s:g}' for s in plan.gait_steps)} mm, forward and sideways, per "
         f"controller configuration and seed; the standard deviation of the raw gyro over "
         f"{plan.gait_window:g} s after discarding {plan.gait_discard:g} s (pitch rate for "
@@ -310,9 +312,9 @@ def _tilt_specs(plan: Plan) -> tuple[list[TrialSpec], dict[TrialSpec, str]]:
                 spec = TrialSpec.make("6.3.1", "tilt", seed, controller, angle=angle,
                                       duration=plan.tilt_duration,
                                       record=seed == plan.tilt_seeds[0],
-                                      **_video_flag(plan, chosen))  # fmt: skip
+                                      **_video_flag(plan, "6.3.1", chosen))  # fmt: skip
                 specs.append(spec)
-                if chosen and plan.videos:
+                if chosen and "6.3.1" in plan.videos:
                     videos[spec] = "6.3.1_tilt_release.mp4"
     return specs, videos
 
@@ -450,9 +452,9 @@ def _push_specs(plan: Plan) -> tuple[list[TrialSpec], dict[TrialSpec, str]]:
                     "6.3.2.1", "push", seed, controller, mode="on_spot", vx=0.0,
                     impulse=impulse, direction=math.pi / 2.0, push_time=plan.push_time,
                     duration=plan.push_time + plan.push_after, step_duration=plan.step_duration,
-                    record=seed == plan.push_seeds[0], **_video_flag(plan, chosen))
+                    record=seed == plan.push_seeds[0], **_video_flag(plan, "6.3.2.1", chosen))
                 specs.append(spec)
-                if chosen and plan.videos:
+                if chosen and "6.3.2.1" in plan.videos:
                     videos[spec] = "6.3.2.1_lateral_push.mp4"
     return specs, videos
 
@@ -580,9 +582,9 @@ def _ball_specs(plan: Plan, section: str) -> tuple[list[TrialSpec], dict[TrialSp
                 vx=plan.forward_ball_speed if forward else 0.0, energy=plan.ball_energy,
                 side="back", release_time=plan.ball_time,
                 duration=plan.ball_time + plan.ball_after, step_duration=plan.step_duration,
-                record=True, **_video_flag(plan, chosen))  # fmt: skip
+                record=True, **_video_flag(plan, section, chosen))  # fmt: skip
             specs.append(spec)
-            if chosen and plan.videos:
+            if chosen and section in plan.videos:
                 videos[spec] = ("6.3.3_forward_ball.mp4" if forward
                                 else "6.3.2.2_ball_on_spot.mp4")  # fmt: skip
     return specs, videos

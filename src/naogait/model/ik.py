@@ -8,14 +8,17 @@ frame (origin at the support ankle's projection on the sole, x forward, y left, 
 1. **Swing-foot yaw** (thesis 3.14): a P-controller on the torso yaw tracks the swing sole's
    yaw, ``TorsoYaw_i = TorsoYaw_(i-1) + k_yaw (WFootYaw_ref - WFootYaw_FK)``, ``k_yaw = 0.5``.
    Turning the torso turns the support leg's HipYawPitch and through it the swing leg, so
-   the swing-foot yaw changes about twice as fast as the torso yaw: 0.5 is close to a
-   one-step correction.
+   the swing-foot yaw changes about twice as fast as the torso yaw (measured slope 2.0-2.4
+   with flat soles and an upright torso): 0.5 is close to a one-step correction. The slope
+   grows in deep crouches with a tilted torso (up to about 4, where the fixed gain barely
+   converges); the standalone solve therefore measures it and uses ``1 / slope``.
 2. **CoM** (thesis 3.15): the support hip point moves by
    ``dSHipPos = (M / M^b) (CoM_ref - CoM_FK)``, with ``M^b`` the mass of everything but the
    support leg, as if the shift moved only the rest of the body.
 3. **Geometry** (thesis 3.16-3.49): the closed form of :mod:`naogait.model.ik_geometry`
    places the support hip, the torso orientation (roll and pitch as commanded, yaw from
-   stage 1) and the swing sole (position and normal) exactly.
+   stage 1) and the swing sole (position and normal) exactly, or as near as the joint
+   limits allow (see :class:`IKStatus`).
 
 ``*_FK`` are the forward kinematics of the previous solution. Stages 1 and 2 are
 fixed-point iterations: :class:`LegIK` runs one per control cycle, warm-started from the
@@ -414,7 +417,7 @@ class LegIK:
         kept within ``config.yaw_gain_range``.
         """
         support = tgt.support
-        _, hip_s, torso_rot, swing_rot, _ = self._support_view(support)
+        _, hip_s, torso_rot, _, _ = self._support_view(support)
         torso_yaw = math.atan2(torso_rot[3], torso_rot[0])
         h = self.config.yaw_slope_step
         yaws = []
@@ -625,14 +628,14 @@ def _targets_from_floats(support: str, com: list[float], pose: list[list[float]]
 def _parse_targets(support: object, com: object, swing_sole: object, torso_rp: object,
                    foot_height: float, clip: float) -> _Targets | str:
     """Per-cycle target parsing: a :class:`_Targets`, or the reason it was refused."""
-    if support != "left" and support != "right":
+    if not isinstance(support, str) or (support != "left" and support != "right"):
         return f"support must be 'left' or 'right', got {support!r}"
     try:
         c = np.asarray(com, dtype=float)
         t = np.asarray(swing_sole, dtype=float)
         rp = np.asarray(torso_rp, dtype=float)
-    except (TypeError, ValueError) as exc:
-        return f"targets must be numbers ({exc})"
+    except Exception as exc:  # whatever the object is, the control cycle must not raise
+        return f"targets must be numbers ({type(exc).__name__}: {exc})"
     if c.shape != (3,) or t.shape != (4, 4) or rp.shape != (2,):
         return (f"shapes must be com (3,), swing_sole (4, 4), torso_rp (2,); got "
                 f"{c.shape}, {t.shape}, {rp.shape}")  # fmt: skip

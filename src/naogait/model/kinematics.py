@@ -12,6 +12,10 @@ The whole-body CoM is the mass-weighted mean of the link CoMs (thesis 3.5). A so
 the ankle frame moved down by FootHeight (thesis 3.6); it has the torso's zero-pose
 orientation, so no pre-rotation (3.7) is needed in this parameterisation. Quantities in the
 support-sole frame are ``inv(T_torso_sole_support) @ X_torso`` (thesis 3.11, 3.12).
+
+:class:`FastLegKinematics` is the per-cycle path of the inverse kinematics: the same chain for
+the legs only, in scalar arithmetic, with the fixed upper body's mass moment precomputed; it
+gives the CoM and both soles and equals :func:`forward_kinematics` to rounding.
 """
 
 from __future__ import annotations
@@ -22,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from naogait.errors import InvalidInput
-from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, SIDES
+from naogait.errors import InvalidInput, ModelDataError
+from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS, SIDES
 from naogait.model.nao import NaoModel
 from naogait.model.transforms import invert_pose, rpy_from_matrix
 
@@ -261,8 +265,6 @@ class FastLegKinematics:
     """
 
     def __init__(self, model: NaoModel, upper_body_q: np.ndarray) -> None:
-        from naogait.errors import ModelDataError
-
         qv = np.asarray(upper_body_q, dtype=float)
         leg_links = set(leg_link_names("left")) | set(leg_link_names("right"))
         poses = link_poses_in_torso(model, qv)
@@ -353,7 +355,7 @@ class FastLegKinematics:
             ``(com (3,), {"left": 4x4, "right": 4x4})`` in the torso frame.
         """
         qv = joint_vector(q)
-        legs = [[float(qv[JOINT_INDEX[n]]) for n in _leg_names(side)] for side in SIDES]
+        legs = [[float(qv[JOINT_INDEX[n]]) for n in LEG_JOINTS[side]] for side in SIDES]
         com, rl, pl, rr, pr = self.com_and_soles(legs[0], legs[1])
         soles = {}
         for side, r, p in (("left", rl, pl), ("right", rr, pr)):
@@ -362,12 +364,6 @@ class FastLegKinematics:
             t[:3, 3] = p
             soles[side] = t
         return np.array(com), soles
-
-
-def _leg_names(side: str) -> tuple[str, ...]:
-    from naogait.model.joints import LEG_JOINTS
-
-    return LEG_JOINTS[side]
 
 
 def _leg_chain(params: tuple[float, ...], q1: float, q2: float, q3: float, q4: float,

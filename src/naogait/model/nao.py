@@ -220,13 +220,13 @@ class NaoModel:
 
     # ------------------------------------------------------------------ kinematics
     def forward_kinematics(self, q: Mapping[str, float] | np.ndarray | None = None,
-                           support: str = "left"):  # noqa: ANN201 (import cycle)
+                           support: str = "left"):
         """Forward kinematics (thesis 3.5); see :func:`naogait.model.kinematics.forward_kinematics`."""  # noqa: E501
         from naogait.model.kinematics import forward_kinematics
 
         return forward_kinematics(self, q, support=support)
 
-    def inverse_kinematics(self, support: str, com, swing_sole, torso_rp=(0.0, 0.0), **kwargs):  # noqa: ANN001, ANN201
+    def inverse_kinematics(self, support: str, com, swing_sole, torso_rp=(0.0, 0.0), **kwargs):
         """Three-stage leg IK (thesis 3.6); see :func:`naogait.model.ik.inverse_kinematics`."""
         from naogait.model.ik import inverse_kinematics
 
@@ -295,7 +295,8 @@ def _parse_joint(data: Mapping, name: str, links: Mapping[str, LinkSpec]) -> Joi
     parent = str(_get(joint, "parent_link", where))
     child = str(_get(joint, "child_link", where))
     if parent not in links:
-        raise ModelDataError(f"data file: field '{where}.parent_link' names unknown link {parent!r}")
+        raise ModelDataError(
+            f"data file: field '{where}.parent_link' names unknown link {parent!r}")
     if name in HAND_JOINTS:
         child_link = None  # the hand opening drives the fingers, not a listed link
     elif child in links:

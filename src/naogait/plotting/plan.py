@@ -111,7 +111,7 @@ def plot_plan(record: PlanRecord, path: str | Path, title: str = "") -> Path:
     odo = np.array([t.odometry for t in tel])
     colors = {"left": "tab:blue", "right": "tab:red"}
 
-    fig = plt.figure(figsize=(15, 11), constrained_layout=True)
+    fig = plt.figure(figsize=(15, 11.5), constrained_layout=True)
     grid = fig.add_gridspec(3, 2, height_ratios=[1.2, 1.0, 1.0])
     top = fig.add_subplot(grid[0:2, 0])
     ax_x = fig.add_subplot(grid[0, 1])
@@ -127,8 +127,8 @@ def plot_plan(record: PlanRecord, path: str | Path, title: str = "") -> Path:
     for step in record.footsteps:
         g = step.target
         o = _sole_outline(record.sole_rectangle, step.swing_side, g.x, g.y, g.yaw)
-        top.fill(o[:, 0], o[:, 1], color=colors[step.swing_side], alpha=0.12)
-        top.plot(o[:, 0], o[:, 1], color=colors[step.swing_side], lw=1.0)
+        top.fill(o[:, 0], o[:, 1], color=colors[step.swing_side], alpha=0.06)
+        top.plot(o[:, 0], o[:, 1], color=colors[step.swing_side], lw=0.7, alpha=0.8)
         top.plot(g.x, g.y, "+", color=colors[step.swing_side], ms=6)
     top.plot(zmp_ref[:, 0], zmp_ref[:, 1], color="0.35", lw=0.8, ls=":", label="ZMP reference")
     top.plot(zmp_mpc[:, 0], zmp_mpc[:, 1], color="tab:green", lw=1.2, label="ZMP (MPC)")
@@ -167,7 +167,8 @@ def plot_plan(record: PlanRecord, path: str | Path, title: str = "") -> Path:
         ax.set_xlabel("time [s]")
         ax.set_ylabel("angle [deg]")
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=7, ncol=3)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), fontsize=7, ncol=6,
+                  frameon=False)  # fmt: skip
     if title:
         fig.suptitle(title)
     out = Path(path)

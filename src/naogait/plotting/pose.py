@@ -121,7 +121,7 @@ def plot_pose(model: NaoModel, q: Mapping[str, float] | np.ndarray | None, path:
                                  _point(fk, p + "Hand"), _point(fk, p + "Hand", hand_tip)]
     torso_outline = [_point(fk, "LShoulder"), _point(fk, "RShoulder"), _point(fk, "RHip"),
                      _point(fk, "LHip"), _point(fk, "LShoulder")]
-    neck = [_point(fk, "Neck") - (0.0, 0.0, 0.0), _point(fk, "Head", (0.0, 0.0, 0.05))]
+    neck = [_point(fk, "Neck"), _point(fk, "Head", (0.0, 0.0, 0.05))]
     head_centre = _point(fk, "Head", (0.0, 0.0, 0.05))
     com = fk.com
     soles = {side: _sole_outline_3d(model, fk, side) for side in ("left", "right")}
@@ -157,7 +157,7 @@ def plot_pose(model: NaoModel, q: Mapping[str, float] | np.ndarray | None, path:
     ax3.scatter(com[0], com[1], 0.0, s=50, marker="x", color=_COLOURS["com"], depthshade=False)
 
     every = np.vstack([*chains.values(), torso_outline, neck, ground, *soles.values(),
-                       [head_centre + (0.0, 0.0, 0.05)]])
+                       [head_centre + np.array([0.0, 0.0, 0.05])]])
     lo, hi = every.min(axis=0), every.max(axis=0)
     centre, half = (lo + hi) / 2.0, (hi - lo).max() / 2.0 + 0.01
     ax3.set_xlim(centre[0] - half, centre[0] + half)

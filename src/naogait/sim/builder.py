@@ -25,13 +25,16 @@ The model:
 * A floor with rubber-on-carpet friction, a pendulum ball parked out of the way
   (:class:`~naogait.sim.disturbances.PendulumBall`), a camera ``follow`` that tracks the robot.
 
-Integrator and time step: ``implicitfast`` at 2 ms. The servos' damping and the stiff contact
-and play limits are the stiff parts; ``implicitfast`` integrates joint damping implicitly
-(stable at large steps for the price of one factorisation per step, which the constraint
-solver does anyway) and is several times cheaper than RK4 (``shared/notes/tooling.md``).
-2 ms resolves the fastest servo mode (kp 300 N m/rad on 0.005 kg m^2: 245 rad/s, 0.5 rad a
-step) and the contact time constant (20 ms, ten steps), and divides the 10 ms NAOqi and
-12 ms LoLA cycles.
+Integrator, step and friction cone: ``implicitfast`` with a step of at most 2.5 ms (2.5 ms
+for the 10 ms NAOqi cycle, 2.4 ms for the 12 ms LoLA cycle), elliptic friction cones. The
+servos' damping and the stiff contact and play stops are the stiff parts; ``implicitfast``
+integrates joint damping implicitly (stable at large steps for one factorisation per step,
+which the constraint solver needs anyway) and costs a fraction of RK4
+(``shared/notes/tooling.md``). 2.5 ms resolves the fastest servo mode (the ``ideal`` preset's
+kp 300 N m/rad on 0.005 kg m^2: 245 rad/s, 0.6 rad a step) and the contact time constant
+(20 ms, eight steps); standing, pushed and walking runs at 2, 2.5, 3.3 and 5 ms agree (same
+lean, same fall time within 0.1 s), and 2.5 ms is 15 % cheaper than 2 ms. Elliptic cones make
+friction isotropic (pyramids are not) at no extra cost with the Newton solver.
 """
 
 from __future__ import annotations
@@ -64,7 +67,8 @@ class SceneConfig:
     """Physics options and the scene around the robot.
 
     Attributes:
-        timestep: Physics step [s] (see the module docstring).
+        max_timestep: Longest physics step [s]; the simulation uses the largest step that
+            divides its control period (see the module docstring).
         floor_friction: Sliding, torsional, rolling friction of the floor (rubber soles on
             carpet: sliding 1.0, assumed; MuJoCo's defaults for the other two).
         sole_thickness: Height of the sole collision box [m] (the NAO sole plate, assumed).
@@ -81,13 +85,13 @@ class SceneConfig:
         ball_park: Position of the pendulum pivot when no ball is used [m].
         offscreen_size: Largest offscreen frame (width, height) [px].
         stop_solref: Constraint time constant [s] and damping ratio of the gear-play stops
-            (metal teeth meeting: as stiff as the 2 ms step allows, two steps).
+            (metal teeth meeting: as stiff as the 2.5 ms step allows, two steps).
         stop_solimp: Constraint impedance of the play stops (near-hard: 99-99.9 %).
         camera_offset: Position of the ``follow`` camera relative to the robot CoM, world
             axes [m] (front left, slightly above, looking at the CoM).
     """
 
-    timestep: float = 0.002
+    max_timestep: float = 0.0025
     floor_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
     sole_thickness: float = 0.012
     torso_box: tuple[float, float, float, float, float, float] = (
@@ -101,7 +105,7 @@ class SceneConfig:
     ball_park: tuple[float, float, float] = (0.0, 50.0, 4.29)
     offscreen_size: tuple[int, int] = (1280, 720)
     camera_offset: tuple[float, float, float] = (0.6, -1.1, 0.3)
-    stop_solref: tuple[float, float] = (0.004, 1.0)
+    stop_solref: tuple[float, float] = (0.005, 1.0)
     stop_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.001, 0.5, 2.0)
 
 
@@ -241,8 +245,9 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
     scene = scene or SceneConfig()
     ball = ball or BallConfig()
     colors = Materials()
-    spec.option.timestep = scene.timestep
+    spec.option.timestep = scene.max_timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.gravity = [0.0, 0.0, -9.81]
     spec.visual.global_.offwidth = scene.offscreen_size[0]
     spec.visual.global_.offheight = scene.offscreen_size[1]
@@ -282,7 +287,7 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
     spec.add_sensor(name="com", type=mujoco.mjtSensor.mjSENS_SUBTREECOM,
                     objname=frames.link_body["Torso"], objtype=mujoco.mjtObj.mjOBJ_BODY)
     _add_contact_sensors(spec, frames)
-    _add_ball(spec, scene, ball, colors)
+    _add_ball(spec, scene, ball, colors, frames.link_body["Torso"])
     offset = np.asarray(scene.camera_offset)
     torso.add_camera(name="follow", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
                      pos=list(offset), xyaxes=camera_xyaxes(-offset))
@@ -434,7 +439,7 @@ def _add_contact_sensors(spec: mujoco.MjSpec, frames: RobotFrames) -> None:
 
 
 def _add_ball(spec: mujoco.MjSpec, scene: SceneConfig, ball: BallConfig,
-              colors: Materials) -> None:
+              colors: Materials, torso: str) -> None:
     pivot = spec.worldbody.add_body(name="ball_pivot", pos=list(scene.ball_park))
     pivot.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.01, 0, 0], contype=0,
                    conaffinity=0, density=0.0, rgba=[0.3, 0.3, 0.3, 1])
@@ -448,7 +453,7 @@ def _add_ball(spec: mujoco.MjSpec, scene: SceneConfig, ball: BallConfig,
                   rgba=list(colors.ball), contype=1, conaffinity=1, density=0.0)
     spec.add_sensor(name="BallContact", type=mujoco.mjtSensor.mjSENS_CONTACT,
                     objtype=mujoco.mjtObj.mjOBJ_GEOM, objname="ball",
-                    reftype=mujoco.mjtObj.mjOBJ_XBODY, refname="Torso",
+                    reftype=mujoco.mjtObj.mjOBJ_XBODY, refname=torso,
                     intprm=[_CONTACT_FOUND, 0, 1])
     body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, 0, 0, ball.cord_length],
                   size=[0.002, 0, 0], contype=0, conaffinity=0, density=0.0,

@@ -341,6 +341,8 @@ class SensorErrors:
         self.gyro_gain = 1.0 + rng.uniform(-imu.gyro_gain_error, imu.gyro_gain_error, 3)
         self.fsr_gain = rng.uniform(fsr.gain_min, fsr.gain_max, 8)
         self.fsr_deadband = rng.uniform(0.0, fsr.deadband_max, 8)
+        self._imu_noise = bool(imu.gyro_noise_std or imu.accel_noise_std)
+        self._clip_imu = math.isfinite(imu.gyro_range) or math.isfinite(imu.accel_range)
 
     def imu(self, gyro_true: np.ndarray, accel_true: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Measured gyro [rad/s] and accelerometer [m/s^2] from the true values.
@@ -351,14 +353,17 @@ class SensorErrors:
         c = self.gap.imu
         gyro = self.gyro_gain * gyro_true + self.gyro_offset
         accel = self.accel_gain * accel_true + self.accel_offset
-        if c.gyro_noise_std:
-            gyro = gyro + self.rng.normal(0.0, c.gyro_noise_std, 3)
-        if c.accel_noise_std:
-            accel = accel + self.rng.normal(0.0, c.accel_noise_std, 3)
-        gyro = np.clip(gyro, -c.gyro_range, c.gyro_range)
-        accel = np.clip(accel, -c.accel_range, c.accel_range)
+        if self._imu_noise:
+            noise = self.rng.standard_normal(6)
+            gyro += c.gyro_noise_std * noise[:3]
+            accel += c.accel_noise_std * noise[3:]
+        if self._clip_imu:
+            np.minimum(gyro, c.gyro_range, out=gyro)
+            np.maximum(gyro, -c.gyro_range, out=gyro)
+            np.minimum(accel, c.accel_range, out=accel)
+            np.maximum(accel, -c.accel_range, out=accel)
         if c.accel_step > 0.0:
-            accel = c.accel_step * np.round(accel / c.accel_step)
+            accel = c.accel_step * np.rint(accel / c.accel_step)
         return gyro, accel
 
     def fsr(self, force_true: np.ndarray) -> np.ndarray:
@@ -366,12 +371,15 @@ class SensorErrors:
         c = self.gap.fsr
         out = self.fsr_gain * np.maximum(force_true - self.fsr_deadband, 0.0)
         if c.noise_std:
-            out = out + self.rng.normal(0.0, c.noise_std, 8)
-        return np.clip(out, 0.0, c.range_max)
+            out += c.noise_std * self.rng.standard_normal(8)
+        np.maximum(out, 0.0, out=out)
+        if math.isfinite(c.range_max):
+            np.minimum(out, c.range_max, out=out)
+        return out
 
 
 def quantize(values: np.ndarray, step: float) -> np.ndarray:
     """Round ``values`` to multiples of ``step`` (no-op for ``step <= 0``)."""
     if step <= 0.0:
         return values
-    return step * np.round(values / step)
+    return step * np.rint(values / step)

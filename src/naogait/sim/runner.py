@@ -246,7 +246,8 @@ class Simulation:
         preset: Reality gap: ``"ideal"``, ``"thesis"`` (default), ``"harsh"`` or a
             :class:`~naogait.sim.gap.RealityGap`.
         seed: Seed of every random draw (model error, sensor calibration, noise).
-        period: Control period [s]; a multiple of the physics step (2 ms).
+        period: Control period [s], in [0.001, 0.1]; the physics step is the largest that
+            divides it and is at most ``scene.max_timestep`` (2.5 ms).
         scene: Physics options and shapes (:class:`~naogait.sim.builder.SceneConfig`).
         fall: Fall thresholds.
         spec: Internal: a prepared spec (:meth:`from_urdf`).
@@ -272,17 +273,17 @@ class Simulation:
             period = float(period)
         except (TypeError, ValueError) as exc:
             raise InvalidInput(f"period must be a number [s], got {period!r}") from exc
-        dt = self.scene.timestep
-        substeps = round(period / dt) if math.isfinite(period) else 0
-        if substeps < 1 or abs(substeps * dt - period) > 1e-9:
-            raise InvalidInput(f"period must be a positive multiple of the {dt} s physics step, "
-                               f"got {period!r}")
+        if not (math.isfinite(period) and 0.001 <= period <= 0.1):
+            raise InvalidInput(f"period must be a number in [0.001, 0.1] s, got {period!r}")
+        substeps = math.ceil(period / self.scene.max_timestep - 1e-9)
+        self.timestep = period / substeps
         self.period = period
         self._substeps = substeps
         spec = spec if spec is not None else build_spec(self.model, self.gap, self.scene,
                                                         self.ball_config)
         self.spec = spec
         self.mj_model = spec.compile()
+        self.mj_model.opt.timestep = self.timestep
         self.mj_data = mujoco.MjData(self.mj_model)
         self.index = NaoIndex(self.mj_model)
         seeds = np.random.SeedSequence(self.seed).spawn(3)
@@ -301,6 +302,12 @@ class Simulation:
         self._gain_scaling = self.gap.servo.gain_follows_stiffness
         self._torque_limit = ix.torque_limit
         self._servo_err = np.zeros(len(ix.actuated))
+        # Accepted command range: the joint limits with a little slack; RHipYawPitch is not a
+        # motor (LHipYawPitch drives both), so any finite value passes.
+        self._cmd_low = ix.lower - _LIMIT_TOLERANCE
+        self._cmd_high = ix.upper + _LIMIT_TOLERANCE
+        self._cmd_low[_HYP_R] = -np.inf
+        self._cmd_high[_HYP_R] = np.inf
         self._ctrl_index = ix.actuator_id
         self._ball_park = np.array(self.scene.ball_park, dtype=float)
         self.reset()
@@ -500,26 +507,27 @@ class Simulation:
             self._last_good = command
             accepted = True
         self._commands.append((self._tick * self._substeps + round(
-            self.gap.lag.command_delay / self.scene.timestep), command.positions,
+            self.gap.lag.command_delay / self.timestep), command.positions,
             command.stiffness))
         return accepted
 
     def _command_problem(self, command: JointCommand) -> str:
+        """Empty string for a good command, else what is wrong with it."""
         pos, stiff = command.positions, command.stiffness
+        # NaN fails every comparison, so these two checks also catch non-finite values.
+        if np.all((pos >= self._cmd_low) & (pos <= self._cmd_high)) and \
+                np.all((stiff >= 0.0) & (stiff <= 1.0)):
+            return ""
         if not command.is_finite():
             bad = [JOINT_NAMES[i] for i in np.nonzero(~(np.isfinite(pos) & np.isfinite(stiff)))[0]]
             return f"non-finite values for {', '.join(bad)}"
-        low = pos < self.index.lower - _LIMIT_TOLERANCE
-        high = pos > self.index.upper + _LIMIT_TOLERANCE
-        low[_HYP_R] = high[_HYP_R] = False
-        if np.any(low | high):
-            bad = [f"{JOINT_NAMES[i]}={pos[i]:.4f}" for i in np.nonzero(low | high)[0]]
+        out = (pos < self._cmd_low) | (pos > self._cmd_high)
+        if np.any(out):
+            bad = [f"{JOINT_NAMES[i]}={pos[i]:.4f}" for i in np.nonzero(out)[0]]
             return f"outside joint limits: {', '.join(bad)}"
-        if np.any(stiff < 0.0) or np.any(stiff > 1.0):
-            bad = [f"{JOINT_NAMES[i]}={stiff[i]:.3f}" for i in
-                   np.nonzero((stiff < 0.0) | (stiff > 1.0))[0]]
-            return f"stiffness outside [0, 1]: {', '.join(bad)}"
-        return ""
+        bad = [f"{JOINT_NAMES[i]}={stiff[i]:.3f}" for i in
+               np.nonzero((stiff < 0.0) | (stiff > 1.0))[0]]
+        return f"stiffness outside [0, 1]: {', '.join(bad)}"
 
     def advance(self) -> None:
         """Simulate one control period: the servo law and a physics step, ``period / dt``
@@ -551,7 +559,7 @@ class Simulation:
             np.maximum(err, self._neg_limit_act, out=err)
             ctrl[self._ctrl_index] = err
             if self._pushes:
-                t = step * self.scene.timestep
+                t = step * self.timestep
                 d.xfrc_applied[torso] = 0.0
                 for t0, t1, force, height in self._pushes:
                     if t0 - 1e-12 <= t < t1 - 1e-12:
@@ -792,6 +800,8 @@ class Simulation:
                         walk = np.zeros(3)
                     else:
                         clipped = engine.command(*vel)
+                        if hasattr(clipped, "as_tuple"):
+                            clipped = clipped.as_tuple()
                         walk = np.array(clipped if clipped is not None else vel, dtype=float)
                     self.record_event("command", "stand" if vel is None else
                                       f"vx={vel[0]:.3g} vy={vel[1]:.3g} vtheta={vel[2]:.3g}")

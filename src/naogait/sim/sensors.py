@@ -52,7 +52,7 @@ class NaoIndex:
         ball_pivot, ball_body, ball_geom, ball_qadr, ball_dof: pendulum ball ids.
     """
 
-    def __init__(self, m: mujoco.MjModel, torso_body: str = "Torso") -> None:
+    def __init__(self, m: mujoco.MjModel) -> None:
         def jid(name: str) -> int:
             return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
 
@@ -78,7 +78,7 @@ class NaoIndex:
         self.actuated = np.array(act, dtype=np.intp)
         self.actuator_id = np.array(act_ids, dtype=np.intp)
         self.torque_limit = np.array([m.actuator_ctrlrange[a, 1] for a in act_ids])
-        self.torso_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, torso_body)
+        self.torso_body = int(m.jnt_bodyid[jid("root")])  # the floating base
         self.robot_bodies = np.array([b for b in range(m.nbody) if _in_subtree(m, b,
                                                                                self.torso_body)],
                                      dtype=np.intp)  # fmt: skip
@@ -155,6 +155,7 @@ class TrueSensors:
         for k, side in enumerate(_SIDES):
             self._geom_foot[index.sole_geom[side]] = k
         # FSR load sharing: pseudo-inverse of [1; x; y] per foot, positions in the sole frame.
+        self._sole_sites = (index.sole_site["left"], index.sole_site["right"])
         self._fsr_pinv = []
         self._fsr_xy = []
         for k, side in enumerate(_SIDES):
@@ -164,7 +165,7 @@ class TrueSensors:
                 pts.append(m.site_pos[s][:2] - m.site_pos[sole][:2])
             pts = np.array(pts)
             a = np.vstack([np.ones(4), pts[:, 0], pts[:, 1]])
-            self._fsr_pinv.append(np.linalg.pinv(a))
+            self._fsr_pinv.append(np.linalg.pinv(a).tolist())
             self._fsr_xy.append(pts)
 
     def joint_positions(self, d: mujoco.MjData) -> np.ndarray:
@@ -223,38 +224,44 @@ class TrueSensors:
         """
         ix = self.ix
         sd = d.sensordata
-        force = np.zeros(2)
-        cop_world = np.full((2, 3), np.nan)
-        cop_sole = np.full((2, 2), np.nan)
-        fsr = np.zeros(8)
-        for k, side in enumerate(_SIDES):
+        nan = math.nan
+        force = [0.0, 0.0]
+        cop_world = [[nan, nan, nan], [nan, nan, nan]]
+        cop_sole = [[nan, nan], [nan, nan]]
+        fsr = [0.0] * 8
+        site_xpos, site_xmat = d.site_xpos, d.site_xmat
+        for k in range(2):
             a = ix.sole_contact_adr[k]
-            if sd[a] > 0.0:
-                fz = abs(float(sd[a + 3]))
-                force[k] = fz
-                if fz > 1e-6:
-                    cop = sd[a + 4:a + 7].copy()
-                    cop_world[k] = cop
-                    p = d.site_xpos[ix.sole_site[side]]
-                    r = d.site_xmat[ix.sole_site[side]].reshape(3, 3)
-                    local = r.T @ (cop - p)
-                    cop_sole[k] = local[:2]
-                    shares = self._fsr_pinv[k] @ np.array([fz, fz * local[0], fz * local[1]])
-                    shares = np.maximum(shares, 0.0)
-                    total = shares.sum()
-                    if total > 0.0:
-                        shares *= fz / total
-                    fsr[4 * k: 4 * k + 4] = shares
+            found, _, _, f_z, cx, cy, cz = sd[a:a + 7].tolist()
+            fz = abs(f_z)
+            if found <= 0.0 or fz <= 1e-6:
+                continue
+            force[k] = fz
+            cop_world[k] = [cx, cy, cz]
+            site = self._sole_sites[k]
+            px, py, pz = site_xpos[site].tolist()
+            r = site_xmat[site].tolist()
+            dx, dy, dz = cx - px, cy - py, cz - pz
+            lx = r[0] * dx + r[3] * dy + r[6] * dz  # R^T (cop - p): sole-frame x
+            ly = r[1] * dx + r[4] * dy + r[7] * dz
+            cop_sole[k] = [lx, ly]
+            shares = [max(0.0, fz * (row[0] + row[1] * lx + row[2] * ly))
+                      for row in self._fsr_pinv[k]]
+            total = sum(shares)
+            scale = fz / total if total > 0.0 else 0.0
+            fsr[4 * k: 4 * k + 4] = [f * scale for f in shares]
         total = force[0] + force[1]
         if total > 1e-6:
-            zmp = (np.nan_to_num(cop_world[0]) * force[0] + np.nan_to_num(cop_world[1]) *
-                   force[1]) / total
+            wl, wr = force[0] / total, force[1] / total
+            zmp = [(cop_world[0][i] * wl if wl else 0.0) + (cop_world[1][i] * wr if wr else 0.0)
+                   for i in range(3)]
         else:
-            zmp = np.full(3, np.nan)
-        n_robot = sd[ix.robot_floor_adr]
+            zmp = [nan, nan, nan]
         n_soles = sd[ix.sole_contact_adr[0]] + sd[ix.sole_contact_adr[1]]
-        return FootContact(force=force, cop_world=cop_world, cop_in_sole=cop_sole, fsr=fsr,
-                           zmp_world=zmp, other_contact=bool(n_robot > n_soles),
+        return FootContact(force=np.array(force), cop_world=np.array(cop_world),
+                           cop_in_sole=np.array(cop_sole), fsr=np.array(fsr),
+                           zmp_world=np.array(zmp),
+                           other_contact=bool(sd[ix.robot_floor_adr] > n_soles),
                            ball_contact=bool(sd[ix.ball_contact_adr] > 0.0))
 
 

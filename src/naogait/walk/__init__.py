@@ -7,6 +7,10 @@
 - :mod:`~naogait.walk.swing`: swing-foot piecewise cubic Bezier trajectory (4.4).
 - :mod:`~naogait.walk.zmp_reference`: ZMP reference at the support ankles (4.5).
 - :mod:`~naogait.walk.com_mpc`: CoM preview MPC after Wieber 2006 (4.5).
+- :mod:`~naogait.walk.ground`: planar poses; :mod:`~naogait.walk.config` and
+  :mod:`~naogait.walk.telemetry`: the engine's configuration and per-cycle record.
+
+The engine that runs these stages once per cycle is :class:`naogait.engine.WalkEngine`.
 """
 
 from naogait.walk.com_mpc import CoMMpc, MpcConfig, prediction_matrices

@@ -25,7 +25,8 @@ class PhaseEvent:
     """What happened when the scheduler moved to a new tick.
 
     Attributes:
-        exchanged: The support foot changed (a step ended or the first step started).
+        exchanged: A support exchange: a step ended or started, so the support-sole frame
+            may have moved (at the first step after standing it can stay on the same foot).
         started: A new step started at this tick.
         stopped: The walk ended at this tick (feet side by side, standing).
     """

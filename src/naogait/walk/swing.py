@@ -23,11 +23,10 @@ the remaining pieces restart from the current position and velocity, so neither 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from naogait.model.transforms import matrix_from_rpy
 
 #: Components of a swing pose, in order.
 POSE_AXES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -233,7 +232,12 @@ class SwingTrajectory:
 def pose_matrix(x: float, y: float, z: float, roll: float, pitch: float,
                 yaw: float) -> np.ndarray:
     """4x4 pose ``[[Rz(yaw) Ry(pitch) Rx(roll), p], [0, 1]]`` [m, rad] (thesis 3.8-3.10)."""
-    out = np.eye(4)
-    out[:3, :3] = matrix_from_rpy(roll, pitch, yaw)
-    out[0, 3], out[1, 3], out[2, 3] = x, y, z
-    return out
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr, x],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr, y],
+        [-sp, cp * sr, cp * cr, z],
+        [0.0, 0.0, 0.0, 1.0],
+    ])  # fmt: skip

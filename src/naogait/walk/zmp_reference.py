@@ -82,6 +82,8 @@ def zmp_reference(segments: Sequence[SupportSegment], first_tick: int, horizon: 
     for i, seg in enumerate(segments):
         a = seg.start_tick - first_tick
         b = segments[i + 1].start_tick - first_tick if i + 1 < n else horizon
+        if a >= horizon:
+            break
         a = 0 if a < 0 else a
         if b > horizon:
             b = horizon

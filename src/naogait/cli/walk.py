@@ -1,0 +1,101 @@
+"""``naogait walk``: walk the simulated NAO at a commanded velocity and report the outcome."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import fields, replace
+
+import click
+
+
+def _engine_config(open_loop: bool):  # noqa: ANN202 - WalkConfig, imported lazily
+    """The walk engine's configuration, with every feedback controller off for ``open_loop``.
+
+    Uses ``WalkConfig.open_loop()`` when the engine provides it; otherwise switches off the
+    boolean fields of a ``balance`` or ``feedback`` sub-config.
+    """
+    from naogait.engine import WalkConfig
+
+    if not open_loop:
+        return WalkConfig()
+    if callable(getattr(WalkConfig, "open_loop", None)):
+        return WalkConfig.open_loop()
+    config = WalkConfig()
+    for name in ("balance", "feedback"):
+        sub = getattr(config, name, None)
+        if sub is None:
+            continue
+        off = {f.name: False for f in fields(sub) if isinstance(getattr(sub, f.name), bool)}
+        config = replace(config, **{name: replace(sub, **off)})
+    return config
+
+
+@click.command()
+@click.option("--vx", type=float, default=0.1, show_default=True, help="Forward velocity [m/s].")
+@click.option("--vy", type=float, default=0.0, show_default=True, help="Sideways velocity [m/s].")
+@click.option("--vtheta", type=float, default=0.0, show_default=True,
+              help="Turning rate [rad/s].")
+@click.option("--duration", type=float, default=10.0, show_default=True,
+              help="Simulated time [s].")
+@click.option("--preset", type=click.Choice(["ideal", "thesis", "harsh"]), default="thesis",
+              show_default=True, help="Reality gap of the simulation.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Seed of the model error, sensor calibration and noise.")
+@click.option("--video", type=click.Path(dir_okay=False), default=None,
+              help="Write an MP4 of the run to this path.")
+@click.option("--log", "log_path", type=click.Path(dir_okay=False), default=None,
+              help="Write the per-cycle log (.npz) to this path.")
+@click.option("--plot", type=click.Path(dir_okay=False), default=None,
+              help="Write a plot of the key signals (PNG/PDF/SVG) to this path.")
+@click.option("--open-loop", is_flag=True, help="Switch the feedback controllers off.")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print the metrics as one JSON object on the last line.")
+def walk(vx: float, vy: float, vtheta: float, duration: float, preset: str, seed: int,
+         video: str | None, log_path: str | None, plot: str | None, open_loop: bool,
+         as_json: bool) -> None:
+    """Walk the simulated NAO at (VX, VY, VTHETA) for DURATION seconds.
+
+    A fall is a result, not an error: the exit status is 0 and the summary says when.
+    """
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise click.BadParameter(f"must be a positive number of seconds, got {duration}",
+                                 param_hint="--duration")
+    for name, value in (("--vx", vx), ("--vy", vy), ("--vtheta", vtheta)):
+        if not math.isfinite(value):
+            raise click.BadParameter(f"must be finite, got {value}", param_hint=name)
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from naogait.engine import WalkEngine
+    from naogait.model import NaoModel
+    from naogait.sim import Simulation
+
+    model = NaoModel.default()
+    engine = WalkEngine(model, _engine_config(open_loop))
+    sim = Simulation(model, preset=preset, seed=seed, period=engine.period)
+    result = sim.run(engine, duration, command=(vx, vy, vtheta), video=video, log=log_path,
+                     progress=True)
+    if plot is not None:
+        from naogait.sim.plots import plot_run
+
+        plot_run(result, plot, title=f"naogait walk vx={vx} vy={vy} vtheta={vtheta} "
+                                     f"({preset}, seed {seed})")
+    outcome = f"fell at t = {result.fall_time:.2f} s" if result.fell else "did not fall"
+    click.echo(f"{duration:.1f} s at vx={vx} m/s vy={vy} m/s vtheta={vtheta} rad/s, "
+               f"preset {preset}, seed {seed}: {outcome}")
+    click.echo(f"  distance {result.distance:.3f} m (forward {result.forward_distance:.3f} m), "
+               f"mean velocity {result.mean_velocity:.3f} m/s")
+    click.echo(f"  gyro std {result.gyro_std:.4f} rad/s, max sole tilt "
+               f"{math.degrees(result.max_sole_tilt):.1f} deg, CoM error "
+               f"{result.com_error_rms * 1000:.1f} mm, ZMP error "
+               f"{result.zmp_error_rms * 1000:.1f} mm (RMS)")
+    if result.bad_commands:
+        click.echo(f"  {result.bad_commands} refused commands (held the last good one)")
+    for path, what in ((video, "video"), (log_path, "log"), (plot, "plot")):
+        if path is not None:
+            click.echo(f"  wrote {what} {path}")
+    if as_json:
+        metrics = result.metrics()
+        metrics["open_loop"] = open_loop
+        metrics["command"] = [vx, vy, vtheta]
+        click.echo(json.dumps(metrics))
