@@ -90,10 +90,11 @@ def plot_run(log: Mapping[str, np.ndarray] | object, path: str | Path,
                     label="engine support: left")
     ax.fill_between(t, 0.0, 0.4, where=support == 1, step="post", color="C1", alpha=0.3,
                     label="engine support: right")
+    ax.set_ylim(0.0, 2.9)
     ax.set_yticks([])
     ax.set_ylabel("support")
     ax.set_xlabel("time [s]")
-    ax.legend(loc="upper left", fontsize=7, ncol=2)
+    ax.legend(loc="upper left", fontsize=7, ncol=4)
     if "fallen" in log and np.any(log["fallen"]):
         t_fall = t[np.argmax(np.asarray(log["fallen"]))]
         for a in axes:
