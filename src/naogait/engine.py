@@ -13,28 +13,47 @@ Per cycle, in this order (thesis Fig. 4.1):
 5. **Inverse kinematics** (:class:`naogait.model.ik.LegIK`): one warm-started iteration with
    the CoM and the swing sole in the support-sole frame, the torso upright (thesis 4.2).
 
-Open loop for now: ``frame`` is accepted but not read. The balance controllers of chapter 5
-slot in around step 4: the attitude estimator reads the frame before the MPC, the
-angular-momentum controller writes the MPC state (:attr:`WalkEngine.com_state`), and the
-step-timing controller delays the exchange (:meth:`WalkEngine.delay_exchange`).
+Balance feedback (thesis chapter 5, order of ``naogait.balance``), between steps 1 and 2:
+
+a. **Kinematics**: the torso in the support-sole frame, ``R_sole_torso``, by forward kinematics
+   of the measured leg joints (the last command where a reading is NaN).
+b. **Attitude estimator** (:class:`~naogait.balance.AttitudeEstimator`): the support sole's
+   tilt; the gyro offset is calibrated while the engine stands.
+c. **Supervisor** (:class:`~naogait.balance.supervisor.BalanceSupervisor`): loop mode, sensor
+   dropouts (open-loop fallback), fall detection (safe crouch).
+d. **Angular momentum** (:class:`~naogait.balance.AngularMomentumController`, if
+   ``config.angular_momentum``): shifts the MPC's CoM state by ``P theta T`` (thesis 5.10).
+e. **Step timing** (:class:`~naogait.balance.StepTimingController`, if ``config.step_timing``,
+   while a step runs): delays the support exchange by one cycle (thesis 5.4).
+
+With ``config.open_loop``, or as long as every ``frame`` is ``None``, none of a-e runs and
+the engine is the open-loop gait of chapter 4. Once a frame has arrived, a ``None`` frame is a
+missing reading (the estimator holds its estimate and counts a dropout), and walking waits for
+the gyro calibration (:attr:`WalkEngine.mode` ``"calibrating"``).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
+from naogait.balance.angular_momentum import AngularMomentumController, AngularMomentumOutput
+from naogait.balance.attitude import AttitudeEstimate, AttitudeEstimator, Calibration
+from naogait.balance.step_timing import StepTimingController, StepTimingDecision
+from naogait.balance.supervisor import BalanceSupervisor, LoopMode, SupervisorEvent
 from naogait.errors import InvalidInput
 from naogait.model.ik import IKResult, IKStatus, LegIK, walking_stance
-from naogait.model.joints import JOINT_NAMES, LEG_JOINTS
+from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS
+from naogait.model.kinematics import FastLegKinematics
 from naogait.model.nao import NaoModel
 from naogait.model.postures import WALKING_UPPER_BODY
 from naogait.signals import JointCommand, SensorFrame
 from naogait.walk.com_mpc import CoMMpc
 from naogait.walk.command import WalkCommand, clip_command
 from naogait.walk.config import PostureConfig, StiffnessConfig, WalkConfig
-from naogait.walk.footsteps import FootstepPlanner
+from naogait.walk.footsteps import Footstep, FootstepPlanner
 from naogait.walk.ground import GroundPose
 from naogait.walk.reach import FootstepLimits
 from naogait.walk.schedule import PhaseScheduler
@@ -42,8 +61,12 @@ from naogait.walk.swing import SwingTrajectory
 from naogait.walk.telemetry import WalkTelemetry
 from naogait.walk.zmp_reference import zmp_reference
 
-__all__ = ["PostureConfig", "StiffnessConfig", "WalkConfig", "WalkEngine", "WalkTelemetry"]
+__all__ = ["LoopMode", "PostureConfig", "StiffnessConfig", "WalkConfig", "WalkEngine",
+           "WalkTelemetry"]
 
+_LEG_INDEX = {side: [JOINT_INDEX[n] for n in LEG_JOINTS[side]] for side in ("left", "right")}
+_NAN2 = np.full(2, np.nan)
+_NAN2.setflags(write=False)
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:
@@ -63,12 +86,15 @@ class WalkEngine:
     Args:
         model: The NAO model (hip width and soles set the footstep limits).
         config: Tunables; ``None`` is :class:`WalkConfig` ().
+        calibration: Known IMU offsets (e.g. from an earlier run on the same robot); the
+            engine then closes the loop at the first frame without calibrating.
 
     Raises:
         InvalidInput: a non-positive period, or a CoM height the legs cannot reach.
     """
 
-    def __init__(self, model: NaoModel, config: WalkConfig | None = None) -> None:
+    def __init__(self, model: NaoModel, config: WalkConfig | None = None,
+                 calibration: Calibration | None = None) -> None:
         self.model = model
         self.config = config if config is not None else WalkConfig()
         cfg = self.config
@@ -91,6 +117,30 @@ class WalkEngine:
         queue_ticks = round(cfg.footsteps.queue_time / self.period)
         self.scheduler = PhaseScheduler(self.planner, queue_ticks)
         self._ref = np.empty((2, self.horizon))
+        # balance feedback (thesis chapter 5)
+        gravity = cfg.mpc.gravity
+        self.attitude = AttitudeEstimator(self.period, cfg.attitude, calibration)
+        self.angular_momentum = AngularMomentumController(
+            model, self.period, replace(cfg.angular_momentum_control, com_height=height,
+                                        gravity=gravity))
+        self.step_timing = StepTimingController(
+            model, self.period, replace(cfg.step_timing_control, com_height=height,
+                                        gravity=gravity, step_duration=self.planner.step_time))
+        self.supervisor = BalanceSupervisor(self.period, cfg.safety, cfg.open_loop)
+        stance_q = np.array([self.stance[n] for n in JOINT_NAMES])
+        self._legs = FastLegKinematics(model, stance_q)
+        lower, upper = model.joint_limits()
+        crouch = stance_q.copy()
+        for name, value in cfg.safety.crouch_posture.items():
+            if name not in JOINT_INDEX:
+                raise InvalidInput(f"config.safety.crouch_posture has an unknown joint "
+                                   f"{name!r}")  # fmt: skip
+            crouch[JOINT_INDEX[name]] = value
+        self._crouch = _readonly(np.clip(crouch, lower, upper))
+        self._crouch_stiffness = _readonly(np.array(
+            [cfg.safety.crouch_stiffness_legs if n in legs else
+             cfg.safety.crouch_stiffness_upper_body for n in JOINT_NAMES]))  # fmt: skip
+        self._crouch_ticks = max(1, round(cfg.safety.crouch_duration / self.period))
         self.reset()
 
     # ------------------------------------------------------------------ public API
@@ -108,6 +158,13 @@ class WalkEngine:
         if not all(map(math.isfinite, (x, y, yaw))):
             raise InvalidInput(f"odometry must be finite, got {odometry!r}")
         self.planner.reset(GroundPose(x, y, yaw))
+        self.attitude.reset()  # keeps the calibration: same robot, same sensors
+        self.angular_momentum.reset()
+        self.step_timing.reset()
+        self.supervisor.reset()
+        self._walk_held = False
+        self._fall_tick: int | None = None
+        self._fall_positions: np.ndarray | None = None
         self.scheduler.reset()
         self.mpc_x.reset(np.array([x, 0.0, 0.0]))
         self.mpc_y.reset(np.array([y, 0.0, 0.0]))
@@ -134,13 +191,41 @@ class WalkEngine:
         """
         cmd, _ = clip_command(vx, vy, vtheta, self.config.command)
         self._command = cmd
-        self.planner.set_command(cmd)
+        self._sync_planner_command()
         return cmd
 
     def stand(self) -> None:
         """Stop: ramp the strides down and end with the feet side by side."""
         self._command = None
-        self.planner.set_command(None)
+        self._sync_planner_command()
+
+    def _sync_planner_command(self) -> None:
+        """The planner walks the user's command unless walking is held (calibration)."""
+        self.planner.set_command(None if self._walk_held else self._command)
+
+    def recalibrate(self) -> None:
+        """Calibrate the IMU offsets again at the next still standing (thesis 5.2)."""
+        self.attitude.recalibrate()
+
+    @property
+    def mode(self) -> LoopMode:
+        """Balance loop mode of the last cycle (:class:`~naogait.balance.supervisor.LoopMode`)."""
+        return self.supervisor.mode
+
+    @property
+    def status(self) -> str:
+        """:attr:`mode` as a string (``"open_loop"``, ``"closed_loop"``, ``"fallen"``, ...)."""
+        return self.supervisor.mode.value
+
+    @property
+    def events(self) -> list[SupervisorEvent]:
+        """Changes of loop mode since the last reset (calibration, dropouts, fall)."""
+        return list(self.supervisor.events)
+
+    @property
+    def fallen(self) -> bool:
+        """A fall was detected (latched until :meth:`reset`)."""
+        return self.supervisor.mode is LoopMode.FALLEN
 
     def delay_exchange(self) -> bool:
         """Delay the current step's support exchange by one cycle (thesis 5.4).
@@ -217,10 +302,41 @@ class WalkEngine:
             raise InvalidInput(f"frame must be a SensorFrame or None, got {type(frame)!r}")
         tick = self._tick + 1
         sched = self.scheduler
+        sup = self.supervisor
+        if frame is not None and not self.config.open_loop:
+            sup.frame_arrived()
+        sensing = sup.sensing
+        hold = sensing and not self.attitude.calibrated and sup.mode in (
+            LoopMode.OPEN_LOOP, LoopMode.CALIBRATING)
+        if hold != self._walk_held:
+            self._walk_held = hold
+            self._sync_planner_command()
         event = sched.advance(tick)
         step = sched.current
-        # 2. swing foot, in the support-sole frame
         support = sched.feet[sched.support_side]
+        # a-c. kinematics, attitude estimate, loop mode
+        est: AttitudeEstimate | None = None
+        torso_tilt = math.nan
+        if sensing:
+            rot = self._torso_in_support(frame, sched.support_side)
+            est = self.attitude.step(frame, rot, sched.support_side,
+                                     standing=not sched.walking)
+            sup.update(tick * self.period, est, rot)
+            torso_tilt = sup.tilt
+        mode = sup.mode
+        # d-e. balance controllers
+        am_out: AngularMomentumOutput | None = None
+        timing: StepTimingDecision | None = None
+        if mode.closed and est is not None:
+            if self.config.angular_momentum:
+                am_out = self.angular_momentum.step(est.roll, est.pitch, self.mpc_x.state,
+                                                    self.mpc_y.state, support,
+                                                    sched.support_side)  # fmt: skip
+                self.mpc_x.set_state(am_out.com_x)
+                self.mpc_y.set_state(am_out.com_y)
+            if self.config.step_timing and step is not None:
+                timing = self._step_timing(tick, support, step)
+        # 2. swing foot, in the support-sole frame
         if event.exchanged:  # shared by the telemetry of the step's cycles: read-only
             self._support_matrix = _readonly(support.matrix())
             self._target_matrix = None if step is None else _readonly(step.target.matrix())
@@ -250,9 +366,77 @@ class WalkEngine:
             self._positions = q
         self._tick = tick
         state = "walking" if sched.walking else "standing"
-        self.telemetry = self._telemetry(tick, state, event.exchanged, sx, sy, ref,
-                                         support, swing_in_support, result, held)  # fmt: skip
-        return JointCommand(self._positions, self.stiffness, state)
+        positions, stiffness = self._positions, self.stiffness
+        if mode is LoopMode.FALLEN:
+            state = "fallen"
+            positions, stiffness = self._crouch_command(tick), self._crouch_stiffness
+        tel = self._telemetry(tick, state, event.exchanged, sx, sy, ref, support,
+                              swing_in_support, result, held)  # fmt: skip
+        self.telemetry = self._balance_telemetry(tel, mode, est, torso_tilt, am_out, timing)
+        return JointCommand(positions, stiffness, state)
+
+    # ------------------------------------------------------------------ balance helpers
+    def _torso_in_support(self, frame: SensorFrame | None, support: str) -> np.ndarray:
+        """``R_sole_torso`` by FK of the measured support leg, 3x3 (thesis 5.2, step a).
+
+        A NaN reading (or no frame) is replaced by the last commanded angle of that joint.
+        """
+        commanded = self._positions
+        idx = _LEG_INDEX[support]
+        if frame is None:
+            q = [float(commanded[i]) for i in idx]
+        else:
+            measured = frame.joint_positions
+            q = [float(measured[i]) if math.isfinite(measured[i]) else float(commanded[i])
+                 for i in idx]  # fmt: skip
+        _, r, _ = self._legs.leg(support, q)  # R_torso_sole, row-major
+        return np.array([[r[0], r[3], r[6]], [r[1], r[4], r[7]], [r[2], r[5], r[8]]])
+
+    def _step_timing(self, tick: int, support: GroundPose, step: Footstep) -> StepTimingDecision:
+        """Step e: one cycle of the step-timing controller (thesis 5.4).
+
+        The lateral MPC state and the next ankle go in the support-sole frame; the exchange
+        is delayed one cycle when the controller says so.
+        """
+        c, s = math.cos(support.yaw), math.sin(support.yaw)
+        x, y = self.mpc_x.state, self.mpc_y.state
+        com_y = -s * (float(x[0]) - support.x) + c * (float(y[0]) - support.y)
+        com_vy = -s * float(x[1]) + c * float(y[1])
+        next_ankle_y = support.relative(step.target).y
+        time_to_exchange = (self.scheduler.current_end - tick) * self.period
+        decision = self.step_timing.step(com_y, com_vy, self.scheduler.support_side,
+                                         next_ankle_y, time_to_exchange)  # fmt: skip
+        if decision.delay:
+            self.scheduler.delay_exchange()
+        return decision
+
+    def _crouch_command(self, tick: int) -> np.ndarray:
+        """The ramp from the positions at the fall to :data:`CROUCH_POSTURE` (safety)."""
+        if self._fall_tick is None:
+            self._fall_tick = tick
+            self._fall_positions = self._positions.copy()
+            self.stand()
+        start = self._fall_positions
+        fraction = min(1.0, (tick - self._fall_tick) / self._crouch_ticks)
+        return start + fraction * (self._crouch - start)
+
+    def _balance_telemetry(self, tel: WalkTelemetry, mode: LoopMode,
+                           est: AttitudeEstimate | None, torso_tilt: float,
+                           am_out: AngularMomentumOutput | None,
+                           timing: StepTimingDecision | None) -> WalkTelemetry:
+        if est is None and mode is LoopMode.OPEN_LOOP:
+            return tel
+        return replace(
+            tel, mode=mode.value, closed_loop=mode.closed,
+            calibrated=self.attitude.calibrated,
+            sole_tilt=_NAN2 if est is None else np.array([est.roll, est.pitch]),
+            sole_tilt_rate=_NAN2 if est is None else np.array([est.roll_rate, est.pitch_rate]),
+            torso_tilt=torso_tilt, sensor_held=bool(est is not None and est.held),
+            am_shift=np.zeros(2) if am_out is None else am_out.shift_applied,
+            am_bounded=(False, False) if am_out is None else am_out.bounded,
+            exchange_delayed=bool(timing is not None and timing.delay),
+            step_delay=0.0 if timing is None else timing.step_delay,
+            predicted_exchange=math.nan if timing is None else timing.predicted_remaining)
 
     def _telemetry(self, tick: int, state: str, exchanged: bool, sx: np.ndarray,
                    sy: np.ndarray, ref: np.ndarray, support: GroundPose,

@@ -232,3 +232,40 @@ class FakeLolaServer:
     def _follow(self, message: dict) -> None:
         self.robot.q = naoqi_from_lola(np.array(message["Position"]))
         self.robot.stiffness = naoqi_from_lola(np.array(message["Stiffness"]))
+
+
+class FakeSim:
+    """The low-level interface of ``naogait.sim.Simulation`` with a perfect, lag-free robot."""
+
+    def __init__(self, period: float = 0.012) -> None:
+        self.period = period
+        self.applied: list[JointCommand] = []
+        self.reset()
+
+    def reset(self) -> None:
+        self.tick = 0
+        self.q = stance()
+        self.applied.clear()
+        self.advances = 0
+
+    @property
+    def time(self) -> float:
+        return self.tick * self.period
+
+    @property
+    def fallen(self) -> bool:
+        return False
+
+    def sensor_frame(self) -> SensorFrame:
+        fsr = np.array([10.0, 11.0, 12.0, 13.0, 14.0, 15.0, 16.0, 17.0])
+        return SensorFrame(time=self.time, joint_positions=self.q, gyro=[0.01, 0.02, 0.03],
+                           accel=[0.1, 0.2, 9.81], fsr=fsr, torso_angles=[0.01, -0.02])
+
+    def apply(self, command: JointCommand) -> bool:
+        self.applied.append(command)
+        self.q = command.positions.copy()
+        return True
+
+    def advance(self) -> None:
+        self.tick += 1
+        self.advances += 1

@@ -78,22 +78,64 @@ def test_waiting_sends_nothing_until_a_valid_packet():
     assert sup.done and sup.step(None) is None
 
 
-def test_ramp_up_blends_from_measured_pose_and_stiffness():
-    q_meas = stance() * 0.3
-    kp_meas = np.full(26, 0.1)
+def ramp_outputs(q_meas, kp_meas, target):
     sup = SafetySupervisor(CFG, LOWER, UPPER)
     sup.observe(sensors(q_meas, kp_meas))
-    n = frames(CFG.ramp_up_duration)
+    outputs = [sup.step(target) for _ in range(frames(CFG.ramp_up_duration))]
+    assert sup.phase is Phase.RUNNING and sup.progress == 1.0
+    return outputs
+
+
+def test_ramp_up_of_a_limp_robot_starts_at_its_measured_pose():
+    q_meas = stance() * 0.3
     target = engine_cmd()
-    outputs = [sup.step(target) for _ in range(n)]
+    outputs = ramp_outputs(q_meas, np.zeros(26), target)
+    n = len(outputs)
     for k, out in enumerate(outputs, start=1):
         s = smooth(k / n)
         np.testing.assert_allclose(out.positions, q_meas + s * (target.positions - q_meas))
-        np.testing.assert_allclose(out.stiffness, kp_meas + s * (target.stiffness - kp_meas))
+        np.testing.assert_allclose(out.stiffness, s * target.stiffness)
     assert np.all(np.diff([o.stiffness[JOINT_INDEX["LKneePitch"]] for o in outputs]) > 0)
-    assert np.abs(outputs[0].positions - q_meas).max() < 0.1 * np.abs(target.positions
-                                                                       - q_meas).max()
-    assert sup.phase is Phase.RUNNING and sup.progress == 1.0
+    np.testing.assert_allclose(outputs[-1].positions, target.positions)
+
+
+def test_ramp_up_of_a_partly_stiff_robot_starts_part_of_the_way():
+    q_meas = stance() + 0.02  # within max_start_step of the target
+    kp_meas = np.full(26, 0.15)
+    target = engine_cmd()
+    outputs = ramp_outputs(q_meas, kp_meas, target)
+    n = len(outputs)
+    done = kp_meas / target.stiffness  # 0.15/0.7 on the legs, 0.5 elsewhere
+    for k, out in enumerate(outputs, start=1):
+        s = smooth(k / n)
+        s_pose = done + (1 - done) * s
+        np.testing.assert_allclose(out.positions, q_meas + s_pose * (target.positions - q_meas))
+        np.testing.assert_allclose(out.stiffness, kp_meas + s * (target.stiffness - kp_meas))
+
+
+def test_ramp_up_of_a_stiff_robot_keeps_its_holding_torque():
+    # held stiff by a previous program, sagging 0.05 rad off the engine's pose: the first
+    # target is the engine's pose, not the sagged measurement (which would relax the servos)
+    target = engine_cmd()
+    q_meas = target.positions + 0.05
+    outputs = ramp_outputs(q_meas, target.stiffness.copy(), target)
+    np.testing.assert_allclose(outputs[0].positions, target.positions)
+    np.testing.assert_allclose(outputs[0].stiffness, target.stiffness)
+
+
+def test_ramp_up_first_step_is_capped_for_a_stiff_robot_far_from_the_pose():
+    target = engine_cmd()
+    q_meas = target.positions.copy()
+    knee = JOINT_INDEX["LKneePitch"]
+    q_meas[knee] += 0.5
+    outputs = ramp_outputs(q_meas, np.ones(26), target)
+    first_step = outputs[0].positions - q_meas
+    done = CFG.max_start_step / 0.5  # the cap, below the stiffness' 1.0
+    expected = -0.5 * (done + (1 - done) * smooth(1 / len(outputs)))
+    assert first_step[knee] == pytest.approx(expected)
+    others = np.delete(np.arange(26), knee)
+    np.testing.assert_allclose(first_step[others], 0.0, atol=1e-12)
+    np.testing.assert_allclose(outputs[-1].positions, target.positions)
 
 
 def test_stop_stands_then_crouches_then_releases():

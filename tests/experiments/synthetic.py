@@ -35,13 +35,38 @@ PHASE_LOSS = {"open_loop": 1.5, "am": 1.0, "am_timing": 0.3}
 SPEED_LIMIT = {"forward": 0.12, "sideways": 0.05, "turn": 0.3}
 
 
+def tiny_mp4(seconds: float, fps: int = 30) -> bytes:
+    """A real MP4 whose frame k is a uniform grey of level k mod 256 (64 x 48 pixels)."""
+    import tempfile
+    from pathlib import Path
+
+    import imageio.v3 as iio
+
+    frames = np.zeros((int(seconds * fps), 48, 64, 3), dtype=np.uint8)
+    for k in range(frames.shape[0]):
+        frames[k] = (7 * k) % 256
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "v.mp4"
+        iio.imwrite(path, frames, fps=fps, codec="libx264", macro_block_size=16)
+        return path.read_bytes()
+
+
 def trial(spec):
+    out = _trial(spec)
+    if spec.param("video", False) and spec.kind != "walk":
+        out["video_mp4"] = tiny_mp4(spec.param("duration"))
+    return out
+
+
+def _trial(spec):
     kind = spec.kind
     c = spec.controller
     if kind == "walk":
         direction = spec.param("direction")
         if direction in ("turn",) or spec.experiment == "speeds":
             value = max(spec.param("vx"), spec.param("vy"), spec.param("vtheta"))
+            if direction == "on_spot":
+                return {"fell": False, "progress": 1.0, "gyro_std": [0.1, 0.1, 0.1]}
             limit = SPEED_LIMIT[direction] * (2.0 if c != "open_loop" else 1.0)
             return {"fell": value > limit, "progress": 1.0, "gyro_std": [0.1, 0.1, 0.1]}
         step = spec.param("step")

@@ -141,3 +141,27 @@ def test_executor_bad_input():
     with pytest.raises(InvalidInput, match="cluster address must not be empty"):
         DaskExecutor("")
     assert isinstance(make_executor(jobs=1), LocalExecutor)
+
+
+def test_bisections_share_equal_trials():
+    # Two searches over the same trials (and one shifted) run each distinct spec once.
+    calls = []
+
+    def counting(spec):
+        calls.append(spec)
+        return probe_trial(spec)
+
+    def specs(value):
+        return probe_specs([value], threshold=1.7, seeds=(0, 1))
+
+    problems = [BisectionProblem("a", 0.0, 4.0, 0.5, specs),
+                BisectionProblem("b", 0.0, 4.0, 0.5, specs),
+                BisectionProblem("c", 0.0, 2.0, 0.5, specs)]  # fmt: skip
+    outcomes = Campaign(LocalExecutor(1), counting, progress=False).bisect(problems)
+    assert len(calls) == len(set(calls))
+    assert outcomes[0].threshold == outcomes[1].threshold
+    for o in outcomes:
+        assert o.threshold.lower < 1.7 <= o.threshold.upper
+    # "a" and "c" both start at 0, so "c" reuses those trials: fewer calls than levels x seeds.
+    levels = sum(len(o.threshold.evaluations) for o in outcomes)
+    assert len(calls) < 2 * levels

@@ -21,7 +21,7 @@ PLAN = replace(QUICK, gait_steps=(0.0, 0.01, 0.02, 0.03, 0.04, 0.05), gait_seeds
                tilt_angles=tuple(math.radians(a) for a in (5, 10, 15, 20, 25)),
                tilt_duration=12.0, push_impulses=(0.5, 1.0, 1.5, 2.0, 2.5), push_time=3.0,
                push_after=4.0, map_tolerance=0.05, speed_tolerance=(0.01, 0.01, 0.02),
-               videos=("6.2",))  # fmt: skip
+               videos=("6.2", "6.3.2.1", "6.3.3"))  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -131,11 +131,42 @@ def test_report_files_and_verdicts_follow_the_numbers(outcome):
     assert set(metrics["sections"]) == set(SECTION_ORDER)
     total = sum(len(s.comparisons) for s in sections.values())
     assert sum(metrics["verdicts"].values()) == total
-    for name in ("fig6_1", "fig6_2", "fig6_4", "fig6_4b", "fig6_5", "fig6_6", "fig6_7", "map",
-                 "speeds"):
+    for name in ("fig6_1", "fig6_2", "fig6_3", "fig6_4", "fig6_4b", "fig6_5", "fig6_6",
+                 "fig6_7", "fig6_7_frames", "map", "speeds"):
         png = out / "figures" / f"{name}.png"
         assert png.exists() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     assert (out / "videos" / "6.2_forward_walk.mp4").read_bytes() == b"not really an mp4"
+    assert (out / "videos" / "6.3.2.1_lateral_push.mp4").stat().st_size > 1000
+    assert "![Fig. 6.3: lateral disturbance rejection](figures/fig6_3.png)" in text
+
+
+def test_filmstrip_takes_frames_at_12_hz_from_the_event(tmp_path):
+    # Frame k of the synthetic video has grey level 7k mod 256: the strip's frames tell which
+    # video frames were taken (30 fps, from 0.1 s before the event, every 1/12 s).
+    import numpy as np
+
+    from naogait.experiments import report
+
+    (tmp_path / "v.mp4").write_bytes(synthetic.tiny_mp4(3.0))
+    picked = []
+    real_imshow = None
+
+    def spy(self, frame, *args, **kwargs):
+        picked.append(float(np.mean(frame)))
+        return real_imshow(self, frame, *args, **kwargs)
+
+    import matplotlib.axes
+
+    real_imshow = matplotlib.axes.Axes.imshow
+    matplotlib.axes.Axes.imshow = spy
+    try:
+        made = report._filmstrip({"video": "v.mp4", "event": 1.0}, tmp_path / "s.png", tmp_path,
+                                 "strip")  # fmt: skip
+    finally:
+        matplotlib.axes.Axes.imshow = real_imshow
+    assert made is not None and made.exists()
+    expected = [(7 * round((0.9 + k / 12.0) * 30)) % 256 for k in range(report.FILMSTRIP_FRAMES)]
+    np.testing.assert_allclose(picked, expected, atol=3)
 
 
 def test_jsonable_replaces_non_finite_numbers():

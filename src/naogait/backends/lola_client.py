@@ -481,8 +481,9 @@ class LolaClient:
         """Connect, ramp up, run the engine, and stop after ``duration`` or on request.
 
         Args:
-            duration: Time to run the engine after the ramp-up [s] (packets x period); then
-                the stop sequence runs. None: until :meth:`request_stop` or ``stop_event``.
+            duration: Time from the end of the ramp-up to the stop [s] (packets x period,
+                whatever the phase, the safe crouch included); then the stop sequence runs.
+                None: until :meth:`request_stop` or ``stop_event``.
             stop_event: Setting it requests the stop (like :meth:`request_stop`).
             on_frame: Called after each answered frame on the loop thread (for tests and
                 tools; keep it short).
@@ -550,7 +551,7 @@ class LolaClient:
                 stop = self._stop or (stop_event is not None and stop_event.is_set())
                 calls, self._calls = self._calls, []
                 walk, walk_dirty = self._walk, self._walk_dirty
-            if sup.phase is Phase.RUNNING:
+            if sup.phase not in (Phase.WAITING, Phase.RAMP_UP):  # also in the safe crouch
                 state.running_frames += 1
                 if run_frames is not None and state.running_frames > run_frames:
                     stop = True

@@ -88,6 +88,9 @@ class LolaConfig:
     # --- start, stop and the safe crouch ------------------------------------------------
     ramp_up_duration: float = 1.0  # [s] stiffness from the measured value and the pose from
     #                                the measured one to the engine's (servos.md: ramp gently)
+    max_start_step: float = 0.1  # [rad] largest first target step of a joint that is already
+    #                              stiff at the start (see lola_safety): a few degrees, what
+    #                              the servo's sag under the NAO's weight amounts to
     stop_walk_timeout: float = 3.0  # [s] longest wait for the engine to stand before crouching
     crouch_duration: float = 1.5  # [s] stand pose to crouch at the engine's stiffness on stop
     release_duration: float = 0.5  # [s] stiffness ramp to 0 in the crouch at the end of a stop
@@ -110,6 +113,7 @@ class LolaConfig:
     def __post_init__(self) -> None:
         positive = ("period", "connect_timeout", "silence_timeout", "assembly_timeout",
                     "answer_deadline", "gil_switch_interval", "ramp_up_duration",
+                    "max_start_step",
                     "stop_walk_timeout", "crouch_duration", "release_duration",
                     "safe_crouch_duration", "fall_tilt")  # fmt: skip
         for name in positive:

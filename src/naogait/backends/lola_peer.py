@@ -17,10 +17,10 @@ low-level backend interface of :class:`naogait.sim.Simulation` (``reset()``,
 Two pacings. ``realtime=False`` (lockstep, the default): simulated time only; after each
 packet the peer waits for one answer (up to ``answer_timeout`` of wall time), so a slow
 client slows the simulation instead of missing frames and results do not depend on the
-machine. ``realtime=True``: packets leave every 12 ms of wall clock and answers are taken
-until ``answer_window`` after each packet, as on the robot; a late answer is used in the next
-cycle. LoLA messages carry no sequence number, so in lockstep an answer that comes after its
-timeout is also used one cycle late.
+machine. ``realtime=True``: packets leave every 12 ms of wall clock and an answer is awaited
+for at most ``answer_window`` after each packet, as on the robot. LoLA messages carry no
+sequence number: an answer that comes after its window is applied in the next cycle unless
+that cycle's own answer arrives in time.
 
 Readings the simulation does not model are reported as documented constants
 (:class:`PeerConfig`): motor temperature, current, battery, sonar, touch (all released).
@@ -101,6 +101,12 @@ class PeerConfig:
         answer_window: Real time: answers are read until this long after a packet was sent
             [s]; the rest of the 12 ms cycle is left for the physics (about 3 ms here).
         accept_timeout: Longest wait for a client [s]; None waits forever.
+        reset_on_connect: Reset the simulation (and settle again) for every new client, not
+            only the first: each client finds the robot standing (for campaigns, benches).
+        settle_time: Simulated time the robot stands, holding its reset pose, before the first
+            packet [s]. On the robot LoLA's client connects to a NAO that has been powered
+            for a while; this lets the contacts settle and the inertial board's angle filter
+            converge (6 of its 0.5 s time constants in the thesis preset).
         wire: Raw conventions of the packets (accelerometer sign, FSR unit, battery layout).
             The defaults are the documented LoLA ones.
         temperature: Reported motor temperature [deg C]; not simulated (a NAO after warm-up).
@@ -118,6 +124,8 @@ class PeerConfig:
     answer_timeout: float = 1.0
     answer_window: float = 0.009
     accept_timeout: float | None = None
+    reset_on_connect: bool = False
+    settle_time: float = 3.0
     wire: LolaConfig = field(default_factory=LolaConfig)
     temperature: float = 35.0
     battery: tuple[tuple[str, float], ...] = (("charge", 1.0), ("status", 0.0),
@@ -133,6 +141,9 @@ class PeerConfig:
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise InvalidInput(f"PeerConfig.{name} must be a finite number > 0 [s], "
                                    f"got {value!r}")
+        if not (math.isfinite(self.settle_time) and self.settle_time >= 0):
+            raise InvalidInput(f"PeerConfig.settle_time must be a finite number >= 0 [s], "
+                               f"got {self.settle_time!r}")
         if self.accept_timeout is not None and not self.accept_timeout > 0:
             raise InvalidInput("PeerConfig.accept_timeout must be > 0 [s] or None, "
                                f"got {self.accept_timeout!r}")
@@ -222,7 +233,8 @@ class LolaPeer:
         """Bind the socket, reset the simulation and serve until done.
 
         Args:
-            duration: Stop after this much simulated time [s]; None: until :meth:`stop`.
+            duration: Stop after this many seconds of packets (simulated time after the
+                settling) [s]; None: until :meth:`stop`.
             max_clients: Stop when this many clients have left; None: keep accepting.
 
         Returns:
@@ -233,9 +245,8 @@ class LolaPeer:
         """
         cfg = self.config
         listener = _bind(cfg.socket_path)
-        self.sim.reset()
-        self._stiffness = self._initial_stiffness.copy()
-        self._sent_since_connect = self._answers_since_connect = 0
+        self._start_robot()
+        self._sent_since_connect = 0
         n_frames = None if duration is None else round(duration / self.sim.period)
         self.ready.set()
         try:
@@ -251,6 +262,14 @@ class LolaPeer:
         return res
 
     # ------------------------------------------------------------------ the loop
+    def _start_robot(self) -> None:
+        """Reset the simulation and let the robot stand for ``settle_time``."""
+        self.sim.reset()
+        for _ in range(round(self.config.settle_time / self.sim.period)):
+            self.sim.sensor_frame()  # the sensor pipeline (filters, delays) runs as well
+            self.sim.advance()
+        self._stiffness = self._initial_stiffness.copy()
+
     def _run(self, listener: socket.socket, n_frames: int | None,
              max_clients: int | None) -> None:
         cfg = self.config
@@ -292,12 +311,19 @@ class LolaPeer:
             conn.close()
 
     def _exchange(self, conn: socket.socket) -> JointCommand | None:
-        """Send this cycle's packet and collect the answers (see the module docstring).
+        """Send this cycle's packet and collect the answer (see the module docstring).
+
+        Answers already waiting (late ones, for earlier packets) are read first, so that they
+        cannot pass for this packet's answer; then the peer waits for one new answer.
+
+        Returns:
+            The newest valid command: this packet's answer, else a late one, else None.
 
         Raises:
             _Gone: The client closed the connection, reset it or stopped reading.
         """
         cfg = self.config
+        late, _ = self._read_answers(conn, deadline=None)
         packet = self._sensor_packet()
         conn.settimeout(cfg.answer_timeout)
         try:
@@ -309,7 +335,8 @@ class LolaPeer:
         self.result.frames += 1
         self._sent_since_connect += 1
         window = cfg.answer_window if cfg.realtime else cfg.answer_timeout
-        return self._read_answers(conn, time.perf_counter() + window)
+        newest, _ = self._read_answers(conn, deadline=time.perf_counter() + window)
+        return newest if newest is not None else late
 
     def _advance(self, command: JointCommand | None) -> None:
         res = self.result
@@ -343,9 +370,11 @@ class LolaPeer:
         except (TimeoutError, BlockingIOError):
             return None
         self.result.clients += 1
+        if self.config.reset_on_connect and self.result.clients > 1:
+            self._start_robot()
         self._unpacker = msgpack.Unpacker(raw=False, strict_map_key=True,
                                           max_buffer_size=self.config.max_answer_bytes)
-        self._sent_since_connect = self._answers_since_connect = 0
+        self._sent_since_connect = 0
         logger.info("client connected")
         return conn
 
@@ -368,30 +397,32 @@ class LolaPeer:
                              robot_config=cfg.robot_config)
         return pack_sensor_map(message)
 
-    def _read_answers(self, conn: socket.socket, deadline: float) -> JointCommand | None:
-        """Read answers until ``deadline`` (lockstep: until this packet is answered).
+    def _read_answers(self, conn: socket.socket, deadline: float | None,
+                      ) -> tuple[JointCommand | None, int]:
+        """Read answers until one arrives or ``deadline`` passes (None: only what is waiting).
 
         Returns:
-            The newest valid command received, or None.
+            The newest valid command read (or None) and the number of messages read.
 
         Raises:
             _Gone: The client closed or reset the connection.
         """
         res = self.result
         newest: JointCommand | None = None
-        lockstep = not self.config.realtime
+        count = 0
         while True:
-            if lockstep and self._answers_since_connect >= self._sent_since_connect:
-                return newest
-            remaining = deadline - time.perf_counter()
-            if remaining <= 0.0:
-                if lockstep:  # LoLA has no sequence numbers: forgive and go on
-                    self._answers_since_connect = self._sent_since_connect
-                return newest
-            conn.settimeout(remaining)
+            if deadline is None:
+                conn.settimeout(0.0)
+            else:
+                remaining = deadline - time.perf_counter()
+                if count or remaining <= 0.0:
+                    return newest, count
+                conn.settimeout(remaining)
             try:
                 chunk = conn.recv(65536)
-            except TimeoutError:
+            except (TimeoutError, BlockingIOError):
+                if deadline is None:
+                    return newest, count
                 continue
             except (ConnectionResetError, BrokenPipeError) as exc:
                 raise _Gone(str(exc)) from None
@@ -401,7 +432,7 @@ class LolaPeer:
                 self._unpacker.feed(chunk)
                 for message in self._unpacker:
                     res.answers += 1
-                    self._answers_since_connect += 1
+                    count += 1
                     try:
                         if not isinstance(message, dict):
                             raise MalformedPacket("undecodable", "an answer must be a map")
@@ -415,7 +446,7 @@ class LolaPeer:
                         res.leds = packet.leds
             except (msgpack.UnpackException, ValueError) as exc:
                 res.bad_packets += 1
-                self._answers_since_connect += 1
+                count += 1
                 logger.warning("undecodable bytes from the client discarded: %s", exc)
                 self._unpacker = msgpack.Unpacker(raw=False, strict_map_key=True,
                                                   max_buffer_size=self.config.max_answer_bytes)

@@ -8,8 +8,14 @@ Phases:
 
 - ``WAITING``: no valid packet yet; nothing is sent (the robot keeps what it has).
 - ``RAMP_UP``: from the measured pose and stiffness of the first valid packet to the engine's
-  command, blended by a smoothstep ``s = 3x^2 - 2x^3``, ``x = k / N`` over
-  ``ramp_up_duration``: ``q = q_meas + s (q_engine - q_meas)``, same for stiffness.
+  command over ``ramp_up_duration`` (N frames), with the smoothstep ``s = 3x^2 - 2x^3``,
+  ``x = k / N``. Stiffness: ``kp = kp_meas + s (kp_engine - kp_meas)``. Pose, per joint:
+  ``q = q_meas + (s0 + (1 - s0) s) (q_engine - q_meas)``, where ``s0`` is the part of the ramp
+  the measured stiffness has already done, ``s0 = min(kp_meas / kp_engine, 1)``, capped so
+  that the first target step ``s0 |q_engine - q_meas|`` is at most ``max_start_step``. A limp
+  robot (``kp_meas = 0``) starts exactly at its measured pose; a robot a previous program
+  holds stiff does not lose its holding torque (a P servo holding a load stands off its target
+  by the sag, so commanding the measured pose would let it sink).
 - ``RUNNING``: the engine's command.
 - ``STOPPING``: the engine was asked to stand; its command until it reports ``standing`` (or
   ``stop_walk_timeout``).
@@ -159,6 +165,7 @@ class SafetySupervisor:
         self._latest_engine: JointCommand | None = None
         self._start_q = np.zeros(N_JOINTS)
         self._start_stiffness = np.zeros(N_JOINTS)
+        self._ramp_done: np.ndarray | None = None
         self._target_stiffness = np.zeros(N_JOINTS)
 
     # --------------------------------------------------------------------- queries
@@ -292,8 +299,11 @@ class SafetySupervisor:
         if phase is Phase.RAMP_UP:
             if engine_command is None:
                 return last
+            if self._ramp_done is None:
+                self._ramp_done = self._already_ramped(engine_command)
             s = smoothstep(self._k / self._n_ramp)
-            q = self._start_q + s * (engine_command.positions - self._start_q)
+            s_pose = self._ramp_done + (1.0 - self._ramp_done) * s
+            q = self._start_q + s_pose * (engine_command.positions - self._start_q)
             kp = self._start_stiffness + s * (engine_command.stiffness - self._start_stiffness)
             if self._k >= self._n_ramp and fresh:
                 self._enter(Phase.RUNNING)
@@ -327,6 +337,15 @@ class SafetySupervisor:
         return self._guard(last.positions, np.zeros(N_JOINTS))  # DONE: released crouch
 
     # --------------------------------------------------------------------- helpers
+    def _already_ramped(self, engine_command: JointCommand) -> np.ndarray:
+        """``s0`` per joint: ``min(kp_meas / kp_engine, 1)``, capped by ``max_start_step``."""
+        kp_engine = engine_command.stiffness
+        with np.errstate(divide="ignore", invalid="ignore"):
+            done = np.where(kp_engine > 0.0, self._start_stiffness / kp_engine, 1.0)
+            error = np.abs(engine_command.positions - self._start_q)
+            cap = np.where(error > 0.0, self.config.max_start_step / error, 1.0)
+        return np.clip(np.minimum(done, cap), 0.0, 1.0)
+
     def _guard(self, positions: np.ndarray, stiffness: np.ndarray) -> JointCommand:
         q = np.clip(positions, self._lower, self._upper)
         kp = np.clip(stiffness, 0.0, 1.0)

@@ -27,6 +27,10 @@ deviation ``sigma_a``: ``Q = sigma_a^2 [[T^4/4, T^3/2], [T^3/2, T^2]]``. Textboo
 update (thesis 2.68-2.72) with ``H = I`` and a diagonal ``R``, done as two scalar updates
 (equivalent, and cheap enough for every cycle).
 
+Start: the filters are initialised from the first reading that gives the tilt (an
+accelerometer norm close to g, or double contact for roll); until then the estimate is not
+:attr:`~AttitudeEstimate.initialised`.
+
 Robustness: a cycle whose gyro (x, y), accelerometer or kinematics is missing (NaN, or no
 frame at all) holds the last estimate, grows its covariance by ``Q`` and counts a dropout.
 :attr:`AttitudeEstimate.sensors_lost` is raised after ``max_consecutive_dropouts`` dropouts in
@@ -418,9 +422,13 @@ class AttitudeEstimator:
         left, right = float(np.sum(fsr[:4])), float(np.sum(fsr[4:]))
         double = (left > c.contact_force_threshold) and (right > c.contact_force_threshold)
         sag, front = self._sag, self._front
+        if not self._initialised and not (accel_ok or double):
+            # No usable angle measurement yet (impact, free fall): starting from 0 would be a
+            # guess; wait for the first reading that gives the tilt.
+            return self._emit(support, double, held=False)
         if not self._initialised:
             rate_var = c.initial_rate_std**2
-            roll0 = 0.0 if double else (roll_acc if accel_ok else 0.0)
+            roll0 = 0.0 if double else roll_acc
             pitch0 = pitch_acc if accel_ok else 0.0
             front.init(roll0, 0.0, self._var_double if double else self._var_front, rate_var)
             sag.init(pitch0, 0.0, self._var_sag, rate_var)

@@ -17,7 +17,7 @@ import numpy as np
 _STAGES: dict[str, Callable[[bool], object]] = {}
 
 #: Area modules that register stages, in the order their results are printed.
-AREAS: tuple[str, ...] = ("model", "walk", "balance", "sim")
+AREAS: tuple[str, ...] = ("model", "walk", "balance", "sim", "lola")
 
 
 def stage(key: str) -> Callable:

@@ -21,6 +21,8 @@ def _register() -> None:
     from naogait.cli.plan import plan
     from naogait.cli.pose import pose
     from naogait.cli.reproduce import reproduce
+    from naogait.cli.robot import robot
+    from naogait.cli.sim_lola import sim_lola
     from naogait.cli.walk import walk
 
     main.add_command(bench)
@@ -28,6 +30,8 @@ def _register() -> None:
     main.add_command(plan)
     main.add_command(pose)
     main.add_command(reproduce)
+    main.add_command(robot)
+    main.add_command(sim_lola)
     main.add_command(walk)
 
 

@@ -24,6 +24,7 @@ import math
 import multiprocessing
 import os
 import traceback
+from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -154,6 +155,9 @@ class TrialExecutor(Protocol):
     def wait_first(self, futures: Sequence[Any]) -> set[Any]:
         """Block until at least one future is done; return the done ones."""
 
+    def cancel(self, future: Any) -> bool:
+        """Cancel a trial; True if it will not deliver (the caller forgets the future)."""
+
     def close(self) -> None:
         """Release the workers (or the cluster connection)."""
 
@@ -192,6 +196,10 @@ class LocalExecutor:
         """Block until at least one future is done."""
         done, _ = cf.wait(futures, return_when=cf.FIRST_COMPLETED)
         return set(done)
+
+    def cancel(self, future: cf.Future) -> bool:
+        """Cancel a trial that has not started yet (a running one cannot be stopped)."""
+        return future.cancel()
 
     def close(self) -> None:
         """Shut the pool down (cancelling trials not yet started)."""
@@ -233,6 +241,11 @@ class DaskExecutor:
         """Block until at least one future is done."""
         done, _ = self._distributed.wait(list(futures), return_when="FIRST_COMPLETED")
         return set(done)
+
+    def cancel(self, future: Any) -> bool:
+        """Ask the scheduler to drop a trial; it never delivers afterwards."""
+        future.cancel()
+        return True
 
     def close(self) -> None:
         """Close the client if this executor opened it."""
@@ -357,13 +370,19 @@ class Campaign:
 
         Each search evaluates one level (all of its seeds in parallel) at a time; as soon as
         a level's outcome is decided (enough survivors, or too many falls for the quorum),
-        its remaining trials are cancelled and the next level is started.
+        its remaining trials are cancelled (where not started yet) and the next level is
+        started. Equal specs are run once and shared: searches that meet at the same trial
+        (for example every direction of a push map at zero impulse) reuse its record.
         """
         searches = [Bisection(p.lo, p.hi, p.tol) for p in problems]
         all_records: list[list[TrialRecord]] = [[] for _ in problems]
-        inflight: dict[Any, tuple[int, float, TrialSpec]] = {}
         level: dict[int, list[TrialRecord]] = {}
         size: dict[int, int] = {}
+        current: dict[int, float] = {}
+        cache: dict[TrialSpec, TrialRecord] = {}
+        running: dict[TrialSpec, Any] = {}
+        waiting: dict[TrialSpec, list[tuple[int, float]]] = {}
+        deliveries: deque[tuple[int, float, TrialRecord]] = deque()
         estimate = sum(
             (2 + math.ceil(math.log2(max((p.hi - p.lo) / p.tol, 1.0))))
             * max(1, len(p.specs(p.lo)))
@@ -375,34 +394,49 @@ class Campaign:
             specs = list(problems[i].specs(value))
             if not specs:
                 raise InvalidInput(f"bisection {problems[i].key}: no trials for {value!r}")
-            level[i], size[i] = [], len(specs)
-            for s in specs:
-                inflight[self.executor.submit(self.trial, s)] = (i, value, s)
+            level[i], size[i], current[i] = [], len(specs), value
+            for spec in specs:
+                if spec in cache:
+                    deliveries.append((i, value, cache[spec]))
+                elif spec in running:
+                    waiting[spec].append((i, value))
+                else:
+                    running[spec] = self.executor.submit(self.trial, spec)
+                    waiting[spec] = [(i, value)]
+
+        def settle(i: int, value: float, outcome: bool) -> None:
+            for spec, subs in list(waiting.items()):
+                subs[:] = [sub for sub in subs if sub != (i, value)]
+                if not subs and self.executor.cancel(running[spec]):
+                    del running[spec], waiting[spec]
+            searches[i].record(value, outcome)
+            if not searches[i].done:
+                launch(i)
 
         for i, search in enumerate(searches):
             if not search.done:
                 launch(i)
         with self._bar(estimate, desc) as bar:
-            while inflight:
-                done = self.executor.wait_first(list(inflight))
-                for f in done:
-                    if f not in inflight:
-                        continue
-                    i, value, spec = inflight.pop(f)
-                    record = _collect(spec, f)
+            while deliveries or running:
+                while deliveries:
+                    i, value, record = deliveries.popleft()
+                    if current.get(i) != value or searches[i].done:
+                        continue  # that level is already decided
                     all_records[i].append(record)
                     level[i].append(record)
-                    bar.update(1)
                     outcome = self._level_outcome(problems[i], level[i], size[i])
-                    if outcome is None:
-                        continue
-                    for g, (j, v, _) in list(inflight.items()):
-                        if j == i and v == value:
-                            g.cancel()
-                            del inflight[g]
-                    searches[i].record(value, outcome)
-                    if not searches[i].done:
-                        launch(i)
+                    if outcome is not None:
+                        current.pop(i)
+                        settle(i, value, outcome)
+                if not running:
+                    break
+                done = self.executor.wait_first(list(running.values()))
+                for spec in [s for s, f in running.items() if f in done]:
+                    record = _collect(spec, running.pop(spec))
+                    cache[spec] = record
+                    bar.update(1)
+                    for i, value in waiting.pop(spec, []):
+                        deliveries.append((i, value, record))
             bar.total = bar.n
             bar.refresh()
         return [BisectionOutcome(p, s.result(), tuple(r))

@@ -91,6 +91,7 @@ class SectionResult:
         trials: Number of trials run.
         realised: Per controller configuration, the engine switches its trials really set
             (and those the engine lacked), as text.
+        wall_time: Wall-clock time the section took [s].
     """
 
     key: str
@@ -106,6 +107,7 @@ class SectionResult:
     errors: list[str] = field(default_factory=list)
     trials: int = 0
     realised: dict[str, str] = field(default_factory=dict)
+    wall_time: float = 0.0
 
 
 def _fmt(value: float | None, unit: str, digits: int) -> str:

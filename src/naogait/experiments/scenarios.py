@@ -676,10 +676,13 @@ def _map_problems(plan: Plan) -> list[BisectionProblem]:
             for controller in CONTROLLERS:
                 def specs(value: float, mode=mode, direction=direction,
                           controller=controller) -> list[TrialSpec]:  # fmt: skip
+                    impulse = round(value, 6)
                     return [TrialSpec.make(
                         "map", "push", seed, controller, mode=mode,
                         vx=plan.map_forward_speed if mode == "forward" else 0.0,
-                        impulse=round(value, 6), direction=direction,
+                        impulse=impulse,
+                        # no push has no direction: one shared trial for every direction
+                        direction=direction if impulse > 0.0 else 0.0,
                         push_time=plan.map_push_time,
                         duration=plan.map_push_time + plan.map_after) for seed in plan.map_seeds]
 
@@ -713,7 +716,7 @@ def _map_analyse(plan: Plan, outcomes: Sequence[BisectionOutcome]) -> SectionRes
         f"N s to {plan.map_tolerance:g} N s. Directions name where the push moves the robot. "
         f"'>= x' means even the top of the bracket was survived; '< x' that even its bottom "
         f"failed. The thesis publishes no such map.")
-    records = [r for o in outcomes for r in o.records]
+    records = list({r.spec: r for o in outcomes for r in o.records}.values())  # shared once
     res.trials = len(records)
     res.errors = _errors(records)
     res.realised = _realised(records)
@@ -783,7 +786,8 @@ def _speed_problems(plan: Plan) -> list[BisectionProblem]:
             def specs(value: float, axis=axis, controller=controller) -> list[TrialSpec]:
                 v = round(value, 6)
                 return [TrialSpec.make(
-                    "speeds", "walk", seed, controller, direction=axis,
+                    # a zero command is the same walk on the spot for every axis: shared
+                    "speeds", "walk", seed, controller, direction=axis if v > 0.0 else "on_spot",
                     vx=v if axis == "forward" else 0.0, vy=v if axis == "sideways" else 0.0,
                     vtheta=v if axis == "turn" else 0.0, duration=plan.speed_duration,
                     discard=min(2.0, plan.speed_duration / 2.0),
@@ -812,7 +816,7 @@ def _speeds_analyse(plan: Plan, outcomes: Sequence[BisectionOutcome]) -> Section
         f"displacement (or turn), by bisection up to the engine's command limits "
         f"({limits[0]:g} m/s, {limits[1]:g} m/s, {limits[2]:g} rad/s); '>=' marks a "
         f"search that reached the limit.")
-    records = [r for o in outcomes for r in o.records]
+    records = list({r.spec: r for o in outcomes for r in o.records}.values())  # shared once
     res.trials = len(records)
     res.errors = _errors(records)
     res.realised = _realised(records)
@@ -820,7 +824,8 @@ def _speeds_analyse(plan: Plan, outcomes: Sequence[BisectionOutcome]) -> Section
     thesis = {("forward", "am"): 0.20, ("forward", "open_loop"): 0.08,
               ("sideways", "am"): 0.10, ("sideways", "open_loop"): 0.02}  # fmt: skip
     rows = []
-    for axis, unit in (("forward", "m/s"), ("sideways", "m/s"), ("turn", "rad/s")):
+    for axis, unit, tol in zip(("forward", "sideways", "turn"), ("m/s", "m/s", "rad/s"),
+                               plan.speed_tolerance, strict=True):  # fmt: skip
         for c in CONTROLLERS:
             o = by_key[f"{axis}/{c}"]
             t = thesis.get((axis, c))
@@ -832,8 +837,11 @@ def _speeds_analyse(plan: Plan, outcomes: Sequence[BisectionOutcome]) -> Section
                                           "evaluations": [list(e)
                                                           for e in o.threshold.evaluations]}
             if t is not None:
+                # the thesis' own grid step (10 mm steps: 0.04 m/s forward, 0.02 m/s
+                # sideways) or the search's resolution, whichever is coarser
+                grid = 0.04 if axis == "forward" else 0.02
                 cmp = compare_value(f"fastest {axis} speed, {CONTROLLER_NAMES[c]}", t,
-                                    o.threshold.lower, plan.speed_tolerance[0] * 2, unit,
+                                    o.threshold.lower, max(grid, tol), unit,
                                     _GAIT_REASONS)  # fmt: skip
                 if o.threshold.censored == "above":
                     cmp = replace(cmp, simulated=f">= {cmp.simulated} (engine limit)")
@@ -931,5 +939,13 @@ def parse_only(only: str | Sequence[str] | None) -> tuple[str, ...]:
 
 def run_sections(plan: Plan, campaign: Campaign,
                  only: Sequence[str] = SECTION_ORDER) -> list[SectionResult]:  # fmt: skip
-    """Run the chosen sections in report order."""
-    return [SECTIONS[key].run(plan, campaign) for key in only]
+    """Run the chosen sections in report order (each result records its wall time)."""
+    import time
+
+    results = []
+    for key in only:
+        started = time.perf_counter()
+        result = SECTIONS[key].run(plan, campaign)
+        result.wall_time = time.perf_counter() - started
+        results.append(result)
+    return results

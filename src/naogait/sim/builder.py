@@ -91,7 +91,7 @@ class SceneConfig:
             axes [m] (front left, slightly above, looking at the CoM).
     """
 
-    max_timestep: float = 0.0025
+    max_timestep: float = 1.0 / 300.0
     floor_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
     sole_thickness: float = 0.012
     torso_box: tuple[float, float, float, float, float, float] = (
@@ -105,7 +105,7 @@ class SceneConfig:
     ball_park: tuple[float, float, float] = (0.0, 50.0, 4.29)
     offscreen_size: tuple[int, int] = (1280, 720)
     camera_offset: tuple[float, float, float] = (0.6, -1.1, 0.3)
-    stop_solref: tuple[float, float] = (0.005, 1.0)
+    stop_solref: tuple[float, float] = (0.0067, 1.0)
     stop_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.001, 0.5, 2.0)
 
 
@@ -204,6 +204,7 @@ def build_spec(model: NaoModel, gap: RealityGap, scene: SceneConfig | None = Non
             body = parent.add_body(name=child_name, pos=list(joint.origin))
             if joint.child_link is None:
                 body.mass = scene.fingers_mass
+                body.ipos = [0.0, 0.0, 0.0]
                 body.inertia = [scene.fingers_mass * 1e-4] * 3
                 body.explicitinertial = True
             else:
@@ -261,7 +262,8 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
     for name in JOINT_NAMES:
         if name == "RHipYawPitch":
             continue
-        limit = _torque_limit(model, name, servo.torque_limit)
+        limit = _torque_limit(model, name, servo.torque_limit) if servo.cap_at_stall_torque \
+            else servo.torque_limit
         act = spec.add_actuator(name=name, target=name,
                                 trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_motor()
@@ -444,8 +446,10 @@ def _add_ball(spec: mujoco.MjSpec, scene: SceneConfig, ball: BallConfig,
     pivot.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.01, 0, 0], contype=0,
                    conaffinity=0, density=0.0, rgba=[0.3, 0.3, 0.3, 1])
     body = pivot.add_body(name="ball", pos=[0.0, 0.0, -ball.cord_length])
-    body.add_joint(name="ball_swing", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 1.0, 0.0])
+    body.add_joint(name="ball_swing", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 1.0, 0.0],
+                   pos=[0.0, 0.0, ball.cord_length])
     body.mass = ball.mass
+    body.ipos = [0.0, 0.0, 0.0]
     shell = 2.0 / 3.0 * ball.mass * ball.radius**2  # thin shell (soccer ball)
     body.inertia = [shell, shell, shell]
     body.explicitinertial = True

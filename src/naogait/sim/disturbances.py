@@ -67,9 +67,10 @@ class Push:
     Attributes:
         time: Start of the push [s].
         impulse: Impulse [N s] (> 0).
-        direction: Direction the push moves the robot, in its heading frame: an angle [rad]
-            (0 forward, pi/2 to the left), a horizontal 2- or 3-vector, or one of
-            ``"forward"``, ``"backward"``, ``"left"``, ``"right"``.
+        direction: Direction the push moves the robot, in its heading frame when the push
+            starts (then fixed in the world): an angle [rad] (0 forward, pi/2 to the left), a
+            horizontal 2- or 3-vector, or one of ``"forward"``, ``"backward"``, ``"left"``,
+            ``"right"``.
         height: Height above the ground of the point pushed [m], on the vertical through the
             torso's CoM; ``None`` pushes at the torso's CoM (no torque about it).
         duration: Time over which the impulse is spread [s] (a hand push, 0.1 s).
@@ -105,8 +106,9 @@ class Push:
         if t0 <= self.time < t1:
             sim.record_event("push", f"{self.impulse:.3g} N s, {self.force:.3g} N for "
                                      f"{self.duration:.3g} s")
-        yaw = sim.torso_yaw()
-        angle = yaw + _heading_angle(self.direction)
+        # The direction is fixed in the world when the push starts (a hand pushes along a line).
+        angle = sim.disturbance_state.setdefault(
+            id(self), sim.torso_yaw() + _heading_angle(self.direction))
         force = self.force * np.array([math.cos(angle), math.sin(angle), 0.0])
         sim.add_torso_force(force, self.height, self.time, self.time + self.duration)
 

@@ -6,9 +6,10 @@ source, in small frozen configs:
 
 * :class:`LagConfig`: sensorimotor lag. The thesis commanded a 2 Hz sinusoid to a joint and
   found the cross-correlation with the joint reading peaking at 40 ms (3.4.1, Fig. 3.8). Here
-  that total is a one-cycle command transport, a one-cycle sensor transport and the servo's
-  own response (:class:`ServoConfig`), which together give 40 ms at 2 Hz (measured by
-  ``tests/sim/test_gap.py`` the way the thesis did).
+  that total is a one-cycle command transport, a one-cycle sensor transport, the cycle in
+  which a command acts before the next reading (inherent in any sampled loop) and the
+  servo's own response (:class:`ServoConfig`, about 10 ms at 2 Hz for an unloaded joint):
+  40 ms, measured by ``tests/sim/test_sim_gap.py`` the way the thesis did.
 * :class:`BacklashConfig`: gear play in the leg joints, modelled physically as an unactuated
   hinge in series with each joint, free within its range. Sized so that the play accumulated
   along one leg is 10 degrees of torso pitch and 4 of roll (3.4.2, Fig. 3.9).
@@ -47,8 +48,8 @@ class LagConfig:
     Attributes:
         command_delay: Time from a command leaving the controller to its reaching the servo
             [s]. One 10 ms DCM cycle: the DCM applies a command in the cycle after it is
-            written (thesis 3.4.1 setup; HULKs report about 3 LoLA frames in total on V6,
-            ``shared/nao/servos.md``).
+            written (thesis 3.4.1 setup; SPL teams report about 3 LoLA frames from request to
+            measured execution on V6, ``shared/nao/servos.md``).
         sensor_delay: Age of the readings a controller receives [s]: one control cycle, the
             readings of a cycle are sampled before the middleware update (thesis 3.4.1). Rounded
             to whole control periods.
@@ -74,18 +75,23 @@ class ServoConfig:
         kp: Proportional gain at stiffness 1 [N m/rad]: 21.1, identified on a NAO V6 by HULKs
             (``shared/nao/servos.md``).
         torque_limit: Torque at stiffness 1 [N m]: the HULKs force range of 5 N m, capped per
-            joint by the joint stall torque from the V6 datasheet (``motor_V6_datasheet``).
-        damping: Viscous damping on the motor side [N m s/rad]. The HULKs identification (1.084)
-            lumps the transport delay into damping and armature: with them a 2 Hz command lags
-            60-80 ms before any delay, above the 40 ms the thesis measured in total. This value
-            gives the servo the share of the 40 ms left after the two transport cycles
-            (about 20 ms at 2 Hz for a leg joint at stiffness 0.7).
+            joint by the joint stall torque from the V6 datasheet (``motor_V6_datasheet``)
+            when ``cap_at_stall_torque``.
+        damping: Viscous damping on the motor side [N m s/rad]. The HULKs identification (1.084,
+            with 0.045 kg m^2 armature) has no transport delay and lumps it into damping and
+            inertia: with those a 2 Hz command lags 60-80 ms before any delay, above the 40 ms
+            the thesis measured in total. This value gives the servo the share of the 40 ms
+            left after the transport and sampling cycles: the head yaw (an unloaded joint, as a
+            bench measurement would use) then lags 40 ms in total at 2 Hz. It is of the order
+            of the back-EMF damping of a 22 mm coreless motor through a 130:1 gear
+            (k_t^2 N^2 / R ~ 0.25 N m s/rad with assumed motor constants).
         armature: Rotor inertia reflected through the gear [kg m^2]. Order of a 22 mm coreless
             motor's rotor (about 3 g cm^2, assumed) times the leg gear ratio squared (130.85^2,
             datasheet).
         frictionloss: Dry friction of the gear train [N m] (HULKs identification).
         encoder_resolution: Joint reading quantum [rad]: 12-bit magnetic rotary encoders,
             2 pi / 4096 (V6 datasheet, ``other_sensor_frames.encoders``); 0 for exact readings.
+        cap_at_stall_torque: Cap ``torque_limit`` per joint at the datasheet stall torque.
         gain_follows_stiffness: Scale the gain with stiffness too (``s kp``). Off by default:
             NAOqi defines stiffness as a torque limit. With it on, the walking stance held at
             leg stiffness 0.7 sags 15 degrees backwards and, with the gear play, falls.
@@ -98,6 +104,7 @@ class ServoConfig:
     frictionloss: float = 0.03
     encoder_resolution: float = 2.0 * math.pi / 4096.0
     gain_follows_stiffness: bool = False
+    cap_at_stall_torque: bool = True
 
 
 @dataclass(frozen=True)
@@ -180,15 +187,16 @@ class FsrConfig:
     Attributes:
         gain_min: Lowest per-sensor gain [-] (assumed: a sensor that barely responds, Fig. 3.2).
         gain_max: Highest per-sensor gain [-] (assumed).
-        deadband_max: Largest per-sensor dead band [N] (assumed: a sensor silent under half
-            the robot's weight spread over four corners, Fig. 3.2's "only peaks").
+        deadband_max: Largest per-sensor dead band [N] (assumed: a corner that reads only the
+            load peaks at the start and end of a support phase, Fig. 3.2; a quarter of a
+            foot's standing load is about 6.5 N).
         noise_std: White noise std [N] (assumed; abrupt oscillations of Fig. 3.2).
         range_max: Saturation [N]: 25 N (Aldebaran FSR page, V6 datasheet).
     """
 
-    gain_min: float = 0.3
-    gain_max: float = 1.4
-    deadband_max: float = 4.0
+    gain_min: float = 0.5
+    gain_max: float = 1.3
+    deadband_max: float = 3.0
     noise_std: float = 0.5
     range_max: float = 25.0
 
@@ -246,7 +254,7 @@ def ideal() -> RealityGap:
         name="ideal",
         lag=LagConfig(command_delay=0.0, sensor_delay=0.0),
         servo=ServoConfig(kp=300.0, torque_limit=20.0, damping=1.5, armature=0.005,
-                          frictionloss=0.0, encoder_resolution=0.0),
+                          frictionloss=0.0, encoder_resolution=0.0, cap_at_stall_torque=False),
         backlash=BacklashConfig(pitch_chain=0.0, roll_chain=0.0, hip_yaw_pitch=0.0),
         imu=ImuConfig(accel_step=0.0, accel_offset_std=0.0, accel_gain_error=0.0,
                       accel_noise_std=0.0, gyro_offset_std=0.0, gyro_gain_error=0.0,
@@ -276,7 +284,7 @@ def harsh() -> RealityGap:
                     accel_gain_error=2 * base.imu.accel_gain_error,
                     gyro_offset_std=2 * base.imu.gyro_offset_std,
                     gyro_noise_std=2 * base.imu.gyro_noise_std),
-        fsr=replace(base.fsr, gain_min=0.1, deadband_max=8.0, noise_std=1.0),
+        fsr=replace(base.fsr, gain_min=0.25, deadband_max=6.0, noise_std=1.0),
         model_error=ModelErrorConfig(mass_std=0.10, com_std=0.006),
     )  # fmt: skip
 

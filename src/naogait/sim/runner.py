@@ -218,7 +218,7 @@ def _schedule(command: object) -> list[tuple[float, tuple[float, float, float] |
 
     if command is None:
         return [(0.0, None)]
-    if isinstance(command, Sequence) and len(command) == 3 and all(
+    if isinstance(command, Sequence | np.ndarray) and len(command) and all(
             isinstance(c, int | float | np.floating) for c in command):
         return [(0.0, vel(command, "command"))]
     if not isinstance(command, Iterable):
@@ -294,21 +294,25 @@ class Simulation:
         self._noise_seed = seeds[2]
         self.truth = TrueSensors(self.mj_model, self.index)
         ix = self.index
-        self._act_q = ix.motor_qadr[ix.actuated]
-        play = ix.has_play[ix.actuated]
-        self._act_play_sel = np.nonzero(play)[0]
-        self._act_play_q = ix.play_qadr[ix.actuated][play]
         self._servo_kp = self.gap.servo.kp
         self._gain_scaling = self.gap.servo.gain_follows_stiffness
         self._torque_limit = ix.torque_limit
-        self._servo_err = np.zeros(len(ix.actuated))
+        n_act = len(ix.actuated)
+        if not np.array_equal(ix.actuator_id, np.arange(n_act)) or self.mj_model.nu != n_act:
+            raise InvalidInput("model actuators must be the joint servos, in NAOqi order")
+        self._servo_err = np.zeros(n_act)
+        self._servo_q = np.zeros(n_act)
+        # q_out (actuated joints) = selector @ qpos: motor angle plus play angle
+        self._output_selector = np.zeros((n_act, self.mj_model.nq))
+        self._output_selector[np.arange(n_act), ix.motor_qadr[ix.actuated]] = 1.0
+        play_rows = np.nonzero(ix.has_play[ix.actuated])[0]
+        self._output_selector[play_rows, ix.play_qadr[ix.actuated][play_rows]] = 1.0
         # Accepted command range: the joint limits with a little slack; RHipYawPitch is not a
         # motor (LHipYawPitch drives both), so any finite value passes.
         self._cmd_low = ix.lower - _LIMIT_TOLERANCE
         self._cmd_high = ix.upper + _LIMIT_TOLERANCE
         self._cmd_low[_HYP_R] = -np.inf
         self._cmd_high[_HYP_R] = np.inf
-        self._ctrl_index = ix.actuator_id
         self._ball_park = np.array(self.scene.ball_park, dtype=float)
         self.reset()
 
@@ -394,6 +398,8 @@ class Simulation:
         self._pushes: list[tuple[float, float, np.ndarray, float | None]] = []
         self._ball_active = False
         self._ball_impact_pending = False
+        #: Per-run state of the disturbances (keyed by ``id(disturbance)``), cleared by reset.
+        self.disturbance_state: dict[int, object] = {}
         self._errors = SensorErrors(self.gap, np.random.default_rng(self._calibration_seed))
         self._errors.rng = np.random.default_rng(self._noise_seed)
         n_delay = round(self.gap.lag.sensor_delay / self.period)
@@ -537,8 +543,8 @@ class Simulation:
         step0 = self._tick * self._substeps
         torso = ix.torso_body
         qpos, ctrl = d.qpos, d.ctrl
-        act_q, play_sel, play_q = self._act_q, self._act_play_sel, self._act_play_q
-        err = self._servo_err
+        q_out, err = self._servo_q, self._servo_err
+        select = self._output_selector
         opt = m.opt
         flags = int(opt.disableflags)
         last = self._substeps - 1
@@ -551,13 +557,11 @@ class Simulation:
                 while queue and queue[0][0] <= step:
                     _, pos, stiff = queue.popleft()
                 self._set_servo(pos, stiff)
-            np.subtract(self._target_act, qpos[act_q], out=err)
-            if play_sel.size:
-                err[play_sel] -= qpos[play_q]
+            # servo law on the output angles (motor + play): tau = clip(kp (q_cmd - q_out))
+            np.dot(select, qpos, out=q_out)
+            np.subtract(self._target_act, q_out, out=err)
             err *= self._kp_act
-            np.minimum(err, self._limit_act, out=err)
-            np.maximum(err, self._neg_limit_act, out=err)
-            ctrl[self._ctrl_index] = err
+            np.clip(err, self._neg_limit_act, self._limit_act, out=ctrl)
             if self._pushes:
                 t = step * self.timestep
                 d.xfrc_applied[torso] = 0.0

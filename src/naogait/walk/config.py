@@ -5,8 +5,13 @@ Override any field with :func:`dataclasses.replace`; nothing is read from global
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
+from naogait.balance.angular_momentum import AngularMomentumConfig
+from naogait.balance.attitude import AttitudeConfig
+from naogait.balance.step_timing import StepTimingConfig
+from naogait.balance.supervisor import SafetyConfig
+from naogait.errors import InvalidInput
 from naogait.model.ik import IKConfig
 from naogait.walk.com_mpc import MpcConfig
 from naogait.walk.command import CommandLimits
@@ -51,7 +56,16 @@ class WalkConfig:
     Override with :func:`dataclasses.replace`, e.g.
     ``replace(cfg, swing=replace(cfg.swing, step_height=0.015))``.
 
+    Feedback switches (thesis chapter 5). With ``open_loop`` set, or while no sensor frame
+    has arrived, the engine is the open-loop gait of chapter 4 exactly (it reads no sensor,
+    not even for fall detection). Otherwise the attitude estimator runs on every frame and
+    ``angular_momentum`` and ``step_timing`` switch the two controllers one by one.
+    :meth:`from_flags` builds a configuration from command-line style flags.
+
     Attributes:
+        angular_momentum: Run the angular-momentum controller (thesis 5.3).
+        step_timing: Run the step-timing controller (thesis 5.4).
+        open_loop: Read no sensors at all: the chapter 4 gait.
         period: Control cycle [s]; 10 ms on the NAO V5 (thesis Table 4.1), 12 ms on the
             V6 (LoLA, see :meth:`nao_v6`). The MPC period follows it, and the preview,
             queue and step durations are converted to cycles of it.
@@ -62,9 +76,19 @@ class WalkConfig:
         posture: CoM height and torso orientation.
         stiffness: Joint stiffness.
         ik: Leg inverse kinematics.
+        attitude: Attitude estimator (thesis 5.2).
+        angular_momentum_control: Angular-momentum controller (thesis 5.3). Its
+            ``com_height`` is replaced by ``posture.com_height`` in the engine.
+        step_timing_control: Step-timing controller (thesis 5.4). Its ``step_duration`` and
+            ``com_height`` are replaced by the gait's (``footsteps.step_duration`` rounded to
+            whole cycles, ``posture.com_height``) in the engine.
+        safety: Calibration wait, sensor dropouts, fall detection and the safe crouch.
     """
 
     period: float = 0.01
+    angular_momentum: bool = True
+    step_timing: bool = True
+    open_loop: bool = False
     command: CommandLimits = field(default_factory=CommandLimits)
     footsteps: FootstepConfig = field(default_factory=FootstepConfig)
     swing: SwingConfig = field(default_factory=SwingConfig)
@@ -72,8 +96,44 @@ class WalkConfig:
     posture: PostureConfig = field(default_factory=PostureConfig)
     stiffness: StiffnessConfig = field(default_factory=StiffnessConfig)
     ik: IKConfig = field(default_factory=IKConfig)
+    attitude: AttitudeConfig = field(default_factory=AttitudeConfig)
+    angular_momentum_control: AngularMomentumConfig = field(
+        default_factory=AngularMomentumConfig)
+    step_timing_control: StepTimingConfig = field(default_factory=StepTimingConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
+
+    def __post_init__(self) -> None:
+        for name in ("angular_momentum", "step_timing", "open_loop"):
+            value = getattr(self, name)
+            if not isinstance(value, bool):
+                raise InvalidInput(f"WalkConfig.{name} must be True or False, got {value!r}")
 
     @classmethod
     def nao_v6(cls) -> WalkConfig:
         """The NAO V6 cycle: its LoLA interface exchanges one packet every 12 ms."""
         return cls(period=0.012)
+
+    @classmethod
+    def from_flags(cls, *, no_am: bool = False, no_timing: bool = False,
+                   open_loop: bool = False, base: WalkConfig | None = None) -> WalkConfig:
+        """The configuration for the flags ``--no-am``, ``--no-timing`` and ``--open-loop``.
+
+        Args:
+            no_am: Switch the angular-momentum controller off.
+            no_timing: Switch the step-timing controller off.
+            open_loop: Read no sensors at all (implies both of the above).
+            base: Configuration to start from; ``None`` is ``WalkConfig()``.
+
+        Returns:
+            ``base`` with the three switches set.
+
+        Raises:
+            InvalidInput: a flag is not a bool.
+        """
+        flags = {"no_am": no_am, "no_timing": no_timing, "open_loop": open_loop}
+        for name, value in flags.items():
+            if not isinstance(value, bool):
+                raise InvalidInput(f"{name} must be True or False, got {value!r}")
+        base = base if base is not None else cls()
+        return replace(base, angular_momentum=not (no_am or open_loop),
+                       step_timing=not (no_timing or open_loop), open_loop=open_loop)

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -34,6 +35,27 @@ class WalkTelemetry:
         ik_status: Status of this cycle's IK.
         ik_com_error: CoM residual of the IK [m].
         held: The IK result was unusable and the previous joint positions were sent.
+        mode: Balance loop mode (:class:`naogait.balance.supervisor.LoopMode` value):
+            ``"open_loop"``, ``"calibrating"``, ``"closed_loop"``, ``"sensors_lost"`` or
+            ``"fallen"``.
+        closed_loop: The balance controllers could run this cycle (mode ``"closed_loop"``).
+        calibrated: The attitude estimator's gyro offset is known.
+        sole_tilt: Estimated support-sole tilt ``(roll, pitch)`` relative to the ground
+            [rad], (2,) (thesis 5.2; positive roll lifts the left edge, positive pitch is toe
+            down); NaN when the estimator has not run.
+        sole_tilt_rate: Estimated tilt rates ``(roll_d, pitch_d)`` [rad/s], (2,); NaN as
+            above.
+        torso_tilt: Estimated angle of the torso's z axis to the vertical [rad] (fall
+            detection); NaN when not estimated.
+        sensor_held: This cycle's readings were missing; the estimate is the last good one.
+        am_shift: CoM shift applied by the angular-momentum controller this cycle, in the
+            support-sole frame ``(x, y)`` [m], (2,) (thesis 5.10); zeros when it did not run.
+        am_bounded: The phase-space bounds cut the requested shift (sagittal, frontal).
+        exchange_delayed: The step-timing controller delayed the support exchange by one
+            cycle this cycle (thesis 5.4).
+        step_delay: Total delay added to the current step so far [s].
+        predicted_exchange: Predicted time to the support exchange from the orbital energy
+            [s] (thesis 5.19); NaN when the controller did not run.
     """
 
     time: float
@@ -55,3 +77,15 @@ class WalkTelemetry:
     ik_status: IKStatus
     ik_com_error: float
     held: bool
+    mode: str = "open_loop"
+    closed_loop: bool = False
+    calibrated: bool = False
+    sole_tilt: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    sole_tilt_rate: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    torso_tilt: float = math.nan
+    sensor_held: bool = False
+    am_shift: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    am_bounded: tuple[bool, bool] = (False, False)
+    exchange_delayed: bool = False
+    step_delay: float = 0.0
+    predicted_exchange: float = math.nan

@@ -1,0 +1,227 @@
+"""The closed loop: standing, walking, bad commands, conversions, logs, input checks."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import mujoco
+import numpy as np
+import pytest
+from sim_helpers import MODEL
+
+from naogait.errors import InvalidInput
+from naogait.model.ik import walking_stance
+from naogait.model.joints import JOINT_INDEX, JOINT_NAMES
+from naogait.model.kinematics import joint_vector
+from naogait.signals import JointCommand
+from naogait.sim import DEFAULT_STIFFNESS, HoldPose, Push, Simulation
+
+
+@pytest.mark.parametrize("preset", ["ideal", "thesis", "harsh"])
+def test_stands_ten_seconds(preset: str) -> None:
+    sim = Simulation(MODEL, preset=preset, seed=0)
+    result = sim.run(HoldPose(), 10.0)
+    assert not result.fell
+    assert result.fall_time is None
+    assert result.distance < 0.05
+    # upright: torso within 15 deg of vertical and at walking height (stance CoM at 0.26 m)
+    assert np.max(np.abs(result.log["torso_rpy"][:, :2])) < math.radians(15.0)
+    assert result.log["com"][-1, 2] == pytest.approx(0.26, abs=0.01)
+
+
+def test_open_loop_walk_in_ideal_preset_moves_forward() -> None:
+    from naogait.engine import WalkEngine
+
+    engine = WalkEngine(MODEL)
+    sim = Simulation(MODEL, preset="ideal", seed=0, period=engine.period)
+    result = sim.run(engine, 4.0, command=(0.1, 0.0, 0.0))
+    assert not result.fell
+    assert result.forward_distance > 0.2  # 0.1 m/s after the start-up steps
+    assert abs(result.displacement[1]) < 0.05
+    assert result.com_error_rms < 0.03
+    assert np.isfinite(result.zmp_error_rms)
+    assert set(np.unique(result.log["support"])) <= {0, 1}
+
+
+def test_sensor_frame_round_trips_the_true_state() -> None:
+    """Ideal preset, no delay: the frame reports the simulator's own state, in NAOqi order."""
+    sim = Simulation(MODEL, preset="ideal", seed=0)
+    rng = np.random.default_rng(0)
+    low, high = MODEL.joint_limits()
+    q = joint_vector(rng.uniform(low, high))
+    m, d = sim.mj_model, sim.mj_data
+    d.qpos[sim.index.motor_qadr] = q
+    d.qvel[:] = rng.normal(0.0, 0.3, m.nv)
+    mujoco.mj_forward(m, d)
+    sim._frame = sim._contacts = None
+    frame = sim.sensor_frame()
+    np.testing.assert_allclose(frame.joint_positions, q, atol=1e-12)
+    for name in ("LKneePitch", "RElbowRoll", "HeadYaw"):
+        assert frame.joint(name) == pytest.approx(q[JOINT_INDEX[name]], abs=1e-12)
+    # gyro = torso angular velocity in the torso frame (free joint qvel[3:6] is body frame)
+    np.testing.assert_allclose(frame.gyro, d.qvel[sim.index.root_dof + 3:sim.index.root_dof + 6],
+                               atol=1e-9)
+    assert frame.time == sim.time
+
+
+def test_commands_reach_the_servos_in_naoqi_order() -> None:
+    """A command's positions become the servo targets of the joints with the same names."""
+    sim = Simulation(MODEL, preset="ideal", seed=0)
+    stance = joint_vector(walking_stance(MODEL))
+    target = stance.copy()
+    target[JOINT_INDEX["LShoulderPitch"]] = 0.9
+    target[JOINT_INDEX["RElbowYaw"]] = 0.8
+    target[JOINT_INDEX["HeadPitch"]] = 0.2
+    result = sim.run(HoldPose(target), 1.0)
+    meas = result.log["meas_joints"][-1]
+    for name in ("LShoulderPitch", "RElbowYaw", "HeadPitch"):
+        assert meas[JOINT_INDEX[name]] == pytest.approx(target[JOINT_INDEX[name]], abs=0.01)
+    for a in range(sim.mj_model.nu):
+        name = sim.mj_model.actuator(a).name
+        assert sim._target[JOINT_INDEX[name]] == target[JOINT_INDEX[name]]
+
+
+def _bad_commands() -> list[tuple[str, JointCommand, str]]:
+    stance = joint_vector(walking_stance(MODEL))
+    nan = stance.copy()
+    nan[JOINT_INDEX["LKneePitch"]] = np.nan
+    out = stance.copy()
+    out[JOINT_INDEX["RKneePitch"]] = 3.0
+    soft = DEFAULT_STIFFNESS.copy()
+    soft[3] = 1.5
+    return [("nan", JointCommand(nan, DEFAULT_STIFFNESS), "non-finite values for LKneePitch"),
+            ("limit", JointCommand(out, DEFAULT_STIFFNESS), "outside joint limits: RKneePitch"),
+            ("stiffness", JointCommand(stance, soft), r"stiffness outside \[0, 1\]")]
+
+
+@pytest.mark.parametrize("case", _bad_commands(), ids=lambda c: c[0])
+def test_bad_commands_are_held_and_recorded(case: tuple) -> None:
+    _, bad, message = case
+    sim = Simulation(MODEL, preset="ideal", seed=0)
+    good = HoldPose().tick(None)
+    assert sim.apply(good)
+    sim.advance()
+    assert not sim.apply(bad)
+    for _ in range(20):
+        sim.advance()
+        sim.apply(bad)
+    events = [e for e in sim.events if e.kind == "bad_command"]
+    assert len(events) == 21
+    assert message.split(":")[0].replace("\\", "") in events[0].detail
+    # the last good command is what the servos hold
+    np.testing.assert_array_equal(sim._target, good.positions)
+    joints = sim.truth.joint_positions(sim.mj_data)
+    assert np.all(np.isfinite(joints))
+
+
+def test_bad_command_in_a_run_is_counted() -> None:
+    class Glitch(HoldPose):
+        def tick(self, frame):  # noqa: ANN001, ANN202
+            cmd = super().tick(frame)
+            if abs(frame.time - 0.5) < 1e-9:
+                pos = cmd.positions.copy()
+                pos[0] = np.inf
+                return JointCommand(pos, cmd.stiffness)
+            return cmd
+
+    result = Simulation(MODEL, preset="thesis", seed=0).run(Glitch(), 1.0)
+    assert result.bad_commands == 1
+    assert [e.time for e in result.events if e.kind == "bad_command"] == [0.5]
+    assert not result.fell
+
+
+def test_right_hip_yaw_pitch_is_not_checked() -> None:
+    """RHipYawPitch is no motor (LoLA has no entry for it): its value is ignored."""
+    sim = Simulation(MODEL, preset="ideal", seed=0)
+    pos = joint_vector(walking_stance(MODEL))
+    pos[JOINT_INDEX["RHipYawPitch"]] = 5.0
+    assert sim.apply(JointCommand(pos, DEFAULT_STIFFNESS))
+
+
+def test_apply_rejects_other_types() -> None:
+    sim = Simulation(MODEL, preset="ideal", seed=0)
+    with pytest.raises(InvalidInput, match="command must be a JointCommand"):
+        sim.apply(np.zeros(26))  # type: ignore[arg-type]
+
+
+def test_fall_is_detected_and_run_stops_after_it() -> None:
+    sim = Simulation(MODEL, preset="thesis", seed=0)
+    result = sim.run(HoldPose(), 6.0, disturbances=[Push(0.5, 4.0, "backward", height=0.35)],
+                     stop_after_fall=0.5)
+    assert result.fell
+    assert 0.5 < result.fall_time < 3.0
+    assert result.duration == pytest.approx(result.fall_time + 0.5, abs=0.011)
+    assert result.log["fallen"][-1]
+    assert [e.kind for e in result.events].count("fall") == 1
+    assert sim.fallen
+    # at the fall the torso is past the threshold or low
+    k = int(np.argmax(result.log["fallen"])) - 1
+    rpy = result.log["torso_rpy"][k + 1]
+    assert math.degrees(max(abs(rpy[0]), abs(rpy[1]))) > 50.0 or \
+        result.log["torso_pos"][k + 1, 2] < 0.2
+
+
+def test_command_schedule_and_log_file(tmp_path) -> None:  # noqa: ANN001
+    from naogait.engine import WalkEngine
+
+    engine = WalkEngine(MODEL)
+    sim = Simulation(MODEL, preset="ideal", seed=0)
+    path = tmp_path / "run.npz"
+    result = sim.run(engine, 1.5, command=[(0.0, None), (0.5, (0.05, 0.0, 0.0))], log=path)
+    walk = result.log["walk_command"]
+    assert np.all(walk[:50] == 0.0)
+    assert walk[60, 0] == pytest.approx(0.05)
+    saved = np.load(path)
+    for key in ("time", "cmd_positions", "meas_joints", "true_joints", "com", "zmp", "com_ref",
+                "zmp_ref", "sole_tilt", "meas_fsr"):
+        np.testing.assert_array_equal(saved[key], result.log[key])
+    metrics = json.loads(str(saved["metrics_json"]))
+    assert metrics["fell"] is False and metrics["preset"] == "ideal"
+
+
+def test_runs_are_reproducible_per_seed() -> None:
+    a = Simulation(MODEL, preset="thesis", seed=3).run(HoldPose(), 0.5)
+    b = Simulation(MODEL, preset="thesis", seed=3).run(HoldPose(), 0.5)
+    c = Simulation(MODEL, preset="thesis", seed=4).run(HoldPose(), 0.5)
+    np.testing.assert_array_equal(a.log["meas_gyro"], b.log["meas_gyro"])
+    assert not np.array_equal(a.log["meas_gyro"], c.log["meas_gyro"])
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"duration": 0.0}, "duration must be a finite positive number"),
+    ({"duration": "long"}, "duration must be a number"),
+    ({"duration": 1.0, "command": (0.1, 0.0)}, "command must be"),
+    ({"duration": 1.0, "command": (0.1, np.nan, 0.0)}, "3 finite numbers"),
+    ({"duration": 1.0, "command": [(-1.0, (0.1, 0.0, 0.0))]}, "command time must be"),
+    ({"duration": 1.0, "command": [(0.0, 0.1, 0.0)]}, r"entries must be \(time"),
+    ({"duration": 1.0, "command": 5}, "command must be"),
+    ({"duration": 1.0, "disturbances": ["push"]}, "disturbances must be"),
+])  # fmt: skip
+def test_run_rejects_bad_arguments(kwargs: dict, match: str) -> None:
+    sim = Simulation(MODEL, preset="ideal", seed=0)
+    with pytest.raises(InvalidInput, match=match):
+        sim.run(HoldPose(), **kwargs)
+
+
+def test_run_rejects_an_engine_with_another_period() -> None:
+    sim = Simulation(MODEL, preset="ideal", seed=0)
+    with pytest.raises(InvalidInput, match="engine.period 0.012 s differs"):
+        sim.run(HoldPose(period=0.012), 1.0)
+
+
+def test_reset_rejects_a_bad_pose() -> None:
+    sim = Simulation(MODEL, preset="ideal", seed=0)
+    with pytest.raises(InvalidInput, match="unknown joint name"):
+        sim.reset({"LKnee": 0.5})
+
+
+def test_metrics_json_keys() -> None:
+    result = Simulation(MODEL, preset="ideal", seed=0).run(HoldPose(), 0.3)
+    metrics = result.metrics()
+    for key in ("fell", "fall_time", "distance", "mean_velocity", "gyro_std", "duration",
+                "preset", "seed"):
+        assert key in metrics
+    json.dumps(metrics)
+    assert metrics["duration"] == pytest.approx(0.3)
+    assert len(JOINT_NAMES) == result.log["cmd_positions"].shape[1]

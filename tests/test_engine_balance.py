@@ -1,0 +1,359 @@
+"""The walk engine with its balance feedback (thesis chapter 5): switches, robustness, telemetry.
+
+Synthetic sensor frames are built from the engine's own commands: the joints read what was
+commanded, the accelerometer reads gravity in the torso frame given by forward kinematics and
+a chosen sole tilt, the FSRs report contact on the loaded feet. One short seeded simulation
+checks the estimator against the simulator's true sole tilt.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from naogait.balance import Calibration
+from naogait.balance.supervisor import CROUCH_POSTURE, LoopMode, SafetyConfig, torso_tilt
+from naogait.engine import WalkConfig, WalkEngine
+from naogait.errors import InvalidInput
+from naogait.model import JOINT_NAMES, NaoModel
+from naogait.model.joints import LEG_JOINTS
+from naogait.model.transforms import rot_x, rot_y
+from naogait.signals import SensorFrame
+
+G = 9.81
+ZERO_CAL = Calibration(gyro_offset=np.zeros(3), accel_offset=np.zeros(3))
+LEGS = [JOINT_NAMES.index(n) for n in LEG_JOINTS["left"] + LEG_JOINTS["right"]]
+
+
+@pytest.fixture(scope="module")
+def model() -> NaoModel:
+    return NaoModel.default()
+
+
+class SyntheticRobot:
+    """Frames consistent with the commands: rigid joints, flat or tilted soles."""
+
+    def __init__(self, model: NaoModel, engine: WalkEngine, gyro_offset=(0.0, 0.0, 0.0)):
+        self.model, self.engine = model, engine
+        self.q: np.ndarray | None = None
+        self.gyro_offset = np.asarray(gyro_offset, dtype=float)
+        self.tick = 0
+
+    def frame(self, roll: float = 0.0, pitch: float = 0.0, rate=(0.0, 0.0, 0.0),
+              joints: np.ndarray | None = None) -> SensorFrame:
+        e = self.engine
+        q = self.q if self.q is not None else np.array([e.stance[n] for n in JOINT_NAMES])
+        side = e.telemetry.support if e.telemetry is not None else "right"
+        sole_torso = self.model.forward_kinematics(q, side).torso[:3, :3]
+        ground_torso = rot_y(pitch) @ rot_x(roll) @ sole_torso
+        accel = ground_torso.T @ np.array([0.0, 0.0, G])
+        walking = e.walking
+        load = {s: 10.0 if (not walking or s == side) else 0.0 for s in ("left", "right")}
+        fsr = np.r_[np.full(4, load["left"]), np.full(4, load["right"])]
+        return SensorFrame(time=self.tick * e.period, joint_positions=q if joints is None
+                           else joints, gyro=np.asarray(rate) + self.gyro_offset, accel=accel,
+                           fsr=fsr)  # fmt: skip
+
+    def step(self, frame: SensorFrame | None):
+        out = self.engine.tick(frame)
+        assert out.is_finite()
+        self.q = out.positions
+        self.tick += 1
+        return out
+
+
+# ------------------------------------------------------------------ configuration
+def test_flags_build_the_switches() -> None:
+    cfg = WalkConfig.from_flags()
+    assert (cfg.angular_momentum, cfg.step_timing, cfg.open_loop) == (True, True, False)
+    cfg = WalkConfig.from_flags(no_am=True)
+    assert (cfg.angular_momentum, cfg.step_timing, cfg.open_loop) == (False, True, False)
+    cfg = WalkConfig.from_flags(no_timing=True)
+    assert (cfg.angular_momentum, cfg.step_timing, cfg.open_loop) == (True, False, False)
+    cfg = WalkConfig.from_flags(open_loop=True)
+    assert (cfg.angular_momentum, cfg.step_timing, cfg.open_loop) == (False, False, True)
+    base = replace(WalkConfig(), period=0.012)
+    assert WalkConfig.from_flags(no_am=True, base=base).period == 0.012
+    with pytest.raises(InvalidInput, match="no_am must be True or False"):
+        WalkConfig.from_flags(no_am="yes")
+    with pytest.raises(InvalidInput, match="WalkConfig.open_loop must be True or False"):
+        WalkConfig(open_loop=1)
+
+
+def test_bad_safety_config_raises(model) -> None:
+    with pytest.raises(InvalidInput, match="fall_tilt must be in"):
+        SafetyConfig(fall_tilt=4.0)
+    with pytest.raises(InvalidInput, match="fall_confirm_cycles must be a positive integer"):
+        SafetyConfig(fall_confirm_cycles=0)
+    with pytest.raises(InvalidInput, match="crouch_stiffness_legs must be in"):
+        SafetyConfig(crouch_stiffness_legs=1.5)
+    with pytest.raises(InvalidInput, match="crouch_posture"):
+        SafetyConfig(crouch_posture={"LKneePitch": math.nan})
+    cfg = replace(WalkConfig(), safety=SafetyConfig(crouch_posture={"LKnee": 1.0}))
+    with pytest.raises(InvalidInput, match="unknown joint 'LKnee'"):
+        WalkEngine(model, cfg)
+
+
+def test_engine_parts_get_the_gait_geometry(model) -> None:
+    cfg = WalkConfig()
+    cfg = replace(cfg, posture=replace(cfg.posture, com_height=0.25),
+                  footsteps=replace(cfg.footsteps, step_duration=0.3))
+    engine = WalkEngine(model, cfg)
+    assert engine.step_timing.config.step_duration == pytest.approx(0.3)
+    assert engine.step_timing.config.com_height == 0.25
+    assert engine.angular_momentum.config.com_height == 0.25
+
+
+# ------------------------------------------------------------------ open loop is unchanged
+def _walk(engine: WalkEngine, frames, ticks: int = 260):
+    engine.command(0.12, 0.03, 0.2)
+    return np.array([engine.tick(frames(k)).positions for k in range(ticks)])
+
+
+def test_open_loop_and_no_frames_reproduce_the_chapter_4_engine(model) -> None:
+    """Without frames, and with ``open_loop`` and frames, the commands are identical; the
+    closed loop with a tilted sole differs (the feedback acts)."""
+    plain = _walk(WalkEngine(model), lambda k: None)
+    tilted = SensorFrame(time=0.0, joint_positions=np.zeros(26), gyro=[0.0, 0.3, 0.0],
+                         accel=rot_y(0.2).T @ np.array([0.0, 0.0, G]), fsr=np.full(8, 10.0))
+    engine = WalkEngine(model, WalkConfig(open_loop=True))
+    np.testing.assert_array_equal(_walk(engine, lambda k: tilted), plain)
+    assert engine.telemetry.mode == "open_loop" and not engine.telemetry.closed_loop
+    assert np.all(np.isnan(engine.telemetry.sole_tilt)) and engine.events == []
+    closed = WalkEngine(model, calibration=ZERO_CAL)
+    assert not np.allclose(_walk(closed, lambda k: tilted), plain)
+
+
+# ------------------------------------------------------------------ calibration
+def test_walking_waits_for_the_gyro_calibration(model) -> None:
+    engine = WalkEngine(model)
+    robot = SyntheticRobot(model, engine, gyro_offset=(0.01, -0.02, 0.005))
+    engine.command(0.1, 0.0, 0.0)
+    first_step = None
+    for k in range(300):
+        robot.step(robot.frame())
+        if first_step is None and engine.walking:
+            first_step = k
+        if k < 90:  # 1 s of calibration: standing still, open loop
+            assert engine.telemetry.mode == "calibrating" and not engine.walking
+    assert engine.attitude.calibrated
+    np.testing.assert_allclose(engine.attitude.calibration.gyro_offset, [0.01, -0.02, 0.005],
+                               atol=1e-12)
+    kinds = [e.kind for e in engine.events]
+    assert kinds == ["calibrating", "closed_loop"]
+    assert engine.events[1].time == pytest.approx(1.0, abs=0.02)
+    assert first_step is not None and first_step >= 99
+    assert engine.telemetry.calibrated and engine.telemetry.mode == "closed_loop"
+
+
+def test_calibration_timeout_walks_open_loop(model) -> None:
+    cfg = replace(WalkConfig(), safety=SafetyConfig(calibration_timeout=0.5))
+    engine = WalkEngine(model, cfg)
+    robot = SyntheticRobot(model, engine)
+    engine.command(0.1, 0.0, 0.0)
+    for k in range(120):  # a robot that never stands still: the gyro keeps swinging
+        robot.step(robot.frame(rate=(0.2 * math.sin(0.3 * k), 0.0, 0.0)))
+    assert engine.status == "sensors_lost" and engine.walking
+    assert engine.events[-1].kind == "calibration_timeout"
+    assert not engine.telemetry.closed_loop
+
+
+# ------------------------------------------------------------------ angular momentum
+def test_sole_tilt_drives_the_angular_momentum_shift(model) -> None:
+    """Standing on a sole tilted 3 degrees toe down: the estimate reads it and the CoM is
+    shifted forward by P pitch T each cycle (thesis 5.10), the MPC pulling it back."""
+    engine = WalkEngine(model, calibration=ZERO_CAL)
+    robot = SyntheticRobot(model, engine)
+    pitch, roll = math.radians(3.0), math.radians(-1.0)
+    for _ in range(40):
+        robot.step(robot.frame(roll=roll, pitch=pitch))
+    t = engine.telemetry
+    np.testing.assert_allclose(t.sole_tilt, [roll, pitch], atol=2e-3)
+    p = engine.angular_momentum.config.gain_sagittal
+    pf = engine.angular_momentum.config.gain_frontal
+    np.testing.assert_allclose(t.am_shift, [p * t.sole_tilt[1] * engine.period,
+                                            -pf * t.sole_tilt[0] * engine.period], rtol=1e-9)
+    assert t.com[0] > 0.0  # the CoM yielded forward, toward the tipping toe
+    assert t.torso_tilt == pytest.approx(math.hypot(roll, pitch), abs=2e-3)
+    off = WalkEngine(model, replace(WalkConfig(), angular_momentum=False),
+                     calibration=ZERO_CAL)
+    robot = SyntheticRobot(model, off)
+    for _ in range(40):
+        robot.step(robot.frame(roll=roll, pitch=pitch))
+    np.testing.assert_array_equal(off.telemetry.am_shift, [0.0, 0.0])
+    assert off.telemetry.com[0] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_torso_tilt_matches_the_rotation_angle() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        roll, pitch = rng.uniform(-0.6, 0.6, 2)
+        sole_torso = rot_y(rng.uniform(-0.3, 0.3)) @ rot_x(rng.uniform(-0.3, 0.3))
+        ground_torso = rot_y(pitch) @ rot_x(roll) @ sole_torso
+        expected = math.acos(np.clip(ground_torso[2, 2], -1.0, 1.0))
+        assert torso_tilt(roll, pitch, sole_torso) == pytest.approx(expected, abs=1e-12)
+
+
+def test_kinematics_uses_the_measured_joints_and_the_command_where_nan(model) -> None:
+    engine = WalkEngine(model, calibration=ZERO_CAL)
+    robot = SyntheticRobot(model, engine)
+    engine.command(0.1, 0.0, 0.0)
+    for _ in range(120):
+        robot.step(robot.frame())
+    rng = np.random.default_rng(0)
+    measured = robot.q + rng.normal(0.0, 0.03, 26)
+    measured[LEGS[2]] = math.nan
+    frame = robot.frame(joints=measured)
+    side = engine.telemetry.support
+    filled = measured.copy()
+    filled[LEGS[2]] = robot.q[LEGS[2]]
+    expected = model.forward_kinematics(filled, side).torso[:3, :3]
+    np.testing.assert_allclose(engine._torso_in_support(frame, side), expected, atol=1e-12)
+
+
+# ------------------------------------------------------------------ dropouts
+def test_a_missing_reading_holds_the_estimate(model) -> None:
+    engine = WalkEngine(model, calibration=ZERO_CAL)
+    robot = SyntheticRobot(model, engine)
+    pitch = math.radians(2.0)
+    for _ in range(30):
+        robot.step(robot.frame(pitch=pitch))
+    before = engine.telemetry.sole_tilt.copy()
+    bad = robot.frame(pitch=pitch)
+    bad = replace(bad, gyro=np.array([math.nan, 0.0, 0.0]))
+    for frame in (bad, None):
+        robot.step(frame)
+        t = engine.telemetry
+        assert t.sensor_held and t.mode == "closed_loop"
+        np.testing.assert_allclose(t.sole_tilt, before, atol=1e-12)
+        assert t.am_shift[0] > 0.0  # the controller keeps using the held estimate
+
+
+def test_repeated_dropouts_open_the_loop_and_recover(model) -> None:
+    engine = WalkEngine(model, calibration=ZERO_CAL)
+    robot = SyntheticRobot(model, engine)
+    engine.command(0.0, 0.0, 0.0)
+    for _ in range(80):
+        robot.step(robot.frame(pitch=0.02))
+    limit = engine.attitude.config.max_consecutive_dropouts
+    for k in range(limit):
+        robot.step(None)
+        assert engine.telemetry.mode == ("sensors_lost" if k == limit - 1 else "closed_loop")
+    lost_at = engine.time
+    assert engine.events[-1].kind == "sensors_lost"
+    recovery = round(engine.config.safety.recovery_time / engine.period)
+    for k in range(recovery + 5):
+        robot.step(robot.frame(pitch=0.02))
+        t = engine.telemetry
+        if t.mode == "sensors_lost":
+            np.testing.assert_array_equal(t.am_shift, [0.0, 0.0])
+            assert not t.exchange_delayed
+    assert engine.status == "closed_loop" and engine.events[-1].kind == "sensors_recovered"
+    assert engine.events[-1].time - lost_at == pytest.approx(
+        engine.config.safety.recovery_time, abs=2.5 * engine.period)
+    assert engine.walking  # the walk went on open loop meanwhile
+
+
+# ------------------------------------------------------------------ falls
+def test_a_fall_commands_the_safe_crouch(model) -> None:
+    engine = WalkEngine(model, calibration=ZERO_CAL)
+    robot = SyntheticRobot(model, engine)
+    engine.command(0.1, 0.0, 0.0)
+    for _ in range(100):
+        robot.step(robot.frame())
+    fall_tilt = engine.config.safety.fall_tilt
+    outs = []
+    for k in range(60):  # falling backwards at 3 rad/s from 30 degrees
+        angle = -math.radians(30.0) - 3.0 * k * engine.period
+        outs.append(robot.step(robot.frame(pitch=angle, rate=(0.0, -3.0, 0.0))))
+    states = [o.state for o in outs]
+    first = states.index("fallen")
+    tilts = [-math.radians(30.0) - 3.0 * k * engine.period for k in range(60)]
+    beyond = next(k for k, a in enumerate(tilts) if -a > fall_tilt)
+    assert beyond <= first <= beyond + engine.config.safety.fall_confirm_cycles + 2
+    assert all(s == "fallen" for s in states[first:])
+    assert engine.fallen and engine.events[-1].kind == "fallen"
+    last = outs[-1]
+    crouch = np.array([CROUCH_POSTURE.get(n, last.positions[i]) for i, n in enumerate(JOINT_NAMES)])
+    np.testing.assert_allclose(last.positions, crouch, atol=1e-12)
+    lower, upper = model.joint_limits()
+    assert np.all(last.positions >= lower) and np.all(last.positions <= upper)
+    assert np.all(last.stiffness[LEGS] == engine.config.safety.crouch_stiffness_legs)
+    # the ramp is continuous: no joint jumps by more than its share of the ramp per cycle
+    steps = np.abs(np.diff([o.positions for o in outs[first - 1:]], axis=0))
+    ramp = max(1, round(engine.config.safety.crouch_duration / engine.period))
+    assert steps.max() <= np.abs(crouch - outs[first - 1].positions).max() / ramp + 1e-9
+    # latched: readings back to upright, garbage or nothing change nothing until reset
+    garbage = replace(robot.frame(), joint_positions=np.full(26, math.nan))
+    for frame in (robot.frame(), garbage, None):
+        out = robot.step(frame)
+        assert out.state == "fallen" and out.is_finite()
+    engine.reset()
+    assert engine.status == "open_loop" and not engine.fallen
+    assert engine.tick(None).state == "standing"
+
+
+# ------------------------------------------------------------------ step timing
+def test_step_timing_delays_a_late_exchange(model) -> None:
+    """Walking on the spot with flat soles never delays; a CoM pushed toward the support's
+    outer edge late in a step makes the controller hold the support (thesis 5.4)."""
+    engine = WalkEngine(model, calibration=ZERO_CAL)
+    robot = SyntheticRobot(model, engine)
+    engine.command(0.0, 0.0, 0.0)
+    for _ in range(150):
+        robot.step(robot.frame())
+        assert not engine.telemetry.exchange_delayed
+    sched = engine.scheduler
+    while sched.current_end - engine.telemetry.tick != 6:  # six cycles before an exchange
+        robot.step(robot.frame())
+    end_before = sched.current_end
+    side = engine.telemetry.support
+    outward = 1.0 if side == "left" else -1.0
+    state = engine.com_state
+    support = engine.support_pose()
+    c, s = math.cos(support.yaw), math.sin(support.yaw)
+    state[1, :] = (0.2 * outward * -s, 0.2 * outward * c)  # 0.2 m/s toward the outer edge
+    engine.com_state = state
+    delayed = 0
+    for _ in range(6):
+        robot.step(robot.frame())
+        delayed += engine.telemetry.exchange_delayed
+    assert delayed >= 1
+    assert sched.current_end == end_before + delayed
+    assert engine.telemetry.step_delay == pytest.approx(delayed * engine.period)
+    off = WalkEngine(model, replace(WalkConfig(), step_timing=False), calibration=ZERO_CAL)
+    assert off.config.step_timing is False
+
+
+# ------------------------------------------------------------------ in simulation
+def test_estimated_tilt_tracks_the_true_sole_tilt_in_simulation(model) -> None:
+    """Thesis preset, seed 0: calibrate standing, then walk on the spot; the estimated
+    support-sole tilt follows the simulator's true tilt (thesis 5.2)."""
+    pytest.importorskip("mujoco")
+    from naogait.sim import Simulation
+    from naogait.sim.sensors import roll_pitch
+
+    sim = Simulation(model, preset="thesis", seed=0)
+    standing = WalkEngine(model)
+    sim.run(standing, 3.5)
+    assert standing.attitude.calibrated
+    engine = WalkEngine(model, calibration=standing.attitude.calibration)
+    errors = []
+
+    def probe(sim, frame, cmd):
+        t = engine.telemetry
+        if t.closed_loop and t.state == "walking":
+            _, rot = sim.truth.sole_pose(sim.mj_data, t.support)
+            errors.append(np.asarray(roll_pitch(rot)) - t.sole_tilt)
+
+    result = sim.run(engine, 2.5, command=(0.0, 0.0, 0.0), on_cycle=probe)
+    errors = np.array(errors)
+    rms = np.sqrt(np.mean(errors**2, axis=0))
+    print(f"estimator RMS error while walking: roll {math.degrees(rms[0]):.2f} deg, "
+          f"pitch {math.degrees(rms[1]):.2f} deg over {len(errors)} cycles")
+    assert not result.fell
+    assert len(errors) > 150
+    assert np.all(np.degrees(rms) < 1.0)
