@@ -64,7 +64,10 @@ from naogait.walk.zmp_reference import zmp_reference
 __all__ = ["LoopMode", "PostureConfig", "StiffnessConfig", "WalkConfig", "WalkEngine",
            "WalkTelemetry"]
 
-_LEG_INDEX = {side: [JOINT_INDEX[n] for n in LEG_JOINTS[side]] for side in ("left", "right")}
+#: Leg joints hip to ankle in NAOqi order; RHipYawPitch reads LHipYawPitch (one motor, as in
+#: ``naogait.model.kinematics.joint_vector``).
+_LEG_INDEX = {side: [JOINT_INDEX["LHipYawPitch"]] + [JOINT_INDEX[n] for n in LEG_JOINTS[side][1:]]
+              for side in ("left", "right")}  # fmt: skip
 _NAN2 = np.full(2, np.nan)
 _NAN2.setflags(write=False)
 
@@ -380,10 +383,13 @@ class WalkEngine:
         """``R_sole_torso`` by FK of the measured support leg, 3x3 (thesis 5.2, step a).
 
         A NaN reading (or no frame) is replaced by the last commanded angle of that joint.
+        With ``config.tilt_kinematics == "commanded"`` the commanded angles are used
+        throughout: the thesis' assumption of a torso kept as commanded relative to the sole,
+        so that joint play and servo compliance count as sole tilt.
         """
         commanded = self._positions
         idx = _LEG_INDEX[support]
-        if frame is None:
+        if frame is None or self.config.tilt_kinematics == "commanded":
             q = [float(commanded[i]) for i in idx]
         else:
             measured = frame.joint_positions

@@ -169,6 +169,14 @@ def test_filmstrip_takes_frames_at_12_hz_from_the_event(tmp_path):
     np.testing.assert_allclose(picked, expected, atol=3)
 
 
+def test_report_flags_configurations_that_did_not_run_closed_loop(outcome):
+    _, _, report = outcome
+    text = report.read_text()
+    assert "- AM: angular_momentum=True, step_timing=False; balance loop closed in 100 %" in text
+    assert "**Caution: AM + timing ran closed loop in only 20 % of the cycles." in text
+    assert "Caution: AM ran" not in text
+
+
 def test_jsonable_replaces_non_finite_numbers():
     import numpy as np
 

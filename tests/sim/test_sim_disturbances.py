@@ -27,14 +27,14 @@ def test_push_delivers_its_impulse(direction: object, unit: tuple[float, float])
     mass = sim.mj_model.body_mass[sim.index.robot_bodies].sum()
     com = []
 
-    def record(s: Simulation, frame, cmd) -> None:  # noqa: ANN001
+    def record(s: Simulation, frame, cmd) -> None:
         com.append(s.truth.com(s.mj_data))
 
     push = Push(0.2, 0.8, direction, height=0.3, duration=0.1)
     # lift the robot a metre before the run starts
     orig_reset = sim.reset
 
-    def reset(pose=None) -> None:  # noqa: ANN001
+    def reset(pose=None) -> None:
         orig_reset(pose)
         sim.mj_data.qpos[sim.index.root_qadr + 2] += 1.0
 
@@ -75,7 +75,7 @@ def test_pendulum_ball_energy_and_impact() -> None:
     assert h == pytest.approx(0.428, abs=0.002)
     samples = []
 
-    def track(s: Simulation, frame, cmd) -> None:  # noqa: ANN001
+    def track(s: Simulation, frame, cmd) -> None:
         d = s.mj_data
         samples.append((s.time, abs(d.qvel[s.index.ball_dof]) * length,
                         d.xpos[s.index.ball_body][2]))

@@ -47,13 +47,14 @@ def test_walk_cli_json(tmp_path: Path) -> None:
     log = tmp_path / "walk.npz"
     res = runner.invoke(main, ["walk", "--vx", "0.05", "--duration", "0.6", "--preset",
                                "ideal", "--seed", "2", "--json", "--plot", str(plot),
-                               "--log", str(log)])
+                               "--log", str(log), "--open-loop"])
     assert res.exit_code == 0, res.output
     metrics = json.loads(res.output.strip().splitlines()[-1])
     for key in ("fell", "fall_time", "distance", "mean_velocity", "gyro_std", "duration",
                 "preset", "seed"):
         assert key in metrics
     assert metrics["preset"] == "ideal" and metrics["seed"] == 2
+    assert metrics["open_loop"] is True
     assert metrics["duration"] == pytest.approx(0.6)
     assert plot.exists() and log.exists()
 

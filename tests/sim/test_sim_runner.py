@@ -31,9 +31,11 @@ def test_stands_ten_seconds(preset: str) -> None:
 
 
 def test_open_loop_walk_in_ideal_preset_moves_forward() -> None:
-    from naogait.engine import WalkEngine
+    from dataclasses import replace
 
-    engine = WalkEngine(MODEL)
+    from naogait.engine import WalkConfig, WalkEngine
+
+    engine = WalkEngine(MODEL, replace(WalkConfig(), open_loop=True))
     sim = Simulation(MODEL, preset="ideal", seed=0, period=engine.period)
     result = sim.run(engine, 4.0, command=(0.1, 0.0, 0.0))
     assert not result.fell
@@ -117,7 +119,7 @@ def test_bad_commands_are_held_and_recorded(case: tuple) -> None:
 
 def test_bad_command_in_a_run_is_counted() -> None:
     class Glitch(HoldPose):
-        def tick(self, frame):  # noqa: ANN001, ANN202
+        def tick(self, frame):
             cmd = super().tick(frame)
             if abs(frame.time - 0.5) < 1e-9:
                 pos = cmd.positions.copy()
@@ -162,7 +164,7 @@ def test_fall_is_detected_and_run_stops_after_it() -> None:
         result.log["torso_pos"][k + 1, 2] < 0.2
 
 
-def test_command_schedule_and_log_file(tmp_path) -> None:  # noqa: ANN001
+def test_command_schedule_and_log_file(tmp_path) -> None:
     from naogait.engine import WalkEngine
 
     engine = WalkEngine(MODEL)
@@ -206,7 +208,7 @@ def test_run_rejects_bad_arguments(kwargs: dict, match: str) -> None:
 
 def test_run_rejects_an_engine_with_another_period() -> None:
     sim = Simulation(MODEL, preset="ideal", seed=0)
-    with pytest.raises(InvalidInput, match="engine.period 0.012 s differs"):
+    with pytest.raises(InvalidInput, match=r"engine\.period 0\.012 s differs"):
         sim.run(HoldPose(period=0.012), 1.0)
 
 

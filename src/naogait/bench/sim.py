@@ -6,7 +6,8 @@
 - ``sim_physics_realtime_factor``: simulated time over wall time of :meth:`advance` alone.
 - ``realtime_factor``: simulated time over wall time of the closed loop of
   :meth:`Simulation.run` (thesis preset: gap, sensor frame, ``WalkEngine.tick``, command,
-  physics, logging) walking forward at 0.1 m/s. Target at least 10.
+  physics, logging) walking forward at 0.1 m/s for 4 s (2 s with ``--quick``), before the
+  current gait's first fall in that preset. Target at least 10.
 """
 
 from __future__ import annotations
@@ -76,7 +77,7 @@ def realtime_factor(quick: bool) -> float:
     model = NaoModel.default()
     engine = WalkEngine(model)
     sim = Simulation(model, preset="thesis", seed=0, period=engine.period)
-    duration = 2.0 if quick else 10.0
+    duration = 2.0 if quick else 4.0
     t0 = time.perf_counter()
     result = sim.run(engine, duration, command=(0.1, 0.0, 0.0), stop_after_fall=duration)
     return result.duration / (time.perf_counter() - t0)

@@ -68,14 +68,10 @@ def reproduce(out: str, quick: bool, jobs: int | None, cluster: str | None, only
     finally:
         executor.close()
     elapsed = time.perf_counter() - started
-    realised: dict[str, object] = {}
-    for section in results:
-        realised.update(section.realised)
     run_info = {
         "plan": plan.name, "sections": list(sections_to_run), "executor": where,
         "wall_time_s": round(elapsed, 1), "naogait": __version__,
         "mujoco": _version("mujoco"), "simulator_preset": "thesis",
-        "controller switches set": realised or "none recorded",
     }  # fmt: skip
     report = write_report(Path(out), results, run_info)
     verdicts = count_verdicts([c for s in results for c in s.comparisons])

@@ -10,25 +10,19 @@ from dataclasses import fields, replace
 import click
 
 
-def _engine_config(open_loop: bool):  # noqa: ANN202 - WalkConfig, imported lazily
-    """The walk engine's configuration, with every feedback controller off for ``open_loop``.
+def _engine_config(open_loop: bool):
+    """The walk engine's configuration.
 
-    Uses ``WalkConfig.open_loop()`` when the engine provides it; otherwise switches off the
-    boolean fields of a ``balance`` or ``feedback`` sub-config.
+    ``open_loop`` switches every feedback controller off through ``WalkConfig.open_loop``
+    (the chapter 4 gait, reading no sensors).
     """
     from naogait.engine import WalkConfig
 
-    if not open_loop:
-        return WalkConfig()
-    if callable(getattr(WalkConfig, "open_loop", None)):
-        return WalkConfig.open_loop()
     config = WalkConfig()
-    for name in ("balance", "feedback"):
-        sub = getattr(config, name, None)
-        if sub is None:
-            continue
-        off = {f.name: False for f in fields(sub) if isinstance(getattr(sub, f.name), bool)}
-        config = replace(config, **{name: replace(sub, **off)})
+    if open_loop:
+        if "open_loop" not in {f.name for f in fields(config)}:
+            raise click.UsageError("this engine has no open-loop switch (WalkConfig.open_loop)")
+        config = replace(config, open_loop=True)
     return config
 
 

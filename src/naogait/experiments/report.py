@@ -211,7 +211,7 @@ def _ball_traces(data: Mapping[str, Any], path: Path, title: str) -> Path:
         ax.set_xlabel("time after the impact [s]")
         ax.set_ylim(-45, 45)
         ax.grid(alpha=0.3)
-    axes[0, 0].set_ylabel("sole pitch (estimated) [deg]")
+    axes[0, 0].set_ylabel(f"{data.get('source', 'pitch')} [deg]", fontsize=8)
     fig.suptitle(title + " (red: fell)")
     return _save(fig, path)
 
@@ -386,23 +386,41 @@ def _plain(value: Any) -> str:
     return str(value)
 
 
+#: Below this mean fraction of closed-loop cycles a feedback configuration is flagged [-]: its
+#: trials then mostly ran open loop (calibrating, sensors lost), whatever its switches say.
+CLOSED_LOOP_WARNING = 0.5
+
+
 def _controllers_md(sections: Sequence[SectionResult]) -> list[str]:
     """What each controller configuration really was, from the trials' own records."""
-    realised: dict[str, str] = {}
+    realised: dict[str, dict[str, Any]] = {}
+    fractions: dict[str, list[float]] = {}
     for s in sections:
-        for name, text in s.realised.items():
-            realised.setdefault(name, text)
+        for name, info in s.realised.items():
+            realised.setdefault(name, info)
+            if info.get("closed_loop_fraction") is not None:
+                fractions.setdefault(name, []).append(info["closed_loop_fraction"])
     if not realised:
         return []
     lines = ["Controller configurations as the trials set them:", ""]
-    lines += [f"- {_NAMES.get(k, k)}: {v}" for k, v in realised.items()]
+    warnings = []
+    for name, info in realised.items():
+        switches = ", ".join(f"{k}={v}" for k, v in info["switches"].items()) or "no switches"
+        text = f"- {_NAMES.get(name, name)}: {switches}"
+        if info["missing"]:
+            text += f"; not in the engine, so not applied: {', '.join(info['missing'])}"
+            warnings.append(f"{_NAMES.get(name, name)} lacks {', '.join(info['missing'])}")
+        if name in fractions:
+            closed = float(np.mean(fractions[name]))
+            text += f"; balance loop closed in {100 * closed:.0f} % of the cycles"
+            if name != "open_loop" and closed < CLOSED_LOOP_WARNING:
+                warnings.append(f"{_NAMES.get(name, name)} ran closed loop in only "
+                                f"{100 * closed:.0f} % of the cycles")
+        lines.append(text)
     lines.append("")
-    unreal = [k for k, v in realised.items() if "not applied" in v]
-    if unreal:
-        names = ", ".join(_NAMES.get(k, k) for k in unreal)
-        lines.append(f"**The engine lacks switches requested by {names}: those configurations "
-                     "ran without them, so their results show the engine as it is, not the "
-                     "controllers they are named after.**")
+    if warnings:
+        lines.append("**Caution: " + "; ".join(warnings) + ". Those configurations' results "
+                     "show the engine as it ran, not the controllers they are named after.**")
         lines.append("")
     return lines
 

@@ -89,8 +89,9 @@ class SectionResult:
         videos: MP4 bytes by file name (one trial per key scenario).
         errors: Trials that raised, as ``label: message``.
         trials: Number of trials run.
-        realised: Per controller configuration, the engine switches its trials really set
-            (and those the engine lacked), as text.
+        realised: Per controller configuration, the engine switches its trials really set,
+            those the engine lacked and the mean fraction of cycles the balance loop was
+            closed (``{"switches", "missing", "closed_loop_fraction"}``).
         wall_time: Wall-clock time the section took [s].
     """
 
@@ -106,7 +107,7 @@ class SectionResult:
     videos: dict[str, bytes] = field(default_factory=dict)
     errors: list[str] = field(default_factory=list)
     trials: int = 0
-    realised: dict[str, str] = field(default_factory=dict)
+    realised: dict[str, dict[str, Any]] = field(default_factory=dict)
     wall_time: float = 0.0
 
 

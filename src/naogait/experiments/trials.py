@@ -11,8 +11,9 @@ Kinds (parameters in SI units; see :mod:`naogait.experiments.scenarios`):
 - ``walk``: stand ``lead_in`` seconds, then walk at ``(vx, vy, vtheta)`` for ``duration``;
   raw-gyro standard deviation over ``[lead_in + discard, lead_in + discard + window)``
   (thesis 6.2) and the progress made.
-- ``tilt``: the standing robot released from ``angle`` about the outer edge of its left sole
-  (thesis 6.3.1); rebound reduction and settling time of the true roll rate and roll.
+- ``tilt``: the standing robot, calibrated upright for ``lead_in`` seconds, released from
+  ``angle`` about the outer edge of its left sole (thesis 6.3.1); rebound reduction and
+  settling time of the true roll rate and roll.
 - ``push``: a 0.1 s push of ``impulse`` [N s] moving the robot along ``direction`` [rad] at
   ``push_time``, while ``mode`` is ``standing``, ``on_spot`` or ``forward``; for lateral
   pushes on the spot, the resynchronisation time of the true and planned lateral CoM
@@ -152,6 +153,8 @@ class _Probe:
         self.roll: list[float] = []
         self.odometry: list[np.ndarray] = []
         self.delays = 0
+        self.cycles = 0
+        self.closed_loop = 0
 
     def __call__(self, sim: Any, frame: Any, cmd: Any) -> None:
         tel = getattr(self.engine, "telemetry", None)
@@ -163,6 +166,9 @@ class _Probe:
                              else np.full(3, np.nan))  # fmt: skip
         if _delayed(tel):
             self.delays += 1
+        self.cycles += 1
+        if bool(getattr(tel, "closed_loop", False)):
+            self.closed_loop += 1
 
 
 def _estimated_tilt(tel: Any) -> tuple[float, float]:
@@ -225,6 +231,7 @@ def _base(spec: TrialSpec, result: Any, applied: dict[str, Any], probe: _Probe,
         else None,
         "duration": float(result.duration), "distance": float(result.distance),
         "preset": result.preset, "controller": applied, "timing_delays": probe.delays,
+        "closed_loop_fraction": probe.closed_loop / probe.cycles if probe.cycles else 0.0,
         "bad_commands": int(result.bad_commands),
     }  # fmt: skip
     if video is not None:
@@ -309,6 +316,9 @@ def tilt_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str
     angle = float(spec.param("angle"))
     duration = float(spec.param("duration"))
     sim, engine, applied = _setup(spec, config)
+    # The thesis' robot stood calibrated before it was tilted by hand: stand upright first
+    # (the engine keeps its gyro calibration across the reset of the next run).
+    sim.run(engine, config.lead_in, command=None)
     result, probe, video, verr = _run(sim, engine, spec, config, duration, None,
                                       [TiltRelease(angle, axis="roll", edge="left")])
     out = _base(spec, result, applied, probe, video, verr)

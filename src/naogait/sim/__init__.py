@@ -16,9 +16,9 @@ import sys
 if "mujoco" not in sys.modules and not os.environ.get("DISPLAY"):
     os.environ.setdefault("MUJOCO_GL", "egl")
 
-from naogait.sim.disturbances import PendulumBall, Push, TiltRelease  # noqa: E402
-from naogait.sim.gap import PRESETS, RealityGap, harsh, ideal, thesis  # noqa: E402
-from naogait.sim.runner import (  # noqa: E402
+from naogait.sim.disturbances import PendulumBall, Push, TiltRelease
+from naogait.sim.gap import PRESETS, RealityGap, harsh, ideal, thesis
+from naogait.sim.runner import (
     DEFAULT_STIFFNESS,
     Event,
     FallConfig,

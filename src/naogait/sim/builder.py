@@ -25,16 +25,20 @@ The model:
 * A floor with rubber-on-carpet friction, a pendulum ball parked out of the way
   (:class:`~naogait.sim.disturbances.PendulumBall`), a camera ``follow`` that tracks the robot.
 
-Integrator, step and friction cone: ``implicitfast`` with a step of at most 2.5 ms (2.5 ms
-for the 10 ms NAOqi cycle, 2.4 ms for the 12 ms LoLA cycle), elliptic friction cones. The
-servos' damping and the stiff contact and play stops are the stiff parts; ``implicitfast``
-integrates joint damping implicitly (stable at large steps for one factorisation per step,
-which the constraint solver needs anyway) and costs a fraction of RK4
-(``shared/notes/tooling.md``). 2.5 ms resolves the fastest servo mode (the ``ideal`` preset's
-kp 300 N m/rad on 0.005 kg m^2: 245 rad/s, 0.6 rad a step) and the contact time constant
-(20 ms, eight steps); standing, pushed and walking runs at 2, 2.5, 3.3 and 5 ms agree (same
-lean, same fall time within 0.1 s), and 2.5 ms is 15 % cheaper than 2 ms. Elliptic cones make
-friction isotropic (pyramids are not) at no extra cost with the Newton solver.
+Integrator, step and friction cone: ``implicitfast`` with a step of at most 1/300 s (3.33 ms
+for the 10 ms NAOqi cycle, 3 ms for the 12 ms LoLA cycle: three or four steps per control
+cycle), elliptic friction cones. The servos' damping and the stiff contact and play stops are
+the stiff parts; ``implicitfast`` integrates joint damping implicitly (stable at large steps
+for one factorisation per step, which the constraint solver needs anyway) and costs a
+fraction of RK4 (``shared/notes/tooling.md``). A 3.3 ms step resolves the fastest servo mode
+(the ``ideal`` preset's kp 300 N m/rad on 0.005 kg m^2: 245 rad/s, 0.8 rad a step, inside the
+stability bound of 2) and the 20 ms contact time constant (six steps). Standing lean, 2 Hz
+lag, pendulum-ball response and walking outcomes agree between 2, 2.5 and 3.3 ms steps (same
+lean and lag within 1 ms, fall or no fall alike; the fall time of a marginal gait moves by up
+to 1 s, as chaotic dynamics do under any change), and 3.3 ms is 40 % cheaper than 2 ms.
+Elliptic cones make friction isotropic (pyramids are not) at no extra cost with the Newton
+solver. The play stops use the stiffest constraint MuJoCo allows at the step (time constant of
+two steps).
 """
 
 from __future__ import annotations
@@ -85,7 +89,7 @@ class SceneConfig:
         ball_park: Position of the pendulum pivot when no ball is used [m].
         offscreen_size: Largest offscreen frame (width, height) [px].
         stop_solref: Constraint time constant [s] and damping ratio of the gear-play stops
-            (metal teeth meeting: as stiff as the 2.5 ms step allows, two steps).
+            (metal teeth meeting: as stiff as the 3.3 ms step allows, two steps).
         stop_solimp: Constraint impedance of the play stops (near-hard: 99-99.9 %).
         camera_offset: Position of the ``follow`` camera relative to the robot CoM, world
             axes [m] (front left, slightly above, looking at the CoM).
@@ -217,7 +221,7 @@ def build_spec(model: NaoModel, gap: RealityGap, scene: SceneConfig | None = Non
     return spec
 
 
-def _set_inertial(body: mujoco.MjsBody, link) -> None:  # noqa: ANN001
+def _set_inertial(body: mujoco.MjsBody, link) -> None:
     body.mass = float(link.mass)
     body.ipos = list(link.com)
     i = link.inertia
@@ -228,8 +232,9 @@ def _set_inertial(body: mujoco.MjsBody, link) -> None:  # noqa: ANN001
 def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: RobotFrames,
                 scene: SceneConfig | None = None, ball: BallConfig | None = None,
                 couple_hip_yaw_pitch: bool = True) -> None:
-    """Add servos, play, coupling, shapes, sites, sensors, floor, ball and camera to a spec
-    whose bodies carry the NAO joints under their NAOqi names.
+    """Complete a robot spec: servos, play, coupling, shapes, sites, sensors, scene.
+
+    The spec's bodies must carry the NAO joints under their NAOqi names.
 
     Shared by :func:`build_spec` and :func:`naogait.sim.urdf.spec_from_urdf`.
 
@@ -296,8 +301,11 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
 
 
 def _torque_limit(model: NaoModel, joint: str, limit: float) -> float:
-    """Servo torque at stiffness 1 [N m]: ``limit``, capped by the joint's datasheet stall
-    torque (motor stall torque times gear ratio) where the data file has one."""
+    """Servo torque at stiffness 1 [N m], capped by the joint's datasheet stall torque.
+
+    The stall torque is the motor stall torque times the gear ratio, where the data file has
+    one.
+    """
     stall = _stall_torques(model).get(joint)
     return min(limit, stall) if stall else limit
 
@@ -361,13 +369,13 @@ def _add_floor(spec: mujoco.MjSpec, scene: SceneConfig) -> None:
                              diffuse=[0.7, 0.7, 0.7], ambient=[0.3, 0.3, 0.3])
 
 
-def _capsule(body: mujoco.MjsBody, name: str, a, b, radius: float, rgba) -> None:  # noqa: ANN001
+def _capsule(body: mujoco.MjsBody, name: str, a, b, radius: float, rgba) -> None:
     body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                   fromto=[*a, *b], size=[radius, 0.0, 0.0], rgba=list(rgba),
                   contype=1, conaffinity=0, density=0.0)  # fmt: skip
 
 
-def _visual(body: mujoco.MjsBody, **kwargs) -> None:  # noqa: ANN003
+def _visual(body: mujoco.MjsBody, **kwargs) -> None:
     body.add_geom(contype=0, conaffinity=0, density=0.0, group=1, **kwargs)
 
 
@@ -382,7 +390,7 @@ def _add_shapes(spec: mujoco.MjSpec, model: NaoModel, frames: RobotFrames, scene
                    rgba=list(colors.shell), contype=1, conaffinity=0, density=0.0)
     _visual(torso, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.018, 0, 0],
             pos=[box[1] - 0.004, 0.0, 0.06], rgba=list(colors.accent))  # chest button
-    for side, sign in (("L", 1.0), ("R", -1.0)):
+    for sign in (1.0, -1.0):
         _visual(torso, type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.03, 0.012, 0],
                 pos=[0.0, sign * (model.lengths["ShoulderOffsetY"] - 0.012),
                      model.lengths["ShoulderOffsetZ"]],
@@ -426,8 +434,10 @@ def _add_shapes(spec: mujoco.MjSpec, model: NaoModel, frames: RobotFrames, scene
 
 
 def _add_contact_sensors(spec: mujoco.MjSpec, frames: RobotFrames) -> None:
-    """Contact sensors: net sole-floor wrench and centroid per foot; any robot-floor contact;
-    the ball touching the robot. (The ball sensor is added in :func:`_add_ball`.)"""
+    """Contact sensors: per-foot sole-floor force and centroid, any robot-floor contact.
+
+    The sensor of the ball touching the robot is added in :func:`_add_ball`.
+    """
     for prefix in ("L", "R"):
         spec.add_sensor(name=f"{prefix}SoleContact", type=mujoco.mjtSensor.mjSENS_CONTACT,
                         objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=f"{prefix}Sole",

@@ -23,6 +23,9 @@ if TYPE_CHECKING:  # pragma: no cover
 
 GRAVITY = 9.81
 
+#: Travel direction of the ball at impact relative to the robot's heading, per side hit [rad].
+_BALL_SIDES = {"back": 0.0, "front": math.pi, "left": -0.5 * math.pi, "right": 0.5 * math.pi}
+
 _NAMED_DIRECTIONS = {"forward": 0.0, "backward": math.pi, "left": 0.5 * math.pi,
                      "right": -0.5 * math.pi}  # fmt: skip
 
@@ -139,15 +142,14 @@ class PendulumBall:
     height: float = 0.29
     catch_after: float = 1.0
 
-    _SIDES = {"back": 0.0, "front": math.pi, "left": -0.5 * math.pi, "right": 0.5 * math.pi}
 
     def __post_init__(self) -> None:
         _finite(self.time, "PendulumBall.time")
         _finite(self.energy, "PendulumBall.energy [J]", positive=True)
         _finite(self.height, "PendulumBall.height [m]", positive=True)
         _finite(self.catch_after, "PendulumBall.catch_after [s]", positive=True)
-        if self.side not in self._SIDES:
-            raise InvalidInput(f"PendulumBall.side must be one of {sorted(self._SIDES)}, "
+        if self.side not in _BALL_SIDES:
+            raise InvalidInput(f"PendulumBall.side must be one of {sorted(_BALL_SIDES)}, "
                                f"got {self.side!r}")
 
     def drop_height(self, mass: float) -> float:
@@ -168,7 +170,7 @@ class PendulumBall:
             mass, _, length = sim.ball_parameters()
             h = self.drop_height(mass)
             angle = math.acos(1.0 - h / length)
-            travel = sim.torso_yaw() + self._SIDES[self.side]
+            travel = sim.torso_yaw() + _BALL_SIDES[self.side]
             sim.release_ball(travel, self.height, angle)
             sim.record_event("ball_release", f"{self.energy:.3g} J from {h * 1000:.0f} mm, "
                                              f"side {self.side}")
@@ -180,8 +182,11 @@ class PendulumBall:
 
 @dataclass(frozen=True)
 class TiltRelease:
-    """Start tilted about a sole edge and let go (thesis 6.3.1: 45 degrees about the outer
-    edge, the robot standing on that edge).
+    """Start tilted about a sole edge and let go (thesis 6.3.1).
+
+    The thesis tilts 45 degrees about the outer edge, the robot standing on that edge; a NAO
+    tipped beyond about 21 degrees falls over that edge (errata: treat the tilt as a
+    parameter).
 
     Attributes:
         angle: Tilt [rad], in (0, 80 deg].

@@ -13,9 +13,10 @@ source, in small frozen configs:
 * :class:`BacklashConfig`: gear play in the leg joints, modelled physically as an unactuated
   hinge in series with each joint, free within its range. Sized so that the play accumulated
   along one leg is 10 degrees of torso pitch and 4 of roll (3.4.2, Fig. 3.9).
-* :class:`ServoConfig`: position servos of finite stiffness. NAOqi stiffness is a fraction of
-  the maximum torque (``shared/nao/servos.md``); the proportional gain and the torque limit
-  both scale with it.
+* :class:`ServoConfig`: position servos of finite stiffness (kp 21.1 N m/rad, identified on a
+  NAO V6), closed on the joint output behind the play. NAOqi stiffness is a fraction of the
+  maximum torque (``shared/nao/servos.md``): it scales the torque limit (and, as an option,
+  the gain).
 * :class:`ImuConfig`: accelerometer quantised at 0.175 m/s^2 with offset and gain error
   (3.3.2, Fig. 3.4), gyro with offset, noise and 5 % gain error (3.3.3).
 * :class:`FsrConfig`: FSRs noisy and uneven per sensor, fine for contact, useless for the CoP
@@ -178,8 +179,10 @@ class ImuConfig:
 
 @dataclass(frozen=True)
 class FsrConfig:
-    """Foot pressure sensor errors, per sensor (thesis 3.3.1: uneven, abrupt, one sensor shows
-    only peaks at the start and end of each support phase).
+    """Foot pressure sensor errors, per sensor (thesis 3.3.1).
+
+    The thesis found the FSRs uneven and abrupt, one sensor showing only peaks at the start
+    and end of each support phase.
 
     The reading is ``clip(g_i max(0, f_i - d_i) + noise, 0, range)`` with a per-sensor gain
     ``g_i`` and dead band ``d_i`` drawn once per seed.
@@ -308,8 +311,11 @@ def resolve_gap(preset: str | RealityGap) -> RealityGap:
 
 # ---------------------------------------------------------------------- per-run gap state
 class DelayLine:
-    """A first-in first-out delay of ``n`` pushes: :meth:`push` returns the value pushed ``n``
-    calls earlier (the first value until the line has filled)."""
+    """A first-in first-out delay of ``n`` pushes.
+
+    :meth:`push` returns the value pushed ``n`` calls earlier (the first value until the line
+    has filled).
+    """
 
     def __init__(self, n: int) -> None:
         if n < 0:

@@ -1,5 +1,7 @@
-"""Plot of a run's key signals: CoM and ZMP (reference vs true), sole tilt, gyro, FSR contact
-and support phases, one panel each on a shared time axis."""
+"""Plot of a run's key signals, one panel each on a shared time axis.
+
+CoM and ZMP (reference vs true), sole tilt, gyro, FSR contact and support phases.
+"""
 
 from __future__ import annotations
 

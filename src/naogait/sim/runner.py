@@ -9,16 +9,17 @@ One control cycle (``period``, 10 ms as on a NAOqi NAO) of :meth:`Simulation.run
 4. :meth:`Simulation.apply`: a command with NaN or out-of-limit values is refused (the last
    good command is held and the event recorded), a good one enters the command delay line;
 5. :meth:`Simulation.advance`: ``period / timestep`` physics steps; at each step the servo law
-   ``tau = clip(s kp (q_cmd - q_out), +-s tau_max)`` (:class:`~naogait.sim.gap.ServoConfig`)
-   sets the motor torques from the delayed command and the joint output angles.
+   ``tau = clip(kp (q_cmd - q_out), +-s tau_max)`` (``s`` the commanded stiffness; see
+   :class:`~naogait.sim.gap.ServoConfig`) sets the motor torques from the delayed command and
+   the joint output angles.
 
 The low-level methods (:meth:`reset`, :meth:`sensor_frame`, :meth:`apply`, :meth:`advance`,
 :attr:`time`, :attr:`fallen`) are the backend interface other clients (the LoLA peer) use.
 
 Fall detection (:class:`FallConfig`): the robot has fallen once its torso's z axis is more than
 60 degrees from the vertical or the torso origin is below half its standing height. 60 degrees
-lets the 45 degree tilt-and-release experiment (thesis 6.3.1) start without counting as a fall;
-a NAO past 60 degrees cannot recover.
+lets a tilt-and-release experiment start at the thesis' 45 degrees (6.3.1) without counting
+as a fall; a NAO past 60 degrees cannot recover (it tips over its sole edge beyond about 21).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
@@ -321,8 +322,10 @@ class Simulation:
     def from_urdf(cls, path: str | Path, preset: str | RealityGap = "thesis", seed: int = 0,
                   period: float = 0.01, model: NaoModel | None = None,
                   scene: SceneConfig | None = None) -> Simulation:
-        """The same simulator on an external NAO description (URDF with NAOqi joint names and
-        ROS frames ``torso``, ``l_sole``, ``r_sole``); see :func:`naogait.sim.urdf.spec_from_urdf`.
+        """The same simulator on an external NAO description (URDF).
+
+        The URDF must use NAOqi joint names and the ROS frames ``torso``, ``l_sole``,
+        ``r_sole``; see :func:`naogait.sim.urdf.spec_from_urdf`.
 
         Raises:
             InvalidInput: the file is missing or lacks required joints or frames.
@@ -462,9 +465,11 @@ class Simulation:
         return frame
 
     def _torso_angles(self, gyro: np.ndarray, accel: np.ndarray) -> np.ndarray:
-        """Roll and pitch as the inertial board reports them [rad]: a complementary filter of
-        gyro and accelerometer with time constant ``imu.angle_time_constant``; the true
-        angles when that is 0."""
+        """Roll and pitch as the inertial board reports them [rad].
+
+        A complementary filter of gyro and accelerometer with time constant
+        ``imu.angle_time_constant``; the true angles when that is 0.
+        """
         tau = self.gap.imu.angle_time_constant
         if tau <= 0.0:
             return np.array(roll_pitch(self.truth.torso_rotation(self.mj_data)))
@@ -536,8 +541,10 @@ class Simulation:
         return f"stiffness outside [0, 1]: {', '.join(bad)}"
 
     def advance(self) -> None:
-        """Simulate one control period: the servo law and a physics step, ``period / dt``
-        times; then update fall detection."""
+        """Simulate one control period; then update fall detection.
+
+        The servo law and a physics step run ``period / timestep`` times.
+        """
         m, d = self.mj_model, self.mj_data
         ix = self.index
         step0 = self._tick * self._substeps
@@ -632,9 +639,11 @@ class Simulation:
 
     def add_torso_force(self, force: np.ndarray, height: float | None, t0: float,
                         t1: float) -> None:
-        """Apply ``force`` [N] (world) to the torso during ``[t0, t1)`` within the next period,
-        at ``height`` [m] above the ground on the vertical through the torso CoM (``None``: at
-        the CoM)."""
+        """Apply ``force`` [N] (world) to the torso during ``[t0, t1)`` of the next period.
+
+        The force acts at ``height`` [m] above the ground on the vertical through the torso
+        CoM (``None``: at the CoM).
+        """
         self._pushes.append((t0, t1, np.asarray(force, dtype=float), height))
 
     def ball_parameters(self) -> tuple[float, float, float]:
@@ -643,12 +652,14 @@ class Simulation:
         return b.mass, b.radius, b.cord_length
 
     def release_ball(self, travel_yaw: float, height: float, angle: float) -> None:
-        """Hang the pendulum so that its lowest point touches the torso at ``height`` [m],
-        swinging along the world heading ``travel_yaw`` [rad], and release it at rest from
-        ``angle`` [rad]."""
+        """Hang the pendulum by the torso and release it at rest from ``angle`` [rad].
+
+        Its lowest point touches the torso at ``height`` [m] and it swings along the world
+        heading ``travel_yaw`` [rad].
+        """
         m, d = self.mj_model, self.mj_data
         ix = self.index
-        mass, radius, length = self.ball_parameters()
+        _, radius, length = self.ball_parameters()
         u = np.array([math.cos(travel_yaw), math.sin(travel_yaw), 0.0])
         rot = d.xmat[ix.torso_body].reshape(3, 3)
         box = self.scene.torso_box
@@ -682,8 +693,11 @@ class Simulation:
         d.qvel[ix.ball_dof] = 0.0
 
     def tilt_about_edge(self, axis: str, edge: str, angle: float) -> None:
-        """Rotate the whole robot by ``angle`` [rad] about a sole edge on the floor: the outer
-        edge of the ``edge`` sole (axis ``"roll"``) or the toe/heel line (axis ``"pitch"``)."""
+        """Rotate the whole robot by ``angle`` [rad] about a sole edge on the floor.
+
+        The edge is the outer edge of the ``edge`` sole (axis ``"roll"``) or the toe or heel
+        line (axis ``"pitch"``).
+        """
         m, d = self.mj_model, self.mj_data
         ix = self.index
         mujoco.mj_kinematics(m, d)
@@ -739,7 +753,8 @@ class Simulation:
             video: MP4 path: render the ``follow`` camera at 30 fps.
             log: ``.npz`` path for the log.
             progress: Show a progress bar.
-            pose: Initial pose (default: the walking stance).
+            pose: Initial pose (default: the engine's ``stance`` if it has one, else the
+                walking stance).
             stop_after_fall: Keep simulating this long after a fall, then stop [s].
             on_cycle: Called every cycle after ``apply`` with (sim, frame, command).
 
@@ -774,13 +789,15 @@ class Simulation:
         if abs(float(engine_period) - self.period) > 1e-9:
             raise InvalidInput(f"engine.period {engine_period} s differs from the simulation's "
                                f"period {self.period} s")
+        if pose is None:
+            pose = getattr(engine, "stance", None)  # the engine's own standing pose, if any
         self.reset(pose)
         if callable(getattr(engine, "reset", None)):
             engine.reset()
         for dist in disturbances:
             dist.start(self)
         n = max(1, round(duration / self.period))
-        logger = _Log(n)
+        logger = _Log(n, self)
         recorder = None
         if video is not None:
             from naogait.sim.video import VideoRecorder
@@ -896,45 +913,37 @@ _TELEMETRY_ZMP = ("zmp_reference", "zmp_ref", "zmp_target", "zmp")
 _TELEMETRY_SUPPORT = ("support", "support_side", "support_foot")
 
 
-def _telemetry_vector(telemetry: object, names: tuple[str, ...]) -> np.ndarray | None:
-    for name in names:
-        value = getattr(telemetry, name, None)
-        if value is None:
-            continue
-        try:
-            arr = np.asarray(value, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            continue
-        if arr.size >= 2:
-            out = np.full(3, np.nan)
-            out[:min(3, arr.size)] = arr[:3]
-            return out
-    return None
-
-
 class _Log:
-    """Preallocated per-cycle arrays of a run."""
+    """Per-cycle arrays of a run.
 
-    _SHAPES: dict[str, tuple[int, ...]] = {
+    Raw state is stored each cycle, derived signals are computed once at the end (vectorised).
+    """
+
+    _SHAPES: ClassVar[dict[str, tuple[int, ...]]] = {
         "time": (), "walk_command": (3,), "cmd_positions": (26,), "cmd_stiffness": (26,),
         "meas_joints": (26,), "meas_gyro": (3,), "meas_accel": (3,), "meas_fsr": (8,),
-        "meas_torso_angles": (2,), "true_joints": (26,), "motor_joints": (26,),
-        "true_gyro": (3,), "true_accel": (3,), "true_fsr": (8,), "torso_pos": (3,),
-        "torso_rpy": (3,), "com": (3,), "zmp": (3,), "cop_left": (3,), "cop_right": (3,),
-        "foot_force": (2,), "sole_tilt": (2,), "sole_pos": (2, 3), "com_ref": (3,),
-        "zmp_ref": (3,), "support": (), "fallen": (),
+        "meas_torso_angles": (2,), "true_fsr": (8,), "torso_pos": (3,), "torso_xmat": (9,),
+        "zmp": (3,), "cop_left": (3,), "cop_right": (3,), "foot_force": (2,),
+        "sole_zz": (2,), "sole_pos": (2, 3), "com_ref": (3,), "zmp_ref": (3,), "support": (),
+        "fallen": (),
     }  # fmt: skip
 
-    def __init__(self, n: int) -> None:
+    def __init__(self, n: int, sim: Simulation) -> None:
         self.n = n
+        self.sim = sim
         self.a = {k: np.full((n, *s), np.nan) for k, s in self._SHAPES.items()}
+        self.qpos = np.empty((n, sim.mj_model.nq))
+        self.sensordata = np.empty((n, sim.mj_model.nsensordata))
+        self._telemetry_names: tuple[str | None, str | None, str | None] | None = None
 
     def record(self, k: int, sim: Simulation, frame: SensorFrame, cmd: JointCommand,
                walk: np.ndarray, telemetry: object) -> None:
         a = self.a
         d = sim.mj_data
-        tr = sim.truth
+        ix = sim.index
         contact = sim.contacts()
+        self.qpos[k] = d.qpos
+        self.sensordata[k] = d.sensordata
         a["time"][k] = sim.time
         a["walk_command"][k] = walk
         a["cmd_positions"][k] = cmd.positions
@@ -944,43 +953,62 @@ class _Log:
         a["meas_accel"][k] = frame.accel
         a["meas_fsr"][k] = frame.fsr
         a["meas_torso_angles"][k] = frame.torso_angles
-        a["true_joints"][k] = tr.joint_positions(d)
-        a["motor_joints"][k] = tr.motor_positions(d)
-        a["true_gyro"][k] = tr.gyro(d)
-        a["true_accel"][k] = tr.accel(d)
         a["true_fsr"][k] = contact.fsr
-        a["torso_pos"][k] = d.xpos[sim.index.torso_body]
-        rot = tr.torso_rotation(d)
-        roll, pitch = roll_pitch(rot)
-        a["torso_rpy"][k] = (roll, pitch, math.atan2(rot[1, 0], rot[0, 0]))
-        a["com"][k] = tr.com(d)
+        a["torso_pos"][k] = d.xpos[ix.torso_body]
+        a["torso_xmat"][k] = d.xmat[ix.torso_body]
         a["zmp"][k] = contact.zmp_world
         a["cop_left"][k] = contact.cop_world[0]
         a["cop_right"][k] = contact.cop_world[1]
         a["foot_force"][k] = contact.force
-        a["sole_tilt"][k] = tr.sole_tilt(d)
-        a["sole_pos"][k, 0] = d.site_xpos[sim.index.sole_site["left"]]
-        a["sole_pos"][k, 1] = d.site_xpos[sim.index.sole_site["right"]]
+        sites = sim.truth._sole_sites
+        a["sole_pos"][k] = d.site_xpos[sites, :]
+        a["sole_zz"][k] = d.site_xmat[sites, 8]
         if telemetry is not None:
-            com = _telemetry_vector(telemetry, _TELEMETRY_COM)
-            zmp = _telemetry_vector(telemetry, _TELEMETRY_ZMP)
-            if com is not None:
-                a["com_ref"][k] = com
-            if zmp is not None:
-                a["zmp_ref"][k] = zmp
-            for name in _TELEMETRY_SUPPORT:
-                side = getattr(telemetry, name, None)
-                if side is not None:
-                    a["support"][k] = {"left": 0, "right": 1}.get(str(getattr(side, "value",
-                                                                              side)), -1)
-                    break
+            if self._telemetry_names is None:
+                self._telemetry_names = (
+                    next((n for n in _TELEMETRY_COM if getattr(telemetry, n, None) is not None),
+                         None),
+                    next((n for n in _TELEMETRY_ZMP if getattr(telemetry, n, None) is not None),
+                         None),
+                    next((n for n in _TELEMETRY_SUPPORT
+                          if getattr(telemetry, n, None) is not None), None))
+            com_name, zmp_name, support_name = self._telemetry_names
+            if com_name is not None:
+                v = np.asarray(getattr(telemetry, com_name), dtype=float).ravel()
+                a["com_ref"][k, :min(3, v.size)] = v[:3]
+            if zmp_name is not None:
+                v = np.asarray(getattr(telemetry, zmp_name), dtype=float).ravel()
+                a["zmp_ref"][k, :min(3, v.size)] = v[:3]
+            if support_name is not None:
+                side = getattr(telemetry, support_name)
+                a["support"][k] = _SUPPORT_CODE.get(str(getattr(side, "value", side)), -1)
         a["fallen"][k] = float(sim.fallen)
 
     def truncate(self, n: int) -> None:
         self.n = n
 
     def arrays(self) -> dict[str, np.ndarray]:
-        out = {k: v[: self.n] for k, v in self.a.items()}
+        n = self.n
+        sim = self.sim
+        ix = sim.index
+        out = {k: v[:n] for k, v in self.a.items()}
+        qpos = self.qpos[:n]
+        sd = self.sensordata[:n]
+        out["motor_joints"] = qpos[:, ix.motor_qadr]
+        true = out["motor_joints"].copy()
+        true[:, ix.has_play] += qpos[:, ix.play_qadr[ix.has_play]]
+        out["true_joints"] = true
+        out["true_gyro"] = sd[:, ix.gyro_adr:ix.gyro_adr + 3]
+        out["true_accel"] = sd[:, ix.accel_adr:ix.accel_adr + 3]
+        out["com"] = sd[:, ix.com_adr:ix.com_adr + 3]
+        r = out.pop("torso_xmat").reshape(n, 3, 3)
+        out["torso_rpy"] = np.column_stack([
+            np.arctan2(r[:, 2, 1], r[:, 2, 2]), np.arcsin(np.clip(-r[:, 2, 0], -1.0, 1.0)),
+            np.arctan2(r[:, 1, 0], r[:, 0, 0])])
+        out["sole_tilt"] = np.arccos(np.clip(out.pop("sole_zz"), -1.0, 1.0))
         out["fallen"] = out["fallen"] > 0.5
         out["support"] = np.nan_to_num(out["support"], nan=-1.0).astype(np.int8)
         return out
+
+
+_SUPPORT_CODE = {"left": 0, "right": 1}

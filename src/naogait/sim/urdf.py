@@ -122,7 +122,7 @@ def spec_from_urdf(path: str | Path, model: NaoModel, gap: RealityGap,
             root.remove(el)
     hands = {"LHand", "RHand"}
     removed_links: set[str] = set()
-    for name, joint in list(joints.items()):
+    for joint in list(joints.values()):
         mimic = joint.find("mimic")
         if mimic is not None and mimic.get("joint") in hands:
             root.remove(joint)

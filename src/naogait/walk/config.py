@@ -83,6 +83,11 @@ class WalkConfig:
             ``com_height`` are replaced by the gait's (``footsteps.step_duration`` rounded to
             whole cycles, ``posture.com_height``) in the engine.
         safety: Calibration wait, sensor dropouts, fall detection and the safe crouch.
+        tilt_kinematics: Joint angles behind the torso-in-sole rotation the estimator uses:
+            ``"measured"`` (default: the encoders, so the estimate is the true sole tilt and
+            joint play or servo compliance are not mistaken for it) or ``"commanded"`` (the
+            thesis' assumption, 5.2: the torso is as commanded relative to the sole, so the
+            estimate is the torso's attitude and includes the play).
     """
 
     period: float = 0.01
@@ -101,8 +106,12 @@ class WalkConfig:
         default_factory=AngularMomentumConfig)
     step_timing_control: StepTimingConfig = field(default_factory=StepTimingConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
+    tilt_kinematics: str = "measured"
 
     def __post_init__(self) -> None:
+        if self.tilt_kinematics not in ("measured", "commanded"):
+            raise InvalidInput(f"WalkConfig.tilt_kinematics must be 'measured' or 'commanded', "
+                               f"got {self.tilt_kinematics!r}")  # fmt: skip
         for name in ("angular_momentum", "step_timing", "open_loop"):
             value = getattr(self, name)
             if not isinstance(value, bool):
