@@ -291,12 +291,14 @@ class WalkEngine:
         """Run one control cycle and return the joint targets for it.
 
         Args:
-            frame: This cycle's sensor readings, or ``None``; not read in open loop.
+            frame: This cycle's sensor readings, or ``None`` (none came: a dropout once frames
+                have arrived); not read with ``config.open_loop``.
 
         Returns:
             Positions for all 26 NAOqi joints (arms and head in ``WALKING_UPPER_BODY``) and
-            the per-joint stiffness. Never NaN: an unusable IK result holds the previous
-            positions (``telemetry.held``).
+            the per-joint stiffness, state ``"standing"``, ``"walking"`` or ``"fallen"``
+            (after a detected fall: the ramp to the crouch at the crouch stiffness). Never
+            NaN: an unusable IK result holds the previous positions (``telemetry.held``).
 
         Raises:
             InvalidInput: ``frame`` is neither a :class:`SensorFrame` nor ``None``.

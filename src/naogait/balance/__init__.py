@@ -12,6 +12,8 @@ Modules:
 - :mod:`~naogait.balance.step_timing` — :class:`StepTimingController` (5.4): delays the
   support exchange by one cycle when the orbital energy says the CoM is late.
 - :mod:`~naogait.balance.lipm` — pendulum formulas shared by the above (5.11-5.19).
+- :mod:`~naogait.balance.supervisor` — :class:`BalanceSupervisor`: loop mode (calibrating,
+  closed loop, open-loop fallback on repeated dropouts), fall detection and the safe crouch.
 
 Conventions: SI units; support-sole frame x forward, y left, z up; tilt angles right-handed
 about the sole's axes (positive pitch = toe down, positive roll = left edge up).
@@ -34,7 +36,9 @@ Each cycle, in this order, before the MPC step:
    and ``S`` is true while the engine commands the static stand posture (it feeds the gyro
    offset calibration: ``calibration_duration`` = 1 s of still standing). Walking should
    start only once ``est.calibrated``. If ``est.sensors_lost`` (repeated dropouts) or not
-   ``est.valid``, skip steps 3 and 4 this cycle (open loop) and report it.
+   ``est.valid``, skip steps 3 and 4 this cycle (open loop) and report it. The engine leaves
+   these decisions, and fall detection, to :class:`BalanceSupervisor` (``update(time, est,
+   R_sole_torso)`` gives the :class:`LoopMode`; steps 3-4 run only in ``CLOSED_LOOP``).
 3. **Angular momentum** (if enabled). ``out = am.step(est.roll, est.pitch, mpc_x.state,
    mpc_y.state, engine.support_pose(), support)``; the support pose is the support sole's
    ``(x, y, yaw)`` in the MPC's (world) frame (a ``GroundPose`` works as is). Then
@@ -83,22 +87,35 @@ from naogait.balance.step_timing import (
     StepTimingDecision,
     predict_exchange,
 )
+from naogait.balance.supervisor import (
+    CROUCH_POSTURE,
+    BalanceSupervisor,
+    LoopMode,
+    SafetyConfig,
+    SupervisorEvent,
+    torso_tilt,
+)
 
 __all__ = [
+    "CROUCH_POSTURE",
     "AngularMomentumConfig",
     "AngularMomentumController",
     "AngularMomentumOutput",
     "AttitudeConfig",
     "AttitudeEstimate",
     "AttitudeEstimator",
+    "BalanceSupervisor",
     "Calibration",
     "DelayReason",
     "ExchangePrediction",
     "GroundPoses",
+    "LoopMode",
     "OrbitStatus",
+    "SafetyConfig",
     "StepTimingConfig",
     "StepTimingController",
     "StepTimingDecision",
+    "SupervisorEvent",
     "angular_momentum_shift",
     "bounded_shift",
     "estimated_poses_in_ground",
@@ -107,4 +124,5 @@ __all__ = [
     "orbital_energy",
     "pendulum_rate",
     "predict_exchange",
+    "torso_tilt",
 ]

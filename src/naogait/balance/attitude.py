@@ -396,12 +396,14 @@ class AttitudeEstimator:
                           float(accel[2] - ao[2]))  # fmt: skip
         else:
             fx, fy, fz = float(accel[0]), float(accel[1]), float(accel[2])
+        prev = self._prev_rotation
+        if prev is not None and self._prev_support not in (None, support) and self._initialised:
+            self._carry_over(prev, rot)
         # Sole angular velocity in the sole frame: R w_gyro - w_rel (torso vs sole).
         r = rot.tolist()
         wx = r[0][0] * gx + r[0][1] * gy + r[0][2] * gz
         wy = r[1][0] * gx + r[1][1] * gy + r[1][2] * gz
         wz = r[2][0] * gx + r[2][1] * gy + r[2][2] * gz
-        prev = self._prev_rotation
         if c.compensate_leg_rate and prev is not None and self._prev_support == support:
             d = rot @ prev.T  # ~ I + [w_rel]x T
             inv_t = 0.5 / self.period
@@ -484,6 +486,22 @@ class AttitudeEstimator:
             self._front.init(roll, 0.0, self._var_front / n, rate_var)
             self._initialised = True
             self._restart_calibration_window()
+
+    def _carry_over(self, old_sole_torso: np.ndarray, new_sole_torso: np.ndarray) -> None:
+        """Re-express the tilt in the new support sole at a support exchange.
+
+        The torso's attitude is continuous across the exchange: ``R_ground_torso =
+        R_ground_old R_old_torso = R_ground_new R_new_torso``, so ``R_ground_new =
+        Ry(p) Rx(r) R_old_torso R_new_torso^T`` (the heading part is dropped: the ground frame
+        follows the support sole's heading). Without this, the old sole's tilt at push-off
+        would be taken for the new sole's and only the slow accelerometer correction would
+        remove the difference.
+        """
+        sag, front = self._sag, self._front
+        g = rot_y(sag.angle) @ rot_x(front.angle) @ old_sole_torso @ new_sole_torso.T
+        pitch = math.asin(max(-1.0, min(1.0, -float(g[2, 0]))))
+        roll = math.atan2(float(g[2, 1]), float(g[2, 2]))
+        sag.angle, front.angle = pitch, roll
 
     def _record(self, dropped: bool) -> None:
         window = self._window

@@ -74,7 +74,8 @@ def walk(vx: float, vy: float, vtheta: float, duration: float, preset: str, seed
 
         plot_run(result, plot, title=f"naogait walk vx={vx} vy={vy} vtheta={vtheta} "
                                      f"({preset}, seed {seed})")
-    outcome = f"fell at t = {result.fall_time:.2f} s" if result.fell else "did not fall"
+    outcome = (f"fell at t = {result.fall_time:.2f} s (simulated until "
+               f"{result.duration:.2f} s)") if result.fell else "did not fall"
     click.echo(f"{duration:.1f} s at vx={vx} m/s vy={vy} m/s vtheta={vtheta} rad/s, "
                f"preset {preset}, seed {seed}: {outcome}")
     click.echo(f"  distance {result.distance:.3f} m (forward {result.forward_distance:.3f} m), "

@@ -127,8 +127,7 @@ def analyse(plan: Plan, records: Sequence[TrialRecord], videos: dict[TrialSpec, 
     traces = {c: [(r.spec.seed, fell(r), r.result["series"]) for r in by_controller[c]
                   if r.ok and "series" in r.result] for c in CONTROLLERS}  # fmt: skip
     key = "fig6_7" if forward else "fig6_6"
-    sources = {r.result.get("pitch_source") for r in records if r.ok} - {None}
-    res.figures[key] = {"traces": traces, "source": " / ".join(sorted(sources)) or "pitch"}
+    res.figures[key] = {"traces": traces}
     if not forward:
         res.figures["fig6_5"] = {"energy": plan.ball_energy}
     res.videos = collect_videos(records, videos)

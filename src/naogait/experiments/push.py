@@ -21,7 +21,7 @@ from naogait.experiments.common import (
     trial_errors,
     video_flag,
 )
-from naogait.experiments.metrics import largest_stable, survival_rate
+from naogait.experiments.metrics import DEFAULT_METRICS, largest_stable, survival_rate
 from naogait.experiments.plan import Plan
 from naogait.experiments.results import (
     SectionResult,
@@ -72,7 +72,9 @@ def analyse(plan: Plan, records: Sequence[TrialRecord],
     res.summary = (
         "The robot walks on the spot and is pushed sideways (a 0.1 s force pulse on the torso). "
         "The resynchronisation time is how long the phase of the real lateral CoM oscillation "
-        "stays away from that of the planned one (the MPC's CoM) after the push; survival is "
+        "stays away from that of the planned one (the MPC's CoM) after the push, by more than "
+        f"{math.degrees(DEFAULT_METRICS.resync_tolerance):g} degrees of phase; 'real' is the "
+        "simulator's true CoM, where the thesis (Fig. 6.4) used its estimate. Survival is "
         "counted per impulse. The thesis compares timing control off and on (AM on in both).")
     res.trials = len(records)
     res.errors = trial_errors(records)

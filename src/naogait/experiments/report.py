@@ -205,14 +205,18 @@ def _ball_traces(data: Mapping[str, Any], path: Path, title: str) -> Path:
         fell = sum(1 for _, f, _ in rows if f)
         for _, f, s in rows:
             t = np.asarray(s["t"])
-            ax.plot(t, np.degrees(s["pitch"]), color="tab:red" if f else _COLOURS[controller],
-                    lw=0.8, alpha=0.8)  # fmt: skip
+            colour = "tab:red" if f else _COLOURS[controller]
+            ax.plot(t, np.degrees(s["pitch"]), color=colour, lw=0.9, alpha=0.8)
+            est = np.asarray(s.get("pitch_est", []), dtype=float)
+            if est.size == t.size and np.any(np.isfinite(est)):
+                ax.plot(t, np.degrees(est), color=colour, lw=0.6, ls="--", alpha=0.6)
         ax.set_title(f"{_NAMES[controller]}: {len(rows) - fell}/{len(rows)} recovered")
         ax.set_xlabel("time after the impact [s]")
         ax.set_ylim(-45, 45)
         ax.grid(alpha=0.3)
-    axes[0, 0].set_ylabel(f"{data.get('source', 'pitch')} [deg]", fontsize=8)
-    fig.suptitle(title + " (red: fell)")
+    axes[0, 0].set_ylabel("torso pitch change [deg]")
+    fig.suptitle(title + " (red: fell; solid: true torso pitch, dashed: the engine's estimate "
+                 "of the sole pitch)", fontsize=9)
     return _save(fig, path)
 
 

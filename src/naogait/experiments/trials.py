@@ -11,9 +11,12 @@ Kinds (parameters in SI units; see :mod:`naogait.experiments.scenarios`):
 - ``walk``: stand ``lead_in`` seconds, then walk at ``(vx, vy, vtheta)`` for ``duration``;
   raw-gyro standard deviation over ``[lead_in + discard, lead_in + discard + window)``
   (thesis 6.2) and the progress made.
-- ``tilt``: the standing robot, calibrated upright for ``lead_in`` seconds, released from
-  ``angle`` about the outer edge of its left sole (thesis 6.3.1); rebound reduction and
-  settling time of the true roll rate and roll.
+- ``tilt``: the standing robot released from ``angle`` about the outer edge of its left
+  sole (thesis 6.3.1); rebound reduction and settling time of the true roll rate and roll.
+
+The feedback configurations start with the IMU offsets of a standing calibration run of the
+same simulated robot (``TrialConfig.calibration_time``), as the thesis' robot stood
+calibrated before each experiment.
 - ``push``: a 0.1 s push of ``impulse`` [N s] moving the robot along ``direction`` [rad] at
   ``push_time``, while ``mode`` is ``standing``, ``on_spot`` or ``forward``; for lateral
   pushes on the spot, the resynchronisation time of the true and planned lateral CoM
@@ -63,6 +66,9 @@ class TrialConfig:
         min_gyro_window: Shortest gyro record that still gives a standard deviation when the
             robot fell before the window's end [s]; two gait cycles.
         stop_after_fall: Simulated time kept after a fall [s]; enough to see it in a video.
+        calibration_time: Standing time of the calibration run that gives the feedback
+            configurations their IMU offsets [s], as the thesis' robot stood calibrated before
+            each experiment; the simulated robot takes 2-3 s to settle still enough.
     """
 
     preset: str = "thesis"
@@ -70,6 +76,7 @@ class TrialConfig:
     series_rate: float = 50.0
     min_gyro_window: float = 1.0
     stop_after_fall: float = 0.5
+    calibration_time: float = 5.0
 
 
 DEFAULT_TRIAL = TrialConfig()
@@ -133,15 +140,43 @@ def controller_config(controller: str, step_duration: float | None = None
     return config, applied
 
 
+@functools.lru_cache(maxsize=64)
+def _calibration(preset: str, seed: int, period: float, duration: float) -> Any:
+    """IMU offsets of the simulated robot ``(preset, seed)``, from a standing run (or None).
+
+    The same robot (same seed) has the same sensor errors in every run, so the offsets are
+    measured once per worker process and handed to each engine, like offsets kept from an
+    earlier session on a real NAO (``WalkEngine(calibration=...)``).
+    """
+    from naogait.engine import WalkEngine
+    from naogait.sim import Simulation
+
+    walk_config, _ = controller_config("am")
+    walk_config = dataclasses.replace(walk_config, period=period)
+    engine = WalkEngine(_model(), walk_config)
+    Simulation(_model(), preset=preset, seed=seed, period=period).run(engine, duration)
+    attitude = getattr(engine, "attitude", None)
+    return getattr(attitude, "calibration", None)
+
+
 def _setup(spec: TrialSpec, config: TrialConfig) -> tuple[Any, Any, dict[str, Any]]:
+    import inspect
+
     from naogait.engine import WalkEngine
     from naogait.sim import Simulation
 
     walk_config, applied = controller_config(spec.controller, spec.param("step_duration", None))
     model = _model()
-    sim = Simulation(model, preset=spec.param("preset", config.preset), seed=spec.seed,
-                     period=walk_config.period)  # fmt: skip
-    return sim, WalkEngine(model, walk_config), applied
+    preset = spec.param("preset", config.preset)
+    sim = Simulation(model, preset=preset, seed=spec.seed, period=walk_config.period)
+    kwargs: dict[str, Any] = {}
+    feedback = spec.controller != "open_loop"
+    if feedback and "calibration" in inspect.signature(WalkEngine).parameters:
+        calibration = _calibration(preset, spec.seed, walk_config.period,
+                                   config.calibration_time)  # fmt: skip
+        applied["calibrated_beforehand"] = calibration is not None
+        kwargs["calibration"] = calibration
+    return sim, WalkEngine(model, walk_config, **kwargs), applied
 
 
 class _Probe:
@@ -315,10 +350,7 @@ def tilt_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str
 
     angle = float(spec.param("angle"))
     duration = float(spec.param("duration"))
-    sim, engine, applied = _setup(spec, config)
-    # The thesis' robot stood calibrated before it was tilted by hand: stand upright first
-    # (the engine keeps its gyro calibration across the reset of the next run).
-    sim.run(engine, config.lead_in, command=None)
+    sim, engine, applied = _setup(spec, config)  # calibrated upright beforehand
     result, probe, video, verr = _run(sim, engine, spec, config, duration, None,
                                       [TiltRelease(angle, axis="roll", edge="left")])
     out = _base(spec, result, applied, probe, video, verr)
@@ -400,15 +432,14 @@ def ball_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str
     log = result.log
     t = log["time"]
     if spec.param("record", False):
+        # The truth for every configuration (the thesis could plot only its estimate); the
+        # engine's estimate beside it where the engine publishes one.
         pitch_true = log["torso_rpy"][:, 1] - log["torso_rpy"][0, 1]
         est = np.asarray(probe.pitch, dtype=float)
-        if est.shape != t.shape or not np.any(np.isfinite(est)):
-            est = pitch_true  # the engine publishes no tilt estimate: plot the truth
-            out["pitch_source"] = "true torso pitch change"
-        else:
-            out["pitch_source"] = "estimated sole pitch"
+        if est.shape != t.shape:
+            est = np.full(t.shape, np.nan)
         t0 = impact if impact is not None else release
-        out["series"] = _series(t - t0, config.series_rate, pitch=est, pitch_true=pitch_true)
+        out["series"] = _series(t - t0, config.series_rate, pitch=pitch_true, pitch_est=est)
     return out
 
 

@@ -8,6 +8,8 @@ frame here (``shared/notes/tooling.md``); frames stream to ``imageio``'s ffmpeg 
 
 from __future__ import annotations
 
+import os
+import platform
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -36,6 +38,25 @@ class VideoConfig:
     width: int = 640
     height: int = 480
     camera: str = "follow"
+
+
+def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+    """An offscreen renderer, headless when there is no display.
+
+    MuJoCo picks its OpenGL backend from ``MUJOCO_GL`` when it is first imported. If it was
+    imported before :mod:`naogait.sim` could default that to ``egl`` on a machine without a
+    display, the default GLFW backend cannot open a context; then the EGL backend is used,
+    which is what ``MUJOCO_GL=egl`` would have selected.
+    """
+    from mujoco.rendering.classic import gl_context
+
+    backend = getattr(gl_context, "GLContext", None)
+    if (platform.system() == "Linux" and not os.environ.get("DISPLAY") and backend is not None
+            and getattr(backend, "__module__", "").startswith("mujoco.glfw")):
+        from mujoco.egl import GLContext as EglContext
+
+        gl_context.GLContext = EglContext
+    return mujoco.Renderer(model, height=height, width=width)
 
 
 def render_frame(sim: Simulation, renderer: mujoco.Renderer, camera: str = "follow"
@@ -75,7 +96,7 @@ class VideoRecorder:
         self.sim = sim
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.renderer = mujoco.Renderer(m, height=c.height, width=c.width)
+        self.renderer = make_renderer(m, c.width, c.height)
         self.writer = imageio.get_writer(self.path, fps=c.fps, codec="libx264",
                                          macro_block_size=8, quality=7)
         self.frames = 0
@@ -106,7 +127,7 @@ def save_frame(sim: Simulation, path: str | Path, width: int = 640, height: int 
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    renderer = mujoco.Renderer(sim.mj_model, height=height, width=width)
+    renderer = make_renderer(sim.mj_model, width, height)
     try:
         imageio.imwrite(path, render_frame(sim, renderer, camera))
     finally:
