@@ -33,7 +33,8 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):  # noqa: ANN202 - lazy access keeps `import naogait` light
+def __getattr__(name: str) -> object:
+    """Lazy access to the engine, so that ``import naogait`` stays light."""
     if name in ("WalkEngine", "WalkConfig"):
         from naogait import engine
 

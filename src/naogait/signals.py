@@ -1,5 +1,4 @@
-"""The two messages between the engine and a backend: :class:`SensorFrame` and
-:class:`JointCommand`.
+"""The two messages between the engine and a backend: SensorFrame and JointCommand.
 
 Both are frozen dataclasses of numpy arrays in NAOqi joint order (``naogait.model.JOINT_NAMES``,
 26 entries, ``RHipYawPitch == LHipYawPitch``) and SI units. A backend (the MuJoCo simulation or
@@ -19,7 +18,7 @@ N_JOINTS = len(JOINT_NAMES)
 N_FSR = 8
 
 
-def _array(value, shape: tuple[int, ...], name: str) -> np.ndarray:  # noqa: ANN001
+def _array(value, shape: tuple[int, ...], name: str) -> np.ndarray:
     arr = np.array(value, dtype=float)
     if arr.shape != shape:
         raise InvalidInput(f"{name} must have shape {shape}, got {arr.shape}")

@@ -75,9 +75,7 @@ def test_robot_is_steered_by_stdin_and_writes_a_log(sock_dir):
         if any(np.allclose(a.message["Chest"], WALKING) for a in server.answers[-5:]):
             break
         time.sleep(0.05)
-    proc.stdin.write('{"stop": true}\n')
-    proc.stdin.close()
-    out, err = proc.communicate(timeout=60)
+    out, err = proc.communicate('{"stop": true}\n', timeout=60)
     server.join()
     assert proc.returncode == 0, err
     assert "stdin line 2 ignored: not JSON" in err
@@ -100,7 +98,7 @@ def test_robot_runs_for_a_duration_and_reports_a_missing_socket(sock_dir):
     summary = json.loads(result.output.strip().splitlines()[-1])
     assert summary["end_reason"] == "stopped"
     result = CliRunner().invoke(main, ["robot", "--socket", str(sock_dir / "none"),
-                                       "--no-stdin", "--duration", "1"])
+                                       "--connect-timeout", "0.2", "--no-stdin"])
     assert result.exit_code != 0 and "cannot connect to LoLA" in result.output
     result = CliRunner().invoke(main, ["robot", "--vx", "nan", "--no-stdin"])
     assert result.exit_code != 0 and "must be finite" in result.output

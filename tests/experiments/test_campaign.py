@@ -26,6 +26,14 @@ def probe_specs(values, threshold=1.7, seeds=(0, 1, 2)):
             for v in values for s in seeds]  # fmt: skip
 
 
+def crashing_trial(spec):
+    if spec.seed == 1:
+        import os
+
+        os._exit(3)  # a worker dying in native code
+    return probe_trial(spec)
+
+
 def broken_trial(spec):
     if spec.seed == 1:
         raise RuntimeError("boom")
@@ -165,3 +173,16 @@ def test_bisections_share_equal_trials():
     # "a" and "c" both start at 0, so "c" reuses those trials: fewer calls than levels x seeds.
     levels = sum(len(o.threshold.evaluations) for o in outcomes)
     assert len(calls) < 2 * levels
+
+
+def test_a_crashed_worker_is_recorded_and_the_pool_replaced():
+    ex = LocalExecutor(2)
+    try:
+        campaign = Campaign(ex, crashing_trial, progress=False)
+        records = campaign.map(probe_specs([0.5]))
+        assert not records[1].ok and "BrokenProcessPool" in records[1].error
+        again = Campaign(ex, probe_trial, progress=False).map(probe_specs([0.5, 3.0]))
+        assert all(r.ok for r in again)
+        assert [r.result["fell"] for r in again] == [False] * 3 + [True] * 3
+    finally:
+        ex.close()

@@ -52,6 +52,8 @@ SENSOR_KEY_LENGTHS: dict[str, int] = {
 #: have their documented length when present.
 REQUIRED_SENSOR_KEYS: tuple[str, ...] = (
     "Position", "Stiffness", "Status", "Accelerometer", "Gyroscope", "Angles", "FSR", "Touch")
+_NUMERIC_SENSOR_KEYS: tuple[tuple[str, int], ...] = tuple(
+    (k, n) for k, n in SENSOR_KEY_LENGTHS.items() if k != "RobotConfig")
 #: Actuator map keys and lengths, in lola.md's order. ``Sonar`` is optional (B-Human omits it).
 ACTUATOR_KEY_LENGTHS: dict[str, int] = {
     "Position": N_LOLA_JOINTS, "Stiffness": N_LOLA_JOINTS, "Chest": 3, "LEar": 10, "REar": 10,
@@ -239,6 +241,44 @@ def _number_array(message: Mapping, key: str, length: int, required: bool = True
     return arr
 
 
+def _sensor_arrays(message: Mapping) -> dict[str, np.ndarray | None]:
+    """All numeric sensor arrays, checked in one numpy conversion (the per-frame path).
+
+    Structure (type, length) is checked key by key; the values of all keys go through one
+    ``np.array`` and one finiteness test. Only when that finds a problem is each key checked
+    on its own, for a message that names the key.
+    """
+    present: list[tuple[str, int]] = []
+    flat: list = []
+    out: dict[str, np.ndarray | None] = {}
+    for key, length in _NUMERIC_SENSOR_KEYS:
+        value = message.get(key)
+        if value is None and key not in message and key not in REQUIRED_SENSOR_KEYS:
+            out[key] = None
+            continue
+        if type(value) is not list or len(value) != length:
+            _number_array(message, key, length)  # raises with the exact reason
+        present.append((key, length))
+        flat.extend(value)
+    try:
+        values = np.array(flat)
+    except (ValueError, TypeError):
+        values = np.array([None])
+    ok = values.ndim == 1 and values.dtype.kind in "fiub" and values.size == len(flat)
+    if ok:
+        values = values.astype(float)
+        ok = bool(np.isfinite(values).all())
+    if not ok:
+        for key, length in present:
+            _number_array(message, key, length)  # raises for the first bad key
+        raise MalformedPacket("type", "sensor arrays must hold numbers")  # not reached
+    start = 0
+    for key, length in present:
+        out[key] = values[start:start + length]
+        start += length
+    return out
+
+
 # ------------------------------------------------------------------------------------------
 # Sensor packet (LoLA -> client)
 
@@ -287,9 +327,7 @@ def sensor_packet_from_map(message: Mapping, config: LolaConfig, time: float,
         MalformedPacket: A required key is missing, an array has the wrong length or type, or
             a value is not finite.
     """
-    arrays = {key: _number_array(message, key, SENSOR_KEY_LENGTHS[key],
-                                 required=key in REQUIRED_SENSOR_KEYS)
-              for key in SENSOR_KEY_LENGTHS if key != "RobotConfig"}  # fmt: skip
+    arrays = _sensor_arrays(message)
     robot_config: tuple[str, ...] = ("", "", "", "")
     if "RobotConfig" in message:
         value = message["RobotConfig"]

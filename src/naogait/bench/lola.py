@@ -21,6 +21,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -108,8 +109,11 @@ def _realtime_run(quick: bool) -> dict[str, float]:
     peer = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     asked = missed = late = 0
     latency: list[np.ndarray] = []
+    give_up = time.monotonic() + 60.0 + 3.0 * target * _CONFIG.period  # a stuck peer
     try:
-        while asked < target:
+        while asked < target and time.monotonic() < give_up:
+            if peer.poll() is not None:
+                raise RuntimeError(f"sim-lola exited with status {peer.returncode}")
             client = LolaClient(_engine(), LolaConfig(socket_path=path, connect_timeout=60.0))
             client.command(0.1, 0.0, 0.0)
 

@@ -73,6 +73,8 @@ def _read_commands(stream: Any, client: Any) -> None:
 @click.command()
 @click.option("--socket", "socket_path", default="/tmp/robocup", show_default=True,
               help="LoLA's Unix socket.")
+@click.option("--connect-timeout", type=click.FloatRange(min=0.0, min_open=True), default=5.0,
+              show_default=True, help="How long to retry connecting to LoLA [s].")
 @click.option("--vx", type=float, default=0.0, show_default=True, help="Forward velocity [m/s].")
 @click.option("--vy", type=float, default=0.0, show_default=True, help="Sideways velocity [m/s].")
 @click.option("--vtheta", type=float, default=0.0, show_default=True,
@@ -85,8 +87,8 @@ def _read_commands(stream: Any, client: Any) -> None:
 @click.option("--no-stdin", is_flag=True, help="Do not read steering lines from stdin.")
 @click.option("--json", "as_json", is_flag=True,
               help="Print the summary as one JSON object on the last line.")
-def robot(socket_path: str, vx: float, vy: float, vtheta: float, duration: float | None,
-          log_path: str | None, no_stdin: bool, as_json: bool) -> None:
+def robot(socket_path: str, connect_timeout: float, vx: float, vy: float, vtheta: float,
+          duration: float | None, log_path: str | None, no_stdin: bool, as_json: bool) -> None:
     """Walk a NAO V6 over LoLA at (VX, VY, VTHETA).
 
     Stiffness ramps up from the measured pose, the engine runs at LoLA's 12 ms cycle, and the
@@ -107,7 +109,8 @@ def robot(socket_path: str, vx: float, vy: float, vtheta: float, duration: float
 
     model = NaoModel.default()
     engine = WalkEngine(model, WalkConfig.nao_v6())
-    client = LolaClient(engine, LolaConfig(socket_path=socket_path), model)
+    config = LolaConfig(socket_path=socket_path, connect_timeout=connect_timeout)
+    client = LolaClient(engine, config, model)
     if vx or vy or vtheta:
         client.command(vx, vy, vtheta)
     if not no_stdin:

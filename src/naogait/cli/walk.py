@@ -5,25 +5,19 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import fields, replace
 
 import click
 
 
-def _engine_config(open_loop: bool):
-    """The walk engine's configuration.
+def _engine_config(no_am: bool, no_timing: bool, open_loop: bool):
+    """The walk engine's configuration for the controller flags (all controllers on by default).
 
-    ``open_loop`` switches every feedback controller off through ``WalkConfig.open_loop``
-    (the chapter 4 gait, reading no sensors).
+    ``open_loop`` reads no sensors at all (the chapter 4 gait); ``no_am`` and ``no_timing``
+    switch off the angular-momentum and the step-timing controller (thesis 5.3, 5.4).
     """
     from naogait.engine import WalkConfig
 
-    config = WalkConfig()
-    if open_loop:
-        if "open_loop" not in {f.name for f in fields(config)}:
-            raise click.UsageError("this engine has no open-loop switch (WalkConfig.open_loop)")
-        config = replace(config, open_loop=True)
-    return config
+    return WalkConfig.from_flags(no_am=no_am, no_timing=no_timing, open_loop=open_loop)
 
 
 @click.command()
@@ -43,12 +37,15 @@ def _engine_config(open_loop: bool):
               help="Write the per-cycle log (.npz) to this path.")
 @click.option("--plot", type=click.Path(dir_okay=False), default=None,
               help="Write a plot of the key signals (PNG/PDF/SVG) to this path.")
-@click.option("--open-loop", is_flag=True, help="Switch the feedback controllers off.")
+@click.option("--open-loop", is_flag=True,
+              help="Read no sensors: the open-loop gait (thesis ch. 4).")
+@click.option("--no-am", is_flag=True, help="Switch the angular-momentum controller off.")
+@click.option("--no-timing", is_flag=True, help="Switch the step-timing controller off.")
 @click.option("--json", "as_json", is_flag=True,
               help="Print the metrics as one JSON object on the last line.")
 def walk(vx: float, vy: float, vtheta: float, duration: float, preset: str, seed: int,
          video: str | None, log_path: str | None, plot: str | None, open_loop: bool,
-         as_json: bool) -> None:
+         no_am: bool, no_timing: bool, as_json: bool) -> None:
     """Walk the simulated NAO at (VX, VY, VTHETA) for DURATION seconds.
 
     A fall is a result, not an error: the exit status is 0 and the summary says when.
@@ -65,7 +62,7 @@ def walk(vx: float, vy: float, vtheta: float, duration: float, preset: str, seed
     from naogait.sim import Simulation
 
     model = NaoModel.default()
-    engine = WalkEngine(model, _engine_config(open_loop))
+    engine = WalkEngine(model, _engine_config(no_am, no_timing, open_loop))
     sim = Simulation(model, preset=preset, seed=seed, period=engine.period)
     result = sim.run(engine, duration, command=(vx, vy, vtheta), video=video, log=log_path,
                      progress=True)
@@ -92,5 +89,7 @@ def walk(vx: float, vy: float, vtheta: float, duration: float, preset: str, seed
     if as_json:
         metrics = result.metrics()
         metrics["open_loop"] = open_loop
+        metrics["angular_momentum"] = engine.config.angular_momentum
+        metrics["step_timing"] = engine.config.step_timing
         metrics["command"] = [vx, vy, vtheta]
         click.echo(json.dumps(metrics))

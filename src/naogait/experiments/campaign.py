@@ -26,6 +26,7 @@ import os
 import traceback
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -176,15 +177,25 @@ class LocalExecutor:
         if not isinstance(jobs, int) or jobs < 1:
             raise InvalidInput(f"jobs must be an int >= 1, got {jobs!r}")
         self.workers = jobs
-        self._pool: cf.ProcessPoolExecutor | None = None
-        if jobs > 1:
-            self._pool = cf.ProcessPoolExecutor(
-                max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+        self._pool: cf.ProcessPoolExecutor | None = self._new_pool() if jobs > 1 else None
+
+    def _new_pool(self) -> cf.ProcessPoolExecutor:
+        return cf.ProcessPoolExecutor(max_workers=self.workers,
+                                      mp_context=multiprocessing.get_context("spawn"))
 
     def submit(self, fn: Callable[[TrialSpec], dict], spec: TrialSpec) -> cf.Future:
-        """Start ``fn(spec)`` (in-process and at once when ``jobs == 1``)."""
+        """Start ``fn(spec)`` (in-process and at once when ``jobs == 1``).
+
+        A worker that dies (a crash in native code) breaks the pool: the trials it held
+        fail with ``BrokenProcessPool`` (recorded as errors) and a fresh pool takes the rest.
+        """
         if self._pool is not None:
-            return self._pool.submit(fn, spec)
+            try:
+                return self._pool.submit(fn, spec)
+            except BrokenProcessPool:
+                self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = self._new_pool()
+                return self._pool.submit(fn, spec)
         future: cf.Future = cf.Future()
         try:
             future.set_result(fn(spec))

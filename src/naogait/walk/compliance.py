@@ -1,0 +1,316 @@
+"""Servo compliance feed-forward: command the angle at which a soft servo holds its load.
+
+The NAO's joint servos are position servos of finite stiffness: a joint holding a static
+torque ``tau`` settles where ``kp (q_cmd - q) = tau``, short of its target by ``tau / kp``
+(``shared/nao/servos.md``: kp about 21 N m/rad, "a bent, loaded knee sags by several
+degrees"). The thesis' gait (chapter 4) commands the planned angles as if the joints were
+rigid; with soft servos the loaded support knee, hip and ankle sag, the torso leans back and
+the true CoM ends up behind the planned one. This module computes, for the planned
+configuration of each cycle, the torque every leg joint must deliver to hold it, and adds the
+servo's deflection under that torque to the command::
+
+    q_cmd_j = q_plan_j + tau_j / kp                                            (1)
+
+``tau_j`` is the static (quasi-static, see below) generalised force of joint ``j``: minus the
+moment about the joint axis ``a_j`` (through the joint origin ``p_j``) of every external force
+acting on the part of the leg distal to the joint, i.e. the links from the joint to the foot
+(gravity ``m_i g``) and the ground reaction ``F`` at its point of application ``r``::
+
+    tau_j = -a_j . [ sum_(i distal) m_i (c_i - p_j) x g + (r - p_j) x F ]        (2)
+
+For a leg in the air ``F = 0`` and (2) is the weight of the links below the joint. For the
+support leg, ``F`` is the whole body's ground reaction; with ``F = -M g`` on the vertical
+through the CoM, (2) equals the moment of the body above the joint, the textbook load of a
+stance joint (and ``qfrc_bias`` of MuJoCo's inverse dynamics, checked in the tests). The
+quasi-static option uses the reaction of the planned motion instead: on the cart-table model
+(thesis 4.3) the ground pushes at the planned ZMP with ``F = M (c_ddot_x, c_ddot_y, g)``, which
+is the force whose line passes through the CoM. Both feet share ``F`` while both are on the
+ground (standing): the left foot's share is the CoM's position along the segment between the
+two ankles (0 at the right ankle, 1 at the left), and both shares act at their ankle shifted
+by the same offset, so that together they act at the CoM's (or ZMP's) point (the split of a
+closed chain is not determined by statics; this is the usual minimum-effort guess). While a
+step runs the gait has no double support (thesis 4.5: the ZMP jumps at the exchange), and the
+support foot takes ``F`` whole.
+
+The HipYawPitch joints of the two legs are one motor (``RHipYawPitch = LHipYawPitch``), so the
+motor's torque is the sum of the two legs' ``tau`` about their own axes.
+
+``kp`` is the engine's model of the robot's servo (:class:`ComplianceConfig`), not read from
+the simulator: a robot with a different servo needs its own value; a mismatch of +-30 % leaves
+70-130 % of the correction in place (measured in ``benchmarks/balance_acceptance.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from naogait.errors import InvalidInput
+from naogait.model.joints import JOINT_INDEX, LEG_JOINTS, SIDES
+from naogait.model.kinematics import leg_link_names
+from naogait.model.nao import NaoModel
+
+__all__ = ["ComplianceCompensator", "ComplianceConfig"]
+
+
+@dataclass(frozen=True)
+class ComplianceConfig:
+    """The engine's model of the leg servos, for the compliance feed-forward.
+
+    Attributes:
+        kp: Servo stiffness at the joint output [N m/rad]: 21.1, the position gain identified
+            on a NAO V6 (HULKs, ``shared/nao/servos.md``). NAOqi stiffness limits the torque
+            and leaves this gain alone, so it does not scale with the stiffness command.
+        max_offset: Bound of the correction of one joint [rad]: 0.3 (17 degrees, twice the
+            largest sag seen in the walking stance; a larger value means the model no longer
+            fits and the servo would saturate anyway).
+        quasi_static: Place the support's ground reaction at the planned ZMP with the planned
+            CoM acceleration (cart-table model, thesis 4.3) instead of the static weight under
+            the CoM; True: that is the force the support leg carries while walking.
+        gravity: Gravity [m/s^2]; 9.81.
+    """
+
+    kp: float = 21.1
+    max_offset: float = 0.3
+    quasi_static: bool = True
+    gravity: float = 9.81
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "max_offset", "gravity"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise InvalidInput(f"ComplianceConfig.{name} must be a positive number, "
+                                   f"got {value!r}")  # fmt: skip
+        if not isinstance(self.quasi_static, bool):
+            raise InvalidInput(f"ComplianceConfig.quasi_static must be True or False, "
+                               f"got {self.quasi_static!r}")  # fmt: skip
+
+
+class _LegChain:
+    """Per-leg constants: joint origins and axes (parent frame), link masses and mass moments."""
+
+    def __init__(self, model: NaoModel, side: str) -> None:
+        self.index = [JOINT_INDEX[n] for n in LEG_JOINTS[side]]
+        self.index[0] = JOINT_INDEX["LHipYawPitch"]  # one motor; RHipYawPitch reads it
+        self.origins = [tuple(float(v) for v in model.joints[n].origin) for n in LEG_JOINTS[side]]
+        self.axes = [tuple(float(v) for v in model.joints[n].axis) for n in LEG_JOINTS[side]]
+        links = [model.links[n] for n in leg_link_names(side)]
+        self.masses = [float(link.mass) for link in links]
+        self.moments = [tuple(float(link.mass * c) for c in link.com) for link in links]
+        self.foot_height = float(model.foot.foot_height)
+
+
+def _rotation(axis: tuple[float, float, float], angle: float) -> tuple[float, ...]:
+    """Rodrigues' rotation about a unit ``axis`` by ``angle`` [rad], row-major 9-tuple."""
+    x, y, z = axis
+    c, s = math.cos(angle), math.sin(angle)
+    v = 1.0 - c
+    return (c + x * x * v, x * y * v - z * s, x * z * v + y * s,
+            y * x * v + z * s, c + y * y * v, y * z * v - x * s,
+            z * x * v - y * s, z * y * v + x * s, c + z * z * v)  # fmt: skip
+
+
+def _mul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, ...]:
+    return (a[0] * b[0] + a[1] * b[3] + a[2] * b[6], a[0] * b[1] + a[1] * b[4] + a[2] * b[7],
+            a[0] * b[2] + a[1] * b[5] + a[2] * b[8], a[3] * b[0] + a[4] * b[3] + a[5] * b[6],
+            a[3] * b[1] + a[4] * b[4] + a[5] * b[7], a[3] * b[2] + a[4] * b[5] + a[5] * b[8],
+            a[6] * b[0] + a[7] * b[3] + a[8] * b[6], a[6] * b[1] + a[7] * b[4] + a[8] * b[7],
+            a[6] * b[2] + a[7] * b[5] + a[8] * b[8])  # fmt: skip
+
+
+def _apply(r: tuple[float, ...], v: tuple[float, float, float]) -> tuple[float, float, float]:
+    return (r[0] * v[0] + r[1] * v[1] + r[2] * v[2], r[3] * v[0] + r[4] * v[1] + r[5] * v[2],
+            r[6] * v[0] + r[7] * v[1] + r[8] * v[2])  # fmt: skip
+
+
+class _LegState:
+    """One leg's chain in the torso frame for one configuration."""
+
+    __slots__ = ("points", "axes", "distal_mass", "distal_moment", "sole_rotation", "sole")
+
+    def __init__(self, chain: _LegChain, q: list[float]) -> None:
+        rot: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        px = py = pz = 0.0
+        points, axes, masses, moments = [], [], [], []
+        for k in range(6):
+            ox, oy, oz = _apply(rot, chain.origins[k])
+            px, py, pz = px + ox, py + oy, pz + oz
+            axes.append(_apply(rot, chain.axes[k]))  # the axis is fixed by its own rotation
+            rot = _mul(rot, _rotation(chain.axes[k], q[k]))
+            points.append((px, py, pz))
+            m = chain.masses[k]
+            cx, cy, cz = _apply(rot, chain.moments[k])
+            masses.append(m)
+            moments.append((m * px + cx, m * py + cy, m * pz + cz))
+        # cumulative sums from the foot up: the links distal to each joint
+        dm, dx, dy, dz = 0.0, 0.0, 0.0, 0.0
+        self.distal_mass = [0.0] * 6
+        self.distal_moment: list[tuple[float, float, float]] = [(0.0, 0.0, 0.0)] * 6
+        for k in range(5, -1, -1):
+            dm += masses[k]
+            dx, dy, dz = dx + moments[k][0], dy + moments[k][1], dz + moments[k][2]
+            self.distal_mass[k] = dm
+            self.distal_moment[k] = (dx, dy, dz)
+        self.points, self.axes, self.sole_rotation = points, axes, rot
+        fh = chain.foot_height
+        self.sole = (px - fh * rot[2], py - fh * rot[5], pz - fh * rot[8])
+
+    def torques(self, gravity: tuple[float, float, float], force: tuple[float, float, float],
+                at: tuple[float, float, float]) -> list[float]:
+        """Equation (2) for the six joints, torso frame [N m]."""
+        gx, gy, gz = gravity
+        fx, fy, fz = force
+        out = []
+        for k in range(6):
+            px, py, pz = self.points[k]
+            m = self.distal_mass[k]
+            dx, dy, dz = self.distal_moment[k]
+            # gravity moment (D - m p) x g plus reaction moment (r - p) x F
+            ux, uy, uz = dx - m * px, dy - m * py, dz - m * pz
+            rx, ry, rz = at[0] - px, at[1] - py, at[2] - pz
+            mx = uy * gz - uz * gy + ry * fz - rz * fy
+            my = uz * gx - ux * gz + rz * fx - rx * fz
+            mz = ux * gy - uy * gx + rx * fy - ry * fx
+            ax, ay, az = self.axes[k]
+            out.append(-(ax * mx + ay * my + az * mz))
+        return out
+
+
+class ComplianceCompensator:
+    """Joint torques of the planned configuration and the command that holds it, eq. (1)-(2).
+
+    Args:
+        model: The NAO model (link masses and CoMs, joint axes, foot height).
+        upper_body_q: Joint angles in NAOqi order, (26,) [rad]; the head and arm entries fix
+            the upper body's mass moment (the walking posture).
+        config: The servo model; ``None`` is :class:`ComplianceConfig` ().
+
+    Raises:
+        InvalidInput: ``upper_body_q`` is not a finite (26,) array.
+    """
+
+    def __init__(self, model: NaoModel, upper_body_q: np.ndarray,
+                 config: ComplianceConfig | None = None) -> None:
+        from naogait.model.kinematics import FastLegKinematics
+
+        qv = np.asarray(upper_body_q, dtype=float)
+        if qv.shape != (len(JOINT_INDEX),) or not np.all(np.isfinite(qv)):
+            raise InvalidInput(f"upper_body_q must be a finite ({len(JOINT_INDEX)},) array "
+                               f"[rad], got shape {qv.shape}")  # fmt: skip
+        self.config = config if config is not None else ComplianceConfig()
+        fast = FastLegKinematics(model, qv)
+        self.total_mass = float(model.total_mass)
+        self._upper_moment = fast.upper_body_moment
+        self._chains = {side: _LegChain(model, side) for side in SIDES}
+        self._leg_index = [JOINT_INDEX[n] for n in LEG_JOINTS["left"] + LEG_JOINTS["right"]]
+        lower, upper = model.joint_limits()
+        self._lower, self._upper = lower, upper
+        #: Joint torques of the last call, (26,) NAOqi order [N m] (0 off the legs).
+        self.torques = np.zeros(len(JOINT_INDEX))
+        #: Offsets added by the last call, (26,) [rad].
+        self.offsets = np.zeros(len(JOINT_INDEX))
+        #: Share of the ground reaction on the left foot in the last call [-].
+        self.left_share = 0.5
+
+    def joint_torques(self, q: np.ndarray, support: str, both_feet: bool,
+                      zmp_in_support: tuple[float, float] | None = None,
+                      com_acceleration: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+        """Static joint torques the servos must deliver in configuration ``q``, eq. (2).
+
+        The support sole is flat on level ground (gravity along its -z axis).
+
+        Args:
+            q: Joint angles in NAOqi order, (26,) [rad] (the leg entries are used).
+            support: ``"left"`` or ``"right"``: the foot on the ground (the reference for the
+                ground's orientation; the only loaded foot unless ``both_feet``).
+            both_feet: Both soles on the ground: the reaction is shared (standing).
+            zmp_in_support: Where the reaction acts, (x, y) in the support-sole frame [m];
+                ``None`` is under the CoM (static).
+            com_acceleration: Planned horizontal CoM acceleration in the support-sole frame
+                [m/s^2]; the reaction is ``M (a_x, a_y, g)``.
+
+        Returns:
+            (26,) torques [N m] in NAOqi order; the HipYawPitch motor's (both legs' sum) at
+            ``LHipYawPitch`` and ``RHipYawPitch``; zero off the legs. Finite input gives finite
+            output.
+        """
+        legs = {side: _LegState(self._chains[side], [float(q[i]) for i in ch.index])
+                for side, ch in self._chains.items()}  # fmt: skip
+        sup = legs[support]
+        rs = sup.sole_rotation  # R_torso_sole, row-major: the sole's axes are its columns
+        g = self.config.gravity
+        gravity = (-g * rs[2], -g * rs[5], -g * rs[8])
+        # CoM in the torso frame
+        mass = self.total_mass
+        um = self._upper_moment
+        cx, cy, cz = um
+        for leg in legs.values():
+            dx, dy, dz = leg.distal_moment[0]
+            cx, cy, cz = cx + dx, cy + dy, cz + dz
+        com = (cx / mass, cy / mass, cz / mass)
+        ax, ay = com_acceleration
+        if zmp_in_support is None:
+            # the point on the ground plane below the CoM: com - (com - sole).z_sole * z_sole
+            h = ((com[0] - sup.sole[0]) * rs[2] + (com[1] - sup.sole[1]) * rs[5]
+                 + (com[2] - sup.sole[2]) * rs[8])  # fmt: skip
+            point = (com[0] - h * rs[2], com[1] - h * rs[5], com[2] - h * rs[8])
+        else:
+            zx, zy = zmp_in_support
+            local = _apply(rs, (zx, zy, 0.0))
+            point = (sup.sole[0] + local[0], sup.sole[1] + local[1], sup.sole[2] + local[2])
+        f_local = _apply(rs, (mass * ax, mass * ay, mass * g))
+        out = np.zeros(len(JOINT_INDEX))
+        shares = {support: 1.0, ("right" if support == "left" else "left"): 0.0}
+        if both_feet:
+            left, right = legs["left"].sole, legs["right"].sole
+            ex, ey, ez = left[0] - right[0], left[1] - right[1], left[2] - right[2]
+            span2 = ex * ex + ey * ey + ez * ez
+            share = 0.5 if span2 <= 0.0 else (
+                ((point[0] - right[0]) * ex + (point[1] - right[1]) * ey
+                 + (point[2] - right[2]) * ez) / span2)  # fmt: skip
+            share = min(1.0, max(0.0, share))
+            shares = {"left": share, "right": 1.0 - share}
+            mid = [share * a + (1.0 - share) * b for a, b in zip(left, right, strict=True)]
+            offset = (point[0] - mid[0], point[1] - mid[1], point[2] - mid[2])
+        self.left_share = shares["left"]
+        for side, leg in legs.items():
+            w = shares[side]
+            if both_feet:
+                at = (leg.sole[0] + offset[0], leg.sole[1] + offset[1], leg.sole[2] + offset[2])
+            else:
+                at = point
+            force = (w * f_local[0], w * f_local[1], w * f_local[2])
+            tau = leg.torques(gravity, force, at)
+            index = self._chains[side].index
+            for k in range(1, 6):
+                out[index[k]] = tau[k]
+            out[JOINT_INDEX["LHipYawPitch"]] += tau[0]
+        out[JOINT_INDEX["RHipYawPitch"]] = out[JOINT_INDEX["LHipYawPitch"]]
+        return out
+
+    def compensate(self, q: np.ndarray, support: str, both_feet: bool,
+                   zmp_in_support: tuple[float, float] | None = None,
+                   com_acceleration: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+        """The command that holds ``q`` against the servos' compliance, eq. (1).
+
+        Arguments as :meth:`joint_torques`; with ``config.quasi_static`` False the ZMP and
+        the acceleration are ignored (static weight under the CoM).
+
+        Returns:
+            A new (26,) array: ``q`` plus ``clip(tau / kp, +-max_offset)`` on the leg joints,
+            clipped to the joint limits. Non-finite torques (non-finite input) leave ``q``.
+        """
+        cfg = self.config
+        if not cfg.quasi_static:
+            zmp_in_support, com_acceleration = None, (0.0, 0.0)
+        tau = self.joint_torques(q, support, both_feet, zmp_in_support, com_acceleration)
+        offsets = np.clip(tau / cfg.kp, -cfg.max_offset, cfg.max_offset)
+        if not np.all(np.isfinite(offsets)):
+            offsets = np.zeros_like(offsets)
+        self.torques, self.offsets = tau, offsets
+        out = np.array(q, dtype=float)
+        idx = self._leg_index
+        out[idx] = np.clip(out[idx] + offsets[idx], self._lower[idx], self._upper[idx])
+        return out

@@ -1,0 +1,88 @@
+"""Trial helpers on synthetic logs (no physics), and the trial dispatcher's checks."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from naogait.errors import InvalidInput
+from naogait.experiments.campaign import TrialSpec
+from naogait.experiments.trials import _estimated_tilt, _Probe, _progress, _series, run
+
+
+def straight_log(heading, distance, yaw_change=0.0, n=201, duration=10.0):
+    t = np.linspace(0.0, duration, n)
+    s = np.linspace(0.0, 1.0, n)
+    pos = np.zeros((n, 3))
+    pos[:, 0] = 0.3 + distance * s * math.cos(heading)
+    pos[:, 1] = -0.2 + distance * s * math.sin(heading)
+    rpy = np.zeros((n, 3))
+    rpy[:, 2] = heading + yaw_change * s
+    return t, {"torso_pos": pos, "torso_rpy": rpy}
+
+
+def probe_with(odometry):
+    probe = _Probe(engine=None)
+    probe.odometry = list(odometry)
+    return probe
+
+
+def test_progress_against_the_planned_odometry():
+    # The torso covers 1.0 m along a 30 degree heading; the plan said 1.25 m: 80 %.
+    heading = math.radians(30.0)
+    t, log = straight_log(heading, 1.0)
+    s = np.linspace(0.0, 1.0, t.size)[:, None]
+    odo = np.column_stack([1.25 * np.cos(heading) * s[:, 0], 1.25 * np.sin(heading) * s[:, 0],
+                           np.full(t.size, heading)])  # fmt: skip
+    out = _progress(t, log, probe_with(odo), 0.0, (0.125, 0.0, 0.0))
+    assert out["progress"] == pytest.approx(0.8, abs=1e-9)
+    np.testing.assert_allclose(out["achieved"], [1.0, 0.0, 0.0], atol=1e-9)
+
+
+def test_progress_without_telemetry_uses_the_command_and_sideways_axis():
+    # No odometry: the command times the elapsed time (from the lead-in) is the plan.
+    heading = math.radians(-45.0)
+    t, log = straight_log(heading + math.pi / 2.0, 0.45)  # moves to the robot's left
+    log["torso_rpy"][:, 2] = heading
+    nan_odo = np.full((t.size, 3), np.nan)
+    out = _progress(t, log, probe_with(nan_odo), 1.0, (0.0, 0.05, 0.0))
+    # 0.45 m covered over the whole log, 0.05 m/s x 9 s = 0.45 m asked after the lead-in;
+    # the displacement is measured from the lead-in (90 % of it remains).
+    assert out["progress"] == pytest.approx(0.9, abs=0.01)
+
+
+def test_progress_of_a_turn_and_of_a_zero_command():
+    t, log = straight_log(0.0, 0.0, yaw_change=math.pi)
+    out = _progress(t, log, probe_with(np.full((t.size, 3), np.nan)), 0.0,
+                    (0.0, 0.0, math.pi / 10.0))  # fmt: skip
+    assert out["progress"] == pytest.approx(1.0, abs=1e-6)
+    out = _progress(t, log, probe_with(np.full((t.size, 3), np.nan)), 0.0, (0.0, 0.0, 0.0))
+    assert out["progress"] == 1.0  # nothing asked: nothing to fall short of
+
+
+def test_series_decimates_to_the_requested_rate():
+    t = np.arange(0.0, 2.0, 0.01)
+    out = _series(t, 50.0, x=np.sin(t), rate=np.cos(t))
+    assert out["t"].dtype == np.float32 and out["t"].size == 100
+    np.testing.assert_allclose(out["rate"], np.cos(t[::2]), atol=1e-6)
+
+
+def test_estimated_tilt_reads_the_telemetry():
+    assert all(math.isnan(v) for v in _estimated_tilt(None))
+    tel = SimpleNamespace(sole_tilt=np.array([0.01, -0.02]))
+    assert _estimated_tilt(tel) == (0.01, -0.02)
+    tel = SimpleNamespace(attitude=SimpleNamespace(roll=0.1, pitch=0.2))
+    assert _estimated_tilt(tel) == (0.1, 0.2)
+
+
+def test_run_rejects_unknown_kinds_and_missing_parameters():
+    with pytest.raises(InvalidInput, match="trial kind must be one of"):
+        run(TrialSpec.make("6.2", "jump", 0, "am"))
+    with pytest.raises(InvalidInput, match="missing parameter 'vx'"):
+        run(TrialSpec.make("6.2", "walk", 0, "am", duration=1.0))
+    with pytest.raises(InvalidInput, match="mode must be standing, on_spot or forward"):
+        run(TrialSpec.make("map", "push", 0, "am", mode="running", impulse=1.0,
+                           direction=0.0, push_time=1.0, duration=2.0))  # fmt: skip
