@@ -74,7 +74,67 @@ CONFIGS = {
     "com_0.27_am_gain_1": lambda base, cls: _am_gain(_com_height(base, 0.27), 1.0),
     "com_0.27_timing_only": lambda base, cls: cls.from_flags(no_am=True,
                                                              base=_com_height(base, 0.27)),
+    # servo-compliance feed-forward (naogait.walk.compliance, on by default): each mode
+    # without it, with the static instead of the quasi-static load, and with the engine's
+    # servo model off the robot's by -30 % / +30 %
+    "closed_loop_nocomp": lambda base, cls: _no_compliance(base),
+    "open_loop_nocomp": lambda base, cls: cls.from_flags(open_loop=True,
+                                                         base=_no_compliance(base)),
+    "am_only_nocomp": lambda base, cls: cls.from_flags(no_timing=True, base=_no_compliance(base)),
+    "closed_loop_static": lambda base, cls: _compliance_model(base, quasi_static=False),
+    "open_loop_static": lambda base, cls: cls.from_flags(
+        open_loop=True, base=_compliance_model(base, quasi_static=False)),
+    "closed_loop_kp_0.7": lambda base, cls: _compliance_model(base, kp=0.7 * 21.1),
+    "closed_loop_kp_1.3": lambda base, cls: _compliance_model(base, kp=1.3 * 21.1),
+    "open_loop_kp_0.7": lambda base, cls: cls.from_flags(
+        open_loop=True, base=_compliance_model(base, kp=0.7 * 21.1)),
+    "open_loop_kp_1.3": lambda base, cls: cls.from_flags(
+        open_loop=True, base=_compliance_model(base, kp=1.3 * 21.1)),
+    "closed_loop_no_tracking": lambda base, cls: replace(base, joint_tracking=False),
+    "closed_loop_ff_com": lambda base, cls: replace(base, joint_tracking=False, com_feedback=True),
+    "closed_loop_ff_nocom": lambda base, cls: replace(base, joint_tracking=False,
+                                                      com_feedback=False),
+    **{f"closed_loop_ff_com_{g}": (lambda g: lambda base, cls: replace(
+        base, joint_tracking=False, com_feedback_control=replace(
+            base.com_feedback_control, gain=g)))(g) for g in (2.0, 5.0, 10.0, 20.0)},
+    **{f"ff_d{d}_i{i}_com{c}": (lambda d, i, c: lambda base, cls: _tracking(replace(
+        _com_gain(base, c), com_feedback=c > 0.0), gain=i, derivative=d))(d, i, c)
+       for d in (0.0, 0.02, 0.03, 0.04) for i in (0.0, 0.5, 1.0) for c in (0.0, 0.5, 1.0, 2.0)},
+    "ff_com20_d04": lambda base, cls: _tracking(_com_gain(base, 20.0), gain=0.0,
+                                                derivative=0.04),
+    "ff_com20_i1": lambda base, cls: _tracking(_com_gain(base, 20.0), gain=1.0),
+    "ff_com20_i1_d02": lambda base, cls: _tracking(_com_gain(base, 20.0), gain=1.0,
+                                                   derivative=0.02),
+    "ff_com40_d02": lambda base, cls: _tracking(_com_gain(base, 40.0), gain=0.0,
+                                                derivative=0.02),
+    "closed_loop_ff_only_nocomp": lambda base, cls: replace(base, joint_tracking=False,
+                                                            compliance=False),
+    "closed_loop_tracking_only": lambda base, cls: replace(base, compliance=False),
+    "am_only_no_tracking": lambda base, cls: cls.from_flags(
+        no_timing=True, base=replace(base, joint_tracking=False)),
+    **{f"closed_loop_tracking_gain_{g}": (lambda g: lambda base, cls: _tracking(base, gain=g))(g)
+       for g in (0.5, 1.0, 2.0)},
+    **{f"closed_loop_pid_{i}_{p}_{d}": (lambda i, p, d: lambda base, cls: _tracking(
+        base, gain=i, proportional=p, derivative=d))(i, p, d)
+       for i in (0.0, 0.5, 1.0) for p in (0.0, 0.15, 0.3, 0.6)
+       for d in (0.0, 0.02, 0.04, 0.06, 0.08, 0.12)},
 }
+
+
+def _com_gain(base, gain: float):
+    return replace(base, com_feedback_control=replace(base.com_feedback_control, gain=gain))
+
+
+def _tracking(base, **changes):
+    return replace(base, joint_tracking_control=replace(base.joint_tracking_control, **changes))
+
+
+def _no_compliance(base):
+    return replace(base, compliance=False)
+
+
+def _compliance_model(base, **changes):
+    return replace(base, compliance_model=replace(base.compliance_model, **changes))
 
 
 def _deadband(base, deadband: float):

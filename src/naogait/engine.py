@@ -26,6 +26,13 @@ d. **Angular momentum** (:class:`~naogait.balance.AngularMomentumController`, if
 e. **Step timing** (:class:`~naogait.balance.StepTimingController`, if ``config.step_timing``,
    while a step runs): delays the support exchange by one cycle (thesis 5.4).
 
+After the IK, ``config.joint_tracking`` (with sensor frames) adds a slow integral of each
+leg joint's tracking error, and ``config.compliance`` adds the servo-compliance feed-forward
+(:mod:`naogait.walk.compliance`) to the leg commands: soft position servos stop short of
+their target by ``tau / kp`` under the load ``tau``, so each joint is commanded that much past
+its planned angle. It reads no sensor (it runs with ``config.open_loop`` too); the planned
+angles stay the engine's reference (warm start, crouch ramp, kinematics fallback).
+
 With ``config.open_loop``, or as long as every ``frame`` is ``None``, none of a-e runs and
 the engine is the open-loop gait of chapter 4. Once a frame has arrived, a ``None`` frame is a
 missing reading (the estimator holds its estimate and counts a dropout), and walking waits for
@@ -52,6 +59,7 @@ from naogait.model.postures import WALKING_UPPER_BODY
 from naogait.signals import JointCommand, SensorFrame
 from naogait.walk.com_mpc import CoMMpc
 from naogait.walk.command import WalkCommand, clip_command
+from naogait.walk.compliance import CoMFeedback, ComplianceCompensator, JointTrackingIntegrator
 from naogait.walk.config import PostureConfig, StiffnessConfig, WalkConfig
 from naogait.walk.footsteps import Footstep, FootstepPlanner
 from naogait.walk.ground import GroundPose
@@ -132,6 +140,9 @@ class WalkEngine:
         self.supervisor = BalanceSupervisor(self.period, cfg.safety, cfg.open_loop)
         stance_q = np.array([self.stance[n] for n in JOINT_NAMES])
         self._legs = FastLegKinematics(model, stance_q)
+        self.compliance = ComplianceCompensator(model, stance_q, cfg.compliance_model)
+        self.joint_tracking = JointTrackingIntegrator(self.period, cfg.joint_tracking_control)
+        self.com_feedback = CoMFeedback(model, stance_q, self.period, cfg.com_feedback_control)
         lower, upper = model.joint_limits()
         crouch = stance_q.copy()
         for name, value in cfg.safety.crouch_posture.items():
@@ -164,6 +175,8 @@ class WalkEngine:
         self.attitude.reset()  # keeps the calibration: same robot, same sensors
         self.angular_momentum.reset()
         self.step_timing.reset()
+        self.joint_tracking.reset()
+        self.com_feedback.reset()
         self.supervisor.reset()
         self._walk_held = False
         self._fall_tick: int | None = None
@@ -341,6 +354,9 @@ class WalkEngine:
                 self.mpc_y.set_state(am_out.com_y)
             if self.config.step_timing and step is not None:
                 timing = self._step_timing(tick, support, step)
+        com_feedback = self.config.com_feedback and sensing and mode is not LoopMode.FALLEN
+        if com_feedback:
+            self.com_feedback.update(None if frame is None else frame.joint_positions)
         # 2. swing foot, in the support-sole frame
         if event.exchanged:  # shared by the telemetry of the step's cycles: read-only
             self._support_matrix = _readonly(support.matrix())
@@ -363,7 +379,9 @@ class WalkEngine:
         height = self.config.posture.com_height
         com_rel = support.relative(GroundPose(float(sx[0]), float(sy[0]), support.yaw))
         posture = self.config.posture
-        result = self.ik.step(sched.support_side, np.array([com_rel.x, com_rel.y, height]),
+        com_x, com_y = self.com_feedback.target(sched.support_side, com_rel.x, com_rel.y,
+                                                com_feedback)
+        result = self.ik.step(sched.support_side, np.array([com_x, com_y, height]),
                               swing_in_support, (posture.torso_roll, posture.torso_pitch))
         q = result.q_vector
         held = result.status is IKStatus.HELD_PREVIOUS or not np.all(np.isfinite(q))
@@ -372,6 +390,12 @@ class WalkEngine:
         self._tick = tick
         state = "walking" if sched.walking else "standing"
         positions, stiffness = self._positions, self.stiffness
+        if self.config.compliance:
+            positions = self._compliance_command(positions, support, step is None, sx, sy)
+        if self.config.joint_tracking and sensing and mode is not LoopMode.FALLEN:
+            self.joint_tracking.update(None if frame is None else frame.joint_positions)
+            positions = self.joint_tracking.apply(self._positions, positions.copy(),
+                                                  sched.support_side, step is None)
         if mode is LoopMode.FALLEN:
             state = "fallen"
             positions, stiffness = self._crouch_command(tick), self._crouch_stiffness
@@ -381,6 +405,22 @@ class WalkEngine:
         return JointCommand(positions, stiffness, state)
 
     # ------------------------------------------------------------------ balance helpers
+    def _compliance_command(self, q: np.ndarray, support: GroundPose, both_feet: bool,
+                            sx: np.ndarray, sy: np.ndarray) -> np.ndarray:
+        """``q`` plus the servo deflection under its load (:mod:`naogait.walk.compliance`).
+
+        The ground reaction acts at the MPC's ZMP ``c - (h / g) c_ddot`` (thesis 4.3) with the
+        MPC's CoM acceleration, both turned into the support-sole frame.
+        """
+        h_over_g = self.config.posture.com_height / self.config.mpc.gravity
+        c, s = math.cos(support.yaw), math.sin(support.yaw)
+        zx = float(sx[0] - h_over_g * sx[2]) - support.x
+        zy = float(sy[0] - h_over_g * sy[2]) - support.y
+        ax, ay = float(sx[2]), float(sy[2])
+        return self.compliance.compensate(
+            q, self.scheduler.support_side, both_feet, (c * zx + s * zy, -s * zx + c * zy),
+            (c * ax + s * ay, -s * ax + c * ay))  # fmt: skip
+
     def _torso_in_support(self, frame: SensorFrame | None, support: str) -> np.ndarray:
         """``R_sole_torso`` by FK of the measured support leg, 3x3 (thesis 5.2, step a).
 

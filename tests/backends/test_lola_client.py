@@ -271,15 +271,16 @@ def test_log_is_saved_as_npz(sock_dir):
     server.join()
     path = result.log.save(sock_dir / "run.npz")
     data = np.load(path)
-    assert data["q_command"].shape == (20, 26) and data["fsr"].shape == (20, 8)
+    assert data["cmd_positions"].shape == (20, 26) and data["meas_fsr"].shape == (20, 8)
     np.testing.assert_allclose(data["time"], np.arange(20) * cfg.period)
     assert [str(data["phases"][p]) for p in data["phase"][[0, -1]]] == ["ramp_up", "running"]
-    np.testing.assert_allclose(data["fsr"][0], 12.0, rtol=1e-6)
+    np.testing.assert_allclose(data["meas_fsr"][0], 12.0, rtol=1e-6)
+    np.testing.assert_allclose(data["walk_command"][-1], [0.1, 0.0, 0.0])
     assert result.summary()["frames"] == 20
 
 
 def test_bad_arguments_are_refused(sock_dir):
-    with pytest.raises(InvalidInput, match="engine.period must equal the LoLA cycle 0.012"):
+    with pytest.raises(InvalidInput, match=r"engine\.period must equal the LoLA cycle 0\.012"):
         LolaClient(FakeEngine(period=0.01), CFG)
     client = LolaClient(FakeEngine(), CFG)
     with pytest.raises(InvalidCommand, match="vy must be a finite number"):

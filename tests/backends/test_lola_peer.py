@@ -208,7 +208,7 @@ def test_bad_configuration_is_refused(sock_path):
         PeerConfig(answer_timeout=0.0)
     with pytest.raises(InvalidInput, match="settle_time must be"):
         PeerConfig(settle_time=-1.0)
-    with pytest.raises(InvalidInput, match="sim.period must be the LoLA cycle 0.012"):
+    with pytest.raises(InvalidInput, match=r"sim\.period must be the LoLA cycle 0\.012"):
         LolaPeer(FakeSim(period=0.01), PeerConfig())
     Path(sock_path).write_text("not a socket")
     peer = LolaPeer(FakeSim(), dataclasses.replace(PeerConfig(), socket_path=sock_path))

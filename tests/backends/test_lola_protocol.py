@@ -81,8 +81,9 @@ def random_frame(rng: np.random.Generator) -> SensorFrame:
     q[JOINT_INDEX["RHipYawPitch"]] = q[JOINT_INDEX["LHipYawPitch"]]
     status = rng.integers(0, 4, 26).astype(float)
     status[JOINT_INDEX["RHipYawPitch"]] = status[JOINT_INDEX["LHipYawPitch"]]
+    accel = rng.normal(size=3) + np.array([0.0, 0.0, 9.81])
     return SensorFrame(time=0.0, joint_positions=q, gyro=rng.normal(size=3),
-                       accel=rng.normal(size=3) + [0, 0, 9.81], fsr=rng.uniform(0, 25, 8),
+                       accel=accel, fsr=rng.uniform(0, 25, 8),
                        torso_angles=rng.uniform(-0.2, 0.2, 2), temperature_status=status,
                        chest_button=bool(rng.integers(2)))
 

@@ -10,6 +10,7 @@ import pytest
 from click.testing import CliRunner
 
 from naogait.cli import main
+from naogait.errors import InvalidInput
 from naogait.experiments.trials import controller_config
 
 
@@ -68,7 +69,7 @@ def test_controller_configurations_report_what_they_set():
                 assert getattr(config, switch) is value and applied[switch] is value
             else:
                 assert (switch in applied["missing"]) == value
-    with pytest.raises(ValueError, match="controller must be one of"):
+    with pytest.raises(InvalidInput, match="controller must be one of"):
         controller_config("closed_loop")
 
 

@@ -98,12 +98,14 @@ class EngineResult:
         command: The engine's command, or None if the tick raised.
         error: The exception the tick raised, if any.
         duration: Wall time of the tick [s].
+        telemetry: ``engine.telemetry`` right after the tick (None if the engine has none).
     """
 
     seq: int
     command: JointCommand | None
     error: BaseException | None
     duration: float
+    telemetry: object = None
 
 
 class EngineWorker:
@@ -124,6 +126,7 @@ class EngineWorker:
         self._busy = False
         self._closed = False
         self.call_errors = 0
+        self.walk_command = np.zeros(3)  # (vx, vy, vtheta) in force, as the engine clipped it
         self._thread = threading.Thread(target=self._loop, name="naogait-engine", daemon=True)
         self._thread.start()
 
@@ -185,19 +188,24 @@ class EngineWorker:
             for call in calls:
                 try:
                     if call[0] == "command":
-                        self._engine.command(*call[1:])
+                        clipped = self._engine.command(*call[1:])
+                        as_tuple = getattr(clipped, "as_tuple", None)
+                        values = as_tuple() if callable(as_tuple) else call[1:]
+                        self.walk_command = np.array(values, dtype=float).reshape(3)
                     else:
                         self._engine.stand()
+                        self.walk_command = np.zeros(3)
                 except Exception:
                     self.call_errors += 1
                     logger.exception("engine call %s failed", call)
             t0 = time.perf_counter()
+            command, error = None, None
             try:
-                result = EngineResult(seq, self._engine.tick(frame), None, 0.0)
+                command = self._engine.tick(frame)
             except Exception as exc:
-                result = EngineResult(seq, None, exc, 0.0)
-            result = EngineResult(result.seq, result.command, result.error,
-                                  time.perf_counter() - t0)
+                error = exc
+            result = EngineResult(seq, command, error, time.perf_counter() - t0,
+                                  getattr(self._engine, "telemetry", None))
             with self._cv:
                 self._result = result
                 self._consumed = False
@@ -286,14 +294,20 @@ class PacketReader:
 class LolaLog:
     """Per-frame record of a run (one row per packet), saved as ``.npz`` by :meth:`save`.
 
-    Arrays (N frames): ``time`` [s] (packet count x period), ``packet_ok``, ``fresh`` (engine
-    answered in time), ``missed`` (deadline missed), ``malformed_reason`` (index into
-    ``malformed_reasons``, -1 if fine), ``phase`` (:class:`Phase` value), ``led_state`` (index
-    into ``led_states``), ``q_measured``, ``stiffness_measured``, ``temperature``,
-    ``temperature_status``, ``current`` (N, 26; NaN for a malformed packet), ``q_command``,
-    ``stiffness_command`` (N, 26; NaN when nothing was sent), ``gyro``, ``accel`` (N, 3),
-    ``fsr`` (N, 8) [N], ``torso_angles`` (N, 2), ``battery`` (N, 4; :data:`BATTERY_FIELDS`),
-    ``tilt`` [rad], ``engine_tick`` (wall [s] of the tick that answered, NaN if none),
+    Names shared with the simulator's log (:meth:`naogait.sim.Simulation.run`) mean the same:
+    ``time`` [s] (packet count x period), ``walk_command`` (vx, vy, vtheta in force),
+    ``cmd_positions``, ``cmd_stiffness`` (N, 26; what was sent, NaN when nothing was),
+    ``meas_joints`` (N, 26), ``meas_gyro``, ``meas_accel`` (N, 3), ``meas_fsr`` (N, 8) [N],
+    ``meas_torso_angles`` (N, 2) (the frame the engine received; NaN for a refused packet),
+    ``com_ref``, ``zmp_ref`` (N, 3; engine telemetry of the tick that answered, NaN if none),
+    ``support`` (0 left, 1 right, -1 unknown).
+
+    LoLA's own: ``packet_ok``, ``fresh`` (engine answered in time), ``missed`` (deadline
+    missed), ``malformed_reason`` (index into ``malformed_reasons``, -1 if fine), ``phase``
+    (:class:`Phase` value, names in ``phases``), ``led_state`` (index into ``led_states``),
+    ``meas_stiffness``, ``meas_temperature`` [deg C], ``meas_temperature_status``,
+    ``meas_current`` [A] (N, 26), ``meas_battery`` (N, 4; :data:`BATTERY_FIELDS`), ``tilt``
+    [rad], ``engine_tick`` (wall [s] of the tick that answered, NaN if none),
     ``answer_latency`` (wall [s] from arrival to sending), ``packet_gap`` (wall [s] since the
     previous packet), ``skipped`` (older packets dropped in the same read).
     """
@@ -328,15 +342,18 @@ class LolaLog:
 
 
 _LOG_FIELDS: dict[str, tuple[tuple[int, ...], type]] = {
-    "time": ((), float), "packet_ok": ((), bool), "fresh": ((), bool), "missed": ((), bool),
+    "time": ((), float), "walk_command": ((3,), float),
+    "cmd_positions": ((N_JOINTS,), float), "cmd_stiffness": ((N_JOINTS,), float),
+    "meas_joints": ((N_JOINTS,), float), "meas_gyro": ((3,), float),
+    "meas_accel": ((3,), float), "meas_fsr": ((N_FSR,), float),
+    "meas_torso_angles": ((2,), float), "com_ref": ((3,), float), "zmp_ref": ((3,), float),
+    "support": ((), np.int8),
+    "packet_ok": ((), bool), "fresh": ((), bool), "missed": ((), bool),
     "malformed_reason": ((), int), "phase": ((), int), "led_state": ((), int),
-    "q_measured": ((N_JOINTS,), float), "stiffness_measured": ((N_JOINTS,), float),
-    "temperature": ((N_JOINTS,), float), "temperature_status": ((N_JOINTS,), float),
-    "current": ((N_JOINTS,), float), "q_command": ((N_JOINTS,), float),
-    "stiffness_command": ((N_JOINTS,), float), "gyro": ((3,), float), "accel": ((3,), float),
-    "fsr": ((N_FSR,), float), "torso_angles": ((2,), float), "battery": ((4,), float),
-    "tilt": ((), float), "engine_tick": ((), float), "answer_latency": ((), float),
-    "packet_gap": ((), float), "skipped": ((), int),
+    "meas_stiffness": ((N_JOINTS,), float), "meas_temperature": ((N_JOINTS,), float),
+    "meas_temperature_status": ((N_JOINTS,), float), "meas_current": ((N_JOINTS,), float),
+    "meas_battery": ((4,), float), "tilt": ((), float), "engine_tick": ((), float),
+    "answer_latency": ((), float), "packet_gap": ((), float), "skipped": ((), int),
 }  # fmt: skip
 _NAN26 = np.full(N_JOINTS, np.nan)
 
@@ -576,7 +593,7 @@ class LolaClient:
             # engine
             engine_command: JointCommand | None = None
             fresh = False
-            tick_time = math.nan
+            result: EngineResult | None = None
             tilt = math.nan
             if packet is not None:
                 observation = sup.observe(packet)
@@ -606,7 +623,6 @@ class LolaClient:
                 else:
                     fresh = True
                 if result is not None:
-                    tick_time = result.duration
                     if result.error is not None:
                         state.engine_errors += 1
                         fresh = False
@@ -625,12 +641,14 @@ class LolaClient:
             if command is not None:
                 leds = self._leds(sup.led_state, sup.progress)
                 try:
+                    sock.settimeout(cfg.silence_timeout)
                     sock.sendall(encode_actuator_packet(command, leds, cfg))
-                except (BrokenPipeError, ConnectionResetError) as exc:
+                except OSError as exc:  # reset, broken pipe, or LoLA stopped reading
                     logger.warning("LoLA connection lost while sending: %s", exc)
                     return "disconnected"
             state.log.append(**self._row(now, packet, reason, fresh, missed, command, tilt,
-                                         tick_time, time.perf_counter() - raw.arrival, gap,
+                                         result, worker.walk_command,
+                                         time.perf_counter() - raw.arrival, gap,
                                          raw.skipped))  # fmt: skip
             if on_frame is not None:
                 on_frame(self)
@@ -654,32 +672,52 @@ class LolaClient:
             logger.warning(message + " [%d so far]", *args, count)
 
     def _row(self, now: float, packet: LolaSensorPacket | None, reason: int, fresh: bool,
-             missed: bool, command: JointCommand | None, tilt: float, tick_time: float,
-             latency: float, gap: float, skipped: int) -> dict[str, object]:
+             missed: bool, command: JointCommand | None, tilt: float,
+             result: EngineResult | None, walk: np.ndarray, latency: float, gap: float,
+             skipped: int) -> dict[str, object]:
         sup = self.supervisor
+        telemetry = None if result is None else result.telemetry
         row: dict[str, object] = {
-            "time": now, "packet_ok": packet is not None, "fresh": fresh, "missed": missed,
-            "malformed_reason": reason, "phase": sup.phase.value,
-            "led_state": LED_STATES.index(sup.led_state), "tilt": tilt,
-            "engine_tick": tick_time, "answer_latency": latency, "packet_gap": gap,
-            "skipped": skipped,
-            "q_command": _NAN26 if command is None else command.positions,
-            "stiffness_command": _NAN26 if command is None else command.stiffness,
+            "time": now, "walk_command": walk, "packet_ok": packet is not None,
+            "fresh": fresh, "missed": missed, "malformed_reason": reason,
+            "phase": sup.phase.value, "led_state": LED_STATES.index(sup.led_state),
+            "tilt": tilt, "engine_tick": math.nan if result is None else result.duration,
+            "answer_latency": latency, "packet_gap": gap, "skipped": skipped,
+            "cmd_positions": _NAN26 if command is None else command.positions,
+            "cmd_stiffness": _NAN26 if command is None else command.stiffness,
+            "com_ref": _telemetry_vector(telemetry, "com"),
+            "zmp_ref": _telemetry_vector(telemetry, "zmp_ref"),
+            "support": {"left": 0, "right": 1}.get(str(getattr(telemetry, "support", "")), -1),
         }
         if packet is None:
-            row.update(q_measured=_NAN26, stiffness_measured=_NAN26, temperature=_NAN26,
-                       temperature_status=_NAN26, current=_NAN26, gyro=np.full(3, np.nan),
-                       accel=np.full(3, np.nan), fsr=np.full(N_FSR, np.nan),
-                       torso_angles=np.full(2, np.nan), battery=np.full(4, np.nan))
+            nan = np.full(N_FSR, np.nan)
+            row.update(meas_joints=_NAN26, meas_stiffness=_NAN26, meas_temperature=_NAN26,
+                       meas_temperature_status=_NAN26, meas_current=_NAN26,
+                       meas_gyro=nan[:3], meas_accel=nan[:3], meas_fsr=nan,
+                       meas_torso_angles=nan[:2], meas_battery=nan[:4])
         else:
             frame = packet.frame
-            row.update(q_measured=frame.joint_positions, stiffness_measured=packet.stiffness,
-                       temperature=packet.temperature,
-                       temperature_status=frame.temperature_status, current=packet.current,
-                       gyro=frame.gyro, accel=frame.accel, fsr=frame.fsr,
-                       torso_angles=frame.torso_angles,
-                       battery=np.array([packet.battery[k] for k in BATTERY_FIELDS]))
+            row.update(meas_joints=frame.joint_positions, meas_stiffness=packet.stiffness,
+                       meas_temperature=packet.temperature,
+                       meas_temperature_status=frame.temperature_status,
+                       meas_current=packet.current, meas_gyro=frame.gyro,
+                       meas_accel=frame.accel, meas_fsr=frame.fsr,
+                       meas_torso_angles=frame.torso_angles,
+                       meas_battery=np.array([packet.battery[k] for k in BATTERY_FIELDS]))
         return row
+
+
+def _telemetry_vector(telemetry: object, name: str) -> np.ndarray:
+    """``telemetry.name`` as a (3,) vector padded with NaN (NaN if absent)."""
+    out = np.full(3, np.nan)
+    value = getattr(telemetry, name, None)
+    if value is not None:
+        try:
+            arr = np.asarray(value, dtype=float).reshape(-1)[:3]
+        except (TypeError, ValueError):
+            return out
+        out[:arr.size] = arr
+    return out
 
 
 @dataclass

@@ -21,7 +21,6 @@ Unit and sign conversions happen here, each a named :class:`LolaConfig` setting:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -549,14 +548,3 @@ def decode_actuator_packet(data: bytes | bytearray | memoryview) -> LolaActuator
         MalformedPacket: Not one map, or a map that LoLA would refuse.
     """
     return actuator_packet_from_map(unpack_message(data))
-
-
-def float32_exact(values: np.ndarray) -> np.ndarray:
-    """``values`` rounded to float32 and back: what survives the wire."""
-    return np.asarray(values, dtype=np.float32).astype(float)
-
-
-def is_finite_number(value: object) -> bool:
-    """True for an int or float (not bool) that is finite."""
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(
-        value)

@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import shutil
 import signal
@@ -109,6 +110,9 @@ def _realtime_run(quick: bool) -> dict[str, float]:
     peer = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     asked = missed = late = 0
     latency: list[np.ndarray] = []
+    client_logger = logging.getLogger("naogait.backends.lola")
+    level = client_logger.level
+    client_logger.setLevel(logging.ERROR)  # misses are counted here, not printed
     give_up = time.monotonic() + 60.0 + 3.0 * target * _CONFIG.period  # a stuck peer
     try:
         while asked < target and time.monotonic() < give_up:
@@ -130,6 +134,7 @@ def _realtime_run(quick: bool) -> dict[str, float]:
             late += result.late_packets
             latency.append(log["answer_latency"][engine_frames])
     finally:
+        client_logger.setLevel(level)
         peer.send_signal(signal.SIGINT)
         try:
             peer.wait(timeout=10.0)

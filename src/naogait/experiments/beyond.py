@@ -22,6 +22,7 @@ from naogait.experiments.common import (
 from naogait.experiments.gait import GAIT_REASONS
 from naogait.experiments.plan import Plan
 from naogait.experiments.results import (
+    NONE_OF_GRID,
     SectionResult,
     Table,
     compare_value,
@@ -204,7 +205,8 @@ def speeds_analyse(plan: Plan, outcomes: Sequence[BisectionOutcome]) -> SectionR
                 # sideways) or the search's resolution, whichever is coarser
                 grid = 0.04 if axis == "forward" else 0.02
                 cmp = compare_value(f"fastest {axis} speed, {CONTROLLER_NAMES[c]}", t,
-                                    o.threshold.lower, max(grid, tol), unit,
+                                    NONE_OF_GRID if o.threshold.lower is None
+                                    else o.threshold.lower, max(grid, tol), unit,
                                     GAIT_REASONS)  # fmt: skip
                 if o.threshold.censored == "above":
                     cmp = replace(cmp, simulated=f">= {cmp.simulated} (engine limit)")

@@ -122,11 +122,17 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         spec: The trial.
 
     Returns:
-        The trial function's result: plain numbers, booleans, strings and small numpy arrays.
+        The trial function's result: plain numbers, booleans, strings and small numpy arrays,
+        and ``cpu_time``, the trial's CPU time in its worker [s].
     """
+    import time
+
     from naogait.experiments.trials import run
 
-    return run(spec)
+    started = time.process_time()
+    result = run(spec)
+    result["cpu_time"] = time.process_time() - started
+    return result
 
 
 def probe_trial(spec: TrialSpec) -> dict[str, Any]:

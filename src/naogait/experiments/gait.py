@@ -26,6 +26,7 @@ from naogait.experiments.common import (
 from naogait.experiments.metrics import largest_stable
 from naogait.experiments.plan import Plan
 from naogait.experiments.results import (
+    NONE_OF_GRID,
     SectionResult,
     Table,
     compare_effect,
@@ -113,7 +114,7 @@ def analyse(plan: Plan, records: Sequence[TrialRecord],
                 "step_m": list(plan.gait_steps), "gyro_std_rad_s": stds, "falls": falls,
                 "trials": [len(cells[(direction, controller, s)]) for s in plan.gait_steps],
                 "largest_stable_step_m": top,
-                "largest_stable_speed_m_s": _speed(plan, direction, top),
+                "largest_stable_speed_m_s": None if top is None else _speed(plan, direction, top),
             }  # fmt: skip
         for i, step in enumerate(plan.gait_steps):
             row = [f"{1000 * step:g}", f"{_speed(plan, direction, step):.3f}"]
@@ -136,7 +137,7 @@ def analyse(plan: Plan, records: Sequence[TrialRecord],
             t = thesis.get((direction, controller))
             rows.append((direction, CONTROLLER_NAMES[controller],
                          "none" if top is None else f"{1000 * top:g}",
-                         fmt_num(_speed(plan, direction, top), 2),
+                         "none" if top is None else fmt_num(_speed(plan, direction, top), 2),
                          "-" if t is None else f"{t:.2f}"))  # fmt: skip
     res.tables.append(Table("Largest stable step size and speed",
                             ("direction", "configuration", "step [mm]", "speed [m/s]",
@@ -185,8 +186,9 @@ def _deg_mean(values: Sequence[float], idx: Sequence[int]) -> float | None:
     return math.degrees(float(np.mean(vals))) if vals else None
 
 
-def _speed(plan: Plan, direction: str, step: float | None) -> float | None:
+def _speed(plan: Plan, direction: str, step: float | None) -> float:
+    """Walking speed of a step size [m/s]; :data:`NONE_OF_GRID` for no stable step."""
     if step is None:
-        return None
+        return NONE_OF_GRID
     return step / plan.step_duration if direction == "forward" else step / (
         2.0 * plan.step_duration)

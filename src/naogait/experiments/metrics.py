@@ -23,7 +23,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import signal as sps
 
 from naogait.errors import InvalidInput
 
@@ -391,6 +390,8 @@ def dominant_frequency(time: object, values: object) -> float:
 
 
 def _analytic(x: np.ndarray, frequency: float, period: float, relative_bandwidth: float):
+    from scipy import signal as sps  # imported here: campaign workers need no scipy
+
     nyquist = 0.5 / period
     low = frequency * (1.0 - relative_bandwidth)
     high = min(frequency * (1.0 + relative_bandwidth), 0.95 * nyquist)

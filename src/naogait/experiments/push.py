@@ -24,6 +24,7 @@ from naogait.experiments.common import (
 from naogait.experiments.metrics import DEFAULT_METRICS, largest_stable, survival_rate
 from naogait.experiments.plan import Plan
 from naogait.experiments.results import (
+    NONE_OF_GRID,
     SectionResult,
     Table,
     compare_effect,
@@ -136,8 +137,8 @@ def analyse(plan: Plan, records: Sequence[TrialRecord],
     res.comparisons.append(compare_effect(
         "timing control survives larger lateral pushes",
         "Fig. 6.4: recovery although the push is considerably stronger",
-        largest["am_timing"] if largest["am_timing"] is not None else 0.0,
-        largest["am"] if largest["am"] is not None else 0.0, True, "N s",
+        NONE_OF_GRID if largest["am_timing"] is None else largest["am_timing"],
+        NONE_OF_GRID if largest["am"] is None else largest["am"], True, "N s",
         "The impulse grid may be too coarse to separate the two, or the delay rule "
         "(one cycle at a time, errata chapter 5) may act too late for a pulse this short."))
     survivor = next((i for i in reversed(plan.push_impulses)

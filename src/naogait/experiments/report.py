@@ -475,16 +475,16 @@ def write_report(out: str | Path, sections: Sequence[SectionResult],
     lines += [f"- {k}: {_plain(v)}" for k, v in run_info.items()]
     lines.append("")
     lines += _controllers_md(sections)
-    lines += ["| section | trials | agrees | differs | undetermined | errors | wall time [s] |",
+    lines += ["| section | trials | agrees | differs | undetermined | errors | CPU time [s] |",
               "|---|---|---|---|---|---|---|"]
     for s in sections:
         v = count_verdicts(s.comparisons)
         lines.append(f"| {s.key} {s.title} | {s.trials} | {v[AGREES]} | {v[DIFFERS]} | "
-                     f"{v[UNDETERMINED]} | {len(s.errors)} | {s.wall_time:.0f} |")
+                     f"{v[UNDETERMINED]} | {len(s.errors)} | {s.cpu_time:.0f} |")
     lines.append(f"| all | {sum(s.trials for s in sections)} | {totals[AGREES]} | "
                  f"{totals[DIFFERS]} | {totals[UNDETERMINED]} | "
                  f"{sum(len(s.errors) for s in sections)} | "
-                 f"{sum(s.wall_time for s in sections):.0f} |")
+                 f"{sum(s.cpu_time for s in sections):.0f} |")
     lines.append("")
     for s in sections:
         lines += _section_md(s, written_figures[s.key], written_videos[s.key])
@@ -495,7 +495,7 @@ def write_report(out: str | Path, sections: Sequence[SectionResult],
         "verdicts": totals,
         "sections": {s.key: jsonable({
             "title": s.title, "seeds": list(s.seeds), "trials": s.trials,
-            "wall_time_s": s.wall_time, "controllers": s.realised,
+            "cpu_time_s": s.cpu_time, "controllers": s.realised,
             "configuration": s.configuration, "metrics": s.metrics,
             "comparisons": [dataclasses.asdict(c) for c in s.comparisons],
             "errors": s.errors,

@@ -18,6 +18,7 @@ from naogait.experiments.metrics import Survival
 __all__ = [
     "AGREES",
     "DIFFERS",
+    "NONE_OF_GRID",
     "UNDETERMINED",
     "Comparison",
     "SectionResult",
@@ -92,7 +93,7 @@ class SectionResult:
         realised: Per controller configuration, the engine switches its trials really set,
             those the engine lacked and the mean fraction of cycles the balance loop was
             closed (``{"switches", "missing", "closed_loop_fraction"}``).
-        wall_time: Wall-clock time the section took [s].
+        cpu_time: CPU time of the section's trials, summed over the workers [s].
     """
 
     key: str
@@ -108,12 +109,19 @@ class SectionResult:
     errors: list[str] = field(default_factory=list)
     trials: int = 0
     realised: dict[str, dict[str, Any]] = field(default_factory=dict)
-    wall_time: float = 0.0
+    cpu_time: float = 0.0
+
+
+#: Stands for "none of the grid" in a comparison (no stable step size, no recovered tilt):
+#: below every value, so "none" is lower than any thesis value and worse than any grid value.
+NONE_OF_GRID = -math.inf
 
 
 def _fmt(value: float | None, unit: str, digits: int) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "n/a"
+    if value == NONE_OF_GRID:
+        return "none"
     if math.isinf(value):
         return "not reached"
     return f"{value:.{digits}f} {unit}".strip()
@@ -131,7 +139,8 @@ def compare_value(claim: str, thesis: float, simulated: float | None, tolerance:
     Args:
         claim: The quantity.
         thesis: The thesis' value (in ``unit``).
-        simulated: The simulated value (in ``unit``); ``inf`` counts as higher.
+        simulated: The simulated value (in ``unit``); ``inf`` counts as higher,
+            :data:`NONE_OF_GRID` (none of the grid qualified) as lower.
         tolerance: Allowed absolute difference (in ``unit``), stated in the rule.
         unit: Unit text.
         reasons: Reason texts keyed ``"higher"`` and ``"lower"``.

@@ -25,11 +25,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 from naogait.errors import InvalidInput
 from naogait.experiments import ball, beyond, gait, push, tilt
-from naogait.experiments.campaign import BisectionOutcome, BisectionProblem, Campaign, TrialSpec
+from naogait.experiments.campaign import BisectionProblem, Campaign, TrialRecord, TrialSpec
 from naogait.experiments.common import CONTROLLER_NAMES
 from naogait.experiments.plan import Plan
 from naogait.experiments.results import SectionResult
@@ -39,54 +38,39 @@ __all__ = ["CONTROLLER_NAMES", "SECTIONS", "SECTION_ORDER", "parse_only", "run_s
 
 @dataclass(frozen=True)
 class Section:
-    """One experiment: how to run it and analyse it.
+    """One experiment: its trials (a list, or bisections) and how to analyse them.
 
     Attributes:
         key: Section number (``"6.2"``) or name (``"map"``).
         title: Title.
-        run: ``(plan, campaign) -> SectionResult``.
+        specs: ``plan -> (specs, video names)`` for a section of fixed trials, or None.
+        problems: ``plan -> bisection problems`` for a section of searches, or None.
+        analyse: ``(plan, records, videos) -> SectionResult`` for fixed trials, or
+            ``(plan, outcomes) -> SectionResult`` for searches.
     """
 
     key: str
     title: str
-    run: Callable[[Plan, Campaign], SectionResult]
-
-
-def _mapped(specs_fn: Callable[[Plan], tuple[list[TrialSpec], dict[TrialSpec, str]]],
-            analyse: Callable[..., SectionResult], key: str,
-            **extra: Any) -> Callable[[Plan, Campaign], SectionResult]:  # fmt: skip
-    def run(plan: Plan, campaign: Campaign) -> SectionResult:
-        specs, videos = specs_fn(plan)
-        records = campaign.map(specs, desc=key)
-        return analyse(plan, records, videos, **extra)
-
-    return run
-
-
-def _bisected(problems_fn: Callable[[Plan], list[BisectionProblem]],
-              analyse: Callable[[Plan, Sequence[BisectionOutcome]], SectionResult],
-              key: str) -> Callable[[Plan, Campaign], SectionResult]:  # fmt: skip
-    def run(plan: Plan, campaign: Campaign) -> SectionResult:
-        return analyse(plan, campaign.bisect(problems_fn(plan), desc=key))
-
-    return run
+    analyse: Callable[..., SectionResult]
+    specs: Callable[[Plan], tuple[list[TrialSpec], dict[TrialSpec, str]]] | None = None
+    problems: Callable[[Plan], list[BisectionProblem]] | None = None
 
 
 SECTIONS: dict[str, Section] = {
-    "6.2": Section("6.2", "Gait stability", _mapped(gait.specs, gait.analyse, "6.2")),
-    "6.3.1": Section("6.3.1", "Tilt and release", _mapped(tilt.specs, tilt.analyse, "6.3.1")),
-    "6.3.2.1": Section("6.3.2.1", "Lateral push on the spot",
-                       _mapped(push.specs, push.analyse, "6.3.2.1")),
+    "6.2": Section("6.2", "Gait stability", gait.analyse, specs=gait.specs),
+    "6.3.1": Section("6.3.1", "Tilt and release", tilt.analyse, specs=tilt.specs),
+    "6.3.2.1": Section("6.3.2.1", "Lateral push on the spot", push.analyse, specs=push.specs),
     "6.3.2.2": Section("6.3.2.2", "Ball in the back on the spot",
-                       _mapped(lambda p: ball.specs(p, "6.3.2.2"), ball.analyse, "6.3.2.2",
-                               section="6.3.2.2")),
+                       lambda plan, records, videos: ball.analyse(plan, records, videos,
+                                                                  "6.3.2.2"),
+                       specs=lambda plan: ball.specs(plan, "6.3.2.2")),
     "6.3.3": Section("6.3.3", "Ball from behind, walking forward",
-                     _mapped(lambda p: ball.specs(p, "6.3.3"), ball.analyse, "6.3.3",
-                             section="6.3.3")),
-    "map": Section("map", "Push-recovery map",
-                   _bisected(beyond.map_problems, beyond.map_analyse, "map")),
-    "speeds": Section("speeds", "Fastest speeds",
-                      _bisected(beyond.speed_problems, beyond.speeds_analyse, "speeds")),
+                     lambda plan, records, videos: ball.analyse(plan, records, videos, "6.3.3"),
+                     specs=lambda plan: ball.specs(plan, "6.3.3")),
+    "map": Section("map", "Push-recovery map", beyond.map_analyse,
+                   problems=beyond.map_problems),
+    "speeds": Section("speeds", "Fastest speeds", beyond.speeds_analyse,
+                      problems=beyond.speed_problems),
 }
 
 #: Report order: as in the thesis, then the map and the speeds.
@@ -116,15 +100,42 @@ def parse_only(only: str | Sequence[str] | None) -> tuple[str, ...]:
     return tuple(k for k in SECTION_ORDER if k in chosen)
 
 
+def _cpu_time(records: Sequence[TrialRecord]) -> float:
+    return float(sum(r.result.get("cpu_time", 0.0) for r in records if r.ok))
+
+
 def run_sections(plan: Plan, campaign: Campaign,
                  only: Sequence[str] = SECTION_ORDER) -> list[SectionResult]:  # fmt: skip
-    """Run the chosen sections in report order (each result records its wall time)."""
-    import time
+    """Run the chosen sections and return their results in report order.
 
-    results = []
-    for key in only:
-        started = time.perf_counter()
-        result = SECTIONS[key].run(plan, campaign)
-        result.wall_time = time.perf_counter() - started
-        results.append(result)
-    return results
+    All fixed trials of every chosen section go to the executor at once, then all the
+    bisections side by side, so the workers stay busy across section boundaries. Each
+    result records the CPU time its trials took.
+    """
+    mapped = [SECTIONS[k] for k in only if SECTIONS[k].specs is not None]
+    searched = [SECTIONS[k] for k in only if SECTIONS[k].problems is not None]
+    results: dict[str, SectionResult] = {}
+    batches = []
+    for section in mapped:
+        specs, videos = section.specs(plan)
+        batches.append((section, specs, videos))
+    records = campaign.map([s for _, specs, _ in batches for s in specs],
+                           desc=", ".join(s.key for s in mapped) or "trials")  # fmt: skip
+    start = 0
+    for section, specs, videos in batches:
+        mine = records[start:start + len(specs)]
+        start += len(specs)
+        results[section.key] = section.analyse(plan, mine, videos)
+        results[section.key].cpu_time = _cpu_time(mine)
+    problems = [(section, section.problems(plan)) for section in searched]
+    if problems:
+        outcomes = campaign.bisect([p for _, ps in problems for p in ps],
+                                   desc=", ".join(s.key for s in searched))  # fmt: skip
+        start = 0
+        for section, ps in problems:
+            mine = outcomes[start:start + len(ps)]
+            start += len(ps)
+            results[section.key] = section.analyse(plan, mine)
+            unique = {r.spec: r for o in mine for r in o.records}
+            results[section.key].cpu_time = _cpu_time(list(unique.values()))
+    return [results[k] for k in only]

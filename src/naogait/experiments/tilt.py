@@ -23,6 +23,7 @@ from naogait.experiments.common import (
 from naogait.experiments.metrics import largest_stable
 from naogait.experiments.plan import Plan
 from naogait.experiments.results import (
+    NONE_OF_GRID,
     SectionResult,
     Table,
     compare_effect,
@@ -145,7 +146,7 @@ def analyse(plan: Plan, records: Sequence[TrialRecord],
         ref["open_loop"]["settling"], False, "s", _REASONS["lower"]))
     res.comparisons.append(compare_value(
         "largest recovered tilt, AM", 45.0,
-        None if largest["am"] is None else math.degrees(largest["am"]), 5.0, "deg", {
+        NONE_OF_GRID if largest["am"] is None else math.degrees(largest["am"]), 5.0, "deg", {
             "lower": "The thesis' 45 degrees cannot be literal (errata 6.3.1): a NAO tilted "
                      "that far onto a sole edge is past its tipping angle.",
             "higher": "The tilt grid stops at its largest angle."}, digits=1))  # fmt: skip

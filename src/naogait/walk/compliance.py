@@ -47,12 +47,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from naogait.errors import InvalidInput
+from naogait.errors import InvalidInput, ModelDataError
 from naogait.model.joints import JOINT_INDEX, LEG_JOINTS, SIDES
 from naogait.model.kinematics import leg_link_names
 from naogait.model.nao import NaoModel
 
-__all__ = ["ComplianceCompensator", "ComplianceConfig"]
+__all__ = ["CoMFeedback", "CoMFeedbackConfig", "ComplianceCompensator", "ComplianceConfig",
+           "JointTrackingConfig", "JointTrackingIntegrator"]
+
+#: Tolerance on the joint-axis checks [-] (axes are unit vectors).
+_AXIS_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -100,6 +104,15 @@ class _LegChain:
         self.masses = [float(link.mass) for link in links]
         self.moments = [tuple(float(link.mass * c) for c in link.com) for link in links]
         self.foot_height = float(model.foot.foot_height)
+        # joints 2-6 rotate about x (kind 0) or y (kind 1) of their parent frame; the
+        # HipYawPitch axis is general (Rodrigues)
+        self.kinds = [0 if abs(a[0]) > 0.5 else 1 for a in self.axes]
+        for name, axis, kind in zip(LEG_JOINTS[side][1:], self.axes[1:], self.kinds[1:],
+                                    strict=True):  # fmt: skip
+            want = (1.0, 0.0, 0.0) if kind == 0 else (0.0, 1.0, 0.0)
+            if max(abs(u - v) for u, v in zip(axis, want, strict=True)) > _AXIS_TOLERANCE:
+                raise ModelDataError(f"joints.{name}.axis: the compliance model needs an "
+                                     f"axis along x or y, got {list(axis)}")  # fmt: skip
 
 
 def _rotation(axis: tuple[float, float, float], angle: float) -> tuple[float, ...]:
@@ -110,14 +123,6 @@ def _rotation(axis: tuple[float, float, float], angle: float) -> tuple[float, ..
     return (c + x * x * v, x * y * v - z * s, x * z * v + y * s,
             y * x * v + z * s, c + y * y * v, y * z * v - x * s,
             z * x * v - y * s, z * y * v + x * s, c + z * z * v)  # fmt: skip
-
-
-def _mul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, ...]:
-    return (a[0] * b[0] + a[1] * b[3] + a[2] * b[6], a[0] * b[1] + a[1] * b[4] + a[2] * b[7],
-            a[0] * b[2] + a[1] * b[5] + a[2] * b[8], a[3] * b[0] + a[4] * b[3] + a[5] * b[6],
-            a[3] * b[1] + a[4] * b[4] + a[5] * b[7], a[3] * b[2] + a[4] * b[5] + a[5] * b[8],
-            a[6] * b[0] + a[7] * b[3] + a[8] * b[6], a[6] * b[1] + a[7] * b[4] + a[8] * b[7],
-            a[6] * b[2] + a[7] * b[5] + a[8] * b[8])  # fmt: skip
 
 
 def _apply(r: tuple[float, ...], v: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -131,31 +136,51 @@ class _LegState:
     __slots__ = ("points", "axes", "distal_mass", "distal_moment", "sole_rotation", "sole")
 
     def __init__(self, chain: _LegChain, q: list[float]) -> None:
-        rot: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-        px = py = pz = 0.0
-        points, axes, masses, moments = [], [], [], []
+        # T_k = T_(k-1) Trans(o_k) Rot(u_k, q_k) (thesis 3.4), rotation as 9 floats, row-major
+        a00, a01, a02, a10, a11, a12, a20, a21, a22 = _rotation(chain.axes[0], q[0])
+        px, py, pz = chain.origins[0]
+        points = [(px, py, pz)]
+        axes = [chain.axes[0]]
+        moments = []
+        kinds = chain.kinds
         for k in range(6):
-            ox, oy, oz = _apply(rot, chain.origins[k])
-            px, py, pz = px + ox, py + oy, pz + oz
-            axes.append(_apply(rot, chain.axes[k]))  # the axis is fixed by its own rotation
-            rot = _mul(rot, _rotation(chain.axes[k], q[k]))
-            points.append((px, py, pz))
+            if k > 0:
+                ox, oy, oz = chain.origins[k]
+                px += a00 * ox + a01 * oy + a02 * oz
+                py += a10 * ox + a11 * oy + a12 * oz
+                pz += a20 * ox + a21 * oy + a22 * oz
+                points.append((px, py, pz))
+                c, s = math.cos(q[k]), math.sin(q[k])
+                if kinds[k] == 0:  # roll about x: columns 1 and 2 mix
+                    axes.append((a00, a10, a20))
+                    a01, a02 = c * a01 + s * a02, c * a02 - s * a01
+                    a11, a12 = c * a11 + s * a12, c * a12 - s * a11
+                    a21, a22 = c * a21 + s * a22, c * a22 - s * a21
+                else:  # pitch about y: columns 0 and 2 mix
+                    axes.append((a01, a11, a21))
+                    a00, a02 = c * a00 - s * a02, s * a00 + c * a02
+                    a10, a12 = c * a10 - s * a12, s * a10 + c * a12
+                    a20, a22 = c * a20 - s * a22, s * a20 + c * a22
             m = chain.masses[k]
-            cx, cy, cz = _apply(rot, chain.moments[k])
-            masses.append(m)
-            moments.append((m * px + cx, m * py + cy, m * pz + cz))
+            kx, ky, kz = chain.moments[k]
+            moments.append((m * px + a00 * kx + a01 * ky + a02 * kz,
+                            m * py + a10 * kx + a11 * ky + a12 * kz,
+                            m * pz + a20 * kx + a21 * ky + a22 * kz))  # fmt: skip
         # cumulative sums from the foot up: the links distal to each joint
-        dm, dx, dy, dz = 0.0, 0.0, 0.0, 0.0
-        self.distal_mass = [0.0] * 6
-        self.distal_moment: list[tuple[float, float, float]] = [(0.0, 0.0, 0.0)] * 6
+        dm = dx = dy = dz = 0.0
+        distal_mass = [0.0] * 6
+        distal_moment: list[tuple[float, float, float]] = [(0.0, 0.0, 0.0)] * 6
         for k in range(5, -1, -1):
-            dm += masses[k]
-            dx, dy, dz = dx + moments[k][0], dy + moments[k][1], dz + moments[k][2]
-            self.distal_mass[k] = dm
-            self.distal_moment[k] = (dx, dy, dz)
-        self.points, self.axes, self.sole_rotation = points, axes, rot
+            dm += chain.masses[k]
+            mk = moments[k]
+            dx, dy, dz = dx + mk[0], dy + mk[1], dz + mk[2]
+            distal_mass[k] = dm
+            distal_moment[k] = (dx, dy, dz)
+        self.points, self.axes = points, axes
+        self.distal_mass, self.distal_moment = distal_mass, distal_moment
+        self.sole_rotation = (a00, a01, a02, a10, a11, a12, a20, a21, a22)
         fh = chain.foot_height
-        self.sole = (px - fh * rot[2], py - fh * rot[5], pz - fh * rot[8])
+        self.sole = (px - fh * a02, py - fh * a12, pz - fh * a22)
 
     def torques(self, gravity: tuple[float, float, float], force: tuple[float, float, float],
                 at: tuple[float, float, float]) -> list[float]:
@@ -206,7 +231,7 @@ class ComplianceCompensator:
         self._chains = {side: _LegChain(model, side) for side in SIDES}
         self._leg_index = [JOINT_INDEX[n] for n in LEG_JOINTS["left"] + LEG_JOINTS["right"]]
         lower, upper = model.joint_limits()
-        self._lower, self._upper = lower, upper
+        self._lower_list, self._upper_list = lower.tolist(), upper.tolist()
         #: Joint torques of the last call, (26,) NAOqi order [N m] (0 off the legs).
         self.torques = np.zeros(len(JOINT_INDEX))
         #: Offsets added by the last call, (26,) [rad].
@@ -236,7 +261,8 @@ class ComplianceCompensator:
             ``LHipYawPitch`` and ``RHipYawPitch``; zero off the legs. Finite input gives finite
             output.
         """
-        legs = {side: _LegState(self._chains[side], [float(q[i]) for i in ch.index])
+        qs = q.tolist() if isinstance(q, np.ndarray) else [float(v) for v in q]
+        legs = {side: _LegState(ch, [qs[i] for i in ch.index])
                 for side, ch in self._chains.items()}  # fmt: skip
         sup = legs[support]
         rs = sup.sole_rotation  # R_torso_sole, row-major: the sole's axes are its columns
@@ -261,7 +287,7 @@ class ComplianceCompensator:
             local = _apply(rs, (zx, zy, 0.0))
             point = (sup.sole[0] + local[0], sup.sole[1] + local[1], sup.sole[2] + local[2])
         f_local = _apply(rs, (mass * ax, mass * ay, mass * g))
-        out = np.zeros(len(JOINT_INDEX))
+        out = [0.0] * len(JOINT_INDEX)
         shares = {support: 1.0, ("right" if support == "left" else "left"): 0.0}
         if both_feet:
             left, right = legs["left"].sole, legs["right"].sole
@@ -288,7 +314,7 @@ class ComplianceCompensator:
                 out[index[k]] = tau[k]
             out[JOINT_INDEX["LHipYawPitch"]] += tau[0]
         out[JOINT_INDEX["RHipYawPitch"]] = out[JOINT_INDEX["LHipYawPitch"]]
-        return out
+        return np.array(out)
 
     def compensate(self, q: np.ndarray, support: str, both_feet: bool,
                    zmp_in_support: tuple[float, float] | None = None,
@@ -306,11 +332,294 @@ class ComplianceCompensator:
         if not cfg.quasi_static:
             zmp_in_support, com_acceleration = None, (0.0, 0.0)
         tau = self.joint_torques(q, support, both_feet, zmp_in_support, com_acceleration)
-        offsets = np.clip(tau / cfg.kp, -cfg.max_offset, cfg.max_offset)
-        if not np.all(np.isfinite(offsets)):
-            offsets = np.zeros_like(offsets)
-        self.torques, self.offsets = tau, offsets
         out = np.array(q, dtype=float)
-        idx = self._leg_index
-        out[idx] = np.clip(out[idx] + offsets[idx], self._lower[idx], self._upper[idx])
+        offsets = np.zeros(len(out))
+        inv_kp, bound = 1.0 / cfg.kp, cfg.max_offset
+        lower, upper = self._lower_list, self._upper_list
+        for i in self._leg_index:
+            d = float(tau[i]) * inv_kp
+            if not math.isfinite(d):
+                continue
+            d = min(bound, max(-bound, d))
+            offsets[i] = d
+            out[i] = min(upper[i], max(lower[i], float(out[i]) + d))
+        self.torques, self.offsets = tau, offsets
         return out
+
+
+@dataclass(frozen=True)
+class JointTrackingConfig:
+    """PID feedback on the leg joints' tracking error (measured encoders), eq. (3).
+
+    Attributes:
+        gain: Integral gain [1/s]: 1, a time constant of 1 s (four steps): slower than the
+            compliant body's lean mode (about 0.75 Hz with kp 21 N m/rad) so that it removes
+            drift without pumping that mode.
+        proportional: Proportional gain [-]: 0 (off by default).
+        derivative: Derivative gain [s]: 0 (off by default). ``derivative * kp`` adds to the
+            servo's damping.
+        derivative_filter: Time constant of the first-order filter on the error's rate [s]:
+            0.02, two cycles (encoder quantisation: one step of 2 pi / 4096 in a 10 ms cycle
+            reads as 0.15 rad/s).
+        lag: Cycles between a command and the reading that shows it [cycles]: 4, the 40 ms
+            the thesis measured (3.4.1) at its 10 ms cycle; the error is the reading minus the
+            planned angle of ``lag`` cycles before.
+        limit: Bound of the integral correction of one joint [rad]: 0.1 (6 degrees; the
+            residual after the feed-forward is a few degrees, more means the model is off).
+        feedback_limit: Bound of the proportional plus derivative correction [rad]: 0.1.
+    """
+
+    gain: float = 1.0
+    proportional: float = 0.0
+    derivative: float = 0.0
+    derivative_filter: float = 0.02
+    lag: int = 4
+    limit: float = 0.1
+    feedback_limit: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("gain", "proportional", "derivative", "derivative_filter", "limit",
+                     "feedback_limit"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+                raise InvalidInput(f"JointTrackingConfig.{name} must be a non-negative number,"
+                                   f" got {value!r}")  # fmt: skip
+        if not isinstance(self.lag, int) or isinstance(self.lag, bool) or self.lag < 0:
+            raise InvalidInput(f"JointTrackingConfig.lag must be a non-negative int [cycles], "
+                               f"got {self.lag!r}")  # fmt: skip
+
+
+class JointTrackingIntegrator:
+    """PID on (planned - measured) per leg joint; one integral per leg and role.
+
+    The load of a leg joint changes with its role (support or swing), so does the residual
+    the feed-forward leaves: each leg keeps one integral per role and applies the one of its
+    current role. With the roles known ``lag`` cycles back, the reading of cycle ``k``
+    updates the role the leg had when the command it shows was sent::
+
+        e_j(k) = q_plan_j(k - lag) - q_meas_j(k)
+        I[side, role(k - lag)] += gain * period * e_j(k)                           (3)
+        u_j(k) = I[side, role(k)] + proportional * e_j(k) + derivative * de_j/dt
+
+    ``I`` is clipped to ``+-limit``, the other two terms together to ``+-feedback_limit``;
+    the rate is filtered (first order, ``derivative_filter``). Standing, both legs are in the
+    support role.
+
+    Args:
+        period: Control cycle [s].
+        config: Gains; ``None`` is :class:`JointTrackingConfig` ().
+    """
+
+    def __init__(self, period: float, config: JointTrackingConfig | None = None) -> None:
+        self.config = config if config is not None else JointTrackingConfig()
+        self.period = float(period)
+        self._legs = {side: [JOINT_INDEX[n] for n in LEG_JOINTS[side]] for side in SIDES}
+        self._legs["right"] = self._legs["right"][1:]  # the HipYawPitch motor is the left's
+        tc = self.config.derivative_filter
+        self._alpha = 1.0 if tc <= 0.0 else self.period / (tc + self.period)
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero the integrals and forget the history."""
+        self._integral = {(side, role): [0.0] * len(self._legs[side])
+                          for side in SIDES for role in ("support", "swing")}  # fmt: skip
+        n = len(JOINT_INDEX)
+        self._error = [0.0] * n
+        self._rate = [0.0] * n
+        self._has_error = False
+        self._history: list[tuple[list[float], dict[str, str]]] = []
+
+    @staticmethod
+    def roles(support: str, both_feet: bool) -> dict[str, str]:
+        """Role of each leg: ``"support"`` or ``"swing"``."""
+        if both_feet:
+            return {"left": "support", "right": "support"}
+        return {support: "support", ("right" if support == "left" else "left"): "swing"}
+
+    def update(self, measured: np.ndarray | None) -> None:
+        """Eq. (3) from one frame's joint readings (NaN entries are skipped).
+
+        Call once per cycle before :meth:`apply`; ``None`` (no frame) holds the state.
+        """
+        cfg = self.config
+        hist = self._history
+        if measured is None or len(hist) <= cfg.lag:
+            return
+        planned, roles = hist[-1 - cfg.lag]
+        step, limit = cfg.gain * self.period, cfg.limit
+        inv_dt, alpha = 1.0 / self.period, self._alpha
+        meas = measured.tolist()
+        err, rate = self._error, self._rate
+        for side, index in self._legs.items():
+            acc = self._integral[(side, roles[side])]
+            for k, i in enumerate(index):
+                m = meas[i]
+                if m != m:  # NaN reading
+                    continue
+                e = planned[i] - m
+                if self._has_error:
+                    rate[i] += alpha * ((e - err[i]) * inv_dt - rate[i])
+                err[i] = e
+                acc[k] = min(limit, max(-limit, acc[k] + step * e))
+        self._has_error = True
+
+    def apply(self, planned: np.ndarray, command: np.ndarray, support: str,
+              both_feet: bool) -> np.ndarray:
+        """Record this cycle's plan and add the feedback of eq. (3) to ``command``.
+
+        Args:
+            planned: This cycle's planned angles, (26,) [rad] (the reference of eq. (3)).
+            command: The command so far (e.g. with the feed-forward), (26,) [rad]; modified.
+            support: The support foot.
+            both_feet: Standing on both feet.
+
+        Returns:
+            ``command``.
+        """
+        cfg = self.config
+        roles = self.roles(support, both_feet)
+        self._history.append((planned.tolist(), roles))
+        if len(self._history) > cfg.lag + 1:
+            del self._history[0]
+        kp, kd, bound = cfg.proportional, cfg.derivative, cfg.feedback_limit
+        err, rate = self._error, self._rate
+        for side, index in self._legs.items():
+            acc = self._integral[(side, roles[side])]
+            for k, i in enumerate(index):
+                fb = min(bound, max(-bound, kp * err[i] + kd * rate[i]))
+                command[i] += acc[k] + fb
+        command[JOINT_INDEX["RHipYawPitch"]] = command[JOINT_INDEX["LHipYawPitch"]]
+        return command
+
+    @property
+    def integrals(self) -> dict[tuple[str, str], tuple[float, ...]]:
+        """The integrals per (side, role) [rad], hip to ankle."""
+        return {key: tuple(v) for key, v in self._integral.items()}
+
+
+@dataclass(frozen=True)
+class CoMFeedbackConfig:
+    """Integral CoM feedback from the encoders, eq. (4).
+
+    Attributes:
+        gain: Integral gain [1/s]: 5, a time constant of 0.2 s, five times the 40 ms lag
+            (phase margin above 70 degrees) and fast enough to follow the step-to-step
+            changes of the CoM relative to the foot that landed (one step is 0.25 s).
+        lag: Cycles between a planned CoM and the reading that shows it [cycles]: 4, the
+            thesis' 40 ms (3.4.1) at a 10 ms cycle.
+        limit: Bound of the correction per axis [m]: 30 mm, the ankle-to-heel margin of the
+            sole is about 50 mm; a larger error is a fall, not a bias.
+    """
+
+    gain: float = 5.0
+    lag: int = 4
+    limit: float = 0.03
+
+    def __post_init__(self) -> None:
+        for name in ("gain", "limit"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+                raise InvalidInput(f"CoMFeedbackConfig.{name} must be a non-negative number, "
+                                   f"got {value!r}")  # fmt: skip
+        if not isinstance(self.lag, int) or isinstance(self.lag, bool) or self.lag < 1:
+            raise InvalidInput(f"CoMFeedbackConfig.lag must be a positive int [cycles], "
+                               f"got {self.lag!r}")  # fmt: skip
+
+
+class CoMFeedback:
+    """The CoM from the measured joints against the planned one, as an offset of the IK target.
+
+    Soft servos leave the true CoM off the plan: the body sags and leans, and a swing foot
+    that lands off its target moves the support under the CoM. The encoders give the CoM in
+    the support-sole frame by forward kinematics (thesis 3.5, 3.11; the sole assumed flat,
+    its tilt is the angular-momentum controller's job). Its error against the CoM the MPC
+    planned ``lag`` cycles before (the one the reading shows) is integrated per support foot,
+    and the IK is given the planned CoM minus that integral, so that the true CoM follows the
+    plan relative to the real support foot::
+
+        o[s] += gain * period * (c_meas(k) - c_plan(k - lag)),  |o| <= limit          (4)
+        c_ik(k) = c_plan(k) - o[support(k)]
+
+    The MPC state is left alone: a persistent offset (a model error) would otherwise shift it
+    every cycle and run the plan away.
+
+    Args:
+        model: The NAO model.
+        upper_body_q: Joint angles in NAOqi order, (26,) [rad] (the arm and head posture).
+        period: Control cycle [s].
+        config: Gains; ``None`` is :class:`CoMFeedbackConfig` ().
+    """
+
+    def __init__(self, model: NaoModel, upper_body_q: np.ndarray, period: float,
+                 config: CoMFeedbackConfig | None = None) -> None:
+        from naogait.model.kinematics import FastLegKinematics
+
+        self.config = config if config is not None else CoMFeedbackConfig()
+        self.period = float(period)
+        self._fk = FastLegKinematics(model, np.asarray(upper_body_q, dtype=float))
+        self._legs = {side: [JOINT_INDEX["LHipYawPitch"]]
+                      + [JOINT_INDEX[n] for n in LEG_JOINTS[side][1:]] for side in SIDES}
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero the offsets and forget the history."""
+        self._history: list[tuple[str, float, float]] = []
+        self._offset = {side: [0.0, 0.0] for side in SIDES}
+        #: The last error c_meas - c_plan in the support-sole frame [m] (NaN before any).
+        self.error = (math.nan, math.nan)
+
+    def measured_com(self, measured: np.ndarray, support: str) -> tuple[float, float] | None:
+        """CoM of the measured joints in ``support``'s sole frame, (x, y) [m]; None with NaN."""
+        meas = measured.tolist()
+        ql = [meas[i] for i in self._legs["left"]]
+        qr = [meas[i] for i in self._legs["right"]]
+        if any(v != v for v in ql + qr):
+            return None
+        com, rl, pl, rr, pr = self._fk.com_and_soles(ql, qr)
+        r, p = (rl, pl) if support == "left" else (rr, pr)
+        vx, vy, vz = com[0] - p[0], com[1] - p[1], com[2] - p[2]
+        # R_torso_sole^T (com - p_sole)
+        return (r[0] * vx + r[3] * vy + r[6] * vz, r[1] * vx + r[4] * vy + r[7] * vz)
+
+    def update(self, measured: np.ndarray | None) -> None:
+        """Eq. (4) from one frame's joint readings; ``None`` or NaN readings hold the offsets.
+
+        Call once per cycle before :meth:`target`.
+        """
+        cfg = self.config
+        hist = self._history
+        if measured is None or len(hist) < cfg.lag:
+            return
+        support, px, py = hist[-cfg.lag]
+        com = self.measured_com(measured, support)
+        if com is None:
+            return
+        ex, ey = com[0] - px, com[1] - py
+        self.error = (ex, ey)
+        k, bound = cfg.gain * self.period, cfg.limit
+        o = self._offset[support]
+        o[0] = min(bound, max(-bound, o[0] + k * ex))
+        o[1] = min(bound, max(-bound, o[1] + k * ey))
+
+    def target(self, support: str, com_x: float, com_y: float,
+               active: bool = True) -> tuple[float, float]:
+        """Record this cycle's planned CoM and return the IK's CoM target, eq. (4) [m].
+
+        Args:
+            support: The support foot.
+            com_x: Planned CoM x in the support-sole frame [m].
+            com_y: Planned CoM y in the support-sole frame [m].
+            active: Apply the offset (False: record only and return the plan).
+        """
+        self._history.append((support, com_x, com_y))
+        if len(self._history) > self.config.lag:
+            del self._history[0]
+        if not active:
+            return com_x, com_y
+        o = self._offset[support]
+        return com_x - o[0], com_y - o[1]
+
+    @property
+    def offsets(self) -> dict[str, tuple[float, float]]:
+        """The offsets per support foot, (x, y) in its sole frame [m]."""
+        return {side: (o[0], o[1]) for side, o in self._offset.items()}

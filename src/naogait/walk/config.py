@@ -15,6 +15,7 @@ from naogait.errors import InvalidInput
 from naogait.model.ik import IKConfig
 from naogait.walk.com_mpc import MpcConfig
 from naogait.walk.command import CommandLimits
+from naogait.walk.compliance import CoMFeedbackConfig, ComplianceConfig, JointTrackingConfig
 from naogait.walk.footsteps import FootstepConfig
 from naogait.walk.swing import SwingConfig
 
@@ -66,6 +67,20 @@ class WalkConfig:
         angular_momentum: Run the angular-momentum controller (thesis 5.3).
         step_timing: Run the step-timing controller (thesis 5.4).
         open_loop: Read no sensors at all: the chapter 4 gait.
+        compliance: Add the servo-compliance feed-forward to the leg commands
+            (:mod:`naogait.walk.compliance`): each joint is commanded past its planned angle
+            by the deflection of a soft servo under the planned configuration's static
+            load, ``tau / kp``. A feed-forward: it reads no sensor and also runs with
+            ``open_loop``. On by default: in the ``thesis`` simulation (servos of
+            ``shared/nao/servos.md``) it turns falls within 5 s into walks (see
+            ``benchmarks/balance_acceptance.py``).
+        joint_tracking: Add a slow integral of each leg joint's tracking error (planned angle
+            minus encoder reading, 40 ms apart) to the leg commands, one per leg and role
+            (:class:`~naogait.walk.compliance.JointTrackingIntegrator`); needs sensor frames
+            (not with ``open_loop``). It removes what the feed-forward leaves, e.g. the sag
+            that grows when the true CoM leaves the planned one.
+        com_feedback: Move the MPC's CoM state towards the CoM of the measured joints
+            (:class:`~naogait.walk.compliance.CoMFeedback`); needs sensor frames.
         period: Control cycle [s]; 10 ms on the NAO V5 (thesis Table 4.1), 12 ms on the
             V6 (LoLA, see :meth:`nao_v6`). The MPC period follows it, and the preview,
             queue and step durations are converted to cycles of it.
@@ -83,6 +98,10 @@ class WalkConfig:
             ``com_height`` are replaced by the gait's (``footsteps.step_duration`` rounded to
             whole cycles, ``posture.com_height``) in the engine.
         safety: Calibration wait, sensor dropouts, fall detection and the safe crouch.
+        com_feedback_control: The observer gain of ``com_feedback``.
+        joint_tracking_control: The integral of ``joint_tracking``.
+        compliance_model: The engine's model of the leg servos (stiffness ``kp``) for
+            ``compliance``.
         tilt_kinematics: Joint angles behind the torso-in-sole rotation the estimator uses:
             ``"measured"`` (default: the encoders, so the estimate is the true sole tilt and
             joint play or servo compliance are not mistaken for it) or ``"commanded"`` (the
@@ -94,6 +113,9 @@ class WalkConfig:
     angular_momentum: bool = True
     step_timing: bool = True
     open_loop: bool = False
+    compliance: bool = True
+    joint_tracking: bool = True
+    com_feedback: bool = True
     command: CommandLimits = field(default_factory=CommandLimits)
     footsteps: FootstepConfig = field(default_factory=FootstepConfig)
     swing: SwingConfig = field(default_factory=SwingConfig)
@@ -106,13 +128,17 @@ class WalkConfig:
         default_factory=AngularMomentumConfig)
     step_timing_control: StepTimingConfig = field(default_factory=StepTimingConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
+    compliance_model: ComplianceConfig = field(default_factory=ComplianceConfig)
+    joint_tracking_control: JointTrackingConfig = field(default_factory=JointTrackingConfig)
+    com_feedback_control: CoMFeedbackConfig = field(default_factory=CoMFeedbackConfig)
     tilt_kinematics: str = "measured"
 
     def __post_init__(self) -> None:
         if self.tilt_kinematics not in ("measured", "commanded"):
             raise InvalidInput(f"WalkConfig.tilt_kinematics must be 'measured' or 'commanded', "
                                f"got {self.tilt_kinematics!r}")  # fmt: skip
-        for name in ("angular_momentum", "step_timing", "open_loop"):
+        for name in ("angular_momentum", "step_timing", "open_loop", "compliance",
+                     "joint_tracking", "com_feedback"):
             value = getattr(self, name)
             if not isinstance(value, bool):
                 raise InvalidInput(f"WalkConfig.{name} must be True or False, got {value!r}")
