@@ -37,6 +37,7 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +52,33 @@ def _config(name: str):
     if name not in CONFIGS:
         raise SystemExit(f"unknown configuration {name!r}; known: {sorted(CONFIGS)}")
     return CONFIGS[name](base, WalkConfig)
+
+
+def _variant(base, cls, *, mode: str = "closed_loop", compliance: bool = True,
+             quasi_static: bool = True, kp: float | None = None, tilt: str | None = None,
+             am_gain: float | None = None, tracking: dict | None = None,
+             com: dict | None = None):
+    """A compliance configuration: feed-forward switch and model, feedbacks, loop mode."""
+    model = replace(base.compliance_model, quasi_static=quasi_static)
+    if kp is not None:
+        model = replace(model, kp=kp)
+    cfg = replace(base, compliance=compliance, compliance_model=model,
+                  joint_tracking=tracking is not None, com_feedback=com is not None)
+    if tracking is not None:
+        cfg = replace(cfg, joint_tracking_control=replace(cfg.joint_tracking_control,
+                                                          **tracking))
+    if com is not None:
+        cfg = replace(cfg, com_feedback_control=replace(cfg.com_feedback_control, **com))
+    if tilt is not None:
+        cfg = replace(cfg, tilt_kinematics=tilt)
+    if am_gain is not None:
+        am = replace(cfg.angular_momentum_control, gain_sagittal=am_gain, gain_frontal=am_gain)
+        cfg = replace(cfg, angular_momentum_control=am)
+    if mode == "open_loop":
+        return cls.from_flags(open_loop=True, base=cfg)
+    if mode == "am_only":
+        return cls.from_flags(no_timing=True, base=cfg)
+    return cfg
 
 
 #: Engine configurations by name: (base WalkConfig, WalkConfig class) -> WalkConfig.
@@ -74,67 +102,31 @@ CONFIGS = {
     "com_0.27_am_gain_1": lambda base, cls: _am_gain(_com_height(base, 0.27), 1.0),
     "com_0.27_timing_only": lambda base, cls: cls.from_flags(no_am=True,
                                                              base=_com_height(base, 0.27)),
-    # servo-compliance feed-forward (naogait.walk.compliance, on by default): each mode
-    # without it, with the static instead of the quasi-static load, and with the engine's
-    # servo model off the robot's by -30 % / +30 %
-    "closed_loop_nocomp": lambda base, cls: _no_compliance(base),
-    "open_loop_nocomp": lambda base, cls: cls.from_flags(open_loop=True,
-                                                         base=_no_compliance(base)),
-    "am_only_nocomp": lambda base, cls: cls.from_flags(no_timing=True, base=_no_compliance(base)),
-    "closed_loop_static": lambda base, cls: _compliance_model(base, quasi_static=False),
-    "open_loop_static": lambda base, cls: cls.from_flags(
-        open_loop=True, base=_compliance_model(base, quasi_static=False)),
-    "closed_loop_kp_0.7": lambda base, cls: _compliance_model(base, kp=0.7 * 21.1),
-    "closed_loop_kp_1.3": lambda base, cls: _compliance_model(base, kp=1.3 * 21.1),
-    "open_loop_kp_0.7": lambda base, cls: cls.from_flags(
-        open_loop=True, base=_compliance_model(base, kp=0.7 * 21.1)),
-    "open_loop_kp_1.3": lambda base, cls: cls.from_flags(
-        open_loop=True, base=_compliance_model(base, kp=1.3 * 21.1)),
-    "closed_loop_no_tracking": lambda base, cls: replace(base, joint_tracking=False),
-    "closed_loop_ff_com": lambda base, cls: replace(base, joint_tracking=False, com_feedback=True),
-    "closed_loop_ff_nocom": lambda base, cls: replace(base, joint_tracking=False,
-                                                      com_feedback=False),
-    **{f"closed_loop_ff_com_{g}": (lambda g: lambda base, cls: replace(
-        base, joint_tracking=False, com_feedback_control=replace(
-            base.com_feedback_control, gain=g)))(g) for g in (2.0, 5.0, 10.0, 20.0)},
-    **{f"ff_d{d}_i{i}_com{c}": (lambda d, i, c: lambda base, cls: _tracking(replace(
-        _com_gain(base, c), com_feedback=c > 0.0), gain=i, derivative=d))(d, i, c)
-       for d in (0.0, 0.02, 0.03, 0.04) for i in (0.0, 0.5, 1.0) for c in (0.0, 0.5, 1.0, 2.0)},
-    "ff_com20_d04": lambda base, cls: _tracking(_com_gain(base, 20.0), gain=0.0,
-                                                derivative=0.04),
-    "ff_com20_i1": lambda base, cls: _tracking(_com_gain(base, 20.0), gain=1.0),
-    "ff_com20_i1_d02": lambda base, cls: _tracking(_com_gain(base, 20.0), gain=1.0,
-                                                   derivative=0.02),
-    "ff_com40_d02": lambda base, cls: _tracking(_com_gain(base, 40.0), gain=0.0,
-                                                derivative=0.02),
-    "closed_loop_ff_only_nocomp": lambda base, cls: replace(base, joint_tracking=False,
-                                                            compliance=False),
-    "closed_loop_tracking_only": lambda base, cls: replace(base, compliance=False),
-    "am_only_no_tracking": lambda base, cls: cls.from_flags(
-        no_timing=True, base=replace(base, joint_tracking=False)),
-    **{f"closed_loop_tracking_gain_{g}": (lambda g: lambda base, cls: _tracking(base, gain=g))(g)
-       for g in (0.5, 1.0, 2.0)},
-    **{f"closed_loop_pid_{i}_{p}_{d}": (lambda i, p, d: lambda base, cls: _tracking(
-        base, gain=i, proportional=p, derivative=d))(i, p, d)
-       for i in (0.0, 0.5, 1.0) for p in (0.0, 0.15, 0.3, 0.6)
-       for d in (0.0, 0.02, 0.04, 0.06, 0.08, 0.12)},
+    # servo compliance (naogait.walk.compliance): the feed-forward on (_comp) and off (_nocomp)
+    # explicitly, whatever the default; its static instead of quasi-static load; the engine's
+    # servo model off the robot's by -30 % / +30 %; the two encoder feedbacks; and the
+    # thesis' tilt assumption (tilt_kinematics="commanded") with and without the feed-forward
+    **{f"{mode}_{tag}": partial(_variant, mode=mode, compliance=on)
+       for mode in ("open_loop", "am_only", "closed_loop")
+       for tag, on in (("comp", True), ("nocomp", False))},
+    "closed_loop_static": partial(_variant, quasi_static=False),
+    "open_loop_static": partial(_variant, mode="open_loop", quasi_static=False),
+    **{f"{mode}_kp_{f}": partial(_variant, mode=mode, kp=f * 21.1)
+       for mode in ("open_loop", "closed_loop") for f in (0.7, 1.3)},
+    **{f"ff_commanded_tilt_kp_{f}": partial(_variant, tilt="commanded", kp=f * 21.1)
+       for f in (0.7, 1.3)},
+    "ff_commanded_tilt": partial(_variant, tilt="commanded"),
+    "ff_commanded_tilt_nocomp": partial(_variant, tilt="commanded", compliance=False),
+    **{f"ff_commanded_tilt_am{g}": partial(_variant, tilt="commanded", am_gain=g)
+       for g in (1.0, 1.5, 4.0, 6.0)},
+    "closed_loop_tracking_i1": partial(_variant, tracking={"gain": 1.0}),
+    "closed_loop_tracking_i2": partial(_variant, tracking={"gain": 2.0}),
+    "closed_loop_tracking_d04": partial(_variant, tracking={"gain": 0.0, "derivative": 0.04}),
+    "closed_loop_tracking_d06": partial(_variant, tracking={"gain": 0.0, "derivative": 0.06}),
+    "closed_loop_tracking_p03": partial(_variant, tracking={"gain": 0.0, "proportional": 0.3}),
+    **{f"closed_loop_com_{g}": partial(_variant, com={"gain": g}) for g in (0.5, 2.0, 5.0)},
+    "nocomp_tracking_i4": partial(_variant, compliance=False, tracking={"gain": 4.0}),
 }
-
-
-def _com_gain(base, gain: float):
-    return replace(base, com_feedback_control=replace(base.com_feedback_control, gain=gain))
-
-
-def _tracking(base, **changes):
-    return replace(base, joint_tracking_control=replace(base.joint_tracking_control, **changes))
-
-
-def _no_compliance(base):
-    return replace(base, compliance=False)
-
-
-def _compliance_model(base, **changes):
-    return replace(base, compliance_model=replace(base.compliance_model, **changes))
 
 
 def _deadband(base, deadband: float):

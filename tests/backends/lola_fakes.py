@@ -148,13 +148,15 @@ class FakeLolaServer:
     ``script(i, robot) -> bytes | str | None`` makes packet i (None: close the connection;
     ``"silence"``: stay connected but send nothing for 1 s, then close). A packet usually
     describes ``robot``, which follows the received commands. ``gap`` [s] is a pause between an
-    answer and the next packet.
+    answer and the next packet, ``first_delay`` [s] one before the first packet.
     """
 
     def __init__(self, path: str, script: Callable[[int, RobotState], bytes | str | None],
-                 answer_timeout: float = 0.5, follow: bool = True, gap: float = 0.0) -> None:
+                 answer_timeout: float = 0.5, follow: bool = True, gap: float = 0.0,
+                 first_delay: float = 0.0) -> None:
         self.path = path
         self.gap = gap
+        self.first_delay = first_delay
         self.script = script
         self.answer_timeout = answer_timeout
         self.follow = follow
@@ -191,6 +193,8 @@ class FakeLolaServer:
         while True:
             if self.gap and i:
                 time.sleep(self.gap)
+            if self.first_delay and not i:
+                time.sleep(self.first_delay)
             data = self.script(i, self.robot)
             if data is None:
                 return

@@ -222,6 +222,15 @@ def test_disconnect_and_silence_end_the_run(sock_dir):
     server.join()
     assert result.end_reason == "silent" and result.frames == 5
 
+    # before its first packet LoLA gets first_packet_timeout, not silence_timeout
+    (sock_dir / "robocup").unlink()
+    server, cfg = serve(sock_dir, lambda i, r: sensor_packet(r) if i < 5 else None,
+                        first_delay=0.3)
+    _, _, result = run_client(dataclasses.replace(cfg, silence_timeout=0.05,
+                                                  first_packet_timeout=5.0))
+    server.join()
+    assert result.end_reason == "disconnected" and result.frames == 5
+
 
 def test_chest_button_stops_walking(sock_dir):
     def script(i, robot):

@@ -250,20 +250,25 @@ class PacketReader:
         """Read from ``sock`` with ``config``'s timeouts."""
         self._sock = sock
         self._config = config
+        self._started = False
 
     def read(self) -> RawRead:
         """Block until the next packet (or group of bytes) has arrived.
 
         Raises:
             Disconnected: The peer closed the socket or reset the connection.
-            Silent: Nothing arrived for ``silence_timeout``.
+            Silent: Nothing arrived for ``silence_timeout`` (``first_packet_timeout`` before
+                the first packet).
         """
         sock = self._sock
-        sock.settimeout(self._config.silence_timeout)
+        timeout = (self._config.silence_timeout if self._started
+                   else self._config.first_packet_timeout)  # fmt: skip
+        sock.settimeout(timeout)
         try:
             buf = bytearray(self._recv())
         except TimeoutError:
-            raise Silent(f"no LoLA packet for {self._config.silence_timeout} s") from None
+            raise Silent(f"no LoLA packet for {timeout} s") from None
+        self._started = True
         arrival = time.perf_counter()
         sock.settimeout(self._config.assembly_timeout)
         while len(buf) % SENSOR_PACKET_SIZE:

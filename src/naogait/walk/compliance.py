@@ -133,7 +133,7 @@ def _apply(r: tuple[float, ...], v: tuple[float, float, float]) -> tuple[float, 
 class _LegState:
     """One leg's chain in the torso frame for one configuration."""
 
-    __slots__ = ("points", "axes", "distal_mass", "distal_moment", "sole_rotation", "sole")
+    __slots__ = ("axes", "distal_mass", "distal_moment", "points", "sole", "sole_rotation")
 
     def __init__(self, chain: _LegChain, q: list[float]) -> None:
         # T_k = T_(k-1) Trans(o_k) Rot(u_k, q_k) (thesis 3.4), rotation as 9 floats, row-major

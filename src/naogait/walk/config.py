@@ -114,8 +114,8 @@ class WalkConfig:
     step_timing: bool = True
     open_loop: bool = False
     compliance: bool = True
-    joint_tracking: bool = True
-    com_feedback: bool = True
+    joint_tracking: bool = False
+    com_feedback: bool = False
     command: CommandLimits = field(default_factory=CommandLimits)
     footsteps: FootstepConfig = field(default_factory=FootstepConfig)
     swing: SwingConfig = field(default_factory=SwingConfig)
