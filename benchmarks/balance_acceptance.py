@@ -26,6 +26,16 @@ Usage::
 
 Named configurations (``--configs``) are in :data:`CONFIGS`; tuning variants are added there,
 never by changing the simulator's reality gap. Runs go through ``ProcessPoolExecutor(2)``.
+
+Servo compliance (``naogait.walk.compliance``): ``<mode>_comp`` / ``<mode>_nocomp`` switch the
+feed-forward explicitly for ``open_loop``, ``am_only`` and ``closed_loop`` (AM + timing);
+``*_kp_<f>`` give the engine a servo model ``f`` times the identified 21.1 N m/rad;
+``ff_commanded_tilt*`` add the thesis' tilt assumption; ``closed_loop_tracking_*`` and
+``closed_loop_com_*`` the encoder feedbacks. The comparison of the compliance report::
+
+    python benchmarks/balance_acceptance.py out.json --parts walks ball --configs \
+        open_loop_comp open_loop_nocomp am_only_comp am_only_nocomp closed_loop_comp \
+        closed_loop_nocomp ff_commanded_tilt ff_commanded_tilt_nocomp
 """
 
 from __future__ import annotations
@@ -45,10 +55,11 @@ import numpy as np
 PERIOD = 0.01  # [s] NAO V5 cycle
 
 
-def _config(name: str):
+def _config(name: str, preset: str = "thesis"):
     from naogait.engine import WalkConfig
+    from naogait.sim import walk_config_for
 
-    base = WalkConfig()
+    base = walk_config_for(preset, WalkConfig())
     if name not in CONFIGS:
         raise SystemExit(f"unknown configuration {name!r}; known: {sorted(CONFIGS)}")
     return CONFIGS[name](base, WalkConfig)
@@ -114,7 +125,7 @@ CONFIGS = {
     **{f"{mode}_kp_{f}": partial(_variant, mode=mode, kp=f * 21.1)
        for mode in ("open_loop", "closed_loop") for f in (0.7, 1.3)},
     **{f"ff_commanded_tilt_kp_{f}": partial(_variant, tilt="commanded", kp=f * 21.1)
-       for f in (0.7, 1.3)},
+       for f in (0.55, 0.7, 0.85, 1.3)},
     "ff_commanded_tilt": partial(_variant, tilt="commanded"),
     "ff_commanded_tilt_nocomp": partial(_variant, tilt="commanded", compliance=False),
     **{f"ff_commanded_tilt_am{g}": partial(_variant, tilt="commanded", am_gain=g)
@@ -184,7 +195,7 @@ def run_one(job: dict) -> dict:
     from naogait.sim import PendulumBall, Simulation
 
     model = NaoModel.default()
-    config = _config(job["config"])
+    config = _config(job["config"], job["preset"])
     engine = WalkEngine(model, config)
     sim = Simulation(model, preset=job["preset"], seed=job["seed"], period=engine.period)
     disturbances = [PendulumBall(time=BALL_RELEASE)] if job["kind"] == "ball" else []

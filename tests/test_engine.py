@@ -21,6 +21,9 @@ from naogait.signals import SensorFrame
 
 LEG_INDEX = [JOINT_NAMES.index(n) for n in LEG_JOINTS["left"] + LEG_JOINTS["right"]]
 
+#: The engine without the servo-compliance feed-forward: its commands are the plan itself.
+PLAN_CONFIG = WalkConfig(compliance=False)
+
 
 @pytest.fixture(scope="module")
 def model() -> NaoModel:
@@ -30,7 +33,7 @@ def model() -> NaoModel:
 @pytest.fixture(scope="module")
 def engine(model) -> WalkEngine:
     """One shared engine; each test starts with ``engine.reset()``."""
-    return WalkEngine(model)
+    return WalkEngine(model, PLAN_CONFIG)
 
 
 def _run(engine: WalkEngine, ticks: int, stand_at: int | None = None):
@@ -280,7 +283,7 @@ def test_delay_exchange_holds_the_support_one_more_cycle(engine) -> None:
 
 
 def test_nao_v6_cycle(model) -> None:
-    engine = WalkEngine(model, WalkConfig.nao_v6())
+    engine = WalkEngine(model, replace(WalkConfig.nao_v6(), compliance=False))
     assert engine.period == 0.012 and engine.horizon == 83
     assert engine.mpc_x.period == 0.012
     assert engine.planner.duration_ticks == 21
@@ -291,7 +294,7 @@ def test_nao_v6_cycle(model) -> None:
 
 
 def test_config_overrides_reach_the_stages(model) -> None:
-    cfg = WalkConfig()
+    cfg = PLAN_CONFIG
     cfg = replace(cfg, swing=replace(cfg.swing, step_height=0.012),
                   stiffness=replace(cfg.stiffness, legs=0.9))
     engine = WalkEngine(model, cfg)
@@ -368,6 +371,6 @@ def test_frame_argument(engine) -> None:
 def test_bad_config_raises(model) -> None:
     with pytest.raises(InvalidInput, match="period must be a positive number"):
         WalkEngine(model, WalkConfig(period=0.0))
-    cfg = WalkConfig()
+    cfg = PLAN_CONFIG
     with pytest.raises(InvalidInput, match="not reachable"):
         WalkEngine(model, replace(cfg, posture=replace(cfg.posture, com_height=0.40)))

@@ -27,6 +27,10 @@ G = 9.81
 ZERO_CAL = Calibration(gyro_offset=np.zeros(3), accel_offset=np.zeros(3))
 LEGS = [JOINT_NAMES.index(n) for n in LEG_JOINTS["left"] + LEG_JOINTS["right"]]
 
+#: Engine under test: measured tilt kinematics and no servo feed-forward, so commands and
+#: estimates can be checked against the plan and the encoders directly.
+BASE = WalkConfig(compliance=False, tilt_kinematics="measured")
+
 
 @pytest.fixture(scope="module")
 def model() -> NaoModel:
@@ -75,7 +79,7 @@ def test_flags_build_the_switches() -> None:
     assert (cfg.angular_momentum, cfg.step_timing, cfg.open_loop) == (True, False, False)
     cfg = WalkConfig.from_flags(open_loop=True)
     assert (cfg.angular_momentum, cfg.step_timing, cfg.open_loop) == (False, False, True)
-    base = replace(WalkConfig(), period=0.012)
+    base = replace(BASE, period=0.012)
     assert WalkConfig.from_flags(no_am=True, base=base).period == 0.012
     with pytest.raises(InvalidInput, match="tilt_kinematics must be 'measured' or"):
         WalkConfig(tilt_kinematics="imu")
@@ -94,13 +98,13 @@ def test_bad_safety_config_raises(model) -> None:
         SafetyConfig(crouch_stiffness_legs=1.5)
     with pytest.raises(InvalidInput, match="crouch_posture"):
         SafetyConfig(crouch_posture={"LKneePitch": math.nan})
-    cfg = replace(WalkConfig(), safety=SafetyConfig(crouch_posture={"LKnee": 1.0}))
+    cfg = replace(BASE, safety=SafetyConfig(crouch_posture={"LKnee": 1.0}))
     with pytest.raises(InvalidInput, match="unknown joint 'LKnee'"):
         WalkEngine(model, cfg)
 
 
 def test_engine_parts_get_the_gait_geometry(model) -> None:
-    cfg = WalkConfig()
+    cfg = BASE
     cfg = replace(cfg, posture=replace(cfg.posture, com_height=0.25),
                   footsteps=replace(cfg.footsteps, step_duration=0.3))
     engine = WalkEngine(model, cfg)
@@ -118,20 +122,20 @@ def _walk(engine: WalkEngine, frames, ticks: int = 260):
 def test_open_loop_and_no_frames_reproduce_the_chapter_4_engine(model) -> None:
     """Without frames, and with ``open_loop`` and frames, the commands are identical; the
     closed loop with a tilted sole differs (the feedback acts)."""
-    plain = _walk(WalkEngine(model), lambda k: None)
+    plain = _walk(WalkEngine(model, BASE), lambda k: None)
     tilted = SensorFrame(time=0.0, joint_positions=np.zeros(26), gyro=[0.0, 0.3, 0.0],
                          accel=rot_y(0.2).T @ np.array([0.0, 0.0, G]), fsr=np.full(8, 10.0))
-    engine = WalkEngine(model, WalkConfig(open_loop=True))
+    engine = WalkEngine(model, replace(BASE, open_loop=True))
     np.testing.assert_array_equal(_walk(engine, lambda k: tilted), plain)
     assert engine.telemetry.mode == "open_loop" and not engine.telemetry.closed_loop
     assert np.all(np.isnan(engine.telemetry.sole_tilt)) and engine.events == []
-    closed = WalkEngine(model, calibration=ZERO_CAL)
+    closed = WalkEngine(model, BASE, calibration=ZERO_CAL)
     assert not np.allclose(_walk(closed, lambda k: tilted), plain)
 
 
 # ------------------------------------------------------------------ calibration
 def test_walking_waits_for_the_gyro_calibration(model) -> None:
-    engine = WalkEngine(model)
+    engine = WalkEngine(model, BASE)
     robot = SyntheticRobot(model, engine, gyro_offset=(0.01, -0.02, 0.005))
     engine.command(0.1, 0.0, 0.0)
     first_step = None
@@ -152,7 +156,7 @@ def test_walking_waits_for_the_gyro_calibration(model) -> None:
 
 
 def test_calibration_timeout_walks_open_loop(model) -> None:
-    cfg = replace(WalkConfig(), safety=SafetyConfig(calibration_timeout=0.5))
+    cfg = replace(BASE, safety=SafetyConfig(calibration_timeout=0.5))
     engine = WalkEngine(model, cfg)
     robot = SyntheticRobot(model, engine)
     engine.command(0.1, 0.0, 0.0)
@@ -168,7 +172,7 @@ def test_sole_tilt_drives_the_angular_momentum_shift(model) -> None:
     """Standing on one sole tilted 3 degrees toe down and 1 degree onto its right edge: the
     estimate reads it and the CoM is shifted by P theta T each cycle (thesis 5.10), forward
     and to the right, the MPC pulling it back."""
-    engine = WalkEngine(model, calibration=ZERO_CAL)
+    engine = WalkEngine(model, BASE, calibration=ZERO_CAL)
     robot = SyntheticRobot(model, engine)
     pitch, roll = math.radians(3.0), math.radians(1.0)
     for _ in range(40):
@@ -183,7 +187,7 @@ def test_sole_tilt_drives_the_angular_momentum_shift(model) -> None:
     mid_y = 0.5 * (t.left_sole[1, 3] + t.right_sole[1, 3])
     assert t.com[1] < mid_y  # and to the right, toward the lowered edge
     assert t.torso_tilt == pytest.approx(math.hypot(roll, pitch), abs=2e-3)
-    off = WalkEngine(model, replace(WalkConfig(), angular_momentum=False),
+    off = WalkEngine(model, replace(BASE, angular_momentum=False),
                      calibration=ZERO_CAL)
     robot = SyntheticRobot(model, off)
     for _ in range(40):
@@ -203,7 +207,7 @@ def test_torso_tilt_matches_the_rotation_angle() -> None:
 
 
 def test_kinematics_uses_the_measured_joints_and_the_command_where_nan(model) -> None:
-    engine = WalkEngine(model, calibration=ZERO_CAL)
+    engine = WalkEngine(model, BASE, calibration=ZERO_CAL)
     robot = SyntheticRobot(model, engine)
     engine.command(0.1, 0.0, 0.0)
     for _ in range(120):
@@ -218,7 +222,7 @@ def test_kinematics_uses_the_measured_joints_and_the_command_where_nan(model) ->
     expected = model.forward_kinematics(filled, side).torso[:3, :3]
     np.testing.assert_allclose(engine._torso_in_support(frame, side), expected, atol=1e-12)
     # the thesis' assumption: the commanded posture, whatever the encoders read
-    thesis = WalkEngine(model, replace(WalkConfig(), tilt_kinematics="commanded"))
+    thesis = WalkEngine(model, replace(BASE, tilt_kinematics="commanded"))
     thesis._positions = robot.q.copy()
     commanded = model.forward_kinematics(robot.q, side).torso[:3, :3]
     np.testing.assert_allclose(thesis._torso_in_support(frame, side), commanded, atol=1e-12)
@@ -226,7 +230,7 @@ def test_kinematics_uses_the_measured_joints_and_the_command_where_nan(model) ->
 
 # ------------------------------------------------------------------ dropouts
 def test_a_missing_reading_holds_the_estimate(model) -> None:
-    engine = WalkEngine(model, calibration=ZERO_CAL)
+    engine = WalkEngine(model, BASE, calibration=ZERO_CAL)
     robot = SyntheticRobot(model, engine)
     pitch = math.radians(2.0)
     for _ in range(30):
@@ -243,7 +247,7 @@ def test_a_missing_reading_holds_the_estimate(model) -> None:
 
 
 def test_repeated_dropouts_open_the_loop_and_recover(model) -> None:
-    engine = WalkEngine(model, calibration=ZERO_CAL)
+    engine = WalkEngine(model, BASE, calibration=ZERO_CAL)
     robot = SyntheticRobot(model, engine)
     engine.command(0.0, 0.0, 0.0)
     for _ in range(80):
@@ -269,7 +273,7 @@ def test_repeated_dropouts_open_the_loop_and_recover(model) -> None:
 
 # ------------------------------------------------------------------ falls
 def test_a_fall_commands_the_safe_crouch(model) -> None:
-    engine = WalkEngine(model, calibration=ZERO_CAL)
+    engine = WalkEngine(model, BASE, calibration=ZERO_CAL)
     robot = SyntheticRobot(model, engine)
     engine.command(0.1, 0.0, 0.0)
     for _ in range(100):
@@ -311,7 +315,7 @@ def test_a_fall_commands_the_safe_crouch(model) -> None:
 def test_step_timing_delays_a_late_exchange(model) -> None:
     """Walking on the spot with flat soles never delays; a CoM pushed toward the support's
     outer edge late in a step makes the controller hold the support (thesis 5.4)."""
-    engine = WalkEngine(model, calibration=ZERO_CAL)
+    engine = WalkEngine(model, BASE, calibration=ZERO_CAL)
     robot = SyntheticRobot(model, engine)
     engine.command(0.0, 0.0, 0.0)
     for _ in range(150):
@@ -335,7 +339,7 @@ def test_step_timing_delays_a_late_exchange(model) -> None:
     assert delayed >= 1
     assert sched.current_end == end_before + delayed
     assert engine.telemetry.step_delay == pytest.approx(delayed * engine.period)
-    off = WalkEngine(model, replace(WalkConfig(), step_timing=False), calibration=ZERO_CAL)
+    off = WalkEngine(model, replace(BASE, step_timing=False), calibration=ZERO_CAL)
     assert off.config.step_timing is False
 
 
@@ -349,7 +353,7 @@ def test_calibration_and_estimate_against_the_simulated_truth(model) -> None:
     from naogait.sim.sensors import roll_pitch
 
     sim = Simulation(model, preset="thesis", seed=0)
-    standing = WalkEngine(model)
+    standing = WalkEngine(model, BASE)
     sim.run(standing, 3.5)
     cal = standing.attitude.calibration
     assert cal is not None and standing.status == "closed_loop"
@@ -357,7 +361,7 @@ def test_calibration_and_estimate_against_the_simulated_truth(model) -> None:
     assert np.abs(true_offset).max() > 0.005  # there is something to calibrate
     # within 6 mrad/s (0.3 deg/s): the settling stance still creeps during the still window
     np.testing.assert_allclose(cal.gyro_offset, true_offset, atol=0.006)
-    engine = WalkEngine(model, calibration=cal)
+    engine = WalkEngine(model, BASE, calibration=cal)
     errors = []
 
     def probe(sim, frame, cmd):

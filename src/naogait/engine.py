@@ -26,12 +26,14 @@ d. **Angular momentum** (:class:`~naogait.balance.AngularMomentumController`, if
 e. **Step timing** (:class:`~naogait.balance.StepTimingController`, if ``config.step_timing``,
    while a step runs): delays the support exchange by one cycle (thesis 5.4).
 
-After the IK, ``config.joint_tracking`` (with sensor frames) adds a slow integral of each
-leg joint's tracking error, and ``config.compliance`` adds the servo-compliance feed-forward
-(:mod:`naogait.walk.compliance`) to the leg commands: soft position servos stop short of
-their target by ``tau / kp`` under the load ``tau``, so each joint is commanded that much past
-its planned angle. It reads no sensor (it runs with ``config.open_loop`` too); the planned
-angles stay the engine's reference (warm start, crouch ramp, kinematics fallback).
+Servo compliance (:mod:`naogait.walk.compliance`, switches off by default, see
+:class:`WalkConfig`): ``config.com_feedback`` moves the IK's CoM target by the integrated
+error of the encoders' CoM; after the IK, ``config.compliance`` adds the feed-forward (soft
+position servos stop short of their target by ``tau / kp`` under the load ``tau``, so each
+leg joint is commanded that much past its planned angle; it reads no sensor and runs with
+``config.open_loop`` too) and ``config.joint_tracking`` a PID on each leg joint's tracking
+error. The planned angles stay the engine's reference (warm start, crouch ramp, kinematics
+fallback).
 
 With ``config.open_loop``, or as long as every ``frame`` is ``None``, none of a-e runs and
 the engine is the open-loop gait of chapter 4. Once a frame has arrived, a ``None`` frame is a

@@ -193,6 +193,15 @@ def test_no_answer_before_the_first_valid_packet(sock_dir):
     assert result.malformed == {"undecodable": 2} and engine.ticks == 4
 
 
+def test_run_ends_when_no_packet_is_ever_valid(sock_dir):
+    server, cfg = serve(sock_dir, lambda i, r: b"\xc1" * 896 if i < 100 else None,
+                        answer_timeout=0.01)
+    _, engine, result = run_client(dataclasses.replace(cfg, first_packet_timeout=0.12))
+    server.join()
+    assert result.end_reason == "no_valid_packet" and result.frames == 11
+    assert server.answers == [] and engine.ticks == 0
+
+
 def test_queued_packets_use_the_newest(sock_dir):
     def script(i, robot):
         if i == RAMP + 3:

@@ -1,5 +1,13 @@
-"""End to end: naogait's LoLA client walks the MuJoCo NAO served by the LoLA peer, through a
-real Unix socket, with the default reality gap and the default client settings."""
+"""End to end: naogait's LoLA client drives the MuJoCo NAO served by the LoLA peer through a
+real Unix socket, with the default client settings.
+
+1. The issue's acceptance: the client walks the simulated NAO (default ``thesis`` reality gap)
+   for 10 s without falling.
+2. The LoLA path is transparent: the same engine on the same seeded simulation, once through
+   the socket and once called directly through the simulation's low-level API, moves the
+   torso along the same path. This runs in the ``ideal`` preset, whose sensors are exact, so
+   that the float32 rounding on the wire cannot be amplified by sensor noise.
+"""
 
 from __future__ import annotations
 
@@ -19,6 +27,26 @@ from naogait.engine import WalkConfig, WalkEngine
 from naogait.model import NaoModel
 from naogait.sim import Simulation
 
+MODEL = NaoModel.default()
+PERIOD = 0.012
+SETTLE = round(PeerConfig().settle_time / PERIOD)  # frames the peer stands before serving
+RAMP = round(LolaConfig().ramp_up_duration / PERIOD)
+
+
+class TracedSim:
+    """A Simulation that records the torso position after every period (on its own thread)."""
+
+    def __init__(self, sim: Simulation) -> None:
+        self.sim = sim
+        self.torso: list[np.ndarray] = []
+
+    def __getattr__(self, name: str):
+        return getattr(self.sim, name)
+
+    def advance(self) -> None:
+        self.sim.advance()
+        self.torso.append(self.sim.mj_data.xpos[self.sim.index.torso_body].copy())
+
 
 @pytest.fixture
 def sock_path():
@@ -27,37 +55,61 @@ def sock_path():
     shutil.rmtree(d, ignore_errors=True)
 
 
-def test_client_walks_the_simulated_nao_for_10_s_without_falling(sock_path):
-    model = NaoModel.default()
-    sim = Simulation(model, preset="thesis", seed=0, period=0.012)
-    peer = LolaPeer(sim, PeerConfig(socket_path=sock_path))  # lockstep in simulated time
+def through_lola(preset: str, path: str, duration: float = 10.0):
+    sim = TracedSim(Simulation(MODEL, preset=preset, seed=0, period=PERIOD))
+    peer = LolaPeer(sim, PeerConfig(socket_path=path))  # lockstep in simulated time
     thread = threading.Thread(target=peer.serve, kwargs={"max_clients": 1}, daemon=True)
     thread.start()
     assert peer.ready.wait(30.0)
-    client = LolaClient(WalkEngine(model, WalkConfig.nao_v6()),
-                        LolaConfig(socket_path=sock_path), model)
+    client = LolaClient(WalkEngine(MODEL, WalkConfig.nao_v6()), LolaConfig(socket_path=path),
+                        MODEL)
     client.command(0.1, 0.0, 0.0)
-    torso = []
-    fell_while_running = []
-
-    def on_frame(c: LolaClient) -> None:
-        torso.append(sim.mj_data.xpos[sim.index.torso_body].copy())
-        if c.supervisor.phase.name == "RUNNING" and sim.fallen:
-            fell_while_running.append(sim.time)
-
-    result = client.run(duration=10.0, on_frame=on_frame)
+    result = client.run(duration=duration)
     thread.join(30.0)
+    return sim, peer.result, result
+
+
+def test_client_walks_the_simulated_nao_for_10_s_without_falling(sock_path):
+    sim, peer, result = through_lola("thesis", sock_path)
     log = result.log.arrays()
     running = log["phase"] == 2
-    assert not fell_while_running and not peer.result.fell, peer.result.summary()
+    assert not peer.fell, f"fell at {peer.fall_time} s (serving from {SETTLE * PERIOD} s)"
     assert result.safe_reason is None and result.end_reason == "stopped", result.summary()
-    assert running.sum() >= round(10.0 / 0.012) - 1
-    # through the socket: every packet answered, nothing refused either way
-    assert peer.result.answers == result.frames == peer.result.frames
-    assert result.malformed == {} and peer.result.bad_packets == 0
-    # it walked forward (0.1 m/s commanded for 10 s, after the engine's calibration)
-    walked = np.asarray(torso)[np.flatnonzero(running)[[0, -1]]]
-    assert walked[1, 0] - walked[0, 0] > 0.3
-    assert (log["led_state"] == 1).sum() > 0.5 * running.sum()  # LEDs showed "walking"
-    # the run ended crouched and limp
-    assert np.all(log["cmd_stiffness"][-1] == 0.0)
+    assert running.sum() >= round(10.0 / PERIOD) - 1
+    # through the socket: every packet read was answered, nothing refused either way
+    assert peer.answers == result.frames and peer.frames - result.frames in (0, 1)
+    assert result.malformed == {} and peer.bad_packets == 0
+    # it walked forward: 0.1 m/s commanded for 10 s (less the engine's gyro calibration)
+    torso = np.asarray(sim.torso)
+    first, last = SETTLE + np.flatnonzero(running)[[0, -1]]
+    assert torso[last, 0] - torso[first, 0] > 0.3
+    assert (log["led_state"] == 1).sum() > 0.5 * running.sum()  # the LEDs showed "walking"
+    assert np.all(log["cmd_stiffness"][-1] == 0.0)  # ended crouched and limp
+
+
+def test_lola_path_moves_the_robot_as_the_direct_loop_does(sock_path):
+    sim_lola, peer, result = through_lola("ideal", sock_path, duration=6.0)
+    assert result.malformed == {} and peer.bad_packets == 0
+    # the same run without the socket: stand for the settling and the ramp, then walk
+    sim = TracedSim(Simulation(MODEL, preset="ideal", seed=0, period=PERIOD))
+    sim.reset()
+    for _ in range(SETTLE):
+        sim.sensor_frame()
+        sim.advance()
+    engine = WalkEngine(MODEL, WalkConfig.nao_v6())
+    for k in range(RAMP + round(6.0 / PERIOD)):
+        if k == RAMP:
+            engine.command(0.1, 0.0, 0.0)
+        sim.apply(engine.tick(sim.sensor_frame()))
+        sim.advance()
+    direct, lola = np.asarray(sim.torso), np.asarray(sim_lola.torso)
+    falls = [t for t in (sim.fall_time, peer.fall_time) if t is not None]
+    end = round(min([*falls, len(direct) * PERIOD]) / PERIOD) - round(0.5 / PERIOD)
+    assert end > SETTLE + RAMP + round(1.0 / PERIOD)  # at least 1 s of walking to compare
+    deviation = np.linalg.norm(direct[:end] - lola[:end], axis=1)
+    assert deviation.max() < 0.002  # [m]
+    walk = direct[SETTLE + RAMP:end]
+    path_length = np.linalg.norm(np.diff(walk, axis=0), axis=1).sum()
+    assert path_length > 0.05, path_length  # the compared path is a walk, not a stand
+    if sim.fall_time is not None and peer.fall_time is not None:
+        assert abs(sim.fall_time - peer.fall_time) < 0.1

@@ -292,10 +292,30 @@ def test_stop_in_safe_releases_stiffness():
     for _ in range(frames(CFG.safe_crouch_duration)):
         sup.step(None)
     sup.request_stop()
+    sup.step(None)  # the safe crouch is reached: release
     assert sup.phase is Phase.RELEASING
     while not sup.done:
         out = sup.step(None)
     assert np.all(out.stiffness == 0.0)
+
+
+@pytest.mark.parametrize("fault_phase", [Phase.STOPPING, Phase.CROUCHING])
+def test_fault_during_a_stop_still_ends_released(fault_phase):
+    sup = running()
+    sup.step(engine_cmd("walking"))
+    sup.request_stop()
+    while sup.phase is not fault_phase:
+        sup.step(engine_cmd("standing"))
+    sup.observe(sensors(angles=(0.0, 1.0)))
+    sup.observe(sensors(angles=(0.0, 1.0)))
+    assert sup.phase is Phase.SAFE and sup.safe_reason == "fall"
+    outs = []
+    while not sup.done and len(outs) < 100:
+        outs.append(sup.step(None))
+    assert sup.done
+    n_safe = frames(CFG.safe_crouch_duration)
+    np.testing.assert_allclose(outs[n_safe - 1].positions, crouch_pose(CFG.crouch_knee_pitch))
+    assert np.all(outs[-1].stiffness == 0.0)
 
 
 def test_stop_during_ramp_up_crouches_without_the_engine():

@@ -165,6 +165,9 @@ def test_filmstrip_takes_frames_at_12_hz_from_the_event(tmp_path):
     finally:
         matplotlib.axes.Axes.imshow = real_imshow
     assert made is not None and made.exists()
+    # A trial that fell (and stopped) before the event has no frames to show.
+    assert report._filmstrip({"video": "v.mp4", "event": 10.0}, tmp_path / "late.png",
+                             tmp_path, "strip") is None  # fmt: skip
     expected = [(7 * round((0.9 + k / 12.0) * 30)) % 256 for k in range(report.FILMSTRIP_FRAMES)]
     np.testing.assert_allclose(picked, expected, atol=3)
 

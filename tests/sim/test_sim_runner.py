@@ -31,11 +31,10 @@ def test_stands_ten_seconds(preset: str) -> None:
 
 
 def test_open_loop_walk_in_ideal_preset_moves_forward() -> None:
-    from dataclasses import replace
-
     from naogait.engine import WalkConfig, WalkEngine
+    from naogait.sim import walk_config_for
 
-    engine = WalkEngine(MODEL, replace(WalkConfig(), open_loop=True))
+    engine = WalkEngine(MODEL, walk_config_for("ideal", WalkConfig.from_flags(open_loop=True)))
     sim = Simulation(MODEL, preset="ideal", seed=0, period=engine.period)
     result = sim.run(engine, 4.0, command=(0.1, 0.0, 0.0))
     assert not result.fell

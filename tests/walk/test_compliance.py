@@ -210,7 +210,8 @@ def test_bad_configs_and_inputs_raise(model, stance_q):
 
 
 def test_engine_commands_the_plan_plus_the_compensation(model):
-    on = WalkEngine(model, WalkConfig.from_flags(open_loop=True))
+    assert WalkConfig().compliance is True  # on by default (see WalkConfig)
+    on = WalkEngine(model, replace(WalkConfig.from_flags(open_loop=True), compliance=True))
     off = WalkEngine(model, replace(WalkConfig.from_flags(open_loop=True), compliance=False))
     for e in (on, off):
         e.command(0.1, 0.0, 0.2)
@@ -297,3 +298,30 @@ def test_feed_forward_removes_the_sag_of_the_simulated_soft_servos(model):
         sag[comp] = float(np.mean(np.abs(true - np.array(planned)[-20:, knees])))
     assert sag[False] > np.radians(3.0)  # soft servos: the loaded knees sag
     assert sag[True] < 0.3 * sag[False]
+
+
+def test_engine_feedbacks_read_the_encoders(model):
+    from naogait.signals import SensorFrame
+
+    cfg = replace(WalkConfig(), compliance=False, joint_tracking=True, com_feedback=True)
+    engine = WalkEngine(model, cfg)
+    knee = JOINT_NAMES.index("LKneePitch")
+    ankle = JOINT_NAMES.index("RAnkleRoll")
+    planned = engine._positions.copy()
+    for k in range(60):
+        joints = planned - np.where(np.arange(26) == knee, 0.05, 0.0)  # the knee reads short
+        if k % 7 == 0:
+            joints[ankle] = np.nan  # a missing reading
+        frame = SensorFrame(time=k * engine.period, joint_positions=joints, gyro=np.zeros(3),
+                            accel=np.array([0.0, 0.0, G]), fsr=np.full(8, 10.0))  # fmt: skip
+        cmd = engine.tick(frame)
+        assert np.all(np.isfinite(cmd.positions))
+        planned = engine._positions.copy()
+    assert engine.mode.value == "calibrating"  # standing: both feedbacks run already
+    integral = engine.joint_tracking.integrals[("left", "support")][3]
+    assert integral > 0.0  # pushes the knee further
+    assert cmd.positions[knee] - engine._positions[knee] == pytest.approx(integral, abs=1e-9)
+    # the short knee moves the measured CoM; the IK target is moved the other way
+    assert np.all(np.isfinite(engine.com_feedback.error))
+    offset = engine.com_feedback.offsets[engine.telemetry.support]
+    assert np.sign(offset[0]) == np.sign(engine.com_feedback.error[0]) != 0.0

@@ -17,11 +17,15 @@ Example::
     import naogait
     from naogait.backends.lola import LolaClient
 
-    engine = naogait.WalkEngine(model, config_with_12_ms_cycle)
+    model = naogait.NaoModel.default()
+    engine = naogait.WalkEngine(model, naogait.WalkConfig.nao_v6())   # 12 ms cycle
     client = LolaClient(engine)                 # socket /tmp/robocup
-    client.command(0.1, 0.0, 0.0)
-    result = client.run(duration=20.0)
+    client.command(0.1, 0.0, 0.0)               # walks once the ramp-up is over
+    result = client.run(duration=20.0)          # then stands, crouches, releases
     result.log.save("run.npz")
+
+The same client runs against the simulation: ``naogait sim-lola --socket PATH`` in one shell,
+``naogait robot --socket PATH --vx 0.1 --duration 20`` in another.
 """
 
 from naogait.backends.lola_client import (

@@ -61,7 +61,7 @@ LED_STATES: tuple[str, ...] = ("standing", "walking", "fallen", "error")
 #: Battery entries in the order of the log's ``battery`` columns (whatever the wire layout).
 BATTERY_FIELDS: tuple[str, ...] = ("charge", "status", "current", "temperature")
 #: Why a run ended.
-END_REASONS: tuple[str, ...] = ("stopped", "disconnected", "silent")
+END_REASONS: tuple[str, ...] = ("stopped", "disconnected", "silent", "no_valid_packet")
 _RECV_SIZE = 16 * SENSOR_PACKET_SIZE
 _LOGGED_PER_KIND = 10  # log the first occurrences of each problem, then every 100th
 
@@ -372,7 +372,8 @@ class LolaRunResult:
     """Summary of :meth:`LolaClient.run`.
 
     Attributes:
-        end_reason: ``"stopped"`` (stop sequence finished), ``"disconnected"`` or ``"silent"``.
+        end_reason: ``"stopped"`` (stop sequence finished), ``"disconnected"``, ``"silent"``
+            or ``"no_valid_packet"`` (none within ``first_packet_timeout`` of packets).
         frames: Packets answered or refused (reads).
         ticks: Engine ticks whose command arrived in time.
         missed_deadlines: Frames the engine did not answer by the deadline.
@@ -414,7 +415,7 @@ class LolaClient:
 
     Example::
 
-        engine = naogait.WalkEngine(model, v6_config)    # 12 ms cycle
+        engine = naogait.WalkEngine(model, naogait.WalkConfig.nao_v6())  # 12 ms cycle
         client = LolaClient(engine)
         client.command(0.1, 0.0, 0.0)                    # walks once the ramp-up is over
         result = client.run(duration=20.0)               # then stands, crouches, releases
@@ -659,6 +660,10 @@ class LolaClient:
                 on_frame(self)
             if sup.done:
                 return "stopped"
+            if sup.phase is Phase.WAITING and state.frames * cfg.period > (
+                    cfg.first_packet_timeout):
+                logger.error("no valid LoLA packet in %d packets", state.frames)
+                return "no_valid_packet"
 
     # ----------------------------------------------------------------- helpers
     def _leds(self, led_state: str, progress: float) -> LedFrame:

@@ -64,8 +64,8 @@ class LolaConfig:
     socket_path: str = "/tmp/robocup"  # LoLA's Unix stream socket on the NAO V6 (lola.md)
     period: float = 0.012  # [s] LoLA sends one sensor packet about every 12 ms (lola.md)
     connect_timeout: float = 5.0  # [s] keep retrying connect(): sim-lola may still start
-    first_packet_timeout: float = 10.0  # [s] wait for LoLA's first packet (sim-lola lets its
-    #                                     robot settle before it sends one)
+    first_packet_timeout: float = 10.0  # [s] wait for LoLA's first (valid) packet; sim-lola
+    #                                     lets its robot settle before it sends one
     silence_timeout: float = 1.0  # [s] no packet for 83 cycles: LoLA is gone, the run ends
     assembly_timeout: float = 0.002  # [s] longest pause inside one packet; packets are 12 ms
     #                                  apart, so a longer pause ends a (short) packet

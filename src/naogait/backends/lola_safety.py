@@ -26,7 +26,8 @@ Phases:
   more than ``max_stale_frames`` consecutive frames without a fresh engine command (late,
   malformed packet, engine error or non-finite output), on a fall (torso tilt over
   ``fall_tilt`` for ``fall_confirm_frames`` frames, or the engine reporting ``fallen``), or when
-  a joint's temperature status reaches ``temperature_status_limit``.
+  a joint's temperature status reaches ``temperature_status_limit``. A stop (requested
+  before or after the fault) releases the stiffness once the safe crouch is reached.
 
 A stale frame is answered with the last good command: the newest engine command that arrived
 (even late), else the last one sent. The last guard clips positions to the joint limits and
@@ -213,7 +214,7 @@ class SafetySupervisor:
 
     # --------------------------------------------------------------------- events
     def request_stop(self) -> None:
-        """Stop: stand, crouch, release (or release the safe crouch). Idempotent."""
+        """Stop: stand, crouch, release (in a fault: the safe crouch, then release). Idempotent."""
         self._stop_requested = True
         if self.phase is Phase.WAITING:
             self._enter(Phase.DONE)
@@ -221,8 +222,7 @@ class SafetySupervisor:
             self._enter(Phase.CROUCHING)
         elif self.phase is Phase.RUNNING:
             self._enter(Phase.STOPPING)
-        elif self.phase is Phase.SAFE:
-            self._enter(Phase.RELEASING)
+        # SAFE: the safe crouch is finished first, then released (see _output)
 
     @property
     def stop_requested(self) -> bool:
@@ -333,7 +333,11 @@ class SafetySupervisor:
             s = smoothstep(self._k / self._n_safe)
             q = self._start_q + s * (self._crouch - self._start_q)
             kp = self._start_stiffness + s * (self._target_stiffness - self._start_stiffness)
-            return self._guard(q, kp)
+            out = self._guard(q, kp)
+            if self._stop_requested and self._k >= self._n_safe:
+                self._last = out
+                self._enter(Phase.RELEASING)  # a stop, even one asked before the fault
+            return out
         return self._guard(last.positions, np.zeros(N_JOINTS))  # DONE: released crouch
 
     # --------------------------------------------------------------------- helpers

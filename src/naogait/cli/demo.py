@@ -31,14 +31,14 @@ def demo(out: str, vx: float, duration: float, preset: str, seed: int, no_video:
     from naogait.model import NaoModel
     from naogait.model.ik import walking_stance
     from naogait.plotting.pose import plot_pose
-    from naogait.sim import Simulation
+    from naogait.sim import Simulation, walk_config_for
     from naogait.sim.plots import plot_run
 
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
     model = NaoModel.default()
     pose_path = plot_pose(model, walking_stance(model), out_dir / "pose.png")
-    engine = WalkEngine(model, WalkConfig())
+    engine = WalkEngine(model, walk_config_for(preset, WalkConfig()))
     sim = Simulation(model, preset=preset, seed=seed, period=engine.period)
     video = None if no_video else out_dir / "walk.mp4"
     click.echo(f"walking the simulated NAO at {vx} m/s for {duration} s "

@@ -9,15 +9,17 @@ import os
 import click
 
 
-def _engine_config(no_am: bool, no_timing: bool, open_loop: bool):
+def _engine_config(preset: str, no_am: bool, no_timing: bool, open_loop: bool):
     """The walk engine's configuration for the controller flags (all controllers on by default).
 
     ``open_loop`` reads no sensors at all (the chapter 4 gait); ``no_am`` and ``no_timing``
     switch off the angular-momentum and the step-timing controller (thesis 5.3, 5.4).
     """
     from naogait.engine import WalkConfig
+    from naogait.sim import walk_config_for
 
-    return WalkConfig.from_flags(no_am=no_am, no_timing=no_timing, open_loop=open_loop)
+    flags = WalkConfig.from_flags(no_am=no_am, no_timing=no_timing, open_loop=open_loop)
+    return walk_config_for(preset, flags)
 
 
 @click.command()
@@ -62,7 +64,7 @@ def walk(vx: float, vy: float, vtheta: float, duration: float, preset: str, seed
     from naogait.sim import Simulation
 
     model = NaoModel.default()
-    engine = WalkEngine(model, _engine_config(no_am, no_timing, open_loop))
+    engine = WalkEngine(model, _engine_config(preset, no_am, no_timing, open_loop))
     sim = Simulation(model, preset=preset, seed=seed, period=engine.period)
     result = sim.run(engine, duration, command=(vx, vy, vtheta), video=video, log=log_path,
                      progress=True)

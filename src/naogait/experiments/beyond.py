@@ -53,13 +53,17 @@ def map_problems(plan: Plan) -> list[BisectionProblem]:
     return problems
 
 
-def threshold_text(outcome: BisectionOutcome) -> str:
-    """A bisection result as text: ``>= hi``, ``< lo`` or the largest survived value."""
+def threshold_text(outcome: BisectionOutcome, at_zero: str = "fails at 0") -> str:
+    """A bisection result as text: ``>= hi``, ``< lo`` or the largest survived value.
+
+    ``at_zero`` names a search whose bracket starts at 0 and fails there already (a robot
+    that falls without any push, or on the spot).
+    """
     th = outcome.threshold
     if th.censored == "above":
         return f">= {th.lower:g}"
     if th.censored == "below":
-        return f"< {th.upper:g}"
+        return at_zero if th.upper == 0.0 else f"< {th.upper:g}"
     return f"{th.lower:.2f}"
 
 
@@ -75,11 +79,12 @@ def map_analyse(plan: Plan, outcomes: Sequence[BisectionOutcome]) -> SectionResu
                          "level_survived": "every seed survives"}  # fmt: skip
     res.summary = (
         f"The largest impulse (0.1 s pulse on the torso) that every seed survives, in "
-        f"{len(plan.map_directions)} directions, while {', '.join(plan.map_modes)}, per "
+        f"{len(plan.map_directions)} directions, while "
+        f"{', '.join(m.replace('_', ' ') for m in plan.map_modes)}, per "
         f"configuration, by bisection on [{plan.map_bracket[0]:g}, {plan.map_bracket[1]:g}] "
         f"N s to {plan.map_tolerance:g} N s. Directions name where the push moves the robot. "
-        f"'>= x' means even the top of the bracket was survived; '< x' that even its bottom "
-        f"failed. The thesis publishes no such map.")
+        f"'>= x' means even the top of the bracket was survived; 'falls unpushed' that the "
+        f"gait fell without a push. The thesis publishes no such map.")
     records = list({r.spec: r for o in outcomes for r in o.records}.values())  # shared once
     res.trials = len(records)
     res.errors = trial_errors(records)
@@ -94,7 +99,7 @@ def map_analyse(plan: Plan, outcomes: Sequence[BisectionOutcome]) -> SectionResu
             row = [name]
             for c in CONTROLLERS:
                 o = by_key[f"{mode}/{name}/{c}"]
-                row.append(threshold_text(o))
+                row.append(threshold_text(o, "falls unpushed"))
                 th = o.threshold
                 values[mode][c].append(0.0 if th.lower is None else float(th.lower))
                 res.metrics[o.problem.key] = {
@@ -193,7 +198,7 @@ def speeds_analyse(plan: Plan, outcomes: Sequence[BisectionOutcome]) -> SectionR
         for c in CONTROLLERS:
             o = by_key[f"{axis}/{c}"]
             t = thesis.get((axis, c))
-            rows.append((axis, CONTROLLER_NAMES[c], threshold_text(o), unit,
+            rows.append((axis, CONTROLLER_NAMES[c], threshold_text(o, "falls on the spot"), unit,
                          "-" if t is None else f"{t:.2f}"))  # fmt: skip
             res.metrics[o.problem.key] = {"lower": o.threshold.lower,
                                           "upper": o.threshold.upper,

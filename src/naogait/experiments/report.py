@@ -369,6 +369,8 @@ def _section_md(section: SectionResult, figures: Sequence[tuple[str, str]],
             lines.append("")
     for caption, name in figures:
         lines += [f"![{caption}](figures/{name})", "", f"*{caption}*", ""]
+    for note in section.notes:
+        lines += [note, ""]
     for name in videos:
         lines.append(f"Video: [videos/{name}](videos/{name})")
         lines.append("")
@@ -454,7 +456,8 @@ def write_report(out: str | Path, sections: Sequence[SectionResult],
             (video_dir / name).write_bytes(data)
             names.append(name)
         written_videos[section.key] = names
-        figs = []
+        figs: list[tuple[str, str]] = []
+        missing: list[str] = []
         for key, data in section.figures.items():
             if key in _FIGURES:
                 caption, plot = _FIGURES[key]
@@ -464,7 +467,11 @@ def write_report(out: str | Path, sections: Sequence[SectionResult],
                 made = _filmstrip(data, fig_dir / f"{key}.png", video_dir, _FILMSTRIPS[key])
                 if made is not None:
                     figs.append((_FILMSTRIPS[key], f"{key}.png"))
+                else:
+                    missing.append(f"{_FILMSTRIPS[key]}: not drawn, the filmed trial "
+                                   f"ended (fell) before the event at {data['event']:g} s.")
         written_figures[section.key] = sorted(figs, key=lambda f: f[1])
+        section.notes.extend(missing)
     totals = count_verdicts([c for s in sections for c in s.comparisons])
     lines = ["# naogait: the thesis' chapter 6 reproduced in simulation", ""]
     lines.append("Every experiment of chapter 6 of J. J. Alcaraz-Jiménez's thesis (2014) run in "

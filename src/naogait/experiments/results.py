@@ -94,6 +94,8 @@ class SectionResult:
             those the engine lacked and the mean fraction of cycles the balance loop was
             closed (``{"switches", "missing", "closed_loop_fraction"}``).
         cpu_time: CPU time of the section's trials, summed over the workers [s].
+        notes: Remarks the report prints after the figures (a figure that could not be
+            drawn, and why).
     """
 
     key: str
@@ -110,6 +112,7 @@ class SectionResult:
     trials: int = 0
     realised: dict[str, dict[str, Any]] = field(default_factory=dict)
     cpu_time: float = 0.0
+    notes: list[str] = field(default_factory=list)
 
 
 #: Stands for "none of the grid" in a comparison (no stable step size, no recovered tilt):

@@ -17,7 +17,7 @@ if "mujoco" not in sys.modules and not os.environ.get("DISPLAY"):
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 from naogait.sim.disturbances import PendulumBall, Push, TiltRelease
-from naogait.sim.gap import PRESETS, RealityGap, harsh, ideal, thesis
+from naogait.sim.gap import PRESETS, RealityGap, harsh, ideal, thesis, walk_config_for
 from naogait.sim.runner import (
     DEFAULT_STIFFNESS,
     Event,
@@ -42,4 +42,5 @@ __all__ = [
     "harsh",
     "ideal",
     "thesis",
+    "walk_config_for",
 ]

@@ -397,3 +397,27 @@ def quantize(values: np.ndarray, step: float) -> np.ndarray:
     if step <= 0.0:
         return values
     return step * np.rint(values / step)
+
+
+#: Servo gain above which a simulated robot counts as stiff-servoed [N m/rad]: ten times the
+#: NAO's identified 21.1 (``shared/nao/servos.md``); only the ``ideal`` preset is above it.
+STIFF_SERVO_GAIN = 211.0
+
+
+def walk_config_for(preset: str | RealityGap, base=None):
+    """The engine configuration that matches the simulated robot of ``preset``.
+
+    The engine's defaults describe the real NAO, whose soft servos it compensates
+    (``WalkConfig.compliance``). On a simulated robot with stiff servos (the ``ideal`` preset)
+    that compensation would overshoot, so it is switched off there (``WalkConfig.stiff_servos``).
+
+    Args:
+        preset: Preset name or :class:`RealityGap`.
+        base: Engine configuration to start from; ``None`` is ``WalkConfig()``.
+    """
+    from naogait.walk.config import WalkConfig
+
+    base = base if base is not None else WalkConfig()
+    if resolve_gap(preset).servo.kp > STIFF_SERVO_GAIN:
+        return base.stiff_servos()
+    return base

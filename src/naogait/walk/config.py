@@ -69,18 +69,26 @@ class WalkConfig:
         open_loop: Read no sensors at all: the chapter 4 gait.
         compliance: Add the servo-compliance feed-forward to the leg commands
             (:mod:`naogait.walk.compliance`): each joint is commanded past its planned angle
-            by the deflection of a soft servo under the planned configuration's static
-            load, ``tau / kp``. A feed-forward: it reads no sensor and also runs with
-            ``open_loop``. On by default: in the ``thesis`` simulation (servos of
-            ``shared/nao/servos.md``) it turns falls within 5 s into walks (see
-            ``benchmarks/balance_acceptance.py``).
-        joint_tracking: Add a slow integral of each leg joint's tracking error (planned angle
-            minus encoder reading, 40 ms apart) to the leg commands, one per leg and role
+            by the deflection of a soft servo under the planned configuration's load,
+            ``tau / kp`` with ``compliance_model.kp`` the robot's servo gain. A feed-forward:
+            it reads no sensor and also runs with ``open_loop``. On by default: in the
+            ``thesis`` simulation it removes the static sag (knees, torso lean); together
+            with ``tilt_kinematics="commanded"`` and ``compliance_model.kp`` 17.9 it lets
+            21 of 25 acceptance walks pass, against 2 of 25 without it
+            (``benchmarks/balance_acceptance.py``, configurations ``ff_commanded_tilt*``;
+            :mod:`naogait.walk.compliance`). A robot with stiff servos (the simulator's
+            ``ideal`` preset, kp 300) needs it off (:meth:`stiff_servos`), or it
+            over-compensates about 17 times.
+        joint_tracking: Add a PID on each leg joint's tracking error (planned angle minus
+            encoder reading, 40 ms apart) to the leg commands, one integral per leg and role
             (:class:`~naogait.walk.compliance.JointTrackingIntegrator`); needs sensor frames
-            (not with ``open_loop``). It removes what the feed-forward leaves, e.g. the sag
-            that grows when the true CoM leaves the planned one.
-        com_feedback: Move the MPC's CoM state towards the CoM of the measured joints
-            (:class:`~naogait.walk.compliance.CoMFeedback`); needs sensor frames.
+            (not with ``open_loop``). Off by default: integral gains of 2/s and more, or a
+            derivative of 0.06 s, excite the compliant body's lean mode while standing; lower
+            gains change nothing measurable.
+        com_feedback: Integrate the error of the measured joints' CoM against the planned
+            one into the IK's CoM target (:class:`~naogait.walk.compliance.CoMFeedback`);
+            needs sensor frames. Off by default: the same lean mode limits the gain (2/s and
+            more fall while standing).
         period: Control cycle [s]; 10 ms on the NAO V5 (thesis Table 4.1), 12 ms on the
             V6 (LoLA, see :meth:`nao_v6`). The MPC period follows it, and the preview,
             queue and step durations are converted to cycles of it.
@@ -98,15 +106,17 @@ class WalkConfig:
             ``com_height`` are replaced by the gait's (``footsteps.step_duration`` rounded to
             whole cycles, ``posture.com_height``) in the engine.
         safety: Calibration wait, sensor dropouts, fall detection and the safe crouch.
-        com_feedback_control: The observer gain of ``com_feedback``.
-        joint_tracking_control: The integral of ``joint_tracking``.
+        com_feedback_control: The integral gain of ``com_feedback``.
+        joint_tracking_control: The gains of ``joint_tracking``.
         compliance_model: The engine's model of the leg servos (stiffness ``kp``) for
             ``compliance``.
         tilt_kinematics: Joint angles behind the torso-in-sole rotation the estimator uses:
-            ``"measured"`` (default: the encoders, so the estimate is the true sole tilt and
-            joint play or servo compliance are not mistaken for it) or ``"commanded"`` (the
-            thesis' assumption, 5.2: the torso is as commanded relative to the sole, so the
-            estimate is the torso's attitude and includes the play).
+            ``"commanded"`` (default, the thesis' assumption, 5.2: the torso is as commanded
+            relative to the sole, so the estimate is the torso's attitude and includes the
+            gear play; with the compliance feed-forward this is what walks in the ``thesis``
+            simulation, see ``compliance``) or ``"measured"`` (the encoders, so the estimate
+            is the true sole tilt and joint play or servo compliance are not mistaken for it;
+            0 of 25 acceptance walks pass with it).
     """
 
     period: float = 0.01
@@ -131,7 +141,7 @@ class WalkConfig:
     compliance_model: ComplianceConfig = field(default_factory=ComplianceConfig)
     joint_tracking_control: JointTrackingConfig = field(default_factory=JointTrackingConfig)
     com_feedback_control: CoMFeedbackConfig = field(default_factory=CoMFeedbackConfig)
-    tilt_kinematics: str = "measured"
+    tilt_kinematics: str = "commanded"
 
     def __post_init__(self) -> None:
         if self.tilt_kinematics not in ("measured", "commanded"):
@@ -142,6 +152,14 @@ class WalkConfig:
             value = getattr(self, name)
             if not isinstance(value, bool):
                 raise InvalidInput(f"WalkConfig.{name} must be True or False, got {value!r}")
+
+    def stiff_servos(self) -> WalkConfig:
+        """This configuration for a robot with stiff servos: no compliance feed-forward.
+
+        For the simulator's ``ideal`` preset (servo gain 300 N m/rad), where the feed-forward
+        sized for the NAO's soft servos would over-compensate.
+        """
+        return replace(self, compliance=False)
 
     @classmethod
     def nao_v6(cls) -> WalkConfig:
