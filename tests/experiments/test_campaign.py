@@ -20,6 +20,10 @@ from naogait.experiments.campaign import (
 )
 from naogait.experiments.metrics import bisect_threshold
 
+# Two LocalClusters in parallel test workers (pytest -n 2) both try the default HTTP port
+# of a Dask node; the second moves elsewhere and says so. Nothing is wrong.
+pytestmark = pytest.mark.filterwarnings("ignore:Port 8787 is already in use")
+
 
 def probe_specs(values, threshold=1.7, seeds=(0, 1, 2)):
     return [TrialSpec.make("probe", "probe", s, "am", value=float(v), threshold=threshold)

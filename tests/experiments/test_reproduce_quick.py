@@ -13,6 +13,10 @@ from naogait.cli import main
 from naogait.errors import InvalidInput
 from naogait.experiments.trials import controller_config
 
+# Two LocalClusters in parallel test workers (pytest -n 2) both try the default HTTP port
+# of a Dask node; the second moves elsewhere and says so. Nothing is wrong.
+pytestmark = pytest.mark.filterwarnings("ignore:Port 8787 is already in use")
+
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):

@@ -543,7 +543,11 @@ class Simulation:
     def advance(self) -> None:
         """Simulate one control period; then update fall detection.
 
-        The servo law and a physics step run ``period / timestep`` times.
+        The servo law and a physics step run ``period / timestep`` times. The gyro and the
+        accelerometer deliver their mean over the period's physics steps, as an IMU's own
+        low-pass and decimation filter does: a single physics step's value aliases the
+        motion inside the period (with stiff servos the same slice of each cycle is seen
+        every cycle, a bias of up to 0.4 m/s^2 and 0.44 deg/s while walking forward).
         """
         m, d = self.mj_model, self.mj_data
         ix = self.index
@@ -552,11 +556,11 @@ class Simulation:
         qpos, ctrl = d.qpos, d.ctrl
         q_out, err = self._servo_q, self._servo_err
         select = self._output_selector
-        opt = m.opt
-        flags = int(opt.disableflags)
-        last = self._substeps - 1
-        if last > 0:
-            opt.disableflags = flags | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        sensordata = d.sensordata
+        gyro = slice(ix.gyro_adr, ix.gyro_adr + 3)
+        accel = slice(ix.accel_adr, ix.accel_adr + 3)
+        gyro_sum = np.zeros(3)
+        accel_sum = np.zeros(3)
         for k in range(self._substeps):
             step = step0 + k
             queue = self._commands
@@ -578,11 +582,11 @@ class Simulation:
                         point = com if height is None else np.array([com[0], com[1], height])
                         d.xfrc_applied[torso, :3] += force
                         d.xfrc_applied[torso, 3:] += np.cross(point - com, force)
-            # Sensors are read once per cycle: compute them in the last step only.
-            if k == last:
-                opt.disableflags = flags
             mujoco.mj_step(m, d)
-        opt.disableflags = flags
+            gyro_sum += sensordata[gyro]
+            accel_sum += sensordata[accel]
+        sensordata[gyro] = gyro_sum / self._substeps
+        sensordata[accel] = accel_sum / self._substeps
         if self._pushes:
             d.xfrc_applied[torso] = 0.0
             self._pushes = []
