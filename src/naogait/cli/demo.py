@@ -17,7 +17,7 @@ import click
 @click.command()
 @click.option("--out", type=click.Path(file_okay=False), default="out", show_default=True,
               help="Directory for the outputs.")
-@click.option("--vx", type=float, default=0.1, show_default=True, help="Forward velocity [m/s].")
+@click.option("--vx", type=float, default=0.15, show_default=True, help="Forward velocity [m/s].")
 @click.option("--duration", type=float, default=20.0, show_default=True,
               help="Simulated time [s].")
 @click.option("--preset", type=click.Choice(["ideal", "thesis", "harsh"]), default="thesis",

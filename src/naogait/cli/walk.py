@@ -23,7 +23,7 @@ def _engine_config(preset: str, no_am: bool, no_timing: bool, open_loop: bool):
 
 
 @click.command()
-@click.option("--vx", type=float, default=0.1, show_default=True, help="Forward velocity [m/s].")
+@click.option("--vx", type=float, default=0.15, show_default=True, help="Forward velocity [m/s].")
 @click.option("--vy", type=float, default=0.0, show_default=True, help="Sideways velocity [m/s].")
 @click.option("--vtheta", type=float, default=0.0, show_default=True,
               help="Turning rate [rad/s].")
