@@ -12,12 +12,11 @@ from naogait.experiments.campaign import (
 )
 from naogait.experiments.common import (
     CONTROLLER_NAMES,
+    account_trials,
     collect_videos,
     fell,
     fmt_num,
     mean_finite,
-    realised,
-    trial_errors,
     video_flag,
 )
 from naogait.experiments.metrics import survival_rate
@@ -80,9 +79,7 @@ def analyse(plan: Plan, records: Sequence[TrialRecord], videos: dict[TrialSpec, 
         f"A 450 g pendulum ball with {plan.ball_energy:g} J hits the robot's back 290 mm above "
         f"the ground while it {gait}; {len(seeds)} trials per configuration (seeds "
         f"{seeds[0]}-{seeds[-1]}).")
-    res.trials = len(records)
-    res.errors = trial_errors(records)
-    res.realised = realised(records)
+    account_trials(res, records)
     by_controller: dict[str, list[TrialRecord]] = defaultdict(list)
     for r in records:
         by_controller[r.spec.controller].append(r)

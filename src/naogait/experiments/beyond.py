@@ -15,9 +15,8 @@ from naogait.experiments.campaign import (
 )
 from naogait.experiments.common import (
     CONTROLLER_NAMES,
+    account_trials,
     direction_name,
-    realised,
-    trial_errors,
 )
 from naogait.experiments.gait import GAIT_REASONS
 from naogait.experiments.plan import Plan
@@ -86,9 +85,7 @@ def map_analyse(plan: Plan, outcomes: Sequence[BisectionOutcome]) -> SectionResu
         f"'>= x' means even the top of the bracket was survived; 'falls unpushed' that the "
         f"gait fell without a push. The thesis publishes no such map.")
     records = list({r.spec: r for o in outcomes for r in o.records}.values())  # shared once
-    res.trials = len(records)
-    res.errors = trial_errors(records)
-    res.realised = realised(records)
+    account_trials(res, records)
     by_key = {o.problem.key: o for o in outcomes}
     values: dict[str, dict[str, list[float]]] = {}
     for mode in plan.map_modes:
@@ -186,9 +183,7 @@ def speeds_analyse(plan: Plan, outcomes: Sequence[BisectionOutcome]) -> SectionR
         f"({limits[0]:g} m/s, {limits[1]:g} m/s, {limits[2]:g} rad/s); '>=' marks a "
         f"search that reached the limit.")
     records = list({r.spec: r for o in outcomes for r in o.records}.values())  # shared once
-    res.trials = len(records)
-    res.errors = trial_errors(records)
-    res.realised = realised(records)
+    account_trials(res, records)
     by_key = {o.problem.key: o for o in outcomes}
     thesis = {("forward", "am"): 0.20, ("forward", "open_loop"): 0.08,
               ("sideways", "am"): 0.10, ("sideways", "open_loop"): 0.02}  # fmt: skip

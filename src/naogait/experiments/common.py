@@ -57,6 +57,13 @@ def trial_errors(records: Sequence[TrialRecord]) -> list[str]:
     return [f"{r.spec.label}: {r.error.splitlines()[0]}" for r in records if not r.ok]
 
 
+def account_trials(section: Any, records: Sequence[TrialRecord]) -> None:
+    """Set a section result's ``trials``, ``errors`` and ``realised`` from its records."""
+    section.trials = len(records)
+    section.errors = trial_errors(records)
+    section.realised = realised(records)
+
+
 def realised(records: Sequence[TrialRecord]) -> dict[str, dict[str, Any]]:
     """Engine switches each configuration's trials set, and how often the loop was closed.
 

@@ -15,12 +15,11 @@ from naogait.experiments.campaign import (
 )
 from naogait.experiments.common import (
     CONTROLLER_NAMES,
+    account_trials,
     collect_videos,
     fell,
     fmt_num,
     mean_finite,
-    realised,
-    trial_errors,
     video_flag,
 )
 from naogait.experiments.metrics import largest_stable
@@ -86,9 +85,7 @@ def analyse(plan: Plan, records: Sequence[TrialRecord],
         f"controller configuration and seed; the standard deviation of the raw gyro over "
         f"{plan.gait_window:g} s after discarding {plan.gait_discard:g} s (pitch rate for "
         f"forward walking, roll rate for sideways). A step size is stable if no seed fell.")
-    res.trials = len(records)
-    res.errors = trial_errors(records)
-    res.realised = realised(records)
+    account_trials(res, records)
     cells: dict[tuple[str, str, float], list[TrialRecord]] = defaultdict(list)
     for r in records:
         cells[(r.spec.param("direction"), r.spec.controller, r.spec.param("step"))].append(r)

@@ -13,12 +13,11 @@ from naogait.experiments.campaign import (
 )
 from naogait.experiments.common import (
     CONTROLLER_NAMES,
+    account_trials,
     collect_videos,
     fell,
     fmt_num,
     median_finite,
-    realised,
-    trial_errors,
     video_flag,
 )
 from naogait.experiments.metrics import DEFAULT_METRICS, largest_stable, survival_rate
@@ -77,9 +76,7 @@ def analyse(plan: Plan, records: Sequence[TrialRecord],
         f"{math.degrees(DEFAULT_METRICS.resync_tolerance):g} degrees of phase; 'real' is the "
         "simulator's true CoM, where the thesis (Fig. 6.4) used its estimate. Survival is "
         "counted per impulse. The thesis compares timing control off and on (AM on in both).")
-    res.trials = len(records)
-    res.errors = trial_errors(records)
-    res.realised = realised(records)
+    account_trials(res, records)
     cells: dict[tuple[str, float], list[TrialRecord]] = defaultdict(list)
     for r in records:
         cells[(r.spec.controller, r.spec.param("impulse"))].append(r)

@@ -12,12 +12,11 @@ from naogait.experiments.campaign import (
 )
 from naogait.experiments.common import (
     CONTROLLER_NAMES,
+    account_trials,
     collect_videos,
     fell,
     fmt_num,
     mean_finite,
-    realised,
-    trial_errors,
     video_flag,
 )
 from naogait.experiments.metrics import largest_stable
@@ -81,9 +80,7 @@ def analyse(plan: Plan, records: Sequence[TrialRecord],
         "swing; the settling time is when roll rate and roll stay inside their bands. A tilt "
         "is recovered if no seed falls and every seed settles. The timing controller is not "
         "run here: it acts on support exchanges and a standing robot makes none.")
-    res.trials = len(records)
-    res.errors = trial_errors(records)
-    res.realised = realised(records)
+    account_trials(res, records)
     cells: dict[tuple[str, float], list[TrialRecord]] = defaultdict(list)
     for r in records:
         cells[(r.spec.controller, r.spec.param("angle"))].append(r)
