@@ -15,12 +15,16 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from naogait.errors import ModelDataError
 from naogait.model.joints import HAND_JOINTS, JOINT_NAMES
+
+if TYPE_CHECKING:  # the kinematics modules import this one
+    from naogait.model.ik import IKResult
+    from naogait.model.kinematics import ForwardKinematics
 
 DEFAULT_DATA_FILE = "nao_h25_v5.json"
 
@@ -220,13 +224,15 @@ class NaoModel:
 
     # ------------------------------------------------------------------ kinematics
     def forward_kinematics(self, q: Mapping[str, float] | np.ndarray | None = None,
-                           support: str = "left"):
+                           support: str = "left") -> ForwardKinematics:
         """Forward kinematics (thesis 3.5); see :func:`naogait.model.kinematics.forward_kinematics`."""  # noqa: E501
         from naogait.model.kinematics import forward_kinematics
 
         return forward_kinematics(self, q, support=support)
 
-    def inverse_kinematics(self, support: str, com, swing_sole, torso_rp=(0.0, 0.0), **kwargs):
+    def inverse_kinematics(self, support: str, com: np.ndarray, swing_sole: np.ndarray,
+                           torso_rp: tuple[float, float] | np.ndarray = (0.0, 0.0),
+                           **kwargs: Any) -> IKResult:
         """Three-stage leg IK (thesis 3.6); see :func:`naogait.model.ik.inverse_kinematics`."""
         from naogait.model.ik import inverse_kinematics
 

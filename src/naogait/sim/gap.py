@@ -34,10 +34,14 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from naogait.errors import InvalidInput
+
+if TYPE_CHECKING:  # the engine config is imported lazily: naogait.sim must not need it
+    from naogait.walk.config import WalkConfig
 
 _DEG = math.pi / 180.0
 
@@ -404,7 +408,7 @@ def quantize(values: np.ndarray, step: float) -> np.ndarray:
 STIFF_SERVO_GAIN = 211.0
 
 
-def walk_config_for(preset: str | RealityGap, base=None):
+def walk_config_for(preset: str | RealityGap, base: WalkConfig | None = None) -> WalkConfig:
     """The engine configuration that matches the simulated robot of ``preset``.
 
     The engine's defaults describe the real NAO, whose soft servos it compensates
