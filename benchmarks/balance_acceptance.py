@@ -92,6 +92,12 @@ def _variant(base, cls, *, mode: str = "closed_loop", compliance: bool = True,
     return cfg
 
 
+def _gyro_damping(base, cls, *, pitch: float, roll: float):
+    gains = replace(base.gyro_damping_control, ankle_pitch=pitch, ankle_roll=roll,
+                    while_walking=True)
+    return replace(base, gyro_damping=True, gyro_damping_control=gains)
+
+
 #: Engine configurations by name: (base WalkConfig, WalkConfig class) -> WalkConfig.
 CONFIGS = {
     "closed_loop": lambda base, cls: base,
@@ -137,6 +143,15 @@ CONFIGS = {
     "closed_loop_tracking_p03": partial(_variant, tracking={"gain": 0.0, "proportional": 0.3}),
     **{f"closed_loop_com_{g}": partial(_variant, com={"gain": g}) for g in (0.5, 2.0, 5.0)},
     "nocomp_tracking_i4": partial(_variant, compliance=False, tracking={"gain": 4.0}),
+    # gyro damping of the lean (naogait.balance.gyro_damping): on and off explicitly, and its
+    # gains (pitch, roll) scanned around the default
+    "closed_loop_gd": lambda base, cls: replace(base, gyro_damping=True),
+    "closed_loop_gd_walking": lambda base, cls: replace(
+        base, gyro_damping=True,
+        gyro_damping_control=replace(base.gyro_damping_control, while_walking=True)),
+    "closed_loop_nogd": lambda base, cls: replace(base, gyro_damping=False),
+    **{f"closed_loop_gd_{p}_{r}": partial(_gyro_damping, pitch=p, roll=r)
+       for p in (0.0, 0.01, 0.02, 0.03, 0.05) for r in (0.0, 0.01, 0.02, 0.03, 0.05)},
 }
 
 

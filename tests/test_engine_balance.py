@@ -380,3 +380,62 @@ def test_calibration_and_estimate_against_the_simulated_truth(model) -> None:
     # that catches a broken estimator (a sign error or a lost calibration gives several deg)
     assert np.all(rms < 1.5)
     assert np.abs(errors.mean(axis=0)).max() < math.radians(1.5)
+
+
+# ------------------------------------------------------------------ gyro damping, start-up
+def test_gyro_damping_offsets_the_ankles_while_standing_only(model) -> None:
+    rate = (0.3, -0.4, 0.0)
+    commands = {}
+    for on in (True, False):
+        engine = WalkEngine(model, replace(BASE, gyro_damping=on))
+        robot = SyntheticRobot(model, engine)
+        commands[on] = robot.step(robot.frame(rate=rate)).positions  # calibrating, standing
+    diff = commands[True] - commands[False]
+    gains = BASE.gyro_damping_control
+    rot = model.forward_kinematics(
+        np.array([engine.stance[n] for n in JOINT_NAMES]), "right").torso[:3, :3]
+    w_sole = rot @ np.asarray(rate)
+    for side in "LR":
+        assert diff[JOINT_NAMES.index(f"{side}AnklePitch")] == pytest.approx(
+            gains.ankle_pitch * w_sole[1], rel=1e-6)
+        assert diff[JOINT_NAMES.index(f"{side}AnkleRoll")] == pytest.approx(
+            gains.ankle_roll * w_sole[0], rel=1e-6)
+    assert np.count_nonzero(diff) == 4
+    # open loop reads no gyro at all
+    engine = WalkEngine(model, replace(BASE, open_loop=True))
+    robot = SyntheticRobot(model, engine)
+    np.testing.assert_array_equal(robot.step(robot.frame(rate=rate)).positions,
+                                  commands[False])
+
+
+def test_holding_command_recovers_the_command_a_sagged_robot_stands_under(model) -> None:
+    """Thesis preset: the stance held for 2 s by soft servos sags; the engine's holding command
+    for the measured pose is the stance that was commanded (within the engine's servo model,
+    15 % softer than the simulator's), not the measured pose."""
+    pytest.importorskip("mujoco")
+    from naogait.model.ik import walking_stance
+    from naogait.model.kinematics import joint_vector
+    from naogait.sim import HoldPose, Simulation
+
+    sim = Simulation(model, preset="thesis", seed=2)
+    sim.run(HoldPose(model=model), 2.0)
+    measured = sim.sensor_frame().joint_positions
+    stance = joint_vector(walking_stance(model))
+    engine = WalkEngine(model)  # compliance feed-forward on: the NAO's soft servos
+    hold = engine.holding_command(measured)
+    sag = np.abs(measured - stance)[LEGS].max()
+    assert sag > 0.04  # there is a sag to recover
+    assert np.abs(hold - stance)[LEGS].max() < 0.3 * sag
+    with pytest.raises(InvalidInput):
+        engine.holding_command(np.zeros(3))
+    # stiff servos: the measured pose itself (NaN readings: the stance)
+    stiff = WalkEngine(model, WalkConfig().stiff_servos())
+    partial = measured.copy()
+    knee = JOINT_NAMES.index("LKneePitch")
+    partial[knee] = math.nan
+    out = stiff.holding_command(partial)
+    assert out[knee] == stance[knee]
+    others = [i for i in range(26) if i not in (knee, JOINT_NAMES.index("RHipYawPitch"))]
+    np.testing.assert_array_equal(out[others], measured[others])
+    # one HipYawPitch motor: the right reading follows the left one
+    assert out[JOINT_NAMES.index("RHipYawPitch")] == measured[JOINT_NAMES.index("LHipYawPitch")]

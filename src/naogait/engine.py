@@ -26,14 +26,19 @@ d. **Angular momentum** (:class:`~naogait.balance.AngularMomentumController`, if
 e. **Step timing** (:class:`~naogait.balance.StepTimingController`, if ``config.step_timing``,
    while a step runs): delays the support exchange by one cycle (thesis 5.4).
 
-Servo compliance (:mod:`naogait.walk.compliance`, switches off by default, see
-:class:`WalkConfig`): ``config.com_feedback`` moves the IK's CoM target by the integrated
-error of the encoders' CoM; after the IK, ``config.compliance`` adds the feed-forward (soft
-position servos stop short of their target by ``tau / kp`` under the load ``tau``, so each
-leg joint is commanded that much past its planned angle; it reads no sensor and runs with
-``config.open_loop`` too) and ``config.joint_tracking`` a PID on each leg joint's tracking
-error. The planned angles stay the engine's reference (warm start, crouch ramp, kinematics
-fallback).
+Servo compliance (:mod:`naogait.walk.compliance`, the feed-forward on and the two feedbacks
+off by default, see :class:`WalkConfig`): ``config.com_feedback`` moves the IK's CoM target
+by the integrated error of the encoders' CoM; after the IK, ``config.compliance`` adds the
+feed-forward (soft position servos stop short of their target by ``tau / kp`` under the load
+``tau``, so each leg joint is commanded that much past its planned angle; it reads no sensor
+and runs with ``config.open_loop`` too) and ``config.joint_tracking`` a PID on each leg
+joint's tracking error. The planned angles stay the engine's reference (warm start, crouch
+ramp, kinematics fallback).
+
+Gyro damping (:mod:`naogait.balance.gyro_damping`, ``config.gyro_damping``, on): last, while
+the engine stands and the loop is closed or calibrating, the ankles get offsets proportional
+to the torso's rate in the support-sole frame, which damp the soft servos' lean mode (a robot
+set down rocking comes to rest for the gyro calibration).
 
 With ``config.open_loop``, or as long as every ``frame`` is ``None``, none of a-e runs and
 the engine is the open-loop gait of chapter 4. Once a frame has arrived, a ``None`` frame is a
@@ -50,6 +55,7 @@ import numpy as np
 
 from naogait.balance.angular_momentum import AngularMomentumController, AngularMomentumOutput
 from naogait.balance.attitude import AttitudeEstimate, AttitudeEstimator, Calibration
+from naogait.balance.gyro_damping import GyroDamping
 from naogait.balance.step_timing import StepTimingController, StepTimingDecision
 from naogait.balance.supervisor import BalanceSupervisor, LoopMode, SupervisorEvent
 from naogait.errors import InvalidInput
@@ -145,6 +151,7 @@ class WalkEngine:
         self.compliance = ComplianceCompensator(model, stance_q, cfg.compliance_model)
         self.joint_tracking = JointTrackingIntegrator(self.period, cfg.joint_tracking_control)
         self.com_feedback = CoMFeedback(model, stance_q, self.period, cfg.com_feedback_control)
+        self.gyro_damping = GyroDamping(cfg.gyro_damping_control)
         lower, upper = model.joint_limits()
         crouch = stance_q.copy()
         for name, value in cfg.safety.crouch_posture.items():
@@ -297,6 +304,34 @@ class WalkEngine:
         self.mpc_x.set_state(np.array([x[0] + c * dx - s * dy, x[1], x[2]]))
         self.mpc_y.set_state(np.array([y[0] + s * dx + c * dy, y[1], y[2]]))
 
+    def holding_command(self, measured: np.ndarray) -> np.ndarray:
+        """The positions that hold a standing robot where it is, (26,) [rad].
+
+        A position servo holding a load stands off its target by ``tau / kp``; commanding the
+        measured angles of a stiff robot would take that torque away and let it sink. With
+        ``config.compliance`` this is eq. (1) of :mod:`naogait.walk.compliance` at the
+        measured pose, both soles on the ground and the weight under the CoM:
+        ``q_hold = q_meas + tau(q_meas) / kp``; without it (stiff servos) the measured pose.
+        A start-up ramp from a pose another program holds begins here (LoLA client).
+
+        Args:
+            measured: Measured joint angles in NAOqi order, (26,) [rad]; NaN entries are
+                replaced by the walking stance.
+
+        Raises:
+            InvalidInput: ``measured`` is not a (26,) array.
+        """
+        q = np.asarray(measured, dtype=float)
+        if q.shape != (len(JOINT_NAMES),):
+            raise InvalidInput(f"measured must be a ({len(JOINT_NAMES)},) array [rad], "
+                               f"got shape {q.shape}")  # fmt: skip
+        stance = np.array([self.stance[n] for n in JOINT_NAMES])
+        q = np.where(np.isfinite(q), q, stance)
+        q[JOINT_INDEX["RHipYawPitch"]] = q[JOINT_INDEX["LHipYawPitch"]]
+        if not self.config.compliance:
+            return q
+        return self.compliance.compensate(q, "left", True)
+
     def support_pose(self) -> GroundPose:
         """World pose of the current support sole (the frame of the IK targets)."""
         return self.scheduler.feet[self.scheduler.support_side]
@@ -337,6 +372,7 @@ class WalkEngine:
         # a-c. kinematics, attitude estimate, loop mode
         est: AttitudeEstimate | None = None
         torso_tilt = math.nan
+        rot: np.ndarray | None = None
         if sensing:
             rot = self._torso_in_support(frame, sched.support_side)
             est = self.attitude.step(frame, rot, sched.support_side,
@@ -398,6 +434,10 @@ class WalkEngine:
             self.joint_tracking.update(None if frame is None else frame.joint_positions)
             positions = self.joint_tracking.apply(self._positions, positions.copy(),
                                                   sched.support_side, step is None)
+        if (self.config.gyro_damping and frame is not None and rot is not None
+                and mode in (LoopMode.CLOSED_LOOP, LoopMode.CALIBRATING)):  # fmt: skip
+            positions = self.gyro_damping.apply(positions, self._gyro_rate(frame), rot,
+                                                sched.support_side, step is None)
         if mode is LoopMode.FALLEN:
             state = "fallen"
             positions, stiffness = self._crouch_command(tick), self._crouch_stiffness
@@ -422,6 +462,12 @@ class WalkEngine:
         return self.compliance.compensate(
             q, self.scheduler.support_side, both_feet, (c * zx + s * zy, -s * zx + c * zy),
             (c * ax + s * ay, -s * ax + c * ay))  # fmt: skip
+
+    def _gyro_rate(self, frame: SensorFrame) -> np.ndarray:
+        """The frame's gyro less the calibrated offset (the raw reading before calibration)."""
+        cal = self.attitude.calibration
+        gyro = np.asarray(frame.gyro, dtype=float)
+        return gyro if cal is None else gyro - cal.gyro_offset
 
     def _torso_in_support(self, frame: SensorFrame | None, support: str) -> np.ndarray:
         """``R_sole_torso`` by FK of the measured support leg, 3x3 (thesis 5.2, step a).

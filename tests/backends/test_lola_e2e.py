@@ -25,7 +25,9 @@ from naogait.backends.lola import LolaClient, LolaConfig
 from naogait.backends.lola_peer import LolaPeer, PeerConfig
 from naogait.engine import WalkConfig, WalkEngine
 from naogait.model import NaoModel
+from naogait.signals import JointCommand
 from naogait.sim import Simulation, walk_config_for
+from naogait.sim.runner import DEFAULT_STIFFNESS
 
 MODEL = NaoModel.default()
 PERIOD = 0.012
@@ -91,10 +93,6 @@ def test_client_walks_the_simulated_nao_for_10_s_without_falling(sock_path):
     _assert_walked_10_s(sim, peer, result, vx=0.05)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known: at 0.1 m/s the engine falls about 8.6 s into the walk when it takes over a robot "
-    "that has stood under its servos for 3 s (the LoLA peer's settling); from the reset pose "
-    "the same walk stays up (see the closing notes of the LoLA backend)"))
 def test_client_walks_the_simulated_nao_for_10_s_at_0_1_m_s(sock_path):
     sim, peer, result = through_lola("thesis", sock_path, vx=0.1)
     _assert_walked_10_s(sim, peer, result, vx=0.1)
@@ -110,10 +108,24 @@ def test_lola_path_moves_the_robot_as_the_direct_loop_does(sock_path):
         sim.sensor_frame()
         sim.advance()
     engine = WalkEngine(MODEL, walk_config_for("ideal", WalkConfig.nao_v6()))
+    start_q = start_kp = None
     for k in range(RAMP + round(6.0 / PERIOD)):
         if k == RAMP:
             engine.command(0.1, 0.0, 0.0)
-        sim.apply(engine.tick(sim.sensor_frame()))
+        frame = sim.sensor_frame()
+        command = engine.tick(frame)
+        if k < RAMP:  # the client's ramp-up (lola_safety), written out
+            if start_q is None:
+                measured, start_kp = frame.joint_positions, DEFAULT_STIFFNESS
+                s0 = np.clip(start_kp / command.stiffness, 0.0, 1.0)
+                step = s0 * (engine.holding_command(measured) - measured)
+                cap = LolaConfig().max_start_step
+                start_q = measured + np.clip(step, -cap, cap)
+            x = (k + 1) / RAMP
+            s = x * x * (3.0 - 2.0 * x)
+            command = JointCommand(start_q + s * (command.positions - start_q),
+                                   start_kp + s * (command.stiffness - start_kp))
+        sim.apply(command)
         sim.advance()
     direct, lola = np.asarray(sim.torso), np.asarray(sim_lola.torso)
     falls = [t for t in (sim.fall_time, peer.fall_time) if t is not None]

@@ -78,8 +78,8 @@ def test_waiting_sends_nothing_until_a_valid_packet():
     assert sup.done and sup.step(None) is None
 
 
-def ramp_outputs(q_meas, kp_meas, target):
-    sup = SafetySupervisor(CFG, LOWER, UPPER)
+def ramp_outputs(q_meas, kp_meas, target, holding=None):
+    sup = SafetySupervisor(CFG, LOWER, UPPER, holding)
     sup.observe(sensors(q_meas, kp_meas))
     outputs = [sup.step(target) for _ in range(frames(CFG.ramp_up_duration))]
     assert sup.phase is Phase.RUNNING and sup.progress == 1.0
@@ -99,42 +99,74 @@ def test_ramp_up_of_a_limp_robot_starts_at_its_measured_pose():
     np.testing.assert_allclose(outputs[-1].positions, target.positions)
 
 
-def test_ramp_up_of_a_partly_stiff_robot_starts_part_of_the_way():
-    q_meas = stance() + 0.02  # within max_start_step of the target
+def sag_model(sag: float):
+    """A holding model: the robot stands ``sag`` below the command that holds it."""
+    return lambda q: q + sag
+
+
+def test_ramp_up_of_a_partly_stiff_robot_starts_part_of_the_way_to_its_holding_pose():
+    q_meas = stance() + 0.02
     kp_meas = np.full(26, 0.15)
     target = engine_cmd()
-    outputs = ramp_outputs(q_meas, kp_meas, target)
+    outputs = ramp_outputs(q_meas, kp_meas, target, holding=sag_model(0.04))
     n = len(outputs)
     done = kp_meas / target.stiffness  # 0.15/0.7 on the legs, 0.5 elsewhere
+    start = q_meas + done * 0.04
     for k, out in enumerate(outputs, start=1):
         s = smooth(k / n)
-        s_pose = done + (1 - done) * s
-        np.testing.assert_allclose(out.positions, q_meas + s_pose * (target.positions - q_meas))
+        np.testing.assert_allclose(out.positions, start + s * (target.positions - start))
         np.testing.assert_allclose(out.stiffness, kp_meas + s * (target.stiffness - kp_meas))
+    np.testing.assert_allclose(outputs[-1].positions, target.positions)
 
 
 def test_ramp_up_of_a_stiff_robot_keeps_its_holding_torque():
-    # held stiff by a previous program, sagging 0.05 rad off the engine's pose: the first
-    # target is the engine's pose, not the sagged measurement (which would relax the servos)
+    # held stiff by a previous program: it stands 0.05 rad below the command that holds it,
+    # and 0.03 off the engine's pose; the ramp starts from the holding command (neither the
+    # sagged measurement, which would relax the servos, nor a jump to the engine's pose)
+    target = engine_cmd()
+    q_meas = target.positions - 0.08
+    outputs = ramp_outputs(q_meas, target.stiffness.copy(), target, holding=sag_model(0.05))
+    hold = q_meas + 0.05
+    first = hold + smooth(1 / len(outputs)) * (target.positions - hold)
+    np.testing.assert_allclose(outputs[0].positions, np.clip(first, LOWER, UPPER))
+    np.testing.assert_allclose(outputs[0].stiffness, target.stiffness)
+    steps = np.abs(np.diff([o.positions for o in outputs], axis=0))
+    assert steps.max() < 0.03  # no frame jumps by the whole 0.03 rad
+
+
+def test_ramp_up_without_a_holding_model_starts_at_the_measured_pose():
     target = engine_cmd()
     q_meas = target.positions + 0.05
     outputs = ramp_outputs(q_meas, target.stiffness.copy(), target)
-    np.testing.assert_allclose(outputs[0].positions, target.positions)
-    np.testing.assert_allclose(outputs[0].stiffness, target.stiffness)
+    n = len(outputs)
+    for k, out in enumerate(outputs, start=1):
+        np.testing.assert_allclose(out.positions, q_meas + smooth(k / n) * (-0.05))
 
 
-def test_ramp_up_first_step_is_capped_for_a_stiff_robot_far_from_the_pose():
+@pytest.mark.parametrize("holding", [
+    lambda q: np.full(26, np.nan), lambda q: np.zeros(3), lambda q: 1 / 0],
+    ids=["nan", "wrong-shape", "raises"])
+def test_ramp_up_falls_back_to_the_measured_pose_on_a_bad_holding_model(holding):
+    target = engine_cmd()
+    q_meas = target.positions + 0.05
+    outputs = ramp_outputs(q_meas, target.stiffness.copy(), target, holding=holding)
+    np.testing.assert_allclose(outputs[0].positions,
+                               q_meas + smooth(1 / len(outputs)) * (-0.05))
+    assert all(o.is_finite() for o in outputs)
+
+
+def test_ramp_up_first_step_is_capped_for_a_stiff_robot_far_from_its_holding_pose():
     target = engine_cmd()
     q_meas = target.positions.copy()
     knee = JOINT_INDEX["LKneePitch"]
-    q_meas[knee] += 0.5
-    outputs = ramp_outputs(q_meas, np.ones(26), target)
+    offset = np.zeros(26)
+    offset[knee] = 0.5
+    outputs = ramp_outputs(q_meas, np.ones(26), target, holding=lambda q: q + offset)
+    start = q_meas.copy()
+    start[knee] += CFG.max_start_step  # the cap, below the 0.5 rad the model asks for
     first_step = outputs[0].positions - q_meas
-    done = CFG.max_start_step / 0.5  # the cap, below the stiffness' 1.0
-    expected = -0.5 * (done + (1 - done) * smooth(1 / len(outputs)))
-    assert first_step[knee] == pytest.approx(expected)
-    others = np.delete(np.arange(26), knee)
-    np.testing.assert_allclose(first_step[others], 0.0, atol=1e-12)
+    expected = start - q_meas + smooth(1 / len(outputs)) * (target.positions - start)
+    np.testing.assert_allclose(first_step, expected, atol=1e-12)
     np.testing.assert_allclose(outputs[-1].positions, target.positions)
 
 

@@ -442,7 +442,9 @@ class LolaClient:
         self.engine = engine
         model = model or NaoModel.default()
         lower, upper = model.joint_limits()
-        self.supervisor = SafetySupervisor(self.config, lower, upper)
+        holding = getattr(engine, "holding_command", None)
+        self.supervisor = SafetySupervisor(self.config, lower, upper,
+                                           holding if callable(holding) else None)
         self._lock = threading.Lock()
         self._walk: tuple[float, float, float] | None = None
         self._walk_dirty = False

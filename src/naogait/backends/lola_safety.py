@@ -10,12 +10,16 @@ Phases:
 - ``RAMP_UP``: from the measured pose and stiffness of the first valid packet to the engine's
   command over ``ramp_up_duration`` (N frames), with the smoothstep ``s = 3x^2 - 2x^3``,
   ``x = k / N``. Stiffness: ``kp = kp_meas + s (kp_engine - kp_meas)``. Pose, per joint:
-  ``q = q_meas + (s0 + (1 - s0) s) (q_engine - q_meas)``, where ``s0`` is the part of the ramp
-  the measured stiffness has already done, ``s0 = min(kp_meas / kp_engine, 1)``, capped so
-  that the first target step ``s0 |q_engine - q_meas|`` is at most ``max_start_step``. A limp
-  robot (``kp_meas = 0``) starts exactly at its measured pose; a robot a previous program
-  holds stiff does not lose its holding torque (a P servo holding a load stands off its target
-  by the sag, so commanding the measured pose would let it sink).
+  ``q = q_start + s (q_engine - q_start)`` from ``q_start = q_meas + s0 (q_hold - q_meas)``.
+  ``q_hold`` is the command that holds the measured pose under the robot's weight (a P servo
+  holding a load stands off its target by the sag, so commanding the measured pose of a stiff
+  robot would let it sink): the engine's
+  :meth:`~naogait.engine.WalkEngine.holding_command` when the client has one, else the
+  measured pose. ``s0 = min(kp_meas / kp_engine, 1)`` is the part of the holding torque the
+  measured stiffness already delivers, capped so that the first target step
+  ``|q_start - q_meas|`` is at most ``max_start_step``. A limp robot (``kp_meas = 0``)
+  starts exactly at its measured pose; a robot a previous program holds stiff keeps its
+  holding torque and starts where it stands, without a jump to the engine's first command.
 - ``RUNNING``: the engine's command.
 - ``STOPPING``: the engine was asked to stand; its command until it reports ``standing`` (or
   ``stop_walk_timeout``).
@@ -37,6 +41,7 @@ stiffness to [0, 1]; a non-finite engine command is never used.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 
@@ -129,15 +134,20 @@ class SafetySupervisor:
     not) with the engine's command or None; send what :meth:`step` returns.
     """
 
-    def __init__(self, config: LolaConfig, lower: np.ndarray, upper: np.ndarray) -> None:
+    def __init__(self, config: LolaConfig, lower: np.ndarray, upper: np.ndarray,
+                 holding: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
         """Create the supervisor.
 
         Args:
             config: Durations, thresholds and stiffness of the ramps and the safe crouch.
             lower: Lower joint limits in NAOqi order [rad], (26,).
             upper: Upper joint limits [rad], (26,).
+            holding: Measured pose (26,) -> the command that holds it under the robot's
+                weight (``WalkEngine.holding_command``); ``None``: the measured pose. A
+                failing or non-finite result falls back to the measured pose.
         """
         self.config = config
+        self._holding = holding
         self._lower = np.asarray(lower, dtype=float)
         self._upper = np.asarray(upper, dtype=float)
         self._crouch = np.clip(crouch_pose(config.crouch_knee_pitch), self._lower, self._upper)
@@ -165,8 +175,9 @@ class SafetySupervisor:
         self._last: JointCommand | None = None
         self._latest_engine: JointCommand | None = None
         self._start_q = np.zeros(N_JOINTS)
+        self._hold_q = np.zeros(N_JOINTS)
         self._start_stiffness = np.zeros(N_JOINTS)
-        self._ramp_done: np.ndarray | None = None
+        self._ramp_from: np.ndarray | None = None
         self._target_stiffness = np.zeros(N_JOINTS)
 
     # --------------------------------------------------------------------- queries
@@ -241,6 +252,7 @@ class SafetySupervisor:
         frame = packet.frame
         if self.phase is Phase.WAITING and not self._stop_requested:
             self._start_q = frame.joint_positions.copy()
+            self._hold_q = self._holding_pose(self._start_q)
             self._start_stiffness = np.clip(packet.stiffness, 0.0, 1.0)
             self._last = self._guard(self._start_q, self._start_stiffness)
             self._enter(Phase.RAMP_UP)
@@ -299,11 +311,10 @@ class SafetySupervisor:
         if phase is Phase.RAMP_UP:
             if engine_command is None:
                 return last
-            if self._ramp_done is None:
-                self._ramp_done = self._already_ramped(engine_command)
+            if self._ramp_from is None:
+                self._ramp_from = self._ramp_start(engine_command)
             s = smoothstep(self._k / self._n_ramp)
-            s_pose = self._ramp_done + (1.0 - self._ramp_done) * s
-            q = self._start_q + s_pose * (engine_command.positions - self._start_q)
+            q = self._ramp_from + s * (engine_command.positions - self._ramp_from)
             kp = self._start_stiffness + s * (engine_command.stiffness - self._start_stiffness)
             if self._k >= self._n_ramp and fresh:
                 self._enter(Phase.RUNNING)
@@ -341,14 +352,31 @@ class SafetySupervisor:
         return self._guard(last.positions, np.zeros(N_JOINTS))  # DONE: released crouch
 
     # --------------------------------------------------------------------- helpers
-    def _already_ramped(self, engine_command: JointCommand) -> np.ndarray:
-        """``s0`` per joint: ``min(kp_meas / kp_engine, 1)``, capped by ``max_start_step``."""
+    def _holding_pose(self, measured: np.ndarray) -> np.ndarray:
+        """``q_hold`` (module docstring); the measured pose if there is no usable one."""
+        if self._holding is None:
+            return measured.copy()
+        try:
+            hold = np.asarray(self._holding(measured.copy()), dtype=float)
+        except Exception:
+            return measured.copy()
+        if hold.shape != measured.shape:
+            return measured.copy()
+        return np.where(np.isfinite(hold) & np.isfinite(measured), hold, measured)
+
+    def _ramp_start(self, engine_command: JointCommand) -> np.ndarray:
+        """The ramp's first pose ``q_start = q_meas + s0 (q_hold - q_meas)`` (docstring).
+
+        ``s0 = min(kp_meas / kp_engine, 1)``; the step ``|q_start - q_meas|`` is capped at
+        ``max_start_step``.
+        """
         kp_engine = engine_command.stiffness
         with np.errstate(divide="ignore", invalid="ignore"):
-            done = np.where(kp_engine > 0.0, self._start_stiffness / kp_engine, 1.0)
-            error = np.abs(engine_command.positions - self._start_q)
-            cap = np.where(error > 0.0, self.config.max_start_step / error, 1.0)
-        return np.clip(np.minimum(done, cap), 0.0, 1.0)
+            done = np.clip(np.where(kp_engine > 0.0, self._start_stiffness / kp_engine, 1.0),
+                           0.0, 1.0)
+        step = done * (self._hold_q - self._start_q)
+        cap = self.config.max_start_step
+        return self._start_q + np.clip(step, -cap, cap)
 
     def _guard(self, positions: np.ndarray, stiffness: np.ndarray) -> JointCommand:
         q = np.clip(positions, self._lower, self._upper)

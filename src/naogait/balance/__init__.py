@@ -12,6 +12,8 @@ Modules:
 - :mod:`~naogait.balance.step_timing` — :class:`StepTimingController` (5.4): delays the
   support exchange by one cycle when the orbital energy says the CoM is late.
 - :mod:`~naogait.balance.lipm` — pendulum formulas shared by the above (5.11-5.19).
+- :mod:`~naogait.balance.gyro_damping` — :class:`GyroDamping` (beyond the thesis): ankle
+  offsets from the torso's rate that damp the soft servos' lean mode while standing.
 - :mod:`~naogait.balance.supervisor` — :class:`BalanceSupervisor`: loop mode (calibrating,
   closed loop, open-loop fallback on repeated dropouts), fall detection and the safe crouch.
 
@@ -77,6 +79,7 @@ from naogait.balance.attitude import (
     Calibration,
 )
 from naogait.balance.ground import GroundPoses, estimated_poses_in_ground, ground_from_support
+from naogait.balance.gyro_damping import GyroDamping, GyroDampingConfig
 from naogait.balance.lipm import nominal_target_energy, orbital_energy, pendulum_rate
 from naogait.balance.step_timing import (
     DelayReason,
@@ -109,6 +112,8 @@ __all__ = [
     "DelayReason",
     "ExchangePrediction",
     "GroundPoses",
+    "GyroDamping",
+    "GyroDampingConfig",
     "LoopMode",
     "OrbitStatus",
     "SafetyConfig",

@@ -413,7 +413,8 @@ def walk_config_for(preset: str | RealityGap, base: WalkConfig | None = None) ->
 
     The engine's defaults describe the real NAO, whose soft servos it compensates
     (``WalkConfig.compliance``). On a simulated robot with stiff servos (the ``ideal`` preset)
-    that compensation would overshoot, so it is switched off there (``WalkConfig.stiff_servos``).
+    that compensation (and the gyro damping sized for soft servos) would overshoot, so both
+    are switched off there (``WalkConfig.stiff_servos``).
 
     Args:
         preset: Preset name or :class:`RealityGap`.

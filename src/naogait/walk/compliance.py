@@ -47,18 +47,20 @@ integral of the measured joints' CoM error (support-sole frame) into the IK's Co
 Measured in the ``thesis`` simulation (``benchmarks/balance_acceptance.py``, seeds 0-4, 30 s):
 the feed-forward removes the static sag (knee error 4.5 degrees to below 0.5, torso pitch
 -8 degrees to -1 while standing) and turns the walks' drift from backwards to the commanded
-direction. With the default tilt kinematics (``"measured"``) the walks still fall, after 2.5-5
-s of walking instead of 2; with the thesis' assumption (``tilt_kinematics="commanded"``, so
-that the angular-momentum controller sees the lean the servos leave) 6 of 25 walks pass, and
-21 of 25 when the engine's servo model is 15 % softer than identified (kp 17.9 N m/rad; at
-0.55, 0.7, 1.0 and 1.3 times 21.1: 0, 11, 6 and 0 of 25). That optimum is sharp and was
-found in the simulator: on a robot, ``kp`` is to be identified, not copied. What remains: a
-soft leg chain leaves the body a lightly damped lean mode (about 0.75 Hz at kp 21 N m/rad,
-static stiffness of the lean about a third of kp); the torso pitches a few degrees at each
-touchdown, the swing foot lands 5-10 mm off its target, and the feet walk away from the CoM
-(backwards with too little compensation, forwards with too much). The two feedbacks cannot
-raise their gains far enough through the 40 ms lag without exciting that mode. All three are
-switches (``WalkConfig.compliance``, ``joint_tracking``, ``com_feedback``), off by default.
+direction. With the tilt kinematics ``"measured"`` the walks still fall, after 2.5-5 s of
+walking instead of 2; with the thesis' assumption (``tilt_kinematics="commanded"``, the
+engine's default, so that the angular-momentum controller sees the lean the servos leave) 6
+of 25 walks pass, and 21 of 25 when the engine's servo model is 15 % softer than identified
+(kp 17.9 N m/rad, the default; at 0.55, 0.7, 1.0 and 1.3 times 21.1: 0, 11, 6 and 0 of 25).
+That optimum is sharp and was found in the simulator: on a robot, ``kp`` is to be
+identified, not copied. What remains: a soft leg chain leaves the body a lightly damped lean
+mode (about 0.75 Hz at kp 21 N m/rad, static stiffness of the lean about a third of kp); the
+torso pitches a few degrees at each touchdown, the swing foot lands 5-10 mm off its target,
+and the feet walk away from the CoM (backwards with too little compensation, forwards with
+too much). The two feedbacks cannot raise their gains far enough through the 40 ms lag
+without exciting that mode, and are off by default (``WalkConfig.joint_tracking``,
+``com_feedback``); the feed-forward (``WalkConfig.compliance``) is on. While the robot
+stands, :mod:`naogait.balance.gyro_damping` damps that mode.
 """
 
 from __future__ import annotations

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field, replace
 
 from naogait.balance.angular_momentum import AngularMomentumConfig
 from naogait.balance.attitude import AttitudeConfig
+from naogait.balance.gyro_damping import GyroDampingConfig
 from naogait.balance.step_timing import StepTimingConfig
 from naogait.balance.supervisor import SafetyConfig
 from naogait.errors import InvalidInput
@@ -89,6 +90,11 @@ class WalkConfig:
             one into the IK's CoM target (:class:`~naogait.walk.compliance.CoMFeedback`);
             needs sensor frames. Off by default: the same lean mode limits the gain (2/s and
             more fall while standing).
+        gyro_damping: Add the gyro damping of the body's lean to the ankle commands
+            (:mod:`naogait.balance.gyro_damping`, beyond the thesis): ankle offsets
+            proportional to the torso's rate in the support-sole frame. Needs sensor frames;
+            runs while calibrating too (not with ``open_loop``, after ``sensors_lost`` or a
+            fall).
         period: Control cycle [s]; 10 ms on the NAO V5 (thesis Table 4.1), 12 ms on the
             V6 (LoLA, see :meth:`nao_v6`). The MPC period follows it, and the preview,
             queue and step durations are converted to cycles of it.
@@ -110,6 +116,7 @@ class WalkConfig:
         joint_tracking_control: The gains of ``joint_tracking``.
         compliance_model: The engine's model of the leg servos (stiffness ``kp``) for
             ``compliance``.
+        gyro_damping_control: The gains of ``gyro_damping``.
         tilt_kinematics: Joint angles behind the torso-in-sole rotation the estimator uses:
             ``"commanded"`` (default, the thesis' assumption, 5.2: the torso is as commanded
             relative to the sole, so the estimate is the torso's attitude and includes the
@@ -126,6 +133,7 @@ class WalkConfig:
     compliance: bool = True
     joint_tracking: bool = False
     com_feedback: bool = False
+    gyro_damping: bool = True
     command: CommandLimits = field(default_factory=CommandLimits)
     footsteps: FootstepConfig = field(default_factory=FootstepConfig)
     swing: SwingConfig = field(default_factory=SwingConfig)
@@ -141,6 +149,7 @@ class WalkConfig:
     compliance_model: ComplianceConfig = field(default_factory=ComplianceConfig)
     joint_tracking_control: JointTrackingConfig = field(default_factory=JointTrackingConfig)
     com_feedback_control: CoMFeedbackConfig = field(default_factory=CoMFeedbackConfig)
+    gyro_damping_control: GyroDampingConfig = field(default_factory=GyroDampingConfig)
     tilt_kinematics: str = "commanded"
 
     def __post_init__(self) -> None:
@@ -148,18 +157,21 @@ class WalkConfig:
             raise InvalidInput(f"WalkConfig.tilt_kinematics must be 'measured' or 'commanded', "
                                f"got {self.tilt_kinematics!r}")  # fmt: skip
         for name in ("angular_momentum", "step_timing", "open_loop", "compliance",
-                     "joint_tracking", "com_feedback"):
+                     "joint_tracking", "com_feedback", "gyro_damping"):
             value = getattr(self, name)
             if not isinstance(value, bool):
                 raise InvalidInput(f"WalkConfig.{name} must be True or False, got {value!r}")
 
     def stiff_servos(self) -> WalkConfig:
-        """This configuration for a robot with stiff servos: no compliance feed-forward.
+        """This configuration for a robot with stiff servos: no feed-forward, no damping.
 
-        For the simulator's ``ideal`` preset (servo gain 300 N m/rad), where the feed-forward
-        sized for the NAO's soft servos would over-compensate.
+        No compliance feed-forward and no gyro damping. For the simulator's ``ideal`` preset
+        (servo gain 300 N m/rad), where the feed-forward sized for the NAO's soft servos
+        would over-compensate, and the damping gains (an ankle offset per rad/s, i.e. a
+        damper of ``kp`` times the gain) would damp 14 times harder than intended, on a body
+        that has no soft lean mode to damp.
         """
-        return replace(self, compliance=False)
+        return replace(self, compliance=False, gyro_damping=False)
 
     @classmethod
     def nao_v6(cls) -> WalkConfig:
