@@ -92,6 +92,15 @@ def _variant(base, cls, *, mode: str = "closed_loop", compliance: bool = True,
     return cfg
 
 
+def _nested(base, cls, *, field: str, **values):
+    """``base`` with ``values`` replaced in its sub-configuration ``field``."""
+    return replace(base, **{field: replace(getattr(base, field), **values)})
+
+
+def _flat_contact(base, cls, *, force: float):
+    return replace(base, attitude=replace(base.attitude, flat_contact_edge_force=force))
+
+
 def _gyro_damping(base, cls, *, pitch: float, roll: float):
     gains = replace(base.gyro_damping_control, ankle_pitch=pitch, ankle_roll=roll,
                     while_walking=True)
@@ -133,6 +142,9 @@ CONFIGS = {
     **{f"ff_commanded_tilt_kp_{f}": partial(_variant, tilt="commanded", kp=f * 21.1)
        for f in (0.55, 0.7, 0.85, 1.3)},
     "ff_commanded_tilt": partial(_variant, tilt="commanded"),
+    "measured_tilt": partial(_variant, tilt="measured"),
+    **{f"measured_tilt_kp_{f}": partial(_variant, tilt="measured", kp=f * 21.1)
+       for f in (0.85, 1.0)},
     "ff_commanded_tilt_nocomp": partial(_variant, tilt="commanded", compliance=False),
     **{f"ff_commanded_tilt_am{g}": partial(_variant, tilt="commanded", am_gain=g)
        for g in (1.0, 1.5, 4.0, 6.0)},
@@ -150,6 +162,13 @@ CONFIGS = {
         base, gyro_damping=True,
         gyro_damping_control=replace(base.gyro_damping_control, while_walking=True)),
     "closed_loop_nogd": lambda base, cls: replace(base, gyro_damping=False),
+    **{f"timing_max_delay_{d}": partial(_nested, field="step_timing_control",
+                                         max_delay_per_step=d) for d in (0.05, 0.1, 0.15)},
+    **{f"timing_min_progress_{f}": partial(_nested, field="step_timing_control",
+                                           min_progress=f) for f in (0.0, 0.3, 0.55, 0.6, 0.7)},
+    **{f"am_frontal_{g}": partial(_nested, field="angular_momentum_control", gain_frontal=g)
+       for g in (1.0, 1.5, 2.0, 4.0)},
+    **{f"flat_contact_{f}": partial(_flat_contact, force=f) for f in (0.5, 1.0, 1.5, 2.0, 3.0)},
     **{f"closed_loop_gd_{p}_{r}": partial(_gyro_damping, pitch=p, roll=r)
        for p in (0.0, 0.01, 0.02, 0.03, 0.05) for r in (0.0, 0.01, 0.02, 0.03, 0.05)},
 }
@@ -265,6 +284,8 @@ def _jobs(args: argparse.Namespace) -> list[dict]:
         base = {"config": config, "preset": args.preset}
         if "walks" in args.parts:
             for name, command in WALKS.items():
+                if args.walks and name not in args.walks:
+                    continue
                 for seed in args.seeds:
                     jobs.append({**base, "kind": "walk", "name": name, "command": command,
                                  "seed": seed, "duration": args.duration})  # fmt: skip
@@ -359,6 +380,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--parts", nargs="+", default=["walks", "speeds", "ball"],
                         choices=["walks", "speeds", "ball"])  # fmt: skip
     parser.add_argument("--preset", default="thesis")
+    parser.add_argument("--walks", nargs="+", choices=sorted(WALKS), default=None,
+                        help="only these walks of the walks part (default: all)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     parser.add_argument("--speed-seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--ball-seeds", type=int, nargs="+", default=list(range(10)))

@@ -208,6 +208,30 @@ def test_double_contact_threshold_is_per_foot():
     assert not e.double_contact and not e.held
 
 
+def test_flat_contact_option_needs_both_edges_of_both_soles():
+    from dataclasses import replace
+
+    def contact(fsr, edge: float) -> bool:
+        cfg = replace(AttitudeConfig(), flat_contact_edge_force=edge)
+        est = AttitudeEstimator(T, cfg, Calibration(np.zeros(3), np.zeros(3)))
+        frame = SensorFrame(time=0.0, joint_positions=np.zeros(26), gyro=np.zeros(3),
+                            accel=[0.0, 0.0, G], fsr=fsr)
+        return est.step(frame, np.eye(3), "left").double_contact
+
+    # per foot FL, FR, RL, RR: the left foot rocks on its left edge (FR and RR unloaded)
+    on_edge = np.r_[[12.0, 0.2, 12.0, 0.3], np.full(4, 6.0)]
+    assert contact(on_edge, 0.0)  # thesis rule: both feet touch
+    assert not contact(on_edge, 1.0)
+    assert contact(np.full(8, 6.0), 1.0)  # flat: every edge carries 12 N
+    for k in range(8):  # any one edge below the threshold (its two sensors) breaks it
+        fsr = np.full(8, 6.0)
+        fsr[k] = 0.0
+        fsr[k + 2 if k % 4 < 2 else k - 2] = 0.4
+        assert not contact(fsr, 1.0), k
+    with pytest.raises(InvalidInput):
+        AttitudeConfig(flat_contact_edge_force=-1.0)
+
+
 def test_missing_readings_hold_estimate_and_flag_repeated_dropouts():
     imu = Imu(6)
     est = AttitudeEstimator(T, calibration=Calibration(GYRO_OFFSET, np.zeros(3)))

@@ -92,6 +92,14 @@ class AttitudeConfig:
             5 N: about 10 % of the NAO's 52 N weight, thirteen times one FSR's 0.39 N
             (0.04 kg) sensitivity and well inside its 0-25 N range (nao_h25_v5.json), a
             low threshold as in thesis 3.3.1.
+        flat_contact_edge_force: Force each long edge of each sole must carry for the double
+            contact to count as flat [N]: the sum of its two FSRs on that edge (front and rear)
+            above this value on the inner and the outer edge of both feet. 0 (default) is the
+            thesis' rule (both feet in contact is enough); beyond the thesis, a positive value
+            keeps a robot that stands on one sole's edge with the other foot touching from
+            being reset to "roll = 0". Measured with 1 N in the acceptance walks of
+            ``benchmarks/balance_acceptance.py`` (thesis preset, seeds 0-9, 30 s): 13 falls of
+            50, as without it (roll RMS error 1.16 against 1.24 degrees), so it stays off.
         accel_magnitude_gate: Largest ``| |f| - g |`` for which the accelerometer angle is used
             [m/s^2]; 2.0: walking adds at most about 0.2 m/s^2 to |f| (horizontal
             accelerations add in quadrature), impacts and falls far more.
@@ -126,6 +134,7 @@ class AttitudeConfig:
     accel_angle_noise_frontal: float = 0.2
     double_contact_angle_noise: float = 0.003
     contact_force_threshold: float = 5.0
+    flat_contact_edge_force: float = 0.0
     accel_magnitude_gate: float = 2.0
     gravity: float = GRAVITY
     calibration_duration: float = 1.0
@@ -148,6 +157,10 @@ class AttitudeConfig:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise InvalidInput(f"AttitudeConfig.{name} must be positive and finite, "
                                    f"got {value!r}")  # fmt: skip
+        edge = self.flat_contact_edge_force
+        if not (isinstance(edge, (int, float)) and math.isfinite(edge) and edge >= 0.0):
+            raise InvalidInput(f"AttitudeConfig.flat_contact_edge_force must be a finite number "
+                               f">= 0 [N], got {edge!r}")  # fmt: skip
         for name in ("max_consecutive_dropouts", "dropout_window", "max_dropouts_in_window"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -423,6 +436,10 @@ class AttitudeEstimator:
         fsr = frame.fsr
         left, right = float(np.sum(fsr[:4])), float(np.sum(fsr[4:]))
         double = (left > c.contact_force_threshold) and (right > c.contact_force_threshold)
+        if double and c.flat_contact_edge_force > 0.0:
+            # FL, FR, RL, RR per foot: left edge FL + RL, right edge FR + RR
+            edge = c.flat_contact_edge_force
+            double = all(float(fsr[k] + fsr[k + 2]) > edge for k in (0, 1, 4, 5))
         sag, front = self._sag, self._front
         if not self._initialised and not (accel_ok or double):
             # No usable angle measurement yet (impact, free fall): starting from 0 would be a
