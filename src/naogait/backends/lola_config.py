@@ -89,7 +89,8 @@ class LolaConfig:
 
     # --- start, stop and the safe crouch ------------------------------------------------
     ramp_up_duration: float = 1.0  # [s] stiffness from the measured value and the pose from
-    #                                the measured one to the engine's (servos.md: ramp gently)
+    #                                the one that holds the robot where it stands to the
+    #                                engine's (servos.md: ramp gently; lola_safety)
     max_start_step: float = 0.1  # [rad] largest first target step of a joint that is already
     #                              stiff at the start (see lola_safety): a few degrees, what
     #                              the servo's sag under the NAO's weight amounts to
