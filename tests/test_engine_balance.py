@@ -383,7 +383,7 @@ def test_calibration_and_estimate_against_the_simulated_truth(model) -> None:
 
 
 # ------------------------------------------------------------------ gyro damping, start-up
-def test_gyro_damping_offsets_the_ankles_while_standing_only(model) -> None:
+def test_gyro_damping_offsets_the_ankles_while_calibrating_only(model) -> None:
     rate = (0.3, -0.4, 0.0)
     commands = {}
     for on in (True, False):
@@ -401,11 +401,12 @@ def test_gyro_damping_offsets_the_ankles_while_standing_only(model) -> None:
         assert diff[JOINT_NAMES.index(f"{side}AnkleRoll")] == pytest.approx(
             gains.ankle_roll * w_sole[0], rel=1e-6)
     assert np.count_nonzero(diff) == 4
-    # open loop reads no gyro at all
-    engine = WalkEngine(model, replace(BASE, open_loop=True))
-    robot = SyntheticRobot(model, engine)
-    np.testing.assert_array_equal(robot.step(robot.frame(rate=rate)).positions,
-                                  commands[False])
+    # open loop reads no gyro at all; with the loop closed the AM controller acts instead
+    for engine in (WalkEngine(model, replace(BASE, open_loop=True)),
+                   WalkEngine(model, BASE, calibration=ZERO_CAL)):
+        robot = SyntheticRobot(model, engine)
+        np.testing.assert_array_equal(robot.step(robot.frame(rate=rate)).positions,
+                                      commands[False])
 
 
 def test_holding_command_recovers_the_command_a_sagged_robot_stands_under(model) -> None:

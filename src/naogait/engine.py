@@ -36,7 +36,7 @@ joint's tracking error. The planned angles stay the engine's reference (warm sta
 ramp, kinematics fallback).
 
 Gyro damping (:mod:`naogait.balance.gyro_damping`, ``config.gyro_damping``, on): last, while
-the engine stands and the loop is closed or calibrating, the ankles get offsets proportional
+the engine stands and calibrates the gyro, the ankles get offsets proportional
 to the torso's rate in the support-sole frame, which damp the soft servos' lean mode (a robot
 set down rocking comes to rest for the gyro calibration).
 
@@ -435,7 +435,7 @@ class WalkEngine:
             positions = self.joint_tracking.apply(self._positions, positions.copy(),
                                                   sched.support_side, step is None)
         if (self.config.gyro_damping and frame is not None and rot is not None
-                and mode in (LoopMode.CLOSED_LOOP, LoopMode.CALIBRATING)):  # fmt: skip
+                and mode is LoopMode.CALIBRATING):  # fmt: skip
             positions = self.gyro_damping.apply(positions, self._gyro_rate(frame), rot,
                                                 sched.support_side, step is None)
         if mode is LoopMode.FALLEN:

@@ -13,7 +13,8 @@ Modules:
   support exchange by one cycle when the orbital energy says the CoM is late.
 - :mod:`~naogait.balance.lipm` — pendulum formulas shared by the above (5.11-5.19).
 - :mod:`~naogait.balance.gyro_damping` — :class:`GyroDamping` (beyond the thesis): ankle
-  offsets from the torso's rate that damp the soft servos' lean mode while standing.
+  offsets from the torso's rate that damp the soft servos' lean mode while the engine stands
+  and calibrates.
 - :mod:`~naogait.balance.supervisor` — :class:`BalanceSupervisor`: loop mode (calibrating,
   closed loop, open-loop fallback on repeated dropouts), fall detection and the safe crouch.
 

@@ -33,7 +33,13 @@ robot in a limit cycle, ``0.02``-``0.05`` halve the settling time. Each offset i
 
 The gyro offset enters (1) as a constant position offset of ``k`` times it (0.5 mrad at the
 simulator's 1 deg/s), so the damping can run before the gyro is calibrated: it is what lets a
-robot set down rocking come to rest for the calibration.
+robot set down rocking come to rest for the calibration. The engine applies it only then
+(:class:`~naogait.balance.supervisor.LoopMode` ``CALIBRATING``): once the loop is closed the
+angular-momentum controller acts on the same lean, and the two together are worse than the
+controller alone. A robot tilted onto a sole edge and released (thesis 6.3.1, 15 degrees,
+``naogait reproduce --quick --only 6.3.1``) settles in 0.9 s with the controller alone and
+falls with the damping added: on the edge, the ankle offset turns the foot instead of pushing
+the body.
 """
 
 from __future__ import annotations
@@ -63,8 +69,8 @@ class GyroDampingConfig:
         while_walking: Also damp while a step runs (support ankle only). False: in the
             acceptance walks of ``benchmarks/balance_acceptance.py`` (thesis preset, seeds
             0-4, 30 s) the damping while walking made more walks fall (pitch, roll gains 0.03,
-            0.03: 12 of 25; 0.01 or 0.03 on one plane only: 7-10; without: 5), so by default
-            it acts while the engine stands (calibration, start, stop).
+            0.03: 12 of 25; 0.01 or 0.03 on one plane only: 7-10; without: 5), so it acts
+            only while the robot stands (the engine applies it while it calibrates).
     """
 
     ankle_pitch: float = 0.03

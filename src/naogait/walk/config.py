@@ -92,9 +92,9 @@ class WalkConfig:
             more fall while standing).
         gyro_damping: Add the gyro damping of the body's lean to the ankle commands
             (:mod:`naogait.balance.gyro_damping`, beyond the thesis): ankle offsets
-            proportional to the torso's rate in the support-sole frame. Needs sensor frames;
-            runs while calibrating too (not with ``open_loop``, after ``sensors_lost`` or a
-            fall).
+            proportional to the torso's rate in the support-sole frame, while the engine stands
+            and calibrates the gyro (a robot set down rocking comes to rest sooner). Needs
+            sensor frames.
         period: Control cycle [s]; 10 ms on the NAO V5 (thesis Table 4.1), 12 ms on the
             V6 (LoLA, see :meth:`nao_v6`). The MPC period follows it, and the preview,
             queue and step durations are converted to cycles of it.
