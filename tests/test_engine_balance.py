@@ -155,16 +155,33 @@ def test_walking_waits_for_the_gyro_calibration(model) -> None:
     assert engine.telemetry.calibrated and engine.telemetry.mode == "closed_loop"
 
 
-def test_calibration_timeout_walks_open_loop(model) -> None:
-    cfg = replace(BASE, safety=SafetyConfig(calibration_timeout=0.5))
-    engine = WalkEngine(model, cfg)
-    robot = SyntheticRobot(model, engine)
-    engine.command(0.1, 0.0, 0.0)
-    for k in range(120):  # a robot that never stands still: the gyro keeps swinging
-        robot.step(robot.frame(rate=(0.2 * math.sin(0.3 * k), 0.0, 0.0)))
-    assert engine.status == "sensors_lost" and engine.walking
-    assert engine.events[-1].kind == "calibration_timeout"
-    assert not engine.telemetry.closed_loop
+def test_calibration_timeout_waits_standing_or_walks_open_loop(model) -> None:
+    def run(action: str, still_after: int | None = None) -> WalkEngine:
+        safety = SafetyConfig(calibration_timeout=0.5, calibration_timeout_action=action)
+        engine = WalkEngine(model, replace(BASE, safety=safety))
+        robot = SyntheticRobot(model, engine)
+        engine.command(0.1, 0.0, 0.0)
+        for k in range(240):  # a robot that does not stand still: the gyro keeps swinging
+            swinging = still_after is None or k < still_after
+            rate = (0.2 * math.sin(0.3 * k), 0.0, 0.0) if swinging else (0.0, 0.0, 0.0)
+            robot.step(robot.frame(rate=rate))
+        return engine
+
+    walking_blind = run("open_loop")
+    assert walking_blind.status == "sensors_lost" and walking_blind.walking
+    assert walking_blind.events[-1].kind == "calibration_timeout"
+    assert not walking_blind.telemetry.closed_loop
+    waiting = run("wait")  # the default: the walk stays held, the event says why
+    assert waiting.status == "calibrating" and not waiting.walking
+    assert [e.kind for e in waiting.events] == ["calibrating", "calibration_timeout"]
+    assert waiting.events[1].time == pytest.approx(0.5, abs=0.02)
+    # once the robot comes to rest it calibrates, closes the loop and walks
+    late = run("wait", still_after=100)
+    assert [e.kind for e in late.events] == ["calibrating", "calibration_timeout", "closed_loop"]
+    assert late.status == "closed_loop" and late.walking
+    with pytest.raises(InvalidInput):
+        SafetyConfig(calibration_timeout_action="walk")
+    assert SafetyConfig().calibration_timeout_action == "wait"
 
 
 # ------------------------------------------------------------------ angular momentum

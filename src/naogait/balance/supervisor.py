@@ -8,8 +8,9 @@ in which :class:`LoopMode` the engine is:
   open loop): the engine is the open-loop gait of chapter 4, exactly.
 - ``CALIBRATING``: frames arrive, the gyro offset is not known yet (the estimator calibrates
   it from ``calibration_duration`` of still standing, thesis 5.2). Walking is held back; the
-  controllers are off. After ``calibration_timeout`` the engine gives up waiting and walks in
-  ``SENSORS_LOST`` (open loop, reported).
+  controllers are off. After ``calibration_timeout`` a ``"calibration_timeout"`` event reports
+  it; by default the engine keeps standing and waiting (``calibration_timeout_action``
+  ``"wait"``), or it walks in ``SENSORS_LOST`` (open loop) with ``"open_loop"``.
 - ``CLOSED_LOOP``: the controllers run. A single missing reading holds the last estimate
   (the estimator's own behaviour, thesis 5.2); the controllers keep using it.
 - ``SENSORS_LOST``: the estimator reported ``sensors_lost`` (repeated dropouts): the
@@ -73,7 +74,12 @@ class SafetyConfig:
         calibration_timeout: Longest wait for the gyro calibration after the first frame [s];
             5 s: the calibration needs 1 s of still standing (``AttitudeConfig``) after the
             servos have settled into the stance (about 0.5 s in simulation); a robot that is
-            not still after 5 s will not be, and then walks open loop (reported).
+            not still after 5 s is reported.
+        calibration_timeout_action: What follows the timeout: ``"wait"`` (default: keep
+            standing, walking held, until the robot is still; the event says why it does not
+            walk) or ``"open_loop"`` (walk without the balance feedback). The thesis preset
+            falls in every open-loop walk (``benchmarks/balance_acceptance.py``), and a robot
+            that keeps rocking is not one to start walking blind, hence the default.
         recovery_time: Uninterrupted good readings needed to close the loop again after
             ``sensors_lost`` [s]; 1 s, the estimator's dropout window, so the dropout rate
             that opened the loop has left the window.
@@ -96,6 +102,7 @@ class SafetyConfig:
     """
 
     calibration_timeout: float = 5.0
+    calibration_timeout_action: str = "wait"
     recovery_time: float = 1.0
     fall_tilt: float = math.radians(45.0)
     fall_confirm_cycles: int = 3
@@ -105,6 +112,9 @@ class SafetyConfig:
     crouch_posture: Mapping[str, float] = field(default_factory=lambda: CROUCH_POSTURE)
 
     def __post_init__(self) -> None:
+        if self.calibration_timeout_action not in ("wait", "open_loop"):
+            raise InvalidInput(f"SafetyConfig.calibration_timeout_action must be 'wait' or "
+                               f"'open_loop', got {self.calibration_timeout_action!r}")
         for name in ("calibration_timeout", "recovery_time", "crouch_duration"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
@@ -246,11 +256,17 @@ class BalanceSupervisor:
             self._waited += 1
             if est.calibrated:
                 self._switch(LoopMode.CLOSED_LOOP, time, "closed_loop", "gyro calibrated")
-            elif self._waited >= self._timeout_cycles:
+            elif self._waited >= self._timeout_cycles and not self._timed_out:
                 self._timed_out = True
-                self._switch(LoopMode.SENSORS_LOST, time, "calibration_timeout",
-                             f"no still standing for {c.calibration_timeout:.1f} s: open loop")
-                return self.mode
+                if c.calibration_timeout_action == "open_loop":
+                    self._switch(LoopMode.SENSORS_LOST, time, "calibration_timeout",
+                                 f"no still standing for {c.calibration_timeout:.1f} s: "
+                                 f"open loop")  # fmt: skip
+                    return self.mode
+                self.events.append(SupervisorEvent(
+                    time, "calibration_timeout",
+                    f"no still standing for {c.calibration_timeout:.1f} s: standing until the "
+                    f"robot is still"))  # fmt: skip
         if self.mode is LoopMode.CLOSED_LOOP and est.sensors_lost:
             self._switch(LoopMode.SENSORS_LOST, time, "sensors_lost",
                          f"{est.consecutive_dropouts} consecutive dropouts, "
