@@ -103,7 +103,7 @@ def _flat_contact(base, cls, *, force: float):
 
 def _gyro_damping(base, cls, *, pitch: float, roll: float):
     gains = replace(base.gyro_damping_control, ankle_pitch=pitch, ankle_roll=roll,
-                    while_walking=True)
+                    active="always")
     return replace(base, gyro_damping=True, gyro_damping_control=gains)
 
 
@@ -158,9 +158,8 @@ CONFIGS = {
     # gyro damping of the lean (naogait.balance.gyro_damping): on and off explicitly, and its
     # gains (pitch, roll) scanned around the default
     "closed_loop_gd": lambda base, cls: replace(base, gyro_damping=True),
-    "closed_loop_gd_walking": lambda base, cls: replace(
-        base, gyro_damping=True,
-        gyro_damping_control=replace(base.gyro_damping_control, while_walking=True)),
+    **{f"closed_loop_gd_{when}": partial(_nested, field="gyro_damping_control", active=when)
+       for when in ("standing", "always")},
     "closed_loop_nogd": lambda base, cls: replace(base, gyro_damping=False),
     **{f"timing_max_delay_{d}": partial(_nested, field="step_timing_control",
                                          max_delay_per_step=d) for d in (0.05, 0.1, 0.15)},

@@ -434,8 +434,8 @@ class WalkEngine:
             self.joint_tracking.update(None if frame is None else frame.joint_positions)
             positions = self.joint_tracking.apply(self._positions, positions.copy(),
                                                   sched.support_side, step is None)
-        if (self.config.gyro_damping and frame is not None and rot is not None
-                and mode is LoopMode.CALIBRATING):  # fmt: skip
+        if self.config.gyro_damping and frame is not None and rot is not None \
+                and self._gyro_damping_active(mode, step is None):
             positions = self.gyro_damping.apply(positions, self._gyro_rate(frame), rot,
                                                 sched.support_side, step is None)
         if mode is LoopMode.FALLEN:
@@ -462,6 +462,14 @@ class WalkEngine:
         return self.compliance.compensate(
             q, self.scheduler.support_side, both_feet, (c * zx + s * zy, -s * zx + c * zy),
             (c * ax + s * ay, -s * ax + c * ay))  # fmt: skip
+
+    def _gyro_damping_active(self, mode: LoopMode, standing: bool) -> bool:
+        """``config.gyro_damping_control.active`` for this cycle's mode."""
+        if mode is LoopMode.CALIBRATING:
+            return True
+        active = self.config.gyro_damping_control.active
+        return mode is LoopMode.CLOSED_LOOP and (
+            active == "always" or (active == "standing" and standing))
 
     def _gyro_rate(self, frame: SensorFrame) -> np.ndarray:
         """The frame's gyro less the calibrated offset (the raw reading before calibration)."""

@@ -34,12 +34,9 @@ def test_offsets_follow_the_rate_in_the_support_sole_frame():
     np.testing.assert_allclose(damping.offsets, [0.03 * w_sole[1], 0.02 * w_sole[0]])
 
 
-def test_while_walking_only_the_support_ankle_and_only_when_asked():
+def test_on_one_foot_only_the_support_ankle():
     gyro, rot, q = np.array([0.5, 0.5, 0.0]), np.eye(3), np.zeros(26)
-    off = GyroDamping(GyroDampingConfig()).apply(q, gyro, rot, "right", both_feet=False)
-    np.testing.assert_array_equal(off, q)  # default: standing only
-    on = GyroDamping(GyroDampingConfig(while_walking=True)).apply(q, gyro, rot, "right",
-                                                                  both_feet=False)
+    on = GyroDamping(GyroDampingConfig()).apply(q, gyro, rot, "right", both_feet=False)
     assert on[JOINT_INDEX["RAnklePitch"]] == pytest.approx(0.03 * 0.5)
     assert on[JOINT_INDEX["LAnklePitch"]] == 0.0 and on[JOINT_INDEX["LAnkleRoll"]] == 0.0
 
@@ -58,7 +55,7 @@ def test_offsets_are_clipped_and_bad_gyro_readings_leave_the_command():
 
 
 @pytest.mark.parametrize("kwargs", [{"ankle_pitch": -0.1}, {"ankle_roll": math.nan},
-                                    {"max_offset": "x"}, {"while_walking": 1}])
+                                    {"max_offset": "x"}, {"active": "walking"}])
 def test_config_rejects_bad_values(kwargs):
     with pytest.raises(InvalidInput):
         GyroDampingConfig(**kwargs)
@@ -100,3 +97,39 @@ def test_the_rocking_of_a_robot_set_down_dies_out_sooner_with_damping():
     # physics as the reference: the same seeded drop, the stance held with and without (1)
     without, damped = _settling_time(0.0), _settling_time(0.03)
     assert damped < 0.75 * without, (damped, without)
+
+
+def _tilt_release(active: str) -> float:
+    """Settling time [s] of the calibrated AM engine released from 15 deg on the left edge
+    (thesis 6.3.1, seed 0); inf if it falls."""
+    pytest.importorskip("mujoco")
+    from dataclasses import replace
+
+    from naogait.engine import WalkConfig, WalkEngine
+    from naogait.experiments.metrics import tilt_settling_time
+    from naogait.model import NaoModel
+    from naogait.sim import Simulation, TiltRelease
+
+    model = NaoModel.default()
+    base = WalkConfig.from_flags(no_timing=True)
+    standing = WalkEngine(model, base)
+    Simulation(model, preset="thesis", seed=0).run(standing, 3.0)
+    assert standing.attitude.calibrated
+    config = replace(base, gyro_damping_control=replace(base.gyro_damping_control,
+                                                        active=active))
+    engine = WalkEngine(model, config, calibration=standing.attitude.calibration)
+    result = Simulation(model, preset="thesis", seed=0).run(
+        engine, 4.0, disturbances=[TiltRelease(math.radians(15.0), axis="roll", edge="left")])
+    if result.fell:
+        return math.inf
+    log = result.log
+    t = log["time"]
+    return tilt_settling_time(t, log["torso_rpy"][:, 0], log["true_gyro"][:, 0], float(t[0]))
+
+
+def test_with_the_loop_closed_the_damping_would_fight_the_angular_momentum_controller():
+    # why the default acts only while calibrating: on a sole edge the ankle offsets turn the
+    # foot instead of pushing the body, and the tilted robot settles later or falls
+    default, standing = _tilt_release("calibrating"), _tilt_release("standing")
+    assert default < 2.0, default  # thesis 6.3.1: 1.25 s
+    assert standing > default + 1.0, (standing, default)
