@@ -57,14 +57,17 @@ def sock_path():
     shutil.rmtree(d, ignore_errors=True)
 
 
-def through_lola(preset: str, path: str, duration: float = 10.0, vx: float = 0.1):
+def through_lola(preset: str, path: str, duration: float = 10.0, vx: float = 0.1,
+                 answer_deadline: float | None = None):
     sim = TracedSim(Simulation(MODEL, preset=preset, seed=0, period=PERIOD))
     peer = LolaPeer(sim, PeerConfig(socket_path=path))  # lockstep in simulated time
     thread = threading.Thread(target=peer.serve, kwargs={"max_clients": 1}, daemon=True)
     thread.start()
     assert peer.ready.wait(30.0)
     config = walk_config_for(preset, WalkConfig.nao_v6())
-    client = LolaClient(WalkEngine(MODEL, config), LolaConfig(socket_path=path), MODEL)
+    lola = LolaConfig(socket_path=path) if answer_deadline is None else \
+        LolaConfig(socket_path=path, answer_deadline=answer_deadline)
+    client = LolaClient(WalkEngine(MODEL, config), lola, MODEL)
     client.command(vx, 0.0, 0.0)
     result = client.run(duration=duration)
     thread.join(30.0)
@@ -99,8 +102,12 @@ def test_client_walks_the_simulated_nao_for_10_s_at_0_1_m_s(sock_path):
 
 
 def test_lola_path_moves_the_robot_as_the_direct_loop_does(sock_path):
-    sim_lola, peer, result = through_lola("ideal", sock_path, duration=6.0)
+    # a deadline far beyond the engine's cost: in lockstep the peer waits for every answer, so
+    # a loaded test machine cannot make the client answer a frame with its held command
+    sim_lola, peer, result = through_lola("ideal", sock_path, duration=6.0,
+                                          answer_deadline=0.5)
     assert result.malformed == {} and peer.bad_packets == 0
+    assert result.missed_deadlines == 0
     # the same run without the socket: stand for the settling and the ramp, then walk
     sim = TracedSim(Simulation(MODEL, preset="ideal", seed=0, period=PERIOD))
     sim.reset()
