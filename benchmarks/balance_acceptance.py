@@ -140,7 +140,7 @@ CONFIGS = {
     **{f"{mode}_kp_{f}": partial(_variant, mode=mode, kp=f * 21.1)
        for mode in ("open_loop", "closed_loop") for f in (0.7, 1.3)},
     **{f"ff_commanded_tilt_kp_{f}": partial(_variant, tilt="commanded", kp=f * 21.1)
-       for f in (0.55, 0.7, 0.85, 1.3)},
+       for f in (0.55, 0.65, 0.7, 0.75, 0.8, 0.85, 0.95, 1.0, 1.3)},
     "ff_commanded_tilt": partial(_variant, tilt="commanded"),
     "measured_tilt": partial(_variant, tilt="measured"),
     **{f"measured_tilt_kp_{f}": partial(_variant, tilt="measured", kp=f * 21.1)

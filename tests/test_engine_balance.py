@@ -437,9 +437,9 @@ def test_gyro_damping_offsets_the_ankles_while_calibrating_only(model) -> None:
 
 
 def test_holding_command_recovers_the_command_a_sagged_robot_stands_under(model) -> None:
-    """Thesis preset: the stance held for 2 s by soft servos sags; the engine's holding command
-    for the measured pose is the stance that was commanded (within the engine's servo model,
-    15 % softer than the simulator's), not the measured pose."""
+    """Thesis preset: the stance held for 2 s by soft servos sags; the holding command for the
+    measured pose, with the servo model set to the identified gain the simulator uses
+    (21.1 N m/rad), is the stance that was commanded, not the measured pose."""
     pytest.importorskip("mujoco")
     from naogait.model.ik import walking_stance
     from naogait.model.kinematics import joint_vector
@@ -449,7 +449,9 @@ def test_holding_command_recovers_the_command_a_sagged_robot_stands_under(model)
     sim.run(HoldPose(model=model), 2.0)
     measured = sim.sensor_frame().joint_positions
     stance = joint_vector(walking_stance(model))
-    engine = WalkEngine(model)  # compliance feed-forward on: the NAO's soft servos
+    from naogait.walk.compliance import ComplianceConfig
+
+    engine = WalkEngine(model, WalkConfig(compliance_model=ComplianceConfig(kp=21.1)))
     hold = engine.holding_command(measured)
     sag = np.abs(measured - stance)[LEGS].max()
     assert sag > 0.04  # there is a sag to recover

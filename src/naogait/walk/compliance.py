@@ -50,8 +50,8 @@ the feed-forward removes the static sag (knee error 4.5 degrees to below 0.5, to
 direction. With the tilt kinematics ``"measured"`` the walks still fall, after 2.5-5 s of
 walking instead of 2; with the thesis' assumption (``tilt_kinematics="commanded"``, the
 engine's default, so that the angular-momentum controller sees the lean the servos leave) 6
-of 25 walks pass, and 21 of 25 when the engine's servo model is 15 % softer than identified
-(kp 17.9 N m/rad, the default; at 0.55, 0.7, 1.0 and 1.3 times 21.1: 0, 11, 6 and 0 of 25).
+of 25 walks pass, and about 41 of 50 when the engine's servo model is 20 % softer than
+identified (kp 16.9 N m/rad, the default; :class:`ComplianceConfig` gives the scan).
 That optimum is sharp and was found in the simulator: on a robot, ``kp`` is to be
 identified, not copied. What remains: a soft leg chain leaves the body a lightly damped lean
 mode (about 0.75 Hz at kp 21 N m/rad, static stiffness of the lean about a third of kp); the
@@ -87,15 +87,17 @@ class ComplianceConfig:
     """The engine's model of the leg servos, for the compliance feed-forward.
 
     Attributes:
-        kp: Effective stiffness of one leg joint [N m/rad]: 17.9, i.e. 0.85 times the
+        kp: Effective stiffness of one leg joint [N m/rad]: 16.9, i.e. 0.8 times the
             position gain identified on a NAO V6 (21.1, HULKs, ``shared/nao/servos.md``).
             The factor is the engine's fit, chosen by the scan of
             ``benchmarks/balance_acceptance.py`` (configurations ``ff_commanded_tilt_kp_*``,
-            thesis preset, 30 s walks, seeds 0-4: accepted walks 0, 11, 21, 6, 0 of 25 at
-            0.55, 0.7, 0.85, 1.0, 1.3 times 21.1): a chain of a servo and gear play under load
-            deflects more than the servo alone. The optimum is narrow, so on a real robot
-            this value is the first to identify. NAOqi stiffness limits the torque and leaves
-            the gain alone, so it does not scale with the stiffness command.
+            thesis preset, 30 s walks, seeds 0-9, five walks each: accepted 26, 40, 41, 36
+            and 3 of 50 at 0.7, 0.75, 0.8, 0.85 and 1.0 times 21.1) and checked on seeds
+            10-19, which the scan had not seen (0.8: 45 of 50; 0.85: 38 of 50): a chain of a
+            servo and gear play under load deflects more than the servo alone. The optimum
+            is narrow, so on a real robot this value is the first to identify. NAOqi
+            stiffness limits the torque and leaves the gain alone, so it does not scale with
+            the stiffness command.
         max_offset: Bound of the correction of one joint [rad]: 0.3 (17 degrees, twice the
             largest sag seen in the walking stance; a larger value means the model no longer
             fits and the servo would saturate anyway).
@@ -105,7 +107,7 @@ class ComplianceConfig:
         gravity: Gravity [m/s^2]; 9.81.
     """
 
-    kp: float = 0.85 * 21.1
+    kp: float = 0.8 * 21.1
     max_offset: float = 0.3
     quasi_static: bool = True
     gravity: float = 9.81

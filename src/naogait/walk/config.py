@@ -74,8 +74,8 @@ class WalkConfig:
             ``tau / kp`` with ``compliance_model.kp`` the robot's servo gain. A feed-forward:
             it reads no sensor and also runs with ``open_loop``. On by default: in the
             ``thesis`` simulation it removes the static sag (knees, torso lean); together
-            with ``tilt_kinematics="commanded"`` and ``compliance_model.kp`` 17.9 it lets
-            21 of 25 acceptance walks pass, against 2 of 25 without it
+            with ``tilt_kinematics="commanded"`` and ``compliance_model.kp`` 16.9 it lets
+            41-45 of 50 acceptance walks pass, against 2 of 25 without it
             (``benchmarks/balance_acceptance.py``, configurations ``ff_commanded_tilt*``;
             :mod:`naogait.walk.compliance`). A robot with stiff servos (the simulator's
             ``ideal`` preset, kp 300) needs it off (:meth:`stiff_servos`), or it
