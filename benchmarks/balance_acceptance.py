@@ -31,7 +31,11 @@ Servo compliance (``naogait.walk.compliance``): ``<mode>_comp`` / ``<mode>_nocom
 feed-forward explicitly for ``open_loop``, ``am_only`` and ``closed_loop`` (AM + timing);
 ``*_kp_<f>`` give the engine a servo model ``f`` times the identified 21.1 N m/rad;
 ``ff_commanded_tilt*`` add the thesis' tilt assumption; ``closed_loop_tracking_*`` and
-``closed_loop_com_*`` the encoder feedbacks. The comparison of the compliance report::
+``closed_loop_com_*`` the encoder feedbacks. Balance variants: ``closed_loop_gd_*`` (gyro
+damping: when it acts, and its gains while walking), ``flat_contact_*`` (roll-reset rule),
+``timing_*`` (step-timing limits), ``am_frontal_*`` (frontal AM gain), ``measured_tilt*``.
+``--walks`` restricts the walks part to some of the walks. The results and what they decided
+are in ``docs/balance-acceptance.md``. The comparison of the compliance report::
 
     python benchmarks/balance_acceptance.py out.json --parts walks ball --configs \
         open_loop_comp open_loop_nocomp am_only_comp am_only_nocomp closed_loop_comp \
