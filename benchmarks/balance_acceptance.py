@@ -172,6 +172,12 @@ CONFIGS = {
     **{f"am_frontal_{g}": partial(_nested, field="angular_momentum_control", gain_frontal=g)
        for g in (1.0, 1.5, 2.0, 4.0)},
     **{f"flat_contact_{f}": partial(_flat_contact, force=f) for f in (0.5, 1.0, 1.5, 2.0, 3.0)},
+    # heading hold (naogait.balance.heading): off, and its gain
+    "no_heading": lambda base, cls: replace(base, heading=False),
+    **{f"heading_gain_{g}": partial(_nested, field="heading_control", gain=g)
+       for g in (0.5, 2.0)},
+    **{f"heading_max_{m}": partial(_nested, field="heading_control", max_correction=m)
+       for m in (0.05, 0.2)},
     **{f"closed_loop_gd_{p}_{r}": partial(_gyro_damping, pitch=p, roll=r)
        for p in (0.0, 0.01, 0.02, 0.03, 0.05) for r in (0.0, 0.01, 0.02, 0.03, 0.05)},
 }

@@ -79,6 +79,9 @@ def test_flags_build_the_switches() -> None:
     assert (cfg.angular_momentum, cfg.step_timing, cfg.open_loop) == (True, False, False)
     cfg = WalkConfig.from_flags(open_loop=True)
     assert (cfg.angular_momentum, cfg.step_timing, cfg.open_loop) == (False, False, True)
+    assert not cfg.heading and WalkConfig.from_flags().heading
+    cfg = WalkConfig.from_flags(no_heading=True)
+    assert (cfg.angular_momentum, cfg.step_timing, cfg.heading) == (True, True, False)
     base = replace(BASE, period=0.012)
     assert WalkConfig.from_flags(no_am=True, base=base).period == 0.012
     with pytest.raises(InvalidInput, match="tilt_kinematics must be 'measured' or"):
@@ -469,3 +472,54 @@ def test_holding_command_recovers_the_command_a_sagged_robot_stands_under(model)
     np.testing.assert_array_equal(out[others], measured[others])
     # one HipYawPitch motor: the right reading follows the left one
     assert out[JOINT_NAMES.index("RHipYawPitch")] == measured[JOINT_NAMES.index("LHipYawPitch")]
+
+
+def _walk_with_yaw_drift(model, config: WalkConfig, drift: float, seconds: float,
+                         nan_gyro_z_every: int = 0) -> tuple[WalkEngine, float]:
+    """Walk forward on a synthetic robot that turns as the plan does plus ``drift`` [rad/s].
+
+    Returns the engine and the robot's true heading change [rad].
+    """
+    engine = WalkEngine(model, config, calibration=ZERO_CAL)
+    robot = SyntheticRobot(model, engine)
+    engine.command(0.1, 0.0, 0.0)
+    heading, planned = 0.0, 0.0
+    for k in range(round(seconds / engine.period)):
+        t = engine.telemetry
+        now = 0.0 if t is None else float(t.odometry[2])
+        rate = (now - planned) / engine.period + (drift if engine.walking else 0.0)
+        planned = now
+        heading += rate * engine.period
+        frame = robot.frame(rate=(0.0, 0.0, rate))
+        if nan_gyro_z_every and k % nan_gyro_z_every == 0:
+            frame = replace(frame, gyro=np.array([frame.gyro[0], frame.gyro[1], math.nan]))
+        robot.step(frame)
+    return engine, heading
+
+
+def test_heading_hold_turns_the_plan_against_a_yaw_drift(model) -> None:
+    """A robot that turns left at 0.05 rad/s more than its plan: the hold turns the plan right
+    and the robot's heading stays within the steady error (drift / gain = 0.05 rad) plus the
+    loop's overshoot; without it the robot turns by the whole drift."""
+    engine, heading = _walk_with_yaw_drift(model, BASE, 0.05, 12.0)
+    t = engine.telemetry
+    assert t.heading_correction < 0.0
+    # the measured heading is the robot's, and the reference (the plan without the
+    # corrections) walks straight
+    assert engine.heading.heading == pytest.approx(heading, abs=0.01)
+    assert t.odometry[2] - engine.scheduler.turn_added(t.tick) == pytest.approx(0.0, abs=1e-9)
+    assert abs(heading) < 0.12 and t.odometry[2] < -0.3
+    off, drifted = _walk_with_yaw_drift(model, replace(BASE, heading=False), 0.05, 12.0)
+    assert drifted > 0.4 and off.telemetry.odometry[2] == pytest.approx(0.0, abs=1e-9)
+    assert off.telemetry.heading_correction == 0.0
+    blind, _ = _walk_with_yaw_drift(model, WalkConfig.from_flags(open_loop=True, base=BASE),
+                                    0.05, 6.0)
+    assert blind.telemetry.odometry[2] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_heading_hold_skips_readings_without_gyro_z(model) -> None:
+    """Every 7th frame without a yaw rate: the commands stay finite and the heading is held
+    over the gap (it misses that cycle's rotation only)."""
+    engine, heading = _walk_with_yaw_drift(model, BASE, 0.05, 8.0, nan_gyro_z_every=7)
+    assert math.isfinite(engine.telemetry.heading_error)
+    assert abs(engine.heading.heading - heading) < 0.05 * abs(heading) + 0.02

@@ -56,6 +56,7 @@ import numpy as np
 from naogait.balance.angular_momentum import AngularMomentumController, AngularMomentumOutput
 from naogait.balance.attitude import AttitudeEstimate, AttitudeEstimator, Calibration
 from naogait.balance.gyro_damping import GyroDamping
+from naogait.balance.heading import HeadingHold, vertical_rate
 from naogait.balance.step_timing import StepTimingController, StepTimingDecision
 from naogait.balance.supervisor import BalanceSupervisor, LoopMode, SupervisorEvent
 from naogait.errors import InvalidInput
@@ -152,6 +153,7 @@ class WalkEngine:
         self.joint_tracking = JointTrackingIntegrator(self.period, cfg.joint_tracking_control)
         self.com_feedback = CoMFeedback(model, stance_q, self.period, cfg.com_feedback_control)
         self.gyro_damping = GyroDamping(cfg.gyro_damping_control)
+        self.heading = HeadingHold(self.period, cfg.heading_control)
         lower, upper = model.joint_limits()
         crouch = stance_q.copy()
         for name, value in cfg.safety.crouch_posture.items():
@@ -187,6 +189,8 @@ class WalkEngine:
         self.joint_tracking.reset()
         self.com_feedback.reset()
         self.supervisor.reset()
+        self.heading.reset()
+        self._heading_correction = 0.0
         self._walk_held = False
         self._fall_tick: int | None = None
         self._fall_positions: np.ndarray | None = None
@@ -392,6 +396,7 @@ class WalkEngine:
                 self.mpc_y.set_state(am_out.com_y)
             if self.config.step_timing and step is not None:
                 timing = self._step_timing(tick, support, step)
+        self._heading_hold(tick, frame, rot, est, mode, event.exchanged)
         com_feedback = self.config.com_feedback and sensing and mode is not LoopMode.FALLEN
         if com_feedback:
             self.com_feedback.update(None if frame is None else frame.joint_positions)
@@ -514,6 +519,35 @@ class WalkEngine:
             self.scheduler.delay_exchange()
         return decision
 
+    def _heading_hold(self, tick: int, frame: SensorFrame | None, rot: np.ndarray | None,
+                      est: AttitudeEstimate | None, mode: LoopMode, exchanged: bool) -> None:
+        """Step f: the heading hold (:mod:`naogait.balance.heading`), loop closed only.
+
+        The gyro's heading is integrated every cycle; the turn correction is refreshed at each
+        support exchange and goes into the footstep command.
+        """
+        sched = self.scheduler
+        if not (self.config.heading and mode.closed and est is not None):
+            self.heading.reset()
+            correction = 0.0
+        else:
+            rate = None
+            if frame is not None and rot is not None and not est.held:
+                gyro = self._gyro_rate(frame)
+                if np.all(np.isfinite(gyro)):
+                    rate = vertical_rate(gyro, rot, est.roll, est.pitch)
+            reference = sched.odometry(tick).yaw - sched.turn_added(tick)
+            self.heading.update(rate, reference, sched.walking)
+            if not sched.walking:
+                correction = 0.0
+            elif exchanged:
+                correction = self.heading.refresh()
+            else:
+                correction = self._heading_correction
+        if correction != self._heading_correction:
+            self._heading_correction = correction
+            self.planner.set_turn_correction(correction)
+
     def _crouch_command(self, tick: int) -> np.ndarray:
         """The ramp from the positions at the fall to :data:`CROUCH_POSTURE` (safety)."""
         if self._fall_tick is None:
@@ -540,7 +574,8 @@ class WalkEngine:
             am_bounded=(False, False) if am_out is None else am_out.bounded,
             exchange_delayed=bool(timing is not None and timing.delay),
             step_delay=0.0 if timing is None else timing.step_delay,
-            predicted_exchange=math.nan if timing is None else timing.predicted_remaining)
+            predicted_exchange=math.nan if timing is None else timing.predicted_remaining,
+            heading_error=self.heading.error, heading_correction=self._heading_correction)
 
     def _telemetry(self, tick: int, state: str, exchanged: bool, sx: np.ndarray,
                    sy: np.ndarray, ref: np.ndarray, support: GroundPose,

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from walk_geometry import rectangles_overlap, sole_corners
 
-from naogait.errors import InvalidCommand
+from naogait.errors import InvalidCommand, InvalidInput
 from naogait.walk import (
     CommandLimits,
     Footstep,
@@ -230,3 +230,36 @@ def test_targets_outside_reach_are_clipped_keeping_yaw(model, footstep_config) -
         sign = 1.0 if step.swing_side == "left" else -1.0
         back = step.odometry_after @ GroundPose(0.0, sign * small.hip_half_width, 0.0)
         assert (back.x, back.y) == pytest.approx((step.target.x, step.target.y), abs=1e-12)
+
+
+@pytest.mark.parametrize("command", [WalkCommand(0.1, 0.0, 0.0), WalkCommand(0.0, 0.04, 0.0),
+                                     WalkCommand(0.0, 0.0, 0.3), WalkCommand(0.0, 0.0, -0.2)])
+@pytest.mark.parametrize("rate", [0.08, -0.08])
+def test_turn_correction_is_tracked_apart_from_the_command(model, limits, footstep_config,
+                                                           command, rate) -> None:
+    # second method: the same command planned with the correction folded into the turn rate
+    # gives the same feet; the yaw it adds is what the planner accounts for in turn_added
+    corrected = FootstepPlanner(limits, footstep_config, PERIOD)
+    corrected.set_turn_correction(rate)
+    steps = _run(corrected, [(command, 20), (None, 6)])
+    assert steps[-1].final
+    plain = _run(FootstepPlanner(limits, footstep_config, PERIOD), [(command, 20), (None, 6)])
+    for step, ref in zip(steps, plain, strict=False):
+        _check_step(model, limits, step)
+        # without the correction the plan's yaw is the corrected plan's less what it added
+        assert step.odometry_after.yaw - step.turn_after == pytest.approx(
+            ref.odometry_after.yaw, abs=1e-9)
+        assert step.turn_after - step.turn_before == pytest.approx(
+            step.odometry_after.yaw - step.odometry_before.yaw
+            - (ref.odometry_after.yaw - ref.odometry_before.yaw), abs=1e-9)
+    # over whole strides it turns at the requested rate (every other step opens the turn)
+    strides = 20 // 2
+    turn = steps[2 * strides - 1].turn_after
+    assert turn == pytest.approx(rate * 2 * strides * corrected.step_time, rel=0.3, abs=0.02)
+
+
+def test_turn_correction_rejects_nan(limits, footstep_config) -> None:
+    planner = FootstepPlanner(limits, footstep_config, PERIOD)
+    with pytest.raises(InvalidInput, match="turn correction"):
+        planner.set_turn_correction(float("nan"))
+    assert planner.turn_correction == 0.0

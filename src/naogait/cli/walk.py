@@ -9,16 +9,19 @@ import os
 import click
 
 
-def _engine_config(preset: str, no_am: bool, no_timing: bool, open_loop: bool):
+def _engine_config(preset: str, no_am: bool, no_timing: bool, open_loop: bool,
+                   no_heading: bool = False):
     """The walk engine's configuration for the controller flags (all controllers on by default).
 
     ``open_loop`` reads no sensors at all (the chapter 4 gait); ``no_am`` and ``no_timing``
-    switch off the angular-momentum and the step-timing controller (thesis 5.3, 5.4).
+    switch off the angular-momentum and the step-timing controller (thesis 5.3, 5.4),
+    ``no_heading`` the heading hold (:mod:`naogait.balance.heading`).
     """
     from naogait.engine import WalkConfig
     from naogait.sim import walk_config_for
 
-    flags = WalkConfig.from_flags(no_am=no_am, no_timing=no_timing, open_loop=open_loop)
+    flags = WalkConfig.from_flags(no_am=no_am, no_timing=no_timing, open_loop=open_loop,
+                                  no_heading=no_heading)
     return walk_config_for(preset, flags)
 
 
@@ -43,11 +46,13 @@ def _engine_config(preset: str, no_am: bool, no_timing: bool, open_loop: bool):
               help="Read no sensors: the open-loop gait (thesis ch. 4).")
 @click.option("--no-am", is_flag=True, help="Switch the angular-momentum controller off.")
 @click.option("--no-timing", is_flag=True, help="Switch the step-timing controller off.")
+@click.option("--no-heading", is_flag=True,
+              help="Switch the heading hold (gyro yaw feedback) off.")
 @click.option("--json", "as_json", is_flag=True,
               help="Print the metrics as one JSON object on the last line.")
 def walk(vx: float, vy: float, vtheta: float, duration: float, preset: str, seed: int,
          video: str | None, log_path: str | None, plot: str | None, open_loop: bool,
-         no_am: bool, no_timing: bool, as_json: bool) -> None:
+         no_am: bool, no_timing: bool, no_heading: bool, as_json: bool) -> None:
     """Walk the simulated NAO at (VX, VY, VTHETA) for DURATION seconds.
 
     A fall is a result, not an error: the exit status is 0 and the summary says when.
@@ -64,7 +69,8 @@ def walk(vx: float, vy: float, vtheta: float, duration: float, preset: str, seed
     from naogait.sim import Simulation
 
     model = NaoModel.default()
-    engine = WalkEngine(model, _engine_config(preset, no_am, no_timing, open_loop))
+    engine = WalkEngine(model, _engine_config(preset, no_am, no_timing, open_loop,
+                                                  no_heading))
     sim = Simulation(model, preset=preset, seed=seed, period=engine.period)
     result = sim.run(engine, duration, command=(vx, vy, vtheta), video=video, log=log_path,
                      progress=True)
@@ -78,7 +84,8 @@ def walk(vx: float, vy: float, vtheta: float, duration: float, preset: str, seed
     click.echo(f"{duration:.1f} s at vx={vx} m/s vy={vy} m/s vtheta={vtheta} rad/s, "
                f"preset {preset}, seed {seed}: {outcome}")
     click.echo(f"  distance {result.distance:.3f} m (forward {result.forward_distance:.3f} m), "
-               f"mean velocity {result.mean_velocity:.3f} m/s")
+               f"mean velocity {result.mean_velocity:.3f} m/s, heading change "
+               f"{math.degrees(result.heading_change):.1f} deg")
     click.echo(f"  gyro std {result.gyro_std:.4f} rad/s, max sole tilt "
                f"{math.degrees(result.max_sole_tilt):.1f} deg, CoM error "
                f"{result.com_error_rms * 1000:.1f} mm, ZMP error "
@@ -93,5 +100,6 @@ def walk(vx: float, vy: float, vtheta: float, duration: float, preset: str, seed
         metrics["open_loop"] = open_loop
         metrics["angular_momentum"] = engine.config.angular_momentum
         metrics["step_timing"] = engine.config.step_timing
+        metrics["heading"] = engine.config.heading
         metrics["command"] = [vx, vy, vtheta]
         click.echo(json.dumps(metrics))

@@ -95,9 +95,9 @@ def _model():  # the NaoModel, loaded once per worker process
 
 #: Switches of each controller configuration, by WalkConfig field name.
 _SWITCHES: dict[str, dict[str, bool]] = {
-    "open_loop": {"angular_momentum": False, "step_timing": False},
-    "am": {"angular_momentum": True, "step_timing": False},
-    "am_timing": {"angular_momentum": True, "step_timing": True},
+    "open_loop": {"angular_momentum": False, "step_timing": False, "heading": False},
+    "am": {"angular_momentum": True, "step_timing": False, "heading": False},
+    "am_timing": {"angular_momentum": True, "step_timing": True, "heading": False},
 }
 
 
@@ -107,8 +107,10 @@ def controller_config(controller: str, step_duration: float | None = None
 
     ``open_loop`` turns every feedback switch off (and sets ``open_loop=True`` where the
     engine has that switch); ``am`` turns the angular-momentum controller on (thesis 5.3);
-    ``am_timing`` also the step-timing controller (5.4). Switches the engine does not have
-    are reported as missing, and the configuration then runs without them.
+    ``am_timing`` also the step-timing controller (5.4). The heading hold
+    (:mod:`naogait.balance.heading`, beyond the thesis) is off in all three: the experiments
+    reproduce the thesis' system. Switches the engine does not have are reported as missing,
+    and the configuration then runs without them.
 
     Args:
         controller: ``"open_loop"``, ``"am"`` or ``"am_timing"``.

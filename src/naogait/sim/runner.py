@@ -108,6 +108,8 @@ class SimResult:
         log: Per-cycle arrays (see :meth:`Simulation.run`).
         preset: Reality-gap preset name.
         seed: Seed of the run.
+        heading_change: Torso yaw at the end less at the start, unwrapped [rad] (before any
+            fall; NaN without a log).
     """
 
     fell: bool
@@ -126,6 +128,7 @@ class SimResult:
     log: dict[str, np.ndarray] = field(repr=False)
     preset: str = "thesis"
     seed: int = 0
+    heading_change: float = math.nan
 
     def metrics(self) -> dict[str, Any]:
         """The scalar results as a JSON-ready dict (NaN -> ``None``)."""
@@ -141,6 +144,7 @@ class SimResult:
             "forward_distance": num(self.forward_distance),
             "com_error_rms": num(self.com_error_rms), "zmp_error_rms": num(self.zmp_error_rms),
             "max_sole_tilt": num(self.max_sole_tilt), "bad_commands": int(self.bad_commands),
+            "heading_change": num(self.heading_change),
         }  # fmt: skip
 
     def save_log(self, path: str | Path) -> Path:
@@ -883,6 +887,8 @@ class Simulation:
             max_tilt = float(np.max(loaded))
         else:
             max_tilt = math.nan
+        yaw = np.unwrap(log["torso_rpy"][before_fall, 2]) if len(t) else np.empty(0)
+        heading_change = float(yaw[-1] - yaw[0]) if len(yaw) >= 2 else math.nan
         return SimResult(
             fell=self.fallen, fall_time=self._fall_time, duration=duration,
             distance=float(np.hypot(*disp)), displacement=disp,
@@ -890,7 +896,8 @@ class Simulation:
             mean_velocity=float(np.hypot(*disp) / duration) if duration > 0 else math.nan,
             gyro_std=gyro_std, com_error_rms=com_err, zmp_error_rms=zmp_err,
             max_sole_tilt=max_tilt, bad_commands=self._bad_commands, events=self.events,
-            log=log, preset=self.gap.name, seed=self.seed)  # fmt: skip
+            log=log, preset=self.gap.name, seed=self.seed,
+            heading_change=heading_change)  # fmt: skip
 
 
 def _rms_xy(true: np.ndarray, ref: np.ndarray) -> float:

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field, replace
 from naogait.balance.angular_momentum import AngularMomentumConfig
 from naogait.balance.attitude import AttitudeConfig
 from naogait.balance.gyro_damping import GyroDampingConfig
+from naogait.balance.heading import HeadingConfig
 from naogait.balance.step_timing import StepTimingConfig
 from naogait.balance.supervisor import SafetyConfig
 from naogait.errors import InvalidInput
@@ -95,6 +96,10 @@ class WalkConfig:
             proportional to the torso's rate in the support-sole frame, while the engine stands
             and calibrates the gyro (a robot set down rocking comes to rest sooner). Needs
             sensor frames.
+        heading: Hold the heading against yaw drift (:mod:`naogait.balance.heading`, beyond
+            the thesis): the gyro's yaw about the vertical against the plan's, fed back as a
+            turn rate added to the footstep command (at most 0.1 rad/s). Runs with the loop
+            closed only.
         period: Control cycle [s]; 10 ms on the NAO V5 (thesis Table 4.1), 12 ms on the
             V6 (LoLA, see :meth:`nao_v6`). The MPC period follows it, and the preview,
             queue and step durations are converted to cycles of it.
@@ -117,6 +122,7 @@ class WalkConfig:
         compliance_model: The engine's model of the leg servos (stiffness ``kp``) for
             ``compliance``.
         gyro_damping_control: The gains of ``gyro_damping``.
+        heading_control: The gains of ``heading``.
         tilt_kinematics: Joint angles behind the torso-in-sole rotation the estimator uses:
             ``"commanded"`` (default, the thesis' assumption, 5.2: the torso is as commanded
             relative to the sole, so the estimate is the torso's attitude and includes the
@@ -134,6 +140,7 @@ class WalkConfig:
     joint_tracking: bool = False
     com_feedback: bool = False
     gyro_damping: bool = True
+    heading: bool = True
     command: CommandLimits = field(default_factory=CommandLimits)
     footsteps: FootstepConfig = field(default_factory=FootstepConfig)
     swing: SwingConfig = field(default_factory=SwingConfig)
@@ -150,6 +157,7 @@ class WalkConfig:
     joint_tracking_control: JointTrackingConfig = field(default_factory=JointTrackingConfig)
     com_feedback_control: CoMFeedbackConfig = field(default_factory=CoMFeedbackConfig)
     gyro_damping_control: GyroDampingConfig = field(default_factory=GyroDampingConfig)
+    heading_control: HeadingConfig = field(default_factory=HeadingConfig)
     tilt_kinematics: str = "commanded"
 
     def __post_init__(self) -> None:
@@ -157,7 +165,7 @@ class WalkConfig:
             raise InvalidInput(f"WalkConfig.tilt_kinematics must be 'measured' or 'commanded', "
                                f"got {self.tilt_kinematics!r}")  # fmt: skip
         for name in ("angular_momentum", "step_timing", "open_loop", "compliance",
-                     "joint_tracking", "com_feedback", "gyro_damping"):
+                     "joint_tracking", "com_feedback", "gyro_damping", "heading"):
             value = getattr(self, name)
             if not isinstance(value, bool):
                 raise InvalidInput(f"WalkConfig.{name} must be True or False, got {value!r}")
@@ -180,25 +188,29 @@ class WalkConfig:
 
     @classmethod
     def from_flags(cls, *, no_am: bool = False, no_timing: bool = False,
-                   open_loop: bool = False, base: WalkConfig | None = None) -> WalkConfig:
-        """The configuration for the flags ``--no-am``, ``--no-timing`` and ``--open-loop``.
+                   open_loop: bool = False, no_heading: bool = False,
+                   base: WalkConfig | None = None) -> WalkConfig:
+        """The configuration for ``--no-am``, ``--no-timing``, ``--no-heading``, ``--open-loop``.
 
         Args:
             no_am: Switch the angular-momentum controller off.
             no_timing: Switch the step-timing controller off.
-            open_loop: Read no sensors at all (implies both of the above).
+            open_loop: Read no sensors at all (implies the other three).
+            no_heading: Switch the heading hold off.
             base: Configuration to start from; ``None`` is ``WalkConfig()``.
 
         Returns:
-            ``base`` with the three switches set.
+            ``base`` with the four switches set.
 
         Raises:
             InvalidInput: a flag is not a bool.
         """
-        flags = {"no_am": no_am, "no_timing": no_timing, "open_loop": open_loop}
+        flags = {"no_am": no_am, "no_timing": no_timing, "open_loop": open_loop,
+                 "no_heading": no_heading}
         for name, value in flags.items():
             if not isinstance(value, bool):
                 raise InvalidInput(f"{name} must be True or False, got {value!r}")
         base = base if base is not None else cls()
         return replace(base, angular_momentum=not (no_am or open_loop),
-                       step_timing=not (no_timing or open_loop), open_loop=open_loop)
+                       step_timing=not (no_timing or open_loop),
+                       heading=not (no_heading or open_loop), open_loop=open_loop)

@@ -26,8 +26,10 @@ planner would make if the command stayed as it is, used only to fill the MPC's p
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
+from naogait.errors import InvalidInput
 from naogait.walk.command import WalkCommand
 from naogait.walk.ground import ORIGIN, GroundPose
 from naogait.walk.reach import FootstepLimits, nearest_feasible
@@ -78,6 +80,9 @@ class Footstep:
         clipped: The target was moved into the footstep region.
         final: The last step of a walk (feet side by side afterwards).
         artificial: Only fills the preview; never executed as such.
+        turn_before: Yaw the heading correction has added to the plan up to lift-off [rad]
+            (:meth:`FootstepPlanner.set_turn_correction`; included in ``odometry_before``).
+        turn_after: The same up to touchdown [rad].
     """
 
     swing_side: str
@@ -91,6 +96,8 @@ class Footstep:
     clipped: bool = False
     final: bool = False
     artificial: bool = False
+    turn_before: float = 0.0
+    turn_after: float = 0.0
 
     @property
     def support_side(self) -> str:
@@ -109,6 +116,7 @@ class PlanState:
         next_swing: Foot that swings next.
         stride: Stride of the last planned step [m, m, rad].
         walking: A walk is in progress (a step has been planned since standing).
+        turn_added: Yaw the turn correction has added to ``odometry`` so far [rad].
     """
 
     odometry: GroundPose = ORIGIN
@@ -117,6 +125,7 @@ class PlanState:
     next_swing: str = "left"
     stride: tuple[float, float, float] = (0.0, 0.0, 0.0)
     walking: bool = False
+    turn_added: float = 0.0
 
     @classmethod
     def standing(cls, odometry: GroundPose, limits: FootstepLimits,
@@ -152,10 +161,20 @@ def _first_swing(command: WalkCommand, config: FootstepConfig) -> str:
     return config.first_swing
 
 
+def _opening(sign: float, dyaw: float) -> float:
+    """Yaw of a step: twice the stride's when the swing foot opens the turn, else 0."""
+    return 2.0 * dyaw if sign * dyaw > 0.0 else 0.0
+
+
 def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLimits,
-              config: FootstepConfig, duration_ticks: int,
-              step_time: float) -> tuple[Footstep | None, PlanState]:
+              config: FootstepConfig, duration_ticks: int, step_time: float,
+              extra_yaw: float = 0.0) -> tuple[Footstep | None, PlanState]:
     """Plan the next step after ``state`` (thesis 4.3); pure function.
+
+    ``extra_yaw`` [rad] is added to the stride's yaw after the rate limit (the heading
+    correction, :meth:`FootstepPlanner.set_turn_correction`); the yaw it adds to the plan is
+    accumulated in ``PlanState.turn_added``, and the rate limit keeps acting on the command's
+    strides alone. Walking on the spot or stopping, it is ignored for the closing step.
 
     Args:
         state: Planner state after the last planned step.
@@ -164,6 +183,7 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
         config: Planner tunables.
         duration_ticks: Step duration [cycles].
         step_time: Step duration [s] (``duration_ticks`` times the period).
+        extra_yaw: Heading correction for this step [rad].
 
     Returns:
         ``(footstep, new_state)``; ``footstep`` is ``None`` when the robot is (now) standing.
@@ -182,8 +202,13 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
     swing = state.next_swing
     sign = 1.0 if swing == "left" else -1.0
     dx, dy, dyaw = stride
-    move = GroundPose(dx, 2.0 * dy if sign * dy > 0.0 else 0.0,
-                      2.0 * dyaw if sign * dyaw > 0.0 else 0.0)  # fmt: skip
+    final = command is None and stride == (0.0, 0.0, 0.0)
+    yaw = _opening(sign, dyaw)
+    added = 0.0
+    if extra_yaw != 0.0 and not final:
+        added = _opening(sign, dyaw + extra_yaw) - yaw
+        yaw += added
+    move = GroundPose(dx, 2.0 * dy if sign * dy > 0.0 else 0.0, yaw)
     w = limits.hip_half_width
     target = state.odometry @ move @ GroundPose(0.0, sign * w, 0.0)
     support_side = "right" if swing == "left" else "left"
@@ -193,16 +218,18 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
     if clipped:
         target = support @ GroundPose(x, y, rel.yaw)
     odometry_after = target @ GroundPose(0.0, -sign * w, 0.0)
-    final = command is None and stride == (0.0, 0.0, 0.0)
+    turn_after = state.turn_added + added
     step = Footstep(swing_side=swing, start=state.foot(swing), target=target, support=support,
                     stride=stride, odometry_before=state.odometry,
                     odometry_after=odometry_after, duration_ticks=duration_ticks,
-                    clipped=clipped, final=final)  # fmt: skip
+                    clipped=clipped, final=final, turn_before=state.turn_added,
+                    turn_after=turn_after)  # fmt: skip
     new_state = PlanState(
         odometry=odometry_after,
         left=target if swing == "left" else state.left,
         right=target if swing == "right" else state.right,
-        next_swing=support_side, stride=stride, walking=not final)  # fmt: skip
+        next_swing=support_side, stride=stride, walking=not final,
+        turn_added=turn_after)  # fmt: skip
     return step, new_state
 
 
@@ -224,23 +251,41 @@ class FootstepPlanner:
         self.step_time = self.duration_ticks * period
         self.state = PlanState.standing(odometry, limits, config.first_swing)
         self.command: WalkCommand | None = None
+        self.turn_correction = 0.0
         self._artificial_key: tuple | None = None
         self._artificial: tuple[Footstep, ...] = ()
 
     def reset(self, odometry: GroundPose = ORIGIN) -> None:
-        """Stand at ``odometry`` with no command."""
+        """Stand at ``odometry`` with no command and no turn correction."""
         self.state = PlanState.standing(odometry, self.limits, self.config.first_swing)
         self.command = None
+        self.turn_correction = 0.0
         self._artificial_key = None
 
     def set_command(self, command: WalkCommand | None) -> None:
         """Velocity for the steps planned from now on (``None``: stop)."""
         self.command = command
 
+    def set_turn_correction(self, rate: float) -> None:
+        """Turn rate [rad/s] added to the steps planned from now on (the heading hold).
+
+        It adds ``rate * step_time`` to each stride's yaw after the rate limit; the yaw it
+        puts into the plan is tracked apart (``PlanState.turn_added``,
+        ``Footstep.turn_before``/``turn_after``), so that a heading reference without it can
+        be recovered from the odometry.
+
+        Raises:
+            InvalidInput: ``rate`` is not a finite number.
+        """
+        if not (isinstance(rate, int | float) and math.isfinite(rate)):
+            raise InvalidInput(f"turn correction must be a finite number [rad/s], got {rate!r}")
+        self.turn_correction = float(rate)
+
     def plan_real(self) -> Footstep | None:
         """Plan and commit the next real step; ``None`` when standing."""
         step, self.state = plan_step(self.state, self.command, self.limits, self.config,
-                                     self.duration_ticks, self.step_time)  # fmt: skip
+                                     self.duration_ticks, self.step_time,
+                                     self.turn_correction * self.step_time)  # fmt: skip
         return step
 
     def artificial(self, count: int) -> tuple[Footstep, ...]:
@@ -249,13 +294,14 @@ class FootstepPlanner:
         They end early (with the robot standing) if the command is a stop. Cached until the
         state or the command changes.
         """
-        key = (self.state, self.command, count)
+        key = (self.state, self.command, self.turn_correction, count)
         if key != self._artificial_key:
             steps = []
             state = self.state
             for _ in range(count):
                 step, state = plan_step(state, self.command, self.limits, self.config,
-                                        self.duration_ticks, self.step_time)  # fmt: skip
+                                        self.duration_ticks, self.step_time,
+                                        self.turn_correction * self.step_time)  # fmt: skip
                 if step is None:
                     break
                 steps.append(replace(step, artificial=True))

@@ -60,6 +60,7 @@ class PhaseScheduler:
         self.first_start = 0  # start tick of pending[0] when no step runs
         self.support_side = "right"
         self.standing_odometry = state.odometry
+        self.standing_turn_added = state.turn_added
         self._version = 0  # bumped whenever the committed steps or their timing change
         self._timeline_key: tuple | None = None
         self._timeline: list[SupportSegment] = []
@@ -90,6 +91,13 @@ class PhaseScheduler:
         return self.current.odometry_before.interpolate(self.current.odometry_after,
                                                         self.phase(tick))  # fmt: skip
 
+    def turn_added(self, tick: int) -> float:
+        """Yaw the heading correction has added to :meth:`odometry` at ``tick`` [rad]."""
+        if self.current is None:
+            return self.standing_turn_added
+        step = self.current
+        return step.turn_before + (step.turn_after - step.turn_before) * self.phase(tick)
+
     def next_start(self) -> int:
         """Tick at which the next pending (or next planned) step starts."""
         if self.current is not None:
@@ -105,7 +113,7 @@ class PhaseScheduler:
         (thesis 4.5), then the standing midpoint if the walk ends. Cached until the queue,
         its timing or the command changes.
         """
-        key = (self._version, self.planner.command, horizon)
+        key = (self._version, self.planner.command, self.planner.turn_correction, horizon)
         if key != self._timeline_key:
             self._timeline = self._build_timeline(horizon)
             self._timeline_key = key
@@ -158,6 +166,7 @@ class PhaseScheduler:
             exchanged = True
             if not self.pending:
                 self.standing_odometry = step.odometry_after
+                self.standing_turn_added = step.turn_after
                 stopped = True
         if self.current is None and self.pending and tick >= self.first_start:
             step = self.pending.popleft()

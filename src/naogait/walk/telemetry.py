@@ -56,6 +56,9 @@ class WalkTelemetry:
         step_delay: Total delay added to the current step so far [s].
         predicted_exchange: Predicted time to the support exchange from the orbital energy
             [s] (thesis 5.19); NaN when the controller did not run.
+        heading_error: Gyro heading less the plan's [rad] (:mod:`naogait.balance.heading`);
+            0 while standing or with the heading hold off.
+        heading_correction: Turn rate the heading hold adds to the footstep command [rad/s].
     """
 
     time: float
@@ -89,3 +92,5 @@ class WalkTelemetry:
     exchange_delayed: bool = False
     step_delay: float = 0.0
     predicted_exchange: float = math.nan
+    heading_error: float = 0.0
+    heading_correction: float = 0.0

@@ -1,0 +1,134 @@
+"""Heading hold: the gyro's yaw against the plan's, corrected in the footstep command.
+
+Beyond the thesis, whose controllers act in the sagittal and frontal planes only. A NAO's
+feet do not land exactly where the plan puts them: the soft servos and the gear play of the
+legs (and the coupled HipYawPitch joint above all) turn the swing foot by a fraction of a
+degree at every landing, and the stance sole slips a little about the vertical. The errors
+have a sign that depends on the robot (its mass distribution, its play), so they add up step
+after step: in the ``thesis`` simulation a walk commanded straight sideways at 0.05 m/s turns
+by 0.7-1.2 rad in 30 s and one commanded straight forward by up to 0.9 rad. The footstep plan
+(the engine's odometry) sees none of it.
+
+The gyro does. Its rate about the world vertical, integrated, is the torso's heading::
+
+    psi_dot = w_gyro . u,      u = R_torso_sole (R_tilt^T e_z)                          (1)
+
+with ``w_gyro`` the calibrated rate in the torso frame and ``u`` the vertical in the torso
+frame: the support sole's estimated tilt (``AttitudeEstimate``, thesis 5.2) gives the vertical
+in the sole frame, ``(-sin theta, sin phi cos theta, cos phi cos theta)`` for roll ``phi``
+and pitch ``theta``, and the leg kinematics ``R_torso_sole`` turn it into the torso's. The
+heading error is the measured heading less the plan's (the odometry yaw at this cycle),
+``e = psi - psi_plan``, wrapped to (-pi, pi]; the two are aligned whenever the robot stands,
+so the robot holds the heading it had when it started to walk. At each support exchange the
+error sets a turn rate added to the footstep command::
+
+    vtheta_corr = clip(-gain * e, -max_correction, max_correction)                      (2)
+
+The steps are committed half a second ahead (thesis 4.5) and the correction is refreshed once
+per step, so the loop has a delay of about 0.75 s; ``gain`` 1/s keeps its phase margin near
+45 degrees (``gain * delay`` = 0.75 rad of the 1.57 rad at which a delayed integrator loses
+stability) and leaves a steady error of ``drift / gain``: 2-3 degrees for the drift above.
+``max_correction`` 0.1 rad/s is twice the largest drift measured and a fifth of the turn
+limit, so a faulty gyro cannot make the robot spin.
+
+The gyro's residual offset after the standing calibration (thesis 5.2; the noise of a 1 s
+average, about 0.03 deg/s in the simulator) and its gain error (5 % in the ``thesis`` preset)
+are what the heading keeps: a drift of about 1 degree per 30 s, and a turn 5 % off its
+command. The plan turns by the corrections, so the engine's odometry then carries the drift
+the robot no longer has; :attr:`HeadingHold.error` is the measured heading against it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from naogait.errors import InvalidInput
+
+__all__ = ["HeadingConfig", "HeadingHold", "vertical_rate"]
+
+
+@dataclass(frozen=True)
+class HeadingConfig:
+    """Gains of eq. (2) (module docstring).
+
+    Attributes:
+        gain: Turn rate per radian of heading error [1/s]; 1.0 (module docstring).
+        max_correction: Largest turn rate the correction adds [rad/s]; 0.1.
+    """
+
+    gain: float = 1.0
+    max_correction: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("gain", "max_correction"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
+                raise InvalidInput(f"HeadingConfig.{name} must be a finite number >= 0, "
+                                   f"got {value!r}")  # fmt: skip
+
+
+def vertical_rate(gyro: np.ndarray, torso_in_support: np.ndarray, roll: float,
+                  pitch: float) -> float:
+    """Eq. (1): the torso's rate about the world vertical [rad/s].
+
+    Args:
+        gyro: Calibrated gyro rate in the torso frame [rad/s], (3,).
+        torso_in_support: Rotation of the torso in the support-sole frame, 3x3.
+        roll: Estimated support-sole roll [rad].
+        pitch: Estimated support-sole pitch [rad].
+    """
+    cp = math.cos(pitch)
+    up_sole = np.array([-math.sin(pitch), math.sin(roll) * cp, math.cos(roll) * cp])
+    up_torso = np.asarray(torso_in_support, dtype=float).T @ up_sole
+    return float(np.asarray(gyro, dtype=float) @ up_torso)
+
+
+class HeadingHold:
+    """The heading of eq. (1) against the plan's, and the correction of eq. (2).
+
+    Args:
+        period: Control cycle [s].
+        config: Gains.
+    """
+
+    def __init__(self, period: float, config: HeadingConfig | None = None) -> None:
+        if not (math.isfinite(period) and period > 0.0):
+            raise InvalidInput(f"period must be a positive number [s], got {period!r}")
+        self.period = float(period)
+        self.config = config if config is not None else HeadingConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the heading: the next :meth:`update` aligns it with the plan."""
+        self._heading: float | None = None
+        self.error = 0.0
+        self.correction = 0.0
+
+    def update(self, rate: float | None, planned_yaw: float, walking: bool) -> None:
+        """One cycle: integrate ``rate`` [rad/s] (``None``: no reading, hold the heading).
+
+        While standing (``walking`` false) the heading is aligned with ``planned_yaw`` [rad]
+        and the correction is 0.
+        """
+        if not walking or self._heading is None:
+            self._heading = float(planned_yaw)
+            self.error = 0.0
+            self.correction = 0.0
+            return
+        if rate is not None and math.isfinite(rate):
+            self._heading += rate * self.period
+        self.error = math.remainder(self._heading - planned_yaw, math.tau)
+
+    def refresh(self) -> float:
+        """Eq. (2) from the current error; call once per step. Returns the correction [rad/s]."""
+        c = self.config
+        self.correction = max(-c.max_correction, min(c.max_correction, -c.gain * self.error))
+        return self.correction
+
+    @property
+    def heading(self) -> float | None:
+        """Measured heading [rad] in the odometry frame; ``None`` before the first update."""
+        return self._heading

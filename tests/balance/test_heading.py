@@ -1,0 +1,92 @@
+"""Heading hold (naogait.balance.heading): eq. (1) against the rotation it stands for, the
+hold's bookkeeping, and in the simulation a walk that drifts in yaw without it and holds its
+heading with it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from naogait.balance.heading import HeadingConfig, HeadingHold, vertical_rate
+from naogait.errors import InvalidInput
+from naogait.model.transforms import rot_x, rot_y, rot_z
+
+
+def test_vertical_rate_is_the_world_z_of_the_torso_rate():
+    # reference: the torso's world rotation built explicitly, its rate taken to the world
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        roll, pitch = rng.uniform(-0.3, 0.3, 2)
+        torso_in_sole = rot_z(rng.uniform(-1, 1)) @ rot_y(rng.uniform(-0.4, 0.4)) \
+            @ rot_x(rng.uniform(-0.3, 0.3))
+        sole_in_world = rot_z(rng.uniform(-3, 3)) @ rot_y(pitch) @ rot_x(roll)
+        omega = rng.normal(0.0, 1.0, 3)
+        expected = (sole_in_world @ torso_in_sole @ omega)[2]
+        assert vertical_rate(omega, torso_in_sole, roll, pitch) == pytest.approx(expected,
+                                                                                 abs=1e-12)
+
+
+def test_standing_aligns_and_walking_integrates():
+    hold = HeadingHold(0.01)
+    hold.update(0.5, planned_yaw=0.2, walking=False)  # standing: aligned, the rate ignored
+    assert hold.heading == pytest.approx(0.2) and hold.error == 0.0
+    for _ in range(100):  # 1 s at 0.05 rad/s while the plan stays at 0.2
+        hold.update(0.05, planned_yaw=0.2, walking=True)
+    assert hold.error == pytest.approx(0.05)
+    assert hold.refresh() == pytest.approx(-0.05)  # gain 1/s turns it back
+    hold.update(None, planned_yaw=0.2, walking=True)  # a missing reading holds the heading
+    assert hold.error == pytest.approx(0.05)
+    hold.update(float("nan"), planned_yaw=0.2, walking=True)
+    assert hold.error == pytest.approx(0.05)
+    hold.update(0.0, planned_yaw=0.2 + 2 * math.pi, walking=True)  # wrapped
+    assert hold.error == pytest.approx(0.05)
+
+
+def test_correction_is_clipped():
+    hold = HeadingHold(0.01, HeadingConfig(gain=2.0, max_correction=0.1))
+    hold.update(0.0, 0.0, walking=False)
+    hold.update(-50.0, 0.0, walking=True)  # 0.5 rad to the right in one cycle
+    assert hold.refresh() == pytest.approx(0.1)
+    hold.update(0.0, 0.0, walking=False)
+    assert hold.correction == 0.0
+
+
+@pytest.mark.parametrize("kwargs", [{"gain": -1.0}, {"max_correction": math.nan},
+                                    {"gain": "1"}])
+def test_config_rejects_bad_values(kwargs):
+    with pytest.raises(InvalidInput):
+        HeadingConfig(**kwargs)
+
+
+def test_period_must_be_positive():
+    with pytest.raises(InvalidInput):
+        HeadingHold(0.0)
+
+
+def _turned(heading: bool) -> tuple[float, float]:
+    """Torso yaw change [rad] and the largest |yaw| of a 20 s sideways walk (thesis, seed 2)."""
+    pytest.importorskip("mujoco")
+    from dataclasses import replace
+
+    from naogait.engine import WalkConfig, WalkEngine
+    from naogait.model import NaoModel
+    from naogait.sim import Simulation, walk_config_for
+
+    model = NaoModel.default()
+    config = replace(walk_config_for("thesis", WalkConfig()), heading=heading)
+    engine = WalkEngine(model, config)
+    result = Simulation(model, preset="thesis", seed=2).run(engine, 20.0,
+                                                           command=(0.0, 0.05, 0.0))
+    assert not result.fell
+    yaw = np.unwrap(result.log["torso_rpy"][:, 2])
+    return float(yaw[-1] - yaw[0]), float(np.max(np.abs(yaw - yaw[0])))
+
+
+def test_a_walk_that_drifts_in_yaw_holds_its_heading_with_the_hold():
+    # physics as the reference: the same robot and command, the hold on and off
+    drift, _ = _turned(heading=False)
+    held, largest = _turned(heading=True)
+    assert abs(drift) > 0.4, drift  # the seeded robot does drift (0.7 rad in 20 s)
+    assert abs(held) < 0.15 and largest < 0.25, (held, largest)
