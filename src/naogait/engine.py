@@ -25,6 +25,9 @@ d. **Angular momentum** (:class:`~naogait.balance.AngularMomentumController`, if
    ``config.angular_momentum``): shifts the MPC's CoM state by ``P theta T`` (thesis 5.10).
 e. **Step timing** (:class:`~naogait.balance.StepTimingController`, if ``config.step_timing``,
    while a step runs): delays the support exchange by one cycle (thesis 5.4).
+f. **Heading hold** (:mod:`naogait.balance.heading`, if ``config.heading``, beyond the
+   thesis): integrates the gyro's rate about the vertical and, at each support exchange,
+   sets a turn correction of the footsteps that holds the heading the robot started with.
 
 Servo compliance (:mod:`naogait.walk.compliance`, the feed-forward on and the two feedbacks
 off by default, see :class:`WalkConfig`): ``config.com_feedback`` moves the IK's CoM target
@@ -40,7 +43,7 @@ the engine stands and calibrates the gyro, the ankles get offsets proportional
 to the torso's rate in the support-sole frame, which damp the soft servos' lean mode (a robot
 set down rocking comes to rest for the gyro calibration).
 
-With ``config.open_loop``, or as long as every ``frame`` is ``None``, none of a-e runs and
+With ``config.open_loop``, or as long as every ``frame`` is ``None``, none of a-f runs and
 the engine is the open-loop gait of chapter 4. Once a frame has arrived, a ``None`` frame is a
 missing reading (the estimator holds its estimate and counts a dropout), and walking waits for
 the gyro calibration (:attr:`WalkEngine.mode` ``"calibrating"``).

@@ -35,13 +35,35 @@ def test_standing_aligns_and_walking_integrates():
     for _ in range(100):  # 1 s at 0.05 rad/s while the plan stays at 0.2
         hold.update(0.05, planned_yaw=0.2, walking=True)
     assert hold.error == pytest.approx(0.05)
-    assert hold.refresh() == pytest.approx(-0.05)  # gain 1/s turns it back
+    # eq. (2) on the mean error over the cycles since the last refresh (a ramp 0.0005..0.05)
+    assert hold.refresh() == pytest.approx(-0.02525)  # gain 1/s turns it back
+    hold.update(0.0, planned_yaw=0.2, walking=True)
+    assert hold.refresh() == pytest.approx(-0.05)  # one cycle since: its error
     hold.update(None, planned_yaw=0.2, walking=True)  # a missing reading holds the heading
     assert hold.error == pytest.approx(0.05)
     hold.update(float("nan"), planned_yaw=0.2, walking=True)
     assert hold.error == pytest.approx(0.05)
     hold.update(0.0, planned_yaw=0.2 + 2 * math.pi, walking=True)  # wrapped
     assert hold.error == pytest.approx(0.05)
+
+
+def test_the_yaw_swing_within_a_stride_does_not_make_the_correction_chatter():
+    # the torso yaws from one end of a +-0.025 rad swing to the other in every 0.25 s step
+    # (ends at the exchanges, as in the simulation), about a steady error of 0.04 rad
+    amplitude, step_time, period = 0.025, 0.25, 0.01
+    hold = HeadingHold(period)
+    hold.update(0.0, 0.0, walking=False)
+    hold.update(0.0, -0.04 - amplitude, walking=True)  # start at 0.04 + one end of the swing
+    corrections, at_exchange = [], []
+    for step in range(8):
+        for k in range(25):
+            t = (step * 25 + k + 1) * period
+            rate = -amplitude * (math.pi / step_time) * math.sin(math.pi * t / step_time)
+            hold.update(rate, -0.04 - amplitude, walking=True)
+        at_exchange.append(hold.error)
+        corrections.append(hold.refresh())
+    assert np.ptp(at_exchange) == pytest.approx(2 * amplitude, rel=0.05)  # what it would chatter
+    np.testing.assert_allclose(corrections, -0.04, atol=0.003)  # the step means do not
 
 
 def test_correction_is_clipped():

@@ -20,9 +20,15 @@ and pitch ``theta``, and the leg kinematics ``R_torso_sole`` turn it into the to
 heading error is the measured heading less the plan's (the odometry yaw at this cycle),
 ``e = psi - psi_plan``, wrapped to (-pi, pi]; the two are aligned whenever the robot stands,
 so the robot holds the heading it had when it started to walk. At each support exchange the
-error sets a turn rate added to the footstep command::
+error's mean over the step that just ended, ``e_step``, sets a turn rate added to the
+footstep command::
 
-    vtheta_corr = clip(-gain * e, -max_correction, max_correction)                      (2)
+    vtheta_corr = clip(-gain * e_step, -max_correction, max_correction)                 (2)
+
+The mean, not the error at the exchange: the torso yaws back and forth by a few degrees
+within each stride (the hips turn the pelvis over the support foot), so the error sampled at
+alternate exchanges alternates between the two ends of that swing, and the correction would
+chatter from step to step (in the ``thesis`` simulation by +-0.025 rad/s at every step).
 
 The steps are committed half a second ahead (thesis 4.5) and the correction is refreshed once
 per step, so the loop has a delay of about 0.75 s; ``gain`` 1/s keeps its phase margin near
@@ -106,6 +112,8 @@ class HeadingHold:
         self._heading: float | None = None
         self.error = 0.0
         self.correction = 0.0
+        self._error_sum = 0.0
+        self._error_count = 0
 
     def update(self, rate: float | None, planned_yaw: float, walking: bool) -> None:
         """One cycle: integrate ``rate`` [rad/s] (``None``: no reading, hold the heading).
@@ -117,15 +125,27 @@ class HeadingHold:
             self._heading = float(planned_yaw)
             self.error = 0.0
             self.correction = 0.0
+            self._error_sum = 0.0
+            self._error_count = 0
             return
         if rate is not None and math.isfinite(rate):
             self._heading += rate * self.period
         self.error = math.remainder(self._heading - planned_yaw, math.tau)
+        self._error_sum += self.error
+        self._error_count += 1
 
     def refresh(self) -> float:
-        """Eq. (2) from the current error; call once per step. Returns the correction [rad/s]."""
+        """Eq. (2) from the mean error since the last refresh (call it once per step).
+
+        Returns:
+            The correction [rad/s].
+        """
         c = self.config
-        self.correction = max(-c.max_correction, min(c.max_correction, -c.gain * self.error))
+        n = self._error_count
+        mean = self._error_sum / n if n else self.error
+        self._error_sum = 0.0
+        self._error_count = 0
+        self.correction = max(-c.max_correction, min(c.max_correction, -c.gain * mean))
         return self.correction
 
     @property
