@@ -33,7 +33,8 @@ feed-forward explicitly for ``open_loop``, ``am_only`` and ``closed_loop`` (AM +
 ``ff_commanded_tilt*`` add the thesis' tilt assumption; ``closed_loop_tracking_*`` and
 ``closed_loop_com_*`` the encoder feedbacks. Balance variants: ``closed_loop_gd_*`` (gyro
 damping: when it acts, and its gains while walking), ``flat_contact_*`` (roll-reset rule),
-``timing_*`` (step-timing limits), ``am_frontal_*`` (frontal AM gain), ``measured_tilt*``.
+``timing_*`` (step-timing limits), ``am_frontal_*`` (frontal AM gain), ``measured_tilt*``,
+``no_heading``, ``heading_gain_*`` and ``heading_max_*`` (heading hold).
 ``--walks`` restricts the walks part to some of the walks. The results and what they decided
 are in ``docs/balance-acceptance.md``. The comparison of the compliance report::
 
