@@ -99,7 +99,9 @@ class WalkConfig:
         heading: Hold the heading against yaw drift (:mod:`naogait.balance.heading`, beyond
             the thesis): the gyro's yaw about the vertical against the plan's, fed back as a
             turn rate added to the footstep command (at most 0.1 rad/s). Runs with the loop
-            closed only.
+            closed only. In the ``thesis`` simulation it keeps 30 s walks within 0.15 rad of
+            the heading they started with, against up to 1.4 rad without it
+            (``docs/balance-acceptance.md``).
         period: Control cycle [s]; 10 ms on the NAO V5 (thesis Table 4.1), 12 ms on the
             V6 (LoLA, see :meth:`nao_v6`). The MPC period follows it, and the preview,
             queue and step durations are converted to cycles of it.
