@@ -29,6 +29,10 @@ f. **Heading hold** (:mod:`naogait.balance.heading`, if ``config.heading``, beyo
    thesis): integrates the gyro's rate about the vertical and, at each support exchange,
    sets a turn correction of the footsteps that holds the heading the robot started with.
 
+Odometry: ``telemetry.odometry`` is the plan; ``telemetry.measured_odometry``
+(:mod:`naogait.walk.odometry`) chains the steps the encoders saw at each support exchange,
+with the gyro's heading once the loop is closed.
+
 Servo compliance (:mod:`naogait.walk.compliance`, the feed-forward on and the two feedbacks
 off by default, see :class:`WalkConfig`): ``config.com_feedback`` moves the IK's CoM target
 by the integrated error of the encoders' CoM; after the IK, ``config.compliance`` adds the
@@ -75,6 +79,7 @@ from naogait.walk.compliance import CoMFeedback, ComplianceCompensator, JointTra
 from naogait.walk.config import PostureConfig, StiffnessConfig, WalkConfig
 from naogait.walk.footsteps import Footstep, FootstepPlanner
 from naogait.walk.ground import GroundPose
+from naogait.walk.odometry import MeasuredOdometry
 from naogait.walk.reach import FootstepLimits
 from naogait.walk.schedule import PhaseScheduler
 from naogait.walk.swing import SwingTrajectory
@@ -157,6 +162,7 @@ class WalkEngine:
         self.com_feedback = CoMFeedback(model, stance_q, self.period, cfg.com_feedback_control)
         self.gyro_damping = GyroDamping(cfg.gyro_damping_control)
         self.heading = HeadingHold(self.period, cfg.heading_control)
+        self.measured_odometry = MeasuredOdometry(self._legs, self.limits.hip_half_width)
         lower, upper = model.joint_limits()
         crouch = stance_q.copy()
         for name, value in cfg.safety.crouch_posture.items():
@@ -198,6 +204,8 @@ class WalkEngine:
         self._fall_tick: int | None = None
         self._fall_positions: np.ndarray | None = None
         self.scheduler.reset()
+        self.measured_odometry.reset(self.scheduler.feet[self.scheduler.support_side],
+                                     self.scheduler.support_side)
         self.mpc_x.reset(np.array([x, 0.0, 0.0]))
         self.mpc_y.reset(np.array([y, 0.0, 0.0]))
         self.ik.reset(self.stance)
@@ -374,6 +382,10 @@ class WalkEngine:
             self._walk_held = hold
             self._sync_planner_command()
         event = sched.advance(tick)
+        if event.exchanged:
+            readings = None if (frame is None or self.config.open_loop) \
+                else frame.joint_positions
+            self.measured_odometry.exchange(sched.support_side, readings, self._positions)
         step = sched.current
         support = sched.feet[sched.support_side]
         # a-c. kinematics, attitude estimate, loop mode
@@ -399,7 +411,9 @@ class WalkEngine:
                 self.mpc_y.set_state(am_out.com_y)
             if self.config.step_timing and step is not None:
                 timing = self._step_timing(tick, support, step)
-        self._heading_hold(tick, frame, rot, est, mode, event.exchanged)
+        yaw_rate = self._vertical_rate(frame, rot, est, mode)
+        self.measured_odometry.integrate(yaw_rate, self.period)
+        self._heading_hold(tick, yaw_rate, est, mode, event.exchanged)
         com_feedback = self.config.com_feedback and sensing and mode is not LoopMode.FALLEN
         if com_feedback:
             self.com_feedback.update(None if frame is None else frame.joint_positions)
@@ -522,8 +536,19 @@ class WalkEngine:
             self.scheduler.delay_exchange()
         return decision
 
-    def _heading_hold(self, tick: int, frame: SensorFrame | None, rot: np.ndarray | None,
-                      est: AttitudeEstimate | None, mode: LoopMode, exchanged: bool) -> None:
+    def _vertical_rate(self, frame: SensorFrame | None, rot: np.ndarray | None,
+                       est: AttitudeEstimate | None, mode: LoopMode) -> float | None:
+        """The torso's calibrated rate about the vertical (heading eq. 1), loop closed only."""
+        if not (mode.closed and est is not None and est.calibrated and not est.held
+                and frame is not None and rot is not None):  # fmt: skip
+            return None
+        gyro = self._gyro_rate(frame)
+        if not np.all(np.isfinite(gyro)):
+            return None
+        return vertical_rate(gyro, rot, est.roll, est.pitch)
+
+    def _heading_hold(self, tick: int, rate: float | None, est: AttitudeEstimate | None,
+                      mode: LoopMode, exchanged: bool) -> None:
         """Step f: the heading hold (:mod:`naogait.balance.heading`), loop closed only.
 
         The gyro's heading is integrated every cycle; the turn correction is refreshed at each
@@ -534,11 +559,6 @@ class WalkEngine:
             self.heading.reset()
             correction = 0.0
         else:
-            rate = None
-            if frame is not None and rot is not None and not est.held:
-                gyro = self._gyro_rate(frame)
-                if np.all(np.isfinite(gyro)):
-                    rate = vertical_rate(gyro, rot, est.roll, est.pitch)
             reference = sched.odometry(tick).yaw - sched.turn_added(tick)
             self.heading.update(rate, reference, sched.walking)
             if not sched.walking:
@@ -602,5 +622,7 @@ class WalkEngine:
             zmp_ref=np.array([ref[0, 0], ref[1, 0]]), left_sole=feet["left"],
             right_sole=feet["right"],
             swing_target=None if step is None else self._target_matrix,
-            odometry=np.array([odo.x, odo.y, odo.yaw]), ik_status=result.status,
+            odometry=np.array([odo.x, odo.y, odo.yaw]),
+            measured_odometry=np.array(self.measured_odometry.pose, dtype=float),
+            ik_status=result.status,
             ik_com_error=result.com_error, held=held)  # fmt: skip

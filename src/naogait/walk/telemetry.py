@@ -32,6 +32,8 @@ class WalkTelemetry:
         right_sole: Planned right-sole pose, 4x4.
         swing_target: Landing pose of the current step, 4x4 (``None`` when standing).
         odometry: Planned robot pose on the ground ``(x, y, theta)`` [m, m, rad], (3,).
+        measured_odometry: Robot pose from the measured steps (:mod:`naogait.walk.odometry`:
+            the encoders at each support exchange), same frame and units, (3,).
         ik_status: Status of this cycle's IK.
         ik_com_error: CoM residual of the IK [m].
         held: The IK result was unusable and the previous joint positions were sent.
@@ -92,5 +94,6 @@ class WalkTelemetry:
     exchange_delayed: bool = False
     step_delay: float = 0.0
     predicted_exchange: float = math.nan
+    measured_odometry: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
     heading_error: float = 0.0
     heading_correction: float = 0.0

@@ -1,0 +1,91 @@
+"""Odometry from the encoders (naogait.walk.odometry): eq. (1) against the full forward
+kinematics, the commanded walk against the plan, and in the simulation against the true
+displacement, which the plan under-reports."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from naogait.model import JOINT_NAMES, NaoModel
+from naogait.model.kinematics import FastLegKinematics, joint_vector
+from naogait.model.postures import walking_stance
+from naogait.walk.ground import GroundPose
+from naogait.walk.odometry import MeasuredOdometry, relative_sole_pose
+
+
+@pytest.fixture(scope="module")
+def model() -> NaoModel:
+    return NaoModel.default()
+
+
+def test_relative_sole_pose_matches_the_full_forward_kinematics(model) -> None:
+    rng = np.random.default_rng(5)
+    stance = joint_vector(walking_stance(model))
+    legs = FastLegKinematics(model, stance)
+    legs_idx = [i for i, n in enumerate(JOINT_NAMES) if "Hip" in n or "Knee" in n
+                or "Ankle" in n]  # fmt: skip
+    for _ in range(20):
+        q = stance.copy()
+        q[legs_idx] += rng.uniform(-0.1, 0.1, len(legs_idx))
+        q[JOINT_NAMES.index("RHipYawPitch")] = q[JOINT_NAMES.index("LHipYawPitch")]
+        fk = model.forward_kinematics(q, "right")
+        left = fk.sole["left"]  # the left sole in the right sole's frame
+        rel = relative_sole_pose(legs, q, "right", "left")
+        assert rel.x == pytest.approx(left[0, 3], abs=1e-9)
+        assert rel.y == pytest.approx(left[1, 3], abs=1e-9)
+        assert rel.yaw == pytest.approx(math.atan2(left[1, 0], left[0, 0]), abs=1e-9)
+
+
+def test_encoders_that_read_the_command_give_the_plan(model) -> None:
+    # second method: the plan itself; with the commanded joints as readings (rigid robot)
+    from dataclasses import replace
+
+    from naogait.engine import WalkConfig, WalkEngine
+
+    engine = WalkEngine(model, replace(WalkConfig(compliance=False), open_loop=True))
+    engine.command(0.1, 0.04, 0.2)
+    errors = []
+    for _ in range(600):
+        engine.tick(None)
+        t = engine.telemetry
+        if t.exchanged and t.state == "walking":
+            errors.append(np.abs(t.measured_odometry - t.odometry))
+    assert len(errors) > 15
+    err = np.max(errors, axis=0)
+    assert err[0] < 0.01 and err[1] < 0.01 and err[2] < 0.02, err
+
+
+def test_the_stance_gives_the_hip_width(model) -> None:
+    stance = joint_vector(walking_stance(model))
+    odo = MeasuredOdometry(FastLegKinematics(model, stance), 0.05)
+    odo.reset(GroundPose(1.0, 2.0, 0.5), "right")
+    odo.exchange("left", np.full(26, np.nan), stance)  # no readings: the command
+    width = relative_sole_pose(odo.legs, stance, "right", "left").y
+    assert odo.support == "left"
+    assert odo.support_pose.x == pytest.approx(1.0 - math.sin(0.5) * width, abs=1e-9)
+    assert odo.support_pose.y == pytest.approx(2.0 + math.cos(0.5) * width, abs=1e-9)
+    odo.exchange("left", None, stance)  # the same side: nothing happens
+    assert odo.support_pose.y == pytest.approx(2.0 + math.cos(0.5) * width, abs=1e-9)
+
+
+@pytest.mark.parametrize("command", [(0.15, 0.0, 0.0), (0.0, 0.05, 0.0)])
+def test_in_the_simulation_it_sees_the_longer_steps_the_plan_does_not(command) -> None:
+    # physics as the reference: the simulator's true torso displacement (thesis, seed 0)
+    pytest.importorskip("mujoco")
+    from naogait.engine import WalkConfig, WalkEngine
+    from naogait.sim import Simulation, walk_config_for
+
+    model = NaoModel.default()
+    engine = WalkEngine(model, walk_config_for("thesis", WalkConfig()))
+    result = Simulation(model, preset="thesis", seed=0).run(engine, 12.0, command=command)
+    assert not result.fell
+    t = engine.telemetry
+    true = result.displacement
+    plan_error = np.hypot(*(t.odometry[:2] - true))
+    measured_error = np.hypot(*(t.measured_odometry[:2] - true))
+    assert plan_error > 0.1  # the plan under-reports (about 20 % of the distance)
+    assert measured_error < 0.5 * plan_error, (measured_error, plan_error)
+    assert abs(t.measured_odometry[2] - result.heading_change) < 0.1
