@@ -68,7 +68,7 @@ from naogait.balance.step_timing import StepTimingController, StepTimingDecision
 from naogait.balance.supervisor import BalanceSupervisor, LoopMode, SupervisorEvent
 from naogait.errors import InvalidInput
 from naogait.model.ik import IKResult, IKStatus, LegIK, walking_stance
-from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS
+from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINT_INDEX, LEG_JOINTS
 from naogait.model.kinematics import FastLegKinematics
 from naogait.model.nao import NaoModel
 from naogait.model.postures import WALKING_UPPER_BODY
@@ -89,10 +89,6 @@ from naogait.walk.zmp_reference import zmp_reference
 __all__ = ["LoopMode", "PostureConfig", "StiffnessConfig", "WalkConfig", "WalkEngine",
            "WalkTelemetry"]
 
-#: Leg joints hip to ankle in NAOqi order; RHipYawPitch reads LHipYawPitch (one motor, as in
-#: ``naogait.model.kinematics.joint_vector``).
-_LEG_INDEX = {side: [JOINT_INDEX["LHipYawPitch"]] + [JOINT_INDEX[n] for n in LEG_JOINTS[side][1:]]
-              for side in ("left", "right")}  # fmt: skip
 _NAN2 = np.full(2, np.nan)
 _NAN2.setflags(write=False)
 
@@ -508,7 +504,7 @@ class WalkEngine:
         so that joint play and servo compliance count as sole tilt.
         """
         commanded = self._positions
-        idx = _LEG_INDEX[support]
+        idx = LEG_JOINT_INDEX[support]
         if frame is None or self.config.tilt_kinematics == "commanded":
             q = [float(commanded[i]) for i in idx]
         else:

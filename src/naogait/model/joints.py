@@ -40,6 +40,13 @@ LEG_JOINTS: dict[str, tuple[str, ...]] = {
     for side, p in (("left", "L"), ("right", "R"))
 }  # fmt: skip
 
+#: NAOqi indices of each leg's joints hip to ankle; the right leg's HipYawPitch is read from
+#: LHipYawPitch (one motor, as in ``naogait.model.kinematics.joint_vector``).
+LEG_JOINT_INDEX: dict[str, tuple[int, ...]] = {
+    side: (JOINT_INDEX["LHipYawPitch"], *(JOINT_INDEX[n] for n in LEG_JOINTS[side][1:]))
+    for side in ("left", "right")
+}  # fmt: skip
+
 #: The 11 independent leg joints (both legs, RHipYawPitch omitted).
 LEG_JOINT_NAMES: tuple[str, ...] = LEG_JOINTS["left"] + LEG_JOINTS["right"][1:]
 

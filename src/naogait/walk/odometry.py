@@ -33,13 +33,11 @@ import math
 
 import numpy as np
 
-from naogait.model.joints import JOINT_INDEX, LEG_JOINTS
+from naogait.model.joints import LEG_JOINT_INDEX
 from naogait.model.kinematics import FastLegKinematics
 from naogait.walk.ground import GroundPose
 
 __all__ = ["MeasuredOdometry", "relative_sole_pose"]
-
-_LEG_INDEX = {side: [JOINT_INDEX[n] for n in names] for side, names in LEG_JOINTS.items()}
 
 
 def _pose(rotation: tuple[float, ...], position: tuple[float, float, float]) -> np.ndarray:
@@ -59,8 +57,8 @@ def relative_sole_pose(legs: FastLegKinematics, q: np.ndarray, old: str,
         old: The sole of reference.
         new: The other sole.
     """
-    _, r_old, p_old = legs.leg(old, [float(q[i]) for i in _LEG_INDEX[old]])
-    _, r_new, p_new = legs.leg(new, [float(q[i]) for i in _LEG_INDEX[new]])
+    _, r_old, p_old = legs.leg(old, [float(q[i]) for i in LEG_JOINT_INDEX[old]])
+    _, r_new, p_new = legs.leg(new, [float(q[i]) for i in LEG_JOINT_INDEX[new]])
     rel = np.linalg.solve(_pose(r_old, p_old), _pose(r_new, p_new))
     return GroundPose(float(rel[0, 3]), float(rel[1, 3]), math.atan2(rel[1, 0], rel[0, 0]))
 
@@ -122,7 +120,7 @@ class MeasuredOdometry:
 
     def _torso_yaw_in(self, side: str, q: np.ndarray) -> float:
         """Yaw of the torso in ``side``'s sole frame (encoders)."""
-        _, r, _ = self.legs.leg(side, [float(q[i]) for i in _LEG_INDEX[side]])
+        _, r, _ = self.legs.leg(side, [float(q[i]) for i in LEG_JOINT_INDEX[side]])
         # r is R_torso_sole row-major; the torso in the sole is its transpose
         return math.atan2(r[1], r[0])
 
