@@ -161,9 +161,12 @@ def _first_swing(command: WalkCommand, config: FootstepConfig) -> str:
     return config.first_swing
 
 
-def _opening(sign: float, dyaw: float) -> float:
-    """Yaw of a step: twice the stride's when the swing foot opens the turn, else 0."""
-    return 2.0 * dyaw if sign * dyaw > 0.0 else 0.0
+def _opening(sign: float, value: float) -> float:
+    """A stride component in one step: twice the stride's if the swing foot leads, else 0.
+
+    ``sign`` is the swing foot's side (+1 left); the other foot closes up.
+    """
+    return 2.0 * value if sign * value > 0.0 else 0.0
 
 
 def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLimits,
@@ -208,7 +211,7 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
     if extra_yaw != 0.0 and not final:
         added = _opening(sign, dyaw + extra_yaw) - yaw
         yaw += added
-    move = GroundPose(dx, 2.0 * dy if sign * dy > 0.0 else 0.0, yaw)
+    move = GroundPose(dx, _opening(sign, dy), yaw)
     w = limits.hip_half_width
     target = state.odometry @ move @ GroundPose(0.0, sign * w, 0.0)
     support_side = "right" if swing == "left" else "left"

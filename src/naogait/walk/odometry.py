@@ -35,16 +35,10 @@ import numpy as np
 
 from naogait.model.joints import LEG_JOINT_INDEX
 from naogait.model.kinematics import FastLegKinematics
+from naogait.model.transforms import invert_pose, pose
 from naogait.walk.ground import GroundPose
 
 __all__ = ["MeasuredOdometry", "relative_sole_pose"]
-
-
-def _pose(rotation: tuple[float, ...], position: tuple[float, float, float]) -> np.ndarray:
-    t = np.eye(4)
-    t[:3, :3] = np.array(rotation, dtype=float).reshape(3, 3)
-    t[:3, 3] = position
-    return t
 
 
 def relative_sole_pose(legs: FastLegKinematics, q: np.ndarray, old: str,
@@ -59,7 +53,8 @@ def relative_sole_pose(legs: FastLegKinematics, q: np.ndarray, old: str,
     """
     _, r_old, p_old = legs.leg(old, [float(q[i]) for i in LEG_JOINT_INDEX[old]])
     _, r_new, p_new = legs.leg(new, [float(q[i]) for i in LEG_JOINT_INDEX[new]])
-    rel = np.linalg.solve(_pose(r_old, p_old), _pose(r_new, p_new))
+    rel = invert_pose(pose(np.reshape(r_old, (3, 3)), p_old)) \
+        @ pose(np.reshape(r_new, (3, 3)), p_new)
     return GroundPose(float(rel[0, 3]), float(rel[1, 3]), math.atan2(rel[1, 0], rel[0, 0]))
 
 
