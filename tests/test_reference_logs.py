@@ -1,0 +1,71 @@
+"""The engine and the simulator reproduce the reference logs (``tests/reference_logs.py``).
+
+On the platform the logs were recorded on (same CPU feature level, Python, numpy, scipy and
+MuJoCo) the comparison is exact: every array of every closed-loop log, every command and
+every telemetry record, bit for bit. On another platform floating-point results may differ
+in the last bit (SIMD and BLAS kernels are chosen per CPU); there the closed loop is
+compared over its first second, before a chaotic gait amplifies such bits, and the engine
+replay over the whole run, to a tolerance far below any physical effect.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from reference_logs import (
+    CASES,
+    FRAME_KEYS,
+    array_digests,
+    load,
+    platform_fingerprint,
+    replay_engine,
+    run_case,
+)
+
+ARRAYS, META = load()
+SAME_PLATFORM = META["platform"] == platform_fingerprint()
+#: Cycles compared on another platform in the closed loop (1 s at 100 Hz).
+FOREIGN_CYCLES = 100
+#: Tolerance on another platform [rad] (encoder quantum 1.5e-3 rad; a last-bit change is 1e-16).
+FOREIGN_ATOL = 1e-9
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_closed_loop_reproduces_reference(case):
+    rec = run_case(case)
+    ref = META["cases"][case.name]
+    if SAME_PLATFORM:
+        digests = array_digests(rec.log)
+        changed = sorted(k for k in ref["log_sha"] if digests.get(k) != ref["log_sha"][k])
+        assert set(digests) == set(ref["log_sha"]), "the log's arrays changed"
+        assert not changed, f"log arrays differ from the reference: {changed}"
+        assert rec.metrics == ref["metrics"]
+        assert rec.command_sha == ref["command_sha"]
+        assert rec.telemetry_sha == ref["telemetry_sha"]
+    else:
+        n = FOREIGN_CYCLES
+        for key in ("cmd_positions", *FRAME_KEYS):
+            np.testing.assert_allclose(rec.log[key][:n], ARRAYS[f"{case.name}/{key}"][:n],
+                                       atol=FOREIGN_ATOL, rtol=0, err_msg=key)
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_engine_replay_reproduces_reference(case):
+    ref = META["cases"][case.name]
+    frames = {key: ARRAYS[f"{case.name}/{key}"] for key in ("time", *FRAME_KEYS)}
+    cal = None
+    if f"{case.name}/gyro_offset" in ARRAYS:
+        cal = (ARRAYS[f"{case.name}/gyro_offset"], ARRAYS[f"{case.name}/accel_offset"])
+    commands = [(int(k), tuple(v)) for k, v in ref["commands"]]
+    command_sha, telemetry_sha, positions = replay_engine(case, frames, cal, commands)
+    if SAME_PLATFORM:
+        first = next((k for k, (a, b) in enumerate(zip(command_sha, ref["command_sha"],
+                                                       strict=True)) if a != b), None)
+        assert first is None, f"the command of cycle {first} differs"
+        first = next((k for k, (a, b) in enumerate(zip(telemetry_sha, ref["telemetry_sha"],
+                                                       strict=True)) if a != b), None)
+        assert first is None, f"the telemetry of cycle {first} differs"
+    else:
+        np.testing.assert_allclose(positions, ARRAYS[f"{case.name}/cmd_positions"],
+                                   atol=FOREIGN_ATOL, rtol=0)
