@@ -15,11 +15,12 @@ import numpy as np
 import pytest
 
 from naogait.balance import Calibration
-from naogait.balance.supervisor import CROUCH_POSTURE, SafetyConfig, torso_tilt
+from naogait.balance.supervisor import SafetyConfig, torso_tilt
 from naogait.engine import WalkConfig, WalkEngine
 from naogait.errors import InvalidInput
 from naogait.model import JOINT_NAMES, NaoModel
 from naogait.model.joints import LEG_JOINTS
+from naogait.model.postures import CROUCH_POSTURE
 from naogait.model.transforms import rot_x, rot_y
 from naogait.signals import SensorFrame
 

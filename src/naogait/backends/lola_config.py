@@ -11,9 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 from naogait.errors import InvalidInput
-
-#: Standard gravity [m/s^2]: the factor from a kilogram-force reading to newtons.
-STANDARD_GRAVITY = 9.80665
+from naogait.physics import STANDARD_GRAVITY
 
 #: FSR reading unit -> factor to newtons. LoLA's FSR values are kilograms in B-Human's code
 #: and in NAOqi's ALMemory keys (the better-supported reading); nao_lola's comment says N.

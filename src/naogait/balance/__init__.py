@@ -92,7 +92,6 @@ from naogait.balance.step_timing import (
     predict_exchange,
 )
 from naogait.balance.supervisor import (
-    CROUCH_POSTURE,
     BalanceSupervisor,
     LoopMode,
     SafetyConfig,
@@ -101,7 +100,6 @@ from naogait.balance.supervisor import (
 )
 
 __all__ = [
-    "CROUCH_POSTURE",
     "AngularMomentumConfig",
     "AngularMomentumController",
     "AngularMomentumOutput",

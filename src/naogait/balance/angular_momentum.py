@@ -48,9 +48,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from naogait.balance.lipm import GRAVITY, pendulum_rate
+from naogait.balance.lipm import pendulum_rate
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES
+from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:
     from naogait.model import NaoModel

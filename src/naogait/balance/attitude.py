@@ -48,10 +48,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from naogait.balance.lipm import GRAVITY
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES
 from naogait.model.transforms import rot_x, rot_y
+from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:
     from naogait.signals import SensorFrame

@@ -22,9 +22,7 @@ from __future__ import annotations
 import math
 
 from naogait.errors import InvalidInput
-
-#: Standard gravity [m/s^2] (same value as the CoM MPC, thesis Table 4.1 context).
-GRAVITY = 9.81
+from naogait.physics import GRAVITY
 
 
 def pendulum_rate(com_height: float, gravity: float = GRAVITY) -> float:

@@ -50,7 +50,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from naogait.balance.lipm import (
-    GRAVITY,
     apex_exchange_time,
     apex_phase,
     crossing_position,
@@ -62,6 +61,7 @@ from naogait.balance.lipm import (
 )
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES
+from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:
     from naogait.model import NaoModel

@@ -31,24 +31,10 @@ import enum
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
 
 from naogait.balance.attitude import AttitudeEstimate
 from naogait.errors import InvalidInput
-
-#: The safe crouch commanded after a detected fall [rad] (legs; the arms keep
-#: ``WALKING_UPPER_BODY`` but at the lower crouch stiffness). Knees folded close to their
-#: 2.11 rad limit, hips and ankles bent so that the torso stays about upright above the feet
-#: (HipPitch + KneePitch + AnklePitch = 0.05 rad): the CoM drops from 0.26 m to about 0.17 m,
-#: the posture of NAOqi's "Crouch" (the rest posture the robot is carried and switched off in),
-#: which keeps the knees and the hips, not the hands or the head, as the first points to touch
-#: the ground. Each value lies 0.03-0.06 rad inside the joint limits (``nao_h25_v5.json``).
-CROUCH_POSTURE: Mapping[str, float] = MappingProxyType({
-    "LHipYawPitch": 0.0, "LHipRoll": 0.0, "LHipPitch": -0.85, "LKneePitch": 2.05,
-    "LAnklePitch": -1.15, "LAnkleRoll": 0.0,
-    "RHipYawPitch": 0.0, "RHipRoll": 0.0, "RHipPitch": -0.85, "RKneePitch": 2.05,
-    "RAnklePitch": -1.15, "RAnkleRoll": 0.0,
-})  # fmt: skip
+from naogait.model.postures import CROUCH_POSTURE
 
 
 class LoopMode(enum.Enum):

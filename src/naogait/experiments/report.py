@@ -31,6 +31,7 @@ from naogait.experiments.results import (
     Table,
     count_verdicts,
 )
+from naogait.physics import GRAVITY
 
 __all__ = ["jsonable", "write_report"]
 
@@ -170,7 +171,7 @@ def _fig6_4b(data: Mapping[str, Any], path: Path) -> Path:
 def _fig6_5(data: Mapping[str, Any], path: Path) -> Path:
     """Layout of the pendulum experiment, drawn to scale from its parameters."""
     plt = _plt()
-    cord, impact, mass, g = 4.0, 0.29, 0.45, 9.81
+    cord, impact, mass, g = 4.0, 0.29, 0.45, GRAVITY
     h = data["energy"] / (mass * g)
     angle = math.acos(1.0 - h / cord)
     pivot = (0.0, impact + cord)

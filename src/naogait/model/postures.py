@@ -47,13 +47,36 @@ WALKING_UPPER_BODY: Mapping[str, float] = MappingProxyType({
 UPPER_BODY_JOINTS: tuple[str, ...] = tuple(
     n for n in JOINT_NAMES if n not in LEG_JOINTS["left"] and n not in LEG_JOINTS["right"])
 
-#: Stiffness while walking [0..1]: 0.7 on the legs and 0.3 on the head and arms, the values
-#: the thesis found best on the NAO (thesis 3.4.2): stiff enough legs to track the gait,
-#: soft arms and head that carry no weight and are the most exposed in a fall.
+#: Leg stiffness while walking [0..1]: the value the thesis found best on the NAO (thesis
+#: 3.4.2): stiff enough legs to track the gait under load.
+LEG_STIFFNESS = 0.7
+
+#: Head and arm stiffness while walking [0..1] (thesis 3.4.2): they carry no weight and are
+#: the most exposed in a fall.
+UPPER_BODY_STIFFNESS = 0.3
+
+#: Stiffness while walking per joint [0..1]: :data:`LEG_STIFFNESS` on the legs,
+#: :data:`UPPER_BODY_STIFFNESS` on the head and arms.
 WALKING_STIFFNESS: Mapping[str, float] = MappingProxyType({
-    n: (0.7 if n in LEG_JOINTS["left"] or n in LEG_JOINTS["right"] else 0.3)
+    n: (LEG_STIFFNESS if n in LEG_JOINTS["left"] or n in LEG_JOINTS["right"]
+        else UPPER_BODY_STIFFNESS)
     for n in JOINT_NAMES
 })
+
+#: The safe crouch commanded after a detected fall, and the pose a robot is crouched in when
+#: it stops [rad] (legs; the arms keep :data:`WALKING_UPPER_BODY`). Knees folded close to
+#: their 2.11 rad limit, hips and ankles bent so that the torso stays about upright above the
+#: feet (HipPitch + KneePitch + AnklePitch = 0.05 rad): the CoM drops from 0.26 m to about
+#: 0.17 m, the posture of NAOqi's "Crouch" (the rest posture the robot is carried and switched
+#: off in), which keeps the knees and the hips, not the hands or the head, as the first points
+#: to touch the ground. Each value lies 0.03-0.06 rad inside the joint limits
+#: (``nao_h25_v5.json``).
+CROUCH_POSTURE: Mapping[str, float] = MappingProxyType({
+    "LHipYawPitch": 0.0, "LHipRoll": 0.0, "LHipPitch": -0.85, "LKneePitch": 2.05,
+    "LAnklePitch": -1.15, "LAnkleRoll": 0.0,
+    "RHipYawPitch": 0.0, "RHipRoll": 0.0, "RHipPitch": -0.85, "RKneePitch": 2.05,
+    "RAnklePitch": -1.15, "RAnkleRoll": 0.0,
+})  # fmt: skip
 
 #: CoM height of the gait above the support sole [m] (thesis Table 4.1: 260 mm).
 WALKING_COM_HEIGHT = 0.26

@@ -51,6 +51,7 @@ import numpy as np
 
 from naogait.model.joints import JOINT_NAMES
 from naogait.model.nao import FSR_NAMES, NaoModel
+from naogait.physics import GRAVITY
 from naogait.sim.gap import RealityGap
 
 #: Short FSR site names in the order of :data:`naogait.model.nao.FSR_NAMES`.
@@ -254,7 +255,7 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
     spec.option.timestep = scene.max_timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    spec.option.gravity = [0.0, 0.0, -9.81]
+    spec.option.gravity = [0.0, 0.0, -GRAVITY]
     spec.visual.global_.offwidth = scene.offscreen_size[0]
     spec.visual.global_.offheight = scene.offscreen_size[1]
     spec.visual.quality.shadowsize = 0

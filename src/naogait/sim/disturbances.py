@@ -17,11 +17,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from naogait.errors import InvalidInput
+from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:  # pragma: no cover
     from naogait.sim.runner import Simulation
-
-GRAVITY = 9.81
 
 #: Travel direction of the ball at impact relative to the robot's heading, per side hit [rad].
 _BALL_SIDES = {"back": 0.0, "front": math.pi, "left": -0.5 * math.pi, "right": 0.5 * math.pi}

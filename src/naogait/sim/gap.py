@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from naogait.errors import InvalidInput
+from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:  # the engine config is imported lazily: naogait.sim must not need it
     from naogait.walk.config import WalkConfig
@@ -177,7 +178,7 @@ class ImuConfig:
     gyro_gain_error: float = 0.05
     gyro_noise_std: float = 0.005
     gyro_range: float = 500.0 * _DEG
-    accel_range: float = 2.0 * 9.81
+    accel_range: float = 2.0 * GRAVITY
     angle_time_constant: float = 0.5
 
 

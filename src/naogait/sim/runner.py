@@ -35,19 +35,19 @@ import mujoco
 import numpy as np
 
 from naogait.errors import InvalidInput
-from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINT_NAMES
+from naogait.model.joints import JOINT_INDEX, JOINT_NAMES
 from naogait.model.kinematics import joint_vector
 from naogait.model.nao import NaoModel
+from naogait.model.postures import WALKING_STIFFNESS
 from naogait.signals import JointCommand, SensorFrame
 from naogait.sim.builder import BallConfig, SceneConfig, apply_model_error, build_spec
 from naogait.sim.disturbances import PendulumBall, Push, TiltRelease
 from naogait.sim.gap import DelayLine, RealityGap, SensorErrors, quantize, resolve_gap
 from naogait.sim.sensors import FootContact, NaoIndex, TrueSensors, roll_pitch, rotation_tilt
 
-#: Stiffness the servos hold before the first command arrives: 0.7 legs, 0.3 head and arms
-#: (thesis 3.4.2).
-DEFAULT_STIFFNESS = np.array([0.7 if (n in LEG_JOINT_NAMES or n == "RHipYawPitch") else 0.3
-                              for n in JOINT_NAMES])  # fmt: skip
+#: Stiffness the servos hold before the first command arrives, in NAOqi order: the walking
+#: stiffness (:data:`naogait.model.postures.WALKING_STIFFNESS`, thesis 3.4.2).
+DEFAULT_STIFFNESS = np.array([WALKING_STIFFNESS[n] for n in JOINT_NAMES])
 
 _LIMIT_TOLERANCE = 1e-6  # [rad] slack on joint limits for commands clipped exactly to them
 _HYP_R = JOINT_INDEX["RHipYawPitch"]

@@ -34,9 +34,7 @@ import numpy as np
 import scipy.linalg
 
 from naogait.errors import InvalidInput
-
-#: Standard gravity [m/s^2] (the issue and thesis use g = 9.81).
-GRAVITY = 9.81
+from naogait.physics import GRAVITY
 
 
 @dataclass(frozen=True)

@@ -74,6 +74,7 @@ from naogait.errors import InvalidInput, ModelDataError
 from naogait.model.joints import JOINT_INDEX, LEG_JOINTS, SIDES
 from naogait.model.kinematics import leg_link_names
 from naogait.model.nao import NaoModel
+from naogait.physics import GRAVITY
 
 __all__ = ["CoMFeedback", "CoMFeedbackConfig", "ComplianceCompensator", "ComplianceConfig",
            "JointTrackingConfig", "JointTrackingIntegrator"]
@@ -104,13 +105,13 @@ class ComplianceConfig:
         quasi_static: Place the support's ground reaction at the planned ZMP with the planned
             CoM acceleration (cart-table model, thesis 4.3) instead of the static weight under
             the CoM; True: that is the force the support leg carries while walking.
-        gravity: Gravity [m/s^2]; 9.81.
+        gravity: Gravity [m/s^2] (:data:`naogait.physics.GRAVITY`).
     """
 
     kp: float = 0.8 * 21.1
     max_offset: float = 0.3
     quasi_static: bool = True
-    gravity: float = 9.81
+    gravity: float = GRAVITY
 
     def __post_init__(self) -> None:
         for name in ("kp", "max_offset", "gravity"):

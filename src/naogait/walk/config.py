@@ -15,6 +15,7 @@ from naogait.balance.step_timing import StepTimingConfig
 from naogait.balance.supervisor import SafetyConfig
 from naogait.errors import InvalidInput
 from naogait.model.ik import IKConfig
+from naogait.model.postures import LEG_STIFFNESS, UPPER_BODY_STIFFNESS, WALKING_COM_HEIGHT
 from naogait.walk.com_mpc import MpcConfig
 from naogait.walk.command import CommandLimits
 from naogait.walk.compliance import CoMFeedbackConfig, ComplianceConfig, JointTrackingConfig
@@ -27,13 +28,14 @@ class PostureConfig:
     """Body posture of the gait.
 
     Attributes:
-        com_height: CoM height above the support sole [m]; 260 mm (thesis Table 4.1). The
-            MPC's cart-table height and the IK's CoM target.
+        com_height: CoM height above the support sole [m]
+            (:data:`~naogait.model.postures.WALKING_COM_HEIGHT`, thesis Table 4.1). The MPC's
+            cart-table height and the IK's CoM target.
         torso_roll: Torso roll in the support-sole frame [rad]; 0, upright (thesis 4.2).
         torso_pitch: Torso pitch in the support-sole frame [rad]; 0, upright (thesis 4.2).
     """
 
-    com_height: float = 0.26
+    com_height: float = WALKING_COM_HEIGHT
     torso_roll: float = 0.0
     torso_pitch: float = 0.0
 
@@ -43,13 +45,13 @@ class StiffnessConfig:
     """Joint stiffness while walking, 0..1 (NAOqi's fraction of the maximum torque).
 
     Attributes:
-        legs: Leg joints; 0.7 (thesis 3.4.2: accurate tracking under load).
-        upper_body: Head and arm joints; 0.3 (thesis 3.4.2: they carry no weight and are the
-            most exposed in a fall).
+        legs: Leg joints (:data:`~naogait.model.postures.LEG_STIFFNESS`, thesis 3.4.2).
+        upper_body: Head and arm joints
+            (:data:`~naogait.model.postures.UPPER_BODY_STIFFNESS`, thesis 3.4.2).
     """
 
-    legs: float = 0.7
-    upper_body: float = 0.3
+    legs: float = LEG_STIFFNESS
+    upper_body: float = UPPER_BODY_STIFFNESS
 
 
 @dataclass(frozen=True)
