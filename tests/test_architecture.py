@@ -1,0 +1,132 @@
+"""Structure of the package: no import circle, no source file of 600 lines or more.
+
+Imports are read from the source (``ast``), function-level (lazy) imports included: a lazy
+import hides a circle from Python's import machinery, not from a reader.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "naogait"
+MAX_LINES = 600
+
+#: Transitional: circles and long files that the restructuring removes, one by one. Empty
+#: when it is done.
+KNOWN_CIRCLES: set[frozenset[str]] = {
+    frozenset({"naogait.model.nao", "naogait.model.ik", "naogait.model.kinematics"}),
+    frozenset({"naogait.sim.runner", "naogait.sim.disturbances", "naogait.sim.video"}),
+    frozenset({"naogait.experiments.campaign", "naogait.experiments.trials"}),
+}
+KNOWN_LONG: set[str] = {
+    "naogait/sim/runner.py", "naogait/walk/compliance.py", "naogait/engine.py",
+    "naogait/backends/lola_client.py", "naogait/model/ik.py", "naogait/experiments/metrics.py",
+}  # fmt: skip
+
+
+def module_name(path: Path) -> str:
+    rel = path.relative_to(SRC.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def modules() -> dict[str, Path]:
+    return {module_name(p): p for p in SRC.rglob("*.py")}
+
+
+def imports_of(name: str, path: Path, known: set[str]) -> set[str]:
+    """The naogait modules ``name`` imports (a package import counts as its ``__init__``)."""
+    tree = ast.parse(path.read_text())
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - node.level + 1]
+                module = ".".join([*base, node.module] if node.module else base)
+            else:
+                module = node.module or ""
+            targets = [module] + [f"{module}.{a.name}" for a in node.names]
+        else:
+            continue
+        for target in targets:
+            if target in known and target != name:
+                found.add(target)
+    return found
+
+
+def import_graph() -> dict[str, set[str]]:
+    mods = modules()
+    known = set(mods)
+    return {name: imports_of(name, path, known) for name, path in mods.items()}
+
+
+def strongly_connected(graph: dict[str, set[str]]) -> list[set[str]]:
+    """Tarjan's strongly connected components with more than one module."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    out: list[set[str]] = []
+    counter = [0]
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = set()
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                comp.add(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(comp)
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_cycle_finder_finds_a_planted_circle():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}, "e": set()}
+    assert strongly_connected(graph) == [{"a", "b", "c"}]
+
+
+def test_no_import_circle():
+    # A package __init__ that re-exports its modules is not a circle with them: drop the
+    # edges from a module to its own package's __init__.
+    graph = import_graph()
+    for name, deps in graph.items():
+        graph[name] = {d for d in deps if not name.startswith(d + ".")}
+    circles = strongly_connected(graph)
+    unknown = [sorted(c) for c in circles if not any(k <= c for k in KNOWN_CIRCLES)]
+    assert not unknown, f"import circles: {unknown}"
+
+
+@pytest.mark.parametrize("path", sorted(SRC.rglob("*.py")),
+                         ids=lambda p: str(p.relative_to(SRC.parent)))
+def test_source_file_is_short(path):
+    rel = str(path.relative_to(SRC.parent))
+    n = len(path.read_text().splitlines())
+    if rel in KNOWN_LONG:
+        pytest.xfail(f"{rel}: {n} lines, being split")
+    assert n < MAX_LINES, f"{rel} has {n} lines"
