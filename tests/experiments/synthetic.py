@@ -59,7 +59,7 @@ CLOSED_LOOP = {"open_loop": 0.0, "am": 1.0, "am_timing": 0.2}
 def trial(spec):
     out = _trial(spec)
     out["controller"] = {"angular_momentum": spec.controller != "open_loop",
-                         "step_timing": spec.controller == "am_timing", "missing": []}
+                         "step_timing": spec.controller == "am_timing"}
     out["closed_loop_fraction"] = CLOSED_LOOP[spec.controller]
     if spec.param("video", False) and spec.kind != "walk":
         out["video_mp4"] = tiny_mp4(spec.param("duration"))

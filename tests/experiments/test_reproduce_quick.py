@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import re
 
@@ -61,18 +60,14 @@ def test_reproduce_rejects_an_unknown_section(tmp_path):
 
 
 def test_controller_configurations_report_what_they_set():
-    from naogait.engine import WalkConfig
-
-    fields = {f.name for f in dataclasses.fields(WalkConfig)}
-    for name, wanted in (("open_loop", (False, False)), ("am", (True, False)),
-                         ("am_timing", (True, True))):  # fmt: skip
+    for name, wanted in (("open_loop", (False, False, True)), ("am", (True, False, False)),
+                         ("am_timing", (True, True, False))):  # fmt: skip
         config, applied = controller_config(name, step_duration=0.25)
         assert config.footsteps.step_duration == 0.25
-        for switch, value in zip(("angular_momentum", "step_timing"), wanted, strict=True):
-            if switch in fields:
-                assert getattr(config, switch) is value and applied[switch] is value
-            else:
-                assert (switch in applied["missing"]) == value
+        assert config.heading is False and applied["heading"] is False
+        for switch, value in zip(("angular_momentum", "step_timing", "open_loop"), wanted,
+                                 strict=True):  # fmt: skip
+            assert getattr(config, switch) is value and applied[switch] is value
     with pytest.raises(InvalidInput, match="controller must be one of"):
         controller_config("closed_loop")
 

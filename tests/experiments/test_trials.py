@@ -10,7 +10,7 @@ import pytest
 
 from naogait.errors import InvalidInput
 from naogait.experiments.campaign import TrialSpec
-from naogait.experiments.trials import _estimated_tilt, _Probe, _progress, _series, run
+from naogait.experiments.trials import _Probe, _progress, _series, run
 
 
 def straight_log(heading, distance, yaw_change=0.0, n=201, duration=10.0):
@@ -70,12 +70,22 @@ def test_series_decimates_to_the_requested_rate():
     np.testing.assert_allclose(out["rate"], np.cos(t[::2]), atol=1e-6)
 
 
-def test_estimated_tilt_reads_the_telemetry():
-    assert all(math.isnan(v) for v in _estimated_tilt(None))
-    tel = SimpleNamespace(sole_tilt=np.array([0.01, -0.02]))
-    assert _estimated_tilt(tel) == (0.01, -0.02)
-    tel = SimpleNamespace(attitude=SimpleNamespace(roll=0.1, pitch=0.2))
-    assert _estimated_tilt(tel) == (0.1, 0.2)
+def test_probe_reads_the_engine_telemetry():
+    # The probe records, per cycle, the telemetry's estimated sole tilt, its planned
+    # odometry, whether the step-timing controller delayed the exchange and whether the
+    # balance loop was closed.
+    engine = SimpleNamespace(telemetry=None)
+    probe = _Probe(engine)
+    cycles = [(np.array([0.01, -0.02]), np.array([0.1, 0.0, 0.05]), False, True),
+              (np.array([np.nan, np.nan]), np.array([0.2, 0.01, 0.05]), True, False)]
+    for tilt, odometry, delayed, closed in cycles:
+        engine.telemetry = SimpleNamespace(sole_tilt=tilt, odometry=odometry,
+                                           exchange_delayed=delayed, closed_loop=closed)
+        probe(None, None, None)
+    assert probe.roll[0] == 0.01 and probe.pitch[0] == -0.02
+    assert math.isnan(probe.roll[1]) and math.isnan(probe.pitch[1])
+    np.testing.assert_array_equal(probe.odometry[1], [0.2, 0.01, 0.05])
+    assert (probe.cycles, probe.delays, probe.closed_loop) == (2, 1, 1)
 
 
 def test_run_rejects_unknown_kinds_and_missing_parameters():

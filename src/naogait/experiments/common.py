@@ -67,8 +67,8 @@ def account_trials(section: Any, records: Sequence[TrialRecord]) -> None:
 def realised(records: Sequence[TrialRecord]) -> dict[str, dict[str, Any]]:
     """Engine switches each configuration's trials set, and how often the loop was closed.
 
-    Both come from the trials' own results: ``{"switches": {...}, "missing": [...],
-    "closed_loop_fraction": mean over trials or None}`` per configuration.
+    Both come from the trials' own results: ``{"switches": {...}, "closed_loop_fraction":
+    mean over trials or None}`` per configuration.
     """
     out: dict[str, dict[str, Any]] = {}
     closed: dict[str, list[float]] = defaultdict(list)
@@ -81,8 +81,7 @@ def realised(records: Sequence[TrialRecord]) -> dict[str, dict[str, Any]]:
             continue
         fractions = closed[r.spec.controller]
         out[r.spec.controller] = {
-            "switches": {k: v for k, v in applied.items() if k != "missing"},
-            "missing": list(applied.get("missing") or []),
+            "switches": dict(applied),
             "closed_loop_fraction": float(np.mean(fractions)) if fractions else None,
         }
     return out

@@ -414,9 +414,6 @@ def _controllers_md(sections: Sequence[SectionResult]) -> list[str]:
     for name, info in realised.items():
         switches = ", ".join(f"{k}={v}" for k, v in info["switches"].items()) or "no switches"
         text = f"- {_NAMES.get(name, name)}: {switches}"
-        if info["missing"]:
-            text += f"; not in the engine, so not applied: {', '.join(info['missing'])}"
-            warnings.append(f"{_NAMES.get(name, name)} lacks {', '.join(info['missing'])}")
         if name in fractions:
             closed = float(np.mean(fractions[name]))
             text += f"; balance loop closed in {100 * closed:.0f} % of the cycles"

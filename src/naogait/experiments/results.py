@@ -90,9 +90,9 @@ class SectionResult:
         videos: MP4 bytes by file name (one trial per key scenario).
         errors: Trials that raised, as ``label: message``.
         trials: Number of trials run.
-        realised: Per controller configuration, the engine switches its trials really set,
-            those the engine lacked and the mean fraction of cycles the balance loop was
-            closed (``{"switches", "missing", "closed_loop_fraction"}``).
+        realised: Per controller configuration, the engine switches its trials really set
+            and the mean fraction of cycles the balance loop was closed (``{"switches",
+            "closed_loop_fraction"}``).
         cpu_time: CPU time of the section's trials, summed over the workers [s].
         notes: Remarks the report prints after the figures (a figure that could not be
             drawn, and why).

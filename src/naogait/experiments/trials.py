@@ -1,4 +1,4 @@
-"""One seeded simulation per :class:`~naogait.experiments.campaign.TrialSpec`.
+"""One seeded simulation per :class:`~naogait.experiments.spec.TrialSpec`.
 
 Each trial kind builds a :class:`naogait.sim.Simulation` (reality-gap preset ``thesis`` unless
 the spec says otherwise) and a :class:`naogait.WalkEngine` with the spec's controller
@@ -13,15 +13,17 @@ Kinds (parameters in SI units; see :mod:`naogait.experiments.scenarios`):
   (thesis 6.2) and the progress made.
 - ``tilt``: the standing robot released from ``angle`` about the outer edge of its left
   sole (thesis 6.3.1); rebound reduction and settling time of the true roll rate and roll.
-
-The feedback configurations start with the IMU offsets of a standing calibration run of the
-same simulated robot (``TrialConfig.calibration_time``), as the thesis' robot stood
-calibrated before each experiment.
 - ``push``: a 0.1 s push of ``impulse`` [N s] moving the robot along ``direction`` [rad] at
   ``push_time``, while ``mode`` is ``standing``, ``on_spot`` or ``forward``; for lateral
   pushes on the spot, the resynchronisation time of the true and planned lateral CoM
   (thesis 6.3.2.1).
 - ``ball``: the pendulum ball (thesis 6.3.2.2, 6.3.3) released at ``release_time``.
+
+The feedback configurations start with the IMU offsets of a standing calibration run of the
+same simulated robot (``TrialConfig.calibration_time``), as the thesis' robot stood
+calibrated before each experiment. The engine is read through its telemetry
+(:class:`naogait.walk.telemetry.WalkTelemetry`): the estimated sole tilt, the step-timing
+delays, whether the balance loop was closed, and the planned odometry.
 
 The metrics use the simulator's ground truth (true CoM, true gyro), so that they measure the
 robot and not its sensors; the engine itself only sees the sensors through the gap.
@@ -93,32 +95,33 @@ def _model():  # the NaoModel, loaded once per worker process
     return NaoModel.default()
 
 
-#: Switches of each controller configuration, by WalkConfig field name.
+#: Feedback switches of each controller configuration, by WalkConfig field name.
 _SWITCHES: dict[str, dict[str, bool]] = {
-    "open_loop": {"angular_momentum": False, "step_timing": False, "heading": False},
-    "am": {"angular_momentum": True, "step_timing": False, "heading": False},
-    "am_timing": {"angular_momentum": True, "step_timing": True, "heading": False},
-}
+    "open_loop": {"angular_momentum": False, "step_timing": False, "heading": False,
+                  "open_loop": True},
+    "am": {"angular_momentum": True, "step_timing": False, "heading": False,
+           "open_loop": False},
+    "am_timing": {"angular_momentum": True, "step_timing": True, "heading": False,
+                  "open_loop": False},
+}  # fmt: skip
 
 
 def controller_config(controller: str, step_duration: float | None = None
                       ) -> tuple[Any, dict[str, Any]]:  # fmt: skip
-    """The engine configuration of a controller configuration, and what was really set.
+    """The engine configuration of a controller configuration, and the switches it sets.
 
-    ``open_loop`` turns every feedback switch off (and sets ``open_loop=True`` where the
-    engine has that switch); ``am`` turns the angular-momentum controller on (thesis 5.3);
-    ``am_timing`` also the step-timing controller (5.4). The heading hold
-    (:mod:`naogait.balance.heading`, beyond the thesis) is off in all three: the experiments
-    reproduce the thesis' system. Switches the engine does not have are reported as missing,
-    and the configuration then runs without them.
+    The one place that maps the configuration names to :class:`naogait.WalkConfig`
+    switches. ``open_loop`` reads no sensors (``open_loop=True``, every feedback switch off);
+    ``am`` runs the angular-momentum controller (thesis 5.3); ``am_timing`` also the
+    step-timing controller (5.4). The heading hold (:mod:`naogait.balance.heading`, beyond the
+    thesis) is off in all three: the experiments reproduce the thesis' system.
 
     Args:
         controller: ``"open_loop"``, ``"am"`` or ``"am_timing"``.
         step_duration: Scheduled step duration [s], or None for the engine's default.
 
     Returns:
-        ``(WalkConfig, applied)`` where ``applied`` maps each switch to the value set, and
-        ``"missing"`` lists the switches the engine lacks.
+        ``(WalkConfig, switches)``: the configuration and each switch with the value set.
 
     Raises:
         InvalidInput: Unknown controller.
@@ -127,19 +130,12 @@ def controller_config(controller: str, step_duration: float | None = None
 
     if controller not in _SWITCHES:
         raise InvalidInput(f"controller must be one of {tuple(_SWITCHES)}, got {controller!r}")
-    fields = {f.name for f in dataclasses.fields(WalkConfig)}
-    wanted: dict[str, bool] = dict(_SWITCHES[controller])
-    if "open_loop" in fields:
-        wanted["open_loop"] = controller == "open_loop"
-    kwargs = {k: v for k, v in wanted.items() if k in fields}
-    missing = sorted(k for k, v in wanted.items() if k not in fields and v)
-    config = WalkConfig(**kwargs)
+    switches = dict(_SWITCHES[controller])
+    config = WalkConfig(**switches)
     if step_duration is not None:
         config = dataclasses.replace(
             config, footsteps=dataclasses.replace(config.footsteps, step_duration=step_duration))
-    applied: dict[str, Any] = dict(kwargs)
-    applied["missing"] = missing
-    return config, applied
+    return config, switches
 
 
 @functools.lru_cache(maxsize=64)
@@ -157,13 +153,10 @@ def _calibration(preset: str, seed: int, period: float, duration: float) -> Any:
     walk_config = dataclasses.replace(walk_config, period=period)
     engine = WalkEngine(_model(), walk_config)
     Simulation(_model(), preset=preset, seed=seed, period=period).run(engine, duration)
-    attitude = getattr(engine, "attitude", None)
-    return getattr(attitude, "calibration", None)
+    return engine.attitude.calibration
 
 
 def _setup(spec: TrialSpec, config: TrialConfig) -> tuple[Any, Any, dict[str, Any]]:
-    import inspect
-
     from naogait.engine import WalkEngine
     from naogait.sim import Simulation
 
@@ -171,14 +164,12 @@ def _setup(spec: TrialSpec, config: TrialConfig) -> tuple[Any, Any, dict[str, An
     model = _model()
     preset = spec.param("preset", config.preset)
     sim = Simulation(model, preset=preset, seed=spec.seed, period=walk_config.period)
-    kwargs: dict[str, Any] = {}
-    feedback = spec.controller != "open_loop"
-    if feedback and "calibration" in inspect.signature(WalkEngine).parameters:
+    calibration = None
+    if spec.controller != "open_loop":
         calibration = _calibration(preset, spec.seed, walk_config.period,
                                    config.calibration_time)  # fmt: skip
         applied["calibrated_beforehand"] = calibration is not None
-        kwargs["calibration"] = calibration
-    return sim, WalkEngine(model, walk_config, **kwargs), applied
+    return sim, WalkEngine(model, walk_config, calibration=calibration), applied
 
 
 class _Probe:
@@ -194,47 +185,15 @@ class _Probe:
         self.closed_loop = 0
 
     def __call__(self, sim: Any, frame: Any, cmd: Any) -> None:
-        tel = getattr(self.engine, "telemetry", None)
-        roll, pitch = _estimated_tilt(tel)
-        self.roll.append(roll)
-        self.pitch.append(pitch)
-        odo = getattr(tel, "odometry", None)
-        self.odometry.append(np.asarray(odo, dtype=float) if odo is not None
-                             else np.full(3, np.nan))  # fmt: skip
-        if _delayed(tel):
+        tel = self.engine.telemetry
+        self.roll.append(float(tel.sole_tilt[0]))
+        self.pitch.append(float(tel.sole_tilt[1]))
+        self.odometry.append(np.asarray(tel.odometry, dtype=float))
+        if tel.exchange_delayed:
             self.delays += 1
         self.cycles += 1
-        if bool(getattr(tel, "closed_loop", False)):
+        if tel.closed_loop:
             self.closed_loop += 1
-
-
-def _estimated_tilt(tel: Any) -> tuple[float, float]:
-    """Estimated sole (roll, pitch) from the telemetry [rad], NaN where the engine has none."""
-    if tel is None:
-        return math.nan, math.nan
-    for name in ("attitude", "estimate", "tilt_estimate"):
-        est = getattr(tel, name, None)
-        if est is not None and hasattr(est, "roll") and hasattr(est, "pitch"):
-            return float(est.roll), float(est.pitch)
-    for name in ("sole_tilt", "tilt", "estimated_tilt"):
-        value = getattr(tel, name, None)
-        if value is not None:
-            arr = np.asarray(value, dtype=float).reshape(-1)
-            if arr.size >= 2:
-                return float(arr[0]), float(arr[1])
-    return math.nan, math.nan
-
-
-def _delayed(tel: Any) -> bool:
-    """Whether the step-timing controller delayed the exchange this cycle."""
-    if tel is None:
-        return False
-    for name in ("exchange_delayed", "delayed", "timing_delay"):
-        value = getattr(tel, name, None)
-        if isinstance(value, bool | np.bool_):
-            return bool(value)
-    timing = getattr(tel, "timing", None)
-    return bool(getattr(timing, "delay", False)) if timing is not None else False
 
 
 def _run(sim: Any, engine: Any, spec: TrialSpec, config: TrialConfig, duration: float,
