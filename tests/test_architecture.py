@@ -19,7 +19,6 @@ MAX_LINES = 600
 KNOWN_CIRCLES: set[frozenset[str]] = {
     frozenset({"naogait.model.nao", "naogait.model.ik", "naogait.model.kinematics"}),
     frozenset({"naogait.sim.runner", "naogait.sim.disturbances", "naogait.sim.video"}),
-    frozenset({"naogait.experiments.campaign", "naogait.experiments.trials"}),
 }
 KNOWN_LONG: set[str] = {
     "naogait/sim/runner.py", "naogait/walk/compliance.py", "naogait/engine.py",

@@ -27,7 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from naogait.experiments.campaign import Campaign, LocalExecutor
+from naogait.experiments.campaign import Campaign
+from naogait.experiments.executors import LocalExecutor
 from naogait.experiments.plan import QUICK
 from naogait.experiments.report import write_report
 from naogait.experiments.results import SectionResult

@@ -8,17 +8,10 @@ import pickle
 import pytest
 
 from naogait.errors import InvalidInput
-from naogait.experiments.campaign import (
-    BisectionProblem,
-    Campaign,
-    DaskExecutor,
-    LocalExecutor,
-    TrialSpec,
-    make_executor,
-    probe_trial,
-    run_trial,
-)
+from naogait.experiments.campaign import BisectionProblem, Campaign, probe_trial, run_trial
+from naogait.experiments.executors import DaskExecutor, LocalExecutor, make_executor
 from naogait.experiments.metrics import bisect_threshold
+from naogait.experiments.spec import TrialSpec
 
 # Two LocalClusters in parallel test workers (pytest -n 2) both try the default HTTP port
 # of a Dask node; the second moves elsewhere and says so. Nothing is wrong.

@@ -11,7 +11,8 @@ import pytest
 import synthetic
 
 from naogait.errors import InvalidInput
-from naogait.experiments.campaign import Campaign, LocalExecutor
+from naogait.experiments.campaign import Campaign
+from naogait.experiments.executors import LocalExecutor
 from naogait.experiments.plan import QUICK
 from naogait.experiments.report import jsonable, write_report
 from naogait.experiments.results import AGREES, DIFFERS

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from naogait.errors import InvalidInput
-from naogait.experiments.campaign import TrialSpec
+from naogait.experiments.spec import TrialSpec
 from naogait.experiments.trials import _Probe, _progress, _series, run
 
 

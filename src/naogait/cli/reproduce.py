@@ -39,7 +39,8 @@ def reproduce(out: str, quick: bool, jobs: int | None, cluster: str | None, only
 
     from naogait import __version__
     from naogait.errors import InvalidInput
-    from naogait.experiments.campaign import Campaign, make_executor
+    from naogait.experiments.campaign import Campaign
+    from naogait.experiments.executors import make_executor
     from naogait.experiments.plan import FULL, QUICK
     from naogait.experiments.report import write_report
     from naogait.experiments.results import count_verdicts

@@ -5,13 +5,7 @@ from __future__ import annotations
 from collections import defaultdict
 from collections.abc import Sequence
 
-from naogait.experiments.campaign import (
-    CONTROLLERS,
-    TrialRecord,
-    TrialSpec,
-)
 from naogait.experiments.common import (
-    CONTROLLER_NAMES,
     account_trials,
     collect_videos,
     fell,
@@ -26,6 +20,12 @@ from naogait.experiments.results import (
     Table,
     compare_effect,
     compare_rate,
+)
+from naogait.experiments.spec import (
+    CONTROLLER_NAMES,
+    CONTROLLERS,
+    TrialRecord,
+    TrialSpec,
 )
 
 _REASONS = {

@@ -6,18 +6,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import replace
 
-from naogait.experiments.campaign import (
-    CONTROLLERS,
-    BisectionOutcome,
-    BisectionProblem,
-    TrialRecord,
-    TrialSpec,
-)
-from naogait.experiments.common import (
-    CONTROLLER_NAMES,
-    account_trials,
-    direction_name,
-)
+from naogait.experiments.campaign import BisectionOutcome, BisectionProblem
+from naogait.experiments.common import account_trials, direction_name
 from naogait.experiments.gait import GAIT_REASONS
 from naogait.experiments.plan import Plan
 from naogait.experiments.results import (
@@ -26,6 +16,7 @@ from naogait.experiments.results import (
     Table,
     compare_value,
 )
+from naogait.experiments.spec import CONTROLLER_NAMES, CONTROLLERS, TrialRecord, TrialSpec
 
 
 def map_problems(plan: Plan) -> list[BisectionProblem]:

@@ -9,15 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from naogait.experiments.campaign import TrialRecord, TrialSpec
 from naogait.experiments.plan import Plan
-
-#: Readable names of the controller configurations.
-CONTROLLER_NAMES: dict[str, str] = {
-    "open_loop": "open loop",
-    "am": "AM",
-    "am_timing": "AM + timing",
-}
+from naogait.experiments.spec import TrialRecord, TrialSpec
 
 #: Push direction names [rad -> text]: the direction the push moves the robot.
 _DIRECTION_NAMES = {0: "forward", 45: "forward-left", 90: "left", 135: "backward-left",

@@ -8,13 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from naogait.experiments.campaign import (
-    CONTROLLERS,
-    TrialRecord,
-    TrialSpec,
-)
 from naogait.experiments.common import (
-    CONTROLLER_NAMES,
     account_trials,
     collect_videos,
     fell,
@@ -30,6 +24,12 @@ from naogait.experiments.results import (
     Table,
     compare_effect,
     compare_value,
+)
+from naogait.experiments.spec import (
+    CONTROLLER_NAMES,
+    CONTROLLERS,
+    TrialRecord,
+    TrialSpec,
 )
 from naogait.experiments.trials import DEFAULT_TRIAL
 

@@ -6,13 +6,7 @@ import math
 from collections import defaultdict
 from collections.abc import Sequence
 
-from naogait.experiments.campaign import (
-    CONTROLLERS,
-    TrialRecord,
-    TrialSpec,
-)
 from naogait.experiments.common import (
-    CONTROLLER_NAMES,
     account_trials,
     collect_videos,
     fell,
@@ -28,6 +22,12 @@ from naogait.experiments.results import (
     Table,
     compare_effect,
     compare_value,
+)
+from naogait.experiments.spec import (
+    CONTROLLER_NAMES,
+    CONTROLLERS,
+    TrialRecord,
+    TrialSpec,
 )
 
 _REASONS = {

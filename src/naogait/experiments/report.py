@@ -31,12 +31,11 @@ from naogait.experiments.results import (
     Table,
     count_verdicts,
 )
+from naogait.experiments.spec import CONTROLLER_NAMES
 from naogait.physics import GRAVITY
 
 __all__ = ["jsonable", "write_report"]
 
-#: Readable configuration names (same as the scenarios').
-_NAMES = {"open_loop": "open loop", "am": "AM", "am_timing": "AM + timing"}
 _COLOURS = {"open_loop": "tab:red", "am": "tab:blue", "am_timing": "tab:green"}
 #: Sampling rate of the thesis' film strips (Figs. 6.3 and 6.7) [Hz].
 FILMSTRIP_RATE = 12.0
@@ -99,7 +98,8 @@ def _fig6_1(data: Mapping[str, Any], path: Path) -> Path:
         for controller, curve in data["curves"][direction].items():
             step = 1000.0 * np.asarray(curve["step"])
             std = np.degrees(np.asarray(curve["std"], dtype=float))
-            ax.plot(step, std, "o-", color=_COLOURS[controller], label=_NAMES[controller])
+            ax.plot(step, std, "o-", color=_COLOURS[controller],
+                    label=CONTROLLER_NAMES[controller])  # fmt: skip
             for s, v, n in zip(step, std, curve["falls"], strict=True):
                 if n and math.isfinite(v):
                     ax.plot(s, v, "x", color="k", ms=9)
@@ -125,7 +125,7 @@ def _fig6_2(data: Mapping[str, Any], path: Path) -> Path:
         twin = ax.twinx()
         twin.plot(t, np.degrees(s["tilt"]), color="0.4", ls="--", label="roll [deg]")
         twin.set_ylabel("roll [deg]")
-        ax.set_title(f"{_NAMES[controller]}: released from {data['tilt_deg']:g} deg")
+        ax.set_title(f"{CONTROLLER_NAMES[controller]}: released from {data['tilt_deg']:g} deg")
         ax.axhline(0.0, color="k", lw=0.5)
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("time after release [s]")
@@ -144,7 +144,8 @@ def _fig6_4(data: Mapping[str, Any], path: Path) -> Path:
         ax.plot(t, 1000.0 * np.asarray(s["com_real_y"]), color=_COLOURS[controller],
                 label="real")  # fmt: skip
         ax.axvline(0.0, color="k", ls=":", lw=1)
-        ax.set_title(f"{_NAMES[controller]}: lateral push {data['impulse']:g} N s at t = 0")
+        ax.set_title(f"{CONTROLLER_NAMES[controller]}: lateral push {data['impulse']:g} N s at "
+                     "t = 0")
         ax.set_ylabel("lateral CoM [mm]")
         ax.set_xlim(-1.5, min(4.0, float(t[-1])))
         ax.grid(alpha=0.3)
@@ -158,7 +159,7 @@ def _fig6_4b(data: Mapping[str, Any], path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(6, 3.6))
     for controller, curve in data["curves"].items():
         ax.plot(curve["impulse"], curve["rate"], "o-", color=_COLOURS[controller],
-                label=_NAMES[controller])  # fmt: skip
+                label=CONTROLLER_NAMES[controller])  # fmt: skip
     ax.set_xlabel("lateral impulse [N s] (0.1 s pulse)")
     ax.set_ylabel("survival rate [-]")
     ax.set_ylim(-0.05, 1.05)
@@ -211,7 +212,7 @@ def _ball_traces(data: Mapping[str, Any], path: Path, title: str) -> Path:
             est = np.asarray(s.get("pitch_est", []), dtype=float)
             if est.size == t.size and np.any(np.isfinite(est)):
                 ax.plot(t, np.degrees(est), color=colour, lw=0.6, ls="--", alpha=0.6)
-        ax.set_title(f"{_NAMES[controller]}: {len(rows) - fell}/{len(rows)} recovered")
+        ax.set_title(f"{CONTROLLER_NAMES[controller]}: {len(rows) - fell}/{len(rows)} recovered")
         ax.set_xlabel("time after the impact [s]")
         ax.set_ylim(-45, 45)
         ax.grid(alpha=0.3)
@@ -239,7 +240,7 @@ def _map(data: Mapping[str, Any], path: Path) -> Path:
         for controller, vals in data["values"][mode].items():
             a = [*angles, angles[0]]
             v = [*vals, vals[0]]
-            ax.plot(a, v, "o-", color=_COLOURS[controller], label=_NAMES[controller])
+            ax.plot(a, v, "o-", color=_COLOURS[controller], label=CONTROLLER_NAMES[controller])
         ax.set_theta_zero_location("N")
         ax.set_title(mode.replace("_", " "), pad=14)
     axes[0, 0].legend(loc="lower left", bbox_to_anchor=(-0.2, -0.2), fontsize=8)
@@ -257,7 +258,7 @@ def _speeds(data: Mapping[str, Any], path: Path) -> Path:
         vals = data["values"][motion]
         names = list(vals)
         heights = [0.0 if vals[c] is None else vals[c] for c in names]
-        ax.bar([_NAMES[c] for c in names], heights, color=[_COLOURS[c] for c in names])
+        ax.bar([CONTROLLER_NAMES[c] for c in names], heights, color=[_COLOURS[c] for c in names])
         ax.set_title(motion)
         ax.set_ylabel("rad/s" if motion == "turn" else "m/s")
         ax.tick_params(axis="x", labelsize=8)
@@ -413,12 +414,12 @@ def _controllers_md(sections: Sequence[SectionResult]) -> list[str]:
     warnings = []
     for name, info in realised.items():
         switches = ", ".join(f"{k}={v}" for k, v in info["switches"].items()) or "no switches"
-        text = f"- {_NAMES.get(name, name)}: {switches}"
+        text = f"- {CONTROLLER_NAMES.get(name, name)}: {switches}"
         if name in fractions:
             closed = float(np.mean(fractions[name]))
             text += f"; balance loop closed in {100 * closed:.0f} % of the cycles"
             if name != "open_loop" and closed < CLOSED_LOOP_WARNING:
-                warnings.append(f"{_NAMES.get(name, name)} ran closed loop in only "
+                warnings.append(f"{CONTROLLER_NAMES.get(name, name)} ran closed loop in only "
                                 f"{100 * closed:.0f} % of the cycles")
         lines.append(text)
     lines.append("")

@@ -28,12 +28,12 @@ from dataclasses import dataclass
 
 from naogait.errors import InvalidInput
 from naogait.experiments import ball, beyond, gait, push, tilt
-from naogait.experiments.campaign import BisectionProblem, Campaign, TrialRecord, TrialSpec
-from naogait.experiments.common import CONTROLLER_NAMES
+from naogait.experiments.campaign import BisectionProblem, Campaign
 from naogait.experiments.plan import Plan
 from naogait.experiments.results import SectionResult
+from naogait.experiments.spec import TrialRecord, TrialSpec
 
-__all__ = ["CONTROLLER_NAMES", "SECTIONS", "SECTION_ORDER", "parse_only", "run_sections"]
+__all__ = ["SECTIONS", "SECTION_ORDER", "parse_only", "run_sections"]
 
 
 @dataclass(frozen=True)

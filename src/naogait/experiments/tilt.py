@@ -6,12 +6,7 @@ import math
 from collections import defaultdict
 from collections.abc import Sequence
 
-from naogait.experiments.campaign import (
-    TrialRecord,
-    TrialSpec,
-)
 from naogait.experiments.common import (
-    CONTROLLER_NAMES,
     account_trials,
     collect_videos,
     fell,
@@ -27,6 +22,11 @@ from naogait.experiments.results import (
     Table,
     compare_effect,
     compare_value,
+)
+from naogait.experiments.spec import (
+    CONTROLLER_NAMES,
+    TrialRecord,
+    TrialSpec,
 )
 
 #: Configurations of the tilt experiment: the thesis compares AM on and off; the timing

@@ -43,7 +43,6 @@ from typing import Any
 import numpy as np
 
 from naogait.errors import InvalidInput
-from naogait.experiments.campaign import TrialSpec
 from naogait.experiments.metrics import (
     DEFAULT_METRICS,
     rebound_reduction,
@@ -51,6 +50,7 @@ from naogait.experiments.metrics import (
     tilt_settling_time,
     window_std,
 )
+from naogait.experiments.spec import TrialSpec
 
 __all__ = ["TRIALS", "TrialConfig", "controller_config", "run"]
 
