@@ -9,7 +9,6 @@ from typing import Any
 
 import numpy as np
 
-from naogait.experiments.plan import Plan
 from naogait.experiments.spec import TrialRecord, TrialSpec
 
 #: Push direction names [rad -> text]: the direction the push moves the robot.
@@ -94,9 +93,4 @@ def collect_videos(records: Sequence[TrialRecord],
         if data and r.spec in names:
             out[names[r.spec]] = bytes(data)
     return out
-
-
-def video_flag(plan: Plan, section: str, chosen: bool) -> dict[str, Any]:
-    """Spec parameters that make a trial render its video, if the plan wants one."""
-    return {"video": True} if (chosen and section in plan.videos) else {}
 

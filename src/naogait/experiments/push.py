@@ -3,32 +3,26 @@
 from __future__ import annotations
 
 import math
-from collections import defaultdict
-from collections.abc import Sequence
 
-from naogait.experiments.common import (
-    account_trials,
-    collect_videos,
-    fell,
-    fmt_num,
-    median_finite,
-    video_flag,
-)
+from naogait.experiments.claims import thesis_cell
+from naogait.experiments.common import fell, fmt_num, median_finite
 from naogait.experiments.metrics import DEFAULT_METRICS, largest_stable, survival_rate
 from naogait.experiments.plan import Plan
-from naogait.experiments.results import (
-    NONE_OF_GRID,
-    SectionResult,
-    Table,
-    compare_effect,
-    compare_value,
+from naogait.experiments.results import NONE_OF_GRID, Measured, Table
+from naogait.experiments.section import (
+    CONTROLLER,
+    Analysis,
+    Axis,
+    Cell,
+    Cells,
+    Grid,
+    TrialSection,
+    Video,
+    configuration_table,
 )
-from naogait.experiments.spec import (
-    CONTROLLER_NAMES,
-    CONTROLLERS,
-    TrialRecord,
-    TrialSpec,
-)
+from naogait.experiments.spec import CONTROLLERS, TrialRecord
+
+__all__ = ["SECTION"]
 
 _REASONS = {
     "higher": "The resynchronisation time here is measured from the phase of the band-passed "
@@ -39,119 +33,114 @@ _REASONS = {
 }
 
 
-def specs(plan: Plan) -> tuple[list[TrialSpec], dict[TrialSpec, str]]:
-    """Lateral pushes on the spot: impulses x configurations x seeds; and the video."""
-    out, videos = [], {}
-    video_impulse = plan.push_impulses[len(plan.push_impulses) // 2]
-    for controller in CONTROLLERS:
-        for impulse in plan.push_impulses:
-            for seed in plan.push_seeds:
-                chosen = (controller == "am_timing" and impulse == video_impulse
-                          and seed == plan.push_seeds[0])  # fmt: skip
-                spec = TrialSpec.make(
-                    "6.3.2.1", "push", seed, controller, mode="on_spot", vx=0.0,
-                    impulse=impulse, direction=math.pi / 2.0, push_time=plan.push_time,
-                    duration=plan.push_time + plan.push_after, step_duration=plan.step_duration,
-                    record=seed == plan.push_seeds[0], **video_flag(plan, "6.3.2.1", chosen))
-                out.append(spec)
-                if chosen and "6.3.2.1" in plan.videos:
-                    videos[spec] = "6.3.2.1_lateral_push.mp4"
-    return out, videos
+def _grid(plan: Plan) -> Grid:
+    return Grid((Axis(CONTROLLER, CONTROLLERS), Axis("impulse", plan.push_impulses)),
+                plan.push_seeds)
 
 
-def analyse(plan: Plan, records: Sequence[TrialRecord],
-            videos: dict[TrialSpec, str]) -> SectionResult:  # fmt: skip
+def _params(plan: Plan, cell: Cell, seed: int) -> dict:
+    return {"mode": "on_spot", "vx": 0.0, "impulse": cell[1], "direction": math.pi / 2.0,
+            "push_time": plan.push_time, "duration": plan.push_time + plan.push_after,
+            "step_duration": plan.step_duration, "record": seed == plan.push_seeds[0]}
+
+
+def _video(plan: Plan) -> Video:
+    return Video(("am_timing", plan.push_impulses[len(plan.push_impulses) // 2]),
+                 "6.3.2.1_lateral_push.mp4", filmstrip="fig6_3", event=plan.push_time)
+
+
+def _reduce(plan: Plan, cell: Cell, records: list[TrialRecord]) -> dict:
+    """Survival of a cell's trials and the median resynchronisation time of its survivors."""
+    ok = [r for r in records if r.ok]
+    return {"survival": survival_rate([fell(r) for r in ok]),
+            "resync": median_finite(r.result.get("resync_time", math.nan) for r in ok
+                                    if not fell(r))}  # fmt: skip
+
+
+def _analyse(plan: Plan, cells: Cells, stats: dict[Cell, dict]) -> Analysis:
     """Survival and resynchronisation time per impulse vs the thesis."""
-    res = SectionResult("6.3.2.1", "Walking on the spot, lateral plane: push",
-                        seeds=plan.push_seeds)
-    res.configuration = {"impulses_N_s": list(plan.push_impulses), "pulse_s": 0.1,
-                         "direction": "pushes the robot to its left (+y)",
-                         "push_time_s": plan.push_time,
-                         "record_after_push_s": plan.push_after,
-                         "controllers": list(CONTROLLERS)}  # fmt: skip
-    res.summary = (
+    impulses = plan.push_impulses
+    configuration = {"impulses_N_s": list(impulses), "pulse_s": 0.1,
+                     "direction": "pushes the robot to its left (+y)",
+                     "push_time_s": plan.push_time, "record_after_push_s": plan.push_after,
+                     "controllers": list(CONTROLLERS)}  # fmt: skip
+    summary = (
         "The robot walks on the spot and is pushed sideways (a 0.1 s force pulse on the torso). "
         "The resynchronisation time is how long the phase of the real lateral CoM oscillation "
         "stays away from that of the planned one (the MPC's CoM) after the push, by more than "
         f"{math.degrees(DEFAULT_METRICS.resync_tolerance):g} degrees of phase; 'real' is the "
         "simulator's true CoM, where the thesis (Fig. 6.4) used its estimate. Survival is "
         "counted per impulse. The thesis compares timing control off and on (AM on in both).")
-    account_trials(res, records)
-    cells: dict[tuple[str, float], list[TrialRecord]] = defaultdict(list)
-    for r in records:
-        cells[(r.spec.controller, r.spec.param("impulse"))].append(r)
-    rows, survival_curves, largest = [], {}, {}
-    resync: dict[tuple[str, float], float] = {}
-    for controller in CONTROLLERS:
-        rates, flags = [], []
-        for impulse in plan.push_impulses:
-            cell = [r for r in cells[(controller, impulse)] if r.ok]
-            s = survival_rate([fell(r) for r in cell])
-            rates.append(s.rate)
-            flags.append(bool(cell) and s.survived == s.trials)
-            resync[(controller, impulse)] = median_finite(
-                r.result.get("resync_time", math.nan) for r in cell if not fell(r))
-        survival_curves[controller] = {"impulse": list(plan.push_impulses), "rate": rates}
-        largest[controller] = largest_stable(plan.push_impulses, flags)
-        res.metrics[controller] = {
-            "impulse_N_s": list(plan.push_impulses), "survival_rate": rates,
-            "resync_time_s": [resync[(controller, i)] for i in plan.push_impulses],
-            "largest_survived_impulse_N_s": largest[controller]}  # fmt: skip
-    for impulse in plan.push_impulses:
-        row = [f"{impulse:g}"]
-        for controller in CONTROLLERS:
-            cell = [r for r in cells[(controller, impulse)] if r.ok]
-            s = survival_rate([fell(r) for r in cell])
-            row.append(f"{s.survived}/{s.trials} survived, resync "
-                       f"{fmt_num(resync[(controller, impulse)], 2, 's')}")
-        rows.append(tuple(row))
-    res.tables.append(Table("Survival and median resynchronisation time (survivors) by impulse",
-                            ("impulse [N s]", *(CONTROLLER_NAMES[c] for c in CONTROLLERS)),
-                            tuple(rows)))  # fmt: skip
-    shared = [i for i in plan.push_impulses
+    resync = {(c, i): stats[(c, i)]["resync"] for c in CONTROLLERS for i in impulses}
+    survival_curves, largest, metrics = {}, {}, {}
+    for c in CONTROLLERS:
+        rates = [stats[(c, i)]["survival"].rate for i in impulses]
+        survival_curves[c] = {"impulse": list(impulses), "rate": rates}
+        largest[c] = largest_stable(impulses, [
+            s["survival"].trials > 0 and s["survival"].survived == s["survival"].trials
+            for s in (stats[(c, i)] for i in impulses)])  # fmt: skip
+        metrics[c] = {
+            "impulse_N_s": list(impulses), "survival_rate": rates,
+            "resync_time_s": [resync[(c, i)] for i in impulses],
+            "largest_survived_impulse_N_s": largest[c]}  # fmt: skip
+
+    def cell_text(c: str, impulse: float) -> str:
+        s = stats[(c, impulse)]["survival"]
+        return (f"{s.survived}/{s.trials} survived, resync "
+                f"{fmt_num(resync[(c, impulse)], 2, 's')}")
+
+    shared = [i for i in impulses
               if all(math.isfinite(resync[(c, i)]) or math.isinf(resync[(c, i)])
                      for c in ("am", "am_timing")) and not any(
                          math.isnan(resync[(c, i)]) for c in ("am", "am_timing"))]  # fmt: skip
     pooled = {c: median_finite([resync[(c, i)] for i in shared]) for c in ("am", "am_timing")}
-    res.tables.append(Table(
-        "Thesis comparison (median over the impulses survived by both configurations)",
-        ("configuration", "resync [s]", "thesis [s]", "largest fully survived impulse [N s]"),
-        (("AM (timing off)", fmt_num(pooled["am"], 2), "0.15",
-          fmt_num(largest["am"], 2) if largest["am"] is not None else "none"),
-         ("AM + timing", fmt_num(pooled["am_timing"], 2), "0.06",
-          fmt_num(largest["am_timing"], 2) if largest["am_timing"] is not None else "none"),
-         ("open loop", "-", "-",
-          fmt_num(largest["open_loop"], 2) if largest["open_loop"] is not None else "none"))))
-    res.comparisons.append(compare_value("resynchronisation time, timing off", 0.15,
-                                         pooled["am"], 0.1, "s", _REASONS))
-    res.comparisons.append(compare_value("resynchronisation time, timing on", 0.06,
-                                         pooled["am_timing"], 0.1, "s", _REASONS))
-    res.comparisons.append(compare_effect(
-        "timing control shortens the resynchronisation", "60 ms vs 150 ms",
-        pooled["am_timing"], pooled["am"], False, "s",
-        "Without a step delay the simulated CoM may still fall back into step within the "
-        "same gait cycle; the phase measure's resolution is about 0.12 s."))
-    res.comparisons.append(compare_effect(
-        "timing control survives larger lateral pushes",
-        "Fig. 6.4: recovery although the push is considerably stronger",
-        NONE_OF_GRID if largest["am_timing"] is None else largest["am_timing"],
-        NONE_OF_GRID if largest["am"] is None else largest["am"], True, "N s",
-        "The impulse grid may be too coarse to separate the two, or the delay rule "
-        "(one cycle at a time, errata chapter 5) may act too late for a pulse this short."))
-    survivor = next((i for i in reversed(plan.push_impulses)
+
+    def largest_text(c: str) -> str:
+        return fmt_num(largest[c], 2) if largest[c] is not None else "none"
+
+    tables = [
+        configuration_table("Survival and median resynchronisation time (survivors) by impulse",
+                            ("impulse [N s]",), impulses, CONTROLLERS,
+                            lambda i: (f"{i:g}",), cell_text),
+        Table("Thesis comparison (median over the impulses survived by both configurations)",
+              ("configuration", "resync [s]", "thesis [s]",
+               "largest fully survived impulse [N s]"),
+              (("AM (timing off)", fmt_num(pooled["am"], 2),
+                thesis_cell("6.3.2.1/resync/am", ".2f"), largest_text("am")),
+               ("AM + timing", fmt_num(pooled["am_timing"], 2),
+                thesis_cell("6.3.2.1/resync/am_timing", ".2f"), largest_text("am_timing")),
+               ("open loop", "-", "-", largest_text("open_loop")))),
+    ]  # fmt: skip
+    measured = {
+        "6.3.2.1/resync/am": Measured(pooled["am"], _REASONS),
+        "6.3.2.1/resync/am_timing": Measured(pooled["am_timing"], _REASONS),
+        "6.3.2.1/timing_shortens_resync": Measured(
+            (pooled["am_timing"], pooled["am"]),
+            {"opposite": "Without a step delay the simulated CoM may still fall back into step "
+                         "within the same gait cycle; the phase measure's resolution is about "
+                         "0.12 s."}),
+        "6.3.2.1/timing_survives_larger": Measured(
+            tuple(NONE_OF_GRID if largest[c] is None else largest[c]
+                  for c in ("am_timing", "am")),
+            {"opposite": "The impulse grid may be too coarse to separate the two, or the delay "
+                         "rule (one cycle at a time, errata chapter 5) may act too late for a "
+                         "pulse this short."}),
+    }  # fmt: skip
+    survivor = next((i for i in reversed(impulses)
                      if all(any(r.ok and not fell(r) and "series" in r.result
                                 for r in cells[(c, i)]) for c in ("am", "am_timing"))),
-                    plan.push_impulses[0])  # fmt: skip
+                    impulses[0])  # fmt: skip
     traces = {}
     for c in CONTROLLERS:
         for r in cells[(c, survivor)]:
             if r.ok and "series" in r.result:
                 traces[c] = r.result["series"]
                 break
-    res.figures["fig6_4"] = {"traces": traces, "impulse": survivor,
-                             "push_time": plan.push_time}  # fmt: skip
-    res.figures["fig6_4b"] = {"curves": survival_curves}
-    res.videos = collect_videos(records, videos)
-    if res.videos:
-        res.figures["fig6_3"] = {"video": next(iter(res.videos)), "event": plan.push_time}
-    return res
+    figures = {"fig6_4": {"traces": traces, "impulse": survivor, "push_time": plan.push_time},
+               "fig6_4b": {"curves": survival_curves}}
+    return Analysis(summary, configuration, tables, measured, metrics, figures)
+
+
+#: Thesis 6.3.2.1: lateral pushes on the spot per configuration x impulse x seed.
+SECTION = TrialSection("6.3.2.1", "Walking on the spot, lateral plane: push", "push", _grid,
+                       _params, _reduce, _analyse, _video)

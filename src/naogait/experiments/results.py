@@ -4,15 +4,19 @@ A :class:`SectionResult` holds the tables, the metrics for ``metrics.json``, the
 figures and a list of :class:`Comparison` objects. A comparison's verdict is computed from
 the numbers by a stated rule (:func:`compare_value`, :func:`compare_rate`,
 :func:`compare_effect`), so the report can never say "agrees" where the numbers do not.
+:func:`judge` applies the rule of a thesis claim (:mod:`naogait.experiments.claims`) to the
+simulation's side of it, a :class:`Measured`.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
+from naogait.errors import InvalidInput
+from naogait.experiments.claims import EFFECT, RATE, Claim, claims_of, effect_text
 from naogait.experiments.metrics import Survival
 
 __all__ = [
@@ -21,12 +25,15 @@ __all__ = [
     "NONE_OF_GRID",
     "UNDETERMINED",
     "Comparison",
+    "Measured",
     "SectionResult",
     "Table",
     "compare_effect",
     "compare_rate",
     "compare_value",
     "count_verdicts",
+    "judge",
+    "judge_section",
 ]
 
 AGREES = "agrees"
@@ -228,3 +235,70 @@ def count_verdicts(comparisons: Sequence[Comparison]) -> dict[str, int]:
     for c in comparisons:
         out[c.verdict] += 1
     return out
+
+
+@dataclass(frozen=True)
+class Measured:
+    """The simulation's side of one claim of the thesis.
+
+    Attributes:
+        value: For a value claim the number in the claim's unit (None or NaN: no data,
+            :data:`NONE_OF_GRID`: none of the grid qualified, infinity: not reached); for a
+            rate claim the :class:`~naogait.experiments.metrics.Survival`; for an effect the
+            values ``(better, worse)`` of the configurations the thesis found better and
+            worse.
+        reasons: Why the simulation may differ, by :attr:`Comparison.direction`:
+            ``"higher"`` and ``"lower"`` (value and rate claims) or ``"opposite"`` (effects).
+        resolution: The run's resolution in the claim's unit (a grid step, a search's
+            tolerance): the tolerance is the larger of it and the claim's; a claim without
+            a tolerance needs it.
+        lower_bound: The value is only a lower bound (a search that ended at the top of its
+            bracket, the engine's command limit).
+    """
+
+    value: Any
+    reasons: Mapping[str, str]
+    resolution: float | None = None
+    lower_bound: bool = False
+
+
+def judge(claim: Claim, measured: Measured) -> Comparison:
+    """The verdict on one claim, by the claim's rule.
+
+    Raises:
+        InvalidInput: A value claim without a tolerance and no resolution measured.
+    """
+    if claim.rule == RATE:
+        survived, trials = claim.value
+        return compare_rate(claim.quantity, survived, trials, measured.value, measured.reasons)
+    if claim.rule == EFFECT:
+        better, worse = measured.value
+        return compare_effect(claim.quantity, effect_text(claim), better, worse,
+                              bool(claim.higher_is_better), claim.unit,
+                              measured.reasons.get("opposite", ""), digits=claim.digits)
+    tolerance = claim.tolerance
+    if measured.resolution is not None:
+        tolerance = (measured.resolution if tolerance is None
+                     else max(tolerance, measured.resolution))  # fmt: skip
+    if tolerance is None:
+        raise InvalidInput(f"claim {claim.id}: its tolerance is the run's resolution, but none "
+                           f"was measured")  # fmt: skip
+    out = compare_value(claim.quantity, claim.value, measured.value, tolerance, claim.unit,
+                        measured.reasons, digits=claim.digits, thesis_text=claim.text)
+    if measured.lower_bound:
+        out = replace(out, simulated=f">= {out.simulated} (engine limit)")
+    return out
+
+
+def judge_section(section: str, measured: Mapping[str, Measured]) -> list[Comparison]:
+    """The verdicts on every claim of a section, in the claims' order.
+
+    Raises:
+        InvalidInput: ``measured`` does not hold exactly the section's claims.
+    """
+    claims = claims_of(section)
+    expected = [c.id for c in claims]
+    if set(measured) != set(expected):
+        raise InvalidInput(f"section {section}: measured claims must be {sorted(expected)}, "
+                           f"got {sorted(measured)}")  # fmt: skip
+    return [judge(c, measured[c.id]) for c in claims]

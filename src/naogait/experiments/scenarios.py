@@ -1,10 +1,12 @@
 """The experiments of the thesis' chapter 6, and two beyond it, as seeded scenarios.
 
-Each section builds its trials (:class:`~naogait.experiments.campaign.TrialSpec`) from a
-:class:`~naogait.experiments.plan.Plan`, runs them through a
-:class:`~naogait.experiments.campaign.Campaign` and analyses the records into a
+Each section is declared with the skeleton of :mod:`naogait.experiments.section`: it builds
+its trials (:class:`~naogait.experiments.spec.TrialSpec`) from a
+:class:`~naogait.experiments.plan.Plan`, they run through a
+:class:`~naogait.experiments.campaign.Campaign`, and it analyses the records into a
 :class:`~naogait.experiments.results.SectionResult`: tables next to the thesis' own result,
-comparisons whose verdicts are computed from the numbers, metrics and figure data.
+comparisons with the thesis' claims (:mod:`naogait.experiments.claims`) whose verdicts are
+computed from the numbers, metrics and figure data.
 
 Sections (numbered as in the thesis):
 
@@ -23,55 +25,21 @@ Sections (numbered as in the thesis):
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 
 from naogait.errors import InvalidInput
 from naogait.experiments import ball, beyond, gait, push, tilt
-from naogait.experiments.campaign import BisectionProblem, Campaign
+from naogait.experiments.campaign import Campaign
 from naogait.experiments.plan import Plan
 from naogait.experiments.results import SectionResult
-from naogait.experiments.spec import TrialRecord, TrialSpec
+from naogait.experiments.section import SearchSection, Section, TrialSection
 
 __all__ = ["SECTIONS", "SECTION_ORDER", "parse_only", "run_sections"]
 
-
-@dataclass(frozen=True)
-class Section:
-    """One experiment: its trials (a list, or bisections) and how to analyse them.
-
-    Attributes:
-        key: Section number (``"6.2"``) or name (``"map"``).
-        title: Title.
-        specs: ``plan -> (specs, video names)`` for a section of fixed trials, or None.
-        problems: ``plan -> bisection problems`` for a section of searches, or None.
-        analyse: ``(plan, records, videos) -> SectionResult`` for fixed trials, or
-            ``(plan, outcomes) -> SectionResult`` for searches.
-    """
-
-    key: str
-    title: str
-    analyse: Callable[..., SectionResult]
-    specs: Callable[[Plan], tuple[list[TrialSpec], dict[TrialSpec, str]]] | None = None
-    problems: Callable[[Plan], list[BisectionProblem]] | None = None
-
-
-SECTIONS: dict[str, Section] = {
-    "6.2": Section("6.2", "Gait stability", gait.analyse, specs=gait.specs),
-    "6.3.1": Section("6.3.1", "Tilt and release", tilt.analyse, specs=tilt.specs),
-    "6.3.2.1": Section("6.3.2.1", "Lateral push on the spot", push.analyse, specs=push.specs),
-    "6.3.2.2": Section("6.3.2.2", "Ball in the back on the spot",
-                       lambda plan, records, videos: ball.analyse(plan, records, videos,
-                                                                  "6.3.2.2"),
-                       specs=lambda plan: ball.specs(plan, "6.3.2.2")),
-    "6.3.3": Section("6.3.3", "Ball from behind, walking forward",
-                     lambda plan, records, videos: ball.analyse(plan, records, videos, "6.3.3"),
-                     specs=lambda plan: ball.specs(plan, "6.3.3")),
-    "map": Section("map", "Push-recovery map", beyond.map_analyse,
-                   problems=beyond.map_problems),
-    "speeds": Section("speeds", "Fastest speeds", beyond.speeds_analyse,
-                      problems=beyond.speed_problems),
-}
+#: Every section by key, declared with :mod:`naogait.experiments.section`.
+SECTIONS: dict[str, Section] = {s.key: s for s in (
+    gait.SECTION, tilt.SECTION, push.SECTION, ball.ON_SPOT, ball.FORWARD, beyond.MAP,
+    beyond.SPEEDS)}  # fmt: skip
 
 #: Report order: as in the thesis, then the map and the speeds.
 SECTION_ORDER: tuple[str, ...] = tuple(SECTIONS)
@@ -100,10 +68,6 @@ def parse_only(only: str | Sequence[str] | None) -> tuple[str, ...]:
     return tuple(k for k in SECTION_ORDER if k in chosen)
 
 
-def _cpu_time(records: Sequence[TrialRecord]) -> float:
-    return float(sum(r.result.get("cpu_time", 0.0) for r in records if r.ok))
-
-
 def run_sections(plan: Plan, campaign: Campaign,
                  only: Sequence[str] = SECTION_ORDER) -> list[SectionResult]:  # fmt: skip
     """Run the chosen sections and return their results in report order.
@@ -112,8 +76,8 @@ def run_sections(plan: Plan, campaign: Campaign,
     bisections side by side, so the workers stay busy across section boundaries. Each
     result records the CPU time its trials took.
     """
-    mapped = [SECTIONS[k] for k in only if SECTIONS[k].specs is not None]
-    searched = [SECTIONS[k] for k in only if SECTIONS[k].problems is not None]
+    mapped = [s for k in only if isinstance(s := SECTIONS[k], TrialSection)]
+    searched = [s for k in only if isinstance(s := SECTIONS[k], SearchSection)]
     results: dict[str, SectionResult] = {}
     batches = []
     for section in mapped:
@@ -123,19 +87,14 @@ def run_sections(plan: Plan, campaign: Campaign,
                            desc=", ".join(s.key for s in mapped) or "trials")  # fmt: skip
     start = 0
     for section, specs, videos in batches:
-        mine = records[start:start + len(specs)]
+        results[section.key] = section.result(plan, records[start:start + len(specs)], videos)
         start += len(specs)
-        results[section.key] = section.analyse(plan, mine, videos)
-        results[section.key].cpu_time = _cpu_time(mine)
     problems = [(section, section.problems(plan)) for section in searched]
     if problems:
         outcomes = campaign.bisect([p for _, ps in problems for p in ps],
                                    desc=", ".join(s.key for s in searched))  # fmt: skip
         start = 0
         for section, ps in problems:
-            mine = outcomes[start:start + len(ps)]
+            results[section.key] = section.result(plan, outcomes[start:start + len(ps)])
             start += len(ps)
-            results[section.key] = section.analyse(plan, mine)
-            unique = {r.spec: r for o in mine for r in o.records}
-            results[section.key].cpu_time = _cpu_time(list(unique.values()))
     return [results[k] for k in only]
