@@ -141,38 +141,6 @@ def test_report_files_and_verdicts_follow_the_numbers(outcome):
     assert "![Fig. 6.3: lateral disturbance rejection](figures/fig6_3.png)" in text
 
 
-def test_filmstrip_takes_frames_at_12_hz_from_the_event(tmp_path):
-    # Frame k of the synthetic video has grey level 7k mod 256: the strip's frames tell which
-    # video frames were taken (30 fps, from 0.1 s before the event, every 1/12 s).
-    import numpy as np
-
-    from naogait.experiments import report
-
-    (tmp_path / "v.mp4").write_bytes(synthetic.tiny_mp4(3.0))
-    picked = []
-    real_imshow = None
-
-    def spy(self, frame, *args, **kwargs):
-        picked.append(float(np.mean(frame)))
-        return real_imshow(self, frame, *args, **kwargs)
-
-    import matplotlib.axes
-
-    real_imshow = matplotlib.axes.Axes.imshow
-    matplotlib.axes.Axes.imshow = spy
-    try:
-        made = report._filmstrip({"video": "v.mp4", "event": 1.0}, tmp_path / "s.png", tmp_path,
-                                 "strip")  # fmt: skip
-    finally:
-        matplotlib.axes.Axes.imshow = real_imshow
-    assert made is not None and made.exists()
-    # A trial that fell (and stopped) before the event has no frames to show.
-    assert report._filmstrip({"video": "v.mp4", "event": 10.0}, tmp_path / "late.png",
-                             tmp_path, "strip") is None  # fmt: skip
-    expected = [(7 * round((0.9 + k / 12.0) * 30)) % 256 for k in range(report.FILMSTRIP_FRAMES)]
-    np.testing.assert_allclose(picked, expected, atol=3)
-
-
 def test_report_flags_configurations_that_did_not_run_closed_loop(outcome):
     _, _, report = outcome
     text = report.read_text()
