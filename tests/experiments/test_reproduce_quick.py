@@ -9,8 +9,6 @@ import pytest
 from click.testing import CliRunner
 
 from naogait.cli import main
-from naogait.errors import InvalidInput
-from naogait.experiments.trials import controller_config
 
 # Two LocalClusters in parallel test workers (pytest -n 2) both try the default HTTP port
 # of a Dask node; the second moves elsewhere and says so. Nothing is wrong.
@@ -57,19 +55,6 @@ def test_reproduce_rejects_an_unknown_section(tmp_path):
     result = CliRunner().invoke(main, ["reproduce", "--only", "7.2", "--out", str(tmp_path)])
     assert result.exit_code == 2
     assert "unknown section '7.2'" in result.output
-
-
-def test_controller_configurations_report_what_they_set():
-    for name, wanted in (("open_loop", (False, False, True)), ("am", (True, False, False)),
-                         ("am_timing", (True, True, False))):  # fmt: skip
-        config, applied = controller_config(name, step_duration=0.25)
-        assert config.footsteps.step_duration == 0.25
-        assert config.heading is False and applied["heading"] is False
-        for switch, value in zip(("angular_momentum", "step_timing", "open_loop"), wanted,
-                                 strict=True):  # fmt: skip
-            assert getattr(config, switch) is value and applied[switch] is value
-    with pytest.raises(InvalidInput, match="controller must be one of"):
-        controller_config("closed_loop")
 
 
 def test_reproduce_on_a_dask_cluster(tmp_path):

@@ -1,16 +1,16 @@
-"""Trial helpers on synthetic logs (no physics), and the trial dispatcher's checks."""
+"""Trial kinds' helpers on synthetic logs (no physics), and the trial dispatcher's checks."""
 
 from __future__ import annotations
 
 import math
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from naogait.errors import InvalidInput
+from naogait.experiments.rig import Probe
 from naogait.experiments.spec import TrialSpec
-from naogait.experiments.trials import _Probe, _progress, _series, run
+from naogait.experiments.trials import _progress, run
 
 
 def straight_log(heading, distance, yaw_change=0.0, n=201, duration=10.0):
@@ -25,7 +25,7 @@ def straight_log(heading, distance, yaw_change=0.0, n=201, duration=10.0):
 
 
 def probe_with(odometry):
-    probe = _Probe(engine=None)
+    probe = Probe(engine=None)
     probe.odometry = list(odometry)
     return probe
 
@@ -61,31 +61,6 @@ def test_progress_of_a_turn_and_of_a_zero_command():
     assert out["progress"] == pytest.approx(1.0, abs=1e-6)
     out = _progress(t, log, probe_with(np.full((t.size, 3), np.nan)), 0.0, (0.0, 0.0, 0.0))
     assert out["progress"] == 1.0  # nothing asked: nothing to fall short of
-
-
-def test_series_decimates_to_the_requested_rate():
-    t = np.arange(0.0, 2.0, 0.01)
-    out = _series(t, 50.0, x=np.sin(t), rate=np.cos(t))
-    assert out["t"].dtype == np.float32 and out["t"].size == 100
-    np.testing.assert_allclose(out["rate"], np.cos(t[::2]), atol=1e-6)
-
-
-def test_probe_reads_the_engine_telemetry():
-    # The probe records, per cycle, the telemetry's estimated sole tilt, its planned
-    # odometry, whether the step-timing controller delayed the exchange and whether the
-    # balance loop was closed.
-    engine = SimpleNamespace(telemetry=None)
-    probe = _Probe(engine)
-    cycles = [(np.array([0.01, -0.02]), np.array([0.1, 0.0, 0.05]), False, True),
-              (np.array([np.nan, np.nan]), np.array([0.2, 0.01, 0.05]), True, False)]
-    for tilt, odometry, delayed, closed in cycles:
-        engine.telemetry = SimpleNamespace(sole_tilt=tilt, odometry=odometry,
-                                           exchange_delayed=delayed, closed_loop=closed)
-        probe(None, None, None)
-    assert probe.roll[0] == 0.01 and probe.pitch[0] == -0.02
-    assert math.isnan(probe.roll[1]) and math.isnan(probe.pitch[1])
-    np.testing.assert_array_equal(probe.odometry[1], [0.2, 0.01, 0.05])
-    assert (probe.cycles, probe.delays, probe.closed_loop) == (2, 1, 1)
 
 
 def test_run_rejects_unknown_kinds_and_missing_parameters():

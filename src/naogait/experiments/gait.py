@@ -12,6 +12,7 @@ from naogait.experiments.common import fell, fmt_num, mean_finite
 from naogait.experiments.metrics import largest_stable
 from naogait.experiments.plan import Plan
 from naogait.experiments.results import NONE_OF_GRID, Measured, Table
+from naogait.experiments.rig import DEFAULT_TRIAL
 from naogait.experiments.section import (
     CONTROLLER,
     Analysis,
@@ -24,7 +25,6 @@ from naogait.experiments.section import (
     configuration_table,
 )
 from naogait.experiments.spec import CONTROLLER_NAMES, CONTROLLERS, TrialRecord
-from naogait.experiments.trials import DEFAULT_TRIAL
 
 __all__ = ["GAIT_REASONS", "SECTION", "step_speed"]
 

@@ -19,11 +19,8 @@ Kinds (parameters in SI units; see :mod:`naogait.experiments.scenarios`):
   (thesis 6.3.2.1).
 - ``ball``: the pendulum ball (thesis 6.3.2.2, 6.3.3) released at ``release_time``.
 
-The feedback configurations start with the IMU offsets of a standing calibration run of the
-same simulated robot (``TrialConfig.calibration_time``), as the thesis' robot stood
-calibrated before each experiment. The engine is read through its telemetry
-(:class:`naogait.walk.telemetry.WalkTelemetry`): the estimated sole tilt, the step-timing
-delays, whether the balance loop was closed, and the planned odometry.
+The simulator and the engine of a trial are set up, run and read by
+:mod:`naogait.experiments.rig`.
 
 The metrics use the simulator's ground truth (true CoM, true gyro), so that they measure the
 robot and not its sensors; the engine itself only sees the sensors through the gap.
@@ -31,13 +28,8 @@ robot and not its sensors; the engine itself only sees the sensors through the g
 
 from __future__ import annotations
 
-import dataclasses
-import functools
 import math
-import tempfile
 from collections.abc import Callable
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -50,206 +42,18 @@ from naogait.experiments.metrics import (
     tilt_settling_time,
     window_std,
 )
+from naogait.experiments.rig import (
+    DEFAULT_TRIAL,
+    Probe,
+    TrialConfig,
+    base_result,
+    decimate,
+    setup,
+    simulate,
+)
 from naogait.experiments.spec import TrialSpec
 
-__all__ = ["TRIALS", "TrialConfig", "controller_config", "run"]
-
-
-@dataclass(frozen=True)
-class TrialConfig:
-    """Tunables shared by every trial.
-
-    Attributes:
-        preset: Reality-gap preset (design.md: the default simulation is the thesis' robot).
-        lead_in: Standing time before a walk starts [s]; the attitude estimator calibrates its
-            gyro offset over 1 s of still standing (balance issue), plus 0.5 s to settle.
-        series_rate: Sampling rate of the time series returned for figures [Hz]; 50 Hz keeps
-            the 2 Hz gait and the rebound peaks while keeping results small.
-        min_gyro_window: Shortest gyro record that still gives a standard deviation when the
-            robot fell before the window's end [s]; two gait cycles.
-        stop_after_fall: Simulated time kept after a fall [s]; enough to see it in a video.
-        calibration_time: Standing time of the calibration run that gives the feedback
-            configurations their IMU offsets [s], as the thesis' robot stood calibrated before
-            each experiment; the simulated robot takes 2-3 s to settle still enough.
-    """
-
-    preset: str = "thesis"
-    lead_in: float = 1.5
-    series_rate: float = 50.0
-    min_gyro_window: float = 1.0
-    stop_after_fall: float = 0.5
-    calibration_time: float = 5.0
-
-
-DEFAULT_TRIAL = TrialConfig()
-
-
-# --------------------------------------------------------------------------------------------
-# engine and simulator
-
-
-@functools.lru_cache(maxsize=1)
-def _model():  # the NaoModel, loaded once per worker process
-    from naogait.model import NaoModel
-
-    return NaoModel.default()
-
-
-#: Feedback switches of each controller configuration, by WalkConfig field name.
-_SWITCHES: dict[str, dict[str, bool]] = {
-    "open_loop": {"angular_momentum": False, "step_timing": False, "heading": False,
-                  "open_loop": True},
-    "am": {"angular_momentum": True, "step_timing": False, "heading": False,
-           "open_loop": False},
-    "am_timing": {"angular_momentum": True, "step_timing": True, "heading": False,
-                  "open_loop": False},
-}  # fmt: skip
-
-
-def controller_config(controller: str, step_duration: float | None = None
-                      ) -> tuple[Any, dict[str, Any]]:  # fmt: skip
-    """The engine configuration of a controller configuration, and the switches it sets.
-
-    The one place that maps the configuration names to :class:`naogait.WalkConfig`
-    switches. ``open_loop`` reads no sensors (``open_loop=True``, every feedback switch off);
-    ``am`` runs the angular-momentum controller (thesis 5.3); ``am_timing`` also the
-    step-timing controller (5.4). The heading hold (:mod:`naogait.balance.heading`, beyond the
-    thesis) is off in all three: the experiments reproduce the thesis' system.
-
-    Args:
-        controller: ``"open_loop"``, ``"am"`` or ``"am_timing"``.
-        step_duration: Scheduled step duration [s], or None for the engine's default.
-
-    Returns:
-        ``(WalkConfig, switches)``: the configuration and each switch with the value set.
-
-    Raises:
-        InvalidInput: Unknown controller.
-    """
-    from naogait.engine import WalkConfig
-
-    if controller not in _SWITCHES:
-        raise InvalidInput(f"controller must be one of {tuple(_SWITCHES)}, got {controller!r}")
-    switches = dict(_SWITCHES[controller])
-    config = WalkConfig(**switches)
-    if step_duration is not None:
-        config = dataclasses.replace(
-            config, footsteps=dataclasses.replace(config.footsteps, step_duration=step_duration))
-    return config, switches
-
-
-@functools.lru_cache(maxsize=64)
-def _calibration(preset: str, seed: int, period: float, duration: float) -> Any:
-    """IMU offsets of the simulated robot ``(preset, seed)``, from a standing run (or None).
-
-    The same robot (same seed) has the same sensor errors in every run, so the offsets are
-    measured once per worker process and handed to each engine, like offsets kept from an
-    earlier session on a real NAO (``WalkEngine(calibration=...)``).
-    """
-    from naogait.engine import WalkEngine
-    from naogait.sim import Simulation
-
-    walk_config, _ = controller_config("am")
-    walk_config = dataclasses.replace(walk_config, period=period)
-    engine = WalkEngine(_model(), walk_config)
-    Simulation(_model(), preset=preset, seed=seed, period=period).run(engine, duration)
-    return engine.attitude.calibration
-
-
-def _setup(spec: TrialSpec, config: TrialConfig) -> tuple[Any, Any, dict[str, Any]]:
-    from naogait.engine import WalkEngine
-    from naogait.sim import Simulation
-
-    walk_config, applied = controller_config(spec.controller, spec.param("step_duration", None))
-    model = _model()
-    preset = spec.param("preset", config.preset)
-    sim = Simulation(model, preset=preset, seed=spec.seed, period=walk_config.period)
-    calibration = None
-    if spec.controller != "open_loop":
-        calibration = _calibration(preset, spec.seed, walk_config.period,
-                                   config.calibration_time)  # fmt: skip
-        applied["calibrated_beforehand"] = calibration is not None
-    return sim, WalkEngine(model, walk_config, calibration=calibration), applied
-
-
-class _Probe:
-    """Per-cycle reader of the engine's telemetry (estimated tilt, odometry, step delays)."""
-
-    def __init__(self, engine: Any) -> None:
-        self.engine = engine
-        self.pitch: list[float] = []
-        self.roll: list[float] = []
-        self.odometry: list[np.ndarray] = []
-        self.delays = 0
-        self.cycles = 0
-        self.closed_loop = 0
-
-    def __call__(self, sim: Any, frame: Any, cmd: Any) -> None:
-        tel = self.engine.telemetry
-        self.roll.append(float(tel.sole_tilt[0]))
-        self.pitch.append(float(tel.sole_tilt[1]))
-        self.odometry.append(np.asarray(tel.odometry, dtype=float))
-        if tel.exchange_delayed:
-            self.delays += 1
-        self.cycles += 1
-        if tel.closed_loop:
-            self.closed_loop += 1
-
-
-def _run(sim: Any, engine: Any, spec: TrialSpec, config: TrialConfig, duration: float,
-         command: object, disturbances: list,
-         ) -> tuple[Any, _Probe, bytes | None, str | None]:  # fmt: skip
-    probe = _Probe(engine)
-    video_bytes, video_error = None, None
-    with tempfile.TemporaryDirectory() as tmp:
-        video = Path(tmp) / "trial.mp4" if spec.param("video", False) else None
-        try:
-            result = sim.run(engine, duration, command=command, disturbances=disturbances,
-                             video=video, on_cycle=probe,
-                             stop_after_fall=config.stop_after_fall)  # fmt: skip
-        except ImportError as exc:  # no renderer: run again without the video
-            if video is None:
-                raise
-            video, video_error = None, f"{type(exc).__name__}: {exc}"
-            probe = _Probe(engine)
-            result = sim.run(engine, duration, command=command, disturbances=disturbances,
-                             on_cycle=probe, stop_after_fall=config.stop_after_fall)
-        if video is not None and video.exists():
-            video_bytes = video.read_bytes()
-    return result, probe, video_bytes, video_error
-
-
-def _base(spec: TrialSpec, result: Any, applied: dict[str, Any], probe: _Probe,
-          video: bytes | None, video_error: str | None) -> dict[str, Any]:
-    out: dict[str, Any] = {
-        "fell": bool(result.fell),
-        "fall_time": float(result.fall_time) if result.fell and result.fall_time is not None
-        else None,
-        "duration": float(result.duration), "distance": float(result.distance),
-        "preset": result.preset, "controller": applied, "timing_delays": probe.delays,
-        "closed_loop_fraction": probe.closed_loop / probe.cycles if probe.cycles else 0.0,
-        "bad_commands": int(result.bad_commands),
-    }  # fmt: skip
-    if video is not None:
-        out["video_mp4"] = video
-    if video_error is not None:
-        out["video_error"] = video_error
-    return out
-
-
-def _series(t: np.ndarray, sample_rate: float, /,
-            **signals: np.ndarray) -> dict[str, np.ndarray]:  # fmt: skip
-    """Signals decimated to about ``sample_rate`` [Hz] (float32 to keep them small)."""
-    period = float(np.median(np.diff(t))) if t.size > 1 else 1.0
-    step = max(1, round(1.0 / (sample_rate * period)))
-    out = {"t": t[::step].astype(np.float32)}
-    for name, values in signals.items():
-        out[name] = np.asarray(values)[::step].astype(np.float32)
-    return out
-
-
-# --------------------------------------------------------------------------------------------
-# trial kinds
+__all__ = ["TRIALS", "ball_trial", "push_trial", "run", "tilt_trial", "walk_trial"]
 
 
 def walk_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str, Any]:
@@ -258,11 +62,11 @@ def walk_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str
     duration = float(spec.param("duration"))
     discard = float(spec.param("discard", DEFAULT_METRICS.stability_discard))
     window = float(spec.param("window", duration - discard))
-    sim, engine, applied = _setup(spec, config)
+    sim, engine, applied = setup(spec, config)
     lead = config.lead_in
-    result, probe, video, verr = _run(sim, engine, spec, config, lead + duration,
-                                      [(0.0, None), (lead, (vx, vy, vtheta))], [])
-    out = _base(spec, result, applied, probe, video, verr)
+    result, probe, video, verr = simulate(sim, engine, spec, config, lead + duration,
+                                          [(0.0, None), (lead, (vx, vy, vtheta))], [])
+    out = base_result(result, applied, probe, video, verr)
     log = result.log
     t = log["time"]
     start, stop = lead + discard, lead + discard + window
@@ -279,7 +83,7 @@ def walk_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str
     return out
 
 
-def _progress(t: np.ndarray, log: dict[str, np.ndarray], probe: _Probe, lead: float,
+def _progress(t: np.ndarray, log: dict[str, np.ndarray], probe: Probe, lead: float,
               command: tuple[float, float, float]) -> dict[str, float]:  # fmt: skip
     """Achieved over planned displacement along the command (1 when the command is zero)."""
     i0 = int(np.searchsorted(t, lead))
@@ -311,10 +115,10 @@ def tilt_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str
 
     angle = float(spec.param("angle"))
     duration = float(spec.param("duration"))
-    sim, engine, applied = _setup(spec, config)  # calibrated upright beforehand
-    result, probe, video, verr = _run(sim, engine, spec, config, duration, None,
-                                      [TiltRelease(angle, axis="roll", edge="left")])
-    out = _base(spec, result, applied, probe, video, verr)
+    sim, engine, applied = setup(spec, config)  # calibrated upright beforehand
+    result, probe, video, verr = simulate(sim, engine, spec, config, duration, None,
+                                          [TiltRelease(angle, axis="roll", edge="left")])
+    out = base_result(result, applied, probe, video, verr)
     log = result.log
     t = log["time"]
     rate = log["true_gyro"][:, 0]
@@ -327,7 +131,7 @@ def tilt_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str
     out["settling_time"] = (math.inf if result.fell
                             else tilt_settling_time(t, roll, rate, release))  # fmt: skip
     if spec.param("record", False):
-        out["series"] = _series(t - release, config.series_rate, rate=rate, tilt=roll)
+        out["series"] = decimate(t - release, config.series_rate, rate=rate, tilt=roll)
     return out
 
 
@@ -353,9 +157,9 @@ def push_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str
     duration = float(spec.param("duration"))
     command = _gait_command(spec, config)
     pushes = [Push(push_time, impulse, direction, duration=0.1)] if impulse > 0.0 else []
-    sim, engine, applied = _setup(spec, config)
-    result, probe, video, verr = _run(sim, engine, spec, config, duration, command, pushes)
-    out = _base(spec, result, applied, probe, video, verr)
+    sim, engine, applied = setup(spec, config)
+    result, probe, video, verr = simulate(sim, engine, spec, config, duration, command, pushes)
+    out = base_result(result, applied, probe, video, verr)
     log = result.log
     t = log["time"]
     lateral = abs(math.sin(direction)) > 0.9
@@ -371,8 +175,8 @@ def push_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str
                 pass
         if spec.param("record", False):
             keep = (t >= push_time - 1.5) & (t <= push_time + 4.0)
-            out["series"] = _series(t[keep], 100.0, com_real_y=real[keep],
-                                    com_plan_y=planned[keep])  # fmt: skip
+            out["series"] = decimate(t[keep], 100.0, com_real_y=real[keep],
+                                     com_plan_y=planned[keep])  # fmt: skip
     return out
 
 
@@ -384,10 +188,10 @@ def ball_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str
     duration = float(spec.param("duration"))
     ball = PendulumBall(time=release, side=spec.param("side", "back"),
                         energy=float(spec.param("energy")))  # fmt: skip
-    sim, engine, applied = _setup(spec, config)
-    result, probe, video, verr = _run(sim, engine, spec, config, duration,
-                                      _gait_command(spec, config), [ball])  # fmt: skip
-    out = _base(spec, result, applied, probe, video, verr)
+    sim, engine, applied = setup(spec, config)
+    result, probe, video, verr = simulate(sim, engine, spec, config, duration,
+                                          _gait_command(spec, config), [ball])  # fmt: skip
+    out = base_result(result, applied, probe, video, verr)
     impact = next((e.time for e in result.events if e.kind == "ball_impact"), None)
     out["impact_time"] = impact
     log = result.log
@@ -400,7 +204,7 @@ def ball_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str
         if est.shape != t.shape:
             est = np.full(t.shape, np.nan)
         t0 = impact if impact is not None else release
-        out["series"] = _series(t - t0, config.series_rate, pitch=pitch_true, pitch_est=est)
+        out["series"] = decimate(t - t0, config.series_rate, pitch=pitch_true, pitch_est=est)
     return out
 
 

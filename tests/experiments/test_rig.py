@@ -1,0 +1,50 @@
+"""The trial rig without physics: engine configurations, the telemetry probe, decimation."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from naogait.errors import InvalidInput
+from naogait.experiments.rig import Probe, controller_config, decimate
+
+
+def test_controller_configurations_report_what_they_set():
+    for name, wanted in (("open_loop", (False, False, True)), ("am", (True, False, False)),
+                         ("am_timing", (True, True, False))):  # fmt: skip
+        config, applied = controller_config(name, step_duration=0.25)
+        assert config.footsteps.step_duration == 0.25
+        assert config.heading is False and applied["heading"] is False
+        for switch, value in zip(("angular_momentum", "step_timing", "open_loop"), wanted,
+                                 strict=True):  # fmt: skip
+            assert getattr(config, switch) is value and applied[switch] is value
+    with pytest.raises(InvalidInput, match="controller must be one of"):
+        controller_config("closed_loop")
+
+
+def test_probe_reads_the_engine_telemetry():
+    # The probe records, per cycle, the telemetry's estimated sole tilt, its planned
+    # odometry, whether the step-timing controller delayed the exchange and whether the
+    # balance loop was closed.
+    engine = SimpleNamespace(telemetry=None)
+    probe = Probe(engine)
+    cycles = [(np.array([0.01, -0.02]), np.array([0.1, 0.0, 0.05]), False, True),
+              (np.array([np.nan, np.nan]), np.array([0.2, 0.01, 0.05]), True, False)]
+    for tilt, odometry, delayed, closed in cycles:
+        engine.telemetry = SimpleNamespace(sole_tilt=tilt, odometry=odometry,
+                                           exchange_delayed=delayed, closed_loop=closed)
+        probe(None, None, None)
+    assert probe.roll[0] == 0.01 and probe.pitch[0] == -0.02
+    assert math.isnan(probe.roll[1]) and math.isnan(probe.pitch[1])
+    np.testing.assert_array_equal(probe.odometry[1], [0.2, 0.01, 0.05])
+    assert (probe.cycles, probe.delays, probe.closed_loop) == (2, 1, 1)
+
+
+def test_series_decimates_to_the_requested_rate():
+    t = np.arange(0.0, 2.0, 0.01)
+    out = decimate(t, 50.0, x=np.sin(t), rate=np.cos(t))
+    assert out["t"].dtype == np.float32 and out["t"].size == 100
+    np.testing.assert_allclose(out["rate"], np.cos(t[::2]), atol=1e-6)
