@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from naogait.experiments.metrics import DEFAULT_METRICS
+
 __all__ = ["FULL", "QUICK", "Plan"]
 
 
@@ -29,8 +31,10 @@ class Plan:
             ``2 vy T``, ``vy = s / (2 T)``).
         gait_steps: Step sizes [m] (thesis 6.2: 0 to 50 mm by 10 mm).
         gait_seeds: Seeds per step size and configuration.
-        gait_discard: Start of each gait record discarded [s] (thesis: 5 s).
-        gait_window: Gyro statistics window after it [s] (thesis: 30 s).
+        gait_discard: Start of each gait record discarded [s] (thesis: 5 s, as the metrics'
+            ``stability_discard``).
+        gait_window: Gyro statistics window after it [s] (thesis: 30 s, as the metrics'
+            ``stability_window``).
         tilt_angles: Initial tilts about the outer sole edge [rad] (thesis: 45 degrees as
             printed; a parameter here, see errata 6.3.1).
         tilt_seeds: Seeds per tilt and configuration.
@@ -68,8 +72,8 @@ class Plan:
     step_duration: float = 0.25
     gait_steps: tuple[float, ...] = (0.0, 0.01, 0.02, 0.03, 0.04, 0.05)
     gait_seeds: tuple[int, ...] = (0, 1, 2)
-    gait_discard: float = 5.0
-    gait_window: float = 30.0
+    gait_discard: float = DEFAULT_METRICS.stability_discard
+    gait_window: float = DEFAULT_METRICS.stability_window
     tilt_angles: tuple[float, ...] = _deg(2.5, 5, 7.5, 10, 12.5, 15, 17.5, 20, 25, 30, 35, 45)
     tilt_seeds: tuple[int, ...] = (0, 1, 2)
     tilt_duration: float = 6.0
