@@ -115,43 +115,33 @@ def _table(claims: Sequence[Claim]) -> dict[str, Claim]:
     return table
 
 
-_GAIT_SPEEDS = (
+#: The claims of the thesis' chapter 6 sections, in report order.
+_CHAPTER_6: tuple[Claim, ...] = (
     Claim("6.2/forward/am", "6.2", "largest stable forward speed, AM", VALUE, "m/s",
           "6.2, Fig. 6.1a: with the controller 'the robot is able to reach a velocity of "
           "0.2 m/s'", 0.20),
     Claim("6.2/forward/open_loop", "6.2", "largest stable forward speed, open loop", VALUE,
           "m/s", "6.2, Fig. 6.1a: without it 'the robot cannot go faster than 0.08 m/s'", 0.08),
+    Claim("6.2/forward/am_raises_speed", "6.2", "AM raises the largest stable forward speed",
+          EFFECT, "m/s", "6.2, Fig. 6.1a", text="{better:.2f} vs {worse:.2f} m/s",
+          between=("6.2/forward/am", "6.2/forward/open_loop"), higher_is_better=True),
+    Claim("6.2/forward/am_lowers_gyro", "6.2",
+          "AM lowers the gyro std of forward walking (step sizes stable in both)", EFFECT,
+          "deg/s", "6.2, Fig. 6.1a: 'the gait is more stable when the controller is enabled'",
+          text="Fig. 6.1: lower with AM at every step size", higher_is_better=False),
     Claim("6.2/sideways/am", "6.2", "largest stable sideways speed, AM", VALUE, "m/s",
           "6.2, Fig. 6.1b: the controller 'allows a maximum speed of 0.1 m/s'", 0.10),
     Claim("6.2/sideways/open_loop", "6.2", "largest stable sideways speed, open loop", VALUE,
           "m/s", "6.2, Fig. 6.1b: without it 'the robot can barely move (0.02 m/s) stably'",
           0.02),
-)  # fmt: skip
-_SPEED = {c.id: c for c in _GAIT_SPEEDS}
-
-
-def _gait(direction: str) -> tuple[Claim, ...]:
-    figure = "6.1a" if direction == "forward" else "6.1b"
-    return (
-        _SPEED[f"6.2/{direction}/am"],
-        _SPEED[f"6.2/{direction}/open_loop"],
-        Claim(f"6.2/{direction}/am_raises_speed", "6.2",
-              f"AM raises the largest stable {direction} speed", EFFECT, "m/s",
-              f"6.2, Fig. {figure}", text="{better:.2f} vs {worse:.2f} m/s",
-              between=(f"6.2/{direction}/am", f"6.2/{direction}/open_loop"),
-              higher_is_better=True),
-        Claim(f"6.2/{direction}/am_lowers_gyro", "6.2",
-              f"AM lowers the gyro std of {direction} walking (step sizes stable in both)",
-              EFFECT, "deg/s", f"6.2, Fig. {figure}: 'the gait is more stable when the "
-              "controller is enabled'", text="Fig. 6.1: lower with AM at every step size",
-              higher_is_better=False),
-    )  # fmt: skip
-
-
-#: Every claim the report checks, in report order (section by section).
-CLAIMS: dict[str, Claim] = _table((
-    *_gait("forward"),
-    *_gait("sideways"),
+    Claim("6.2/sideways/am_raises_speed", "6.2", "AM raises the largest stable sideways speed",
+          EFFECT, "m/s", "6.2, Fig. 6.1b", text="{better:.2f} vs {worse:.2f} m/s",
+          between=("6.2/sideways/am", "6.2/sideways/open_loop"), higher_is_better=True),
+    Claim("6.2/sideways/am_lowers_gyro", "6.2",
+          "AM lowers the gyro std of sideways walking (step sizes stable in both)", EFFECT,
+          "deg/s", "6.2, Fig. 6.1b: 'the angular momentum controller substantially improves "
+          "stability'", text="Fig. 6.1: lower with AM at every step size",
+          higher_is_better=False),
     Claim("6.2/sideways/timing_lowers_gyro", "6.2",
           "timing control slightly lowers the sideways gyro std at the top step size", EFFECT,
           "deg/s", "6.2, Fig. 6.1b: 'the timing controller ... only improves slightly the "
@@ -218,13 +208,18 @@ CLAIMS: dict[str, Claim] = _table((
           "until the rotation in the frontal plane is reduced'", digits=1,
           text="Fig. 6.7: the next step waits until the frontal rotation is reduced",
           higher_is_better=True),
-    # The thesis' own grid step (10 mm steps of 250 ms: 0.04 m/s forward, 0.02 m/s
-    # sideways) is the tolerance of the fastest speeds, or the search's resolution.
-    _fastest(_SPEED["6.2/forward/open_loop"], "forward", "open_loop", 0.04),
-    _fastest(_SPEED["6.2/forward/am"], "forward", "am", 0.04),
-    _fastest(_SPEED["6.2/sideways/open_loop"], "sideways", "open_loop", 0.02),
-    _fastest(_SPEED["6.2/sideways/am"], "sideways", "am", 0.02),
-))  # fmt: skip
+)  # fmt: skip
+_LARGEST_STABLE = {c.id: c for c in _CHAPTER_6 if c.section == "6.2" and c.rule == VALUE}
+
+#: Every claim the report checks, in report order (section by section). The fastest speeds
+#: check the largest stable speeds of 6.2 with the thesis' own grid step as tolerance (10 mm
+#: steps of 250 ms: 0.04 m/s forward, 0.02 m/s sideways), or the search's resolution.
+CLAIMS: dict[str, Claim] = _table((
+    *_CHAPTER_6,
+    *(_fastest(_LARGEST_STABLE[f"6.2/{motion}/{c}"], motion, c, tolerance)
+      for motion, tolerance in (("forward", 0.04), ("sideways", 0.02))
+      for c in ("open_loop", "am")),
+))
 
 
 def claims_of(section: str) -> list[Claim]:

@@ -1,4 +1,4 @@
-"""Helpers shared by the experiment sections: names, number formats, record filters."""
+"""Helpers shared by the experiment sections: direction names, number formats, record helpers."""
 
 from __future__ import annotations
 
