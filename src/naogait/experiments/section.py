@@ -103,7 +103,7 @@ class Video:
     event: float = 0.0
 
 
-@dataclass
+@dataclass(frozen=True)
 class Analysis:
     """What a section makes of its reduced cells.
 
