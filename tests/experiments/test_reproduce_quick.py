@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import re
 
@@ -10,8 +9,6 @@ import pytest
 from click.testing import CliRunner
 
 from naogait.cli import main
-from naogait.errors import InvalidInput
-from naogait.experiments.trials import controller_config
 
 # Two LocalClusters in parallel test workers (pytest -n 2) both try the default HTTP port
 # of a Dask node; the second moves elsewhere and says so. Nothing is wrong.
@@ -58,23 +55,6 @@ def test_reproduce_rejects_an_unknown_section(tmp_path):
     result = CliRunner().invoke(main, ["reproduce", "--only", "7.2", "--out", str(tmp_path)])
     assert result.exit_code == 2
     assert "unknown section '7.2'" in result.output
-
-
-def test_controller_configurations_report_what_they_set():
-    from naogait.engine import WalkConfig
-
-    fields = {f.name for f in dataclasses.fields(WalkConfig)}
-    for name, wanted in (("open_loop", (False, False)), ("am", (True, False)),
-                         ("am_timing", (True, True))):  # fmt: skip
-        config, applied = controller_config(name, step_duration=0.25)
-        assert config.footsteps.step_duration == 0.25
-        for switch, value in zip(("angular_momentum", "step_timing"), wanted, strict=True):
-            if switch in fields:
-                assert getattr(config, switch) is value and applied[switch] is value
-            else:
-                assert (switch in applied["missing"]) == value
-    with pytest.raises(InvalidInput, match="controller must be one of"):
-        controller_config("closed_loop")
 
 
 def test_reproduce_on_a_dask_cluster(tmp_path):

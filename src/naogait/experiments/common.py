@@ -1,4 +1,4 @@
-"""Helpers shared by the experiment sections: names, number formats, record filters."""
+"""Helpers shared by the experiment sections: direction names, number formats, record helpers."""
 
 from __future__ import annotations
 
@@ -9,15 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from naogait.experiments.campaign import TrialRecord, TrialSpec
-from naogait.experiments.plan import Plan
-
-#: Readable names of the controller configurations.
-CONTROLLER_NAMES: dict[str, str] = {
-    "open_loop": "open loop",
-    "am": "AM",
-    "am_timing": "AM + timing",
-}
+from naogait.experiments.spec import TrialRecord, TrialSpec
 
 #: Push direction names [rad -> text]: the direction the push moves the robot.
 _DIRECTION_NAMES = {0: "forward", 45: "forward-left", 90: "left", 135: "backward-left",
@@ -67,8 +59,8 @@ def account_trials(section: Any, records: Sequence[TrialRecord]) -> None:
 def realised(records: Sequence[TrialRecord]) -> dict[str, dict[str, Any]]:
     """Engine switches each configuration's trials set, and how often the loop was closed.
 
-    Both come from the trials' own results: ``{"switches": {...}, "missing": [...],
-    "closed_loop_fraction": mean over trials or None}`` per configuration.
+    Both come from the trials' own results: ``{"switches": {...}, "closed_loop_fraction":
+    mean over trials or None}`` per configuration.
     """
     out: dict[str, dict[str, Any]] = {}
     closed: dict[str, list[float]] = defaultdict(list)
@@ -81,8 +73,7 @@ def realised(records: Sequence[TrialRecord]) -> dict[str, dict[str, Any]]:
             continue
         fractions = closed[r.spec.controller]
         out[r.spec.controller] = {
-            "switches": {k: v for k, v in applied.items() if k != "missing"},
-            "missing": list(applied.get("missing") or []),
+            "switches": dict(applied),
             "closed_loop_fraction": float(np.mean(fractions)) if fractions else None,
         }
     return out
@@ -102,9 +93,4 @@ def collect_videos(records: Sequence[TrialRecord],
         if data and r.spec in names:
             out[names[r.spec]] = bytes(data)
     return out
-
-
-def video_flag(plan: Plan, section: str, chosen: bool) -> dict[str, Any]:
-    """Spec parameters that make a trial render its video, if the plan wants one."""
-    return {"video": True} if (chosen and section in plan.videos) else {}
 
