@@ -18,12 +18,11 @@ MAX_LINES = 600
 #: when it is done.
 KNOWN_CIRCLES: set[frozenset[str]] = {
     frozenset({"naogait.model.nao", "naogait.model.ik", "naogait.model.kinematics"}),
-    frozenset({"naogait.sim.runner", "naogait.sim.disturbances", "naogait.sim.video"}),
     frozenset({"naogait.experiments.campaign", "naogait.experiments.trials"}),
 }
 KNOWN_LONG: set[str] = {
-    "naogait/sim/runner.py", "naogait/walk/compliance.py", "naogait/engine.py",
-    "naogait/backends/lola_client.py", "naogait/model/ik.py", "naogait/experiments/metrics.py",
+    "naogait/walk/compliance.py", "naogait/engine.py", "naogait/backends/lola_client.py",
+    "naogait/model/ik.py", "naogait/experiments/metrics.py",
 }  # fmt: skip
 
 

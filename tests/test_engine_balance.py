@@ -378,7 +378,7 @@ def test_calibration_and_estimate_against_the_simulated_truth(model) -> None:
     sim.run(standing, 3.5)
     cal = standing.attitude.calibration
     assert cal is not None and standing.status == "closed_loop"
-    true_offset = sim._errors.gyro_offset  # the simulated robot's gyro zero offset
+    true_offset = sim.sensor_path.errors.gyro_offset  # the simulated robot's gyro zero offset
     assert np.abs(true_offset).max() > 0.005  # there is something to calibrate
     # within 6 mrad/s (0.3 deg/s): the settling stance still creeps during the still window
     np.testing.assert_allclose(cal.gyro_offset, true_offset, atol=0.006)

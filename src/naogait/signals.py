@@ -1,13 +1,17 @@
-"""The two messages between the engine and a backend: SensorFrame and JointCommand.
+"""The engine-backend boundary: the two messages and the engine a backend drives.
 
-Both are frozen dataclasses of numpy arrays in NAOqi joint order (``naogait.model.JOINT_NAMES``,
-26 entries, ``RHipYawPitch == LHipYawPitch``) and SI units. A backend (the MuJoCo simulation or
-the NAO V6 LoLA client) only converts between its own world and these two types.
+:class:`SensorFrame` and :class:`JointCommand` are frozen dataclasses of numpy arrays in NAOqi
+joint order (``naogait.model.JOINT_NAMES``, 26 entries, ``RHipYawPitch == LHipYawPitch``) and
+SI units. A backend (the MuJoCo simulation or the NAO V6 LoLA client) only converts between
+its own world and these two types, and drives an :class:`Engine`.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Protocol
 
 import numpy as np
 
@@ -106,3 +110,81 @@ class JointCommand:
     def as_dict(self) -> dict[str, float]:
         """Positions as a NAOqi-name mapping [rad]."""
         return {n: float(v) for n, v in zip(JOINT_NAMES, self.positions, strict=True)}
+
+
+#: Log code of the support foot (``support`` in the simulator's and the LoLA client's logs);
+#: -1 where it is unknown (no telemetry).
+SUPPORT_CODE: Mapping[str, int] = MappingProxyType({"left": 0, "right": 1})
+
+
+class Velocity(Protocol):
+    """A walk velocity as an engine reports it (:class:`naogait.walk.command.WalkCommand`)."""
+
+    def as_tuple(self) -> tuple[float, float, float]:
+        """``(vx, vy, vtheta)`` [m/s, m/s, rad/s]."""
+        ...
+
+
+class Telemetry(Protocol):
+    """What a backend logs of an engine's last cycle.
+
+    :class:`naogait.walk.telemetry.WalkTelemetry` is the engine's record; a backend reads
+    only these fields of it.
+    """
+
+    @property
+    def com(self) -> np.ndarray:
+        """CoM reference [m], (3,)."""
+        ...
+
+    @property
+    def zmp_ref(self) -> np.ndarray:
+        """ZMP reference [m], (2,)."""
+        ...
+
+    @property
+    def support(self) -> str:
+        """Support foot, ``"left"`` or ``"right"``."""
+        ...
+
+
+class Engine(Protocol):
+    """A walking engine as a backend drives it: one :meth:`tick` per control period.
+
+    :class:`naogait.engine.WalkEngine` and :class:`naogait.sim.HoldPose` implement it;
+    :meth:`naogait.sim.Simulation.run` and :class:`naogait.backends.lola.LolaClient` drive
+    it. A capability an engine may lack is a member that is ``None``, never a missing
+    attribute.
+
+    Attributes:
+        period: Control period [s]; it must equal the backend's.
+        stance: Pose the engine stands in after :meth:`reset`, NAOqi joint names -> [rad]; a
+            backend that places the robot (the simulation) starts it there. ``None``: no
+            preference (the simulation starts in the walking stance).
+        telemetry: The record of the last cycle, ``None`` before the first cycle or for an
+            engine without one (the logs then hold NaN).
+        holding_command: Measured pose (26,) [rad] -> the command that holds it under the
+            robot's weight (:meth:`naogait.engine.WalkEngine.holding_command`, used by the
+            LoLA client's ramp-up); ``None``: the measured pose is held as it is.
+    """
+
+    period: float
+    stance: Mapping[str, float] | None
+    telemetry: Telemetry | None
+    holding_command: Callable[[np.ndarray], np.ndarray] | None
+
+    def reset(self) -> None:
+        """Stand still in :attr:`stance`, forgetting every state of a previous run."""
+        ...
+
+    def command(self, vx: float, vy: float, vtheta: float) -> Velocity:
+        """Walk at (vx [m/s], vy [m/s], vtheta [rad/s]); returns the velocity in force."""
+        ...
+
+    def stand(self) -> None:
+        """Stop walking and stand."""
+        ...
+
+    def tick(self, frame: SensorFrame | None) -> JointCommand:
+        """One control cycle: this cycle's readings (``None``: none) -> the joint command."""
+        ...

@@ -26,8 +26,7 @@ from naogait.backends.lola_peer import LolaPeer, PeerConfig
 from naogait.engine import WalkConfig, WalkEngine
 from naogait.model import NaoModel
 from naogait.signals import JointCommand
-from naogait.sim import Simulation, walk_config_for
-from naogait.sim.runner import DEFAULT_STIFFNESS
+from naogait.sim import DEFAULT_STIFFNESS, Simulation, walk_config_for
 
 MODEL = NaoModel.default()
 PERIOD = 0.012

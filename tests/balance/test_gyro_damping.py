@@ -74,7 +74,7 @@ def _settling_time(gain: float) -> float:
     from naogait.model.kinematics import joint_vector
     from naogait.signals import JointCommand
     from naogait.sim import Simulation
-    from naogait.sim.runner import DEFAULT_STIFFNESS
+    from naogait.sim.servos import DEFAULT_STIFFNESS
 
     model = NaoModel.default()
     sim = Simulation(model, preset="thesis", seed=1, period=0.012)

@@ -122,8 +122,8 @@ def test_tilt_release_starts_on_the_outer_edge() -> None:
 
     roll, _ = roll_pitch(sim.truth.torso_rotation(d))
     assert math.degrees(roll) == pytest.approx(-15.0, abs=1e-6)  # leaning to the left
-    assert sim._sole_bottom("left") == pytest.approx(0.0, abs=1e-9)
-    assert sim._sole_bottom("right") > 0.02  # the right foot is lifted
+    assert sim.truth.sole_bottom(d, "left") == pytest.approx(0.0, abs=1e-9)
+    assert sim.truth.sole_bottom(d, "right") > 0.02  # the right foot is lifted
 
 
 def test_tilt_release_recovers_below_the_tipping_angle_and_falls_beyond() -> None:

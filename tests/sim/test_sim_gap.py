@@ -60,14 +60,15 @@ def test_gyro_gain_offset_and_noise() -> None:
     sim = Simulation(MODEL, preset="thesis", seed=4)
     result = sim.run(SineJoint("LHipRoll", amplitude=0.1, frequency=1.0), 3.0)
     meas, true = result.log["meas_gyro"][10:], result.log["true_gyro"][10:]
+    errors = sim.sensor_path.errors  # the robot's calibration
     for axis in (0, 1):  # the axes the hip-roll sinusoid excites (z barely moves)
         # least squares: meas = k true + o (the delay line shifts by one cycle)
         a = np.column_stack([true[:-1, axis], np.ones(len(true) - 1)])
         (k, o), *_ = np.linalg.lstsq(a, meas[1:, axis], rcond=None)
         assert abs(k - 1.0) <= 0.05 + 0.02
-        assert k == pytest.approx(sim._errors.gyro_gain[axis], abs=0.02)
-        assert o == pytest.approx(sim._errors.gyro_offset[axis], abs=0.005)
-    resid = meas[1:] - (sim._errors.gyro_gain * true[:-1] + sim._errors.gyro_offset)
+        assert k == pytest.approx(errors.gyro_gain[axis], abs=0.02)
+        assert o == pytest.approx(errors.gyro_offset[axis], abs=0.005)
+    resid = meas[1:] - (errors.gyro_gain * true[:-1] + errors.gyro_offset)
     assert np.std(resid) == pytest.approx(sim.gap.imu.gyro_noise_std, rel=0.3)
 
 
@@ -81,7 +82,7 @@ def test_fsr_loads_carry_the_weight_but_read_unevenly() -> None:
     np.testing.assert_allclose(true_fsr[:, :4].sum(axis=1), result.log["foot_force"][-50:, 0])
     meas = result.log["meas_fsr"][-50:]
     assert np.all(meas[:, :4].sum(axis=1) > 5.0) and np.all(meas[:, 4:].sum(axis=1) > 5.0)
-    gains = sim._errors.fsr_gain
+    gains = sim.sensor_path.errors.fsr_gain
     assert gains.max() / gains.min() > 1.5
     # CoP x from the readings vs the true CoP of the left foot
     xs = np.array([MODEL.foot.fsr_positions[n][0] for n in list(MODEL.foot.fsr_positions)[:4]])

@@ -55,7 +55,7 @@ def test_sensor_frame_round_trips_the_true_state() -> None:
     d.qpos[sim.index.motor_qadr] = q
     d.qvel[:] = rng.normal(0.0, 0.3, m.nv)
     mujoco.mj_forward(m, d)
-    sim._frame = sim._contacts = None
+    sim.robot_relocated()
     frame = sim.sensor_frame()
     np.testing.assert_allclose(frame.joint_positions, q, atol=1e-12)
     for name in ("LKneePitch", "RElbowRoll", "HeadYaw"):
@@ -80,7 +80,7 @@ def test_commands_reach_the_servos_in_naoqi_order() -> None:
         assert meas[JOINT_INDEX[name]] == pytest.approx(target[JOINT_INDEX[name]], abs=0.01)
     for a in range(sim.mj_model.nu):
         name = sim.mj_model.actuator(a).name
-        assert sim._target[JOINT_INDEX[name]] == target[JOINT_INDEX[name]]
+        assert sim.servos.target[JOINT_INDEX[name]] == target[JOINT_INDEX[name]]
 
 
 def _bad_commands() -> list[tuple[str, JointCommand, str]]:
@@ -111,7 +111,7 @@ def test_bad_commands_are_held_and_recorded(case: tuple) -> None:
     assert len(events) == 21
     assert message.split(":")[0].replace("\\", "") in events[0].detail
     # the last good command is what the servos hold
-    np.testing.assert_array_equal(sim._target, good.positions)
+    np.testing.assert_array_equal(sim.servos.target, good.positions)
     joints = sim.truth.joint_positions(sim.mj_data)
     assert np.all(np.isfinite(joints))
 

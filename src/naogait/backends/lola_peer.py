@@ -216,7 +216,7 @@ class LolaPeer:
                                f"got {period!r}")
         self.sim = sim
         if initial_stiffness is None:
-            from naogait.sim.runner import DEFAULT_STIFFNESS
+            from naogait.sim import DEFAULT_STIFFNESS
 
             initial_stiffness = DEFAULT_STIFFNESS
         self._initial_stiffness = np.array(initial_stiffness, dtype=float).reshape(N_JOINTS)

@@ -2,7 +2,8 @@
 
 - ``sim_physics_step_us``: one MuJoCo step of the standing NAO (2.5 ms of simulated time).
 - ``sim_advance_us``: one control period of physics (10 ms: four steps and the servo law).
-- ``sim_sensor_frame_us``: one :meth:`Simulation.sensor_frame` through the reality gap.
+- ``sim_sensor_frame_us``: one :meth:`Simulation.sensor_frame` through the reality gap
+  (the foot contacts and :class:`~naogait.sim.sensor_path.SensorPath`, uncached).
 - ``sim_physics_realtime_factor``: simulated time over wall time of :meth:`advance` alone.
 - ``realtime_factor``: simulated time over wall time of the closed loop of
   :meth:`Simulation.run` (thesis preset: gap, sensor frame, ``WalkEngine.tick``, command,
@@ -47,13 +48,12 @@ def advance(quick: bool) -> dict[str, float]:
 
 @stage("sim_sensor_frame_us")
 def sensor_frame(quick: bool) -> dict[str, float]:
-    """One sensor frame through the reality gap (cache cleared each call)."""
+    """One sensor frame through the reality gap: contacts and sensor path, never cached."""
     sim = _standing()
+    d, truth, path = sim.mj_data, sim.truth, sim.sensor_path
 
     def frame() -> None:
-        sim._frame = None
-        sim._contacts = None
-        sim.sensor_frame()
+        path.read(d, truth.contacts(d), sim.time)
 
     return time_call_us(frame, 500 if quick else 5000)
 

@@ -1,10 +1,14 @@
 """Disturbances of the thesis' experiments (6.3): pushes, the pendulum ball, tilt-and-release.
 
-Each disturbance is a small frozen dataclass handed to :meth:`Simulation.run
-<naogait.sim.runner.Simulation.run>`; the simulation calls :meth:`start` once after reset and
-:meth:`before_cycle` at the start of every control cycle. Directions are in the robot's
-heading frame at the moment the disturbance acts (x forward, y left), so "from behind" means
-the same for any walking direction.
+Each disturbance is a small frozen dataclass handed to :meth:`naogait.sim.Simulation.run`. The
+run calls :meth:`start` once after reset, :meth:`before_cycle` at the start of every control
+cycle (before the sensors are read) and :meth:`after_cycle` after the cycle's physics. Each
+carries its own mechanics and acts on the simulation through :class:`Host`, the part of the
+physics backend (:class:`naogait.sim.plant.Plant`) a disturbance may use: the MuJoCo model,
+data and ids, the ground truth, an external-force hook for the torso, a notice that the robot
+was moved by hand, per-run state and the event record. Directions are in the robot's heading
+frame at the moment the disturbance acts (x forward, y left), so "from behind" means the same
+for any walking direction.
 """
 
 from __future__ import annotations
@@ -12,15 +16,16 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
+import mujoco
 import numpy as np
 
 from naogait.errors import InvalidInput
+from naogait.model.nao import NaoModel
 from naogait.physics import GRAVITY
-
-if TYPE_CHECKING:  # pragma: no cover
-    from naogait.sim.runner import Simulation
+from naogait.sim.builder import SceneConfig
+from naogait.sim.sensors import FootContact, NaoIndex, TrueSensors
 
 #: Travel direction of the ball at impact relative to the robot's heading, per side hit [rad].
 _BALL_SIDES = {"back": 0.0, "front": math.pi, "left": -0.5 * math.pi, "right": 0.5 * math.pi}
@@ -62,6 +67,66 @@ def _heading_angle(direction: float | str | Sequence[float]) -> float:
     return math.atan2(vec[1], vec[0])
 
 
+class Host(Protocol):
+    """What a disturbance uses of the simulation (:class:`naogait.sim.plant.Plant` has it).
+
+    Attributes:
+        mj_model, mj_data: The MuJoCo model and data; a disturbance may move the robot, the
+            ball and its pivot, and must then call :meth:`robot_relocated` or recompute the
+            kinematics itself.
+        index: Ids and addresses in ``mj_model``.
+        truth: Ground-truth reader (sole poses and bottoms, torso rotation).
+        model: The controller's NAO model (foot geometry: the sole edges).
+        scene: Scene shapes: the torso's collision box, where the ball is parked.
+        period: Control period [s].
+        disturbance_state: Per-run state of the disturbances, keyed by ``id(disturbance)``;
+            cleared when the simulation is reset.
+    """
+
+    mj_model: mujoco.MjModel
+    mj_data: mujoco.MjData
+    index: NaoIndex
+    truth: TrueSensors
+    model: NaoModel
+    scene: SceneConfig
+    period: float
+    disturbance_state: dict[int, object]
+
+    @property
+    def time(self) -> float:
+        """Simulation time at the start of the current cycle [s]."""
+        ...
+
+    def torso_yaw(self) -> float:
+        """Heading of the torso x axis in the world [rad]."""
+        ...
+
+    def contacts(self) -> FootContact:
+        """True contact state of the current cycle."""
+        ...
+
+    def ball_parameters(self) -> tuple[float, float, float]:
+        """Mass [kg], radius [m] and cord length [m] of the pendulum ball."""
+        ...
+
+    def record_event(self, kind: str, detail: str = "") -> None:
+        """Record an event at the current time."""
+        ...
+
+    def add_torso_force(self, force: np.ndarray, height: float | None, t0: float,
+                        t1: float) -> None:
+        """The external-force hook: ``force`` [N] (world) on the torso during ``[t0, t1)``.
+
+        It acts in the coming period, at ``height`` [m] on the vertical through the torso CoM
+        (``None``: at the CoM).
+        """
+        ...
+
+    def robot_relocated(self) -> None:
+        """The robot was moved outside the physics: readings and the IMU board restart."""
+        ...
+
+
 @dataclass(frozen=True)
 class Push:
     """A push on the torso: impulse ``J`` [N s] spread as a constant force ``J / duration``.
@@ -97,10 +162,10 @@ class Push:
         """Force magnitude during the push [N]."""
         return self.impulse / self.duration
 
-    def start(self, sim: Simulation) -> None:
+    def start(self, sim: Host) -> None:
         """Nothing to prepare."""
 
-    def before_cycle(self, sim: Simulation) -> None:
+    def before_cycle(self, sim: Host) -> None:
         """Register the push force for the physics steps inside its time window."""
         t0, t1 = sim.time, sim.time + sim.period
         if t1 <= self.time or t0 >= self.time + self.duration:
@@ -113,6 +178,9 @@ class Push:
             id(self), sim.torso_yaw() + _heading_angle(self.direction))
         force = self.force * np.array([math.cos(angle), math.sin(angle), 0.0])
         sim.add_torso_force(force, self.height, self.time, self.time + self.duration)
+
+    def after_cycle(self, sim: Host) -> None:
+        """Nothing after the physics: the force lasts only the period it was given for."""
 
 
 @dataclass(frozen=True)
@@ -141,7 +209,6 @@ class PendulumBall:
     height: float = 0.29
     catch_after: float = 1.0
 
-
     def __post_init__(self) -> None:
         _finite(self.time, "PendulumBall.time")
         _finite(self.energy, "PendulumBall.energy [J]", positive=True)
@@ -155,7 +222,7 @@ class PendulumBall:
         """Release height above the lowest point [m]: ``h = E / (m g)``."""
         return self.energy / (mass * GRAVITY)
 
-    def start(self, sim: Simulation) -> None:
+    def start(self, sim: Host) -> None:
         """Check that the energy fits the pendulum (release below the pivot)."""
         mass, _, length = sim.ball_parameters()
         if self.drop_height(mass) >= length:
@@ -163,20 +230,82 @@ class PendulumBall:
                 f"PendulumBall.energy {self.energy} J lifts the {mass} kg ball above its "
                 f"{length} m pivot (at most {mass * GRAVITY * length:.3g} J)")
 
-    def before_cycle(self, sim: Simulation) -> None:
+    def before_cycle(self, sim: Host) -> None:
         """Release the ball in the cycle that contains ``time``; catch it after the impact."""
         if sim.time <= self.time < sim.time + sim.period - 1e-12:
             mass, _, length = sim.ball_parameters()
             h = self.drop_height(mass)
             angle = math.acos(1.0 - h / length)
             travel = sim.torso_yaw() + _BALL_SIDES[self.side]
-            sim.release_ball(travel, self.height, angle)
+            self._release(sim, travel, angle)
+            sim.disturbance_state[id(self)] = _BallState()
             sim.record_event("ball_release", f"{self.energy:.3g} J from {h * 1000:.0f} mm, "
                                              f"side {self.side}")
-        impact = sim.first_event_time("ball_impact")
-        if impact is not None and sim.time >= impact + self.catch_after and sim.ball_active:
-            sim.park_ball()
+        state = sim.disturbance_state.get(id(self))
+        if isinstance(state, _BallState) and state.in_play and state.impact is not None and \
+                sim.time >= state.impact + self.catch_after:
+            self._park(sim)
+            state.in_play = False
             sim.record_event("ball_caught", "")
+
+    def after_cycle(self, sim: Host) -> None:
+        """Record the first impact: the first cycle that ends with the ball touching the robot."""
+        state = sim.disturbance_state.get(id(self))
+        if isinstance(state, _BallState) and state.impact is None and \
+                sim.contacts().ball_contact:
+            state.impact = sim.time
+            sim.record_event("ball_impact", "")
+
+    def _release(self, sim: Host, travel_yaw: float, angle: float) -> None:
+        """Hang the pendulum by the torso and release it at rest from ``angle`` [rad].
+
+        The ball's lowest point touches the torso's collision box at ``self.height`` [m] and
+        it swings along the world heading ``travel_yaw`` [rad]: the pivot is ``cord_length``
+        above the point ``radius`` short of where the line through the box centre along the
+        travel direction leaves the box.
+        """
+        m, d = sim.mj_model, sim.mj_data
+        ix = sim.index
+        _, radius, length = sim.ball_parameters()
+        u = np.array([math.cos(travel_yaw), math.sin(travel_yaw), 0.0])
+        rot = d.xmat[ix.torso_body].reshape(3, 3)
+        box = sim.scene.torso_box
+        centre_t = np.array([(box[0] + box[1]) / 2, (box[2] + box[3]) / 2, (box[4] + box[5]) / 2])
+        half = np.array([(box[1] - box[0]) / 2, (box[3] - box[2]) / 2, (box[5] - box[4]) / 2])
+        u_t = rot.T @ u
+        reach = float(np.abs(u_t) @ half)
+        surface = d.xpos[ix.torso_body] + rot @ centre_t - reach * u
+        lowest = surface - radius * u
+        pivot = np.array([lowest[0], lowest[1], self.height + length])
+        m.body_pos[ix.ball_pivot] = pivot
+        m.body_quat[ix.ball_pivot] = (math.cos(travel_yaw / 2), 0.0, 0.0,
+                                      math.sin(travel_yaw / 2))
+        d.qpos[ix.ball_qadr] = angle
+        d.qvel[ix.ball_dof] = 0.0
+        mujoco.mj_kinematics(m, d)
+
+    @staticmethod
+    def _park(sim: Host) -> None:
+        """Take the ball out of play: its pivot back at ``scene.ball_park``, at rest."""
+        m, d = sim.mj_model, sim.mj_data
+        ix = sim.index
+        m.body_pos[ix.ball_pivot] = sim.scene.ball_park
+        m.body_quat[ix.ball_pivot] = (1.0, 0.0, 0.0, 0.0)
+        d.qpos[ix.ball_qadr] = 0.0
+        d.qvel[ix.ball_dof] = 0.0
+
+
+@dataclass
+class _BallState:
+    """Per-run state of a released :class:`PendulumBall`.
+
+    Attributes:
+        in_play: Released and not caught yet.
+        impact: Time of the first impact [s], ``None`` before it.
+    """
+
+    in_play: bool = True
+    impact: float | None = None
 
 
 @dataclass(frozen=True)
@@ -217,14 +346,65 @@ class TiltRelease:
             return self.edge
         return "left" if self.axis == "roll" else "front"
 
-    def start(self, sim: Simulation) -> None:
-        """Rotate the standing robot about the edge line."""
-        sim.tilt_about_edge(self.axis, self.resolved_edge, self.angle)
-        sim.record_event("tilt_release", f"{math.degrees(self.angle):.1f} deg {self.axis} "
-                                         f"about the {self.resolved_edge} edge")
+    def start(self, sim: Host) -> None:
+        """Rotate the standing robot by ``angle`` about the edge line on the floor.
 
-    def before_cycle(self, sim: Simulation) -> None:
+        The edge is the outer edge of the ``edge`` sole (axis ``"roll"``) or the left sole's
+        toe or heel line (axis ``"pitch"``), projected onto the floor; after the rotation the
+        robot is lowered until its lowest sole corner touches the floor.
+        """
+        m, d = sim.mj_model, sim.mj_data
+        ix = sim.index
+        edge = self.resolved_edge
+        mujoco.mj_kinematics(m, d)
+        foot = sim.model.foot
+        if self.axis == "roll":
+            p, r = sim.truth.sole_pose(d, edge)
+            point = p + r @ np.array([0.0, foot.outer_edge_y(edge), 0.0])
+            direction = r[:, 0]
+            sign = -1.0 if edge == "left" else 1.0
+        else:
+            pl, rl = sim.truth.sole_pose(d, "left")
+            x = foot.toe_x if edge == "front" else foot.heel_x
+            point = pl + rl @ np.array([x, 0.0, 0.0])
+            direction = rl[:, 1]
+            sign = 1.0 if edge == "front" else -1.0
+        point = point.copy()
+        point[2] = 0.0
+        rot = _axis_angle(direction, sign * self.angle)
+        qa = ix.root_qadr
+        pos = d.qpos[qa:qa + 3].copy()
+        d.qpos[qa:qa + 3] = point + rot @ (pos - point)
+        quat_r = np.empty(4)
+        mujoco.mju_mat2Quat(quat_r, rot.reshape(-1))
+        quat = np.empty(4)
+        mujoco.mju_mulQuat(quat, quat_r, d.qpos[qa + 3:qa + 7].copy())
+        d.qpos[qa + 3:qa + 7] = quat
+        mujoco.mj_forward(m, d)
+        lowest = min(sim.truth.sole_bottom(d, s) for s in ("left", "right"))
+        d.qpos[qa + 2] -= lowest
+        mujoco.mj_forward(m, d)
+        sim.robot_relocated()
+        sim.record_event("tilt_release", f"{math.degrees(self.angle):.1f} deg {self.axis} "
+                                         f"about the {edge} edge")
+
+    def before_cycle(self, sim: Host) -> None:
         """Nothing per cycle."""
+
+    def after_cycle(self, sim: Host) -> None:
+        """Nothing after the physics."""
+
+
+def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrix of ``angle`` [rad] about ``axis`` (Rodrigues' formula), 3x3."""
+    axis = np.asarray(axis, dtype=float)
+    axis = axis / np.linalg.norm(axis)
+    x, y, z = axis
+    c, s = math.cos(angle), math.sin(angle)
+    v = 1.0 - c
+    return np.array([[c + x * x * v, x * y * v - z * s, x * z * v + y * s],
+                     [y * x * v + z * s, c + y * y * v, y * z * v - x * s],
+                     [z * x * v - y * s, z * y * v + x * s, c + z * z * v]])  # fmt: skip
 
 
 Disturbance = Push | PendulumBall | TiltRelease

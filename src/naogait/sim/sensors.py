@@ -146,7 +146,11 @@ class FootContact:
 
 
 class TrueSensors:
-    """Reads ground truth from ``mjData`` (after ``mj_step``, sensors are current)."""
+    """Reads ground truth from ``mjData`` (after ``mj_step``, sensors are current).
+
+    Attributes:
+        sole_sites: Site ids of the left and right sole frames.
+    """
 
     def __init__(self, m: mujoco.MjModel, index: NaoIndex) -> None:
         self.m = m
@@ -155,7 +159,7 @@ class TrueSensors:
         for k, side in enumerate(_SIDES):
             self._geom_foot[index.sole_geom[side]] = k
         # FSR load sharing: pseudo-inverse of [1; x; y] per foot, positions in the sole frame.
-        self._sole_sites = (index.sole_site["left"], index.sole_site["right"])
+        self.sole_sites = (index.sole_site["left"], index.sole_site["right"])
         self._fsr_pinv = []
         self._fsr_xy = []
         for k, side in enumerate(_SIDES):
@@ -207,6 +211,15 @@ class TrueSensors:
         s = self.ix.sole_site[side]
         return d.site_xpos[s].copy(), d.site_xmat[s].reshape(3, 3).copy()
 
+    def sole_bottom(self, d: mujoco.MjData, side: str) -> float:
+        """Lowest z of ``side``'s sole box corners in the world [m] (after kinematics)."""
+        m = self.m
+        g = self.ix.sole_geom[side]
+        size = m.geom_size[g]
+        rot = d.geom_xmat[g].reshape(3, 3)
+        corners = np.array([[sx, sy, -1.0] for sx in (-1, 1) for sy in (-1, 1)]) * size
+        return float(np.min(d.geom_xpos[g][2] + corners @ rot[2]))
+
     def sole_tilt(self, d: mujoco.MjData) -> np.ndarray:
         """Angle between each sole's normal and the vertical [rad], (2,)."""
         out = np.empty(2)
@@ -238,7 +251,7 @@ class TrueSensors:
                 continue
             force[k] = fz
             cop_world[k] = [cx, cy, cz]
-            site = self._sole_sites[k]
+            site = self.sole_sites[k]
             px, py, pz = site_xpos[site].tolist()
             r = site_xmat[site].tolist()
             dx, dy, dz = cx - px, cy - py, cz - pz

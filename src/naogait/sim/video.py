@@ -1,5 +1,8 @@
 """Headless MP4 of a simulation run, from the ``follow`` camera that tracks the robot.
 
+Anything with a MuJoCo model and data (:class:`Scene`; :class:`naogait.sim.Simulation` is one)
+can be rendered.
+
 Rendering uses MuJoCo's offscreen renderer (``MUJOCO_GL=egl`` on machines without a display,
 set by :mod:`naogait.sim` on import) with shadows and reflections off, about 20 ms a 640x480
 frame here (``shared/notes/tooling.md``); frames stream to ``imageio``'s ffmpeg writer
@@ -12,15 +15,24 @@ import os
 import platform
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import mujoco
 import numpy as np
 
 from naogait.errors import InvalidInput
 
-if TYPE_CHECKING:  # pragma: no cover
-    from naogait.sim.runner import Simulation
+
+class Scene(Protocol):
+    """What rendering needs of a simulation.
+
+    Attributes:
+        mj_model: The MuJoCo model (cameras, offscreen buffer size).
+        mj_data: The state to render.
+    """
+
+    mj_model: mujoco.MjModel
+    mj_data: mujoco.MjData
 
 
 @dataclass(frozen=True)
@@ -59,7 +71,7 @@ def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Rend
     return mujoco.Renderer(model, height=height, width=width)
 
 
-def render_frame(sim: Simulation, renderer: mujoco.Renderer, camera: str = "follow"
+def render_frame(sim: Scene, renderer: mujoco.Renderer, camera: str = "follow"
                  ) -> np.ndarray:
     """Render the current state of ``sim`` to an RGB array (height, width, 3), no shadows."""
     renderer.update_scene(sim.mj_data, camera=camera)
@@ -81,7 +93,7 @@ class VideoRecorder:
             buffer.
     """
 
-    def __init__(self, sim: Simulation, path: str | Path,
+    def __init__(self, sim: Scene, path: str | Path,
                  config: VideoConfig | None = None) -> None:
         import imageio.v2 as imageio
 
@@ -120,7 +132,7 @@ class VideoRecorder:
         self.renderer.close()
 
 
-def save_frame(sim: Simulation, path: str | Path, width: int = 640, height: int = 480,
+def save_frame(sim: Scene, path: str | Path, width: int = 640, height: int = 480,
                camera: str = "follow") -> Path:
     """Render the current state of ``sim`` to a PNG file."""
     import imageio.v2 as imageio

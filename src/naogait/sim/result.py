@@ -1,0 +1,266 @@
+"""The log and the result of a closed-loop run: :class:`RunLog`, :class:`SimResult`, metrics.
+
+:class:`RunLog` stores the raw state of each cycle (the frame the engine received, its
+command and telemetry, the contacts, the torso and sole poses, ``qpos`` and ``sensordata``)
+and derives the other signals once, vectorised, at the end (:meth:`RunLog.arrays`).
+:func:`summarize` turns the log into a :class:`SimResult` with the scalar metrics, among
+them the gait stability of thesis 6.2 (:func:`gyro_stability`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from naogait.signals import SUPPORT_CODE, JointCommand, SensorFrame, Telemetry
+from naogait.sim.plant import Event, Plant
+
+
+def gyro_stability(time: np.ndarray, gyro: np.ndarray, discard: float) -> float:
+    """Gait stability of thesis 6.2 [rad/s]: ``sqrt(std(g_x)^2 + std(g_y)^2)``.
+
+    The population standard deviations of the raw gyro's x and y readings over the samples
+    with ``time >= discard`` (the first seconds are a start-up transient); the standard
+    deviation, not the mean, so that the gyro's zero offset drops out.
+
+    Args:
+        time: Time stamps [s], (n,).
+        gyro: Raw gyro readings [rad/s], (n, 3).
+        discard: Samples before this time are left out [s].
+
+    Returns:
+        The measure, NaN with fewer than 2 samples kept.
+    """
+    keep = time >= discard
+    if np.count_nonzero(keep) < 2:
+        return math.nan
+    g = gyro[keep]
+    return float(math.sqrt(np.var(g[:, 0]) + np.var(g[:, 1])))
+
+
+def rms_xy(true: np.ndarray, ref: np.ndarray) -> float:
+    """RMS horizontal distance [m] between two (n, 3) tracks.
+
+    Over the rows where both are finite in x and y; NaN if there is none.
+    """
+    ok = np.all(np.isfinite(true[:, :2]), axis=1) & np.all(np.isfinite(ref[:, :2]), axis=1)
+    if not np.any(ok):
+        return math.nan
+    diff = true[ok, :2] - ref[ok, :2]
+    return float(math.sqrt(np.mean(np.sum(diff**2, axis=1))))
+
+
+@dataclass
+class SimResult:
+    """Outcome and log of one :meth:`naogait.sim.Simulation.run`.
+
+    Attributes:
+        fell: The robot fell (see :class:`~naogait.sim.plant.FallConfig`).
+        fall_time: Time of the fall [s], ``None`` if it did not fall.
+        duration: Simulated time [s] (shorter than asked if the run stopped after a fall).
+        distance: Horizontal displacement of the torso from start to end [m].
+        displacement: The same as a world (x, y) vector [m].
+        forward_distance: Displacement along the initial heading [m].
+        mean_velocity: ``distance / duration`` [m/s].
+        gyro_std: Gait stability of thesis 6.2 (:func:`gyro_stability`) of the raw gyro
+            readings after the first ``min(5 s, duration / 2)`` [rad/s].
+        com_error_rms: RMS horizontal distance between the true CoM and the engine's CoM
+            reference before any fall [m]; NaN without telemetry.
+        zmp_error_rms: RMS horizontal distance between the true ZMP (net contact CoP) and the
+            engine's ZMP reference [m]; NaN without telemetry.
+        max_sole_tilt: Largest tilt of the loaded sole before any fall [rad].
+        bad_commands: Number of refused commands.
+        events: What happened, in time order.
+        log: Per-cycle arrays (see :meth:`naogait.sim.Simulation.run`).
+        preset: Reality-gap preset name.
+        seed: Seed of the run.
+        heading_change: Torso yaw at the end less at the start, unwrapped [rad] (before any
+            fall; NaN without a log).
+    """
+
+    fell: bool
+    fall_time: float | None
+    duration: float
+    distance: float
+    displacement: np.ndarray
+    forward_distance: float
+    mean_velocity: float
+    gyro_std: float
+    com_error_rms: float
+    zmp_error_rms: float
+    max_sole_tilt: float
+    bad_commands: int
+    events: list[Event]
+    log: dict[str, np.ndarray] = field(repr=False)
+    preset: str = "thesis"
+    seed: int = 0
+    heading_change: float = math.nan
+
+    def metrics(self) -> dict[str, Any]:
+        """The scalar results as a JSON-ready dict (NaN -> ``None``)."""
+
+        def num(x: float) -> float | None:
+            return None if x is None or not math.isfinite(x) else float(x)
+
+        return {
+            "fell": bool(self.fell), "fall_time": num(self.fall_time) if self.fell else None,
+            "distance": num(self.distance), "mean_velocity": num(self.mean_velocity),
+            "gyro_std": num(self.gyro_std), "duration": num(self.duration),
+            "preset": self.preset, "seed": int(self.seed),
+            "forward_distance": num(self.forward_distance),
+            "com_error_rms": num(self.com_error_rms), "zmp_error_rms": num(self.zmp_error_rms),
+            "max_sole_tilt": num(self.max_sole_tilt), "bad_commands": int(self.bad_commands),
+            "heading_change": num(self.heading_change),
+        }  # fmt: skip
+
+    def save_log(self, path: str | Path) -> Path:
+        """Write the log, the metrics and the events to ``path`` (``.npz``)."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(path.suffix + ".npz") if path.suffix else \
+                path.with_suffix(".npz")
+        extra = {"metrics_json": np.array(json.dumps(self.metrics())),
+                 "events_json": np.array(json.dumps([e.__dict__ for e in self.events]))}
+        np.savez_compressed(path, **self.log, **extra)
+        return path
+
+
+def summarize(plant: Plant, log: dict[str, np.ndarray], start: np.ndarray,
+              heading0: float) -> SimResult:
+    """The result of a run that ended now.
+
+    Args:
+        plant: The simulation, at the end of the run.
+        log: The run's arrays (:meth:`RunLog.arrays`).
+        start: Torso position at the start [m], (3,).
+        heading0: Torso yaw at the start [rad].
+    """
+    end = plant.mj_data.xpos[plant.index.torso_body]
+    disp = (end - start)[:2].copy()
+    duration = plant.time
+    t = log["time"]
+    fall_time = plant.fall_time
+    before_fall = t < (fall_time if fall_time is not None else np.inf)
+    gyro_std = gyro_stability(t, log["meas_gyro"], min(5.0, 0.5 * duration))
+    com_err = rms_xy(log["com"][before_fall], log["com_ref"][before_fall])
+    zmp_err = rms_xy(log["zmp"][before_fall], log["zmp_ref"][before_fall])
+    ff = log["foot_force"][before_fall]
+    tilt = log["sole_tilt"][before_fall]
+    if len(ff):
+        loaded = np.where(ff[:, 0] >= ff[:, 1], tilt[:, 0], tilt[:, 1])
+        max_tilt = float(np.max(loaded))
+    else:
+        max_tilt = math.nan
+    yaw = np.unwrap(log["torso_rpy"][before_fall, 2]) if len(t) else np.empty(0)
+    heading_change = float(yaw[-1] - yaw[0]) if len(yaw) >= 2 else math.nan
+    return SimResult(
+        fell=plant.fallen, fall_time=fall_time, duration=duration,
+        distance=float(np.hypot(*disp)), displacement=disp,
+        forward_distance=float(disp @ [math.cos(heading0), math.sin(heading0)]),
+        mean_velocity=float(np.hypot(*disp) / duration) if duration > 0 else math.nan,
+        gyro_std=gyro_std, com_error_rms=com_err, zmp_error_rms=zmp_err,
+        max_sole_tilt=max_tilt, bad_commands=plant.bad_commands, events=plant.events,
+        log=log, preset=plant.gap.name, seed=plant.seed,
+        heading_change=heading_change)  # fmt: skip
+
+
+class RunLog:
+    """Per-cycle arrays of a run of ``n`` cycles (see :meth:`naogait.sim.Simulation.run`).
+
+    Raw state is stored each cycle, derived signals are computed once at the end (vectorised).
+
+    Args:
+        n: Number of cycles to make room for.
+        plant: The simulation the run is on.
+    """
+
+    _SHAPES: ClassVar[dict[str, tuple[int, ...]]] = {
+        "time": (), "walk_command": (3,), "cmd_positions": (26,), "cmd_stiffness": (26,),
+        "meas_joints": (26,), "meas_gyro": (3,), "meas_accel": (3,), "meas_fsr": (8,),
+        "meas_torso_angles": (2,), "true_fsr": (8,), "torso_pos": (3,), "torso_xmat": (9,),
+        "zmp": (3,), "cop_left": (3,), "cop_right": (3,), "foot_force": (2,),
+        "sole_zz": (2,), "sole_pos": (2, 3), "com_ref": (3,), "zmp_ref": (3,), "support": (),
+        "fallen": (),
+    }  # fmt: skip
+
+    def __init__(self, n: int, plant: Plant) -> None:
+        self.n = n
+        self.plant = plant
+        self.a = {k: np.full((n, *s), np.nan) for k, s in self._SHAPES.items()}
+        self.qpos = np.empty((n, plant.mj_model.nq))
+        self.sensordata = np.empty((n, plant.mj_model.nsensordata))
+
+    def record(self, k: int, frame: SensorFrame, cmd: JointCommand, walk: np.ndarray,
+               telemetry: Telemetry | None) -> None:
+        """Store cycle ``k``.
+
+        Args:
+            k: Cycle index.
+            frame: The frame the engine received.
+            cmd: The engine's command.
+            walk: Walk velocity in force (vx, vy, vtheta) [m/s, m/s, rad/s].
+            telemetry: The engine's telemetry; ``None`` leaves the references NaN.
+        """
+        a = self.a
+        sim = self.plant
+        d = sim.mj_data
+        ix = sim.index
+        contact = sim.contacts()
+        self.qpos[k] = d.qpos
+        self.sensordata[k] = d.sensordata
+        a["time"][k] = sim.time
+        a["walk_command"][k] = walk
+        a["cmd_positions"][k] = cmd.positions
+        a["cmd_stiffness"][k] = cmd.stiffness
+        a["meas_joints"][k] = frame.joint_positions
+        a["meas_gyro"][k] = frame.gyro
+        a["meas_accel"][k] = frame.accel
+        a["meas_fsr"][k] = frame.fsr
+        a["meas_torso_angles"][k] = frame.torso_angles
+        a["true_fsr"][k] = contact.fsr
+        a["torso_pos"][k] = d.xpos[ix.torso_body]
+        a["torso_xmat"][k] = d.xmat[ix.torso_body]
+        a["zmp"][k] = contact.zmp_world
+        a["cop_left"][k] = contact.cop_world[0]
+        a["cop_right"][k] = contact.cop_world[1]
+        a["foot_force"][k] = contact.force
+        sites = sim.truth.sole_sites
+        a["sole_pos"][k] = d.site_xpos[sites, :]
+        a["sole_zz"][k] = d.site_xmat[sites, 8]
+        if telemetry is not None:
+            a["com_ref"][k] = telemetry.com
+            a["zmp_ref"][k, :2] = telemetry.zmp_ref
+            a["support"][k] = SUPPORT_CODE.get(telemetry.support, -1)
+        a["fallen"][k] = float(sim.fallen)
+
+    def truncate(self, n: int) -> None:
+        """Keep only the first ``n`` cycles."""
+        self.n = n
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The log: the stored and the derived per-cycle arrays."""
+        n = self.n
+        ix = self.plant.index
+        out = {k: v[:n] for k, v in self.a.items()}
+        qpos = self.qpos[:n]
+        sd = self.sensordata[:n]
+        out["motor_joints"] = qpos[:, ix.motor_qadr]
+        true = out["motor_joints"].copy()
+        true[:, ix.has_play] += qpos[:, ix.play_qadr[ix.has_play]]
+        out["true_joints"] = true
+        out["true_gyro"] = sd[:, ix.gyro_adr:ix.gyro_adr + 3]
+        out["true_accel"] = sd[:, ix.accel_adr:ix.accel_adr + 3]
+        out["com"] = sd[:, ix.com_adr:ix.com_adr + 3]
+        r = out.pop("torso_xmat").reshape(n, 3, 3)
+        out["torso_rpy"] = np.column_stack([
+            np.arctan2(r[:, 2, 1], r[:, 2, 2]), np.arcsin(np.clip(-r[:, 2, 0], -1.0, 1.0)),
+            np.arctan2(r[:, 1, 0], r[:, 0, 0])])
+        out["sole_tilt"] = np.arccos(np.clip(out.pop("sole_zz"), -1.0, 1.0))
+        out["fallen"] = out["fallen"] > 0.5
+        out["support"] = np.nan_to_num(out["support"], nan=-1.0).astype(np.int8)
+        return out

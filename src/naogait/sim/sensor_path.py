@@ -1,0 +1,82 @@
+"""The sensor path: true sensors -> reality-gap errors -> delay line -> SensorFrame.
+
+Once per control cycle :meth:`SensorPath.read` turns the simulator's ground truth
+(:class:`~naogait.sim.sensors.TrueSensors`) into what a controller receives:
+
+1. joint output angles quantised to the encoder resolution
+   (:func:`~naogait.sim.gap.quantize`);
+2. gyro and accelerometer through the robot's calibration errors and fresh noise, the FSR
+   loads through their gains, dead bands and noise (:class:`~naogait.sim.gap.SensorErrors`:
+   the calibration is drawn once per seed, the noise every cycle, in that order);
+3. the inertial board's roll and pitch from the measured gyro and accelerometer
+   (:class:`~naogait.sim.imu_board.ImuBoardFilter`), or the true angles when its time
+   constant is 0;
+4. all of it through the sensor delay line (``sensor_delay`` rounded to whole periods),
+   then packed into a :class:`~naogait.signals.SensorFrame`.
+
+The gyro and accelerometer values in ``mjData`` are already the period's means over its
+physics steps (:meth:`naogait.sim.plant.Plant.advance`).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from naogait.signals import SensorFrame
+from naogait.sim.gap import DelayLine, RealityGap, SensorErrors, quantize
+from naogait.sim.imu_board import ImuBoardFilter
+from naogait.sim.sensors import FootContact, TrueSensors, roll_pitch
+
+
+class SensorPath:
+    """The readings of one simulated robot (see the module docstring).
+
+    Args:
+        gap: The reality gap (sensor errors, delay, encoder resolution, board filter).
+        truth: Ground-truth reader of the model.
+        period: Control period [s].
+        calibration_seed: Seed of the robot's calibration errors.
+        noise_seed: Seed of the per-cycle noise.
+
+    Attributes:
+        errors: The robot's sensor calibration and noise (drawn again by :meth:`reset`).
+    """
+
+    def __init__(self, gap: RealityGap, truth: TrueSensors, period: float,
+                 calibration_seed: np.random.SeedSequence,
+                 noise_seed: np.random.SeedSequence) -> None:
+        self.gap = gap
+        self.truth = truth
+        self._calibration_seed = calibration_seed
+        self._noise_seed = noise_seed
+        self._delay_cycles = round(gap.lag.sensor_delay / period)
+        tau = gap.imu.angle_time_constant
+        self._board = ImuBoardFilter(tau, period) if tau > 0.0 else None
+        self.reset()
+
+    def reset(self) -> None:
+        """Draw the calibration again from its seed, restart the noise, empty the delay line."""
+        self.errors = SensorErrors(self.gap, np.random.default_rng(self._calibration_seed))
+        self.errors.rng = np.random.default_rng(self._noise_seed)
+        self._line = DelayLine(self._delay_cycles)
+        self.restart_board()
+
+    def restart_board(self) -> None:
+        """The inertial board's filter starts again at the accelerometer angles."""
+        if self._board is not None:
+            self._board.reset()
+
+    def read(self, d: mujoco.MjData, contacts: FootContact, time: float) -> SensorFrame:
+        """This cycle's frame from ``d`` and its foot contacts, stamped ``time`` [s]."""
+        tr = self.truth
+        joints = quantize(tr.joint_positions(d), self.gap.servo.encoder_resolution)
+        gyro, accel = self.errors.imu(tr.gyro(d), tr.accel(d))
+        fsr = self.errors.fsr(contacts.fsr)
+        if self._board is None:
+            angles = np.array(roll_pitch(tr.torso_rotation(d)))
+        else:
+            angles = self._board.update(gyro, accel)
+        joints, gyro, accel, fsr, angles = self._line.push((joints, gyro, accel, fsr, angles))
+        return SensorFrame(time=time, joint_positions=joints, gyro=gyro, accel=accel, fsr=fsr,
+                           torso_angles=angles)

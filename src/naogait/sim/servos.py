@@ -1,0 +1,144 @@
+"""The joint servos of the simulated NAO: command check, command delay line and servo law.
+
+A :class:`~naogait.signals.JointCommand` reaches the motors in three steps:
+
+1. :meth:`Servos.check`: a command with a non-finite value, a position outside the joint
+   limits (with :data:`LIMIT_TOLERANCE` of slack; RHipYawPitch excepted: it is no motor,
+   LHipYawPitch drives both) or a stiffness outside [0, 1] is refused;
+2. :meth:`Servos.send`: an accepted command waits in the command delay line until the physics
+   step it is due at (``command_delay`` of :class:`~naogait.sim.gap.LagConfig`);
+3. :meth:`Servos.control`, once per physics step: the newest due command becomes the set
+   point, and the servo law
+
+       tau = clip(k (q_cmd - q_out), -s tau_max, s tau_max)
+
+   sets the motor torques (``d.ctrl``) from the set point ``q_cmd`` and the joint output
+   angles ``q_out`` (motor angle plus gear play, what the encoders measure). ``s`` is the
+   commanded stiffness, ``tau_max`` the joint's torque limit and ``k`` the gain ``kp`` (or
+   ``s kp`` with ``gain_follows_stiffness``); see :class:`~naogait.sim.gap.ServoConfig`.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import mujoco
+import numpy as np
+
+from naogait.errors import InvalidInput
+from naogait.model.joints import JOINT_INDEX, JOINT_NAMES
+from naogait.model.postures import WALKING_STIFFNESS
+from naogait.signals import JointCommand
+from naogait.sim.gap import ServoConfig
+from naogait.sim.sensors import NaoIndex
+
+#: Stiffness the servos hold before the first command arrives, in NAOqi order: the walking
+#: stiffness (:data:`naogait.model.postures.WALKING_STIFFNESS`, thesis 3.4.2).
+DEFAULT_STIFFNESS = np.array([WALKING_STIFFNESS[n] for n in JOINT_NAMES])
+
+#: Slack on the joint limits for commands clipped exactly to them [rad].
+LIMIT_TOLERANCE = 1e-6
+
+_HYP_R = JOINT_INDEX["RHipYawPitch"]
+
+
+class Servos:
+    """The position servos of the actuated joints, with their command delay line.
+
+    Args:
+        m: The compiled model; its actuators must be the joint servos in NAOqi order.
+        index: Ids and addresses of ``m``.
+        config: Gain and stiffness law.
+        delay_steps: Length of the command delay line [physics steps].
+
+    Attributes:
+        target: Set point in force, NAOqi order [rad], (26,).
+
+    Raises:
+        InvalidInput: the model's actuators are not the joint servos in NAOqi order.
+    """
+
+    def __init__(self, m: mujoco.MjModel, index: NaoIndex, config: ServoConfig,
+                 delay_steps: int) -> None:
+        ix = index
+        n_act = len(ix.actuated)
+        if not np.array_equal(ix.actuator_id, np.arange(n_act)) or m.nu != n_act:
+            raise InvalidInput("model actuators must be the joint servos, in NAOqi order")
+        self._actuated = ix.actuated
+        self._kp = config.kp
+        self._gain_scaling = config.gain_follows_stiffness
+        self._torque_limit = ix.torque_limit
+        self._err = np.zeros(n_act)
+        self._q_out = np.zeros(n_act)
+        # q_out (actuated joints) = selector @ qpos: motor angle plus play angle
+        self._output_selector = np.zeros((n_act, m.nq))
+        self._output_selector[np.arange(n_act), ix.motor_qadr[ix.actuated]] = 1.0
+        play_rows = np.nonzero(ix.has_play[ix.actuated])[0]
+        self._output_selector[play_rows, ix.play_qadr[ix.actuated][play_rows]] = 1.0
+        # Accepted command range: the joint limits with a little slack; RHipYawPitch is not a
+        # motor (LHipYawPitch drives both), so any finite value passes.
+        self._cmd_low = ix.lower - LIMIT_TOLERANCE
+        self._cmd_high = ix.upper + LIMIT_TOLERANCE
+        self._cmd_low[_HYP_R] = -np.inf
+        self._cmd_high[_HYP_R] = np.inf
+        self._delay_steps = delay_steps
+        self._queue: deque[tuple[int, np.ndarray, np.ndarray]] = deque()
+
+    def reset(self, positions: np.ndarray, stiffness: np.ndarray) -> None:
+        """Empty the delay line and hold ``positions`` [rad] at ``stiffness``, both (26,)."""
+        self._set(positions, stiffness)
+        self._queue = deque()
+
+    def check(self, command: JointCommand) -> str:
+        """Empty string for a command the servos accept, else what is wrong with it."""
+        pos, stiff = command.positions, command.stiffness
+        # NaN fails every comparison, so these two checks also catch non-finite values.
+        if np.all((pos >= self._cmd_low) & (pos <= self._cmd_high)) and \
+                np.all((stiff >= 0.0) & (stiff <= 1.0)):
+            return ""
+        if not command.is_finite():
+            bad = [JOINT_NAMES[i] for i in np.nonzero(~(np.isfinite(pos) & np.isfinite(stiff)))[0]]
+            return f"non-finite values for {', '.join(bad)}"
+        out = (pos < self._cmd_low) | (pos > self._cmd_high)
+        if np.any(out):
+            bad = [f"{JOINT_NAMES[i]}={pos[i]:.4f}" for i in np.nonzero(out)[0]]
+            return f"outside joint limits: {', '.join(bad)}"
+        bad = [f"{JOINT_NAMES[i]}={stiff[i]:.3f}" for i in
+               np.nonzero((stiff < 0.0) | (stiff > 1.0))[0]]
+        return f"stiffness outside [0, 1]: {', '.join(bad)}"
+
+    def send(self, step: int, command: JointCommand) -> None:
+        """Put ``command``, sent at physics step ``step``, in the delay line.
+
+        It becomes the set point ``delay_steps`` physics steps later.
+        """
+        self._queue.append((step + self._delay_steps, command.positions, command.stiffness))
+
+    def control(self, step: int, qpos: np.ndarray, ctrl: np.ndarray) -> None:
+        """The servo law at physics step ``step``: motor torques into ``ctrl`` [N m].
+
+        Args:
+            step: Physics step counter since reset.
+            qpos: ``mjData.qpos`` (the joint output angles are read from it).
+            ctrl: ``mjData.ctrl``, written.
+        """
+        queue = self._queue
+        if queue and queue[0][0] <= step:
+            while queue and queue[0][0] <= step:
+                _, pos, stiff = queue.popleft()
+            self._set(pos, stiff)
+        q_out, err = self._q_out, self._err
+        np.dot(self._output_selector, qpos, out=q_out)
+        np.subtract(self._target_act, q_out, out=err)
+        err *= self._kp_act
+        np.clip(err, self._neg_limit_act, self._limit_act, out=ctrl)
+
+    def _set(self, positions: np.ndarray, stiffness: np.ndarray) -> None:
+        """New set points: target angles and per-joint gain and torque limit."""
+        act = self._actuated
+        self.target = positions
+        s = stiffness[act]
+        self._target_act = positions[act].copy()
+        self._limit_act = s * self._torque_limit
+        self._neg_limit_act = -self._limit_act
+        self._kp_act = self._kp * s if self._gain_scaling else np.full(len(act), self._kp)
