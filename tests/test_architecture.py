@@ -21,8 +21,8 @@ KNOWN_CIRCLES: set[frozenset[str]] = {
     frozenset({"naogait.experiments.campaign", "naogait.experiments.trials"}),
 }
 KNOWN_LONG: set[str] = {
-    "naogait/walk/compliance.py", "naogait/engine.py", "naogait/backends/lola_client.py",
-    "naogait/model/ik.py", "naogait/experiments/metrics.py",
+    "naogait/walk/compliance.py", "naogait/engine.py", "naogait/model/ik.py",
+    "naogait/experiments/metrics.py",
 }  # fmt: skip
 
 

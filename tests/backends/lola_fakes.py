@@ -15,6 +15,7 @@ from naogait.backends.lola_config import LolaConfig
 from naogait.backends.lola_protocol import pack_sensor_map, sensor_map
 from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, naoqi_from_lola
 from naogait.signals import JointCommand, SensorFrame
+from naogait.walk.command import WalkCommand
 
 N = len(JOINT_NAMES)
 #: The stand-in engine writes TICK_MARK * tick index into HeadYaw (LoLA index 0).
@@ -49,7 +50,9 @@ def engine_stiffness() -> np.ndarray:
 
 
 class FakeEngine:
-    """Same interface as ``naogait.WalkEngine``; behaviour scripted per tick index.
+    """An engine (``naogait.signals.Engine``) with behaviour scripted per tick index.
+
+    It has no stance, telemetry or holding model.
 
     Attributes:
         stall: tick index -> seconds to sleep inside that tick.
@@ -57,6 +60,10 @@ class FakeEngine:
         raise_ticks: tick indices that raise RuntimeError.
         fallen_from: from this tick on, the state is ``"fallen"``.
     """
+
+    stance = None
+    telemetry = None
+    holding_command = None
 
     def __init__(self, period: float = 0.012) -> None:
         self.period = period
@@ -72,10 +79,10 @@ class FakeEngine:
         self.q0 = stance()
         self.kp = engine_stiffness()
 
-    def command(self, vx: float, vy: float, vtheta: float) -> tuple[float, float, float]:
+    def command(self, vx: float, vy: float, vtheta: float) -> WalkCommand:
         self.calls.append((self.ticks, ("command", vx, vy, vtheta)))
         self.walking = any(v != 0.0 for v in (vx, vy, vtheta))
-        return (vx, vy, vtheta)
+        return WalkCommand(vx, vy, vtheta)
 
     def stand(self) -> None:
         self.calls.append((self.ticks, ("stand",)))
@@ -100,10 +107,6 @@ class FakeEngine:
         if self.fallen_from is not None and i >= self.fallen_from:
             state = "fallen"
         return JointCommand(positions=q, stiffness=self.kp.copy(), state=state)
-
-    @property
-    def telemetry(self) -> dict:
-        return {"ticks": self.ticks}
 
     def reset(self) -> None:
         self.ticks = 0
@@ -259,6 +262,10 @@ class FakeSim:
     @property
     def fallen(self) -> bool:
         return False
+
+    @property
+    def fall_time(self) -> float | None:
+        return None
 
     def sensor_frame(self) -> SensorFrame:
         fsr = np.array([10.0, 11.0, 12.0, 13.0, 14.0, 15.0, 16.0, 17.0])

@@ -9,8 +9,13 @@ parts:
   map, LEDs), encode and decode;
 - :mod:`~naogait.backends.lola_safety`: :class:`SafetySupervisor`, the per-frame state
   machine (ramps, stale-frame fallback, safe crouch);
-- :mod:`~naogait.backends.lola_client`: :class:`LolaClient`, the socket loop with the
-  engine on its own thread and the deadline watchdog.
+- :mod:`~naogait.backends.lola_client`: :class:`LolaClient`, connect and run, walk requests
+  from any thread;
+- :mod:`~naogait.backends.lola_session`: the packet loop of one run with the deadline
+  watchdog; :mod:`~naogait.backends.lola_stream` frames the byte stream
+  (:class:`PacketReader`), :mod:`~naogait.backends.lola_worker` runs the engine on its own
+  thread (:class:`EngineWorker`), :mod:`~naogait.backends.lola_log` keeps the per-frame log
+  (:class:`LolaLog`) and the :class:`LolaRunResult`.
 
 Example::
 
@@ -28,17 +33,9 @@ The same client runs against the simulation: ``naogait sim-lola --socket PATH`` 
 ``naogait robot --socket PATH --vx 0.1 --duration 20`` in another.
 """
 
-from naogait.backends.lola_client import (
-    END_REASONS,
-    LED_STATES,
-    EngineWorker,
-    LolaClient,
-    LolaConnectionError,
-    LolaLog,
-    LolaRunResult,
-    PacketReader,
-)
+from naogait.backends.lola_client import LolaClient, LolaConnectionError
 from naogait.backends.lola_config import FSR_UNIT_TO_NEWTON, LedScheme, LolaConfig
+from naogait.backends.lola_log import END_REASONS, LED_STATES, LolaLog, LolaRunResult
 from naogait.backends.lola_protocol import (
     ACTUATOR_KEY_LENGTHS,
     SENSOR_KEY_LENGTHS,
@@ -54,6 +51,8 @@ from naogait.backends.lola_protocol import (
     sensor_map,
 )
 from naogait.backends.lola_safety import Phase, SafetySupervisor, crouch_pose
+from naogait.backends.lola_stream import PacketReader
+from naogait.backends.lola_worker import EngineWorker
 
 __all__ = [
     "ACTUATOR_KEY_LENGTHS",

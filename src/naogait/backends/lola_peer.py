@@ -1,8 +1,9 @@
 """The simulated NAO behind a LoLA-compatible socket, so any LoLA client can be tested on it.
 
 :class:`LolaPeer` plays LoLA's part (``shared/nao/lola.md``) for a simulation that offers the
-low-level backend interface of :class:`naogait.sim.Simulation` (``reset()``,
-``sensor_frame()``, ``apply(cmd)``, ``advance()``, ``time``, ``fallen``, ``period``). Each cycle:
+low-level backend interface of :class:`naogait.sim.plant.Plant` (``reset()``,
+``sensor_frame()``, ``apply(cmd)``, ``advance()``, ``time``, ``fallen``, ``fall_time``,
+``period``; :class:`SimulatedRobot`). Each cycle:
 
 1. ``sim.sensor_frame()`` (through the reality gap) becomes an 896-byte sensor packet in
    LoLA's raw conventions (accelerometer pointing like gravity, FSR in kg, ``Status`` as
@@ -64,7 +65,10 @@ logger = logging.getLogger("naogait.backends.lola_peer")
 
 
 class SimulatedRobot(Protocol):
-    """The low-level interface of :class:`naogait.sim.Simulation` that the peer drives."""
+    """The low-level backend interface of :class:`naogait.sim.plant.Plant` the peer drives.
+
+    :class:`naogait.sim.Simulation` is a :class:`~naogait.sim.plant.Plant`.
+    """
 
     period: float
 
@@ -75,6 +79,10 @@ class SimulatedRobot(Protocol):
     @property
     def fallen(self) -> bool:
         """The robot has fallen."""
+
+    @property
+    def fall_time(self) -> float | None:
+        """Time of the fall [s], ``None`` before any."""
 
     def reset(self) -> None:
         """Stand the robot in its start pose."""
@@ -210,7 +218,7 @@ class LolaPeer:
             InvalidInput: The simulation's period differs from ``config.wire.period``.
         """
         self.config = config or PeerConfig()
-        period = float(getattr(sim, "period", math.nan))
+        period = float(sim.period)
         if not math.isclose(period, self.config.wire.period, rel_tol=1e-9):
             raise InvalidInput(f"sim.period must be the LoLA cycle {self.config.wire.period} s, "
                                f"got {period!r}")
@@ -258,7 +266,7 @@ class LolaPeer:
         res = self.result
         res.sim_time = float(self.sim.time)
         res.fell = bool(self.sim.fallen)
-        res.fall_time = getattr(self.sim, "fall_time", None)
+        res.fall_time = self.sim.fall_time
         return res
 
     # ------------------------------------------------------------------ the loop
