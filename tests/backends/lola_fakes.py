@@ -14,6 +14,7 @@ import numpy as np
 from naogait.backends.lola_config import LolaConfig
 from naogait.backends.lola_protocol import pack_sensor_map, sensor_map
 from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, naoqi_from_lola
+from naogait.model.postures import WALKING_STIFFNESS
 from naogait.signals import JointCommand, SensorFrame
 from naogait.walk.command import WalkCommand
 
@@ -41,12 +42,8 @@ def stance() -> np.ndarray:
 
 
 def engine_stiffness() -> np.ndarray:
-    """0.7 on the legs, 0.3 elsewhere (thesis 3.4.2)."""
-    kp = np.full(N, 0.3)
-    for name in JOINT_NAMES:
-        if any(p in name for p in ("Hip", "Knee", "Ankle")):
-            kp[JOINT_INDEX[name]] = 0.7
-    return kp
+    """The walking stiffness: 0.7 on the legs, 0.3 elsewhere (thesis 3.4.2)."""
+    return np.array([WALKING_STIFFNESS[name] for name in JOINT_NAMES])
 
 
 class FakeEngine:

@@ -85,7 +85,7 @@ def test_run_ramps_walks_and_stops_with_one_answer_per_packet(sock_dir):
     last = server.answers[-1].message
     assert np.all(np.array(last["Stiffness"]) == 0.0)
     np.testing.assert_allclose(
-        server.robot.q, crouch_pose(cfg.crouch_knee_pitch), atol=1e-6)
+        server.robot.q, crouch_pose(), atol=1e-6)
     walking = [a.message for a, led in zip(server.answers, result.log.arrays()["led_state"],
                                            strict=True) if led == 1]
     assert walking and all(np.allclose(m["Chest"], cfg.leds.walking) for m in walking)
@@ -138,7 +138,7 @@ def test_too_many_missed_frames_enter_safe_crouch(sock_dir):
     assert result.safe_reason == "missed_frames" and result.end_reason == "disconnected"
     assert result.missed_deadlines > cfg.max_stale_frames
     last = server.answers[-1].message
-    np.testing.assert_allclose(server.robot.q, crouch_pose(cfg.crouch_knee_pitch), atol=1e-6)
+    np.testing.assert_allclose(server.robot.q, crouch_pose(), atol=1e-6)
     assert max(last["Stiffness"]) <= cfg.safe_stiffness + 1e-6
     assert np.allclose(last["Chest"], cfg.leds.error) and max(last["LEar"]) == 0.0
     for answer in server.answers:

@@ -449,7 +449,6 @@ def test_encoder_never_sends_nan():
     ({"battery_layout": "x"}, "battery_layout must be one of"),
     ({"max_stale_frames": 0}, "max_stale_frames must be an integer >= 1"),
     ({"safe_stiffness": 1.5}, "safe_stiffness"),
-    ({"crouch_knee_pitch": 3.0}, "crouch_knee_pitch"),
     ({"late_packet_factor": 0.5}, "late_packet_factor"),
 ])  # fmt: skip
 def test_config_validation(kwargs, match):

@@ -14,6 +14,7 @@ from naogait.backends.lola_protocol import LolaSensorPacket
 from naogait.backends.lola_safety import Phase, SafetySupervisor, crouch_pose, torso_tilt
 from naogait.model import NaoModel
 from naogait.model.joints import JOINT_INDEX
+from naogait.model.postures import CROUCH_POSTURE, WALKING_UPPER_BODY
 from naogait.signals import JointCommand, SensorFrame
 
 MODEL = NaoModel.default()
@@ -58,17 +59,34 @@ def running(config=CFG) -> SafetySupervisor:
     return sup
 
 
-def test_crouch_keeps_com_over_the_feet_and_torso_upright():
-    q = crouch_pose(CFG.crouch_knee_pitch)
+def test_crouch_is_the_robot_crouch():
+    """One crouch for the robot: the legs of CROUCH_POSTURE (the engine's fall crouch), the
+    head and arms where the engine holds them while walking."""
+    q = crouch_pose()
+    for name, value in (*CROUCH_POSTURE.items(), *WALKING_UPPER_BODY.items()):
+        assert q[JOINT_INDEX[name]] == value, name
     assert np.all(q >= LOWER) and np.all(q <= UPPER)
+
+
+def test_crouch_keeps_com_over_the_feet_and_torso_upright():
+    q = crouch_pose()
     fk = MODEL.forward_kinematics(q, support="left")
     x_min, x_max, _, _ = MODEL.foot.sole_rectangle("left")
     right_y = fk.sole["right"][1, 3]
     assert x_min + 0.02 < fk.com[0] < x_max - 0.02
     assert min(0.0, right_y) < fk.com[1] < max(0.0, right_y)
-    assert abs(fk.torso_rpy()[1]) < 1e-6
+    # about upright: pitched back by the summed leg pitch of the posture (0.05 rad)
+    leg_pitch = sum(CROUCH_POSTURE[f"L{j}Pitch"] for j in ("Hip", "Knee", "Ankle"))
+    assert fk.torso_rpy()[1] == pytest.approx(-leg_pitch, abs=1e-6)
+    assert abs(fk.torso_rpy()[1]) < math.radians(5.0)
     # the crouch is lower than the stance: the CoM comes down
     assert fk.com[2] < MODEL.forward_kinematics(stance(), support="left").com[2] - 0.03
+    # the hands beside, not on, the thighs: the thighs slope down from the hips, the wrists
+    # are above and outside the hip joints
+    for side in ("L", "R"):
+        wrist, hip = fk.links[f"{side}Hand"][:3, 3], fk.links[f"{side}Thigh"][:3, 3]
+        assert wrist[2] > hip[2]
+        assert abs(wrist[1] - fk.torso[1, 3]) > abs(hip[1] - fk.torso[1, 3])
 
 
 def test_waiting_sends_nothing_until_a_valid_packet():
@@ -182,7 +200,7 @@ def test_stop_stands_then_crouches_then_releases():
     assert sup.phase is Phase.CROUCHING and not sup.wants_engine
     n = frames(CFG.crouch_duration)
     crouching = [sup.step(None) for _ in range(n)]
-    np.testing.assert_allclose(crouching[-1].positions, crouch_pose(CFG.crouch_knee_pitch))
+    np.testing.assert_allclose(crouching[-1].positions, crouch_pose())
     for out in crouching:  # at the engine's stiffness while moving
         np.testing.assert_allclose(out.stiffness, last.stiffness)
     assert sup.phase is Phase.RELEASING
@@ -192,7 +210,7 @@ def test_stop_stands_then_crouches_then_releases():
     assert sup.done
     final = sup.step(None)
     assert np.all(final.stiffness == 0.0)
-    np.testing.assert_allclose(final.positions, crouch_pose(CFG.crouch_knee_pitch))
+    np.testing.assert_allclose(final.positions, crouch_pose())
 
 
 def test_stop_crouches_after_timeout_if_the_engine_keeps_walking():
@@ -217,7 +235,7 @@ def test_stale_frames_hold_then_safe_crouch():
     assert sup.phase is Phase.SAFE and sup.safe_reason == "missed_frames"
     assert sup.led_state == "error"
     outs = [sup.step(engine_cmd("walking")) for _ in range(frames(CFG.safe_crouch_duration))]
-    np.testing.assert_allclose(outs[-1].positions, crouch_pose(CFG.crouch_knee_pitch))
+    np.testing.assert_allclose(outs[-1].positions, crouch_pose())
     np.testing.assert_allclose(outs[-1].stiffness,
                                np.minimum(good.stiffness, CFG.safe_stiffness))
     # latched: the engine coming back changes nothing
@@ -346,7 +364,7 @@ def test_fault_during_a_stop_still_ends_released(fault_phase):
         outs.append(sup.step(None))
     assert sup.done
     n_safe = frames(CFG.safe_crouch_duration)
-    np.testing.assert_allclose(outs[n_safe - 1].positions, crouch_pose(CFG.crouch_knee_pitch))
+    np.testing.assert_allclose(outs[n_safe - 1].positions, crouch_pose())
     assert np.all(outs[-1].stiffness == 0.0)
 
 

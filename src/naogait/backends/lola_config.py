@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 from naogait.errors import InvalidInput
+from naogait.model.postures import UPPER_BODY_STIFFNESS
 from naogait.physics import STANDARD_GRAVITY
 
 #: FSR reading unit -> factor to newtons. LoLA's FSR values are kilograms in B-Human's code
@@ -96,10 +97,9 @@ class LolaConfig:
     crouch_duration: float = 1.5  # [s] stand pose to crouch at the engine's stiffness on stop
     release_duration: float = 0.5  # [s] stiffness ramp to 0 in the crouch at the end of a stop
     safe_crouch_duration: float = 0.5  # [s] last command to crouch in a fault (fast, not a jump)
-    safe_stiffness: float = 0.3  # [-] low stiffness of the safe crouch: compliant, but enough
-    #                              to fold into the crouch (the thesis' arm stiffness, 3.4.2)
-    crouch_knee_pitch: float = 2.0  # [rad] knees of the crouch; hips and ankles take -half,
-    #                                 which keeps the torso upright and the CoM over the ankles
+    safe_stiffness: float = UPPER_BODY_STIFFNESS  # [-] low stiffness of the safe crouch:
+    #                                               compliant, but enough to fold into the
+    #                                               crouch (the thesis' arm stiffness, 3.4.2)
     fall_tilt: float = 0.7  # [rad] torso tilt (40 deg) taken as a fall: four times the ~10 deg
     #                         play of a standing NAO (thesis 3.4.2), far beyond walking sway
     fall_confirm_frames: int = 2  # [frames] consecutive tilted frames before a fall is declared
@@ -140,9 +140,6 @@ class LolaConfig:
         if not 0.0 <= self.safe_stiffness <= 1.0:
             raise InvalidInput(
                 f"LolaConfig.safe_stiffness must be in [0, 1], got {self.safe_stiffness!r}")
-        if not 0.0 < self.crouch_knee_pitch < 2.11:
-            raise InvalidInput("LolaConfig.crouch_knee_pitch must be in (0, 2.11) rad "
-                               f"(knee range), got {self.crouch_knee_pitch!r}")
         if not self.late_packet_factor >= 1.0:
             raise InvalidInput("LolaConfig.late_packet_factor must be >= 1, "
                                f"got {self.late_packet_factor!r}")

@@ -50,6 +50,7 @@ import numpy as np
 from naogait.backends.lola_config import LolaConfig
 from naogait.backends.lola_protocol import LolaSensorPacket
 from naogait.model.joints import JOINT_INDEX
+from naogait.model.postures import CROUCH_POSTURE, WALKING_UPPER_BODY
 from naogait.signals import N_JOINTS, JointCommand
 
 
@@ -70,26 +71,23 @@ class Phase(Enum):
 SAFE_REASONS: tuple[str, ...] = ("missed_frames", "fall", "temperature", "engine_error")
 
 
-def crouch_pose(knee_pitch: float = 2.0) -> np.ndarray:
-    """The crouch: knees bent by ``knee_pitch`` [rad], hip and ankle pitch ``-knee_pitch / 2``.
+def crouch_pose() -> np.ndarray:
+    """The crouch a run ends in and a fault falls back to: the robot's one crouch.
 
-    With equal thigh and tibia pitch the torso stays parallel to the soles and the hips stay
-    above the ankles, so the CoM stays over the feet (checked against FK in the tests). Arms
-    hang beside the body (shoulder pitch 1.5 rad, slightly abducted, elbows a little bent),
-    head straight, hands closed.
+    The legs take :data:`naogait.model.postures.CROUCH_POSTURE` (the posture the engine's own
+    fall safety ramps to), the head and arms :data:`~naogait.model.postures.WALKING_UPPER_BODY`,
+    where the engine holds them while it walks and stands: a stop, which starts from the
+    engine's standing command, moves only the legs, and the engine and the client crouch the
+    robot the same way. The torso stays about upright (pitched back by the posture's
+    ``HipPitch + KneePitch + AnklePitch``) with the CoM over the feet and the hands beside,
+    not on, the thighs (checked against FK in the tests).
 
     Returns:
         Joint angles in NAOqi order [rad], (26,).
     """
     q = np.zeros(N_JOINTS)
-    for side, sign in (("L", 1.0), ("R", -1.0)):
-        q[JOINT_INDEX[f"{side}KneePitch"]] = knee_pitch
-        q[JOINT_INDEX[f"{side}HipPitch"]] = -0.5 * knee_pitch
-        q[JOINT_INDEX[f"{side}AnklePitch"]] = -0.5 * knee_pitch
-        q[JOINT_INDEX[f"{side}ShoulderPitch"]] = 1.5
-        q[JOINT_INDEX[f"{side}ShoulderRoll"]] = sign * 0.15
-        q[JOINT_INDEX[f"{side}ElbowYaw"]] = -sign * 1.2
-        q[JOINT_INDEX[f"{side}ElbowRoll"]] = -sign * 0.5
+    for name, value in (*WALKING_UPPER_BODY.items(), *CROUCH_POSTURE.items()):
+        q[JOINT_INDEX[name]] = value
     return q
 
 
@@ -150,7 +148,7 @@ class SafetySupervisor:
         self._holding = holding
         self._lower = np.asarray(lower, dtype=float)
         self._upper = np.asarray(upper, dtype=float)
-        self._crouch = np.clip(crouch_pose(config.crouch_knee_pitch), self._lower, self._upper)
+        self._crouch = np.clip(crouch_pose(), self._lower, self._upper)
         self._n_ramp = self._frames(config.ramp_up_duration)
         self._n_stop_walk = self._frames(config.stop_walk_timeout)
         self._n_crouch = self._frames(config.crouch_duration)
