@@ -14,8 +14,26 @@ from naogait.errors import InvalidInput
 from naogait.model.ik import walking_stance
 from naogait.model.joints import JOINT_INDEX, JOINT_NAMES
 from naogait.model.kinematics import joint_vector
-from naogait.signals import JointCommand
+from naogait.signals import Engine, JointCommand
 from naogait.sim import DEFAULT_STIFFNESS, HoldPose, Push, Simulation
+
+
+def engine_members() -> list[str]:
+    """The members of the Engine protocol: attributes and methods."""
+    return [*Engine.__annotations__, *(n for n in vars(Engine) if not n.startswith("_"))]
+
+
+def test_hold_pose_and_the_walk_engine_have_every_engine_member() -> None:
+    from naogait.engine import WalkEngine
+
+    assert set(engine_members()) >= {"period", "stance", "telemetry", "holding_command",
+                                     "reset", "command", "stand", "tick"}
+    for engine in (HoldPose(), WalkEngine(MODEL)):
+        missing = [n for n in engine_members() if not hasattr(engine, n)]
+        assert not missing, f"{type(engine).__name__} lacks {missing}"
+    hold = HoldPose()
+    assert hold.stance is None and hold.telemetry is None and hold.holding_command is None
+    assert hold.command(0.1, 0.0, 0.0).as_tuple() == (0.0, 0.0, 0.0)
 
 
 @pytest.mark.parametrize("preset", ["ideal", "thesis", "harsh"])

@@ -71,9 +71,10 @@ class Host(Protocol):
     """What a disturbance uses of the simulation (:class:`naogait.sim.plant.Plant` has it).
 
     Attributes:
-        mj_model, mj_data: The MuJoCo model and data; a disturbance may move the robot, the
-            ball and its pivot, and must then call :meth:`robot_relocated` or recompute the
-            kinematics itself.
+        mj_model, mj_data: The MuJoCo model and data. A disturbance that moves bodies (the
+            ball's pivot, the robot) recomputes what depends on them itself
+            (``mj_kinematics``, ``mj_forward``); one that moves the robot also calls
+            :meth:`robot_relocated`.
         index: Ids and addresses in ``mj_model``.
         truth: Ground-truth reader (sole poses and bottoms, torso rotation).
         model: The controller's NAO model (foot geometry: the sole edges).
@@ -94,7 +95,7 @@ class Host(Protocol):
 
     @property
     def time(self) -> float:
-        """Simulation time at the start of the current cycle [s]."""
+        """Simulation time [s]: control ticks times the period."""
         ...
 
     def torso_yaw(self) -> float:
@@ -180,7 +181,7 @@ class Push:
         sim.add_torso_force(force, self.height, self.time, self.time + self.duration)
 
     def after_cycle(self, sim: Host) -> None:
-        """Nothing after the physics: the force lasts only the period it was given for."""
+        """Nothing after the physics."""
 
 
 @dataclass(frozen=True)

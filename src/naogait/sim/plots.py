@@ -24,7 +24,7 @@ def plot_run(log: Mapping[str, np.ndarray] | object, path: str | Path,
     """Write the key-signal figure of a run to ``path`` (PNG, PDF or SVG by suffix).
 
     Args:
-        log: A :class:`~naogait.sim.runner.SimResult`, its ``log`` dict, or a loaded ``.npz``.
+        log: A :class:`~naogait.sim.result.SimResult`, its ``log`` dict, or a loaded ``.npz``.
         path: Output file.
         title: Figure title.
 
