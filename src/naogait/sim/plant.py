@@ -3,8 +3,9 @@
 :class:`Plant` is the backend other clients drive one control period (``period``, 10 ms as
 on a NAOqi NAO) at a time, through its low-level interface: :meth:`~Plant.reset`,
 :meth:`~Plant.sensor_frame`, :meth:`~Plant.apply`, :meth:`~Plant.advance`,
-:attr:`~Plant.time`, :attr:`~Plant.fallen` (the LoLA peer uses exactly these;
-:class:`naogait.sim.Simulation` adds the closed loop). Its parts, each in its own module:
+:attr:`~Plant.time`, :attr:`~Plant.fallen`, :attr:`~Plant.fall_time`, ``period`` (the LoLA
+peer's :class:`~naogait.backends.lola_peer.SimulatedRobot`; :class:`naogait.sim.Simulation`
+adds the closed loop). Its parts, each in its own module:
 
 - the MuJoCo model, built from the controller's :class:`~naogait.model.nao.NaoModel` with the
   reality gap's model error and gear play (:mod:`naogait.sim.builder`);
