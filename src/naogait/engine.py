@@ -68,7 +68,13 @@ from naogait.balance.step_timing import StepTimingController, StepTimingDecision
 from naogait.balance.supervisor import BalanceSupervisor, LoopMode, SupervisorEvent
 from naogait.errors import InvalidInput
 from naogait.model.ik import IKResult, IKStatus, LegIK, walking_stance
-from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINT_INDEX, LEG_JOINTS
+from naogait.model.joints import (
+    JOINT_INDEX,
+    JOINT_NAMES,
+    LEG_JOINT_INDEX,
+    LEG_JOINTS,
+    other_side,
+)
 from naogait.model.kinematics import FastLegKinematics
 from naogait.model.nao import NaoModel
 from naogait.model.postures import WALKING_UPPER_BODY
@@ -424,8 +430,8 @@ class WalkEngine:
         if step is not None and self._swing is not None:
             swing_in_support = self._swing.pose_matrix((tick - sched.current_start) * self.period)
         else:
-            other = "left" if sched.support_side == "right" else "right"
-            swing_in_support = support.relative(sched.feet[other]).matrix()
+            swing_foot = sched.feet[other_side(sched.support_side)]
+            swing_in_support = support.relative(swing_foot).matrix()
         # 3. ZMP reference for cycles tick .. tick + N - 1 (world frame)
         ref = zmp_reference(sched.timeline(self.horizon), tick, self.horizon, self._ref)
         # 4. CoM MPC, both world axes: state at `tick` from the state at `tick - 1`
@@ -604,7 +610,7 @@ class WalkEngine:
         support_m = self._support_matrix
         swing_world = support_m @ swing_in_support
         feet = {sched.support_side: support_m,
-                ("left" if sched.support_side == "right" else "right"): swing_world}
+                other_side(sched.support_side): swing_world}
         step = sched.current
         odo = sched.odometry(tick)
         cmd = self._command

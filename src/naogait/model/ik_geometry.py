@@ -45,7 +45,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from naogait.errors import ModelDataError
-from naogait.model.joints import LEG_JOINTS, SIDES
+from naogait.model.joints import LEG_JOINTS, SIDES, other_side
 from naogait.model.nao import NaoModel
 
 #: A joint angle that passes its limit by less than this is clamped silently [rad]
@@ -195,7 +195,7 @@ def solve_legs(geo: LegGeometry, support: str, hip: tuple[float, float, float],
     Returns:
         The eleven angles (support and swing HipYawPitch are equal) and what was clamped.
     """
-    swing = "right" if support == "left" else "left"
+    swing = other_side(support)
     thl, tbl, fh = geo.thigh, geo.tibia, geo.foot_height
     lo_s, hi_s, names_s = geo.lower[support], geo.upper[support], geo.names[support]
     lo_w, hi_w, names_w = geo.lower[swing], geo.upper[swing], geo.names[swing]

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from naogait.errors import InvalidInput, ModelDataError
-from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS, SIDES
+from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS, SIDES, other_side
 from naogait.model.nao import NaoModel
 from naogait.model.transforms import invert_pose, rpy_from_matrix
 
@@ -74,7 +74,7 @@ class ForwardKinematics(KinematicFrame):
     @property
     def swing(self) -> str:
         """The foot that is not the support."""
-        return "right" if self.support == "left" else "left"
+        return other_side(self.support)
 
 
 def joint_vector(q: Mapping[str, float] | np.ndarray | None) -> np.ndarray:

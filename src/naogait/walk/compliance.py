@@ -71,7 +71,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from naogait.errors import InvalidInput, ModelDataError
-from naogait.model.joints import JOINT_INDEX, LEG_JOINTS, SIDES
+from naogait.model.joints import JOINT_INDEX, LEG_JOINTS, SIDES, other_side
 from naogait.model.kinematics import leg_link_names
 from naogait.model.nao import NaoModel
 from naogait.physics import GRAVITY
@@ -320,7 +320,7 @@ class ComplianceCompensator:
             point = (sup.sole[0] + local[0], sup.sole[1] + local[1], sup.sole[2] + local[2])
         f_local = _apply(rs, (mass * ax, mass * ay, mass * g))
         out = [0.0] * len(JOINT_INDEX)
-        shares = {support: 1.0, ("right" if support == "left" else "left"): 0.0}
+        shares = {support: 1.0, other_side(support): 0.0}
         if both_feet:
             left, right = legs["left"].sole, legs["right"].sole
             ex, ey, ez = left[0] - right[0], left[1] - right[1], left[2] - right[2]
@@ -466,7 +466,7 @@ class JointTrackingIntegrator:
         """Role of each leg: ``"support"`` or ``"swing"``."""
         if both_feet:
             return {"left": "support", "right": "support"}
-        return {support: "support", ("right" if support == "left" else "left"): "swing"}
+        return {support: "support", other_side(support): "swing"}
 
     def update(self, measured: np.ndarray | None) -> None:
         """Eq. (3) from one frame's joint readings (NaN entries are skipped).

@@ -30,6 +30,7 @@ import math
 from dataclasses import dataclass, replace
 
 from naogait.errors import InvalidInput
+from naogait.model.joints import other_side
 from naogait.walk.command import WalkCommand
 from naogait.walk.ground import ORIGIN, GroundPose
 from naogait.walk.reach import FootstepLimits, nearest_feasible
@@ -102,7 +103,7 @@ class Footstep:
     @property
     def support_side(self) -> str:
         """The foot that supports the robot during the step."""
-        return "right" if self.swing_side == "left" else "left"
+        return other_side(self.swing_side)
 
 
 @dataclass(frozen=True)
@@ -214,7 +215,7 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
     move = GroundPose(dx, _opening(sign, dy), yaw)
     w = limits.hip_half_width
     target = state.odometry @ move @ GroundPose(0.0, sign * w, 0.0)
-    support_side = "right" if swing == "left" else "left"
+    support_side = other_side(swing)
     support = state.foot(support_side)
     rel = support.relative(target)
     x, y, clipped = nearest_feasible(limits, sign, rel.x, rel.y, rel.yaw)
