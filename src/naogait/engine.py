@@ -315,11 +315,11 @@ class WalkEngine:
         """
         if not (math.isfinite(dx) and math.isfinite(dy)):
             raise InvalidInput(f"shift must be finite [m], got ({dx!r}, {dy!r})")
-        yaw = self.support_pose().yaw
-        c, s = math.cos(yaw), math.sin(yaw)
         x, y = self.mpc_x.state, self.mpc_y.state
-        self.mpc_x.set_state(np.array([x[0] + c * dx - s * dy, x[1], x[2]]))
-        self.mpc_y.set_state(np.array([y[0] + s * dx + c * dy, y[1], y[2]]))
+        # the CoM's frame with the support sole's heading; the shift is a point in it
+        com_x, com_y = GroundPose(float(x[0]), float(y[0]), self.support_pose().yaw).point(dx, dy)
+        self.mpc_x.set_state(np.array([com_x, x[1], x[2]]))
+        self.mpc_y.set_state(np.array([com_y, y[1], y[2]]))
 
     def holding_command(self, measured: np.ndarray) -> np.ndarray:
         """The positions that hold a standing robot where it is, (26,) [rad].
@@ -439,9 +439,9 @@ class WalkEngine:
         sy = self.mpc_y.step(None, ref[1], check=False)
         # 5. IK in the support-sole frame
         height = self.config.posture.com_height
-        com_rel = support.relative(GroundPose(float(sx[0]), float(sy[0]), support.yaw))
+        com_in_support = support.local_point(float(sx[0]), float(sy[0]))
         posture = self.config.posture
-        com_x, com_y = self.com_feedback.target(sched.support_side, com_rel.x, com_rel.y,
+        com_x, com_y = self.com_feedback.target(sched.support_side, *com_in_support,
                                                 com_feedback)
         result = self.ik.step(sched.support_side, np.array([com_x, com_y, height]),
                               swing_in_support, (posture.torso_roll, posture.torso_pitch))
@@ -479,13 +479,10 @@ class WalkEngine:
         MPC's CoM acceleration, both turned into the support-sole frame.
         """
         h_over_g = self.config.posture.com_height / self.config.mpc.gravity
-        c, s = math.cos(support.yaw), math.sin(support.yaw)
-        zx = float(sx[0] - h_over_g * sx[2]) - support.x
-        zy = float(sy[0] - h_over_g * sy[2]) - support.y
-        ax, ay = float(sx[2]), float(sy[2])
-        return self.compliance.compensate(
-            q, self.scheduler.support_side, both_feet, (c * zx + s * zy, -s * zx + c * zy),
-            (c * ax + s * ay, -s * ax + c * ay))  # fmt: skip
+        zmp = support.local_point(float(sx[0] - h_over_g * sx[2]), float(sy[0] - h_over_g * sy[2]))
+        acceleration = support.local_vector(float(sx[2]), float(sy[2]))
+        return self.compliance.compensate(q, self.scheduler.support_side, both_feet, zmp,
+                                          acceleration)
 
     def _gyro_damping_active(self, mode: LoopMode, standing: bool) -> bool:
         """``config.gyro_damping_control.active`` for this cycle's mode."""
@@ -526,10 +523,9 @@ class WalkEngine:
         The lateral MPC state and the next ankle go in the support-sole frame; the exchange
         is delayed one cycle when the controller says so.
         """
-        c, s = math.cos(support.yaw), math.sin(support.yaw)
         x, y = self.mpc_x.state, self.mpc_y.state
-        com_y = -s * (float(x[0]) - support.x) + c * (float(y[0]) - support.y)
-        com_vy = -s * float(x[1]) + c * float(y[1])
+        _, com_y = support.local_point(float(x[0]), float(y[0]))
+        _, com_vy = support.local_vector(float(x[1]), float(y[1]))
         next_ankle_y = support.relative(step.target).y
         time_to_exchange = (self.scheduler.current_end - tick) * self.period
         decision = self.step_timing.step(com_y, com_vy, self.scheduler.support_side,

@@ -4,6 +4,11 @@ A :class:`GroundPose` is the planar part of a sole frame or of the robot's odome
 composition ``a @ b`` expresses ``b`` (given in frame ``a``) in ``a``'s parent frame:
 
     (a @ b).xy  = a.xy + R(a.yaw) b.xy,       (a @ b).yaw = a.yaw + b.yaw
+
+and the other way, a point or a vector of the parent frame in ``a``'s frame
+(:meth:`GroundPose.local_point`, :meth:`GroundPose.local_vector`):
+
+    p_a = R(-a.yaw) (p - a.xy),               v_a = R(-a.yaw) v
 """
 
 from __future__ import annotations
@@ -39,9 +44,20 @@ class GroundPose(NamedTuple):
 
     def relative(self, other: GroundPose) -> GroundPose:
         """``other`` (in the parent frame) expressed in this frame: ``inv(self) @ other``."""
+        x, y = self.local_point(other.x, other.y)
+        return GroundPose(x, y, wrap_angle(other.yaw - self.yaw))
+
+    def local_point(self, x: float, y: float) -> tuple[float, float]:
+        """A point given in the parent frame, in this frame [m]: ``R(-yaw) (p - xy)``."""
+        return self.local_vector(x - self.x, y - self.y)
+
+    def local_vector(self, x: float, y: float) -> tuple[float, float]:
+        """A vector given in the parent frame (a velocity, an acceleration), in this frame.
+
+        ``R(-yaw) v = (c v_x + s v_y, -s v_x + c v_y)`` with ``c, s = cos, sin(yaw)``.
+        """
         c, s = math.cos(self.yaw), math.sin(self.yaw)
-        dx, dy = other.x - self.x, other.y - self.y
-        return GroundPose(c * dx + s * dy, -s * dx + c * dy, wrap_angle(other.yaw - self.yaw))
+        return c * x + s * y, -s * x + c * y
 
     def point(self, x: float, y: float) -> tuple[float, float]:
         """A point given in this frame, in the parent frame [m]."""

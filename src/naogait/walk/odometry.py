@@ -106,11 +106,10 @@ class MeasuredOdometry:
             self.support_pose = self.support_pose @ step
         else:  # eq. (2)
             yaw_old = self.torso_yaw - self._torso_yaw_in(self.support, q)
-            c, s = math.cos(yaw_old), math.sin(yaw_old)
             old = self.support_pose
-            self.support_pose = GroundPose(old.x + c * step.x - s * step.y,
-                                           old.y + s * step.x + c * step.y,
-                                           self.torso_yaw - self._torso_yaw_in(new_support, q))
+            x, y = GroundPose(old.x, old.y, yaw_old).point(step.x, step.y)
+            yaw_new = self.torso_yaw - self._torso_yaw_in(new_support, q)
+            self.support_pose = GroundPose(x, y, yaw_new)
         self.support = new_support
 
     def _torso_yaw_in(self, side: str, q: np.ndarray) -> float:
