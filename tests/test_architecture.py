@@ -17,7 +17,6 @@ MAX_LINES = 600
 #: Transitional: circles and long files that the restructuring removes, one by one. Empty
 #: when it is done.
 KNOWN_CIRCLES: set[frozenset[str]] = {
-    frozenset({"naogait.model.nao", "naogait.model.ik", "naogait.model.kinematics"}),
     frozenset({"naogait.sim.runner", "naogait.sim.disturbances", "naogait.sim.video"}),
     frozenset({"naogait.experiments.campaign", "naogait.experiments.trials"}),
 }

@@ -17,7 +17,6 @@ from naogait.model.postures import (
     WALKING_STIFFNESS,
     WALKING_UPPER_BODY,
 )
-from naogait.model.postures import walking_stance as walking_stance_reexport
 
 
 def test_upper_body_posture_is_complete_mirrored_and_within_limits(model: NaoModel) -> None:
@@ -78,12 +77,11 @@ def test_walking_stance_geometry(model: NaoModel, com_height: float) -> None:
         assert q[rj] == pytest.approx(mirror * q[lj], abs=1e-7)
 
 
-def test_walking_stance_foot_separation_and_reexport(model: NaoModel) -> None:
+def test_walking_stance_foot_separation(model: NaoModel) -> None:
     q = walking_stance(model, com_height=0.25, foot_separation=0.12)
     fk = forward_kinematics(model, q, support="left")
     np.testing.assert_allclose(fk.sole["right"][:3, 3], [0.0, -0.12, 0.0], atol=1e-9)
     np.testing.assert_allclose(fk.com, [0.0, -0.06, 0.25], atol=1e-6)
-    assert walking_stance_reexport(model) == walking_stance(model)
 
 
 def test_walking_stance_refuses_bad_arguments(model: NaoModel) -> None:

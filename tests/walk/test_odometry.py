@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from naogait.model import JOINT_NAMES, NaoModel
+from naogait.model.ik import walking_stance
 from naogait.model.kinematics import FastLegKinematics, joint_vector
-from naogait.model.postures import walking_stance
 from naogait.walk.ground import GroundPose
 from naogait.walk.odometry import MeasuredOdometry, relative_sole_pose
 

@@ -38,10 +38,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from naogait.errors import InvalidInput, InvalidTarget
+from naogait.model.description import NaoDescription
 from naogait.model.ik_geometry import GeometricSolution, LegGeometry, solve_legs
 from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS, SIDES
 from naogait.model.kinematics import FastLegKinematics, joint_vector
-from naogait.model.nao import NaoModel
 from naogait.model.postures import UPPER_BODY_JOINTS, WALKING_COM_HEIGHT, WALKING_UPPER_BODY
 
 __all__ = [
@@ -277,7 +277,7 @@ def _upper_body_vector(upper_body: Mapping[str, float] | None) -> np.ndarray:
     return out
 
 
-def _solver_parts(model: NaoModel, upper_q: np.ndarray) -> tuple[FastLegKinematics,
+def _solver_parts(model: NaoDescription, upper_q: np.ndarray) -> tuple[FastLegKinematics,
                                                                    LegGeometry]:
     """Fast FK and leg geometry for ``model`` and a posture, cached on the model."""
     key = ("leg_ik_parts", tuple(float(v) for v in upper_q))
@@ -313,7 +313,7 @@ class LegIK:
         >>> result = ik.step("left", com, swing_sole, torso_rp=(0.0, 0.0))  # doctest: +SKIP
     """
 
-    def __init__(self, model: NaoModel, upper_body: Mapping[str, float] | None = None,
+    def __init__(self, model: NaoDescription, upper_body: Mapping[str, float] | None = None,
                  config: IKConfig | None = None) -> None:
         self.model = model
         self.config = config if config is not None else IKConfig()
@@ -677,7 +677,8 @@ def _validated_targets(support: object, com: object, swing_sole: object, torso_r
                                 arrays["torso_rp"].tolist(), foot_height, clip)
 
 
-def inverse_kinematics(model: NaoModel, support: str, com: np.ndarray, swing_sole: np.ndarray,
+def inverse_kinematics(model: NaoDescription, support: str, com: np.ndarray,
+                       swing_sole: np.ndarray,
                        torso_rp: tuple[float, float] | np.ndarray = (0.0, 0.0), *,
                        upper_body: Mapping[str, float] | None = None,
                        max_iterations: int | None = None, tolerance: float | None = None,
@@ -720,7 +721,7 @@ def inverse_kinematics(model: NaoModel, support: str, com: np.ndarray, swing_sol
                     tolerance=tolerance)
 
 
-def walking_stance(model: NaoModel, com_height: float = WALKING_COM_HEIGHT,
+def walking_stance(model: NaoDescription, com_height: float = WALKING_COM_HEIGHT,
                    foot_separation: float | None = None, *,
                    upper_body: Mapping[str, float] | None = None) -> dict[str, float]:
     """The standing walking pose: feet side by side, knees bent, CoM over the ankles.

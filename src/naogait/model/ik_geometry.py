@@ -45,8 +45,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from naogait.errors import ModelDataError
+from naogait.model.description import NaoDescription
 from naogait.model.joints import LEG_JOINTS, SIDES, other_side
-from naogait.model.nao import NaoModel
 
 #: A joint angle that passes its limit by less than this is clamped silently [rad]
 #: (rounding in the closed forms, not a real limit hit).
@@ -87,7 +87,7 @@ class LegGeometry:
     names: dict[str, tuple[str, ...]]
 
     @classmethod
-    def from_model(cls, model: NaoModel) -> LegGeometry:
+    def from_model(cls, model: NaoDescription) -> LegGeometry:
         """Read the leg geometry from ``model``.
 
         Raises:

@@ -27,8 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from naogait.errors import InvalidInput, ModelDataError
+from naogait.model.description import NaoDescription
 from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS, SIDES, other_side
-from naogait.model.nao import NaoModel
 from naogait.model.transforms import invert_pose, rpy_from_matrix
 
 _FOOT_LINK = {"left": "LFoot", "right": "RFoot"}
@@ -115,7 +115,7 @@ def joint_vector(q: Mapping[str, float] | np.ndarray | None) -> np.ndarray:
     return out
 
 
-def _plan(model: NaoModel) -> list[tuple[int, str, str, np.ndarray, np.ndarray]]:
+def _plan(model: NaoDescription) -> list[tuple[int, str, str, np.ndarray, np.ndarray]]:
     """Topologically ordered (q index, parent link, child link, origin, axis) entries."""
     plan = model._cache.get("fk_plan")
     if plan is None:
@@ -155,7 +155,7 @@ def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
     )
 
 
-def link_poses_in_torso(model: NaoModel, q_vector: np.ndarray) -> dict[str, np.ndarray]:
+def link_poses_in_torso(model: NaoDescription, q_vector: np.ndarray) -> dict[str, np.ndarray]:
     """Pose (4x4) of every link frame in the torso frame for joint angles in NAOqi order."""
     poses = {"Torso": np.eye(4)}
     for qi, parent, child, origin, axis in _plan(model):
@@ -168,7 +168,7 @@ def link_poses_in_torso(model: NaoModel, q_vector: np.ndarray) -> dict[str, np.n
     return poses
 
 
-def com_in_torso(model: NaoModel, link_poses: Mapping[str, np.ndarray]) -> np.ndarray:
+def com_in_torso(model: NaoDescription, link_poses: Mapping[str, np.ndarray]) -> np.ndarray:
     """Whole-body CoM in the torso frame [m] (thesis 3.5)."""
     total = np.zeros(3)
     mass = 0.0
@@ -179,14 +179,15 @@ def com_in_torso(model: NaoModel, link_poses: Mapping[str, np.ndarray]) -> np.nd
     return total / mass
 
 
-def sole_in_torso(model: NaoModel, link_poses: Mapping[str, np.ndarray], side: str) -> np.ndarray:
+def sole_in_torso(model: NaoDescription, link_poses: Mapping[str, np.ndarray],
+                  side: str) -> np.ndarray:
     """Pose of ``side``'s sole frame in the torso frame: ankle frame moved by -FootHeight z."""
     t = link_poses[_FOOT_LINK[side]].copy()
     t[:3, 3] -= t[:3, 2] * model.foot.foot_height
     return t
 
 
-def forward_kinematics(model: NaoModel, q: Mapping[str, float] | np.ndarray | None = None,
+def forward_kinematics(model: NaoDescription, q: Mapping[str, float] | np.ndarray | None = None,
                        support: str = "left") -> ForwardKinematics:
     """Forward kinematics of the whole body (thesis 3.5).
 
@@ -264,7 +265,7 @@ class FastLegKinematics:
         ModelDataError: the model's legs do not have the NAO joint structure.
     """
 
-    def __init__(self, model: NaoModel, upper_body_q: np.ndarray) -> None:
+    def __init__(self, model: NaoDescription, upper_body_q: np.ndarray) -> None:
         qv = np.asarray(upper_body_q, dtype=float)
         leg_links = set(leg_link_names("left")) | set(leg_link_names("right"))
         poses = link_poses_in_torso(model, qv)

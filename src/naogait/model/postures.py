@@ -2,8 +2,7 @@
 
 The gait moves only the legs (thesis 3.5: the head and arms are not used by the gait); the
 head and arms hold :data:`WALKING_UPPER_BODY`. The standing walking pose itself depends on
-the leg inverse kinematics: :func:`walking_stance` (re-exported from
-:mod:`naogait.model.ik`).
+the leg inverse kinematics: :func:`naogait.model.ik.walking_stance`.
 """
 
 from __future__ import annotations
@@ -81,9 +80,3 @@ CROUCH_POSTURE: Mapping[str, float] = MappingProxyType({
 #: CoM height of the gait above the support sole [m] (thesis Table 4.1: 260 mm).
 WALKING_COM_HEIGHT = 0.26
 
-
-def walking_stance(*args, **kwargs) -> dict[str, float]:
-    """The standing walking pose; see :func:`naogait.model.ik.walking_stance`."""
-    from naogait.model.ik import walking_stance as _walking_stance
-
-    return _walking_stance(*args, **kwargs)
