@@ -22,7 +22,7 @@ KNOWN_CIRCLES: set[frozenset[str]] = {
 }
 KNOWN_LONG: set[str] = {
     "naogait/sim/runner.py", "naogait/walk/compliance.py", "naogait/engine.py",
-    "naogait/backends/lola_client.py", "naogait/model/ik.py", "naogait/experiments/metrics.py",
+    "naogait/backends/lola_client.py", "naogait/experiments/metrics.py",
 }  # fmt: skip
 
 

@@ -26,20 +26,24 @@ previous cycle's solution, as the thesis does; :func:`inverse_kinematics` iterat
 convergence (errata, chapter 3). Both evaluate the forward kinematics of each new solution
 with :class:`naogait.model.kinematics.FastLegKinematics` (the upper body is held in a fixed
 posture), which gives the residual errors and the next cycle's ``*_FK`` in one pass.
+
+The tunables and the result (:class:`IKConfig`, :class:`IKResult`, :class:`IKStatus`) live in
+:mod:`naogait.model.ik_result` and are re-exported here; the parsing of the targets is
+:mod:`naogait.model.ik_targets`.
 """
 
 from __future__ import annotations
 
-import enum
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from naogait.errors import InvalidInput, InvalidTarget
+from naogait.errors import InvalidInput
 from naogait.model.description import NaoDescription
 from naogait.model.ik_geometry import GeometricSolution, LegGeometry, solve_legs
+from naogait.model.ik_result import IKConfig, IKResult, IKStatus
+from naogait.model.ik_targets import IKTargets, parse_targets, validated_targets
 from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS, SIDES
 from naogait.model.kinematics import FastLegKinematics, joint_vector
 from naogait.model.postures import UPPER_BODY_JOINTS, WALKING_COM_HEIGHT, WALKING_UPPER_BODY
@@ -59,177 +63,6 @@ _SQRT8 = math.sqrt(8.0)
 #: Slices of the left and right leg joints (hip to ankle) in NAOqi order.
 _LEFT_LEG = slice(JOINT_INDEX["LHipYawPitch"], JOINT_INDEX["LAnkleRoll"] + 1)
 _RIGHT_LEG = slice(JOINT_INDEX["RHipYawPitch"], JOINT_INDEX["RAnkleRoll"] + 1)
-
-#: Tolerance for the orthonormality check of a standalone swing-sole target [-].
-_ROTATION_CHECK_TOLERANCE = 1e-6
-
-
-class IKStatus(enum.Enum):
-    """Outcome of an inverse-kinematics solve.
-
-    Attributes:
-        OK: Targets reached within the joint limits (residuals in the result).
-        JOINT_LIMIT: At least one joint was clamped to a limit (``limited_joints``); the
-            pose is the closest the clamped chain reaches, residuals say by how much.
-        UNREACHABLE: A hip-to-ankle distance was beyond the leg's reach (or below its
-            folded length): the leg is straightened (folded) towards the target; joints
-            may also be at limits.
-        NOT_CONVERGED: Standalone only: the iteration stopped at ``max_iterations`` with a
-            CoM or swing-yaw error above the tolerance.
-        HELD_PREVIOUS: Per-cycle only: the target was malformed (non-finite, wrong shape,
-            unknown support); the previous solution is returned unchanged.
-    """
-
-    OK = "ok"
-    JOINT_LIMIT = "joint_limit"
-    UNREACHABLE = "unreachable"
-    NOT_CONVERGED = "not_converged"
-    HELD_PREVIOUS = "held_previous"
-
-
-@dataclass(frozen=True)
-class IKConfig:
-    """Tunables of the three-stage IK.
-
-    Attributes:
-        yaw_gain: Stage-1 gain on the swing-foot yaw error [-] (thesis 3.14: 0.5).
-        com_gain: Stage-2 gain from CoM error to hip shift [-]; ``None`` uses ``M / M^b``
-            (thesis 3.15).
-        cycle_iterations: Stage 1-3 iterations per :meth:`LegIK.step` [-]. The thesis
-            runs one (its targets move little between 10 ms cycles); each extra one costs
-            about 30 us and divides the CoM lag of a fast walk by about 20.
-        max_iterations: Iteration cap of a standalone solve [-]; convergence is linear and
-            fast (the CoM error drops about 20x per iteration), 50 leaves a wide margin.
-        tolerance: Standalone stop criterion: CoM error [m] and swing-yaw error [rad] both
-            below this. 1e-7 is far below the servo resolution (about 1e-3 rad).
-        stall_tolerance: A standalone solve also stops when no leg angle moves more than
-            this in one iteration [rad] (a limit holds the pose).
-        yaw_slope_step: Torso-yaw step of the central difference a standalone solve uses to
-            measure d(swing yaw)/d(torso yaw) [rad]; 1e-5 keeps truncation and rounding
-            errors near 1e-10.
-        yaw_gain_range: Bounds of the standalone stage-1 gain ``1 / slope`` [-] (slopes in
-            the walking workspace lie between about 1.5 and 4).
-        max_target_distance: CoM and swing-sole targets are clipped to this box around the
-            support sole before solving [m] (the leg reaches about 0.25 m); far larger finite
-            numbers would overflow the squares of the closed form. Residuals are measured
-            against the targets as given.
-        seed_leg_angles: Leg angles hip to ankle the solver starts from before any solution
-            [rad]: HipYawPitch, HipRoll, HipPitch, KneePitch, AnklePitch, AnkleRoll; a crouch
-            with the CoM about 0.27 m above the soles, near the walking workspace.
-    """
-
-    yaw_gain: float = 0.5
-    com_gain: float | None = None
-    cycle_iterations: int = 1
-    max_iterations: int = 50
-    tolerance: float = 1e-7
-    stall_tolerance: float = 1e-12
-    yaw_slope_step: float = 1e-5
-    yaw_gain_range: tuple[float, float] = (0.1, 1.0)
-    max_target_distance: float = 1.0
-    seed_leg_angles: tuple[float, float, float, float, float, float] = (
-        0.0, 0.0, -0.35, 0.7, -0.35, 0.0)  # fmt: skip
-
-    def __post_init__(self) -> None:
-        for name in ("yaw_gain", "tolerance", "stall_tolerance", "max_target_distance"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
-                raise InvalidInput(f"IKConfig.{name} must be a finite number >= 0, got {value!r}")
-        if self.com_gain is not None and not (
-                isinstance(self.com_gain, (int, float)) and math.isfinite(self.com_gain)
-                and self.com_gain > 0.0):
-            raise InvalidInput(f"IKConfig.com_gain must be None or > 0, got {self.com_gain!r}")
-        for name in ("cycle_iterations", "max_iterations"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise InvalidInput(f"IKConfig.{name} must be an int >= 1, got {value!r}")
-        seed = self.seed_leg_angles
-        if len(seed) != 6 or not all(math.isfinite(float(v)) for v in seed):
-            raise InvalidInput(f"IKConfig.seed_leg_angles must be 6 finite angles, got {seed!r}")
-
-
-@dataclass(frozen=True)
-class IKResult:
-    """Joint angles and how well they reach the targets (support-sole frame, SI units).
-
-    Attributes:
-        q_vector: All 26 joints in NAOqi order [rad] (hands 0..1), (26,), read-only; upper
-            body from the posture, ``RHipYawPitch == LHipYawPitch``.
-        status: :class:`IKStatus`.
-        limited_joints: NAOqi names of the joints held at a limit.
-        support: The support foot of the solve.
-        torso_yaw: Torso yaw reached (stage 1) [rad].
-        com_error: ``|CoM - CoM_ref|`` [m].
-        swing_position_error: ``|p_swing - p_ref|`` [m].
-        swing_orientation_error: Rotation angle between reached and target swing sole [rad].
-        swing_yaw_error: Stage-1 error, target minus reached swing-sole yaw [rad].
-        torso_roll_error: ``|roll - roll_ref|`` of the torso [rad].
-        torso_pitch_error: ``|pitch - pitch_ref|`` of the torso [rad].
-        iterations: Stage 1-3 iterations run for this result.
-        detail: Human-readable notes on limits, reach and fallbacks ("" when OK).
-        reached: CoM (3) then swing-sole rotation (9, row-major) and position (3) reached;
-            read them as :attr:`com` and :attr:`swing_sole`.
-    """
-
-    q_vector: np.ndarray
-    status: IKStatus
-    limited_joints: tuple[str, ...]
-    support: str
-    torso_yaw: float
-    com_error: float
-    swing_position_error: float
-    swing_orientation_error: float
-    swing_yaw_error: float
-    torso_roll_error: float
-    torso_pitch_error: float
-    iterations: int
-    detail: str
-    reached: tuple[float, ...] = field(repr=False)
-
-    @property
-    def q(self) -> dict[str, float]:
-        """All 26 NAOqi joint names -> angle [rad] (a new dict on each access)."""
-        return dict(zip(JOINT_NAMES, self.q_vector.tolist(), strict=True))
-
-    @property
-    def com(self) -> np.ndarray:
-        """CoM reached in the support-sole frame [m], (3,)."""
-        return np.array(self.reached[:3])
-
-    @property
-    def swing_sole(self) -> np.ndarray:
-        """Swing-sole pose reached in the support-sole frame, 4x4."""
-        return _pose_from(self.reached[3:12], self.reached[12:15])
-
-    @property
-    def ok(self) -> bool:
-        """True when the status is :attr:`IKStatus.OK`."""
-        return self.status is IKStatus.OK
-
-
-class _Targets:
-    """Parsed targets in the support-sole frame (internal, built once per call)."""
-
-    __slots__ = ("ankle", "com", "normal", "pitch", "position", "raw_com", "raw_position",
-                 "roll", "rotation", "support", "yaw")
-
-    def __init__(self, support: str, com: tuple[float, float, float],
-                 position: tuple[float, float, float], rotation: tuple[float, ...],
-                 ankle: tuple[float, float, float], normal: tuple[float, float, float],
-                 yaw: float, roll: float, pitch: float, raw_com: tuple[float, float, float],
-                 raw_position: tuple[float, float, float]) -> None:
-        self.support = support            # "left" | "right"
-        self.com = com                    # CoM_ref (clipped) [m]
-        self.position = position          # swing-sole position (clipped) [m]
-        self.rotation = rotation          # swing-sole rotation, row-major 9-tuple
-        self.ankle = ankle                # swing ankle = position + FH * normal [m]
-        self.normal = normal              # swing-sole z axis (unit)
-        self.yaw = yaw                    # swing-sole yaw [rad]
-        self.roll = roll                  # torso roll [rad]
-        self.pitch = pitch                # torso pitch [rad]
-        self.raw_com = raw_com            # CoM_ref as given [m]
-        self.raw_position = raw_position  # swing-sole position as given [m]
-
 
 def _wrap(angle: float) -> float:
     """Angle wrapped to [-pi, pi) [rad]."""
@@ -407,7 +240,7 @@ class LegIK:
         return out
 
     # ------------------------------------------------------------------ one iteration
-    def _newton_yaw_gain(self, tgt: _Targets) -> float:
+    def _newton_yaw_gain(self, tgt: IKTargets) -> float:
         """Stage-1 gain ``1 / (d swing yaw / d torso yaw)`` at the current solution.
 
         The slope is a central difference over two stage-3 solves with the torso yaw moved by
@@ -438,7 +271,7 @@ class LegIK:
             return self.config.yaw_gain
         return min(hi, max(lo, 1.0 / slope))
 
-    def _iterate(self, tgt: _Targets, yaw_gain: float | None = None) -> GeometricSolution:
+    def _iterate(self, tgt: IKTargets, yaw_gain: float | None = None) -> GeometricSolution:
         """Stages 1 and 2 from the FK of the current solution, then stage 3."""
         support = tgt.support
         com_s, hip_s, torso_rot, swing_rot, _ = self._support_view(support)
@@ -460,7 +293,7 @@ class LegIK:
             self._set_state(sol.q_swing, sol.q_support)
         return sol
 
-    def _errors(self, tgt: _Targets) -> tuple[float, float]:
+    def _errors(self, tgt: IKTargets) -> tuple[float, float]:
         """CoM error [m] and swing-yaw error [rad] of the current solution."""
         com_s, _, _, swing_rot, _ = self._support_view(tgt.support)
         return math.dist(com_s, tgt.com), _wrap(tgt.yaw - math.atan2(swing_rot[3], swing_rot[0]))
@@ -487,7 +320,7 @@ class LegIK:
             ``config.max_target_distance`` are clipped to it. The residuals of a held
             result are ``inf`` (there is no valid target to measure against).
         """
-        tgt = _parse_targets(support, com, swing_sole, torso_rp, self._geo.foot_height,
+        tgt = parse_targets(support, com, swing_sole, torso_rp, self._geo.foot_height,
                              self.config.max_target_distance)  # fmt: skip
         if isinstance(tgt, str):
             return self._held(support, tgt)
@@ -524,7 +357,7 @@ class LegIK:
             raise InvalidInput(f"max_iterations must be an int >= 1, got {max_it!r}")
         if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0.0):
             raise InvalidInput(f"tolerance must be a finite number > 0 [m, rad], got {tol!r}")
-        tgt = _validated_targets(support, com, swing_sole, torso_rp, self._geo.foot_height,
+        tgt = validated_targets(support, com, swing_sole, torso_rp, self._geo.foot_height,
                                  self.config.max_target_distance)
         stall = self.config.stall_tolerance
         it = 1
@@ -553,7 +386,7 @@ class LegIK:
             unknown, unknown, 0, f"target refused, previous solution held: {reason}",
             com_s + swing_rot + swing_pos)
 
-    def _result(self, tgt: _Targets, sol: GeometricSolution, iterations: int,
+    def _result(self, tgt: IKTargets, sol: GeometricSolution, iterations: int,
                 standalone: bool, tolerance: float = 0.0) -> IKResult:
         com_s, _, torso_rot, swing_rot, swing_pos = self._support_view(tgt.support)
         # math.dist: overflow-safe Euclidean distance (huge finite targets give inf, no error).
@@ -592,89 +425,6 @@ class LegIK:
 def _readonly(arr: np.ndarray) -> np.ndarray:
     arr.setflags(write=False)
     return arr
-
-
-def _pose_from(rotation: tuple[float, ...], position: tuple[float, ...]) -> np.ndarray:
-    r, p = rotation, position
-    return np.array([r[0], r[1], r[2], p[0], r[3], r[4], r[5], p[1], r[6], r[7], r[8], p[2],
-                     0.0, 0.0, 0.0, 1.0]).reshape(4, 4)
-
-
-def _targets_from_floats(support: str, com: list[float], pose: list[list[float]],
-                         rp: list[float], foot_height: float, clip: float) -> _Targets:
-    row0, row1, row2 = pose[0], pose[1], pose[2]
-    nx, ny, nz = row0[2], row1[2], row2[2]
-    norm = math.sqrt(nx * nx + ny * ny + nz * nz)
-    if norm > 1e-9 and norm < math.inf:
-        nx, ny, nz = nx / norm, ny / norm, nz / norm
-    else:  # degenerate rotation: keep the sole flat
-        nx, ny, nz = 0.0, 0.0, 1.0
-    cx, cy, cz = com[0], com[1], com[2]
-    px, py, pz = row0[3], row1[3], row2[3]
-    lo = -clip
-    c = (lo if cx < lo else (clip if cx > clip else cx),
-         lo if cy < lo else (clip if cy > clip else cy),
-         lo if cz < lo else (clip if cz > clip else cz))
-    p = (lo if px < lo else (clip if px > clip else px),
-         lo if py < lo else (clip if py > clip else py),
-         lo if pz < lo else (clip if pz > clip else pz))
-    return _Targets(
-        support, c, p, (row0[0], row0[1], row0[2], row1[0], row1[1], row1[2],
-                        row2[0], row2[1], row2[2]),
-        (p[0] + foot_height * nx, p[1] + foot_height * ny, p[2] + foot_height * nz),
-        (nx, ny, nz), math.atan2(row1[0], row0[0]), rp[0], rp[1], (cx, cy, cz), (px, py, pz))
-
-
-def _parse_targets(support: object, com: object, swing_sole: object, torso_rp: object,
-                   foot_height: float, clip: float) -> _Targets | str:
-    """Per-cycle target parsing: a :class:`_Targets`, or the reason it was refused."""
-    if not isinstance(support, str) or (support != "left" and support != "right"):
-        return f"support must be 'left' or 'right', got {support!r}"
-    try:
-        c = np.asarray(com, dtype=float)
-        t = np.asarray(swing_sole, dtype=float)
-        rp = np.asarray(torso_rp, dtype=float)
-    except Exception as exc:  # whatever the object is, the control cycle must not raise
-        return f"targets must be numbers ({type(exc).__name__}: {exc})"
-    if c.shape != (3,) or t.shape != (4, 4) or rp.shape != (2,):
-        return (f"shapes must be com (3,), swing_sole (4, 4), torso_rp (2,); got "
-                f"{c.shape}, {t.shape}, {rp.shape}")  # fmt: skip
-    cl, tl, rpl = c.tolist(), t.tolist(), rp.tolist()
-    isfinite = math.isfinite
-    if not (all(map(isfinite, cl)) and all(map(isfinite, rpl)) and all(map(isfinite, tl[0]))
-            and all(map(isfinite, tl[1])) and all(map(isfinite, tl[2]))):
-        return "targets must be finite"
-    return _targets_from_floats(support, cl, tl, rpl, foot_height, clip)  # type: ignore[arg-type]
-
-
-def _validated_targets(support: object, com: object, swing_sole: object, torso_rp: object,
-                       foot_height: float, clip: float) -> _Targets:
-    """Standalone target checks; raises instead of falling back."""
-    if support not in SIDES:
-        raise InvalidInput(f"support must be 'left' or 'right', got {support!r}")
-    arrays = {}
-    for name, value, shape, unit in (("com", com, (3,), "m"),
-                                     ("swing_sole", swing_sole, (4, 4), "4x4 pose"),
-                                     ("torso_rp", torso_rp, (2,), "rad")):  # fmt: skip
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InvalidTarget(f"{name} must be numbers [{unit}], got {value!r}") from exc
-        if arr.shape != shape:
-            raise InvalidTarget(f"{name} must have shape {shape} [{unit}], got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise InvalidTarget(f"{name} must be finite [{unit}], got {arr.tolist()}")
-        arrays[name] = arr
-    t = arrays["swing_sole"]
-    r = t[:3, :3]
-    if (np.max(np.abs(r.T @ r - np.eye(3))) > _ROTATION_CHECK_TOLERANCE
-            or np.linalg.det(r) <= 0.0
-            or np.max(np.abs(t[3] - (0.0, 0.0, 0.0, 1.0))) > _ROTATION_CHECK_TOLERANCE):
-        raise InvalidTarget(
-            f"swing_sole must be a rigid 4x4 pose (orthonormal rotation, last row 0 0 0 1), "
-            f"got {t.tolist()}")
-    return _targets_from_floats(support, arrays["com"].tolist(), t.tolist(),  # type: ignore[arg-type]
-                                arrays["torso_rp"].tolist(), foot_height, clip)
 
 
 def inverse_kinematics(model: NaoDescription, support: str, com: np.ndarray,

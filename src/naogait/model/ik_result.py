@@ -1,0 +1,167 @@
+"""What the leg IK is tuned with and what it returns: :class:`IKConfig`, :class:`IKResult`.
+
+The solver itself is :mod:`naogait.model.ik` (thesis 3.6); it re-exports these names.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from naogait.errors import InvalidInput
+from naogait.model.joints import JOINT_NAMES
+
+__all__ = ["IKConfig", "IKResult", "IKStatus", "pose_from"]
+
+
+class IKStatus(enum.Enum):
+    """Outcome of an inverse-kinematics solve.
+
+    Attributes:
+        OK: Targets reached within the joint limits (residuals in the result).
+        JOINT_LIMIT: At least one joint was clamped to a limit (``limited_joints``); the
+            pose is the closest the clamped chain reaches, residuals say by how much.
+        UNREACHABLE: A hip-to-ankle distance was beyond the leg's reach (or below its
+            folded length): the leg is straightened (folded) towards the target; joints
+            may also be at limits.
+        NOT_CONVERGED: Standalone only: the iteration stopped at ``max_iterations`` with a
+            CoM or swing-yaw error above the tolerance.
+        HELD_PREVIOUS: Per-cycle only: the target was malformed (non-finite, wrong shape,
+            unknown support); the previous solution is returned unchanged.
+    """
+
+    OK = "ok"
+    JOINT_LIMIT = "joint_limit"
+    UNREACHABLE = "unreachable"
+    NOT_CONVERGED = "not_converged"
+    HELD_PREVIOUS = "held_previous"
+
+
+@dataclass(frozen=True)
+class IKConfig:
+    """Tunables of the three-stage IK.
+
+    Attributes:
+        yaw_gain: Stage-1 gain on the swing-foot yaw error [-] (thesis 3.14: 0.5).
+        com_gain: Stage-2 gain from CoM error to hip shift [-]; ``None`` uses ``M / M^b``
+            (thesis 3.15).
+        cycle_iterations: Stage 1-3 iterations per :meth:`LegIK.step` [-]. The thesis
+            runs one (its targets move little between 10 ms cycles); each extra one costs
+            about 30 us and divides the CoM lag of a fast walk by about 20.
+        max_iterations: Iteration cap of a standalone solve [-]; convergence is linear and
+            fast (the CoM error drops about 20x per iteration), 50 leaves a wide margin.
+        tolerance: Standalone stop criterion: CoM error [m] and swing-yaw error [rad] both
+            below this. 1e-7 is far below the servo resolution (about 1e-3 rad).
+        stall_tolerance: A standalone solve also stops when no leg angle moves more than
+            this in one iteration [rad] (a limit holds the pose).
+        yaw_slope_step: Torso-yaw step of the central difference a standalone solve uses to
+            measure d(swing yaw)/d(torso yaw) [rad]; 1e-5 keeps truncation and rounding
+            errors near 1e-10.
+        yaw_gain_range: Bounds of the standalone stage-1 gain ``1 / slope`` [-] (slopes in
+            the walking workspace lie between about 1.5 and 4).
+        max_target_distance: CoM and swing-sole targets are clipped to this box around the
+            support sole before solving [m] (the leg reaches about 0.25 m); far larger finite
+            numbers would overflow the squares of the closed form. Residuals are measured
+            against the targets as given.
+        seed_leg_angles: Leg angles hip to ankle the solver starts from before any solution
+            [rad]: HipYawPitch, HipRoll, HipPitch, KneePitch, AnklePitch, AnkleRoll; a crouch
+            with the CoM about 0.27 m above the soles, near the walking workspace.
+    """
+
+    yaw_gain: float = 0.5
+    com_gain: float | None = None
+    cycle_iterations: int = 1
+    max_iterations: int = 50
+    tolerance: float = 1e-7
+    stall_tolerance: float = 1e-12
+    yaw_slope_step: float = 1e-5
+    yaw_gain_range: tuple[float, float] = (0.1, 1.0)
+    max_target_distance: float = 1.0
+    seed_leg_angles: tuple[float, float, float, float, float, float] = (
+        0.0, 0.0, -0.35, 0.7, -0.35, 0.0)  # fmt: skip
+
+    def __post_init__(self) -> None:
+        for name in ("yaw_gain", "tolerance", "stall_tolerance", "max_target_distance"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+                raise InvalidInput(f"IKConfig.{name} must be a finite number >= 0, got {value!r}")
+        if self.com_gain is not None and not (
+                isinstance(self.com_gain, (int, float)) and math.isfinite(self.com_gain)
+                and self.com_gain > 0.0):
+            raise InvalidInput(f"IKConfig.com_gain must be None or > 0, got {self.com_gain!r}")
+        for name in ("cycle_iterations", "max_iterations"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise InvalidInput(f"IKConfig.{name} must be an int >= 1, got {value!r}")
+        seed = self.seed_leg_angles
+        if len(seed) != 6 or not all(math.isfinite(float(v)) for v in seed):
+            raise InvalidInput(f"IKConfig.seed_leg_angles must be 6 finite angles, got {seed!r}")
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Joint angles and how well they reach the targets (support-sole frame, SI units).
+
+    Attributes:
+        q_vector: All 26 joints in NAOqi order [rad] (hands 0..1), (26,), read-only; upper
+            body from the posture, ``RHipYawPitch == LHipYawPitch``.
+        status: :class:`IKStatus`.
+        limited_joints: NAOqi names of the joints held at a limit.
+        support: The support foot of the solve.
+        torso_yaw: Torso yaw reached (stage 1) [rad].
+        com_error: ``|CoM - CoM_ref|`` [m].
+        swing_position_error: ``|p_swing - p_ref|`` [m].
+        swing_orientation_error: Rotation angle between reached and target swing sole [rad].
+        swing_yaw_error: Stage-1 error, target minus reached swing-sole yaw [rad].
+        torso_roll_error: ``|roll - roll_ref|`` of the torso [rad].
+        torso_pitch_error: ``|pitch - pitch_ref|`` of the torso [rad].
+        iterations: Stage 1-3 iterations run for this result.
+        detail: Human-readable notes on limits, reach and fallbacks ("" when OK).
+        reached: CoM (3) then swing-sole rotation (9, row-major) and position (3) reached;
+            read them as :attr:`com` and :attr:`swing_sole`.
+    """
+
+    q_vector: np.ndarray
+    status: IKStatus
+    limited_joints: tuple[str, ...]
+    support: str
+    torso_yaw: float
+    com_error: float
+    swing_position_error: float
+    swing_orientation_error: float
+    swing_yaw_error: float
+    torso_roll_error: float
+    torso_pitch_error: float
+    iterations: int
+    detail: str
+    reached: tuple[float, ...] = field(repr=False)
+
+    @property
+    def q(self) -> dict[str, float]:
+        """All 26 NAOqi joint names -> angle [rad] (a new dict on each access)."""
+        return dict(zip(JOINT_NAMES, self.q_vector.tolist(), strict=True))
+
+    @property
+    def com(self) -> np.ndarray:
+        """CoM reached in the support-sole frame [m], (3,)."""
+        return np.array(self.reached[:3])
+
+    @property
+    def swing_sole(self) -> np.ndarray:
+        """Swing-sole pose reached in the support-sole frame, 4x4."""
+        return pose_from(self.reached[3:12], self.reached[12:15])
+
+    @property
+    def ok(self) -> bool:
+        """True when the status is :attr:`IKStatus.OK`."""
+        return self.status is IKStatus.OK
+
+
+def pose_from(rotation: tuple[float, ...], position: tuple[float, ...]) -> np.ndarray:
+    """The 4x4 pose of a row-major 9-tuple rotation and a position [m]."""
+    r, p = rotation, position
+    return np.array([r[0], r[1], r[2], p[0], r[3], r[4], r[5], p[1], r[6], r[7], r[8], p[2],
+                     0.0, 0.0, 0.0, 1.0]).reshape(4, 4)
