@@ -62,8 +62,10 @@ import numpy as np
 
 from naogait.balance.angular_momentum import AngularMomentumController, AngularMomentumOutput
 from naogait.balance.attitude import AttitudeEstimate, AttitudeEstimator, Calibration
+from naogait.balance.com_feedback import CoMFeedback
 from naogait.balance.gyro_damping import GyroDamping
 from naogait.balance.heading import HeadingHold, vertical_rate
+from naogait.balance.joint_tracking import JointTrackingIntegrator
 from naogait.balance.step_timing import StepTimingController, StepTimingDecision
 from naogait.balance.supervisor import BalanceSupervisor, LoopMode, SupervisorEvent
 from naogait.errors import InvalidInput
@@ -81,7 +83,7 @@ from naogait.model.postures import WALKING_UPPER_BODY
 from naogait.signals import JointCommand, SensorFrame
 from naogait.walk.com_mpc import CoMMpc
 from naogait.walk.command import WalkCommand, clip_command
-from naogait.walk.compliance import CoMFeedback, ComplianceCompensator, JointTrackingIntegrator
+from naogait.walk.compliance import ComplianceCompensator
 from naogait.walk.config import PostureConfig, StiffnessConfig, WalkConfig
 from naogait.walk.footsteps import Footstep, FootstepPlanner
 from naogait.walk.ground import GroundPose

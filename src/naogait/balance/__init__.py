@@ -17,6 +17,12 @@ Modules:
   and calibrates.
 - :mod:`~naogait.balance.supervisor` — :class:`BalanceSupervisor`: loop mode (calibrating,
   closed loop, open-loop fallback on repeated dropouts), fall detection and the safe crouch.
+- :mod:`~naogait.balance.heading` — :class:`HeadingHold` (beyond the thesis): the gyro's
+  heading against the plan's, fed back as a turn correction of the footsteps.
+- :mod:`~naogait.balance.joint_tracking` — :class:`JointTrackingIntegrator`: a PID on each leg
+  joint's tracking error from the encoders.
+- :mod:`~naogait.balance.com_feedback` — :class:`CoMFeedback`: the encoders' CoM error,
+  integrated into the IK's CoM target.
 
 Conventions: SI units; support-sole frame x forward, y left, z up; tilt angles right-handed
 about the sole's axes (positive pitch = toe down, positive roll = left edge up).

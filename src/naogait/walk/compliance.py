@@ -39,10 +39,10 @@ motor's torque is the sum of the two legs' ``tau`` about their own axes.
 the simulator: a robot with different servos needs its own value (the ``ideal`` simulation's
 stiff servos, kp 300, need ``kp=300``; 21.1 there over-compensates 14 times).
 
-Two encoder feedbacks complete the module, for what the feed-forward cannot know (model
-errors, the dynamic part of the load): :class:`JointTrackingIntegrator`, a PID per leg joint
-on (planned - measured) with the 40 ms lag accounted for, and :class:`CoMFeedback`, an
-integral of the measured joints' CoM error (support-sole frame) into the IK's CoM target.
+Two encoder feedbacks complement it, for what the feed-forward cannot know (model errors,
+the dynamic part of the load): :mod:`naogait.balance.joint_tracking`, a PID per leg joint on
+(planned - measured) with the 40 ms lag accounted for, and :mod:`naogait.balance.com_feedback`,
+an integral of the measured joints' CoM error (support-sole frame) into the IK's CoM target.
 
 Measured in the ``thesis`` simulation (``benchmarks/balance_acceptance.py``, seeds 0-4, 30 s):
 the feed-forward removes the static sag (knee error 4.5 degrees to below 0.5, torso pitch
@@ -72,12 +72,11 @@ import numpy as np
 
 from naogait.errors import InvalidInput, ModelDataError
 from naogait.model.joints import JOINT_INDEX, LEG_JOINTS, SIDES, other_side
-from naogait.model.kinematics import leg_link_names
+from naogait.model.kinematics import FastLegKinematics, leg_link_names
 from naogait.model.nao import NaoModel
 from naogait.physics import GRAVITY
 
-__all__ = ["CoMFeedback", "CoMFeedbackConfig", "ComplianceCompensator", "ComplianceConfig",
-           "JointTrackingConfig", "JointTrackingIntegrator"]
+__all__ = ["ComplianceCompensator", "ComplianceConfig"]
 
 #: Tolerance on the joint-axis checks [-] (axes are unit vectors).
 _AXIS_TOLERANCE = 1e-9
@@ -250,8 +249,6 @@ class ComplianceCompensator:
 
     def __init__(self, model: NaoModel, upper_body_q: np.ndarray,
                  config: ComplianceConfig | None = None) -> None:
-        from naogait.model.kinematics import FastLegKinematics
-
         qv = np.asarray(upper_body_q, dtype=float)
         if qv.shape != (len(JOINT_INDEX),) or not np.all(np.isfinite(qv)):
             raise InvalidInput(f"upper_body_q must be a finite ({len(JOINT_INDEX)},) array "
@@ -377,281 +374,3 @@ class ComplianceCompensator:
             out[i] = min(upper[i], max(lower[i], float(out[i]) + d))
         self.torques, self.offsets = tau, offsets
         return out
-
-
-@dataclass(frozen=True)
-class JointTrackingConfig:
-    """PID feedback on the leg joints' tracking error (measured encoders), eq. (3).
-
-    Attributes:
-        gain: Integral gain [1/s]: 1, a time constant of 1 s (four steps): slower than the
-            compliant body's lean mode (about 0.75 Hz with kp 21 N m/rad) so that it removes
-            drift without pumping that mode.
-        proportional: Proportional gain [-]: 0 (off by default).
-        derivative: Derivative gain [s]: 0 (off by default). ``derivative * kp`` adds to the
-            servo's damping.
-        derivative_filter: Time constant of the first-order filter on the error's rate [s]:
-            0.02, two cycles (encoder quantisation: one step of 2 pi / 4096 in a 10 ms cycle
-            reads as 0.15 rad/s).
-        lag: Cycles between a command and the reading that shows it [cycles]: 4, the 40 ms
-            the thesis measured (3.4.1) at its 10 ms cycle; the error is the reading minus the
-            planned angle of ``lag`` cycles before.
-        limit: Bound of the integral correction of one joint [rad]: 0.1 (6 degrees; the
-            residual after the feed-forward is a few degrees, more means the model is off).
-        feedback_limit: Bound of the proportional plus derivative correction [rad]: 0.1.
-    """
-
-    gain: float = 1.0
-    proportional: float = 0.0
-    derivative: float = 0.0
-    derivative_filter: float = 0.02
-    lag: int = 4
-    limit: float = 0.1
-    feedback_limit: float = 0.1
-
-    def __post_init__(self) -> None:
-        for name in ("gain", "proportional", "derivative", "derivative_filter", "limit",
-                     "feedback_limit"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
-                raise InvalidInput(f"JointTrackingConfig.{name} must be a non-negative number,"
-                                   f" got {value!r}")  # fmt: skip
-        if not isinstance(self.lag, int) or isinstance(self.lag, bool) or self.lag < 0:
-            raise InvalidInput(f"JointTrackingConfig.lag must be a non-negative int [cycles], "
-                               f"got {self.lag!r}")  # fmt: skip
-
-
-class JointTrackingIntegrator:
-    """PID on (planned - measured) per leg joint; one integral per leg and role.
-
-    The load of a leg joint changes with its role (support or swing), so does the residual
-    the feed-forward leaves: each leg keeps one integral per role and applies the one of its
-    current role. With the roles known ``lag`` cycles back, the reading of cycle ``k``
-    updates the role the leg had when the command it shows was sent::
-
-        e_j(k) = q_plan_j(k - lag) - q_meas_j(k)
-        I[side, role(k - lag)] += gain * period * e_j(k)                           (3)
-        u_j(k) = I[side, role(k)] + proportional * e_j(k) + derivative * de_j/dt
-
-    ``I`` is clipped to ``+-limit``, the other two terms together to ``+-feedback_limit``;
-    the rate is filtered (first order, ``derivative_filter``). Standing, both legs are in the
-    support role.
-
-    Args:
-        period: Control cycle [s].
-        config: Gains; ``None`` is :class:`JointTrackingConfig` ().
-    """
-
-    def __init__(self, period: float, config: JointTrackingConfig | None = None) -> None:
-        self.config = config if config is not None else JointTrackingConfig()
-        self.period = float(period)
-        self._legs = {side: [JOINT_INDEX[n] for n in LEG_JOINTS[side]] for side in SIDES}
-        self._legs["right"] = self._legs["right"][1:]  # the HipYawPitch motor is the left's
-        tc = self.config.derivative_filter
-        self._alpha = 1.0 if tc <= 0.0 else self.period / (tc + self.period)
-        self.reset()
-
-    def reset(self) -> None:
-        """Zero the integrals and forget the history."""
-        self._integral = {(side, role): [0.0] * len(self._legs[side])
-                          for side in SIDES for role in ("support", "swing")}  # fmt: skip
-        n = len(JOINT_INDEX)
-        self._error = [0.0] * n
-        self._rate = [0.0] * n
-        self._has_error = False
-        self._history: list[tuple[list[float], dict[str, str]]] = []
-
-    @staticmethod
-    def roles(support: str, both_feet: bool) -> dict[str, str]:
-        """Role of each leg: ``"support"`` or ``"swing"``."""
-        if both_feet:
-            return {"left": "support", "right": "support"}
-        return {support: "support", other_side(support): "swing"}
-
-    def update(self, measured: np.ndarray | None) -> None:
-        """Eq. (3) from one frame's joint readings (NaN entries are skipped).
-
-        Call once per cycle before :meth:`apply`; ``None`` (no frame) holds the state.
-        """
-        cfg = self.config
-        hist = self._history
-        if measured is None or len(hist) <= cfg.lag:
-            return
-        planned, roles = hist[-1 - cfg.lag]
-        step, limit = cfg.gain * self.period, cfg.limit
-        inv_dt, alpha = 1.0 / self.period, self._alpha
-        meas = measured.tolist()
-        err, rate = self._error, self._rate
-        for side, index in self._legs.items():
-            acc = self._integral[(side, roles[side])]
-            for k, i in enumerate(index):
-                m = meas[i]
-                if m != m:  # NaN reading
-                    continue
-                e = planned[i] - m
-                if self._has_error:
-                    rate[i] += alpha * ((e - err[i]) * inv_dt - rate[i])
-                err[i] = e
-                acc[k] = min(limit, max(-limit, acc[k] + step * e))
-        self._has_error = True
-
-    def apply(self, planned: np.ndarray, command: np.ndarray, support: str,
-              both_feet: bool) -> np.ndarray:
-        """Record this cycle's plan and add the feedback of eq. (3) to ``command``.
-
-        Args:
-            planned: This cycle's planned angles, (26,) [rad] (the reference of eq. (3)).
-            command: The command so far (e.g. with the feed-forward), (26,) [rad]; modified.
-            support: The support foot.
-            both_feet: Standing on both feet.
-
-        Returns:
-            ``command``.
-        """
-        cfg = self.config
-        roles = self.roles(support, both_feet)
-        self._history.append((planned.tolist(), roles))
-        if len(self._history) > cfg.lag + 1:
-            del self._history[0]
-        kp, kd, bound = cfg.proportional, cfg.derivative, cfg.feedback_limit
-        err, rate = self._error, self._rate
-        for side, index in self._legs.items():
-            acc = self._integral[(side, roles[side])]
-            for k, i in enumerate(index):
-                fb = min(bound, max(-bound, kp * err[i] + kd * rate[i]))
-                command[i] += acc[k] + fb
-        command[JOINT_INDEX["RHipYawPitch"]] = command[JOINT_INDEX["LHipYawPitch"]]
-        return command
-
-    @property
-    def integrals(self) -> dict[tuple[str, str], tuple[float, ...]]:
-        """The integrals per (side, role) [rad], hip to ankle."""
-        return {key: tuple(v) for key, v in self._integral.items()}
-
-
-@dataclass(frozen=True)
-class CoMFeedbackConfig:
-    """Integral CoM feedback from the encoders, eq. (4).
-
-    Attributes:
-        gain: Integral gain [1/s]: 5, a time constant of 0.2 s, five times the 40 ms lag
-            (phase margin above 70 degrees) and fast enough to follow the step-to-step
-            changes of the CoM relative to the foot that landed (one step is 0.25 s).
-        lag: Cycles between a planned CoM and the reading that shows it [cycles]: 4, the
-            thesis' 40 ms (3.4.1) at a 10 ms cycle.
-        limit: Bound of the correction per axis [m]: 30 mm, the ankle-to-heel margin of the
-            sole is about 50 mm; a larger error is a fall, not a bias.
-    """
-
-    gain: float = 5.0
-    lag: int = 4
-    limit: float = 0.03
-
-    def __post_init__(self) -> None:
-        for name in ("gain", "limit"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
-                raise InvalidInput(f"CoMFeedbackConfig.{name} must be a non-negative number, "
-                                   f"got {value!r}")  # fmt: skip
-        if not isinstance(self.lag, int) or isinstance(self.lag, bool) or self.lag < 1:
-            raise InvalidInput(f"CoMFeedbackConfig.lag must be a positive int [cycles], "
-                               f"got {self.lag!r}")  # fmt: skip
-
-
-class CoMFeedback:
-    """The CoM from the measured joints against the planned one, as an offset of the IK target.
-
-    Soft servos leave the true CoM off the plan: the body sags and leans, and a swing foot
-    that lands off its target moves the support under the CoM. The encoders give the CoM in
-    the support-sole frame by forward kinematics (thesis 3.5, 3.11; the sole assumed flat,
-    its tilt is the angular-momentum controller's job). Its error against the CoM the MPC
-    planned ``lag`` cycles before (the one the reading shows) is integrated per support foot,
-    and the IK is given the planned CoM minus that integral, so that the true CoM follows the
-    plan relative to the real support foot::
-
-        o[s] += gain * period * (c_meas(k) - c_plan(k - lag)),  |o| <= limit          (4)
-        c_ik(k) = c_plan(k) - o[support(k)]
-
-    The MPC state is left alone: a persistent offset (a model error) would otherwise shift it
-    every cycle and run the plan away.
-
-    Args:
-        model: The NAO model.
-        upper_body_q: Joint angles in NAOqi order, (26,) [rad] (the arm and head posture).
-        period: Control cycle [s].
-        config: Gains; ``None`` is :class:`CoMFeedbackConfig` ().
-    """
-
-    def __init__(self, model: NaoModel, upper_body_q: np.ndarray, period: float,
-                 config: CoMFeedbackConfig | None = None) -> None:
-        from naogait.model.kinematics import FastLegKinematics
-
-        self.config = config if config is not None else CoMFeedbackConfig()
-        self.period = float(period)
-        self._fk = FastLegKinematics(model, np.asarray(upper_body_q, dtype=float))
-        self._legs = {side: [JOINT_INDEX["LHipYawPitch"]]
-                      + [JOINT_INDEX[n] for n in LEG_JOINTS[side][1:]] for side in SIDES}
-        self.reset()
-
-    def reset(self) -> None:
-        """Zero the offsets and forget the history."""
-        self._history: list[tuple[str, float, float]] = []
-        self._offset = {side: [0.0, 0.0] for side in SIDES}
-        #: The last error c_meas - c_plan in the support-sole frame [m] (NaN before any).
-        self.error = (math.nan, math.nan)
-
-    def measured_com(self, measured: np.ndarray, support: str) -> tuple[float, float] | None:
-        """CoM of the measured joints in ``support``'s sole frame, (x, y) [m]; None with NaN."""
-        meas = measured.tolist()
-        ql = [meas[i] for i in self._legs["left"]]
-        qr = [meas[i] for i in self._legs["right"]]
-        if any(v != v for v in ql + qr):
-            return None
-        com, rl, pl, rr, pr = self._fk.com_and_soles(ql, qr)
-        r, p = (rl, pl) if support == "left" else (rr, pr)
-        vx, vy, vz = com[0] - p[0], com[1] - p[1], com[2] - p[2]
-        # R_torso_sole^T (com - p_sole)
-        return (r[0] * vx + r[3] * vy + r[6] * vz, r[1] * vx + r[4] * vy + r[7] * vz)
-
-    def update(self, measured: np.ndarray | None) -> None:
-        """Eq. (4) from one frame's joint readings; ``None`` or NaN readings hold the offsets.
-
-        Call once per cycle before :meth:`target`.
-        """
-        cfg = self.config
-        hist = self._history
-        if measured is None or len(hist) < cfg.lag:
-            return
-        support, px, py = hist[-cfg.lag]
-        com = self.measured_com(measured, support)
-        if com is None:
-            return
-        ex, ey = com[0] - px, com[1] - py
-        self.error = (ex, ey)
-        k, bound = cfg.gain * self.period, cfg.limit
-        o = self._offset[support]
-        o[0] = min(bound, max(-bound, o[0] + k * ex))
-        o[1] = min(bound, max(-bound, o[1] + k * ey))
-
-    def target(self, support: str, com_x: float, com_y: float,
-               active: bool = True) -> tuple[float, float]:
-        """Record this cycle's planned CoM and return the IK's CoM target, eq. (4) [m].
-
-        Args:
-            support: The support foot.
-            com_x: Planned CoM x in the support-sole frame [m].
-            com_y: Planned CoM y in the support-sole frame [m].
-            active: Apply the offset (False: record only and return the plan).
-        """
-        self._history.append((support, com_x, com_y))
-        if len(self._history) > self.config.lag:
-            del self._history[0]
-        if not active:
-            return com_x, com_y
-        o = self._offset[support]
-        return com_x - o[0], com_y - o[1]
-
-    @property
-    def offsets(self) -> dict[str, tuple[float, float]]:
-        """The offsets per support foot, (x, y) in its sole frame [m]."""
-        return {side: (o[0], o[1]) for side, o in self._offset.items()}

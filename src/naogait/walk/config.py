@@ -9,8 +9,10 @@ from dataclasses import dataclass, field, replace
 
 from naogait.balance.angular_momentum import AngularMomentumConfig
 from naogait.balance.attitude import AttitudeConfig
+from naogait.balance.com_feedback import CoMFeedbackConfig
 from naogait.balance.gyro_damping import GyroDampingConfig
 from naogait.balance.heading import HeadingConfig
+from naogait.balance.joint_tracking import JointTrackingConfig
 from naogait.balance.step_timing import StepTimingConfig
 from naogait.balance.supervisor import SafetyConfig
 from naogait.errors import InvalidInput
@@ -18,7 +20,7 @@ from naogait.model.ik import IKConfig
 from naogait.model.postures import LEG_STIFFNESS, UPPER_BODY_STIFFNESS, WALKING_COM_HEIGHT
 from naogait.walk.com_mpc import MpcConfig
 from naogait.walk.command import CommandLimits
-from naogait.walk.compliance import CoMFeedbackConfig, ComplianceConfig, JointTrackingConfig
+from naogait.walk.compliance import ComplianceConfig
 from naogait.walk.footsteps import FootstepConfig
 from naogait.walk.swing import SwingConfig
 
@@ -85,12 +87,12 @@ class WalkConfig:
             over-compensates about 17 times.
         joint_tracking: Add a PID on each leg joint's tracking error (planned angle minus
             encoder reading, 40 ms apart) to the leg commands, one integral per leg and role
-            (:class:`~naogait.walk.compliance.JointTrackingIntegrator`); needs sensor frames
+            (:class:`~naogait.balance.joint_tracking.JointTrackingIntegrator`); needs sensor frames
             (not with ``open_loop``). Off by default: integral gains of 2/s and more, or a
             derivative of 0.06 s, excite the compliant body's lean mode while standing; lower
             gains change nothing measurable.
         com_feedback: Integrate the error of the measured joints' CoM against the planned
-            one into the IK's CoM target (:class:`~naogait.walk.compliance.CoMFeedback`);
+            one into the IK's CoM target (:class:`~naogait.balance.com_feedback.CoMFeedback`);
             needs sensor frames. Off by default: the same lean mode limits the gain (2/s and
             more fall while standing).
         gyro_damping: Add the gyro damping of the body's lean to the ankle commands
