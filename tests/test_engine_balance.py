@@ -112,9 +112,9 @@ def test_engine_parts_get_the_gait_geometry(model) -> None:
     cfg = replace(cfg, posture=replace(cfg.posture, com_height=0.25),
                   footsteps=replace(cfg.footsteps, step_duration=0.3))
     engine = WalkEngine(model, cfg)
-    assert engine.step_timing.config.step_duration == pytest.approx(0.3)
-    assert engine.step_timing.config.com_height == 0.25
-    assert engine.angular_momentum.config.com_height == 0.25
+    assert engine.step_timing.step_duration == pytest.approx(0.3)
+    assert engine.step_timing.com_height == 0.25
+    assert engine.angular_momentum.com_height == 0.25
 
 
 # ------------------------------------------------------------------ open loop is unchanged

@@ -80,6 +80,7 @@ from naogait.model.joints import (
 from naogait.model.kinematics import FastLegKinematics
 from naogait.model.nao import NaoModel
 from naogait.model.postures import WALKING_UPPER_BODY
+from naogait.physics import GRAVITY
 from naogait.signals import JointCommand, SensorFrame
 from naogait.walk.com_mpc import CoMMpc
 from naogait.walk.command import WalkCommand, clip_command
@@ -137,8 +138,8 @@ class WalkEngine:
         self.limits = FootstepLimits.from_model(model, cfg.footsteps.reach_fraction,
                                                 cfg.footsteps.collision_clearance)  # fmt: skip
         height = cfg.posture.com_height
-        self.mpc_x = CoMMpc(self.period, self.horizon, height, cfg.mpc.r_over_q, cfg.mpc.gravity)
-        self.mpc_y = CoMMpc(self.period, self.horizon, height, cfg.mpc.r_over_q, cfg.mpc.gravity)
+        self.mpc_x = CoMMpc(self.period, self.horizon, height, cfg.mpc.r_over_q)
+        self.mpc_y = CoMMpc(self.period, self.horizon, height, cfg.mpc.r_over_q)
         self.stance = walking_stance(model, height, self.limits.nominal_width)
         self.ik = LegIK(model, upper_body=WALKING_UPPER_BODY, config=cfg.ik)
         legs = set(LEG_JOINTS["left"]) | set(LEG_JOINTS["right"])
@@ -150,14 +151,12 @@ class WalkEngine:
         self.scheduler = PhaseScheduler(self.planner, queue_ticks)
         self._ref = np.empty((2, self.horizon))
         # balance feedback (thesis chapter 5)
-        gravity = cfg.mpc.gravity
         self.attitude = AttitudeEstimator(self.period, cfg.attitude, calibration)
         self.angular_momentum = AngularMomentumController(
-            model, self.period, replace(cfg.angular_momentum_control, com_height=height,
-                                        gravity=gravity))
+            model, self.period, cfg.angular_momentum_control, com_height=height)
         self.step_timing = StepTimingController(
-            model, self.period, replace(cfg.step_timing_control, com_height=height,
-                                        gravity=gravity, step_duration=self.planner.step_time))
+            model, self.period, cfg.step_timing_control, step_duration=self.planner.step_time,
+            com_height=height)
         self.supervisor = BalanceSupervisor(self.period, cfg.safety, cfg.open_loop)
         stance_q = np.array([self.stance[n] for n in JOINT_NAMES])
         self._legs = FastLegKinematics(model, stance_q)
@@ -480,7 +479,7 @@ class WalkEngine:
         The ground reaction acts at the MPC's ZMP ``c - (h / g) c_ddot`` (thesis 4.3) with the
         MPC's CoM acceleration, both turned into the support-sole frame.
         """
-        h_over_g = self.config.posture.com_height / self.config.mpc.gravity
+        h_over_g = self.config.posture.com_height / GRAVITY
         zmp = support.local_point(float(sx[0] - h_over_g * sx[2]), float(sy[0] - h_over_g * sy[2]))
         acceleration = support.local_vector(float(sx[2]), float(sy[2]))
         return self.compliance.compensate(q, self.scheduler.support_side, both_feet, zmp,
@@ -604,7 +603,7 @@ class WalkEngine:
                    sy: np.ndarray, ref: np.ndarray, support: GroundPose,
                    swing_in_support: np.ndarray, result: IKResult, held: bool) -> WalkTelemetry:
         sched = self.scheduler
-        h_over_g = self.config.posture.com_height / self.config.mpc.gravity
+        h_over_g = self.config.posture.com_height / GRAVITY
         support_m = self._support_matrix
         swing_world = support_m @ swing_in_support
         feet = {sched.support_side: support_m,

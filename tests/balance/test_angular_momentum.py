@@ -308,7 +308,7 @@ def test_bad_inputs_raise():
     with pytest.raises(InvalidInput, match="gain_sagittal"):
         AngularMomentumConfig(gain_sagittal=-1.0)
     with pytest.raises(InvalidInput, match="com_height"):
-        AngularMomentumConfig(com_height=0.0)
+        AngularMomentumController(MODEL, T, com_height=0.0)
     with pytest.raises(InvalidInput, match="period"):
         AngularMomentumController(MODEL, -0.01)
     # Non-finite tilt is no error: no shift.

@@ -30,7 +30,7 @@ def test_mpc_absorbs_the_angular_momentum_offset():
     model = NaoModel.default()
     est = AttitudeEstimator(T, calibration=Calibration(np.zeros(3), np.zeros(3)))
     am = AngularMomentumController(model, T)
-    timing = StepTimingController(model, T)
+    timing = StepTimingController(model, T, step_duration=0.25)
     mpc_x, mpc_y = com_mpc.CoMMpc(period=T), com_mpc.CoMMpc(period=T)
     zmp_ref = np.zeros(mpc_x.horizon)
     xs = []

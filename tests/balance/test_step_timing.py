@@ -139,7 +139,7 @@ def walk(push: float = 0.0, push_time: float = 1.03, control: bool = True,
     """Walking on the spot: LIPM about the support ankle (the MPC's ZMP), ankles 0.10 m
     apart, 250 ms steps whose exchange the controller may delay. ``push`` is a lateral
     velocity impulse [m/s] (+y) at ``push_time``. Exact LIPM flow between cycles."""
-    ctrl = StepTimingController(MODEL, T)
+    ctrl = StepTimingController(MODEL, T, step_duration=TS)
     ankle = {"left": W / 2, "right": -W / 2}
     support, y = "left", 0.0
     vy = (W / 2) * K * math.tanh(K * TS / 2)  # periodic exchange state, heading left
@@ -203,7 +203,7 @@ def test_inward_push_never_shortens_the_step():
 
 
 def test_insufficient_progress_delays_a_due_exchange():
-    ctrl = StepTimingController(MODEL, T)
+    ctrl = StepTimingController(MODEL, T, step_duration=TS)
     # Left support; CoM at 40 % of the edge-to-edge distance, moving inward slowly enough
     # to be predicted in time, exchange due within this cycle.
     u = 0.40 * S
@@ -224,7 +224,7 @@ def test_insufficient_progress_delays_a_due_exchange():
 
 def test_delay_limit_per_step_and_reset_on_new_step():
     config = StepTimingConfig(max_delay_per_step=0.05)
-    ctrl = StepTimingController(MODEL, T, config)
+    ctrl = StepTimingController(MODEL, T, config, step_duration=TS)
     # CoM beyond the support's outer edge: the next support is never reached -> delay.
     outcomes = [ctrl.step(EDGE + 0.01, 0.0, "left", -W, 0.1) for _ in range(8)]
     assert [o.delay for o in outcomes] == [True] * 5 + [False] * 3
@@ -243,7 +243,7 @@ def test_delay_limit_per_step_and_reset_on_new_step():
     (-W / 2 - 0.03, -0.3, OrbitStatus.TARGET_BELOW_ORBIT, False),  # near the next support
 ])
 def test_off_orbit_states_give_documented_decision(y, vy, status, delay):
-    ctrl = StepTimingController(MODEL, T)
+    ctrl = StepTimingController(MODEL, T, step_duration=TS)
     d = ctrl.step(y, vy, "left", -W, 0.1)
     assert d.status is status
     assert d.delay is delay
@@ -255,7 +255,7 @@ def test_off_orbit_states_give_documented_decision(y, vy, status, delay):
 
 
 def test_mirror_symmetry_between_supports():
-    ctrl = StepTimingController(MODEL, T)
+    ctrl = StepTimingController(MODEL, T, step_duration=TS)
     a = ctrl.step(-0.04, -0.1, "left", -W, 0.1)
     b = ctrl.step(0.04, 0.1, "right", W, 0.1)
     assert a.predicted_remaining == pytest.approx(b.predicted_remaining, abs=1e-12)
@@ -263,7 +263,7 @@ def test_mirror_symmetry_between_supports():
 
 
 def test_invalid_geometry_and_non_finite_input_give_no_delay():
-    ctrl = StepTimingController(MODEL, T)
+    ctrl = StepTimingController(MODEL, T, step_duration=TS)
     d = ctrl.step(-0.02, -0.1, "left", +0.05, 0.1)  # next foot on the same side: crossed
     assert d.status is OrbitStatus.INVALID_GEOMETRY and not d.delay
     d = ctrl.step(math.nan, 0.0, "left", -W, 0.1)
@@ -279,7 +279,7 @@ def test_invalid_geometry_and_non_finite_input_give_no_delay():
        ttx=st.floats(-0.1, 1.0), support=st.sampled_from(["left", "right"]))
 def test_any_finite_input_gives_finite_output_and_never_shortens(y, vy, next_y, ttx,
                                                                    support):
-    ctrl = StepTimingController(MODEL, T)
+    ctrl = StepTimingController(MODEL, T, step_duration=TS)
     d = ctrl.step(y, vy, support, next_y, ttx)
     assert d.delay_time in (0.0, T)
     assert d.delay == (d.delay_time > 0.0)
@@ -290,9 +290,11 @@ def test_any_finite_input_gives_finite_output_and_never_shortens(y, vy, next_y, 
 
 def test_bad_inputs_raise():
     with pytest.raises(InvalidInput, match="support"):
-        StepTimingController(MODEL, T).step(0.0, 0.0, "centre", -W, 0.1)
+        StepTimingController(MODEL, T, step_duration=TS).step(0.0, 0.0, "centre", -W, 0.1)
     with pytest.raises(InvalidInput, match="period"):
-        StepTimingController(MODEL, 0.0)
+        StepTimingController(MODEL, 0.0, step_duration=TS)
+    with pytest.raises(InvalidInput, match="step_duration must be a positive"):
+        StepTimingController(MODEL, T, step_duration=0.0)
     with pytest.raises(InvalidInput, match="sensorimotor_lag"):
         StepTimingConfig(sensorimotor_lag=-0.04)
     with pytest.raises(InvalidInput, match="min_progress"):
@@ -313,4 +315,4 @@ def test_pendulum_rate_and_target_energy_values():
     expected = 0.5 * ((W / 2) ** 2 * K * K * math.tanh(K * TS / 2) ** 2
                       - K * K * (EDGE + W / 2) ** 2)
     assert ET == pytest.approx(expected)
-    assert StepTimingController(MODEL, T).target_energy(W) == pytest.approx(ET)
+    assert StepTimingController(MODEL, T, step_duration=TS).target_energy(W) == pytest.approx(ET)

@@ -30,10 +30,10 @@ about the sole's axes (positive pitch = toe down, positive roll = left edge up).
 How the engine calls them, once per control cycle of period T
 ----------------------------------------------------------------
 Construction (once): ``attitude = AttitudeEstimator(T, AttitudeConfig())``,
-``am = AngularMomentumController(model, T, AngularMomentumConfig())``,
-``timing = StepTimingController(model, T, StepTimingConfig(step_duration=<the walk's step
-duration>, com_height=<the MPC's CoM height>))``. ``engine.reset()`` calls ``reset()`` on
-all three.
+``am = AngularMomentumController(model, T, AngularMomentumConfig(), com_height=<the MPC's CoM
+height>)``, ``timing = StepTimingController(model, T, StepTimingConfig(), step_duration=<the
+walk's step duration>, com_height=<the MPC's CoM height>)``. ``engine.reset()`` calls
+``reset()`` on all three.
 
 Each cycle, in this order, before the MPC step:
 

@@ -51,6 +51,7 @@ import numpy as np
 from naogait.balance.lipm import pendulum_rate
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES
+from naogait.model.postures import WALKING_COM_HEIGHT
 from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:
@@ -67,8 +68,6 @@ class AngularMomentumConfig:
             (module docstring).
         gain_frontal: P for roll [m/(s rad)]; 2.5, same derivation (edges 50-100 mm from the
             CoM's projection).
-        com_height: CoM height z for the capture point [m]; 0.26 m (thesis Table 4.1).
-        gravity: g [m/s^2].
         sagittal_margin: Distance kept from the toe and heel edges [m]; 0.01 m, where the
             sole still carries load when the ZMP gets there (the rubber rounds the edge).
         frontal_outer_margin: Distance kept inside the support sole's outer edge [m]; 0.01 m,
@@ -82,8 +81,6 @@ class AngularMomentumConfig:
 
     gain_sagittal: float = 2.5
     gain_frontal: float = 2.5
-    com_height: float = 0.26
-    gravity: float = GRAVITY
     sagittal_margin: float = 0.01
     frontal_outer_margin: float = 0.01
     frontal_inward_limit: float = 0.15
@@ -96,11 +93,9 @@ class AngularMomentumConfig:
             if not (math.isfinite(value) and value >= 0.0):
                 raise InvalidInput(f"AngularMomentumConfig.{name} must be finite and >= 0, "
                                    f"got {value!r}")  # fmt: skip
-        for name in ("com_height", "gravity", "frontal_inward_limit"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise InvalidInput(f"AngularMomentumConfig.{name} must be positive and finite, "
-                                   f"got {value!r}")  # fmt: skip
+        if not (math.isfinite(self.frontal_inward_limit) and self.frontal_inward_limit > 0.0):
+            raise InvalidInput(f"AngularMomentumConfig.frontal_inward_limit must be positive "
+                               f"and finite, got {self.frontal_inward_limit!r}")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -168,24 +163,36 @@ def bounded_shift(position: float, velocity: float, shift: float, lower: float, 
 class AngularMomentumController:
     """Per-cycle CoM shift from the support-sole tilt, written into the MPC state (thesis 5.3).
 
+    The gait's CoM height and gravity set the LIPM rate of the capture point; the engine
+    passes its own (``WalkConfig.posture.com_height``).
+
     Args:
         model: NAO model (support-sole extents from ``model.foot``).
         period: Control period T [s].
         config: Tunables; defaults per :class:`AngularMomentumConfig`.
+        com_height: CoM height z of the gait [m]
+            (:data:`~naogait.model.postures.WALKING_COM_HEIGHT`, thesis Table 4.1).
+        gravity: g [m/s^2] (:data:`naogait.physics.GRAVITY`).
 
     Raises:
-        InvalidInput: non-positive or non-finite period.
+        InvalidInput: a non-positive or non-finite period, CoM height or gravity.
     """
 
     def __init__(self, model: NaoModel, period: float,
-                 config: AngularMomentumConfig | None = None) -> None:
-        if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0.0):
-            raise InvalidInput(f"period must be a positive finite number [s], got {period!r}")
+                 config: AngularMomentumConfig | None = None, *,
+                 com_height: float = WALKING_COM_HEIGHT, gravity: float = GRAVITY) -> None:
+        for name, value, unit in (("period", period, "s"), ("com_height", com_height, "m"),
+                                  ("gravity", gravity, "m/s^2")):  # fmt: skip
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise InvalidInput(f"{name} must be a positive finite number [{unit}], "
+                                   f"got {value!r}")  # fmt: skip
         self.config = config or AngularMomentumConfig()
         self.period = float(period)
+        self.com_height = float(com_height)
+        self.gravity = float(gravity)
         c = self.config
         foot = model.foot
-        self._k = pendulum_rate(c.com_height, c.gravity)
+        self._k = pendulum_rate(self.com_height, self.gravity)
         self._sagittal_bounds = (foot.heel_x + c.sagittal_margin, foot.toe_x - c.sagittal_margin)
         # Frontal bounds in the "outward" coordinate o = s y (s = +1 left, -1 right).
         self._frontal_bounds = (-c.frontal_inward_limit, foot.outer_y - c.frontal_outer_margin)

@@ -61,6 +61,7 @@ from naogait.balance.lipm import (
 )
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES
+from naogait.model.postures import WALKING_COM_HEIGHT
 from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:
@@ -81,10 +82,6 @@ class StepTimingConfig:
             command-to-reading lag measured on the NAO (thesis 3.4, errata).
         min_progress: Fraction of the base-to-base distance S the CoM must have covered when the
             exchange is due, else it is delayed [-]; 0.45 (thesis 5.4).
-        step_duration: Scheduled (nominal) step duration used for E_t [s]; 250 ms, the thesis'
-            gait (6.2). The engine passes its own step duration here.
-        com_height: CoM height z of the LIPM [m]; 0.26 m as the MPC (thesis Table 4.1).
-        gravity: g [m/s^2].
         prediction_horizon: Clip of the predicted time to the exchange [s]; 1 s, four nominal
             steps: beyond it the LIPM prediction carries no information and the value stands
             for "never" without being infinite.
@@ -98,16 +95,12 @@ class StepTimingConfig:
 
     sensorimotor_lag: float = 0.040
     min_progress: float = 0.45
-    step_duration: float = 0.25
-    com_height: float = 0.26
-    gravity: float = GRAVITY
     prediction_horizon: float = 1.0
     max_delay_per_step: float = 0.25
     min_ankle_distance: float = 0.05
 
     def __post_init__(self) -> None:
-        for name in ("sensorimotor_lag", "step_duration", "com_height", "gravity",
-                     "prediction_horizon", "min_ankle_distance"):  # fmt: skip
+        for name in ("sensorimotor_lag", "prediction_horizon", "min_ankle_distance"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise InvalidInput(f"StepTimingConfig.{name} must be positive and finite, "
@@ -233,24 +226,42 @@ class StepTimingDecision:
 class StepTimingController:
     """Delays the support exchange when the CoM is late for it (thesis 5.4).
 
+    The gait's step duration, CoM height and gravity set the target energy E_t and the LIPM
+    rate; the engine passes its own (the footstep planner's step duration in whole cycles,
+    ``WalkConfig.posture.com_height``).
+
     Args:
         model: NAO model (the outer sole edge comes from ``model.foot``).
         period: Control period T [s]; one delay is one period (10 ms on V5, 12 ms on V6).
         config: Tunables; defaults per :class:`StepTimingConfig`.
+        step_duration: Scheduled (nominal) step duration of the gait [s], for E_t (250 ms in
+            the thesis' gait, 6.2).
+        com_height: CoM height z of the LIPM [m]
+            (:data:`~naogait.model.postures.WALKING_COM_HEIGHT`, as the MPC, thesis Table 4.1).
+        gravity: g [m/s^2] (:data:`naogait.physics.GRAVITY`).
 
     Raises:
-        InvalidInput: non-positive or non-finite period.
+        InvalidInput: a non-positive or non-finite period, step duration, CoM height or
+            gravity.
     """
 
     def __init__(self, model: NaoModel, period: float,
-                 config: StepTimingConfig | None = None) -> None:
-        if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0.0):
-            raise InvalidInput(f"period must be a positive finite number [s], got {period!r}")
+                 config: StepTimingConfig | None = None, *, step_duration: float,
+                 com_height: float = WALKING_COM_HEIGHT, gravity: float = GRAVITY) -> None:
+        for name, value, unit in (("period", period, "s"), ("step_duration", step_duration, "s"),
+                                  ("com_height", com_height, "m"),
+                                  ("gravity", gravity, "m/s^2")):  # fmt: skip
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise InvalidInput(f"{name} must be a positive finite number [{unit}], "
+                                   f"got {value!r}")  # fmt: skip
         self.config = config or StepTimingConfig()
         self.period = float(period)
+        self.step_duration = float(step_duration)
+        self.com_height = float(com_height)
+        self.gravity = float(gravity)
         self._edge_offset = float(model.foot.outer_y)
         self._outer_edge = {side: float(model.foot.outer_edge_y(side)) for side in SIDES}
-        self._k = pendulum_rate(self.config.com_height, self.config.gravity)
+        self._k = pendulum_rate(self.com_height, self.gravity)
         self._support: str | None = None
         self._step_delay = 0.0
         self.last: StepTimingDecision | None = None
@@ -268,9 +279,8 @@ class StepTimingController:
 
     def target_energy(self, ankle_distance: float) -> float:
         """E_t for a step of lateral ankle-to-ankle distance ``ankle_distance`` [m] (5.18)."""
-        c = self.config
-        return nominal_target_energy(c.step_duration, ankle_distance, self._edge_offset,
-                                     c.com_height, c.gravity)  # fmt: skip
+        return nominal_target_energy(self.step_duration, ankle_distance, self._edge_offset,
+                                     self.com_height, self.gravity)  # fmt: skip
 
     def step(self, com_y: float, com_vy: float, support: str, next_ankle_y: float,
              time_to_exchange: float, target_energy: float | None = None) -> StepTimingDecision:

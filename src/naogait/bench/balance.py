@@ -54,7 +54,7 @@ def angular_momentum_step(quick: bool) -> dict[str, float]:
 @stage("balance.step_timing")
 def step_timing_step(quick: bool) -> dict[str, float]:
     """One :meth:`StepTimingController.step` on the nominal orbit (apex, acosh, rule)."""
-    ctrl = StepTimingController(NaoModel.default(), PERIOD)
+    ctrl = StepTimingController(NaoModel.default(), PERIOD, step_duration=0.25)
     k = ctrl.k
     vy = 0.05 * k * math.tanh(k * 0.125) * 0.3
     return time_call_us(lambda: ctrl.step(-0.04, vy, "left", -0.1, 0.08), _repeats(quick))

@@ -34,6 +34,7 @@ import numpy as np
 import scipy.linalg
 
 from naogait.errors import InvalidInput
+from naogait.model.postures import WALKING_COM_HEIGHT
 from naogait.physics import GRAVITY
 
 
@@ -45,12 +46,10 @@ class MpcConfig:
         preview_time: Preview interval N T [s]; 1 s = N 100 at T 10 ms (thesis Table 4.1). The
             engine turns it into a horizon in cycles of its own period.
         r_over_q: Jerk weight over ZMP weight R/Q [-] (dimensionless, errata); 1e-7 (Table 4.1).
-        gravity: Gravitational acceleration [m/s^2].
     """
 
     preview_time: float = 1.0
     r_over_q: float = 1e-7
-    gravity: float = GRAVITY
 
 
 def prediction_matrices(period: float, horizon: int, com_height: float,
@@ -82,15 +81,17 @@ class CoMMpc:
     Args:
         period: Control period T [s] (10 ms on NAO V5, 12 ms on V6).
         horizon: Previewed cycles N (100 = 1 s at 10 ms, thesis Table 4.1).
-        com_height: CoM height h of the cart-table model [m] (260 mm, Table 4.1).
+        com_height: CoM height h of the cart-table model [m]
+            (:data:`~naogait.model.postures.WALKING_COM_HEIGHT`, 260 mm, Table 4.1).
         r_over_q: R/Q, jerk weight over ZMP-tracking weight [-] (1e-7, Table 4.1).
-        gravity: g [m/s^2].
+        gravity: g [m/s^2] (:data:`naogait.physics.GRAVITY`).
 
     Raises:
         InvalidInput: a parameter is non-finite or out of range.
     """
 
-    def __init__(self, period: float = 0.01, horizon: int = 100, com_height: float = 0.26,
+    def __init__(self, period: float = 0.01, horizon: int = 100,
+                 com_height: float = WALKING_COM_HEIGHT,
                  r_over_q: float = 1e-7, gravity: float = GRAVITY) -> None:
         for name, value in (("period", period), ("com_height", com_height),
                             ("r_over_q", r_over_q), ("gravity", gravity)):  # fmt: skip

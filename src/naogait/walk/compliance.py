@@ -104,16 +104,14 @@ class ComplianceConfig:
         quasi_static: Place the support's ground reaction at the planned ZMP with the planned
             CoM acceleration (cart-table model, thesis 4.3) instead of the static weight under
             the CoM; True: that is the force the support leg carries while walking.
-        gravity: Gravity [m/s^2] (:data:`naogait.physics.GRAVITY`).
     """
 
     kp: float = 0.8 * 21.1
     max_offset: float = 0.3
     quasi_static: bool = True
-    gravity: float = GRAVITY
 
     def __post_init__(self) -> None:
-        for name in ("kp", "max_offset", "gravity"):
+        for name in ("kp", "max_offset"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise InvalidInput(f"ComplianceConfig.{name} must be a positive number, "
@@ -242,18 +240,20 @@ class ComplianceCompensator:
         upper_body_q: Joint angles in NAOqi order, (26,) [rad]; the head and arm entries fix
             the upper body's mass moment (the walking posture).
         config: The servo model; ``None`` is :class:`ComplianceConfig` ().
+        gravity: g [m/s^2] (:data:`naogait.physics.GRAVITY`).
 
     Raises:
         InvalidInput: ``upper_body_q`` is not a finite (26,) array.
     """
 
     def __init__(self, model: NaoModel, upper_body_q: np.ndarray,
-                 config: ComplianceConfig | None = None) -> None:
+                 config: ComplianceConfig | None = None, *, gravity: float = GRAVITY) -> None:
         qv = np.asarray(upper_body_q, dtype=float)
         if qv.shape != (len(JOINT_INDEX),) or not np.all(np.isfinite(qv)):
             raise InvalidInput(f"upper_body_q must be a finite ({len(JOINT_INDEX)},) array "
                                f"[rad], got shape {qv.shape}")  # fmt: skip
         self.config = config if config is not None else ComplianceConfig()
+        self.gravity = float(gravity)
         fast = FastLegKinematics(model, qv)
         self.total_mass = float(model.total_mass)
         self._upper_moment = fast.upper_body_moment
@@ -295,7 +295,7 @@ class ComplianceCompensator:
                 for side, ch in self._chains.items()}  # fmt: skip
         sup = legs[support]
         rs = sup.sole_rotation  # R_torso_sole, row-major: the sole's axes are its columns
-        g = self.config.gravity
+        g = self.gravity
         gravity = (-g * rs[2], -g * rs[5], -g * rs[8])
         # CoM in the torso frame
         mass = self.total_mass

@@ -117,11 +117,10 @@ class WalkConfig:
         stiffness: Joint stiffness.
         ik: Leg inverse kinematics.
         attitude: Attitude estimator (thesis 5.2).
-        angular_momentum_control: Angular-momentum controller (thesis 5.3). Its
-            ``com_height`` is replaced by ``posture.com_height`` in the engine.
-        step_timing_control: Step-timing controller (thesis 5.4). Its ``step_duration`` and
-            ``com_height`` are replaced by the gait's (``footsteps.step_duration`` rounded to
-            whole cycles, ``posture.com_height``) in the engine.
+        angular_momentum_control: Angular-momentum controller (thesis 5.3); the engine gives
+            it the gait's CoM height (``posture.com_height``).
+        step_timing_control: Step-timing controller (thesis 5.4); the engine gives it the
+            gait's step duration (``footsteps.step_duration`` in whole cycles) and CoM height.
         safety: Calibration wait, sensor dropouts, fall detection and the safe crouch.
         com_feedback_control: The integral gain of ``com_feedback``.
         joint_tracking_control: The gains of ``joint_tracking``.
