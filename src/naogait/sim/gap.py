@@ -42,7 +42,7 @@ from naogait.errors import InvalidInput
 from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:  # the engine config is imported lazily: naogait.sim must not need it
-    from naogait.walk.config import WalkConfig
+    from naogait.engine.config import WalkConfig
 
 _DEG = math.pi / 180.0
 
@@ -421,7 +421,7 @@ def walk_config_for(preset: str | RealityGap, base: WalkConfig | None = None) ->
         preset: Preset name or :class:`RealityGap`.
         base: Engine configuration to start from; ``None`` is ``WalkConfig()``.
     """
-    from naogait.walk.config import WalkConfig
+    from naogait.engine.config import WalkConfig
 
     base = base if base is not None else WalkConfig()
     if resolve_gap(preset).servo.kp > STIFF_SERVO_GAIN:

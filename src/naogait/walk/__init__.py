@@ -7,10 +7,12 @@
 - :mod:`~naogait.walk.swing`: swing-foot piecewise cubic Bezier trajectory (4.4).
 - :mod:`~naogait.walk.zmp_reference`: ZMP reference at the support ankles (4.5).
 - :mod:`~naogait.walk.com_mpc`: CoM preview MPC after Wieber 2006 (4.5).
-- :mod:`~naogait.walk.ground`: planar poses; :mod:`~naogait.walk.config` and
-  :mod:`~naogait.walk.telemetry`: the engine's configuration and per-cycle record.
+- :mod:`~naogait.walk.ground`: planar poses.
+- :mod:`~naogait.walk.compliance`: the servo-compliance feed-forward (soft position servos).
+- :mod:`~naogait.walk.odometry`: the steps the encoders saw.
 
-The engine that runs these stages once per cycle is :class:`naogait.engine.WalkEngine`.
+Nothing here reads a sensor of the balance feedback or imports :mod:`naogait.balance`. The
+engine that runs these stages once per cycle is :class:`naogait.engine.WalkEngine`.
 """
 
 from naogait.walk.com_mpc import CoMMpc, MpcConfig, prediction_matrices

@@ -68,6 +68,8 @@ from naogait.balance.heading import HeadingHold, vertical_rate
 from naogait.balance.joint_tracking import JointTrackingIntegrator
 from naogait.balance.step_timing import StepTimingController, StepTimingDecision
 from naogait.balance.supervisor import BalanceSupervisor, LoopMode, SupervisorEvent
+from naogait.engine.config import WalkConfig
+from naogait.engine.telemetry import WalkTelemetry
 from naogait.errors import InvalidInput
 from naogait.model.ik import IKResult, IKStatus, LegIK, walking_stance
 from naogait.model.joints import (
@@ -85,18 +87,15 @@ from naogait.signals import JointCommand, SensorFrame
 from naogait.walk.com_mpc import CoMMpc
 from naogait.walk.command import WalkCommand, clip_command
 from naogait.walk.compliance import ComplianceCompensator
-from naogait.walk.config import PostureConfig, StiffnessConfig, WalkConfig
 from naogait.walk.footsteps import Footstep, FootstepPlanner
 from naogait.walk.ground import GroundPose
 from naogait.walk.odometry import MeasuredOdometry
 from naogait.walk.reach import FootstepLimits
 from naogait.walk.schedule import PhaseScheduler
 from naogait.walk.swing import SwingTrajectory
-from naogait.walk.telemetry import WalkTelemetry
 from naogait.walk.zmp_reference import zmp_reference
 
-__all__ = ["LoopMode", "PostureConfig", "StiffnessConfig", "WalkConfig", "WalkEngine",
-           "WalkTelemetry"]
+__all__ = ["WalkEngine"]
 
 _NAN2 = np.full(2, np.nan)
 _NAN2.setflags(write=False)

@@ -1,4 +1,4 @@
-"""Configuration of the walk engine: one frozen config per stage.
+"""Configuration of the walk engine: the feature switches and one frozen config per stage.
 
 Override any field with :func:`dataclasses.replace`; nothing is read from globals.
 """
