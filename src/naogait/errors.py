@@ -25,5 +25,9 @@ class InvalidTarget(InvalidInput):
     """An inverse-kinematics target is malformed (non-finite or wrong shape)."""
 
 
+class StageGraphError(NaogaitError):
+    """The stages of a control cycle do not form a graph: a missing provider, two, or a cycle."""
+
+
 class ProtocolError(NaogaitError):
     """A message from a robot backend is malformed (wrong size, missing key, wrong length)."""
