@@ -21,7 +21,7 @@ KNOWN_CIRCLES: set[frozenset[str]] = {
     frozenset({"naogait.experiments.campaign", "naogait.experiments.trials"}),
 }
 KNOWN_LONG: set[str] = {
-    "naogait/sim/runner.py", "naogait/engine/walk_engine.py",
+    "naogait/sim/runner.py",
     "naogait/backends/lola_client.py", "naogait/experiments/metrics.py",
 }  # fmt: skip
 

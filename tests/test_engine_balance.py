@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -238,15 +239,25 @@ def test_kinematics_uses_the_measured_joints_and_the_command_where_nan(model) ->
     measured[LEGS[2]] = math.nan
     frame = robot.frame(joints=measured)
     side = engine.telemetry.support
+    planned = engine.planned_positions
+    np.testing.assert_array_equal(planned, robot.q)  # no feed-forward: the plan is sent
     filled = measured.copy()
-    filled[LEGS[2]] = robot.q[LEGS[2]]
+    filled[LEGS[2]] = planned[LEGS[2]]
     expected = model.forward_kinematics(filled, side).torso[:3, :3]
-    np.testing.assert_allclose(engine._torso_in_support(frame, side), expected, atol=1e-12)
+    record = SimpleNamespace(sensing=True, sensor_frame=frame, support_side=side,
+                             planned_positions=planned)
+    _stage(engine, "torso_kinematics").update(record)
+    np.testing.assert_allclose(record.torso_in_support, expected, atol=1e-12)
     # the thesis' assumption: the commanded posture, whatever the encoders read
     thesis = WalkEngine(model, replace(BASE, tilt_kinematics="commanded"))
-    thesis._positions = robot.q.copy()
     commanded = model.forward_kinematics(robot.q, side).torso[:3, :3]
-    np.testing.assert_allclose(thesis._torso_in_support(frame, side), commanded, atol=1e-12)
+    _stage(thesis, "torso_kinematics").update(record)
+    np.testing.assert_allclose(record.torso_in_support, commanded, atol=1e-12)
+
+
+def _stage(engine: WalkEngine, name: str):
+    """The engine's stage called ``name``."""
+    return next(stage for stage in engine.stages if stage.name == name)
 
 
 # ------------------------------------------------------------------ dropouts

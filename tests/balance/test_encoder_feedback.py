@@ -102,7 +102,7 @@ def test_engine_feedbacks_read_the_encoders(model):
     engine = WalkEngine(model, cfg)
     knee = JOINT_NAMES.index("LKneePitch")
     ankle = JOINT_NAMES.index("RAnkleRoll")
-    planned = engine._positions.copy()
+    planned = engine.planned_positions.copy()
     for k in range(60):
         joints = planned - np.where(np.arange(26) == knee, 0.05, 0.0)  # the knee reads short
         if k % 7 == 0:
@@ -111,11 +111,12 @@ def test_engine_feedbacks_read_the_encoders(model):
                             accel=np.array([0.0, 0.0, G]), fsr=np.full(8, 10.0))  # fmt: skip
         cmd = engine.tick(frame)
         assert np.all(np.isfinite(cmd.positions))
-        planned = engine._positions.copy()
+        planned = engine.planned_positions.copy()
     assert engine.mode.value == "calibrating"  # standing: both feedbacks run already
     integral = engine.joint_tracking.integrals[("left", "support")][3]
     assert integral > 0.0  # pushes the knee further
-    assert cmd.positions[knee] - engine._positions[knee] == pytest.approx(integral, abs=1e-9)
+    planned = engine.planned_positions
+    assert cmd.positions[knee] - planned[knee] == pytest.approx(integral, abs=1e-9)
     # the short knee moves the measured CoM; the IK target is moved the other way
     assert np.all(np.isfinite(engine.com_feedback.error))
     offset = engine.com_feedback.offsets[engine.telemetry.support]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from naogait.engine.graph import StageGraph
-from naogait.engine.stage import Constant, Forward, Stage
+from naogait.engine.stage import Stage, StandIn
 from naogait.errors import NaogaitError, StageGraphError
 
 
@@ -110,8 +110,8 @@ def test_a_stage_reads_last_cycle_through_uses_and_this_cycle_through_requires()
         def update(self, record) -> None:
             record.seen = (record.tick, record.count)
 
-    graph = StageGraph([Counter(), Reader(), Forward("copy", "now", "count"),
-                        Constant("fixed", limit=3.0)], inputs=("tick",))  # fmt: skip
+    graph = StageGraph([Counter(), Reader(), StandIn("copy", copies={"now": "count"}),
+                        StandIn("fixed", limit=3.0)], inputs=("tick",))  # fmt: skip
     assert graph.order == ("reader", "counter", "copy", "fixed")
     record = graph.new_record()
     graph.reset(record)

@@ -203,9 +203,9 @@ def test_engine_commands_the_plan_plus_the_compensation(model):
     seen_support = set()
     for _ in range(120):
         a, b = on.tick(), off.tick()
-        planned = on._positions  # the IK's angles: the engine's reference
-        np.testing.assert_allclose(b.positions, off._positions)
-        np.testing.assert_allclose(planned, off._positions, atol=1e-12)  # same plan
+        planned = on.planned_positions  # the IK's angles: the engine's reference
+        np.testing.assert_allclose(b.positions, off.planned_positions)
+        np.testing.assert_allclose(planned, off.planned_positions, atol=1e-12)  # same plan
         np.testing.assert_allclose(a.positions - planned, on.compliance.offsets, atol=1e-12)
         assert np.all(np.isfinite(a.positions))
         seen_support.add(on.telemetry.support)
@@ -220,7 +220,7 @@ def test_feed_forward_removes_the_sag_of_the_simulated_soft_servos(model):
     sag = {}
 
     def planned_recorder(engine: WalkEngine, planned: list):
-        return lambda sim, frame, cmd: planned.append(engine._positions.copy())
+        return lambda sim, frame, cmd: planned.append(engine.planned_positions.copy())
 
     for comp in (False, True):
         cfg = replace(WalkConfig.from_flags(open_loop=True), compliance=comp)

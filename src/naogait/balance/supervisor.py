@@ -160,22 +160,22 @@ def torso_tilt(roll: float, pitch: float, torso_in_support: object) -> float:
 class BalanceSupervisor:
     """The loop-mode state machine of the module docstring.
 
+    The caller updates it in the cycles in which it reads sensors (from the first frame on,
+    never with ``WalkConfig.open_loop``); until then the mode stays ``OPEN_LOOP``.
+
     Args:
         period: Control period [s].
         config: Tunables.
-        open_loop: Never close the loop (``WalkConfig.open_loop``).
 
     Raises:
         InvalidInput: non-positive period.
     """
 
-    def __init__(self, period: float, config: SafetyConfig | None = None,
-                 open_loop: bool = False) -> None:
+    def __init__(self, period: float, config: SafetyConfig | None = None) -> None:
         if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0.0):
             raise InvalidInput(f"period must be a positive finite number [s], got {period!r}")
         self.period = float(period)
         self.config = config or SafetyConfig()
-        self.open_loop = bool(open_loop)
         self._recovery_cycles = max(1, round(self.config.recovery_time / self.period))
         self._timeout_cycles = max(1, round(self.config.calibration_timeout / self.period))
         self.reset()
@@ -185,30 +185,15 @@ class BalanceSupervisor:
         self.mode = LoopMode.OPEN_LOOP
         self.events: list[SupervisorEvent] = []
         self.tilt = math.nan
-        self._sensing = False
         self._waited = 0
         self._good = 0
         self._beyond = 0
         self._timed_out = False
 
-    @property
-    def sensing(self) -> bool:
-        """A frame has arrived since the last reset (so ``None`` now counts as a dropout)."""
-        return self._sensing
-
-    @property
-    def hold_walk(self) -> bool:
-        """True while walking must wait for the gyro calibration."""
-        return self.mode is LoopMode.CALIBRATING
-
     def _switch(self, mode: LoopMode, time: float, kind: str, detail: str = "") -> None:
         if mode is not self.mode:
             self.mode = mode
             self.events.append(SupervisorEvent(time, kind, detail))
-
-    def frame_arrived(self) -> None:
-        """Note that a sensor frame arrived this cycle (call before :meth:`update`)."""
-        self._sensing = True
 
     def update(self, time: float, est: AttitudeEstimate, torso_in_support: object) -> LoopMode:
         """One cycle: the new mode from the estimate.
@@ -221,7 +206,7 @@ class BalanceSupervisor:
         Returns:
             The mode for this cycle.
         """
-        if self.open_loop or not self._sensing or self.mode is LoopMode.FALLEN:
+        if self.mode is LoopMode.FALLEN:
             return self.mode
         c = self.config
         if est.initialised and not est.sensors_lost:

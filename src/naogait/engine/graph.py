@@ -85,6 +85,17 @@ class StageGraph:
             "CycleRecord", (CycleRecord,), {"__slots__": tuple(fields), "__doc__": (
                 "The per-cycle record of one engine: " + ", ".join(fields) + ".")})
 
+    def stage(self, name: str) -> Stage:
+        """The stage called ``name``.
+
+        Raises:
+            StageGraphError: no stage has that name.
+        """
+        for stage in self.stages:
+            if stage.name == name:
+                return stage
+        raise StageGraphError(f"no stage named {name!r}; the stages are {self.order}")
+
     @property
     def order(self) -> tuple[str, ...]:
         """The stage names in the order they run."""

@@ -12,7 +12,7 @@ representations). Each stage declares, by field name:
   reaches a stage upstream, one cycle later, without a cycle in the graph.
 - ``provides``: fields it writes, each of them at every :meth:`Stage.update`. A field has
   exactly one provider; a feature switch chooses the provider (e.g. the heading hold, or a
-  :class:`Constant` turn correction of 0 when it is off).
+  :class:`StandIn` with a turn correction of 0 when it is off).
 
 Stages never write into each other: what a controller changes (a CoM shift, a step delay, a
 turn correction) is a field that the stage owning the state reads and applies itself.
@@ -21,9 +21,10 @@ turn correction) is a field that the stage owning the state reads and applies it
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["Constant", "CycleRecord", "Forward", "Stage"]
+__all__ = ["CycleRecord", "Stage", "StandIn"]
 
 
 class CycleRecord:
@@ -68,49 +69,36 @@ class Stage:
         raise NotImplementedError
 
 
-class Forward(Stage):
-    """Provides ``target`` as the value of ``source``: the stand-in of a stage switched off.
+class StandIn(Stage):
+    """Provides fixed values and copies of fields: the stand-in of a stage switched off.
 
-    E.g. with the compliance feed-forward off, the feed-forward positions are the planned ones.
-
-    Args:
-        name: Stage name.
-        target: Provided field.
-        source: Required field whose value it takes.
-    """
-
-    def __init__(self, name: str, target: str, source: str) -> None:
-        self.name = name
-        self.requires = (source,)
-        self.provides = (target,)
-        self._target, self._source = target, source
-
-    def reset(self, record: Any) -> None:
-        """Nothing to restart."""
-
-    def update(self, record: Any) -> None:
-        """``record.target = record.source``."""
-        setattr(record, self._target, getattr(record, self._source))
-
-
-class Constant(Stage):
-    """Provides fixed values: the stand-in of a controller switched off.
+    E.g. with the compliance feed-forward off, the feed-forward positions are the planned
+    ones (``copies={"feedforward_positions": "planned_positions"}``); with the heading hold
+    off, the turn correction is 0 (``turn_correction=0.0``).
 
     Args:
         name: Stage name.
-        **values: Field name -> value provided at every cycle (and from :meth:`reset`).
+        copies: Provided field -> required field whose value it takes, every cycle.
+        **values: Provided field -> value, every cycle (and from :meth:`reset`).
     """
 
-    def __init__(self, name: str, **values: Any) -> None:
+    def __init__(self, name: str, *, copies: Mapping[str, str] | None = None,
+                 **values: Any) -> None:
+        copies = dict(copies or {})
         self.name = name
-        self.provides = tuple(values)
+        self.requires = tuple(copies.values())
+        self.provides = (*copies, *values)
+        self._copies = tuple(copies.items())
         self._values = tuple(values.items())
 
     def reset(self, record: Any) -> None:
-        """Set the values."""
-        self.update(record)
-
-    def update(self, record: Any) -> None:
-        """Set the values."""
+        """Set the fixed values."""
         for field, value in self._values:
             setattr(record, field, value)
+
+    def update(self, record: Any) -> None:
+        """Set the fixed values and the copies."""
+        for field, value in self._values:
+            setattr(record, field, value)
+        for field, source in self._copies:
+            setattr(record, field, getattr(record, source))

@@ -1,13 +1,34 @@
-"""Telemetry of the walk engine: a frozen record of the last control cycle."""
+"""Telemetry of the walk engine: a frozen record of each control cycle, and its stage.
+
+The ``telemetry`` stage runs last and gathers the cycle's fields into a
+:class:`WalkTelemetry` (``WalkEngine.telemetry``). The sole poses of the support and of the
+landing target are world matrices computed once per step, shared (read-only) by the records
+of the step's cycles.
+"""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
+from naogait.balance.supervisor import LoopMode
+from naogait.engine.stage import Stage
 from naogait.model.ik import IKStatus
+from naogait.model.joints import other_side
+from naogait.physics import GRAVITY
+
+__all__ = ["TelemetryStage", "WalkTelemetry"]
+
+_NAN2 = np.full(2, np.nan)
+_NAN2.setflags(write=False)
+
+
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    arr.setflags(write=False)
+    return arr
 
 
 @dataclass(frozen=True)
@@ -97,3 +118,78 @@ class WalkTelemetry:
     measured_odometry: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
     heading_error: float = 0.0
     heading_correction: float = 0.0
+
+
+class TelemetryStage(Stage):
+    """Gathers the cycle into a :class:`WalkTelemetry` (``telemetry``).
+
+    Without sensing (every frame ``None`` so far, or ``open_loop``) the balance fields keep
+    their defaults.
+
+    Args:
+        period: Control period [s].
+        com_height: CoM height of the gait [m].
+    """
+
+    name = "telemetry"
+    requires = ("tick", "walk_state", "support_side", "support_pose", "step_phase",
+                "exchanged", "command_in_force", "com_state", "zmp_reference",
+                "swing_in_support", "step", "odometry", "measured_odometry", "ik_result",
+                "ik_held", "loop_mode", "attitude", "calibrated", "torso_tilt", "com_shift",
+                "exchange_timing", "heading_error", "turn_correction")
+    provides = ("telemetry",)
+
+    def __init__(self, period: float, com_height: float) -> None:
+        self._period = period
+        self._height = com_height
+        self._h_over_g = com_height / GRAVITY
+
+    def reset(self, record: Any) -> None:
+        """The support pose is taken again at the first cycle."""
+        self._support_matrix: np.ndarray | None = None
+        self._target_matrix: np.ndarray | None = None
+
+    def update(self, record: Any) -> None:
+        """This cycle's record."""
+        tick = record.tick
+        step = record.step
+        if record.exchanged or self._support_matrix is None:
+            # shared by the records of the step's cycles: read-only
+            self._support_matrix = _readonly(record.support_pose.matrix())
+            self._target_matrix = None if step is None else _readonly(step.target.matrix())
+        support_m = self._support_matrix
+        side = record.support_side
+        feet = {side: support_m, other_side(side): support_m @ record.swing_in_support}
+        sx, sy = record.com_state
+        h_over_g = self._h_over_g
+        ref = record.zmp_reference
+        odo = record.odometry
+        cmd = record.command_in_force
+        result = record.ik_result
+        common = (tick * self._period, tick, record.walk_state, side, record.step_phase,
+                  record.exchanged, None if cmd is None else cmd.as_tuple(),
+                  np.array([sx[0], sy[0], self._height]), np.array([sx[1], sy[1]]),
+                  np.array([sx[2], sy[2]]),
+                  np.array([sx[0] - h_over_g * sx[2], sy[0] - h_over_g * sy[2]]),
+                  np.array([ref[0, 0], ref[1, 0]]), feet["left"], feet["right"],
+                  None if step is None else self._target_matrix,
+                  np.array([odo.x, odo.y, odo.yaw]), result.status, result.com_error,
+                  record.ik_held)  # fmt: skip
+        est, mode = record.attitude, record.loop_mode
+        if est is None and mode is LoopMode.OPEN_LOOP:
+            record.telemetry = WalkTelemetry(*common,
+                                             measured_odometry=record.measured_odometry)
+            return
+        am, timing = record.com_shift, record.exchange_timing
+        record.telemetry = WalkTelemetry(
+            *common, measured_odometry=record.measured_odometry, mode=mode.value,
+            closed_loop=mode.closed, calibrated=record.calibrated,
+            sole_tilt=_NAN2 if est is None else np.array([est.roll, est.pitch]),
+            sole_tilt_rate=_NAN2 if est is None else np.array([est.roll_rate, est.pitch_rate]),
+            torso_tilt=record.torso_tilt, sensor_held=bool(est is not None and est.held),
+            am_shift=np.zeros(2) if am is None else am.shift_applied,
+            am_bounded=(False, False) if am is None else am.bounded,
+            exchange_delayed=bool(timing is not None and timing.delay),
+            step_delay=0.0 if timing is None else timing.step_delay,
+            predicted_exchange=math.nan if timing is None else timing.predicted_remaining,
+            heading_error=record.heading_error, heading_correction=record.turn_correction)

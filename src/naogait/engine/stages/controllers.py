@@ -1,0 +1,185 @@
+"""Feedback controllers that act on the plan: angular momentum, step timing, heading, CoM.
+
+Each runs only with the loop closed (mode ``"closed_loop"``, thesis chapter 5) and hands its
+result to the stage that owns what it changes:
+
+- ``angular_momentum`` (thesis 5.3): the CoM state the MPC steps from this cycle, shifted by
+  ``P theta T`` (``com_state_corrected``; ``com_mpc`` steps from it, thesis Fig. 5.7).
+- ``step_timing`` (thesis 5.4): whether the support exchange waits one more cycle
+  (``exchange_timing``; ``schedule_preview`` delays its step before this cycle's preview).
+- ``heading_hold`` (beyond the thesis): the turn rate added to the footsteps
+  (``turn_correction``; ``schedule_preview`` gives it to the planner, for the preview of
+  this cycle and the steps committed from the next).
+- ``com_feedback``: the IK's CoM target moved by the integrated error of the encoders' CoM
+  (``ik_com_target``; needs sensor frames, not the closed loop).
+
+With a controller switched off, a :class:`~naogait.engine.stage.StandIn` provides its
+fields (the unshifted state, no delay, no correction, the planned CoM).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from naogait.balance.angular_momentum import AngularMomentumController
+from naogait.balance.com_feedback import CoMFeedback
+from naogait.balance.heading import HeadingHold
+from naogait.balance.step_timing import StepTimingController
+from naogait.balance.supervisor import LoopMode
+from naogait.engine.stage import Stage
+
+__all__ = ["AngularMomentumStage", "CoMFeedbackStage", "HeadingStage", "StepTimingStage"]
+
+
+class AngularMomentumStage(Stage):
+    """The CoM state shifted with the sole tilt (thesis 5.10), loop closed only.
+
+    Provides ``com_state_corrected`` (x and y states, the start state where the controller
+    does not run) and ``com_shift`` (the controller's output, ``None`` where it does not run).
+
+    Args:
+        controller: The angular-momentum controller.
+    """
+
+    name = "angular_momentum"
+    requires = ("loop_mode", "attitude", "support_pose", "support_side", "com_state_start")
+    provides = ("com_state_corrected", "com_shift")
+
+    def __init__(self, controller: AngularMomentumController) -> None:
+        self.controller = controller
+
+    def reset(self, record: Any) -> None:
+        """Forget the last output."""
+        self.controller.reset()
+
+    def update(self, record: Any) -> None:
+        """Shift the start state by ``P theta T`` per plane, within the phase-space bounds."""
+        est = record.attitude
+        if record.loop_mode.closed and est is not None:
+            com_x, com_y = record.com_state_start
+            out = self.controller.step(est.roll, est.pitch, com_x, com_y, record.support_pose,
+                                       record.support_side)  # fmt: skip
+            record.com_state_corrected = (out.com_x, out.com_y)
+            record.com_shift = out
+        else:
+            record.com_state_corrected = record.com_state_start
+            record.com_shift = None
+
+
+class StepTimingStage(Stage):
+    """Whether the support exchange waits one more cycle (thesis 5.4), while a step runs.
+
+    The lateral CoM state (after the angular-momentum shift) and the landing ankle go in the
+    support-sole frame; the time to the exchange counts the delays granted so far. Provides
+    ``exchange_timing``, the decision (``None`` where the controller does not run).
+
+    Args:
+        controller: The step-timing controller.
+        period: Control period [s].
+    """
+
+    name = "step_timing"
+    requires = ("tick", "loop_mode", "attitude", "support_pose", "support_side", "step",
+                "step_end", "com_state_corrected")
+    provides = ("exchange_timing",)
+
+    def __init__(self, controller: StepTimingController, period: float) -> None:
+        self.controller = controller
+        self._period = period
+
+    def reset(self, record: Any) -> None:
+        """Forget the current step and the last decision."""
+        self.controller.reset()
+
+    def update(self, record: Any) -> None:
+        """One cycle of the timing rule, or ``None``."""
+        step = record.step
+        if not (record.loop_mode.closed and record.attitude is not None and step is not None):
+            record.exchange_timing = None
+            return
+        support = record.support_pose
+        x, y = record.com_state_corrected
+        _, com_y = support.local_point(float(x[0]), float(y[0]))
+        _, com_vy = support.local_vector(float(x[1]), float(y[1]))
+        next_ankle_y = support.relative(step.target).y
+        time_to_exchange = (record.step_end - record.tick) * self._period
+        record.exchange_timing = self.controller.step(com_y, com_vy, record.support_side,
+                                                      next_ankle_y, time_to_exchange)
+
+
+class HeadingStage(Stage):
+    """The turn correction that holds the heading (:mod:`naogait.balance.heading`).
+
+    Loop closed only: the gyro's heading is integrated every cycle against the plan's (the
+    odometry yaw less what the correction added) and the correction is refreshed at each
+    support exchange while walking; otherwise the hold is reset and the correction is 0.
+    Provides ``turn_correction`` [rad/s] and ``heading_error`` [rad].
+
+    Args:
+        hold: The heading hold.
+    """
+
+    name = "heading_hold"
+    requires = ("loop_mode", "attitude", "yaw_rate", "odometry", "turn_added", "walking",
+                "exchanged")
+    provides = ("turn_correction", "heading_error")
+
+    def __init__(self, hold: HeadingHold) -> None:
+        self.hold = hold
+
+    def reset(self, record: Any) -> None:
+        """No heading, no correction."""
+        self.hold.reset()
+        self._correction = 0.0
+
+    def update(self, record: Any) -> None:
+        """Eq. (1)-(2) of :mod:`naogait.balance.heading`."""
+        hold = self.hold
+        correction = self._correction
+        if not (record.loop_mode.closed and record.attitude is not None):
+            hold.reset()
+            correction = 0.0
+        else:
+            walking = record.walking
+            hold.update(record.yaw_rate, record.odometry.yaw - record.turn_added, walking)
+            if not walking:
+                correction = 0.0
+            elif record.exchanged:
+                correction = hold.refresh()
+        if correction != self._correction:  # (a refreshed -0.0 leaves a 0.0 in force)
+            self._correction = correction
+        record.turn_correction = self._correction
+        record.heading_error = hold.error
+
+
+class CoMFeedbackStage(Stage):
+    """The IK's CoM target: the planned CoM less the integrated encoder error (eq. 1).
+
+    The feedback integrates while frames arrive and the robot has not fallen; it records
+    every cycle's plan (the reference of the reading ``lag`` cycles later). Provides
+    ``ik_com_target`` (x, y) in the support-sole frame [m].
+
+    Args:
+        feedback: The CoM feedback.
+    """
+
+    name = "com_feedback"
+    requires = ("sensing", "loop_mode", "sensor_frame", "support_side", "com_in_support")
+    provides = ("ik_com_target",)
+
+    def __init__(self, feedback: CoMFeedback) -> None:
+        self.feedback = feedback
+
+    def reset(self, record: Any) -> None:
+        """Zero the offsets, forget the history."""
+        self.feedback.reset()
+
+    def update(self, record: Any) -> None:
+        """Integrate this cycle's reading (when active), then offset the planned CoM."""
+        fb = self.feedback
+        active = record.sensing and record.loop_mode is not LoopMode.FALLEN
+        if active:
+            frame = record.sensor_frame
+            fb.update(None if frame is None else frame.joint_positions)
+        com_x, com_y = record.com_in_support
+        record.ik_com_target = fb.target(record.support_side, com_x, com_y, active)

@@ -1,0 +1,188 @@
+"""From the planned angles to the joint command: feed-forward, feedbacks, the fall's crouch.
+
+In the order of the cycle, each stage takes the positions of the one before:
+
+- ``compliance``: the servo-compliance feed-forward (:mod:`naogait.walk.compliance`): each
+  leg joint commanded past its planned angle by the deflection of a soft servo under the
+  planned load; the ground reaction acts at the MPC's ZMP ``c - (h / g) c_ddot`` (thesis
+  4.3) with the MPC's CoM acceleration, both in the support-sole frame. Reads no sensor.
+- ``joint_tracking``: a PID on each leg joint's tracking error
+  (:mod:`naogait.balance.joint_tracking`), while frames arrive and the robot has not fallen.
+- ``gyro_damping``: ankle offsets from the torso's rate (:mod:`naogait.balance.gyro_damping`)
+  in the loop modes ``GyroDampingConfig.active`` names (always while calibrating).
+- ``joint_command``: the command with the walking stiffness, or after a detected fall the
+  ramp to :data:`~naogait.model.postures.CROUCH_POSTURE` at the crouch stiffness; the fall
+  also stops the walk (``command_in_force`` becomes ``None``).
+
+The planned angles stay the engine's reference (warm start, crouch ramp, kinematics).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from naogait.balance.gyro_damping import GyroDamping
+from naogait.balance.joint_tracking import JointTrackingIntegrator
+from naogait.balance.supervisor import LoopMode
+from naogait.engine.stage import Stage
+from naogait.physics import GRAVITY
+from naogait.signals import JointCommand
+from naogait.walk.compliance import ComplianceCompensator
+
+__all__ = ["ComplianceStage", "GyroDampingStage", "JointCommandStage", "JointTrackingStage"]
+
+
+class ComplianceStage(Stage):
+    """The planned angles plus the servo deflection under their load (``feedforward_positions``).
+
+    Args:
+        compensator: The compliance feed-forward.
+        com_height: CoM height of the cart-table model [m].
+    """
+
+    name = "compliance"
+    requires = ("planned_positions", "support_side", "support_pose", "step", "com_state")
+    provides = ("feedforward_positions",)
+
+    def __init__(self, compensator: ComplianceCompensator, com_height: float) -> None:
+        self.compensator = compensator
+        self._h_over_g = com_height / GRAVITY
+
+    def reset(self, record: Any) -> None:
+        """Nothing to restart."""
+
+    def update(self, record: Any) -> None:
+        """Eq. (1) of :mod:`naogait.walk.compliance` at the MPC's ZMP and acceleration."""
+        sx, sy = record.com_state
+        support = record.support_pose
+        h_over_g = self._h_over_g
+        zmp = support.local_point(float(sx[0] - h_over_g * sx[2]), float(sy[0] - h_over_g * sy[2]))
+        acceleration = support.local_vector(float(sx[2]), float(sy[2]))
+        record.feedforward_positions = self.compensator.compensate(
+            record.planned_positions, record.support_side, record.step is None, zmp,
+            acceleration)  # fmt: skip
+
+
+class JointTrackingStage(Stage):
+    """The feed-forward positions plus the tracking PID (``tracked_positions``).
+
+    Args:
+        integrator: The joint-tracking PID.
+    """
+
+    name = "joint_tracking"
+    requires = ("sensing", "loop_mode", "sensor_frame", "planned_positions",
+                "feedforward_positions", "support_side", "step")
+    provides = ("tracked_positions",)
+
+    def __init__(self, integrator: JointTrackingIntegrator) -> None:
+        self.integrator = integrator
+
+    def reset(self, record: Any) -> None:
+        """Zero the integrals, forget the history."""
+        self.integrator.reset()
+
+    def update(self, record: Any) -> None:
+        """Integrate this cycle's reading and add the feedback; pass through otherwise."""
+        positions = record.feedforward_positions
+        if record.sensing and record.loop_mode is not LoopMode.FALLEN:
+            frame = record.sensor_frame
+            tracking = self.integrator
+            tracking.update(None if frame is None else frame.joint_positions)
+            positions = tracking.apply(record.planned_positions, positions.copy(),
+                                       record.support_side, record.step is None)
+        record.tracked_positions = positions
+
+
+class GyroDampingStage(Stage):
+    """The tracked positions plus the ankles' gyro damping (``damped_positions``).
+
+    Args:
+        damping: The gyro damping.
+    """
+
+    name = "gyro_damping"
+    requires = ("loop_mode", "sensor_frame", "torso_in_support", "gyro_rate", "support_side",
+                "step", "tracked_positions")
+    provides = ("damped_positions",)
+
+    def __init__(self, damping: GyroDamping) -> None:
+        self.damping = damping
+
+    def reset(self, record: Any) -> None:
+        """Nothing to restart."""
+
+    def update(self, record: Any) -> None:
+        """Damp with a frame and the leg kinematics, in the active modes."""
+        positions = record.tracked_positions
+        rot = record.torso_in_support
+        standing = record.step is None
+        if record.sensor_frame is not None and rot is not None \
+                and self._active(record.loop_mode, standing):
+            positions = self.damping.apply(positions, record.gyro_rate, rot,
+                                           record.support_side, standing)  # fmt: skip
+        record.damped_positions = positions
+
+    def _active(self, mode: LoopMode, standing: bool) -> bool:
+        """``GyroDampingConfig.active`` for this cycle's mode (always while calibrating)."""
+        if mode is LoopMode.CALIBRATING:
+            return True
+        active = self.damping.config.active
+        return mode is LoopMode.CLOSED_LOOP and (
+            active == "always" or (active == "standing" and standing))
+
+
+class JointCommandStage(Stage):
+    """The joint command; after a detected fall, the ramp to the crouch.
+
+    Provides ``joint_command`` (positions, stiffness, state ``"standing"``, ``"walking"`` or
+    ``"fallen"``), ``walk_state`` (that state) and ``command_in_force``: the walk command,
+    ``None`` from the cycle of the fall on (the engine keeps it: the robot stops walking).
+
+    Args:
+        stiffness: Walking stiffness per joint, (26,) [0..1].
+        crouch: Crouch posture, (26,) [rad].
+        crouch_stiffness: Crouch stiffness per joint, (26,) [0..1].
+        crouch_ticks: Length of the ramp to the crouch [cycles].
+    """
+
+    name = "joint_command"
+    requires = ("tick", "loop_mode", "walking", "damped_positions", "planned_positions",
+                "command")
+    provides = ("joint_command", "walk_state", "command_in_force")
+
+    def __init__(self, stiffness: np.ndarray, crouch: np.ndarray, crouch_stiffness: np.ndarray,
+                 crouch_ticks: int) -> None:
+        self._stiffness = stiffness
+        self._crouch = crouch
+        self._crouch_stiffness = crouch_stiffness
+        self._crouch_ticks = crouch_ticks
+
+    def reset(self, record: Any) -> None:
+        """No fall."""
+        self._fall_tick: int | None = None
+        self._fall_positions: np.ndarray | None = None
+
+    def update(self, record: Any) -> None:
+        """Walking or standing at the walking stiffness; the crouch ramp after a fall."""
+        command = record.command
+        if record.loop_mode is LoopMode.FALLEN:
+            tick = record.tick
+            if self._fall_tick is None:
+                self._fall_tick = tick
+                self._fall_positions = record.planned_positions.copy()
+                command = None
+            start = self._fall_positions
+            fraction = min(1.0, (tick - self._fall_tick) / self._crouch_ticks)
+            positions = start + fraction * (self._crouch - start)
+            state = "fallen"
+            stiffness = self._crouch_stiffness
+        else:
+            positions = record.damped_positions
+            state = "walking" if record.walking else "standing"
+            stiffness = self._stiffness
+        record.walk_state = state
+        record.command_in_force = command
+        record.joint_command = JointCommand(positions, stiffness, state)

@@ -1,0 +1,300 @@
+"""Stages of the open-loop pattern (thesis chapter 4): schedule, ZMP, swing, CoM MPC, IK.
+
+- ``schedule``: the phase scheduler (:mod:`naogait.walk.schedule`) moves to this cycle:
+  commits footsteps 0.5 s ahead with the footstep command, exchanges the support foot at the
+  end of a step, and provides this cycle's phase (support, step, planned odometry).
+- ``schedule_preview``: the scheduler's second point in the cycle, after the controllers that
+  act on the plan: it applies this cycle's exchange delay (step timing, thesis 5.4) and turn
+  correction (heading hold) to its own steps, then previews the support timeline (real
+  steps, then artificial ones, thesis 4.5). Both reach the following cycles through the
+  scheduler's state, as the delay of a committed step and the turn of the next ones.
+- ``zmp_reference``: the support ankles over the next N cycles (thesis 4.5).
+- ``swing``: the swing sole's pose in the support-sole frame (thesis 4.4).
+- ``mpc_state`` and ``com_mpc``: the CoM MPC of both world axes (thesis 4.5). The first
+  provides the state the cycle starts from (the angular-momentum controller shifts it,
+  thesis Fig. 5.7), the second steps from the shifted state.
+- ``ik``: one warm-started leg IK iteration in the support-sole frame (thesis 3.6, 4.2); an
+  unusable result holds last cycle's angles.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from naogait.engine.stage import Stage
+from naogait.model.ik import IKStatus, LegIK
+from naogait.model.joints import other_side
+from naogait.walk.com_mpc import CoMMpc
+from naogait.walk.footsteps import FootstepPlanner
+from naogait.walk.ground import GroundPose
+from naogait.walk.schedule import PhaseScheduler
+from naogait.walk.swing import SwingConfig, SwingTrajectory
+from naogait.walk.zmp_reference import zmp_reference
+
+__all__ = [
+    "ComMpcStage",
+    "IKStage",
+    "MpcStateStage",
+    "SchedulePreview",
+    "ScheduleStage",
+    "SwingStage",
+    "ZmpReferenceStage",
+]
+
+
+def _six(pose: GroundPose) -> np.ndarray:
+    return np.array([pose.x, pose.y, 0.0, 0.0, 0.0, pose.yaw])
+
+
+class ScheduleStage(Stage):
+    """The phase scheduler moves to this cycle (thesis 4.2, 4.5).
+
+    Provides the support exchange (``exchanged``, ``step_started``), the support foot and
+    its world pose, the other foot's pose, the running step (``None`` standing) with its
+    start and (delays so far included) end tick, whether a step runs or is queued, the
+    step's phase and the planned odometry at this tick (with the heading correction's share
+    of its yaw, ``turn_added``).
+
+    Args:
+        planner: The footstep planner (its command is the footstep command).
+        scheduler: The phase scheduler.
+    """
+
+    name = "schedule"
+    requires = ("tick", "footstep_command")
+    provides = ("exchanged", "step_started", "support_side", "support_pose", "swing_foot",
+                "step", "step_start", "step_end", "walking", "step_phase", "odometry",
+                "turn_added")
+
+    def __init__(self, planner: FootstepPlanner, scheduler: PhaseScheduler) -> None:
+        self.planner = planner
+        self.scheduler = scheduler
+
+    def reset(self, record: Any) -> None:
+        """Standing at the planner's state (the planner is reset by the engine)."""
+        sched = self.scheduler
+        sched.reset()
+        record.support_side = sched.support_side
+        record.support_pose = sched.feet[sched.support_side]
+
+    def update(self, record: Any) -> None:
+        """Advance to ``tick`` with the footstep command."""
+        tick = record.tick
+        sched = self.scheduler
+        self.planner.set_command(record.footstep_command)
+        event = sched.advance(tick)
+        side = sched.support_side
+        record.exchanged = event.exchanged
+        record.step_started = event.started
+        record.support_side = side
+        record.support_pose = sched.feet[side]
+        record.swing_foot = sched.feet[other_side(side)]
+        record.step = sched.current
+        record.step_start = sched.current_start
+        record.step_end = sched.current_end
+        record.walking = sched.walking
+        record.step_phase = sched.phase(tick)
+        record.odometry = sched.odometry(tick)
+        record.turn_added = sched.turn_added(tick)
+
+
+class SchedulePreview(Stage):
+    """The scheduler applies this cycle's step delay and turn correction, then previews.
+
+    Provides ``support_timeline``: real steps (running and queued), then artificial ones
+    repeating the command in force, covering the MPC's horizon.
+
+    Args:
+        planner: The footstep planner.
+        scheduler: The phase scheduler.
+        horizon: The MPC's preview [cycles].
+    """
+
+    name = "schedule_preview"
+    requires = ("exchange_timing", "turn_correction")
+    provides = ("support_timeline",)
+
+    def __init__(self, planner: FootstepPlanner, scheduler: PhaseScheduler,
+                 horizon: int) -> None:
+        self.planner = planner
+        self.scheduler = scheduler
+        self._horizon = horizon
+
+    def reset(self, record: Any) -> None:
+        """Nothing to restart (the planner and the scheduler are reset with the schedule)."""
+
+    def update(self, record: Any) -> None:
+        """Delay the exchange one cycle if asked (thesis 5.4); set the turn correction."""
+        timing = record.exchange_timing
+        if timing is not None and timing.delay:
+            self.scheduler.delay_exchange()
+        if record.turn_correction != self.planner.turn_correction:
+            self.planner.set_turn_correction(record.turn_correction)
+        record.support_timeline = self.scheduler.timeline(self._horizon)
+
+
+class ZmpReferenceStage(Stage):
+    """The ZMP reference of cycles ``tick .. tick + N - 1``, (2, N) world frame [m].
+
+    The array is reused from cycle to cycle: a reader that keeps it must copy it.
+
+    Args:
+        horizon: N [cycles].
+    """
+
+    name = "zmp_reference"
+    requires = ("tick", "support_timeline")
+    provides = ("zmp_reference",)
+
+    def __init__(self, horizon: int) -> None:
+        self._horizon = horizon
+        self._ref = np.empty((2, horizon))
+
+    def reset(self, record: Any) -> None:
+        """Nothing to restart."""
+
+    def update(self, record: Any) -> None:
+        """Sample the support timeline at the ankles (thesis 4.5)."""
+        record.zmp_reference = zmp_reference(record.support_timeline, record.tick,
+                                             self._horizon, self._ref)  # fmt: skip
+
+
+class SwingStage(Stage):
+    """The swing sole's pose in the support-sole frame, 4x4 (thesis 4.4).
+
+    A step's trajectory is built when it starts (lift-off to landing pose, in the support
+    frame); standing, the other sole is where the schedule has it.
+
+    Args:
+        period: Control period [s].
+        config: The swing trajectory's tunables.
+    """
+
+    name = "swing"
+    requires = ("tick", "step", "step_started", "step_start", "support_pose", "swing_foot")
+    provides = ("swing_in_support",)
+
+    def __init__(self, period: float, config: SwingConfig) -> None:
+        self._period = period
+        self._config = config
+
+    def reset(self, record: Any) -> None:
+        """No trajectory."""
+        self._swing: SwingTrajectory | None = None
+
+    def update(self, record: Any) -> None:
+        """The trajectory's pose at the time since lift-off, or the standing foot's."""
+        step, support = record.step, record.support_pose
+        if record.step_started and step is not None:
+            self._swing = SwingTrajectory(_six(support.relative(step.start)),
+                                          _six(support.relative(step.target)),
+                                          step.duration_ticks * self._period, self._config)
+        if step is not None and self._swing is not None:
+            t = (record.tick - record.step_start) * self._period
+            record.swing_in_support = self._swing.pose_matrix(t)
+        else:
+            record.swing_in_support = support.relative(record.swing_foot).matrix()
+
+
+class MpcStateStage(Stage):
+    """The CoM MPC's state at the start of the cycle, per world axis (3,) each.
+
+    Args:
+        mpc_x: The MPC of the x axis.
+        mpc_y: The MPC of the y axis.
+    """
+
+    name = "mpc_state"
+    provides = ("com_state_start",)
+
+    def __init__(self, mpc_x: CoMMpc, mpc_y: CoMMpc) -> None:
+        self._mpc = (mpc_x, mpc_y)
+
+    def reset(self, record: Any) -> None:
+        """Nothing to restart (the engine sets the MPC's state)."""
+
+    def update(self, record: Any) -> None:
+        """``com_state_start = (x state, y state)`` [m, m/s, m/s^2] (read-only copies)."""
+        mpc_x, mpc_y = self._mpc
+        record.com_state_start = (mpc_x.state, mpc_y.state)
+
+
+class ComMpcStage(Stage):
+    """One MPC cycle per world axis from the corrected state (thesis 4.5, 4.11).
+
+    The LIPM separates the horizontal axes in any fixed frame, so the MPC runs in the world
+    (odometry) frame, where its state stays continuous across support exchanges. Provides
+    this cycle's state ``com_state`` (x and y, (3,) each) and the CoM in the support-sole
+    frame ``com_in_support`` (x, y) [m].
+
+    Args:
+        mpc_x: The MPC of the x axis.
+        mpc_y: The MPC of the y axis.
+    """
+
+    name = "com_mpc"
+    requires = ("zmp_reference", "com_state_corrected", "support_pose")
+    provides = ("com_state", "com_in_support")
+
+    def __init__(self, mpc_x: CoMMpc, mpc_y: CoMMpc) -> None:
+        self._mpc = (mpc_x, mpc_y)
+
+    def reset(self, record: Any) -> None:
+        """Nothing to restart (the engine sets the MPC's state)."""
+
+    def update(self, record: Any) -> None:
+        """State at ``tick`` from the (shifted) state at ``tick - 1``."""
+        mpc_x, mpc_y = self._mpc
+        ref = record.zmp_reference
+        start_x, start_y = record.com_state_corrected
+        sx = mpc_x.step(start_x, ref[0], check=False)
+        sy = mpc_y.step(start_y, ref[1], check=False)
+        record.com_state = (sx, sy)
+        record.com_in_support = record.support_pose.local_point(float(sx[0]), float(sy[0]))
+
+
+class IKStage(Stage):
+    """One leg IK iteration: the CoM target and the swing sole in the support-sole frame.
+
+    Provides the IK's result, whether it was unusable (``ik_held``: held status or a
+    non-finite angle) and the planned angles (26,) [rad]: the result's, or last cycle's when
+    held. They are the engine's reference (warm start, kinematics fallback, crouch ramp).
+
+    Args:
+        ik: The leg IK.
+        stance: The walking stance (26,) [rad]: the angles before the first cycle.
+        com_height: CoM height above the support sole [m].
+        torso_roll_pitch: Torso roll and pitch in the support-sole frame [rad].
+    """
+
+    name = "ik"
+    requires = ("support_side", "ik_com_target", "swing_in_support")
+    provides = ("ik_result", "ik_held", "planned_positions")
+
+    def __init__(self, ik: LegIK, stance: np.ndarray, com_height: float,
+                 torso_roll_pitch: tuple[float, float]) -> None:
+        self.ik = ik
+        self._stance = stance
+        self._height = com_height
+        self._torso = torso_roll_pitch
+
+    def reset(self, record: Any) -> None:
+        """Start from the walking stance."""
+        self.ik.reset(self._stance)
+        self._positions = self._stance
+        record.planned_positions = self._positions
+
+    def update(self, record: Any) -> None:
+        """Solve; hold the previous angles when the result is unusable."""
+        com_x, com_y = record.ik_com_target
+        result = self.ik.step(record.support_side, np.array([com_x, com_y, self._height]),
+                              record.swing_in_support, self._torso)  # fmt: skip
+        q = result.q_vector
+        held = result.status is IKStatus.HELD_PREVIOUS or not np.all(np.isfinite(q))
+        if not held:
+            self._positions = q
+        record.ik_result = result
+        record.ik_held = held
+        record.planned_positions = self._positions

@@ -1,0 +1,270 @@
+"""Stages that read the sensors: input, leg kinematics, attitude, loop mode, odometry (5.2).
+
+- ``sensor_input``: the frame the cycle reads (``None`` with ``WalkConfig.open_loop``, where
+  :class:`~naogait.engine.stage.StandIn` provides it) and whether any frame has arrived since
+  the reset (once one has, ``None`` is a missing reading).
+- ``torso_kinematics``: ``R_sole_torso``, the torso in the support-sole frame, by forward
+  kinematics of the support leg: of the encoders (NaN readings replaced by last cycle's
+  planned angle) or, with ``tilt_kinematics="commanded"``, of last cycle's planned angles.
+- ``attitude``: the support sole's tilt (:class:`~naogait.balance.AttitudeEstimator`), the
+  calibration state and the calibrated gyro rate.
+- ``supervisor``: the loop mode and the torso tilt of fall detection
+  (:class:`~naogait.balance.supervisor.BalanceSupervisor`).
+- ``calibration_hold``: the footstep command, ``None`` while walking waits for the gyro
+  calibration; it reads last cycle's loop mode and calibration state.
+- ``vertical_rate``: the torso's rate about the vertical (heading eq. 1), loop closed only.
+- ``encoder_odometry``: the steps the encoders saw (:mod:`naogait.walk.odometry`).
+
+Nothing here runs before a frame has arrived: the stages then provide ``None`` (or NaN).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from naogait.balance.attitude import AttitudeEstimator
+from naogait.balance.heading import vertical_rate
+from naogait.balance.supervisor import BalanceSupervisor, LoopMode
+from naogait.engine.stage import Stage
+from naogait.model.joints import LEG_JOINT_INDEX
+from naogait.model.kinematics import FastLegKinematics
+from naogait.walk.odometry import MeasuredOdometry
+
+__all__ = ["AttitudeStage", "CalibrationHold", "EncoderOdometry", "SensorInput",
+           "SupervisorStage", "TorsoKinematics", "VerticalRate", "torso_in_support"]
+
+#: Loop modes in which walking waits for the gyro calibration.
+_WAITING = (LoopMode.OPEN_LOOP, LoopMode.CALIBRATING)
+
+
+class SensorInput(Stage):
+    """The cycle's frame and the latch "a frame has arrived since the reset"."""
+
+    name = "sensor_input"
+    requires = ("frame",)
+    provides = ("sensor_frame", "sensing")
+
+    def reset(self, record: Any) -> None:
+        """No frame has arrived."""
+        self._sensing = False
+
+    def update(self, record: Any) -> None:
+        """``sensor_frame`` is the input frame; ``sensing`` latches at the first one."""
+        frame = record.frame
+        if frame is not None:
+            self._sensing = True
+        record.sensor_frame = frame
+        record.sensing = self._sensing
+
+
+def torso_in_support(legs: FastLegKinematics, support: str, planned: np.ndarray,
+                     measured: np.ndarray | None) -> np.ndarray:
+    """``R_sole_torso`` by FK of the support leg, 3x3 (thesis 5.2).
+
+    Args:
+        legs: The leg kinematics of the model.
+        support: The support foot.
+        planned: Last cycle's planned angles, (26,) [rad]: used where a reading is NaN.
+        measured: Encoder readings, (26,) [rad]; ``None`` uses ``planned`` throughout.
+    """
+    idx = LEG_JOINT_INDEX[support]
+    if measured is None:
+        q = [float(planned[i]) for i in idx]
+    else:
+        q = [float(measured[i]) if math.isfinite(measured[i]) else float(planned[i])
+             for i in idx]  # fmt: skip
+    _, r, _ = legs.leg(support, q)  # R_torso_sole, row-major
+    return np.array([[r[0], r[3], r[6]], [r[1], r[4], r[7]], [r[2], r[5], r[8]]])
+
+
+class TorsoKinematics(Stage):
+    """``R_sole_torso`` of the support leg, from the encoders or from the plan.
+
+    Args:
+        legs: The leg kinematics of the model.
+        measured: Read the encoders (``tilt_kinematics="measured"``); False uses last cycle's
+            planned angles, the thesis' assumption of a torso kept as commanded relative to
+            the sole (joint play and servo compliance then count as sole tilt).
+    """
+
+    name = "torso_kinematics"
+    requires = ("sensing", "sensor_frame", "support_side")
+    uses = ("planned_positions",)
+    provides = ("torso_in_support",)
+
+    def __init__(self, legs: FastLegKinematics, measured: bool) -> None:
+        self._legs = legs
+        self._measured = measured
+
+    def reset(self, record: Any) -> None:
+        """Nothing to restart."""
+
+    def update(self, record: Any) -> None:
+        """The rotation while sensing, else ``None``."""
+        if not record.sensing:
+            record.torso_in_support = None
+            return
+        frame = record.sensor_frame
+        measured = frame.joint_positions if (self._measured and frame is not None) else None
+        record.torso_in_support = torso_in_support(self._legs, record.support_side,
+                                                   record.planned_positions, measured)
+
+
+class AttitudeStage(Stage):
+    """The support sole's tilt (thesis 5.2), while sensing; the calibrated gyro rate.
+
+    ``calibrated`` is the estimator's state after this cycle (read by the calibration hold in
+    the next one); ``gyro_rate`` the frame's gyro less the calibrated offset (the raw
+    reading before the calibration), ``None`` without a frame.
+    """
+
+    name = "attitude"
+    requires = ("sensing", "sensor_frame", "torso_in_support", "support_side", "walking")
+    provides = ("attitude", "calibrated", "gyro_rate")
+
+    def __init__(self, estimator: AttitudeEstimator) -> None:
+        self.estimator = estimator
+
+    def reset(self, record: Any) -> None:
+        """Forget the estimate, keep the calibration (same robot, same sensors)."""
+        self.estimator.reset()
+        record.calibrated = self.estimator.calibrated
+
+    def recalibrate(self, record: Any) -> None:
+        """Drop the calibration; calibrate again at the next still standing."""
+        self.estimator.recalibrate()
+        record.calibrated = self.estimator.calibrated
+
+    def update(self, record: Any) -> None:
+        """One estimator step while sensing (the frame may be ``None``: a dropout)."""
+        est = self.estimator
+        frame = record.sensor_frame
+        if record.sensing:
+            record.attitude = est.step(frame, record.torso_in_support, record.support_side,
+                                       standing=not record.walking)
+        else:
+            record.attitude = None
+        record.calibrated = est.calibrated
+        if frame is None:
+            record.gyro_rate = None
+        else:
+            cal = est.calibration
+            gyro = np.asarray(frame.gyro, dtype=float)
+            record.gyro_rate = gyro if cal is None else gyro - cal.gyro_offset
+
+
+class SupervisorStage(Stage):
+    """Loop mode and fall detection (:class:`~naogait.balance.supervisor.BalanceSupervisor`).
+
+    Args:
+        supervisor: The supervisor.
+        period: Control period [s].
+    """
+
+    name = "supervisor"
+    requires = ("tick", "sensing", "attitude", "torso_in_support")
+    provides = ("loop_mode", "torso_tilt")
+
+    def __init__(self, supervisor: BalanceSupervisor, period: float) -> None:
+        self.supervisor = supervisor
+        self._period = period
+
+    def reset(self, record: Any) -> None:
+        """Open loop until the next frame; no events."""
+        self.supervisor.reset()
+        record.loop_mode = self.supervisor.mode
+
+    def update(self, record: Any) -> None:
+        """The mode of this cycle; the torso tilt while sensing (NaN otherwise)."""
+        sup = self.supervisor
+        if record.sensing:
+            sup.update(record.tick * self._period, record.attitude, record.torso_in_support)
+            record.torso_tilt = sup.tilt
+        else:
+            record.torso_tilt = math.nan
+        record.loop_mode = sup.mode
+
+
+class CalibrationHold(Stage):
+    """The command the footsteps follow: none while walking waits for the gyro calibration.
+
+    Walking is held while frames arrive, the gyro is not calibrated and the loop has not
+    closed (last cycle's mode ``"open_loop"`` or ``"calibrating"``), so that the calibration
+    sees a still, standing robot (thesis 5.2).
+    """
+
+    name = "calibration_hold"
+    requires = ("command", "sensing")
+    uses = ("calibrated", "loop_mode")
+    provides = ("footstep_command",)
+
+    def reset(self, record: Any) -> None:
+        """Nothing to restart."""
+
+    def update(self, record: Any) -> None:
+        """``footstep_command`` is the command in force, or ``None`` while held."""
+        held = record.sensing and not record.calibrated and record.loop_mode in _WAITING
+        record.footstep_command = None if held else record.command
+
+
+class VerticalRate(Stage):
+    """The torso's calibrated rate about the vertical (heading eq. 1), loop closed only.
+
+    ``None`` unless the loop is closed with a calibrated, fresh estimate and a finite gyro.
+    """
+
+    name = "vertical_rate"
+    requires = ("loop_mode", "attitude", "sensor_frame", "torso_in_support", "gyro_rate")
+    provides = ("yaw_rate",)
+
+    def reset(self, record: Any) -> None:
+        """Nothing to restart."""
+
+    def update(self, record: Any) -> None:
+        """Eq. (1) of :mod:`naogait.balance.heading`, or ``None``."""
+        est, rot = record.attitude, record.torso_in_support
+        rate = None
+        if (record.loop_mode.closed and est is not None and est.calibrated and not est.held
+                and record.sensor_frame is not None and rot is not None):  # fmt: skip
+            gyro = record.gyro_rate
+            if np.all(np.isfinite(gyro)):
+                rate = vertical_rate(gyro, rot, est.roll, est.pitch)
+        record.yaw_rate = rate
+
+
+class EncoderOdometry(Stage):
+    """The robot's pose from the steps the encoders saw (:mod:`naogait.walk.odometry`).
+
+    At a support exchange the new sole is located from the readings (last cycle's planned
+    angles where one is missing); the torso's yaw rate turns the steps once the loop closes.
+
+    Args:
+        odometry: The measured odometry.
+        period: Control period [s].
+    """
+
+    name = "encoder_odometry"
+    requires = ("exchanged", "support_side", "support_pose", "sensor_frame", "yaw_rate")
+    uses = ("planned_positions",)
+    provides = ("measured_odometry",)
+
+    def __init__(self, odometry: MeasuredOdometry, period: float) -> None:
+        self.odometry = odometry
+        self._period = period
+
+    def reset(self, record: Any) -> None:
+        """Start from the support sole the schedule starts with."""
+        self.odometry.reset(record.support_pose, record.support_side)
+
+    def update(self, record: Any) -> None:
+        """Chain the exchange, add the cycle's yaw rate; ``measured_odometry`` (x, y, theta)."""
+        odo = self.odometry
+        if record.exchanged:
+            frame = record.sensor_frame
+            odo.exchange(record.support_side, None if frame is None else frame.joint_positions,
+                         record.planned_positions)  # fmt: skip
+        odo.integrate(record.yaw_rate, self._period)
+        record.measured_odometry = np.array(odo.pose, dtype=float)

@@ -1,0 +1,267 @@
+"""The engine's components and stages, chosen by the configuration: the one registration.
+
+:class:`EngineParts` builds the components once (planner, scheduler, MPCs, IK, estimator,
+controllers); :func:`build_stages` registers the stages of the cycle over them, in the order
+of the cycle, and the feature switches of :class:`~naogait.engine.config.WalkConfig` choose
+which stage provides a field: the controller's stage when it is on, a
+:class:`~naogait.engine.stage.StandIn` (the unshifted state, no delay, no correction, the
+positions passed through) when it is off. ``open_loop`` makes the sensor input a stand-in
+that provides no frame, so every stage that reads the sensors holds.
+
+How to add a controller
+-----------------------
+A controller that acts on the plan (e.g. a capture-point step adjustment) is one module and
+one registration:
+
+1. A module with the controller and its stage, e.g. ``naogait/engine/stages/<name>.py``
+   (or the controller in ``naogait/balance/<name>.py``, pure, beside its stage): the stage
+   subclasses :class:`~naogait.engine.stage.Stage` and declares the fields it ``requires``
+   (this cycle: e.g. ``loop_mode``, ``attitude``, ``support_pose``, ``step``,
+   ``com_state_corrected``), ``uses`` (last cycle) and ``provides`` (its result, a new field
+   such as ``footstep_adjustment``).
+2. One line in :func:`build_stages`: the stage, or its stand-in when its switch is off.
+
+The stage that owns what the controller changes reads the new field and applies it itself
+(here the schedule, which would require ``footstep_adjustment`` and move its committed
+step); a controller never writes into another stage. :class:`~naogait.engine.graph.StageGraph`
+then places the new stage, or names the missing provider, the field provided twice or the
+cycle. The telemetry stage may require the field to report it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from naogait.balance.angular_momentum import AngularMomentumController
+from naogait.balance.attitude import AttitudeEstimator, Calibration
+from naogait.balance.com_feedback import CoMFeedback
+from naogait.balance.gyro_damping import GyroDamping
+from naogait.balance.heading import HeadingHold
+from naogait.balance.joint_tracking import JointTrackingIntegrator
+from naogait.balance.step_timing import StepTimingController
+from naogait.balance.supervisor import BalanceSupervisor
+from naogait.engine.config import WalkConfig
+from naogait.engine.stage import Stage, StandIn
+from naogait.engine.stages.controllers import (
+    AngularMomentumStage,
+    CoMFeedbackStage,
+    HeadingStage,
+    StepTimingStage,
+)
+from naogait.engine.stages.joints import (
+    ComplianceStage,
+    GyroDampingStage,
+    JointCommandStage,
+    JointTrackingStage,
+)
+from naogait.engine.stages.pattern import (
+    ComMpcStage,
+    IKStage,
+    MpcStateStage,
+    SchedulePreview,
+    ScheduleStage,
+    SwingStage,
+    ZmpReferenceStage,
+)
+from naogait.engine.stages.sensing import (
+    AttitudeStage,
+    CalibrationHold,
+    EncoderOdometry,
+    SensorInput,
+    SupervisorStage,
+    TorsoKinematics,
+    VerticalRate,
+)
+from naogait.engine.telemetry import TelemetryStage
+from naogait.errors import InvalidInput
+from naogait.model.ik import LegIK, walking_stance
+from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS
+from naogait.model.kinematics import FastLegKinematics
+from naogait.model.nao import NaoModel
+from naogait.model.postures import WALKING_UPPER_BODY
+from naogait.walk.com_mpc import CoMMpc
+from naogait.walk.compliance import ComplianceCompensator
+from naogait.walk.footsteps import FootstepPlanner
+from naogait.walk.odometry import MeasuredOdometry
+from naogait.walk.reach import FootstepLimits
+from naogait.walk.schedule import PhaseScheduler
+
+__all__ = ["INPUTS", "EngineParts", "build_stages"]
+
+#: Fields the engine writes at the start of each cycle: the cycle counter, the sensor frame
+#: (``None`` when none came) and the walk command in force (``None``: stand).
+INPUTS = ("tick", "frame", "command")
+
+
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class EngineParts:
+    """The components the stages wrap and the engine's public API reads.
+
+    Attributes:
+        period: Control period [s].
+        horizon: MPC preview [cycles].
+        limits: Footstep region of the model.
+        planner: Footstep planner.
+        scheduler: Phase scheduler over the planner.
+        mpc_x: CoM MPC of the world x axis.
+        mpc_y: CoM MPC of the world y axis.
+        stance: The walking stance, NAOqi joint name -> angle [rad].
+        stance_q: The walking stance, (26,) [rad], read-only.
+        ik: Leg IK.
+        legs: Leg kinematics at the walking upper-body posture.
+        attitude: Attitude estimator.
+        supervisor: Loop mode and fall detection.
+        angular_momentum: Angular-momentum controller.
+        step_timing: Step-timing controller.
+        heading: Heading hold.
+        com_feedback: CoM feedback.
+        joint_tracking: Joint-tracking PID.
+        compliance: Compliance feed-forward.
+        gyro_damping: Gyro damping.
+        measured_odometry: Encoder odometry.
+        stiffness: Walking stiffness per joint, (26,), read-only.
+        crouch: Crouch posture within the joint limits, (26,) [rad], read-only.
+        crouch_stiffness: Crouch stiffness per joint, (26,), read-only.
+        crouch_ticks: Ramp to the crouch [cycles].
+    """
+
+    period: float
+    horizon: int
+    limits: FootstepLimits
+    planner: FootstepPlanner
+    scheduler: PhaseScheduler
+    mpc_x: CoMMpc
+    mpc_y: CoMMpc
+    stance: dict[str, float]
+    stance_q: np.ndarray
+    ik: LegIK
+    legs: FastLegKinematics
+    attitude: AttitudeEstimator
+    supervisor: BalanceSupervisor
+    angular_momentum: AngularMomentumController
+    step_timing: StepTimingController
+    heading: HeadingHold
+    com_feedback: CoMFeedback
+    joint_tracking: JointTrackingIntegrator
+    compliance: ComplianceCompensator
+    gyro_damping: GyroDamping
+    measured_odometry: MeasuredOdometry
+    stiffness: np.ndarray
+    crouch: np.ndarray
+    crouch_stiffness: np.ndarray
+    crouch_ticks: int
+
+    @classmethod
+    def build(cls, model: NaoModel, config: WalkConfig,
+              calibration: Calibration | None = None) -> EngineParts:
+        """The components for ``model`` and ``config``.
+
+        Raises:
+            InvalidInput: a non-positive period, a CoM height the legs cannot reach, or an
+                unknown joint in the crouch posture.
+        """
+        cfg = config
+        if not (math.isfinite(cfg.period) and cfg.period > 0.0):
+            raise InvalidInput(f"config.period must be a positive number [s], got {cfg.period}")
+        period = float(cfg.period)
+        horizon = max(1, round(cfg.mpc.preview_time / period))
+        limits = FootstepLimits.from_model(model, cfg.footsteps.reach_fraction,
+                                           cfg.footsteps.collision_clearance)  # fmt: skip
+        height = cfg.posture.com_height
+        mpc_x = CoMMpc(period, horizon, height, cfg.mpc.r_over_q)
+        mpc_y = CoMMpc(period, horizon, height, cfg.mpc.r_over_q)
+        stance = walking_stance(model, height, limits.nominal_width)
+        ik = LegIK(model, upper_body=WALKING_UPPER_BODY, config=cfg.ik)
+        legs_set = set(LEG_JOINTS["left"]) | set(LEG_JOINTS["right"])
+        stiffness = _readonly(np.array([cfg.stiffness.legs if n in legs_set
+                                        else cfg.stiffness.upper_body for n in JOINT_NAMES]))
+        planner = FootstepPlanner(limits, cfg.footsteps, period)
+        scheduler = PhaseScheduler(planner, round(cfg.footsteps.queue_time / period))
+        stance_q = np.array([stance[n] for n in JOINT_NAMES])
+        legs = FastLegKinematics(model, stance_q)
+        lower, upper = model.joint_limits()
+        crouch = stance_q.copy()
+        for name, value in cfg.safety.crouch_posture.items():
+            if name not in JOINT_INDEX:
+                raise InvalidInput(f"config.safety.crouch_posture has an unknown joint "
+                                   f"{name!r}")  # fmt: skip
+            crouch[JOINT_INDEX[name]] = value
+        safety = cfg.safety
+        return cls(
+            period=period, horizon=horizon, limits=limits, planner=planner,
+            scheduler=scheduler, mpc_x=mpc_x, mpc_y=mpc_y, stance=stance,
+            stance_q=_readonly(stance_q.copy()), ik=ik, legs=legs,
+            attitude=AttitudeEstimator(period, cfg.attitude, calibration),
+            supervisor=BalanceSupervisor(period, safety),
+            angular_momentum=AngularMomentumController(
+                model, period, cfg.angular_momentum_control, com_height=height),
+            step_timing=StepTimingController(
+                model, period, cfg.step_timing_control, step_duration=planner.step_time,
+                com_height=height),
+            heading=HeadingHold(period, cfg.heading_control),
+            com_feedback=CoMFeedback(model, stance_q, period, cfg.com_feedback_control),
+            joint_tracking=JointTrackingIntegrator(period, cfg.joint_tracking_control),
+            compliance=ComplianceCompensator(model, stance_q, cfg.compliance_model),
+            gyro_damping=GyroDamping(cfg.gyro_damping_control),
+            measured_odometry=MeasuredOdometry(legs, limits.hip_half_width),
+            stiffness=stiffness, crouch=_readonly(np.clip(crouch, lower, upper)),
+            crouch_stiffness=_readonly(np.array(
+                [safety.crouch_stiffness_legs if n in legs_set
+                 else safety.crouch_stiffness_upper_body for n in JOINT_NAMES])),
+            crouch_ticks=max(1, round(safety.crouch_duration / period)))  # fmt: skip
+
+
+def build_stages(config: WalkConfig, parts: EngineParts) -> list[Stage]:
+    """The stages of one cycle for ``config``, in the order of the cycle.
+
+    Args:
+        config: The engine configuration (its feature switches choose the providers).
+        parts: The components the stages wrap.
+
+    Returns:
+        The stages, for :class:`~naogait.engine.graph.StageGraph` with :data:`INPUTS`.
+    """
+    c, p = config, parts
+    return [
+        StandIn("open_loop_input", sensor_frame=None, sensing=False) if c.open_loop
+        else SensorInput(),
+        CalibrationHold(),
+        ScheduleStage(p.planner, p.scheduler),
+        MpcStateStage(p.mpc_x, p.mpc_y),
+        TorsoKinematics(p.legs, measured=c.tilt_kinematics == "measured"),
+        AttitudeStage(p.attitude),
+        SupervisorStage(p.supervisor, p.period),
+        AngularMomentumStage(p.angular_momentum) if c.angular_momentum
+        else StandIn("no_angular_momentum", copies={"com_state_corrected": "com_state_start"},
+                     com_shift=None),
+        StepTimingStage(p.step_timing, p.period) if c.step_timing
+        else StandIn("no_step_timing", exchange_timing=None),
+        VerticalRate(),
+        EncoderOdometry(p.measured_odometry, p.period),
+        HeadingStage(p.heading) if c.heading
+        else StandIn("no_heading_hold", turn_correction=0.0, heading_error=0.0),
+        SchedulePreview(p.planner, p.scheduler, p.horizon),
+        ZmpReferenceStage(p.horizon),
+        SwingStage(p.period, c.swing),
+        ComMpcStage(p.mpc_x, p.mpc_y),
+        CoMFeedbackStage(p.com_feedback) if c.com_feedback
+        else StandIn("no_com_feedback", copies={"ik_com_target": "com_in_support"}),
+        IKStage(p.ik, p.stance_q, c.posture.com_height,
+                (c.posture.torso_roll, c.posture.torso_pitch)),
+        ComplianceStage(p.compliance, c.posture.com_height) if c.compliance
+        else StandIn("no_compliance", copies={"feedforward_positions": "planned_positions"}),
+        JointTrackingStage(p.joint_tracking) if c.joint_tracking
+        else StandIn("no_joint_tracking", copies={"tracked_positions": "feedforward_positions"}),
+        GyroDampingStage(p.gyro_damping) if c.gyro_damping
+        else StandIn("no_gyro_damping", copies={"damped_positions": "tracked_positions"}),
+        JointCommandStage(p.stiffness, p.crouch, p.crouch_stiffness, p.crouch_ticks),
+        TelemetryStage(p.period, c.posture.com_height),
+    ]  # fmt: skip
