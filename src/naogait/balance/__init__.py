@@ -27,49 +27,30 @@ Modules:
 Conventions: SI units; support-sole frame x forward, y left, z up; tilt angles right-handed
 about the sole's axes (positive pitch = toe down, positive roll = left edge up).
 
-How the engine calls them, once per control cycle of period T
-----------------------------------------------------------------
-Construction (once): ``attitude = AttitudeEstimator(T, AttitudeConfig())``,
-``am = AngularMomentumController(model, T, AngularMomentumConfig(), com_height=<the MPC's CoM
-height>)``, ``timing = StepTimingController(model, T, StepTimingConfig(), step_duration=<the
-walk's step duration>, com_height=<the MPC's CoM height>)``. ``engine.reset()`` calls
-``reset()`` on all three.
+How a control cycle uses them
+-----------------------------
+The engine's stages (:mod:`naogait.engine.stages`) call them once per cycle of period T, in
+this order, before the CoM MPC steps; each result is a field of the cycle's record that the
+stage owning what it changes applies:
 
-Each cycle, in this order, before the MPC step:
+1. **Attitude.** ``est = attitude.step(frame, R_sole_torso, support, standing=S)``, with
+   ``R_sole_torso`` by forward kinematics of the support leg and ``S`` true while the robot
+   stands (those cycles feed the gyro calibration). Walking waits for ``est.calibrated``.
+2. **Supervisor.** ``supervisor.update(time, est, R_sole_torso)`` gives the
+   :class:`LoopMode`; the controllers below run only in ``CLOSED_LOOP``.
+3. **Angular momentum.** ``out = am.step(est.roll, est.pitch, state_x, state_y,
+   support_pose, support)`` with the MPC's states at the start of the cycle: the MPC steps
+   from ``out.com_x``, ``out.com_y`` (thesis Fig. 5.7). Only positions change.
+4. **Step timing** (while a step runs). ``d = timing.step(y_s, vy_s, support, y_next,
+   t_x)`` with the shifted lateral state and the landing ankle in the support-sole frame and
+   ``t_x`` the time to the scheduled exchange (delays granted included); if ``d.delay`` the
+   scheduler moves the exchange and every later footstep one period later before this
+   cycle's ZMP preview. Steps are never shortened.
+5. **Heading hold.** ``heading.update(rate, planned_yaw, walking)`` every cycle and
+   ``heading.refresh()`` at each support exchange: the turn correction of the footsteps.
 
-1. **Kinematics.** ``fk = model.forward_kinematics(q, support)`` with ``q`` the measured joint
-   angles of the frame (the last command where a reading is NaN); ``support`` is the side
-   that carries the robot this cycle.
-2. **Attitude.** ``est = attitude.step(frame, fk.torso, support, standing=S)`` where
-   ``frame`` is the cycle's :class:`~naogait.signals.SensorFrame` (``None`` if none came)
-   and ``S`` is true while the engine commands the static stand posture (it feeds the gyro
-   offset calibration: ``calibration_duration`` = 1 s of still standing). Walking should
-   start only once ``est.calibrated``. If ``est.sensors_lost`` (repeated dropouts) or not
-   ``est.valid``, skip steps 3 and 4 this cycle (open loop) and report it. The engine leaves
-   these decisions, and fall detection, to :class:`BalanceSupervisor` (``update(time, est,
-   R_sole_torso)`` gives the :class:`LoopMode`; steps 3-4 run only in ``CLOSED_LOOP``).
-3. **Angular momentum** (if enabled). ``out = am.step(est.roll, est.pitch, mpc_x.state,
-   mpc_y.state, engine.support_pose(), support)``; the support pose is the support sole's
-   ``(x, y, yaw)`` in the MPC's (world) frame (a ``GroundPose`` works as is). Then
-   ``mpc_x.set_state(out.com_x)`` and ``mpc_y.set_state(out.com_y)`` (thesis Fig. 5.7),
-   before the MPC steps from that state. Only positions change.
-4. **Step timing** (if enabled, while a step runs). Express the (shifted) MPC state in the
-   support-sole frame: lateral position ``y_s`` and velocity ``vy_s``; take the current
-   step's landing ankle (the next support's sole origin) lateral position in the same frame
-   ``y_next``, and the time from this cycle to the cycle of the scheduled support exchange
-   ``t_x`` (delays already granted included; 0 when it is this cycle).
-   ``d = timing.step(y_s, vy_s, support, y_next, t_x)``; if ``d.delay``, move the scheduled
-   exchange and every later footstep ``d.delay_time`` (one period) later
-   (``engine.delay_exchange()``), so the ZMP reference keeps the current support one more
-   cycle. Steps are never shortened.
-5. **MPC, swing foot, IK** as in the open-loop engine, from the updated state and schedule.
-   When the (possibly delayed) exchange is reached, the support side swaps; the next cycle
-   passes the new ``support`` to steps 1-4 (the estimator carries its tilt over and the
-   timing controller starts a new step).
-
-Outputs the engine keeps for telemetry: ``est`` (tilt, rates, contact, dropouts), ``am.last``
-(requested and applied shifts, bounded flags), ``timing.last`` (predicted and scheduled
-exchange time, energies, delay reason).
+With sensor frames (closed loop or not), :class:`CoMFeedback` moves the IK's CoM target and
+:class:`JointTrackingIntegrator` and :class:`GyroDamping` add to the joint command.
 """
 
 from naogait.balance.angular_momentum import (
@@ -85,8 +66,11 @@ from naogait.balance.attitude import (
     AttitudeEstimator,
     Calibration,
 )
+from naogait.balance.com_feedback import CoMFeedback, CoMFeedbackConfig
 from naogait.balance.ground import GroundPoses, estimated_poses_in_ground, ground_from_support
 from naogait.balance.gyro_damping import GyroDamping, GyroDampingConfig
+from naogait.balance.heading import HeadingConfig, HeadingHold
+from naogait.balance.joint_tracking import JointTrackingConfig, JointTrackingIntegrator
 from naogait.balance.lipm import nominal_target_energy, orbital_energy, pendulum_rate
 from naogait.balance.step_timing import (
     DelayReason,
@@ -114,11 +98,17 @@ __all__ = [
     "AttitudeEstimator",
     "BalanceSupervisor",
     "Calibration",
+    "CoMFeedback",
+    "CoMFeedbackConfig",
     "DelayReason",
     "ExchangePrediction",
     "GroundPoses",
     "GyroDamping",
     "GyroDampingConfig",
+    "HeadingConfig",
+    "HeadingHold",
+    "JointTrackingConfig",
+    "JointTrackingIntegrator",
     "LoopMode",
     "OrbitStatus",
     "SafetyConfig",

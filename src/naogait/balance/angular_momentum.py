@@ -12,7 +12,7 @@ The CoM acceleration enters the torque directly, so the controller adds ``x_dd_c
 
     x_AM,k = P theta_k T                                                  (thesis 5.9-5.10)
 
-each cycle, written into the MPC's internal state (thesis Fig. 5.7); the MPC then pulls the
+each cycle: the MPC steps from the shifted state (thesis Fig. 5.7) and pulls the
 CoM back to its reference, which removes the offset the shift leaves (thesis 5.3.4).
 
 Frontal plane. Roll is right-handed about x (**positive roll lifts the sole's left edge**, the
@@ -161,7 +161,7 @@ def bounded_shift(position: float, velocity: float, shift: float, lower: float, 
 
 
 class AngularMomentumController:
-    """Per-cycle CoM shift from the support-sole tilt, written into the MPC state (thesis 5.3).
+    """Per-cycle CoM shift of the MPC's state from the support-sole tilt (thesis 5.3).
 
     The gait's CoM height and gravity set the LIPM rate of the capture point; the engine
     passes its own (``WalkConfig.posture.com_height``).

@@ -58,15 +58,17 @@ class StiffnessConfig:
 
 @dataclass(frozen=True)
 class WalkConfig:
-    """Everything the engine can tune, one frozen config per stage.
+    """Everything the engine can tune: the feature switches and one frozen config per stage.
 
     Override with :func:`dataclasses.replace`, e.g.
     ``replace(cfg, swing=replace(cfg.swing, step_height=0.015))``.
 
-    Feedback switches (thesis chapter 5). With ``open_loop`` set, or while no sensor frame
-    has arrived, the engine is the open-loop gait of chapter 4 exactly (it reads no sensor,
-    not even for fall detection). Otherwise the attitude estimator runs on every frame and
-    ``angular_momentum`` and ``step_timing`` switch the two controllers one by one.
+    Feature switches (thesis chapter 5 and beyond) choose the stages of the cycle
+    (:mod:`naogait.engine.wiring`): a switch that is off replaces its stage by a stand-in
+    that leaves the plan as it is (no shift, no delay, no correction, no offset). With
+    ``open_loop`` set, or while no sensor frame has arrived, the engine is the open-loop gait
+    of chapter 4 exactly (it reads no sensor, not even for fall detection). Otherwise the
+    attitude estimator runs on every frame and the switches add the controllers one by one.
     :meth:`from_flags` builds a configuration from command-line style flags.
 
     Attributes:
@@ -87,8 +89,8 @@ class WalkConfig:
             over-compensates about 17 times.
         joint_tracking: Add a PID on each leg joint's tracking error (planned angle minus
             encoder reading, 40 ms apart) to the leg commands, one integral per leg and role
-            (:class:`~naogait.balance.joint_tracking.JointTrackingIntegrator`); needs sensor frames
-            (not with ``open_loop``). Off by default: integral gains of 2/s and more, or a
+            (:class:`~naogait.balance.joint_tracking.JointTrackingIntegrator`); needs sensor
+            frames (not with ``open_loop``). Off by default: integral gains of 2/s and more, or a
             derivative of 0.06 s, excite the compliant body's lean mode while standing; lower
             gains change nothing measurable.
         com_feedback: Integrate the error of the measured joints' CoM against the planned

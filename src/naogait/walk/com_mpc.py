@@ -21,8 +21,9 @@ R/Q only, so it is computed once at construction and a cycle costs O(N):
 
     u_k = K Z_ref - (K Px) x_hat
 
-The internal state is readable and writable (:attr:`CoMMpc.state`): the balance controllers of
-chapter 5 shift it (thesis Fig. 5.7).
+The internal state is readable and writable (:attr:`CoMMpc.state`), and :meth:`CoMMpc.step`
+can start from a given state: the engine steps from the state the angular-momentum
+controller of chapter 5 has shifted (thesis Fig. 5.7).
 """
 
 from __future__ import annotations
@@ -136,7 +137,7 @@ class CoMMpc:
         self.set_state(value)
 
     def set_state(self, state: np.ndarray) -> None:
-        """Overwrite the internal CoM state (balance controllers, thesis Fig. 5.7).
+        """Overwrite the internal CoM state (e.g. ``WalkEngine.com_state``).
 
         Raises:
             InvalidInput: ``state`` is not three finite numbers.
