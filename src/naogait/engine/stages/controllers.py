@@ -80,7 +80,7 @@ class StepTimingStage(Stage):
 
     name = "step_timing"
     requires = ("tick", "loop_mode", "attitude", "support_pose", "support_side", "step",
-                "step_end", "com_state_corrected")
+                "step_end_tick", "com_state_corrected")
     provides = ("exchange_timing",)
 
     def __init__(self, controller: StepTimingController, period: float) -> None:
@@ -102,7 +102,7 @@ class StepTimingStage(Stage):
         _, com_y = support.local_point(float(x[0]), float(y[0]))
         _, com_vy = support.local_vector(float(x[1]), float(y[1]))
         next_ankle_y = support.relative(step.target).y
-        time_to_exchange = (record.step_end - record.tick) * self._period
+        time_to_exchange = (record.step_end_tick - record.tick) * self._period
         record.exchange_timing = self.controller.step(com_y, com_vy, record.support_side,
                                                       next_ankle_y, time_to_exchange)
 

@@ -65,7 +65,7 @@ class ScheduleStage(Stage):
     name = "schedule"
     requires = ("tick", "footstep_command")
     provides = ("exchanged", "step_started", "support_side", "support_pose", "swing_foot",
-                "step", "step_start", "step_end", "walking", "step_phase", "odometry",
+                "step", "step_start_tick", "step_end_tick", "walking", "step_phase", "odometry",
                 "turn_added")
 
     def __init__(self, planner: FootstepPlanner, scheduler: PhaseScheduler) -> None:
@@ -92,8 +92,8 @@ class ScheduleStage(Stage):
         record.support_pose = sched.feet[side]
         record.swing_foot = sched.feet[other_side(side)]
         record.step = sched.current
-        record.step_start = sched.current_start
-        record.step_end = sched.current_end
+        record.step_start_tick = sched.current_start
+        record.step_end_tick = sched.current_end
         record.walking = sched.walking
         record.step_phase = sched.phase(tick)
         record.odometry = sched.odometry(tick)
@@ -103,8 +103,9 @@ class ScheduleStage(Stage):
 class SchedulePreview(Stage):
     """The scheduler applies this cycle's step delay and turn correction, then previews.
 
-    Provides ``support_timeline``: real steps (running and queued), then artificial ones
-    repeating the command in force, covering the MPC's horizon.
+    The delay extends the running ``step``. Provides ``support_timeline``: real steps
+    (running and queued), then artificial ones repeating the command in force, covering the
+    MPC's horizon.
 
     Args:
         planner: The footstep planner.
@@ -113,7 +114,7 @@ class SchedulePreview(Stage):
     """
 
     name = "schedule_preview"
-    requires = ("exchange_timing", "turn_correction")
+    requires = ("step", "exchange_timing", "turn_correction")
     provides = ("support_timeline",)
 
     def __init__(self, planner: FootstepPlanner, scheduler: PhaseScheduler,
@@ -173,7 +174,7 @@ class SwingStage(Stage):
     """
 
     name = "swing"
-    requires = ("tick", "step", "step_started", "step_start", "support_pose", "swing_foot")
+    requires = ("tick", "step", "step_started", "step_start_tick", "support_pose", "swing_foot")
     provides = ("swing_in_support",)
 
     def __init__(self, period: float, config: SwingConfig) -> None:
@@ -192,7 +193,7 @@ class SwingStage(Stage):
                                           _six(support.relative(step.target)),
                                           step.duration_ticks * self._period, self._config)
         if step is not None and self._swing is not None:
-            t = (record.tick - record.step_start) * self._period
+            t = (record.tick - record.step_start_tick) * self._period
             record.swing_in_support = self._swing.pose_matrix(t)
         else:
             record.swing_in_support = support.relative(record.swing_foot).matrix()
