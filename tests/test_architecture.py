@@ -129,3 +129,21 @@ def test_source_file_is_short(path):
     if rel in KNOWN_LONG:
         pytest.xfail(f"{rel}: {n} lines, being split")
     assert n < MAX_LINES, f"{rel} has {n} lines"
+
+
+#: Packages each package must not import (the engine knows the cycle; the layers below it
+#: know nothing of it, and the open-loop pattern nothing of the feedback).
+LAYERS = {
+    "naogait.model": ("naogait.walk", "naogait.balance", "naogait.engine"),
+    "naogait.walk": ("naogait.balance", "naogait.engine"),
+    "naogait.balance": ("naogait.walk", "naogait.engine"),
+}
+
+
+@pytest.mark.parametrize("package", sorted(LAYERS))
+def test_lower_packages_do_not_import_the_layers_above(package):
+    graph = import_graph()
+    wrong = sorted((name, dep) for name, deps in graph.items()
+                   if name == package or name.startswith(package + ".") for dep in deps
+                   if any(dep == f or dep.startswith(f + ".") for f in LAYERS[package]))
+    assert not wrong, f"{package} imports {wrong}"
