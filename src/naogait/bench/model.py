@@ -20,6 +20,7 @@ from naogait.bench import stage, time_call_us
 from naogait.model import NaoModel
 from naogait.model.ik import LegIK, inverse_kinematics, walking_stance
 from naogait.model.kinematics import FastLegKinematics, forward_kinematics, joint_vector
+from naogait.model.postures import WALKING_COM_HEIGHT
 from naogait.model.transforms import pose_from_xyz_rpy
 
 PERIOD = 0.01  # [s] NAO V5 control cycle
@@ -35,7 +36,7 @@ def _walk_targets(cycles: int, step_length: float = 0.05) -> list[tuple]:
     Footstep k at (k L, +-0.05) m, 0.25 s steps, swing sole from footstep k-1 to k+1 with a
     2 cm lift, CoM advancing at L / 0.25 s and swaying 3 cm towards the support foot.
     """
-    duration, lift, sway, height = 0.25, 0.02, 0.03, 0.26
+    duration, lift, sway, height = 0.25, 0.02, 0.03, WALKING_COM_HEIGHT
     out = []
     for k in range(cycles):
         t = k * PERIOD

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import click
 
+from naogait.model.postures import WALKING_COM_HEIGHT
+
 
 def _load_q(text: str) -> dict[str, float]:
     """Parse ``--q``: a JSON object (joint name -> rad), inline or in a file."""
@@ -36,7 +38,7 @@ def _load_q(text: str) -> dict[str, float]:
 @click.option("--q", "q_text", default=None, metavar="JSON",
               help="Joint angles [rad] as a JSON object (or a file holding one); joints not "
                    "given keep their walking-stance value.")
-@click.option("--com-height", type=float, default=0.26, show_default=True,
+@click.option("--com-height", type=float, default=WALKING_COM_HEIGHT, show_default=True,
               help="CoM height of the walking stance [m].")
 @click.option("--support", type=click.Choice(["left", "right"]), default="left",
               show_default=True, help="Support foot: the sole frame of the output.")
