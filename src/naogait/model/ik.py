@@ -483,7 +483,8 @@ def walking_stance(model: NaoDescription, com_height: float = WALKING_COM_HEIGHT
 
     Args:
         model: The NAO model.
-        com_height: CoM height above the soles [m] (default 0.26, thesis Table 4.1).
+        com_height: CoM height above the soles [m]
+            (:data:`~naogait.model.postures.WALKING_COM_HEIGHT`, thesis Table 4.1).
         foot_separation: Lateral ankle distance [m]; ``None`` is the hip width
             (2 HipOffsetY = 0.1 m), which keeps the legs vertical in the frontal plane.
         upper_body: Head and arm posture (default ``WALKING_UPPER_BODY``).

@@ -293,7 +293,7 @@ class IKStage(Stage):
         result = self.ik.step(record.support_side, np.array([com_x, com_y, self._height]),
                               record.swing_in_support, self._torso)  # fmt: skip
         q = result.q_vector
-        held = result.status is IKStatus.HELD_PREVIOUS or not np.all(np.isfinite(q))
+        held = result.status is IKStatus.HELD_PREVIOUS or not np.isfinite(q).all()
         if not held:
             self._positions = q
         record.ik_result = result

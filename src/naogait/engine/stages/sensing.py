@@ -230,7 +230,7 @@ class VerticalRate(Stage):
         if (record.loop_mode.closed and est is not None and est.calibrated and not est.held
                 and record.sensor_frame is not None and rot is not None):  # fmt: skip
             gyro = record.gyro_rate
-            if np.all(np.isfinite(gyro)):
+            if np.isfinite(gyro).all():
                 rate = vertical_rate(gyro, rot, est.roll, est.pitch)
         record.yaw_rate = rate
 
