@@ -121,16 +121,18 @@ class CoMMpc:
         self._gain_ref = gain_ref  # (N,): u_k = gain_ref . Z_ref - gain_state . x_hat
         gain_state = gain_ref @ px
         self._gain_state = (float(gain_state[0]), float(gain_state[1]), float(gain_state[2]))
-        self._state = np.zeros(3)
+        self._state = _frozen(np.zeros(3))
         self._jerk = 0.0
 
     # ------------------------------------------------------------------ state access
     @property
     def state(self) -> np.ndarray:
-        """Current CoM state ``(c, c_d, c_dd)`` [m, m/s, m/s^2], a read-only copy (3,)."""
-        out = self._state.copy()
-        out.setflags(write=False)
-        return out
+        """Current CoM state ``(c, c_d, c_dd)`` [m, m/s, m/s^2], read-only (3,).
+
+        The MPC never changes a state array in place (a step or a setter replaces it), so the
+        array returned keeps the values of the moment it was read.
+        """
+        return self._state
 
     @state.setter
     def state(self, value: np.ndarray) -> None:
@@ -142,7 +144,7 @@ class CoMMpc:
         Raises:
             InvalidInput: ``state`` is not three finite numbers.
         """
-        self._state = _checked_state(state)
+        self._state = _frozen(_checked_state(state))
 
     @property
     def jerk(self) -> float:
@@ -166,7 +168,7 @@ class CoMMpc:
 
     def reset(self, state: np.ndarray | None = None) -> None:
         """Set the state (default: at rest at the origin) and forget the last jerk."""
-        self._state = np.zeros(3) if state is None else _checked_state(state)
+        self._state = _frozen(np.zeros(3) if state is None else _checked_state(state))
         self._jerk = 0.0
 
     # ------------------------------------------------------------------ one cycle
@@ -208,9 +210,14 @@ class CoMMpc:
         t = self.period
         b0, b1, b2 = self._b_tuple
         nxt = [c + t * v + 0.5 * t * t * a + b0 * u, v + t * a + b1 * u, a + b2 * u]
-        self._state = np.array(nxt)
+        self._state = _frozen(np.array(nxt))
         self._jerk = u
         return np.array(nxt)
+
+
+def _frozen(arr: np.ndarray) -> np.ndarray:
+    arr.setflags(write=False)
+    return arr
 
 
 def _checked_state(state: np.ndarray) -> np.ndarray:

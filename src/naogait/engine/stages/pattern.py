@@ -217,7 +217,7 @@ class MpcStateStage(Stage):
         """Nothing to restart (the engine sets the MPC's state)."""
 
     def update(self, record: Any) -> None:
-        """``com_state_start = (x state, y state)`` [m, m/s, m/s^2] (read-only copies)."""
+        """``com_state_start = (x state, y state)`` [m, m/s, m/s^2] (read-only)."""
         mpc_x, mpc_y = self._mpc
         record.com_state_start = (mpc_x.state, mpc_y.state)
 
