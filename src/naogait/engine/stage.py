@@ -15,8 +15,14 @@ representations). Each stage declares, by field name:
   :class:`StandIn` with a turn correction of 0 when it is off).
 
 Stages never write into each other: what a controller changes (a CoM shift, a step delay, a
-turn correction) is a field that the stage owning the state reads and applies itself.
-:class:`naogait.engine.graph.StageGraph` checks the declarations and orders the stages.
+turn correction) is a field that the stage owning the state reads and applies itself. A
+component that acts at two points of the cycle is wrapped by two stages, the one owner of
+its state: the phase scheduler (``schedule``, then ``schedule_preview`` after the
+controllers) and the CoM MPC (``mpc_state``, then ``com_mpc``).
+
+:class:`naogait.engine.graph.StageGraph` checks the declarations and orders the stages. The
+resets run in the same order, so a reset may read the initial value of a field its stage
+requires (the encoder odometry starts from the schedule's support foot).
 """
 
 from __future__ import annotations
