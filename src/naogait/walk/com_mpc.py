@@ -121,17 +121,20 @@ class CoMMpc:
         self._gain_ref = gain_ref  # (N,): u_k = gain_ref . Z_ref - gain_state . x_hat
         gain_state = gain_ref @ px
         self._gain_state = (float(gain_state[0]), float(gain_state[1]), float(gain_state[2]))
-        self._state = _frozen(np.zeros(3))
+        self._state: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._jerk = 0.0
 
     # ------------------------------------------------------------------ state access
     @property
     def state(self) -> np.ndarray:
-        """Current CoM state ``(c, c_d, c_dd)`` [m, m/s, m/s^2], read-only (3,).
+        """Current CoM state ``(c, c_d, c_dd)`` [m, m/s, m/s^2], a new read-only array (3,)."""
+        out = np.array(self._state)
+        out.setflags(write=False)
+        return out
 
-        The MPC never changes a state array in place (a step or a setter replaces it), so the
-        array returned keeps the values of the moment it was read.
-        """
+    @property
+    def state_values(self) -> tuple[float, float, float]:
+        """Current CoM state ``(c, c_d, c_dd)`` [m, m/s, m/s^2] as three floats (no array)."""
         return self._state
 
     @state.setter
@@ -144,7 +147,7 @@ class CoMMpc:
         Raises:
             InvalidInput: ``state`` is not three finite numbers.
         """
-        self._state = _frozen(_checked_state(state))
+        self._state = _values(_checked_state(state))
 
     @property
     def jerk(self) -> float:
@@ -168,7 +171,7 @@ class CoMMpc:
 
     def reset(self, state: np.ndarray | None = None) -> None:
         """Set the state (default: at rest at the origin) and forget the last jerk."""
-        self._state = _frozen(np.zeros(3) if state is None else _checked_state(state))
+        self._state = (0.0, 0.0, 0.0) if state is None else _values(_checked_state(state))
         self._jerk = 0.0
 
     # ------------------------------------------------------------------ one cycle
@@ -192,11 +195,10 @@ class CoMMpc:
             InvalidInput: (with ``check``) wrong shape or non-finite values.
         """
         if state is None:
-            x = self._state
-        elif check:
-            x = _checked_state(state)
+            c, v, a = self._state
         else:
-            x = state
+            x = _checked_state(state) if check else state
+            c, v, a = x.tolist() if isinstance(x, np.ndarray) else map(float, x)
         if check:
             zmp_ref = np.asarray(zmp_ref, dtype=float)
             if zmp_ref.shape != (self.horizon,):
@@ -204,20 +206,19 @@ class CoMMpc:
                                    f"got {zmp_ref.shape}")  # fmt: skip
             if not np.all(np.isfinite(zmp_ref)):
                 raise InvalidInput("zmp_ref must be finite [m], got non-finite values")
-        c, v, a = x.tolist() if isinstance(x, np.ndarray) else (float(e) for e in x)
         g0, g1, g2 = self._gain_state
         u = float(self._gain_ref.dot(zmp_ref)) - (g0 * c + g1 * v + g2 * a)
         t = self.period
         b0, b1, b2 = self._b_tuple
         nxt = [c + t * v + 0.5 * t * t * a + b0 * u, v + t * a + b1 * u, a + b2 * u]
-        self._state = _frozen(np.array(nxt))
+        self._state = (nxt[0], nxt[1], nxt[2])
         self._jerk = u
         return np.array(nxt)
 
 
-def _frozen(arr: np.ndarray) -> np.ndarray:
-    arr.setflags(write=False)
-    return arr
+def _values(state: np.ndarray) -> tuple[float, float, float]:
+    x, v, a = state.tolist()
+    return x, v, a
 
 
 def _checked_state(state: np.ndarray) -> np.ndarray:

@@ -200,7 +200,7 @@ class SwingStage(Stage):
 
 
 class MpcStateStage(Stage):
-    """The CoM MPC's state at the start of the cycle, per world axis (3,) each.
+    """The CoM MPC's state at the start of the cycle, per world axis.
 
     Args:
         mpc_x: The MPC of the x axis.
@@ -217,9 +217,9 @@ class MpcStateStage(Stage):
         """Nothing to restart (the engine sets the MPC's state)."""
 
     def update(self, record: Any) -> None:
-        """``com_state_start = (x state, y state)`` [m, m/s, m/s^2] (read-only)."""
+        """``com_state_start = (x state, y state)``, three floats each [m, m/s, m/s^2]."""
         mpc_x, mpc_y = self._mpc
-        record.com_state_start = (mpc_x.state, mpc_y.state)
+        record.com_state_start = (mpc_x.state_values, mpc_y.state_values)
 
 
 class ComMpcStage(Stage):
