@@ -105,6 +105,10 @@ def _readonly(arr: np.ndarray) -> np.ndarray:
 class EngineParts:
     """The components the stages wrap and the engine's public API reads.
 
+    Every component is built whether its stage is registered or not, so the engine's
+    read-only views (``WalkEngine.heading``, ``WalkEngine.compliance``, ...) always answer; a
+    component whose switch is off stays as its reset left it.
+
     Attributes:
         period: Control period [s].
         horizon: MPC preview [cycles].
