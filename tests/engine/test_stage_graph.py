@@ -42,6 +42,9 @@ def test_a_field_provided_twice_is_refused() -> None:
         StageGraph([Fake("a", provides=("tick",))], inputs=("tick",))
     with pytest.raises(StageGraphError, match="two stages are named 'a'"):
         StageGraph([Fake("a"), Fake("a")])
+    with pytest.raises(StageGraphError, match="'tick' is an input of every cycle: a must "
+                                              "require it"):  # fmt: skip
+        StageGraph([Fake("a", uses=("tick",))], inputs=("tick",))
 
 
 def test_a_cycle_is_refused_with_its_path() -> None:

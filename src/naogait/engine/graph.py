@@ -71,6 +71,9 @@ class StageGraph:
                         raise StageGraphError(f"No provider for {field!r} {kind} by "
                                               f"{stage.name}")  # fmt: skip
                     if provider == INPUT:
+                        if kind == "used":
+                            raise StageGraphError(f"{field!r} is an input of every cycle: "
+                                                  f"{stage.name} must require it, not use it")
                         continue
                     i = index[provider]
                     if kind == "required":
