@@ -17,7 +17,6 @@ import numpy as np
 from naogait.balance.supervisor import LoopMode
 from naogait.engine.stage import Stage
 from naogait.model.ik import IKStatus
-from naogait.model.joints import other_side
 from naogait.physics import GRAVITY
 
 __all__ = ["TelemetryStage", "WalkTelemetry"]
@@ -159,7 +158,8 @@ class TelemetryStage(Stage):
             self._target_matrix = None if step is None else _readonly(step.target.matrix())
         support_m = self._support_matrix
         side = record.support_side
-        feet = {side: support_m, other_side(side): support_m @ record.swing_in_support}
+        swing_m = support_m @ record.swing_in_support
+        left, right = (support_m, swing_m) if side == "left" else (swing_m, support_m)
         sx, sy = record.com_state
         h_over_g = self._h_over_g
         ref = record.zmp_reference
@@ -171,7 +171,7 @@ class TelemetryStage(Stage):
                   np.array([sx[0], sy[0], self._height]), np.array([sx[1], sy[1]]),
                   np.array([sx[2], sy[2]]),
                   np.array([sx[0] - h_over_g * sx[2], sy[0] - h_over_g * sy[2]]),
-                  np.array([ref[0, 0], ref[1, 0]]), feet["left"], feet["right"],
+                  np.array([ref[0, 0], ref[1, 0]]), left, right,
                   None if step is None else self._target_matrix,
                   np.array([odo.x, odo.y, odo.yaw]), result.status, result.com_error,
                   record.ik_held)  # fmt: skip

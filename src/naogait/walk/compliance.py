@@ -291,6 +291,12 @@ class ComplianceCompensator:
             output.
         """
         qs = q.tolist() if isinstance(q, np.ndarray) else [float(v) for v in q]
+        return np.array(self._torques(qs, support, both_feet, zmp_in_support, com_acceleration))
+
+    def _torques(self, qs: list[float], support: str, both_feet: bool,
+                 zmp_in_support: tuple[float, float] | None,
+                 com_acceleration: tuple[float, float]) -> list[float]:
+        """Eq. (2) for the angles ``qs`` (NAOqi order), as a list (see :meth:`joint_torques`)."""
         legs = {side: _LegState(ch, [qs[i] for i in ch.index])
                 for side, ch in self._chains.items()}  # fmt: skip
         sup = legs[support]
@@ -343,7 +349,7 @@ class ComplianceCompensator:
                 out[index[k]] = tau[k]
             out[JOINT_INDEX["LHipYawPitch"]] += tau[0]
         out[JOINT_INDEX["RHipYawPitch"]] = out[JOINT_INDEX["LHipYawPitch"]]
-        return np.array(out)
+        return out
 
     def compensate(self, q: np.ndarray, support: str, both_feet: bool,
                    zmp_in_support: tuple[float, float] | None = None,
@@ -360,17 +366,17 @@ class ComplianceCompensator:
         cfg = self.config
         if not cfg.quasi_static:
             zmp_in_support, com_acceleration = None, (0.0, 0.0)
-        tau = self.joint_torques(q, support, both_feet, zmp_in_support, com_acceleration)
-        out = np.array(q, dtype=float)
-        offsets = np.zeros(len(out))
+        out = np.array(q, dtype=float).tolist()
+        tau = self._torques(out, support, both_feet, zmp_in_support, com_acceleration)
+        offsets = [0.0] * len(out)
         inv_kp, bound = 1.0 / cfg.kp, cfg.max_offset
         lower, upper = self._lower_list, self._upper_list
         for i in self._leg_index:
-            d = float(tau[i]) * inv_kp
+            d = tau[i] * inv_kp
             if not math.isfinite(d):
                 continue
             d = min(bound, max(-bound, d))
             offsets[i] = d
-            out[i] = min(upper[i], max(lower[i], float(out[i]) + d))
-        self.torques, self.offsets = tau, offsets
-        return out
+            out[i] = min(upper[i], max(lower[i], out[i] + d))
+        self.torques, self.offsets = np.array(tau), np.array(offsets)
+        return np.array(out)
