@@ -69,10 +69,11 @@ from naogait.engine.stages.pattern import (
 from naogait.engine.stages.sensing import (
     AttitudeStage,
     CalibrationHold,
+    CommandedTorsoKinematics,
     EncoderOdometry,
+    MeasuredTorsoKinematics,
     SensorInput,
     SupervisorStage,
-    TorsoKinematics,
     VerticalRate,
 )
 from naogait.engine.telemetry import TelemetryStage
@@ -240,7 +241,8 @@ def build_stages(config: WalkConfig, parts: EngineParts) -> list[Stage]:
         CalibrationHold(),
         ScheduleStage(p.planner, p.scheduler),
         MpcStateStage(p.mpc_x, p.mpc_y),
-        TorsoKinematics(p.legs, measured=c.tilt_kinematics == "measured"),
+        MeasuredTorsoKinematics(p.legs) if c.tilt_kinematics == "measured"
+        else CommandedTorsoKinematics(p.legs),
         AttitudeStage(p.attitude),
         SupervisorStage(p.supervisor, p.period),
         AngularMomentumStage(p.angular_momentum) if c.angular_momentum

@@ -5,7 +5,8 @@
   the reset (once one has, ``None`` is a missing reading).
 - ``torso_kinematics``: ``R_sole_torso``, the torso in the support-sole frame, by forward
   kinematics of the support leg: of the encoders (NaN readings replaced by last cycle's
-  planned angle) or, with ``tilt_kinematics="commanded"``, of last cycle's planned angles.
+  planned angle) or, with ``tilt_kinematics="commanded"``, of last cycle's planned angles
+  (two stages, one per choice).
 - ``attitude``: the support sole's tilt (:class:`~naogait.balance.AttitudeEstimator`), the
   calibration state and the calibrated gyro rate.
 - ``supervisor``: the loop mode and the torso tilt of fall detection
@@ -33,8 +34,9 @@ from naogait.model.joints import LEG_JOINT_INDEX
 from naogait.model.kinematics import FastLegKinematics
 from naogait.walk.odometry import MeasuredOdometry
 
-__all__ = ["AttitudeStage", "CalibrationHold", "EncoderOdometry", "SensorInput",
-           "SupervisorStage", "TorsoKinematics", "VerticalRate", "torso_in_support"]
+__all__ = ["AttitudeStage", "CalibrationHold", "CommandedTorsoKinematics", "EncoderOdometry",
+           "MeasuredTorsoKinematics", "SensorInput", "SupervisorStage", "VerticalRate",
+           "torso_in_support"]
 
 #: Loop modes in which walking waits for the gyro calibration.
 _WAITING = (LoopMode.OPEN_LOOP, LoopMode.CALIBRATING)
@@ -80,14 +82,14 @@ def torso_in_support(legs: FastLegKinematics, support: str, planned: np.ndarray,
     return np.array([[r[0], r[3], r[6]], [r[1], r[4], r[7]], [r[2], r[5], r[8]]])
 
 
-class TorsoKinematics(Stage):
-    """``R_sole_torso`` of the support leg, from the encoders or from the plan.
+class MeasuredTorsoKinematics(Stage):
+    """``R_sole_torso`` of the support leg from the encoders (``tilt_kinematics="measured"``).
+
+    A NaN reading (or no frame) takes last cycle's planned angle of that joint, so the
+    estimate is the true sole tilt and joint play or servo compliance are not taken for it.
 
     Args:
         legs: The leg kinematics of the model.
-        measured: Read the encoders (``tilt_kinematics="measured"``); False uses last cycle's
-            planned angles, the thesis' assumption of a torso kept as commanded relative to
-            the sole (joint play and servo compliance then count as sole tilt).
     """
 
     name = "torso_kinematics"
@@ -95,9 +97,8 @@ class TorsoKinematics(Stage):
     uses = ("planned_positions",)
     provides = ("torso_in_support",)
 
-    def __init__(self, legs: FastLegKinematics, measured: bool) -> None:
+    def __init__(self, legs: FastLegKinematics) -> None:
         self._legs = legs
-        self._measured = measured
 
     def reset(self, record: Any) -> None:
         """Nothing to restart."""
@@ -108,9 +109,37 @@ class TorsoKinematics(Stage):
             record.torso_in_support = None
             return
         frame = record.sensor_frame
-        measured = frame.joint_positions if (self._measured and frame is not None) else None
-        record.torso_in_support = torso_in_support(self._legs, record.support_side,
-                                                   record.planned_positions, measured)
+        record.torso_in_support = torso_in_support(
+            self._legs, record.support_side, record.planned_positions,
+            None if frame is None else frame.joint_positions)  # fmt: skip
+
+
+class CommandedTorsoKinematics(Stage):
+    """``R_sole_torso`` of the support leg from the plan (``tilt_kinematics="commanded"``).
+
+    Last cycle's planned angles: the thesis' assumption of a torso kept as commanded relative
+    to the sole (5.2), so joint play and servo compliance count as sole tilt.
+
+    Args:
+        legs: The leg kinematics of the model.
+    """
+
+    name = "torso_kinematics"
+    requires = ("sensing", "support_side")
+    uses = ("planned_positions",)
+    provides = ("torso_in_support",)
+
+    def __init__(self, legs: FastLegKinematics) -> None:
+        self._legs = legs
+
+    def reset(self, record: Any) -> None:
+        """Nothing to restart."""
+
+    def update(self, record: Any) -> None:
+        """The rotation while sensing, else ``None``."""
+        record.torso_in_support = torso_in_support(
+            self._legs, record.support_side, record.planned_positions,
+            None) if record.sensing else None  # fmt: skip
 
 
 class AttitudeStage(Stage):
