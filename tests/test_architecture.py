@@ -14,15 +14,6 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src" / "naogait"
 MAX_LINES = 600
 
-#: Transitional: circles and long files that the restructuring removes, one by one. Empty
-#: when it is done.
-KNOWN_CIRCLES: set[frozenset[str]] = {
-    frozenset({"naogait.model.nao", "naogait.model.ik", "naogait.model.kinematics"}),
-}
-KNOWN_LONG: set[str] = {
-    "naogait/walk/compliance.py", "naogait/engine.py", "naogait/model/ik.py",
-}  # fmt: skip
-
 
 def module_name(path: Path) -> str:
     rel = path.relative_to(SRC.parent).with_suffix("")
@@ -114,9 +105,8 @@ def test_no_import_circle():
     graph = import_graph()
     for name, deps in graph.items():
         graph[name] = {d for d in deps if not name.startswith(d + ".")}
-    circles = strongly_connected(graph)
-    unknown = [sorted(c) for c in circles if not any(k <= c for k in KNOWN_CIRCLES)]
-    assert not unknown, f"import circles: {unknown}"
+    circles = [sorted(c) for c in strongly_connected(graph)]
+    assert not circles, f"import circles: {circles}"
 
 
 @pytest.mark.parametrize("path", sorted(SRC.rglob("*.py")),
@@ -124,6 +114,22 @@ def test_no_import_circle():
 def test_source_file_is_short(path):
     rel = str(path.relative_to(SRC.parent))
     n = len(path.read_text().splitlines())
-    if rel in KNOWN_LONG:
-        pytest.xfail(f"{rel}: {n} lines, being split")
     assert n < MAX_LINES, f"{rel} has {n} lines"
+
+
+#: Packages each package must not import (the engine knows the cycle; the layers below it
+#: know nothing of it, and the open-loop pattern nothing of the feedback).
+LAYERS = {
+    "naogait.model": ("naogait.walk", "naogait.balance", "naogait.engine"),
+    "naogait.walk": ("naogait.balance", "naogait.engine"),
+    "naogait.balance": ("naogait.walk", "naogait.engine"),
+}
+
+
+@pytest.mark.parametrize("package", sorted(LAYERS))
+def test_lower_packages_do_not_import_the_layers_above(package):
+    graph = import_graph()
+    wrong = sorted((name, dep) for name, deps in graph.items()
+                   if name == package or name.startswith(package + ".") for dep in deps
+                   if any(dep == f or dep.startswith(f + ".") for f in LAYERS[package]))
+    assert not wrong, f"{package} imports {wrong}"

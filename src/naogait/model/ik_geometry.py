@@ -45,8 +45,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from naogait.errors import ModelDataError
-from naogait.model.joints import LEG_JOINTS, SIDES
-from naogait.model.nao import NaoModel
+from naogait.model.description import NaoDescription
+from naogait.model.joints import LEG_JOINTS, SIDES, other_side
 
 #: A joint angle that passes its limit by less than this is clamped silently [rad]
 #: (rounding in the closed forms, not a real limit hit).
@@ -87,7 +87,7 @@ class LegGeometry:
     names: dict[str, tuple[str, ...]]
 
     @classmethod
-    def from_model(cls, model: NaoModel) -> LegGeometry:
+    def from_model(cls, model: NaoDescription) -> LegGeometry:
         """Read the leg geometry from ``model``.
 
         Raises:
@@ -195,7 +195,7 @@ def solve_legs(geo: LegGeometry, support: str, hip: tuple[float, float, float],
     Returns:
         The eleven angles (support and swing HipYawPitch are equal) and what was clamped.
     """
-    swing = "right" if support == "left" else "left"
+    swing = other_side(support)
     thl, tbl, fh = geo.thigh, geo.tibia, geo.foot_height
     lo_s, hi_s, names_s = geo.lower[support], geo.upper[support], geo.names[support]
     lo_w, hi_w, names_w = geo.lower[swing], geo.upper[swing], geo.names[swing]

@@ -21,8 +21,9 @@ R/Q only, so it is computed once at construction and a cycle costs O(N):
 
     u_k = K Z_ref - (K Px) x_hat
 
-The internal state is readable and writable (:attr:`CoMMpc.state`): the balance controllers of
-chapter 5 shift it (thesis Fig. 5.7).
+The internal state is readable and writable (:attr:`CoMMpc.state`), and :meth:`CoMMpc.step`
+can start from a given state: the engine steps from the state the angular-momentum
+controller of chapter 5 has shifted (thesis Fig. 5.7).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import numpy as np
 import scipy.linalg
 
 from naogait.errors import InvalidInput
+from naogait.model.postures import WALKING_COM_HEIGHT
 from naogait.physics import GRAVITY
 
 
@@ -45,12 +47,10 @@ class MpcConfig:
         preview_time: Preview interval N T [s]; 1 s = N 100 at T 10 ms (thesis Table 4.1). The
             engine turns it into a horizon in cycles of its own period.
         r_over_q: Jerk weight over ZMP weight R/Q [-] (dimensionless, errata); 1e-7 (Table 4.1).
-        gravity: Gravitational acceleration [m/s^2].
     """
 
     preview_time: float = 1.0
     r_over_q: float = 1e-7
-    gravity: float = GRAVITY
 
 
 def prediction_matrices(period: float, horizon: int, com_height: float,
@@ -82,15 +82,17 @@ class CoMMpc:
     Args:
         period: Control period T [s] (10 ms on NAO V5, 12 ms on V6).
         horizon: Previewed cycles N (100 = 1 s at 10 ms, thesis Table 4.1).
-        com_height: CoM height h of the cart-table model [m] (260 mm, Table 4.1).
+        com_height: CoM height h of the cart-table model [m]
+            (:data:`~naogait.model.postures.WALKING_COM_HEIGHT`, 260 mm, Table 4.1).
         r_over_q: R/Q, jerk weight over ZMP-tracking weight [-] (1e-7, Table 4.1).
-        gravity: g [m/s^2].
+        gravity: g [m/s^2] (:data:`naogait.physics.GRAVITY`).
 
     Raises:
         InvalidInput: a parameter is non-finite or out of range.
     """
 
-    def __init__(self, period: float = 0.01, horizon: int = 100, com_height: float = 0.26,
+    def __init__(self, period: float = 0.01, horizon: int = 100,
+                 com_height: float = WALKING_COM_HEIGHT,
                  r_over_q: float = 1e-7, gravity: float = GRAVITY) -> None:
         for name, value in (("period", period), ("com_height", com_height),
                             ("r_over_q", r_over_q), ("gravity", gravity)):  # fmt: skip
@@ -119,28 +121,33 @@ class CoMMpc:
         self._gain_ref = gain_ref  # (N,): u_k = gain_ref . Z_ref - gain_state . x_hat
         gain_state = gain_ref @ px
         self._gain_state = (float(gain_state[0]), float(gain_state[1]), float(gain_state[2]))
-        self._state = np.zeros(3)
+        self._state: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._jerk = 0.0
 
     # ------------------------------------------------------------------ state access
     @property
     def state(self) -> np.ndarray:
-        """Current CoM state ``(c, c_d, c_dd)`` [m, m/s, m/s^2], a read-only copy (3,)."""
-        out = self._state.copy()
+        """Current CoM state ``(c, c_d, c_dd)`` [m, m/s, m/s^2], a new read-only array (3,)."""
+        out = np.array(self._state)
         out.setflags(write=False)
         return out
+
+    @property
+    def state_values(self) -> tuple[float, float, float]:
+        """Current CoM state ``(c, c_d, c_dd)`` [m, m/s, m/s^2] as three floats (no array)."""
+        return self._state
 
     @state.setter
     def state(self, value: np.ndarray) -> None:
         self.set_state(value)
 
     def set_state(self, state: np.ndarray) -> None:
-        """Overwrite the internal CoM state (balance controllers, thesis Fig. 5.7).
+        """Overwrite the internal CoM state (e.g. ``WalkEngine.com_state``).
 
         Raises:
             InvalidInput: ``state`` is not three finite numbers.
         """
-        self._state = _checked_state(state)
+        self._state = _values(_checked_state(state))
 
     @property
     def jerk(self) -> float:
@@ -164,7 +171,7 @@ class CoMMpc:
 
     def reset(self, state: np.ndarray | None = None) -> None:
         """Set the state (default: at rest at the origin) and forget the last jerk."""
-        self._state = np.zeros(3) if state is None else _checked_state(state)
+        self._state = (0.0, 0.0, 0.0) if state is None else _values(_checked_state(state))
         self._jerk = 0.0
 
     # ------------------------------------------------------------------ one cycle
@@ -188,11 +195,10 @@ class CoMMpc:
             InvalidInput: (with ``check``) wrong shape or non-finite values.
         """
         if state is None:
-            x = self._state
-        elif check:
-            x = _checked_state(state)
+            c, v, a = self._state
         else:
-            x = state
+            x = _checked_state(state) if check else state
+            c, v, a = x.tolist() if isinstance(x, np.ndarray) else map(float, x)
         if check:
             zmp_ref = np.asarray(zmp_ref, dtype=float)
             if zmp_ref.shape != (self.horizon,):
@@ -200,15 +206,19 @@ class CoMMpc:
                                    f"got {zmp_ref.shape}")  # fmt: skip
             if not np.all(np.isfinite(zmp_ref)):
                 raise InvalidInput("zmp_ref must be finite [m], got non-finite values")
-        c, v, a = x.tolist() if isinstance(x, np.ndarray) else (float(e) for e in x)
         g0, g1, g2 = self._gain_state
         u = float(self._gain_ref.dot(zmp_ref)) - (g0 * c + g1 * v + g2 * a)
         t = self.period
         b0, b1, b2 = self._b_tuple
         nxt = [c + t * v + 0.5 * t * t * a + b0 * u, v + t * a + b1 * u, a + b2 * u]
-        self._state = np.array(nxt)
+        self._state = (nxt[0], nxt[1], nxt[2])
         self._jerk = u
         return np.array(nxt)
+
+
+def _values(state: np.ndarray) -> tuple[float, float, float]:
+    x, v, a = state.tolist()
+    return x, v, a
 
 
 def _checked_state(state: np.ndarray) -> np.ndarray:

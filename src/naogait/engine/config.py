@@ -1,4 +1,4 @@
-"""Configuration of the walk engine: one frozen config per stage.
+"""Configuration of the walk engine: the feature switches and one frozen config per stage.
 
 Override any field with :func:`dataclasses.replace`; nothing is read from globals.
 """
@@ -9,8 +9,10 @@ from dataclasses import dataclass, field, replace
 
 from naogait.balance.angular_momentum import AngularMomentumConfig
 from naogait.balance.attitude import AttitudeConfig
+from naogait.balance.com_feedback import CoMFeedbackConfig
 from naogait.balance.gyro_damping import GyroDampingConfig
 from naogait.balance.heading import HeadingConfig
+from naogait.balance.joint_tracking import JointTrackingConfig
 from naogait.balance.step_timing import StepTimingConfig
 from naogait.balance.supervisor import SafetyConfig
 from naogait.errors import InvalidInput
@@ -18,7 +20,7 @@ from naogait.model.ik import IKConfig
 from naogait.model.postures import LEG_STIFFNESS, UPPER_BODY_STIFFNESS, WALKING_COM_HEIGHT
 from naogait.walk.com_mpc import MpcConfig
 from naogait.walk.command import CommandLimits
-from naogait.walk.compliance import CoMFeedbackConfig, ComplianceConfig, JointTrackingConfig
+from naogait.walk.compliance import ComplianceConfig
 from naogait.walk.footsteps import FootstepConfig
 from naogait.walk.swing import SwingConfig
 
@@ -56,15 +58,17 @@ class StiffnessConfig:
 
 @dataclass(frozen=True)
 class WalkConfig:
-    """Everything the engine can tune, one frozen config per stage.
+    """Everything the engine can tune: the feature switches and one frozen config per stage.
 
     Override with :func:`dataclasses.replace`, e.g.
     ``replace(cfg, swing=replace(cfg.swing, step_height=0.015))``.
 
-    Feedback switches (thesis chapter 5). With ``open_loop`` set, or while no sensor frame
-    has arrived, the engine is the open-loop gait of chapter 4 exactly (it reads no sensor,
-    not even for fall detection). Otherwise the attitude estimator runs on every frame and
-    ``angular_momentum`` and ``step_timing`` switch the two controllers one by one.
+    Feature switches (thesis chapter 5 and beyond) choose the stages of the cycle
+    (:mod:`naogait.engine.wiring`): a switch that is off replaces its stage by a stand-in
+    that leaves the plan as it is (no shift, no delay, no correction, no offset). With
+    ``open_loop`` set, or while no sensor frame has arrived, the engine is the open-loop gait
+    of chapter 4 exactly (it reads no sensor, not even for fall detection). Otherwise the
+    attitude estimator runs on every frame and the switches add the controllers one by one.
     :meth:`from_flags` builds a configuration from command-line style flags.
 
     Attributes:
@@ -85,12 +89,12 @@ class WalkConfig:
             over-compensates about 17 times.
         joint_tracking: Add a PID on each leg joint's tracking error (planned angle minus
             encoder reading, 40 ms apart) to the leg commands, one integral per leg and role
-            (:class:`~naogait.walk.compliance.JointTrackingIntegrator`); needs sensor frames
-            (not with ``open_loop``). Off by default: integral gains of 2/s and more, or a
+            (:class:`~naogait.balance.joint_tracking.JointTrackingIntegrator`); needs sensor
+            frames (not with ``open_loop``). Off by default: integral gains of 2/s and more, or a
             derivative of 0.06 s, excite the compliant body's lean mode while standing; lower
             gains change nothing measurable.
         com_feedback: Integrate the error of the measured joints' CoM against the planned
-            one into the IK's CoM target (:class:`~naogait.walk.compliance.CoMFeedback`);
+            one into the IK's CoM target (:class:`~naogait.balance.com_feedback.CoMFeedback`);
             needs sensor frames. Off by default: the same lean mode limits the gain (2/s and
             more fall while standing).
         gyro_damping: Add the gyro damping of the body's lean to the ankle commands
@@ -115,11 +119,10 @@ class WalkConfig:
         stiffness: Joint stiffness.
         ik: Leg inverse kinematics.
         attitude: Attitude estimator (thesis 5.2).
-        angular_momentum_control: Angular-momentum controller (thesis 5.3). Its
-            ``com_height`` is replaced by ``posture.com_height`` in the engine.
-        step_timing_control: Step-timing controller (thesis 5.4). Its ``step_duration`` and
-            ``com_height`` are replaced by the gait's (``footsteps.step_duration`` rounded to
-            whole cycles, ``posture.com_height``) in the engine.
+        angular_momentum_control: Angular-momentum controller (thesis 5.3); the engine gives
+            it the gait's CoM height (``posture.com_height``).
+        step_timing_control: Step-timing controller (thesis 5.4); the engine gives it the
+            gait's step duration (``footsteps.step_duration`` in whole cycles) and CoM height.
         safety: Calibration wait, sensor dropouts, fall detection and the safe crouch.
         com_feedback_control: The integral gain of ``com_feedback``.
         joint_tracking_control: The gains of ``joint_tracking``.
