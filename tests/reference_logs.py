@@ -58,7 +58,7 @@ class Case:
         name: Case name (key prefix in the reference file).
         controller: ``"open_loop"``, ``"am"``, ``"am_timing"`` (the experiments' switches,
             heading off) or ``"default"`` (``WalkConfig()`` for the preset).
-        preset: Reality-gap preset.
+        preset: Reality-gap preset (``worn``: the plant the logs were first recorded on).
         seed: Simulation seed.
         duration: Simulated time [s].
         command: Walk command from t = 0 (vx, vy, vtheta).
@@ -69,7 +69,7 @@ class Case:
 
     name: str
     controller: str
-    preset: str = "thesis"
+    preset: str = "worn"
     seed: int = 0
     duration: float = 4.0
     command: tuple[float, float, float] = (0.0, 0.0, 0.0)

@@ -52,7 +52,9 @@ import numpy as np
 from naogait.model.joints import JOINT_NAMES
 from naogait.model.nao import FSR_NAMES, NaoModel
 from naogait.physics import GRAVITY
-from naogait.sim.gap import RealityGap
+from naogait.sim.gap import ContactConfig, RealityGap
+from naogait.sim.motors import servo_law
+from naogait.sim.soles import sole_pads
 
 #: Short FSR site names in the order of :data:`naogait.model.nao.FSR_NAMES`.
 FSR_SITES: tuple[str, ...] = ("LFsrFL", "LFsrFR", "LFsrRL", "LFsrRR",
@@ -76,7 +78,9 @@ class SceneConfig:
             divides its control period (see the module docstring).
         floor_friction: Sliding, torsional, rolling friction of the floor (rubber soles on
             carpet: sliding 1.0, assumed; MuJoCo's defaults for the other two).
-        sole_thickness: Height of the sole collision box [m] (the NAO sole plate, assumed).
+        sole_thickness: Height of the sole plate [m] (the NAO sole plate, assumed).
+        sole_pad_radius: Radius of the outline's contact pads [m] (small against the foot:
+            the pads stand for the edge of the rubber sole).
         torso_box: Torso collision box (x_min, x_max, y_min, y_max, z_min, z_max) in the torso
             frame [m] (NAO chest outline, about 110 x 140 mm from the hips to the neck;
             assumed from the H25 drawings).
@@ -99,6 +103,7 @@ class SceneConfig:
     max_timestep: float = 1.0 / 300.0
     floor_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
     sole_thickness: float = 0.012
+    sole_pad_radius: float = 0.002
     torso_box: tuple[float, float, float, float, float, float] = (
         -0.055, 0.055, -0.07, 0.07, -0.065, 0.115)
     head_sphere: tuple[float, float, float, float] = (0.0, 0.0, 0.055, 0.068)
@@ -264,18 +269,16 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
     if couple_hip_yaw_pitch:
         spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1="RHipYawPitch",
                           name2="LHipYawPitch", data=[0.0, 1.0, 0.0, 0.0, 0.0] + [0.0] * 7)
-    servo = gap.servo
     for name in JOINT_NAMES:
         if name == "RHipYawPitch":
             continue
-        limit = _torque_limit(model, name, servo.torque_limit) if servo.cap_at_stall_torque \
-            else servo.torque_limit
+        limit = servo_law(gap.servo, name).torque_limit
         act = spec.add_actuator(name=name, target=name,
                                 trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_motor()
         act.ctrlrange = [-limit, limit]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    _add_shapes(spec, model, frames, scene, colors)
+    _add_shapes(spec, model, frames, scene, colors, gap)
     torso = spec.body(frames.link_body["Torso"])
     torso.add_site(name="imu", pos=list(frames.accelerometer), size=[0.006] * 3,
                    rgba=[1, 0, 0, 1], group=4)
@@ -294,41 +297,11 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
                     objname="imu", objtype=mujoco.mjtObj.mjOBJ_SITE)
     spec.add_sensor(name="com", type=mujoco.mjtSensor.mjSENS_SUBTREECOM,
                     objname=frames.link_body["Torso"], objtype=mujoco.mjtObj.mjOBJ_BODY)
-    _add_contact_sensors(spec, frames)
+    _add_contact_sensors(spec, frames, gap.contact)
     _add_ball(spec, scene, ball, colors, frames.link_body["Torso"])
     offset = np.asarray(scene.camera_offset)
     torso.add_camera(name="follow", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
                      pos=list(offset), xyaxes=camera_xyaxes(-offset))
-
-
-def _torque_limit(model: NaoModel, joint: str, limit: float) -> float:
-    """Servo torque at stiffness 1 [N m], capped by the joint's datasheet stall torque.
-
-    The stall torque is the motor stall torque times the gear ratio, where the data file has
-    one.
-    """
-    stall = _stall_torques(model).get(joint)
-    return min(limit, stall) if stall else limit
-
-
-def _stall_torques(model: NaoModel) -> dict[str, float]:
-    cached = model._cache.get("sim_stall_torques")
-    if cached is None:
-        import json
-        from importlib import resources
-
-        cached = {}
-        try:
-            text = resources.files("naogait.model").joinpath("data", "nao_h25_v5.json")
-            joints = json.loads(text.read_text())["joints"]
-            for name, j in joints.items():
-                motor = j.get("motor_V6_datasheet") or {}
-                if "joint_stall_torque_derived" in motor:
-                    cached[name] = float(motor["joint_stall_torque_derived"])
-        except (OSError, KeyError, ValueError):  # pragma: no cover - shipped file
-            cached = {}
-        model._cache["sim_stall_torques"] = cached
-    return cached
 
 
 def _add_joint_dynamics(spec: mujoco.MjSpec, gap: RealityGap, scene: SceneConfig) -> None:
@@ -336,7 +309,7 @@ def _add_joint_dynamics(spec: mujoco.MjSpec, gap: RealityGap, scene: SceneConfig
     for name in JOINT_NAMES:
         joint = spec.joint(name)
         joint.armature = servo.armature
-        joint.damping = [servo.damping, 0.0, 0.0]
+        joint.damping = [servo_law(servo, name).damping, 0.0, 0.0]
         joint.frictionloss = servo.frictionloss
         width = play.width(name)
         if width > 0.0:
@@ -347,6 +320,7 @@ def _add_joint_dynamics(spec: mujoco.MjSpec, gap: RealityGap, scene: SceneConfig
                            limited=mujoco.mjtLimited.mjLIMITED_TRUE,
                            armature=play.play_armature,
                            damping=[play.play_damping, 0.0, 0.0],
+                           frictionloss=play.play_friction,
                            solref_limit=list(scene.stop_solref),
                            solimp_limit=list(scene.stop_solimp))  # fmt: skip
 
@@ -381,7 +355,7 @@ def _visual(body: mujoco.MjsBody, **kwargs) -> None:
 
 
 def _add_shapes(spec: mujoco.MjSpec, model: NaoModel, frames: RobotFrames, scene: SceneConfig,
-                colors: Materials) -> None:
+                colors: Materials, gap: RealityGap) -> None:
     lb = frames.link_body
     box = scene.torso_box
     torso = spec.body(lb["Torso"])
@@ -418,30 +392,61 @@ def _add_shapes(spec: mujoco.MjSpec, model: NaoModel, frames: RobotFrames, scene
         _capsule(spec.body(lb[f"{prefix}Hand"]), f"{prefix}Hand", [0, 0, 0],
                  list(j[f"{prefix}Hand"].origin), scene.forearm_radius * 0.9, colors.joint)
         side = "left" if prefix == "L" else "right"
-        x0, x1, y0, y1 = model.foot.sole_rectangle(side)
-        sole = frames.sole[side]
-        t = scene.sole_thickness
-        foot = spec.body(lb[f"{prefix}Foot"])
-        foot.add_geom(name=f"{prefix}Sole", type=mujoco.mjtGeom.mjGEOM_BOX,
-                      pos=[sole[0] + (x0 + x1) / 2, sole[1] + (y0 + y1) / 2, sole[2] + t / 2],
-                      size=[(x1 - x0) / 2, (y1 - y0) / 2, t / 2], rgba=list(colors.foot),
-                      contype=3, conaffinity=2, density=0.0)  # fmt: skip
-        top = -sole[2] - t
-        _visual(foot, type=mujoco.mjtGeom.mjGEOM_BOX,
-                pos=[sole[0] + (x0 + x1) / 2 - 0.01, sole[1] + (y0 + y1) / 2,
-                     sole[2] + t + top * 0.35],
-                size=[(x1 - x0) / 2 - 0.015, (y1 - y0) / 2 - 0.006, top * 0.35],
-                rgba=list(colors.shell))  # fmt: skip
+        _add_sole(spec.body(lb[f"{prefix}Foot"]), prefix, model.foot.sole_rectangle(side),
+                  model.foot.sole_outline(side), frames.sole[side], gap.contact, scene, colors)
 
 
-def _add_contact_sensors(spec: mujoco.MjSpec, frames: RobotFrames) -> None:
+def _add_sole(foot: mujoco.MjsBody, prefix: str, rectangle: tuple[float, float, float, float],
+              outline: np.ndarray, sole: np.ndarray, contact: ContactConfig,
+              scene: SceneConfig, colors: Materials) -> None:
+    """The sole plate of one foot and the shapes it touches the floor with.
+
+    ``contact.sole == "box"``: the plate itself (the outline's bounding box) is the collision
+    shape ``<prefix>Sole``; ``"outline"``: spheres of radius ``scene.sole_pad_radius`` on the
+    vertices of :func:`~naogait.sim.soles.sole_pads`, their bottoms on the sole plane,
+    ``<prefix>SolePad<k>``, and the plate is only drawn. The collision shapes carry
+    ``contact.solref`` and the floor's friction, with priority over the floor's contact
+    parameters.
+    """
+    x0, x1, y0, y1 = rectangle
+    t = scene.sole_thickness
+    plate = {"pos": [sole[0] + (x0 + x1) / 2, sole[1] + (y0 + y1) / 2, sole[2] + t / 2],
+             "size": [(x1 - x0) / 2, (y1 - y0) / 2, t / 2], "rgba": list(colors.foot)}
+    touch = {"contype": 3, "conaffinity": 2, "density": 0.0, "priority": 1,
+             "solref": list(contact.solref), "friction": list(scene.floor_friction)}
+    if contact.sole == "box":
+        foot.add_geom(name=f"{prefix}Sole", type=mujoco.mjtGeom.mjGEOM_BOX, **plate, **touch)
+    else:
+        _visual(foot, type=mujoco.mjtGeom.mjGEOM_BOX, **plate)
+        r = scene.sole_pad_radius
+        for k, (x, y) in enumerate(sole_pads(outline)):
+            foot.add_geom(name=f"{prefix}SolePad{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                          size=[r, 0.0, 0.0], pos=[sole[0] + x, sole[1] + y, sole[2] + r],
+                          rgba=list(colors.foot), group=3, **touch)  # fmt: skip
+    top = -sole[2] - t
+    _visual(foot, type=mujoco.mjtGeom.mjGEOM_BOX,
+            pos=[sole[0] + (x0 + x1) / 2 - 0.01, sole[1] + (y0 + y1) / 2,
+                 sole[2] + t + top * 0.35],
+            size=[(x1 - x0) / 2 - 0.015, (y1 - y0) / 2 - 0.006, top * 0.35],
+            rgba=list(colors.shell))  # fmt: skip
+
+
+def _add_contact_sensors(spec: mujoco.MjSpec, frames: RobotFrames, contact: ContactConfig
+                         ) -> None:  # fmt: skip
     """Contact sensors: per-foot sole-floor force and centroid, any robot-floor contact.
 
-    The sensor of the ball touching the robot is added in :func:`_add_ball`.
+    A foot's sensor sums its sole box, or every pad of its outline (the foot body's geoms:
+    its other shapes are drawn only). The sensor of the ball touching the robot is added in
+    :func:`_add_ball`.
     """
     for prefix in ("L", "R"):
+        if contact.sole == "box":
+            obj = {"objtype": mujoco.mjtObj.mjOBJ_GEOM, "objname": f"{prefix}Sole"}
+        else:
+            obj = {"objtype": mujoco.mjtObj.mjOBJ_BODY,
+                   "objname": frames.link_body[f"{prefix}Foot"]}
         spec.add_sensor(name=f"{prefix}SoleContact", type=mujoco.mjtSensor.mjSENS_CONTACT,
-                        objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=f"{prefix}Sole",
+                        **obj,
                         reftype=mujoco.mjtObj.mjOBJ_GEOM, refname="floor",
                         intprm=[_CONTACT_FOUND | _CONTACT_FORCE | _CONTACT_POS,
                                 _REDUCE_NETFORCE, 1])  # fmt: skip

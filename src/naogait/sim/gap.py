@@ -67,34 +67,35 @@ class LagConfig:
 
 @dataclass(frozen=True)
 class ServoConfig:
-    """Joint position servo: ``tau = clip(kp (q_cmd - q_out), -s tau_max, s tau_max)``.
+    """Joint position servo: ``tau = clip(kp (q_cmd - q_fb), -s tau_max, s tau_max) - D w``.
 
     ``s`` is the commanded NAOqi stiffness (0..1): a fraction of the maximum torque. NAOqi
     documents stiffness as a torque limitation: the joint reaches its target unless that needs
     more torque than the limit (``shared/nao/servos.md``), so the proportional gain of the motor
     board's loop stays ``kp`` and only the limit scales (``gain_follows_stiffness`` switches to
-    ``s kp`` as well). ``q_out`` is the joint output angle (after the gear play), which the
-    NAO's magnetic rotary encoders measure and its motor boards regulate; the torque acts on
-    the motor side of the play.
+    ``s kp`` as well). ``q_fb`` is the angle the board regulates (``feedback``); the encoders
+    the engine reads always measure the joint output, after the gear play. ``D w`` is the
+    damping on the motor side, ``w`` the motor-side joint rate. Per-joint values follow from
+    the joint motors (:mod:`naogait.sim.motors`).
 
     Attributes:
-        kp: Proportional gain at stiffness 1 [N m/rad]: 21.1, identified on a NAO V6 by HULKs
+        kp: Proportional gain at stiffness 1 [N m/rad], the same on every joint, used when
+            ``board_gain`` is ``None``: 21.1, identified on a NAO V6 by HULKs
             (``shared/nao/servos.md``).
-        torque_limit: Torque at stiffness 1 [N m]: the HULKs force range of 5 N m, capped per
-            joint by the joint stall torque from the V6 datasheet (``motor_V6_datasheet``)
-            when ``cap_at_stall_torque``.
-        damping: Viscous damping on the motor side [N m s/rad]. The HULKs identification (1.084,
-            with 0.045 kg m^2 armature) has no transport delay and lumps it into damping and
-            inertia: with those a 2 Hz command lags 60-80 ms before any delay, above the 40 ms
-            the thesis measured in total. This value gives the servo the share of the 40 ms
-            left after the transport and sampling cycles: the head yaw (an unloaded joint, as a
-            bench measurement would use) then lags 40 ms in total at 2 Hz. It is of the order
-            of the back-EMF damping of a 22 mm coreless motor through a 130:1 gear
-            (k_t^2 N^2 / R ~ 0.25 N m s/rad with assumed motor constants).
+        board_gain: The motor boards' proportional gain ``c`` [1/rad] (duty per radian of
+            error): each joint's gain is ``c`` times its stall torque (``motors`` eq. 1);
+            ``None`` uses ``kp`` on every joint.
+        torque_limit: Torque at stiffness 1 [N m], capped per joint by the joint stall torque
+            from the V6 datasheet (``motor_V6_datasheet``) when ``cap_at_stall_torque``.
+        damping: Viscous damping on the motor side [N m s/rad], the same on every joint;
+            ``None``: each joint's back-EMF damping ``tau_s / w_0`` from its motor
+            (``motors`` eq. 1).
         armature: Rotor inertia reflected through the gear [kg m^2]. Order of a 22 mm coreless
             motor's rotor (about 3 g cm^2, assumed) times the leg gear ratio squared (130.85^2,
             datasheet).
         frictionloss: Dry friction of the gear train [N m] (HULKs identification).
+        feedback: The angle the motor board regulates: ``"output"``, the joint output behind
+            the play (what the encoders read), or ``"motor"``, the motor side of the play.
         encoder_resolution: Joint reading quantum [rad]: 12-bit magnetic rotary encoders,
             2 pi / 4096 (V6 datasheet, ``other_sensor_frames.encoders``); 0 for exact readings.
         cap_at_stall_torque: Cap ``torque_limit`` per joint at the datasheet stall torque.
@@ -104,13 +105,20 @@ class ServoConfig:
     """
 
     kp: float = 21.1
+    board_gain: float | None = None
     torque_limit: float = 5.0
-    damping: float = 0.30
+    damping: float | None = 0.30
     armature: float = 0.005
     frictionloss: float = 0.03
+    feedback: str = "output"
     encoder_resolution: float = 2.0 * math.pi / 4096.0
     gain_follows_stiffness: bool = False
     cap_at_stall_torque: bool = True
+
+    def __post_init__(self) -> None:
+        if self.feedback not in ("output", "motor"):
+            raise InvalidInput(f"ServoConfig.feedback must be 'output' or 'motor', got "
+                               f"{self.feedback!r}")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -125,6 +133,8 @@ class BacklashConfig:
             the chains carry exactly the measured totals.
         play_damping: Viscous friction inside the play [N m s/rad] (assumed: grease between
             the teeth; small against the servo's damping).
+        play_friction: Dry friction inside the play [N m]: the gear stages behind the
+            clearance drag on the output while it crosses the play.
         play_armature: Inertia added to each play joint [kg m^2] (numerical regularisation,
             well below the output links' own inertia).
     """
@@ -133,6 +143,7 @@ class BacklashConfig:
     roll_chain: float = 4.0 * _DEG
     hip_yaw_pitch: float = 0.0
     play_damping: float = 0.005
+    play_friction: float = 0.0
     play_armature: float = 1e-5
 
     def width(self, joint: str) -> float:
@@ -210,6 +221,32 @@ class FsrConfig:
 
 
 @dataclass(frozen=True)
+class ContactConfig:
+    """The soles' contact with the floor.
+
+    Attributes:
+        sole: Collision shape of each sole: ``"outline"``, small pads on the vertices of the
+            sole outline (the fewest that keep 97 % of its area,
+            :func:`naogait.sim.soles.sole_pads`), or ``"box"``, the outline's bounding box
+            (14 % more support area than the foot).
+        solref: MuJoCo contact reference of the soles (time constant [s], damping ratio):
+            ``(0.02, 1.0)`` is MuJoCo's default (critically damped).
+    """
+
+    sole: str = "box"
+    solref: tuple[float, float] = (0.02, 1.0)
+
+    def __post_init__(self) -> None:
+        if self.sole not in ("outline", "box"):
+            raise InvalidInput(f"ContactConfig.sole must be 'outline' or 'box', got "
+                               f"{self.sole!r}")  # fmt: skip
+        tau, zeta = self.solref
+        if not (math.isfinite(tau) and tau > 0.0 and math.isfinite(zeta) and zeta > 0.0):
+            raise InvalidInput(f"ContactConfig.solref must be (time constant > 0 [s], damping "
+                               f"ratio > 0), got {self.solref!r}")  # fmt: skip
+
+
+@dataclass(frozen=True)
 class ModelErrorConfig:
     """Differences between the simulated body and the controller's ``NaoModel``, seeded.
 
@@ -235,7 +272,7 @@ class RealityGap:
         imu: Inertial unit errors.
         fsr: Foot pressure sensor errors.
         model_error: Simulated body vs controller model.
-        enabled: False turns every effect off except the servo model (used by :func:`ideal`).
+        contact: The soles' contact with the floor.
     """
 
     name: str = "thesis"
@@ -245,6 +282,7 @@ class RealityGap:
     imu: ImuConfig = field(default_factory=ImuConfig)
     fsr: FsrConfig = field(default_factory=FsrConfig)
     model_error: ModelErrorConfig = field(default_factory=ModelErrorConfig)
+    contact: ContactConfig = field(default_factory=ContactConfig)
 
 
 def thesis() -> RealityGap:
@@ -297,7 +335,26 @@ def harsh() -> RealityGap:
     )  # fmt: skip
 
 
-PRESETS = {"ideal": ideal, "thesis": thesis, "harsh": harsh}
+def worn() -> RealityGap:
+    """The simulated robot before its identification (kept for comparison).
+
+    The servo damping of every joint is the head yaw's (0.30 N m s/rad, chosen so that the
+    unloaded head lags 40 ms), the servos regulate the joint output behind 10 / 4 degrees of
+    free play, and the soles are boxes the size of the outline's bounding box. On this robot
+    the thesis' open-loop gait falls at every step size and the standing robot loses three
+    quarters of its rocking energy at the first rebound (``docs/plant-identification.md``).
+    """
+    return RealityGap(
+        name="worn",
+        servo=ServoConfig(kp=21.1, board_gain=None, torque_limit=5.0, damping=0.30,
+                          armature=0.005, frictionloss=0.03, feedback="output"),
+        backlash=BacklashConfig(pitch_chain=10.0 * _DEG, roll_chain=4.0 * _DEG,
+                                play_friction=0.0),
+        contact=ContactConfig(sole="box", solref=(0.02, 1.0)),
+    )  # fmt: skip
+
+
+PRESETS = {"ideal": ideal, "thesis": thesis, "harsh": harsh, "worn": worn}
 
 
 def resolve_gap(preset: str | RealityGap) -> RealityGap:

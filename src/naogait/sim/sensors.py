@@ -42,7 +42,8 @@ class NaoIndex:
         upper: Motor joint upper limits [rad], (26,).
         torso_body: Body id of the torso.
         robot_bodies: Body ids of the robot (torso subtree).
-        sole_geom: ``{"left": id, "right": id}`` sole collision geoms.
+        sole_geoms: ``{"left": ids, "right": ids}``: the geoms each sole touches the floor
+            with (its box, or the pads of its outline).
         robot_geoms: Mask over geoms: True for robot geoms.
         floor_geom: Floor geom id.
         sole_site: ``{"left": id, "right": id}`` sole frame sites.
@@ -84,12 +85,13 @@ class NaoIndex:
                                      dtype=np.intp)  # fmt: skip
         robot = set(self.robot_bodies.tolist())
         self.robot_geoms = np.array([m.geom_bodyid[g] in robot for g in range(m.ngeom)])
-        self.sole_geom = {s: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{s[0].upper()}Sole")
-                          for s in _SIDES}  # fmt: skip
         self.floor_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
         self.sole_site = {s: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{s[0]}_sole")
                           for s in _SIDES}  # fmt: skip
         self.foot_body = {s: int(m.site_bodyid[self.sole_site[s]]) for s in _SIDES}
+        self.sole_geoms = {s: tuple(g for g in range(m.ngeom)
+                                    if m.geom_bodyid[g] == self.foot_body[s] and m.geom_contype[g])
+                           for s in _SIDES}  # fmt: skip
         self.fsr_site = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, n)
                                   for n in FSR_SITES], dtype=np.intp)  # fmt: skip
         self.imu_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "imu")
@@ -155,9 +157,6 @@ class TrueSensors:
     def __init__(self, m: mujoco.MjModel, index: NaoIndex) -> None:
         self.m = m
         self.ix = index
-        self._geom_foot = np.full(m.ngeom, -1, dtype=np.intp)
-        for k, side in enumerate(_SIDES):
-            self._geom_foot[index.sole_geom[side]] = k
         # FSR load sharing: pseudo-inverse of [1; x; y] per foot, positions in the sole frame.
         self.sole_sites = (index.sole_site["left"], index.sole_site["right"])
         self._fsr_pinv = []
@@ -212,13 +211,21 @@ class TrueSensors:
         return d.site_xpos[s].copy(), d.site_xmat[s].reshape(3, 3).copy()
 
     def sole_bottom(self, d: mujoco.MjData, side: str) -> float:
-        """Lowest z of ``side``'s sole box corners in the world [m] (after kinematics)."""
+        """Lowest z of ``side``'s sole shapes in the world [m] (after kinematics).
+
+        A box contributes its bottom corners, a sphere its lowest point.
+        """
         m = self.m
-        g = self.ix.sole_geom[side]
-        size = m.geom_size[g]
-        rot = d.geom_xmat[g].reshape(3, 3)
-        corners = np.array([[sx, sy, -1.0] for sx in (-1, 1) for sy in (-1, 1)]) * size
-        return float(np.min(d.geom_xpos[g][2] + corners @ rot[2]))
+        lowest = math.inf
+        for g in self.ix.sole_geoms[side]:
+            size = m.geom_size[g]
+            if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE:
+                lowest = min(lowest, float(d.geom_xpos[g][2] - size[0]))
+                continue
+            rot = d.geom_xmat[g].reshape(3, 3)
+            corners = np.array([[sx, sy, -1.0] for sx in (-1, 1) for sy in (-1, 1)]) * size
+            lowest = min(lowest, float(np.min(d.geom_xpos[g][2] + corners @ rot[2])))
+        return lowest
 
     def sole_tilt(self, d: mujoco.MjData) -> np.ndarray:
         """Angle between each sole's normal and the vertical [rad], (2,)."""

@@ -10,12 +10,15 @@ A :class:`~naogait.signals.JointCommand` reaches the motors in three steps:
 3. :meth:`Servos.control`, once per physics step: the newest due command becomes the set
    point, and the servo law
 
-       tau = clip(k (q_cmd - q_out), -s tau_max, s tau_max)
+       tau = clip(k (q_cmd - q_fb), -s tau_max, s tau_max)
 
-   sets the motor torques (``d.ctrl``) from the set point ``q_cmd`` and the joint output
-   angles ``q_out`` (motor angle plus gear play, what the encoders measure). ``s`` is the
-   commanded stiffness, ``tau_max`` the joint's torque limit and ``k`` the gain ``kp`` (or
-   ``s kp`` with ``gain_follows_stiffness``); see :class:`~naogait.sim.gap.ServoConfig`.
+   sets the motor torques (``d.ctrl``) from the set point ``q_cmd`` and the regulated angles
+   ``q_fb``: the joint output angles (motor angle plus gear play, what the encoders measure)
+   or the motor angles (``ServoConfig.feedback``). ``s`` is the commanded stiffness,
+   ``tau_max`` the joint's torque limit and ``k`` the joint's gain (or ``s k`` with
+   ``gain_follows_stiffness``); see :class:`~naogait.sim.gap.ServoConfig` and
+   :func:`naogait.sim.motors.servo_law`. The back-EMF damping acts through the joints'
+   MuJoCo damping.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from naogait.model.joints import JOINT_INDEX, JOINT_NAMES
 from naogait.model.postures import WALKING_STIFFNESS
 from naogait.signals import JointCommand
 from naogait.sim.gap import ServoConfig
+from naogait.sim.motors import servo_law
 from naogait.sim.sensors import NaoIndex
 
 #: Stiffness the servos hold before the first command arrives, in NAOqi order: the walking
@@ -65,16 +69,18 @@ class Servos:
         if not np.array_equal(ix.actuator_id, np.arange(n_act)) or m.nu != n_act:
             raise InvalidInput("model actuators must be the joint servos, in NAOqi order")
         self._actuated = ix.actuated
-        self._kp = config.kp
+        self._kp = np.array([servo_law(config, JOINT_NAMES[i]).kp for i in ix.actuated])
         self._gain_scaling = config.gain_follows_stiffness
         self._torque_limit = ix.torque_limit
         self._err = np.zeros(n_act)
         self._q_out = np.zeros(n_act)
-        # q_out (actuated joints) = selector @ qpos: motor angle plus play angle
+        # q_fb (actuated joints) = selector @ qpos: the motor angle, plus the play angle when
+        # the board regulates the output
         self._output_selector = np.zeros((n_act, m.nq))
         self._output_selector[np.arange(n_act), ix.motor_qadr[ix.actuated]] = 1.0
-        play_rows = np.nonzero(ix.has_play[ix.actuated])[0]
-        self._output_selector[play_rows, ix.play_qadr[ix.actuated][play_rows]] = 1.0
+        if config.feedback == "output":
+            play_rows = np.nonzero(ix.has_play[ix.actuated])[0]
+            self._output_selector[play_rows, ix.play_qadr[ix.actuated][play_rows]] = 1.0
         # Accepted command range: the joint limits with a little slack; RHipYawPitch is not a
         # motor (LHipYawPitch drives both), so any finite value passes.
         self._cmd_low = ix.lower - LIMIT_TOLERANCE
@@ -141,4 +147,4 @@ class Servos:
         self._target_act = positions[act].copy()
         self._limit_act = s * self._torque_limit
         self._neg_limit_act = -self._limit_act
-        self._kp_act = self._kp * s if self._gain_scaling else np.full(len(act), self._kp)
+        self._kp_act = self._kp * s if self._gain_scaling else self._kp
