@@ -49,6 +49,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from naogait.errors import InvalidInput
 from naogait.model.joints import JOINT_NAMES
 from naogait.model.nao import FSR_NAMES, NaoModel
 from naogait.physics import GRAVITY
@@ -61,6 +62,11 @@ FSR_SITES: tuple[str, ...] = ("LFsrFL", "LFsrFR", "LFsrRL", "LFsrRR",
                               "RFsrFL", "RFsrFR", "RFsrRL", "RFsrRR")  # fmt: skip
 
 _HAND_CHILD = {"LHand": "LFingers", "RHand": "RFingers"}
+
+#: MuJoCo integrators by :attr:`SceneConfig.integrator` name.
+_INTEGRATORS = {"implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+                "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+                "rk4": mujoco.mjtIntegrator.mjINT_RK4}  # fmt: skip
 
 # Contact sensor encoding (mjsSensor.intprm = [data field bits, reduction, slots]).
 _CONTACT_FOUND = 1 << int(mujoco.mjtConDataField.mjCONDATA_FOUND)
@@ -76,6 +82,8 @@ class SceneConfig:
     Attributes:
         max_timestep: Longest physics step [s]; the simulation uses the largest step that
             divides its control period (see the module docstring).
+        integrator: MuJoCo integrator: ``"implicitfast"`` (see the module docstring),
+            ``"implicit"`` or ``"rk4"`` (for checking that results do not depend on it).
         floor_friction: Sliding, torsional, rolling friction of the floor (rubber soles on
             carpet: sliding 1.0, assumed; MuJoCo's defaults for the other two).
         sole_thickness: Height of the sole plate [m] (the NAO sole plate, assumed).
@@ -101,6 +109,7 @@ class SceneConfig:
     """
 
     max_timestep: float = 1.0 / 300.0
+    integrator: str = "implicitfast"
     floor_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
     sole_thickness: float = 0.012
     sole_pad_radius: float = 0.002
@@ -117,6 +126,11 @@ class SceneConfig:
     camera_offset: tuple[float, float, float] = (0.6, -1.1, 0.3)
     stop_solref: tuple[float, float] = (0.0067, 1.0)
     stop_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.001, 0.5, 2.0)
+
+    def __post_init__(self) -> None:
+        if self.integrator not in _INTEGRATORS:
+            raise InvalidInput(f"SceneConfig.integrator must be one of {sorted(_INTEGRATORS)}, "
+                               f"got {self.integrator!r}")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -258,7 +272,7 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
     ball = ball or BallConfig()
     colors = Materials()
     spec.option.timestep = scene.max_timestep
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.integrator = _INTEGRATORS[scene.integrator]
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.gravity = [0.0, 0.0, -GRAVITY]
     spec.visual.global_.offwidth = scene.offscreen_size[0]
