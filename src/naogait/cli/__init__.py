@@ -18,6 +18,7 @@ def _register() -> None:
     # inside the command functions).
     from naogait.cli.bench import bench
     from naogait.cli.demo import demo
+    from naogait.cli.identify import identify
     from naogait.cli.plan import plan
     from naogait.cli.pose import pose
     from naogait.cli.reproduce import reproduce
@@ -27,6 +28,7 @@ def _register() -> None:
 
     main.add_command(bench)
     main.add_command(demo)
+    main.add_command(identify)
     main.add_command(plan)
     main.add_command(pose)
     main.add_command(reproduce)
