@@ -23,7 +23,7 @@ def test_target_kinds() -> None:
     assert at_most.met(1.5) and not at_most.met(1.6)
     at_least = Target("k", "q", 50.0, 0.0, "%", "at_least", "s")
     assert at_least.met(50.0) and not at_least.met(49.9)
-    with pytest.raises(InvalidInput, match="Target.kind"):
+    with pytest.raises(InvalidInput, match=r"Target\.kind"):
         Target("k", "q", 1.0, 0.0, "-", "about", "s")
 
 
