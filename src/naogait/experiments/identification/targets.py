@@ -109,9 +109,13 @@ class IdentificationConfig:
         lag_amplitude_loaded: Sinusoid amplitude on LKneePitch [rad] (0.05: the standing robot
             bobs by millimetres and does not fall).
         lag_duration: Record [s]; the first second is discarded (start-up transient).
-        pitch_push: Impulse of the chest pushes, backward then forward [N s] (a hand push that
-            crosses the hip and ankle play without tipping the robot).
-        roll_push: Impulse of the lateral pushes on the one-leg stance [N s].
+        pitch_push: Impulse of the chest pushes, backward then forward [N s]: hand pushes that
+            make every pitch joint of the leg cross its play without tipping the robot. The
+            measured sweep plateaus at the play between about 0.7 and 0.9 N s; weaker pushes
+            leave the gravity-loaded knee on one stop in some robots and not in others, and
+            stronger ones add the servos' compliance.
+        roll_push: Impulse of the lateral pushes on the one-leg stance [N s] (the same
+            plateau, between about 0.4 and 0.5 N s).
         push_height: Height of the pushed point [m] (the chest).
         still_window: Window of the standing-still measurement [s] (the first 2 s settle).
         step_sizes_forward: Forward step sizes of the 6.2 envelope [m] (thesis: 0-50 mm in
@@ -133,8 +137,8 @@ class IdentificationConfig:
     lag_amplitude_unloaded: float = 0.1
     lag_amplitude_loaded: float = 0.05
     lag_duration: float = 4.0
-    pitch_push: float = 0.5
-    roll_push: float = 0.3
+    pitch_push: float = 0.8
+    roll_push: float = 0.4
     push_height: float = 0.35
     still_window: tuple[float, float] = (2.0, 5.0)
     step_sizes_forward: tuple[float, ...] = (0.0, 0.01, 0.02, 0.03)
