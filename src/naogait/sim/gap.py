@@ -1,32 +1,33 @@
 """The reality gap: what separates the simulated NAO from a perfect model (thesis 3.3-3.4).
 
-The thesis' open-loop gait walked in simulation and failed on the real robot; chapter 3 measured
-why. :class:`RealityGap` gathers every effect it measured, each as a named parameter with its
-source, in small frozen configs:
+The thesis' open-loop gait walked in simulation and failed on the real robot; chapter 3
+measured why. :class:`RealityGap` gathers every effect, each a named parameter with its source,
+in small frozen configs:
 
-* :class:`LagConfig`: sensorimotor lag. The thesis commanded a 2 Hz sinusoid to a joint and
-  found the cross-correlation with the joint reading peaking at 40 ms (3.4.1, Fig. 3.8). Here
-  that total is a one-cycle command transport, a one-cycle sensor transport, the cycle in
-  which a command acts before the next reading (inherent in any sampled loop) and the
-  servo's own response (:class:`ServoConfig`, about 10 ms at 2 Hz for an unloaded joint):
-  40 ms, measured by ``tests/sim/test_sim_gap.py`` the way the thesis did.
-* :class:`BacklashConfig`: gear play in the leg joints, modelled physically as an unactuated
-  hinge in series with each joint, free within its range. Sized so that the play accumulated
-  along one leg is 10 degrees of torso pitch and 4 of roll (3.4.2, Fig. 3.9).
-* :class:`ServoConfig`: position servos of finite stiffness (kp 21.1 N m/rad, identified on a
-  NAO V6), closed on the joint output behind the play. NAOqi stiffness is a fraction of the
-  maximum torque (``shared/nao/servos.md``): it scales the torque limit (and, as an option,
-  the gain).
+* :class:`LagConfig`: transport delays. With the sampling cycle and the servo's own response
+  they make the 40 ms the thesis measured between a 2 Hz command and the joint reading
+  (3.4.1, Fig. 3.8), on an unloaded and on a loaded joint.
+* :class:`ServoConfig`: position servos built from the joint motors (:mod:`naogait.sim.motors`):
+  a proportional loop on the motor boards whose gain is the boards' duty per radian times each
+  joint's stall torque, the motors' back-EMF as damping, NAOqi's stiffness as a cap on the
+  duty (``shared/nao/servos.md``).
+* :class:`BacklashConfig`: gear play in the leg joints, an unactuated hinge in series with
+  each joint with friction inside; 10 degrees of torso pitch and 4 of roll when the robot is
+  pushed (3.4.2, Fig. 3.9).
 * :class:`ImuConfig`: accelerometer quantised at 0.175 m/s^2 with offset and gain error
   (3.3.2, Fig. 3.4), gyro with offset, noise and 5 % gain error (3.3.3).
 * :class:`FsrConfig`: FSRs noisy and uneven per sensor, fine for contact, useless for the CoP
   (3.3.1, Figs. 3.2-3.3).
 * :class:`ModelErrorConfig`: the simulated body differs from the controller's ``NaoModel``
   (link masses and CoMs), seeded.
+* :class:`ContactConfig`: the soles' shape and rubber.
 
-Presets: :func:`ideal` (every effect off, stiff servos), :func:`thesis` (default: the values of
-chapter 3 and the NAO facts) and :func:`harsh` (a worn robot). Values without a measured
-source are marked "assumed" in their comment; none was chosen to make a gait work.
+Presets: :func:`thesis` (default): the thesis' robot, identified on its hardware measurements
+and open-loop results (``docs/plant-identification.md``, ``naogait identify``); :func:`worn`:
+the simulated robot as it was before the identification; :func:`harsh`: harsher than
+``thesis`` (assumed scalings); :func:`ideal`: every effect off. Values without a measured
+source are marked "assumed" or "fitted" (with the target and the plausible range) in their
+comment; none was set from a closed-loop result.
 """
 
 from __future__ import annotations
@@ -81,21 +82,33 @@ class ServoConfig:
     Attributes:
         kp: Proportional gain at stiffness 1 [N m/rad], the same on every joint, used when
             ``board_gain`` is ``None``: 21.1, identified on a NAO V6 by HULKs
-            (``shared/nao/servos.md``).
+            (``shared/nao/servos.md``; the ``worn`` preset).
         board_gain: The motor boards' proportional gain ``c`` [1/rad] (duty per radian of
             error): each joint's gain is ``c`` times its stall torque (``motors`` eq. 1);
-            ``None`` uses ``kp`` on every joint.
+            ``None`` uses ``kp`` on every joint. 12/rad (full duty at 4.8 degrees of error),
+            fitted to the 40 ms lag of the unloaded head yaw and of a loaded knee (thesis
+            3.4.1) in the plausible range 2.5-20/rad (2.5: HULKs' 21.1 N m/rad on a pitch
+            joint; 20: full duty at 3 degrees): knees, hip and ankle pitch 102 N m/rad, hip
+            and ankle roll 157, head yaw 26 (``docs/plant-identification.md``).
         torque_limit: Torque at stiffness 1 [N m], capped per joint by the joint stall torque
-            from the V6 datasheet (``motor_V6_datasheet``) when ``cap_at_stall_torque``.
+            from the V6 datasheet (``motor_V6_datasheet``) when ``cap_at_stall_torque``:
+            unbounded, so the cap is the stall torque itself (NAOqi's stiffness caps the
+            duty, ``motors`` eq. 1). HULKs' uniform 5 N m (``worn``) is below the leg
+            motors' 8.5-13 N m.
         damping: Viscous damping on the motor side [N m s/rad], the same on every joint;
-            ``None``: each joint's back-EMF damping ``tau_s / w_0`` from its motor
-            (``motors`` eq. 1).
+            ``None`` (default): each joint's back-EMF damping ``tau_s / w_0`` from its motor
+            (``motors`` eq. 1): 1.22 on the pitch joints of the legs, close to HULKs'
+            identified 1.084, 2.89 on the roll joints, 0.29 on the head yaw.
         armature: Rotor inertia reflected through the gear [kg m^2]. Order of a 22 mm coreless
             motor's rotor (about 3 g cm^2, assumed) times the leg gear ratio squared (130.85^2,
             datasheet).
         frictionloss: Dry friction of the gear train [N m] (HULKs identification).
         feedback: The angle the motor board regulates: ``"output"``, the joint output behind
-            the play (what the encoders read), or ``"motor"``, the motor side of the play.
+            the play (what the encoders read), or ``"motor"`` (default), the motor side of the
+            play. Identified: a servo stiff enough for the measured lag that regulates the
+            output behind the measured play hunts around it (the standing robot sways by 3
+            degrees at 1.4 Hz), which the real robot does not (its gyro offset is calibrated
+            on the still robot, thesis 5.2); regulating the motor side it stands still.
         encoder_resolution: Joint reading quantum [rad]: 12-bit magnetic rotary encoders,
             2 pi / 4096 (V6 datasheet, ``other_sensor_frames.encoders``); 0 for exact readings.
         cap_at_stall_torque: Cap ``torque_limit`` per joint at the datasheet stall torque.
@@ -105,12 +118,12 @@ class ServoConfig:
     """
 
     kp: float = 21.1
-    board_gain: float | None = None
-    torque_limit: float = 5.0
-    damping: float | None = 0.30
+    board_gain: float | None = 12.0
+    torque_limit: float = math.inf
+    damping: float | None = None
     armature: float = 0.005
     frictionloss: float = 0.03
-    feedback: str = "output"
+    feedback: str = "motor"
     encoder_resolution: float = 2.0 * math.pi / 4096.0
     gain_follows_stiffness: bool = False
     cap_at_stall_torque: bool = True
@@ -126,24 +139,28 @@ class BacklashConfig:
     """Gear play, split evenly over the joints of each chain of one leg (thesis 3.4.2).
 
     Attributes:
-        pitch_chain: Total play of HipPitch + KneePitch + AnklePitch [rad]: 10 degrees of torso
-            pitch when the standing robot is pushed (Fig. 3.9a).
-        roll_chain: Total play of HipRoll + AnkleRoll [rad]: 4 degrees of torso roll (Fig. 3.9b).
+        pitch_chain: Total play of HipPitch + KneePitch + AnklePitch [rad]: 9 degrees, fitted
+            so that the standing robot pushed back and forth sweeps the thesis' 10 degrees of
+            torso pitch (Fig. 3.9a; with the servos' compliance on top), range 6-12.
+        roll_chain: Total play of HipRoll + AnkleRoll [rad]: 4.5 degrees, fitted to the 4
+            degrees of torso roll of the one-leg stance pushed sideways (Fig. 3.9b), range
+            3-6.
         hip_yaw_pitch: Play of the HipYawPitch joints [rad]: not measured in the thesis; 0 so
             the chains carry exactly the measured totals.
         play_damping: Viscous friction inside the play [N m s/rad] (assumed: grease between
             the teeth; small against the servo's damping).
         play_friction: Dry friction inside the play [N m]: the gear stages behind the
-            clearance drag on the output while it crosses the play.
+            clearance drag on the output while it crosses the play; 0.05 (assumed, of the
+            order of the gear train's 0.03 N m).
         play_armature: Inertia added to each play joint [kg m^2] (numerical regularisation,
             well below the output links' own inertia).
     """
 
-    pitch_chain: float = 10.0 * _DEG
-    roll_chain: float = 4.0 * _DEG
+    pitch_chain: float = 9.0 * _DEG
+    roll_chain: float = 4.5 * _DEG
     hip_yaw_pitch: float = 0.0
     play_damping: float = 0.005
-    play_friction: float = 0.0
+    play_friction: float = 0.05
     play_armature: float = 1e-5
 
     def width(self, joint: str) -> float:
@@ -229,12 +246,15 @@ class ContactConfig:
             sole outline (the fewest that keep 97 % of its area,
             :func:`naogait.sim.soles.sole_pads`), or ``"box"``, the outline's bounding box
             (14 % more support area than the foot).
+            Default ``"outline"``: the foot's shape (thesis-era HULKs outline, 12.3 cm^2).
         solref: MuJoCo contact reference of the soles (time constant [s], damping ratio):
-            ``(0.02, 1.0)`` is MuJoCo's default (critically damped).
+            20 ms as MuJoCo's default, damping ratio 0.3 (rubber gives back part of an
+            impact): fitted to the 18 % rebound reduction of 6.3.1 in the range 0.2-1.0
+            (below 0.2 the soles bounce; 1.0 is MuJoCo's critically damped default).
     """
 
-    sole: str = "box"
-    solref: tuple[float, float] = (0.02, 1.0)
+    sole: str = "outline"
+    solref: tuple[float, float] = (0.02, 0.3)
 
     def __post_init__(self) -> None:
         if self.sole not in ("outline", "box"):
@@ -286,7 +306,12 @@ class RealityGap:
 
 
 def thesis() -> RealityGap:
-    """The default gap: chapter 3's measurements and the NAO facts."""
+    """The default gap: the robot of the thesis, identified (``docs/plant-identification.md``).
+
+    Fitted on seeds 0-9 to the thesis' hardware measurements (chapter 3) and its open-loop
+    results (chapter 6), inside physically plausible ranges; every value states its source
+    or ``fitted``.
+    """
     return RealityGap()
 
 
@@ -299,9 +324,11 @@ def ideal() -> RealityGap:
     return RealityGap(
         name="ideal",
         lag=LagConfig(command_delay=0.0, sensor_delay=0.0),
-        servo=ServoConfig(kp=300.0, torque_limit=20.0, damping=1.5, armature=0.005,
-                          frictionloss=0.0, encoder_resolution=0.0, cap_at_stall_torque=False),
-        backlash=BacklashConfig(pitch_chain=0.0, roll_chain=0.0, hip_yaw_pitch=0.0),
+        servo=ServoConfig(kp=300.0, board_gain=None, torque_limit=20.0, damping=1.5,
+                          armature=0.005, frictionloss=0.0, feedback="output",
+                          encoder_resolution=0.0, cap_at_stall_torque=False),
+        backlash=BacklashConfig(pitch_chain=0.0, roll_chain=0.0, hip_yaw_pitch=0.0,
+                                play_friction=0.0),
         imu=ImuConfig(accel_step=0.0, accel_offset_std=0.0, accel_gain_error=0.0,
                       accel_noise_std=0.0, gyro_offset_std=0.0, gyro_gain_error=0.0,
                       gyro_noise_std=0.0, gyro_range=math.inf, accel_range=math.inf,
@@ -309,29 +336,33 @@ def ideal() -> RealityGap:
         fsr=FsrConfig(gain_min=1.0, gain_max=1.0, deadband_max=0.0, noise_std=0.0,
                       range_max=math.inf),
         model_error=ModelErrorConfig(mass_std=0.0, com_std=0.0),
+        contact=ContactConfig(sole="box", solref=(0.02, 1.0)),
     )  # fmt: skip
 
 
 def harsh() -> RealityGap:
     """A worn robot (assumed scalings of :func:`thesis`, not measured).
 
-    Half as much play again (15 / 6 degrees), 20 % weaker servos with twice the gear
-    friction, one more cycle of command lag, twice the sensor errors and the model error.
+    Half as much play again (13.5 / 6.75 degrees), 20 % weaker servos (board gain) with twice
+    the gear friction, one more cycle of command lag, twice the sensor errors and the model
+    error.
     """
     base = thesis()
+    board_gain = None if base.servo.board_gain is None else 0.8 * base.servo.board_gain
     return RealityGap(
         name="harsh",
         lag=replace(base.lag, command_delay=0.020),
-        servo=replace(base.servo, kp=0.8 * base.servo.kp,
-                      torque_limit=0.8 * base.servo.torque_limit,
+        servo=replace(base.servo, kp=0.8 * base.servo.kp, board_gain=board_gain,
                       frictionloss=2.0 * base.servo.frictionloss),
-        backlash=replace(base.backlash, pitch_chain=15.0 * _DEG, roll_chain=6.0 * _DEG),
+        backlash=replace(base.backlash, pitch_chain=1.5 * base.backlash.pitch_chain,
+                         roll_chain=1.5 * base.backlash.roll_chain),
         imu=replace(base.imu, accel_offset_std=2 * base.imu.accel_offset_std,
                     accel_gain_error=2 * base.imu.accel_gain_error,
                     gyro_offset_std=2 * base.imu.gyro_offset_std,
                     gyro_noise_std=2 * base.imu.gyro_noise_std),
         fsr=replace(base.fsr, gain_min=0.25, deadband_max=6.0, noise_std=1.0),
         model_error=ModelErrorConfig(mass_std=0.10, com_std=0.006),
+        contact=base.contact,
     )  # fmt: skip
 
 

@@ -222,7 +222,7 @@ def ablation_gaps(base: Any, ideal: Any) -> dict[str, Any]:
 def numerics_configs(config: IdentificationConfig = DEFAULT_IDENTIFICATION
                      ) -> dict[str, IdentificationConfig]:  # fmt: skip
     """The numerics check: the default step and integrator, half the step, RK4."""
-    from naogait.sim import SceneConfig
+    from naogait.sim.builder import SceneConfig
 
     base = config.scene or SceneConfig()
     return {
