@@ -19,9 +19,10 @@ The model:
 * Collision shapes: a box per sole spanning the sole outline's extents, capsules for thighs,
   shins and arms, a box for the torso and a sphere for the head. Robot shapes touch the floor
   and the pendulum ball; the two feet also touch each other; nothing else self-collides.
-* Sites ``imu`` (accelerometer position), ``gyrometer``, ``l_sole``, ``r_sole`` and one per FSR
-  (``LFsrFL`` ...); sensors ``gyro`` and ``accelerometer`` on the IMU and the whole-robot CoM
-  (``com``). FSR loads come from the sole contact forces (:mod:`naogait.sim.sensors`).
+* Sites ``imu`` (accelerometer position), ``gyrometer``, ``l_sole``, ``r_sole``, one per FSR
+  (``LFsrFL`` ...) and ``torso`` (the torso's frame); sensors ``gyro`` and ``accelerometer``
+  on the IMU and the whole-robot CoM (``com``). FSR loads come from the sole contact forces
+  (:mod:`naogait.sim.sensors`).
 * A floor with rubber-on-carpet friction, a pendulum ball parked out of the way
   (:class:`~naogait.sim.disturbances.PendulumBall`), a camera ``follow`` that tracks the robot.
 
@@ -305,6 +306,7 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
         link = "LFoot" if site.startswith("L") else "RFoot"
         spec.body(frames.link_body[link]).add_site(name=site, pos=list(pos),
                                                    size=[0.004] * 3, group=4)
+    torso.add_site(name="torso", size=[0.005] * 3, group=4)  # the torso's pose in the world
     spec.add_sensor(name="gyro", type=mujoco.mjtSensor.mjSENS_GYRO, objname="gyrometer",
                     objtype=mujoco.mjtObj.mjOBJ_SITE)
     spec.add_sensor(name="accelerometer", type=mujoco.mjtSensor.mjSENS_ACCELEROMETER,

@@ -269,7 +269,7 @@ class PendulumBall:
         ix = sim.index
         _, radius, length = sim.ball_parameters()
         u = np.array([math.cos(travel_yaw), math.sin(travel_yaw), 0.0])
-        rot = d.xmat[ix.torso_body].reshape(3, 3)
+        rot = sim.truth.torso_rotation(d)
         box = sim.scene.torso_box
         centre_t = np.array([(box[0] + box[1]) / 2, (box[2] + box[3]) / 2, (box[4] + box[5]) / 2])
         half = np.array([(box[1] - box[0]) / 2, (box[3] - box[2]) / 2, (box[5] - box[4]) / 2])

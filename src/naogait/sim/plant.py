@@ -358,7 +358,7 @@ class Plant:
 
     def torso_yaw(self) -> float:
         """Heading of the torso x axis in the world [rad]."""
-        r = self.mj_data.xmat[self.index.torso_body]
+        r = self.mj_data.site_xmat[self.index.torso_site]
         return math.atan2(r[3], r[0])
 
     def record_event(self, kind: str, detail: str = "") -> None:

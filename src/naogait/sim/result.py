@@ -224,7 +224,7 @@ class RunLog:
         a["meas_torso_angles"][k] = frame.torso_angles
         a["true_fsr"][k] = contact.fsr
         a["torso_pos"][k] = d.xpos[ix.torso_body]
-        a["torso_xmat"][k] = d.xmat[ix.torso_body]
+        a["torso_xmat"][k] = d.site_xmat[ix.torso_site]
         a["zmp"][k] = contact.zmp_world
         a["cop_left"][k] = contact.cop_world[0]
         a["cop_right"][k] = contact.cop_world[1]

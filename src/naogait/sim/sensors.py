@@ -41,6 +41,8 @@ class NaoIndex:
         lower: Motor joint lower limits in NAOqi order [rad], (26,).
         upper: Motor joint upper limits [rad], (26,).
         torso_body: Body id of the torso.
+        torso_site: Site id of the torso's NAO frame (``torso``; its axes may differ from the
+            torso body's, see :class:`~naogait.sim.builder.RobotFrames`).
         robot_bodies: Body ids of the robot (torso subtree).
         sole_geoms: ``{"left": ids, "right": ids}``: the geoms each sole touches the floor
             with (its box, or the pads of its outline).
@@ -95,6 +97,7 @@ class NaoIndex:
         self.fsr_site = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, n)
                                   for n in FSR_SITES], dtype=np.intp)  # fmt: skip
         self.imu_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "imu")
+        self.torso_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "torso")
 
         def sadr(name: str) -> int:
             return int(m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name)])
@@ -157,15 +160,19 @@ class TrueSensors:
     def __init__(self, m: mujoco.MjModel, index: NaoIndex) -> None:
         self.m = m
         self.ix = index
-        # FSR load sharing: pseudo-inverse of [1; x; y] per foot, positions in the sole frame.
+        # FSR load sharing: pseudo-inverse of [1; x; y] per foot, positions in the sole frame,
+        # R_bs^T (p_fsr - p_sole) from the sites in the foot body.
         self.sole_sites = (index.sole_site["left"], index.sole_site["right"])
         self._fsr_pinv = []
         self._fsr_xy = []
         for k, side in enumerate(_SIDES):
             sole = index.sole_site[side]
+            rot = np.empty(9)
+            mujoco.mju_quat2Mat(rot, m.site_quat[sole])
+            rot = rot.reshape(3, 3)
             pts = []
             for s in index.fsr_site[4 * k: 4 * k + 4]:
-                pts.append(m.site_pos[s][:2] - m.site_pos[sole][:2])
+                pts.append((rot.T @ (m.site_pos[s] - m.site_pos[sole]))[:2])
             pts = np.array(pts)
             a = np.vstack([np.ones(4), pts[:, 0], pts[:, 1]])
             self._fsr_pinv.append(np.linalg.pinv(a).tolist())
@@ -198,8 +205,8 @@ class TrueSensors:
         return d.sensordata[a:a + 3].copy()
 
     def torso_rotation(self, d: mujoco.MjData) -> np.ndarray:
-        """Torso orientation in the world, 3x3."""
-        return d.xmat[self.ix.torso_body].reshape(3, 3).copy()
+        """Orientation of the torso's NAO frame in the world, 3x3."""
+        return d.site_xmat[self.ix.torso_site].reshape(3, 3).copy()
 
     def torso_position(self, d: mujoco.MjData) -> np.ndarray:
         """Torso frame origin in the world [m], (3,)."""
