@@ -16,15 +16,20 @@ The model:
 * One torque actuator per motor, named after its joint (no ``RHipYawPitch``). The position
   servo law runs in the simulation loop because the NAO closes it on the output angle, behind
   the play (:class:`~naogait.sim.gap.ServoConfig`).
-* Collision shapes: a box per sole spanning the sole outline's extents, capsules for thighs,
-  shins and arms, a box for the torso and a sphere for the head. Robot shapes touch the floor
-  and the pendulum ball; the two feet also touch each other; nothing else self-collides.
-* Sites ``imu`` (accelerometer position), ``gyrometer``, ``l_sole``, ``r_sole``, one per FSR
-  (``LFsrFL`` ...) and ``torso`` (the torso's frame); sensors ``gyro`` and ``accelerometer``
-  on the IMU and the whole-robot CoM (``com``). FSR loads come from the sole contact forces
-  (:mod:`naogait.sim.sensors`).
+* Collision shapes (:mod:`naogait.sim.shapes`): the soles (a box spanning the sole outline's
+  extents, or pads on the outline), capsules for thighs, shins and arms, a box for the torso
+  and a sphere for the head. Robot shapes touch the floor and the pendulum ball; the two feet
+  also touch each other; nothing else self-collides.
+* Sites ``imu`` (accelerometer), ``gyrometer``, ``l_sole``, ``r_sole``, one per FSR
+  (``LFsrFL`` ...) and ``torso`` (the torso's NAO frame); sensors ``gyro`` and
+  ``accelerometer`` on the IMU sites, whose axes are the torso's, and the whole-robot CoM
+  (``com``). FSR loads come from the sole contact forces (:mod:`naogait.sim.sensors`).
 * A floor with rubber-on-carpet friction, a pendulum ball parked out of the way
   (:class:`~naogait.sim.disturbances.PendulumBall`), a camera ``follow`` that tracks the robot.
+
+Another description (:mod:`naogait.sim.urdf`) may give its bodies other axes than the NAO
+links': :class:`RobotFrames` holds each link's NAO axes in its body, and shapes, sites and
+the camera are placed in those axes.
 
 Integrator, step and friction cone: ``implicitfast`` with a step of at most 1/300 s (3.33 ms
 for the 10 ms NAOqi cycle, 3 ms for the 12 ms LoLA cycle: three or four steps per control
@@ -44,7 +49,7 @@ two steps).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import mujoco
@@ -56,7 +61,7 @@ from naogait.model.nao import FSR_NAMES, NaoModel
 from naogait.physics import GRAVITY
 from naogait.sim.gap import ContactConfig, RealityGap
 from naogait.sim.motors import servo_law
-from naogait.sim.soles import sole_pads
+from naogait.sim.shapes import BodyAxes, Materials, add_robot_shapes
 
 #: Short FSR site names in the order of :data:`naogait.model.nao.FSR_NAMES`.
 FSR_SITES: tuple[str, ...] = ("LFsrFL", "LFsrFR", "LFsrRL", "LFsrRR",
@@ -150,35 +155,45 @@ class BallConfig:
 
 
 @dataclass(frozen=True)
+class FramePose:
+    """A frame fixed in a body: ``p_body = position + rotation p_frame``.
+
+    Attributes:
+        position: The frame's origin in the body [m], (3,).
+        rotation: ``R_body_frame``, the frame's axes in body coordinates (3x3).
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+
+
+@dataclass(frozen=True)
 class RobotFrames:
-    """Where the sensors and soles sit on the bodies of one robot description.
+    """Where the links' NAO axes, the soles and the sensors sit on the bodies of one description.
 
     Attributes:
         link_body: Aldebaran link name -> MuJoCo body name.
-        sole: Side -> sole frame origin in its foot body [m].
+        nao_axes: MuJoCo body name -> ``R_body_nao`` (3x3), for every robot body: the axes of
+            the NAO link convention (x forward, y left, z up in the zero pose) in the body's
+            coordinates, ``p_body = R_body_nao p_nao``; the identity when the body has the NAO
+            axes.
+        sole: Side -> the sole frame (x forward, z up, origin on the sole plane) in its foot
+            body.
         fsr: FSR site name (:data:`FSR_SITES`) -> position in its foot body [m].
-        accelerometer: Accelerometer position in the torso body [m].
-        gyrometer: Gyrometer position in the torso body [m].
+        accelerometer: The accelerometer in the torso body; its axes are the sensor's.
+        gyrometer: The gyrometer in the torso body; its axes are the sensor's.
     """
 
     link_body: Mapping[str, str]
-    sole: Mapping[str, np.ndarray]
+    nao_axes: Mapping[str, np.ndarray]
+    sole: Mapping[str, FramePose]
     fsr: Mapping[str, np.ndarray]
-    accelerometer: np.ndarray
-    gyrometer: np.ndarray
+    accelerometer: FramePose
+    gyrometer: FramePose
 
-
-@dataclass
-class Materials:
-    """Colours of the robot (NAO: white shell, grey joints and feet, dark visor)."""
-
-    shell: tuple = (0.93, 0.93, 0.95, 1.0)
-    joint: tuple = (0.45, 0.47, 0.50, 1.0)
-    foot: tuple = (0.30, 0.32, 0.35, 1.0)
-    accent: tuple = (0.95, 0.55, 0.15, 1.0)
-    visor: tuple = (0.10, 0.10, 0.12, 1.0)
-    ball: tuple = (0.95, 0.95, 0.30, 1.0)
-    extra: dict = field(default_factory=dict)
+    def link_axes(self, link: str) -> np.ndarray:
+        """``R_body_nao`` of the body of the Aldebaran link ``link`` (3x3)."""
+        return self.nao_axes[self.link_body[link]]
 
 
 def nao_frames(model: NaoModel) -> RobotFrames:
@@ -186,11 +201,12 @@ def nao_frames(model: NaoModel) -> RobotFrames:
     fh = model.foot.foot_height
     return RobotFrames(
         link_body={name: name for name in model.links},
-        sole={"left": np.array([0.0, 0.0, -fh]), "right": np.array([0.0, 0.0, -fh])},
+        nao_axes={name: np.eye(3) for name in (*model.links, *_HAND_CHILD.values())},
+        sole={side: FramePose(np.array([0.0, 0.0, -fh])) for side in ("left", "right")},
         fsr={site: np.array(model.foot.fsr_positions[full])
              for site, full in zip(FSR_SITES, FSR_NAMES, strict=True)},
-        accelerometer=np.array(model.imu.accelerometer),
-        gyrometer=np.array(model.imu.gyrometer),
+        accelerometer=FramePose(np.array(model.imu.accelerometer)),
+        gyrometer=FramePose(np.array(model.imu.gyrometer)),
     )  # fmt: skip
 
 
@@ -263,7 +279,7 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
         spec: Spec with the robot's bodies and NAOqi-named hinge joints; root body = torso.
         model: NAO description (shape extents, foot outline, joint order).
         gap: Servo and backlash parameters.
-        frames: Where soles, FSRs and the IMU sit on the bodies.
+        frames: The links' NAO axes in their bodies, and where soles, FSRs and the IMU sit.
         scene: Physics options and shapes.
         ball: Pendulum ball.
         couple_hip_yaw_pitch: Add the RHipYawPitch = LHipYawPitch equality (False when the
@@ -293,20 +309,8 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
         act.set_to_motor()
         act.ctrlrange = [-limit, limit]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    _add_shapes(spec, model, frames, scene, colors, gap)
-    torso = spec.body(frames.link_body["Torso"])
-    torso.add_site(name="imu", pos=list(frames.accelerometer), size=[0.006] * 3,
-                   rgba=[1, 0, 0, 1], group=4)
-    torso.add_site(name="gyrometer", pos=list(frames.gyrometer), size=[0.005] * 3, group=4)
-    for side, link in (("left", "LFoot"), ("right", "RFoot")):
-        foot = spec.body(frames.link_body[link])
-        foot.add_site(name=f"{side[0]}_sole", pos=list(frames.sole[side]), size=[0.005] * 3,
-                      group=4)
-    for site, pos in frames.fsr.items():
-        link = "LFoot" if site.startswith("L") else "RFoot"
-        spec.body(frames.link_body[link]).add_site(name=site, pos=list(pos),
-                                                   size=[0.004] * 3, group=4)
-    torso.add_site(name="torso", size=[0.005] * 3, group=4)  # the torso's pose in the world
+    add_robot_shapes(spec, model, frames, scene, colors, gap.contact)
+    _add_sites(spec, frames)
     spec.add_sensor(name="gyro", type=mujoco.mjtSensor.mjSENS_GYRO, objname="gyrometer",
                     objtype=mujoco.mjtObj.mjOBJ_SITE)
     spec.add_sensor(name="accelerometer", type=mujoco.mjtSensor.mjSENS_ACCELEROMETER,
@@ -316,8 +320,34 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
     _add_contact_sensors(spec, frames, gap.contact)
     _add_ball(spec, scene, ball, colors, frames.link_body["Torso"])
     offset = np.asarray(scene.camera_offset)
+    torso = BodyAxes(spec.body(frames.link_body["Torso"]), frames.link_axes("Torso"))
     torso.add_camera(name="follow", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
                      pos=list(offset), xyaxes=camera_xyaxes(-offset))
+
+
+def _add_sites(spec: mujoco.MjSpec, frames: RobotFrames) -> None:
+    """Sites ``imu``, ``gyrometer``, ``l_sole``, ``r_sole``, one per FSR, and ``torso``.
+
+    ``torso`` is the torso's NAO frame at the torso body's origin (``nao_axes``): the
+    torso's pose in the world for the sensors, the log and fall detection.
+    """
+    torso = spec.body(frames.link_body["Torso"])
+    accel, gyro = frames.accelerometer, frames.gyrometer
+    BodyAxes(torso, accel.rotation).add_frame_site(accel.position, name="imu",
+                                                   size=[0.006] * 3, rgba=[1, 0, 0, 1],
+                                                   group=4)  # fmt: skip
+    BodyAxes(torso, gyro.rotation).add_frame_site(gyro.position, name="gyrometer",
+                                                  size=[0.005] * 3, group=4)
+    for side, link in (("left", "LFoot"), ("right", "RFoot")):
+        sole = frames.sole[side]
+        BodyAxes(spec.body(frames.link_body[link]), sole.rotation).add_frame_site(
+            sole.position, name=f"{side[0]}_sole", size=[0.005] * 3, group=4)
+    for site, pos in frames.fsr.items():
+        link = "LFoot" if site.startswith("L") else "RFoot"
+        spec.body(frames.link_body[link]).add_site(name=site, pos=list(pos),
+                                                   size=[0.004] * 3, group=4)
+    BodyAxes(torso, frames.link_axes("Torso")).add_frame_site(
+        np.zeros(3), name="torso", size=[0.005] * 3, group=4)
 
 
 def _add_joint_dynamics(spec: mujoco.MjSpec, gap: RealityGap, scene: SceneConfig) -> None:
@@ -358,93 +388,6 @@ def _add_floor(spec: mujoco.MjSpec, scene: SceneConfig) -> None:
     spec.worldbody.add_light(name="sun", pos=[0.0, 0.0, 4.0], dir=[0.3, 0.2, -1.0],
                              type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, castshadow=False,
                              diffuse=[0.7, 0.7, 0.7], ambient=[0.3, 0.3, 0.3])
-
-
-def _capsule(body: mujoco.MjsBody, name: str, a, b, radius: float, rgba) -> None:
-    body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                  fromto=[*a, *b], size=[radius, 0.0, 0.0], rgba=list(rgba),
-                  contype=1, conaffinity=0, density=0.0)  # fmt: skip
-
-
-def _visual(body: mujoco.MjsBody, **kwargs) -> None:
-    body.add_geom(contype=0, conaffinity=0, density=0.0, group=1, **kwargs)
-
-
-def _add_shapes(spec: mujoco.MjSpec, model: NaoModel, frames: RobotFrames, scene: SceneConfig,
-                colors: Materials, gap: RealityGap) -> None:
-    lb = frames.link_body
-    box = scene.torso_box
-    torso = spec.body(lb["Torso"])
-    torso.add_geom(name="torso", type=mujoco.mjtGeom.mjGEOM_BOX,
-                   pos=[(box[0] + box[1]) / 2, (box[2] + box[3]) / 2, (box[4] + box[5]) / 2],
-                   size=[(box[1] - box[0]) / 2, (box[3] - box[2]) / 2, (box[5] - box[4]) / 2],
-                   rgba=list(colors.shell), contype=1, conaffinity=0, density=0.0)
-    _visual(torso, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.018, 0, 0],
-            pos=[box[1] - 0.004, 0.0, 0.06], rgba=list(colors.accent))  # chest button
-    for sign in (1.0, -1.0):
-        _visual(torso, type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.03, 0.012, 0],
-                pos=[0.0, sign * (model.lengths["ShoulderOffsetY"] - 0.012),
-                     model.lengths["ShoulderOffsetZ"]],
-                quat=[0.7071068, 0.7071068, 0.0, 0.0], rgba=list(colors.joint))
-    hx, hy, hz, hr = scene.head_sphere
-    head = spec.body(lb["Head"])
-    head.add_geom(name="head", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[hr, 0, 0],
-                  pos=[hx, hy, hz], rgba=list(colors.shell), contype=1, conaffinity=0,
-                  density=0.0)
-    _visual(head, type=mujoco.mjtGeom.mjGEOM_ELLIPSOID, size=[0.02, 0.05, 0.022],
-            pos=[hx + hr - 0.014, hy, hz + 0.008], rgba=list(colors.visor))
-    for prefix in ("L", "R"):
-        j = model.joints
-        _capsule(spec.body(lb[f"{prefix}Thigh"]), f"{prefix}Thigh", [0, 0, 0],
-                 list(j[f"{prefix}KneePitch"].origin), scene.thigh_radius, colors.shell)
-        _capsule(spec.body(lb[f"{prefix}Tibia"]), f"{prefix}Tibia", [0, 0, 0],
-                 list(j[f"{prefix}AnklePitch"].origin), scene.tibia_radius, colors.shell)
-        _visual(spec.body(lb[f"{prefix}Tibia"]), type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                size=[scene.tibia_radius + 0.004, 0, 0], rgba=list(colors.joint))
-        _capsule(spec.body(lb[f"{prefix}Bicep"]), f"{prefix}Bicep", [0.01, 0, 0],
-                 list(j[f"{prefix}ElbowYaw"].origin), scene.arm_radius, colors.shell)
-        _capsule(spec.body(lb[f"{prefix}ForeArm"]), f"{prefix}ForeArm", [0, 0, 0],
-                 list(j[f"{prefix}WristYaw"].origin), scene.forearm_radius, colors.shell)
-        _capsule(spec.body(lb[f"{prefix}Hand"]), f"{prefix}Hand", [0, 0, 0],
-                 list(j[f"{prefix}Hand"].origin), scene.forearm_radius * 0.9, colors.joint)
-        side = "left" if prefix == "L" else "right"
-        _add_sole(spec.body(lb[f"{prefix}Foot"]), prefix, model.foot.sole_rectangle(side),
-                  model.foot.sole_outline(side), frames.sole[side], gap.contact, scene, colors)
-
-
-def _add_sole(foot: mujoco.MjsBody, prefix: str, rectangle: tuple[float, float, float, float],
-              outline: np.ndarray, sole: np.ndarray, contact: ContactConfig,
-              scene: SceneConfig, colors: Materials) -> None:
-    """The sole plate of one foot and the shapes it touches the floor with.
-
-    ``contact.sole == "box"``: the plate itself (the outline's bounding box) is the collision
-    shape ``<prefix>Sole``; ``"outline"``: spheres of radius ``scene.sole_pad_radius`` on the
-    vertices of :func:`~naogait.sim.soles.sole_pads`, their bottoms on the sole plane,
-    ``<prefix>SolePad<k>``, and the plate is only drawn. The collision shapes carry
-    ``contact.solref`` and the floor's friction, with priority over the floor's contact
-    parameters.
-    """
-    x0, x1, y0, y1 = rectangle
-    t = scene.sole_thickness
-    plate = {"pos": [sole[0] + (x0 + x1) / 2, sole[1] + (y0 + y1) / 2, sole[2] + t / 2],
-             "size": [(x1 - x0) / 2, (y1 - y0) / 2, t / 2], "rgba": list(colors.foot)}
-    touch = {"contype": 3, "conaffinity": 2, "density": 0.0, "priority": 1,
-             "solref": list(contact.solref), "friction": list(scene.floor_friction)}
-    if contact.sole == "box":
-        foot.add_geom(name=f"{prefix}Sole", type=mujoco.mjtGeom.mjGEOM_BOX, **plate, **touch)
-    else:
-        _visual(foot, type=mujoco.mjtGeom.mjGEOM_BOX, **plate)
-        r = scene.sole_pad_radius
-        for k, (x, y) in enumerate(sole_pads(outline)):
-            foot.add_geom(name=f"{prefix}SolePad{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                          size=[r, 0.0, 0.0], pos=[sole[0] + x, sole[1] + y, sole[2] + r],
-                          rgba=list(colors.foot), group=3, **touch)  # fmt: skip
-    top = -sole[2] - t
-    _visual(foot, type=mujoco.mjtGeom.mjGEOM_BOX,
-            pos=[sole[0] + (x0 + x1) / 2 - 0.01, sole[1] + (y0 + y1) / 2,
-                 sole[2] + t + top * 0.35],
-            size=[(x1 - x0) / 2 - 0.015, (y1 - y0) / 2 - 0.006, top * 0.35],
-            rgba=list(colors.shell))  # fmt: skip
 
 
 def _add_contact_sensors(spec: mujoco.MjSpec, frames: RobotFrames, contact: ContactConfig
@@ -497,14 +440,25 @@ def _add_ball(spec: mujoco.MjSpec, scene: SceneConfig, ball: BallConfig,
 
 
 def apply_model_error(m: mujoco.MjModel, link_bodies: list[int], gap: RealityGap,
-                      rng: np.random.Generator) -> dict[str, np.ndarray]:
+                      rng: np.random.Generator, nao_axes: Sequence[np.ndarray]
+                      ) -> dict[str, np.ndarray]:  # fmt: skip
     """Perturb link masses, inertias and CoMs of the compiled model in place (seeded).
 
     ``m_i <- m_i (1 + e_i)``, ``e_i ~ N(0, mass_std)`` clipped to +-3 std, inertia scaled by the
-    same factor; ``c_i <- c_i + N(0, com_std)`` per axis. Call ``mj_setConst`` afterwards.
+    same factor; ``c_i <- c_i + R_i o_i``, ``o_i ~ N(0, com_std)`` per axis of the link's NAO
+    axes (``R_i = R_body_nao``, :attr:`RobotFrames.nao_axes`: a seed moves the same CoMs the
+    same way whatever the description's body axes). Call ``mj_setConst`` afterwards.
+
+    Args:
+        m: The compiled model.
+        link_bodies: Ids of the bodies to perturb.
+        gap: Reality gap (its model error).
+        rng: Random generator.
+        nao_axes: ``R_body_nao`` (3x3) of each body in ``link_bodies``.
 
     Returns:
-        ``{"mass_factor": (n,), "com_offset": (n, 3)}`` for the listed bodies.
+        ``{"mass_factor": (n,), "com_offset": (n, 3)}`` for the listed bodies, the CoM offsets
+        in their NAO axes [m].
     """
     err = gap.model_error
     n = len(link_bodies)
@@ -518,7 +472,8 @@ def apply_model_error(m: mujoco.MjModel, link_bodies: list[int], gap: RealityGap
     for k, b in enumerate(link_bodies):
         m.body_mass[b] *= factor[k]
         m.body_inertia[b] *= factor[k]
-        m.body_ipos[b] += offset[k]
+        rot = nao_axes[k]
+        m.body_ipos[b] += offset[k] if np.array_equal(rot, np.eye(3)) else rot @ offset[k]
     return {"mass_factor": factor, "com_offset": offset}
 
 
@@ -532,5 +487,5 @@ def camera_xyaxes(direction: np.ndarray) -> list[float]:
     return [*x, *y]
 
 
-__all__ = ["FSR_SITES", "BallConfig", "RobotFrames", "SceneConfig", "apply_model_error",
-           "build_spec", "finish_spec", "nao_frames"]
+__all__ = ["FSR_SITES", "BallConfig", "FramePose", "RobotFrames", "SceneConfig",
+           "apply_model_error", "build_spec", "finish_spec", "nao_frames"]

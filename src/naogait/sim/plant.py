@@ -41,7 +41,14 @@ from naogait.errors import InvalidInput
 from naogait.model.kinematics import joint_vector
 from naogait.model.nao import NaoModel
 from naogait.signals import JointCommand, SensorFrame
-from naogait.sim.builder import BallConfig, SceneConfig, apply_model_error, build_spec
+from naogait.sim.builder import (
+    BallConfig,
+    RobotFrames,
+    SceneConfig,
+    apply_model_error,
+    build_spec,
+    nao_frames,
+)
 from naogait.sim.gap import RealityGap, resolve_gap
 from naogait.sim.sensor_path import SensorPath
 from naogait.sim.sensors import FootContact, NaoIndex, TrueSensors, rotation_tilt
@@ -93,6 +100,8 @@ class Plant:
         scene: Physics options and shapes (:class:`~naogait.sim.builder.SceneConfig`).
         fall: Fall thresholds.
         spec: Internal: a prepared spec (:meth:`from_urdf`).
+        frames: Internal: the :class:`~naogait.sim.builder.RobotFrames` of ``spec`` (default:
+            those of the data-file model).
 
     Attributes:
         mj_model, mj_data: The MuJoCo model and data.
@@ -109,7 +118,8 @@ class Plant:
 
     def __init__(self, model: NaoModel | None = None, preset: str | RealityGap = "thesis",
                  seed: int = 0, period: float = 0.01, *, scene: SceneConfig | None = None,
-                 fall: FallConfig | None = None, spec: mujoco.MjSpec | None = None) -> None:
+                 fall: FallConfig | None = None, spec: mujoco.MjSpec | None = None,
+                 frames: RobotFrames | None = None) -> None:
         self.model = model if model is not None else NaoModel.default()
         if not isinstance(self.model, NaoModel):
             raise InvalidInput(f"model must be a NaoModel, got {type(model).__name__}")
@@ -138,8 +148,11 @@ class Plant:
         self.mj_data = mujoco.MjData(self.mj_model)
         self.index = NaoIndex(self.mj_model)
         seeds = np.random.SeedSequence(self.seed).spawn(3)
-        self.model_error = apply_model_error(self.mj_model, list(self.index.robot_bodies),
-                                             self.gap, np.random.default_rng(seeds[0]))
+        frames = frames if frames is not None else nao_frames(self.model)
+        bodies = list(self.index.robot_bodies)
+        self.model_error = apply_model_error(
+            self.mj_model, bodies, self.gap, np.random.default_rng(seeds[0]),
+            [frames.nao_axes[self.mj_model.body(b).name] for b in bodies])
         mujoco.mj_setConst(self.mj_model, self.mj_data)
         self.truth = TrueSensors(self.mj_model, self.index)
         self.servos = Servos(self.mj_model, self.index, self.gap.servo,
@@ -167,8 +180,9 @@ class Plant:
         model = model if model is not None else NaoModel.default()
         gap = resolve_gap(preset)
         scene = scene or SceneConfig()
-        spec = spec_from_urdf(path, model, gap, scene)
-        return cls(model, preset=gap, seed=seed, period=period, scene=scene, spec=spec)
+        spec, frames = spec_from_urdf(path, model, gap, scene)
+        return cls(model, preset=gap, seed=seed, period=period, scene=scene, spec=spec,
+                   frames=frames)
 
     # ------------------------------------------------------------------ state
     @property
