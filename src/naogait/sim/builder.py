@@ -28,8 +28,8 @@ The model:
   (:class:`~naogait.sim.disturbances.PendulumBall`), a camera ``follow`` that tracks the robot.
 
 Another description (:mod:`naogait.sim.urdf`) may give its bodies other axes than the NAO
-links': :class:`RobotFrames` holds each link's NAO axes in its body, and shapes, sites and
-the camera are placed in those axes.
+links': :class:`~naogait.sim.frames.RobotFrames` holds each body's NAO axes, and shapes,
+sites and the camera are placed in those axes.
 
 Integrator, step and friction cone: ``implicitfast`` with a step of at most 1/300 s (3.33 ms
 for the 10 ms NAOqi cycle, 3 ms for the 12 ms LoLA cycle: three or four steps per control
@@ -49,8 +49,8 @@ two steps).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -59,9 +59,10 @@ from naogait.errors import InvalidInput
 from naogait.model.joints import JOINT_NAMES
 from naogait.model.nao import FSR_NAMES, NaoModel
 from naogait.physics import GRAVITY
+from naogait.sim.frames import BodyAxes, FramePose, RobotFrames
 from naogait.sim.gap import ContactConfig, RealityGap
 from naogait.sim.motors import servo_law
-from naogait.sim.shapes import BodyAxes, Materials, add_robot_shapes
+from naogait.sim.shapes import Materials, add_robot_shapes
 
 #: Short FSR site names in the order of :data:`naogait.model.nao.FSR_NAMES`.
 FSR_SITES: tuple[str, ...] = ("LFsrFL", "LFsrFR", "LFsrRL", "LFsrRR",
@@ -154,50 +155,8 @@ class BallConfig:
     cord_length: float = 4.0
 
 
-@dataclass(frozen=True)
-class FramePose:
-    """A frame fixed in a body: ``p_body = position + rotation p_frame``.
-
-    Attributes:
-        position: The frame's origin in the body [m], (3,).
-        rotation: ``R_body_frame``, the frame's axes in body coordinates (3x3).
-    """
-
-    position: np.ndarray
-    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
-
-
-@dataclass(frozen=True)
-class RobotFrames:
-    """Where the links' NAO axes, the soles and the sensors sit on the bodies of one description.
-
-    Attributes:
-        link_body: Aldebaran link name -> MuJoCo body name.
-        nao_axes: MuJoCo body name -> ``R_body_nao`` (3x3), for every robot body: the axes of
-            the NAO link convention (x forward, y left, z up in the zero pose) in the body's
-            coordinates, ``p_body = R_body_nao p_nao``; the identity when the body has the NAO
-            axes.
-        sole: Side -> the sole frame (x forward, z up, origin on the sole plane) in its foot
-            body.
-        fsr: FSR site name (:data:`FSR_SITES`) -> position in its foot body [m].
-        accelerometer: The accelerometer in the torso body; its axes are the sensor's.
-        gyrometer: The gyrometer in the torso body; its axes are the sensor's.
-    """
-
-    link_body: Mapping[str, str]
-    nao_axes: Mapping[str, np.ndarray]
-    sole: Mapping[str, FramePose]
-    fsr: Mapping[str, np.ndarray]
-    accelerometer: FramePose
-    gyrometer: FramePose
-
-    def link_axes(self, link: str) -> np.ndarray:
-        """``R_body_nao`` of the body of the Aldebaran link ``link`` (3x3)."""
-        return self.nao_axes[self.link_body[link]]
-
-
 def nao_frames(model: NaoModel) -> RobotFrames:
-    """The :class:`RobotFrames` of a model built by :func:`build_spec`."""
+    """The :class:`~naogait.sim.frames.RobotFrames` of a model built by :func:`build_spec`."""
     fh = model.foot.foot_height
     return RobotFrames(
         link_body={name: name for name in model.links},
@@ -446,7 +405,7 @@ def apply_model_error(m: mujoco.MjModel, link_bodies: list[int], gap: RealityGap
 
     ``m_i <- m_i (1 + e_i)``, ``e_i ~ N(0, mass_std)`` clipped to +-3 std, inertia scaled by the
     same factor; ``c_i <- c_i + R_i o_i``, ``o_i ~ N(0, com_std)`` per axis of the link's NAO
-    axes (``R_i = R_body_nao``, :attr:`RobotFrames.nao_axes`: a seed moves the same CoMs the
+    axes (``R_i = R_body_nao``, ``RobotFrames.nao_axes``: a seed moves the same CoMs the
     same way whatever the description's body axes). Call ``mj_setConst`` afterwards.
 
     Args:
@@ -487,5 +446,5 @@ def camera_xyaxes(direction: np.ndarray) -> list[float]:
     return [*x, *y]
 
 
-__all__ = ["FSR_SITES", "BallConfig", "FramePose", "RobotFrames", "SceneConfig",
-           "apply_model_error", "build_spec", "finish_spec", "nao_frames"]
+__all__ = ["FSR_SITES", "BallConfig", "SceneConfig", "apply_model_error", "build_spec",
+           "finish_spec", "nao_frames"]

@@ -41,14 +41,8 @@ from naogait.errors import InvalidInput
 from naogait.model.kinematics import joint_vector
 from naogait.model.nao import NaoModel
 from naogait.signals import JointCommand, SensorFrame
-from naogait.sim.builder import (
-    BallConfig,
-    RobotFrames,
-    SceneConfig,
-    apply_model_error,
-    build_spec,
-    nao_frames,
-)
+from naogait.sim.builder import BallConfig, SceneConfig, apply_model_error, build_spec, nao_frames
+from naogait.sim.frames import RobotFrames
 from naogait.sim.gap import RealityGap, resolve_gap
 from naogait.sim.sensor_path import SensorPath
 from naogait.sim.sensors import FootContact, NaoIndex, TrueSensors, rotation_tilt
@@ -100,7 +94,7 @@ class Plant:
         scene: Physics options and shapes (:class:`~naogait.sim.builder.SceneConfig`).
         fall: Fall thresholds.
         spec: Internal: a prepared spec (:meth:`from_urdf`).
-        frames: Internal: the :class:`~naogait.sim.builder.RobotFrames` of ``spec`` (default:
+        frames: Internal: the :class:`~naogait.sim.frames.RobotFrames` of ``spec`` (default:
             those of the data-file model).
 
     Attributes:

@@ -42,7 +42,7 @@ class NaoIndex:
         upper: Motor joint upper limits [rad], (26,).
         torso_body: Body id of the torso.
         torso_site: Site id of the torso's NAO frame (``torso``; its axes may differ from the
-            torso body's, see :class:`~naogait.sim.builder.RobotFrames`).
+            torso body's, see :class:`~naogait.sim.frames.RobotFrames`).
         robot_bodies: Body ids of the robot (torso subtree).
         sole_geoms: ``{"left": ids, "right": ids}``: the geoms each sole touches the floor
             with (its box, or the pads of its outline).

@@ -1,36 +1,49 @@
-"""The robot's shapes, placed in the NAO convention of each link whatever its body's axes.
+"""The robot's collision and visual shapes, each in its link's NAO axes.
 
-The shapes of :func:`add_robot_shapes` (collision and visual geoms: torso box, head sphere,
-limb capsules, soles) are written in the NAO link convention (x forward, y left, z up in the
-zero pose; ``model/data/nao_h25_v5.json``) and the sole shapes in the sole frame. A MuJoCo
-body need not have those axes (a URDF exported from a CAD tool often gives each link its joint
-axis as z): :class:`BodyAxes` maps what is given in a set of axes ``a`` with the same origin as
-the body ``b`` into the body frame,
-
-    ``p_b = R_ba p_a``,  ``q_b = q(R_ba) * q_a``,
-
-for positions, capsule end points, camera axes and orientations (``q`` a unit quaternion,
-``*`` the quaternion product). When ``R_ba`` is the identity nothing is computed, so the
-data-file model (:func:`naogait.sim.builder.build_spec`) gets exactly the values it is written
-with.
+Torso box, head sphere, limb capsules and the soles (:func:`add_robot_shapes`) are written in
+the NAO link convention, the sole shapes in the sole frame;
+:class:`~naogait.sim.frames.BodyAxes` puts them into bodies whose axes may differ.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import mujoco
 import numpy as np
 
+from naogait.sim.frames import BodyAxes, RobotFrames
 from naogait.sim.soles import sole_pads
 
 if TYPE_CHECKING:
     from naogait.model.nao import NaoModel
-    from naogait.sim.builder import RobotFrames, SceneConfig
     from naogait.sim.gap import ContactConfig
 
-__all__ = ["BodyAxes", "Materials", "add_robot_shapes", "matrix_quat"]
+__all__ = ["Materials", "ShapeSizes", "add_robot_shapes"]
+
+
+class ShapeSizes(Protocol):
+    """The sizes the shapes take from the scene (:class:`naogait.sim.builder.SceneConfig`).
+
+    Attributes:
+        torso_box: Torso box (x_min, x_max, y_min, y_max, z_min, z_max), torso frame [m].
+        head_sphere: Head sphere (x, y, z, radius), head frame [m].
+        thigh_radius, tibia_radius, arm_radius, forearm_radius: Capsule radii [m].
+        sole_thickness: Height of the sole plate [m].
+        sole_pad_radius: Radius of the outline's contact pads [m].
+        floor_friction: Sliding, torsional, rolling friction of the sole-floor contact.
+    """
+
+    torso_box: tuple[float, float, float, float, float, float]
+    head_sphere: tuple[float, float, float, float]
+    thigh_radius: float
+    tibia_radius: float
+    arm_radius: float
+    forearm_radius: float
+    sole_thickness: float
+    sole_pad_radius: float
+    floor_friction: tuple[float, float, float]
 
 
 @dataclass
@@ -46,68 +59,6 @@ class Materials:
     extra: dict = field(default_factory=dict)
 
 
-def matrix_quat(rotation: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of a rotation matrix, (4,)."""
-    quat = np.empty(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).reshape(-1))
-    return quat
-
-
-class BodyAxes:
-    """A body and the axes ``a`` its shapes are given in: ``R_ba``, the axes in the body frame.
-
-    Args:
-        body: The MuJoCo body.
-        rotation: ``R_ba`` (3x3): columns are the axes ``a`` in body coordinates.
-    """
-
-    def __init__(self, body: mujoco.MjsBody, rotation: np.ndarray) -> None:
-        self.body = body
-        rot = np.asarray(rotation, dtype=float)
-        self._rot = None if np.array_equal(rot, np.eye(3)) else rot
-        self._quat = None if self._rot is None else matrix_quat(rot)
-
-    def local(self, p_b) -> np.ndarray:
-        """``p_a = R_ba^T p_b`` [m], (3,)."""
-        p_b = np.asarray(p_b, dtype=float)
-        return p_b if self._rot is None else self._rot.T @ p_b
-
-    def _placed(self, kwargs: dict) -> dict:
-        """``kwargs`` with ``pos``, ``fromto``, ``xyaxes`` or ``quat`` in the body frame."""
-        if self._rot is None:
-            return kwargs
-        rot = self._rot
-        out = dict(kwargs)
-        if "pos" in out:
-            out["pos"] = (rot @ np.asarray(out["pos"], dtype=float)).tolist()
-        if "fromto" in out:  # the end points give the orientation
-            ends = np.asarray(out["fromto"], dtype=float).reshape(2, 3)
-            out["fromto"] = (ends @ rot.T).reshape(-1).tolist()
-        elif "xyaxes" in out:
-            axes = np.asarray(out["xyaxes"], dtype=float).reshape(2, 3)
-            out["xyaxes"] = (axes @ rot.T).reshape(-1).tolist()
-        else:
-            quat = np.empty(4)
-            mujoco.mju_mulQuat(quat, self._quat,
-                               np.asarray(out.get("quat", (1.0, 0.0, 0.0, 0.0)), dtype=float))
-            out["quat"] = quat.tolist()
-        return out
-
-    def add_geom(self, **kwargs) -> mujoco.MjsGeom:
-        """``body.add_geom`` with the placement given in the axes ``a``."""
-        return self.body.add_geom(**self._placed(kwargs))
-
-    def add_frame_site(self, position, **kwargs) -> mujoco.MjsSite:
-        """``body.add_site``: a site with the axes ``a`` at ``position`` (body coordinates) [m]."""
-        if self._quat is not None:
-            kwargs["quat"] = self._quat.tolist()
-        return self.body.add_site(pos=list(position), **kwargs)
-
-    def add_camera(self, **kwargs) -> mujoco.MjsCamera:
-        """``body.add_camera`` with ``pos`` and ``xyaxes`` given in the axes ``a``."""
-        return self.body.add_camera(**self._placed(kwargs))
-
-
 def _capsule(axes: BodyAxes, name: str, a, b, radius: float, rgba) -> None:
     axes.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                   fromto=[*a, *b], size=[radius, 0.0, 0.0], rgba=list(rgba),
@@ -119,7 +70,7 @@ def _visual(axes: BodyAxes, **kwargs) -> None:
 
 
 def add_robot_shapes(spec: mujoco.MjSpec, model: NaoModel, frames: RobotFrames,
-                     scene: SceneConfig, colors: Materials, contact: ContactConfig) -> None:
+                     scene: ShapeSizes, colors: Materials, contact: ContactConfig) -> None:
     """Collision and visual shapes of the robot, each in its link's NAO convention.
 
     The torso box and the head sphere come from ``scene``, the limb capsules run from a link's
@@ -179,7 +130,7 @@ def add_robot_shapes(spec: mujoco.MjSpec, model: NaoModel, frames: RobotFrames,
 
 def _add_sole(foot: BodyAxes, prefix: str, rectangle: tuple[float, float, float, float],
               outline: np.ndarray, sole: np.ndarray, contact: ContactConfig,
-              scene: SceneConfig, colors: Materials) -> None:
+              scene: ShapeSizes, colors: Materials) -> None:
     """The sole plate of one foot and the shapes it touches the floor with.
 
     ``foot`` has the sole frame's axes; ``sole`` is the sole frame's origin in them [m].

@@ -13,7 +13,7 @@ of the fixed joints' origins, ``T_link_frame = T_link_a T_a_b ... T_y_frame`` (e
 ``T = [R(rpy), xyz]``, ``R(rpy) = Rz(yaw) Ry(pitch) Rx(roll)``), which is also where MuJoCo
 fuses such frames. The simulator works in the NAO link convention (x forward, y left, z up in
 the zero pose; ``shared/nao/README.md``), so :func:`nao_axes` finds each link's NAO axes
-in its URDF frame from the zero pose (:class:`~naogait.sim.builder.RobotFrames`); the sole
+in its URDF frame from the zero pose (:class:`~naogait.sim.frames.RobotFrames`); the sole
 frames keep their URDF pose, the FSR and IMU frames give positions, and the IMU reads along
 the torso's NAO axes (the NAO's inertial board reports in the torso frame).
 
@@ -45,9 +45,9 @@ import numpy as np
 from naogait.errors import InvalidInput
 from naogait.model.joints import JOINT_NAMES
 from naogait.model.nao import FSR_NAMES, NaoModel
-from naogait.sim.builder import FSR_SITES, FramePose, RobotFrames, SceneConfig, finish_spec
+from naogait.sim.builder import FSR_SITES, SceneConfig, finish_spec
+from naogait.sim.frames import FramePose, RobotFrames, matrix_quat
 from naogait.sim.gap import RealityGap
-from naogait.sim.shapes import matrix_quat
 
 _SOLE_FRAMES = {"left": "l_sole", "right": "r_sole"}
 _IMU_FRAMES = ("ImuTorsoAccelerometer_frame", "ImuTorsoGyrometer_frame")
@@ -172,7 +172,7 @@ def spec_from_urdf(path: str | Path, model: NaoModel, gap: RealityGap,
         scene: Physics options and shapes.
 
     Returns:
-        The spec, ready to compile, and its :class:`~naogait.sim.builder.RobotFrames`.
+        The spec, ready to compile, and its :class:`~naogait.sim.frames.RobotFrames`.
 
     Raises:
         InvalidInput: the file does not exist, is not a URDF, lacks a NAOqi joint, a link of
