@@ -441,15 +441,15 @@ def test_gyro_damping_offsets_the_ankles_while_calibrating_only(model) -> None:
 
 
 def test_holding_command_recovers_the_command_a_sagged_robot_stands_under(model) -> None:
-    """Thesis preset: the stance held for 2 s by soft servos sags; the holding command for the
-    measured pose, with the servo model set to the identified gain the simulator uses
-    (21.1 N m/rad), is the stance that was commanded, not the measured pose."""
+    """The worn soft-servo robot: the stance held for 2 s by soft servos sags; the holding
+    command for the measured pose, with the servo model set to the gain that robot's servos
+    have (21.1 N m/rad), is the stance that was commanded, not the measured pose."""
     pytest.importorskip("mujoco")
     from naogait.model.ik import walking_stance
     from naogait.model.kinematics import joint_vector
     from naogait.sim import HoldPose, Simulation
 
-    sim = Simulation(model, preset="thesis", seed=2)
+    sim = Simulation(model, preset="worn", seed=2)
     sim.run(HoldPose(model=model), 2.0)
     measured = sim.sensor_frame().joint_positions
     stance = joint_vector(walking_stance(model))

@@ -77,7 +77,7 @@ def _settling_time(gain: float) -> float:
     from naogait.sim.servos import DEFAULT_STIFFNESS
 
     model = NaoModel.default()
-    sim = Simulation(model, preset="thesis", seed=1, period=0.012)
+    sim = Simulation(model, preset="worn", seed=1, period=0.012)
     sim.reset()
     stance = joint_vector(walking_stance(model))
     damping = GyroDamping(GyroDampingConfig(ankle_pitch=gain, ankle_roll=gain))
@@ -113,12 +113,12 @@ def _tilt_release(active: str) -> float:
     model = NaoModel.default()
     base = WalkConfig.from_flags(no_timing=True)
     standing = WalkEngine(model, base)
-    Simulation(model, preset="thesis", seed=0).run(standing, 3.0)
+    Simulation(model, preset="worn", seed=0).run(standing, 3.0)
     assert standing.attitude.calibrated
     config = replace(base, gyro_damping_control=replace(base.gyro_damping_control,
                                                         active=active))
     engine = WalkEngine(model, config, calibration=standing.attitude.calibration)
-    result = Simulation(model, preset="thesis", seed=0).run(
+    result = Simulation(model, preset="worn", seed=0).run(
         engine, 4.0, disturbances=[TiltRelease(math.radians(15.0), axis="roll", edge="left")])
     if result.fell:
         return math.inf

@@ -88,7 +88,7 @@ def test_period_must_be_positive():
 
 
 def _turned(heading: bool) -> tuple[float, float]:
-    """Torso yaw change [rad] and the largest |yaw| of a 20 s sideways walk (thesis, seed 2)."""
+    """Torso yaw change [rad] and the largest |yaw| of a 20 s sideways walk (the worn soft-servo robot, seed 2)."""
     pytest.importorskip("mujoco")
     from dataclasses import replace
 
@@ -97,9 +97,9 @@ def _turned(heading: bool) -> tuple[float, float]:
     from naogait.sim import Simulation, walk_config_for
 
     model = NaoModel.default()
-    config = replace(walk_config_for("thesis", WalkConfig()), heading=heading)
+    config = replace(walk_config_for("worn", WalkConfig()), heading=heading)
     engine = WalkEngine(model, config)
-    result = Simulation(model, preset="thesis", seed=2).run(engine, 20.0,
+    result = Simulation(model, preset="worn", seed=2).run(engine, 20.0,
                                                            command=(0.0, 0.05, 0.0))
     assert not result.fell
     yaw = np.unwrap(result.log["torso_rpy"][:, 2])

@@ -1,7 +1,9 @@
 """What may import what inside ``naogait.experiments`` (docs/architecture-experiments.md).
 
 The modules form layers: a module imports from its own layer or the layers below, never
-from above. Only the trial rig and the trial kinds reach into the engine and the simulator.
+from above. Only the trial rig, the trial kinds and the plant identification (which measures
+the simulated robot itself, the way the thesis measured its robot) reach into the engine and
+the simulator.
 """
 
 from __future__ import annotations
@@ -19,14 +21,15 @@ PREFIX = "naogait.experiments."
 LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"spec", "metrics", "claims", "plan"}),
     frozenset({"results", "executors", "common", "figures"}),
-    frozenset({"rig", "trials"}),
+    frozenset({"rig", "trials", "identification"}),
     frozenset({"campaign"}),
     frozenset({"section"}),
     frozenset({"gait", "tilt", "push", "ball", "beyond"}),
     frozenset({"scenarios", "report"}),
 )
 #: Modules that may import the rest of naogait's robot (engine, walk, balance, model, sim).
-ROBOT_IMPORTS = {"rig": {"engine", "model", "sim"}, "trials": {"sim"}, "beyond": {"walk"}}
+ROBOT_IMPORTS = {"rig": {"engine", "model", "sim"}, "trials": {"sim"}, "beyond": {"walk"},
+                 "identification": {"engine", "model", "sim"}}
 ROBOT = ("engine", "walk", "balance", "model", "sim", "backends")
 
 

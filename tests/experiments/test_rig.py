@@ -17,7 +17,8 @@ def test_controller_configurations_report_what_they_set():
                          ("am_timing", (True, True, False))):  # fmt: skip
         config, applied = controller_config(name, step_duration=0.25)
         assert config.footsteps.step_duration == 0.25
-        assert config.heading is False and applied["heading"] is False
+        for beyond_thesis in ("heading", "compliance", "gyro_damping"):
+            assert getattr(config, beyond_thesis) is False and applied[beyond_thesis] is False
         for switch, value in zip(("angular_momentum", "step_timing", "open_loop"), wanted,
                                  strict=True):  # fmt: skip
             assert getattr(config, switch) is value and applied[switch] is value

@@ -7,14 +7,16 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from sim_helpers import MODEL, SineJoint, torso_pitch_in_sole, torso_roll_in_sole, xcorr_peak_lag
+from sim_helpers import MODEL, SineJoint, xcorr_peak_lag
 
 from naogait.errors import InvalidInput
+from naogait.experiments.identification import DEFAULT_IDENTIFICATION, TARGETS
+from naogait.experiments.identification.measure import lag, play, standing_still
 from naogait.model.ik import inverse_kinematics
 from naogait.model.joints import JOINT_INDEX
 from naogait.model.transforms import pose_from_xyz_rpy
 from naogait.sim import HoldPose, Push, Simulation, harsh, ideal, thesis
-from naogait.sim.gap import DelayLine, SensorErrors, quantize, resolve_gap
+from naogait.sim.gap import DelayLine, SensorErrors, quantize, resolve_gap, worn
 
 
 def _lag(preset: str, joint: str = "HeadYaw") -> tuple[int, float]:
@@ -26,12 +28,26 @@ def _lag(preset: str, joint: str = "HeadYaw") -> tuple[int, float]:
                           result.log["meas_joints"][keep, j], sim.period)
 
 
-def test_sensorimotor_lag_is_40_ms() -> None:
-    """Thesis 3.4.1, Fig. 3.8: a 2 Hz sinusoid commanded to a joint and cross-correlated with
-    the joint reading peaks at 40 ms."""
-    samples, seconds = _lag("thesis")
-    assert samples == 4
-    assert seconds == pytest.approx(0.040, abs=0.004)
+def _target(key: str):
+    return next(t for t in TARGETS if t.key == key)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_sensorimotor_lag_is_40_ms_unloaded_and_loaded(seed: int) -> None:
+    """Thesis 3.4.1, Fig. 3.8: a 2 Hz sinusoid commanded to a joint of the standing robot and
+    cross-correlated with the joint reading peaks at 40 ms, on the unloaded head yaw and on a
+    loaded knee (which carries the robot: the identified servos, not a fit of the head)."""
+    unloaded = lag(thesis(), seed, "HeadYaw", DEFAULT_IDENTIFICATION.lag_amplitude_unloaded)
+    loaded = lag(thesis(), seed, "LKneePitch", DEFAULT_IDENTIFICATION.lag_amplitude_loaded)
+    assert _target("lag_unloaded").met(unloaded), unloaded
+    assert _target("lag_loaded").met(loaded), loaded
+
+
+def test_worn_servos_lag_a_loaded_knee_three_times_the_thesis() -> None:
+    """The plant before the identification: every joint damped like the head yaw meets the
+    40 ms on the head and misses it on a loaded knee by a factor of three."""
+    assert _target("lag_unloaded").met(lag(worn(), 0, "HeadYaw", 0.1))
+    assert lag(worn(), 0, "LKneePitch", 0.05) > 100.0
 
 
 def test_ideal_preset_has_almost_no_lag() -> None:
@@ -91,44 +107,48 @@ def test_fsr_loads_carry_the_weight_but_read_unevenly() -> None:
     assert np.mean(np.abs(cop_fsr - cop_true)) > 0.003
 
 
-def test_pushed_standing_robot_shows_the_thesis_pitch_play() -> None:
-    """Thesis 3.4.2, Fig. 3.9: the torso pitch that the left leg's joint readings imply,
-    minus the commanded one, sweeps about 10 degrees when the standing robot is pushed back
-    and forth (a gentle hand push, 0.5 N s, at chest height)."""
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_pushed_robot_shows_the_thesis_play(seed: int) -> None:
+    """Thesis 3.4.2, Fig. 3.9: the torso angle that the left leg's joint readings imply,
+    minus the commanded one, sweeps about 10 degrees of pitch when the standing robot is
+    pushed back and forth at the chest, and 4 degrees of roll on one foot pushed sideways."""
+    for axis in ("pitch", "roll"):
+        sweep = play(thesis(), seed, axis)
+        assert _target(f"play_{axis}").met(sweep), (axis, sweep)
+
+
+def test_the_chest_pushes_cross_the_hip_and_ankle_play() -> None:
+    """What the pushes do: the hip and ankle pitch of the left leg go from one stop of their
+    play to the other; the knee, loaded by the robot's weight, stays on its stop."""
     sim = Simulation(MODEL, preset="thesis", seed=0)
-    pushes = [Push(1.0, 0.5, "backward", height=0.35), Push(2.5, 0.5, "forward", height=0.35)]
+    push = DEFAULT_IDENTIFICATION.pitch_push
+    pushes = [Push(1.0, push, "backward", height=0.35), Push(2.5, push, "forward", height=0.35)]
     result = sim.run(HoldPose(), 4.0, disturbances=pushes)
     assert not result.fell
     log = result.log
-    keep = log["time"] >= 0.8
-    error = np.array([torso_pitch_in_sole(qm) - torso_pitch_in_sole(qc) for qm, qc in
-                      zip(log["meas_joints"][keep], log["cmd_positions"][keep], strict=True)])
-    sweep = math.degrees(np.ptp(error))
-    assert 7.0 <= sweep <= 13.0
-    # the hip and ankle play are crossed from stop to stop (the knee stays loaded by gravity)
-    play = (log["true_joints"] - log["motor_joints"])[keep]
+    moved = (log["true_joints"] - log["motor_joints"])[log["time"] >= 0.8]
     for name in ("LHipPitch", "LAnklePitch"):
         width = sim.index.play_width[JOINT_INDEX[name]]
-        assert np.ptp(play[:, JOINT_INDEX[name]]) >= 0.95 * width
+        assert np.ptp(moved[:, JOINT_INDEX[name]]) >= 0.95 * width, name
+    knee = JOINT_INDEX["LKneePitch"]
+    assert np.ptp(moved[:, knee]) < 0.1 * sim.index.play_width[knee]
 
 
-def test_pushed_one_leg_stance_shows_the_thesis_roll_play() -> None:
-    """Thesis 3.4.2, Fig. 3.9: on the left foot, right foot in the air, pushed sideways: the
-    torso roll error from the joint readings sweeps about 4 degrees (0.3 N s pushes). The CoM
-    sits 5 mm towards the stance foot's outer edge so the servos' sag keeps the right foot
-    off the floor."""
+def test_the_one_leg_stance_stands_on_the_left_foot() -> None:
+    """The roll-play stance (:func:`~naogait.experiments.identification.measure.play`): the
+    CoM 5 mm towards the stance foot's outer edge keeps the right foot off the floor."""
     pose = inverse_kinematics(MODEL, "left", [0.0, 0.005, 0.26],
                               pose_from_xyz_rpy([0.0, -0.1, 0.03], [0.0, 0.0, 0.0])).q
-    sim = Simulation(MODEL, preset="thesis", seed=0)
-    pushes = [Push(1.0, 0.3, "left", height=0.35), Push(2.5, 0.3, "right", height=0.35)]
-    result = sim.run(HoldPose(pose), 4.0, disturbances=pushes, pose=pose)
+    result = Simulation(MODEL, preset="thesis", seed=0).run(HoldPose(pose), 2.0, pose=pose)
     assert not result.fell
-    log = result.log
-    assert np.all(log["foot_force"][20:, 1] == 0.0)  # right foot in the air
-    keep = log["time"] >= 0.8
-    error = np.array([torso_roll_in_sole(qm) - torso_roll_in_sole(qc) for qm, qc in
-                      zip(log["meas_joints"][keep], log["cmd_positions"][keep], strict=True)])
-    assert 2.5 <= math.degrees(np.ptp(error)) <= 6.0
+    assert np.all(result.log["foot_force"][20:, 1] == 0.0)
+
+
+def test_identified_robot_stands_still() -> None:
+    """Thesis 5.2: the gyro offset is calibrated on the still robot. The identified servos
+    regulate the motor side of the play and do not hunt around it."""
+    for seed in (0, 1):
+        assert _target("standing_still").met(standing_still(thesis(), seed))
 
 
 def test_presets() -> None:
@@ -149,12 +169,12 @@ def test_presets() -> None:
 
 
 def test_backlash_widths_sum_to_the_chains() -> None:
-    b = thesis().backlash
-    pitch = sum(b.width(n) for n in ("LHipPitch", "LKneePitch", "LAnklePitch"))
-    roll = sum(b.width(n) for n in ("LHipRoll", "LAnkleRoll"))
-    assert math.degrees(pitch) == pytest.approx(10.0)
-    assert math.degrees(roll) == pytest.approx(4.0)
-    assert b.width("HeadYaw") == 0.0
+    for gap, chains in ((thesis(), (9.0, 4.5)), (worn(), (10.0, 4.0))):
+        b = gap.backlash
+        pitch = sum(b.width(n) for n in ("LHipPitch", "LKneePitch", "LAnklePitch"))
+        roll = sum(b.width(n) for n in ("LHipRoll", "LAnkleRoll"))
+        assert (math.degrees(pitch), math.degrees(roll)) == pytest.approx(chains)
+        assert b.width("HeadYaw") == 0.0
 
 
 def test_delay_line() -> None:

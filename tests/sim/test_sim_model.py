@@ -99,15 +99,17 @@ def test_hip_yaw_pitch_coupled(ideal: Simulation) -> None:
 
 def test_play_joints_accumulate_the_thesis_torso_play() -> None:
     """With every play joint of the left leg at its stop, the torso turns by the accumulated
-    play relative to the left sole: 10 deg pitch, 4 deg roll (thesis 3.4.2), as MuJoCo's
-    kinematics computes it."""
+    play relative to the left sole, as MuJoCo's kinematics computes it: the preset's chains
+    (thesis preset: 9 deg pitch, 4.5 deg roll, identified on thesis 3.4.2)."""
     sim = Simulation(MODEL, preset="thesis", seed=0)
     m, d = sim.mj_model, sim.mj_data
     ix = sim.index
     q = joint_vector(walking_stance(MODEL))
     chains = {"pitch": ("LHipPitch", "LKneePitch", "LAnklePitch"),
               "roll": ("LHipRoll", "LAnkleRoll")}
-    expected = {"pitch": 10.0, "roll": 4.0}
+    play = sim.gap.backlash
+    expected = {"pitch": math.degrees(play.pitch_chain), "roll": math.degrees(play.roll_chain)}
+    assert expected == pytest.approx({"pitch": 9.0, "roll": 4.5})
     for axis, names in chains.items():
         angles = []
         for sign in (-1.0, 1.0):

@@ -38,7 +38,7 @@ def test_back_emf_damping_from_the_motor_datasheet() -> None:
 
 
 def test_servo_law_uniform_and_from_the_boards() -> None:
-    uniform = ServoConfig(kp=21.1, damping=0.3, torque_limit=5.0)
+    uniform = ServoConfig(kp=21.1, board_gain=None, damping=0.3, torque_limit=5.0)
     law = servo_law(uniform, "LKneePitch")
     assert (law.kp, law.damping, law.torque_limit) == (21.1, 0.3, 5.0)
     boards = replace(uniform, board_gain=10.0, damping=None, torque_limit=math.inf)

@@ -291,7 +291,7 @@ def test_feed_forward_removes_the_sag_of_the_simulated_soft_servos(model):
     for comp in (False, True):
         cfg = replace(WalkConfig.from_flags(open_loop=True), compliance=comp)
         engine = WalkEngine(model, cfg)
-        sim = Simulation(model, preset="thesis", seed=0, period=engine.period)
+        sim = Simulation(model, preset="worn", seed=0, period=engine.period)
         planned: list[np.ndarray] = []
         result = sim.run(engine, 0.6, on_cycle=planned_recorder(engine, planned))
         true = result.log["true_joints"][-20:, knees]

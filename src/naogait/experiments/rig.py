@@ -69,14 +69,18 @@ def _model():  # the NaoModel, loaded once per worker process
     return NaoModel.default()
 
 
+#: The engine's additions beyond the thesis, off in every configuration: the heading hold,
+#: the servo-compliance feed-forward and the gyro damping.
+_BEYOND_THESIS: dict[str, bool] = {"heading": False, "compliance": False, "gyro_damping": False}
+
 #: Feedback switches of each controller configuration, by WalkConfig field name.
 _SWITCHES: dict[str, dict[str, bool]] = {
-    "open_loop": {"angular_momentum": False, "step_timing": False, "heading": False,
-                  "open_loop": True},
-    "am": {"angular_momentum": True, "step_timing": False, "heading": False,
-           "open_loop": False},
-    "am_timing": {"angular_momentum": True, "step_timing": True, "heading": False,
-                  "open_loop": False},
+    "open_loop": {"angular_momentum": False, "step_timing": False, "open_loop": True,
+                  **_BEYOND_THESIS},
+    "am": {"angular_momentum": True, "step_timing": False, "open_loop": False,
+           **_BEYOND_THESIS},
+    "am_timing": {"angular_momentum": True, "step_timing": True, "open_loop": False,
+                  **_BEYOND_THESIS},
 }  # fmt: skip
 
 
@@ -87,8 +91,11 @@ def controller_config(controller: str, step_duration: float | None = None
     The one place that maps the configuration names to :class:`naogait.WalkConfig`
     switches. ``open_loop`` reads no sensors (``open_loop=True``, every feedback switch off);
     ``am`` runs the angular-momentum controller (thesis 5.3); ``am_timing`` also the
-    step-timing controller (5.4). The heading hold (:mod:`naogait.balance.heading`, beyond the
-    thesis) is off in all three: the experiments reproduce the thesis' system.
+    step-timing controller (5.4). The engine's additions beyond the thesis are off in all
+    three (the heading hold, :mod:`naogait.balance.heading`; the servo-compliance
+    feed-forward, :mod:`naogait.walk.compliance`; the gyro damping,
+    :mod:`naogait.balance.gyro_damping`): the experiments reproduce the thesis' system, whose
+    open loop is the gait the plant identification measures (``naogait identify``).
 
     Args:
         controller: ``"open_loop"``, ``"am"`` or ``"am_timing"``.

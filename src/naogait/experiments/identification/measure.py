@@ -49,13 +49,13 @@ def _simulation(gap: Any, seed: int, config: IdentificationConfig, period: float
 def thesis_open_loop():
     """The engine configuration of the thesis' open-loop gait (chapter 4).
 
-    No feedback (no sensor is read) and no servo-compliance feed-forward: the thesis' gait
-    commanded the planned joint angles as they are.
+    No feedback (no sensor is read) and none of the engine's additions beyond the thesis
+    (no servo-compliance feed-forward): the experiments' open-loop configuration
+    (:func:`naogait.experiments.rig.controller_config`).
     """
-    from naogait.engine import WalkConfig
+    from naogait.experiments.rig import controller_config
 
-    return WalkConfig(open_loop=True, angular_momentum=False, step_timing=False,
-                      heading=False, compliance=False)
+    return controller_config("open_loop")[0]
 
 
 def xcorr_lag(command: np.ndarray, reading: np.ndarray, period: float,

@@ -110,12 +110,13 @@ class IdentificationConfig:
             bobs by millimetres and does not fall).
         lag_duration: Record [s]; the first second is discarded (start-up transient).
         pitch_push: Impulse of the chest pushes, backward then forward [N s]: hand pushes that
-            make every pitch joint of the leg cross its play without tipping the robot. The
-            measured sweep plateaus at the play between about 0.7 and 0.9 N s; weaker pushes
-            leave the gravity-loaded knee on one stop in some robots and not in others, and
-            stronger ones add the servos' compliance.
-        roll_push: Impulse of the lateral pushes on the one-leg stance [N s] (the same
-            plateau, between about 0.4 and 0.5 N s).
+            make the hip and ankle pitch of every simulated robot cross their play without
+            tipping it (at 0.5 N s some robots leave one of them on a stop, and the sweep
+            splits into two groups); the knee, loaded by the robot's weight, stays on its
+            stop. The sweep is that play plus the servos' compliance under the push, as on
+            the thesis' robot.
+        roll_push: Impulse of the lateral pushes on the one-leg stance [N s]: the same for
+            the hip and ankle roll (at 0.3 N s not every robot crosses them).
         push_height: Height of the pushed point [m] (the chest).
         still_window: Window of the standing-still measurement [s] (the first 2 s settle).
         step_sizes_forward: Forward step sizes of the 6.2 envelope [m] (thesis: 0-50 mm in
