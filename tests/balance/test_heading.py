@@ -88,7 +88,8 @@ def test_period_must_be_positive():
 
 
 def _turned(heading: bool) -> tuple[float, float]:
-    """Torso yaw change [rad] and the largest |yaw| of a 20 s sideways walk (the worn soft-servo robot, seed 2)."""
+    """Torso yaw change [rad] and the largest |yaw| of a 20 s sideways walk (seed 2 of the
+    worn soft-servo robot, where the hold was measured)."""
     pytest.importorskip("mujoco")
     from dataclasses import replace
 

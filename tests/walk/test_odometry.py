@@ -73,7 +73,7 @@ def test_the_stance_gives_the_hip_width(model) -> None:
 
 @pytest.mark.parametrize("command", [(0.15, 0.0, 0.0), (0.0, 0.05, 0.0)])
 def test_in_the_simulation_it_sees_the_longer_steps_the_plan_does_not(command) -> None:
-    # physics as the reference: the simulator's true torso displacement (the worn soft-servo robot, seed 0)
+    # physics as the reference: the simulator's true torso displacement (worn, seed 0)
     pytest.importorskip("mujoco")
     from naogait.engine import WalkConfig, WalkEngine
     from naogait.sim import Simulation, walk_config_for
