@@ -15,6 +15,7 @@ from naogait.experiments.identification.measure import lag, play, standing_still
 from naogait.model.ik import inverse_kinematics
 from naogait.model.joints import JOINT_INDEX
 from naogait.model.transforms import pose_from_xyz_rpy
+from naogait.signals import JointCommand
 from naogait.sim import HoldPose, Push, Simulation, harsh, ideal, thesis
 from naogait.sim.gap import DelayLine, SensorErrors, quantize, resolve_gap, worn
 
@@ -216,3 +217,34 @@ def test_gain_scaling_switch_softens_the_stance() -> None:
         result = Simulation(MODEL, preset=gap, seed=0).run(HoldPose(), 1.5)
         leans.append(abs(result.log["torso_rpy"][-1, 1]))
     assert leans[1] > 1.5 * leans[0]
+
+
+class _HoldWhatItMeasures(HoldPose):
+    """Holds the stance, then, from ``switch`` on, the joint angles it first reads after it,
+    at ``stiffness``: a LoLA client taking over a robot it finds standing."""
+
+    def __init__(self, switch: float, stiffness: float) -> None:
+        super().__init__(model=MODEL)
+        self.switch, self.held_stiffness = switch, stiffness
+        self.cycle = 0
+        self.held = None
+
+    def tick(self, frame):
+        t = self.cycle * self.period
+        self.cycle += 1
+        if t < self.switch:
+            return super().tick(frame)
+        if self.held is None:
+            self.held = np.array(frame.joint_positions)
+        return JointCommand(self.held, np.full(len(self.held), self.held_stiffness), "standing")
+
+
+@pytest.mark.parametrize("stiffness", [0.8, 1.0])
+def test_a_client_holding_the_measured_posture_keeps_the_robot_standing(stiffness) -> None:
+    """The identified servos regulate the motor side, stiffly: commanding the angles the
+    encoders read moves each motor by what the loaded play and the small servo sag hide, and
+    the robot stands (on the worn robot's soft servos the same take-over falls, ``worn``)."""
+    for seed in (0, 1):
+        sim = Simulation(MODEL, preset="thesis", seed=seed)
+        result = sim.run(_HoldWhatItMeasures(2.0, stiffness), 4.0)
+        assert not result.fell, seed
