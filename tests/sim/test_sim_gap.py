@@ -11,7 +11,7 @@ from sim_helpers import MODEL, SineJoint, xcorr_peak_lag
 
 from naogait.errors import InvalidInput
 from naogait.experiments.identification import DEFAULT_IDENTIFICATION, TARGETS
-from naogait.experiments.identification.measure import lag, play, standing_still
+from naogait.experiments.identification.measure import lag, play, standing_still, tilt_release
 from naogait.model.ik import inverse_kinematics
 from naogait.model.joints import JOINT_INDEX
 from naogait.model.transforms import pose_from_xyz_rpy
@@ -248,3 +248,12 @@ def test_a_client_holding_the_measured_posture_keeps_the_robot_standing(stiffnes
         sim = Simulation(MODEL, preset="thesis", seed=seed)
         result = sim.run(_HoldWhatItMeasures(2.0, stiffness), 4.0)
         assert not result.fell, seed
+
+
+def test_released_robot_rebounds_as_the_thesis_robot_did() -> None:
+    """Thesis 6.3.1, open loop: tilted about its outer sole edge and released, the robot's
+    first rebound is about 18 % weaker than the release swing (median of three tilts below
+    the tipping angle and two robots)."""
+    rebounds = [tilt_release(thesis(), seed, angle)["rebound"]
+                for seed in (0, 1) for angle in DEFAULT_IDENTIFICATION.tilts_deg]
+    assert _target("rebound").met(float(np.median(rebounds))), rebounds
