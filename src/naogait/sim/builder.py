@@ -16,14 +16,20 @@ The model:
 * One torque actuator per motor, named after its joint (no ``RHipYawPitch``). The position
   servo law runs in the simulation loop because the NAO closes it on the output angle, behind
   the play (:class:`~naogait.sim.gap.ServoConfig`).
-* Collision shapes: a box per sole spanning the sole outline's extents, capsules for thighs,
-  shins and arms, a box for the torso and a sphere for the head. Robot shapes touch the floor
-  and the pendulum ball; the two feet also touch each other; nothing else self-collides.
-* Sites ``imu`` (accelerometer position), ``gyrometer``, ``l_sole``, ``r_sole`` and one per FSR
-  (``LFsrFL`` ...); sensors ``gyro`` and ``accelerometer`` on the IMU and the whole-robot CoM
+* Collision shapes (:mod:`naogait.sim.shapes`): the soles (a box spanning the sole outline's
+  extents, or pads on the outline), capsules for thighs, shins and arms, a box for the torso
+  and a sphere for the head. Robot shapes touch the floor and the pendulum ball; the two feet
+  also touch each other; nothing else self-collides.
+* Sites ``imu`` (accelerometer), ``gyrometer``, ``l_sole``, ``r_sole``, one per FSR
+  (``LFsrFL`` ...) and ``torso`` (the torso's NAO frame); sensors ``gyro`` and
+  ``accelerometer`` on the IMU sites, whose axes are the torso's, and the whole-robot CoM
   (``com``). FSR loads come from the sole contact forces (:mod:`naogait.sim.sensors`).
 * A floor with rubber-on-carpet friction, a pendulum ball parked out of the way
   (:class:`~naogait.sim.disturbances.PendulumBall`), a camera ``follow`` that tracks the robot.
+
+Another description (:mod:`naogait.sim.urdf`) may give its bodies other axes than the NAO
+links': :class:`~naogait.sim.frames.RobotFrames` holds each body's NAO axes, and shapes,
+sites and the camera are placed in those axes.
 
 Integrator, step and friction cone: ``implicitfast`` with a step of at most 1/300 s (3.33 ms
 for the 10 ms NAOqi cycle, 3 ms for the 12 ms LoLA cycle: three or four steps per control
@@ -43,22 +49,31 @@ two steps).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
+from naogait.errors import InvalidInput
 from naogait.model.joints import JOINT_NAMES
 from naogait.model.nao import FSR_NAMES, NaoModel
 from naogait.physics import GRAVITY
-from naogait.sim.gap import RealityGap
+from naogait.sim.frames import BodyAxes, FramePose, RobotFrames
+from naogait.sim.gap import ContactConfig, RealityGap
+from naogait.sim.motors import servo_law
+from naogait.sim.shapes import Materials, add_robot_shapes
 
 #: Short FSR site names in the order of :data:`naogait.model.nao.FSR_NAMES`.
 FSR_SITES: tuple[str, ...] = ("LFsrFL", "LFsrFR", "LFsrRL", "LFsrRR",
                               "RFsrFL", "RFsrFR", "RFsrRL", "RFsrRR")  # fmt: skip
 
 _HAND_CHILD = {"LHand": "LFingers", "RHand": "RFingers"}
+
+#: MuJoCo integrators by :attr:`SceneConfig.integrator` name.
+_INTEGRATORS = {"implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+                "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+                "rk4": mujoco.mjtIntegrator.mjINT_RK4}  # fmt: skip
 
 # Contact sensor encoding (mjsSensor.intprm = [data field bits, reduction, slots]).
 _CONTACT_FOUND = 1 << int(mujoco.mjtConDataField.mjCONDATA_FOUND)
@@ -74,9 +89,13 @@ class SceneConfig:
     Attributes:
         max_timestep: Longest physics step [s]; the simulation uses the largest step that
             divides its control period (see the module docstring).
+        integrator: MuJoCo integrator: ``"implicitfast"`` (see the module docstring),
+            ``"implicit"`` or ``"rk4"`` (for checking that results do not depend on it).
         floor_friction: Sliding, torsional, rolling friction of the floor (rubber soles on
             carpet: sliding 1.0, assumed; MuJoCo's defaults for the other two).
-        sole_thickness: Height of the sole collision box [m] (the NAO sole plate, assumed).
+        sole_thickness: Height of the sole plate [m] (the NAO sole plate, assumed).
+        sole_pad_radius: Radius of the outline's contact pads [m] (small against the foot:
+            the pads stand for the edge of the rubber sole).
         torso_box: Torso collision box (x_min, x_max, y_min, y_max, z_min, z_max) in the torso
             frame [m] (NAO chest outline, about 110 x 140 mm from the hips to the neck;
             assumed from the H25 drawings).
@@ -97,8 +116,10 @@ class SceneConfig:
     """
 
     max_timestep: float = 1.0 / 300.0
+    integrator: str = "implicitfast"
     floor_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
     sole_thickness: float = 0.012
+    sole_pad_radius: float = 0.002
     torso_box: tuple[float, float, float, float, float, float] = (
         -0.055, 0.055, -0.07, 0.07, -0.065, 0.115)
     head_sphere: tuple[float, float, float, float] = (0.0, 0.0, 0.055, 0.068)
@@ -112,6 +133,11 @@ class SceneConfig:
     camera_offset: tuple[float, float, float] = (0.6, -1.1, 0.3)
     stop_solref: tuple[float, float] = (0.0067, 1.0)
     stop_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.001, 0.5, 2.0)
+
+    def __post_init__(self) -> None:
+        if self.integrator not in _INTEGRATORS:
+            raise InvalidInput(f"SceneConfig.integrator must be one of {sorted(_INTEGRATORS)}, "
+                               f"got {self.integrator!r}")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -129,48 +155,17 @@ class BallConfig:
     cord_length: float = 4.0
 
 
-@dataclass(frozen=True)
-class RobotFrames:
-    """Where the sensors and soles sit on the bodies of one robot description.
-
-    Attributes:
-        link_body: Aldebaran link name -> MuJoCo body name.
-        sole: Side -> sole frame origin in its foot body [m].
-        fsr: FSR site name (:data:`FSR_SITES`) -> position in its foot body [m].
-        accelerometer: Accelerometer position in the torso body [m].
-        gyrometer: Gyrometer position in the torso body [m].
-    """
-
-    link_body: Mapping[str, str]
-    sole: Mapping[str, np.ndarray]
-    fsr: Mapping[str, np.ndarray]
-    accelerometer: np.ndarray
-    gyrometer: np.ndarray
-
-
-@dataclass
-class Materials:
-    """Colours of the robot (NAO: white shell, grey joints and feet, dark visor)."""
-
-    shell: tuple = (0.93, 0.93, 0.95, 1.0)
-    joint: tuple = (0.45, 0.47, 0.50, 1.0)
-    foot: tuple = (0.30, 0.32, 0.35, 1.0)
-    accent: tuple = (0.95, 0.55, 0.15, 1.0)
-    visor: tuple = (0.10, 0.10, 0.12, 1.0)
-    ball: tuple = (0.95, 0.95, 0.30, 1.0)
-    extra: dict = field(default_factory=dict)
-
-
 def nao_frames(model: NaoModel) -> RobotFrames:
-    """The :class:`RobotFrames` of a model built by :func:`build_spec`."""
+    """The :class:`~naogait.sim.frames.RobotFrames` of a model built by :func:`build_spec`."""
     fh = model.foot.foot_height
     return RobotFrames(
         link_body={name: name for name in model.links},
-        sole={"left": np.array([0.0, 0.0, -fh]), "right": np.array([0.0, 0.0, -fh])},
+        nao_axes={name: np.eye(3) for name in (*model.links, *_HAND_CHILD.values())},
+        sole={side: FramePose(np.array([0.0, 0.0, -fh])) for side in ("left", "right")},
         fsr={site: np.array(model.foot.fsr_positions[full])
              for site, full in zip(FSR_SITES, FSR_NAMES, strict=True)},
-        accelerometer=np.array(model.imu.accelerometer),
-        gyrometer=np.array(model.imu.gyrometer),
+        accelerometer=FramePose(np.array(model.imu.accelerometer)),
+        gyrometer=FramePose(np.array(model.imu.gyrometer)),
     )  # fmt: skip
 
 
@@ -243,7 +238,7 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
         spec: Spec with the robot's bodies and NAOqi-named hinge joints; root body = torso.
         model: NAO description (shape extents, foot outline, joint order).
         gap: Servo and backlash parameters.
-        frames: Where soles, FSRs and the IMU sit on the bodies.
+        frames: The links' NAO axes in their bodies, and where soles, FSRs and the IMU sit.
         scene: Physics options and shapes.
         ball: Pendulum ball.
         couple_hip_yaw_pitch: Add the RHipYawPitch = LHipYawPitch equality (False when the
@@ -253,7 +248,7 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
     ball = ball or BallConfig()
     colors = Materials()
     spec.option.timestep = scene.max_timestep
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.integrator = _INTEGRATORS[scene.integrator]
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.gravity = [0.0, 0.0, -GRAVITY]
     spec.visual.global_.offwidth = scene.offscreen_size[0]
@@ -264,71 +259,54 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
     if couple_hip_yaw_pitch:
         spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1="RHipYawPitch",
                           name2="LHipYawPitch", data=[0.0, 1.0, 0.0, 0.0, 0.0] + [0.0] * 7)
-    servo = gap.servo
     for name in JOINT_NAMES:
         if name == "RHipYawPitch":
             continue
-        limit = _torque_limit(model, name, servo.torque_limit) if servo.cap_at_stall_torque \
-            else servo.torque_limit
+        limit = servo_law(gap.servo, name).torque_limit
         act = spec.add_actuator(name=name, target=name,
                                 trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_motor()
         act.ctrlrange = [-limit, limit]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    _add_shapes(spec, model, frames, scene, colors)
-    torso = spec.body(frames.link_body["Torso"])
-    torso.add_site(name="imu", pos=list(frames.accelerometer), size=[0.006] * 3,
-                   rgba=[1, 0, 0, 1], group=4)
-    torso.add_site(name="gyrometer", pos=list(frames.gyrometer), size=[0.005] * 3, group=4)
-    for side, link in (("left", "LFoot"), ("right", "RFoot")):
-        foot = spec.body(frames.link_body[link])
-        foot.add_site(name=f"{side[0]}_sole", pos=list(frames.sole[side]), size=[0.005] * 3,
-                      group=4)
-    for site, pos in frames.fsr.items():
-        link = "LFoot" if site.startswith("L") else "RFoot"
-        spec.body(frames.link_body[link]).add_site(name=site, pos=list(pos),
-                                                   size=[0.004] * 3, group=4)
+    add_robot_shapes(spec, model, frames, scene, colors, gap.contact)
+    _add_sites(spec, frames)
     spec.add_sensor(name="gyro", type=mujoco.mjtSensor.mjSENS_GYRO, objname="gyrometer",
                     objtype=mujoco.mjtObj.mjOBJ_SITE)
     spec.add_sensor(name="accelerometer", type=mujoco.mjtSensor.mjSENS_ACCELEROMETER,
                     objname="imu", objtype=mujoco.mjtObj.mjOBJ_SITE)
     spec.add_sensor(name="com", type=mujoco.mjtSensor.mjSENS_SUBTREECOM,
                     objname=frames.link_body["Torso"], objtype=mujoco.mjtObj.mjOBJ_BODY)
-    _add_contact_sensors(spec, frames)
+    _add_contact_sensors(spec, frames, gap.contact)
     _add_ball(spec, scene, ball, colors, frames.link_body["Torso"])
     offset = np.asarray(scene.camera_offset)
+    torso = BodyAxes(spec.body(frames.link_body["Torso"]), frames.link_axes("Torso"))
     torso.add_camera(name="follow", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
                      pos=list(offset), xyaxes=camera_xyaxes(-offset))
 
 
-def _torque_limit(model: NaoModel, joint: str, limit: float) -> float:
-    """Servo torque at stiffness 1 [N m], capped by the joint's datasheet stall torque.
+def _add_sites(spec: mujoco.MjSpec, frames: RobotFrames) -> None:
+    """Sites ``imu``, ``gyrometer``, ``l_sole``, ``r_sole``, one per FSR, and ``torso``.
 
-    The stall torque is the motor stall torque times the gear ratio, where the data file has
-    one.
+    ``torso`` is the torso's NAO frame at the torso body's origin (``nao_axes``): the
+    torso's pose in the world for the sensors, the log and fall detection.
     """
-    stall = _stall_torques(model).get(joint)
-    return min(limit, stall) if stall else limit
-
-
-def _stall_torques(model: NaoModel) -> dict[str, float]:
-    cached = model._cache.get("sim_stall_torques")
-    if cached is None:
-        import json
-        from importlib import resources
-
-        cached = {}
-        try:
-            text = resources.files("naogait.model").joinpath("data", "nao_h25_v5.json")
-            joints = json.loads(text.read_text())["joints"]
-            for name, j in joints.items():
-                motor = j.get("motor_V6_datasheet") or {}
-                if "joint_stall_torque_derived" in motor:
-                    cached[name] = float(motor["joint_stall_torque_derived"])
-        except (OSError, KeyError, ValueError):  # pragma: no cover - shipped file
-            cached = {}
-        model._cache["sim_stall_torques"] = cached
-    return cached
+    torso = spec.body(frames.link_body["Torso"])
+    accel, gyro = frames.accelerometer, frames.gyrometer
+    BodyAxes(torso, accel.rotation).add_frame_site(accel.position, name="imu",
+                                                   size=[0.006] * 3, rgba=[1, 0, 0, 1],
+                                                   group=4)  # fmt: skip
+    BodyAxes(torso, gyro.rotation).add_frame_site(gyro.position, name="gyrometer",
+                                                  size=[0.005] * 3, group=4)
+    for side, link in (("left", "LFoot"), ("right", "RFoot")):
+        sole = frames.sole[side]
+        BodyAxes(spec.body(frames.link_body[link]), sole.rotation).add_frame_site(
+            sole.position, name=f"{side[0]}_sole", size=[0.005] * 3, group=4)
+    for site, pos in frames.fsr.items():
+        link = "LFoot" if site.startswith("L") else "RFoot"
+        spec.body(frames.link_body[link]).add_site(name=site, pos=list(pos),
+                                                   size=[0.004] * 3, group=4)
+    BodyAxes(torso, frames.link_axes("Torso")).add_frame_site(
+        np.zeros(3), name="torso", size=[0.005] * 3, group=4)
 
 
 def _add_joint_dynamics(spec: mujoco.MjSpec, gap: RealityGap, scene: SceneConfig) -> None:
@@ -336,7 +314,7 @@ def _add_joint_dynamics(spec: mujoco.MjSpec, gap: RealityGap, scene: SceneConfig
     for name in JOINT_NAMES:
         joint = spec.joint(name)
         joint.armature = servo.armature
-        joint.damping = [servo.damping, 0.0, 0.0]
+        joint.damping = [servo_law(servo, name).damping, 0.0, 0.0]
         joint.frictionloss = servo.frictionloss
         width = play.width(name)
         if width > 0.0:
@@ -347,6 +325,7 @@ def _add_joint_dynamics(spec: mujoco.MjSpec, gap: RealityGap, scene: SceneConfig
                            limited=mujoco.mjtLimited.mjLIMITED_TRUE,
                            armature=play.play_armature,
                            damping=[play.play_damping, 0.0, 0.0],
+                           frictionloss=play.play_friction,
                            solref_limit=list(scene.stop_solref),
                            solimp_limit=list(scene.stop_solimp))  # fmt: skip
 
@@ -370,78 +349,22 @@ def _add_floor(spec: mujoco.MjSpec, scene: SceneConfig) -> None:
                              diffuse=[0.7, 0.7, 0.7], ambient=[0.3, 0.3, 0.3])
 
 
-def _capsule(body: mujoco.MjsBody, name: str, a, b, radius: float, rgba) -> None:
-    body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                  fromto=[*a, *b], size=[radius, 0.0, 0.0], rgba=list(rgba),
-                  contype=1, conaffinity=0, density=0.0)  # fmt: skip
-
-
-def _visual(body: mujoco.MjsBody, **kwargs) -> None:
-    body.add_geom(contype=0, conaffinity=0, density=0.0, group=1, **kwargs)
-
-
-def _add_shapes(spec: mujoco.MjSpec, model: NaoModel, frames: RobotFrames, scene: SceneConfig,
-                colors: Materials) -> None:
-    lb = frames.link_body
-    box = scene.torso_box
-    torso = spec.body(lb["Torso"])
-    torso.add_geom(name="torso", type=mujoco.mjtGeom.mjGEOM_BOX,
-                   pos=[(box[0] + box[1]) / 2, (box[2] + box[3]) / 2, (box[4] + box[5]) / 2],
-                   size=[(box[1] - box[0]) / 2, (box[3] - box[2]) / 2, (box[5] - box[4]) / 2],
-                   rgba=list(colors.shell), contype=1, conaffinity=0, density=0.0)
-    _visual(torso, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.018, 0, 0],
-            pos=[box[1] - 0.004, 0.0, 0.06], rgba=list(colors.accent))  # chest button
-    for sign in (1.0, -1.0):
-        _visual(torso, type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.03, 0.012, 0],
-                pos=[0.0, sign * (model.lengths["ShoulderOffsetY"] - 0.012),
-                     model.lengths["ShoulderOffsetZ"]],
-                quat=[0.7071068, 0.7071068, 0.0, 0.0], rgba=list(colors.joint))
-    hx, hy, hz, hr = scene.head_sphere
-    head = spec.body(lb["Head"])
-    head.add_geom(name="head", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[hr, 0, 0],
-                  pos=[hx, hy, hz], rgba=list(colors.shell), contype=1, conaffinity=0,
-                  density=0.0)
-    _visual(head, type=mujoco.mjtGeom.mjGEOM_ELLIPSOID, size=[0.02, 0.05, 0.022],
-            pos=[hx + hr - 0.014, hy, hz + 0.008], rgba=list(colors.visor))
-    for prefix in ("L", "R"):
-        j = model.joints
-        _capsule(spec.body(lb[f"{prefix}Thigh"]), f"{prefix}Thigh", [0, 0, 0],
-                 list(j[f"{prefix}KneePitch"].origin), scene.thigh_radius, colors.shell)
-        _capsule(spec.body(lb[f"{prefix}Tibia"]), f"{prefix}Tibia", [0, 0, 0],
-                 list(j[f"{prefix}AnklePitch"].origin), scene.tibia_radius, colors.shell)
-        _visual(spec.body(lb[f"{prefix}Tibia"]), type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                size=[scene.tibia_radius + 0.004, 0, 0], rgba=list(colors.joint))
-        _capsule(spec.body(lb[f"{prefix}Bicep"]), f"{prefix}Bicep", [0.01, 0, 0],
-                 list(j[f"{prefix}ElbowYaw"].origin), scene.arm_radius, colors.shell)
-        _capsule(spec.body(lb[f"{prefix}ForeArm"]), f"{prefix}ForeArm", [0, 0, 0],
-                 list(j[f"{prefix}WristYaw"].origin), scene.forearm_radius, colors.shell)
-        _capsule(spec.body(lb[f"{prefix}Hand"]), f"{prefix}Hand", [0, 0, 0],
-                 list(j[f"{prefix}Hand"].origin), scene.forearm_radius * 0.9, colors.joint)
-        side = "left" if prefix == "L" else "right"
-        x0, x1, y0, y1 = model.foot.sole_rectangle(side)
-        sole = frames.sole[side]
-        t = scene.sole_thickness
-        foot = spec.body(lb[f"{prefix}Foot"])
-        foot.add_geom(name=f"{prefix}Sole", type=mujoco.mjtGeom.mjGEOM_BOX,
-                      pos=[sole[0] + (x0 + x1) / 2, sole[1] + (y0 + y1) / 2, sole[2] + t / 2],
-                      size=[(x1 - x0) / 2, (y1 - y0) / 2, t / 2], rgba=list(colors.foot),
-                      contype=3, conaffinity=2, density=0.0)  # fmt: skip
-        top = -sole[2] - t
-        _visual(foot, type=mujoco.mjtGeom.mjGEOM_BOX,
-                pos=[sole[0] + (x0 + x1) / 2 - 0.01, sole[1] + (y0 + y1) / 2,
-                     sole[2] + t + top * 0.35],
-                size=[(x1 - x0) / 2 - 0.015, (y1 - y0) / 2 - 0.006, top * 0.35],
-                rgba=list(colors.shell))  # fmt: skip
-
-
-def _add_contact_sensors(spec: mujoco.MjSpec, frames: RobotFrames) -> None:
+def _add_contact_sensors(spec: mujoco.MjSpec, frames: RobotFrames, contact: ContactConfig
+                         ) -> None:  # fmt: skip
     """Contact sensors: per-foot sole-floor force and centroid, any robot-floor contact.
 
-    The sensor of the ball touching the robot is added in :func:`_add_ball`.
+    A foot's sensor sums its sole box, or every pad of its outline (the foot body's geoms:
+    its other shapes are drawn only). The sensor of the ball touching the robot is added in
+    :func:`_add_ball`.
     """
     for prefix in ("L", "R"):
+        if contact.sole == "box":
+            obj = {"objtype": mujoco.mjtObj.mjOBJ_GEOM, "objname": f"{prefix}Sole"}
+        else:
+            obj = {"objtype": mujoco.mjtObj.mjOBJ_BODY,
+                   "objname": frames.link_body[f"{prefix}Foot"]}
         spec.add_sensor(name=f"{prefix}SoleContact", type=mujoco.mjtSensor.mjSENS_CONTACT,
-                        objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=f"{prefix}Sole",
+                        **obj,
                         reftype=mujoco.mjtObj.mjOBJ_GEOM, refname="floor",
                         intprm=[_CONTACT_FOUND | _CONTACT_FORCE | _CONTACT_POS,
                                 _REDUCE_NETFORCE, 1])  # fmt: skip
@@ -476,14 +399,25 @@ def _add_ball(spec: mujoco.MjSpec, scene: SceneConfig, ball: BallConfig,
 
 
 def apply_model_error(m: mujoco.MjModel, link_bodies: list[int], gap: RealityGap,
-                      rng: np.random.Generator) -> dict[str, np.ndarray]:
+                      rng: np.random.Generator, nao_axes: Sequence[np.ndarray]
+                      ) -> dict[str, np.ndarray]:  # fmt: skip
     """Perturb link masses, inertias and CoMs of the compiled model in place (seeded).
 
     ``m_i <- m_i (1 + e_i)``, ``e_i ~ N(0, mass_std)`` clipped to +-3 std, inertia scaled by the
-    same factor; ``c_i <- c_i + N(0, com_std)`` per axis. Call ``mj_setConst`` afterwards.
+    same factor; ``c_i <- c_i + R_i o_i``, ``o_i ~ N(0, com_std)`` per axis of the link's NAO
+    axes (``R_i = R_body_nao``, ``RobotFrames.nao_axes``: a seed moves the same CoMs the
+    same way whatever the description's body axes). Call ``mj_setConst`` afterwards.
+
+    Args:
+        m: The compiled model.
+        link_bodies: Ids of the bodies to perturb.
+        gap: Reality gap (its model error).
+        rng: Random generator.
+        nao_axes: ``R_body_nao`` (3x3) of each body in ``link_bodies``.
 
     Returns:
-        ``{"mass_factor": (n,), "com_offset": (n, 3)}`` for the listed bodies.
+        ``{"mass_factor": (n,), "com_offset": (n, 3)}`` for the listed bodies, the CoM offsets
+        in their NAO axes [m].
     """
     err = gap.model_error
     n = len(link_bodies)
@@ -497,7 +431,8 @@ def apply_model_error(m: mujoco.MjModel, link_bodies: list[int], gap: RealityGap
     for k, b in enumerate(link_bodies):
         m.body_mass[b] *= factor[k]
         m.body_inertia[b] *= factor[k]
-        m.body_ipos[b] += offset[k]
+        rot = nao_axes[k]
+        m.body_ipos[b] += offset[k] if np.array_equal(rot, np.eye(3)) else rot @ offset[k]
     return {"mass_factor": factor, "com_offset": offset}
 
 
@@ -511,5 +446,5 @@ def camera_xyaxes(direction: np.ndarray) -> list[float]:
     return [*x, *y]
 
 
-__all__ = ["FSR_SITES", "BallConfig", "RobotFrames", "SceneConfig", "apply_model_error",
-           "build_spec", "finish_spec", "nao_frames"]
+__all__ = ["FSR_SITES", "BallConfig", "SceneConfig", "apply_model_error", "build_spec",
+           "finish_spec", "nao_frames"]

@@ -41,8 +41,11 @@ class NaoIndex:
         lower: Motor joint lower limits in NAOqi order [rad], (26,).
         upper: Motor joint upper limits [rad], (26,).
         torso_body: Body id of the torso.
+        torso_site: Site id of the torso's NAO frame (``torso``; its axes may differ from the
+            torso body's, see :class:`~naogait.sim.frames.RobotFrames`).
         robot_bodies: Body ids of the robot (torso subtree).
-        sole_geom: ``{"left": id, "right": id}`` sole collision geoms.
+        sole_geoms: ``{"left": ids, "right": ids}``: the geoms each sole touches the floor
+            with (its box, or the pads of its outline).
         robot_geoms: Mask over geoms: True for robot geoms.
         floor_geom: Floor geom id.
         sole_site: ``{"left": id, "right": id}`` sole frame sites.
@@ -84,15 +87,17 @@ class NaoIndex:
                                      dtype=np.intp)  # fmt: skip
         robot = set(self.robot_bodies.tolist())
         self.robot_geoms = np.array([m.geom_bodyid[g] in robot for g in range(m.ngeom)])
-        self.sole_geom = {s: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{s[0].upper()}Sole")
-                          for s in _SIDES}  # fmt: skip
         self.floor_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
         self.sole_site = {s: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{s[0]}_sole")
                           for s in _SIDES}  # fmt: skip
         self.foot_body = {s: int(m.site_bodyid[self.sole_site[s]]) for s in _SIDES}
+        self.sole_geoms = {s: tuple(g for g in range(m.ngeom)
+                                    if m.geom_bodyid[g] == self.foot_body[s] and m.geom_contype[g])
+                           for s in _SIDES}  # fmt: skip
         self.fsr_site = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, n)
                                   for n in FSR_SITES], dtype=np.intp)  # fmt: skip
         self.imu_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "imu")
+        self.torso_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "torso")
 
         def sadr(name: str) -> int:
             return int(m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name)])
@@ -155,18 +160,19 @@ class TrueSensors:
     def __init__(self, m: mujoco.MjModel, index: NaoIndex) -> None:
         self.m = m
         self.ix = index
-        self._geom_foot = np.full(m.ngeom, -1, dtype=np.intp)
-        for k, side in enumerate(_SIDES):
-            self._geom_foot[index.sole_geom[side]] = k
-        # FSR load sharing: pseudo-inverse of [1; x; y] per foot, positions in the sole frame.
+        # FSR load sharing: pseudo-inverse of [1; x; y] per foot, positions in the sole frame,
+        # R_bs^T (p_fsr - p_sole) from the sites in the foot body.
         self.sole_sites = (index.sole_site["left"], index.sole_site["right"])
         self._fsr_pinv = []
         self._fsr_xy = []
         for k, side in enumerate(_SIDES):
             sole = index.sole_site[side]
+            rot = np.empty(9)
+            mujoco.mju_quat2Mat(rot, m.site_quat[sole])
+            rot = rot.reshape(3, 3)
             pts = []
             for s in index.fsr_site[4 * k: 4 * k + 4]:
-                pts.append(m.site_pos[s][:2] - m.site_pos[sole][:2])
+                pts.append((rot.T @ (m.site_pos[s] - m.site_pos[sole]))[:2])
             pts = np.array(pts)
             a = np.vstack([np.ones(4), pts[:, 0], pts[:, 1]])
             self._fsr_pinv.append(np.linalg.pinv(a).tolist())
@@ -199,8 +205,8 @@ class TrueSensors:
         return d.sensordata[a:a + 3].copy()
 
     def torso_rotation(self, d: mujoco.MjData) -> np.ndarray:
-        """Torso orientation in the world, 3x3."""
-        return d.xmat[self.ix.torso_body].reshape(3, 3).copy()
+        """Orientation of the torso's NAO frame in the world, 3x3."""
+        return d.site_xmat[self.ix.torso_site].reshape(3, 3).copy()
 
     def torso_position(self, d: mujoco.MjData) -> np.ndarray:
         """Torso frame origin in the world [m], (3,)."""
@@ -212,13 +218,21 @@ class TrueSensors:
         return d.site_xpos[s].copy(), d.site_xmat[s].reshape(3, 3).copy()
 
     def sole_bottom(self, d: mujoco.MjData, side: str) -> float:
-        """Lowest z of ``side``'s sole box corners in the world [m] (after kinematics)."""
+        """Lowest z of ``side``'s sole shapes in the world [m] (after kinematics).
+
+        A box contributes its bottom corners, a sphere its lowest point.
+        """
         m = self.m
-        g = self.ix.sole_geom[side]
-        size = m.geom_size[g]
-        rot = d.geom_xmat[g].reshape(3, 3)
-        corners = np.array([[sx, sy, -1.0] for sx in (-1, 1) for sy in (-1, 1)]) * size
-        return float(np.min(d.geom_xpos[g][2] + corners @ rot[2]))
+        lowest = math.inf
+        for g in self.ix.sole_geoms[side]:
+            size = m.geom_size[g]
+            if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE:
+                lowest = min(lowest, float(d.geom_xpos[g][2] - size[0]))
+                continue
+            rot = d.geom_xmat[g].reshape(3, 3)
+            corners = np.array([[sx, sy, -1.0] for sx in (-1, 1) for sy in (-1, 1)]) * size
+            lowest = min(lowest, float(np.min(d.geom_xpos[g][2] + corners @ rot[2])))
+        return lowest
 
     def sole_tilt(self, d: mujoco.MjData) -> np.ndarray:
         """Angle between each sole's normal and the vertical [rad], (2,)."""
