@@ -128,7 +128,7 @@ class Velocity(Protocol):
 class Telemetry(Protocol):
     """What a backend logs of an engine's last cycle.
 
-    :class:`naogait.walk.telemetry.WalkTelemetry` is the engine's record; a backend reads
+    :class:`naogait.engine.telemetry.WalkTelemetry` is the engine's record; a backend reads
     only these fields of it.
     """
 

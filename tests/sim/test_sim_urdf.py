@@ -368,11 +368,12 @@ def test_rotated_urdf_walk_is_the_same_closed_loop(rotated) -> None:
 
 
 #: How far the 15 s distance of ``run`` may move with round-off [m]: a 1e-6 rad change of one
-#: joint of the start pose moves it by up to 3 cm (ideal) and 7 cm (thesis) on the original.
-_WALK_SPREAD = {"ideal": 0.05, "thesis": 0.1}
+#: joint of the start pose moves it by up to 3 cm (ideal) and 7 cm (worn) on the original.
+_WALK_SPREAD = {"ideal": 0.05, "worn": 0.1}
 
 
-@pytest.mark.parametrize("preset", ["ideal", "thesis"])
+#: ``ideal`` and the soft-servo robot the engine's default controllers walk on (``worn``).
+@pytest.mark.parametrize("preset", ["ideal", "worn"])
 def test_rotated_urdf_walks_as_the_original(rotated, preset: str) -> None:
     path, _ = rotated
     results = []

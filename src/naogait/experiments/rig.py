@@ -9,7 +9,7 @@
   (``TrialConfig.calibration_time``), as the thesis' robot stood calibrated before each
   experiment.
 - :class:`Probe`: reads the engine's telemetry
-  (:class:`naogait.walk.telemetry.WalkTelemetry`) every cycle: the estimated sole tilt, the
+  (:class:`naogait.engine.telemetry.WalkTelemetry`) every cycle: the estimated sole tilt, the
   step-timing delays, whether the balance loop was closed, and the planned odometry.
 - :func:`simulate`, :func:`base_result` and :func:`decimate`: one run (and its video), the
   result fields every trial shares, and short time series for figures.
