@@ -7,7 +7,7 @@ Runs, with ``--jobs`` worker processes, and writes Markdown tables and a JSON re
   fitted parameter one step down and up in its plausible range): what chose the values;
 - ``held_out``: every preset (thesis, worn, harsh, ideal) on seeds 10-29, which no choice saw;
 - ``ablation``: the thesis' open loop on the spot and at 20 mm forward steps, each gap
-  component removed and each alone (seeds 0-9);
+  component removed and each alone, on the identified robot and on ``worn`` (seeds 0-9);
 - ``numerics``: the thesis preset with half the physics step and with RK4 (seeds 0-4).
 
 Usage: ``python benchmarks/identify_plant.py [fit held_out ablation numerics] [--jobs 2]``.
@@ -40,7 +40,7 @@ HELD_OUT = list(range(10, 30))
 
 def _rows(results) -> list[dict]:
     return [{"key": r.target.key, "measured": r.measured if math.isfinite(r.measured) else None,
-             "met": r.met, "detail": r.detail} for r in results]  # fmt: skip
+             "met": bool(r.met), "detail": r.detail} for r in results]  # fmt: skip
 
 
 def _candidates() -> dict[str, object]:
@@ -92,7 +92,9 @@ def ablation(jobs: int, out: Path, record: dict) -> None:
     rows = ["| plant | on the spot: fell | 20 mm forward: fell | standing still [deg/s] |",
             "|---|---|---|---|"]
     record["ablation"] = {}
-    for name, gap in ablation_gaps(thesis(), ideal()).items():
+    variants = {f"{base} {name}": gap for base in ("thesis", "worn")
+                for name, gap in ablation_gaps(resolve_gap(base), ideal()).items()}
+    for name, gap in variants.items():
         raw = measure_all(gap, FIT_SEEDS, jobs, config, kinds=("walk", "still"),
                           progress=True, label=name)  # fmt: skip
         falls = {0.0: [], 0.02: []}
@@ -112,8 +114,9 @@ def ablation(jobs: int, out: Path, record: dict) -> None:
                 if times[step] else ""
             cells.append(f"{sum(f)}/{len(f)}{when}")
         rows.append(f"| {name} | {cells[0]} | {cells[1]} | {max(still):.2f} |")
-        record["ablation"][name] = {"falls_on_spot": sum(falls[0.0]),
-                                    "falls_20mm": sum(falls[0.02]), "still": max(still)}
+        record["ablation"][name] = {"falls_on_spot": int(sum(falls[0.0])),
+                                    "falls_20mm": int(sum(falls[0.02])),
+                                    "still": float(max(still))}
         print(f"ablation {name}: {cells}", flush=True)
     (out / "ablation.md").write_text("# Ablation (seeds 0-9)\n\n" + "\n".join(rows) + "\n")
 
