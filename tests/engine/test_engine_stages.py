@@ -17,19 +17,17 @@ from naogait.model.transforms import rot_x
 from naogait.signals import SensorFrame
 
 ZERO_CAL = Calibration(gyro_offset=np.zeros(3), accel_offset=np.zeros(3))
-SWITCHES = ("angular_momentum", "step_timing", "open_loop", "compliance", "joint_tracking",
-            "com_feedback", "gyro_damping", "heading")
-ALL_ON = replace(WalkConfig(), joint_tracking=True, com_feedback=True,
-                 gyro_damping_control=replace(WalkConfig().gyro_damping_control,
-                                              active="always"))  # fmt: skip
+SWITCHES = ("angular_momentum", "step_timing", "open_loop", "compliance", "gyro_damping",
+            "heading")
+ALL_ON = replace(WalkConfig(), gyro_damping_control=replace(WalkConfig().gyro_damping_control,
+                                                            active="always"))  # fmt: skip
 
 #: The cycle of the default configuration, in order (the engine's module docstring).
 DEFAULT_ORDER = (
     "sensor_input", "calibration_hold", "schedule", "mpc_state", "torso_kinematics",
     "attitude", "supervisor", "angular_momentum", "step_timing", "vertical_rate",
     "encoder_odometry", "heading_hold", "schedule_preview", "zmp_reference", "swing",
-    "com_mpc", "no_com_feedback", "ik", "compliance", "no_joint_tracking", "gyro_damping",
-    "joint_command", "telemetry",
+    "com_mpc", "ik", "compliance", "gyro_damping", "joint_command", "telemetry",
 )  # fmt: skip
 
 
@@ -69,14 +67,13 @@ def test_the_default_cycle_runs_in_the_documented_order(model) -> None:
 
 @pytest.mark.parametrize("switches", [
     dict(zip(SWITCHES, values, strict=True))
-    for values in itertools.islice(itertools.product((True, False), repeat=8), 0, 256, 37)])
+    for values in itertools.islice(itertools.product((True, False), repeat=6), 0, 64, 9)])
 def test_every_combination_of_switches_builds_a_graph(model, switches) -> None:
     engine = WalkEngine(model, replace(WalkConfig(), **switches))
     names = {stage.name for stage in engine.stages}
     for switch, stage in (("angular_momentum", "angular_momentum"),
                           ("step_timing", "step_timing"), ("heading", "heading_hold"),
-                          ("compliance", "compliance"), ("joint_tracking", "joint_tracking"),
-                          ("com_feedback", "com_feedback"), ("gyro_damping", "gyro_damping")):
+                          ("compliance", "compliance"), ("gyro_damping", "gyro_damping")):
         assert (stage in names) is switches[switch], switch
     assert ("sensor_input" in names) is not switches["open_loop"]
     off = [stage for stage in engine.stages if isinstance(stage, StandIn)]

@@ -189,7 +189,7 @@ def test_bad_configs_and_inputs_raise(model, stance_q):
         ComplianceConfig(quasi_static="yes")
     with pytest.raises(InvalidInput, match=r"upper_body_q must be a finite \(26,\) array"):
         ComplianceCompensator(model, stance_q[:10])
-    for name in ("compliance", "joint_tracking", "com_feedback"):
+    for name in ("compliance", "gyro_damping", "heading"):
         with pytest.raises(InvalidInput, match=rf"WalkConfig\.{name} must be True or False"):
             WalkConfig(**{name: 1})
 

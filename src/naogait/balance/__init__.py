@@ -19,10 +19,6 @@ Modules:
   closed loop, open-loop fallback on repeated dropouts), fall detection and the safe crouch.
 - :mod:`~naogait.balance.heading` — :class:`HeadingHold` (beyond the thesis): the gyro's
   heading against the plan's, fed back as a turn correction of the footsteps.
-- :mod:`~naogait.balance.joint_tracking` — :class:`JointTrackingIntegrator`: a PID on each leg
-  joint's tracking error from the encoders.
-- :mod:`~naogait.balance.com_feedback` — :class:`CoMFeedback`: the encoders' CoM error,
-  integrated into the IK's CoM target.
 
 Conventions: SI units; support-sole frame x forward, y left, z up; tilt angles right-handed
 about the sole's axes (positive pitch = toe down, positive roll = left edge up).
@@ -49,8 +45,8 @@ stage owning what it changes applies:
 5. **Heading hold.** ``heading.update(rate, planned_yaw, walking)`` every cycle and
    ``heading.refresh()`` at each support exchange: the turn correction of the footsteps.
 
-With sensor frames (closed loop or not), :class:`CoMFeedback` moves the IK's CoM target and
-:class:`JointTrackingIntegrator` and :class:`GyroDamping` add to the joint command.
+While the engine stands and calibrates the gyro, :class:`GyroDamping` adds to the joint
+command.
 """
 
 from naogait.balance.angular_momentum import (
@@ -66,11 +62,9 @@ from naogait.balance.attitude import (
     AttitudeEstimator,
     Calibration,
 )
-from naogait.balance.com_feedback import CoMFeedback, CoMFeedbackConfig
 from naogait.balance.ground import GroundPoses, estimated_poses_in_ground, ground_from_support
 from naogait.balance.gyro_damping import GyroDamping, GyroDampingConfig
 from naogait.balance.heading import HeadingConfig, HeadingHold
-from naogait.balance.joint_tracking import JointTrackingConfig, JointTrackingIntegrator
 from naogait.balance.lipm import nominal_target_energy, orbital_energy, pendulum_rate
 from naogait.balance.step_timing import (
     DelayReason,
@@ -98,8 +92,6 @@ __all__ = [
     "AttitudeEstimator",
     "BalanceSupervisor",
     "Calibration",
-    "CoMFeedback",
-    "CoMFeedbackConfig",
     "DelayReason",
     "ExchangePrediction",
     "GroundPoses",
@@ -107,8 +99,6 @@ __all__ = [
     "GyroDampingConfig",
     "HeadingConfig",
     "HeadingHold",
-    "JointTrackingConfig",
-    "JointTrackingIntegrator",
     "LoopMode",
     "OrbitStatus",
     "SafetyConfig",

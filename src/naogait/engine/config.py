@@ -9,10 +9,8 @@ from dataclasses import dataclass, field, replace
 
 from naogait.balance.angular_momentum import AngularMomentumConfig
 from naogait.balance.attitude import AttitudeConfig
-from naogait.balance.com_feedback import CoMFeedbackConfig
 from naogait.balance.gyro_damping import GyroDampingConfig
 from naogait.balance.heading import HeadingConfig
-from naogait.balance.joint_tracking import JointTrackingConfig
 from naogait.balance.step_timing import StepTimingConfig
 from naogait.balance.supervisor import SafetyConfig
 from naogait.errors import InvalidInput
@@ -87,16 +85,6 @@ class WalkConfig:
             :mod:`naogait.walk.compliance`). A robot with stiff servos (the simulator's
             ``ideal`` preset, kp 300) needs it off (:meth:`stiff_servos`), or it
             over-compensates about 17 times.
-        joint_tracking: Add a PID on each leg joint's tracking error (planned angle minus
-            encoder reading, 40 ms apart) to the leg commands, one integral per leg and role
-            (:class:`~naogait.balance.joint_tracking.JointTrackingIntegrator`); needs sensor
-            frames (not with ``open_loop``). Off by default: integral gains of 2/s and more, or a
-            derivative of 0.06 s, excite the compliant body's lean mode while standing; lower
-            gains change nothing measurable.
-        com_feedback: Integrate the error of the measured joints' CoM against the planned
-            one into the IK's CoM target (:class:`~naogait.balance.com_feedback.CoMFeedback`);
-            needs sensor frames. Off by default: the same lean mode limits the gain (2/s and
-            more fall while standing).
         gyro_damping: Add the gyro damping of the body's lean to the ankle commands
             (:mod:`naogait.balance.gyro_damping`, beyond the thesis): ankle offsets
             proportional to the torso's rate in the support-sole frame, while the engine stands
@@ -124,8 +112,6 @@ class WalkConfig:
         step_timing_control: Step-timing controller (thesis 5.4); the engine gives it the
             gait's step duration (``footsteps.step_duration`` in whole cycles) and CoM height.
         safety: Calibration wait, sensor dropouts, fall detection and the safe crouch.
-        com_feedback_control: The integral gain of ``com_feedback``.
-        joint_tracking_control: The gains of ``joint_tracking``.
         compliance_model: The engine's model of the leg servos (stiffness ``kp``) for
             ``compliance``.
         gyro_damping_control: The gains of ``gyro_damping``.
@@ -144,8 +130,6 @@ class WalkConfig:
     step_timing: bool = True
     open_loop: bool = False
     compliance: bool = True
-    joint_tracking: bool = False
-    com_feedback: bool = False
     gyro_damping: bool = True
     heading: bool = True
     command: CommandLimits = field(default_factory=CommandLimits)
@@ -161,8 +145,6 @@ class WalkConfig:
     step_timing_control: StepTimingConfig = field(default_factory=StepTimingConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     compliance_model: ComplianceConfig = field(default_factory=ComplianceConfig)
-    joint_tracking_control: JointTrackingConfig = field(default_factory=JointTrackingConfig)
-    com_feedback_control: CoMFeedbackConfig = field(default_factory=CoMFeedbackConfig)
     gyro_damping_control: GyroDampingConfig = field(default_factory=GyroDampingConfig)
     heading_control: HeadingConfig = field(default_factory=HeadingConfig)
     tilt_kinematics: str = "commanded"
@@ -172,7 +154,7 @@ class WalkConfig:
             raise InvalidInput(f"WalkConfig.tilt_kinematics must be 'measured' or 'commanded', "
                                f"got {self.tilt_kinematics!r}")  # fmt: skip
         for name in ("angular_momentum", "step_timing", "open_loop", "compliance",
-                     "joint_tracking", "com_feedback", "gyro_damping", "heading"):
+                     "gyro_damping", "heading"):
             value = getattr(self, name)
             if not isinstance(value, bool):
                 raise InvalidInput(f"WalkConfig.{name} must be True or False, got {value!r}")

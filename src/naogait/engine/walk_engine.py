@@ -14,10 +14,10 @@ the engine is built (:mod:`naogait.engine.wiring` registers them). In order (the
 4. ``angular_momentum`` (5.3), ``step_timing`` (5.4), ``vertical_rate``,
    ``encoder_odometry``, ``heading_hold``: the closed-loop corrections and the measured
    steps.
-5. ``schedule_preview``, ``zmp_reference``, ``swing``, ``com_mpc``, ``com_feedback``, ``ik``:
-   the open-loop pattern of chapter 4 with those corrections applied.
-6. ``compliance``, ``joint_tracking``, ``gyro_damping``, ``joint_command``, ``telemetry``:
-   the joint command and the record of the cycle.
+5. ``schedule_preview``, ``zmp_reference``, ``swing``, ``com_mpc``, ``ik``: the open-loop
+   pattern of chapter 4 with those corrections applied.
+6. ``compliance``, ``gyro_damping``, ``joint_command``, ``telemetry``: the joint command and
+   the record of the cycle.
 
 With ``config.open_loop``, or as long as every ``frame`` is ``None``, the stages that read
 sensors hold and the engine is the open-loop gait of chapter 4. Once a frame has arrived, a
@@ -36,10 +36,8 @@ import numpy as np
 
 from naogait.balance.angular_momentum import AngularMomentumController
 from naogait.balance.attitude import AttitudeEstimator, Calibration
-from naogait.balance.com_feedback import CoMFeedback
 from naogait.balance.gyro_damping import GyroDamping
 from naogait.balance.heading import HeadingHold
-from naogait.balance.joint_tracking import JointTrackingIntegrator
 from naogait.balance.step_timing import StepTimingController
 from naogait.balance.supervisor import BalanceSupervisor, LoopMode, SupervisorEvent
 from naogait.engine.config import WalkConfig
@@ -226,7 +224,7 @@ class WalkEngine:
     def planned_positions(self) -> np.ndarray:
         """The IK's angles of the last cycle, (26,) [rad], read-only.
 
-        The plan the joint command is built on (compliance, feedbacks and crouch on top).
+        The plan the joint command is built on (compliance, gyro damping and crouch on top).
         """
         return self._record.planned_positions
 
@@ -372,16 +370,6 @@ class WalkEngine:
     def heading(self) -> HeadingHold:
         """The heading hold (idle with ``config.heading`` off)."""
         return self._parts.heading
-
-    @property
-    def com_feedback(self) -> CoMFeedback:
-        """The CoM feedback (idle with ``config.com_feedback`` off)."""
-        return self._parts.com_feedback
-
-    @property
-    def joint_tracking(self) -> JointTrackingIntegrator:
-        """The joint-tracking PID (idle with ``config.joint_tracking`` off)."""
-        return self._parts.joint_tracking
 
     @property
     def compliance(self) -> ComplianceCompensator:

@@ -37,26 +37,18 @@ import numpy as np
 
 from naogait.balance.angular_momentum import AngularMomentumController
 from naogait.balance.attitude import AttitudeEstimator, Calibration
-from naogait.balance.com_feedback import CoMFeedback
 from naogait.balance.gyro_damping import GyroDamping
 from naogait.balance.heading import HeadingHold
-from naogait.balance.joint_tracking import JointTrackingIntegrator
 from naogait.balance.step_timing import StepTimingController
 from naogait.balance.supervisor import BalanceSupervisor
 from naogait.engine.config import WalkConfig
 from naogait.engine.stage import Stage, StandIn
 from naogait.engine.stages.controllers import (
     AngularMomentumStage,
-    CoMFeedbackStage,
     HeadingStage,
     StepTimingStage,
 )
-from naogait.engine.stages.joints import (
-    ComplianceStage,
-    GyroDampingStage,
-    JointCommandStage,
-    JointTrackingStage,
-)
+from naogait.engine.stages.joints import ComplianceStage, GyroDampingStage, JointCommandStage
 from naogait.engine.stages.pattern import (
     ComMpcStage,
     IKStage,
@@ -127,8 +119,6 @@ class EngineParts:
         angular_momentum: Angular-momentum controller.
         step_timing: Step-timing controller.
         heading: Heading hold.
-        com_feedback: CoM feedback.
-        joint_tracking: Joint-tracking PID.
         compliance: Compliance feed-forward.
         gyro_damping: Gyro damping.
         measured_odometry: Encoder odometry.
@@ -154,8 +144,6 @@ class EngineParts:
     angular_momentum: AngularMomentumController
     step_timing: StepTimingController
     heading: HeadingHold
-    com_feedback: CoMFeedback
-    joint_tracking: JointTrackingIntegrator
     compliance: ComplianceCompensator
     gyro_damping: GyroDamping
     measured_odometry: MeasuredOdometry
@@ -212,8 +200,6 @@ class EngineParts:
                 model, period, cfg.step_timing_control, step_duration=planner.step_time,
                 com_height=height),
             heading=HeadingHold(period, cfg.heading_control),
-            com_feedback=CoMFeedback(model, stance_q, period, cfg.com_feedback_control),
-            joint_tracking=JointTrackingIntegrator(period, cfg.joint_tracking_control),
             compliance=ComplianceCompensator(model, stance_q, cfg.compliance_model),
             gyro_damping=GyroDamping(cfg.gyro_damping_control),
             measured_odometry=MeasuredOdometry(legs, limits.hip_half_width),
@@ -258,16 +244,12 @@ def build_stages(config: WalkConfig, parts: EngineParts) -> list[Stage]:
         ZmpReferenceStage(p.horizon),
         SwingStage(p.period, c.swing),
         ComMpcStage(p.mpc_x, p.mpc_y),
-        CoMFeedbackStage(p.com_feedback) if c.com_feedback
-        else StandIn("no_com_feedback", copies={"ik_com_target": "com_in_support"}),
         IKStage(p.ik, p.stance_q, c.posture.com_height,
                 (c.posture.torso_roll, c.posture.torso_pitch)),
         ComplianceStage(p.compliance, c.posture.com_height) if c.compliance
         else StandIn("no_compliance", copies={"feedforward_positions": "planned_positions"}),
-        JointTrackingStage(p.joint_tracking) if c.joint_tracking
-        else StandIn("no_joint_tracking", copies={"tracked_positions": "feedforward_positions"}),
         GyroDampingStage(p.gyro_damping) if c.gyro_damping
-        else StandIn("no_gyro_damping", copies={"damped_positions": "tracked_positions"}),
+        else StandIn("no_gyro_damping", copies={"damped_positions": "feedforward_positions"}),
         JointCommandStage(p.stiffness, p.crouch, p.crouch_stiffness, p.crouch_ticks),
         TelemetryStage(p.period, c.posture.com_height),
     ]  # fmt: skip

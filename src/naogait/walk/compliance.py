@@ -39,11 +39,6 @@ motor's torque is the sum of the two legs' ``tau`` about their own axes.
 the simulator: a robot with different servos needs its own value (the ``ideal`` simulation's
 stiff servos, kp 300, need ``kp=300``; 21.1 there over-compensates 14 times).
 
-Two encoder feedbacks complement it, for what the feed-forward cannot know (model errors,
-the dynamic part of the load): :mod:`naogait.balance.joint_tracking`, a PID per leg joint on
-(planned - measured) with the 40 ms lag accounted for, and :mod:`naogait.balance.com_feedback`,
-an integral of the measured joints' CoM error (support-sole frame) into the IK's CoM target.
-
 Measured in the ``thesis`` simulation (``benchmarks/balance_acceptance.py``, seeds 0-4, 30 s):
 the feed-forward removes the static sag (knee error 4.5 degrees to below 0.5, torso pitch
 -8 degrees to -1 while standing) and turns the walks' drift from backwards to the commanded
@@ -57,10 +52,11 @@ identified, not copied. What remains: a soft leg chain leaves the body a lightly
 mode (about 0.75 Hz at kp 21 N m/rad, static stiffness of the lean about a third of kp); the
 torso pitches a few degrees at each touchdown, the swing foot lands 5-10 mm off its target,
 and the feet walk away from the CoM (backwards with too little compensation, forwards with
-too much). The two feedbacks cannot raise their gains far enough through the 40 ms lag
-without exciting that mode, and are off by default (``WalkConfig.joint_tracking``,
-``com_feedback``); the feed-forward (``WalkConfig.compliance``) is on. While the robot
-stands, :mod:`naogait.balance.gyro_damping` damps that mode.
+too much). Feedback from the encoders (the joints' tracking error, or the CoM of the
+measured joints) cannot correct what the feed-forward does not know (model errors, the
+dynamic part of the load): through the 40 ms lag, integral gains of 2/s and more excite that
+mode while standing, and lower gains change nothing measurable. While the robot stands,
+:mod:`naogait.balance.gyro_damping` damps that mode.
 """
 
 from __future__ import annotations

@@ -7,9 +7,9 @@
   scheduler (two stages: the schedule, then its preview), ZMP reference, swing foot, CoM MPC
   and leg IK.
 - :mod:`~naogait.engine.stages.controllers`: the feedback controllers that act on the plan:
-  angular momentum (5.3), step timing (5.4), heading hold, CoM feedback.
+  angular momentum (5.3), step timing (5.4), heading hold.
 - :mod:`~naogait.engine.stages.joints`: what turns the planned angles into the joint command:
-  the compliance feed-forward, joint tracking, gyro damping and the fall's crouch.
+  the compliance feed-forward, gyro damping and the fall's crouch.
 - :mod:`naogait.engine.telemetry`: the telemetry stage and its record.
 
 Each stage wraps a component of :mod:`naogait.walk`, :mod:`naogait.balance` or

@@ -1,4 +1,4 @@
-"""Feedback controllers that act on the plan: angular momentum, step timing, heading, CoM.
+"""Feedback controllers that act on the plan: angular momentum, step timing, heading hold.
 
 Each runs only with the loop closed (mode ``"closed_loop"``, thesis chapter 5) and hands its
 result to the stage that owns what it changes:
@@ -10,11 +10,9 @@ result to the stage that owns what it changes:
 - ``heading_hold`` (beyond the thesis): the turn rate added to the footsteps
   (``turn_correction``; ``schedule_preview`` gives it to the planner, for the preview of
   this cycle and the steps committed from the next).
-- ``com_feedback``: the IK's CoM target moved by the integrated error of the encoders' CoM
-  (``ik_com_target``; needs sensor frames, not the closed loop).
 
 With a controller switched off, a :class:`~naogait.engine.stage.StandIn` provides its
-fields (the unshifted state, no delay, no correction, the planned CoM).
+fields (the unshifted state, no delay, no correction).
 """
 
 from __future__ import annotations
@@ -22,13 +20,11 @@ from __future__ import annotations
 from typing import Any
 
 from naogait.balance.angular_momentum import AngularMomentumController
-from naogait.balance.com_feedback import CoMFeedback
 from naogait.balance.heading import HeadingHold
 from naogait.balance.step_timing import StepTimingController
-from naogait.balance.supervisor import LoopMode
 from naogait.engine.stage import Stage
 
-__all__ = ["AngularMomentumStage", "CoMFeedbackStage", "HeadingStage", "StepTimingStage"]
+__all__ = ["AngularMomentumStage", "HeadingStage", "StepTimingStage"]
 
 
 class AngularMomentumStage(Stage):
@@ -151,35 +147,3 @@ class HeadingStage(Stage):
         record.turn_correction = self._correction
         record.heading_error = hold.error
 
-
-class CoMFeedbackStage(Stage):
-    """The IK's CoM target: the planned CoM less the integrated encoder error (eq. 1).
-
-    The feedback integrates while frames arrive and the robot has not fallen; it records
-    every cycle's plan (the reference of the reading ``lag`` cycles later). Provides
-    ``ik_com_target`` (x, y) in the support-sole frame [m].
-
-    Args:
-        feedback: The CoM feedback.
-    """
-
-    name = "com_feedback"
-    requires = ("sensing", "loop_mode", "sensor_frame", "support_side", "com_in_support")
-    provides = ("ik_com_target",)
-
-    def __init__(self, feedback: CoMFeedback) -> None:
-        self.feedback = feedback
-
-    def reset(self, record: Any) -> None:
-        """Zero the offsets, forget the history."""
-        self.feedback.reset()
-
-    def update(self, record: Any) -> None:
-        """Integrate this cycle's reading (when active), then offset the planned CoM."""
-        fb = self.feedback
-        active = record.sensing and record.loop_mode is not LoopMode.FALLEN
-        if active:
-            frame = record.sensor_frame
-            fb.update(None if frame is None else frame.joint_positions)
-        com_x, com_y = record.com_in_support
-        record.ik_com_target = fb.target(record.support_side, com_x, com_y, active)

@@ -1,4 +1,4 @@
-"""From the planned angles to the joint command: feed-forward, feedbacks, the fall's crouch.
+"""From the planned angles to the joint command: feed-forward, gyro damping, the fall's crouch.
 
 In the order of the cycle, each stage takes the positions of the one before:
 
@@ -6,8 +6,6 @@ In the order of the cycle, each stage takes the positions of the one before:
   leg joint commanded past its planned angle by the deflection of a soft servo under the
   planned load; the ground reaction acts at the MPC's ZMP ``c - (h / g) c_ddot`` (thesis
   4.3) with the MPC's CoM acceleration, both in the support-sole frame. Reads no sensor.
-- ``joint_tracking``: a PID on each leg joint's tracking error
-  (:mod:`naogait.balance.joint_tracking`), while frames arrive and the robot has not fallen.
 - ``gyro_damping``: ankle offsets from the torso's rate (:mod:`naogait.balance.gyro_damping`)
   in the loop modes ``GyroDampingConfig.active`` names (always while calibrating).
 - ``joint_command``: the command with the walking stiffness, or after a detected fall the
@@ -24,14 +22,13 @@ from typing import Any
 import numpy as np
 
 from naogait.balance.gyro_damping import GyroDamping
-from naogait.balance.joint_tracking import JointTrackingIntegrator
 from naogait.balance.supervisor import LoopMode
 from naogait.engine.stage import Stage
 from naogait.physics import GRAVITY
 from naogait.signals import JointCommand
 from naogait.walk.compliance import ComplianceCompensator
 
-__all__ = ["ComplianceStage", "GyroDampingStage", "JointCommandStage", "JointTrackingStage"]
+__all__ = ["ComplianceStage", "GyroDampingStage", "JointCommandStage"]
 
 
 class ComplianceStage(Stage):
@@ -65,39 +62,8 @@ class ComplianceStage(Stage):
             acceleration)  # fmt: skip
 
 
-class JointTrackingStage(Stage):
-    """The feed-forward positions plus the tracking PID (``tracked_positions``).
-
-    Args:
-        integrator: The joint-tracking PID.
-    """
-
-    name = "joint_tracking"
-    requires = ("sensing", "loop_mode", "sensor_frame", "planned_positions",
-                "feedforward_positions", "support_side", "step")
-    provides = ("tracked_positions",)
-
-    def __init__(self, integrator: JointTrackingIntegrator) -> None:
-        self.integrator = integrator
-
-    def reset(self, record: Any) -> None:
-        """Zero the integrals, forget the history."""
-        self.integrator.reset()
-
-    def update(self, record: Any) -> None:
-        """Integrate this cycle's reading and add the feedback; pass through otherwise."""
-        positions = record.feedforward_positions
-        if record.sensing and record.loop_mode is not LoopMode.FALLEN:
-            frame = record.sensor_frame
-            tracking = self.integrator
-            tracking.update(None if frame is None else frame.joint_positions)
-            positions = tracking.apply(record.planned_positions, positions.copy(),
-                                       record.support_side, record.step is None)
-        record.tracked_positions = positions
-
-
 class GyroDampingStage(Stage):
-    """The tracked positions plus the ankles' gyro damping (``damped_positions``).
+    """The feed-forward positions plus the ankles' gyro damping (``damped_positions``).
 
     Args:
         damping: The gyro damping.
@@ -105,7 +71,7 @@ class GyroDampingStage(Stage):
 
     name = "gyro_damping"
     requires = ("loop_mode", "sensor_frame", "torso_in_support", "gyro_rate", "support_side",
-                "step", "tracked_positions")
+                "step", "feedforward_positions")
     provides = ("damped_positions",)
 
     def __init__(self, damping: GyroDamping) -> None:
@@ -116,7 +82,7 @@ class GyroDampingStage(Stage):
 
     def update(self, record: Any) -> None:
         """Damp with a frame and the leg kinematics, in the active modes."""
-        positions = record.tracked_positions
+        positions = record.feedforward_positions
         rot = record.torso_in_support
         standing = record.step is None
         if record.sensor_frame is not None and rot is not None \

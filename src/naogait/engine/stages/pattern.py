@@ -271,7 +271,7 @@ class IKStage(Stage):
     """
 
     name = "ik"
-    requires = ("support_side", "ik_com_target", "swing_in_support")
+    requires = ("support_side", "com_in_support", "swing_in_support")
     provides = ("ik_result", "ik_held", "planned_positions")
 
     def __init__(self, ik: LegIK, stance: np.ndarray, com_height: float,
@@ -289,7 +289,7 @@ class IKStage(Stage):
 
     def update(self, record: Any) -> None:
         """Solve; hold the previous angles when the result is unusable."""
-        com_x, com_y = record.ik_com_target
+        com_x, com_y = record.com_in_support
         result = self.ik.step(record.support_side, np.array([com_x, com_y, self._height]),
                               record.swing_in_support, self._torso)  # fmt: skip
         q = result.q_vector
