@@ -118,23 +118,24 @@ def test_tracks_known_tilt_under_one_degree_and_beats_accelerometer(seed):
     assert np.all(rms < 0.3 * rms_raw), (rms, rms_raw)
 
 
-def test_leg_rate_compensation_matters_when_torso_moves_on_the_sole():
+def test_the_torso_moving_on_a_flat_sole_is_not_taken_for_tilt():
+    """The torso rocks 2 degrees in pitch on a flat sole: with its rate relative to the sole
+    removed from the gyro's, the estimate stays flat; the thesis' "torso parallel to the
+    sole" would read the rocking (1.4 degrees RMS) as tilt."""
     imu = Imu(3)
+    est = AttitudeEstimator(T)
+    stand(est, imu, 1.2)
 
-    def run(config):
-        est = AttitudeEstimator(T, config)
-        stand(est, imu, 1.2)
-        err = []
-        for i in range(1000):
-            t = i * T
-            frame = imu.frame(t, torso_in_ground(t), body_rate(t), walking_accel(t))
-            e = est.step(frame, torso_in_sole(t), "left")
-            err.append(e.pitch - sole_tilt(t)[1])
-        return float(np.sqrt(np.mean(np.square(err))))
+    def flat(t: float) -> tuple[float, float]:
+        return 0.0, 0.0
 
-    with_comp = run(AttitudeConfig())
-    without = run(AttitudeConfig(compensate_leg_rate=False))
-    assert with_comp < 0.5 * without
+    pitch = []
+    for i in range(1000):
+        t = i * T
+        frame = imu.frame(t, torso_in_ground(t, flat), body_rate(t, flat), walking_accel(t))
+        pitch.append(est.step(frame, torso_in_sole(t), "left").pitch)
+    rms = math.degrees(float(np.sqrt(np.mean(np.square(pitch)))))
+    assert rms < 0.5, rms
 
 
 def test_gyro_offset_calibration_recovers_offset_and_waits_for_stillness():
@@ -201,35 +202,16 @@ def test_double_contact_threshold_is_per_foot():
                         accel=[0.0, 0.0, G], fsr=np.r_[np.full(4, thr / 4 * 1.1),
                                                         np.full(4, 20.0)])
     assert est.step(frame, rot, "left").double_contact
+    # the thesis' rule: both feet touching is enough, even a sole rocking on one edge
+    on_edge = np.r_[[12.0, 0.2, 12.0, 0.3], np.full(4, 6.0)]  # FL, FR, RL, RR per foot
+    frame = SensorFrame(time=0.0, joint_positions=np.zeros(26), gyro=np.zeros(3),
+                        accel=[0.0, 0.0, G], fsr=on_edge)
+    assert est.step(frame, rot, "left").double_contact
     nan_fsr = np.r_[np.full(4, np.nan), np.full(4, 20.0)]
     frame = SensorFrame(time=0.0, joint_positions=np.zeros(26), gyro=np.zeros(3),
                         accel=[0.0, 0.0, G], fsr=nan_fsr)
     e = est.step(frame, rot, "left")
     assert not e.double_contact and not e.held
-
-
-def test_flat_contact_option_needs_both_edges_of_both_soles():
-    from dataclasses import replace
-
-    def contact(fsr, edge: float) -> bool:
-        cfg = replace(AttitudeConfig(), flat_contact_edge_force=edge)
-        est = AttitudeEstimator(T, cfg, Calibration(np.zeros(3), np.zeros(3)))
-        frame = SensorFrame(time=0.0, joint_positions=np.zeros(26), gyro=np.zeros(3),
-                            accel=[0.0, 0.0, G], fsr=fsr)
-        return est.step(frame, np.eye(3), "left").double_contact
-
-    # per foot FL, FR, RL, RR: the left foot rocks on its left edge (FR and RR unloaded)
-    on_edge = np.r_[[12.0, 0.2, 12.0, 0.3], np.full(4, 6.0)]
-    assert contact(on_edge, 0.0)  # thesis rule: both feet touch
-    assert not contact(on_edge, 1.0)
-    assert contact(np.full(8, 6.0), 1.0)  # flat: every edge carries 12 N
-    for k in range(8):  # any one edge below the threshold (its two sensors) breaks it
-        fsr = np.full(8, 6.0)
-        fsr[k] = 0.0
-        fsr[k + 2 if k % 4 < 2 else k - 2] = 0.4
-        assert not contact(fsr, 1.0), k
-    with pytest.raises(InvalidInput):
-        AttitudeConfig(flat_contact_edge_force=-1.0)
 
 
 def test_missing_readings_hold_estimate_and_flag_repeated_dropouts():

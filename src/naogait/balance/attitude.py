@@ -11,21 +11,29 @@ assumes ``R_sole_torso = I``, a torso kept parallel to the sole).
 Measurements per plane (thesis 5.2, errata: the measurement matrix is the identity):
 
 - tilt rate: the gyro minus its offset (calibrated while standing), rotated into the sole,
-  minus the torso's rate relative to the sole (finite difference of ``R_sole_torso``), then
-  turned into roll/pitch rates with the ZYX Euler kinematics
+  minus the torso's rate relative to the sole, ``w = R_k w_gyro - w_rel`` with
+  ``[w_rel]x = (R_k R_(k-1)^T - R_(k-1) R_k^T) / (2 T)`` from successive ``R_sole_torso``
+  (beyond the thesis, which assumes the torso parallel to the sole), then turned into
+  roll/pitch rates with the ZYX Euler kinematics
   ``roll_d = w_x + tan(p)(sin(r) w_y + cos(r) w_z)``, ``pitch_d = cos(r) w_y - sin(r) w_z``.
 - tilt: the gravity direction from the accelerometer (its specific force, +g z when
   upright, is assumed to be gravity; thesis 3.1-3.2, 5.2) expressed in the sole,
   ``up = R_sole_torso f / |f|``: ``pitch = atan2(-up_x, hypot(up_y, up_z))``,
   ``roll = atan2(up_y, up_z)``. In the frontal plane it is replaced by 0 with a smaller noise
-  whenever both feet's FSRs detect contact (thesis 5.2). Accelerometer readings whose norm is
-  far from g (impacts, free fall) are not used for the angle.
+  whenever both feet's FSRs detect contact (thesis 5.2: each foot's four FSRs sum above
+  ``contact_force_threshold``). Accelerometer readings whose norm is far from g (impacts,
+  free fall) are not used for the angle.
 
 Model per plane (thesis 5.1): constant rate, ``x = (theta, theta_d)``,
 ``x_{k+1} = [[1, T], [0, 1]] x_k + w_k``; ``w`` is white angular acceleration of standard
 deviation ``sigma_a``: ``Q = sigma_a^2 [[T^4/4, T^3/2], [T^3/2, T^2]]``. Textbook predict and
 update (thesis 2.68-2.72) with ``H = I`` and a diagonal ``R``, done as two scalar updates
 (equivalent, and cheap enough for every cycle).
+
+Calibration: over ``calibration_duration`` of still, standing cycles the gyro offset is the
+mean gyro reading and the accelerometer's x/y offset the mean reading less gravity as the
+kinematics sees it, ``f_offset = mean(f) - g mean(R_sole_torso^T e_z)``, assuming flat soles
+(the double-contact reset's assumption; thesis 3.3.2 shows a positive x offset).
 
 Start: the filters are initialised from the first reading that gives the tilt (an
 accelerometer norm close to g, or double contact for roll); until then the estimate is not
@@ -92,14 +100,6 @@ class AttitudeConfig:
             5 N: about 10 % of the NAO's 52 N weight, thirteen times one FSR's 0.39 N
             (0.04 kg) sensitivity and well inside its 0-25 N range (nao_h25_v5.json), a
             low threshold as in thesis 3.3.1.
-        flat_contact_edge_force: Force each long edge of each sole must carry for the double
-            contact to count as flat [N]: the sum of its two FSRs on that edge (front and rear)
-            above this value on the inner and the outer edge of both feet. 0 (default) is the
-            thesis' rule (both feet in contact is enough); beyond the thesis, a positive value
-            keeps a robot that stands on one sole's edge with the other foot touching from
-            being reset to "roll = 0". Measured with 1 N in the acceptance walks of
-            ``benchmarks/balance_acceptance.py`` (thesis preset, seeds 0-9, 30 s): 13 falls of
-            50, as without it (roll RMS error 1.16 against 1.24 degrees), so it stays off.
         accel_magnitude_gate: Largest ``| |f| - g |`` for which the accelerometer angle is used
             [m/s^2]; 2.0: walking adds at most about 0.2 m/s^2 to |f| (horizontal
             accelerations add in quadrature), impacts and falls far more.
@@ -111,13 +111,6 @@ class AttitudeConfig:
             times the gyro noise; a swaying or walking robot exceeds it.
         still_accel_tolerance: Same for each accelerometer axis [m/s^2]; 0.7: four
             quantisation steps (0.175 m/s^2), below walking accelerations.
-        calibrate_accel_offset: Also estimate the accelerometer's x/y offset during the still
-            calibration, assuming the standing robot's soles are flat on the ground (the same
-            assumption as the double-contact reset); removes the offset tilt bias (thesis
-            3.3.2 shows a positive x offset).
-        compensate_leg_rate: Subtract the torso's rotation rate relative to the sole (from
-            successive ``R_sole_torso``) from the gyro rate; False reproduces the thesis'
-            "torso parallel to the sole" assumption.
         max_consecutive_dropouts: Consecutive missing cycles that raise ``sensors_lost``; 5:
             beyond 50 ms (more than the 40 ms sensorimotor lag) a held tilt is older than
             anything the controllers were designed for.
@@ -134,14 +127,11 @@ class AttitudeConfig:
     accel_angle_noise_frontal: float = 0.2
     double_contact_angle_noise: float = 0.003
     contact_force_threshold: float = 5.0
-    flat_contact_edge_force: float = 0.0
     accel_magnitude_gate: float = 2.0
     gravity: float = GRAVITY
     calibration_duration: float = 1.0
     still_gyro_tolerance: float = 0.05
     still_accel_tolerance: float = 0.7
-    calibrate_accel_offset: bool = True
-    compensate_leg_rate: bool = True
     max_consecutive_dropouts: int = 5
     dropout_window: int = 100
     max_dropouts_in_window: int = 20
@@ -157,10 +147,6 @@ class AttitudeConfig:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise InvalidInput(f"AttitudeConfig.{name} must be positive and finite, "
                                    f"got {value!r}")  # fmt: skip
-        edge = self.flat_contact_edge_force
-        if not (isinstance(edge, (int, float)) and math.isfinite(edge) and edge >= 0.0):
-            raise InvalidInput(f"AttitudeConfig.flat_contact_edge_force must be a finite number "
-                               f">= 0 [N], got {edge!r}")  # fmt: skip
         for name in ("max_consecutive_dropouts", "dropout_window", "max_dropouts_in_window"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -417,7 +403,7 @@ class AttitudeEstimator:
         wx = r[0][0] * gx + r[0][1] * gy + r[0][2] * gz
         wy = r[1][0] * gx + r[1][1] * gy + r[1][2] * gz
         wz = r[2][0] * gx + r[2][1] * gy + r[2][2] * gz
-        if c.compensate_leg_rate and prev is not None and self._prev_support == support:
+        if prev is not None and self._prev_support == support:
             d = rot @ prev.T  # ~ I + [w_rel]x T
             inv_t = 0.5 / self.period
             wx -= (d[2, 1] - d[1, 2]) * inv_t
@@ -436,10 +422,6 @@ class AttitudeEstimator:
         fsr = frame.fsr
         left, right = float(np.sum(fsr[:4])), float(np.sum(fsr[4:]))
         double = (left > c.contact_force_threshold) and (right > c.contact_force_threshold)
-        if double and c.flat_contact_edge_force > 0.0:
-            # FL, FR, RL, RR per foot: left edge FL + RL, right edge FR + RR
-            edge = c.flat_contact_edge_force
-            double = all(float(fsr[k] + fsr[k + 2]) > edge for k in (0, 1, 4, 5))
         sag, front = self._sag, self._front
         if not self._initialised and not (accel_ok or double):
             # No usable angle measurement yet (impact, free fall): starting from 0 would be a
@@ -489,9 +471,8 @@ class AttitudeEstimator:
             n = self._cal_n
             gyro_offset = self._cal_gyro / n
             accel_offset = np.zeros(3)
-            if c.calibrate_accel_offset:
-                expected = self._cal_up / n * c.gravity
-                accel_offset[:2] = self._cal_accel[:2] / n - expected[:2]
+            expected = self._cal_up / n * c.gravity
+            accel_offset[:2] = self._cal_accel[:2] / n - expected[:2]
             self._calibration = Calibration(gyro_offset=gyro_offset, accel_offset=accel_offset)
             # Restart the filters from the window's mean gravity direction, at rest: the
             # estimate integrated with a zero offset during the window is discarded.
