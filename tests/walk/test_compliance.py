@@ -166,9 +166,13 @@ def test_compensation_adds_tau_over_kp_within_its_bounds(model, stance_q):
     np.testing.assert_allclose(out, expected, atol=1e-12)
     assert np.any(np.abs(tau[LEGS] / kp) > 0.05)  # the bound was exercised
     assert out[LHYP] == out[RHYP]
-    static = ComplianceCompensator(model, stance_q, ComplianceConfig(quasi_static=False))
-    np.testing.assert_allclose(static.compensate(stance_q, "left", False, (0.05, 0.0), (3, 0)),
-                               static.compensate(stance_q, "left", False))  # fmt: skip
+    # the planned ZMP and acceleration move the load (quasi-static), unlike the static weight
+    moving = comp.compensate(stance_q, "left", False, (0.05, 0.0), (3.0, 0.0))
+    tau = comp.joint_torques(stance_q, "left", False, (0.05, 0.0), (3.0, 0.0))
+    expected[LEGS] = np.clip(stance_q[LEGS] + np.clip(tau[LEGS] / kp, -0.05, 0.05),
+                             lower[LEGS], upper[LEGS])  # fmt: skip
+    np.testing.assert_allclose(moving, expected, atol=1e-12)
+    assert not np.allclose(moving, comp.compensate(stance_q, "left", False))
 
 
 def test_compensation_never_emits_nan(compensator, stance_q):
@@ -185,8 +189,6 @@ def test_bad_configs_and_inputs_raise(model, stance_q):
         ComplianceConfig(kp=0.0)
     with pytest.raises(InvalidInput, match=r"ComplianceConfig\.max_offset"):
         ComplianceConfig(max_offset=float("nan"))
-    with pytest.raises(InvalidInput, match="quasi_static must be True or False"):
-        ComplianceConfig(quasi_static="yes")
     with pytest.raises(InvalidInput, match=r"upper_body_q must be a finite \(26,\) array"):
         ComplianceCompensator(model, stance_q[:10])
     for name in ("compliance", "gyro_damping", "heading"):

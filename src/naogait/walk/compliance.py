@@ -22,9 +22,10 @@ For a leg in the air ``F = 0`` and (2) is the weight of the links below the join
 support leg, ``F`` is the whole body's ground reaction; with ``F = -M g`` on the vertical
 through the CoM, (2) equals the moment of the body above the joint, the textbook load of a
 stance joint (and ``qfrc_bias`` of MuJoCo's inverse dynamics, checked in the tests). The
-quasi-static option uses the reaction of the planned motion instead: on the cart-table model
-(thesis 4.3) the ground pushes at the planned ZMP with ``F = M (c_ddot_x, c_ddot_y, g)``, which
-is the force whose line passes through the CoM. Both feet share ``F`` while both are on the
+engine uses the reaction of the planned motion instead (quasi-static): on the cart-table
+model (thesis 4.3) the ground pushes at the planned ZMP with ``F = M (c_ddot_x, c_ddot_y,
+g)``, which is the force whose line passes through the CoM, the force the support leg
+carries while walking. Both feet share ``F`` while both are on the
 ground (standing): the left foot's share is the CoM's position along the segment between the
 two ankles (0 at the right ankle, 1 at the left), and both shares act at their ankle shifted
 by the same offset, so that together they act at the CoM's (or ZMP's) point (the split of a
@@ -97,14 +98,10 @@ class ComplianceConfig:
         max_offset: Bound of the correction of one joint [rad]: 0.3 (17 degrees, twice the
             largest sag seen in the walking stance; a larger value means the model no longer
             fits and the servo would saturate anyway).
-        quasi_static: Place the support's ground reaction at the planned ZMP with the planned
-            CoM acceleration (cart-table model, thesis 4.3) instead of the static weight under
-            the CoM; True: that is the force the support leg carries while walking.
     """
 
     kp: float = 0.8 * 21.1
     max_offset: float = 0.3
-    quasi_static: bool = True
 
     def __post_init__(self) -> None:
         for name in ("kp", "max_offset"):
@@ -112,9 +109,6 @@ class ComplianceConfig:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise InvalidInput(f"ComplianceConfig.{name} must be a positive number, "
                                    f"got {value!r}")  # fmt: skip
-        if not isinstance(self.quasi_static, bool):
-            raise InvalidInput(f"ComplianceConfig.quasi_static must be True or False, "
-                               f"got {self.quasi_static!r}")  # fmt: skip
 
 
 class _LegChain:
@@ -352,16 +346,14 @@ class ComplianceCompensator:
                    com_acceleration: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
         """The command that holds ``q`` against the servos' compliance, eq. (1).
 
-        Arguments as :meth:`joint_torques`; with ``config.quasi_static`` False the ZMP and
-        the acceleration are ignored (static weight under the CoM).
+        Arguments as :meth:`joint_torques`: the engine passes the planned ZMP and CoM
+        acceleration (quasi-static); without them the weight acts under the CoM (static).
 
         Returns:
             A new (26,) array: ``q`` plus ``clip(tau / kp, +-max_offset)`` on the leg joints,
             clipped to the joint limits. Non-finite torques (non-finite input) leave ``q``.
         """
         cfg = self.config
-        if not cfg.quasi_static:
-            zmp_in_support, com_acceleration = None, (0.0, 0.0)
         out = np.array(q, dtype=float).tolist()
         tau = self._torques(out, support, both_feet, zmp_in_support, com_acceleration)
         offsets = [0.0] * len(out)
