@@ -439,16 +439,6 @@ def test_gyro_damping_offsets_the_ankles_while_calibrating_only(model) -> None:
         robot = SyntheticRobot(model, engine)
         np.testing.assert_array_equal(robot.step(robot.frame(rate=rate)).positions,
                                       commands[False])
-    # unless asked to act standing with the loop closed too
-    standing = replace(BASE, gyro_damping_control=replace(gains, active="standing"))
-    for on in (True, False):
-        engine = WalkEngine(model, replace(standing, gyro_damping=on), calibration=ZERO_CAL)
-        robot = SyntheticRobot(model, engine)
-        commands[on] = robot.step(robot.frame(rate=rate)).positions
-        assert engine.status == "closed_loop"
-    closed_diff = commands[True] - commands[False]
-    np.testing.assert_allclose(closed_diff[np.nonzero(diff)], diff[np.nonzero(diff)],
-                               rtol=1e-6)
 
 
 def test_holding_command_recovers_the_command_a_sagged_robot_stands_under(model) -> None:

@@ -55,7 +55,7 @@ def test_offsets_are_clipped_and_bad_gyro_readings_leave_the_command():
 
 
 @pytest.mark.parametrize("kwargs", [{"ankle_pitch": -0.1}, {"ankle_roll": math.nan},
-                                    {"max_offset": "x"}, {"active": "walking"}])
+                                    {"max_offset": "x"}])
 def test_config_rejects_bad_values(kwargs):
     with pytest.raises(InvalidInput):
         GyroDampingConfig(**kwargs)
@@ -99,12 +99,10 @@ def test_the_rocking_of_a_robot_set_down_dies_out_sooner_with_damping():
     assert damped < 0.75 * without, (damped, without)
 
 
-def _tilt_release(active: str) -> float:
-    """Settling time [s] of the calibrated AM engine released from 15 deg on the left edge
-    (thesis 6.3.1, seed 0); inf if it falls."""
+def test_with_the_loop_closed_the_angular_momentum_controller_alone_settles_a_tilt():
+    # the damping acts only while calibrating: on a sole edge its ankle offsets would turn the
+    # foot instead of pushing the body (module docstring); the controller alone settles
     pytest.importorskip("mujoco")
-    from dataclasses import replace
-
     from naogait.engine import WalkConfig, WalkEngine
     from naogait.experiments.metrics import tilt_settling_time
     from naogait.model import NaoModel
@@ -115,21 +113,11 @@ def _tilt_release(active: str) -> float:
     standing = WalkEngine(model, base)
     Simulation(model, preset="worn", seed=0).run(standing, 3.0)
     assert standing.attitude.calibrated
-    config = replace(base, gyro_damping_control=replace(base.gyro_damping_control,
-                                                        active=active))
-    engine = WalkEngine(model, config, calibration=standing.attitude.calibration)
+    engine = WalkEngine(model, base, calibration=standing.attitude.calibration)
     result = Simulation(model, preset="worn", seed=0).run(
         engine, 4.0, disturbances=[TiltRelease(math.radians(15.0), axis="roll", edge="left")])
-    if result.fell:
-        return math.inf
+    assert not result.fell
     log = result.log
     t = log["time"]
-    return tilt_settling_time(t, log["torso_rpy"][:, 0], log["true_gyro"][:, 0], float(t[0]))
-
-
-def test_with_the_loop_closed_the_damping_would_fight_the_angular_momentum_controller():
-    # why the default acts only while calibrating: on a sole edge the ankle offsets turn the
-    # foot instead of pushing the body, and the tilted robot settles later or falls
-    default, standing = _tilt_release("calibrating"), _tilt_release("standing")
-    assert default < 2.0, default  # thesis 6.3.1: 1.25 s
-    assert standing > default + 1.0, (standing, default)
+    settling = tilt_settling_time(t, log["torso_rpy"][:, 0], log["true_gyro"][:, 0], float(t[0]))
+    assert settling < 2.0, settling  # thesis 6.3.1: 1.25 s

@@ -19,8 +19,6 @@ from naogait.signals import SensorFrame
 ZERO_CAL = Calibration(gyro_offset=np.zeros(3), accel_offset=np.zeros(3))
 SWITCHES = ("angular_momentum", "step_timing", "open_loop", "compliance", "gyro_damping",
             "heading")
-ALL_ON = replace(WalkConfig(), gyro_damping_control=replace(WalkConfig().gyro_damping_control,
-                                                            active="always"))  # fmt: skip
 
 #: The cycle of the default configuration, in order (the engine's module docstring).
 DEFAULT_ORDER = (
@@ -102,9 +100,10 @@ class _Guarded:
         setattr(self._record, name, value)
 
 
-@pytest.mark.parametrize("config", [WalkConfig(), ALL_ON, WalkConfig.from_flags(open_loop=True),
-                                    replace(ALL_ON, tilt_kinematics="measured")],
-                         ids=["default", "all_on", "open_loop", "measured_tilt"])
+@pytest.mark.parametrize("config", [WalkConfig(), WalkConfig().stiff_servos(),
+                                    WalkConfig.from_flags(open_loop=True),
+                                    replace(WalkConfig(), tilt_kinematics="measured")],
+                         ids=["default", "stiff_servos", "open_loop", "measured_tilt"])
 def test_stages_read_and_write_only_what_they_declare(model, config) -> None:
     """Each stage sees the record through its declaration, and provides every one of its
     fields every cycle (the others are wiped before each cycle): the commands stay those of
@@ -165,8 +164,8 @@ class _ExtendedEngine(WalkEngine):
 
 
 def test_a_registered_stage_runs_in_its_place_and_changes_nothing_else(model) -> None:
-    plain = _walk(WalkEngine(model, ALL_ON, calibration=ZERO_CAL), 120)
-    engine = _ExtendedEngine(model, ALL_ON, calibration=ZERO_CAL)
+    plain = _walk(WalkEngine(model, calibration=ZERO_CAL), 120)
+    engine = _ExtendedEngine(model, calibration=ZERO_CAL)
     order = [stage.name for stage in engine.stages]
     assert order.index("com_mpc") < order.index("observer") < order.index("counter")
     assert order.index("telemetry") < order.index("counter")

@@ -33,15 +33,17 @@ robot in a limit cycle, ``0.02``-``0.05`` halve the settling time. Each offset i
 
 The gyro offset enters (1) as a constant position offset of ``k`` times it (0.5 mrad at the
 simulator's 1 deg/s), so the damping can run before the gyro is calibrated: it is what lets a
-robot set down rocking come to rest for the calibration. By default the engine applies it
-only then (:class:`~naogait.balance.supervisor.LoopMode` ``CALIBRATING``,
-:attr:`GyroDampingConfig.active`): once the loop is closed the
+robot set down rocking come to rest for the calibration. The engine applies it only then
+(:class:`~naogait.balance.supervisor.LoopMode` ``CALIBRATING``): once the loop is closed the
 angular-momentum controller acts on the same lean, and the two together are worse than the
-controller alone: a robot tilted 15 degrees onto a sole edge and released (thesis 6.3.1,
-seed 0, tested) settles in 0.9 s with the controller alone and falls with the damping added
-(``active="standing"``); in the full 6.3.1 campaign it recovered 2 of 3 seeds at 15 degrees
-and took 3.3 s instead of 0.85 s. On the edge, the ankle offset turns the foot instead of
-pushing the body.
+controller alone. Measured on the simulated robot before the plant identification (today's
+``worn`` preset): a robot tilted 15 degrees onto a sole edge and released (thesis 6.3.1,
+seed 0) settles in 0.9 s with the controller alone and falls with the damping also acting
+while standing with the loop closed; in the full 6.3.1 campaign it recovered 2 of 3 seeds
+at 15 degrees and took 3.3 s instead of 0.85 s. On the edge, the ankle offset turns the foot
+instead of pushing the body. While walking it made more walks fall (seeds 0-4, 30 s: 12 of
+25 fell with pitch and roll gains 0.03, 6-10 with 0.01 or 0.03 on one plane only, 5
+without).
 """
 
 from __future__ import annotations
@@ -68,19 +70,11 @@ class GyroDampingConfig:
         max_offset: Largest offset per joint [rad]; 0.05: what a rate of 1.7 rad/s asks for
             at the default gains, more than a standing robot rocks; it bounds what a faulty
             gyro can command.
-        active: When the engine applies it: ``"calibrating"`` (default: while it stands
-            and calibrates the gyro), ``"standing"`` (also standing with the loop closed) or
-            ``"always"`` (also while walking, on the support ankle). Measured: standing with
-            the loop closed it fights the angular-momentum controller (module docstring);
-            while walking it made more acceptance walks fall (``benchmarks/
-            balance_acceptance.py``, thesis preset, seeds 0-4, 30 s: pitch and roll gains
-            0.03, 12 of 25; 0.01 or 0.03 on one plane only, 6-10; without, 5).
     """
 
     ankle_pitch: float = 0.03
     ankle_roll: float = 0.03
     max_offset: float = 0.05
-    active: str = "calibrating"
 
     def __post_init__(self) -> None:
         for name in ("ankle_pitch", "ankle_roll", "max_offset"):
@@ -88,9 +82,6 @@ class GyroDampingConfig:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
                 raise InvalidInput(f"GyroDampingConfig.{name} must be a finite number >= 0, "
                                    f"got {value!r}")  # fmt: skip
-        if self.active not in ("calibrating", "standing", "always"):
-            raise InvalidInput(f"GyroDampingConfig.active must be 'calibrating', 'standing' "
-                               f"or 'always', got {self.active!r}")  # fmt: skip
 
 
 class GyroDamping:

@@ -7,7 +7,7 @@ In the order of the cycle, each stage takes the positions of the one before:
   planned load; the ground reaction acts at the MPC's ZMP ``c - (h / g) c_ddot`` (thesis
   4.3) with the MPC's CoM acceleration, both in the support-sole frame. Reads no sensor.
 - ``gyro_damping``: ankle offsets from the torso's rate (:mod:`naogait.balance.gyro_damping`)
-  in the loop modes ``GyroDampingConfig.active`` names (always while calibrating).
+  while the engine stands and calibrates the gyro (loop mode ``CALIBRATING``).
 - ``joint_command``: the command with the walking stiffness, or after a detected fall the
   ramp to :data:`~naogait.model.postures.CROUCH_POSTURE` at the crouch stiffness; the fall
   also stops the walk (``command_in_force`` becomes ``None``).
@@ -81,23 +81,14 @@ class GyroDampingStage(Stage):
         """Nothing to restart."""
 
     def update(self, record: Any) -> None:
-        """Damp with a frame and the leg kinematics, in the active modes."""
+        """Damp with a frame and the leg kinematics while calibrating."""
         positions = record.feedforward_positions
         rot = record.torso_in_support
-        standing = record.step is None
         if record.sensor_frame is not None and rot is not None \
-                and self._active(record.loop_mode, standing):
+                and record.loop_mode is LoopMode.CALIBRATING:
             positions = self.damping.apply(positions, record.gyro_rate, rot,
-                                           record.support_side, standing)  # fmt: skip
+                                           record.support_side, record.step is None)  # fmt: skip
         record.damped_positions = positions
-
-    def _active(self, mode: LoopMode, standing: bool) -> bool:
-        """``GyroDampingConfig.active`` for this cycle's mode (always while calibrating)."""
-        if mode is LoopMode.CALIBRATING:
-            return True
-        active = self.damping.config.active
-        return mode is LoopMode.CLOSED_LOOP and (
-            active == "always" or (active == "standing" and standing))
 
 
 class JointCommandStage(Stage):
