@@ -63,9 +63,10 @@ class SafetyConfig:
             not still after 5 s is reported.
         calibration_timeout_action: What follows the timeout: ``"wait"`` (default: keep
             standing, walking held, until the robot is still; the event says why it does not
-            walk) or ``"open_loop"`` (walk without the balance feedback). The thesis preset
-            falls in every open-loop walk (``benchmarks/balance_acceptance.py``), and a robot
-            that keeps rocking is not one to start walking blind, hence the default.
+            walk) or ``"open_loop"`` (walk without the balance feedback). The simulated
+            robot before the plant identification (today's ``worn`` preset) fell in every
+            open-loop walk, and a robot that keeps rocking is not one to start walking blind,
+            hence the default.
         recovery_time: Uninterrupted good readings needed to close the loop again after
             ``sensors_lost`` [s]; 1 s, the estimator's dropout window, so the dropout rate
             that opened the loop has left the window.

@@ -77,13 +77,13 @@ class WalkConfig:
             (:mod:`naogait.walk.compliance`): each joint is commanded past its planned angle
             by the deflection of a soft servo under the planned configuration's load,
             ``tau / kp`` with ``compliance_model.kp`` the robot's servo gain. A feed-forward:
-            it reads no sensor and also runs with ``open_loop``. On by default: in the
-            ``thesis`` simulation it removes the static sag (knees, torso lean); together
-            with ``tilt_kinematics="commanded"`` and ``compliance_model.kp`` 16.9 it lets
-            41-45 of 50 acceptance walks pass, against 2 of 25 without it
-            (``benchmarks/balance_acceptance.py``, configurations ``ff_commanded_tilt*``;
-            :mod:`naogait.walk.compliance`). A robot with stiff servos (the simulator's
-            ``ideal`` preset, kp 300) needs it off (:meth:`stiff_servos`), or it
+            it reads no sensor and also runs with ``open_loop``. On by default: on the
+            simulated robot before the plant identification (today's ``worn`` preset) it
+            removes the static sag (knees, torso lean); together with
+            ``tilt_kinematics="commanded"`` and ``compliance_model.kp`` 16.9 it lets 41-45 of
+            50 walks of 30 s pass (no fall, 80 % of the commanded distance), against 2 of 25
+            without it (:mod:`naogait.walk.compliance`). A robot with stiff servos (the
+            simulator's ``ideal`` preset, kp 300) needs it off (:meth:`stiff_servos`), or it
             over-compensates about 17 times.
         gyro_damping: Add the gyro damping of the body's lean to the ankle commands
             (:mod:`naogait.balance.gyro_damping`, beyond the thesis): ankle offsets
@@ -93,9 +93,9 @@ class WalkConfig:
         heading: Hold the heading against yaw drift (:mod:`naogait.balance.heading`, beyond
             the thesis): the gyro's yaw about the vertical against the plan's, fed back as a
             turn rate added to the footstep command (at most 0.1 rad/s). Runs with the loop
-            closed only. In the ``thesis`` simulation it keeps 30 s walks within 0.15 rad of
-            the heading they started with, against up to 1.4 rad without it
-            (``docs/balance-acceptance.md``).
+            closed only. On the simulated robot before the plant identification (today's
+            ``worn`` preset) it kept 30 s walks within 0.15 rad of the heading they started
+            with, against up to 1.4 rad without it.
         period: Control cycle [s]; 10 ms on the NAO V5 (thesis Table 4.1), 12 ms on the
             V6 (LoLA, see :meth:`nao_v6`). The MPC period follows it, and the preview,
             queue and step durations are converted to cycles of it.
@@ -119,10 +119,10 @@ class WalkConfig:
         tilt_kinematics: Joint angles behind the torso-in-sole rotation the estimator uses:
             ``"commanded"`` (default, the thesis' assumption, 5.2: the torso is as commanded
             relative to the sole, so the estimate is the torso's attitude and includes the
-            gear play; with the compliance feed-forward this is what walks in the ``thesis``
-            simulation, see ``compliance``) or ``"measured"`` (the encoders, so the estimate
-            is the true sole tilt and joint play or servo compliance are not mistaken for it;
-            0 of 25 acceptance walks pass with it).
+            gear play; with the compliance feed-forward this is what walked on the simulated
+            robot before the plant identification, see ``compliance``) or ``"measured"`` (the
+            encoders, so the estimate is the true sole tilt and joint play or servo
+            compliance are not mistaken for it; there 0 of 25 walks of 30 s passed with it).
     """
 
     period: float = 0.01

@@ -40,23 +40,23 @@ motor's torque is the sum of the two legs' ``tau`` about their own axes.
 the simulator: a robot with different servos needs its own value (the ``ideal`` simulation's
 stiff servos, kp 300, need ``kp=300``; 21.1 there over-compensates 14 times).
 
-Measured in the ``thesis`` simulation (``benchmarks/balance_acceptance.py``, seeds 0-4, 30 s):
-the feed-forward removes the static sag (knee error 4.5 degrees to below 0.5, torso pitch
--8 degrees to -1 while standing) and turns the walks' drift from backwards to the commanded
-direction. With the tilt kinematics ``"measured"`` the walks still fall, after 2.5-5 s of
-walking instead of 2; with the thesis' assumption (``tilt_kinematics="commanded"``, the
-engine's default, so that the angular-momentum controller sees the lean the servos leave) 6
+Measured on the simulated robot before the plant identification (today's ``worn`` preset; seeds
+0-4, 30 s walks): the feed-forward removes the static sag (knee error 4.5 degrees to below 0.5,
+torso pitch -8 degrees to -1 while standing) and turns the walks' drift from backwards to the
+commanded direction. With the tilt kinematics ``"measured"`` the walks still fall, after
+2.5-5 s of walking instead of 2; with the thesis' assumption (``tilt_kinematics="commanded"``,
+the engine's default, so that the angular-momentum controller sees the lean the servos leave) 6
 of 25 walks pass, and about 41 of 50 when the engine's servo model is 20 % softer than
-identified (kp 16.9 N m/rad, the default; :class:`ComplianceConfig` gives the scan).
-That optimum is sharp and was found in the simulator: on a robot, ``kp`` is to be
-identified, not copied. What remains: a soft leg chain leaves the body a lightly damped lean
-mode (about 0.75 Hz at kp 21 N m/rad, static stiffness of the lean about a third of kp); the
-torso pitches a few degrees at each touchdown, the swing foot lands 5-10 mm off its target,
-and the feet walk away from the CoM (backwards with too little compensation, forwards with
-too much). Feedback from the encoders (the joints' tracking error, or the CoM of the
-measured joints) cannot correct what the feed-forward does not know (model errors, the
-dynamic part of the load): through the 40 ms lag, integral gains of 2/s and more excite that
-mode while standing, and lower gains change nothing measurable. While the robot stands,
+identified (kp 16.9 N m/rad, the default; :class:`ComplianceConfig` gives the scan). That
+optimum is sharp and was found in the simulator: on a robot, ``kp`` is to be identified, not
+copied. What remains: a soft leg chain leaves the body a lightly damped lean mode (about
+0.75 Hz at kp 21 N m/rad, static stiffness of the lean about a third of kp); the torso pitches
+a few degrees at each touchdown, the swing foot lands 5-10 mm off its target, and the feet walk
+away from the CoM (backwards with too little compensation, forwards with too much). Feedback
+from the encoders (the joints' tracking error, or the CoM of the measured joints) cannot
+correct what the feed-forward does not know (model errors, the dynamic part of the load):
+through the 40 ms lag, integral gains of 2/s and more excite that mode while standing, and
+lower gains change nothing measurable. While the robot stands,
 :mod:`naogait.balance.gyro_damping` damps that mode.
 """
 
@@ -86,10 +86,10 @@ class ComplianceConfig:
     Attributes:
         kp: Effective stiffness of one leg joint [N m/rad]: 16.9, i.e. 0.8 times the
             position gain identified on a NAO V6 (21.1, HULKs, ``shared/nao/servos.md``).
-            The factor is the engine's fit, chosen by the scan of
-            ``benchmarks/balance_acceptance.py`` (configurations ``ff_commanded_tilt_kp_*``,
-            thesis preset, 30 s walks, seeds 0-9, five walks each: accepted 26, 40, 41, 36
-            and 3 of 50 at 0.7, 0.75, 0.8, 0.85 and 1.0 times 21.1) and checked on seeds
+            The factor is the engine's fit, chosen by a scan on the simulated robot before
+            the plant identification (today's ``worn`` preset; 30 s walks, seeds 0-9, five
+            walks each: accepted 26, 40, 41, 36 and 3 of 50 at 0.7, 0.75, 0.8, 0.85 and 1.0
+            times 21.1) and checked on seeds
             10-19, which the scan had not seen (0.8: 45 of 50; 0.85: 38 of 50): a chain of a
             servo and gear play under load deflects more than the servo alone. The optimum
             is narrow, so on a real robot this value is the first to identify. NAOqi
