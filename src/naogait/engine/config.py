@@ -9,10 +9,8 @@ from dataclasses import dataclass, field, replace
 
 from naogait.balance.angular_momentum import AngularMomentumConfig
 from naogait.balance.attitude import AttitudeConfig
-from naogait.balance.com_feedback import CoMFeedbackConfig
 from naogait.balance.gyro_damping import GyroDampingConfig
 from naogait.balance.heading import HeadingConfig
-from naogait.balance.joint_tracking import JointTrackingConfig
 from naogait.balance.step_timing import StepTimingConfig
 from naogait.balance.supervisor import SafetyConfig
 from naogait.errors import InvalidInput
@@ -79,24 +77,14 @@ class WalkConfig:
             (:mod:`naogait.walk.compliance`): each joint is commanded past its planned angle
             by the deflection of a soft servo under the planned configuration's load,
             ``tau / kp`` with ``compliance_model.kp`` the robot's servo gain. A feed-forward:
-            it reads no sensor and also runs with ``open_loop``. On by default: in the
-            ``thesis`` simulation it removes the static sag (knees, torso lean); together
-            with ``tilt_kinematics="commanded"`` and ``compliance_model.kp`` 16.9 it lets
-            41-45 of 50 acceptance walks pass, against 2 of 25 without it
-            (``benchmarks/balance_acceptance.py``, configurations ``ff_commanded_tilt*``;
-            :mod:`naogait.walk.compliance`). A robot with stiff servos (the simulator's
-            ``ideal`` preset, kp 300) needs it off (:meth:`stiff_servos`), or it
+            it reads no sensor and also runs with ``open_loop``. On by default: on the
+            simulated robot before the plant identification (today's ``worn`` preset) it
+            removes the static sag (knees, torso lean); together with
+            ``tilt_kinematics="commanded"`` and ``compliance_model.kp`` 16.9 it lets 41-45 of
+            50 walks of 30 s pass (no fall, 80 % of the commanded distance), against 2 of 25
+            without it (:mod:`naogait.walk.compliance`). A robot with stiff servos (the
+            simulator's ``ideal`` preset, kp 300) needs it off (:meth:`stiff_servos`), or it
             over-compensates about 17 times.
-        joint_tracking: Add a PID on each leg joint's tracking error (planned angle minus
-            encoder reading, 40 ms apart) to the leg commands, one integral per leg and role
-            (:class:`~naogait.balance.joint_tracking.JointTrackingIntegrator`); needs sensor
-            frames (not with ``open_loop``). Off by default: integral gains of 2/s and more, or a
-            derivative of 0.06 s, excite the compliant body's lean mode while standing; lower
-            gains change nothing measurable.
-        com_feedback: Integrate the error of the measured joints' CoM against the planned
-            one into the IK's CoM target (:class:`~naogait.balance.com_feedback.CoMFeedback`);
-            needs sensor frames. Off by default: the same lean mode limits the gain (2/s and
-            more fall while standing).
         gyro_damping: Add the gyro damping of the body's lean to the ankle commands
             (:mod:`naogait.balance.gyro_damping`, beyond the thesis): ankle offsets
             proportional to the torso's rate in the support-sole frame, while the engine stands
@@ -105,9 +93,9 @@ class WalkConfig:
         heading: Hold the heading against yaw drift (:mod:`naogait.balance.heading`, beyond
             the thesis): the gyro's yaw about the vertical against the plan's, fed back as a
             turn rate added to the footstep command (at most 0.1 rad/s). Runs with the loop
-            closed only. In the ``thesis`` simulation it keeps 30 s walks within 0.15 rad of
-            the heading they started with, against up to 1.4 rad without it
-            (``docs/balance-acceptance.md``).
+            closed only. On the simulated robot before the plant identification (today's
+            ``worn`` preset) it kept 30 s walks within 0.15 rad of the heading they started
+            with, against up to 1.4 rad without it.
         period: Control cycle [s]; 10 ms on the NAO V5 (thesis Table 4.1), 12 ms on the
             V6 (LoLA, see :meth:`nao_v6`). The MPC period follows it, and the preview,
             queue and step durations are converted to cycles of it.
@@ -124,8 +112,6 @@ class WalkConfig:
         step_timing_control: Step-timing controller (thesis 5.4); the engine gives it the
             gait's step duration (``footsteps.step_duration`` in whole cycles) and CoM height.
         safety: Calibration wait, sensor dropouts, fall detection and the safe crouch.
-        com_feedback_control: The integral gain of ``com_feedback``.
-        joint_tracking_control: The gains of ``joint_tracking``.
         compliance_model: The engine's model of the leg servos (stiffness ``kp``) for
             ``compliance``.
         gyro_damping_control: The gains of ``gyro_damping``.
@@ -133,10 +119,10 @@ class WalkConfig:
         tilt_kinematics: Joint angles behind the torso-in-sole rotation the estimator uses:
             ``"commanded"`` (default, the thesis' assumption, 5.2: the torso is as commanded
             relative to the sole, so the estimate is the torso's attitude and includes the
-            gear play; with the compliance feed-forward this is what walks in the ``thesis``
-            simulation, see ``compliance``) or ``"measured"`` (the encoders, so the estimate
-            is the true sole tilt and joint play or servo compliance are not mistaken for it;
-            0 of 25 acceptance walks pass with it).
+            gear play; with the compliance feed-forward this is what walked on the simulated
+            robot before the plant identification, see ``compliance``) or ``"measured"`` (the
+            encoders, so the estimate is the true sole tilt and joint play or servo
+            compliance are not mistaken for it; there 0 of 25 walks of 30 s passed with it).
     """
 
     period: float = 0.01
@@ -144,8 +130,6 @@ class WalkConfig:
     step_timing: bool = True
     open_loop: bool = False
     compliance: bool = True
-    joint_tracking: bool = False
-    com_feedback: bool = False
     gyro_damping: bool = True
     heading: bool = True
     command: CommandLimits = field(default_factory=CommandLimits)
@@ -161,8 +145,6 @@ class WalkConfig:
     step_timing_control: StepTimingConfig = field(default_factory=StepTimingConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     compliance_model: ComplianceConfig = field(default_factory=ComplianceConfig)
-    joint_tracking_control: JointTrackingConfig = field(default_factory=JointTrackingConfig)
-    com_feedback_control: CoMFeedbackConfig = field(default_factory=CoMFeedbackConfig)
     gyro_damping_control: GyroDampingConfig = field(default_factory=GyroDampingConfig)
     heading_control: HeadingConfig = field(default_factory=HeadingConfig)
     tilt_kinematics: str = "commanded"
@@ -172,7 +154,7 @@ class WalkConfig:
             raise InvalidInput(f"WalkConfig.tilt_kinematics must be 'measured' or 'commanded', "
                                f"got {self.tilt_kinematics!r}")  # fmt: skip
         for name in ("angular_momentum", "step_timing", "open_loop", "compliance",
-                     "joint_tracking", "com_feedback", "gyro_damping", "heading"):
+                     "gyro_damping", "heading"):
             value = getattr(self, name)
             if not isinstance(value, bool):
                 raise InvalidInput(f"WalkConfig.{name} must be True or False, got {value!r}")

@@ -22,9 +22,10 @@ For a leg in the air ``F = 0`` and (2) is the weight of the links below the join
 support leg, ``F`` is the whole body's ground reaction; with ``F = -M g`` on the vertical
 through the CoM, (2) equals the moment of the body above the joint, the textbook load of a
 stance joint (and ``qfrc_bias`` of MuJoCo's inverse dynamics, checked in the tests). The
-quasi-static option uses the reaction of the planned motion instead: on the cart-table model
-(thesis 4.3) the ground pushes at the planned ZMP with ``F = M (c_ddot_x, c_ddot_y, g)``, which
-is the force whose line passes through the CoM. Both feet share ``F`` while both are on the
+engine uses the reaction of the planned motion instead (quasi-static): on the cart-table
+model (thesis 4.3) the ground pushes at the planned ZMP with ``F = M (c_ddot_x, c_ddot_y,
+g)``, which is the force whose line passes through the CoM, the force the support leg
+carries while walking. Both feet share ``F`` while both are on the
 ground (standing): the left foot's share is the CoM's position along the segment between the
 two ankles (0 at the right ankle, 1 at the left), and both shares act at their ankle shifted
 by the same offset, so that together they act at the CoM's (or ZMP's) point (the split of a
@@ -39,28 +40,24 @@ motor's torque is the sum of the two legs' ``tau`` about their own axes.
 the simulator: a robot with different servos needs its own value (the ``ideal`` simulation's
 stiff servos, kp 300, need ``kp=300``; 21.1 there over-compensates 14 times).
 
-Two encoder feedbacks complement it, for what the feed-forward cannot know (model errors,
-the dynamic part of the load): :mod:`naogait.balance.joint_tracking`, a PID per leg joint on
-(planned - measured) with the 40 ms lag accounted for, and :mod:`naogait.balance.com_feedback`,
-an integral of the measured joints' CoM error (support-sole frame) into the IK's CoM target.
-
-Measured in the ``thesis`` simulation (``benchmarks/balance_acceptance.py``, seeds 0-4, 30 s):
-the feed-forward removes the static sag (knee error 4.5 degrees to below 0.5, torso pitch
--8 degrees to -1 while standing) and turns the walks' drift from backwards to the commanded
-direction. With the tilt kinematics ``"measured"`` the walks still fall, after 2.5-5 s of
-walking instead of 2; with the thesis' assumption (``tilt_kinematics="commanded"``, the
-engine's default, so that the angular-momentum controller sees the lean the servos leave) 6
+Measured on the simulated robot before the plant identification (today's ``worn`` preset; seeds
+0-4, 30 s walks): the feed-forward removes the static sag (knee error 4.5 degrees to below 0.5,
+torso pitch -8 degrees to -1 while standing) and turns the walks' drift from backwards to the
+commanded direction. With the tilt kinematics ``"measured"`` the walks still fall, after
+2.5-5 s of walking instead of 2; with the thesis' assumption (``tilt_kinematics="commanded"``,
+the engine's default, so that the angular-momentum controller sees the lean the servos leave) 6
 of 25 walks pass, and about 41 of 50 when the engine's servo model is 20 % softer than
-identified (kp 16.9 N m/rad, the default; :class:`ComplianceConfig` gives the scan).
-That optimum is sharp and was found in the simulator: on a robot, ``kp`` is to be
-identified, not copied. What remains: a soft leg chain leaves the body a lightly damped lean
-mode (about 0.75 Hz at kp 21 N m/rad, static stiffness of the lean about a third of kp); the
-torso pitches a few degrees at each touchdown, the swing foot lands 5-10 mm off its target,
-and the feet walk away from the CoM (backwards with too little compensation, forwards with
-too much). The two feedbacks cannot raise their gains far enough through the 40 ms lag
-without exciting that mode, and are off by default (``WalkConfig.joint_tracking``,
-``com_feedback``); the feed-forward (``WalkConfig.compliance``) is on. While the robot
-stands, :mod:`naogait.balance.gyro_damping` damps that mode.
+identified (kp 16.9 N m/rad, the default; :class:`ComplianceConfig` gives the scan). That
+optimum is sharp and was found in the simulator: on a robot, ``kp`` is to be identified, not
+copied. What remains: a soft leg chain leaves the body a lightly damped lean mode (about
+0.75 Hz at kp 21 N m/rad, static stiffness of the lean about a third of kp); the torso pitches
+a few degrees at each touchdown, the swing foot lands 5-10 mm off its target, and the feet walk
+away from the CoM (backwards with too little compensation, forwards with too much). Feedback
+from the encoders (the joints' tracking error, or the CoM of the measured joints) cannot
+correct what the feed-forward does not know (model errors, the dynamic part of the load):
+through the 40 ms lag, integral gains of 2/s and more excite that mode while standing, and
+lower gains change nothing measurable. While the robot stands,
+:mod:`naogait.balance.gyro_damping` damps that mode.
 """
 
 from __future__ import annotations
@@ -89,10 +86,10 @@ class ComplianceConfig:
     Attributes:
         kp: Effective stiffness of one leg joint [N m/rad]: 16.9, i.e. 0.8 times the
             position gain identified on a NAO V6 (21.1, HULKs, ``shared/nao/servos.md``).
-            The factor is the engine's fit, chosen by the scan of
-            ``benchmarks/balance_acceptance.py`` (configurations ``ff_commanded_tilt_kp_*``,
-            thesis preset, 30 s walks, seeds 0-9, five walks each: accepted 26, 40, 41, 36
-            and 3 of 50 at 0.7, 0.75, 0.8, 0.85 and 1.0 times 21.1) and checked on seeds
+            The factor is the engine's fit, chosen by a scan on the simulated robot before
+            the plant identification (today's ``worn`` preset; 30 s walks, seeds 0-9, five
+            walks each: accepted 26, 40, 41, 36 and 3 of 50 at 0.7, 0.75, 0.8, 0.85 and 1.0
+            times 21.1) and checked on seeds
             10-19, which the scan had not seen (0.8: 45 of 50; 0.85: 38 of 50): a chain of a
             servo and gear play under load deflects more than the servo alone. The optimum
             is narrow, so on a real robot this value is the first to identify. NAOqi
@@ -101,14 +98,10 @@ class ComplianceConfig:
         max_offset: Bound of the correction of one joint [rad]: 0.3 (17 degrees, twice the
             largest sag seen in the walking stance; a larger value means the model no longer
             fits and the servo would saturate anyway).
-        quasi_static: Place the support's ground reaction at the planned ZMP with the planned
-            CoM acceleration (cart-table model, thesis 4.3) instead of the static weight under
-            the CoM; True: that is the force the support leg carries while walking.
     """
 
     kp: float = 0.8 * 21.1
     max_offset: float = 0.3
-    quasi_static: bool = True
 
     def __post_init__(self) -> None:
         for name in ("kp", "max_offset"):
@@ -116,9 +109,6 @@ class ComplianceConfig:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise InvalidInput(f"ComplianceConfig.{name} must be a positive number, "
                                    f"got {value!r}")  # fmt: skip
-        if not isinstance(self.quasi_static, bool):
-            raise InvalidInput(f"ComplianceConfig.quasi_static must be True or False, "
-                               f"got {self.quasi_static!r}")  # fmt: skip
 
 
 class _LegChain:
@@ -356,16 +346,14 @@ class ComplianceCompensator:
                    com_acceleration: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
         """The command that holds ``q`` against the servos' compliance, eq. (1).
 
-        Arguments as :meth:`joint_torques`; with ``config.quasi_static`` False the ZMP and
-        the acceleration are ignored (static weight under the CoM).
+        Arguments as :meth:`joint_torques`: the engine passes the planned ZMP and CoM
+        acceleration (quasi-static); without them the weight acts under the CoM (static).
 
         Returns:
             A new (26,) array: ``q`` plus ``clip(tau / kp, +-max_offset)`` on the leg joints,
             clipped to the joint limits. Non-finite torques (non-finite input) leave ``q``.
         """
         cfg = self.config
-        if not cfg.quasi_static:
-            zmp_in_support, com_acceleration = None, (0.0, 0.0)
         out = np.array(q, dtype=float).tolist()
         tau = self._torques(out, support, both_feet, zmp_in_support, com_acceleration)
         offsets = [0.0] * len(out)
