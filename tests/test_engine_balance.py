@@ -31,7 +31,7 @@ LEGS = [JOINT_NAMES.index(n) for n in LEG_JOINTS["left"] + LEG_JOINTS["right"]]
 
 #: Engine under test: measured tilt kinematics and no servo feed-forward, so commands and
 #: estimates can be checked against the plan and the encoders directly.
-BASE = WalkConfig(compliance=False, tilt_kinematics="measured")
+BASE = WalkConfig(compliance=False)
 
 
 @pytest.fixture(scope="module")
@@ -86,8 +86,6 @@ def test_flags_build_the_switches() -> None:
     assert (cfg.angular_momentum, cfg.step_timing, cfg.heading) == (True, True, False)
     base = replace(BASE, period=0.012)
     assert WalkConfig.from_flags(no_am=True, base=base).period == 0.012
-    with pytest.raises(InvalidInput, match="tilt_kinematics must be 'measured' or"):
-        WalkConfig(tilt_kinematics="imu")
     with pytest.raises(InvalidInput, match="no_am must be True or False"):
         WalkConfig.from_flags(no_am="yes")
     with pytest.raises(InvalidInput, match=r"WalkConfig\.open_loop must be True or False"):
@@ -248,11 +246,6 @@ def test_kinematics_uses_the_measured_joints_and_the_command_where_nan(model) ->
                              planned_positions=planned)
     _stage(engine, "torso_kinematics").update(record)
     np.testing.assert_allclose(record.torso_in_support, expected, atol=1e-12)
-    # the thesis' assumption: the commanded posture, whatever the encoders read
-    thesis = WalkEngine(model, replace(BASE, tilt_kinematics="commanded"))
-    commanded = model.forward_kinematics(robot.q, side).torso[:3, :3]
-    _stage(thesis, "torso_kinematics").update(record)
-    np.testing.assert_allclose(record.torso_in_support, commanded, atol=1e-12)
 
 
 def _stage(engine: WalkEngine, name: str):

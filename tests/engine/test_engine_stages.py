@@ -101,9 +101,8 @@ class _Guarded:
 
 
 @pytest.mark.parametrize("config", [WalkConfig(), WalkConfig().stiff_servos(),
-                                    WalkConfig.from_flags(open_loop=True),
-                                    replace(WalkConfig(), tilt_kinematics="measured")],
-                         ids=["default", "stiff_servos", "open_loop", "measured_tilt"])
+                                    WalkConfig.from_flags(open_loop=True)],
+                         ids=["default", "stiff_servos", "open_loop"])
 def test_stages_read_and_write_only_what_they_declare(model, config) -> None:
     """Each stage sees the record through its declaration, and provides every one of its
     fields every cycle (the others are wiped before each cycle): the commands stay those of

@@ -23,12 +23,15 @@ forward, right edge down -> right), which is the "yielding motion away from the 
 
 Choice of P (not given in the thesis). Linearised about rotation on an edge at distance d
 from the CoM's projection, ``(d^2 + z^2) theta_dd = g(z theta - d) - z P theta_d``: the
-controller is a damper of rate ``c = z P / (d^2 + z^2)`` [1/s]. Acting through the 40 ms
-sensorimotor lag ``tau``, a damper ``s + c e^{-s tau}`` keeps a phase margin of
-``pi/2 - c tau``. With c = 9 1/s the margin is 69 degrees (c tau = 0.36 rad), and a tilt
-rate decays by 1/e in 1/c = 0.11 s. For z = 0.26 m and d = 55-100 mm (heel and toe edges
-from the ankle, ``model.foot``; the frontal edges lie at similar distances from the swaying
-CoM), ``(d^2 + z^2) / z`` is 0.27-0.30 m, hence P = 2.5 m/(s rad) in both planes.
+controller is a damper of rate ``c = z P / (d^2 + z^2)`` [1/s]; for z = 0.26 m and d =
+55-100 mm, ``(d^2 + z^2) / z`` is 0.27-0.30 m. Acting through the 40 ms sensorimotor lag
+``tau``, a damper ``s + c e^{-s tau}`` keeps a phase margin of ``pi/2 - c tau``, which allows
+up to P = 2.5 m/(s rad) (c = 9 1/s, 69 degrees) for a rigid pendulum. The walking robot is
+not one: the gains were swept on the identified robot (``benchmarks/balance_design.py``,
+seeds 0-9, 10 s walks on the spot, at 0.2 m/s forward and 0.1 m/s sideways) and P = 2.5 in
+both planes fell in 10 of 10 forward walks, sagittal 5 in all of them; the fewest falls over
+the three walks, with the lowest gyro std among those, came with P = 0.5 sagittal (c = 1.8
+1/s) and 1.5 frontal (c = 5.4 1/s): no fall in the 30 walks (``docs/balance-design.md``).
 
 Phase-space bounds (thesis Fig. 5.6). The yielding motion must not carry the CoM where the
 gait cannot recover it. In the support-sole frame, per axis, both the CoM position and its
@@ -63,11 +66,10 @@ class AngularMomentumConfig:
     """Tunables of the angular-momentum controller (thesis 5.3).
 
     Attributes:
-        gain_sagittal: P of (5.8)-(5.10) for pitch [m/(s rad)]; 2.5, a damper of about 9 1/s
-            on the tilting-base pendulum with a 69 degree phase margin against the 40 ms lag
-            (module docstring).
-        gain_frontal: P for roll [m/(s rad)]; 2.5, same derivation (edges 50-100 mm from the
-            CoM's projection).
+        gain_sagittal: P of (5.8)-(5.10) for pitch [m/(s rad)]; 0.5, chosen by the gain sweep
+            on the training seeds (module docstring): a damper of about 1.8 1/s on the
+            tilting-base pendulum.
+        gain_frontal: P for roll [m/(s rad)]; 1.5, the same sweep (about 5.4 1/s).
         sagittal_margin: Distance kept from the toe and heel edges [m]; 0.01 m, where the
             sole still carries load when the ZMP gets there (the rubber rounds the edge).
         frontal_outer_margin: Distance kept inside the support sole's outer edge [m]; 0.01 m,
@@ -79,8 +81,8 @@ class AngularMomentumConfig:
             Raise it if a residual estimator bias makes the CoM creep.
     """
 
-    gain_sagittal: float = 2.5
-    gain_frontal: float = 2.5
+    gain_sagittal: float = 0.5
+    gain_frontal: float = 1.5
     sagittal_margin: float = 0.01
     frontal_outer_margin: float = 0.01
     frontal_inward_limit: float = 0.15

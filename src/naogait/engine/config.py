@@ -79,10 +79,10 @@ class WalkConfig:
             ``tau / kp`` with ``compliance_model.kp`` the robot's servo gain. A feed-forward:
             it reads no sensor and also runs with ``open_loop``. On by default: on the
             simulated robot before the plant identification (today's ``worn`` preset) it
-            removes the static sag (knees, torso lean); together with
-            ``tilt_kinematics="commanded"`` and ``compliance_model.kp`` 16.9 it lets 41-45 of
-            50 walks of 30 s pass (no fall, 80 % of the commanded distance), against 2 of 25
-            without it (:mod:`naogait.walk.compliance`). A robot with stiff servos (the
+            removes the static sag (knees, torso lean); there, with ``compliance_model.kp``
+            16.9, 41-45 of 50 walks of 30 s passed (no fall, 80 % of the commanded distance),
+            against 2 of 25 without it (:mod:`naogait.walk.compliance`; measured with the
+            estimator's torso taken as commanded, since removed). A robot with stiff servos (the
             simulator's ``ideal`` preset, kp 300) needs it off (:meth:`stiff_servos`), or it
             over-compensates about 17 times.
         gyro_damping: Add the gyro damping of the body's lean to the ankle commands
@@ -116,13 +116,6 @@ class WalkConfig:
             ``compliance``.
         gyro_damping_control: The gains of ``gyro_damping``.
         heading_control: The gains of ``heading``.
-        tilt_kinematics: Joint angles behind the torso-in-sole rotation the estimator uses:
-            ``"commanded"`` (default, the thesis' assumption, 5.2: the torso is as commanded
-            relative to the sole, so the estimate is the torso's attitude and includes the
-            gear play; with the compliance feed-forward this is what walked on the simulated
-            robot before the plant identification, see ``compliance``) or ``"measured"`` (the
-            encoders, so the estimate is the true sole tilt and joint play or servo
-            compliance are not mistaken for it; there 0 of 25 walks of 30 s passed with it).
     """
 
     period: float = 0.01
@@ -147,12 +140,8 @@ class WalkConfig:
     compliance_model: ComplianceConfig = field(default_factory=ComplianceConfig)
     gyro_damping_control: GyroDampingConfig = field(default_factory=GyroDampingConfig)
     heading_control: HeadingConfig = field(default_factory=HeadingConfig)
-    tilt_kinematics: str = "commanded"
 
     def __post_init__(self) -> None:
-        if self.tilt_kinematics not in ("measured", "commanded"):
-            raise InvalidInput(f"WalkConfig.tilt_kinematics must be 'measured' or 'commanded', "
-                               f"got {self.tilt_kinematics!r}")  # fmt: skip
         for name in ("angular_momentum", "step_timing", "open_loop", "compliance",
                      "gyro_damping", "heading"):
             value = getattr(self, name)

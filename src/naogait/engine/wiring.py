@@ -61,7 +61,6 @@ from naogait.engine.stages.pattern import (
 from naogait.engine.stages.sensing import (
     AttitudeStage,
     CalibrationHold,
-    CommandedTorsoKinematics,
     EncoderOdometry,
     MeasuredTorsoKinematics,
     SensorInput,
@@ -227,8 +226,7 @@ def build_stages(config: WalkConfig, parts: EngineParts) -> list[Stage]:
         CalibrationHold(),
         ScheduleStage(p.planner, p.scheduler),
         MpcStateStage(p.mpc_x, p.mpc_y),
-        MeasuredTorsoKinematics(p.legs) if c.tilt_kinematics == "measured"
-        else CommandedTorsoKinematics(p.legs),
+        MeasuredTorsoKinematics(p.legs),
         AttitudeStage(p.attitude),
         SupervisorStage(p.supervisor, p.period),
         AngularMomentumStage(p.angular_momentum) if c.angular_momentum

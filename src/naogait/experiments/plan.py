@@ -61,8 +61,8 @@ class Plan:
         map_after: Record after the push [s].
         speed_seeds: Seeds per level of the speed search.
         speed_duration: Walk duration of the speed search [s].
-        speed_progress: Fraction of the commanded displacement a walk must achieve [-] (the
-            balance issue's acceptance: 80 %).
+        speed_progress: Fraction of the commanded displacement a walk must achieve
+            [-]; 80 %, counted from the first step.
         speed_tolerance: Final bracket widths (forward and sideways [m/s], turning [rad/s]).
         videos: Sections that render an MP4 of one of their trials (rendering costs about
             as much as the physics of the trial).

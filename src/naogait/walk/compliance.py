@@ -43,13 +43,14 @@ stiff servos, kp 300, need ``kp=300``; 21.1 there over-compensates 14 times).
 Measured on the simulated robot before the plant identification (today's ``worn`` preset; seeds
 0-4, 30 s walks): the feed-forward removes the static sag (knee error 4.5 degrees to below 0.5,
 torso pitch -8 degrees to -1 while standing) and turns the walks' drift from backwards to the
-commanded direction. With the tilt kinematics ``"measured"`` the walks still fall, after
-2.5-5 s of walking instead of 2; with the thesis' assumption (``tilt_kinematics="commanded"``,
-the engine's default, so that the angular-momentum controller sees the lean the servos leave) 6
-of 25 walks pass, and about 41 of 50 when the engine's servo model is 20 % softer than
-identified (kp 16.9 N m/rad, the default; :class:`ComplianceConfig` gives the scan). That
-optimum is sharp and was found in the simulator: on a robot, ``kp`` is to be identified, not
-copied. What remains: a soft leg chain leaves the body a lightly damped lean mode (about
+commanded direction. There, with the estimator's torso taken as commanded relative to the
+sole (the thesis' assumption, 5.2, since removed: ``docs/balance-design.md``), about 41 of 50
+walks passed when the engine's servo model was 20 % softer than that robot's (kp 16.9 N m/rad,
+the default; :class:`ComplianceConfig` gives the scan). That optimum is sharp and was found in
+the simulator: on a robot, ``kp`` is to be identified, not copied. On the identified robot
+(the ``thesis`` preset: joint gains of 102-157 N m/rad) kp 16.9 over-compensates about six
+times and the engine falls on the spot in 4 of 5 robots within 2 s (seeds 0-4), against 1 of
+5 without the feed-forward: it is off there (:func:`naogait.sim.walk_config_for`). What remains: a soft leg chain leaves the body a lightly damped lean mode (about
 0.75 Hz at kp 21 N m/rad, static stiffness of the lean about a third of kp); the torso pitches
 a few degrees at each touchdown, the swing foot lands 5-10 mm off its target, and the feet walk
 away from the CoM (backwards with too little compensation, forwards with too much). Feedback

@@ -4,9 +4,8 @@
   :class:`~naogait.engine.stage.StandIn` provides it) and whether any frame has arrived since
   the reset (once one has, ``None`` is a missing reading).
 - ``torso_kinematics``: ``R_sole_torso``, the torso in the support-sole frame, by forward
-  kinematics of the support leg: of the encoders (NaN readings replaced by last cycle's
-  planned angle) or, with ``tilt_kinematics="commanded"``, of last cycle's planned angles
-  (two stages, one per choice).
+  kinematics of the support leg from the encoders (NaN readings replaced by last cycle's
+  planned angle): the estimate is then the sole's tilt, not the legs' flex.
 - ``attitude``: the support sole's tilt (:class:`~naogait.balance.AttitudeEstimator`), the
   calibration state and the calibrated gyro rate.
 - ``supervisor``: the loop mode and the torso tilt of fall detection
@@ -34,7 +33,7 @@ from naogait.model.joints import LEG_JOINT_INDEX
 from naogait.model.kinematics import FastLegKinematics
 from naogait.walk.odometry import MeasuredOdometry
 
-__all__ = ["AttitudeStage", "CalibrationHold", "CommandedTorsoKinematics", "EncoderOdometry",
+__all__ = ["AttitudeStage", "CalibrationHold", "EncoderOdometry",
            "MeasuredTorsoKinematics", "SensorInput", "SupervisorStage", "VerticalRate",
            "torso_in_support"]
 
@@ -83,10 +82,13 @@ def torso_in_support(legs: FastLegKinematics, support: str, planned: np.ndarray,
 
 
 class MeasuredTorsoKinematics(Stage):
-    """``R_sole_torso`` of the support leg from the encoders (``tilt_kinematics="measured"``).
+    """``R_sole_torso`` of the support leg from the encoders.
 
-    A NaN reading (or no frame) takes last cycle's planned angle of that joint, so the
-    estimate is the true sole tilt and joint play or servo compliance are not taken for it.
+    A NaN reading (or no frame) takes last cycle's planned angle of that joint. The NAO's
+    joint sensors read the joint's output, behind the gear play, so the estimate is the true
+    sole tilt and the legs' flex (play, servo sag) is not taken for it. The thesis assumed the
+    torso as commanded relative to the sole (5.2); on the identified robot that assumption
+    reads 5-8 degrees of flex as tilt (``docs/balance-design.md``).
 
     Args:
         legs: The leg kinematics of the model.
@@ -112,34 +114,6 @@ class MeasuredTorsoKinematics(Stage):
         record.torso_in_support = torso_in_support(
             self._legs, record.support_side, record.planned_positions,
             None if frame is None else frame.joint_positions)  # fmt: skip
-
-
-class CommandedTorsoKinematics(Stage):
-    """``R_sole_torso`` of the support leg from the plan (``tilt_kinematics="commanded"``).
-
-    Last cycle's planned angles: the thesis' assumption of a torso kept as commanded relative
-    to the sole (5.2), so joint play and servo compliance count as sole tilt.
-
-    Args:
-        legs: The leg kinematics of the model.
-    """
-
-    name = "torso_kinematics"
-    requires = ("sensing", "support_side")
-    uses = ("planned_positions",)
-    provides = ("torso_in_support",)
-
-    def __init__(self, legs: FastLegKinematics) -> None:
-        self._legs = legs
-
-    def reset(self, record: Any) -> None:
-        """Nothing to restart."""
-
-    def update(self, record: Any) -> None:
-        """The rotation while sensing, else ``None``."""
-        record.torso_in_support = torso_in_support(
-            self._legs, record.support_side, record.planned_positions,
-            None) if record.sensing else None  # fmt: skip
 
 
 class AttitudeStage(Stage):
