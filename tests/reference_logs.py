@@ -119,7 +119,7 @@ _SWITCHES = {
 def walk_config(case: Case):
     """The engine configuration of ``case``."""
     from naogait.engine import WalkConfig
-    from naogait.sim.gap import walk_config_for
+    from naogait.sim import walk_config_for
 
     if case.controller == "default":
         return walk_config_for(case.preset)

@@ -15,8 +15,7 @@ from sim_helpers import MODEL, SineJoint
 import naogait
 from naogait.errors import InvalidInput
 from naogait.model.joints import JOINT_NAMES
-from naogait.sim import HoldPose, Simulation, ideal
-from naogait.sim.gap import walk_config_for
+from naogait.sim import HoldPose, Simulation, ideal, walk_config_for
 from naogait.sim.urdf import spec_from_urdf
 
 URDF = Path(__file__).resolve().parents[1] / "data" / "nao_v5.urdf"

@@ -18,7 +18,8 @@ if "mujoco" not in sys.modules and not os.environ.get("DISPLAY"):
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 from naogait.sim.disturbances import PendulumBall, Push, TiltRelease
-from naogait.sim.gap import PRESETS, RealityGap, harsh, ideal, thesis, walk_config_for, worn
+from naogait.sim.engine_match import walk_config_for
+from naogait.sim.gap import PRESETS, RealityGap, harsh, ideal, thesis, worn
 from naogait.sim.hold_pose import HoldPose
 from naogait.sim.plant import Event, FallConfig
 from naogait.sim.result import SimResult

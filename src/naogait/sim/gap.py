@@ -35,15 +35,11 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from naogait.errors import InvalidInput
 from naogait.physics import GRAVITY
-
-if TYPE_CHECKING:  # the engine config is imported lazily: naogait.sim must not need it
-    from naogait.engine.config import WalkConfig
 
 _DEG = math.pi / 180.0
 
@@ -490,39 +486,3 @@ def quantize(values: np.ndarray, step: float) -> np.ndarray:
     if step <= 0.0:
         return values
     return step * np.rint(values / step)
-
-
-#: Servo gain above which a simulated robot counts as stiff-servoed [N m/rad]: ten times the
-#: NAO's identified 21.1 (``shared/nao/servos.md``); only the ``ideal`` preset is above it.
-STIFF_SERVO_GAIN = 211.0
-
-
-def walk_config_for(preset: str | RealityGap, base: WalkConfig | None = None) -> WalkConfig:
-    """The engine configuration that matches the simulated robot of ``preset``.
-
-    The engine's compliance feed-forward (``WalkConfig.compliance``) commands each joint past
-    its plan by ``tau / kp`` with the engine's servo model ``compliance_model.kp``; on a
-    robot whose leg joints are stiffer it over-compensates by their ratio. So:
-
-    - knee gain above :data:`STIFF_SERVO_GAIN` (the ``ideal`` preset): no feed-forward and no
-      gyro damping (``WalkConfig.stiff_servos``);
-    - knee gain more than twice the engine's model (the feed-forward would add more error
-      than it removes; the identified ``thesis`` and ``harsh`` robots, 82-102 N m/rad against
-      16.9): no feed-forward. Measured on the thesis preset (seeds 0-4, on the spot): 4 of 5
-      engines fell within 2 s with it, 1 of 5 without;
-    - otherwise (``worn``, 21.1 N m/rad) the engine's defaults.
-
-    Args:
-        preset: Preset name or :class:`RealityGap`.
-        base: Engine configuration to start from; ``None`` is ``WalkConfig()``.
-    """
-    from naogait.engine.config import WalkConfig
-    from naogait.sim.motors import servo_law
-
-    base = base if base is not None else WalkConfig()
-    knee_gain = servo_law(resolve_gap(preset).servo, "LKneePitch").kp
-    if knee_gain > STIFF_SERVO_GAIN:
-        return base.stiff_servos()
-    if knee_gain > 2.0 * base.compliance_model.kp:
-        return replace(base, compliance=False)
-    return base

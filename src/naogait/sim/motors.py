@@ -31,12 +31,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from types import MappingProxyType
-from typing import TYPE_CHECKING
 
 from naogait.errors import ModelDataError
-
-if TYPE_CHECKING:
-    from naogait.sim.gap import ServoConfig
+from naogait.sim.gap import ServoConfig
 
 __all__ = ["JointMotor", "ServoLaw", "joint_motors", "servo_law"]
 

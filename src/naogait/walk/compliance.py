@@ -50,7 +50,9 @@ the default; :class:`ComplianceConfig` gives the scan). That optimum is sharp an
 the simulator: on a robot, ``kp`` is to be identified, not copied. On the identified robot
 (the ``thesis`` preset: joint gains of 102-157 N m/rad) kp 16.9 over-compensates about six
 times and the engine falls on the spot in 4 of 5 robots within 2 s (seeds 0-4), against 1 of
-5 without the feed-forward: it is off there (:func:`naogait.sim.walk_config_for`). What remains: a soft leg chain leaves the body a lightly damped lean mode (about
+5 without the feed-forward: it is off there (:func:`naogait.sim.walk_config_for`).
+
+What remains: a soft leg chain leaves the body a lightly damped lean mode (about
 0.75 Hz at kp 21 N m/rad, static stiffness of the lean about a third of kp); the torso pitches
 a few degrees at each touchdown, the swing foot lands 5-10 mm off its target, and the feet walk
 away from the CoM (backwards with too little compensation, forwards with too much). Feedback
