@@ -1,8 +1,8 @@
 """End to end: naogait's LoLA client drives the MuJoCo NAO served by the LoLA peer through a
 real Unix socket, with the default client settings.
 
-1. The client walks the simulated NAO for 10 s without falling, on the ``worn`` robot: the
-   soft-servo plant the engine's default controller settings were tuned on.
+1. The client walks the simulated NAO for 10 s without falling, on the identified ``thesis``
+   robot the engine's default controller settings were chosen on.
 2. The LoLA path is transparent: the same engine on the same seeded simulation, once through
    the socket and once called directly through the simulation's low-level API, moves the
    torso along the same path. This runs in the ``ideal`` preset, whose sensors are exact, so
@@ -85,13 +85,15 @@ def _assert_walked_10_s(sim, peer, result, vx: float) -> None:
     # it walked forward: vx commanded for 10 s (less the engine's gyro calibration)
     torso = np.asarray(sim.torso)
     first, last = SETTLE + np.flatnonzero(running)[[0, -1]]
-    assert torso[last, 0] - torso[first, 0] > 3.0 * vx
+    # it walks forward: on the identified robot the steps land short and the torso covers
+    # 24-50 % of the commanded distance (docs/balance-design.md)
+    assert torso[last, 0] - torso[first, 0] > 1.5 * vx
     assert (log["led_state"] == 1).sum() > 0.5 * running.sum()  # the LEDs showed "walking"
     assert np.all(log["cmd_stiffness"][-1] == 0.0)  # ended crouched and limp
 
 
 #: The robot the engine's defaults walk on (see the module docstring).
-WALKING_PRESET = "worn"
+WALKING_PRESET = "thesis"
 
 
 def test_client_walks_the_simulated_nao_for_10_s_without_falling(sock_path):

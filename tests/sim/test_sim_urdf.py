@@ -368,11 +368,11 @@ def test_rotated_urdf_walk_is_the_same_closed_loop(rotated) -> None:
 
 #: How far the 15 s distance of ``run`` may move with round-off [m]: a 1e-6 rad change of one
 #: joint of the start pose moves it by up to 3 cm (ideal) and 7 cm (worn) on the original.
-_WALK_SPREAD = {"ideal": 0.05, "worn": 0.1}
+_WALK_SPREAD = {"ideal": 0.05, "thesis": 0.1}
 
 
-#: ``ideal`` and the soft-servo robot the engine's default controllers walk on (``worn``).
-@pytest.mark.parametrize("preset", ["ideal", "worn"])
+#: ``ideal`` and the identified robot the engine's default controllers were chosen on.
+@pytest.mark.parametrize("preset", ["ideal", "thesis"])
 def test_rotated_urdf_walks_as_the_original(rotated, preset: str) -> None:
     path, _ = rotated
     results = []
@@ -382,7 +382,9 @@ def test_rotated_urdf_walks_as_the_original(rotated, preset: str) -> None:
         results.append(sim.run(engine, 15.0, command=(0.1, 0.0, 0.0)))
     original, turned = results
     assert not original.fell and not turned.fell
-    assert turned.forward_distance > 0.8 * 1.5
+    # it walks: the identified robot covers about half the commanded 1.5 m (its steps land
+    # short, docs/balance-design.md), the ideal one about all of it
+    assert turned.forward_distance > 0.3 * 1.5
     assert turned.forward_distance == pytest.approx(original.forward_distance,
                                                     abs=_WALK_SPREAD[preset])
     assert turned.heading_change == pytest.approx(original.heading_change, abs=0.05)

@@ -73,14 +73,14 @@ def test_the_stance_gives_the_hip_width(model) -> None:
 
 @pytest.mark.parametrize("command", [(0.15, 0.0, 0.0), (0.0, 0.05, 0.0)])
 def test_in_the_simulation_it_sees_the_longer_steps_the_plan_does_not(command) -> None:
-    # physics as the reference: the simulator's true torso displacement (worn, seed 0)
+    # physics as the reference: the simulator's true torso displacement (thesis, seed 0)
     pytest.importorskip("mujoco")
     from naogait.engine import WalkConfig, WalkEngine
     from naogait.sim import Simulation, walk_config_for
 
     model = NaoModel.default()
-    engine = WalkEngine(model, walk_config_for("worn", WalkConfig()))
-    result = Simulation(model, preset="worn", seed=0).run(engine, 12.0, command=command)
+    engine = WalkEngine(model, walk_config_for("thesis", WalkConfig()))
+    result = Simulation(model, preset="thesis", seed=0).run(engine, 12.0, command=command)
     assert not result.fell
     t = engine.telemetry
     true = result.displacement

@@ -28,10 +28,10 @@ controller is a damper of rate ``c = z P / (d^2 + z^2)`` [1/s]; for z = 0.26 m a
 ``tau``, a damper ``s + c e^{-s tau}`` keeps a phase margin of ``pi/2 - c tau``, which allows
 up to P = 2.5 m/(s rad) (c = 9 1/s, 69 degrees) for a rigid pendulum. The walking robot is
 not one: the gains were swept on the identified robot (``benchmarks/balance_design.py``,
-seeds 0-9, 10 s walks on the spot, at 0.2 m/s forward and 0.1 m/s sideways) and P = 2.5 in
-both planes fell in 10 of 10 forward walks, sagittal 5 in all of them; the fewest falls over
-the three walks, with the lowest gyro std among those, came with P = 0.5 sagittal (c = 1.8
-1/s) and 1.5 frontal (c = 5.4 1/s): no fall in the 30 walks (``docs/balance-design.md``).
+seeds 0-9, 10 s walks on the spot, at 0.08, 0.15 and 0.2 m/s forward and 0.1 m/s sideways).
+P = 2.5 in both planes fell in 10 of 10 walks at 0.2 m/s, a sagittal 5 in all of them; the
+fewest falls over the five walks came with P = 0.5 sagittal (c = 1.8 1/s) and 1.0 frontal
+(c = 3.6 1/s): 4 falls in 50 walks (``docs/balance-design.md``).
 
 Phase-space bounds (thesis Fig. 5.6). The yielding motion must not carry the CoM where the
 gait cannot recover it. In the support-sole frame, per axis, both the CoM position and its
@@ -69,7 +69,7 @@ class AngularMomentumConfig:
         gain_sagittal: P of (5.8)-(5.10) for pitch [m/(s rad)]; 0.5, chosen by the gain sweep
             on the training seeds (module docstring): a damper of about 1.8 1/s on the
             tilting-base pendulum.
-        gain_frontal: P for roll [m/(s rad)]; 1.5, the same sweep (about 5.4 1/s).
+        gain_frontal: P for roll [m/(s rad)]; 1.0, the same sweep (about 3.6 1/s).
         sagittal_margin: Distance kept from the toe and heel edges [m]; 0.01 m, where the
             sole still carries load when the ZMP gets there (the rubber rounds the edge).
         frontal_outer_margin: Distance kept inside the support sole's outer edge [m]; 0.01 m,
@@ -82,7 +82,7 @@ class AngularMomentumConfig:
     """
 
     gain_sagittal: float = 0.5
-    gain_frontal: float = 1.5
+    gain_frontal: float = 1.0
     sagittal_margin: float = 0.01
     frontal_outer_margin: float = 0.01
     frontal_inward_limit: float = 0.15
