@@ -4,7 +4,7 @@
 command and telemetry, the contacts, the torso and sole poses, ``qpos`` and ``sensordata``)
 and derives the other signals once, vectorised, at the end (:meth:`RunLog.arrays`).
 :func:`summarize` turns the log into a :class:`SimResult` with the scalar metrics, among
-them the gait stability of thesis 6.2 (:func:`gyro_stability`).
+among them a one-number summary of the gyro's sway (:func:`gyro_stability`).
 """
 
 from __future__ import annotations
@@ -22,7 +22,12 @@ from naogait.sim.plant import Event, Plant
 
 
 def gyro_stability(time: np.ndarray, gyro: np.ndarray, discard: float) -> float:
-    """Gait stability of thesis 6.2 [rad/s]: ``sqrt(std(g_x)^2 + std(g_y)^2)``.
+    """One-number gyro sway of a run [rad/s]: ``sqrt(std(g_x)^2 + std(g_y)^2)``.
+
+    A summary for any run length, not the thesis' 6.2 measure: that one is per axis over a
+    fixed window after a fixed discard (:func:`naogait.experiments.metrics.gyro_std`), and
+    the experiments report it. This is its two axes' root sum of squares over whatever the
+    run leaves after ``discard``.
 
     The population standard deviations of the raw gyro's x and y readings over the samples
     with ``time >= discard`` (the first seconds are a start-up transient); the standard
@@ -67,8 +72,9 @@ class SimResult:
         displacement: The same as a world (x, y) vector [m].
         forward_distance: Displacement along the initial heading [m].
         mean_velocity: ``distance / duration`` [m/s].
-        gyro_std: Gait stability of thesis 6.2 (:func:`gyro_stability`) of the raw gyro
-            readings after the first ``min(5 s, duration / 2)`` [rad/s].
+        gyro_std: Gyro sway (:func:`gyro_stability`) of the raw gyro readings after the
+            first ``min(5 s, duration / 2)`` [rad/s]; the thesis' per-axis 6.2 measure is
+            :func:`naogait.experiments.metrics.gyro_std`.
         com_error_rms: RMS horizontal distance between the true CoM and the engine's CoM
             reference before any fall [m]; NaN without telemetry.
         zmp_error_rms: RMS horizontal distance between the true ZMP (net contact CoP) and the
