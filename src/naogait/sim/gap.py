@@ -35,15 +35,11 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from naogait.errors import InvalidInput
 from naogait.physics import GRAVITY
-
-if TYPE_CHECKING:  # the engine config is imported lazily: naogait.sim must not need it
-    from naogait.engine.config import WalkConfig
 
 _DEG = math.pi / 180.0
 
@@ -490,28 +486,3 @@ def quantize(values: np.ndarray, step: float) -> np.ndarray:
     if step <= 0.0:
         return values
     return step * np.rint(values / step)
-
-
-#: Servo gain above which a simulated robot counts as stiff-servoed [N m/rad]: ten times the
-#: NAO's identified 21.1 (``shared/nao/servos.md``); only the ``ideal`` preset is above it.
-STIFF_SERVO_GAIN = 211.0
-
-
-def walk_config_for(preset: str | RealityGap, base: WalkConfig | None = None) -> WalkConfig:
-    """The engine configuration that matches the simulated robot of ``preset``.
-
-    The engine's defaults describe the real NAO, whose soft servos it compensates
-    (``WalkConfig.compliance``). On a simulated robot with stiff servos (the ``ideal`` preset)
-    that compensation (and the gyro damping sized for soft servos) would overshoot, so both
-    are switched off there (``WalkConfig.stiff_servos``).
-
-    Args:
-        preset: Preset name or :class:`RealityGap`.
-        base: Engine configuration to start from; ``None`` is ``WalkConfig()``.
-    """
-    from naogait.engine.config import WalkConfig
-
-    base = base if base is not None else WalkConfig()
-    if resolve_gap(preset).servo.kp > STIFF_SERVO_GAIN:
-        return base.stiff_servos()
-    return base
