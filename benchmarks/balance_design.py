@@ -69,25 +69,35 @@ def engine_config(controller: str, overrides: dict):
     return apply_overrides(config, overrides)
 
 
-def run_walk(job: dict) -> dict:
-    """One walk; ``job`` has controller, overrides, seed, command, duration, preset."""
+def walk_setup(job: dict):
+    """The model, simulation and engine of ``job``, and the lead-in [s].
+
+    The feedback configurations start with the IMU offsets of a standing run of the same
+    robot with the same settings (the experiments' protocol, ``naogait.experiments.rig``).
+    """
     from naogait.engine import WalkEngine
     from naogait.experiments import rig
     from naogait.sim import Simulation
-    from naogait.sim.sensors import roll_pitch
 
     config = engine_config(job["controller"], job["overrides"])
     model = rig._model()
     preset = job.get("preset", "thesis")
-    sim = Simulation(model, preset=preset, seed=job["seed"], period=config.period)
     calibration = None
-    if job["controller"] != "open_loop":  # the standing calibration run, same settings
+    if job["controller"] != "open_loop":
         standing = WalkEngine(model, config)
         Simulation(model, preset=preset, seed=job["seed"], period=config.period).run(
             standing, rig.DEFAULT_TRIAL.calibration_time)
         calibration = standing.attitude.calibration
+    sim = Simulation(model, preset=preset, seed=job["seed"], period=config.period)
     engine = WalkEngine(model, config, calibration=calibration)
-    lead_in = rig.DEFAULT_TRIAL.lead_in
+    return model, sim, engine, rig.DEFAULT_TRIAL.lead_in
+
+
+def run_walk(job: dict) -> dict:
+    """One walk; ``job`` has controller, overrides, seed, command, duration, preset."""
+    from naogait.sim.sensors import roll_pitch
+
+    _, sim, engine, lead_in = walk_setup(job)
     rows: list[tuple] = []
 
     def on_cycle(s, frame, cmd) -> None:
@@ -99,13 +109,12 @@ def run_walk(job: dict) -> dict:
         closed = bool(t.closed_loop)
         rows.append((roll, pitch, float(t.sole_tilt[0]) if closed else math.nan,
                      float(t.sole_tilt[1]) if closed else math.nan,
-                     float(np.hypot(*t.am_shift)), float(s.mj_data.qvel[3]),
-                     float(s.mj_data.qvel[4])))
+                     float(np.hypot(*t.am_shift))))
 
     result = sim.run(engine, lead_in + job["duration"], on_cycle=on_cycle,
                      command=[(0.0, None), (lead_in, tuple(job["command"]))],
                      stop_after_fall=0.0)  # fmt: skip
-    a = np.array(rows, dtype=float).reshape(-1, 7)
+    a = np.array(rows, dtype=float).reshape(-1, 5)
     true_tilt = np.degrees(np.hypot(a[:, 0], a[:, 1]))
     err = np.degrees(a[:, 2:4] - a[:, 0:2])
     err = err[np.all(np.isfinite(err), axis=1)]
@@ -124,26 +133,14 @@ def trace(job: dict, every: int = 5) -> list[str]:
     """A per-cycle log of one walk (every ``every``-th cycle after the lead-in), as text.
 
     Columns: time after the walk's start [s], support side and phase, the true and estimated
-    support-sole roll and pitch [deg], the AM shift requested this cycle [mm], the true
-    CoM minus the planned CoM and the true ZMP minus the reference ZMP (world x, y) [mm],
-    and the torso's pitch and roll [deg].
+    support-sole roll and pitch [deg], the AM shift applied this cycle [mm], the true CoM
+    minus the planned one (the model's CoM of the commanded angles) in the support sole's
+    frame [mm], the true ZMP minus the reference ZMP (world x, y) [mm], and the torso's
+    pitch and roll [deg].
     """
-    from naogait.engine import WalkEngine
-    from naogait.experiments import rig
-    from naogait.sim import Simulation
     from naogait.sim.sensors import roll_pitch
 
-    config = engine_config(job["controller"], job["overrides"])
-    model = rig._model()
-    sim = Simulation(model, preset=job.get("preset", "thesis"), seed=job["seed"])
-    calibration = None
-    if job["controller"] != "open_loop":
-        standing = WalkEngine(model, config)
-        Simulation(model, preset=job.get("preset", "thesis"), seed=job["seed"]).run(
-            standing, rig.DEFAULT_TRIAL.calibration_time)
-        calibration = standing.attitude.calibration
-    engine = WalkEngine(model, config, calibration=calibration)
-    lead_in = rig.DEFAULT_TRIAL.lead_in
+    model, sim, engine, lead_in = walk_setup(job)
     probe: list[tuple] = []
 
     def on_cycle(s, frame, cmd) -> None:

@@ -13,19 +13,12 @@ integrates. Physics as the reference: the simulator's true sole and torso orient
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
 from naogait.model import NaoModel
 
 SEEDS = (0, 1, 2)  # fixed before any run
-
-
-def _pitch(rotation: np.ndarray) -> float:
-    """Pitch of ``Ry(pitch) Rx(roll)`` (the estimator's convention) [rad]."""
-    return math.asin(max(-1.0, min(1.0, -rotation[2, 0])))
 
 
 @pytest.fixture(scope="module")
@@ -38,6 +31,7 @@ def test_the_legs_flex_is_degrees_and_the_estimate_does_not_take_it_for_tilt(mod
     pytest.importorskip("mujoco")
     from naogait.engine import WalkEngine
     from naogait.sim import Simulation, walk_config_for
+    from naogait.sim.sensors import roll_pitch
 
     engine = WalkEngine(model, walk_config_for("thesis"))
     sim = Simulation(model, preset="thesis", seed=seed)
@@ -50,8 +44,8 @@ def test_the_legs_flex_is_degrees_and_the_estimate_does_not_take_it_for_tilt(mod
         _, sole = s.truth.sole_pose(s.mj_data, t.support)
         torso = s.truth.torso_rotation(s.mj_data)
         commanded = model.forward_kinematics(cmd.positions, t.support).torso[:3, :3]
-        true_pitch = _pitch(sole)
-        assumed_error.append(_pitch(torso @ commanded.T) - true_pitch)
+        true_pitch = roll_pitch(sole)[1]
+        assumed_error.append(roll_pitch(torso @ commanded.T)[1] - true_pitch)
         estimate_error.append(float(t.sole_tilt[1]) - true_pitch)
 
     result = sim.run(engine, 8.0, command=[(0.0, None), (3.5, (0.0, 0.0, 0.0))],
