@@ -17,7 +17,14 @@ Usage::
 their product). ``--steps`` are forward step lengths [m] of the 6.2 protocol (each becomes a
 speed at the 0.25 s step); ``--speed vx,vy,vtheta`` gives a command directly. Seeds 0-9 are
 the training seeds of every choice (the held-out 10-29 only go through ``naogait
-reproduce``). Output: one table row per configuration and command, plus ``--json`` records.
+reproduce`` and ``held-out``). Output: one table row per configuration and command, plus
+``--json`` records.
+
+``held-out`` is the fixed report on the held-out seeds (default 10-29): every configuration
+(the engine's defaults, AM + timing, AM, open loop) walking on the spot, forward at 0.08,
+0.15 and 0.2 m/s and sideways at 0.1 m/s, undisturbed::
+
+    python benchmarks/balance_design.py held-out --duration 20 --jobs 2
 """
 
 from __future__ import annotations
@@ -31,6 +38,10 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+
+#: When a sweep's push starts, after the walk's start [s]: three seconds, twelve steps, once
+#: the gait has settled.
+PUSH_AFTER = 3.0
 
 
 def parse_value(text: str):
@@ -59,13 +70,15 @@ def apply_overrides(config, overrides: dict):
     return config
 
 
-def engine_config(controller: str, overrides: dict):
+def engine_config(controller: str, overrides: dict, preset: str = "thesis"):
     """The experiments' configuration ``controller`` (or ``"default"``, the engine's own
-    ``WalkConfig()`` with its additions beyond the thesis) with ``overrides``."""
-    from naogait.engine import WalkConfig
+    defaults for the simulated robot, ``naogait.sim.walk_config_for(preset)``, with its
+    additions beyond the thesis) with ``overrides``."""
     from naogait.experiments import rig
+    from naogait.sim import walk_config_for
 
-    config = WalkConfig() if controller == "default" else rig.controller_config(controller)[0]
+    config = (walk_config_for(preset) if controller == "default"
+              else rig.controller_config(controller)[0])  # fmt: skip
     return apply_overrides(config, overrides)
 
 
@@ -79,9 +92,9 @@ def walk_setup(job: dict):
     from naogait.experiments import rig
     from naogait.sim import Simulation
 
-    config = engine_config(job["controller"], job["overrides"])
-    model = rig._model()
     preset = job.get("preset", "thesis")
+    config = engine_config(job["controller"], job["overrides"], preset)
+    model = rig._model()
     calibration = None
     if job["controller"] != "open_loop":
         standing = WalkEngine(model, config)
@@ -113,13 +126,13 @@ def run_walk(job: dict) -> dict:
 
     result = sim.run(engine, lead_in + job["duration"], on_cycle=on_cycle,
                      command=[(0.0, None), (lead_in, tuple(job["command"]))],
-                     stop_after_fall=0.0)  # fmt: skip
+                     disturbances=push_of(job, lead_in), stop_after_fall=0.0)  # fmt: skip
     a = np.array(rows, dtype=float).reshape(-1, 5)
     true_tilt = np.degrees(np.hypot(a[:, 0], a[:, 1]))
     err = np.degrees(a[:, 2:4] - a[:, 0:2])
     err = err[np.all(np.isfinite(err), axis=1)]
     rms = np.sqrt(np.mean(err**2, axis=0)) if len(err) else np.full(2, np.nan)
-    return {**{k: job[k] for k in ("controller", "overrides", "seed", "command")},
+    return {**{k: job[k] for k in ("controller", "overrides", "seed", "command", "push")},
             "fell": bool(result.fell),
             "fall_time": float(result.fall_time - lead_in) if result.fell else None,
             "gyro_std": float(result.gyro_std),
@@ -127,6 +140,17 @@ def run_walk(job: dict) -> dict:
             "tilt_max_deg": float(true_tilt.max()) if len(a) else math.nan,
             "rms_roll_deg": float(rms[0]), "rms_pitch_deg": float(rms[1]),
             "am_shift_max_mm": float(a[:, 4].max() * 1e3) if len(a) else 0.0}  # fmt: skip
+
+
+def push_of(job: dict, lead_in: float) -> list:
+    """The job's push, ``[impulse N s, direction]``, ``PUSH_AFTER`` after the walk's start,
+    as the simulator's disturbance list; empty without one."""
+    from naogait.sim import Push
+
+    if not job.get("push"):
+        return []
+    impulse, direction = job["push"]
+    return [Push(time=lead_in + PUSH_AFTER, impulse=impulse, direction=direction)]
 
 
 def trace(job: dict, every: int = 5) -> list[str]:
@@ -155,7 +179,7 @@ def trace(job: dict, every: int = 5) -> list[str]:
 
     result = sim.run(engine, lead_in + job["duration"], on_cycle=on_cycle,
                      command=[(0.0, None), (lead_in, tuple(job["command"]))],
-                     stop_after_fall=0.1)  # fmt: skip
+                     disturbances=push_of(job, lead_in), stop_after_fall=0.1)  # fmt: skip
     log = result.log
     d = np.degrees
     lines = ["    t s  ph   st   | true r    p | est r    p | AM mm x  y "
@@ -185,24 +209,60 @@ def seeds_arg(text: str) -> list[int]:
 def summarise(records: list[dict]) -> list[str]:
     groups: dict[tuple, list[dict]] = {}
     for r in records:
-        groups.setdefault((json.dumps(r["overrides"]), tuple(r["command"])), []).append(r)
-    lines = ["| settings | command | falls | fall times [s] | gyro std | tilt p95 [deg] | "
-             "est RMS roll/pitch [deg] |", "|---|---|---|---|---|---|---|"]
-    for (over, command), rs in groups.items():
+        key = (json.dumps(r["overrides"]), tuple(r["command"]), str(r.get("push") or "-"))
+        groups.setdefault(key, []).append(r)
+    lines = ["| settings | command | push | falls | fall times [s] | gyro std | tilt p95 [deg] | "
+             "est RMS roll/pitch [deg] |", "|---|---|---|---|---|---|---|---|"]
+    for (over, command, push), rs in groups.items():
         falls = sum(r["fell"] for r in rs)
         times = sorted(round(r["fall_time"], 1) for r in rs if r["fell"])
         gs = np.median([r["gyro_std"] for r in rs])
         tp = np.median([r["tilt_p95_deg"] for r in rs])
         rr = np.nanmedian([r["rms_roll_deg"] for r in rs])
         rp = np.nanmedian([r["rms_pitch_deg"] for r in rs])
-        lines.append(f"| {over} | {command} | {falls}/{len(rs)} | {times} | {gs:.3f} | "
+        lines.append(f"| {over} | {command} | {push} | {falls}/{len(rs)} | {times} | {gs:.3f} | "
                      f"{tp:.2f} | {rr:.2f} / {rp:.2f} |")
     return lines
 
 
+#: The fixed walks of the held-out report: on the spot, the 6.2 forward step sizes at the
+#: 0.25 s step (0.08, 0.15 and 0.2 m/s) and 0.1 m/s sideways.
+HELD_OUT_COMMANDS = ((0.0, 0.0, 0.0), (0.08, 0.0, 0.0), (0.15, 0.0, 0.0), (0.2, 0.0, 0.0),
+                     (0.0, 0.1, 0.0))
+#: Its configurations: the engine's defaults and the thesis' three.
+HELD_OUT_CONTROLLERS = ("default", "am_timing", "am", "open_loop")
+
+
+def held_out(seeds: list[int], duration: float, jobs: int, json_path: Path | None) -> None:
+    """The undisturbed walks of ``HELD_OUT_COMMANDS`` for every configuration on the
+    held-out seeds: falls, the loaded sole's tilt, the gyro std and the estimator's error.
+    A measurement, no choice: nothing in it is swept."""
+    if any(s < 10 for s in seeds):
+        raise SystemExit("the held-out report runs on seeds 10-29 only")
+    jobs_list = [{"controller": c, "overrides": {}, "seed": s, "command": cmd,
+                  "duration": duration, "preset": "thesis", "push": None}
+                 for c in HELD_OUT_CONTROLLERS for cmd in HELD_OUT_COMMANDS for s in seeds]
+    with ProcessPoolExecutor(jobs) as pool:
+        records = list(pool.map(run_walk, jobs_list))
+    lines = ["| configuration | command | falls | gyro std | tilt p95 [deg] | "
+             "est RMS roll/pitch [deg] |", "|---|---|---|---|---|---|"]
+    for c in HELD_OUT_CONTROLLERS:
+        for cmd in HELD_OUT_COMMANDS:
+            rs = [r for r in records if r["controller"] == c and tuple(r["command"]) == cmd]
+            lines.append(
+                f"| {c} | {cmd} | {sum(r['fell'] for r in rs)}/{len(rs)} | "
+                f"{np.median([r['gyro_std'] for r in rs]):.3f} | "
+                f"{np.median([r['tilt_p95_deg'] for r in rs]):.2f} | "
+                f"{np.nanmedian([r['rms_roll_deg'] for r in rs]):.2f} / "
+                f"{np.nanmedian([r['rms_pitch_deg'] for r in rs]):.2f} |")
+    print("\n".join(lines), flush=True)
+    if json_path:
+        json_path.write_text(json.dumps(records, indent=1))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("part", choices=["sweep", "trace"])
+    parser.add_argument("part", choices=["sweep", "trace", "held-out"])
     parser.add_argument("--controller", default="am")
     parser.add_argument("--preset", default="thesis")
     parser.add_argument("--set", action="append", default=[], dest="sets")
@@ -211,10 +271,17 @@ def main() -> None:
     parser.add_argument("--speed", action="append", default=[])
     parser.add_argument("--seeds", type=seeds_arg, default=list(range(10)))
     parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--push", action="append", default=[],
+                        help="IMPULSE,DIRECTION (N s; forward/backward/left/right or rad), "
+                             f"{PUSH_AFTER} s after the walk starts; repeat for several")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--json", type=Path)
     parser.add_argument("--every", type=int, default=5, help="trace: every n-th cycle")
     args = parser.parse_args()
+    if args.part == "held-out":
+        held_out(args.seeds if args.seeds != list(range(10)) else list(range(10, 30)),
+                 args.duration, args.jobs, args.json)  # fmt: skip
+        return
     if any(s >= 10 for s in args.seeds):
         parser.error("design sweeps use the training seeds 0-9 only")
     step_duration = 0.25
@@ -227,9 +294,11 @@ def main() -> None:
         path, values = item.split("=")
         axes.append([(path, parse_value(v)) for v in values.split(",")])
     variants = [dict(combo) for combo in itertools.product(*axes)] if axes else [{}]
+    pushes = [[float(p.split(",")[0]), parse_value(p.split(",")[1])] for p in args.push]
+    pushes = pushes or [None]
     jobs = [{"controller": args.controller, "overrides": v, "seed": s, "command": c,
-             "duration": args.duration, "preset": args.preset}
-            for v in variants for c in commands for s in args.seeds]
+             "duration": args.duration, "preset": args.preset, "push": push}
+            for v in variants for c in commands for push in pushes for s in args.seeds]
     if args.part == "trace":
         print("\n".join(trace(jobs[0], args.every)))
         return

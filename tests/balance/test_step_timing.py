@@ -134,12 +134,17 @@ def test_apex_free_form_agrees_with_thesis_formulas():
 
 
 # ---------------------------------------------------------------------- delay rule in a walk
+#: The thesis' progress threshold (5.4, 45 %): the rule as published, on an exact LIPM walk
+#: (the engine's default, 30 %, was chosen for the identified robot's gait).
+THESIS_TIMING = StepTimingConfig(min_progress=0.45)
+
+
 def walk(push: float = 0.0, push_time: float = 1.03, control: bool = True,
          duration: float = 2.5):
     """Walking on the spot: LIPM about the support ankle (the MPC's ZMP), ankles 0.10 m
     apart, 250 ms steps whose exchange the controller may delay. ``push`` is a lateral
     velocity impulse [m/s] (+y) at ``push_time``. Exact LIPM flow between cycles."""
-    ctrl = StepTimingController(MODEL, T, step_duration=TS)
+    ctrl = StepTimingController(MODEL, T, THESIS_TIMING, step_duration=TS)
     ankle = {"left": W / 2, "right": -W / 2}
     support, y = "left", 0.0
     vy = (W / 2) * K * math.tanh(K * TS / 2)  # periodic exchange state, heading left
@@ -203,7 +208,7 @@ def test_inward_push_never_shortens_the_step():
 
 
 def test_insufficient_progress_delays_a_due_exchange():
-    ctrl = StepTimingController(MODEL, T, step_duration=TS)
+    ctrl = StepTimingController(MODEL, T, THESIS_TIMING, step_duration=TS)
     # Left support; CoM at 40 % of the edge-to-edge distance, moving inward slowly enough
     # to be predicted in time, exchange due within this cycle.
     u = 0.40 * S
@@ -220,6 +225,11 @@ def test_insufficient_progress_delays_a_due_exchange():
     # Past 45 %: no delay.
     d = ctrl.step(EDGE - 0.47 * S, -0.25, "left", -W, 0.004)
     assert not d.delay
+    # The engine's default threshold, 30 %: 40 % passes, 25 % is delayed.
+    ctrl = StepTimingController(MODEL, T, step_duration=TS)
+    assert ctrl.step(y, -0.25, "left", -W, 0.004).reason is not DelayReason.INSUFFICIENT_PROGRESS
+    d = ctrl.step(EDGE - 0.25 * S, -0.6, "left", -W, 0.004)  # fast enough to be in time
+    assert d.delay and d.reason is DelayReason.INSUFFICIENT_PROGRESS
 
 
 def test_delay_limit_per_step_and_reset_on_new_step():
@@ -316,3 +326,46 @@ def test_pendulum_rate_and_target_energy_values():
                       - K * K * (EDGE + W / 2) ** 2)
     assert ET == pytest.approx(expected)
     assert StepTimingController(MODEL, T, step_duration=TS).target_energy(W) == pytest.approx(ET)
+
+
+def test_the_stage_gives_the_controller_the_planned_com_turned_by_the_estimated_tilt():
+    """Thesis 5.4 / 6.3.2.1: the CoM state relative to the support sole is the planned one
+    turned by the estimated sole tilt. Reference: the rotation written out for a pure roll r
+    of a point (0, y, z) moving at (0, v, 0) while the sole rolls at rate w:
+    y' = y cos r - z sin r, v' = v cos r - w (y sin r + z cos r)."""
+    from types import SimpleNamespace
+
+    from naogait.balance.supervisor import LoopMode
+    from naogait.engine.stages.controllers import StepTimingStage
+    from naogait.model.transforms import rot_x, rot_y
+    from naogait.walk.ground import GroundPose
+
+    seen = {}
+
+    class Recorder:
+        def step(self, com_y, com_vy, support, next_ankle_y, time_to_exchange):
+            seen.update(com_y=com_y, com_vy=com_vy, support=support, ankle=next_ankle_y,
+                        remaining=time_to_exchange)
+            return "decision"
+
+    z, roll, rate = 0.26, math.radians(5.0), 0.4
+    stage = StepTimingStage(Recorder(), 0.01, z)
+    support = GroundPose(0.3, -0.2, math.pi / 2)  # heading +y: the local y is the world -x
+    y_local, v_local = 0.02, -0.1
+    attitude = SimpleNamespace(roll=roll, pitch=0.0, roll_rate=rate, pitch_rate=0.0,
+                               sole_in_ground=lambda: rot_y(0.0) @ rot_x(roll))
+    record = SimpleNamespace(
+        tick=10, loop_mode=LoopMode.CLOSED_LOOP, attitude=attitude, support_pose=support,
+        support_side="left", step=SimpleNamespace(target=GroundPose(0.4, -0.2, math.pi / 2)),
+        step_end_tick=15,
+        com_state_corrected=(np.array([0.3 - y_local, -v_local, 0.0]),
+                             np.array([-0.2, 0.0, 0.0])))  # fmt: skip
+    stage.update(record)
+    assert record.exchange_timing == "decision"
+    y_expected = y_local * math.cos(roll) - z * math.sin(roll)
+    v_expected = v_local * math.cos(roll) - rate * (y_local * math.sin(roll) + z * math.cos(roll))
+    assert seen["com_y"] == pytest.approx(y_expected, abs=1e-12)
+    assert seen["com_vy"] == pytest.approx(v_expected, abs=1e-12)
+    assert seen["ankle"] == pytest.approx(-0.1)
+    assert seen["remaining"] == pytest.approx(0.05)
+    assert seen["support"] == "left"

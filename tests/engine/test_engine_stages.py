@@ -18,14 +18,15 @@ from naogait.signals import SensorFrame
 
 ZERO_CAL = Calibration(gyro_offset=np.zeros(3), accel_offset=np.zeros(3))
 SWITCHES = ("angular_momentum", "step_timing", "open_loop", "compliance", "gyro_damping",
-            "heading")
+            "heading", "swing_levelling")
 
 #: The cycle of the default configuration, in order (the engine's module docstring).
 DEFAULT_ORDER = (
     "sensor_input", "calibration_hold", "schedule", "mpc_state", "torso_kinematics",
     "attitude", "supervisor", "angular_momentum", "step_timing", "vertical_rate",
     "encoder_odometry", "heading_hold", "schedule_preview", "zmp_reference", "swing",
-    "com_mpc", "ik", "compliance", "gyro_damping", "joint_command", "telemetry",
+    "com_mpc", "ik", "compliance", "gyro_damping", "swing_levelling", "joint_command",
+    "telemetry",
 )  # fmt: skip
 
 
@@ -65,13 +66,14 @@ def test_the_default_cycle_runs_in_the_documented_order(model) -> None:
 
 @pytest.mark.parametrize("switches", [
     dict(zip(SWITCHES, values, strict=True))
-    for values in itertools.islice(itertools.product((True, False), repeat=6), 0, 64, 9)])
+    for values in itertools.islice(itertools.product((True, False), repeat=7), 0, 128, 9)])
 def test_every_combination_of_switches_builds_a_graph(model, switches) -> None:
     engine = WalkEngine(model, replace(WalkConfig(), **switches))
     names = {stage.name for stage in engine.stages}
     for switch, stage in (("angular_momentum", "angular_momentum"),
                           ("step_timing", "step_timing"), ("heading", "heading_hold"),
-                          ("compliance", "compliance"), ("gyro_damping", "gyro_damping")):
+                          ("compliance", "compliance"), ("gyro_damping", "gyro_damping"),
+                          ("swing_levelling", "swing_levelling")):
         assert (stage in names) is switches[switch], switch
     assert ("sensor_input" in names) is not switches["open_loop"]
     off = [stage for stage in engine.stages if isinstance(stage, StandIn)]

@@ -2,8 +2,8 @@
 
 Each trial kind returns the same keys as ``naogait.experiments.trials`` but from closed-form
 laws: the robot falls above a known threshold per controller, its gyro grows linearly with
-the step size, its tilt rate is a damped oscillation of known decay, and its lateral CoM
-loses phase for a known time after a push.
+the step size, its tilt rate is a damped oscillation of known decay, and its weight stays on
+the foot scheduled to swing for a known time after a push.
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ TILT_LIMIT = {"open_loop": math.radians(10.0), "am": math.radians(20.0),
 TILT_DECAY = {"open_loop": (0.4, 6.0), "am": (4.0, 6.0), "am_timing": (4.0, 6.0)}
 #: Largest survived push [N s] per controller (any direction, any mode).
 PUSH_LIMIT = {"open_loop": 0.9, "am": 1.6, "am_timing": 2.3}
-#: Phase-loss time after a push [s] per controller.
-PHASE_LOSS = {"open_loop": 1.5, "am": 1.0, "am_timing": 0.3}
+#: Time the weight stays on the scheduled swing foot after a push [s] per controller.
+DESYNC_TIME = {"open_loop": 1.5, "am": 1.0, "am_timing": 0.3}
 #: Fastest speed per (axis, controller).
 SPEED_LIMIT = {"forward": 0.12, "sideways": 0.05, "turn": 0.3}
 
@@ -105,11 +105,17 @@ def _trial(spec):
         if spec.experiment == "6.3.2.1":
             t = np.arange(0.0, spec.param("duration"), 0.01)
             t0 = spec.param("push_time")
-            loss = PHASE_LOSS[c]
-            bump = np.where((t >= t0) & (t < t0 + loss), 1.5, 0.0)
+            loss = DESYNC_TIME[c]
+            # 0.25 s steps on alternating feet; for `loss` seconds after the push the foot
+            # the schedule swings carries half the weight
+            support = (np.floor(t / 0.25) % 2).astype(int)
+            share = np.where((t >= t0) & (t < t0 + loss), 0.5, 0.0)
+            swing = share * 50.0
+            stance = 50.0 - swing
+            force = np.where(support[:, None] == 0, np.c_[stance, swing], np.c_[swing, stance])
             plan = 0.02 * np.sin(2 * np.pi * 2.0 * t)
-            real = 0.02 * np.sin(2 * np.pi * 2.0 * t - 0.3 + bump)
-            out["resync_time"] = resynchronisation_time(t, real, plan, t0)
+            real = 0.02 * np.sin(2 * np.pi * 2.0 * t - 0.3)
+            out["resync_time"] = resynchronisation_time(t, support, force, t0)
             if spec.param("record", False):
                 out["series"] = {"t": t, "com_plan_y": plan, "com_real_y": real}
         return out

@@ -16,14 +16,15 @@ from naogait.experiments.metrics import (
     DEFAULT_METRICS,
     Bisection,
     bisect_threshold,
-    dominant_frequency,
     gyro_std,
     largest_stable,
     rebound_reduction,
     resynchronisation_time,
+    scheduled_steps,
     settling_time,
     survival_rate,
     survives_over_seeds,
+    swing_load,
     tilt_settling_time,
     window_std,
 )
@@ -197,65 +198,91 @@ def test_tilt_settling_is_the_later_of_rate_and_angle():
 # ----------------------------------------------------------------------------- 6.3.2.1 resync
 
 
-def phase_bump(t, t_push, hold, ramp, amp):
-    d = np.zeros_like(t)
-    d[(t >= t_push) & (t < t_push + hold)] = amp
-    m = (t >= t_push + hold) & (t < t_push + hold + ramp)
-    d[m] = amp * (1.0 - (t[m] - t_push - hold) / ramp)
-    return d
+STEP = 0.25  # the synthetic gait's step [s]
+WEIGHT = 50.0  # its weight [N]
 
 
-@pytest.mark.parametrize(("hold", "ramp", "amp"), [(1.0, 1.0, 1.0), (0.5, 2.0, 2.0),
-                                                   (2.0, 0.5, 1.5)])
-def test_resynchronisation_time_of_a_known_phase_excursion(hold, ramp, amp):
-    # Real CoM = planned oscillation (2 Hz) with a constant lag of 0.4 rad plus a phase
-    # excursion of `amp` after the push that ramps back to 0: the phase error leaves the
-    # tolerance for the last time when the ramp crosses it.
-    t = np.arange(0.0, 12.0, DT)
-    t_push, f = 4.0, 2.0
-    planned = 0.03 * np.sin(2 * np.pi * f * t)
-    real = 0.025 * np.sin(2 * np.pi * f * t - 0.4 + phase_bump(t, t_push, hold, ramp, amp))
-    tol = DEFAULT_METRICS.resync_tolerance
-    expected = hold + ramp * (1.0 - tol / amp)
-    got = resynchronisation_time(t, real, planned, t_push)
-    assert got == pytest.approx(expected, abs=0.12)
-    assert resynchronisation_time(t, real, planned, t_push, frequency=f) == pytest.approx(
-        expected, abs=0.12)
+def on_the_spot(t, swing_share):
+    """Alternating 0.25 s steps from the left foot; ``swing_share`` of the weight on the
+    foot the schedule swings at each sample. Returns (support codes, foot forces)."""
+    support = (np.floor(t / STEP + 1e-9) % 2).astype(int)
+    swing = swing_share * WEIGHT
+    force = np.where(support[:, None] == 0, np.c_[WEIGHT - swing, swing],
+                     np.c_[swing, WEIGHT - swing])  # fmt: skip
+    return support, force
 
 
-def test_resynchronisation_with_noise_and_an_amplitude_change():
-    rng = np.random.default_rng(7)
-    t = np.arange(0.0, 12.0, DT)
-    planned = 0.03 * np.sin(2 * np.pi * 2.0 * t)
-    amp = np.where((t > 4.0) & (t < 5.0), 0.05, 0.02)  # the push swings the CoM wider
-    real = amp * np.sin(2 * np.pi * 2.0 * t + phase_bump(t, 4.0, 0.5, 1.0, 1.2))
-    real = real + rng.normal(0.0, 0.002, t.size)
-    expected = 0.5 + 1.0 * (1.0 - DEFAULT_METRICS.resync_tolerance / 1.2)
-    assert resynchronisation_time(t, real, planned, 4.0) == pytest.approx(expected, abs=0.15)
+def brute_force_resync(t, share, t_push, end):
+    """The last sample on the known step grid with phase < 0.6, after the push, whose swing
+    share exceeds the bound: the expected answer, computed without the metric's code."""
+    per_step = round(STEP / DT)
+    last = None
+    for k in range(t.size):
+        phase = (k % per_step) / per_step
+        if (t[k] >= t_push and phase < DEFAULT_METRICS.resync_phase_end
+                and share[k] > DEFAULT_METRICS.resync_load):
+            last = k
+    if last is None:
+        return 0.0
+    return math.inf if t[last] >= end else t[last + 1] - t_push
+
+
+@pytest.mark.parametrize(("t_push", "lasting"), [(3.0, 0.3), (3.07, 0.55), (2.9, 1.0),
+                                                  (3.13, 0.12)])
+def test_resynchronisation_time_against_a_brute_force_count(t_push, lasting):
+    # The weight stays on the scheduled swing foot for `lasting` seconds after the push,
+    # decaying from 80 % to 30 %: the gait is back in step after the last sample, early in
+    # a step, above a quarter of the weight.
+    t = np.round(np.arange(0.0, 6.0, DT), 10)
+    share = np.where((t >= t_push) & (t < t_push + lasting),
+                     0.8 - 0.5 * (t - t_push) / lasting, 0.0)  # fmt: skip
+    support, force = on_the_spot(t, share)
+    end = STEP * (np.floor(t[-1] / STEP) - 1)  # start of the log's last complete step
+    expected = brute_force_resync(t, share, t_push, end)
+    assert resynchronisation_time(t, support, force, t_push) == pytest.approx(expected, abs=1e-9)
+    assert 0.0 < expected <= lasting + DT
+
+
+def test_the_load_of_a_landing_foot_late_in_the_step_is_not_out_of_step():
+    # Every step the swing foot lands at phase 0.7 and takes the weight before the exchange
+    # (the undisturbed gait): no desynchronisation.
+    t = np.round(np.arange(0.0, 6.0, DT), 10)
+    phase = (t % STEP) / STEP
+    share = np.where(phase >= 0.7, 0.9, 0.01)
+    support, force = on_the_spot(t, share)
+    assert resynchronisation_time(t, support, force, 3.0) == 0.0
 
 
 def test_resynchronisation_edges():
-    t = np.arange(0.0, 10.0, DT)
-    planned = np.sin(2 * np.pi * 2.0 * t)
-    assert resynchronisation_time(t, planned, planned, 4.0) == 0.0
-    # A permanent half-cycle slip never resynchronises within the log.
-    slipped = np.sin(2 * np.pi * 2.0 * t + np.where(t > 4.0, math.pi, 0.0))
-    assert resynchronisation_time(t, slipped, planned, 4.0) == math.inf
-    with pytest.raises(InvalidInput, match="baseline window"):
-        resynchronisation_time(t, planned, planned, 0.5)
-    with pytest.raises(InvalidInput, match="extend at least"):
-        resynchronisation_time(t, planned, planned, 9.8)
-    uneven = np.sort(np.random.default_rng(0).uniform(0, 10, t.size))
-    with pytest.raises(InvalidInput, match="uniformly sampled"):
-        resynchronisation_time(uneven, planned, planned, 4.0, frequency=2.0)
+    t = np.round(np.arange(0.0, 6.0, DT), 10)
+    support, force = on_the_spot(t, np.zeros(t.size))
+    assert resynchronisation_time(t, support, force, 3.0) == 0.0
+    # Out of step until the log ends: never resynchronised within it.
+    support, force = on_the_spot(t, np.where(t >= 3.0, 0.6, 0.0))
+    assert resynchronisation_time(t, support, force, 3.0) == math.inf
+    with pytest.raises(InvalidInput, match="no complete scheduled step"):
+        resynchronisation_time(t, support, force, 5.9)
+    with pytest.raises(InvalidInput, match="finite"):
+        resynchronisation_time(t, support, force, math.nan)
+    with pytest.raises(InvalidInput, match=r"\(n, 2\)"):
+        resynchronisation_time(t, support, force[:, :1], 3.0)
+    bad = force.copy()
+    bad[10, 0] = math.nan
+    with pytest.raises(InvalidInput, match="finite"):
+        resynchronisation_time(t, support, bad, 3.0)
+    with pytest.raises(InvalidInput, match="support codes"):
+        resynchronisation_time(t, support + 1, force, 3.0)
 
 
-def test_dominant_frequency():
-    t = np.arange(0.0, 8.0, DT)
-    x = 0.4 + np.sin(2 * np.pi * 1.83 * t) + 0.3 * np.sin(2 * np.pi * 3.66 * t)
-    assert dominant_frequency(t, x) == pytest.approx(1.83, abs=0.02)
-    with pytest.raises(InvalidInput, match="must oscillate"):
-        dominant_frequency(t, np.zeros(t.size))
+def test_swing_load_and_the_schedule_steps():
+    support = np.array([-1, -1, 0, 0, 1, 1, 1, 0, 0, -1])
+    force = np.array([[20, 20], [20, 20], [40, 10], [30, 0], [0, 50], [5, 45], [0, 0],
+                      [10, 30], [45, 5], [25, 25]], dtype=float)  # fmt: skip
+    np.testing.assert_allclose(swing_load(support, force),
+                               [0, 0, 0.2, 0, 0, 0.1, 0, 0.75, 0.1, 0])  # fmt: skip
+    # the left run [2, 4) follows standing: incomplete; [4, 7) is a complete right step;
+    # [7, 9) ends in standing: incomplete
+    assert scheduled_steps(support) == [(4, 7)]
 
 
 # ----------------------------------------------------------------------------- survival

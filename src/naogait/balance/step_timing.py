@@ -16,8 +16,10 @@ sole). Each cycle:
    (40 ms), the scheduled exchange is delayed by one control cycle. It is also delayed by one
    cycle when the exchange is due (in this cycle or the next: less than 1.5 periods away,
    whichever side of its scheduler update the engine calls this) while the CoM has covered
-   less than 45 % of ``S``. Steps are never shortened. Delays added to one step are capped at
-   ``max_delay_per_step`` (an addition to the thesis; ``inf`` removes it).
+   less than ``min_progress`` of ``S`` (thesis: 45 %; here 30 %, see the config). Steps are
+   never shortened. Delays added to one step are capped at ``max_delay_per_step`` (an
+   addition to the thesis; ``inf`` removes it). The CoM state is the planned one turned by
+   the estimated sole tilt (the engine's ``StepTimingStage``).
 
 The target ``E_t`` is the energy, in the same outer-edge geometry, of the undisturbed gait at
 its scheduled exchange (:func:`naogait.balance.lipm.nominal_target_energy`); the undisturbed
@@ -81,7 +83,12 @@ class StepTimingConfig:
         sensorimotor_lag: Threshold on ``dt_s - dt_scheduled`` before a delay [s]; 40 ms, the
             command-to-reading lag measured on the NAO (thesis 3.4, errata).
         min_progress: Fraction of the base-to-base distance S the CoM must have covered when the
-            exchange is due, else it is delayed [-]; 0.45 (thesis 5.4).
+            exchange is due, else it is delayed [-]; 0.3. The thesis' 0.45 (5.4) lies in the
+            42-50 % the identified robot's gait reaches at an undisturbed exchange, so it
+            delayed steps on noise: at 0.15 m/s 6 of 10 walks fell against 2 of 10 without
+            timing control, and 0.6 made every walk fall (training seeds 0-9,
+            ``docs/balance-design.md``). At 0.3 and below it never fired in the sweep; it is
+            kept as the thesis' guard against a CoM that has plainly not left the support.
         prediction_horizon: Clip of the predicted time to the exchange [s]; 1 s, four nominal
             steps: beyond it the LIPM prediction carries no information and the value stands
             for "never" without being infinite.
@@ -94,7 +101,7 @@ class StepTimingConfig:
     """
 
     sensorimotor_lag: float = 0.040
-    min_progress: float = 0.45
+    min_progress: float = 0.3
     prediction_horizon: float = 1.0
     max_delay_per_step: float = 0.25
     min_ankle_distance: float = 0.05

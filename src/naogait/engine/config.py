@@ -13,6 +13,7 @@ from naogait.balance.gyro_damping import GyroDampingConfig
 from naogait.balance.heading import HeadingConfig
 from naogait.balance.step_timing import StepTimingConfig
 from naogait.balance.supervisor import SafetyConfig
+from naogait.balance.swing_levelling import SwingLevellingConfig
 from naogait.errors import InvalidInput
 from naogait.model.ik import IKConfig
 from naogait.model.postures import LEG_STIFFNESS, UPPER_BODY_STIFFNESS, WALKING_COM_HEIGHT
@@ -96,6 +97,10 @@ class WalkConfig:
             closed only. On the simulated robot before the plant identification (today's
             ``worn`` preset) it kept 30 s walks within 0.15 rad of the heading they started
             with, against up to 1.4 rad without it.
+        swing_levelling: Land the swing sole parallel to the ground
+            (:mod:`naogait.balance.swing_levelling`, beyond the thesis): ankle offsets on the
+            swing leg, learnt over the steps from the swing sole's tilt that the encoders and
+            the attitude estimate measure. Learns with the loop closed only.
         period: Control cycle [s]; 10 ms on the NAO V5 (thesis Table 4.1), 12 ms on the
             V6 (LoLA, see :meth:`nao_v6`). The MPC period follows it, and the preview,
             queue and step durations are converted to cycles of it.
@@ -116,6 +121,7 @@ class WalkConfig:
             ``compliance``.
         gyro_damping_control: The gains of ``gyro_damping``.
         heading_control: The gains of ``heading``.
+        swing_levelling_control: The learning of ``swing_levelling``.
     """
 
     period: float = 0.01
@@ -125,6 +131,7 @@ class WalkConfig:
     compliance: bool = True
     gyro_damping: bool = True
     heading: bool = True
+    swing_levelling: bool = True
     command: CommandLimits = field(default_factory=CommandLimits)
     footsteps: FootstepConfig = field(default_factory=FootstepConfig)
     swing: SwingConfig = field(default_factory=SwingConfig)
@@ -140,10 +147,12 @@ class WalkConfig:
     compliance_model: ComplianceConfig = field(default_factory=ComplianceConfig)
     gyro_damping_control: GyroDampingConfig = field(default_factory=GyroDampingConfig)
     heading_control: HeadingConfig = field(default_factory=HeadingConfig)
+    swing_levelling_control: SwingLevellingConfig = field(
+        default_factory=SwingLevellingConfig)
 
     def __post_init__(self) -> None:
         for name in ("angular_momentum", "step_timing", "open_loop", "compliance",
-                     "gyro_damping", "heading"):
+                     "gyro_damping", "heading", "swing_levelling"):
             value = getattr(self, name)
             if not isinstance(value, bool):
                 raise InvalidInput(f"WalkConfig.{name} must be True or False, got {value!r}")

@@ -16,8 +16,8 @@ the engine is built (:mod:`naogait.engine.wiring` registers them). In order (the
    steps.
 5. ``schedule_preview``, ``zmp_reference``, ``swing``, ``com_mpc``, ``ik``: the open-loop
    pattern of chapter 4 with those corrections applied.
-6. ``compliance``, ``gyro_damping``, ``joint_command``, ``telemetry``: the joint command and
-   the record of the cycle.
+6. ``compliance``, ``gyro_damping``, ``swing_levelling``, ``joint_command``, ``telemetry``:
+   the joint command and the record of the cycle.
 
 With ``config.open_loop``, or as long as every ``frame`` is ``None``, the stages that read
 sensors hold and the engine is the open-loop gait of chapter 4. Once a frame has arrived, a
@@ -40,6 +40,7 @@ from naogait.balance.gyro_damping import GyroDamping
 from naogait.balance.heading import HeadingHold
 from naogait.balance.step_timing import StepTimingController
 from naogait.balance.supervisor import BalanceSupervisor, LoopMode, SupervisorEvent
+from naogait.balance.swing_levelling import SwingLevelling
 from naogait.engine.config import WalkConfig
 from naogait.engine.graph import StageGraph
 from naogait.engine.stage import Stage
@@ -380,6 +381,11 @@ class WalkEngine:
     def gyro_damping(self) -> GyroDamping:
         """The gyro damping (idle with ``config.gyro_damping`` off)."""
         return self._parts.gyro_damping
+
+    @property
+    def swing_levelling(self) -> SwingLevelling:
+        """The swing-foot levelling (idle with ``config.swing_levelling`` off)."""
+        return self._parts.swing_levelling
 
     @property
     def measured_odometry(self) -> MeasuredOdometry:

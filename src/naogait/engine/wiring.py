@@ -41,6 +41,7 @@ from naogait.balance.gyro_damping import GyroDamping
 from naogait.balance.heading import HeadingHold
 from naogait.balance.step_timing import StepTimingController
 from naogait.balance.supervisor import BalanceSupervisor
+from naogait.balance.swing_levelling import SwingLevelling
 from naogait.engine.config import WalkConfig
 from naogait.engine.stage import Stage, StandIn
 from naogait.engine.stages.controllers import (
@@ -48,7 +49,12 @@ from naogait.engine.stages.controllers import (
     HeadingStage,
     StepTimingStage,
 )
-from naogait.engine.stages.joints import ComplianceStage, GyroDampingStage, JointCommandStage
+from naogait.engine.stages.joints import (
+    ComplianceStage,
+    GyroDampingStage,
+    JointCommandStage,
+    SwingLevellingStage,
+)
 from naogait.engine.stages.pattern import (
     ComMpcStage,
     IKStage,
@@ -120,6 +126,7 @@ class EngineParts:
         heading: Heading hold.
         compliance: Compliance feed-forward.
         gyro_damping: Gyro damping.
+        swing_levelling: Swing-foot levelling.
         measured_odometry: Encoder odometry.
         stiffness: Walking stiffness per joint, (26,), read-only.
         crouch: Crouch posture within the joint limits, (26,) [rad], read-only.
@@ -145,6 +152,7 @@ class EngineParts:
     heading: HeadingHold
     compliance: ComplianceCompensator
     gyro_damping: GyroDamping
+    swing_levelling: SwingLevelling
     measured_odometry: MeasuredOdometry
     stiffness: np.ndarray
     crouch: np.ndarray
@@ -201,6 +209,7 @@ class EngineParts:
             heading=HeadingHold(period, cfg.heading_control),
             compliance=ComplianceCompensator(model, stance_q, cfg.compliance_model),
             gyro_damping=GyroDamping(cfg.gyro_damping_control),
+            swing_levelling=SwingLevelling(cfg.swing_levelling_control),
             measured_odometry=MeasuredOdometry(legs, limits.hip_half_width),
             stiffness=stiffness, crouch=_readonly(np.clip(crouch, lower, upper)),
             crouch_stiffness=_readonly(np.array(
@@ -232,7 +241,7 @@ def build_stages(config: WalkConfig, parts: EngineParts) -> list[Stage]:
         AngularMomentumStage(p.angular_momentum) if c.angular_momentum
         else StandIn("no_angular_momentum", copies={"com_state_corrected": "com_state_start"},
                      com_shift=None),
-        StepTimingStage(p.step_timing, p.period) if c.step_timing
+        StepTimingStage(p.step_timing, p.period, c.posture.com_height) if c.step_timing
         else StandIn("no_step_timing", exchange_timing=None),
         VerticalRate(),
         EncoderOdometry(p.measured_odometry, p.period),
@@ -248,6 +257,8 @@ def build_stages(config: WalkConfig, parts: EngineParts) -> list[Stage]:
         else StandIn("no_compliance", copies={"feedforward_positions": "planned_positions"}),
         GyroDampingStage(p.gyro_damping) if c.gyro_damping
         else StandIn("no_gyro_damping", copies={"damped_positions": "feedforward_positions"}),
+        SwingLevellingStage(p.swing_levelling, p.legs) if c.swing_levelling
+        else StandIn("no_swing_levelling", copies={"levelled_positions": "damped_positions"}),
         JointCommandStage(p.stiffness, p.crouch, p.crouch_stiffness, p.crouch_ticks),
         TelemetryStage(p.period, c.posture.com_height),
     ]  # fmt: skip

@@ -25,11 +25,12 @@ from naogait.experiments.spec import CONTROLLERS, TrialRecord
 __all__ = ["SECTION"]
 
 _REASONS = {
-    "higher": "The resynchronisation time here is measured from the phase of the band-passed "
-              "lateral CoM (resolution about a quarter of the 0.5 s gait cycle), not read off "
-              "a plot as in Fig. 6.4; pushes are ideal 0.1 s force pulses, not a stick.",
-    "lower": "The phase measure cannot resolve times below about a quarter of the gait "
-             "cycle, and the simulated push is a clean pulse rather than a stick blow.",
+    "higher": "The resynchronisation time here is how long after the push the foot the "
+              "schedule swings still carries a quarter of the weight, read from the "
+              "simulator's foot forces at every control cycle, not off a plot as in Fig. "
+              "6.4; pushes are ideal 0.1 s force pulses, not a stick.",
+    "lower": "The simulated push is a clean 0.1 s pulse rather than a stick blow, and the "
+             "measure reads the foot forces at every control cycle, not a plot.",
 }
 
 
@@ -66,11 +67,13 @@ def _analyse(plan: Plan, cells: Cells, stats: dict[Cell, dict]) -> Analysis:
                      "controllers": list(CONTROLLERS)}  # fmt: skip
     summary = (
         "The robot walks on the spot and is pushed sideways (a 0.1 s force pulse on the torso). "
-        "The resynchronisation time is how long the phase of the real lateral CoM oscillation "
-        "stays away from that of the planned one (the MPC's CoM) after the push, by more than "
-        f"{math.degrees(DEFAULT_METRICS.resync_tolerance):g} degrees of phase; 'real' is the "
-        "simulator's true CoM, where the thesis (Fig. 6.4) used its estimate. Survival is "
-        "counted per impulse. The thesis compares timing control off and on (AM on in both).")
+        "The resynchronisation time is how long after the push the robot's weight stays on "
+        "the foot the schedule is swinging (the gait out of step with its plan, thesis "
+        "6.3.2.1): the time to the last control cycle at which that foot carries more than "
+        f"{100 * DEFAULT_METRICS.resync_load:g} % of the weight in the first "
+        f"{100 * DEFAULT_METRICS.resync_phase_end:g} % of a step, from the simulator's true "
+        "foot forces. Survival is counted per impulse. The thesis compares timing control off "
+        "and on (AM on in both).")
     resync = {(c, i): stats[(c, i)]["resync"] for c in CONTROLLERS for i in impulses}
     survival_curves, largest, metrics = {}, {}, {}
     for c in CONTROLLERS:

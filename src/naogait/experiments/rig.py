@@ -70,8 +70,9 @@ def _model():  # the NaoModel, loaded once per worker process
 
 
 #: The engine's additions beyond the thesis, off in every configuration: the heading hold,
-#: the servo-compliance feed-forward and the gyro damping.
-_BEYOND_THESIS: dict[str, bool] = {"heading": False, "compliance": False, "gyro_damping": False}
+#: the servo-compliance feed-forward, the gyro damping and the swing-foot levelling.
+_BEYOND_THESIS: dict[str, bool] = {"heading": False, "compliance": False, "gyro_damping": False,
+                                   "swing_levelling": False}
 
 #: Feedback switches of each controller configuration, by WalkConfig field name.
 _SWITCHES: dict[str, dict[str, bool]] = {
@@ -94,7 +95,8 @@ def controller_config(controller: str, step_duration: float | None = None
     step-timing controller (5.4). The engine's additions beyond the thesis are off in all
     three (the heading hold, :mod:`naogait.balance.heading`; the servo-compliance
     feed-forward, :mod:`naogait.walk.compliance`; the gyro damping,
-    :mod:`naogait.balance.gyro_damping`): the experiments reproduce the thesis' system, whose
+    :mod:`naogait.balance.gyro_damping`; the swing-foot levelling,
+    :mod:`naogait.balance.swing_levelling`): the experiments reproduce the thesis' system, whose
     open loop is the gait the plant identification measures (``naogait identify``).
 
     Args:

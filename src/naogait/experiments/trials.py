@@ -39,6 +39,7 @@ from naogait.experiments.metrics import (
     DEFAULT_METRICS,
     rebound_reduction,
     resynchronisation_time,
+    swing_load,
     tilt_settling_time,
     window_std,
 )
@@ -165,18 +166,18 @@ def push_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str
     lateral = abs(math.sin(direction)) > 0.9
     if spec.param("mode") == "on_spot" and lateral:
         real, planned = log["com"][:, 1], log["com_ref"][:, 1]
-        step = spec.param("step_duration", engine.config.footsteps.step_duration)
         out["resync_time"] = math.nan
-        if not result.fell and np.all(np.isfinite(planned)):
+        if not result.fell:
             try:
-                out["resync_time"] = resynchronisation_time(t, real, planned, push_time,
-                                                            frequency=1.0 / (2.0 * step))
+                out["resync_time"] = resynchronisation_time(t, log["support"],
+                                                            log["foot_force"], push_time)
             except InvalidInput:
                 pass
         if spec.param("record", False):
             keep = (t >= push_time - 1.5) & (t <= push_time + 4.0)
+            load = swing_load(log["support"], log["foot_force"])
             out["series"] = decimate(t[keep], 100.0, com_real_y=real[keep],
-                                     com_plan_y=planned[keep])  # fmt: skip
+                                     com_plan_y=planned[keep], swing_load=load[keep])  # fmt: skip
     return out
 
 

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from naogait.balance.angular_momentum import AngularMomentumController
 from naogait.balance.heading import HeadingHold
 from naogait.balance.step_timing import StepTimingController
@@ -65,13 +67,22 @@ class AngularMomentumStage(Stage):
 class StepTimingStage(Stage):
     """Whether the support exchange waits one more cycle (thesis 5.4), while a step runs.
 
-    The lateral CoM state (after the angular-momentum shift) and the landing ankle go in the
-    support-sole frame; the time to the exchange counts the delays granted so far. Provides
+    The controller takes the estimated CoM state relative to the support sole (thesis 5.4,
+    after 5.17): the planned CoM (after the angular-momentum shift) in the support-sole frame,
+    ``c = (x, y, z_c)`` with the gait's CoM height, turned by the estimated sole tilt
+    ``R = Ry(pitch) Rx(roll)`` (thesis 6.3.2.1: the CoM "after rotating the reference frame
+    with the sole angle estimated")::
+
+        c_est = R c,        c_est_dot = R c_dot + w x (R c),   w = (roll_rate, pitch_rate, 0)
+
+    of which the lateral components go to the controller, with the landing ankle in the same
+    frame; the time to the exchange counts the delays granted so far. Provides
     ``exchange_timing``, the decision (``None`` where the controller does not run).
 
     Args:
         controller: The step-timing controller.
         period: Control period [s].
+        com_height: The gait's CoM height above the sole [m].
     """
 
     name = "step_timing"
@@ -79,9 +90,11 @@ class StepTimingStage(Stage):
                 "step_end_tick", "com_state_corrected")
     provides = ("exchange_timing",)
 
-    def __init__(self, controller: StepTimingController, period: float) -> None:
+    def __init__(self, controller: StepTimingController, period: float,
+                 com_height: float) -> None:
         self.controller = controller
         self._period = period
+        self._com_height = com_height
 
     def reset(self, record: Any) -> None:
         """Forget the current step and the last decision."""
@@ -95,8 +108,15 @@ class StepTimingStage(Stage):
             return
         support = record.support_pose
         x, y = record.com_state_corrected
-        _, com_y = support.local_point(float(x[0]), float(y[0]))
-        _, com_vy = support.local_vector(float(x[1]), float(y[1]))
+        attitude = record.attitude
+        cx, cy = support.local_point(float(x[0]), float(y[0]))
+        vx, vy = support.local_vector(float(x[1]), float(y[1]))
+        rot = attitude.sole_in_ground()
+        com = rot @ np.array([cx, cy, self._com_height])
+        velocity = rot @ np.array([vx, vy, 0.0])
+        # lateral component of w x (R c) with w = (roll_rate, pitch_rate, 0)
+        com_vy = float(velocity[1]) - attitude.roll_rate * float(com[2])
+        com_y = float(com[1])
         next_ankle_y = support.relative(step.target).y
         time_to_exchange = (record.step_end_tick - record.tick) * self._period
         record.exchange_timing = self.controller.step(com_y, com_vy, record.support_side,

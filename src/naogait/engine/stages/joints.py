@@ -8,8 +8,11 @@ In the order of the cycle, each stage takes the positions of the one before:
   4.3) with the MPC's CoM acceleration, both in the support-sole frame. Reads no sensor.
 - ``gyro_damping``: ankle offsets from the torso's rate (:mod:`naogait.balance.gyro_damping`)
   while the engine stands and calibrates the gyro (loop mode ``CALIBRATING``).
+- ``swing_levelling``: the swing leg's ankle offsets that land its sole parallel to the
+  ground, learnt from the encoders over the steps (:mod:`naogait.balance.swing_levelling`).
 - ``joint_command``: the command with the walking stiffness, or after a detected fall the
-  ramp to :data:`~naogait.model.postures.CROUCH_POSTURE` at the crouch stiffness; the fall
+  ramp from the last command to :data:`~naogait.model.postures.CROUCH_POSTURE` at the crouch
+  stiffness; the fall
   also stops the walk (``command_in_force`` becomes ``None``).
 
 The planned angles stay the engine's reference (warm start, crouch ramp, kinematics).
@@ -17,18 +20,22 @@ The planned angles stay the engine's reference (warm start, crouch ramp, kinemat
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
 from naogait.balance.gyro_damping import GyroDamping
 from naogait.balance.supervisor import LoopMode
+from naogait.balance.swing_levelling import SwingLevelling, sole_roll_pitch
 from naogait.engine.stage import Stage
+from naogait.model.joints import LEG_JOINT_INDEX
+from naogait.model.kinematics import FastLegKinematics
 from naogait.physics import GRAVITY
 from naogait.signals import JointCommand
 from naogait.walk.compliance import ComplianceCompensator
 
-__all__ = ["ComplianceStage", "GyroDampingStage", "JointCommandStage"]
+__all__ = ["ComplianceStage", "GyroDampingStage", "JointCommandStage", "SwingLevellingStage"]
 
 
 class ComplianceStage(Stage):
@@ -91,6 +98,57 @@ class GyroDampingStage(Stage):
         record.damped_positions = positions
 
 
+class SwingLevellingStage(Stage):
+    """The damped positions plus the swing ankle's learnt offsets (``levelled_positions``).
+
+    The swing sole's tilt (eq. (1) of :mod:`naogait.balance.swing_levelling`) is measured
+    while the loop is closed with a valid estimate and finite encoder readings of the swing
+    leg; the offsets learnt so far keep being applied when it is not (they are a property of
+    the robot, not of this cycle's readings).
+
+    Args:
+        levelling: The swing levelling.
+        legs: The leg kinematics of the model.
+    """
+
+    name = "swing_levelling"
+    requires = ("loop_mode", "sensor_frame", "attitude", "torso_in_support", "support_side",
+                "step", "step_phase", "damped_positions")
+    provides = ("levelled_positions",)
+
+    def __init__(self, levelling: SwingLevelling, legs: FastLegKinematics) -> None:
+        self.levelling = levelling
+        self._legs = legs
+
+    def reset(self, record: Any) -> None:
+        """Forget the learnt offsets."""
+        self.levelling.reset()
+
+    def update(self, record: Any) -> None:
+        """Eq. (1)-(2) of :mod:`naogait.balance.swing_levelling`."""
+        if record.step is None:
+            record.levelled_positions = self.levelling.step(record.damped_positions, None,
+                                                            0.0, None)  # fmt: skip
+            return
+        swing = "right" if record.support_side == "left" else "left"
+        record.levelled_positions = self.levelling.step(
+            record.damped_positions, swing, float(record.step_phase),
+            self._swing_roll(record, swing))
+
+    def _swing_roll(self, record: Any, swing: str) -> float | None:
+        attitude, frame, rot = record.attitude, record.sensor_frame, record.torso_in_support
+        if not (record.loop_mode.closed and attitude is not None and attitude.valid
+                and frame is not None and rot is not None):
+            return None
+        measured = frame.joint_positions
+        q = [float(measured[i]) for i in LEG_JOINT_INDEX[swing]]
+        if not all(math.isfinite(v) for v in q):
+            return None
+        _, r, _ = self._legs.leg(swing, q)  # R_torso_sole of the swing leg, row-major
+        torso_swing = np.array(r).reshape(3, 3)
+        return sole_roll_pitch(attitude.sole_in_ground() @ rot @ torso_swing)[0]
+
+
 class JointCommandStage(Stage):
     """The joint command; after a detected fall, the ramp to the crouch.
 
@@ -106,7 +164,7 @@ class JointCommandStage(Stage):
     """
 
     name = "joint_command"
-    requires = ("tick", "loop_mode", "walking", "damped_positions", "planned_positions",
+    requires = ("tick", "loop_mode", "walking", "levelled_positions", "planned_positions",
                 "command")
     provides = ("joint_command", "walk_state", "command_in_force")
 
@@ -118,18 +176,21 @@ class JointCommandStage(Stage):
         self._crouch_ticks = crouch_ticks
 
     def reset(self, record: Any) -> None:
-        """No fall."""
+        """No fall, no command sent."""
         self._fall_tick: int | None = None
         self._fall_positions: np.ndarray | None = None
+        self._last_positions: np.ndarray | None = None
 
     def update(self, record: Any) -> None:
-        """Walking or standing at the walking stiffness; the crouch ramp after a fall."""
+        """The walking stiffness; after a fall, the crouch ramp from the last command."""
         command = record.command
         if record.loop_mode is LoopMode.FALLEN:
             tick = record.tick
             if self._fall_tick is None:
                 self._fall_tick = tick
-                self._fall_positions = record.planned_positions.copy()
+                last = self._last_positions
+                self._fall_positions = (record.planned_positions.copy() if last is None
+                                        else last.copy())  # fmt: skip
                 command = None
             start = self._fall_positions
             fraction = min(1.0, (tick - self._fall_tick) / self._crouch_ticks)
@@ -137,9 +198,10 @@ class JointCommandStage(Stage):
             state = "fallen"
             stiffness = self._crouch_stiffness
         else:
-            positions = record.damped_positions
+            positions = record.levelled_positions
             state = "walking" if record.walking else "standing"
             stiffness = self._stiffness
+        self._last_positions = positions
         record.walk_state = state
         record.command_in_force = command
         record.joint_command = JointCommand(positions, stiffness, state)

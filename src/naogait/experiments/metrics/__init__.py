@@ -10,9 +10,9 @@ known answers and applied to any log (simulation or real robot).
 - Tilt and release (thesis 6.3.1): reduction of the peak tilt rate from the release swing
   to the first rebound, :func:`rebound_reduction`; settling time, :func:`settling_time` and
   :func:`tilt_settling_time` (:mod:`~naogait.experiments.metrics.rebound`).
-- Lateral push while walking on the spot (thesis 6.3.2.1): time until the phase of the real
-  lateral CoM oscillation is back on the planned one, :func:`resynchronisation_time`
-  (:mod:`~naogait.experiments.metrics.phase`).
+- Lateral push while walking on the spot (thesis 6.3.2.1): time until the weight is off the
+  foot the schedule swings, :func:`resynchronisation_time`
+  (:mod:`~naogait.experiments.metrics.support`).
 - Survival counts with a Wilson interval, :func:`survival_rate`, and the largest stable
   value of a grid (step size, speed), :func:`largest_stable`
   (:mod:`~naogait.experiments.metrics.survival`); the largest survived value of a
@@ -24,11 +24,6 @@ known answers and applied to any log (simulation or real robot).
 
 from naogait.experiments.metrics.bisection import Bisection, Threshold, bisect_threshold
 from naogait.experiments.metrics.config import DEFAULT_METRICS, MetricsConfig
-from naogait.experiments.metrics.phase import (
-    dominant_frequency,
-    oscillation_phase_error,
-    resynchronisation_time,
-)
 from naogait.experiments.metrics.rebound import (
     Rebound,
     rebound_reduction,
@@ -36,6 +31,11 @@ from naogait.experiments.metrics.rebound import (
     tilt_settling_time,
 )
 from naogait.experiments.metrics.stability import gyro_std, window_std
+from naogait.experiments.metrics.support import (
+    resynchronisation_time,
+    scheduled_steps,
+    swing_load,
+)
 from naogait.experiments.metrics.survival import (
     Survival,
     largest_stable,
@@ -51,15 +51,15 @@ __all__ = [
     "Survival",
     "Threshold",
     "bisect_threshold",
-    "dominant_frequency",
     "gyro_std",
     "largest_stable",
-    "oscillation_phase_error",
     "rebound_reduction",
     "resynchronisation_time",
+    "scheduled_steps",
     "settling_time",
     "survival_rate",
     "survives_over_seeds",
+    "swing_load",
     "tilt_settling_time",
     "window_std",
 ]

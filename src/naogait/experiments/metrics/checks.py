@@ -1,4 +1,4 @@
-"""Input checks shared by the metrics: time axes, signals, positive numbers, sampling.
+"""Input checks shared by the metrics: time axes, signals, positive numbers.
 
 Each check raises :class:`~naogait.errors.InvalidInput` naming the argument, what it must be
 and what it got.
@@ -12,7 +12,7 @@ import numpy as np
 
 from naogait.errors import InvalidInput
 
-__all__ = ["positive", "samples", "time_axis", "uniform_period"]
+__all__ = ["positive", "samples", "time_axis"]
 
 
 def time_axis(time: object, name: str = "time") -> np.ndarray:
@@ -47,11 +47,3 @@ def positive(value: float, name: str, unit: str) -> float:
         raise InvalidInput(f"{name} must be a finite positive number [{unit}], got {value!r}")
     return float(value)
 
-
-def uniform_period(t: np.ndarray) -> float:
-    """Sampling period of a uniformly sampled time axis [s] (median step, checked uniform)."""
-    dt = np.diff(t)
-    period = float(np.median(dt))
-    if np.max(np.abs(dt - period)) > 1e-6 * max(period, 1e-12) + 1e-9:
-        raise InvalidInput("time must be uniformly sampled for the phase analysis")
-    return period

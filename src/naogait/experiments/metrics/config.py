@@ -25,16 +25,12 @@ class MetricsConfig:
             1 degree, a quarter of the 4 degree roll backlash of the leg (thesis 3.4.2).
         settling_final_window: End of the log whose mean tilt is the final tilt [s]; one
             second averages out backlash rattle.
-        resync_tolerance: Phase error between real and planned lateral CoM oscillation that
-            counts as synchronised [rad]; pi/4 is an eighth of a gait cycle (62 ms at the
-            thesis' 250 ms steps), half of the 150 ms desynchronisation of thesis Fig. 6.4.
-        resync_relative_bandwidth: Half width of the band-pass around the oscillation
-            frequency, relative to it [-]; 0.5 keeps the step frequency and rejects the
-            double-support harmonic at twice it.
-        resync_baseline_window: Window before the disturbance whose mean phase error is the
-            undisturbed offset between real and planned CoM [s]; two gait cycles at 2 Hz.
-        resync_margin_periods: Oscillation periods excluded before the disturbance (from the
-            baseline) and at the end of the log (filter and Hilbert edge effects) [-].
+        resync_load: Share of the weight on the foot the schedule swings above which the
+            gait counts as out of step [-]; a quarter of the weight. Walking undisturbed on
+            the spot (training seeds 0 and 1) that foot carries under 2 % until it lands.
+        resync_phase_end: Step phase up to which the swing load is checked [-]; 0.6. The
+            swing foot takes weight from phase 0.7 on, when it lands before the scheduled
+            exchange (8-30 % at 0.72, 76-100 % after, undisturbed on the same seeds).
     """
 
     stability_discard: float = 5.0
@@ -43,10 +39,7 @@ class MetricsConfig:
     settling_rate_band: float = 0.1
     settling_angle_band: float = math.radians(1.0)
     settling_final_window: float = 1.0
-    resync_tolerance: float = math.pi / 4.0
-    resync_relative_bandwidth: float = 0.5
-    resync_baseline_window: float = 1.0
-    resync_margin_periods: float = 1.0
-
+    resync_load: float = 0.25
+    resync_phase_end: float = 0.6
 
 DEFAULT_METRICS = MetricsConfig()

@@ -1,0 +1,197 @@
+"""Swing-foot levelling: the swing sole lands parallel to the ground, learnt from the encoders.
+
+Beyond the thesis. The MPC and the swing trajectory assume the swing sole parallel to the
+support sole, and the IK commands it so. On the NAO the swing leg hangs on its gear play
+(4.5 degrees of roll play per joint, ``shared/nao``) and the support hip sags toward the
+swing side: on the identified robot the swing sole hangs 3.5 degrees outer edge down in mid
+swing and 4.5 degrees as it lands, every step (training seeds 0-1, walking on the spot).
+The foot then lands on its outer edge and rolls flat under the body's weight, which is most
+of the loaded sole's tilt (``docs/balance-design.md``).
+
+The encoders read the joints' outputs, behind the play, so the swing sole's tilt relative to
+the ground is measured each cycle from the forward kinematics of the measured angles and the
+estimated support-sole tilt (thesis 5.2)::
+
+    R_ground_swing = R_ground_support (estimate) R_support_torso (encoders)
+                     R_torso_swing (encoders)                                           (1)
+
+and its roll ``e`` averaged over the free part of the swing,
+``measure_start <= phase < landing_phase``. The error repeats from step to step (play under
+the hanging foot's weight, the support's sag), so it is removed by learning over steps
+rather than by a fast loop through the 40 ms lag: after each swing of side ``s``::
+
+    d_s <- clip(d_s - alpha * mean(e), -d_max, d_max)                                  (2)
+
+and the offset ``w d_s`` is added to that leg's AnkleRoll command: while
+the leg swings, ``w`` rises linearly from 0 at lift-off to 1 at ``ramp_in`` and stays 1 to
+the exchange; in the step that follows, with the leg now the support, it falls linearly to 0
+at the support phase ``support_fade``. The offset is held through the landing because the
+foot lands while the support hip still sags toward it: released at the landing, the new
+support sole rests on its outer edge until the CoM has come over it (about 2 degrees of roll
+up to the support phase 0.3, flat from 0.4, training seeds 0-2). The ankle is the last link
+of the leg, so an offset on its roll joint turns the sole about its own x axis by about the
+offset: (2) converges to ``d_s = -e_0`` (the error without offset) at the rate
+``alpha`` per step of that side.
+
+Tried on the training seeds 0-4 (8 s on the spot and at 0.15 m/s, AM alone; the loaded
+sole's tilt, 95th percentile, is 3.9 and 3.5 degrees without levelling), first with roll
+and pitch learnt: the offset faded out between the landing and the exchange, 2.8 / 2.7
+degrees (2.6 / 2.6 averaging from the phase 0.55); learning from the new support sole's
+estimated tilt early in its support instead of the swing sole's in the air, 2.4 / 2.6
+degrees, and with the offset held into the support 1.5 / 1.7; the offset held into the
+support and faded over 0.3, 0.45, 0.6 or 0.75 of it: 1.6 / 1.7, 0.7 / 1.1, 0.7 / 1.8 and
+0.9 / 1.3 degrees. Learning the pitch as well, on the AnklePitch joint: the pitch offsets
+alternated in sign from step to step (the swing sole's pitch in the air follows the leg's
+swing, not the play), and walking sideways at 0.05 m/s they ran to the clip (7-8 degrees)
+and the robot turned by 2 rad in 20 s (seed 2, 0.2 rad without levelling); roll alone:
+0.8 / 1.2 degrees on the spot and forward, 2.5 and 2.8 degrees sideways at 0.05 and 0.1 m/s
+(4.3 and 5.7 without), turning 0.4 rad in the same sideways walk. None of the others is in
+the code.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from naogait.errors import InvalidInput
+from naogait.model.joints import JOINT_INDEX, SIDES
+
+__all__ = ["SwingLevelling", "SwingLevellingConfig", "sole_roll_pitch"]
+
+
+@dataclass(frozen=True)
+class SwingLevellingConfig:
+    """Tunables of eq. (1)-(2) (module docstring): the roll of the swing sole.
+
+    Attributes:
+        learning_rate: ``alpha`` [-]; 0.5: half the measured error is removed after each
+            swing of a side, so the offset converges in about four steps of each foot and
+            the per-step noise of the average (about 0.3 degrees) moves it by half as much.
+        measure_start: Step phase from which the swing sole's tilt is averaged [-]; 0.4: the
+            foot has left the ground and the ramp-in of the offset is over.
+        landing_phase: Step phase at which the swing foot takes the weight, where the
+            averaging ends [-]; 0.7: walking on the spot the scheduled swing foot carries
+            under 2 % of the weight up to phase 0.68 and 8-30 % at 0.72 (training seeds 0-1).
+        ramp_in: Step phase over which the offset is blended in after lift-off [-]; 0.2
+            (50 ms at the 250 ms step): no ankle jump while the foot leaves the ground.
+        support_fade: Support phase by which the offset of the leg that just landed is
+            faded out [-]; 0.45: without levelling the loaded sole is flat from the support
+            phase 0.4 on (module docstring).
+        max_offset: Largest offset per joint [rad]; 0.14 (8 degrees), twice the measured
+            landing roll; a larger error is not play and is not learnt away.
+    """
+
+    learning_rate: float = 0.5
+    measure_start: float = 0.4
+    landing_phase: float = 0.7
+    ramp_in: float = 0.2
+    max_offset: float = math.radians(8.0)
+    support_fade: float = 0.45
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.learning_rate <= 1.0:
+            raise InvalidInput(f"SwingLevellingConfig.learning_rate must be in (0, 1], got "
+                               f"{self.learning_rate!r}")  # fmt: skip
+        if not 0.0 < self.ramp_in <= self.measure_start < self.landing_phase < 1.0:
+            raise InvalidInput(
+                "SwingLevellingConfig needs 0 < ramp_in <= measure_start < landing_phase < 1, "
+                f"got {self.ramp_in!r}, {self.measure_start!r}, {self.landing_phase!r}")
+        if not 0.0 < self.support_fade <= 1.0:
+            raise InvalidInput(f"SwingLevellingConfig.support_fade must be in (0, 1], got "
+                               f"{self.support_fade!r}")  # fmt: skip
+        if not (math.isfinite(self.max_offset) and self.max_offset > 0.0):
+            raise InvalidInput(f"SwingLevellingConfig.max_offset must be positive [rad], got "
+                               f"{self.max_offset!r}")  # fmt: skip
+
+
+def sole_roll_pitch(rotation: np.ndarray) -> tuple[float, float]:
+    """Roll and pitch [rad] of a sole rotation ``Ry(pitch) Rx(roll)`` in the ground frame.
+
+    The attitude estimator's convention (thesis 5.2): roll positive with the left edge up,
+    pitch positive with the toe down.
+    """
+    pitch = math.asin(max(-1.0, min(1.0, -float(rotation[2, 0]))))
+    roll = math.atan2(float(rotation[2, 1]), float(rotation[2, 2]))
+    return roll, pitch
+
+
+class SwingLevelling:
+    """Eq. (1)-(2): the learnt ankle offsets of each leg and their profile over a swing.
+
+    Args:
+        config: Tunables; defaults per :class:`SwingLevellingConfig`.
+    """
+
+    def __init__(self, config: SwingLevellingConfig | None = None) -> None:
+        self.config = config or SwingLevellingConfig()
+        self._roll_index = {s: JOINT_INDEX[("L" if s == "left" else "R") + "AnkleRoll"]
+                            for s in SIDES}  # fmt: skip
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the learnt offsets and the current swing."""
+        self._offset = {s: 0.0 for s in SIDES}
+        self._sum = 0.0
+        self._count = 0
+        self._swing: str | None = None
+
+    @property
+    def offsets(self) -> dict[str, float]:
+        """The learnt AnkleRoll offset of each leg [rad]."""
+        return dict(self._offset)
+
+    def weights(self, phase: float) -> tuple[float, float]:
+        """``w`` of the swing leg and of the support leg at the step phase ``phase`` [-]."""
+        c = self.config
+        swing = min(1.0, max(0.0, phase / c.ramp_in))
+        support = max(0.0, 1.0 - phase / c.support_fade)
+        return swing, support
+
+    def step(self, positions: np.ndarray, swing: str | None, phase: float,
+             swing_roll: float | None) -> np.ndarray:
+        """One cycle: learn from this cycle's swing-sole roll and apply the offsets.
+
+        Args:
+            positions: Joint command before the offsets, (26,) [rad]; not modified.
+            swing: The swinging leg, or ``None`` when no step runs.
+            phase: The step's phase [0, 1].
+            swing_roll: Roll of the swing sole in the ground frame, eq. (1) [rad], or
+                ``None`` when it is not measured this cycle (no frame, estimate not valid, a
+                non-finite reading).
+
+        Returns:
+            The command with the offsets, a new (26,) array, or ``positions`` itself when no
+            offset applies.
+        """
+        c = self.config
+        if swing != self._swing:
+            self._finish_swing()
+            self._swing = swing
+        if swing is None:
+            return positions
+        if (swing_roll is not None and c.measure_start <= phase < c.landing_phase
+                and math.isfinite(swing_roll)):
+            self._sum += swing_roll
+            self._count += 1
+        support = "left" if swing == "right" else "right"
+        w_swing, w_support = self.weights(phase)
+        out = positions
+        for side, w in ((swing, w_swing), (support, w_support)):
+            offset = self._offset[side]
+            if w > 0.0 and offset != 0.0:
+                if out is positions:
+                    out = positions.copy()
+                out[self._roll_index[side]] += w * offset
+        return out
+
+    def _finish_swing(self) -> None:
+        """Eq. (2) for the swing that just ended."""
+        if self._swing is not None and self._count > 0:
+            c = self.config
+            value = self._offset[self._swing] - c.learning_rate * self._sum / self._count
+            self._offset[self._swing] = max(-c.max_offset, min(c.max_offset, value))
+        self._sum = 0.0
+        self._count = 0

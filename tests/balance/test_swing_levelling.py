@@ -1,0 +1,174 @@
+"""Swing-foot levelling (:mod:`naogait.balance.swing_levelling`).
+
+The learning law against a synthetic plant whose swing sole hangs by a known tilt plus the
+offset commanded (the fixed point is known in closed form); the offset profile over the
+steps; the bad-input paths; and, with physics as the reference, the loaded sole's tilt in
+the simulator with the levelling on and off.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from naogait.balance.swing_levelling import (
+    SwingLevelling,
+    SwingLevellingConfig,
+    sole_roll_pitch,
+)
+from naogait.errors import InvalidInput
+from naogait.model.joints import JOINT_INDEX
+from naogait.model.transforms import rot_x, rot_y
+
+STEP_CYCLES = 25
+HANG = {"left": math.radians(-3.5), "right": math.radians(3.2)}
+
+
+def ankle_roll(side: str) -> int:
+    return JOINT_INDEX[("L" if side == "left" else "R") + "AnkleRoll"]
+
+
+def walk(levelling: SwingLevelling, steps: int, hang=HANG, noise: float = 0.0, seed: int = 0):
+    """Steps alternating from a right swing; the swing sole's roll is its hang plus the
+    ankle-roll offset commanded (the sole turns with its ankle). Returns the commands and the
+    swing roll at each cycle."""
+    rng = np.random.default_rng(seed)
+    zero = np.zeros(26)
+    commands, tilts = [], []
+    for k in range(steps):
+        swing = "right" if k % 2 == 0 else "left"
+        for i in range(STEP_CYCLES):
+            phase = i / STEP_CYCLES
+            last = commands[-1] if commands else zero
+            tilt = hang[swing] + last[ankle_roll(swing)] + rng.normal(0.0, noise)
+            commands.append(levelling.step(zero, swing, phase, tilt))
+            tilts.append(tilt)
+    return np.array(commands), np.array(tilts)
+
+
+def test_the_offsets_converge_to_the_hang_at_the_learning_rate():
+    levelling = SwingLevelling()
+    alpha = levelling.config.learning_rate
+    walk(levelling, 2 * 12)
+    # a swing is learnt from when the next one starts: 12 right swings, 11 left ones so far
+    for side, n in (("right", 12), ("left", 11)):
+        # fixed point d = -e0; after n learning steps the error left is (1 - alpha)^n e0
+        expected = -HANG[side] * (1.0 - (1.0 - alpha) ** n)
+        assert levelling.offsets[side] == pytest.approx(expected, abs=1e-9)
+
+
+def test_the_learnt_offset_lands_the_sole_flat():
+    levelling = SwingLevelling()
+    _, tilts = walk(levelling, 2 * 15)
+    landing = [k * STEP_CYCLES + round(0.69 * STEP_CYCLES) for k in range(26, 30)]
+    assert np.max(np.abs(tilts[landing])) < math.radians(0.01)
+    # the first swing had no offset: it hung by the full amount
+    assert abs(tilts[round(0.5 * STEP_CYCLES)] - HANG["right"]) < 1e-12
+
+
+def test_noise_moves_the_offset_by_less_than_the_noise():
+    levelling = SwingLevelling()
+    walk(levelling, 2 * 40, noise=math.radians(1.0), seed=3)
+    for side in ("left", "right"):
+        assert abs(levelling.offsets[side] + HANG[side]) < math.radians(0.5)
+
+
+def test_the_offset_profile_over_a_swing_and_the_support_after_it():
+    levelling = SwingLevelling()
+    c = levelling.config
+    commands, _ = walk(levelling, 2 * 12)
+    d = levelling.offsets["right"]
+    # the right leg's ankle roll in the last right swing (step 22) and the support after it
+    swing = commands[22 * STEP_CYCLES:23 * STEP_CYCLES, ankle_roll("right")]
+    support = commands[23 * STEP_CYCLES:24 * STEP_CYCLES, ankle_roll("right")]
+    phase = np.arange(STEP_CYCLES) / STEP_CYCLES
+    w_swing = np.minimum(1.0, phase / c.ramp_in)
+    w_support = np.maximum(0.0, 1.0 - phase / c.support_fade)
+    # the offset learnt after step 22 applies from the support of step 23 on
+    d_before = d + c.learning_rate * (HANG["right"] + d) / (1.0 - c.learning_rate)
+    np.testing.assert_allclose(swing, w_swing * d_before, atol=1e-9)
+    np.testing.assert_allclose(support, w_support * d, atol=1e-9)
+    assert swing[0] == 0.0 and support[-1] == 0.0
+
+
+def test_no_measurement_no_learning_and_the_offsets_stay_applied():
+    levelling = SwingLevelling()
+    walk(levelling, 2 * 6)
+    zero = np.zeros(26)
+    levelling.step(zero, "right", 0.0, None)  # the last swing (left) is learnt
+    learnt = levelling.offsets
+    for k in range(4):
+        swing = "right" if k % 2 == 0 else "left"
+        for i in range(STEP_CYCLES):
+            out = levelling.step(zero, swing, i / STEP_CYCLES, None)
+            assert np.all(np.isfinite(out))
+        levelling.step(zero, swing, 0.5, math.nan)  # a NaN is not learnt
+    assert levelling.offsets == learnt
+    # standing: the command passes through untouched
+    assert levelling.step(zero, None, 0.0, 0.1) is zero
+    levelling.reset()
+    assert levelling.offsets == {"left": 0.0, "right": 0.0}
+
+
+def test_the_offset_is_clipped():
+    levelling = SwingLevelling(SwingLevellingConfig(max_offset=math.radians(2.0)))
+    walk(levelling, 2 * 12)
+    assert abs(levelling.offsets["right"]) == pytest.approx(math.radians(2.0))
+    # only the ankle roll is offset
+    commands, _ = walk(levelling, 4)
+    moved = np.flatnonzero(np.any(commands != 0.0, axis=0))
+    assert set(moved) == {ankle_roll("left"), ankle_roll("right")}
+
+
+def test_sole_roll_pitch_inverts_the_estimators_rotation():
+    for roll, pitch in ((0.03, -0.05), (-0.2, 0.1), (0.0, 0.0)):
+        assert sole_roll_pitch(rot_y(pitch) @ rot_x(roll)) == pytest.approx((roll, pitch))
+
+
+@pytest.mark.parametrize("bad", [{"learning_rate": 0.0}, {"learning_rate": 1.5},
+                                 {"ramp_in": 0.5}, {"landing_phase": 0.3},
+                                 {"landing_phase": 1.0}, {"support_fade": 0.0},
+                                 {"max_offset": math.nan}])  # fmt: skip
+def test_bad_settings_are_refused(bad):
+    with pytest.raises(InvalidInput, match="SwingLevellingConfig"):
+        SwingLevellingConfig(**bad)
+
+
+SIM_SEEDS = (3, 4)  # fixed before any run
+
+
+@pytest.mark.parametrize("seed", SIM_SEEDS)
+def test_the_loaded_sole_stays_flat_with_the_levelling(seed):
+    """Physics: the simulator's true support-sole tilt, walking on the spot (thesis preset,
+    AM alone), with and without the levelling."""
+    pytest.importorskip("mujoco")
+    from dataclasses import replace
+
+    from naogait.engine import WalkEngine
+    from naogait.experiments import rig
+    from naogait.model import NaoModel
+    from naogait.sim import Simulation
+    from naogait.sim.sensors import roll_pitch
+
+    model = NaoModel.default()
+    p95 = {}
+    for on in (False, True):
+        config = replace(rig.controller_config("am")[0], swing_levelling=on)
+        engine = WalkEngine(model, config)
+        sim = Simulation(model, preset="thesis", seed=seed)
+        tilt: list[float] = []
+
+        def on_cycle(s, frame, cmd, engine=engine, tilt=tilt) -> None:
+            t = engine.telemetry
+            if t is not None and t.state == "walking" and s.time > 8.5:
+                _, rot = s.truth.sole_pose(s.mj_data, t.support)
+                tilt.append(math.hypot(*roll_pitch(rot)))
+
+        result = sim.run(engine, 12.0, on_cycle=on_cycle,
+                         command=[(0.0, None), (6.5, (0.0, 0.0, 0.0))])  # fmt: skip
+        assert not result.fell
+        p95[on] = math.degrees(float(np.percentile(tilt, 95)))
+    assert p95[False] > 3.0  # the foot lands on its outer edge
+    assert p95[True] < 2.0 and p95[True] < 0.6 * p95[False]
