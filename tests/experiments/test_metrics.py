@@ -18,6 +18,7 @@ from naogait.experiments.metrics import (
     bisect_threshold,
     gyro_std,
     largest_stable,
+    out_of_step,
     rebound_reduction,
     resynchronisation_time,
     scheduled_steps,
@@ -283,6 +284,11 @@ def test_swing_load_and_the_schedule_steps():
     # the left run [2, 4) follows standing: incomplete; [4, 7) is a complete right step;
     # [7, 9) ends in standing: incomplete
     assert scheduled_steps(support) == [(4, 7)]
+    # out of step only inside the complete step, early in it, above a quarter of the weight:
+    # sample 5 (phase 1/3, 10 % on the swing foot) is not; with 40 % it is
+    assert not out_of_step(support, force).any()
+    force[5] = [20, 30]
+    assert list(np.flatnonzero(out_of_step(support, force))) == [5]
 
 
 # ----------------------------------------------------------------------------- survival

@@ -98,13 +98,13 @@ def _fig6_4(data: Mapping[str, Any], path: Path) -> Path:
         ax.plot(t, 1000.0 * np.asarray(s["com_plan_y"]), color="0.3", label="planned (MPC)")
         ax.plot(t, 1000.0 * np.asarray(s["com_real_y"]), color=_COLOURS[controller],
                 label="real")  # fmt: skip
-        if "swing_load" in s:
-            # the weight on the foot the schedule swings: out of step where it is high
+        if "out_of_step_load" in s:
+            # out of step: early in a step, the foot the schedule swings carries the weight
             twin = ax.twinx()
-            twin.fill_between(t, 100.0 * np.asarray(s["swing_load"]), color="0.6", alpha=0.3,
-                              lw=0, label="weight on the scheduled swing foot")  # fmt: skip
+            twin.fill_between(t, 100.0 * np.asarray(s["out_of_step_load"]), color="0.5",
+                              alpha=0.35, lw=0, step="mid")  # fmt: skip
             twin.set_ylim(0.0, 100.0)
-            twin.set_ylabel("swing-foot load [%]")
+            twin.set_ylabel("out of step: weight on the\nscheduled swing foot [%]", fontsize=8)
         ax.axvline(0.0, color="k", ls=":", lw=1)
         ax.set_title(f"{CONTROLLER_NAMES[controller]}: lateral push {data['impulse']:g} N s at "
                      "t = 0")

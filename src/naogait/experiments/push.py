@@ -119,9 +119,9 @@ def _analyse(plan: Plan, cells: Cells, stats: dict[Cell, dict]) -> Analysis:
         "6.3.2.1/resync/am_timing": Measured(pooled["am_timing"], _REASONS),
         "6.3.2.1/timing_shortens_resync": Measured(
             (pooled["am_timing"], pooled["am"]),
-            {"opposite": "Without a step delay the simulated CoM may still fall back into step "
-                         "within the same gait cycle; the phase measure's resolution is about "
-                         "0.12 s."}),
+            {"opposite": "The timing controller only delays an exchange; a push toward the "
+                         "foot about to swing needs an earlier step, and the pushes here all "
+                         "come at the same phase of the gait (docs/balance-design.md, 4)."}),
         "6.3.2.1/timing_survives_larger": Measured(
             tuple(NONE_OF_GRID if largest[c] is None else largest[c]
                   for c in ("am_timing", "am")),

@@ -37,6 +37,7 @@ import numpy as np
 from naogait.errors import InvalidInput
 from naogait.experiments.metrics import (
     DEFAULT_METRICS,
+    out_of_step,
     rebound_reduction,
     resynchronisation_time,
     swing_load,
@@ -175,9 +176,11 @@ def push_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str
                 pass
         if spec.param("record", False):
             keep = (t >= push_time - 1.5) & (t <= push_time + 4.0)
-            load = swing_load(log["support"], log["foot_force"])
+            load = np.where(out_of_step(log["support"], log["foot_force"]),
+                            swing_load(log["support"], log["foot_force"]), 0.0)
             out["series"] = decimate(t[keep], 100.0, com_real_y=real[keep],
-                                     com_plan_y=planned[keep], swing_load=load[keep])  # fmt: skip
+                                     com_plan_y=planned[keep],
+                                     out_of_step_load=load[keep])  # fmt: skip
     return out
 
 

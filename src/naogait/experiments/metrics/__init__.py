@@ -32,6 +32,7 @@ from naogait.experiments.metrics.rebound import (
 )
 from naogait.experiments.metrics.stability import gyro_std, window_std
 from naogait.experiments.metrics.support import (
+    out_of_step,
     resynchronisation_time,
     scheduled_steps,
     swing_load,
@@ -53,6 +54,7 @@ __all__ = [
     "bisect_threshold",
     "gyro_std",
     "largest_stable",
+    "out_of_step",
     "rebound_reduction",
     "resynchronisation_time",
     "scheduled_steps",

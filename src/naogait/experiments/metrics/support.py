@@ -18,7 +18,7 @@ from naogait.errors import InvalidInput
 from naogait.experiments.metrics.checks import samples, time_axis
 from naogait.experiments.metrics.config import DEFAULT_METRICS, MetricsConfig
 
-__all__ = ["resynchronisation_time", "scheduled_steps", "swing_load"]
+__all__ = ["out_of_step", "resynchronisation_time", "scheduled_steps", "swing_load"]
 
 
 def swing_load(support: object, foot_force: object) -> np.ndarray:
@@ -106,26 +106,39 @@ def resynchronisation_time(time: object, support: object, foot_force: object,
             after the disturbance.
     """
     t = time_axis(time)
-    load = swing_load(support, foot_force)
-    if load.size != t.size:
-        raise InvalidInput(f"support must have {t.size} samples, got {load.size}")
+    mask = out_of_step(support, foot_force, config)
+    if mask.size != t.size:
+        raise InvalidInput(f"support must have {t.size} samples, got {mask.size}")
     if not math.isfinite(t_disturbance):
         raise InvalidInput(f"t_disturbance must be finite [s], got {t_disturbance!r}")
     steps = [s for s in scheduled_steps(support) if t[s[1]] > t_disturbance]
     if not steps:
         raise InvalidInput(f"the log has no complete scheduled step after t_disturbance "
                            f"{t_disturbance:g} s")  # fmt: skip
-    last = -1
-    last_step = -1
-    for k, (start, stop) in enumerate(steps):
-        phase = np.arange(stop - start) / (stop - start)
-        bad = (phase < config.resync_phase_end) & (load[start:stop] > config.resync_load)
-        bad &= t[start:stop] >= t_disturbance
-        if np.any(bad):
-            last = start + int(np.flatnonzero(bad)[-1])
-            last_step = k
-    if last < 0:
+    bad = np.flatnonzero(mask & (t >= t_disturbance))
+    if bad.size == 0:
         return 0.0
-    if last_step == len(steps) - 1:
+    last = int(bad[-1])
+    if last >= steps[-1][0]:
         return math.inf
     return float(t[last + 1] - t_disturbance)
+
+
+def out_of_step(support: object, foot_force: object,
+                config: MetricsConfig = DEFAULT_METRICS) -> np.ndarray:
+    """The samples at which the gait is out of step with its schedule (bool, (n,)).
+
+    Early in a complete scheduled step (phase below ``config.resync_phase_end``) the foot
+    the schedule swings carries more than ``config.resync_load`` of the weight
+    (:func:`resynchronisation_time`).
+
+    Raises:
+        InvalidInput: Malformed or non-finite arrays, or an unknown support code.
+    """
+    load = swing_load(support, foot_force)
+    mask = np.zeros(load.size, dtype=bool)
+    for start, stop in scheduled_steps(support):
+        phase = np.arange(stop - start) / (stop - start)
+        mask[start:stop] = (phase < config.resync_phase_end) & (
+            load[start:stop] > config.resync_load)
+    return mask
