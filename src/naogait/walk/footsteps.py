@@ -22,18 +22,32 @@ the feet side by side (standing).
 
 Footsteps are real (committed, thesis 4.5: queued 0.5 s ahead) or *artificial*: the steps the
 planner would make if the command stayed as it is, used only to fill the MPC's preview.
+
+Instead of the command, the planner can follow explicit footsteps
+(:mod:`naogait.walk.footstep_requests`; :func:`plan_explicit_step`), each landing where it
+was asked relative to the other foot, and then close the feet (:func:`plan_closing_step`):
+the free foot lands beside the other and the robot stands. :meth:`FootstepPlanner.close`
+asks for that closing step alone (stop after the running step).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Protocol
 
 from naogait.errors import InvalidInput
 from naogait.model.joints import other_side
 from naogait.walk.command import WalkCommand
-from naogait.walk.ground import ORIGIN, GroundPose
+from naogait.walk.ground import ORIGIN, GroundPose, wrap_angle
 from naogait.walk.reach import FootstepLimits, nearest_feasible
+
+#: A swing foot closer than this to its closing target already stands beside the other
+#: [m] (well below the IK's and the servos' precision).
+_CLOSED_POSITION = 1e-4
+#: The same for the yaw [rad].
+_CLOSED_YAW = 1e-4
 
 
 @dataclass(frozen=True)
@@ -53,6 +67,15 @@ class FootstepConfig:
             NAO) leaves margin for the hips, which are not above the support ankle at touchdown.
         collision_clearance: Gap kept between the soles [m]; 5 mm for tracking errors.
         first_swing: Foot that starts a walk when the command has no side to lead [-].
+        max_step_yaw: Largest yaw of an explicit footstep relative to its support foot
+            [rad]; 0.25, the planner's own largest opening (2 x 0.5 rad/s x 0.25 s, the
+            turn limit of :class:`~naogait.walk.command.CommandLimits`), which keeps the
+            HipYawPitch in range.
+        min_step_duration: Shortest explicit footstep [s]; 0.25, the gait's step: the swing
+            trajectory and the MPC's ZMP changes were sized for it (thesis 6.2).
+        max_step_duration: Longest explicit footstep [s]; 1.0, four steps of single support
+            (the CoM stays over the support ankle; longer adds nothing but the risk of a
+            backlashed ankle drifting).
     """
 
     step_duration: float = 0.25
@@ -63,6 +86,9 @@ class FootstepConfig:
     reach_fraction: float = 0.35
     collision_clearance: float = 0.005
     first_swing: str = "left"
+    max_step_yaw: float = 0.25
+    min_step_duration: float = 0.25
+    max_step_duration: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -139,6 +165,16 @@ class PlanState:
     def foot(self, side: str) -> GroundPose:
         """Pose of one sole."""
         return self.left if side == "left" else self.right
+
+    @classmethod
+    def after(cls, step: Footstep, left: GroundPose, right: GroundPose) -> PlanState:
+        """The state once ``step`` has landed, the feet before it at ``left`` and ``right``."""
+        swing = step.swing_side
+        return cls(odometry=step.odometry_after,
+                   left=step.target if swing == "left" else left,
+                   right=step.target if swing == "right" else right,
+                   next_swing=other_side(swing), stride=step.stride, walking=not step.final,
+                   turn_added=step.turn_after)  # fmt: skip
 
 
 def _rate_limit(previous: tuple[float, float, float], target: tuple[float, float, float],
@@ -237,8 +273,119 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
     return step, new_state
 
 
+def _landed(state: PlanState, swing: str, target: GroundPose, odometry: GroundPose,
+            stride: tuple[float, float, float], walking: bool) -> PlanState:
+    return replace(state, odometry=odometry,
+                   left=target if swing == "left" else state.left,
+                   right=target if swing == "right" else state.right,
+                   next_swing=other_side(swing), stride=stride, walking=walking)  # fmt: skip
+
+
+def plan_explicit_step(state: PlanState, step: ExplicitFootstep,
+                       limits: FootstepLimits) -> tuple[Footstep, PlanState]:
+    """The footstep of an explicit request after ``state``; pure function.
+
+    The swing foot lands at ``support @ (x, y, yaw)``, the support being the other foot. The
+    robot's pose after the step is the landed sole's moved half the hip width to the middle,
+    as for the planner's own steps, and the step's stride is the velocity-equivalent one:
+    the pose's motion with its sideways and turning parts halved (a walk moves them on
+    every other step).
+
+    Args:
+        state: Planner state after the last planned step (standing, either foot may swing).
+        step: The clipped request (:func:`naogait.walk.footstep_requests.clip_footsteps`).
+        limits: The footstep region (its hip half-width).
+    """
+    swing = step.side
+    sign = 1.0 if swing == "left" else -1.0
+    support = state.foot(other_side(swing))
+    target = support @ step.pose
+    odometry_after = target @ GroundPose(0.0, -sign * limits.hip_half_width, 0.0)
+    move = state.odometry.relative(odometry_after)
+    stride = (move.x, 0.5 * move.y, 0.5 * move.yaw)
+    footstep = Footstep(swing_side=swing, start=state.foot(swing), target=target,
+                        support=support, stride=stride, odometry_before=state.odometry,
+                        odometry_after=odometry_after, duration_ticks=step.duration_ticks,
+                        clipped=step.clipped, turn_before=state.turn_added,
+                        turn_after=state.turn_added)  # fmt: skip
+    return footstep, _landed(state, swing, target, odometry_after, stride, True)
+
+
+def plan_closing_step(state: PlanState, limits: FootstepLimits,
+                      duration_ticks: int) -> tuple[Footstep | None, PlanState]:
+    """The step that puts the free foot beside the other, then stand; pure function.
+
+    The free foot (``state.next_swing``) lands at ``O (+) (0, s w, 0)``, beside the other
+    at the nominal width around the robot's pose ``O``; the step is final.
+
+    Args:
+        state: Planner state after the last planned step.
+        limits: The footstep region (its hip half-width).
+        duration_ticks: Step duration [cycles].
+
+    Returns:
+        ``(footstep, standing state)``; ``footstep`` is ``None`` when the robot is standing
+        or its feet already stand side by side.
+    """
+    standing = replace(state, stride=(0.0, 0.0, 0.0), walking=False)
+    swing = state.next_swing
+    sign = 1.0 if swing == "left" else -1.0
+    target = state.odometry @ GroundPose(0.0, sign * limits.hip_half_width, 0.0)
+    start = state.foot(swing)
+    if (math.hypot(start.x - target.x, start.y - target.y) < _CLOSED_POSITION
+            and abs(wrap_angle(start.yaw - target.yaw)) < _CLOSED_YAW):  # fmt: skip
+        return None, standing
+    footstep = Footstep(swing_side=swing, start=start, target=target,
+                        support=state.foot(other_side(swing)), stride=(0.0, 0.0, 0.0),
+                        odometry_before=state.odometry, odometry_after=state.odometry,
+                        duration_ticks=duration_ticks, final=True,
+                        turn_before=state.turn_added, turn_after=state.turn_added)  # fmt: skip
+    return footstep, _landed(standing, swing, target, state.odometry, (0.0, 0.0, 0.0), False)
+
+
+def stopping_pose(state: PlanState, limits: FootstepLimits, config: FootstepConfig,
+                  duration_ticks: int, step_time: float, max_steps: int = 16) -> GroundPose:
+    """Where the plan stands if the command becomes a stop after ``state`` [m, m, rad].
+
+    The strides ramp down at their rate limit, then a zero stride closes the feet
+    (:func:`plan_step` with no command, repeated).
+    """
+    for _ in range(max_steps):
+        step, state = plan_step(state, None, limits, config, duration_ticks, step_time)
+        if step is None:
+            break
+    return state.odometry
+
+
+class ExplicitFootstep(Protocol):
+    """An explicit footstep as the planner needs it (a ``ClippedFootstep``).
+
+    :class:`~naogait.walk.footstep_requests.ClippedFootstep` is one.
+    """
+
+    @property
+    def side(self) -> str:
+        """The foot that swings."""
+        ...
+
+    @property
+    def pose(self) -> GroundPose:
+        """Its landing pose in the support sole's frame [m, m, rad]."""
+        ...
+
+    @property
+    def duration_ticks(self) -> int:
+        """Its duration [cycles]."""
+        ...
+
+    @property
+    def clipped(self) -> bool:
+        """It was clipped to the footstep region."""
+        ...
+
+
 class FootstepPlanner:
-    """Stateful planner: the command in force and the state after the last real step.
+    """Stateful planner: the command or explicit footsteps, and the state after the last step.
 
     Args:
         limits: Footstep region geometry (from the NAO model).
@@ -253,22 +400,47 @@ class FootstepPlanner:
         self.config = config
         self.duration_ticks = max(1, round(config.step_duration / period))
         self.step_time = self.duration_ticks * period
-        self.state = PlanState.standing(odometry, limits, config.first_swing)
-        self.command: WalkCommand | None = None
-        self.turn_correction = 0.0
-        self._artificial_key: tuple | None = None
-        self._artificial: tuple[Footstep, ...] = ()
+        self.reset(odometry)
 
     def reset(self, odometry: GroundPose = ORIGIN) -> None:
-        """Stand at ``odometry`` with no command and no turn correction."""
+        """Stand at ``odometry`` with no command, no footsteps and no turn correction."""
         self.state = PlanState.standing(odometry, self.limits, self.config.first_swing)
-        self.command = None
+        self.command: WalkCommand | None = None
         self.turn_correction = 0.0
-        self._artificial_key = None
+        self.footsteps: tuple[ExplicitFootstep, ...] = ()
+        self.closing = False
+        self.held = False
+        self._artificial_key: tuple | None = None
+        self._artificial: tuple[Footstep, ...] = ()
+        self._stop_key: PlanState | None = None
+        self._stop_pose = self.state.odometry
 
     def set_command(self, command: WalkCommand | None) -> None:
         """Velocity for the steps planned from now on (``None``: stop)."""
         self.command = command
+
+    def set_footsteps(self, steps: Sequence[ExplicitFootstep]) -> None:
+        """Plan these footsteps next, in order, then a closing step (the command waits)."""
+        self.footsteps = tuple(steps)
+        self.closing = True
+
+    def close(self) -> None:
+        """Plan a closing step next (the free foot beside the other), then stand."""
+        self.footsteps = ()
+        self.closing = True
+
+    def clear_footsteps(self) -> None:
+        """Forget the explicit footsteps and the closing step not planned yet."""
+        self.footsteps = ()
+        self.closing = False
+
+    def hold(self, held: bool) -> None:
+        """While held, no explicit or closing step is planned (walking waits)."""
+        self.held = bool(held)
+
+    def restart_from(self, state: PlanState) -> None:
+        """Plan the next steps from ``state`` (the scheduler dropped its queued steps)."""
+        self.state = state
 
     def set_turn_correction(self, rate: float) -> None:
         """Turn rate [rad/s] added to the steps planned from now on (the heading hold).
@@ -285,30 +457,62 @@ class FootstepPlanner:
             raise InvalidInput(f"turn correction must be a finite number [rad/s], got {rate!r}")
         self.turn_correction = float(rate)
 
+    @property
+    def explicit(self) -> bool:
+        """Explicit footsteps or a closing step are still to be planned."""
+        return bool(self.footsteps) or self.closing
+
+    def _next(self, state: PlanState, footsteps: tuple[ExplicitFootstep, ...],
+              closing: bool) -> tuple[Footstep | None, PlanState, tuple, bool]:
+        """The step after ``state``: an explicit one, the closing one, or the command's."""
+        if footsteps:
+            step, state = plan_explicit_step(state, footsteps[0], self.limits)
+            return step, state, footsteps[1:], closing
+        if closing:
+            step, state = plan_closing_step(state, self.limits, self.duration_ticks)
+            return step, state, (), False
+        step, state = plan_step(state, self.command, self.limits, self.config,
+                                self.duration_ticks, self.step_time,
+                                self.turn_correction * self.step_time)  # fmt: skip
+        return step, state, (), False
+
     def plan_real(self) -> Footstep | None:
-        """Plan and commit the next real step; ``None`` when standing."""
-        step, self.state = plan_step(self.state, self.command, self.limits, self.config,
-                                     self.duration_ticks, self.step_time,
-                                     self.turn_correction * self.step_time)  # fmt: skip
+        """Plan and commit the next real step; ``None`` when standing (or held)."""
+        if self.held and self.explicit:
+            return None
+        step, self.state, self.footsteps, self.closing = self._next(
+            self.state, self.footsteps, self.closing)
         return step
 
     def artificial(self, count: int) -> tuple[Footstep, ...]:
-        """Up to ``count`` steps after the last real one, repeating the command in force.
+        """Up to ``count`` steps after the last real one, as the planner would go on.
 
-        They end early (with the robot standing) if the command is a stop. Cached until the
-        state or the command changes.
+        The remaining explicit footsteps and the closing step, or the command in force
+        repeated; they end early (with the robot standing) at a stop. Cached until the
+        state, the command or the footsteps change.
         """
-        key = (self.state, self.command, self.turn_correction, count)
+        key = (self.state, self.command, self.turn_correction, count, self.footsteps,
+               self.closing, self.held)
         if key != self._artificial_key:
             steps = []
-            state = self.state
-            for _ in range(count):
-                step, state = plan_step(state, self.command, self.limits, self.config,
-                                        self.duration_ticks, self.step_time,
-                                        self.turn_correction * self.step_time)  # fmt: skip
-                if step is None:
-                    break
-                steps.append(replace(step, artificial=True))
+            state, footsteps, closing = self.state, self.footsteps, self.closing
+            if not (self.held and self.explicit):
+                for _ in range(count):
+                    step, state, footsteps, closing = self._next(state, footsteps, closing)
+                    if step is None:
+                        break
+                    steps.append(replace(step, artificial=True))
             self._artificial = tuple(steps)
             self._artificial_key = key
         return self._artificial
+
+    def stopping_pose(self) -> GroundPose:
+        """Where the plan would stand if the command became a stop now (:func:`stopping_pose`).
+
+        Cached until the state changes.
+        """
+        if self.state != self._stop_key:
+            self._stop_pose = stopping_pose(self.state, self.limits, self.config,
+                                            self.duration_ticks, self.step_time)
+            self._stop_key = self.state
+        return self._stop_pose

@@ -8,6 +8,11 @@ swaps the support foot at the end of each step. A step covers the ticks ``[start
 :meth:`PhaseScheduler.delay_exchange` moves the end of the current step one cycle later; the
 steps queued behind it move with it. The step-timing controller of chapter 5 uses it (thesis
 5.4: exchanges are delayed one cycle at a time, never advanced).
+
+:meth:`PhaseScheduler.drop_pending` forgets the queued steps that have not started (a stop
+or new explicit footsteps): the planner goes on from the end of the running step.
+:meth:`PhaseScheduler.committed` sums up where the committed steps take the robot, for a
+controller that steers the walk (:mod:`naogait.walk.path`).
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
-from naogait.walk.footsteps import Footstep, FootstepPlanner
+from naogait.walk.footsteps import Footstep, FootstepPlanner, PlanState
 from naogait.walk.ground import GroundPose
 from naogait.walk.zmp_reference import SupportSegment, segments_from_steps
 
@@ -34,6 +39,25 @@ class PhaseEvent:
     exchanged: bool = False
     started: bool = False
     stopped: bool = False
+
+
+@dataclass(frozen=True)
+class CommittedPlan:
+    """Where the committed steps take the robot, in the plan's odometry frame.
+
+    Attributes:
+        anchor: Planned robot pose at the last support exchange: the start of the running
+            step, or the standing pose.
+        end: Planned robot pose after the last committed step.
+        stop: Planned standing pose if the command became a stop now (the strides ramp
+            down after the committed steps).
+        final: The committed steps end the walk (the last one closes the feet).
+    """
+
+    anchor: GroundPose
+    end: GroundPose
+    stop: GroundPose
+    final: bool = False
 
 
 class PhaseScheduler:
@@ -111,9 +135,11 @@ class PhaseScheduler:
 
         Real steps (running and queued), then artificial ones repeating the command in force
         (thesis 4.5), then the standing midpoint if the walk ends. Cached until the queue,
-        its timing or the command changes.
+        its timing, the command or the explicit footsteps change.
         """
-        key = (self._version, self.planner.command, self.planner.turn_correction, horizon)
+        planner = self.planner
+        key = (self._version, planner.command, planner.turn_correction, horizon,
+               planner.footsteps, planner.closing, planner.held)
         if key != self._timeline_key:
             self._timeline = self._build_timeline(horizon)
             self._timeline_key = key
@@ -140,7 +166,35 @@ class PhaseScheduler:
         durations.extend(step.duration_ticks for step in steps[len(durations):])
         return segments_from_steps(first, steps, before, durations)
 
+    def committed(self) -> CommittedPlan:
+        """The committed steps: from the last exchange's pose to the pose after the last one."""
+        if self.current is not None:
+            anchor = self.current.odometry_before
+        else:
+            anchor = self.standing_odometry
+        last = self.pending[-1] if self.pending else self.current
+        return CommittedPlan(anchor=anchor, end=self.planner.state.odometry,
+                             stop=self.planner.stopping_pose(),
+                             final=last is not None and last.final)  # fmt: skip
+
     # ------------------------------------------------------------------ control
+    def drop_pending(self) -> None:
+        """Forget the queued steps that have not started; plan on from the running step.
+
+        The planner restarts from the state after the running step (or from standing),
+        keeping its command, footsteps and turn correction.
+        """
+        self.pending.clear()
+        self._version += 1
+        left, right = self.feet["left"], self.feet["right"]
+        if self.current is not None:
+            state = PlanState.after(self.current, left, right)
+        else:
+            state = PlanState(odometry=self.standing_odometry, left=left, right=right,
+                              next_swing=self.planner.config.first_swing,
+                              turn_added=self.standing_turn_added)  # fmt: skip
+        self.planner.restart_from(state)
+
     def delay_exchange(self) -> bool:
         """Delay the end of the current step by one cycle (thesis 5.4).
 
