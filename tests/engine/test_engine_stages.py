@@ -22,7 +22,7 @@ SWITCHES = ("angular_momentum", "step_timing", "open_loop", "compliance", "gyro_
 
 #: The cycle of the default configuration, in order (the engine's module docstring).
 DEFAULT_ORDER = (
-    "sensor_input", "calibration_hold", "schedule", "mpc_state", "torso_kinematics",
+    "sensor_input", "motion", "calibration_hold", "schedule", "mpc_state", "torso_kinematics",
     "attitude", "supervisor", "angular_momentum", "step_timing", "vertical_rate",
     "encoder_odometry", "heading_hold", "schedule_preview", "zmp_reference", "swing",
     "com_mpc", "ik", "compliance", "gyro_damping", "joint_command", "telemetry",
@@ -116,10 +116,10 @@ def test_stages_read_and_write_only_what_they_declare(model, config) -> None:
         for name in record.fields():
             if name not in used and hasattr(record, name):
                 delattr(record, name)
-        record.tick, record.frame, record.command = engine._tick + 1, frame, engine._command
+        record.tick, record.frame, record.request = engine._tick + 1, frame, engine._request
         for stage in graph.stages:
             stage.update(_Guarded(record, stage))
-        engine._tick, engine._command = record.tick, record.command_in_force
+        engine._tick = record.tick
         return record.joint_command
 
     assert _walk(engine, 160, run) == plain

@@ -20,6 +20,7 @@ from naogait.walk.com_mpc import MpcConfig
 from naogait.walk.command import CommandLimits
 from naogait.walk.compliance import ComplianceConfig
 from naogait.walk.footsteps import FootstepConfig
+from naogait.walk.path import PathConfig
 from naogait.walk.swing import SwingConfig
 
 
@@ -116,6 +117,7 @@ class WalkConfig:
             ``compliance``.
         gyro_damping_control: The gains of ``gyro_damping``.
         heading_control: The gains of ``heading``.
+        path: The path controller of :meth:`WalkEngine.walk_to` (:mod:`naogait.walk.path`).
     """
 
     period: float = 0.01
@@ -140,6 +142,7 @@ class WalkConfig:
     compliance_model: ComplianceConfig = field(default_factory=ComplianceConfig)
     gyro_damping_control: GyroDampingConfig = field(default_factory=GyroDampingConfig)
     heading_control: HeadingConfig = field(default_factory=HeadingConfig)
+    path: PathConfig = field(default_factory=PathConfig)
 
     def __post_init__(self) -> None:
         for name in ("angular_momentum", "step_timing", "open_loop", "compliance",

@@ -18,6 +18,7 @@ from naogait.balance.supervisor import LoopMode
 from naogait.engine.stage import Stage
 from naogait.model.ik import IKStatus
 from naogait.physics import GRAVITY
+from naogait.walk.path import PathProgress
 
 __all__ = ["TelemetryStage", "WalkTelemetry"]
 
@@ -81,6 +82,8 @@ class WalkTelemetry:
         heading_error: Gyro heading less the plan's [rad] (:mod:`naogait.balance.heading`);
             0 while standing or with the heading hold off.
         heading_correction: Turn rate the heading hold adds to the footstep command [rad/s].
+        path: The last walk to a pose (:meth:`WalkEngine.walk_to`): status and distance to
+            go; ``None`` before the first.
     """
 
     time: float
@@ -117,6 +120,7 @@ class WalkTelemetry:
     measured_odometry: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
     heading_error: float = 0.0
     heading_correction: float = 0.0
+    path: PathProgress | None = None
 
 
 class TelemetryStage(Stage):
@@ -135,7 +139,7 @@ class TelemetryStage(Stage):
                 "exchanged", "command_in_force", "com_state", "zmp_reference",
                 "swing_in_support", "step", "odometry", "measured_odometry", "ik_result",
                 "ik_held", "loop_mode", "attitude", "calibrated", "torso_tilt", "com_shift",
-                "exchange_timing", "heading_error", "turn_correction")
+                "exchange_timing", "heading_error", "turn_correction", "path_progress")
     provides = ("telemetry",)
 
     def __init__(self, period: float, com_height: float) -> None:
@@ -178,7 +182,8 @@ class TelemetryStage(Stage):
         est, mode = record.attitude, record.loop_mode
         if est is None and mode is LoopMode.OPEN_LOOP:
             record.telemetry = WalkTelemetry(*common,
-                                             measured_odometry=record.measured_odometry)
+                                             measured_odometry=record.measured_odometry,
+                                             path=record.path_progress)
             return
         am, timing = record.com_shift, record.exchange_timing
         record.telemetry = WalkTelemetry(
@@ -192,4 +197,5 @@ class TelemetryStage(Stage):
             exchange_delayed=bool(timing is not None and timing.delay),
             step_delay=0.0 if timing is None else timing.step_delay,
             predicted_exchange=math.nan if timing is None else timing.predicted_remaining,
-            heading_error=record.heading_error, heading_correction=record.turn_correction)
+            heading_error=record.heading_error, heading_correction=record.turn_correction,
+            path=record.path_progress)

@@ -6,8 +6,10 @@ results through one per-cycle record; each declares what it requires (this cycle
 the engine is built (:mod:`naogait.engine.wiring` registers them). In order (thesis Fig.
 4.1, chapter 5):
 
-1. ``sensor_input``, ``calibration_hold``: the cycle's frame; no footstep command while
-   walking waits for the gyro calibration.
+1. ``sensor_input``, ``motion``, ``calibration_hold``: the cycle's frame; the walk command
+   of the request in force (a velocity, or the path controller's toward a pose,
+   :mod:`naogait.walk.path`); no footstep command while walking waits for the gyro
+   calibration.
 2. ``schedule``: footsteps committed 0.5 s ahead, the support exchange (thesis 4.5).
 3. ``mpc_state``, ``torso_kinematics``, ``attitude``, ``supervisor``: the CoM state the cycle
    starts from, the torso in the support-sole frame, the sole's tilt (5.2), the loop mode.
@@ -26,6 +28,11 @@ and walking waits for the gyro calibration (:attr:`WalkEngine.mode` ``"calibrati
 
 Odometry: ``telemetry.odometry`` is the plan; ``telemetry.measured_odometry`` chains the
 steps the encoders saw, with the gyro's heading once the loop is closed.
+
+Requests: :meth:`WalkEngine.command` (a velocity), :meth:`~WalkEngine.stand`,
+:meth:`~WalkEngine.walk_to` (a pose), :meth:`~WalkEngine.set_footsteps` (explicit
+footsteps) and :meth:`~WalkEngine.stop` (stand after the running step). The last one made is
+in force; it reaches the cycle at the next :meth:`~WalkEngine.tick`.
 """
 
 from __future__ import annotations
@@ -43,9 +50,10 @@ from naogait.balance.supervisor import BalanceSupervisor, LoopMode, SupervisorEv
 from naogait.engine.config import WalkConfig
 from naogait.engine.graph import StageGraph
 from naogait.engine.stage import Stage
+from naogait.engine.stages.motion import MotionRequest
 from naogait.engine.telemetry import WalkTelemetry
 from naogait.engine.wiring import INPUTS, EngineParts, build_stages
-from naogait.errors import InvalidInput
+from naogait.errors import InvalidCommand, InvalidInput
 from naogait.model.ik import LegIK
 from naogait.model.joints import JOINT_INDEX, JOINT_NAMES
 from naogait.model.nao import NaoModel
@@ -53,9 +61,11 @@ from naogait.signals import JointCommand, SensorFrame
 from naogait.walk.com_mpc import CoMMpc
 from naogait.walk.command import WalkCommand, clip_command
 from naogait.walk.compliance import ComplianceCompensator
+from naogait.walk.footstep_requests import FootstepPlan, clip_footsteps
 from naogait.walk.footsteps import FootstepPlanner
 from naogait.walk.ground import GroundPose
 from naogait.walk.odometry import MeasuredOdometry
+from naogait.walk.path import PathController, PathProgress
 from naogait.walk.reach import FootstepLimits
 from naogait.walk.schedule import PhaseScheduler
 
@@ -121,7 +131,8 @@ class WalkEngine:
         parts.mpc_y.reset(np.array([y, 0.0, 0.0]))
         self._graph.reset(self._record)
         self._tick = 0
-        self._command: WalkCommand | None = None
+        self._request = MotionRequest("stand")
+        self._fall_handled = False
         self.telemetry: WalkTelemetry | None = None
 
     def command(self, vx: float, vy: float, vtheta: float) -> WalkCommand:
@@ -129,21 +140,108 @@ class WalkEngine:
 
         The command is clipped onto the ellipsoid of ``config.command`` and applies to the
         footsteps planned from the next cycle on (they are committed 0.5 s ahead, thesis
-        4.5).
+        4.5). It cancels a :meth:`walk_to` under way and the explicit footsteps not yet
+        committed.
 
         Returns:
             The command in force after clipping.
 
         Raises:
-            InvalidCommand: a component is not finite; the previous command stays.
+            InvalidCommand: a component is not finite; the previous request stays.
         """
         cmd, _ = clip_command(vx, vy, vtheta, self.config.command)
-        self._command = cmd
+        self._request = MotionRequest("velocity", command=cmd)
         return cmd
 
     def stand(self) -> None:
-        """Stop: ramp the strides down and end with the feet side by side."""
-        self._command = None
+        """Stop: ramp the strides down and end with the feet side by side.
+
+        It cancels a :meth:`walk_to` under way and the explicit footsteps not yet committed.
+        """
+        self._request = MotionRequest("stand")
+
+    def walk_to(self, x: float, y: float, theta: float) -> None:
+        """Walk to the pose ``(x, y, theta)`` [m, m, rad] and stand there.
+
+        The pose is given in the frame of the robot's pose when the call is made (x forward,
+        y left, theta counter-clockwise). The path controller (:mod:`naogait.walk.path`,
+        tunables ``config.path``) turns toward a far target and walks at it, strafes near
+        it, slows down, aligns the heading and stops standing, on the measured odometry
+        while the balance loop is closed and on the plan's otherwise. Its progress is
+        :attr:`path_progress`; a new velocity command, :meth:`stand`, :meth:`stop`,
+        :meth:`set_footsteps` or another :meth:`walk_to` cancels it.
+
+        Raises:
+            InvalidCommand: a component is not a finite number; the previous request stays.
+        """
+        values = []
+        for name, value, unit in (("x", x, "m"), ("y", y, "m"), ("theta", theta, "rad")):
+            if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+                raise InvalidCommand(f"walk_to {name} must be a finite number [{unit}], got "
+                                     f"{value!r}")
+            if not math.isfinite(value):
+                raise InvalidCommand(f"walk_to {name} must be finite [{unit}], got {value!r}; "
+                                     f"the previous request stays in force")
+            values.append(float(value))
+        self._request = MotionRequest("walk_to", target=GroundPose(*values))
+
+    def set_footsteps(self, steps: object) -> FootstepPlan:
+        """Walk these footsteps in order, then close the feet and stand.
+
+        Each footstep is ``(side, x, y, yaw[, duration])`` or a mapping with those keys (or
+        a :class:`~naogait.walk.footstep_requests.FootstepRequest`): the swing foot, its
+        landing pose in the frame of the previous footstep's sole [m, m, rad] (the support
+        foot of that step) and the step's duration [s] (default: the gait's). The sides
+        alternate; while a step runs, the first footstep must swing the foot that supports
+        it. Each footstep is clipped to the footstep region (yaw, reach, foot collision,
+        duration; :func:`~naogait.walk.footstep_requests.clip_footsteps`). The queued steps
+        that have not started are dropped: the footsteps follow the running step. A new
+        request cancels the footsteps not yet committed.
+
+        Returns:
+            The footsteps as they will be walked, with what was clipped
+            (:meth:`FootstepPlan.report`).
+
+        Raises:
+            InvalidInput: a malformed footstep (non-finite, unknown side, sides that do not
+                alternate, a wrong first foot); the previous request stays.
+        """
+        plan = clip_footsteps(steps, self._parts.limits, self.config.footsteps,
+                              self._parts.period)  # fmt: skip
+        current = self._parts.scheduler.current
+        if current is not None and not current.final:
+            first = current.support_side
+            if plan.steps[0].requested.side != first:
+                raise InvalidInput(f"the first footstep must swing the {first} foot: the "
+                                   f"{current.swing_side} foot is landing")
+        self._request = MotionRequest("footsteps", plan=plan)
+        return plan
+
+    def stop(self) -> None:
+        """Finish the running step, then put the feet side by side and stand.
+
+        The queued steps that have not started are dropped (unlike :meth:`stand`, which
+        ramps the strides down). It cancels a :meth:`walk_to` under way and the explicit
+        footsteps not yet walked.
+        """
+        self._request = MotionRequest("stop")
+
+    @property
+    def path_progress(self) -> PathProgress | None:
+        """The last :meth:`walk_to`'s status and distance to go (``None`` before the first).
+
+        ``status`` is ``"walking"``, ``"arrived"``, ``"unreachable"`` or ``"cancelled"``,
+        as of the last cycle (:class:`~naogait.walk.path.PathProgress`).
+        """
+        return self._parts.path.progress
+
+    @property
+    def request(self) -> str:
+        """The kind of request in force.
+
+        ``"velocity"``, ``"stand"``, ``"walk_to"``, ``"footsteps"`` or ``"stop"``.
+        """
+        return self._request.kind
 
     def recalibrate(self) -> None:
         """Calibrate the IMU offsets again at the next still standing (thesis 5.2)."""
@@ -159,8 +257,8 @@ class WalkEngine:
         Returns:
             Positions for all 26 NAOqi joints (arms and head in ``WALKING_UPPER_BODY``) and
             the per-joint stiffness, state ``"standing"``, ``"walking"`` or ``"fallen"``
-            (after a detected fall: the ramp to the crouch at the crouch stiffness; the walk
-            command is dropped). Never NaN: an unusable IK result holds the previous
+            (after a detected fall: the ramp to the crouch at the crouch stiffness; the
+            request is dropped for standing). Never NaN: an unusable IK result holds the previous
             positions (``telemetry.held``).
 
         Raises:
@@ -171,11 +269,13 @@ class WalkEngine:
         record = self._record
         record.tick = self._tick + 1
         record.frame = frame
-        record.command = self._command
+        record.request = self._request
         for update in self._updates:
             update(record)
         self._tick = record.tick
-        self._command = record.command_in_force
+        if record.walk_state == "fallen" and not self._fall_handled:
+            self._request = MotionRequest("stand")  # the fall ends the walk
+            self._fall_handled = True
         self.telemetry = record.telemetry
         return record.joint_command
 
@@ -385,3 +485,8 @@ class WalkEngine:
     def measured_odometry(self) -> MeasuredOdometry:
         """The encoder odometry."""
         return self._parts.measured_odometry
+
+    @property
+    def path(self) -> PathController:
+        """The path controller of :meth:`walk_to` (read it; the ``motion`` stage drives it)."""
+        return self._parts.path

@@ -49,6 +49,7 @@ from naogait.engine.stages.controllers import (
     StepTimingStage,
 )
 from naogait.engine.stages.joints import ComplianceStage, GyroDampingStage, JointCommandStage
+from naogait.engine.stages.motion import MotionStage
 from naogait.engine.stages.pattern import (
     ComMpcStage,
     IKStage,
@@ -77,15 +78,19 @@ from naogait.model.postures import WALKING_UPPER_BODY
 from naogait.walk.com_mpc import CoMMpc
 from naogait.walk.compliance import ComplianceCompensator
 from naogait.walk.footsteps import FootstepPlanner
+from naogait.walk.ground import GroundPose
 from naogait.walk.odometry import MeasuredOdometry
+from naogait.walk.path import PathController
 from naogait.walk.reach import FootstepLimits
 from naogait.walk.schedule import PhaseScheduler
 
 __all__ = ["INPUTS", "EngineParts", "build_stages"]
 
 #: Fields the engine writes at the start of each cycle: the cycle counter, the sensor frame
-#: (``None`` when none came) and the walk command in force (``None``: stand).
-INPUTS = ("tick", "frame", "command")
+#: (``None`` when none came) and the request in force
+#: (:class:`~naogait.engine.stages.motion.MotionRequest`: a velocity, stand, walk to a pose,
+#: footsteps or stop).
+INPUTS = ("tick", "frame", "request")
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:
@@ -121,6 +126,7 @@ class EngineParts:
         compliance: Compliance feed-forward.
         gyro_damping: Gyro damping.
         measured_odometry: Encoder odometry.
+        path: Path controller of ``walk_to``.
         stiffness: Walking stiffness per joint, (26,), read-only.
         crouch: Crouch posture within the joint limits, (26,) [rad], read-only.
         crouch_stiffness: Crouch stiffness per joint, (26,), read-only.
@@ -146,6 +152,7 @@ class EngineParts:
     compliance: ComplianceCompensator
     gyro_damping: GyroDamping
     measured_odometry: MeasuredOdometry
+    path: PathController
     stiffness: np.ndarray
     crouch: np.ndarray
     crouch_stiffness: np.ndarray
@@ -202,11 +209,22 @@ class EngineParts:
             compliance=ComplianceCompensator(model, stance_q, cfg.compliance_model),
             gyro_damping=GyroDamping(cfg.gyro_damping_control),
             measured_odometry=MeasuredOdometry(legs, limits.hip_half_width),
+            path=PathController(cfg.path, cfg.command, period,
+                                _torso_offset(model, stance)),
             stiffness=stiffness, crouch=_readonly(np.clip(crouch, lower, upper)),
             crouch_stiffness=_readonly(np.array(
                 [safety.crouch_stiffness_legs if n in legs_set
                  else safety.crouch_stiffness_upper_body for n in JOINT_NAMES])),
             crouch_ticks=max(1, round(safety.crouch_duration / period)))  # fmt: skip
+
+
+def _torso_offset(model: NaoModel, stance: dict[str, float]) -> GroundPose:
+    """The torso's ground pose relative to the CoM in the walking stance [m, m, rad].
+
+    Standing, the plan holds the CoM over the feet's midpoint, the odometry's origin.
+    """
+    fk = model.forward_kinematics(stance, support="left")
+    return GroundPose(float(fk.torso[0, 3] - fk.com[0]), float(fk.torso[1, 3] - fk.com[1]), 0.0)
 
 
 def build_stages(config: WalkConfig, parts: EngineParts) -> list[Stage]:
@@ -223,6 +241,7 @@ def build_stages(config: WalkConfig, parts: EngineParts) -> list[Stage]:
     return [
         StandIn("open_loop_input", sensor_frame=None, sensing=False) if c.open_loop
         else SensorInput(),
+        MotionStage(p.path, p.period),
         CalibrationHold(),
         ScheduleStage(p.planner, p.scheduler),
         MpcStateStage(p.mpc_x, p.mpc_y),

@@ -1,8 +1,10 @@
 """Stages of the open-loop pattern (thesis chapter 4): schedule, ZMP, swing, CoM MPC, IK.
 
 - ``schedule``: the phase scheduler (:mod:`naogait.walk.schedule`) moves to this cycle:
-  commits footsteps 0.5 s ahead with the footstep command, exchanges the support foot at the
-  end of a step, and provides this cycle's phase (support, step, planned odometry).
+  applies the motion stage's footstep order (explicit footsteps, a stop after the running
+  step), commits footsteps 0.5 s ahead with the footstep command, exchanges the support foot
+  at the end of a step, and provides this cycle's phase (support, step, planned odometry)
+  and where the committed steps end.
 - ``schedule_preview``: the scheduler's second point in the cycle, after the controllers that
   act on the plan: it applies this cycle's exchange delay (step timing, thesis 5.4) and turn
   correction (heading hold) to its own steps, then previews the support timeline (real
@@ -51,11 +53,15 @@ def _six(pose: GroundPose) -> np.ndarray:
 class ScheduleStage(Stage):
     """The phase scheduler moves to this cycle (thesis 4.2, 4.5).
 
+    First the footstep order of the cycle, if any: new explicit footsteps or a stop drop the
+    queued steps that have not started (``PhaseScheduler.drop_pending``); explicit steps
+    wait while walking is held for the calibration.
+
     Provides the support exchange (``exchanged``, ``step_started``), the support foot and
     its world pose, the other foot's pose, the running step (``None`` standing) with its
     start and (delays so far included) end tick, whether a step runs or is queued, the
-    step's phase and the planned odometry at this tick (with the heading correction's share
-    of its yaw, ``turn_added``).
+    step's phase, the planned odometry at this tick (with the heading correction's share
+    of its yaw, ``turn_added``) and the committed steps' summary (``committed_plan``).
 
     Args:
         planner: The footstep planner (its command is the footstep command).
@@ -63,10 +69,10 @@ class ScheduleStage(Stage):
     """
 
     name = "schedule"
-    requires = ("tick", "footstep_command")
+    requires = ("tick", "footstep_command", "footstep_order", "walk_held")
     provides = ("exchanged", "step_started", "support_side", "support_pose", "swing_foot",
                 "step", "step_start_tick", "step_end_tick", "walking", "step_phase", "odometry",
-                "turn_added")
+                "turn_added", "committed_plan")
 
     def __init__(self, planner: FootstepPlanner, scheduler: PhaseScheduler) -> None:
         self.planner = planner
@@ -78,12 +84,27 @@ class ScheduleStage(Stage):
         sched.reset()
         record.support_side = sched.support_side
         record.support_pose = sched.feet[sched.support_side]
+        record.odometry = sched.standing_odometry
+        record.walking = False
+        record.committed_plan = sched.committed()
 
     def update(self, record: Any) -> None:
-        """Advance to ``tick`` with the footstep command."""
+        """Apply the footstep order; advance to ``tick`` with the footstep command."""
         tick = record.tick
         sched = self.scheduler
-        self.planner.set_command(record.footstep_command)
+        planner = self.planner
+        order = record.footstep_order
+        if order is not None:
+            if order.kind == "clear":
+                planner.clear_footsteps()
+            else:
+                sched.drop_pending()
+                if order.kind == "footsteps":
+                    planner.set_footsteps(order.plan.steps)
+                else:
+                    planner.close()
+        planner.hold(record.walk_held)
+        planner.set_command(record.footstep_command)
         event = sched.advance(tick)
         side = sched.support_side
         record.exchanged = event.exchanged
@@ -98,6 +119,7 @@ class ScheduleStage(Stage):
         record.step_phase = sched.phase(tick)
         record.odometry = sched.odometry(tick)
         record.turn_added = sched.turn_added(tick)
+        record.committed_plan = sched.committed()
 
 
 class SchedulePreview(Stage):

@@ -11,7 +11,8 @@
 - ``supervisor``: the loop mode and the torso tilt of fall detection
   (:class:`~naogait.balance.supervisor.BalanceSupervisor`).
 - ``calibration_hold``: the footstep command, ``None`` while walking waits for the gyro
-  calibration; it reads last cycle's loop mode and calibration state.
+  calibration (``walk_held``: explicit footsteps wait too); it reads last cycle's loop mode
+  and calibration state.
 - ``vertical_rate``: the torso's rate about the vertical (heading eq. 1), loop closed only.
 - ``encoder_odometry``: the steps the encoders saw (:mod:`naogait.walk.odometry`).
 
@@ -202,7 +203,7 @@ class CalibrationHold(Stage):
     name = "calibration_hold"
     requires = ("command", "sensing")
     uses = ("calibrated", "loop_mode")
-    provides = ("footstep_command",)
+    provides = ("footstep_command", "walk_held")
 
     def reset(self, record: Any) -> None:
         """Nothing to restart."""
@@ -210,6 +211,7 @@ class CalibrationHold(Stage):
     def update(self, record: Any) -> None:
         """``footstep_command`` is the command in force, or ``None`` while held."""
         held = record.sensing and not record.calibrated and record.loop_mode in _WAITING
+        record.walk_held = bool(held)
         record.footstep_command = None if held else record.command
 
 
@@ -261,6 +263,7 @@ class EncoderOdometry(Stage):
     def reset(self, record: Any) -> None:
         """Start from the support sole the schedule starts with."""
         self.odometry.reset(record.support_pose, record.support_side)
+        record.measured_odometry = np.array(self.odometry.pose, dtype=float)
 
     def update(self, record: Any) -> None:
         """Chain the exchange, add the cycle's yaw rate; ``measured_odometry`` (x, y, theta)."""
