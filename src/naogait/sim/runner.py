@@ -87,6 +87,8 @@ class Simulation(Plant):
             progress: bool = False, pose: Mapping[str, float] | np.ndarray | None = None,
             stop_after_fall: float = 1.0,
             on_cycle: Callable[[Simulation, SensorFrame, JointCommand], None] | None = None,
+            start: Callable[[Engine], None] | None = None,
+            until: Callable[[Simulation], bool] | None = None,
             ) -> SimResult:
         """Run ``engine`` in closed loop for ``duration`` seconds.
 
@@ -104,6 +106,10 @@ class Simulation(Plant):
                 walking stance).
             stop_after_fall: Keep simulating this long after a fall, then stop [s].
             on_cycle: Called every cycle after ``apply`` with (sim, frame, command).
+            start: Called once with the engine before its first cycle, after the commands
+                due at t = 0 (e.g. ``lambda e: e.walk_to(1.0, 0.0, 0.0)``).
+            until: Called at the end of every cycle; the run ends at the first cycle it
+                returns True.
 
         Returns:
             The :class:`~naogait.sim.result.SimResult`. Its ``log`` holds per-cycle arrays:
@@ -150,7 +156,7 @@ class Simulation(Plant):
             bar = tqdm(total=n, unit="cycle", desc="simulating", leave=False)
         next_cmd = 0
         walk = np.zeros(3)
-        start = self.mj_data.xpos[self.index.torso_body].copy()
+        start_position = self.mj_data.xpos[self.index.torso_body].copy()
         heading0 = self.torso_yaw()
         try:
             for k in range(n):
@@ -164,6 +170,8 @@ class Simulation(Plant):
                     self.record_event("command", "stand" if vel is None else
                                       f"vx={vel[0]:.3g} vy={vel[1]:.3g} vtheta={vel[2]:.3g}")
                     next_cmd += 1
+                if k == 0 and start is not None:
+                    start(engine)
                 for dist in disturbances:
                     dist.before_cycle(self)
                 frame = self.sensor_frame()
@@ -183,12 +191,15 @@ class Simulation(Plant):
                 if fall_time is not None and self.time >= fall_time + stop_after_fall - 1e-9:
                     logger.truncate(k + 1)
                     break
+                if until is not None and until(self):
+                    logger.truncate(k + 1)
+                    break
         finally:
             if bar is not None:
                 bar.close()
             if recorder is not None:
                 recorder.close()
-        result = summarize(self, logger.arrays(), start, heading0)
+        result = summarize(self, logger.arrays(), start_position, heading0)
         if log is not None:
             result.save_log(log)
         return result
