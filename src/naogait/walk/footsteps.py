@@ -343,18 +343,19 @@ def plan_closing_step(state: PlanState, limits: FootstepLimits,
     return footstep, _landed(standing, swing, target, state.odometry, (0.0, 0.0, 0.0), False)
 
 
-def stopping_pose(state: PlanState, limits: FootstepLimits, config: FootstepConfig,
-                  duration_ticks: int, step_time: float, max_steps: int = 16) -> GroundPose:
-    """Where the plan stands if the command becomes a stop after ``state`` [m, m, rad].
+def stopping_state(state: PlanState, limits: FootstepLimits, config: FootstepConfig,
+                   duration_ticks: int, step_time: float, max_steps: int = 16) -> PlanState:
+    """The standing state the plan reaches if the command becomes a stop after ``state``.
 
     The strides ramp down at their rate limit, then a zero stride closes the feet
-    (:func:`plan_step` with no command, repeated).
+    (:func:`plan_step` with no command, repeated); its ``odometry`` is where the robot
+    stands.
     """
     for _ in range(max_steps):
         step, state = plan_step(state, None, limits, config, duration_ticks, step_time)
         if step is None:
             break
-    return state.odometry
+    return state
 
 
 class ExplicitFootstep(Protocol):
@@ -413,7 +414,7 @@ class FootstepPlanner:
         self._artificial_key: tuple | None = None
         self._artificial: tuple[Footstep, ...] = ()
         self._stop_key: PlanState | None = None
-        self._stop_pose = self.state.odometry
+        self._stop_state = self.state
 
     def set_command(self, command: WalkCommand | None) -> None:
         """Velocity for the steps planned from now on (``None``: stop)."""
@@ -506,13 +507,13 @@ class FootstepPlanner:
             self._artificial_key = key
         return self._artificial
 
-    def stopping_pose(self) -> GroundPose:
-        """Where the plan would stand if the command became a stop now (:func:`stopping_pose`).
+    def stopping_state(self) -> PlanState:
+        """Where the plan would stand if the command became a stop now (:func:`stopping_state`).
 
         Cached until the state changes.
         """
         if self.state != self._stop_key:
-            self._stop_pose = stopping_pose(self.state, self.limits, self.config,
-                                            self.duration_ticks, self.step_time)
+            self._stop_state = stopping_state(self.state, self.limits, self.config,
+                                              self.duration_ticks, self.step_time)
             self._stop_key = self.state
-        return self._stop_pose
+        return self._stop_state

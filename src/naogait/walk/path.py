@@ -15,12 +15,14 @@ where the committed steps end, ``P_end``, and stops from where the walk would st
 stopped now, ``P_stop`` (:class:`~naogait.walk.schedule.CommittedPlan`). With the measured
 odometry ``M`` (the pose at the last support exchange) they are
 
-    P = M (+) K (A^-1 (+) P_plan),       K = diag(k_x, k_y, k_yaw),                 (1)
+    P = M (+) (k_x D_x, k_y D_y, D_yaw - (u - u_A)),     D = A^-1 (+) P_plan,      (1)
 
-the plan's motion since the last exchange ``A`` scaled per axis by the fraction of it the
-encoders saw on the last steps (:class:`StepEfficiency`): on a robot whose steps land
-short, the plan over-promises by as much. With the plan's odometry, ``K`` = 1 and ``M`` =
-``A``.
+the plan's motion since the last exchange ``A``, its translation scaled per axis by the
+fraction of it the encoders saw on the last steps (:class:`StepEfficiency`; on a robot
+whose steps land short the plan over-promises by as much), its yaw less what the heading
+hold added to the plan meanwhile (``u``, ``PlanState.turn_added``): the hold turns the plan
+so that the gyro's heading follows the commanded one, which is what the measured heading
+does. With the plan's odometry, ``P = P_plan``.
 
 **Velocity** (:func:`approach_velocity`), from the error ``e = P_end^-1 (+) T`` [m, m,
 rad], ``d = |e_xy|``, bearing ``b = atan2(e_y, e_x)``:
@@ -28,19 +30,22 @@ rad], ``d = |e_xy|``, bearing ``b = atan2(e_y, e_x)``:
     w = clip((d - d_strafe) / (d_face - d_strafe), 0, 1)
     heading goal  g = e_yaw + w wrap(b - e_yaw)      (face the target when far, w = 1;
                                                       hold the final heading when near)
-    v_xy = clip(d / t_p, v_min, v_max) ((1 - w) + w max(0, cos b)) e_xy / d
+    v_xy = clip(d / t_p, v_min, v_max) ((1 - w) + w max(0, 1 - |b| / b_face)) e_xy / d
     v_yaw = sign(g) clip(|g| / t_yaw, w_min, w_max)
 
-so that it turns toward a far target and walks at it, strafes when near, slows down as
+so that it turns toward a far target and walks at it once facing it within ``b_face``,
+strafes when near, slows down as
 ``d / t_p`` and aligns at the end; the command is clipped onto the ellipsoid of the
 controller's maxima, themselves within the engine's (:mod:`naogait.walk.command`). The
 planner clips each step to the footstep region (:mod:`naogait.walk.reach`).
 
 **Stopping.** When ``P_stop`` is within half the tolerances of the target (``aim_factor``)
-the controller stands.
-Standing, it checks the odometry's pose: within the tolerances it has arrived; otherwise it
-walks again (a correction). It gives up (*unreachable*) after ``max_corrections``
-corrections, or when the remaining error has not shrunk for ``stall_time`` of walking.
+the controller stands. Standing, it checks the odometry's pose: within the tolerances it
+has arrived; otherwise it walks again (a correction). It gives up (*unreachable*) after
+``max_corrections`` corrections, or when the time to go has not shrunk by
+``stall_progress`` in ``stall_time`` of walking: the time to go is
+``d / v_max + (w (|b| + |wrap(e_yaw - b)|) + (1 - w) |e_yaw|) / w_max``, the turn to face
+a far target and from there to the final heading, so that turning toward it counts.
 """
 
 from __future__ import annotations
@@ -72,11 +77,13 @@ class PathConfig:
     """Tunables of the path controller (chosen on simulated robots of seeds 0-9).
 
     Attributes:
-        forward_speed: Largest forward speed [m/s]; below the engine's 0.20 m/s, since
-            fast forward walking is what the identified robot falls at (6.2 results).
+        forward_speed: Largest forward speed [m/s]; a quarter of the engine's 0.20 m/s:
+            on the identified robot (``thesis`` preset, seeds 0-9) walks at 0.06-0.15 m/s
+            fell in 1-5 of 10 robots within 10 s, at 0.03-0.04 m/s in none.
         backward_speed: Largest backward speed [m/s].
         sideways_speed: Largest sideways speed [m/s].
-        turn_rate: Largest turning rate [rad/s].
+        turn_rate: Largest turning rate [rad/s]; long turns at 0.3 rad/s (with the heading
+            hold's correction on top) made the identified robot fall, at 0.2 less often.
         min_speed: Smallest translation speed while the target is out of tolerance [m/s]:
             a 3.75 mm stride (7.5 mm on the leading steps sideways), finer than the
             tolerance, so that the last steps can stop within it.
@@ -86,6 +93,9 @@ class PathConfig:
             distance over it (three steps).
         heading_time: Time constant of the heading [s].
         face_distance: Beyond this distance the robot faces the target [m].
+        face_angle: Far from the target, the robot walks at it only once it faces it within
+            this angle [rad], at full speed when it faces it exactly (0.5 rad, about 30
+            degrees: turning and walking at once is what the identified robot fell at).
         strafe_distance: Within this distance it keeps the final heading and strafes [m].
         position_tolerance: Arrival tolerance of the position [m].
         heading_tolerance: Arrival tolerance of the heading [rad] (about 1.1 degrees).
@@ -96,20 +106,21 @@ class PathConfig:
         settle_time: Standing time before the arrival is checked [s] (the last support
             exchange and the sensors' 40 ms lag are over).
         max_corrections: Walks after a stop that missed, before giving up [-].
-        stall_time: Walking time without progress before giving up [s].
-        stall_progress: Progress that counts [m] (heading weighted by ``heading_weight``).
-        heading_weight: Metres per radian of heading in the progress measure [m/rad].
+        stall_time: Walking time without progress before giving up [s]; longer than a turn
+            of pi at the smallest speeds.
+        stall_progress: Progress of the time to go that counts [s].
     """
 
-    forward_speed: float = 0.12
-    backward_speed: float = 0.06
-    sideways_speed: float = 0.06
-    turn_rate: float = 0.4
+    forward_speed: float = 0.05
+    backward_speed: float = 0.05
+    sideways_speed: float = 0.05
+    turn_rate: float = 0.2
     min_speed: float = 0.015
     min_turn_rate: float = 0.03
     position_time: float = 0.75
     heading_time: float = 0.75
     face_distance: float = 0.5
+    face_angle: float = 0.5
     strafe_distance: float = 0.2
     position_tolerance: float = 0.01
     heading_tolerance: float = 0.02
@@ -117,13 +128,12 @@ class PathConfig:
     resume_factor: float = 2.0
     settle_time: float = 0.3
     max_corrections: int = 6
-    stall_time: float = 10.0
-    stall_progress: float = 0.01
-    heading_weight: float = 0.1
+    stall_time: float = 15.0
+    stall_progress: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("forward_speed", "backward_speed", "sideways_speed", "turn_rate",
-                     "position_time", "heading_time", "position_tolerance",
+                     "face_angle", "position_time", "heading_time", "position_tolerance",
                      "heading_tolerance", "stall_time", "stall_progress"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
@@ -162,7 +172,7 @@ def approach_velocity(error: GroundPose, config: PathConfig,
     vx = vy = vtheta = 0.0
     if d > c.aim_factor * c.position_tolerance:
         speed = min(max(d / c.position_time, c.min_speed), max(limits.forward, limits.sideways))
-        speed *= (1.0 - w) + w * max(0.0, math.cos(bearing))
+        speed *= (1.0 - w) + w * max(0.0, 1.0 - abs(bearing) / c.face_angle)
         vx, vy = speed * error.x / d, speed * error.y / d
     if abs(goal) > c.aim_factor * c.heading_tolerance:
         rate = min(max(abs(goal) / c.heading_time, c.min_turn_rate), limits.turn)
@@ -177,22 +187,22 @@ def approach_velocity(error: GroundPose, config: PathConfig,
 
 
 class StepEfficiency:
-    """The fraction of the plan's motion the measured odometry sees, per axis (eq. 1).
+    """The fraction of the plan's translation the measured odometry sees, per axis (eq. 1).
 
     At each support exchange, the plan's step ``p`` and the measured one ``m`` (each in its
-    own frame of the last exchange) update ``k_i = sum(m_i p_i) / sum(p_i^2)`` with old
-    steps forgotten by ``forget`` per step; ``k_i`` stays within ``[low, high]``. A prior of
-    ratio 1 weighs as one step of ``prior`` [m or rad].
+    own frame of the last exchange) update ``k_i = sum(m_i p_i) / sum(p_i^2)`` for the x
+    and y axes, old steps forgotten by ``forget`` per step; ``k_i`` stays within
+    ``[low, high]``. A prior of ratio 1 weighs as one step of ``prior`` [m].
 
     Args:
         forget: Weight kept of the past at each step [-].
-        prior: Size of the prior's step [m, m, rad].
+        prior: Length of the prior's step [m].
         low: Smallest ratio [-].
         high: Largest ratio [-].
     """
 
-    def __init__(self, forget: float = 0.8, prior: tuple[float, float, float] = (0.01, 0.01,
-                 0.02), low: float = 0.3, high: float = 1.5) -> None:  # fmt: skip
+    def __init__(self, forget: float = 0.8, prior: float = 0.01, low: float = 0.15,
+                 high: float = 1.5) -> None:
         self.forget = forget
         self.prior = prior
         self.low = low
@@ -201,26 +211,21 @@ class StepEfficiency:
 
     def reset(self) -> None:
         """Back to the prior (ratio 1)."""
-        self._num = [p * p for p in self.prior]
-        self._den = [p * p for p in self.prior]
+        self._num = [self.prior**2, self.prior**2]
+        self._den = [self.prior**2, self.prior**2]
 
     def update(self, planned: GroundPose, measured: GroundPose) -> None:
         """Add one step: the plan's and the measured motion [m, m, rad]."""
-        for i, (p, m) in enumerate(zip(planned, measured, strict=True)):
-            self._num[i] = self.forget * self._num[i] + m * p
-            self._den[i] = self.forget * self._den[i] + p * p
+        for i in (0, 1):
+            self._num[i] = self.forget * self._num[i] + measured[i] * planned[i]
+            self._den[i] = self.forget * self._den[i] + planned[i] ** 2
 
     @property
-    def ratios(self) -> tuple[float, float, float]:
-        """``(k_x, k_y, k_yaw)`` [-]."""
-        k = [min(self.high, max(self.low, n / d)) for n, d in zip(self._num, self._den,
-                                                                   strict=True)]
-        return (k[0], k[1], k[2])
-
-    def scale(self, motion: GroundPose) -> GroundPose:
-        """``K motion``: the plan's motion as the measured odometry will see it."""
-        kx, ky, kyaw = self.ratios
-        return GroundPose(kx * motion.x, ky * motion.y, kyaw * motion.yaw)
+    def ratios(self) -> tuple[float, float]:
+        """``(k_x, k_y)`` [-]."""
+        kx, ky = (min(self.high, max(self.low, n / d))
+                  for n, d in zip(self._num, self._den, strict=True))  # fmt: skip
+        return kx, ky
 
 
 @dataclass(frozen=True)
@@ -229,6 +234,7 @@ class OdometryView:
 
     Attributes:
         plan: The plan's robot pose.
+        plan_turn: Yaw the heading hold has added to ``plan`` [rad].
         committed: The committed steps (:meth:`~naogait.walk.schedule.PhaseScheduler.committed`).
         measured: The measured robot pose (at the last support exchange); ``None`` without
             sensor frames.
@@ -237,6 +243,7 @@ class OdometryView:
     """
 
     plan: GroundPose
+    plan_turn: float
     committed: CommittedPlan
     measured: GroundPose | None
     closed_loop: bool
@@ -327,12 +334,19 @@ class PathController:
                                        old_measured.relative(measured))
         self._last = (anchor, measured)
 
-    def _predict(self, view: OdometryView, plan_pose: GroundPose) -> GroundPose:
-        """Eq. (1): ``plan_pose`` (a pose of the plan) in the odometry in use."""
+    def _predict(self, view: OdometryView, plan_pose: GroundPose, turn: float) -> GroundPose:
+        """Eq. (1): a pose of the plan (``turn``: its ``turn_added``) in the odometry in use."""
         if not view.uses_measured:
             return plan_pose
-        anchor = view.committed.anchor
-        return view.measured @ self.efficiency.scale(anchor.relative(plan_pose))
+        committed = view.committed
+        motion = committed.anchor.relative(plan_pose)
+        kx, ky = self.efficiency.ratios
+        return view.measured @ GroundPose(kx * motion.x, ky * motion.y,
+                                          motion.yaw - (turn - committed.anchor_turn))
+
+    def _now(self, view: OdometryView) -> GroundPose:
+        """The target in the frame of the robot's pose now, by the odometry in use."""
+        return self._predict(view, view.plan, view.plan_turn).relative(self._target)
 
     # ------------------------------------------------------------------ the walk
     def start(self, target: GroundPose, view: OdometryView, time: float) -> None:
@@ -347,7 +361,8 @@ class PathController:
         self._active = True
         self._measured = view.uses_measured
         offset = self.torso_offset
-        self._target = self._predict(view, view.plan) @ offset @ target @ offset.inverse()
+        self._target = (self._predict(view, view.plan, view.plan_turn) @ offset @ target
+                        @ offset.inverse())
         self._request = (float(target.x), float(target.y), float(target.yaw))
         self._start_time = time
         self._stopped = False
@@ -374,11 +389,10 @@ class PathController:
             return None
         c = self.config
         if view.uses_measured != self._measured:  # carry the target over
-            old = replace(view, closed_loop=self._measured)
-            remaining = self._predict(old, view.plan).relative(self._target)
+            remaining = self._now(replace(view, closed_loop=self._measured))
             self._measured = view.uses_measured
-            self._target = self._predict(view, view.plan) @ remaining
-        now = self._predict(view, view.plan).relative(self._target)
+            self._target = self._predict(view, view.plan, view.plan_turn) @ remaining
+        now = self._now(view)
         self._watch_progress(now, view.walking)
         if self._stall > c.stall_time:
             return self._give_up(view, time, f"no progress in {c.stall_time:.0f} s of walking")
@@ -397,7 +411,8 @@ class PathController:
                                      f"corrections")
             self._stopped = False
         self._standing_since = None
-        stop = self._predict(view, view.committed.stop).relative(self._target)
+        committed = view.committed
+        stop = self._predict(view, committed.stop, committed.stop_turn).relative(self._target)
         if self._stopped and not self._within(stop, c.resume_factor):
             self._stopped = False
         elif not self._stopped and self._within(stop, c.aim_factor):
@@ -405,7 +420,7 @@ class PathController:
         if self._stopped:
             self._report(view, time, PathStatus.WALKING)
             return None
-        end = self._predict(view, view.committed.end).relative(self._target)
+        end = self._predict(view, committed.end, committed.end_turn).relative(self._target)
         self._report(view, time, PathStatus.WALKING)
         return approach_velocity(end, c, self.limits)
 
@@ -415,9 +430,19 @@ class PathController:
         return (math.hypot(error.x, error.y) <= factor * c.position_tolerance
                 and abs(wrap_angle(error.yaw)) <= factor * c.heading_tolerance)  # fmt: skip
 
+    def _time_to_go(self, error: GroundPose) -> float:
+        """The time to go [s] (module docstring): translation, then the turns."""
+        c, lim = self.config, self.limits
+        d = math.hypot(error.x, error.y)
+        yaw = wrap_angle(error.yaw)
+        bearing = math.atan2(error.y, error.x) if d > 0.0 else 0.0
+        w = min(1.0, max(0.0, (d - c.strafe_distance) / (c.face_distance - c.strafe_distance)))
+        turn = w * (abs(bearing) + abs(wrap_angle(yaw - bearing))) + (1.0 - w) * abs(yaw)
+        return d / lim.forward + turn / lim.turn
+
     def _watch_progress(self, now: GroundPose, walking: bool) -> None:
         c = self.config
-        measure = math.hypot(now.x, now.y) + c.heading_weight * abs(wrap_angle(now.yaw))
+        measure = self._time_to_go(now)
         if measure < self._best - c.stall_progress:
             self._best = measure
             self._stall = 0.0
@@ -431,7 +456,7 @@ class PathController:
     def _report(self, view: OdometryView, time: float, status: PathStatus,
                 reason: str = "") -> None:
         offset = self.torso_offset
-        now = offset.inverse() @ self._predict(view, view.plan).relative(self._target) @ offset
+        now = offset.inverse() @ self._now(view) @ offset
         self.progress = PathProgress(
             status=status, target=self._request, remaining_distance=math.hypot(now.x, now.y),
             remaining_heading=wrap_angle(now.yaw), corrections=self._corrections,

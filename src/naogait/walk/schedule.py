@@ -52,12 +52,19 @@ class CommittedPlan:
         stop: Planned standing pose if the command became a stop now (the strides ramp
             down after the committed steps).
         final: The committed steps end the walk (the last one closes the feet).
+        anchor_turn: Yaw the heading correction has added to the plan up to ``anchor``
+            [rad] (``PlanState.turn_added``).
+        end_turn: The same up to ``end`` [rad].
+        stop_turn: The same up to ``stop`` [rad].
     """
 
     anchor: GroundPose
     end: GroundPose
     stop: GroundPose
     final: bool = False
+    anchor_turn: float = 0.0
+    end_turn: float = 0.0
+    stop_turn: float = 0.0
 
 
 class PhaseScheduler:
@@ -169,13 +176,14 @@ class PhaseScheduler:
     def committed(self) -> CommittedPlan:
         """The committed steps: from the last exchange's pose to the pose after the last one."""
         if self.current is not None:
-            anchor = self.current.odometry_before
+            anchor, anchor_turn = self.current.odometry_before, self.current.turn_before
         else:
-            anchor = self.standing_odometry
+            anchor, anchor_turn = self.standing_odometry, self.standing_turn_added
         last = self.pending[-1] if self.pending else self.current
-        return CommittedPlan(anchor=anchor, end=self.planner.state.odometry,
-                             stop=self.planner.stopping_pose(),
-                             final=last is not None and last.final)  # fmt: skip
+        end, stop = self.planner.state, self.planner.stopping_state()
+        return CommittedPlan(anchor=anchor, end=end.odometry, stop=stop.odometry,
+                             final=last is not None and last.final, anchor_turn=anchor_turn,
+                             end_turn=end.turn_added, stop_turn=stop.turn_added)  # fmt: skip
 
     # ------------------------------------------------------------------ control
     def drop_pending(self) -> None:

@@ -80,7 +80,8 @@ class MotionStage(Stage):
 
     name = "motion"
     requires = ("tick", "request", "sensing")
-    uses = ("loop_mode", "odometry", "measured_odometry", "committed_plan", "walking")
+    uses = ("loop_mode", "odometry", "turn_added", "measured_odometry", "committed_plan",
+            "walking")
     provides = ("command", "footstep_order", "path_progress")
 
     def __init__(self, path: PathController, period: float) -> None:
@@ -98,7 +99,8 @@ class MotionStage(Stage):
         request = record.request
         odometry = record.odometry
         measured = record.measured_odometry
-        view = OdometryView(plan=odometry, committed=record.committed_plan,
+        view = OdometryView(plan=odometry, plan_turn=record.turn_added,
+                            committed=record.committed_plan,
                             measured=GroundPose(*(float(v) for v in measured))
                             if record.sensing else None,
                             closed_loop=record.loop_mode.closed,

@@ -85,6 +85,7 @@ class ScheduleStage(Stage):
         record.support_side = sched.support_side
         record.support_pose = sched.feet[sched.support_side]
         record.odometry = sched.standing_odometry
+        record.turn_added = sched.standing_turn_added
         record.walking = False
         record.committed_plan = sched.committed()
 
