@@ -85,8 +85,9 @@ class PlanRecord:
         return np.hypot(*(mpc - ref).T)
 
 
-def _sole_outline(rect: tuple[float, float, float, float], side: str, x: float, y: float,
-                  yaw: float) -> np.ndarray:
+def sole_outline(rect: tuple[float, float, float, float], side: str, x: float, y: float,
+                 yaw: float) -> np.ndarray:
+    """The closed outline (5, 2) of a sole rectangle ``rect`` at ``(x, y, yaw)`` [m]."""
     x0, x1, y0, y1 = rect
     if side == "right":
         y0, y1 = -y1, -y0
@@ -122,11 +123,11 @@ def plot_plan(record: PlanRecord, path: str | Path, title: str = "") -> Path:
     first = tel[0]
     for side, pose in (("left", first.left_sole), ("right", first.right_sole)):
         yaw = float(np.arctan2(pose[1, 0], pose[0, 0]))
-        o = _sole_outline(record.sole_rectangle, side, pose[0, 3], pose[1, 3], yaw)
+        o = sole_outline(record.sole_rectangle, side, pose[0, 3], pose[1, 3], yaw)
         top.plot(o[:, 0], o[:, 1], color=colors[side], lw=1.0, ls="--")
     for step in record.footsteps:
         g = step.target
-        o = _sole_outline(record.sole_rectangle, step.swing_side, g.x, g.y, g.yaw)
+        o = sole_outline(record.sole_rectangle, step.swing_side, g.x, g.y, g.yaw)
         top.fill(o[:, 0], o[:, 1], color=colors[step.swing_side], alpha=0.06)
         top.plot(o[:, 0], o[:, 1], color=colors[step.swing_side], lw=0.7, alpha=0.8)
         top.plot(g.x, g.y, "+", color=colors[step.swing_side], ms=6)

@@ -9,10 +9,11 @@ for ``settle`` seconds, or until ``duration``, and measures where the robot is:
   and the heading of its x axis), in the frame of the true pose at the start;
 - the errors against the target: ``|p - p_target|`` [m] and ``wrap(yaw - theta)`` [rad].
 
-It also keeps, per cycle, the true, planned and measured trajectories (each in the frame of
-its own pose at the start), the planned footsteps (plan frame) and the soles as they landed
-(truth), for :func:`naogait.sim.plots.plot_walk_to`. The engine is anything with the
-:class:`naogait.signals.Engine` interface and ``walk_to``, ``path_progress``,
+It also keeps, per cycle, the true, planned and measured trajectories of the torso, each in
+the frame of its own torso pose at the start (the odometry's poses moved to the torso by the
+engine's ``path.torso_offset``), the planned footsteps and the soles as they landed (truth),
+for :func:`naogait.plotting.path.plot_walk_to`. The engine is anything with the
+:class:`naogait.signals.Engine` interface and ``walk_to``, ``path_progress``, ``path``,
 ``telemetry.odometry``, ``telemetry.measured_odometry`` and ``scheduler.current``
 (:class:`naogait.engine.WalkEngine`).
 """
@@ -66,9 +67,9 @@ class WalkToResult:
         result: The simulation's result (log, metrics).
         time: Time per cycle [s], (n,).
         true_path: True torso ground pose per cycle, start frame, (n, 3) (yaw unwrapped).
-        plan_path: The plan's odometry per cycle, start frame, (n, 3).
-        measured_path: The measured odometry per cycle, start frame, (n, 3).
-        footsteps: The planned footsteps ``(side, x, y, yaw)``, plan's start frame.
+        plan_path: The plan's torso pose per cycle, start frame, (n, 3).
+        measured_path: The measured odometry's torso pose per cycle, start frame, (n, 3).
+        footsteps: The planned footsteps ``(side, x, y, yaw)``, the plan's start frame.
         landed: The true soles at each support exchange ``(side, x, y, yaw)``, start
             frame.
         progress: The engine's last report of the walk (:class:`~naogait.walk.path.PathProgress`).
@@ -106,7 +107,7 @@ class WalkToResult:
             "heading_error_rad": float(self.heading_error),
             "time_to_arrive_s": None if self.time_to_arrive is None
             else float(self.time_to_arrive),
-            "distance_m": float(self.distance), "fell": bool(self.fell),
+            "target_distance_m": float(self.distance), "fell": bool(self.fell),
             "corrections": None if self.progress is None else int(self.progress.corrections),
             "reason": "" if self.progress is None else self.progress.reason,
         }  # fmt: skip
@@ -123,6 +124,15 @@ def _sole_pose(sim: Simulation, side: str) -> np.ndarray:
     p = sim.mj_data.site_xpos[site]
     r = sim.mj_data.site_xmat[site]
     return np.array([p[0], p[1], math.atan2(r[3], r[0])])
+
+
+def _torso_paths(odometry: np.ndarray, offset: tuple[float, float, float]) -> np.ndarray:
+    """Odometry poses (n, 3) as torso poses in the torso's start frame: ``O^-1 P O``."""
+    ox, oy, oyaw = offset
+    c, s = np.cos(odometry[:, 2]), np.sin(odometry[:, 2])
+    x = odometry[:, 0] + c * ox - s * oy
+    y = odometry[:, 1] + s * ox + c * oy
+    return _relative(np.array([ox, oy, oyaw]), np.column_stack([x, y, odometry[:, 2] + oyaw]))
 
 
 def run_walk_to(sim: Simulation, engine: Any, target: tuple[float, float, float],
@@ -185,6 +195,10 @@ def run_walk_to(sim: Simulation, engine: Any, target: tuple[float, float, float]
     result = sim.run(engine, duration, video=video, log=log, progress=progress,
                      on_cycle=on_cycle, start=begin, until=until)
     data = np.array(rows) if rows else np.empty((0, 10))
+    offset = tuple(engine.path.torso_offset)
+    origin = np.array(offset)
+    soles = np.array([f[1:] for f in footsteps]).reshape(-1, 3)
+    soles = _relative(origin, soles) if len(soles) else soles
     start = state["start"]
     final = _relative(start, _ground_pose(sim))[0]
     report = engine.path_progress
@@ -198,5 +212,7 @@ def run_walk_to(sim: Simulation, engine: Any, target: tuple[float, float, float]
         time_to_arrive=float(report.elapsed) if arrived else None, fell=result.fell,
         result=result, time=data[:, 0],
         true_path=_relative(start, data[:, 1:4]) if len(data) else data[:, 1:4],
-        plan_path=data[:, 4:7], measured_path=data[:, 7:10],
-        footsteps=footsteps, landed=landed, progress=report)  # fmt: skip
+        plan_path=_torso_paths(data[:, 4:7], offset) if len(data) else data[:, 4:7],
+        measured_path=_torso_paths(data[:, 7:10], offset) if len(data) else data[:, 7:10],
+        footsteps=[(f[0], *map(float, p)) for f, p in zip(footsteps, soles, strict=True)],
+        landed=landed, progress=report)  # fmt: skip
