@@ -1,4 +1,4 @@
-"""``naogait walk``: walk the simulated NAO at a commanded velocity and report the outcome."""
+"""``naogait walk``: walk the simulated NAO at a velocity or to a pose, and report the outcome."""
 
 from __future__ import annotations
 
@@ -25,13 +25,21 @@ def _engine_config(preset: str, no_am: bool, no_timing: bool, open_loop: bool,
     return walk_config_for(preset, flags)
 
 
+#: Longest run of a walk to a pose when ``--duration`` is not given [s].
+WALK_TO_DURATION = 180.0
+
+
 @click.command()
+@click.option("--to", "target", type=float, nargs=3, default=None, metavar="X Y THETA",
+              help="Walk to this pose [m, m, rad] in the frame of the robot at the start and "
+                   "stand there, instead of walking at a velocity.")
 @click.option("--vx", type=float, default=0.15, show_default=True, help="Forward velocity [m/s].")
 @click.option("--vy", type=float, default=0.0, show_default=True, help="Sideways velocity [m/s].")
 @click.option("--vtheta", type=float, default=0.0, show_default=True,
               help="Turning rate [rad/s].")
-@click.option("--duration", type=float, default=10.0, show_default=True,
-              help="Simulated time [s].")
+@click.option("--duration", type=float, default=None,
+              help="Simulated time [s]; default 10 s, with --to the longest run "
+                   f"({WALK_TO_DURATION:.0f} s; the run ends 1 s after the walk does).")
 @click.option("--preset", type=click.Choice(["ideal", "thesis", "harsh"]), default="thesis",
               show_default=True, help="Reality gap of the simulation.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
@@ -50,13 +58,26 @@ def _engine_config(preset: str, no_am: bool, no_timing: bool, open_loop: bool,
               help="Switch the heading hold (gyro yaw feedback) off.")
 @click.option("--json", "as_json", is_flag=True,
               help="Print the metrics as one JSON object on the last line.")
-def walk(vx: float, vy: float, vtheta: float, duration: float, preset: str, seed: int,
-         video: str | None, log_path: str | None, plot: str | None, open_loop: bool,
-         no_am: bool, no_timing: bool, no_heading: bool, as_json: bool) -> None:
-    """Walk the simulated NAO at (VX, VY, VTHETA) for DURATION seconds.
+@click.pass_context
+def walk(ctx: click.Context, target: tuple[float, float, float] | None, vx: float, vy: float,
+         vtheta: float, duration: float | None, preset: str, seed: int, video: str | None,
+         log_path: str | None, plot: str | None, open_loop: bool, no_am: bool,
+         no_timing: bool, no_heading: bool, as_json: bool) -> None:
+    """Walk the simulated NAO at (VX, VY, VTHETA) for DURATION seconds, or to a pose (--to).
 
     A fall is a result, not an error: the exit status is 0 and the summary says when.
     """
+    if target is not None:
+        given = [f"--{name}" for name in ("vx", "vy", "vtheta")
+                 if ctx.get_parameter_source(name) is not click.core.ParameterSource.DEFAULT]
+        if given:
+            raise click.UsageError(f"--to walks to a pose; it takes no {', '.join(given)}")
+        for name, value in zip(("X", "Y", "THETA"), target, strict=True):
+            if not math.isfinite(value):
+                raise click.BadParameter(f"{name} must be finite, got {value}",
+                                         param_hint="--to")
+        duration = WALK_TO_DURATION if duration is None else duration
+    duration = 10.0 if duration is None else duration
     if not (math.isfinite(duration) and duration > 0.0):
         raise click.BadParameter(f"must be a positive number of seconds, got {duration}",
                                  param_hint="--duration")
@@ -72,6 +93,10 @@ def walk(vx: float, vy: float, vtheta: float, duration: float, preset: str, seed
     engine = WalkEngine(model, _engine_config(preset, no_am, no_timing, open_loop,
                                                   no_heading))
     sim = Simulation(model, preset=preset, seed=seed, period=engine.period)
+    if target is not None:
+        _walk_to(model, engine, sim, target, duration, video, log_path, plot, open_loop,
+                 as_json)
+        return
     result = sim.run(engine, duration, command=(vx, vy, vtheta), video=video, log=log_path,
                      progress=True)
     if plot is not None:
@@ -96,10 +121,57 @@ def walk(vx: float, vy: float, vtheta: float, duration: float, preset: str, seed
         if path is not None:
             click.echo(f"  wrote {what} {path}")
     if as_json:
-        metrics = result.metrics()
-        metrics["open_loop"] = open_loop
-        metrics["angular_momentum"] = engine.config.angular_momentum
-        metrics["step_timing"] = engine.config.step_timing
-        metrics["heading"] = engine.config.heading
+        metrics = _metrics(result, engine, open_loop)
         metrics["command"] = [vx, vy, vtheta]
+        click.echo(json.dumps(metrics))
+
+
+def _metrics(result, engine, open_loop: bool) -> dict:
+    """The run's metrics and the controller switches, for ``--json``."""
+    metrics = result.metrics()
+    metrics["open_loop"] = open_loop
+    metrics["angular_momentum"] = engine.config.angular_momentum
+    metrics["step_timing"] = engine.config.step_timing
+    metrics["heading"] = engine.config.heading
+    return metrics
+
+
+def _walk_to(model, engine, sim, target: tuple[float, float, float], duration: float,
+             video: str | None, log_path: str | None, plot: str | None, open_loop: bool,
+             as_json: bool) -> None:
+    """``--to``: walk to the pose, report against the simulator's truth."""
+    from naogait.sim.walk_to import run_walk_to
+
+    walked = run_walk_to(sim, engine, target, duration, video=video, log=log_path,
+                         progress=True)
+    result = walked.result
+    x, y, theta = target
+    if plot is not None:
+        from naogait.plotting.path import plot_walk_to
+
+        plot_walk_to(walked, plot, model.foot.sole_rectangle("left"),
+                     title=f"naogait walk --to {x} {y} {theta} ({sim.gap.name}, seed "
+                           f"{sim.seed})")
+    arrival = (f"arrived in {walked.time_to_arrive:.1f} s" if walked.arrived
+               else walked.status)
+    fall = f", fell at t = {result.fall_time:.2f} s" if result.fell else ""
+    click.echo(f"walk to ({x}, {y}, {theta}) [m, m, rad], preset {sim.gap.name}, seed "
+               f"{sim.seed}: {arrival}{fall}")
+    fx, fy, ftheta = walked.final_pose
+    click.echo(f"  true final pose ({fx:.3f}, {fy:.3f}, {ftheta:.3f}): error "
+               f"{walked.position_error * 100:.1f} cm, "
+               f"{math.degrees(walked.heading_error):.1f} deg")
+    progress = walked.progress
+    if progress is not None:
+        click.echo(f"  by the {progress.odometry} odometry: "
+                   f"{progress.remaining_distance * 100:.1f} cm and "
+                   f"{math.degrees(progress.remaining_heading):.1f} deg to go, "
+                   f"{progress.corrections} corrections"
+                   + (f" ({progress.reason})" if progress.reason else ""))
+    for path, what in ((video, "video"), (log_path, "log"), (plot, "plot")):
+        if path is not None:
+            click.echo(f"  wrote {what} {path}")
+    if as_json:
+        metrics = _metrics(result, engine, open_loop)
+        metrics.update(walked.metrics())
         click.echo(json.dumps(metrics))
