@@ -7,9 +7,11 @@ packets with a :class:`~naogait.backends.lola_session.Session` (read, decode, su
 within the deadline, answer, log; the steps are listed there) until the stop sequence of the
 :class:`~naogait.backends.lola_safety.SafetySupervisor` (stand, crouch, release) ends.
 
-Walk commands (:meth:`LolaClient.command`, :meth:`~LolaClient.stand`,
-:meth:`~LolaClient.request_stop`) may come from any thread; they reach the engine on its
-thread, in order, with the next frame it is given.
+Walk commands (:meth:`LolaClient.command`, :meth:`~LolaClient.walk_to`,
+:meth:`~LolaClient.set_footsteps`, :meth:`~LolaClient.stand`,
+:meth:`~LolaClient.stop_walking`, :meth:`~LolaClient.request_stop`) may come from any
+thread; they reach the engine on its thread, in order, with the next frame it is given (a
+walk only once the ramp-up is over).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import socket
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 from naogait.backends.lola_config import LolaConfig
 from naogait.backends.lola_log import LolaRunResult
@@ -30,6 +32,7 @@ from naogait.backends.lola_worker import EngineWorker
 from naogait.errors import InvalidCommand, InvalidInput, NaogaitError
 from naogait.model import NaoModel
 from naogait.signals import Engine
+from naogait.walk.footstep_requests import FootstepRequest
 
 
 class LolaConnectionError(NaogaitError, ConnectionError):
@@ -88,9 +91,48 @@ class LolaClient:
                 raise InvalidCommand(f"{name} must be a finite number, got {value!r}")
         self._requests.command(float(vx), float(vy), float(vtheta))
 
+    def walk_to(self, x: float, y: float, theta: float) -> None:
+        """Walk to the pose (x [m], y [m], theta [rad]) once running (any thread).
+
+        The pose is in the frame of the robot when the engine receives it
+        (:meth:`naogait.engine.WalkEngine.walk_to`).
+
+        Raises:
+            InvalidCommand: A value is not a finite number.
+        """
+        for name, value in zip(("x", "y", "theta"), (x, y, theta), strict=True):
+            if not (isinstance(value, int | float) and not isinstance(value, bool)
+                    and math.isfinite(value)):
+                raise InvalidCommand(f"walk_to {name} must be a finite number, got {value!r}")
+        self._requests.walk_to(float(x), float(y), float(theta))
+
+    def set_footsteps(self, steps: object) -> None:
+        """Walk these footsteps once running, then stand (any thread).
+
+        Each is ``(side, x, y, yaw[, duration])`` or a mapping with those keys
+        (:meth:`naogait.engine.WalkEngine.set_footsteps`); they are checked here, clipped by
+        the engine.
+
+        Raises:
+            InvalidInput: A malformed footstep.
+        """
+        if isinstance(steps, str | bytes) or not isinstance(steps, Iterable):
+            raise InvalidInput(f"steps must be a sequence of footsteps, got {steps!r}")
+        parsed = tuple(FootstepRequest.parse(item, i) for i, item in enumerate(steps))
+        if not parsed:
+            raise InvalidInput("steps must hold at least one footstep")
+        self._requests.footsteps(parsed)
+
     def stand(self) -> None:
         """Stop walking and stand (any thread)."""
         self._requests.stand()
+
+    def stop_walking(self) -> None:
+        """Finish the running step, then stand with the feet side by side (any thread).
+
+        Unlike :meth:`request_stop`, the run goes on.
+        """
+        self._requests.stop_walking()
 
     def request_stop(self) -> None:
         """End the run: stand, crouch, release stiffness (any thread)."""

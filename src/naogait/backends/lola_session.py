@@ -55,50 +55,73 @@ _NAN26 = np.full(N_JOINTS, np.nan)
 
 
 class Requests:
-    """Walk requests from any thread, taken by the loop once per packet."""
+    """Walk requests from any thread, taken by the loop once per packet.
+
+    The walk asked for (a velocity, a pose to walk to or explicit footsteps) is an engine
+    call that waits for the running phase; standing and stopping are calls made at once.
+    """
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
-        self._walk: tuple[float, float, float] | None = None
+        self._walk: tuple | None = None
         self._walk_dirty = False
         self._calls: list[tuple] = []
         self._stop = False
 
-    def command(self, vx: float, vy: float, vtheta: float) -> None:
-        """Walk at (vx, vy, vtheta) [m/s, m/s, rad/s] from the next running frame."""
+    def _ask(self, walk: tuple) -> None:
         with self._lock:
-            self._walk = (vx, vy, vtheta)
+            self._walk = walk
             self._walk_dirty = True
 
-    def stand(self) -> None:
-        """Stop walking and stand."""
+    def command(self, vx: float, vy: float, vtheta: float) -> None:
+        """Walk at (vx, vy, vtheta) [m/s, m/s, rad/s] from the next running frame."""
+        self._ask(("command", vx, vy, vtheta))
+
+    def walk_to(self, x: float, y: float, theta: float) -> None:
+        """Walk to the pose (x, y, theta) [m, m, rad] from the next running frame."""
+        self._ask(("walk_to", x, y, theta))
+
+    def footsteps(self, steps: tuple) -> None:
+        """Walk these footsteps from the next running frame."""
+        self._ask(("footsteps", steps))
+
+    def _call(self, call: tuple) -> None:
         with self._lock:
             self._walk = None
             self._walk_dirty = False
-            self._calls.append(("stand",))
+            self._calls.append(call)
+
+    def stand(self) -> None:
+        """Stop walking and stand."""
+        self._call(("stand",))
+
+    def stop_walking(self) -> None:
+        """Finish the running step, then stand with the feet side by side."""
+        self._call(("stop",))
 
     def request_stop(self) -> None:
         """End the run."""
         with self._lock:
             self._stop = True
 
-    def take(self) -> tuple[bool, list[tuple], tuple[float, float, float] | None, bool]:
+    def take(self) -> tuple[bool, list[tuple], tuple | None, bool]:
         """Take the requests: ``(stop, calls, walk, walk_dirty)``.
 
         Returns:
-            The stop flag, the queued engine calls (removed from the queue), the walk velocity
-            asked for and whether it has yet to reach the engine.
+            The stop flag, the queued engine calls (removed from the queue), the walk asked
+            for (an engine call: ``("command", vx, vy, vtheta)``, ``("walk_to", x, y,
+            theta)`` or ``("footsteps", steps)``) and whether it has yet to reach the engine.
         """
         with self._lock:
             calls, self._calls = self._calls, []
             return self._stop, calls, self._walk, self._walk_dirty
 
     def drop_walk(self) -> None:
-        """Forget the walk velocity asked for (the robot was told to stand)."""
+        """Forget the walk asked for (the robot was told to stand)."""
         with self._lock:
             self._walk, self._walk_dirty = None, False
 
-    def walk_sent(self, walk: tuple[float, float, float]) -> None:
+    def walk_sent(self, walk: tuple) -> None:
         """``walk`` went to the engine: it is no longer pending, unless changed meanwhile."""
         with self._lock:
             if self._walk == walk:
@@ -227,7 +250,7 @@ class Session:
             missed = False
             if sup.wants_engine:
                 if sup.phase is Phase.RUNNING and walk_dirty and walk is not None:
-                    state.pending_calls.append(("command", *walk))
+                    state.pending_calls.append(walk)
                     self.requests.walk_sent(walk)
                 result = None
                 if packet is not None:

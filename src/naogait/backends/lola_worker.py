@@ -3,8 +3,9 @@
 The LoLA session hands each frame to the worker and waits for its command until a deadline
 (:mod:`naogait.backends.lola_session`); a tick that is still running when the next frame
 arrives is not interrupted, and the frames that arrive meanwhile are not given to it. Walk
-calls (``engine.command``, ``engine.stand``) queued with a frame run on the worker's thread,
-in order, just before that frame's tick, so the engine is only ever touched from one thread.
+calls (``engine.command``, ``engine.stand``, ``engine.walk_to``, ``engine.set_footsteps``,
+``engine.stop``) queued with a frame run on the worker's thread, in order, just before that
+frame's tick, so the engine is only ever touched from one thread.
 """
 
 from __future__ import annotations
@@ -59,6 +60,7 @@ class EngineWorker:
         self._closed = False
         self.call_errors = 0
         self.walk_command = np.zeros(3)  # (vx, vy, vtheta) in force, as the engine clipped it
+        self.call_error: BaseException | None = None  # the last call's refusal, if any
         self._thread = threading.Thread(target=self._loop, name="naogait-engine", daemon=True)
         self._thread.start()
 
@@ -69,7 +71,10 @@ class EngineWorker:
             return self._busy
 
     def submit(self, seq: int, frame: SensorFrame, calls: list[tuple]) -> bool:
-        """Queue ``calls`` (``("command", vx, vy, vtheta)`` or ``("stand",)``) and a tick.
+        """Queue ``calls`` and a tick.
+
+        A call is ``("command", vx, vy, vtheta)``, ``("stand",)``, ``("walk_to", x, y,
+        theta)``, ``("footsteps", steps)`` or ``("stop",)`` (finish the step, stand).
 
         Returns:
             False (nothing queued) while the previous tick is still running.
@@ -108,6 +113,25 @@ class EngineWorker:
             self._cv.notify_all()
         self._thread.join(timeout)
 
+    def _call(self, call: tuple) -> None:
+        """Run one walk call on the engine (an engine without the capability raises)."""
+        kind, args = call[0], call[1:]
+        engine = self._engine
+        if kind == "command":
+            clipped = engine.command(*args)
+            self.walk_command = np.array(clipped.as_tuple(), dtype=float)
+        elif kind == "stand":
+            engine.stand()
+            self.walk_command = np.zeros(3)
+        elif kind == "walk_to":
+            engine.walk_to(*args)
+        elif kind == "footsteps":
+            engine.set_footsteps(*args)
+        elif kind == "stop":
+            engine.stop()
+        else:
+            raise ValueError(f"unknown engine call {call!r}")
+
     def _loop(self) -> None:
         while True:
             with self._cv:
@@ -119,14 +143,10 @@ class EngineWorker:
                 self._job = None
             for call in calls:
                 try:
-                    if call[0] == "command":
-                        clipped = self._engine.command(*call[1:])
-                        self.walk_command = np.array(clipped.as_tuple(), dtype=float)
-                    else:
-                        self._engine.stand()
-                        self.walk_command = np.zeros(3)
-                except Exception:
+                    self._call(call)
+                except Exception as exc:
                     self.call_errors += 1
+                    self.call_error = exc
                     logger.exception("engine call %s failed", call)
             t0 = time.perf_counter()
             command, error = None, None
@@ -134,8 +154,13 @@ class EngineWorker:
                 command = self._engine.tick(frame)
             except Exception as exc:
                 error = exc
-            result = EngineResult(seq, command, error, time.perf_counter() - t0,
-                                  self._engine.telemetry)
+            telemetry = self._engine.telemetry
+            walk = getattr(telemetry, "command", ()) if telemetry is not None else ()
+            if walk is None:
+                self.walk_command = np.zeros(3)
+            elif len(walk) == 3:
+                self.walk_command = np.array(walk, dtype=float)
+            result = EngineResult(seq, command, error, time.perf_counter() - t0, telemetry)
             with self._cv:
                 self._result = result
                 self._consumed = False
