@@ -85,6 +85,18 @@ class FakeEngine:
         self.calls.append((self.ticks, ("stand",)))
         self.walking = False
 
+    def walk_to(self, x: float, y: float, theta: float) -> None:
+        self.calls.append((self.ticks, ("walk_to", x, y, theta)))
+        self.walking = True
+
+    def set_footsteps(self, steps) -> None:
+        self.calls.append((self.ticks, ("footsteps", tuple(steps))))
+        self.walking = True
+
+    def stop(self) -> None:
+        self.calls.append((self.ticks, ("stop",)))
+        self.walking = False
+
     def tick(self, frame: SensorFrame | None) -> JointCommand:
         i = self.ticks
         self.ticks += 1

@@ -21,6 +21,7 @@ from lola_fakes import FakeLolaServer, sensor_packet
 from naogait.backends.lola import LolaConfig
 from naogait.cli import main
 from naogait.cli.robot import parse_command_line
+from naogait.walk.footstep_requests import FootstepRequest
 
 NAOGAIT = [sys.executable, "-c", "from naogait.cli import main; main()"]
 WALKING = LolaConfig().leds.walking
@@ -39,6 +40,11 @@ def sock_dir():
     ('{"vtheta": -0.5}', ("walk", (0.0, 0.0, -0.5))),
     ('{"stand": true}', ("stand", ())),
     ('{"stop": true}', ("stop", ())),
+    ('{"stop_walk": true}', ("stop_walk", ())),
+    ('{"walk_to": [1, -0.5, 3.1]}', ("walk_to", (1.0, -0.5, 3.1))),
+    ('{"footsteps": [{"side": "left", "x": 0.04, "y": 0.1}, ["right", 0.04, -0.1, -0.1, 0.3]]}',
+     ("footsteps", (FootstepRequest("left", 0.04, 0.1),
+                    FootstepRequest("right", 0.04, -0.1, -0.1, 0.3)))),
 ])  # fmt: skip
 def test_steering_lines(line, parsed):
     assert parse_command_line(line) == parsed
@@ -54,6 +60,14 @@ def test_steering_lines(line, parsed):
     ('{"speed": 0.1}', "unknown keys"),
     ('{"stand": 1}', "expected exactly"),
     ('{"stop": true, "vx": 0.1}', "expected exactly"),
+    ('{"walk_to": [1, 0]}', r"expected exactly \{\"walk_to\": \[x, y, theta\]\}"),
+    ('{"walk_to": [1, 0, NaN]}', r"theta must be a finite number \[rad\]"),
+    ('{"walk_to": [1, 0, Infinity]}', "theta must be a finite number"),
+    ('{"walk_to": [1, 0, 0], "vx": 1}', "expected exactly"),
+    ('{"footsteps": []}', "at least one step"),
+    ('{"footsteps": [["left", NaN, 0.1]]}', "footstep 0: x must be finite"),
+    ('{"footsteps": [["up", 0.0, 0.1]]}', "side must be"),
+    ('{"stop_walk": 1}', "expected exactly"),
 ])  # fmt: skip
 def test_bad_steering_lines(line, match):
     with pytest.raises(ValueError, match=match):

@@ -25,6 +25,7 @@ from naogait.backends.lola_protocol import pack_sensor_map, sensor_map
 from naogait.errors import InvalidCommand, InvalidInput
 from naogait.model.joints import lola_from_naoqi
 from naogait.signals import SensorFrame
+from naogait.walk.footstep_requests import FootstepRequest
 
 CFG = LolaConfig(ramp_up_duration=0.12, crouch_duration=0.06, release_duration=0.036,
                  safe_crouch_duration=0.036, stop_walk_timeout=0.12, answer_deadline=0.03,
@@ -91,6 +92,44 @@ def test_run_ramps_walks_and_stops_with_one_answer_per_packet(sock_dir):
     assert walking and all(np.allclose(m["Chest"], cfg.leds.walking) for m in walking)
     assert np.allclose(server.answers[0].message["Chest"], cfg.leds.standing)
     assert result.missed_deadlines == 0 and result.malformed == {}
+
+
+def test_walk_to_footsteps_and_stop_reach_the_engine_in_order_once_running(sock_dir):
+    server, cfg = serve(sock_dir)
+    engine = FakeEngine()
+    client = LolaClient(engine, cfg)
+    client.walk_to(1.0, 0.5, -0.2)  # asked during the ramp-up: waits for the running phase
+    steps = [("left", 0.04, 0.1), {"side": "right", "x": 0.04, "y": -0.1, "duration": 0.3}]
+    sent = {"footsteps": False, "stop": False}
+
+    def on_frame(c: LolaClient) -> None:
+        if engine.ticks > RAMP + 10 and not sent["footsteps"]:
+            c.set_footsteps(steps)
+            sent["footsteps"] = True
+        elif engine.ticks > RAMP + 20 and not sent["stop"]:
+            c.stop_walking()
+            sent["stop"] = True
+
+    result = client.run(duration=0.5, on_frame=on_frame)
+    server.join()
+    assert result.end_reason == "stopped"
+    kinds = [call[0] for _, call in engine.calls]
+    assert kinds == ["walk_to", "footsteps", "stop", "stand"]  # the run's stop stands last
+    (tick_to, call_to), (_, call_steps) = engine.calls[:2]
+    assert call_to == ("walk_to", 1.0, 0.5, -0.2) and tick_to >= RAMP - 1
+    assert call_steps[1] == (FootstepRequest("left", 0.04, 0.1),
+                             FootstepRequest("right", 0.04, -0.1, 0.0, 0.3))
+
+
+def test_bad_walk_requests_are_refused_at_the_client(sock_dir):
+    _, cfg = serve(sock_dir)
+    client = LolaClient(FakeEngine(), cfg)
+    with pytest.raises(InvalidCommand, match="walk_to y must be a finite number"):
+        client.walk_to(0.0, float("inf"), 0.0)
+    with pytest.raises(InvalidInput, match="footstep 1: yaw must be finite"):
+        client.set_footsteps([("left", 0.0, 0.1), ("right", 0.0, -0.1, float("nan"))])
+    with pytest.raises(InvalidInput, match="at least one footstep"):
+        client.set_footsteps([])
 
 
 def test_ramp_starts_from_measured_pose(sock_dir):

@@ -150,3 +150,43 @@ def test_lola_path_moves_the_robot_as_the_direct_loop_does(sock_path):
     assert path_length > 0.05, path_length  # the compared path is a walk, not a stand
     if sim.fall_time is not None and peer.fall_time is not None:
         assert abs(sim.fall_time - peer.fall_time) < 0.1
+
+
+def _torso_ground_pose(sim: Simulation) -> np.ndarray:
+    p = sim.mj_data.xpos[sim.index.torso_body]
+    return np.array([p[0], p[1], sim.torso_yaw()])
+
+
+def test_client_walks_the_simulated_nao_to_a_pose(sock_path):
+    """walk_to through the socket on the ideal robot: arrived, within the bounds (truth)."""
+    sim = Simulation(MODEL, preset="ideal", seed=0, period=PERIOD)
+    peer = LolaPeer(sim, PeerConfig(socket_path=sock_path))
+    thread = threading.Thread(target=peer.serve, kwargs={"max_clients": 1}, daemon=True)
+    thread.start()
+    assert peer.ready.wait(30.0)
+    engine = WalkEngine(MODEL, walk_config_for("ideal", WalkConfig.nao_v6()))
+    client = LolaClient(engine, LolaConfig(socket_path=sock_path, answer_deadline=0.5), MODEL)
+    target = (0.25, 0.05, 0.6)
+    client.walk_to(*target)
+    seen: dict[str, np.ndarray | float] = {}
+
+    def on_frame(c: LolaClient) -> None:
+        progress = engine.path_progress
+        if progress is not None and "start" not in seen:
+            seen["start"] = _torso_ground_pose(sim)  # the pose when the engine got it
+        if progress is not None and progress.status != "walking" and "end" not in seen:
+            seen["end"] = sim.time
+        if "end" in seen and sim.time > seen["end"] + 1.0:
+            seen["final"] = _torso_ground_pose(sim)
+            c.request_stop()
+
+    result = client.run(duration=60.0, on_frame=on_frame)
+    thread.join(30.0)
+    assert not peer.result.fell and result.end_reason == "stopped"
+    assert engine.path_progress.status == "arrived", engine.path_progress
+    start, final = seen["start"], seen["final"]
+    c, s = np.cos(start[2]), np.sin(start[2])
+    d = final - start
+    got = (c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2])
+    assert np.hypot(got[0] - target[0], got[1] - target[1]) < 0.03
+    assert abs(got[2] - target[2]) < np.radians(3.0)
