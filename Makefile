@@ -1,4 +1,5 @@
 # naogait: set-up and main jobs. Each target installs what it needs into .venv.
+# PYTHON: the interpreter of the venv, 3.11 (CI), 3.12 or 3.13 (e.g. make test PYTHON=python3.12).
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
@@ -10,10 +11,10 @@ export MUJOCO_GL ?= egl
 .PHONY: demo test lint bench system-deps clean
 
 system-deps:
-	bash scripts/install-system-deps.sh
+	bash scripts/install-system-deps.sh $(PYTHON)
 
 $(STAMP): pyproject.toml scripts/install-system-deps.sh
-	bash scripts/install-system-deps.sh
+	bash scripts/install-system-deps.sh $(PYTHON)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e ".[sim,dev]"

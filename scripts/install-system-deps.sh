@@ -1,10 +1,18 @@
 #!/usr/bin/env bash
-# System packages naogait needs on a Debian/Ubuntu machine: Python 3.11 with venv, and the
+# System packages naogait needs on a Debian/Ubuntu machine: Python (3.11 by default, or the
+# interpreter given as the first argument: python3.12, python3.13 or a path) with venv, and the
 # Mesa EGL libraries for headless MuJoCo rendering. Installs only what is missing.
 set -euo pipefail
+python="${1:-python3.11}"
+name="$(basename "$python")"
 need=()
-command -v python3.11 >/dev/null 2>&1 || need+=(python3.11 python3.11-venv)
-python3.11 -c "import venv, ensurepip" >/dev/null 2>&1 || need+=(python3.11-venv)
+if ! command -v "$python" >/dev/null 2>&1; then
+  [[ "$name" =~ ^python3\.[0-9]+$ ]] || { echo "no Python interpreter $python" >&2; exit 1; }
+  need+=("$name" "$name-venv")
+elif ! "$python" -c "import venv, ensurepip" >/dev/null 2>&1; then
+  [[ "$name" =~ ^python3\.[0-9]+$ ]] || { echo "$python has no venv/ensurepip" >&2; exit 1; }
+  need+=("$name-venv")
+fi
 ldconfig -p 2>/dev/null | grep -q 'libEGL.so.1' || need+=(libegl1)
 ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0' || need+=(libegl-mesa0)
 ldconfig -p 2>/dev/null | grep -q 'libOpenGL.so.0' || need+=(libopengl0)
