@@ -23,7 +23,8 @@ def engine() -> WalkEngine:
 
 
 def random_target(seed: int) -> tuple[float, float, float]:
-    """A target within 2 m and +-pi, uniform over the disk (the benchmark's draw)."""
+    """A target within 2 m and +-pi, uniform over the disk (the benchmark's draw,
+    ``naogait.sim.walk_to.random_target``, which needs the simulator installed)."""
     rng = np.random.default_rng(1000 + seed)
     r = 2.0 * math.sqrt(rng.uniform())
     a = rng.uniform(-math.pi, math.pi)

@@ -14,7 +14,7 @@ from naogait.engine import WalkEngine
 from naogait.errors import InvalidInput
 from naogait.model import NaoModel
 from naogait.sim import Simulation, walk_config_for
-from naogait.sim.walk_to import run_walk_to
+from naogait.sim.walk_to import random_target, run_walk_to
 
 #: Seeds of the robots and targets (a fixed list; the benchmark reports seeds 10-19).
 SEEDS = (0, 1, 2)
@@ -23,12 +23,11 @@ MAX_POSITION_ERROR = 0.06
 MAX_HEADING_ERROR = math.radians(6.0)
 
 
-def random_target(seed: int) -> tuple[float, float, float]:
-    """The benchmark's draw: within 2 m (uniform over the disk) and +-pi."""
-    rng = np.random.default_rng(1000 + seed)
-    r = 2.0 * math.sqrt(rng.uniform())
-    a = rng.uniform(-math.pi, math.pi)
-    return r * math.cos(a), r * math.sin(a), rng.uniform(-math.pi, math.pi)
+def test_random_targets_lie_within_2_m_and_pi() -> None:
+    targets = np.array([random_target(seed) for seed in range(200)])
+    assert np.all(np.hypot(targets[:, 0], targets[:, 1]) <= 2.0)
+    assert np.all(np.abs(targets[:, 2]) <= math.pi)
+    assert random_target(3) == random_target(3) != random_target(4)
 
 
 @pytest.fixture(scope="module")

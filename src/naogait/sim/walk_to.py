@@ -31,7 +31,7 @@ from naogait.errors import InvalidInput
 from naogait.sim.result import SimResult
 from naogait.sim.runner import Simulation
 
-__all__ = ["WalkToResult", "run_walk_to"]
+__all__ = ["WalkToResult", "random_target", "run_walk_to"]
 
 _SIDES = ("left", "right")
 
@@ -111,6 +111,18 @@ class WalkToResult:
             "corrections": None if self.progress is None else int(self.progress.corrections),
             "reason": "" if self.progress is None else self.progress.reason,
         }  # fmt: skip
+
+
+def random_target(seed: int, radius: float = 2.0) -> tuple[float, float, float]:
+    """A seeded random target ``(x, y, theta)`` [m, m, rad] within ``radius`` and +-pi.
+
+    Uniform over the disk of ``radius`` [m] and over ``[-pi, pi)``, drawn from
+    ``numpy.random.default_rng(1000 + seed)``.
+    """
+    rng = np.random.default_rng(1000 + int(seed))
+    r = radius * math.sqrt(rng.uniform())
+    a = rng.uniform(-math.pi, math.pi)
+    return r * math.cos(a), r * math.sin(a), float(rng.uniform(-math.pi, math.pi))
 
 
 def _ground_pose(sim: Simulation) -> np.ndarray:
