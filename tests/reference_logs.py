@@ -65,6 +65,9 @@ class Case:
         calibrated: Hand the engine the IMU offsets of a 5 s standing run first (as the
             experiments do).
         disturbances: Factory of the run's disturbances.
+        foreign_cycles: Closed-loop cycles compared on another platform (see
+            ``tests/test_reference_logs.py``); 0 where a last-bit difference already changes
+            the first readings.
     """
 
     name: str
@@ -75,6 +78,7 @@ class Case:
     command: tuple[float, float, float] = (0.0, 0.0, 0.0)
     calibrated: bool = True
     disturbances: Callable[[], list] = field(default=lambda: [])
+    foreign_cycles: int = 100
 
 
 def _push() -> list:
@@ -103,7 +107,10 @@ CASES: tuple[Case, ...] = (
          calibrated=False),
     Case("push_on_spot", "am_timing", duration=4.0, disturbances=_push),
     Case("ball_on_spot", "am_timing", seed=2, duration=4.5, disturbances=_ball),
-    Case("tilt_release", "am", duration=3.0, disturbances=_tilt),
+    # the tilted robot's first accelerometer reading lies on a quantisation step (0.175 m/s^2):
+    # a last-bit difference (CPython 3.12's builds against 3.11's) flips it by a step and the
+    # inertial board's angle by 0.3 rad, so another platform compares its engine replay only
+    Case("tilt_release", "am", duration=3.0, disturbances=_tilt, foreign_cycles=0),
     Case("ideal_sideways", "default", preset="ideal", seed=3, command=(0.0, 0.05, 0.2),
          calibrated=False),
 )  # fmt: skip

@@ -3,9 +3,11 @@
 On the platform the logs were recorded on (same CPU feature level, Python, numpy, scipy and
 MuJoCo) the comparison is exact: every array of every closed-loop log, every command and
 every telemetry record, bit for bit. On another platform floating-point results may differ
-in the last bit (SIMD and BLAS kernels are chosen per CPU); there the closed loop is
-compared over its first second, before a chaotic gait amplifies such bits, and the engine
-replay over the whole run, to a tolerance far below any physical effect.
+in the last bit (SIMD and BLAS kernels are chosen per CPU, the Python version's builds
+differ); there the closed loop is compared over its first second, before a chaotic gait
+amplifies such bits (not at all for a case whose first readings already sit on a
+quantisation step, ``Case.foreign_cycles``), and the engine replay over the whole run, to a
+tolerance far below any physical effect.
 """
 
 from __future__ import annotations
@@ -44,7 +46,10 @@ def test_closed_loop_reproduces_reference(case):
         assert rec.command_sha == ref["command_sha"]
         assert rec.telemetry_sha == ref["telemetry_sha"]
     else:
-        n = FOREIGN_CYCLES
+        n = min(FOREIGN_CYCLES, case.foreign_cycles)
+        if n == 0:
+            pytest.skip(f"{case.name}: its first readings sit on a quantisation step, so "
+                        f"another platform compares the engine replay only")
         for key in ("cmd_positions", *FRAME_KEYS):
             np.testing.assert_allclose(rec.log[key][:n], ARRAYS[f"{case.name}/{key}"][:n],
                                        atol=FOREIGN_ATOL, rtol=0, err_msg=key)
