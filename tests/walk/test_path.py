@@ -135,7 +135,7 @@ def test_a_robot_that_does_not_move_is_given_up() -> None:
     t = _drive(robot, controller, 120.0)
     progress = controller.progress
     assert progress.status is PathStatus.UNREACHABLE and "no progress" in progress.reason
-    assert t == pytest.approx(CFG.stall_time, abs=1.0)
+    assert CFG.stall_time <= t <= CFG.stall_time + 2.0  # then it stood and settled
 
 
 def test_a_non_finite_target_is_refused() -> None:

@@ -41,9 +41,10 @@ planner clips each step to the footstep region (:mod:`naogait.walk.reach`).
 
 **Stopping.** When ``P_stop`` is within half the tolerances of the target (``aim_factor``)
 the controller stands. Standing, it checks the odometry's pose: within the tolerances it
-has arrived; otherwise it walks again (a correction). It gives up (*unreachable*) after
-``max_corrections`` corrections, or when the time to go has not shrunk by
-``stall_progress`` in ``stall_time`` of walking: the time to go is
+has arrived; otherwise it walks again (a correction). It gives up after ``max_corrections``
+corrections, or when the time to go has not shrunk by ``stall_progress`` in ``stall_time``
+of walking; it then stands, and is *unreachable* unless the pose it stands at is within the
+tolerances after all. The time to go is
 ``d / v_max + (w (|b| + |wrap(e_yaw - b)|) + (1 - w) |e_yaw|) / w_max``, the turn to face
 a far target and from there to the final heading, so that turning toward it counts.
 """
@@ -370,6 +371,7 @@ class PathController:
         self._corrections = 0
         self._best = math.inf
         self._stall = 0.0
+        self._giving_up: str | None = None
         self._report(view, time, PathStatus.WALKING)
 
     def cancel(self, reason: str, view: OdometryView, time: float) -> None:
@@ -394,29 +396,37 @@ class PathController:
             self._target = self._predict(view, view.plan, view.plan_turn) @ remaining
         now = self._now(view)
         self._watch_progress(now, view.walking)
-        if self._stall > c.stall_time:
-            return self._give_up(view, time, f"no progress in {c.stall_time:.0f} s of walking")
+        if self._stall > c.stall_time and self._giving_up is None:
+            self._giving_up = f"no progress in {c.stall_time:.0f} s of walking"
+            self._stopped = True  # stand, then judge the pose
         if not view.walking and self._stopped:
             if self._standing_since is None:
                 self._standing_since = time
             if time - self._standing_since + 1e-9 < c.settle_time:
-                return self._report(view, time, PathStatus.WALKING)
+                self._report(view, time, PathStatus.WALKING)
+                return None
             if self._within(now, 1.0):
                 self._active = False
-                return self._report(view, time, PathStatus.ARRIVED)
+                self._report(view, time, PathStatus.ARRIVED)
+                return None
+            if self._giving_up is None and self._corrections >= c.max_corrections:
+                self._giving_up = (f"still {math.hypot(now.x, now.y):.3f} m and "
+                                   f"{abs(now.yaw):.3f} rad off after {c.max_corrections} "
+                                   f"corrections")
+            if self._giving_up is not None:
+                self._active = False
+                self._report(view, time, PathStatus.UNREACHABLE, self._giving_up)
+                return None
             self._corrections += 1
-            if self._corrections > c.max_corrections:
-                return self._give_up(view, time, f"still {math.hypot(now.x, now.y):.3f} m and "
-                                     f"{abs(now.yaw):.3f} rad off after {c.max_corrections} "
-                                     f"corrections")
             self._stopped = False
         self._standing_since = None
         committed = view.committed
         stop = self._predict(view, committed.stop, committed.stop_turn).relative(self._target)
-        if self._stopped and not self._within(stop, c.resume_factor):
-            self._stopped = False
-        elif not self._stopped and self._within(stop, c.aim_factor):
-            self._stopped = True
+        if self._giving_up is None:
+            if self._stopped and not self._within(stop, c.resume_factor):
+                self._stopped = False
+            elif not self._stopped and self._within(stop, c.aim_factor):
+                self._stopped = True
         if self._stopped:
             self._report(view, time, PathStatus.WALKING)
             return None
@@ -448,10 +458,6 @@ class PathController:
             self._stall = 0.0
         elif walking:
             self._stall += self.period
-
-    def _give_up(self, view: OdometryView, time: float, reason: str) -> None:
-        self._active = False
-        self._report(view, time, PathStatus.UNREACHABLE, reason)
 
     def _report(self, view: OdometryView, time: float, status: PathStatus,
                 reason: str = "") -> None:
