@@ -96,7 +96,8 @@ class JointCommandStage(Stage):
 
     Provides ``joint_command`` (positions, stiffness, state ``"standing"``, ``"walking"`` or
     ``"fallen"``), ``walk_state`` (that state) and ``command_in_force``: the walk command,
-    ``None`` from the cycle of the fall on (the engine keeps it: the robot stops walking).
+    ``None`` at the cycle of the fall (the telemetry's; the engine replaces its request by
+    standing then: the robot stops walking).
 
     Args:
         stiffness: Walking stiffness per joint, (26,) [0..1].
