@@ -74,6 +74,15 @@ def test_bad_steering_lines(line, match):
         parse_command_line(line)
 
 
+@pytest.mark.parametrize(("args", "match"), [
+    (["--to", "nan", "0", "0"], "must be three finite numbers"),
+    (["--to", "1", "0", "0", "--vx", "0.1"], "takes no --vx"),
+])  # fmt: skip
+def test_robot_refuses_a_bad_pose_before_connecting(args, match):
+    result = CliRunner().invoke(main, ["robot", "--socket", "/nonexistent/robocup", *args])
+    assert result.exit_code != 0 and match in result.output
+
+
 def test_robot_is_steered_by_stdin_and_writes_a_log(sock_dir):
     path = str(sock_dir / "robocup")
     server = FakeLolaServer(path, lambda i, r: sensor_packet(r) if i < 5000 else None,
