@@ -21,6 +21,7 @@ from naogait.walk.com_mpc import MpcConfig
 from naogait.walk.command import CommandLimits
 from naogait.walk.compliance import ComplianceConfig
 from naogait.walk.footsteps import FootstepConfig
+from naogait.walk.path import PathConfig
 from naogait.walk.swing import SwingConfig
 
 
@@ -122,6 +123,7 @@ class WalkConfig:
         gyro_damping_control: The gains of ``gyro_damping``.
         heading_control: The gains of ``heading``.
         swing_levelling_control: The learning of ``swing_levelling``.
+        path: The path controller of :meth:`WalkEngine.walk_to` (:mod:`naogait.walk.path`).
     """
 
     period: float = 0.01
@@ -149,6 +151,7 @@ class WalkConfig:
     heading_control: HeadingConfig = field(default_factory=HeadingConfig)
     swing_levelling_control: SwingLevellingConfig = field(
         default_factory=SwingLevellingConfig)
+    path: PathConfig = field(default_factory=PathConfig)
 
     def __post_init__(self) -> None:
         for name in ("angular_momentum", "step_timing", "open_loop", "compliance",
