@@ -85,7 +85,8 @@ def test_robot_refuses_a_bad_pose_before_connecting(args, match):
 
 def test_robot_is_steered_by_stdin_and_writes_a_log(sock_dir):
     path = str(sock_dir / "robocup")
-    server = FakeLolaServer(path, lambda i, r: sensor_packet(r) if i < 5000 else None,
+    # packets enough for a loaded machine (the client answers each; "stop" ends it sooner)
+    server = FakeLolaServer(path, lambda i, r: sensor_packet(r) if i < 15000 else None,
                             gap=0.002)
     log = sock_dir / "run.npz"
     proc = subprocess.Popen([*NAOGAIT, "robot", "--socket", path, "--log", str(log),
