@@ -84,6 +84,9 @@ def test_flags_build_the_switches() -> None:
     assert not cfg.heading and WalkConfig.from_flags().heading
     cfg = WalkConfig.from_flags(no_heading=True)
     assert (cfg.angular_momentum, cfg.step_timing, cfg.heading) == (True, True, False)
+    assert WalkConfig.from_flags().swing_levelling
+    assert not WalkConfig.from_flags(no_levelling=True).swing_levelling
+    assert not WalkConfig.from_flags(open_loop=True).swing_levelling
     base = replace(BASE, period=0.012)
     assert WalkConfig.from_flags(no_am=True, base=base).period == 0.012
     with pytest.raises(InvalidInput, match="no_am must be True or False"):

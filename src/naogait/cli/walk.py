@@ -10,18 +10,19 @@ import click
 
 
 def _engine_config(preset: str, no_am: bool, no_timing: bool, open_loop: bool,
-                   no_heading: bool = False):
+                   no_heading: bool = False, no_levelling: bool = False):
     """The walk engine's configuration for the controller flags (all controllers on by default).
 
     ``open_loop`` reads no sensors at all (the chapter 4 gait); ``no_am`` and ``no_timing``
     switch off the angular-momentum and the step-timing controller (thesis 5.3, 5.4),
-    ``no_heading`` the heading hold (:mod:`naogait.balance.heading`).
+    ``no_heading`` the heading hold (:mod:`naogait.balance.heading`), ``no_levelling`` the
+    swing-foot levelling (:mod:`naogait.balance.swing_levelling`).
     """
     from naogait.engine import WalkConfig
     from naogait.sim import walk_config_for
 
     flags = WalkConfig.from_flags(no_am=no_am, no_timing=no_timing, open_loop=open_loop,
-                                  no_heading=no_heading)
+                                  no_heading=no_heading, no_levelling=no_levelling)
     return walk_config_for(preset, flags)
 
 
@@ -56,13 +57,15 @@ WALK_TO_DURATION = 180.0
 @click.option("--no-timing", is_flag=True, help="Switch the step-timing controller off.")
 @click.option("--no-heading", is_flag=True,
               help="Switch the heading hold (gyro yaw feedback) off.")
+@click.option("--no-levelling", is_flag=True,
+              help="Switch the swing-foot levelling (learnt ankle-roll offsets) off.")
 @click.option("--json", "as_json", is_flag=True,
               help="Print the metrics as one JSON object on the last line.")
 @click.pass_context
 def walk(ctx: click.Context, target: tuple[float, float, float] | None, vx: float, vy: float,
          vtheta: float, duration: float | None, preset: str, seed: int, video: str | None,
          log_path: str | None, plot: str | None, open_loop: bool, no_am: bool,
-         no_timing: bool, no_heading: bool, as_json: bool) -> None:
+         no_timing: bool, no_heading: bool, no_levelling: bool, as_json: bool) -> None:
     """Walk the simulated NAO at (VX, VY, VTHETA) for DURATION seconds, or to a pose (--to).
 
     A fall is a result, not an error: the exit status is 0 and the summary says when.
@@ -91,7 +94,7 @@ def walk(ctx: click.Context, target: tuple[float, float, float] | None, vx: floa
 
     model = NaoModel.default()
     engine = WalkEngine(model, _engine_config(preset, no_am, no_timing, open_loop,
-                                                  no_heading))
+                                                  no_heading, no_levelling))
     sim = Simulation(model, preset=preset, seed=seed, period=engine.period)
     if target is not None:
         _walk_to(model, engine, sim, target, duration, video, log_path, plot, open_loop,

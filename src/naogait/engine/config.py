@@ -179,28 +179,33 @@ class WalkConfig:
     @classmethod
     def from_flags(cls, *, no_am: bool = False, no_timing: bool = False,
                    open_loop: bool = False, no_heading: bool = False,
+                   no_levelling: bool = False,
                    base: WalkConfig | None = None) -> WalkConfig:
-        """The configuration for ``--no-am``, ``--no-timing``, ``--no-heading``, ``--open-loop``.
+        """The configuration of the command line's controller switches.
+
+        ``--no-am``, ``--no-timing``, ``--no-heading``, ``--no-levelling``, ``--open-loop``.
 
         Args:
             no_am: Switch the angular-momentum controller off.
             no_timing: Switch the step-timing controller off.
-            open_loop: Read no sensors at all (implies the other three).
+            open_loop: Read no sensors at all (implies the others).
             no_heading: Switch the heading hold off.
+            no_levelling: Switch the swing-foot levelling off.
             base: Configuration to start from; ``None`` is ``WalkConfig()``.
 
         Returns:
-            ``base`` with the four switches set.
+            ``base`` with the five switches set.
 
         Raises:
             InvalidInput: a flag is not a bool.
         """
         flags = {"no_am": no_am, "no_timing": no_timing, "open_loop": open_loop,
-                 "no_heading": no_heading}
+                 "no_heading": no_heading, "no_levelling": no_levelling}
         for name, value in flags.items():
             if not isinstance(value, bool):
                 raise InvalidInput(f"{name} must be True or False, got {value!r}")
         base = base if base is not None else cls()
         return replace(base, angular_momentum=not (no_am or open_loop),
                        step_timing=not (no_timing or open_loop),
-                       heading=not (no_heading or open_loop), open_loop=open_loop)
+                       heading=not (no_heading or open_loop),
+                       swing_levelling=not (no_levelling or open_loop), open_loop=open_loop)
