@@ -230,7 +230,9 @@ def test_torso_tilt_matches_the_rotation_angle() -> None:
 
 
 def test_kinematics_uses_the_measured_joints_and_the_command_where_nan(model) -> None:
-    engine = WalkEngine(model, BASE, calibration=ZERO_CAL)
+    # no levelling: the command sent is the plan (the synthetic robot's sole is flat, but the
+    # levelling would learn offsets from its last-bit roll)
+    engine = WalkEngine(model, replace(BASE, swing_levelling=False), calibration=ZERO_CAL)
     robot = SyntheticRobot(model, engine)
     engine.command(0.1, 0.0, 0.0)
     for _ in range(120):

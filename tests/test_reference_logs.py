@@ -6,8 +6,10 @@ every telemetry record, bit for bit. On another platform floating-point results 
 in the last bit (SIMD and BLAS kernels are chosen per CPU, the Python version's builds
 differ); there the closed loop is compared over its first second, before a chaotic gait
 amplifies such bits (not at all for a case whose first readings already sit on a
-quantisation step, ``Case.foreign_cycles``), and the engine replay over the whole run, to a
-tolerance far below any physical effect.
+quantisation step, ``Case.foreign_cycles``), and the engine replay over its first
+``FOREIGN_REPLAY_CYCLES``, to a tolerance far below any physical effect: later, a discrete
+decision on a value within a last bit of its threshold (a step delayed by one cycle, a
+contact detected one cycle later) can differ, and the replay's steps with it.
 """
 
 from __future__ import annotations
@@ -29,6 +31,9 @@ ARRAYS, META = load()
 SAME_PLATFORM = META["platform"] == platform_fingerprint()
 #: Cycles compared on another platform in the closed loop (1 s at 100 Hz).
 FOREIGN_CYCLES = 100
+#: Cycles of the engine replay compared on another platform (3 s at 100 Hz): on CPython 3.12
+#: the step timing of ``am_timing_on_spot`` decides one cycle differently at cycle 379.
+FOREIGN_REPLAY_CYCLES = 300
 #: Tolerance on another platform [rad] (encoder quantum 1.5e-3 rad; a last-bit change is 1e-16).
 FOREIGN_ATOL = 1e-9
 
@@ -72,5 +77,6 @@ def test_engine_replay_reproduces_reference(case):
                                                        strict=True)) if a != b), None)
         assert first is None, f"the telemetry of cycle {first} differs"
     else:
-        np.testing.assert_allclose(positions, ARRAYS[f"{case.name}/cmd_positions"],
+        n = FOREIGN_REPLAY_CYCLES
+        np.testing.assert_allclose(positions[:n], ARRAYS[f"{case.name}/cmd_positions"][:n],
                                    atol=FOREIGN_ATOL, rtol=0)
