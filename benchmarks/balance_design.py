@@ -108,7 +108,7 @@ def walk_setup(job: dict):
 
 def run_walk(job: dict) -> dict:
     """One walk; ``job`` has controller, overrides, seed, command, duration, preset."""
-    from naogait.sim.sensors import roll_pitch
+    from naogait.model.transforms import roll_pitch
 
     _, sim, engine, lead_in = walk_setup(job)
     rows: list[tuple] = []
@@ -162,7 +162,7 @@ def trace(job: dict, every: int = 5) -> list[str]:
     frame [mm], the true ZMP minus the reference ZMP (world x, y) [mm], and the torso's
     pitch and roll [deg].
     """
-    from naogait.sim.sensors import roll_pitch
+    from naogait.model.transforms import roll_pitch
 
     model, sim, engine, lead_in = walk_setup(job)
     probe: list[tuple] = []
@@ -206,21 +206,28 @@ def seeds_arg(text: str) -> list[int]:
     return [int(s) for s in text.split(",")]
 
 
-def summarise(records: list[dict]) -> list[str]:
+def _sweep_key(r: dict) -> tuple[str, ...]:
+    return json.dumps(r["overrides"]), str(tuple(r["command"])), str(r.get("push") or "-")
+
+
+def summarise(records: list[dict], key=_sweep_key,
+              labels: tuple[str, ...] = ("settings", "command", "push")) -> list[str]:
+    """One table row per group of records (``key(record)``, labelled ``labels``), in the
+    order the groups first appear: falls, fall times, medians of the gyro std, the loaded
+    sole's tilt and the estimator's RMS error."""
     groups: dict[tuple, list[dict]] = {}
     for r in records:
-        key = (json.dumps(r["overrides"]), tuple(r["command"]), str(r.get("push") or "-"))
-        groups.setdefault(key, []).append(r)
-    lines = ["| settings | command | push | falls | fall times [s] | gyro std | tilt p95 [deg] | "
-             "est RMS roll/pitch [deg] |", "|---|---|---|---|---|---|---|---|"]
-    for (over, command, push), rs in groups.items():
+        groups.setdefault(key(r), []).append(r)
+    lines = ["| " + " | ".join(labels) + " | falls | fall times [s] | gyro std | "
+             "tilt p95 [deg] | est RMS roll/pitch [deg] |", "|---" * (len(labels) + 5) + "|"]
+    for group, rs in groups.items():
         falls = sum(r["fell"] for r in rs)
         times = sorted(round(r["fall_time"], 1) for r in rs if r["fell"])
         gs = np.median([r["gyro_std"] for r in rs])
         tp = np.median([r["tilt_p95_deg"] for r in rs])
         rr = np.nanmedian([r["rms_roll_deg"] for r in rs])
         rp = np.nanmedian([r["rms_pitch_deg"] for r in rs])
-        lines.append(f"| {over} | {command} | {push} | {falls}/{len(rs)} | {times} | {gs:.3f} | "
+        lines.append("| " + " | ".join(group) + f" | {falls}/{len(rs)} | {times} | {gs:.3f} | "
                      f"{tp:.2f} | {rr:.2f} / {rp:.2f} |")
     return lines
 
@@ -244,17 +251,8 @@ def held_out(seeds: list[int], duration: float, jobs: int, json_path: Path | Non
                  for c in HELD_OUT_CONTROLLERS for cmd in HELD_OUT_COMMANDS for s in seeds]
     with ProcessPoolExecutor(jobs) as pool:
         records = list(pool.map(run_walk, jobs_list))
-    lines = ["| configuration | command | falls | gyro std | tilt p95 [deg] | "
-             "est RMS roll/pitch [deg] |", "|---|---|---|---|---|---|"]
-    for c in HELD_OUT_CONTROLLERS:
-        for cmd in HELD_OUT_COMMANDS:
-            rs = [r for r in records if r["controller"] == c and tuple(r["command"]) == cmd]
-            lines.append(
-                f"| {c} | {cmd} | {sum(r['fell'] for r in rs)}/{len(rs)} | "
-                f"{np.median([r['gyro_std'] for r in rs]):.3f} | "
-                f"{np.median([r['tilt_p95_deg'] for r in rs]):.2f} | "
-                f"{np.nanmedian([r['rms_roll_deg'] for r in rs]):.2f} / "
-                f"{np.nanmedian([r['rms_pitch_deg'] for r in rs]):.2f} |")
+    lines = summarise(records, key=lambda r: (r["controller"], str(tuple(r["command"]))),
+                      labels=("configuration", "command"))
     print("\n".join(lines), flush=True)
     if json_path:
         json_path.write_text(json.dumps(records, indent=1))

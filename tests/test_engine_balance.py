@@ -379,8 +379,8 @@ def test_calibration_and_estimate_against_the_simulated_truth(model) -> None:
     simulator drew for this robot; walking on the spot from that calibration, the estimated
     support-sole tilt follows the simulator's true tilt (thesis 5.2)."""
     pytest.importorskip("mujoco")
+    from naogait.model.transforms import roll_pitch
     from naogait.sim import Simulation
-    from naogait.sim.sensors import roll_pitch
 
     sim = Simulation(model, preset="thesis", seed=0)
     standing = WalkEngine(model, BASE)

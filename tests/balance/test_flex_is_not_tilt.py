@@ -30,8 +30,8 @@ def model() -> NaoModel:
 def test_the_legs_flex_is_degrees_and_the_estimate_does_not_take_it_for_tilt(model, seed):
     pytest.importorskip("mujoco")
     from naogait.engine import WalkEngine
+    from naogait.model.transforms import roll_pitch
     from naogait.sim import Simulation, walk_config_for
-    from naogait.sim.sensors import roll_pitch
 
     engine = WalkEngine(model, walk_config_for("thesis"))
     sim = Simulation(model, preset="thesis", seed=seed)

@@ -13,14 +13,10 @@ import math
 import numpy as np
 import pytest
 
-from naogait.balance.swing_levelling import (
-    SwingLevelling,
-    SwingLevellingConfig,
-    sole_roll_pitch,
-)
+from naogait.balance.swing_levelling import SwingLevelling, SwingLevellingConfig
 from naogait.errors import InvalidInput
 from naogait.model.joints import JOINT_INDEX
-from naogait.model.transforms import rot_x, rot_y
+from naogait.model.transforms import roll_pitch, rot_x, rot_y
 
 STEP_CYCLES = 25
 HANG = {"left": math.radians(-3.5), "right": math.radians(3.2)}
@@ -122,9 +118,9 @@ def test_the_offset_is_clipped():
     assert set(moved) == {ankle_roll("left"), ankle_roll("right")}
 
 
-def test_sole_roll_pitch_inverts_the_estimators_rotation():
+def test_roll_pitch_inverts_the_estimators_rotation():
     for roll, pitch in ((0.03, -0.05), (-0.2, 0.1), (0.0, 0.0)):
-        assert sole_roll_pitch(rot_y(pitch) @ rot_x(roll)) == pytest.approx((roll, pitch))
+        assert roll_pitch(rot_y(pitch) @ rot_x(roll)) == pytest.approx((roll, pitch))
 
 
 @pytest.mark.parametrize("bad", [{"learning_rate": 0.0}, {"learning_rate": 1.5},
@@ -150,7 +146,6 @@ def test_the_loaded_sole_stays_flat_with_the_levelling(seed):
     from naogait.experiments import rig
     from naogait.model import NaoModel
     from naogait.sim import Simulation
-    from naogait.sim.sensors import roll_pitch
 
     model = NaoModel.default()
     p95 = {}

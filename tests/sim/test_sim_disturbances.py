@@ -118,7 +118,7 @@ def test_tilt_release_starts_on_the_outer_edge() -> None:
     sim.reset()
     TiltRelease(math.radians(15.0), "roll", "left").start(sim)
     d = sim.mj_data
-    from naogait.sim.sensors import roll_pitch
+    from naogait.model.transforms import roll_pitch
 
     roll, _ = roll_pitch(sim.truth.torso_rotation(d))
     assert math.degrees(roll) == pytest.approx(-15.0, abs=1e-6)  # leaning to the left

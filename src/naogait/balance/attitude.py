@@ -58,7 +58,7 @@ import numpy as np
 
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES
-from naogait.model.transforms import rot_x, rot_y
+from naogait.model.transforms import roll_pitch, rot_x, rot_y
 from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:
@@ -497,9 +497,7 @@ class AttitudeEstimator:
         """
         sag, front = self._sag, self._front
         g = rot_y(sag.angle) @ rot_x(front.angle) @ old_sole_torso @ new_sole_torso.T
-        pitch = math.asin(max(-1.0, min(1.0, -float(g[2, 0]))))
-        roll = math.atan2(float(g[2, 1]), float(g[2, 2]))
-        sag.angle, front.angle = pitch, roll
+        front.angle, sag.angle = roll_pitch(g)
 
     def _record(self, dropped: bool) -> None:
         window = self._window

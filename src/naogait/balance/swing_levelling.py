@@ -57,9 +57,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from naogait.errors import InvalidInput
-from naogait.model.joints import JOINT_INDEX, SIDES
+from naogait.model.joints import JOINT_INDEX, SIDES, other_side
 
-__all__ = ["SwingLevelling", "SwingLevellingConfig", "sole_roll_pitch"]
+__all__ = ["SwingLevelling", "SwingLevellingConfig"]
 
 
 @dataclass(frozen=True)
@@ -107,17 +107,6 @@ class SwingLevellingConfig:
                                f"{self.max_offset!r}")  # fmt: skip
 
 
-def sole_roll_pitch(rotation: np.ndarray) -> tuple[float, float]:
-    """Roll and pitch [rad] of a sole rotation ``Ry(pitch) Rx(roll)`` in the ground frame.
-
-    The attitude estimator's convention (thesis 5.2): roll positive with the left edge up,
-    pitch positive with the toe down.
-    """
-    pitch = math.asin(max(-1.0, min(1.0, -float(rotation[2, 0]))))
-    roll = math.atan2(float(rotation[2, 1]), float(rotation[2, 2]))
-    return roll, pitch
-
-
 class SwingLevelling:
     """Eq. (1)-(2): the learnt ankle offsets of each leg and their profile over a swing.
 
@@ -127,8 +116,7 @@ class SwingLevelling:
 
     def __init__(self, config: SwingLevellingConfig | None = None) -> None:
         self.config = config or SwingLevellingConfig()
-        self._roll_index = {s: JOINT_INDEX[("L" if s == "left" else "R") + "AnkleRoll"]
-                            for s in SIDES}  # fmt: skip
+        self._roll_index = {s: JOINT_INDEX[f"{s[0].upper()}AnkleRoll"] for s in SIDES}
         self.reset()
 
     def reset(self) -> None:
@@ -176,7 +164,7 @@ class SwingLevelling:
                 and math.isfinite(swing_roll)):
             self._sum += swing_roll
             self._count += 1
-        support = "left" if swing == "right" else "right"
+        support = other_side(swing)
         w_swing, w_support = self.weights(phase)
         out = positions
         for side, w in ((swing, w_swing), (support, w_support)):

@@ -58,6 +58,17 @@ def matrix_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
     )
 
 
+def roll_pitch(rotation: np.ndarray) -> tuple[float, float]:
+    """Roll and pitch [rad] of a rotation ``Rz Ry Rx`` (yaw discarded; also of ``Ry Rx``).
+
+    The attitude estimator's convention (thesis 5.2) for a sole: roll positive with the left
+    edge up, pitch positive with the toe down.
+    """
+    pitch = math.asin(max(-1.0, min(1.0, -float(rotation[2, 0]))))
+    roll = math.atan2(float(rotation[2, 1]), float(rotation[2, 2]))
+    return roll, pitch
+
+
 def rpy_from_matrix(rotation: np.ndarray) -> np.ndarray:
     """Roll, pitch, yaw [rad] of a rotation matrix, inverse of :func:`matrix_from_rpy`.
 

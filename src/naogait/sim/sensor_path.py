@@ -23,10 +23,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from naogait.model.transforms import roll_pitch
 from naogait.signals import SensorFrame
 from naogait.sim.gap import DelayLine, RealityGap, SensorErrors, quantize
 from naogait.sim.imu_board import ImuBoardFilter
-from naogait.sim.sensors import FootContact, TrueSensors, roll_pitch
+from naogait.sim.sensors import FootContact, TrueSensors
 
 
 class SensorPath:

@@ -297,8 +297,3 @@ def rotation_tilt(rotation: np.ndarray) -> float:
     return math.acos(min(1.0, max(-1.0, float(rotation[2, 2]))))
 
 
-def roll_pitch(rotation: np.ndarray) -> tuple[float, float]:
-    """Roll and pitch [rad] of a rotation ``Rz Ry Rx`` (yaw discarded)."""
-    pitch = math.asin(max(-1.0, min(1.0, -float(rotation[2, 0]))))
-    roll = math.atan2(float(rotation[2, 1]), float(rotation[2, 2]))
-    return roll, pitch

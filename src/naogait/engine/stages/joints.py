@@ -12,8 +12,7 @@ In the order of the cycle, each stage takes the positions of the one before:
   ground, learnt from the encoders over the steps (:mod:`naogait.balance.swing_levelling`).
 - ``joint_command``: the command with the walking stiffness, or after a detected fall the
   ramp from the last command to :data:`~naogait.model.postures.CROUCH_POSTURE` at the crouch
-  stiffness; the fall
-  also stops the walk (``command_in_force`` becomes ``None``).
+  stiffness; the fall also stops the walk (``command_in_force`` becomes ``None``).
 
 The planned angles stay the engine's reference (warm start, crouch ramp, kinematics).
 """
@@ -27,10 +26,11 @@ import numpy as np
 
 from naogait.balance.gyro_damping import GyroDamping
 from naogait.balance.supervisor import LoopMode
-from naogait.balance.swing_levelling import SwingLevelling, sole_roll_pitch
+from naogait.balance.swing_levelling import SwingLevelling
 from naogait.engine.stage import Stage
-from naogait.model.joints import LEG_JOINT_INDEX
+from naogait.model.joints import LEG_JOINT_INDEX, other_side
 from naogait.model.kinematics import FastLegKinematics
+from naogait.model.transforms import roll_pitch
 from naogait.physics import GRAVITY
 from naogait.signals import JointCommand
 from naogait.walk.compliance import ComplianceCompensator
@@ -130,7 +130,7 @@ class SwingLevellingStage(Stage):
             record.levelled_positions = self.levelling.step(record.damped_positions, None,
                                                             0.0, None)  # fmt: skip
             return
-        swing = "right" if record.support_side == "left" else "left"
+        swing = other_side(record.support_side)
         record.levelled_positions = self.levelling.step(
             record.damped_positions, swing, float(record.step_phase),
             self._swing_roll(record, swing))
@@ -146,7 +146,7 @@ class SwingLevellingStage(Stage):
             return None
         _, r, _ = self._legs.leg(swing, q)  # R_torso_sole of the swing leg, row-major
         torso_swing = np.array(r).reshape(3, 3)
-        return sole_roll_pitch(attitude.sole_in_ground() @ rot @ torso_swing)[0]
+        return roll_pitch(attitude.sole_in_ground() @ rot @ torso_swing)[0]
 
 
 class JointCommandStage(Stage):

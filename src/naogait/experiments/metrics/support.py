@@ -106,12 +106,14 @@ def resynchronisation_time(time: object, support: object, foot_force: object,
             after the disturbance.
     """
     t = time_axis(time)
-    mask = out_of_step(support, foot_force, config)
-    if mask.size != t.size:
-        raise InvalidInput(f"support must have {t.size} samples, got {mask.size}")
+    load = swing_load(support, foot_force)
+    if load.size != t.size:
+        raise InvalidInput(f"support must have {t.size} samples, got {load.size}")
     if not math.isfinite(t_disturbance):
         raise InvalidInput(f"t_disturbance must be finite [s], got {t_disturbance!r}")
-    steps = [s for s in scheduled_steps(support) if t[s[1]] > t_disturbance]
+    all_steps = scheduled_steps(support)
+    mask = _out_of_step(load, all_steps, config)
+    steps = [s for s in all_steps if t[s[1]] > t_disturbance]
     if not steps:
         raise InvalidInput(f"the log has no complete scheduled step after t_disturbance "
                            f"{t_disturbance:g} s")  # fmt: skip
@@ -135,9 +137,14 @@ def out_of_step(support: object, foot_force: object,
     Raises:
         InvalidInput: Malformed or non-finite arrays, or an unknown support code.
     """
-    load = swing_load(support, foot_force)
+    return _out_of_step(swing_load(support, foot_force), scheduled_steps(support), config)
+
+
+def _out_of_step(load: np.ndarray, steps: list[tuple[int, int]],
+                 config: MetricsConfig) -> np.ndarray:
+    """:func:`out_of_step` from the swing load and the complete steps."""
     mask = np.zeros(load.size, dtype=bool)
-    for start, stop in scheduled_steps(support):
+    for start, stop in steps:
         phase = np.arange(stop - start) / (stop - start)
         mask[start:stop] = (phase < config.resync_phase_end) & (
             load[start:stop] > config.resync_load)
