@@ -167,3 +167,46 @@ def test_the_loaded_sole_stays_flat_with_the_levelling(seed):
         p95[on] = math.degrees(float(np.percentile(tilt, 95)))
     assert p95[False] > 3.0  # the foot lands on its outer edge
     assert p95[True] < 2.0 and p95[True] < 0.6 * p95[False]
+
+
+def test_the_stage_learns_nothing_from_a_nan_encoder_or_an_invalid_estimate():
+    """Bad input at the stage: a NaN swing-leg reading or an estimate that is not valid is
+    not measured (no roll learnt), and the command stays finite."""
+    from types import SimpleNamespace
+
+    from naogait.balance.supervisor import LoopMode
+    from naogait.engine.stages.joints import SwingLevellingStage
+    from naogait.model import NaoModel
+    from naogait.model.kinematics import FastLegKinematics
+
+    model = NaoModel.default()
+    stance = np.zeros(26)
+    stance[ankle_roll("right")] = 0.05  # the swing sole rolled: something to learn
+    stage = SwingLevellingStage(SwingLevelling(), FastLegKinematics(model, stance))
+    good = SimpleNamespace(roll=0.0, pitch=0.0, valid=True,
+                           sole_in_ground=lambda: np.eye(3))  # fmt: skip
+    invalid = SimpleNamespace(roll=0.0, pitch=0.0, valid=False,
+                              sole_in_ground=lambda: np.eye(3))  # fmt: skip
+    nan_leg = stance.copy()
+    nan_leg[ankle_roll("right") - 2] = math.nan  # the right knee's reading
+
+    def record(phase, attitude, joints, swing_side="left"):
+        return SimpleNamespace(loop_mode=LoopMode.CLOSED_LOOP, attitude=attitude,
+                               sensor_frame=SimpleNamespace(joint_positions=joints),
+                               torso_in_support=np.eye(3), support_side=swing_side,
+                               step=object(), step_phase=phase, damped_positions=stance)
+
+    for attitude, joints in ((good, nan_leg), (invalid, stance)):
+        stage.reset(None)
+        for i in range(25):  # one right swing (left support), then the next step
+            r = record(i / 25, attitude, joints)
+            stage.update(r)
+            assert np.all(np.isfinite(r.levelled_positions))
+        stage.update(record(0.0, attitude, joints, swing_side="right"))
+        assert stage.levelling.offsets == {"left": 0.0, "right": 0.0}
+    # the same swing with good readings is measured and learnt
+    stage.reset(None)
+    for i in range(25):
+        stage.update(record(i / 25, good, stance))
+    stage.update(record(0.0, good, stance, swing_side="right"))
+    assert stage.levelling.offsets["right"] == pytest.approx(-0.5 * 0.05, abs=1e-9)
