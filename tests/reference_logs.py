@@ -115,11 +115,15 @@ CASES: tuple[Case, ...] = (
          calibrated=False),
 )  # fmt: skip
 
+# (the step adjustment is off in the thesis' configurations; the references were recorded
+# before it existed)
 _SWITCHES = {
     "open_loop": {"angular_momentum": False, "step_timing": False, "heading": False,
-                  "open_loop": True},
-    "am": {"angular_momentum": True, "step_timing": False, "heading": False},
-    "am_timing": {"angular_momentum": True, "step_timing": True, "heading": False},
+                  "open_loop": True, "step_adjustment": False},
+    "am": {"angular_momentum": True, "step_timing": False, "heading": False,
+           "step_adjustment": False},
+    "am_timing": {"angular_momentum": True, "step_timing": True, "heading": False,
+                  "step_adjustment": False},
 }  # fmt: skip
 
 

@@ -179,7 +179,7 @@ def test_bad_commands_raise_and_keep_the_previous_one(engine) -> None:
 
 def test_commands_are_clipped_and_reported(engine) -> None:
     engine.reset()
-    limits = engine.config.command
+    limits = engine.command_limits
     clipped = engine.command(1.0, 0.0, 0.0)
     assert clipped.as_tuple() == pytest.approx((limits.forward, 0.0, 0.0))
     clipped = engine.command(-1.0, 0.0, 0.0)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import itertools
 
+import pytest
+
 from naogait.walk import FootstepPlanner, PhaseScheduler, WalkCommand
 
 
@@ -67,3 +69,37 @@ def test_delay_exchange_extends_the_step_by_one_cycle(limits, footstep_config) -
     later = [tick for tick, ev, _ in events if ev.started]
     assert later[0] == first + 25 + 2  # two cycles later
     assert later[1] == later[0] + 25  # the queue behind moved with it
+
+
+def test_adjust_current_moves_the_landing_and_the_plan_after_it(limits, footstep_config) -> None:
+    """The running step lands at the new point; every later step and the planner's state
+    move by the same displacement, the support foot stays; the chain of supports holds."""
+    from naogait.walk.ground import GroundPose
+
+    planner, sched = _scheduler(limits, footstep_config)
+    planner.set_command(WalkCommand(0.1, 0.0, 0.1))
+    _run(sched, 130)
+    step = sched.current
+    assert step is not None and len(sched.pending) >= 1
+    pending_before = list(sched.pending)
+    support_before = sched.feet[sched.support_side]
+    state_before = planner.state
+    dx, dy = 0.012, -0.02
+    assert sched.adjust_current(GroundPose(step.target.x + dx, step.target.y + dy, 9.0))
+    moved = sched.current
+    assert (moved.target.x, moved.target.y) == (step.target.x + dx, step.target.y + dy)
+    assert moved.target.yaw == step.target.yaw  # the yaw is kept
+    assert sched.feet[sched.support_side] == support_before
+    for old, new in zip(pending_before, sched.pending, strict=True):
+        for name in ("target", "support", "odometry_before", "odometry_after"):
+            a, b = getattr(old, name), getattr(new, name)
+            assert (b.x - a.x, b.y - a.y, b.yaw) == pytest.approx((dx, dy, a.yaw))
+    assert sched.pending[0].start == support_before  # the support foot has not moved
+    assert sched.pending[0].support == moved.target
+    assert planner.state.odometry.x == pytest.approx(state_before.odometry.x + dx)
+    # walking on: each step's support is the previous step's landing
+    started = [ev_step for _, ev, ev_step in _run(sched, 200, start=131) if ev.started]
+    for a, b in itertools.pairwise([moved, *started]):
+        assert b.support == a.target
+    _, sched2 = _scheduler(limits, footstep_config)
+    assert not sched2.adjust_current(GroundPose(0.0, 0.0, 0.0))  # standing: nothing to move

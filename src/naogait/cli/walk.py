@@ -10,19 +10,22 @@ import click
 
 
 def _engine_config(preset: str, no_am: bool, no_timing: bool, open_loop: bool,
-                   no_heading: bool = False, no_levelling: bool = False):
+                   no_heading: bool = False, no_levelling: bool = False,
+                   no_step_adjust: bool = False):
     """The walk engine's configuration for the controller flags (all controllers on by default).
 
     ``open_loop`` reads no sensors at all (the chapter 4 gait); ``no_am`` and ``no_timing``
     switch off the angular-momentum and the step-timing controller (thesis 5.3, 5.4),
     ``no_heading`` the heading hold (:mod:`naogait.balance.heading`), ``no_levelling`` the
-    swing-foot levelling (:mod:`naogait.balance.swing_levelling`).
+    swing-foot levelling (:mod:`naogait.balance.swing_levelling`), ``no_step_adjust`` the
+    step adjustment (:mod:`naogait.balance.step_adjustment`).
     """
     from naogait.engine import WalkConfig
     from naogait.sim import walk_config_for
 
     flags = WalkConfig.from_flags(no_am=no_am, no_timing=no_timing, open_loop=open_loop,
-                                  no_heading=no_heading, no_levelling=no_levelling)
+                                  no_heading=no_heading, no_levelling=no_levelling,
+                                  no_step_adjust=no_step_adjust)
     return walk_config_for(preset, flags)
 
 
@@ -59,13 +62,16 @@ WALK_TO_DURATION = 180.0
               help="Switch the heading hold (gyro yaw feedback) off.")
 @click.option("--no-levelling", is_flag=True,
               help="Switch the swing-foot levelling (learnt ankle-roll offsets) off.")
+@click.option("--no-step-adjust", is_flag=True,
+              help="Switch the capture-point step adjustment off.")
 @click.option("--json", "as_json", is_flag=True,
               help="Print the metrics as one JSON object on the last line.")
 @click.pass_context
 def walk(ctx: click.Context, target: tuple[float, float, float] | None, vx: float, vy: float,
          vtheta: float, duration: float | None, preset: str, seed: int, video: str | None,
          log_path: str | None, plot: str | None, open_loop: bool, no_am: bool,
-         no_timing: bool, no_heading: bool, no_levelling: bool, as_json: bool) -> None:
+         no_timing: bool, no_heading: bool, no_levelling: bool, no_step_adjust: bool,
+         as_json: bool) -> None:
     """Walk the simulated NAO at (VX, VY, VTHETA) for DURATION seconds, or to a pose (--to).
 
     A fall is a result, not an error: the exit status is 0 and the summary says when.
@@ -94,7 +100,8 @@ def walk(ctx: click.Context, target: tuple[float, float, float] | None, vx: floa
 
     model = NaoModel.default()
     engine = WalkEngine(model, _engine_config(preset, no_am, no_timing, open_loop,
-                                                  no_heading, no_levelling))
+                                                  no_heading, no_levelling,
+                                                  no_step_adjust))
     sim = Simulation(model, preset=preset, seed=seed, period=engine.period)
     if target is not None:
         _walk_to(model, engine, sim, target, duration, video, log_path, plot, open_loop,

@@ -9,8 +9,10 @@ from dataclasses import dataclass, field, replace
 
 from naogait.balance.angular_momentum import AngularMomentumConfig
 from naogait.balance.attitude import AttitudeConfig
+from naogait.balance.capture_point import CapturePointConfig
 from naogait.balance.gyro_damping import GyroDampingConfig
 from naogait.balance.heading import HeadingConfig
+from naogait.balance.step_adjustment import StepAdjustmentConfig
 from naogait.balance.step_timing import StepTimingConfig
 from naogait.balance.supervisor import SafetyConfig
 from naogait.balance.swing_levelling import SwingLevellingConfig
@@ -74,6 +76,10 @@ class WalkConfig:
     Attributes:
         angular_momentum: Run the angular-momentum controller (thesis 5.3).
         step_timing: Run the step-timing controller (thesis 5.4).
+        step_adjustment: Move the running step's landing point with the capture point
+            (:mod:`naogait.balance.step_adjustment`, beyond the thesis): a wider, longer or
+            shorter step, an earlier emergency touchdown, and a slower walk after a large
+            adjustment. Runs with the loop closed only.
         open_loop: Read no sensors at all: the chapter 4 gait.
         compliance: Add the servo-compliance feed-forward to the leg commands
             (:mod:`naogait.walk.compliance`): each joint is commanded past its planned angle
@@ -105,7 +111,11 @@ class WalkConfig:
         period: Control cycle [s]; 10 ms on the NAO V5 (thesis Table 4.1), 12 ms on the
             V6 (LoLA, see :meth:`nao_v6`). The MPC period follows it, and the preview,
             queue and step durations are converted to cycles of it.
-        command: Command clipping ellipsoid.
+        command: Command clipping ellipsoid; ``None`` (the default) derives it from the
+            legs' reach at the planner's step duration
+            (:func:`naogait.walk.speed_limits.derived_command_limits`: 0.28 m/s forward and
+            backward, 0.14 m/s sideways and 0.5 rad/s at the 0.25 s step), read back as
+            ``WalkEngine.command_limits``.
         footsteps: Footstep planner.
         swing: Swing-foot trajectory.
         mpc: CoM MPC.
@@ -117,6 +127,9 @@ class WalkConfig:
             it the gait's CoM height (``posture.com_height``).
         step_timing_control: Step-timing controller (thesis 5.4); the engine gives it the
             gait's step duration (``footsteps.step_duration`` in whole cycles) and CoM height.
+        step_adjustment_control: Step adjustment; the engine gives it the footstep region
+            and the gait's CoM height.
+        capture_point: The measured capture point of ``step_adjustment``.
         safety: Calibration wait, sensor dropouts, fall detection and the safe crouch.
         compliance_model: The engine's model of the leg servos (stiffness ``kp``) for
             ``compliance``.
@@ -129,12 +142,13 @@ class WalkConfig:
     period: float = 0.01
     angular_momentum: bool = True
     step_timing: bool = True
+    step_adjustment: bool = True
     open_loop: bool = False
     compliance: bool = True
     gyro_damping: bool = True
     heading: bool = True
     swing_levelling: bool = True
-    command: CommandLimits = field(default_factory=CommandLimits)
+    command: CommandLimits | None = None
     footsteps: FootstepConfig = field(default_factory=FootstepConfig)
     swing: SwingConfig = field(default_factory=SwingConfig)
     mpc: MpcConfig = field(default_factory=MpcConfig)
@@ -145,6 +159,9 @@ class WalkConfig:
     angular_momentum_control: AngularMomentumConfig = field(
         default_factory=AngularMomentumConfig)
     step_timing_control: StepTimingConfig = field(default_factory=StepTimingConfig)
+    step_adjustment_control: StepAdjustmentConfig = field(
+        default_factory=StepAdjustmentConfig)
+    capture_point: CapturePointConfig = field(default_factory=CapturePointConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     compliance_model: ComplianceConfig = field(default_factory=ComplianceConfig)
     gyro_damping_control: GyroDampingConfig = field(default_factory=GyroDampingConfig)
@@ -154,7 +171,8 @@ class WalkConfig:
     path: PathConfig = field(default_factory=PathConfig)
 
     def __post_init__(self) -> None:
-        for name in ("angular_momentum", "step_timing", "open_loop", "compliance",
+        for name in ("angular_momentum", "step_timing", "step_adjustment", "open_loop",
+                     "compliance",
                      "gyro_damping", "heading", "swing_levelling"):
             value = getattr(self, name)
             if not isinstance(value, bool):
@@ -179,11 +197,12 @@ class WalkConfig:
     @classmethod
     def from_flags(cls, *, no_am: bool = False, no_timing: bool = False,
                    open_loop: bool = False, no_heading: bool = False,
-                   no_levelling: bool = False,
+                   no_levelling: bool = False, no_step_adjust: bool = False,
                    base: WalkConfig | None = None) -> WalkConfig:
         """The configuration of the command line's controller switches.
 
-        ``--no-am``, ``--no-timing``, ``--no-heading``, ``--no-levelling``, ``--open-loop``.
+        ``--no-am``, ``--no-timing``, ``--no-heading``, ``--no-levelling``,
+        ``--no-step-adjust``, ``--open-loop``.
 
         Args:
             no_am: Switch the angular-momentum controller off.
@@ -191,16 +210,18 @@ class WalkConfig:
             open_loop: Read no sensors at all (implies the others).
             no_heading: Switch the heading hold off.
             no_levelling: Switch the swing-foot levelling off.
+            no_step_adjust: Switch the step adjustment off.
             base: Configuration to start from; ``None`` is ``WalkConfig()``.
 
         Returns:
-            ``base`` with the five switches set.
+            ``base`` with the six switches set.
 
         Raises:
             InvalidInput: a flag is not a bool.
         """
         flags = {"no_am": no_am, "no_timing": no_timing, "open_loop": open_loop,
-                 "no_heading": no_heading, "no_levelling": no_levelling}
+                 "no_heading": no_heading, "no_levelling": no_levelling,
+                 "no_step_adjust": no_step_adjust}
         for name, value in flags.items():
             if not isinstance(value, bool):
                 raise InvalidInput(f"{name} must be True or False, got {value!r}")
@@ -208,4 +229,5 @@ class WalkConfig:
         return replace(base, angular_momentum=not (no_am or open_loop),
                        step_timing=not (no_timing or open_loop),
                        heading=not (no_heading or open_loop),
-                       swing_levelling=not (no_levelling or open_loop), open_loop=open_loop)
+                       swing_levelling=not (no_levelling or open_loop),
+                       step_adjustment=not (no_step_adjust or open_loop), open_loop=open_loop)

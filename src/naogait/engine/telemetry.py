@@ -79,6 +79,13 @@ class WalkTelemetry:
         step_delay: Total delay added to the current step so far [s].
         predicted_exchange: Predicted time to the support exchange from the orbital energy
             [s] (thesis 5.19); NaN when the controller did not run.
+        step_offset: The step adjustment's displacement of the landing point, support-sole
+            frame ``(x, y)`` [m], (2,); zeros when it did not run.
+        capture_error: Estimated less planned capture point ``(x, y)`` [m], support-sole
+            frame, (2,); NaN when the step adjustment did not run.
+        step_shortfall: How far the capture point is beyond what the running step reaches
+            [m] (:class:`~naogait.balance.step_adjustment.AdjustmentDecision`); 0 when the
+            step adjustment did not run.
         heading_error: Gyro heading less the plan's [rad] (:mod:`naogait.balance.heading`);
             0 while standing or with the heading hold off.
         heading_correction: Turn rate the heading hold adds to the footstep command [rad/s].
@@ -117,6 +124,9 @@ class WalkTelemetry:
     exchange_delayed: bool = False
     step_delay: float = 0.0
     predicted_exchange: float = math.nan
+    step_offset: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    capture_error: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    step_shortfall: float = 0.0
     measured_odometry: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
     heading_error: float = 0.0
     heading_correction: float = 0.0
@@ -139,7 +149,8 @@ class TelemetryStage(Stage):
                 "exchanged", "command_in_force", "com_state", "zmp_reference",
                 "swing_in_support", "step", "odometry", "measured_odometry", "ik_result",
                 "ik_held", "loop_mode", "attitude", "calibrated", "torso_tilt", "com_shift",
-                "exchange_timing", "heading_error", "turn_correction", "path_progress")
+                "exchange_timing", "footstep_adjustment", "heading_error", "turn_correction",
+                "path_progress")
     provides = ("telemetry",)
 
     def __init__(self, period: float, com_height: float) -> None:
@@ -156,10 +167,13 @@ class TelemetryStage(Stage):
         """This cycle's record."""
         tick = record.tick
         step = record.step
+        adjust = record.footstep_adjustment
         if record.exchanged or self._support_matrix is None:
             # shared by the records of the step's cycles: read-only
             self._support_matrix = _readonly(record.support_pose.matrix())
             self._target_matrix = None if step is None else _readonly(step.target.matrix())
+        elif adjust is not None and adjust.changed:
+            self._target_matrix = _readonly(adjust.target.matrix())
         support_m = self._support_matrix
         side = record.support_side
         swing_m = support_m @ record.swing_in_support
@@ -197,5 +211,9 @@ class TelemetryStage(Stage):
             exchange_delayed=bool(timing is not None and timing.delay),
             step_delay=0.0 if timing is None else timing.step_delay,
             predicted_exchange=math.nan if timing is None else timing.predicted_remaining,
+            step_offset=np.zeros(2) if adjust is None else np.array(adjust.decision.offset),
+            capture_error=_NAN2 if adjust is None
+            else np.array(adjust.decision.capture_error),
+            step_shortfall=0.0 if adjust is None else adjust.decision.shortfall,
             heading_error=record.heading_error, heading_correction=record.turn_correction,
             path=record.path_progress)

@@ -60,7 +60,7 @@ from naogait.model.joints import JOINT_INDEX, JOINT_NAMES
 from naogait.model.nao import NaoModel
 from naogait.signals import JointCommand, SensorFrame
 from naogait.walk.com_mpc import CoMMpc
-from naogait.walk.command import WalkCommand, clip_command
+from naogait.walk.command import CommandLimits, WalkCommand, clip_command
 from naogait.walk.compliance import ComplianceCompensator
 from naogait.walk.footstep_requests import FootstepPlan, clip_footsteps
 from naogait.walk.footsteps import FootstepPlanner
@@ -139,7 +139,7 @@ class WalkEngine:
     def command(self, vx: float, vy: float, vtheta: float) -> WalkCommand:
         """Walk at ``(vx, vy, vtheta)`` [m/s, m/s, rad/s]; all zeros walks on the spot.
 
-        The command is clipped onto the ellipsoid of ``config.command`` and applies to the
+        The command is clipped onto the ellipsoid of :attr:`command_limits` and applies to the
         footsteps planned from the next cycle on (they are committed 0.5 s ahead, thesis
         4.5). It cancels a :meth:`walk_to` under way and the explicit footsteps not yet
         committed.
@@ -150,9 +150,18 @@ class WalkEngine:
         Raises:
             InvalidCommand: a component is not finite; the previous request stays.
         """
-        cmd, _ = clip_command(vx, vy, vtheta, self.config.command)
+        cmd, _ = clip_command(vx, vy, vtheta, self._parts.command_limits)
         self._request = MotionRequest("velocity", command=cmd)
         return cmd
+
+    @property
+    def command_limits(self) -> CommandLimits:
+        """The command's clipping ellipsoid.
+
+        ``config.command``, or derived from the legs' reach
+        (:func:`naogait.walk.speed_limits.derived_command_limits`).
+        """
+        return self._parts.command_limits
 
     def stand(self) -> None:
         """Stop: ramp the strides down and end with the feet side by side.

@@ -37,8 +37,11 @@ import numpy as np
 
 from naogait.balance.angular_momentum import AngularMomentumController
 from naogait.balance.attitude import AttitudeEstimator, Calibration
+from naogait.balance.capture_point import CapturePointEstimator
 from naogait.balance.gyro_damping import GyroDamping
 from naogait.balance.heading import HeadingHold
+from naogait.balance.lipm import pendulum_rate
+from naogait.balance.step_adjustment import StepAdjustment
 from naogait.balance.step_timing import StepTimingController
 from naogait.balance.supervisor import BalanceSupervisor
 from naogait.balance.swing_levelling import SwingLevelling
@@ -46,7 +49,10 @@ from naogait.engine.config import WalkConfig
 from naogait.engine.stage import Stage, StandIn
 from naogait.engine.stages.controllers import (
     AngularMomentumStage,
+    CapturePointStage,
+    CoMEstimateStage,
     HeadingStage,
+    StepAdjustmentStage,
     StepTimingStage,
 )
 from naogait.engine.stages.joints import (
@@ -81,14 +87,17 @@ from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS
 from naogait.model.kinematics import FastLegKinematics
 from naogait.model.nao import NaoModel
 from naogait.model.postures import WALKING_UPPER_BODY
+from naogait.physics import GRAVITY
 from naogait.walk.com_mpc import CoMMpc
+from naogait.walk.command import CommandLimits
 from naogait.walk.compliance import ComplianceCompensator
-from naogait.walk.footsteps import FootstepPlanner
+from naogait.walk.footsteps import FootstepConfig, FootstepPlanner
 from naogait.walk.ground import GroundPose
 from naogait.walk.odometry import MeasuredOdometry
 from naogait.walk.path import PathController
 from naogait.walk.reach import FootstepLimits
 from naogait.walk.schedule import PhaseScheduler
+from naogait.walk.speed_limits import derived_command_limits
 
 __all__ = ["INPUTS", "EngineParts", "build_stages"]
 
@@ -116,6 +125,8 @@ class EngineParts:
         period: Control period [s].
         horizon: MPC preview [cycles].
         limits: Footstep region of the model.
+        command_limits: The command's clipping ellipsoid (``config.command``, or derived
+            from the legs' reach).
         planner: Footstep planner.
         scheduler: Phase scheduler over the planner.
         mpc_x: CoM MPC of the world x axis.
@@ -128,6 +139,8 @@ class EngineParts:
         supervisor: Loop mode and fall detection.
         angular_momentum: Angular-momentum controller.
         step_timing: Step-timing controller.
+        capture_point: Measured capture point of the step adjustment.
+        step_adjustment: Capture-point step adjustment.
         heading: Heading hold.
         compliance: Compliance feed-forward.
         gyro_damping: Gyro damping.
@@ -143,6 +156,7 @@ class EngineParts:
     period: float
     horizon: int
     limits: FootstepLimits
+    command_limits: CommandLimits
     planner: FootstepPlanner
     scheduler: PhaseScheduler
     mpc_x: CoMMpc
@@ -155,6 +169,8 @@ class EngineParts:
     supervisor: BalanceSupervisor
     angular_momentum: AngularMomentumController
     step_timing: StepTimingController
+    capture_point: CapturePointEstimator
+    step_adjustment: StepAdjustment
     heading: HeadingHold
     compliance: ComplianceCompensator
     gyro_damping: GyroDamping
@@ -183,6 +199,8 @@ class EngineParts:
         limits = FootstepLimits.from_model(model, cfg.footsteps.reach_fraction,
                                            cfg.footsteps.collision_clearance)  # fmt: skip
         height = cfg.posture.com_height
+        command_limits = cfg.command if cfg.command is not None else _derived_limits(
+            model, cfg.footsteps, height, period)
         mpc_x = CoMMpc(period, horizon, height, cfg.mpc.r_over_q)
         mpc_y = CoMMpc(period, horizon, height, cfg.mpc.r_over_q)
         stance = walking_stance(model, height, limits.nominal_width)
@@ -203,7 +221,8 @@ class EngineParts:
             crouch[JOINT_INDEX[name]] = value
         safety = cfg.safety
         return cls(
-            period=period, horizon=horizon, limits=limits, planner=planner,
+            period=period, horizon=horizon, limits=limits, command_limits=command_limits,
+            planner=planner,
             scheduler=scheduler, mpc_x=mpc_x, mpc_y=mpc_y, stance=stance,
             stance_q=_readonly(stance_q.copy()), ik=ik, legs=legs,
             attitude=AttitudeEstimator(period, cfg.attitude, calibration),
@@ -213,18 +232,38 @@ class EngineParts:
             step_timing=StepTimingController(
                 model, period, cfg.step_timing_control, step_duration=planner.step_time,
                 com_height=height),
+            capture_point=CapturePointEstimator(legs, period,
+                                                pendulum_rate(height, GRAVITY),
+                                                cfg.capture_point),
+            step_adjustment=StepAdjustment(limits, period, cfg.step_adjustment_control,
+                                           com_height=height),
             heading=HeadingHold(period, cfg.heading_control),
             compliance=ComplianceCompensator(model, stance_q, cfg.compliance_model),
             gyro_damping=GyroDamping(cfg.gyro_damping_control),
             swing_levelling=SwingLevelling(cfg.swing_levelling_control),
             measured_odometry=MeasuredOdometry(legs, limits.hip_half_width),
-            path=PathController(cfg.path, cfg.command, period,
+            path=PathController(cfg.path, command_limits, period,
                                 _torso_offset(model, stance)),
             stiffness=stiffness, crouch=_readonly(np.clip(crouch, lower, upper)),
             crouch_stiffness=_readonly(np.array(
                 [safety.crouch_stiffness_legs if n in legs_set
                  else safety.crouch_stiffness_upper_body for n in JOINT_NAMES])),
             crouch_ticks=max(1, round(safety.crouch_duration / period)))  # fmt: skip
+
+
+#: Derived command limits by (model, planner settings, CoM height, period); the derivation
+#: solves the IK some fifty times, the same for every engine of one robot and gait.
+_DERIVED: dict[tuple, tuple[NaoModel, CommandLimits]] = {}
+
+
+def _derived_limits(model: NaoModel, footsteps: FootstepConfig, com_height: float,
+                    period: float) -> CommandLimits:
+    key = (id(model), footsteps, com_height, period)
+    cached = _DERIVED.get(key)
+    if cached is None or cached[0] is not model:
+        cached = (model, derived_command_limits(model, footsteps, com_height, period))
+        _DERIVED[key] = cached
+    return cached[1]
 
 
 def _torso_offset(model: NaoModel, stance: dict[str, float]) -> GroundPose:
@@ -260,8 +299,13 @@ def build_stages(config: WalkConfig, parts: EngineParts) -> list[Stage]:
         AngularMomentumStage(p.angular_momentum) if c.angular_momentum
         else StandIn("no_angular_momentum", copies={"com_state_corrected": "com_state_start"},
                      com_shift=None),
-        StepTimingStage(p.step_timing, p.period, c.posture.com_height) if c.step_timing
-        else StandIn("no_step_timing", exchange_timing=None),
+        *((CoMEstimateStage(c.posture.com_height), StepTimingStage(p.step_timing, p.period))
+          if c.step_timing else
+          (StandIn("no_step_timing", com_estimate=None, exchange_timing=None),)),
+        *((CapturePointStage(p.capture_point), StepAdjustmentStage(p.step_adjustment, p.period))
+          if c.step_adjustment else
+          (StandIn("no_step_adjustment", capture_point=None, footstep_adjustment=None,
+                   speed_scale=1.0),)),
         VerticalRate(),
         EncoderOdometry(p.measured_odometry, p.period),
         HeadingStage(p.heading) if c.heading

@@ -19,8 +19,8 @@ from naogait.experiments.section import (
     SearchSection,
     configuration_table,
 )
-from naogait.experiments.spec import CONTROLLER_NAMES, CONTROLLERS, TrialRecord
-from naogait.walk import CommandLimits
+from naogait.experiments.spec import CONTROLLER_NAMES, CONTROLLERS, MAP_CONTROLLERS, TrialRecord
+from naogait.walk.speed_limits import derived_command_limits
 
 __all__ = ["MAP", "SPEEDS", "threshold_text"]
 
@@ -48,7 +48,7 @@ def threshold_text(outcome: BisectionOutcome, at_zero: str = "fails at 0") -> st
 
 def _map_grid(plan: Plan) -> Grid:
     return Grid((Axis("mode", plan.map_modes), Axis("direction", plan.map_directions),
-                 Axis(CONTROLLER, CONTROLLERS)), plan.map_seeds)  # fmt: skip
+                 Axis(CONTROLLER, MAP_CONTROLLERS)), plan.map_seeds)  # fmt: skip
 
 
 def _map_bracket(plan: Plan, cell: Cell) -> tuple[float, float, float]:
@@ -90,9 +90,9 @@ def _map_analyse(plan: Plan, outcomes: dict[Cell, BisectionOutcome]) -> Analysis
     values: dict[str, dict[str, list[float]]] = {}
     tables = []
     for mode in plan.map_modes:
-        values[mode] = {c: [] for c in CONTROLLERS}
+        values[mode] = {c: [] for c in MAP_CONTROLLERS}
         for direction in plan.map_directions:
-            for c in CONTROLLERS:
+            for c in MAP_CONTROLLERS:
                 o = outcomes[(mode, direction, c)]
                 th = o.threshold
                 values[mode][c].append(0.0 if th.lower is None else float(th.lower))
@@ -101,11 +101,12 @@ def _map_analyse(plan: Plan, outcomes: dict[Cell, BisectionOutcome]) -> Analysis
                     "evaluations": [list(e) for e in th.evaluations]}  # fmt: skip
         tables.append(configuration_table(
             f"Largest survived impulse [N s], {mode.replace('_', ' ')}",
-            ("push moves the robot",), plan.map_directions, CONTROLLERS,
+            ("push moves the robot",), plan.map_directions, MAP_CONTROLLERS,
             lambda d: (direction_name(d),),
             lambda c, d, m=mode: threshold_text(outcomes[(m, d, c)], "falls unpushed")))
     rows = []
-    for better, worse in (("am", "open_loop"), ("am_timing", "am"), ("am_timing", "open_loop")):
+    for better, worse in (("am", "open_loop"), ("am_timing", "am"), ("am_timing", "open_loop"),
+                          ("am_timing_step", "am_timing"), ("am_timing_step", "open_loop")):
         wins = ties = losses = 0
         for mode in plan.map_modes:
             for a, b in zip(values[mode][better], values[mode][worse], strict=True):
@@ -136,8 +137,17 @@ MAP = SearchSection("map", "Beyond the thesis: push-recovery map", "push", _map_
 
 
 def _speed_limits() -> tuple[float, float, float]:
-    """Engine command maxima (forward, sideways [m/s], turn [rad/s]): the bisection tops."""
-    limits = CommandLimits()
+    """Engine command maxima (forward, sideways [m/s], turn [rad/s]): the bisection tops.
+
+    The limits the engine derives from the legs' reach at the gait's step duration
+    (:func:`naogait.walk.speed_limits.derived_command_limits`).
+    """
+    from naogait.engine import WalkConfig
+    from naogait.experiments.rig import _model
+
+    cfg = WalkConfig()
+    limits = derived_command_limits(_model(), cfg.footsteps, cfg.posture.com_height,
+                                    cfg.period)  # fmt: skip
     return (limits.forward, limits.sideways, limits.turn)
 
 

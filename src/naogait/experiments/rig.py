@@ -72,7 +72,7 @@ def _model():  # the NaoModel, loaded once per worker process
 #: The engine's additions beyond the thesis, off in every configuration: the heading hold,
 #: the servo-compliance feed-forward, the gyro damping and the swing-foot levelling.
 _BEYOND_THESIS: dict[str, bool] = {"heading": False, "compliance": False, "gyro_damping": False,
-                                   "swing_levelling": False}
+                                   "swing_levelling": False, "step_adjustment": False}
 
 #: Feedback switches of each controller configuration, by WalkConfig field name.
 _SWITCHES: dict[str, dict[str, bool]] = {
@@ -82,6 +82,8 @@ _SWITCHES: dict[str, dict[str, bool]] = {
            **_BEYOND_THESIS},
     "am_timing": {"angular_momentum": True, "step_timing": True, "open_loop": False,
                   **_BEYOND_THESIS},
+    "am_timing_step": {"angular_momentum": True, "step_timing": True, "open_loop": False,
+                       **_BEYOND_THESIS, "step_adjustment": True},
 }  # fmt: skip
 
 
@@ -92,15 +94,17 @@ def controller_config(controller: str, step_duration: float | None = None
     The one place that maps the configuration names to :class:`naogait.WalkConfig`
     switches. ``open_loop`` reads no sensors (``open_loop=True``, every feedback switch off);
     ``am`` runs the angular-momentum controller (thesis 5.3); ``am_timing`` also the
-    step-timing controller (5.4). The engine's additions beyond the thesis are off in all
-    three (the heading hold, :mod:`naogait.balance.heading`; the servo-compliance
+    step-timing controller (5.4); ``am_timing_step`` (the push map's fourth configuration,
+    beyond the thesis) adds the capture-point step adjustment
+    (:mod:`naogait.balance.step_adjustment`). The engine's other additions beyond the thesis
+    are off in all four (the heading hold, :mod:`naogait.balance.heading`; the servo-compliance
     feed-forward, :mod:`naogait.walk.compliance`; the gyro damping,
     :mod:`naogait.balance.gyro_damping`; the swing-foot levelling,
     :mod:`naogait.balance.swing_levelling`): the experiments reproduce the thesis' system, whose
     open loop is the gait the plant identification measures (``naogait identify``).
 
     Args:
-        controller: ``"open_loop"``, ``"am"`` or ``"am_timing"``.
+        controller: ``"open_loop"``, ``"am"``, ``"am_timing"`` or ``"am_timing_step"``.
         step_duration: Scheduled step duration [s], or None for the engine's default.
 
     Returns:

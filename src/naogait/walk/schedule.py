@@ -18,7 +18,7 @@ controller that steers the walk (:mod:`naogait.walk.path`).
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from naogait.walk.footsteps import Footstep, FootstepPlanner, PlanState
 from naogait.walk.ground import GroundPose
@@ -203,6 +203,42 @@ class PhaseScheduler:
                               turn_added=self.standing_turn_added)  # fmt: skip
         self.planner.restart_from(state)
 
+    def adjust_current(self, target: GroundPose) -> bool:
+        """Move the running step's landing point to ``target`` (its yaw is kept).
+
+        The step adjustment's order (:mod:`naogait.balance.step_adjustment`). The plan after
+        the step moves with the landed foot: every queued step, the planner's state and so
+        the preview are translated by the landing point's displacement, except the support
+        foot, which has not moved.
+
+        Returns:
+            True if a step was running and was changed.
+        """
+        step = self.current
+        if step is None:
+            return False
+        dx, dy = target.x - step.target.x, target.y - step.target.y
+        self.current = replace(step, target=GroundPose(target.x, target.y, step.target.yaw),
+                               odometry_after=_shifted(step.odometry_after, dx, dy))
+        support_side = step.support_side
+        unmoved = self.feet[support_side]
+        pending = []
+        for queued in self.pending:
+            start = queued.start if queued.start == unmoved else _shifted(queued.start, dx, dy)
+            pending.append(replace(queued, start=start, target=_shifted(queued.target, dx, dy),
+                                   support=_shifted(queued.support, dx, dy),
+                                   odometry_before=_shifted(queued.odometry_before, dx, dy),
+                                   odometry_after=_shifted(queued.odometry_after, dx, dy)))
+        self.pending = deque(pending)
+        state = self.planner.state
+        swung = {step.swing_side} | {queued.swing_side for queued in pending}
+        left = _shifted(state.left, dx, dy) if "left" in swung else state.left
+        right = _shifted(state.right, dx, dy) if "right" in swung else state.right
+        self.planner.restart_from(replace(state, odometry=_shifted(state.odometry, dx, dy),
+                                          left=left, right=right))
+        self._version += 1
+        return True
+
     def delay_exchange(self) -> bool:
         """Delay the end of the current step by one cycle (thesis 5.4).
 
@@ -251,3 +287,8 @@ class PhaseScheduler:
                 return
             self.pending.append(step)
             self._version += 1
+
+
+def _shifted(pose: GroundPose, dx: float, dy: float) -> GroundPose:
+    """``pose`` translated by ``(dx, dy)`` in the world frame, its yaw kept."""
+    return GroundPose(pose.x + dx, pose.y + dy, pose.yaw)

@@ -1,4 +1,6 @@
-"""Feedback controllers that act on the plan: angular momentum, step timing, heading hold.
+"""Feedback controllers that act on the plan: angular momentum, step timing and adjustment.
+
+The heading hold too.
 
 Each runs only with the loop closed (mode ``"closed_loop"``, thesis chapter 5) and hands its
 result to the stage that owns what it changes:
@@ -7,6 +9,14 @@ result to the stage that owns what it changes:
   ``P theta T`` (``com_state_corrected``; ``com_mpc`` steps from it, thesis Fig. 5.7).
 - ``step_timing`` (thesis 5.4): whether the support exchange waits one more cycle
   (``exchange_timing``; ``schedule_preview`` delays its step before this cycle's preview).
+- ``com_estimate``: the CoM state relative to the support sole, the plan turned by the
+  estimated sole tilt (thesis 5.4), for the step timing and the step adjustment.
+- ``capture_point`` (beyond the thesis): the capture point measured from the encoders and
+  the attitude, against the undisturbed gait's own.
+- ``step_adjustment`` (beyond the thesis): the running step's landing point from the
+  capture point (``footstep_adjustment``;
+  ``schedule_preview`` moves its step, ``swing`` retargets), and the walk command's scale
+  after a large adjustment (``speed_scale``; ``schedule`` applies it next cycle).
 - ``heading_hold`` (beyond the thesis): the turn rate added to the footsteps
   (``turn_correction``; ``schedule_preview`` gives it to the planner, for the preview of
   this cycle and the steps committed from the next).
@@ -17,16 +27,29 @@ fields (the unshifted state, no delay, no correction).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from naogait.balance.angular_momentum import AngularMomentumController
+from naogait.balance.capture_point import CapturePointEstimator
 from naogait.balance.heading import HeadingHold
+from naogait.balance.step_adjustment import AdjustmentDecision, StepAdjustment
 from naogait.balance.step_timing import StepTimingController
 from naogait.engine.stage import Stage
+from naogait.walk.ground import GroundPose
 
-__all__ = ["AngularMomentumStage", "HeadingStage", "StepTimingStage"]
+__all__ = [
+    "AngularMomentumStage",
+    "CapturePointStage",
+    "CoMEstimate",
+    "CoMEstimateStage",
+    "FootstepAdjustment",
+    "HeadingStage",
+    "StepAdjustmentStage",
+    "StepTimingStage",
+]
 
 
 class AngularMomentumStage(Stage):
@@ -64,37 +87,89 @@ class AngularMomentumStage(Stage):
             record.com_shift = None
 
 
-class StepTimingStage(Stage):
-    """Whether the support exchange waits one more cycle (thesis 5.4), while a step runs.
+@dataclass(frozen=True)
+class CoMEstimate:
+    """The CoM state relative to the support sole: estimated and planned, one cycle.
 
-    The controller takes the estimated CoM state relative to the support sole (thesis 5.4,
-    after 5.17): the planned CoM (after the angular-momentum shift) in the support-sole frame,
+    Attributes:
+        estimate: Estimated ``(x, y, vx, vy)`` [m, m/s], support-sole frame.
+        plan: Planned ``(x, y, vx, vy)``, the same frame.
+    """
+
+    estimate: tuple[float, float, float, float]
+    plan: tuple[float, float, float, float]
+
+
+class CoMEstimateStage(Stage):
+    """The estimated CoM state relative to the support sole, while a step runs (loop closed).
+
+    The planned CoM (after the angular-momentum shift) in the support-sole frame,
     ``c = (x, y, z_c)`` with the gait's CoM height, turned by the estimated sole tilt
-    ``R = Ry(pitch) Rx(roll)`` (thesis 6.3.2.1: the CoM "after rotating the reference frame
-    with the sole angle estimated")::
+    ``R = Ry(pitch) Rx(roll)`` (thesis 5.4, after 5.17; 6.3.2.1: the CoM "after rotating
+    the reference frame with the sole angle estimated")::
 
         c_est = R c,        c_est_dot = R c_dot + w x (R c),   w = (roll_rate, pitch_rate, 0)
 
-    of which the lateral components go to the controller, with the landing ankle in the same
-    frame; the time to the exchange counts the delays granted so far. Provides
+    Provides ``com_estimate`` (:class:`CoMEstimate`, ``None`` where it is not estimated);
+    the step-timing controller and the step adjustment read it.
+
+    Args:
+        com_height: The gait's CoM height above the sole [m].
+    """
+
+    name = "com_estimate"
+    requires = ("loop_mode", "attitude", "support_pose", "step", "com_state_corrected")
+    provides = ("com_estimate",)
+
+    def __init__(self, com_height: float) -> None:
+        self._com_height = com_height
+
+    def reset(self, record: Any) -> None:
+        """Nothing to restart."""
+
+    def update(self, record: Any) -> None:
+        """``c_est`` and its rate, or ``None``."""
+        attitude = record.attitude
+        if not (record.loop_mode.closed and attitude is not None and record.step is not None):
+            record.com_estimate = None
+            return
+        support = record.support_pose
+        x, y = record.com_state_corrected
+        cx, cy = support.local_point(float(x[0]), float(y[0]))
+        vx, vy = support.local_vector(float(x[1]), float(y[1]))
+        rot = attitude.sole_in_ground()
+        com = rot @ np.array([cx, cy, self._com_height])
+        velocity = rot @ np.array([vx, vy, 0.0])
+        # w x (R c) with w = (roll_rate, pitch_rate, 0): (pitch_rate z, -roll_rate z, .)
+        z = float(com[2])
+        record.com_estimate = CoMEstimate(
+            estimate=(float(com[0]), float(com[1]),
+                      float(velocity[0]) + attitude.pitch_rate * z,
+                      float(velocity[1]) - attitude.roll_rate * z),
+            plan=(cx, cy, vx, vy))  # fmt: skip
+
+
+class StepTimingStage(Stage):
+    """Whether the support exchange waits one more cycle (thesis 5.4), while a step runs.
+
+    The controller takes the lateral components of the estimated CoM state relative to the
+    support sole (``com_estimate``, :class:`CoMEstimateStage`), with the landing ankle in
+    the same frame; the time to the exchange counts the delays granted so far. Provides
     ``exchange_timing``, the decision (``None`` where the controller does not run).
 
     Args:
         controller: The step-timing controller.
         period: Control period [s].
-        com_height: The gait's CoM height above the sole [m].
     """
 
     name = "step_timing"
-    requires = ("tick", "loop_mode", "attitude", "support_pose", "support_side", "step",
-                "step_end_tick", "com_state_corrected")
+    requires = ("tick", "com_estimate", "support_pose", "support_side", "step",
+                "step_end_tick")
     provides = ("exchange_timing",)
 
-    def __init__(self, controller: StepTimingController, period: float,
-                 com_height: float) -> None:
+    def __init__(self, controller: StepTimingController, period: float) -> None:
         self.controller = controller
         self._period = period
-        self._com_height = com_height
 
     def reset(self, record: Any) -> None:
         """Forget the current step and the last decision."""
@@ -102,25 +177,119 @@ class StepTimingStage(Stage):
 
     def update(self, record: Any) -> None:
         """One cycle of the timing rule, or ``None``."""
-        step = record.step
-        if not (record.loop_mode.closed and record.attitude is not None and step is not None):
+        com = record.com_estimate
+        if com is None:
             record.exchange_timing = None
             return
-        support = record.support_pose
-        x, y = record.com_state_corrected
-        attitude = record.attitude
-        cx, cy = support.local_point(float(x[0]), float(y[0]))
-        vx, vy = support.local_vector(float(x[1]), float(y[1]))
-        rot = attitude.sole_in_ground()
-        com = rot @ np.array([cx, cy, self._com_height])
-        velocity = rot @ np.array([vx, vy, 0.0])
-        # lateral component of w x (R c) with w = (roll_rate, pitch_rate, 0)
-        com_vy = float(velocity[1]) - attitude.roll_rate * float(com[2])
-        com_y = float(com[1])
-        next_ankle_y = support.relative(step.target).y
+        step = record.step
+        _, com_y, _, com_vy = com.estimate
+        next_ankle_y = record.support_pose.relative(step.target).y
         time_to_exchange = (record.step_end_tick - record.tick) * self._period
         record.exchange_timing = self.controller.step(com_y, com_vy, record.support_side,
                                                       next_ankle_y, time_to_exchange)
+
+
+class CapturePointStage(Stage):
+    """The measured capture point against the gait's own (:mod:`naogait.balance.capture_point`).
+
+    Loop closed, with a fresh attitude estimate and a frame: provides ``capture_point``
+    (:class:`~naogait.balance.capture_point.CapturePointEstimate`); otherwise ``None``, and
+    the estimator restarts its velocity and plan history.
+
+    Args:
+        estimator: The capture-point estimator.
+    """
+
+    name = "capture_point"
+    requires = ("loop_mode", "attitude", "sensor_frame", "support_side", "support_pose",
+                "step", "step_phase")
+    uses = ("planned_positions",)
+    provides = ("capture_point",)
+
+    def __init__(self, estimator: CapturePointEstimator) -> None:
+        self.estimator = estimator
+
+    def reset(self, record: Any) -> None:
+        """Forget everything."""
+        self.estimator.reset()
+
+    def update(self, record: Any) -> None:
+        """(1)-(2) of :mod:`naogait.balance.capture_point`, or ``None``."""
+        est, frame = record.attitude, record.sensor_frame
+        if not (record.loop_mode.closed and est is not None and not est.held
+                and frame is not None):  # fmt: skip
+            self.estimator.forget_motion()
+            record.capture_point = None
+            return
+        record.capture_point = self.estimator.update(
+            record.support_side, record.support_pose, est.sole_in_ground(),
+            frame.joint_positions, record.planned_positions,
+            None if record.step is None else record.step_phase)
+
+
+class StepAdjustmentStage(Stage):
+    """The running step's landing point from the capture point (beyond the thesis).
+
+    :mod:`naogait.balance.step_adjustment`: while a step runs with the loop closed, the
+    capture-point error (``capture_point``) gives the landing point in the support-sole
+    frame. Provides ``footstep_adjustment``
+    (:class:`FootstepAdjustment`, ``None`` where the controller does not run) and
+    ``speed_scale``, the scale of the walk command (the schedule applies it next cycle).
+
+    Args:
+        controller: The step adjustment.
+        period: Control period [s].
+    """
+
+    name = "step_adjustment"
+    requires = ("tick", "capture_point", "support_pose", "step", "step_start_tick",
+                "step_end_tick", "step_phase")
+    provides = ("footstep_adjustment", "speed_scale")
+
+    def __init__(self, controller: StepAdjustment, period: float) -> None:
+        self.controller = controller
+        self._period = period
+
+    def reset(self, record: Any) -> None:
+        """Full speed, no step."""
+        self.controller.reset()
+        record.speed_scale = 1.0
+
+    def update(self, record: Any) -> None:
+        """Adjust the running step, or let the speed recover."""
+        cp, step = record.capture_point, record.step
+        record.footstep_adjustment = None
+        if cp is None or step is None or step.final:
+            record.speed_scale = self.controller.idle()
+            return
+        support = record.support_pose
+        tick, period = record.tick, self._period
+        nominal = support.relative(step.target)
+        decision = self.controller.step(
+            (record.step_start_tick, step.swing_side), step.swing_side,
+            (nominal.x, nominal.y), nominal.yaw, cp.error,
+            (record.step_end_tick - tick) * period, record.step_phase)  # fmt: skip
+        record.speed_scale = decision.speed_scale
+        x, y = decision.target
+        record.footstep_adjustment = FootstepAdjustment(
+            changed=decision.changed, target=support @ GroundPose(x, y, nominal.yaw),
+            decision=decision)
+
+
+@dataclass(frozen=True)
+class FootstepAdjustment:
+    """What the step adjustment changes in the running step this cycle.
+
+    Attributes:
+        changed: The landing point or the touchdown changed this cycle (the schedule moves
+            the step, the swing retargets).
+        target: The landing pose of the swing sole, world frame.
+        decision: The controller's decision (diagnostics).
+    """
+
+    changed: bool
+    target: GroundPose
+    decision: AdjustmentDecision
 
 
 class HeadingStage(Stage):

@@ -29,6 +29,7 @@ from naogait.engine.stage import Stage
 from naogait.model.ik import IKStatus, LegIK
 from naogait.model.joints import other_side
 from naogait.walk.com_mpc import CoMMpc
+from naogait.walk.command import WalkCommand
 from naogait.walk.footsteps import FootstepPlanner
 from naogait.walk.ground import GroundPose
 from naogait.walk.schedule import PhaseScheduler
@@ -53,7 +54,9 @@ def _six(pose: GroundPose) -> np.ndarray:
 class ScheduleStage(Stage):
     """The phase scheduler moves to this cycle (thesis 4.2, 4.5).
 
-    First the footstep order of the cycle, if any: new explicit footsteps or a stop drop the
+    The walk command is scaled by last cycle's ``speed_scale`` (the step adjustment slows
+    the walk after a large adjustment; 1 otherwise). First the footstep order of the cycle,
+    if any: new explicit footsteps or a stop drop the
     queued steps that have not started (``PhaseScheduler.drop_pending``); explicit steps
     wait while walking is held for the calibration.
 
@@ -70,6 +73,7 @@ class ScheduleStage(Stage):
 
     name = "schedule"
     requires = ("tick", "footstep_command", "footstep_order", "walk_held")
+    uses = ("speed_scale",)
     provides = ("exchanged", "step_started", "support_side", "support_pose", "swing_foot",
                 "step", "step_start_tick", "step_end_tick", "walking", "step_phase", "odometry",
                 "turn_added", "committed_plan")
@@ -105,7 +109,10 @@ class ScheduleStage(Stage):
                 else:
                     planner.close()
         planner.hold(record.walk_held)
-        planner.set_command(record.footstep_command)
+        command, scale = record.footstep_command, record.speed_scale
+        if command is not None and scale != 1.0:
+            command = WalkCommand(command.vx * scale, command.vy * scale, command.vtheta * scale)
+        planner.set_command(command)
         event = sched.advance(tick)
         side = sched.support_side
         record.exchanged = event.exchanged
@@ -126,7 +133,8 @@ class ScheduleStage(Stage):
 class SchedulePreview(Stage):
     """The scheduler applies this cycle's step delay and turn correction, then previews.
 
-    The delay extends the running ``step``. Provides ``support_timeline``: real steps
+    The step adjustment moves the running ``step``'s landing point (and the plan after it);
+    the delay extends it. Provides ``support_timeline``: real steps
     (running and queued), then artificial ones repeating the command in force, covering the
     MPC's horizon.
 
@@ -137,7 +145,7 @@ class SchedulePreview(Stage):
     """
 
     name = "schedule_preview"
-    requires = ("step", "exchange_timing", "turn_correction")
+    requires = ("step", "exchange_timing", "footstep_adjustment", "turn_correction")
     provides = ("support_timeline",)
 
     def __init__(self, planner: FootstepPlanner, scheduler: PhaseScheduler,
@@ -150,7 +158,13 @@ class SchedulePreview(Stage):
         """Nothing to restart (the planner and the scheduler are reset with the schedule)."""
 
     def update(self, record: Any) -> None:
-        """Delay the exchange one cycle if asked (thesis 5.4); set the turn correction."""
+        """Move the running step, delay its exchange one cycle (thesis 5.4), if asked.
+
+        Then set the turn correction.
+        """
+        adjustment = record.footstep_adjustment
+        if adjustment is not None and adjustment.changed:
+            self.scheduler.adjust_current(adjustment.target)
         timing = record.exchange_timing
         if timing is not None and timing.delay:
             self.scheduler.delay_exchange()
@@ -189,7 +203,9 @@ class SwingStage(Stage):
     """The swing sole's pose in the support-sole frame, 4x4 (thesis 4.4).
 
     A step's trajectory is built when it starts (lift-off to landing pose, in the support
-    frame); standing, the other sole is where the schedule has it.
+    frame) and retargets, from its current position and velocity, when the step adjustment
+    moves the landing point; standing, the other sole is where the schedule
+    has it.
 
     Args:
         period: Control period [s].
@@ -197,7 +213,8 @@ class SwingStage(Stage):
     """
 
     name = "swing"
-    requires = ("tick", "step", "step_started", "step_start_tick", "support_pose", "swing_foot")
+    requires = ("tick", "step", "step_started", "step_start_tick", "support_pose", "swing_foot",
+                "footstep_adjustment")
     provides = ("swing_in_support",)
 
     def __init__(self, period: float, config: SwingConfig) -> None:
@@ -217,6 +234,9 @@ class SwingStage(Stage):
                                           step.duration_ticks * self._period, self._config)
         if step is not None and self._swing is not None:
             t = (record.tick - record.step_start_tick) * self._period
+            adjustment = record.footstep_adjustment
+            if adjustment is not None and adjustment.changed:
+                self._swing.retarget(t, _six(support.relative(adjustment.target)))
             record.swing_in_support = self._swing.pose_matrix(t)
         else:
             record.swing_in_support = support.relative(record.swing_foot).matrix()

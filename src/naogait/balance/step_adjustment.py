@@ -1,0 +1,267 @@
+"""Capture-point step adjustment: the next footstep moves with the CoM's divergent motion.
+
+Beyond the thesis (it names step-location adaptation as future work). On the 3D-LIPM of the
+gait (thesis 4.5, 5.12) the CoM's *divergent component of motion*, the instantaneous capture
+point, is
+
+    xi = c + c_dot / omega,        omega = sqrt(g / z_c)                               (1)
+
+and with the ZMP held at ``p`` it diverges from it as ``xi(t) = p + (xi(0) - p) e^{omega t}``
+(Englsberger et al. 2015). The undisturbed gait has a capture point ``xi_plan`` at each
+moment of the step, the measured CoM state one ``xi_est``
+(:mod:`naogait.balance.capture_point` measures ``xi_est`` from the encoders and the attitude,
+and learns ``xi_plan`` as the undisturbed gait's own). If the ZMP stays where the gait puts
+it, their difference at the scheduled touchdown, ``t_r`` from now, is
+
+    delta_T = (xi_est - xi_plan) e^{omega t_r}                                          (2)
+
+and a footstep moved by ``delta_T`` lands with the capture point where the gait has it
+relative to the new support: the next step starts from the nominal offset again (Khadiv et
+al. 2016, the step location from the DCM's end-of-step value). The adjustment applied is
+
+    d = gain e^{omega t_r} e max(0, 1 - deadband / |e|),      e = xi_est - xi_plan      (3)
+
+a soft deadband on the error now, where its noise is the same all through the step (the
+undisturbed gait's error stays within about 1 cm); a deadband on ``delta_T`` would let that
+noise through early in the step, where ``e^{omega t_r}`` is 4.6. The adjusted target
+``u_nom + d`` (support-sole frame, the nominal yaw kept) is moved to the nearest point of
+the footstep region (reach and foot collision, :func:`naogait.walk.reach.nearest_feasible`),
+updated every cycle up to ``retarget_end`` of the step, and the swing retargets from its
+current position and velocity (:meth:`naogait.walk.swing.SwingTrajectory.retarget`); the
+plan after the step moves with the landed foot (:meth:`naogait.walk.schedule.PhaseScheduler.
+adjust_current`).
+
+Beyond one step. When the capture point is further than the footstep region reaches, the
+step lands at the nearest point of the region (the furthest it can go toward the capture
+point; ``shortfall`` says by how much it falls short) and the following steps adjust again.
+
+Slowing down. After an adjustment larger than ``slowdown_distance`` the walk command is
+scaled by ``slowdown_factor``, recovering linearly to 1 over ``slowdown_recovery``: the
+robot leaves the walk's speed until it has caught itself.
+
+Tried on the training seeds 0-3 and removed (``docs/balance-design.md``): a deadband on
+``delta_T`` (30 and 40 mm: the undisturbed walk fell in 1-3 of 4); an error against the
+plan's capture point instead of the gait's own (the plan follows the adjusted footsteps, so
+the adjustment undid itself and oscillated: 3 of 4 undisturbed walks fell); a target that
+only grows within a step; emergency steps that touch down early (80-120 ms from the
+decision) when the target falls short of the region by 2 cm: the swing leg could not reach
+the target in that time, and 4 of 4 walks fell to 1.5 N s pushes that 2 of 4 survived
+without; ignoring the step-timing delays of an adjusted step; and limiting ``t_r`` in (2) to
+0.12 s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from naogait.errors import InvalidInput
+from naogait.model.joints import SIDES
+from naogait.physics import GRAVITY
+from naogait.walk.reach import FootstepLimits, nearest_feasible
+
+__all__ = [
+    "AdjustmentDecision",
+    "StepAdjustment",
+    "StepAdjustmentConfig",
+    "adjusted_footstep",
+]
+
+
+@dataclass(frozen=True)
+class StepAdjustmentConfig:
+    """Tunables of the capture-point step adjustment.
+
+    Attributes:
+        gain: Fraction of the predicted capture-point error (2) the footstep follows [-];
+            1, the LIPM's full correction.
+        deadband: Capture-point error ignored [m] (3); 15 mm, above the undisturbed gait's
+            error (5th-95th percentile -7 to 12 mm walking forward at 0.1 m/s, training
+            seed 0) and below a 1.5 N s push's (the CoM's velocity changes by 0.28 m/s, the
+            capture point by 46 mm).
+        retarget_end: Step phase after which the target is no longer changed [-]; the swing's
+            horizontal motion ends at 0.9 of the step (thesis 4.4), and a later target
+            would have to be reached in too short a time.
+        slowdown_distance: An adjustment larger than this slows the walk [m]; 30 mm, twice
+            the deadband.
+        slowdown_factor: Command scale right after such an adjustment [-]; 0.3.
+        slowdown_recovery: Time over which the scale returns to 1 [s]; 2 s, eight steps.
+    """
+
+    gain: float = 1.0
+    deadband: float = 0.015
+    retarget_end: float = 0.6
+    slowdown_distance: float = 0.03
+    slowdown_factor: float = 0.3
+    slowdown_recovery: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("gain", "slowdown_distance", "slowdown_recovery"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise InvalidInput(f"StepAdjustmentConfig.{name} must be positive and finite, "
+                                   f"got {value!r}")  # fmt: skip
+        if not (math.isfinite(self.deadband) and self.deadband >= 0.0):
+            raise InvalidInput(f"StepAdjustmentConfig.deadband must be >= 0 [m], "
+                               f"got {self.deadband!r}")  # fmt: skip
+        for name in ("retarget_end", "slowdown_factor"):
+            value = getattr(self, name)
+            if not 0.0 < value <= 1.0:
+                raise InvalidInput(f"StepAdjustmentConfig.{name} must be in (0, 1], "
+                                   f"got {value!r}")  # fmt: skip
+
+
+def adjusted_footstep(limits: FootstepLimits, swing_side: str, nominal: tuple[float, float],
+                      yaw: float, offset: tuple[float, float]) -> tuple[float, float, float]:
+    """The nominal landing point moved by ``offset``, then into the footstep region.
+
+    Args:
+        limits: The footstep region.
+        swing_side: The foot that lands.
+        nominal: Nominal landing ankle ``(x, y)`` in the support-sole frame [m].
+        yaw: Landing yaw relative to the support sole [rad] (kept).
+        offset: Desired displacement ``(dx, dy)`` [m].
+
+    Returns:
+        ``(x, y, shortfall)``: the feasible landing point and its distance from the desired
+        one [m] (0 when the desired point is feasible).
+    """
+    sign = 1.0 if swing_side == "left" else -1.0
+    want_x, want_y = nominal[0] + offset[0], nominal[1] + offset[1]
+    x, y, clipped = nearest_feasible(limits, sign, want_x, want_y, yaw)
+    return x, y, (math.hypot(want_x - x, want_y - y) if clipped else 0.0)
+
+
+@dataclass(frozen=True)
+class AdjustmentDecision:
+    """One cycle of :meth:`StepAdjustment.step`, in the support-sole frame.
+
+    Attributes:
+        target: Landing ankle ``(x, y)`` [m] (the nominal one when nothing is adjusted).
+        offset: ``target`` less the nominal landing point [m].
+        capture_error: The capture-point error now [m] (3).
+        predicted_error: The same at touchdown, (2) [m].
+        shortfall: Distance from the desired target to the footstep region [m]: how far the
+            capture point is beyond what this step reaches.
+        changed: The target differs from last cycle's (the swing must retarget).
+        speed_scale: Scale of the walk command [-].
+    """
+
+    target: tuple[float, float]
+    offset: tuple[float, float]
+    capture_error: tuple[float, float]
+    predicted_error: tuple[float, float]
+    shortfall: float
+    changed: bool
+    speed_scale: float
+
+
+class StepAdjustment:
+    """Moves the running step's landing point with the capture-point error (1)-(3).
+
+    Args:
+        limits: The footstep region (the planner's).
+        period: Control period [s].
+        config: Tunables.
+        com_height: CoM height of the LIPM [m] (the gait's).
+        gravity: g [m/s^2].
+
+    Raises:
+        InvalidInput: a non-positive or non-finite period or CoM height.
+    """
+
+    #: Smallest change of the target passed on to the swing [m]: below a tenth of a
+    #: millimetre the retarget would only churn.
+    _MIN_CHANGE = 1e-4
+
+    def __init__(self, limits: FootstepLimits, period: float,
+                 config: StepAdjustmentConfig | None = None, *, com_height: float,
+                 gravity: float = GRAVITY) -> None:
+        for name, value in (("period", period), ("com_height", com_height)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise InvalidInput(f"{name} must be a positive finite number, got {value!r}")
+        self.limits = limits
+        self.period = float(period)
+        self.config = config or StepAdjustmentConfig()
+        self.omega = math.sqrt(gravity / com_height)
+        self.reset()
+
+    def reset(self) -> None:
+        """No step, full speed."""
+        self._step_key: tuple | None = None
+        self._nominal = (0.0, 0.0)
+        self._target = (0.0, 0.0)
+        self._scale = 1.0
+        self.last: AdjustmentDecision | None = None
+
+    @property
+    def speed_scale(self) -> float:
+        """Scale of the walk command now [-]."""
+        return self._scale
+
+    def idle(self) -> float:
+        """A cycle without a step to adjust: the speed scale recovers; returns it."""
+        self._recover()
+        return self._scale
+
+    def _recover(self) -> None:
+        c = self.config
+        rate = (1.0 - c.slowdown_factor) / c.slowdown_recovery
+        self._scale = min(1.0, self._scale + rate * self.period)
+
+    def step(self, step_key: tuple, swing_side: str, nominal: tuple[float, float], yaw: float,
+             capture_error: tuple[float, float], remaining: float,
+             phase: float) -> AdjustmentDecision:
+        """One cycle while a step runs.
+
+        Args:
+            step_key: Identifies the step (a new key starts a new step: its nominal target
+                is taken afresh).
+            swing_side: The foot that lands, ``"left"`` or ``"right"``.
+            nominal: The step's nominal landing ankle ``(x, y)`` in the support-sole frame [m].
+            yaw: Its landing yaw relative to the support sole [rad].
+            capture_error: ``xi_est - xi_plan`` in the support-sole frame [m]
+                (:class:`naogait.balance.capture_point.CapturePointEstimator`).
+            remaining: Scheduled time to touchdown [s] (delays included).
+            phase: Step phase [-].
+
+        Returns:
+            The decision; with a non-finite input the target stays as it is.
+
+        Raises:
+            InvalidInput: ``swing_side`` is not ``"left"``/``"right"``.
+        """
+        if swing_side not in SIDES:
+            raise InvalidInput(f"swing_side must be 'left' or 'right', got {swing_side!r}")
+        c = self.config
+        if step_key != self._step_key:
+            self._step_key = step_key
+            self._nominal = (float(nominal[0]), float(nominal[1]))
+            self._target = self._nominal
+        ex, ey = capture_error
+        previous = self._target
+        shortfall = 0.0
+        growth = 0.0
+        if not all(math.isfinite(v) for v in (ex, ey, remaining, phase, yaw)):
+            ex = ey = 0.0
+        else:
+            growth = math.exp(self.omega * max(0.0, remaining))
+            if phase <= c.retarget_end:
+                size = math.hypot(ex, ey)
+                keep = 0.0 if size <= c.deadband else c.gain * growth * (1.0 - c.deadband / size)
+                x, y, shortfall = adjusted_footstep(self.limits, swing_side, self._nominal, yaw,
+                                                    (keep * ex, keep * ey))  # fmt: skip
+                if (abs(x - previous[0]) > self._MIN_CHANGE
+                        or abs(y - previous[1]) > self._MIN_CHANGE):  # fmt: skip
+                    self._target = (x, y)
+        offset = (self._target[0] - self._nominal[0], self._target[1] - self._nominal[1])
+        if math.hypot(*offset) > c.slowdown_distance:
+            self._scale = min(self._scale, c.slowdown_factor)
+        else:
+            self._recover()
+        decision = AdjustmentDecision(
+            target=self._target, offset=offset, capture_error=(ex, ey),
+            predicted_error=(ex * growth, ey * growth), shortfall=shortfall,
+            changed=self._target != previous, speed_scale=self._scale)
+        self.last = decision
+        return decision

@@ -1,0 +1,153 @@
+"""Capture-point step adjustment (:mod:`naogait.balance.step_adjustment`).
+
+The geometry against a numerically integrated LIPM (an independent reference for the
+closed-form divergence the controller uses): a footstep moved by the controller lands with
+the capture point where the undisturbed gait has it relative to its foot, so inside the new
+sole whenever one step can reach it; the footstep region is honoured for any error; the
+deadband, the speed scale and the bad-input paths.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from naogait.balance.step_adjustment import (
+    StepAdjustment,
+    StepAdjustmentConfig,
+    adjusted_footstep,
+)
+from naogait.errors import InvalidInput
+from naogait.model.nao import NaoModel
+from naogait.physics import GRAVITY
+from naogait.walk.reach import FootstepLimits, is_feasible
+
+HEIGHT = 0.26
+OMEGA = math.sqrt(GRAVITY / HEIGHT)
+PERIOD = 0.01
+
+
+@pytest.fixture(scope="module")
+def limits() -> FootstepLimits:
+    return FootstepLimits.from_model(NaoModel.default(), 0.35, 0.005)
+
+
+def lipm_capture_point(c: np.ndarray, v: np.ndarray, zmp: np.ndarray, duration: float,
+                       dt: float = 1e-4) -> np.ndarray:
+    """The capture point after ``duration`` of c_dd = omega^2 (c - zmp), by explicit
+    integration (semi-implicit Euler at 0.1 ms)."""
+    c, v = c.astype(float).copy(), v.astype(float).copy()
+    for _ in range(round(duration / dt)):
+        v += OMEGA**2 * (c - zmp) * dt
+        c += v * dt
+    return c + v / OMEGA
+
+
+def decide(limits, error, remaining=0.2, nominal=(0.03, 0.1), config=None, phase=0.2):
+    ctl = StepAdjustment(limits, PERIOD, config or StepAdjustmentConfig(deadband=0.0),
+                         com_height=HEIGHT)  # fmt: skip
+    return ctl.step((0, "left"), "left", nominal, 0.0, error, remaining, phase)
+
+
+def test_capture_point_lands_where_the_gait_has_it(limits):
+    """A push changes the CoM's velocity; the adjusted step lands at the nominal offset from
+    the capture point at touchdown (LIPM about the support ankle, integrated)."""
+    rng = np.random.default_rng(0)
+    nominal = np.array([0.03, 0.1])
+    c0, v0 = np.array([0.0, 0.04]), np.array([0.1, 0.05])
+    checked = 0
+    for _ in range(200):
+        dv = rng.uniform(-0.15, 0.15, 2)
+        remaining = rng.uniform(0.05, 0.2)
+        error = tuple(dv / OMEGA)  # the capture point moves by dv / omega now
+        xi_plan = lipm_capture_point(c0, v0, np.zeros(2), remaining)
+        xi_push = lipm_capture_point(c0, v0 + dv, np.zeros(2), remaining)
+        d = decide(limits, error, remaining, tuple(nominal))
+        if d.shortfall > 0.0:
+            continue  # beyond one step: tested below
+        checked += 1
+        target = np.array(d.target)
+        # the capture point relative to the landed foot is the gait's own
+        np.testing.assert_allclose(xi_push - target, xi_plan - nominal, atol=2e-4)
+        # so it is inside the new sole when the gait's is
+        offset = xi_push - target
+        if limits.heel_x < (xi_plan - nominal)[0] < limits.toe_x:
+            assert limits.heel_x < offset[0] < limits.toe_x
+    assert checked > 50
+
+
+def test_footstep_region_is_honoured(limits):
+    rng = np.random.default_rng(1)
+    for _ in range(500):
+        error = tuple(rng.uniform(-0.2, 0.2, 2))
+        for side, nominal in (("left", (0.02, 0.1)), ("right", (0.02, -0.1))):
+            ctl = StepAdjustment(limits, PERIOD, StepAdjustmentConfig(deadband=0.0),
+                                 com_height=HEIGHT)  # fmt: skip
+            d = ctl.step((0, side), side, nominal, 0.0, error, 0.2, 0.1)
+            sign = 1.0 if side == "left" else -1.0
+            assert is_feasible(limits, sign, *d.target, 0.0, tolerance=1e-9)
+            desired = np.array(nominal) + np.array(error) * math.exp(OMEGA * 0.2)
+            gap = float(np.hypot(*(desired - np.array(d.target))))
+            assert d.shortfall == pytest.approx(gap if d.shortfall else 0.0, abs=1e-12)
+
+
+def test_beyond_reach_goes_as_far_as_the_region_allows(limits):
+    d = decide(limits, (0.0, 0.1))  # far outward for the left foot
+    assert d.shortfall > 0.0
+    x, y, _ = adjusted_footstep(limits, "left", (0.03, 0.1), 0.0, (0.0, 1.0))
+    assert d.target == pytest.approx((x, y), abs=0.01)
+
+
+def test_deadband_and_retarget_end(limits):
+    cfg = StepAdjustmentConfig(deadband=0.015)
+    small = decide(limits, (0.01, 0.005), config=cfg)
+    assert small.offset == (0.0, 0.0) and not small.changed
+    big = decide(limits, (0.03, 0.0), remaining=0.1, config=cfg)
+    # soft deadband: (|e| - deadband) e^{omega t_r} along e
+    assert big.offset[0] == pytest.approx(0.015 * math.exp(OMEGA * 0.1))
+    late = decide(limits, (0.03, 0.0), config=cfg, phase=0.7)
+    assert late.offset == (0.0, 0.0)
+
+
+def test_target_held_after_retarget_end_and_reset_on_a_new_step(limits):
+    ctl = StepAdjustment(limits, PERIOD, StepAdjustmentConfig(deadband=0.0), com_height=HEIGHT)
+    first = ctl.step((0, "left"), "left", (0.03, 0.1), 0.0, (0.01, 0.0), 0.2, 0.3)
+    held = ctl.step((0, "left"), "left", (0.03, 0.1), 0.0, (0.05, 0.0), 0.05, 0.8)
+    assert held.target == first.target and not held.changed
+    fresh = ctl.step((25, "right"), "right", (0.03, -0.1), 0.0, (0.0, 0.0), 0.25, 0.0)
+    assert fresh.target == (0.03, -0.1)
+
+
+def test_speed_scale_after_a_large_adjustment(limits):
+    cfg = StepAdjustmentConfig(deadband=0.0, slowdown_distance=0.03, slowdown_factor=0.3,
+                               slowdown_recovery=2.0)
+    ctl = StepAdjustment(limits, PERIOD, cfg, com_height=HEIGHT)
+    d = ctl.step((0, "left"), "left", (0.03, 0.1), 0.0, (0.02, 0.0), 0.25, 0.1)
+    assert math.hypot(*d.offset) > 0.03 and d.speed_scale == 0.3
+    for _ in range(100):  # 1 s without a step
+        scale = ctl.idle()
+    assert scale == pytest.approx(0.3 + 0.7 / 2.0 * 1.0)
+    for _ in range(200):
+        scale = ctl.idle()
+    assert scale == 1.0
+
+
+def test_non_finite_input_keeps_the_target(limits):
+    ctl = StepAdjustment(limits, PERIOD, StepAdjustmentConfig(deadband=0.0), com_height=HEIGHT)
+    good = ctl.step((0, "left"), "left", (0.03, 0.1), 0.0, (0.01, 0.0), 0.2, 0.1)
+    for bad in ((math.nan, 0.0), (0.0, math.inf)):
+        d = ctl.step((0, "left"), "left", (0.03, 0.1), 0.0, bad, 0.2, 0.1)
+        assert d.target == good.target and all(map(math.isfinite, d.target))
+        assert d.capture_error == (0.0, 0.0)
+    with pytest.raises(InvalidInput):
+        ctl.step((0, "up"), "up", (0.03, 0.1), 0.0, (0.0, 0.0), 0.2, 0.1)
+
+
+@pytest.mark.parametrize("field, value", [("gain", 0.0), ("deadband", -0.01),
+                                          ("retarget_end", 1.5), ("slowdown_factor", 0.0),
+                                          ("slowdown_recovery", math.nan)])
+def test_config_validation(field, value):
+    with pytest.raises(InvalidInput):
+        StepAdjustmentConfig(**{field: value})
