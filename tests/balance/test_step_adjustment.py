@@ -4,7 +4,7 @@ The geometry against a numerically integrated LIPM (an independent reference for
 closed-form divergence the controller uses): a footstep moved by the controller lands with
 the capture point where the undisturbed gait has it relative to its foot, so inside the new
 sole whenever one step can reach it; the footstep region is honoured for any error; the
-deadband, the speed scale and the bad-input paths.
+error the ankle holds, the speed scale and the bad-input paths.
 """
 
 from __future__ import annotations
@@ -27,6 +27,13 @@ from naogait.walk.reach import FootstepLimits, is_feasible
 HEIGHT = 0.26
 OMEGA = math.sqrt(GRAVITY / HEIGHT)
 PERIOD = 0.01
+#: Left sole edges from the ankle (heel, toe, inner, outer) [m], the NAO's rounded.
+SOLE = (-0.055, 0.1, -0.039, 0.052)
+EXACT = StepAdjustmentConfig(zmp_reach=0.0)
+
+
+def controller(limits, config=EXACT) -> StepAdjustment:
+    return StepAdjustment(limits, SOLE, PERIOD, config, com_height=HEIGHT)
 
 
 @pytest.fixture(scope="module")
@@ -45,10 +52,9 @@ def lipm_capture_point(c: np.ndarray, v: np.ndarray, zmp: np.ndarray, duration: 
     return c + v / OMEGA
 
 
-def decide(limits, error, remaining=0.2, nominal=(0.03, 0.1), config=None, phase=0.2):
-    ctl = StepAdjustment(limits, PERIOD, config or StepAdjustmentConfig(deadband=0.0),
-                         com_height=HEIGHT)  # fmt: skip
-    return ctl.step((0, "left"), "left", nominal, 0.0, error, remaining, phase)
+def decide(limits, error, remaining=0.2, nominal=(0.03, 0.1), config=EXACT, phase=0.2):
+    return controller(limits, config).step((0, "left"), "left", nominal, 0.0, error,
+                                           remaining, phase)
 
 
 def test_capture_point_lands_where_the_gait_has_it(limits):
@@ -83,9 +89,7 @@ def test_footstep_region_is_honoured(limits):
     for _ in range(500):
         error = tuple(rng.uniform(-0.2, 0.2, 2))
         for side, nominal in (("left", (0.02, 0.1)), ("right", (0.02, -0.1))):
-            ctl = StepAdjustment(limits, PERIOD, StepAdjustmentConfig(deadband=0.0),
-                                 com_height=HEIGHT)  # fmt: skip
-            d = ctl.step((0, side), side, nominal, 0.0, error, 0.2, 0.1)
+            d = controller(limits).step((0, side), side, nominal, 0.0, error, 0.2, 0.1)
             sign = 1.0 if side == "left" else -1.0
             assert is_feasible(limits, sign, *d.target, 0.0, tolerance=1e-9)
             desired = np.array(nominal) + np.array(error) * math.exp(OMEGA * 0.2)
@@ -100,19 +104,29 @@ def test_beyond_reach_goes_as_far_as_the_region_allows(limits):
     assert d.target == pytest.approx((x, y), abs=0.01)
 
 
-def test_deadband_and_retarget_end(limits):
-    cfg = StepAdjustmentConfig(deadband=0.015)
-    small = decide(limits, (0.01, 0.005), config=cfg)
-    assert small.offset == (0.0, 0.0) and not small.changed
-    big = decide(limits, (0.03, 0.0), remaining=0.1, config=cfg)
-    # soft deadband: (|e| - deadband) e^{omega t_r} along e
-    assert big.offset[0] == pytest.approx(0.015 * math.exp(OMEGA * 0.1))
-    late = decide(limits, (0.03, 0.0), config=cfg, phase=0.7)
-    assert late.offset == (0.0, 0.0)
+def test_the_ankle_holds_what_the_sole_reaches(limits):
+    """(3): per axis, only the error beyond zmp_reach of the ankle-to-edge distance in the
+    error's direction grows into a step; the left foot swings, the right supports."""
+    cfg = StepAdjustmentConfig(zmp_reach=0.3)
+    heel, toe, inner, outer = SOLE
+    growth = math.exp(OMEGA * 0.1)
+    cases = {(0.02, 0.0): 0.0,  # within 0.3 x toe = 30 mm
+             (0.05, 0.0): (0.05 - 0.3 * toe) * growth,
+             (-0.02, 0.0): -(0.02 - 0.3 * -heel) * growth}
+    for error, dx in cases.items():
+        d = decide(limits, error, remaining=0.1, config=cfg)
+        assert d.offset[0] == pytest.approx(dx) and d.offset[1] == 0.0
+    # lateral, the right support: +y is its inner edge, -y its outer edge
+    d = decide(limits, (0.0, 0.03), remaining=0.1, config=cfg)
+    assert d.offset[1] == pytest.approx((0.03 - 0.3 * -inner) * growth)
+    d = decide(limits, (0.0, -0.01), remaining=0.1, config=cfg)
+    assert d.offset == (0.0, 0.0)
+    late = decide(limits, (0.1, 0.0), config=cfg, phase=0.7)
+    assert late.offset == (0.0, 0.0) and not late.changed
 
 
 def test_target_held_after_retarget_end_and_reset_on_a_new_step(limits):
-    ctl = StepAdjustment(limits, PERIOD, StepAdjustmentConfig(deadband=0.0), com_height=HEIGHT)
+    ctl = controller(limits)
     first = ctl.step((0, "left"), "left", (0.03, 0.1), 0.0, (0.01, 0.0), 0.2, 0.3)
     held = ctl.step((0, "left"), "left", (0.03, 0.1), 0.0, (0.05, 0.0), 0.05, 0.8)
     assert held.target == first.target and not held.changed
@@ -121,9 +135,9 @@ def test_target_held_after_retarget_end_and_reset_on_a_new_step(limits):
 
 
 def test_speed_scale_after_a_large_adjustment(limits):
-    cfg = StepAdjustmentConfig(deadband=0.0, slowdown_distance=0.03, slowdown_factor=0.3,
+    cfg = StepAdjustmentConfig(zmp_reach=0.0, slowdown_distance=0.03, slowdown_factor=0.3,
                                slowdown_recovery=2.0)
-    ctl = StepAdjustment(limits, PERIOD, cfg, com_height=HEIGHT)
+    ctl = controller(limits, cfg)
     d = ctl.step((0, "left"), "left", (0.03, 0.1), 0.0, (0.02, 0.0), 0.25, 0.1)
     assert math.hypot(*d.offset) > 0.03 and d.speed_scale == 0.3
     for _ in range(100):  # 1 s without a step
@@ -135,7 +149,7 @@ def test_speed_scale_after_a_large_adjustment(limits):
 
 
 def test_non_finite_input_keeps_the_target(limits):
-    ctl = StepAdjustment(limits, PERIOD, StepAdjustmentConfig(deadband=0.0), com_height=HEIGHT)
+    ctl = controller(limits)
     good = ctl.step((0, "left"), "left", (0.03, 0.1), 0.0, (0.01, 0.0), 0.2, 0.1)
     for bad in ((math.nan, 0.0), (0.0, math.inf)):
         d = ctl.step((0, "left"), "left", (0.03, 0.1), 0.0, bad, 0.2, 0.1)
@@ -145,7 +159,7 @@ def test_non_finite_input_keeps_the_target(limits):
         ctl.step((0, "up"), "up", (0.03, 0.1), 0.0, (0.0, 0.0), 0.2, 0.1)
 
 
-@pytest.mark.parametrize("field, value", [("gain", 0.0), ("deadband", -0.01),
+@pytest.mark.parametrize("field, value", [("gain", 0.0), ("zmp_reach", -0.01),
                                           ("retarget_end", 1.5), ("slowdown_factor", 0.0),
                                           ("slowdown_recovery", math.nan)])
 def test_config_validation(field, value):

@@ -19,11 +19,15 @@ and a footstep moved by ``delta_T`` lands with the capture point where the gait 
 relative to the new support: the next step starts from the nominal offset again (Khadiv et
 al. 2016, the step location from the DCM's end-of-step value). The adjustment applied is
 
-    d = gain e^{omega t_r} e max(0, 1 - deadband / |e|),      e = xi_est - xi_plan      (3)
+    d_i = gain e^{omega t_r} sign(e_i) max(0, |e_i| - m_i),   e = xi_est - xi_plan      (3)
 
-a soft deadband on the error now, where its noise is the same all through the step (the
-undisturbed gait's error stays within about 1 cm); a deadband on ``delta_T`` would let that
-noise through early in the step, where ``e^{omega t_r}`` is 4.6. The adjusted target
+per axis ``i`` of the support sole: the ankle's torque can hold the ZMP anywhere in the
+sole, and with the ZMP moved by ``m`` toward the error the capture point's divergence (2)
+only grows from what exceeds ``m``; ``m_i`` is ``zmp_reach`` of the distance from the ankle
+to the sole's edge in the error's direction (toe, heel, outer or inner edge). The error now
+is where its noise is the same all through the step (the undisturbed gait's error stays
+within about 1 cm); a deadband on ``delta_T`` would let that noise through early in the
+step, where ``e^{omega t_r}`` is 4.6. The adjusted target
 ``u_nom + d`` (support-sole frame, the nominal yaw kept) is moved to the nearest point of
 the footstep region (reach and foot collision, :func:`naogait.walk.reach.nearest_feasible`),
 updated every cycle up to ``retarget_end`` of the step, and the swing retargets from its
@@ -40,7 +44,8 @@ scaled by ``slowdown_factor``, recovering linearly to 1 over ``slowdown_recovery
 robot leaves the walk's speed until it has caught itself.
 
 Tried on the training seeds 0-3 and removed (``docs/balance-design.md``): a deadband on
-``delta_T`` (30 and 40 mm: the undisturbed walk fell in 1-3 of 4); an error against the
+``delta_T`` (30 and 40 mm: the undisturbed walk fell in 1-3 of 4); a round deadband of
+15 mm on ``e`` (sagittal errors the ankle holds made long backward steps); an error against the
 plan's capture point instead of the gait's own (the plan follows the adjusted footsteps, so
 the adjustment undid itself and oscillated: 3 of 4 undisturbed walks fell); a target that
 only grows within a step; emergency steps that touch down early (80-120 ms from the
@@ -56,7 +61,7 @@ import math
 from dataclasses import dataclass
 
 from naogait.errors import InvalidInput
-from naogait.model.joints import SIDES
+from naogait.model.joints import SIDES, other_side
 from naogait.physics import GRAVITY
 from naogait.walk.reach import FootstepLimits, nearest_feasible
 
@@ -75,10 +80,8 @@ class StepAdjustmentConfig:
     Attributes:
         gain: Fraction of the predicted capture-point error (2) the footstep follows [-];
             1, the LIPM's full correction.
-        deadband: Capture-point error ignored [m] (3); 15 mm, above the undisturbed gait's
-            error (5th-95th percentile -7 to 12 mm walking forward at 0.1 m/s, training
-            seed 0) and below a 1.5 N s push's (the CoM's velocity changes by 0.28 m/s, the
-            capture point by 46 mm).
+        zmp_reach: Fraction of the ankle-to-edge distance of the support sole the ZMP is
+            taken to reach (3) [-].
         retarget_end: Step phase after which the target is no longer changed [-]; the swing's
             horizontal motion ends at 0.9 of the step (thesis 4.4), and a later target
             would have to be reached in too short a time.
@@ -89,7 +92,8 @@ class StepAdjustmentConfig:
     """
 
     gain: float = 1.0
-    deadband: float = 0.015
+    zmp_reach: float = 0.5
+    reach_fraction: float = 0.35
     retarget_end: float = 0.6
     slowdown_distance: float = 0.03
     slowdown_factor: float = 0.3
@@ -101,9 +105,9 @@ class StepAdjustmentConfig:
             if not (math.isfinite(value) and value > 0.0):
                 raise InvalidInput(f"StepAdjustmentConfig.{name} must be positive and finite, "
                                    f"got {value!r}")  # fmt: skip
-        if not (math.isfinite(self.deadband) and self.deadband >= 0.0):
-            raise InvalidInput(f"StepAdjustmentConfig.deadband must be >= 0 [m], "
-                               f"got {self.deadband!r}")  # fmt: skip
+        if not (math.isfinite(self.zmp_reach) and 0.0 <= self.zmp_reach <= 1.0):
+            raise InvalidInput(f"StepAdjustmentConfig.zmp_reach must be in [0, 1], "
+                               f"got {self.zmp_reach!r}")  # fmt: skip
         for name in ("retarget_end", "slowdown_factor"):
             value = getattr(self, name)
             if not 0.0 < value <= 1.0:
@@ -161,6 +165,8 @@ class StepAdjustment:
 
     Args:
         limits: The footstep region (the planner's).
+        sole: The sole's edges from the ankle ``(heel_x, toe_x, inner_y, outer_y)`` of the
+            left sole [m] (``NaoModel.foot``; mirrored for the right).
         period: Control period [s].
         config: Tunables.
         com_height: CoM height of the LIPM [m] (the gait's).
@@ -174,15 +180,20 @@ class StepAdjustment:
     #: millimetre the retarget would only churn.
     _MIN_CHANGE = 1e-4
 
-    def __init__(self, limits: FootstepLimits, period: float,
-                 config: StepAdjustmentConfig | None = None, *, com_height: float,
-                 gravity: float = GRAVITY) -> None:
+    def __init__(self, limits: FootstepLimits, sole: tuple[float, float, float, float],
+                 period: float, config: StepAdjustmentConfig | None = None, *,
+                 com_height: float, gravity: float = GRAVITY) -> None:
         for name, value in (("period", period), ("com_height", com_height)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise InvalidInput(f"{name} must be a positive finite number, got {value!r}")
         self.limits = limits
         self.period = float(period)
         self.config = config or StepAdjustmentConfig()
+        heel, toe, inner, outer = (float(v) for v in sole)
+        k = self.config.zmp_reach
+        # margins (forward, backward, left, right) of each support foot [m]
+        self._margins = {"left": (k * toe, -k * heel, k * outer, -k * inner),
+                         "right": (k * toe, -k * heel, -k * inner, k * outer)}
         self.omega = math.sqrt(gravity / com_height)
         self.reset()
 
@@ -247,10 +258,12 @@ class StepAdjustment:
         else:
             growth = math.exp(self.omega * max(0.0, remaining))
             if phase <= c.retarget_end:
-                size = math.hypot(ex, ey)
-                keep = 0.0 if size <= c.deadband else c.gain * growth * (1.0 - c.deadband / size)
+                front, back, left, right = self._margins[other_side(swing_side)]
+                rx = max(0.0, ex - front) if ex > 0.0 else min(0.0, ex + back)
+                ry = max(0.0, ey - left) if ey > 0.0 else min(0.0, ey + right)
+                keep = c.gain * growth
                 x, y, shortfall = adjusted_footstep(self.limits, swing_side, self._nominal, yaw,
-                                                    (keep * ex, keep * ey))  # fmt: skip
+                                                    (keep * rx, keep * ry))  # fmt: skip
                 if (abs(x - previous[0]) > self._MIN_CHANGE
                         or abs(y - previous[1]) > self._MIN_CHANGE):  # fmt: skip
                     self._target = (x, y)

@@ -151,6 +151,7 @@ class EngineParts:
         crouch: Crouch posture within the joint limits, (26,) [rad], read-only.
         crouch_stiffness: Crouch stiffness per joint, (26,), read-only.
         crouch_ticks: Ramp to the crouch [cycles].
+        joint_limits: Lower and upper joint limits, (26,) each [rad], read-only.
     """
 
     period: float
@@ -181,6 +182,7 @@ class EngineParts:
     crouch: np.ndarray
     crouch_stiffness: np.ndarray
     crouch_ticks: int
+    joint_limits: tuple[np.ndarray, np.ndarray]
 
     @classmethod
     def build(cls, model: NaoModel, config: WalkConfig,
@@ -235,8 +237,12 @@ class EngineParts:
             capture_point=CapturePointEstimator(legs, period,
                                                 pendulum_rate(height, GRAVITY),
                                                 cfg.capture_point),
-            step_adjustment=StepAdjustment(limits, period, cfg.step_adjustment_control,
-                                           com_height=height),
+            step_adjustment=StepAdjustment(
+                FootstepLimits.from_model(model, cfg.step_adjustment_control.reach_fraction,
+                                          cfg.footsteps.collision_clearance),
+                (model.foot.heel_x, model.foot.toe_x, model.foot.inner_y,
+                         model.foot.outer_y),
+                period, cfg.step_adjustment_control, com_height=height),
             heading=HeadingHold(period, cfg.heading_control),
             compliance=ComplianceCompensator(model, stance_q, cfg.compliance_model),
             gyro_damping=GyroDamping(cfg.gyro_damping_control),
@@ -248,7 +254,8 @@ class EngineParts:
             crouch_stiffness=_readonly(np.array(
                 [safety.crouch_stiffness_legs if n in legs_set
                  else safety.crouch_stiffness_upper_body for n in JOINT_NAMES])),
-            crouch_ticks=max(1, round(safety.crouch_duration / period)))  # fmt: skip
+            crouch_ticks=max(1, round(safety.crouch_duration / period)),
+            joint_limits=(_readonly(lower.copy()), _readonly(upper.copy())))  # fmt: skip
 
 
 #: Derived command limits by (model, planner settings, CoM height, period); the derivation
@@ -322,6 +329,7 @@ def build_stages(config: WalkConfig, parts: EngineParts) -> list[Stage]:
         else StandIn("no_gyro_damping", copies={"damped_positions": "feedforward_positions"}),
         SwingLevellingStage(p.swing_levelling, p.legs) if c.swing_levelling
         else StandIn("no_swing_levelling", copies={"levelled_positions": "damped_positions"}),
-        JointCommandStage(p.stiffness, p.crouch, p.crouch_stiffness, p.crouch_ticks),
+        JointCommandStage(p.stiffness, p.crouch, p.crouch_stiffness, p.crouch_ticks,
+                          *p.joint_limits),
         TelemetryStage(p.period, c.posture.com_height),
     ]  # fmt: skip

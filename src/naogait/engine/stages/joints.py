@@ -157,11 +157,17 @@ class JointCommandStage(Stage):
     ``None`` at the cycle of the fall (the telemetry's; the engine replaces its request by
     standing then: the robot stops walking).
 
+    The positions are clipped to the joint limits: the offsets added after the IK (gyro
+    damping, levelling) can carry an ankle past its limit (LAnkleRoll to -0.447 rad against
+    -0.398 in a fall after a push and a ball), and the robot must never be asked for it.
+
     Args:
         stiffness: Walking stiffness per joint, (26,) [0..1].
         crouch: Crouch posture, (26,) [rad].
         crouch_stiffness: Crouch stiffness per joint, (26,) [0..1].
         crouch_ticks: Length of the ramp to the crouch [cycles].
+        lower: Lower joint limits, (26,) [rad].
+        upper: Upper joint limits, (26,) [rad].
     """
 
     name = "joint_command"
@@ -170,7 +176,8 @@ class JointCommandStage(Stage):
     provides = ("joint_command", "walk_state", "command_in_force")
 
     def __init__(self, stiffness: np.ndarray, crouch: np.ndarray, crouch_stiffness: np.ndarray,
-                 crouch_ticks: int) -> None:
+                 crouch_ticks: int, lower: np.ndarray, upper: np.ndarray) -> None:
+        self._lower, self._upper = lower, upper
         self._stiffness = stiffness
         self._crouch = crouch
         self._crouch_stiffness = crouch_stiffness
@@ -200,6 +207,8 @@ class JointCommandStage(Stage):
             stiffness = self._crouch_stiffness
         else:
             positions = record.levelled_positions
+            if (positions < self._lower).any() or (positions > self._upper).any():
+                positions = np.clip(positions, self._lower, self._upper)
             state = "walking" if record.walking else "standing"
             stiffness = self._stiffness
         self._last_positions = positions
