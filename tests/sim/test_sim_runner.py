@@ -101,37 +101,66 @@ def test_commands_reach_the_servos_in_naoqi_order() -> None:
         assert sim.servos.target[JOINT_INDEX[name]] == target[JOINT_INDEX[name]]
 
 
-def _bad_commands() -> list[tuple[str, JointCommand, str]]:
+def test_non_finite_command_is_held_and_recorded() -> None:
+    """The command policy holds the last safe command in place of one with a NaN."""
     stance = joint_vector(walking_stance(MODEL))
     nan = stance.copy()
     nan[JOINT_INDEX["LKneePitch"]] = np.nan
-    out = stance.copy()
-    out[JOINT_INDEX["RKneePitch"]] = 3.0
-    soft = DEFAULT_STIFFNESS.copy()
-    soft[3] = 1.5
-    return [("nan", JointCommand(nan, DEFAULT_STIFFNESS), "non-finite values for LKneePitch"),
-            ("limit", JointCommand(out, DEFAULT_STIFFNESS), "outside joint limits: RKneePitch"),
-            ("stiffness", JointCommand(stance, soft), r"stiffness outside \[0, 1\]")]
-
-
-@pytest.mark.parametrize("case", _bad_commands(), ids=lambda c: c[0])
-def test_bad_commands_are_held_and_recorded(case: tuple) -> None:
-    _, bad, message = case
     sim = Simulation(MODEL, preset="ideal", seed=0)
     good = HoldPose().tick(None)
     assert sim.apply(good)
     sim.advance()
-    assert not sim.apply(bad)
-    for _ in range(20):
+    for _ in range(21):
+        assert not sim.apply(JointCommand(nan, DEFAULT_STIFFNESS))
         sim.advance()
-        sim.apply(bad)
     events = [e for e in sim.events if e.kind == "bad_command"]
-    assert len(events) == 21
-    assert message.split(":")[0].replace("\\", "") in events[0].detail
-    # the last good command is what the servos hold
+    assert len(events) == 21 == sim.bad_commands == sim.safety_counts.held_non_finite
+    assert "non-finite values for LKneePitch" in events[0].detail
     np.testing.assert_array_equal(sim.servos.target, good.positions)
-    joints = sim.truth.joint_positions(sim.mj_data)
-    assert np.all(np.isfinite(joints))
+    assert np.all(np.isfinite(sim.truth.joint_positions(sim.mj_data)))
+
+
+def test_out_of_limit_position_and_stiffness_are_clipped_not_refused() -> None:
+    """One joint past its limit is clipped; the other joints keep the command (LoLA's too)."""
+    stance = joint_vector(walking_stance(MODEL))
+    sim = Simulation(MODEL, preset="ideal", seed=0)
+    upper = sim.index.upper[JOINT_INDEX["RKneePitch"]]
+    out = stance.copy()
+    out[JOINT_INDEX["RKneePitch"]] = upper + 0.05
+    out[JOINT_INDEX["HeadYaw"]] = 0.2  # a change that must pass
+    soft = DEFAULT_STIFFNESS.copy()
+    soft[JOINT_INDEX["LShoulderRoll"]] = 1.5
+    sim.apply(JointCommand(stance, DEFAULT_STIFFNESS))
+    sim.advance()
+    for _ in range(10):  # the knee reaches its limit in steps of at most max_step
+        assert not sim.apply(JointCommand(out, soft))
+        sim.advance()
+    target = sim.servos.target
+    assert target[JOINT_INDEX["RKneePitch"]] == upper
+    assert target[JOINT_INDEX["HeadYaw"]] == 0.2
+    counts = sim.safety_counts
+    assert (counts.limit_clips, counts.stiffness_clips, counts.altered) == (10, 10, 10)
+    details = [e.detail for e in sim.events if e.kind == "bad_command"]
+    assert len(details) == 10 and "clipped to joint limits: RKneePitch" in details[0]
+    assert "stiffness clipped to [0, 1]: LShoulderRoll=1.5000" in details[0]
+
+
+def test_a_jump_is_step_limited() -> None:
+    """A target far from the last one moves by at most max_step per cycle, then exactly."""
+    stance = joint_vector(walking_stance(MODEL))
+    sim = Simulation(MODEL, preset="ideal", seed=0)
+    j = JOINT_INDEX["LShoulderPitch"]
+    step = sim.safety_limits.max_step[j]
+    far = stance.copy()
+    far[j] = stance[j] - 2.5 * step
+    seen = []
+    for _ in range(4):
+        sim.apply(JointCommand(far, DEFAULT_STIFFNESS))
+        seen.append(float(sim.command_safety.last_safe.positions[j]))
+        sim.advance()
+    np.testing.assert_allclose(np.diff([stance[j], *seen]), [-step, -step, -0.5 * step, 0.0])
+    assert seen[-1] == far[j]
+    assert sim.safety_counts.step_clips == 2
 
 
 def test_bad_command_in_a_run_is_counted() -> None:

@@ -29,6 +29,7 @@ from naogait.backends.lola_protocol import LedFrame
 from naogait.backends.lola_safety import SafetySupervisor
 from naogait.backends.lola_session import Requests, Session
 from naogait.backends.lola_worker import EngineWorker
+from naogait.command_safety import SafetyLimits
 from naogait.errors import InvalidCommand, InvalidInput, NaogaitError
 from naogait.model import NaoModel
 from naogait.signals import Engine
@@ -72,8 +73,9 @@ class LolaClient:
                                f" got {period!r}")
         self.engine = engine
         model = model or NaoModel.default()
-        lower, upper = model.joint_limits()
-        self.supervisor = SafetySupervisor(self.config, lower, upper, engine.holding_command)
+        limits = SafetyLimits.for_model(model, self.config.period)
+        self.supervisor = SafetySupervisor(self.config, limits.lower, limits.upper,
+                                           engine.holding_command, limits.max_step)
         self._requests = Requests()
         self._led_cache: dict[tuple[str, int], LedFrame] = {}
 

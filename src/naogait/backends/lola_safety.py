@@ -34,8 +34,14 @@ Phases:
   before or after the fault) releases the stiffness once the safe crouch is reached.
 
 A stale frame is answered with the last good command: the newest engine command that arrived
-(even late), else the last one sent. The last guard clips positions to the joint limits and
-stiffness to [0, 1]; a non-finite engine command is never used.
+(even late), else the last one sent. A non-finite engine command is never used: it counts as a
+stale frame and as a held command of the command policy.
+
+Every command sent passes through the command policy (:mod:`naogait.command_safety`, the
+simulator's as well): positions clipped to the joint limits, each joint's step per frame
+limited, stiffness clipped to [0, 1], each intervention counted (:attr:`SafetySupervisor.
+safety_counts`). Its reference is the measured pose and stiffness of the first valid packet
+(the command LoLA holds is not reported), then the last command sent.
 """
 
 from __future__ import annotations
@@ -49,6 +55,7 @@ import numpy as np
 
 from naogait.backends.lola_config import LolaConfig
 from naogait.backends.lola_protocol import LolaSensorPacket
+from naogait.command_safety import CommandSafety, SafetyCounts, SafetyLimits
 from naogait.model.joints import JOINT_INDEX
 from naogait.model.postures import CROUCH_POSTURE, WALKING_UPPER_BODY
 from naogait.signals import N_JOINTS, JointCommand
@@ -133,13 +140,17 @@ class SafetySupervisor:
     """
 
     def __init__(self, config: LolaConfig, lower: np.ndarray, upper: np.ndarray,
-                 holding: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
+                 holding: Callable[[np.ndarray], np.ndarray] | None = None,
+                 max_step: np.ndarray | None = None) -> None:
         """Create the supervisor.
 
         Args:
             config: Durations, thresholds and stiffness of the ramps and the safe crouch.
             lower: Lower joint limits in NAOqi order [rad], (26,).
             upper: Upper joint limits [rad], (26,).
+            max_step: Largest step of a joint per frame [rad], (26,): the command policy's
+                (:meth:`naogait.command_safety.SafetyLimits.for_model`); ``None``: no step
+                limit (unit tests of the phases alone).
             holding: Measured pose (26,) -> the command that holds it under the robot's
                 weight (``WalkEngine.holding_command``); ``None``: the measured pose. A
                 failing or non-finite result falls back to the measured pose.
@@ -148,6 +159,8 @@ class SafetySupervisor:
         self._holding = holding
         self._lower = np.asarray(lower, dtype=float)
         self._upper = np.asarray(upper, dtype=float)
+        step = np.full(N_JOINTS, np.pi * 2.0) if max_step is None else max_step
+        self._limits = SafetyLimits(lower=self._lower, upper=self._upper, max_step=step)
         self._crouch = np.clip(crouch_pose(), self._lower, self._upper)
         self._n_ramp = self._frames(config.ramp_up_duration)
         self._n_stop_walk = self._frames(config.stop_walk_timeout)
@@ -164,7 +177,7 @@ class SafetySupervisor:
         self.phase = Phase.WAITING
         self.safe_reason: str | None = None
         self.stale_frames = 0
-        self.non_finite_commands = 0
+        self.safety = CommandSafety(self._limits)
         self._k = 0
         self._tilted_frames = 0
         self._button_was_pressed = False
@@ -217,6 +230,16 @@ class SafetySupervisor:
         return 0.0
 
     @property
+    def safety_counts(self) -> SafetyCounts:
+        """What the command policy did since :meth:`reset` (held, clipped, step-limited)."""
+        return self.safety.counts
+
+    @property
+    def non_finite_commands(self) -> int:
+        """Engine commands refused for a NaN or inf (held by the command policy)."""
+        return self.safety.counts.held_non_finite
+
+    @property
     def crouch(self) -> np.ndarray:
         """The crouch pose in NAOqi order [rad], (26,)."""
         return self._crouch.copy()
@@ -252,6 +275,7 @@ class SafetySupervisor:
             self._start_q = frame.joint_positions.copy()
             self._hold_q = self._holding_pose(self._start_q)
             self._start_stiffness = np.clip(packet.stiffness, 0.0, 1.0)
+            self.safety.reset(self._start_q, self._start_stiffness)
             self._last = self._guard(self._start_q, self._start_stiffness)
             self._enter(Phase.RAMP_UP)
         tilt = torso_tilt(frame.torso_angles, frame.accel)
@@ -282,8 +306,7 @@ class SafetySupervisor:
         """
         if self.phase is Phase.WAITING or self._last is None:
             return None  # nothing was ever sent: the robot keeps what it has
-        if engine_command is not None and not engine_command.is_finite():
-            self.non_finite_commands += 1
+        if engine_command is not None and not self.safety.screen(engine_command):
             engine_command, fresh = None, False
         if engine_command is not None:
             self._latest_engine = engine_command
@@ -377,14 +400,9 @@ class SafetySupervisor:
         return self._start_q + np.clip(step, -cap, cap)
 
     def _guard(self, positions: np.ndarray, stiffness: np.ndarray) -> JointCommand:
-        q = np.clip(positions, self._lower, self._upper)
-        kp = np.clip(stiffness, 0.0, 1.0)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(kp))):
-            # unreachable from finite inputs; the last line of defence against NaN on the wire
-            self.non_finite_commands += 1
-            q = np.where(np.isfinite(q), q, self._crouch)
-            kp = np.where(np.isfinite(kp), kp, 0.0)
-        return JointCommand(positions=q, stiffness=kp, state=self.led_state)
+        """The command policy on what is about to be sent (the module docstring)."""
+        command = JointCommand(positions=positions, stiffness=stiffness, state=self.led_state)
+        return self.safety.filter(command)
 
     def _enter(self, phase: Phase) -> None:
         """Switch phase; the new phase starts from the last command sent."""

@@ -9,7 +9,8 @@ adds the closed loop). Its parts, each in its own module:
 
 - the MuJoCo model, built from the controller's :class:`~naogait.model.nao.NaoModel` with the
   reality gap's model error and gear play (:mod:`naogait.sim.builder`);
-- the servos: command check, command delay line and servo law (:mod:`naogait.sim.servos`);
+- the command policy (:mod:`naogait.command_safety`, the LoLA client's as well), then the
+  servos: command delay line and servo law (:mod:`naogait.sim.servos`);
 - the sensor path: true sensors -> reality-gap errors -> delay line ->
   :class:`~naogait.signals.SensorFrame` (:mod:`naogait.sim.sensor_path`, with the inertial
   board's filter in :mod:`naogait.sim.imu_board`; contacts and FSR loads in
@@ -37,6 +38,7 @@ from typing import Self
 import mujoco
 import numpy as np
 
+from naogait.command_safety import CommandSafety, SafetyCounts, SafetyLimits
 from naogait.errors import InvalidInput
 from naogait.model.kinematics import joint_vector
 from naogait.model.nao import NaoModel
@@ -151,6 +153,8 @@ class Plant:
         self.truth = TrueSensors(self.mj_model, self.index)
         self.servos = Servos(self.mj_model, self.index, self.gap.servo,
                              round(self.gap.lag.command_delay / self.timestep))
+        self.safety_limits = SafetyLimits.for_model(self.model, period, lower=self.index.lower,
+                                                    upper=self.index.upper)
         self.sensor_path = SensorPath(self.gap, self.truth, period, seeds[1], seeds[2])
         pivot = self.index.ball_pivot
         self._ball_pivot_pose = (self.mj_model.body_pos[pivot].copy(),
@@ -201,8 +205,13 @@ class Plant:
 
     @property
     def bad_commands(self) -> int:
-        """Commands refused since the last :meth:`reset`."""
-        return self._bad_commands
+        """Commands the command policy altered since the last :meth:`reset` (held or clipped)."""
+        return self.command_safety.counts.altered
+
+    @property
+    def safety_counts(self) -> SafetyCounts:
+        """What the command policy did since the last :meth:`reset`, by kind."""
+        return self.command_safety.counts
 
     def reset(self, pose: Mapping[str, float] | np.ndarray | None = None) -> None:
         """Put the robot, standing on both flat feet, in ``pose``; clear every buffer.
@@ -235,8 +244,8 @@ class Plant:
         mujoco.mj_forward(m, d)
         self._tick = 0
         self.servos.reset(q.copy(), DEFAULT_STIFFNESS.copy())
-        self._last_good: JointCommand | None = None
-        self._bad_commands = 0
+        self.command_safety = CommandSafety(self.safety_limits)
+        self.command_safety.reset(q, DEFAULT_STIFFNESS)  # the command in force
         self._events: list[Event] = []
         self._fall_time: float | None = None
         self._pushes: list[tuple[float, float, np.ndarray, float | None]] = []
@@ -279,33 +288,29 @@ class Plant:
         return frame
 
     def apply(self, command: JointCommand) -> bool:
-        """Send a joint command through the command delay line.
+        """Send a joint command, through the command policy, into the command delay line.
 
-        A command the servos refuse (:meth:`~naogait.sim.servos.Servos.check`: a non-finite
-        value, a position outside the joint limits, a stiffness outside [0, 1]) is replaced by
-        the last good command (none is sent before the first good one) and a
-        ``"bad_command"`` event is recorded.
+        The policy (:class:`~naogait.command_safety.CommandSafety`, the same as the LoLA
+        client's) holds the last safe command in place of one with a non-finite value, clips
+        positions to the joint limits, limits each joint's step per cycle and clips stiffness
+        to [0, 1]; the command it returns is sent. Each altered command is counted
+        (:attr:`bad_commands`, :attr:`safety_counts`) and recorded as a ``"bad_command"``
+        event saying what was done.
 
         Returns:
-            True if the command was accepted.
+            True if the command passed unaltered.
 
         Raises:
             InvalidInput: ``command`` is not a :class:`~naogait.signals.JointCommand`.
         """
         if not isinstance(command, JointCommand):
             raise InvalidInput(f"command must be a JointCommand, got {type(command).__name__}")
-        problem = self.servos.check(command)
-        if problem:
-            self._bad_commands += 1
-            self.record_event("bad_command", problem)
-            if self._last_good is None:
-                return False
-            command = self._last_good
-            accepted = False
-        else:
-            self._last_good = command
-            accepted = True
-        self.servos.send(self._tick * self._substeps, command)
+        safety = self.command_safety
+        safe = safety.filter(command)
+        accepted = safe is command
+        if not accepted:
+            self.record_event("bad_command", safety.last_intervention)
+        self.servos.send(self._tick * self._substeps, safe)
         return accepted
 
     def advance(self) -> None:

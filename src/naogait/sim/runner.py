@@ -9,9 +9,10 @@
    errors, noise, quantisation) -> sensor delay line -> :class:`~naogait.signals.SensorFrame`
    (:mod:`naogait.sim.sensor_path`);
 4. ``engine.tick(frame)`` -> :class:`~naogait.signals.JointCommand`;
-5. :meth:`~naogait.sim.plant.Plant.apply`: a command with NaN or out-of-limit values is refused
-   (the last good command is held and the event recorded), a good one enters the command
-   delay line (:mod:`naogait.sim.servos`);
+5. :meth:`~naogait.sim.plant.Plant.apply`: the command policy (:mod:`naogait.command_safety`,
+   the LoLA client's too) holds a non-finite command, clips to the joint limits, limits the
+   step per cycle and clips stiffness (each intervention counted and recorded as an event);
+   the result enters the command delay line (:mod:`naogait.sim.servos`);
 6. the cycle is logged (:class:`~naogait.sim.result.RunLog`);
 7. :meth:`~naogait.sim.plant.Plant.advance`: ``period / timestep`` physics steps; at each step
    the servo law ``tau = clip(kp (q_cmd - q_out), +-s tau_max)`` (``s`` the commanded

@@ -1,10 +1,10 @@
-"""The joint servos of the simulated NAO: command check, command delay line and servo law.
+"""The joint servos of the simulated NAO: command delay line and servo law.
 
 A :class:`~naogait.signals.JointCommand` reaches the motors in three steps:
 
-1. :meth:`Servos.check`: a command with a non-finite value, a position outside the joint
-   limits (with :data:`LIMIT_TOLERANCE` of slack; RHipYawPitch excepted: it is no motor,
-   LHipYawPitch drives both) or a stiffness outside [0, 1] is refused;
+1. :meth:`naogait.sim.plant.Plant.apply` passes it through the command policy
+   (:mod:`naogait.command_safety`: hold a non-finite command, clip to the joint limits, limit
+   the step per cycle, clip stiffness to [0, 1]), the same as the LoLA client's;
 2. :meth:`Servos.send`: an accepted command waits in the command delay line until the physics
    step it is due at (``command_delay`` of :class:`~naogait.sim.gap.LagConfig`);
 3. :meth:`Servos.control`, once per physics step: the newest due command becomes the set
@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 
 from naogait.errors import InvalidInput
-from naogait.model.joints import JOINT_INDEX, JOINT_NAMES
+from naogait.model.joints import JOINT_NAMES
 from naogait.model.postures import WALKING_STIFFNESS
 from naogait.signals import JointCommand
 from naogait.sim.gap import ServoConfig
@@ -40,10 +40,6 @@ from naogait.sim.sensors import NaoIndex
 #: stiffness (:data:`naogait.model.postures.WALKING_STIFFNESS`, thesis 3.4.2).
 DEFAULT_STIFFNESS = np.array([WALKING_STIFFNESS[n] for n in JOINT_NAMES])
 
-#: Slack on the joint limits for commands clipped exactly to them [rad].
-LIMIT_TOLERANCE = 1e-6
-
-_HYP_R = JOINT_INDEX["RHipYawPitch"]
 
 
 class Servos:
@@ -81,12 +77,6 @@ class Servos:
         if config.feedback == "output":
             play_rows = np.nonzero(ix.has_play[ix.actuated])[0]
             self._output_selector[play_rows, ix.play_qadr[ix.actuated][play_rows]] = 1.0
-        # Accepted command range: the joint limits with a little slack; RHipYawPitch is not a
-        # motor (LHipYawPitch drives both), so any finite value passes.
-        self._cmd_low = ix.lower - LIMIT_TOLERANCE
-        self._cmd_high = ix.upper + LIMIT_TOLERANCE
-        self._cmd_low[_HYP_R] = -np.inf
-        self._cmd_high[_HYP_R] = np.inf
         self._delay_steps = delay_steps
         self._queue: deque[tuple[int, np.ndarray, np.ndarray]] = deque()
 
@@ -94,24 +84,6 @@ class Servos:
         """Empty the delay line and hold ``positions`` [rad] at ``stiffness``, both (26,)."""
         self._set(positions, stiffness)
         self._queue = deque()
-
-    def check(self, command: JointCommand) -> str:
-        """Empty string for a command the servos accept, else what is wrong with it."""
-        pos, stiff = command.positions, command.stiffness
-        # NaN fails every comparison, so these two checks also catch non-finite values.
-        if np.all((pos >= self._cmd_low) & (pos <= self._cmd_high)) and \
-                np.all((stiff >= 0.0) & (stiff <= 1.0)):
-            return ""
-        if not command.is_finite():
-            bad = [JOINT_NAMES[i] for i in np.nonzero(~(np.isfinite(pos) & np.isfinite(stiff)))[0]]
-            return f"non-finite values for {', '.join(bad)}"
-        out = (pos < self._cmd_low) | (pos > self._cmd_high)
-        if np.any(out):
-            bad = [f"{JOINT_NAMES[i]}={pos[i]:.4f}" for i in np.nonzero(out)[0]]
-            return f"outside joint limits: {', '.join(bad)}"
-        bad = [f"{JOINT_NAMES[i]}={stiff[i]:.3f}" for i in
-               np.nonzero((stiff < 0.0) | (stiff > 1.0))[0]]
-        return f"stiffness outside [0, 1]: {', '.join(bad)}"
 
     def send(self, step: int, command: JointCommand) -> None:
         """Put ``command``, sent at physics step ``step``, in the delay line.
