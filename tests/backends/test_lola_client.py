@@ -29,7 +29,7 @@ from naogait.walk.footstep_requests import FootstepRequest
 
 CFG = LolaConfig(ramp_up_duration=0.12, crouch_duration=0.06, release_duration=0.036,
                  safe_crouch_duration=0.036, stop_walk_timeout=0.12, answer_deadline=0.03,
-                 silence_timeout=2.0, connect_timeout=2.0)
+                 silence_timeout=2.0, connect_timeout=2.0, reconnect_timeout=0.3)
 RAMP = 10  # frames of CFG.ramp_up_duration
 
 

@@ -16,6 +16,8 @@ walk only once the ramp-up is over).
 
 from __future__ import annotations
 
+import dataclasses
+import logging
 import math
 import socket
 import sys
@@ -26,7 +28,7 @@ from collections.abc import Callable, Iterable
 from naogait.backends.lola_config import LolaConfig
 from naogait.backends.lola_log import LolaRunResult
 from naogait.backends.lola_protocol import LedFrame
-from naogait.backends.lola_safety import SafetySupervisor
+from naogait.backends.lola_safety import Phase, SafetySupervisor
 from naogait.backends.lola_session import Requests, Session
 from naogait.backends.lola_worker import EngineWorker
 from naogait.command_safety import SafetyLimits
@@ -34,6 +36,8 @@ from naogait.errors import InvalidCommand, InvalidInput, NaogaitError
 from naogait.model import NaoModel
 from naogait.signals import Engine
 from naogait.walk.footstep_requests import FootstepRequest
+
+logger = logging.getLogger("naogait.backends.lola")
 
 
 class LolaConnectionError(NaogaitError, ConnectionError):
@@ -161,6 +165,27 @@ class LolaClient:
                         f"{self.config.connect_timeout} s: {exc}") from None
                 time.sleep(0.05)
 
+    def _resumable(self) -> bool:
+        """A run that lost LoLA is worth a reconnection: it had started and not ended.
+
+        After a reconnection the robot is crouched and released, so one is enough.
+        """
+        return (self.config.reconnect_timeout > 0.0 and self.supervisor.safe_reason
+                != "server_restart" and self.supervisor.phase not in (Phase.WAITING,
+                                                                       Phase.DONE))
+
+    def _reconnect(self, deadline: float) -> socket.socket | None:
+        """Connect again before ``deadline`` (``time.monotonic``); None if LoLA is not back."""
+        while time.monotonic() < deadline:
+            sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+            try:
+                sock.connect(self.config.socket_path)
+                return sock
+            except (FileNotFoundError, ConnectionRefusedError):
+                sock.close()
+                time.sleep(0.02)
+        return None
+
     def run(self, duration: float | None = None, stop_event: threading.Event | None = None,
             on_frame: Callable[[LolaClient], None] | None = None) -> LolaRunResult:
         """Connect, ramp up, run the engine, and stop after ``duration`` or on request.
@@ -190,9 +215,34 @@ class LolaClient:
         self.supervisor.reset()
         session = Session(sock, worker, self.supervisor, self._requests, cfg, self._led_cache)
         state = session.state
+        reconnects = 0
+        frame_hook = None if on_frame is None else lambda: on_frame(self)
         try:
-            state.end_reason = session.run(
-                duration, stop_event, None if on_frame is None else lambda: on_frame(self))
+            reason = session.run(duration, stop_event, frame_hook)
+            if reason in ("disconnected", "silent") and self._resumable():
+                deadline = time.monotonic() + cfg.reconnect_timeout
+                lost_in = self.supervisor.phase
+                self.supervisor.resume_after_restart()
+                while time.monotonic() < deadline:  # a LoLA going down may still accept
+                    sock.close()
+                    new = self._reconnect(deadline)
+                    if new is None:
+                        break
+                    sock = new
+                    resumed = dataclasses.replace(
+                        cfg, first_packet_timeout=max(deadline - time.monotonic(), 0.01))
+                    session = Session(sock, worker, self.supervisor, self._requests, resumed,
+                                      self._led_cache, state)
+                    again = session.run(duration, stop_event, frame_hook)
+                    if self.supervisor.phase is not Phase.WAITING:  # LoLA answered
+                        logger.warning("LoLA came back: the robot was crouched from its "
+                                       "measured pose and released")
+                        reconnects += 1
+                        reason = "server_restart" if again == "stopped" else again
+                        break
+                if not reconnects:
+                    self.supervisor.phase = lost_in  # report the phase LoLA was lost in
+            state.end_reason = reason
         finally:
             sys.setswitchinterval(old_switch)
             worker.close()
@@ -203,5 +253,8 @@ class LolaClient:
             skipped_packets=state.skipped, late_packets=state.late_packets,
             engine_errors=state.engine_errors,
             non_finite_commands=self.supervisor.non_finite_commands,
+            reconnects=reconnects, repeated_packets=state.repeated_packets,
+            truncated_packets=state.truncated_packets,
+            command_safety=self.supervisor.safety_counts.as_dict(),
             safe_reason=self.supervisor.safe_reason,
             final_phase=self.supervisor.phase.name.lower(), log=state.log)

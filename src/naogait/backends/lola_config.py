@@ -69,6 +69,12 @@ class LolaConfig:
     assembly_timeout: float = 0.002  # [s] longest pause inside one packet; packets are 12 ms
     #                                  apart, so a longer pause ends a (short) packet
     late_packet_factor: float = 1.1  # [-] a gap over 1.1 x period is a late packet (Nao Devils)
+    reconnect_timeout: float = 2.0  # [s] after LoLA left (closed, reset or silent): how long
+    #                                 to retry connecting and wait for a packet; a LoLA back
+    #                                 within it gets the robot crouched from its measured pose
+    #                                 and released (lola_client); 0: do not reconnect
+    repeat_window: int = 8  # [packets] a packet equal, byte for byte, to one of the last 8 is
+    #                         counted as a repeat (noisy IMU and FSR never repeat 896 bytes)
 
     # --- unit and sign conversions (one named setting each; lola.md "Sign and unit notes") --
     accelerometer_sign: float = -1.0  # [-] LoLA's raw vector points like gravity (-9.81 z
@@ -133,7 +139,11 @@ class LolaConfig:
             raise InvalidInput(
                 f"LolaConfig.battery_layout must be one of {sorted(BATTERY_LAYOUTS)}, "
                 f"got {self.battery_layout!r}")
-        for name in ("max_stale_frames", "fall_confirm_frames", "temperature_status_limit"):
+        if not (math.isfinite(self.reconnect_timeout) and self.reconnect_timeout >= 0.0):
+            raise InvalidInput("LolaConfig.reconnect_timeout must be a finite number >= 0, "
+                               f"got {self.reconnect_timeout!r}")
+        for name in ("max_stale_frames", "fall_confirm_frames", "temperature_status_limit",
+                     "repeat_window"):
             value = getattr(self, name)
             if not (isinstance(value, int) and value >= 1):
                 raise InvalidInput(f"LolaConfig.{name} must be an integer >= 1, got {value!r}")

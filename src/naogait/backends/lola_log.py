@@ -16,7 +16,8 @@ LED_STATES: tuple[str, ...] = ("standing", "walking", "fallen", "error")
 #: Battery entries in the order of the log's ``battery`` columns (whatever the wire layout).
 BATTERY_FIELDS: tuple[str, ...] = ("charge", "status", "current", "temperature")
 #: Why a run ended.
-END_REASONS: tuple[str, ...] = ("stopped", "disconnected", "silent", "no_valid_packet")
+END_REASONS: tuple[str, ...] = ("stopped", "disconnected", "silent", "no_valid_packet",
+                                 "server_restart")
 
 
 @dataclass
@@ -92,7 +93,9 @@ class LolaRunResult:
 
     Attributes:
         end_reason: ``"stopped"`` (stop sequence finished), ``"disconnected"``, ``"silent"``
-            or ``"no_valid_packet"`` (none within ``first_packet_timeout`` of packets).
+            (and LoLA did not come back within ``reconnect_timeout``), ``"no_valid_packet"``
+            (none within ``first_packet_timeout`` of packets) or ``"server_restart"`` (LoLA
+            left and came back; the robot was crouched from its measured pose and released).
         frames: Packets answered or refused (reads).
         ticks: Engine ticks whose command arrived in time.
         missed_deadlines: Frames the engine did not answer by the deadline.
@@ -101,6 +104,12 @@ class LolaRunResult:
         late_packets: Gaps between packets over ``late_packet_factor`` x period.
         engine_errors: Ticks that raised.
         non_finite_commands: Engine commands refused for NaN or inf.
+        reconnects: Times LoLA left and the client connected again.
+        repeated_packets: Packets equal to one of the last ``repeat_window`` (a stale repeat;
+            LoLA packets carry no sequence number, so reordering cannot be told otherwise).
+        truncated_packets: Packets cut short by the connection closing.
+        command_safety: What the command policy did (:class:`~naogait.command_safety.
+            SafetyCounts`).
         safe_reason: Why the safe crouch was entered, or None.
         final_phase: Phase at the end, lower-case.
         log: The per-frame log.
@@ -118,6 +127,10 @@ class LolaRunResult:
     safe_reason: str | None
     final_phase: str
     log: LolaLog
+    reconnects: int = 0
+    repeated_packets: int = 0
+    truncated_packets: int = 0
+    command_safety: dict[str, int] = field(default_factory=dict)
 
     def summary(self) -> dict[str, object]:
         """The scalar fields as a JSON-friendly mapping."""
@@ -126,4 +139,7 @@ class LolaRunResult:
                 "skipped_packets": self.skipped_packets, "late_packets": self.late_packets,
                 "engine_errors": self.engine_errors,
                 "non_finite_commands": self.non_finite_commands,
-                "safe_reason": self.safe_reason, "final_phase": self.final_phase}
+                "safe_reason": self.safe_reason, "final_phase": self.final_phase,
+                "reconnects": self.reconnects, "repeated_packets": self.repeated_packets,
+                "truncated_packets": self.truncated_packets,
+                "command_safety": dict(self.command_safety)}

@@ -166,7 +166,8 @@ class PeerResult:
         answers: Actuator maps received.
         applied: Cycles that applied a new valid map.
         held: Cycles without a new valid map (the previous command held).
-        bad_packets: Maps refused (or undecodable bytes discarded).
+        bad_packets: Maps refused (or undecodable bytes discarded), truncated ones included.
+        truncated: Answers cut short by the client leaving (counted in ``bad_packets`` too).
         clients: Clients served.
         disconnects: Clients that left.
         overruns: Real time: cycles that started late by more than a period.
@@ -174,6 +175,8 @@ class PeerResult:
         fell: The simulated robot fell.
         fall_time: When [s], or None.
         leds: The last LEDs received, or None.
+        command_safety: What the simulation's command policy did
+            (:class:`~naogait.command_safety.SafetyCounts`), if the simulation reports it.
     """
 
     frames: int = 0
@@ -181,6 +184,7 @@ class PeerResult:
     applied: int = 0
     held: int = 0
     bad_packets: int = 0
+    truncated: int = 0
     clients: int = 0
     disconnects: int = 0
     overruns: int = 0
@@ -188,13 +192,16 @@ class PeerResult:
     fell: bool = False
     fall_time: float | None = None
     leds: LedFrame | None = None
+    command_safety: dict[str, int] | None = None
 
     def summary(self) -> dict[str, Any]:
         """The counters as a JSON-friendly mapping."""
         return {"frames": self.frames, "answers": self.answers, "applied": self.applied,
-                "held": self.held, "bad_packets": self.bad_packets, "clients": self.clients,
+                "held": self.held, "bad_packets": self.bad_packets,
+                "truncated": self.truncated, "clients": self.clients,
                 "disconnects": self.disconnects, "overruns": self.overruns,
-                "sim_time": self.sim_time, "fell": self.fell, "fall_time": self.fall_time}
+                "sim_time": self.sim_time, "fell": self.fell, "fall_time": self.fall_time,
+                "command_safety": self.command_safety}
 
 
 class _Gone(Exception):
@@ -267,6 +274,8 @@ class LolaPeer:
         res.sim_time = float(self.sim.time)
         res.fell = bool(self.sim.fallen)
         res.fall_time = self.sim.fall_time
+        counts = getattr(self.sim, "safety_counts", None)
+        res.command_safety = None if counts is None else counts.as_dict()
         return res
 
     # ------------------------------------------------------------------ the loop
@@ -380,8 +389,7 @@ class LolaPeer:
         self.result.clients += 1
         if self.config.reset_on_connect and self.result.clients > 1:
             self._start_robot()
-        self._unpacker = msgpack.Unpacker(raw=False, strict_map_key=True,
-                                          max_buffer_size=self.config.max_answer_bytes)
+        self._new_unpacker()
         self._sent_since_connect = 0
         logger.info("client connected")
         return conn
@@ -433,10 +441,13 @@ class LolaPeer:
                     return newest, count
                 continue
             except (ConnectionResetError, BrokenPipeError) as exc:
+                self._count_truncated()
                 raise _Gone(str(exc)) from None
             if not chunk:
+                self._count_truncated()
                 raise _Gone("closed by the client")
             try:
+                self._fed += len(chunk)
                 self._unpacker.feed(chunk)
                 for message in self._unpacker:
                     res.answers += 1
@@ -456,8 +467,21 @@ class LolaPeer:
                 res.bad_packets += 1
                 count += 1
                 logger.warning("undecodable bytes from the client discarded: %s", exc)
-                self._unpacker = msgpack.Unpacker(raw=False, strict_map_key=True,
-                                                  max_buffer_size=self.config.max_answer_bytes)
+                self._new_unpacker()
+
+    def _new_unpacker(self) -> None:
+        """A fresh answer decoder (a new client, or after undecodable bytes)."""
+        self._unpacker = msgpack.Unpacker(raw=False, strict_map_key=True,
+                                          max_buffer_size=self.config.max_answer_bytes)
+        self._fed = 0
+
+    def _count_truncated(self) -> None:
+        """The client left in the middle of an answer: count the partial map as refused."""
+        if self._fed > self._unpacker.tell():
+            self.result.bad_packets += 1
+            self.result.truncated += 1
+            logger.warning("client left after %d bytes of an answer",
+                           self._fed - self._unpacker.tell())
 
 
 def _bind(path: str) -> socket.socket:

@@ -32,6 +32,9 @@ Phases:
   ``fall_tilt`` for ``fall_confirm_frames`` frames, or the engine reporting ``fallen``), or when
   a joint's temperature status reaches ``temperature_status_limit``. A stop (requested
   before or after the fault) releases the stiffness once the safe crouch is reached.
+  After LoLA came back (:meth:`SafetySupervisor.resume_after_restart`): from the measured
+  pose and stiffness of its first valid packet (what the robot does after the outage is
+  unknown), with reason ``server_restart``, then released; the engine is not resumed.
 
 A stale frame is answered with the last good command: the newest engine command that arrived
 (even late), else the last one sent. A non-finite engine command is never used: it counts as a
@@ -75,7 +78,8 @@ class Phase(Enum):
 
 
 #: Why the client entered the safe crouch.
-SAFE_REASONS: tuple[str, ...] = ("missed_frames", "fall", "temperature", "engine_error")
+SAFE_REASONS: tuple[str, ...] = ("missed_frames", "fall", "temperature", "engine_error",
+                                  "server_restart")
 
 
 def crouch_pose() -> np.ndarray:
@@ -178,6 +182,7 @@ class SafetySupervisor:
         self.safe_reason: str | None = None
         self.stale_frames = 0
         self.safety = CommandSafety(self._limits)
+        self._restarted = False
         self._k = 0
         self._tilted_frames = 0
         self._button_was_pressed = False
@@ -256,6 +261,18 @@ class SafetySupervisor:
             self._enter(Phase.STOPPING)
         # SAFE: the safe crouch is finished first, then released (see _output)
 
+    def resume_after_restart(self) -> None:
+        """LoLA left and came back: at its first valid packet, crouch safely, then release.
+
+        The counters and the command policy's totals are kept; the stop is requested, so the
+        run ends once the robot is released.
+        """
+        self.phase = Phase.WAITING
+        self._restarted = True
+        self._stop_requested = True
+        self._tilted_frames = 0
+        self._k = 0
+
     @property
     def stop_requested(self) -> bool:
         """True once :meth:`request_stop` was called."""
@@ -271,13 +288,16 @@ class SafetySupervisor:
             Whether the engine must be told to stand (chest button while walking).
         """
         frame = packet.frame
-        if self.phase is Phase.WAITING and not self._stop_requested:
+        if self.phase is Phase.WAITING and (self._restarted or not self._stop_requested):
             self._start_q = frame.joint_positions.copy()
             self._hold_q = self._holding_pose(self._start_q)
             self._start_stiffness = np.clip(packet.stiffness, 0.0, 1.0)
             self.safety.reset(self._start_q, self._start_stiffness)
             self._last = self._guard(self._start_q, self._start_stiffness)
             self._enter(Phase.RAMP_UP)
+            if self._restarted:
+                self._restarted = False
+                self._enter_safe("server_restart")
         tilt = torso_tilt(frame.torso_angles, frame.accel)
         watched = self.phase in (Phase.RAMP_UP, Phase.RUNNING, Phase.STOPPING,
                                  Phase.CROUCHING)  # fmt: skip

@@ -27,6 +27,7 @@ import math
 import socket
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -139,6 +140,8 @@ class RunState:
     missed: int = 0
     skipped: int = 0
     late_packets: int = 0
+    repeated_packets: int = 0
+    truncated_packets: int = 0
     engine_errors: int = 0
     end_reason: str = "stopped"
     malformed: dict[str, int] = field(default_factory=dict)
@@ -157,17 +160,18 @@ class Session:
         requests: Walk requests from other threads.
         config: Client settings.
         leds: LED frame cache, shared between runs (state, ear progress in tenths) -> frame.
+        state: Counters to continue (a session after a reconnection); default new ones.
     """
 
     def __init__(self, sock: socket.socket, worker: EngineWorker, supervisor: SafetySupervisor,
                  requests: Requests, config: LolaConfig,
-                 leds: dict[tuple[str, int], LedFrame]) -> None:
+                 leds: dict[tuple[str, int], LedFrame], state: RunState | None = None) -> None:
         self.sock = sock
         self.worker = worker
         self.supervisor = supervisor
         self.requests = requests
         self.config = config
-        self.state = RunState()
+        self.state = state if state is not None else RunState()
         self._led_cache = leds
 
     def run(self, duration: float | None, stop_event: threading.Event | None,
@@ -190,11 +194,18 @@ class Session:
         reader = PacketReader(sock, cfg)
         run_frames = None if duration is None else round(duration / cfg.period)
         previous_arrival = math.nan
-        seq = 0
+        seq = self.state.frames  # frame numbers stay unique after a reconnection
+        recent: deque[bytes] = deque(maxlen=cfg.repeat_window)
+        first_frame = state.frames
         while True:
             try:
                 raw = reader.read()
             except Disconnected as exc:
+                if exc.partial_bytes:
+                    state.truncated_packets += 1
+                    state.malformed["size"] = state.malformed.get("size", 0) + 1
+                    self._report("truncated", "LoLA closed the connection after %d bytes of a "
+                                 "packet", exc.partial_bytes)
                 logger.warning("%s", exc)
                 return "disconnected"
             except Silent as exc:
@@ -208,6 +219,12 @@ class Session:
             previous_arrival = raw.arrival
             if gap > cfg.late_packet_factor * cfg.period and raw.skipped == 0:
                 state.late_packets += 1
+            if raw.data is not None:
+                if raw.data in recent:  # LoLA packets carry no sequence number: only a
+                    state.repeated_packets += 1  # byte-for-byte repeat can be told
+                    self._report("repeated", "LoLA packet repeats one of the last %d",
+                                 cfg.repeat_window)
+                recent.append(raw.data)
 
             # requests from other threads
             stop, calls, walk, walk_dirty = self.requests.take()
@@ -294,7 +311,7 @@ class Session:
                 on_frame()
             if sup.done:
                 return "stopped"
-            if sup.phase is Phase.WAITING and state.frames * cfg.period > (
+            if sup.phase is Phase.WAITING and (state.frames - first_frame) * cfg.period > (
                     cfg.first_packet_timeout):
                 logger.error("no valid LoLA packet in %d packets", state.frames)
                 return "no_valid_packet"

@@ -4,7 +4,7 @@ Bytes that arrive together (no pause longer than ``assembly_timeout``) form one 
 k x 896 bytes holds k packets, of which the newest is used and the older ones are counted as
 skipped (the client was late); any other size is a malformed read. Nothing for
 ``silence_timeout`` (``first_packet_timeout`` before the first packet) raises :class:`Silent`,
-a closed or reset connection :class:`Disconnected`.
+a closed or reset connection :class:`Disconnected` (with the bytes of a packet cut short).
 """
 
 from __future__ import annotations
@@ -21,7 +21,11 @@ _RECV_SIZE = 16 * SENSOR_PACKET_SIZE
 
 
 class Disconnected(NaogaitError):
-    """The peer closed the socket."""
+    """The peer closed the socket; ``partial_bytes`` of a packet had arrived (0: none)."""
+
+    def __init__(self, message: str, partial_bytes: int = 0) -> None:
+        super().__init__(message)
+        self.partial_bytes = partial_bytes
 
 
 class Silent(NaogaitError):
@@ -79,6 +83,8 @@ class PacketReader:
                 buf += self._recv()
             except TimeoutError:
                 break
+            except Disconnected as exc:  # closed in the middle of a packet
+                raise Disconnected(str(exc), len(buf) % SENSOR_PACKET_SIZE) from None
         count, rest = divmod(len(buf), SENSOR_PACKET_SIZE)
         if rest:
             return RawRead(None, len(buf), 0, arrival)
