@@ -6,6 +6,9 @@ engine on its own thread (:class:`~naogait.backends.lola_worker.EngineWorker`) a
 packets with a :class:`~naogait.backends.lola_session.Session` (read, decode, supervise, tick
 within the deadline, answer, log; the steps are listed there) until the stop sequence of the
 :class:`~naogait.backends.lola_safety.SafetySupervisor` (stand, crouch, release) ends.
+If LoLA leaves during the run (closed, reset, silent) the client connects again within
+``reconnect_timeout``; a LoLA that comes back gets the robot crouched from its measured pose
+and released, and the run ends as ``server_restart`` (the engine is not resumed).
 
 Walk commands (:meth:`LolaClient.command`, :meth:`~LolaClient.walk_to`,
 :meth:`~LolaClient.set_footsteps`, :meth:`~LolaClient.stand`,
