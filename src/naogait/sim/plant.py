@@ -71,7 +71,8 @@ class Event:
     Attributes:
         time: Simulation time [s].
         kind: ``"bad_command"``, ``"fall"``, ``"push"``, ``"ball_release"``, ``"ball_impact"``,
-            ``"ball_caught"``, ``"tilt_release"``, ``"command"``.
+            ``"ball_caught"``, ``"tilt_release"``, ``"command"``, ``"fault_start"``,
+            ``"fault_end"`` (:mod:`naogait.sim.faults`).
         detail: Human-readable detail.
     """
 

@@ -201,13 +201,13 @@ class RunLog:
         self.qpos = np.empty((n, plant.mj_model.nq))
         self.sensordata = np.empty((n, plant.mj_model.nsensordata))
 
-    def record(self, k: int, frame: SensorFrame, cmd: JointCommand, walk: np.ndarray,
+    def record(self, k: int, frame: SensorFrame | None, cmd: JointCommand, walk: np.ndarray,
                telemetry: Telemetry | None) -> None:
         """Store cycle ``k``.
 
         Args:
             k: Cycle index.
-            frame: The frame the engine received.
+            frame: The frame the engine received (``None``: none, a dropped frame).
             cmd: The engine's command.
             walk: Walk velocity in force (vx, vy, vtheta) [m/s, m/s, rad/s].
             telemetry: The engine's telemetry; ``None`` leaves the references NaN.
@@ -223,11 +223,12 @@ class RunLog:
         a["walk_command"][k] = walk
         a["cmd_positions"][k] = cmd.positions
         a["cmd_stiffness"][k] = cmd.stiffness
-        a["meas_joints"][k] = frame.joint_positions
-        a["meas_gyro"][k] = frame.gyro
-        a["meas_accel"][k] = frame.accel
-        a["meas_fsr"][k] = frame.fsr
-        a["meas_torso_angles"][k] = frame.torso_angles
+        if frame is not None:  # a dropped frame leaves the readings NaN
+            a["meas_joints"][k] = frame.joint_positions
+            a["meas_gyro"][k] = frame.gyro
+            a["meas_accel"][k] = frame.accel
+            a["meas_fsr"][k] = frame.fsr
+            a["meas_torso_angles"][k] = frame.torso_angles
         a["true_fsr"][k] = contact.fsr
         a["torso_pos"][k] = d.xpos[ix.torso_body]
         a["torso_xmat"][k] = d.site_xmat[ix.torso_site]

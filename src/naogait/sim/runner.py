@@ -34,6 +34,7 @@ import numpy as np
 from naogait.errors import InvalidInput
 from naogait.signals import Engine, JointCommand, SensorFrame
 from naogait.sim.disturbances import Disturbance, PendulumBall, Push, TiltRelease
+from naogait.sim.faults import SensorFault, SensorFaults
 from naogait.sim.plant import Plant
 from naogait.sim.result import RunLog, SimResult, summarize
 from naogait.sim.video import VideoRecorder
@@ -86,9 +87,10 @@ class Simulation(Plant):
             video: str | Path | None = None, log: str | Path | None = None,
             progress: bool = False, pose: Mapping[str, float] | np.ndarray | None = None,
             stop_after_fall: float = 1.0,
-            on_cycle: Callable[[Simulation, SensorFrame, JointCommand], None] | None = None,
+            on_cycle: Callable[[Simulation, SensorFrame | None, JointCommand], None] | None = None,
             start: Callable[[Engine], None] | None = None,
             until: Callable[[Simulation], bool] | None = None,
+            faults: SensorFaults | Sequence[SensorFault] = (),
             ) -> SimResult:
         """Run ``engine`` in closed loop for ``duration`` seconds.
 
@@ -110,6 +112,10 @@ class Simulation(Plant):
                 due at t = 0 (e.g. ``lambda e: e.walk_to(1.0, 0.0, 0.0)``).
             until: Called at the end of every cycle; the run ends at the first cycle it
                 returns True.
+            faults: Sensor faults on the frames the engine receives
+                (:mod:`naogait.sim.faults`): a :class:`~naogait.sim.faults.SensorFaults` or a
+                sequence of faults (then seeded with the simulation's seed). The frame the
+                engine got is what the log's ``meas_*`` hold (NaN for a dropped frame).
 
         Returns:
             The :class:`~naogait.sim.result.SimResult`. Its ``log`` holds per-cycle arrays:
@@ -120,11 +126,12 @@ class Simulation(Plant):
             ``torso_pos``, ``torso_rpy``, ``com``, ``zmp`` (net CoP), ``cop_left``,
             ``cop_right`` (world), ``foot_force`` (2,), ``sole_tilt`` (2,), ``sole_pos``
             (2, 3), ``com_ref``, ``zmp_ref`` (engine telemetry, NaN if none), ``support``
-            (0 left, 1 right, -1 unknown), ``fallen``.
+            (0 left, 1 right, -1 unknown), ``fallen``; with faults also ``frame_faults``
+            (per cycle the bit mask of the faults that changed the frame).
 
         Raises:
-            InvalidInput: bad duration, command, disturbance, or an engine period that differs
-                from the simulation's.
+            InvalidInput: bad duration, command, disturbance, fault, or an engine period that
+                differs from the simulation's.
         """
         try:
             duration = float(duration)
@@ -138,6 +145,8 @@ class Simulation(Plant):
             if not isinstance(dist, Push | PendulumBall | TiltRelease):
                 raise InvalidInput(f"disturbances must be Push, PendulumBall or TiltRelease, "
                                    f"got {type(dist).__name__}")
+        if not isinstance(faults, SensorFaults):
+            faults = SensorFaults(faults)
         engine_period = engine.period
         if abs(float(engine_period) - self.period) > 1e-9:
             raise InvalidInput(f"engine.period {engine_period} s differs from the simulation's "
@@ -148,6 +157,8 @@ class Simulation(Plant):
             dist.start(self)
         n = max(1, round(duration / self.period))
         logger = RunLog(n, self)
+        injector = faults.injector(self.seed) if faults else None
+        fault_mask = np.zeros(n, dtype=np.int64) if injector is not None else None
         recorder = None if video is None else VideoRecorder(self, video)
         bar = None
         if progress:
@@ -174,7 +185,10 @@ class Simulation(Plant):
                     start(engine)
                 for dist in disturbances:
                     dist.before_cycle(self)
-                frame = self.sensor_frame()
+                frame: SensorFrame | None = self.sensor_frame()
+                if injector is not None:
+                    frame = injector.apply(self, frame)
+                    fault_mask[k] = injector.mask
                 cmd = engine.tick(frame)
                 self.apply(cmd)
                 if on_cycle is not None:
@@ -199,7 +213,11 @@ class Simulation(Plant):
                 bar.close()
             if recorder is not None:
                 recorder.close()
-        result = summarize(self, logger.arrays(), start_position, heading0)
+        arrays = logger.arrays()
+        if injector is not None:
+            injector.finish(self)
+            arrays["frame_faults"] = fault_mask[:logger.n]
+        result = summarize(self, arrays, start_position, heading0)
         if log is not None:
             result.save_log(log)
         return result
