@@ -45,6 +45,14 @@ frame at all) holds the last estimate, grows its covariance by ``Q`` and counts 
 a row or ``max_dropouts_in_window`` within the last ``dropout_window`` cycles; the engine then
 runs open loop. A missing gyro z reads as 0 (it only enters through small cross terms); a
 missing FSR reading means no double contact.
+
+A dead inertial board need not deliver NaN: it may repeat its last readings or read zeros.
+A live IMU's noise never repeats its six readings (gyro and accelerometer) bit for bit while
+the robot moves, so readings that do, for ``max_frozen_cycles`` cycles in a row while the
+joint readings change, are taken as a frozen IMU (:attr:`AttitudeEstimate.imu_frozen`): from
+then on they count as missing, like NaN, until they change again. A robot standing still
+with a frozen IMU is not told from a quiet one (its joints do not change either); the first
+steps then show it.
 """
 
 from __future__ import annotations
@@ -119,6 +127,12 @@ class AttitudeConfig:
         max_dropouts_in_window: Dropouts within the window that raise ``sensors_lost``; 20
             (20 % of the cycles).
         initial_rate_std: Rate standard deviation of the first estimate [rad/s]; 0.1.
+        max_frozen_cycles: Cycles in a row of IMU readings bit-identical to the previous
+            ones while the joint readings change, after which the IMU is taken as frozen
+            (module docstring) [-]; 3 (30 ms): the gyro's noise (0.005 rad/s, several
+            quanta) makes an exact repeat of all six readings of a live IMU practically
+            impossible even once, and 30 ms of a frozen rate tilt the estimate by at most
+            0.01 rad at a walk's rates.
     """
 
     gyro_rate_noise: float = 0.02
@@ -136,6 +150,7 @@ class AttitudeConfig:
     dropout_window: int = 100
     max_dropouts_in_window: int = 20
     initial_rate_std: float = 0.1
+    max_frozen_cycles: int = 3
 
     def __post_init__(self) -> None:
         for name in ("gyro_rate_noise", "tilt_acceleration_noise", "accel_angle_noise_sagittal",
@@ -147,7 +162,8 @@ class AttitudeConfig:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise InvalidInput(f"AttitudeConfig.{name} must be positive and finite, "
                                    f"got {value!r}")  # fmt: skip
-        for name in ("max_consecutive_dropouts", "dropout_window", "max_dropouts_in_window"):
+        for name in ("max_consecutive_dropouts", "dropout_window", "max_dropouts_in_window",
+                     "max_frozen_cycles"):  # fmt: skip
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise InvalidInput(f"AttitudeConfig.{name} must be a positive integer, "
@@ -195,6 +211,7 @@ class AttitudeEstimate:
         sensors_lost: Dropouts exceeded the configured limits: run open loop.
         calibrated: The gyro offset has been calibrated (or set).
         initialised: At least one good reading has been filtered.
+        imu_frozen: The IMU's readings are frozen (module docstring); they count as missing.
     """
 
     roll: float
@@ -211,6 +228,7 @@ class AttitudeEstimate:
     sensors_lost: bool
     calibrated: bool
     initialised: bool
+    imu_frozen: bool = False
 
     @property
     def valid(self) -> bool:
@@ -320,6 +338,9 @@ class AttitudeEstimator:
         self._total = 0
         self._window: deque[bool] = deque(maxlen=c.dropout_window)
         self._window_count = 0
+        self._prev_imu: tuple[float, ...] | None = None
+        self._prev_joints: np.ndarray | None = None
+        self._frozen_count = 0
         self._restart_calibration_window()
         self.last: AttitudeEstimate | None = None
 
@@ -379,6 +400,9 @@ class AttitudeEstimator:
         gx, gy, gz = float(gyro[0]), float(gyro[1]), float(gyro[2])
         if not (math.isfinite(gx) and math.isfinite(gy) and np.all(np.isfinite(accel))
                 and np.all(np.isfinite(rot))):  # fmt: skip
+            return self._dropout(support)
+        if self._frozen(frame, (gx, gy, gz, float(accel[0]), float(accel[1]),
+                                float(accel[2]))):  # fmt: skip
             return self._dropout(support)
         if not math.isfinite(gz):
             gz = 0.0
@@ -453,6 +477,17 @@ class AttitudeEstimator:
         return self._emit(support, double, held=False)
 
     # ------------------------------------------------------------------ helpers
+    def _frozen(self, frame: SensorFrame, imu: tuple[float, ...]) -> bool:
+        """True while the IMU counts as frozen (module docstring); updates the count."""
+        joints = frame.joint_positions
+        if imu != self._prev_imu:
+            self._frozen_count = 0
+        elif not np.array_equal(joints, self._prev_joints, equal_nan=True):
+            self._frozen_count += 1
+        self._prev_imu = imu
+        self._prev_joints = joints
+        return self._frozen_count >= self.config.max_frozen_cycles
+
     def _calibrate_sample(self, gyro: np.ndarray, accel: np.ndarray, rot: np.ndarray) -> None:
         c = self.config
         n = self._cal_n
@@ -528,6 +563,7 @@ class AttitudeEstimator:
             support=support, double_contact=double, held=held,
             consecutive_dropouts=self._consecutive, total_dropouts=self._total,
             sensors_lost=lost, calibrated=self._calibration is not None,
-            initialised=self._initialised)  # fmt: skip
+            initialised=self._initialised,
+            imu_frozen=self._frozen_count >= c.max_frozen_cycles)  # fmt: skip
         self.last = est
         return est

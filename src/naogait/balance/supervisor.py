@@ -240,8 +240,9 @@ class BalanceSupervisor:
                     f"no still standing for {c.calibration_timeout:.1f} s: standing until the "
                     f"robot is still"))  # fmt: skip
         if self.mode is LoopMode.CLOSED_LOOP and est.sensors_lost:
+            frozen = " (IMU frozen)" if est.imu_frozen else ""
             self._switch(LoopMode.SENSORS_LOST, time, "sensors_lost",
-                         f"{est.consecutive_dropouts} consecutive dropouts, "
+                         f"{est.consecutive_dropouts} consecutive dropouts{frozen}, "
                          f"{est.total_dropouts} in total: open loop")
         elif self.mode is LoopMode.SENSORS_LOST and est.calibrated \
                 and self._good >= self._recovery_cycles:
