@@ -24,6 +24,7 @@ def _register() -> None:
     from naogait.cli.reproduce import reproduce
     from naogait.cli.robot import robot
     from naogait.cli.sim_lola import sim_lola
+    from naogait.cli.soak import soak
     from naogait.cli.walk import walk
 
     main.add_command(bench)
@@ -34,6 +35,7 @@ def _register() -> None:
     main.add_command(reproduce)
     main.add_command(robot)
     main.add_command(sim_lola)
+    main.add_command(soak)
     main.add_command(walk)
 
 
