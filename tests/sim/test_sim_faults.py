@@ -114,7 +114,7 @@ def test_a_stale_frame_is_the_last_delivered_frame_again() -> None:
 
 
 def test_a_window_limits_a_fault_in_time() -> None:
-    out, masks, host = inject(SensorFaults([FrameDrops(1.0, start=1.0, end=2.0)]), 300)
+    out, _, host = inject(SensorFaults([FrameDrops(1.0, start=1.0, end=2.0)]), 300)
     lost = [k for k, f in enumerate(out) if f is None]
     assert lost == list(range(100, 200))
     assert [(e.kind, round(e.time, 2)) for e in host.events] == [("fault_start", 1.0),
