@@ -367,3 +367,24 @@ def test_ground_poses_rock_on_the_right_edge():
     heel = g_s @ np.array([model.foot.heel_x, 0.0, 0.0, 1.0])
     assert toe[2] < 0.002 and heel[2] > 0.01
     np.testing.assert_allclose(ground_from_support(0.0, 0.0, outline), np.eye(4), atol=1e-15)
+
+
+def test_an_imu_frozen_while_the_joints_move_counts_as_missing():
+    """Readings repeated bit for bit while the joints change are a frozen IMU (3 cycles);
+    repeats while the robot is still (a noise-free synthetic robot) are not, so such a robot
+    still calibrates."""
+    est = AttitudeEstimator(T)
+    rot = np.eye(3)
+
+    def frame(k: int, joints: float) -> SensorFrame:
+        return SensorFrame(time=k * T, joint_positions=np.full(26, joints),
+                           gyro=np.zeros(3), accel=np.array([0.0, 0.0, G]), fsr=DOUBLE)
+
+    moving = [est.step(frame(k, 0.001 * k), rot, "left") for k in range(10)]
+    assert [e.held for e in moving] == [False] * 3 + [True] * 7
+    assert moving[-1].imu_frozen and moving[-1].consecutive_dropouts == 7
+    assert moving[-1].sensors_lost
+    still = [est.step(frame(k, 0.0), rot, "left", standing=True) for k in range(10, 200)]
+    assert still[0].imu_frozen  # the joints still changed once, to 0
+    assert not still[1].imu_frozen and not still[1].held
+    assert est.calibrated

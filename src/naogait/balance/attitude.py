@@ -480,10 +480,11 @@ class AttitudeEstimator:
     def _frozen(self, frame: SensorFrame, imu: tuple[float, ...]) -> bool:
         """True while the IMU counts as frozen (module docstring); updates the count."""
         joints = frame.joint_positions
-        if imu != self._prev_imu:
-            self._frozen_count = 0
-        elif not np.array_equal(joints, self._prev_joints, equal_nan=True):
+        if imu == self._prev_imu and not np.array_equal(joints, self._prev_joints,
+                                                        equal_nan=True):  # fmt: skip
             self._frozen_count += 1
+        else:  # the IMU changed, or the robot is still and a repeat tells nothing
+            self._frozen_count = 0
         self._prev_imu = imu
         self._prev_joints = joints
         return self._frozen_count >= self.config.max_frozen_cycles
