@@ -43,16 +43,18 @@ Slowing down. After an adjustment larger than ``slowdown_distance`` the walk com
 scaled by ``slowdown_factor``, recovering linearly to 1 over ``slowdown_recovery``: the
 robot leaves the walk's speed until it has caught itself.
 
-Tried on the training seeds 0-3 and removed (``docs/balance-design.md``): a deadband on
+Tried on the training seeds 0-5 and removed (``docs/balance-design.md``): a deadband on
 ``delta_T`` (30 and 40 mm: the undisturbed walk fell in 1-3 of 4); a round deadband of
-15 mm on ``e`` (sagittal errors the ankle holds made long backward steps); an error against the
-plan's capture point instead of the gait's own (the plan follows the adjusted footsteps, so
-the adjustment undid itself and oscillated: 3 of 4 undisturbed walks fell); a target that
-only grows within a step; emergency steps that touch down early (80-120 ms from the
-decision) when the target falls short of the region by 2 cm: the swing leg could not reach
-the target in that time, and 4 of 4 walks fell to 1.5 N s pushes that 2 of 4 survived
-without; ignoring the step-timing delays of an adjusted step; and limiting ``t_r`` in (2) to
-0.12 s.
+15 mm on ``e`` (sagittal errors the ankle holds made long backward steps); an error against
+the plan's capture point instead of the gait's own (the plan follows the adjusted
+footsteps, so the adjustment undid itself and oscillated: 3 of 4 undisturbed walks fell); a
+target that only grows within a step; emergency steps that touch down early (80-120 ms from
+the decision) when the target falls short of the region by 2 cm: the swing leg could not
+reach the target in that time, and 4 of 4 walks fell to 1.5 N s pushes that 2 of 4
+survived without; ignoring the step-timing delays of an adjusted step; limiting ``t_r`` in
+(2) to 0.12 s; no slowing down (34 falls against 32); and a larger footstep region for the
+adjusted steps (reach fractions 0.6 and 0.8 of the leg, which the IK reaches at touchdown:
+no fewer falls to sagittal pushes, 27 and 28 of 48 against 28).
 """
 
 from __future__ import annotations
@@ -81,7 +83,11 @@ class StepAdjustmentConfig:
         gain: Fraction of the predicted capture-point error (2) the footstep follows [-];
             1, the LIPM's full correction.
         zmp_reach: Fraction of the ankle-to-edge distance of the support sole the ZMP is
-            taken to reach (3) [-].
+            taken to reach (3) [-]; 0.5: 50 mm toward the toe, 27 toward the heel, 26 and
+            19 toward the outer and inner edges. On the training seeds 0-5 (12 walks and
+            pushes each, ``docs/balance-design.md``) 31 falls against 37 without the
+            adjustment, and none where the walk without it had none; 0.3 gave 32, with
+            falls on the spot that the walk without it survived.
         retarget_end: Step phase after which the target is no longer changed [-]; the swing's
             horizontal motion ends at 0.9 of the step (thesis 4.4), and a later target
             would have to be reached in too short a time.
@@ -93,7 +99,6 @@ class StepAdjustmentConfig:
 
     gain: float = 1.0
     zmp_reach: float = 0.5
-    reach_fraction: float = 0.35
     retarget_end: float = 0.6
     slowdown_distance: float = 0.03
     slowdown_factor: float = 0.3

@@ -238,9 +238,7 @@ class EngineParts:
                                                 pendulum_rate(height, GRAVITY),
                                                 cfg.capture_point),
             step_adjustment=StepAdjustment(
-                FootstepLimits.from_model(model, cfg.step_adjustment_control.reach_fraction,
-                                          cfg.footsteps.collision_clearance),
-                (model.foot.heel_x, model.foot.toe_x, model.foot.inner_y,
+                limits, (model.foot.heel_x, model.foot.toe_x, model.foot.inner_y,
                          model.foot.outer_y),
                 period, cfg.step_adjustment_control, com_height=height),
             heading=HeadingHold(period, cfg.heading_control),

@@ -197,7 +197,7 @@ class _Chunk:
         self.high = ix.upper + LIMIT_TOLERANCE
         hyp = JOINT_INDEX["RHipYawPitch"]
         self.low[hyp], self.high[hyp] = -np.inf, np.inf
-        self.limits = self.engine.config.command
+        self.limits = self.engine.command_limits
         self.events: list[list[Any]] = []
         self.crashes: list[dict[str, Any]] = []
         self.falls = 0
