@@ -23,7 +23,19 @@ frame (origin at the support ankle's projection on the sole, x forward, y left, 
 ``*_FK`` are the forward kinematics of the previous solution. Stages 1 and 2 are
 fixed-point iterations: :class:`LegIK` runs one per control cycle, warm-started from the
 previous cycle's solution, as the thesis does; :func:`inverse_kinematics` iterates them to
-convergence (errata, chapter 3). Both evaluate the forward kinematics of each new solution
+convergence (errata, chapter 3).
+
+A result is judged by its residuals (:class:`IKStatus`): OK when every error is at most the
+tolerance. When the three stages of a standalone solve miss a target (the closed form's
+branch needs a joint past its limit, or the fixed point converges slowly or to a torso yaw
+where HipYawPitch is at a limit), a second attempt solves the same targets by least squares
+on the full leg chain within the joint limits (:mod:`naogait.model.ik_chain`), from the
+three stages' pose and a few others. If that also misses, the nearest pose found is kept
+and one more three-stage iteration from it checks the reach on that final geometry:
+UNREACHABLE when a hip-to-ankle distance is out of the leg's range there, JOINT_LIMIT when a
+joint is at a limit, NOT_CONVERGED otherwise. The per-cycle path never runs the fallback.
+
+Both paths evaluate the forward kinematics of each new solution
 with :class:`naogait.model.kinematics.FastLegKinematics` (the upper body is held in a fixed
 posture), which gives the residual errors and the next cycle's ``*_FK`` in one pass.
 
@@ -35,16 +47,23 @@ The tunables and the result (:class:`IKConfig`, :class:`IKResult`, :class:`IKSta
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
 
 import numpy as np
 
 from naogait.errors import InvalidInput
 from naogait.model.description import NaoDescription
-from naogait.model.ik_geometry import GeometricSolution, LegGeometry, solve_legs
+from naogait.model.ik_chain import StartTable, solve_chain
+from naogait.model.ik_geometry import (
+    LIMIT_REPORT_TOLERANCE,
+    GeometricSolution,
+    LegGeometry,
+    solve_legs,
+)
 from naogait.model.ik_result import IKConfig, IKResult, IKStatus
 from naogait.model.ik_targets import IKTargets, parse_targets, validated_targets
-from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS, SIDES
+from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS, SIDES, other_side
 from naogait.model.kinematics import FastLegKinematics, joint_vector
 from naogait.model.postures import UPPER_BODY_JOINTS, WALKING_COM_HEIGHT, WALKING_UPPER_BODY
 
@@ -332,7 +351,7 @@ class LegIK:
             self._set_state(*saved)  # last guard: keep NaN away from the motors
             return self._held(support, "solution was not finite")
         return self._result(tgt, sol, iterations=max(1, self.config.cycle_iterations),
-                            standalone=False)
+                            standalone=False, tolerance=self.config.tolerance)
 
     def solve(self, support: str, com: np.ndarray, swing_sole: np.ndarray,
               torso_rp: tuple[float, float] | np.ndarray = (0.0, 0.0), *,
@@ -361,6 +380,7 @@ class LegIK:
                                  self.config.max_target_distance)
         stall = self.config.stall_tolerance
         it = 1
+        start = (self._q["left"], self._q["right"])
         before = self._q["left"] + self._q["right"]
         sol = self._iterate(tgt, self._newton_yaw_gain(tgt))
         while it < max_it:
@@ -372,7 +392,93 @@ class LegIK:
             before = after
             sol = self._iterate(tgt, self._newton_yaw_gain(tgt) if abs(yaw_err) > tol else None)
             it += 1
-        return self._result(tgt, sol, iterations=it, standalone=True, tolerance=tol)
+        result = self._result(tgt, sol, iterations=it, standalone=True, tolerance=tol)
+        if result.status is IKStatus.OK or not self.config.chain_fallback:
+            return result
+        return self._second_attempt(tgt, result, start, tol)
+
+    def _leg_vector(self, support: str) -> list[float]:
+        """The current solution as the eleven angles of :mod:`naogait.model.ik_chain` [rad].
+
+        The support leg hip to ankle, then the swing leg without its HipYawPitch.
+        """
+        return [*self._q[support], *self._q[other_side(support)][1:]]
+
+    def _set_leg_vector(self, support: str, x: Sequence[float]) -> None:
+        xs = [float(v) for v in x]
+        q_support, q_swing = tuple(xs[:6]), (xs[0], *xs[6:])
+        if support == "left":
+            self._set_state(q_support, q_swing)
+        else:
+            self._set_state(q_swing, q_support)
+
+    def _start_table(self) -> StartTable:
+        """The start table of this model, posture and fallback config (cached on the model)."""
+        cfg = self.config.chain
+        key = ("leg_ik_start_table", tuple(self._upper_list), cfg.table_size,
+               cfg.orientation_length)  # fmt: skip
+        table = self.model._cache.get(key)
+        if table is None:
+            geo = self._geo
+            limits = {s: (geo.lower[s] + geo.lower[other_side(s)][1:],
+                          geo.upper[s] + geo.upper[other_side(s)][1:]) for s in SIDES}
+            table = StartTable(self._fk_model, limits, cfg.table_size, cfg.orientation_length)
+            self.model._cache[key] = table
+        return table
+
+    def _second_attempt(self, tgt: IKTargets, first: IKResult,
+                        start: tuple[tuple[float, ...], tuple[float, ...]],
+                        tol: float) -> IKResult:
+        """Full-chain least squares after the three stages missed (:mod:`.ik_chain`).
+
+        Starts: the three stages' last iterate, the pose the solve started from, then the
+        nearest entries of the start table (:class:`~naogait.model.ik_chain.StartTable`,
+        built on first use and cached on the model). A solving pose is OK.
+
+        Otherwise the three stages' pose and status are kept (exact in what stage 3 places,
+        torso tilt and swing sole, with the legs straightened or clipped towards the rest),
+        unless the nearest pose the least squares found is at least as near in every error
+        (CoM, swing-sole position and orientation, torso tilt): "nearer" is not weighed
+        across errors. Then that pose is returned, and one more
+        three-stage iteration from it (thesis 3.14-3.49) is its reach check on the final
+        geometry: UNREACHABLE if a hip-to-ankle distance is out of range there,
+        JOINT_LIMIT if a joint of the pose is at a limit, NOT_CONVERGED otherwise.
+        """
+        support, swing = tgt.support, other_side(tgt.support)
+        geo, cfg = self._geo, self.config.chain
+        lower = geo.lower[support] + geo.lower[swing][1:]
+        upper = geo.upper[support] + geo.upper[swing][1:]
+        names = geo.names[support] + geo.names[swing][1:]
+        starts: list[Sequence[float]] = [self._leg_vector(support)]
+        if start != (self._q["left"], self._q["right"]):
+            starts.append([*start[0 if support == "left" else 1],
+                           *start[1 if support == "left" else 0][1:]])  # fmt: skip
+        chain = solve_chain(self._fk_model, support, lower, upper, tgt.com,
+                            (tgt.roll, tgt.pitch), tgt.position, tgt.rotation, starts, tol,
+                            cfg, self._start_table())  # fmt: skip
+        iterations = first.iterations + chain.iterations
+        if not chain.solved and any(
+                e > f for e, f in zip(chain.errors, chain.first_errors, strict=True)):
+            return replace(first, iterations=iterations, detail=(
+                first.detail + "; the full-chain least squares found no nearer pose"))
+        self._set_leg_vector(support, chain.x)
+        x = chain.x.tolist()
+        q_support, q_swing = tuple(x[:6]), (x[0], *x[6:])
+        if chain.solved:
+            sol = GeometricSolution(q_support, q_swing, (), ())
+            result = self._result(tgt, sol, iterations, standalone=True, tolerance=tol)
+            if result.status is IKStatus.OK:
+                return replace(result, detail=(
+                    f"three stages: {first.status.value}; solved by the full-chain least "
+                    f"squares (start {chain.start})"))  # fmt: skip
+        at_limit = tuple(n for n, v, lo, hi in zip(names, x, lower, upper, strict=True)
+                         if v <= lo + LIMIT_REPORT_TOLERANCE
+                         or v >= hi - LIMIT_REPORT_TOLERANCE)  # fmt: skip
+        final = (self._q["left"], self._q["right"])
+        check = self._iterate(tgt)  # the reach check on the final geometry
+        self._set_state(*final)
+        sol = GeometricSolution(q_support, q_swing, at_limit, check.unreachable)
+        return self._result(tgt, sol, iterations, standalone=True, tolerance=tol)
 
     # ------------------------------------------------------------------ results
     def _held(self, support: object, reason: str) -> IKResult:
@@ -387,7 +493,15 @@ class LegIK:
             com_s + swing_rot + swing_pos)
 
     def _result(self, tgt: IKTargets, sol: GeometricSolution, iterations: int,
-                standalone: bool, tolerance: float = 0.0) -> IKResult:
+                standalone: bool, tolerance: float) -> IKResult:
+        """The result of the current solution; its status from the residuals.
+
+        OK when the CoM and swing-sole position errors [m] and the swing-sole orientation
+        and torso roll and pitch errors [rad] are all at most ``tolerance``; otherwise
+        UNREACHABLE if stage 3 found a hip-to-ankle distance out of range, JOINT_LIMIT if
+        it clipped a joint, NOT_CONVERGED for a standalone solve, and OK per cycle (where
+        the CoM error is the lag of one iteration a cycle behind a moving target).
+        """
         com_s, _, torso_rot, swing_rot, swing_pos = self._support_view(tgt.support)
         # math.dist: overflow-safe Euclidean distance (huge finite targets give inf, no error).
         com_err = math.dist(com_s, tgt.raw_com)
@@ -399,19 +513,24 @@ class LegIK:
         roll = math.atan2(torso_rot[7], torso_rot[8])
         roll_err = abs(_wrap(roll - tgt.roll))
         pitch_err = abs(pitch - tgt.pitch)
-        notes = list(sol.unreachable)
-        if sol.unreachable:
+        missed = max(com_err, pos_err, rot_err, roll_err, pitch_err) > tolerance
+        if not missed:
+            status = IKStatus.OK
+        elif sol.unreachable:
             status = IKStatus.UNREACHABLE
         elif sol.limited_joints:
             status = IKStatus.JOINT_LIMIT
-        elif standalone and (com_err > tolerance or abs(yaw_err) > tolerance):
+        elif standalone:
             status = IKStatus.NOT_CONVERGED
-            notes.append(f"not converged after {iterations} iterations")
-        else:
+        else:  # per cycle: the CoM lags its moving target by design (one iteration a cycle)
             status = IKStatus.OK
-        if sol.limited_joints:
-            notes.append("at limit: " + ", ".join(sol.limited_joints))
+        notes: list[str] = []
         if status is not IKStatus.OK:
+            notes.extend(sol.unreachable)
+            if sol.limited_joints:
+                notes.append("at limit: " + ", ".join(sol.limited_joints))
+            if status is IKStatus.NOT_CONVERGED:
+                notes.append(f"not converged after {iterations} iterations")
             notes.append(f"residual: CoM {com_err * 1e3:.2f} mm, swing sole "
                          f"{pos_err * 1e3:.2f} mm / {math.degrees(rot_err):.2f} deg, torso "
                          f"roll {math.degrees(roll_err):.2f} deg, pitch "

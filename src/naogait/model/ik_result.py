@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from naogait.errors import InvalidInput
+from naogait.model.ik_chain import ChainConfig
 from naogait.model.joints import JOINT_NAMES
 
 __all__ = ["IKConfig", "IKResult", "IKStatus", "pose_from"]
@@ -20,15 +21,23 @@ __all__ = ["IKConfig", "IKResult", "IKStatus", "pose_from"]
 class IKStatus(enum.Enum):
     """Outcome of an inverse-kinematics solve.
 
+    A result is judged by its residuals: every error (CoM, swing-sole position and
+    orientation, torso roll and pitch) at most the tolerance (``IKConfig.tolerance``, or the
+    standalone ``tolerance`` argument) is OK, whatever limit a joint sits at. The other
+    statuses say why a pose misses its target.
+
     Attributes:
-        OK: Targets reached within the joint limits (residuals in the result).
-        JOINT_LIMIT: At least one joint was clamped to a limit (``limited_joints``); the
-            pose is the closest the clamped chain reaches, residuals say by how much.
-        UNREACHABLE: A hip-to-ankle distance was beyond the leg's reach (or below its
+        OK: Targets reached within the joint limits: every error at most the tolerance.
+        JOINT_LIMIT: The pose misses the target by more than the tolerance, and a joint had
+            to be clipped to its limit (``limited_joints``): the pose is the nearest the
+            solver found with the joints within their limits; residuals say by how much.
+        UNREACHABLE: The pose misses the target by more than the tolerance, and on its
+            final geometry a hip-to-ankle distance is beyond the leg's reach (or below its
             folded length): the leg is straightened (folded) towards the target; joints
             may also be at limits.
-        NOT_CONVERGED: Standalone only: the iteration stopped at ``max_iterations`` with a
-            CoM or swing-yaw error above the tolerance.
+        NOT_CONVERGED: Standalone only: the pose misses the target by more than the
+            tolerance although no joint is at a limit and the legs reach (a local minimum,
+            or the iteration cap).
         HELD_PREVIOUS: Per-cycle only: the target was malformed (non-finite, wrong shape,
             unknown support); the previous solution is returned unchanged.
     """
@@ -53,8 +62,10 @@ class IKConfig:
             about 30 us and divides the CoM lag of a fast walk by about 20.
         max_iterations: Iteration cap of a standalone solve [-]; convergence is linear and
             fast (the CoM error drops about 20x per iteration), 50 leaves a wide margin.
-        tolerance: Standalone stop criterion: CoM error [m] and swing-yaw error [rad] both
-            below this. 1e-7 is far below the servo resolution (about 1e-3 rad).
+        tolerance: What a reached target is [m, rad]: a result is OK when its CoM and
+            swing-sole position errors [m] and its swing-sole orientation and torso roll and
+            pitch errors [rad] are all at most this (the standalone solve's stop criterion).
+            1e-7 is far below the servo resolution (about 1e-3 rad).
         stall_tolerance: A standalone solve also stops when no leg angle moves more than
             this in one iteration [rad] (a limit holds the pose).
         yaw_slope_step: Torso-yaw step of the central difference a standalone solve uses to
@@ -69,6 +80,11 @@ class IKConfig:
         seed_leg_angles: Leg angles hip to ankle the solver starts from before any solution
             [rad]: HipYawPitch, HipRoll, HipPitch, KneePitch, AnklePitch, AnkleRoll; a crouch
             with the CoM about 0.27 m above the soles, near the walking workspace.
+        chain_fallback: When the three stages of a standalone solve miss the target, solve
+            it again by least squares on the full leg chain within the joint limits
+            (:mod:`naogait.model.ik_chain`). ``False`` returns the three stages' pose. The
+            per-cycle :meth:`~naogait.model.ik.LegIK.step` never runs it.
+        chain: Tunables of that fallback (:class:`~naogait.model.ik_chain.ChainConfig`).
     """
 
     yaw_gain: float = 0.5
@@ -82,6 +98,8 @@ class IKConfig:
     max_target_distance: float = 1.0
     seed_leg_angles: tuple[float, float, float, float, float, float] = (
         0.0, 0.0, -0.35, 0.7, -0.35, 0.0)  # fmt: skip
+    chain_fallback: bool = True
+    chain: ChainConfig = field(default_factory=ChainConfig)
 
     def __post_init__(self) -> None:
         for name in ("yaw_gain", "tolerance", "stall_tolerance", "max_target_distance"):
@@ -99,6 +117,11 @@ class IKConfig:
         seed = self.seed_leg_angles
         if len(seed) != 6 or not all(math.isfinite(float(v)) for v in seed):
             raise InvalidInput(f"IKConfig.seed_leg_angles must be 6 finite angles, got {seed!r}")
+        if not isinstance(self.chain_fallback, bool):
+            raise InvalidInput(
+                f"IKConfig.chain_fallback must be a bool, got {self.chain_fallback!r}")
+        if not isinstance(self.chain, ChainConfig):
+            raise InvalidInput(f"IKConfig.chain must be a ChainConfig, got {self.chain!r}")
 
 
 @dataclass(frozen=True)
@@ -109,7 +132,9 @@ class IKResult:
         q_vector: All 26 joints in NAOqi order [rad] (hands 0..1), (26,), read-only; upper
             body from the posture, ``RHipYawPitch == LHipYawPitch``.
         status: :class:`IKStatus`.
-        limited_joints: NAOqi names of the joints held at a limit.
+        limited_joints: NAOqi names of the joints clipped to a limit (per cycle and by the
+            three stages), or, for a standalone result that misses its target after the
+            full-chain fallback, of the joints at a limit in the pose returned.
         support: The support foot of the solve.
         torso_yaw: Torso yaw reached (stage 1) [rad].
         com_error: ``|CoM - CoM_ref|`` [m].
@@ -118,8 +143,10 @@ class IKResult:
         swing_yaw_error: Stage-1 error, target minus reached swing-sole yaw [rad].
         torso_roll_error: ``|roll - roll_ref|`` of the torso [rad].
         torso_pitch_error: ``|pitch - pitch_ref|`` of the torso [rad].
-        iterations: Stage 1-3 iterations run for this result.
-        detail: Human-readable notes on limits, reach and fallbacks ("" when OK).
+        iterations: Stage 1-3 iterations run for this result, plus the full-chain fallback's
+            least-squares iterations when it ran.
+        detail: Human-readable notes on limits, reach and fallbacks ("" when the three
+            stages reach the target; a note when the fallback did).
         reached: CoM (3) then swing-sole rotation (9, row-major) and position (3) reached;
             read them as :attr:`com` and :attr:`swing_sole`.
     """
