@@ -18,7 +18,8 @@ import pytest
 from naogait.errors import InvalidInput
 from naogait.model import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS, NaoModel
 from naogait.model.ik import IKConfig, IKResult, IKStatus, LegIK, inverse_kinematics
-from naogait.model.ik_chain import ChainConfig
+from naogait.model.ik_chain import ChainConfig, flip_knee
+from naogait.model.ik_geometry import LegGeometry
 from naogait.model.kinematics import forward_kinematics
 from naogait.model.postures import UPPER_BODY_JOINTS
 from naogait.model.transforms import pose_from_xyz_rpy
@@ -230,6 +231,31 @@ def test_a_target_past_a_limit_is_joint_limit(model: NaoModel) -> None:
     assert step.status is IKStatus.JOINT_LIMIT and "LKneePitch" in step.limited_joints
 
 
+def test_flip_knee_keeps_the_sole_poses(model: NaoModel) -> None:
+    """The knee-mirrored leg ends where it did: same sole pose (thesis 3.40-3.45 triangle).
+
+    The CoM moves (the thigh and tibia swing to the other side of the hip-ankle line), so
+    only the sole poses are compared.
+    """
+    geo = LegGeometry.from_model(model)
+    rng = np.random.default_rng(11)
+    lower, upper = model.joint_limits()
+    idx = [JOINT_INDEX[name] for name in INDEPENDENT]
+    for _ in range(50):
+        x = rng.uniform(lower[idx], upper[idx])
+        for hip_pitch in (2, 7):
+            y = flip_knee(x, hip_pitch, geo.thigh, geo.tibia)
+            assert y[hip_pitch + 1] == -x[hip_pitch + 1]
+            soles = []
+            for v in (x, y):
+                q = np.zeros(len(JOINT_NAMES))
+                q[idx] = v
+                q[JOINT_INDEX["RHipYawPitch"]] = v[0]
+                soles.append(forward_kinematics(model, q, "left").in_torso.sole)
+            for side in ("left", "right"):
+                np.testing.assert_allclose(soles[1][side], soles[0][side], atol=1e-12)
+
+
 # ---------------------------------------------------------------------- config
 @pytest.mark.parametrize(("field", "value", "message"), [
     ("orientation_length", 0.0, "orientation_length must be a finite number > 0"),
@@ -237,6 +263,8 @@ def test_a_target_past_a_limit_is_joint_limit(model: NaoModel) -> None:
     ("table_size", 1000, "table_size must be a power of 2"),
     ("table_starts", 0, "table_starts must be an int >= 1"),
     ("bound_margin", 0.1, "bound_margin must be in"),
+    ("flip_starts", -1, "flip_starts must be an int >= 0"),
+    ("flip_knee_max", math.nan, "flip_knee_max must be a number >= 0"),
 ])
 def test_chain_config_is_validated(field: str, value: object, message: str) -> None:
     with pytest.raises(InvalidInput, match=message):

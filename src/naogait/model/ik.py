@@ -455,7 +455,7 @@ class LegIK:
                            *start[1 if support == "left" else 0][1:]])  # fmt: skip
         chain = solve_chain(self._fk_model, support, lower, upper, tgt.com,
                             (tgt.roll, tgt.pitch), tgt.position, tgt.rotation, starts, tol,
-                            cfg, self._start_table())  # fmt: skip
+                            cfg, self._start_table(), (geo.thigh, geo.tibia))  # fmt: skip
         iterations = first.iterations + chain.iterations
         if not chain.solved and any(
                 e > f for e, f in zip(chain.errors, chain.first_errors, strict=True)):

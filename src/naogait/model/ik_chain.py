@@ -40,8 +40,10 @@ Gauss-Newton, quadratic up to the Jacobian's difference error.
 The iteration starts from several poses (:func:`solve_chain`): the three stages' last
 iterate, the solve's initial pose, then the entries of a table of poses spread over the
 joint limits (:class:`StartTable`) whose targets lie nearest the requested one, so that
-some start lies in the basin of a solution on whatever branch of the legs it is. A target
-is solved when every error is below the tolerance; otherwise the pose with the smallest
+some start lies in the basin of a solution on whatever branch of the legs it is; if all
+fail, the best runs are restarted with a near-straight knee bent the other way
+(:func:`flip_knee`), since the iteration cannot cross the straight leg. A target is solved
+when every error is below the tolerance; otherwise the pose with the smallest
 ``|r|`` is returned, the nearest the chain found.
 """
 
@@ -56,7 +58,8 @@ import numpy as np
 from naogait.errors import InvalidInput
 from naogait.model.kinematics import FastLegKinematics
 
-__all__ = ["ChainConfig", "ChainSolution", "StartTable", "chain_residual", "solve_chain"]
+__all__ = ["ChainConfig", "ChainSolution", "StartTable", "chain_residual", "flip_knee",
+           "solve_chain"]
 
 
 @dataclass(frozen=True)
@@ -77,10 +80,16 @@ class ChainConfig:
         bound_margin: Starts are moved this far inside the joint limits [rad], so the first
             difference step stays within them.
         table_size: Poses in the start table [-] (:class:`StartTable`): the eleven angles
-            on a Sobol sequence over the joint limits (a power of 2); 8192 covers the
-            workspace finely enough that a nearest entry lies in the basin of a solution
-            for all but about 1 in 10,000 reachable targets (``benchmarks/ik_reachable.py``).
+            on a Sobol sequence over the joint limits (a power of 2). With 8192 a nearest
+            entry lies in the basin of a solution for all but a few in 10,000 reachable
+            targets (``benchmarks/ik_reachable.py``); those few have a near-straight knee.
         table_starts: Nearest table entries tried as starts [-].
+        flip_starts: When no start solves the target, the ends (and starts) of this many
+            runs with the smallest residual are tried again with a near-straight knee
+            mirrored (:func:`flip_knee`) [-].
+        flip_knee_max: A knee is near-straight when ``|KneePitch|`` is below this [rad];
+            the NAO's knee range starts at -0.09 rad, so a solution may lie on either side
+            of the straight leg.
     """
 
     orientation_length: float = 0.1
@@ -90,7 +99,9 @@ class ChainConfig:
     max_damping: float = 1e8
     bound_margin: float = 1e-9
     table_size: int = 8192
-    table_starts: int = 6
+    table_starts: int = 12
+    flip_starts: int = 3
+    flip_knee_max: float = 0.3
 
     def __post_init__(self) -> None:
         for name in ("orientation_length", "finite_difference_step", "initial_damping",
@@ -102,6 +113,13 @@ class ChainConfig:
         if not (isinstance(self.bound_margin, (int, float)) and 0.0 <= self.bound_margin < 1e-3):
             raise InvalidInput(f"ChainConfig.bound_margin must be in [0, 1e-3) [rad], "
                                f"got {self.bound_margin!r}")  # fmt: skip
+        if not (isinstance(self.flip_knee_max, (int, float)) and self.flip_knee_max >= 0.0):
+            raise InvalidInput(f"ChainConfig.flip_knee_max must be a number >= 0 [rad], "
+                               f"got {self.flip_knee_max!r}")  # fmt: skip
+        if isinstance(self.flip_starts, bool) or not isinstance(self.flip_starts, int) \
+                or self.flip_starts < 0:
+            raise InvalidInput(f"ChainConfig.flip_starts must be an int >= 0, "
+                               f"got {self.flip_starts!r}")  # fmt: skip
         for name in ("table_size", "table_starts"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -124,7 +142,8 @@ class ChainSolution:
         errors: ``(CoM [m], swing position [m], swing orientation [rad], torso tilt [rad])``
             at ``x``; the orientation and tilt errors are rotation angles.
         solved: Every error below the tolerance.
-        start: Index of the start the pose came from.
+        start: Index of the start the pose came from (the knee-mirrored restarts count
+            on after the given and table starts).
         iterations: Levenberg-Marquardt iterations over all starts [-].
         first_errors: ``errors`` at the first start.
     """
@@ -187,6 +206,40 @@ def chain_residual(fk: FastLegKinematics, support: str, com_ref: Sequence[float]
         ))  # fmt: skip
 
     return residual
+
+
+#: Index of the support and the swing HipPitch in ``x``.
+_HIP_PITCH = (2, 7)
+
+
+def flip_knee(x: np.ndarray, hip_pitch: int, thigh: float, tibia: float) -> np.ndarray:
+    """The same leg end pose with the knee bent the other way.
+
+    The hip, knee and ankle pitch axes are parallel, so in the leg's plane the thigh and
+    the tibia are a two-link chain from the hip to the ankle. Mirroring it about the
+    hip-ankle line keeps the ankle's position and the foot's orientation:
+
+        theta = atan2(THL sin p + TBL sin(p + k), THL cos p + TBL cos(p + k))
+        p' = 2 theta - p,    k' = -k,    a' = a + 2 (p + k - theta)
+
+    with ``p, k, a`` the HipPitch, KneePitch and AnklePitch and ``theta`` the direction of
+    the hip-ankle line (thesis 3.40-3.45 write the same triangle for the swing leg).
+
+    Args:
+        x: The eleven angles [rad].
+        hip_pitch: Index of the leg's HipPitch in ``x`` (2 support, 7 swing).
+        thigh: THL [m].
+        tibia: TBL [m].
+
+    Returns:
+        A copy of ``x`` with the leg's pitch angles mirrored (possibly past their limits).
+    """
+    p, k, a = (float(v) for v in x[hip_pitch:hip_pitch + 3])
+    theta = math.atan2(thigh * math.sin(p) + tibia * math.sin(p + k),
+                       thigh * math.cos(p) + tibia * math.cos(p + k))
+    y = np.array(x, dtype=float)
+    y[hip_pitch:hip_pitch + 3] = (2.0 * theta - p, -k, a + 2.0 * (p + k - theta))
+    return y
 
 
 class StartTable:
@@ -307,8 +360,8 @@ def solve_chain(fk: FastLegKinematics, support: str, lower: Sequence[float],
                 upper: Sequence[float], com_ref: Sequence[float], torso_rp: Sequence[float],
                 position_ref: Sequence[float], rotation_ref: Sequence[float],
                 starts: Sequence[Sequence[float]], tolerance: float,
-                config: ChainConfig | None = None,
-                table: StartTable | None = None) -> ChainSolution:
+                config: ChainConfig | None = None, table: StartTable | None = None,
+                leg_lengths: tuple[float, float] | None = None) -> ChainSolution:
     """Least-squares leg angles for the IK targets, from each start until one solves them.
 
     Args:
@@ -326,6 +379,8 @@ def solve_chain(fk: FastLegKinematics, support: str, lower: Sequence[float],
             torso angle errors [rad] are all below this.
         config: Tunables (:class:`ChainConfig`).
         table: Start table (:class:`StartTable`, built with the same ``L``), or ``None``.
+        leg_lengths: ``(THL, TBL)`` [m] for the knee-mirrored restarts (:func:`flip_knee`)
+            after every start failed; ``None`` skips them.
 
     Returns:
         The first solving pose, or the one with the smallest residual over all starts.
@@ -347,7 +402,7 @@ def solve_chain(fk: FastLegKinematics, support: str, lower: Sequence[float],
     if table is not None:
         all_starts += table.nearest(support, com_ref, up, position_ref, rotation_ref,
                                     cfg.table_starts)  # fmt: skip
-    best: tuple[float, np.ndarray, np.ndarray, int] | None = None
+    runs: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, int]] = []  # cost x r x0 k
     total = 0
     first_errors = (math.inf,) * 4
     for k, start in enumerate(all_starts):
@@ -357,12 +412,30 @@ def solve_chain(fk: FastLegKinematics, support: str, lower: Sequence[float],
         x, r, it = _levenberg_marquardt(residual, x0, lo, hi, cfg, done)
         total += it
         errors = _errors(r, length)
-        cost = float(r @ r)
         if max(errors) <= tolerance:
             return ChainSolution(x, errors, True, k, total, first_errors)
-        if best is None or cost < best[0]:
-            best = (cost, x, r, k)
-    if best is None:
+        runs.append((float(r @ r), x, r, x0, k))
+    if not runs:
         raise InvalidInput("solve_chain: starts must not be empty")
-    _, x, r, k = best
+    runs.sort(key=lambda run: run[0])
+    if leg_lengths is not None:
+        # Restarts with a near-straight knee mirrored: the iteration cannot cross the
+        # straight leg (the Jacobian loses rank there), the solution may lie past it.
+        k = len(all_starts)
+        for _, x_end, _, x_start, _ in runs[:cfg.flip_starts]:
+            for base in (x_end, x_start):
+                for legs in ((_HIP_PITCH[0],), (_HIP_PITCH[1],), _HIP_PITCH):
+                    if any(abs(base[i + 1]) >= cfg.flip_knee_max for i in legs):
+                        continue
+                    y = base
+                    for i in legs:
+                        y = flip_knee(y, i, *leg_lengths)
+                    x, r, it = _levenberg_marquardt(
+                        residual, np.clip(y, lo + margin, hi - margin), lo, hi, cfg, done)
+                    total += it
+                    errors = _errors(r, length)
+                    if max(errors) <= tolerance:
+                        return ChainSolution(x, errors, True, k, total, first_errors)
+                    k += 1
+    _, x, r, _, k = runs[0]
     return ChainSolution(x, _errors(r, length), False, k, total, first_errors)
