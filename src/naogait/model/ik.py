@@ -513,17 +513,18 @@ class LegIK:
         roll = math.atan2(torso_rot[7], torso_rot[8])
         roll_err = abs(_wrap(roll - tgt.roll))
         pitch_err = abs(pitch - tgt.pitch)
-        missed = max(com_err, pos_err, rot_err, roll_err, pitch_err) > tolerance
-        if not missed:
+        if not (standalone or sol.unreachable or sol.limited_joints):
+            # Per cycle, nothing clipped: the CoM error is the lag of one iteration a cycle
+            # behind a moving target, by design.
+            status = IKStatus.OK
+        elif max(com_err, pos_err, rot_err, roll_err, pitch_err) <= tolerance:
             status = IKStatus.OK
         elif sol.unreachable:
             status = IKStatus.UNREACHABLE
         elif sol.limited_joints:
             status = IKStatus.JOINT_LIMIT
-        elif standalone:
+        else:
             status = IKStatus.NOT_CONVERGED
-        else:  # per cycle: the CoM lags its moving target by design (one iteration a cycle)
-            status = IKStatus.OK
         notes: list[str] = []
         if status is not IKStatus.OK:
             notes.extend(sol.unreachable)

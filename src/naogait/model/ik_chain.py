@@ -249,8 +249,8 @@ class StartTable:
     ``[lo, hi]`` (deterministic, evenly spread), for each support side, with their feature
     vectors ``f(x) = r(x) + f_ref``: CoM, ``L n_s``, swing position, ``L vec(R_w)``. For a
     target ``f_ref`` the nearest entries in ``|f(x) - f_ref|`` (the residual's own norm)
-    are the starts. Building a table costs ``2 table_size`` fast FK evaluations (about
-    0.3 s for 8192), once per model and upper-body posture.
+    are the starts. Each side is built on its first use, with ``size`` fast FK
+    evaluations (0.3-1 s for 8192; 1.9 MB), once per model and upper-body posture.
 
     Args:
         fk: Fast leg kinematics of the model and upper-body posture.
@@ -262,24 +262,31 @@ class StartTable:
     def __init__(self, fk: FastLegKinematics,
                  limits: dict[str, tuple[Sequence[float], Sequence[float]]], size: int,
                  length: float) -> None:
-        from scipy.stats import qmc
-
-        unit = qmc.Sobol(11, scramble=False).random(size)
         self.length = length
+        self._fk = fk
+        self._limits = limits
+        self._size = size
         self._poses: dict[str, np.ndarray] = {}
         self._features: dict[str, np.ndarray] = {}
+
+    def _build(self, support: str) -> None:
+        """The entries of one support side (on its first use)."""
+        from scipy.stats import qmc
+
+        lo, hi = (np.asarray(v, dtype=float) for v in self._limits[support])
+        poses = lo + (hi - lo) * qmc.Sobol(11, scramble=False).random(self._size)
         zero = (0.0, 0.0, 0.0)
-        for support, (lo, hi) in limits.items():
-            lo_a, hi_a = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
-            poses = lo_a + (hi_a - lo_a) * unit
-            features = chain_residual(fk, support, zero, zero, zero, (0.0,) * 9, length)
-            self._poses[support] = poses
-            self._features[support] = np.array([features(x) for x in poses])
+        features = chain_residual(self._fk, support, zero, zero, zero, (0.0,) * 9,
+                                  self.length)  # fmt: skip
+        self._features[support] = np.array([features(x) for x in poses])
+        self._poses[support] = poses
 
     def nearest(self, support: str, com_ref: Sequence[float], up_ref: Sequence[float],
                 position_ref: Sequence[float], rotation_ref: Sequence[float],
                 count: int) -> list[np.ndarray]:
         """The ``count`` entries nearest the target, nearest first (see the class)."""
+        if support not in self._features:
+            self._build(support)
         target = np.concatenate((np.asarray(com_ref, dtype=float),
                                  self.length * np.asarray(up_ref, dtype=float),
                                  np.asarray(position_ref, dtype=float),
