@@ -439,10 +439,10 @@ class LegIK:
         torso tilt and swing sole, with the legs straightened or clipped towards the rest),
         unless the nearest pose the least squares found is at least as near in every error
         (CoM, swing-sole position and orientation, torso tilt): "nearer" is not weighed
-        across errors. Then that pose is returned, and one more
-        three-stage iteration from it (thesis 3.14-3.49) is its reach check on the final
-        geometry: UNREACHABLE if a hip-to-ankle distance is out of range there,
-        JOINT_LIMIT if a joint of the pose is at a limit, NOT_CONVERGED otherwise.
+        across errors. Then that pose is returned, and one more three-stage iteration from
+        it (thesis 3.14-3.49) is its reach check on the final geometry: UNREACHABLE if a
+        hip-to-ankle distance is out of range there, JOINT_LIMIT if a joint of the pose is
+        at a limit, NOT_CONVERGED otherwise.
         """
         support, swing = tgt.support, other_side(tgt.support)
         geo, cfg = self._geo, self.config.chain
