@@ -26,14 +26,11 @@ previous cycle's solution, as the thesis does; :func:`inverse_kinematics` iterat
 convergence (errata, chapter 3).
 
 A result is judged by its residuals (:class:`IKStatus`): OK when every error is at most the
-tolerance. When the three stages of a standalone solve miss a target (the closed form's
-branch needs a joint past its limit, or the fixed point converges slowly or to a torso yaw
-where HipYawPitch is at a limit), a second attempt solves the same targets by least squares
-on the full leg chain within the joint limits (:mod:`naogait.model.ik_chain`), from the
-three stages' pose and a few others. If that also misses, the nearest pose found is kept
-and one more three-stage iteration from it checks the reach on that final geometry:
-UNREACHABLE when a hip-to-ankle distance is out of the leg's range there, JOINT_LIMIT when a
-joint is at a limit, NOT_CONVERGED otherwise. The per-cycle path never runs the fallback.
+tolerance. When the three stages of a standalone solve miss (the closed form's branch needs
+a joint past its limit, or the fixed point is slow or reaches a HipYawPitch limit), least
+squares on the full leg chain within the limits solves again (:mod:`naogait.model.ik_chain`;
+never per cycle). If that misses too, the nearest pose is kept and one more three-stage
+iteration from it checks the reach on that final geometry (:meth:`LegIK.solve`).
 
 Both paths evaluate the forward kinematics of each new solution
 with :class:`naogait.model.kinematics.FastLegKinematics` (the upper body is held in a fixed
@@ -62,10 +59,15 @@ from naogait.model.ik_geometry import (
     solve_legs,
 )
 from naogait.model.ik_result import IKConfig, IKResult, IKStatus
-from naogait.model.ik_targets import IKTargets, parse_targets, validated_targets
-from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS, SIDES, other_side
+from naogait.model.ik_targets import (
+    IKTargets,
+    parse_targets,
+    upper_body_vector,
+    validated_targets,
+)
+from naogait.model.joints import JOINT_INDEX, LEG_JOINTS, SIDES, other_side
 from naogait.model.kinematics import FastLegKinematics, joint_vector
-from naogait.model.postures import UPPER_BODY_JOINTS, WALKING_COM_HEIGHT, WALKING_UPPER_BODY
+from naogait.model.postures import WALKING_COM_HEIGHT
 
 __all__ = [
     "IKConfig",
@@ -96,37 +98,6 @@ def _rpy_rows(roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
     return (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
             sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
             -sp, cp * sr, cp * cr)  # fmt: skip
-
-
-def _upper_body_vector(upper_body: Mapping[str, float] | None) -> np.ndarray:
-    """(26,) NAOqi vector with the upper-body posture and zero legs.
-
-    Missing upper-body joints take their :data:`WALKING_UPPER_BODY` value.
-
-    Raises:
-        InvalidInput: a leg joint or an unknown name, or a non-finite angle.
-    """
-    posture = dict(WALKING_UPPER_BODY)
-    if upper_body is not None:
-        if not isinstance(upper_body, Mapping):
-            raise InvalidInput(
-                f"upper_body must be a mapping joint name -> rad, got {type(upper_body)!r}")
-        for name, value in upper_body.items():
-            if name not in UPPER_BODY_JOINTS:
-                raise InvalidInput(
-                    f"upper_body: {name!r} is not an upper-body joint (legs come from the IK)")
-            try:
-                angle = float(value)
-            except (TypeError, ValueError) as exc:
-                raise InvalidInput(f"upper_body[{name!r}] must be a number, got {value!r}") \
-                    from exc
-            if not math.isfinite(angle):
-                raise InvalidInput(f"upper_body[{name!r}] must be finite [rad], got {angle!r}")
-            posture[name] = angle
-    out = np.zeros(len(JOINT_NAMES))
-    for name, value in posture.items():
-        out[JOINT_INDEX[name]] = value
-    return out
 
 
 def _solver_parts(model: NaoDescription, upper_q: np.ndarray) -> tuple[FastLegKinematics,
@@ -169,7 +140,7 @@ class LegIK:
                  config: IKConfig | None = None) -> None:
         self.model = model
         self.config = config if config is not None else IKConfig()
-        upper_q = _upper_body_vector(upper_body)
+        upper_q = upper_body_vector(upper_body)
         self._upper_list: list[float] = upper_q.tolist()
         self._fk_model, self._geo = _solver_parts(model, upper_q)
         if self.config.com_gain is None:
@@ -363,7 +334,8 @@ class LegIK:
         a few iterations even where the fixed gain converges slowly (deep crouches).
         Stops when the CoM error [m] and the swing-yaw error [rad] are both below
         ``tolerance``, when no leg angle moves by more than ``config.stall_tolerance``, or
-        after ``max_iterations``.
+        after ``max_iterations``. A pose that then misses any target by more than
+        ``tolerance`` goes to the full-chain fallback (``config.chain_fallback``).
 
         Raises:
             InvalidInput: unknown ``support``, bad ``max_iterations`` or ``tolerance``.
@@ -398,10 +370,7 @@ class LegIK:
         return self._second_attempt(tgt, result, start, tol)
 
     def _leg_vector(self, support: str) -> list[float]:
-        """The current solution as the eleven angles of :mod:`naogait.model.ik_chain` [rad].
-
-        The support leg hip to ankle, then the swing leg without its HipYawPitch.
-        """
+        """The current solution as the 11 angles of :mod:`.ik_chain` (support leg first)."""
         return [*self._q[support], *self._q[other_side(support)][1:]]
 
     def _set_leg_vector(self, support: str, x: Sequence[float]) -> None:
@@ -417,32 +386,27 @@ class LegIK:
         cfg = self.config.chain
         key = ("leg_ik_start_table", tuple(self._upper_list), cfg.table_size,
                cfg.orientation_length)  # fmt: skip
-        table = self.model._cache.get(key)
-        if table is None:
-            geo = self._geo
-            limits = {s: (geo.lower[s] + geo.lower[other_side(s)][1:],
-                          geo.upper[s] + geo.upper[other_side(s)][1:]) for s in SIDES}
-            table = StartTable(self._fk_model, limits, cfg.table_size, cfg.orientation_length)
-            self.model._cache[key] = table
-        return table
+        if key not in self.model._cache:
+            lo, hi, w = self._geo.lower, self._geo.upper, other_side
+            limits = {s: (lo[s] + lo[w(s)][1:], hi[s] + hi[w(s)][1:]) for s in SIDES}
+            self.model._cache[key] = StartTable(self._fk_model, limits, cfg.table_size,
+                                                cfg.orientation_length)  # fmt: skip
+        return self.model._cache[key]
 
     def _second_attempt(self, tgt: IKTargets, first: IKResult,
                         start: tuple[tuple[float, ...], tuple[float, ...]],
                         tol: float) -> IKResult:
         """Full-chain least squares after the three stages missed (:mod:`.ik_chain`).
 
-        Starts: the three stages' last iterate, the pose the solve started from, then the
-        nearest entries of the start table (:class:`~naogait.model.ik_chain.StartTable`,
-        built on first use and cached on the model). A solving pose is OK.
-
-        Otherwise the three stages' pose and status are kept (exact in what stage 3 places,
-        torso tilt and swing sole, with the legs straightened or clipped towards the rest),
-        unless the nearest pose the least squares found is at least as near in every error
-        (CoM, swing-sole position and orientation, torso tilt): "nearer" is not weighed
-        across errors. Then that pose is returned, and one more three-stage iteration from
-        it (thesis 3.14-3.49) is its reach check on the final geometry: UNREACHABLE if a
-        hip-to-ankle distance is out of range there, JOINT_LIMIT if a joint of the pose is
-        at a limit, NOT_CONVERGED otherwise.
+        Starts: the three stages' last iterate, the solve's initial pose, then the start
+        table's nearest entries (built on first use, cached on the model). A solving pose
+        is OK. Otherwise the three stages' pose and status are kept (exact in torso tilt
+        and swing sole, legs straightened or clipped towards the rest), unless the least
+        squares found a pose at least as near in every error ("nearer" is not weighed
+        across errors). That pose is returned with one more three-stage iteration from it
+        (thesis 3.14-3.49) as the reach check on the final geometry: UNREACHABLE if a
+        hip-to-ankle distance is out of range there, JOINT_LIMIT if a joint is at a limit,
+        NOT_CONVERGED otherwise.
         """
         support, swing = tgt.support, other_side(tgt.support)
         geo, cfg = self._geo, self.config.chain
@@ -616,7 +580,7 @@ def walking_stance(model: NaoDescription, com_height: float = WALKING_COM_HEIGHT
         InvalidInput: non-finite or non-positive arguments, or a stance the legs cannot
             reach within their limits (the message gives the IK's residuals).
     """
-    geo = _solver_parts(model, _upper_body_vector(upper_body))[1]
+    geo = _solver_parts(model, upper_body_vector(upper_body))[1]
     if foot_separation is None:
         foot_separation = geo.hip_in_torso["left"][1] - geo.hip_in_torso["right"][1]
     for name, value in (("com_height", com_height), ("foot_separation", foot_separation)):

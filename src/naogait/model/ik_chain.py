@@ -70,8 +70,8 @@ class ChainConfig:
         orientation_length: ``L`` [m] converting orientation errors (unit vectors and
             rotation matrices, [-]) to lengths: 0.1 m, about a foot's length, so a 0.01 rad
             sole tilt counts as much as the 1 mm its toe moves.
-        max_iterations: Levenberg-Marquardt iterations per start [-]; from a start near a
-            solution it converges in about 5, from a far start in 20-40.
+        max_iterations: Levenberg-Marquardt iterations per start [-]; the runs that solve
+            take a median of 10, 99 % of them fewer than 25 (``benchmarks/ik_reachable.py``).
         finite_difference_step: Step of the forward-difference Jacobian [rad]; 1e-7 balances
             truncation (1e-7 relative) against rounding (1e-16 / 1e-7 = 1e-9).
         initial_damping: ``lambda`` of the first step [-].
@@ -80,10 +80,11 @@ class ChainConfig:
         bound_margin: Starts are moved this far inside the joint limits [rad], so the first
             difference step stays within them.
         table_size: Poses in the start table [-] (:class:`StartTable`): the eleven angles
-            on a Sobol sequence over the joint limits (a power of 2). With 8192 a nearest
-            entry lies in the basin of a solution for all but a few in 10,000 reachable
-            targets (``benchmarks/ik_reachable.py``); those few have a near-straight knee.
-        table_starts: Nearest table entries tried as starts [-].
+            on a Sobol sequence over the joint limits (a power of 2, where the sequence is
+            balanced).
+        table_starts: Nearest table entries tried as starts [-]. With 8192 entries and 6
+            starts, 5 in 10,000 reachable targets found no solving start (all with a
+            near-straight knee); 12 starts and the knee-mirrored restarts solve them.
         flip_starts: When no start solves the target, the ends (and starts) of this many
             runs with the smallest residual are tried again with a near-straight knee
             mirrored (:func:`flip_knee`) [-].

@@ -5,18 +5,21 @@ refused, and :class:`~naogait.model.ik.LegIK` then holds its previous solution. 
 parser (:func:`validated_targets`) raises. Both clip the CoM and the swing-sole position to a
 box around the support sole and derive what the three stages need: the swing ankle (the
 sole moved up by FootHeight along its normal, thesis 3.34), the sole's normal and its yaw.
+The held head and arm posture is parsed here too (:func:`upper_body_vector`).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
 from naogait.errors import InvalidInput, InvalidTarget
-from naogait.model.joints import SIDES
+from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, SIDES
+from naogait.model.postures import UPPER_BODY_JOINTS, WALKING_UPPER_BODY
 
-__all__ = ["IKTargets", "parse_targets", "validated_targets"]
+__all__ = ["IKTargets", "parse_targets", "upper_body_vector", "validated_targets"]
 
 #: Tolerance for the orthonormality check of a standalone swing-sole target [-].
 _ROTATION_CHECK_TOLERANCE = 1e-6
@@ -121,3 +124,34 @@ def validated_targets(support: object, com: object, swing_sole: object, torso_rp
             f"got {t.tolist()}")
     return _targets_from_floats(support, arrays["com"].tolist(), t.tolist(),  # type: ignore[arg-type]
                                 arrays["torso_rp"].tolist(), foot_height, clip)
+
+
+def upper_body_vector(upper_body: Mapping[str, float] | None) -> np.ndarray:
+    """(26,) NAOqi vector with the upper-body posture and zero legs.
+
+    Missing upper-body joints take their :data:`WALKING_UPPER_BODY` value.
+
+    Raises:
+        InvalidInput: a leg joint or an unknown name, or a non-finite angle.
+    """
+    posture = dict(WALKING_UPPER_BODY)
+    if upper_body is not None:
+        if not isinstance(upper_body, Mapping):
+            raise InvalidInput(
+                f"upper_body must be a mapping joint name -> rad, got {type(upper_body)!r}")
+        for name, value in upper_body.items():
+            if name not in UPPER_BODY_JOINTS:
+                raise InvalidInput(
+                    f"upper_body: {name!r} is not an upper-body joint (legs come from the IK)")
+            try:
+                angle = float(value)
+            except (TypeError, ValueError) as exc:
+                raise InvalidInput(f"upper_body[{name!r}] must be a number, got {value!r}") \
+                    from exc
+            if not math.isfinite(angle):
+                raise InvalidInput(f"upper_body[{name!r}] must be finite [rad], got {angle!r}")
+            posture[name] = angle
+    out = np.zeros(len(JOINT_NAMES))
+    for name, value in posture.items():
+        out[JOINT_INDEX[name]] = value
+    return out
