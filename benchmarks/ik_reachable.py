@@ -19,8 +19,8 @@ and the feet intersecting (the two foot boxes overlap).
 
 Reported: the count of each status, the success rate, the CoM residual percentiles of the
 solved targets (and the largest swing-sole and torso residuals), the solve time
-percentiles for the targets the three stages solved and for those that needed the
-full-chain fallback, and the rate on the subsets.
+percentiles for the targets the three stages reached and for the others (the full-chain
+fallback ran, or the target was missed), and the rate on the subsets.
 
 Usage::
 
@@ -134,7 +134,8 @@ def run(samples: int, seed: int, three_stages_only: bool) -> dict:
     solved = np.zeros(len(targets), dtype=bool)
     com_res = np.empty(len(targets))
     worst = np.zeros(3)  # swing position [m], swing rotation [rad], torso tilt [rad]
-    times: dict[str, list[float]] = {"three stages": [], "fallback": []}
+    times: dict[str, list[float]] = {"reached by the three stages": [],
+                                     "fallback or missed": []}
     classes = np.zeros((len(targets), 2), dtype=bool)
     failures = []
     for i, (q, support, com, sole, rp) in enumerate(targets):
@@ -143,7 +144,8 @@ def run(samples: int, seed: int, three_stages_only: bool) -> dict:
                                     config=config)  # fmt: skip
         elapsed = time.perf_counter() - t0
         statuses[result.status.value] += 1
-        times["three stages" if result.detail == "" else "fallback"].append(elapsed)
+        reached = result.ok and result.detail == ""
+        times["reached by the three stages" if reached else "fallback or missed"].append(elapsed)
         fk = forward_kinematics(model, result.q, support)
         com_res[i] = float(np.linalg.norm(fk.com - com))
         solved[i] = result.status is IKStatus.OK and com_res[i] < COM_RESIDUAL

@@ -251,7 +251,8 @@ class StartTable:
     vectors ``f(x) = r(x) + f_ref``: CoM, ``L n_s``, swing position, ``L vec(R_w)``. For a
     target ``f_ref`` the nearest entries in ``|f(x) - f_ref|`` (the residual's own norm)
     are the starts. Each side is built on its first use, with ``size`` fast FK
-    evaluations (0.3-1 s for 8192; 1.9 MB), once per model and upper-body posture.
+    evaluations (about 0.3 s and 1.9 MB for 8192, plus about 1.5 s to import
+    ``scipy.stats`` the first time), once per model and upper-body posture.
 
     Args:
         fk: Fast leg kinematics of the model and upper-body posture.
