@@ -121,6 +121,8 @@ def test_the_ankle_holds_what_the_sole_reaches(limits):
     assert d.offset[1] == pytest.approx((0.03 - 0.3 * -inner) * growth)
     d = decide(limits, (0.0, -0.01), remaining=0.1, config=cfg)
     assert d.offset == (0.0, 0.0)
+    d = decide(limits, (0.0, -0.03), remaining=0.1, nominal=(0.03, 0.13), config=cfg)
+    assert d.offset[1] == pytest.approx(-(0.03 - 0.3 * outer) * growth)
     late = decide(limits, (0.1, 0.0), config=cfg, phase=0.7)
     assert late.offset == (0.0, 0.0) and not late.changed
 

@@ -18,12 +18,13 @@ from naogait.signals import SensorFrame
 
 ZERO_CAL = Calibration(gyro_offset=np.zeros(3), accel_offset=np.zeros(3))
 SWITCHES = ("angular_momentum", "step_timing", "open_loop", "compliance", "gyro_damping",
-            "heading", "swing_levelling")
+            "heading", "swing_levelling", "step_adjustment")
 
 #: The cycle of the default configuration, in order (the engine's module docstring).
 DEFAULT_ORDER = (
     "sensor_input", "motion", "calibration_hold", "schedule", "mpc_state", "torso_kinematics",
-    "attitude", "supervisor", "angular_momentum", "step_timing", "vertical_rate",
+    "attitude", "supervisor", "angular_momentum", "com_estimate", "step_timing",
+    "capture_point", "step_adjustment", "vertical_rate",
     "encoder_odometry", "heading_hold", "schedule_preview", "zmp_reference", "swing",
     "com_mpc", "ik", "compliance", "gyro_damping", "swing_levelling", "joint_command",
     "telemetry",
@@ -66,14 +67,15 @@ def test_the_default_cycle_runs_in_the_documented_order(model) -> None:
 
 @pytest.mark.parametrize("switches", [
     dict(zip(SWITCHES, values, strict=True))
-    for values in itertools.islice(itertools.product((True, False), repeat=7), 0, 128, 9)])
+    for values in itertools.islice(itertools.product((True, False), repeat=8), 0, 256, 17)])
 def test_every_combination_of_switches_builds_a_graph(model, switches) -> None:
     engine = WalkEngine(model, replace(WalkConfig(), **switches))
     names = {stage.name for stage in engine.stages}
     for switch, stage in (("angular_momentum", "angular_momentum"),
                           ("step_timing", "step_timing"), ("heading", "heading_hold"),
                           ("compliance", "compliance"), ("gyro_damping", "gyro_damping"),
-                          ("swing_levelling", "swing_levelling")):
+                          ("swing_levelling", "swing_levelling"),
+                          ("step_adjustment", "step_adjustment")):
         assert (stage in names) is switches[switch], switch
     assert ("sensor_input" in names) is not switches["open_loop"]
     off = [stage for stage in engine.stages if isinstance(stage, StandIn)]

@@ -17,6 +17,7 @@ from naogait.experiments.plan import QUICK
 from naogait.experiments.report import jsonable, write_report
 from naogait.experiments.results import AGREES, DIFFERS
 from naogait.experiments.scenarios import SECTION_ORDER, parse_only, run_sections
+from naogait.experiments.spec import CONTROLLERS
 
 PLAN = replace(QUICK, gait_steps=(0.0, 0.01, 0.02, 0.03, 0.04, 0.05), gait_seeds=(0, 1),
                tilt_angles=tuple(math.radians(a) for a in (5, 10, 15, 20, 25)),
@@ -82,7 +83,8 @@ def test_tilt_section_reports_the_closed_form_reduction(outcome):
 def test_push_section(outcome):
     sections, _, _ = outcome
     s = sections["6.3.2.1"]
-    for c, limit in synthetic.PUSH_LIMIT.items():
+    for c in CONTROLLERS:  # (the fourth configuration runs in the map only)
+        limit = synthetic.PUSH_LIMIT[c]
         expected = max(i for i in PLAN.push_impulses if i <= limit)
         assert s.metrics[c]["largest_survived_impulse_N_s"] == pytest.approx(expected)
     assert comparison(s, "timing control survives larger lateral pushes").verdict == AGREES
@@ -103,7 +105,7 @@ def test_map_and_speed_bisections_find_the_known_thresholds(outcome):
     sections, _, _ = outcome
     for key, entry in sections["map"].metrics.items():
         limit = synthetic.PUSH_LIMIT[key.split("/")[-1]]
-        assert entry["lower_N_s"] <= limit < entry["upper_N_s"]
+        assert entry["lower_N_s"] <= limit < entry["upper_N_s"], (key, entry)
         assert entry["upper_N_s"] - entry["lower_N_s"] <= PLAN.map_tolerance
     for key, entry in sections["speeds"].metrics.items():
         axis, controller = key.split("/")

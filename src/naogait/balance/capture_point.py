@@ -45,7 +45,6 @@ import numpy as np
 from naogait.errors import InvalidInput
 from naogait.model.joints import LEG_JOINT_INDEX, SIDES
 from naogait.model.kinematics import FastLegKinematics
-from naogait.walk.ground import GroundPose
 
 __all__ = ["CapturePointConfig", "CapturePointEstimate", "CapturePointEstimator"]
 
@@ -141,13 +140,14 @@ class CapturePointEstimator:
         """The gait's own capture point has been learnt over ``warmup_steps`` of each foot."""
         return min(self._steps.values()) >= self.config.warmup_steps
 
-    def measured_com(self, support: str, support_pose: GroundPose, sole_in_ground: np.ndarray,
-                     joints: np.ndarray, fallback: np.ndarray) -> tuple[float, float]:
+    def measured_com(self, support: str, support_pose: tuple[float, float, float],
+                     sole_in_ground: np.ndarray, joints: np.ndarray,
+                     fallback: np.ndarray) -> tuple[float, float]:
         """(1): the measured CoM in the world frame ``(x, y)`` [m].
 
         Args:
             support: Support side.
-            support_pose: Planned support-sole pose, world frame.
+            support_pose: Planned support-sole pose ``(x, y, yaw)``, world frame [m, rad].
             sole_in_ground: Estimated ``R_ground_sole``, 3x3.
             joints: Encoder readings (26,) [rad]; a NaN entry takes ``fallback``'s.
             fallback: Angles for missing readings (26,) [rad].
@@ -164,18 +164,20 @@ class CapturePointEstimator:
         sy = r[1] * d0 + r[4] * d1 + r[7] * d2
         sz = r[2] * d0 + r[5] * d1 + r[8] * d2
         g = sole_in_ground
-        gx = g[0, 0] * sx + g[0, 1] * sy + g[0, 2] * sz
-        gy = g[1, 0] * sx + g[1, 1] * sy + g[1, 2] * sz
-        return support_pose.point(float(gx), float(gy))
+        gx = float(g[0, 0] * sx + g[0, 1] * sy + g[0, 2] * sz)
+        gy = float(g[1, 0] * sx + g[1, 1] * sy + g[1, 2] * sz)
+        px, py, yaw = support_pose
+        c, s = math.cos(yaw), math.sin(yaw)
+        return px + c * gx - s * gy, py + s * gx + c * gy
 
-    def update(self, support: str, support_pose: GroundPose, sole_in_ground: np.ndarray,
-               joints: np.ndarray, fallback: np.ndarray,
+    def update(self, support: str, support_pose: tuple[float, float, float],
+               sole_in_ground: np.ndarray, joints: np.ndarray, fallback: np.ndarray,
                phase: float | None) -> CapturePointEstimate:
         """One cycle: (1), its velocity, the capture point and (2).
 
         Args:
             support: Support side.
-            support_pose: Planned support-sole pose, world frame.
+            support_pose: Planned support-sole pose ``(x, y, yaw)``, world frame [m, rad].
             sole_in_ground: Estimated ``R_ground_sole``, 3x3.
             joints: Encoder readings (26,) [rad].
             fallback: Angles for missing readings (26,) [rad].
@@ -193,7 +195,10 @@ class CapturePointEstimator:
             vx = self._velocity[0] + a * (rx - self._velocity[0])
             vy = self._velocity[1] + a * (ry - self._velocity[1])
         self._last, self._velocity, self._support = (x, y), (vx, vy), support
-        measured = support_pose.local_point(x + vx / omega, y + vy / omega)
+        px, py, yaw = support_pose
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx, dy = x + vx / omega - px, y + vy / omega - py
+        measured = (c * dx + s * dy, -s * dx + c * dy)  # in the support-sole frame
         bins = self.config.nominal_bins
         index = bins if phase is None else min(bins - 1, max(0, int(phase * bins)))
         key = (support, index)

@@ -60,15 +60,20 @@ no fewer falls to sagittal pushes, 27 and 28 of 48 against 28).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES, other_side
 from naogait.physics import GRAVITY
-from naogait.walk.reach import FootstepLimits, nearest_feasible
+
+#: The footstep region: ``(swing_side, x, y, yaw) -> (x, y, clipped)``, the nearest landing
+#: point inside it in the support-sole frame (:func:`naogait.walk.reach.nearest_feasible`).
+FootstepRegion = Callable[[str, float, float, float], tuple[float, float, bool]]
 
 __all__ = [
     "AdjustmentDecision",
+    "FootstepRegion",
     "StepAdjustment",
     "StepAdjustmentConfig",
     "adjusted_footstep",
@@ -120,12 +125,12 @@ class StepAdjustmentConfig:
                                    f"got {value!r}")  # fmt: skip
 
 
-def adjusted_footstep(limits: FootstepLimits, swing_side: str, nominal: tuple[float, float],
+def adjusted_footstep(region: FootstepRegion, swing_side: str, nominal: tuple[float, float],
                       yaw: float, offset: tuple[float, float]) -> tuple[float, float, float]:
     """The nominal landing point moved by ``offset``, then into the footstep region.
 
     Args:
-        limits: The footstep region.
+        region: The footstep region.
         swing_side: The foot that lands.
         nominal: Nominal landing ankle ``(x, y)`` in the support-sole frame [m].
         yaw: Landing yaw relative to the support sole [rad] (kept).
@@ -135,9 +140,8 @@ def adjusted_footstep(limits: FootstepLimits, swing_side: str, nominal: tuple[fl
         ``(x, y, shortfall)``: the feasible landing point and its distance from the desired
         one [m] (0 when the desired point is feasible).
     """
-    sign = 1.0 if swing_side == "left" else -1.0
     want_x, want_y = nominal[0] + offset[0], nominal[1] + offset[1]
-    x, y, clipped = nearest_feasible(limits, sign, want_x, want_y, yaw)
+    x, y, clipped = region(swing_side, want_x, want_y, yaw)
     return x, y, (math.hypot(want_x - x, want_y - y) if clipped else 0.0)
 
 
@@ -169,7 +173,7 @@ class StepAdjustment:
     """Moves the running step's landing point with the capture-point error (1)-(3).
 
     Args:
-        limits: The footstep region (the planner's).
+        region: The footstep region (the planner's).
         sole: The sole's edges from the ankle ``(heel_x, toe_x, inner_y, outer_y)`` of the
             left sole [m] (``NaoModel.foot``; mirrored for the right).
         period: Control period [s].
@@ -185,13 +189,13 @@ class StepAdjustment:
     #: millimetre the retarget would only churn.
     _MIN_CHANGE = 1e-4
 
-    def __init__(self, limits: FootstepLimits, sole: tuple[float, float, float, float],
+    def __init__(self, region: FootstepRegion, sole: tuple[float, float, float, float],
                  period: float, config: StepAdjustmentConfig | None = None, *,
                  com_height: float, gravity: float = GRAVITY) -> None:
         for name, value in (("period", period), ("com_height", com_height)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise InvalidInput(f"{name} must be a positive finite number, got {value!r}")
-        self.limits = limits
+        self.region = region
         self.period = float(period)
         self.config = config or StepAdjustmentConfig()
         heel, toe, inner, outer = (float(v) for v in sole)
@@ -267,7 +271,7 @@ class StepAdjustment:
                 rx = max(0.0, ex - front) if ex > 0.0 else min(0.0, ex + back)
                 ry = max(0.0, ey - left) if ey > 0.0 else min(0.0, ey + right)
                 keep = c.gain * growth
-                x, y, shortfall = adjusted_footstep(self.limits, swing_side, self._nominal, yaw,
+                x, y, shortfall = adjusted_footstep(self.region, swing_side, self._nominal, yaw,
                                                     (keep * rx, keep * ry))  # fmt: skip
                 if (abs(x - previous[0]) > self._MIN_CHANGE
                         or abs(y - previous[1]) > self._MIN_CHANGE):  # fmt: skip

@@ -95,7 +95,7 @@ from naogait.walk.footsteps import FootstepConfig, FootstepPlanner
 from naogait.walk.ground import GroundPose
 from naogait.walk.odometry import MeasuredOdometry
 from naogait.walk.path import PathController
-from naogait.walk.reach import FootstepLimits
+from naogait.walk.reach import FootstepLimits, nearest_feasible
 from naogait.walk.schedule import PhaseScheduler
 from naogait.walk.speed_limits import derived_command_limits
 
@@ -238,7 +238,7 @@ class EngineParts:
                                                 pendulum_rate(height, GRAVITY),
                                                 cfg.capture_point),
             step_adjustment=StepAdjustment(
-                limits, (model.foot.heel_x, model.foot.toe_x, model.foot.inner_y,
+                _footstep_region(limits), (model.foot.heel_x, model.foot.toe_x, model.foot.inner_y,
                          model.foot.outer_y),
                 period, cfg.step_adjustment_control, com_height=height),
             heading=HeadingHold(period, cfg.heading_control),
@@ -269,6 +269,15 @@ def _derived_limits(model: NaoModel, footsteps: FootstepConfig, com_height: floa
         cached = (model, derived_command_limits(model, footsteps, com_height, period))
         _DERIVED[key] = cached
     return cached[1]
+
+
+def _footstep_region(limits: FootstepLimits):
+    """The planner's footstep region as the step adjustment asks it (thesis 4.3)."""
+
+    def region(swing_side: str, x: float, y: float, yaw: float) -> tuple[float, float, bool]:
+        return nearest_feasible(limits, 1.0 if swing_side == "left" else -1.0, x, y, yaw)
+
+    return region
 
 
 def _torso_offset(model: NaoModel, stance: dict[str, float]) -> GroundPose:

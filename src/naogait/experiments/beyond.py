@@ -10,6 +10,7 @@ from naogait.experiments.common import direction_name
 from naogait.experiments.gait import GAIT_REASONS
 from naogait.experiments.plan import Plan
 from naogait.experiments.results import NONE_OF_GRID, Measured, Table
+from naogait.experiments.rig import command_limits
 from naogait.experiments.section import (
     CONTROLLER,
     Analysis,
@@ -20,7 +21,6 @@ from naogait.experiments.section import (
     configuration_table,
 )
 from naogait.experiments.spec import CONTROLLER_NAMES, CONTROLLERS, MAP_CONTROLLERS, TrialRecord
-from naogait.walk.speed_limits import derived_command_limits
 
 __all__ = ["MAP", "SPEEDS", "threshold_text"]
 
@@ -140,14 +140,9 @@ def _speed_limits() -> tuple[float, float, float]:
     """Engine command maxima (forward, sideways [m/s], turn [rad/s]): the bisection tops.
 
     The limits the engine derives from the legs' reach at the gait's step duration
-    (:func:`naogait.walk.speed_limits.derived_command_limits`).
+    (:func:`naogait.experiments.rig.command_limits`).
     """
-    from naogait.engine import WalkConfig
-    from naogait.experiments.rig import _model
-
-    cfg = WalkConfig()
-    limits = derived_command_limits(_model(), cfg.footsteps, cfg.posture.com_height,
-                                    cfg.period)  # fmt: skip
+    limits = command_limits()
     return (limits.forward, limits.sideways, limits.turn)
 
 

@@ -22,10 +22,11 @@ per-cycle log):
 - an exception anywhere in a cycle is logged as a crash, and the chunk goes on from a reset.
 
 Counted at the simulator's boundary, on the commands the engine sends: non-finite commands,
-and commands outside the model's joint limits (``NaoIndex.lower``/``upper`` with the servos'
-slack ``LIMIT_TOLERANCE``; RHipYawPitch, driven by LHipYawPitch, need only be finite) or with a
-stiffness outside [0, 1]. Every ``engine.tick`` is timed (``time.perf_counter_ns``). The
-distance is the torso's horizontal path sampled once a simulated second, falls excluded.
+and commands outside the model's joint limits (``NaoIndex.lower``/``upper`` with the slack
+``naogait.command_safety.LIMIT_TOLERANCE``; RHipYawPitch, driven by LHipYawPitch, need only
+be finite) or with a stiffness outside [0, 1]. Every ``engine.tick`` is timed
+(``time.perf_counter_ns``). The distance is the torso's horizontal path sampled once a
+simulated second, falls excluded.
 Memory is the resident set (``/proc/self/statm``, else ``resource.getrusage``'s peak).
 """
 
@@ -177,11 +178,11 @@ class _Chunk:
     """The state of one running chunk (see :func:`soak_chunk`)."""
 
     def __init__(self, spec: ChunkSpec) -> None:
+        from naogait.command_safety import LIMIT_TOLERANCE
         from naogait.engine import WalkConfig, WalkEngine
         from naogait.model import NaoModel
         from naogait.sim.engine_match import walk_config_for
         from naogait.sim.runner import Simulation
-        from naogait.sim.servos import LIMIT_TOLERANCE
 
         self.spec = spec
         cfg = spec.config

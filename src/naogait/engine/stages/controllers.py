@@ -221,8 +221,9 @@ class CapturePointStage(Stage):
             self.estimator.forget_motion()
             record.capture_point = None
             return
+        pose = record.support_pose
         record.capture_point = self.estimator.update(
-            record.support_side, record.support_pose, est.sole_in_ground(),
+            record.support_side, (pose.x, pose.y, pose.yaw), est.sole_in_ground(),
             frame.joint_positions, record.planned_positions,
             None if record.step is None else record.step_phase)
 
