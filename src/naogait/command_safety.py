@@ -39,7 +39,7 @@ Largest step. ``max_step = v_max * period + 2 * SERVO_SATURATION_ERROR``, per jo
   simulated NAO (worn, the identified servos): the engine's HipRoll target steps by
   0.14 rad in one 10 ms cycle at a support exchange, three times the no-load travel, and
   in the last cycle before a fall its KneePitch target steps by 0.77 rad
-  (docs/reliability-lola.md).
+  (docs/reliability.md).
 
 A step beyond ``max_step`` (0.85 rad for HipRoll at 12 ms, 0.88 for KneePitch) asks nothing
 more of the servo than ``max_step`` does: its duty is already full towards the new target.

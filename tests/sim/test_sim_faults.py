@@ -201,7 +201,7 @@ def test_walking_through_five_percent_lost_frames_does_not_fall(seed) -> None:
 
 @pytest.mark.parametrize("mode", ["frozen", "zero", "nan"])
 def test_a_dead_imu_in_mid_walk_opens_the_loop_and_the_robot_walks_on(mode) -> None:
-    """The documented safe behaviour (docs/reliability-sim.md): within 0.1 s of the death the
+    """The documented safe behaviour (docs/reliability.md): within 0.1 s of the death the
     supervisor is in ``sensors_lost``, the balance controllers are off and the gait goes on
     open loop, for good (a dead board never delivers the second of good readings that would
     close the loop again)."""

@@ -4,7 +4,7 @@ Each limit is checked against its definition: just inside it the touchdown targe
 footstep region and the full forward kinematics of the IK's angles (an independent
 implementation, every link) puts the CoM and the swing sole where asked, within the joint
 limits; just beyond it one of the conditions fails. The engine uses the derived ellipsoid
-unless the configuration gives one.
+when the configuration's is ``None``.
 """
 
 from __future__ import annotations
@@ -79,9 +79,10 @@ def test_derived_limits_and_the_engine(model):
     assert derived.sideways == pytest.approx(strides.sideways / step_time)
     # the turn is capped by the largest footstep yaw: 2 x stride = max_step_yaw
     assert derived.turn == pytest.approx(cfg.footsteps.max_step_yaw / 2 / step_time)
-    engine = WalkEngine(model, cfg)
+    engine = WalkEngine(model, dataclasses.replace(cfg, command=None))
     assert engine.command_limits == derived
     assert engine.command(9.0, 0.0, 0.0).vx == pytest.approx(derived.forward)
     given = CommandLimits(forward=0.1, backward=0.05, sideways=0.05, turn=0.3)
     engine = WalkEngine(model, dataclasses.replace(cfg, command=given))
     assert engine.command_limits == given
+    assert WalkEngine(model, cfg).command_limits == CommandLimits()  # the default

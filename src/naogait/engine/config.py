@@ -111,11 +111,14 @@ class WalkConfig:
         period: Control cycle [s]; 10 ms on the NAO V5 (thesis Table 4.1), 12 ms on the
             V6 (LoLA, see :meth:`nao_v6`). The MPC period follows it, and the preview,
             queue and step durations are converted to cycles of it.
-        command: Command clipping ellipsoid; ``None`` (the default) derives it from the
-            legs' reach at the planner's step duration
+        command: Command clipping ellipsoid (read back as ``WalkEngine.command_limits``).
+            ``None`` derives it from the legs' reach at the planner's step duration
             (:func:`naogait.walk.speed_limits.derived_command_limits`: 0.28 m/s forward and
-            backward, 0.14 m/s sideways and 0.5 rad/s at the 0.25 s step), read back as
-            ``WalkEngine.command_limits``.
+            backward, 0.14 m/s sideways and 0.5 rad/s at the 0.25 s step). The default is
+            the thesis' best walks (:class:`~naogait.walk.command.CommandLimits`): on the
+            identified robot the gait falls well inside the legs' reach (training seeds
+            0-4, 15 s: backward 4 falls in 5 at 0.12 m/s, none at 0.10; sideways 2 in 5
+            at 0.14 m/s; forward 1 in 5 at 0.28 m/s), so the reach is not yet the limit.
         footsteps: Footstep planner.
         swing: Swing-foot trajectory.
         mpc: CoM MPC.
@@ -148,7 +151,7 @@ class WalkConfig:
     gyro_damping: bool = True
     heading: bool = True
     swing_levelling: bool = True
-    command: CommandLimits | None = None
+    command: CommandLimits | None = field(default_factory=CommandLimits)
     footsteps: FootstepConfig = field(default_factory=FootstepConfig)
     swing: SwingConfig = field(default_factory=SwingConfig)
     mpc: MpcConfig = field(default_factory=MpcConfig)

@@ -10,7 +10,6 @@ from naogait.experiments.common import direction_name
 from naogait.experiments.gait import GAIT_REASONS
 from naogait.experiments.plan import Plan
 from naogait.experiments.results import NONE_OF_GRID, Measured, Table
-from naogait.experiments.rig import command_limits
 from naogait.experiments.section import (
     CONTROLLER,
     Analysis,
@@ -21,6 +20,7 @@ from naogait.experiments.section import (
     configuration_table,
 )
 from naogait.experiments.spec import CONTROLLER_NAMES, CONTROLLERS, MAP_CONTROLLERS, TrialRecord
+from naogait.walk import CommandLimits
 
 __all__ = ["MAP", "SPEEDS", "threshold_text"]
 
@@ -137,12 +137,8 @@ MAP = SearchSection("map", "Beyond the thesis: push-recovery map", "push", _map_
 
 
 def _speed_limits() -> tuple[float, float, float]:
-    """Engine command maxima (forward, sideways [m/s], turn [rad/s]): the bisection tops.
-
-    The limits the engine derives from the legs' reach at the gait's step duration
-    (:func:`naogait.experiments.rig.command_limits`).
-    """
-    limits = command_limits()
+    """Engine command maxima (forward, sideways [m/s], turn [rad/s]): the bisection tops."""
+    limits = CommandLimits()
     return (limits.forward, limits.sideways, limits.turn)
 
 

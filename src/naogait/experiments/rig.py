@@ -29,8 +29,7 @@ import numpy as np
 from naogait.errors import InvalidInput
 from naogait.experiments.spec import TrialSpec
 
-__all__ = ["DEFAULT_TRIAL", "Probe", "TrialConfig", "base_result", "command_limits",
-           "controller_config",
+__all__ = ["DEFAULT_TRIAL", "Probe", "TrialConfig", "base_result", "controller_config",
            "decimate", "setup", "simulate"]  # fmt: skip
 
 
@@ -86,19 +85,6 @@ _SWITCHES: dict[str, dict[str, bool]] = {
     "am_timing_step": {"angular_momentum": True, "step_timing": True, "open_loop": False,
                        **_BEYOND_THESIS, "step_adjustment": True},
 }  # fmt: skip
-
-
-def command_limits() -> Any:
-    """The engine's command maxima (:class:`naogait.walk.CommandLimits`).
-
-    Derived from the legs' reach at the gait's step duration, as every configuration's
-    engine clips to (:func:`naogait.walk.speed_limits.derived_command_limits`).
-    """
-    from naogait.engine import WalkConfig
-    from naogait.walk.speed_limits import derived_command_limits
-
-    cfg = WalkConfig()
-    return derived_command_limits(_model(), cfg.footsteps, cfg.posture.com_height, cfg.period)
 
 
 def controller_config(controller: str, step_duration: float | None = None

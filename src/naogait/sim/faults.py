@@ -23,7 +23,7 @@ and ``"fault_end"`` when it closes or the run ends (how many frames it changed);
 gets ``frame_faults``, per cycle the bit mask of the faults that changed that cycle's frame
 (bit ``i`` for the ``i``-th fault).
 
-The engine's answer to each fault is in ``docs/reliability-sim.md``: a missing frame or a
+The engine's answer to each fault is in ``docs/reliability.md``: a missing frame or a
 NaN reading is a dropout (the attitude estimator holds its estimate; repeated dropouts open
 the loop, :mod:`naogait.balance.supervisor`), a frozen IMU is recognised as such
 (:mod:`naogait.balance.attitude`) and treated the same way.
