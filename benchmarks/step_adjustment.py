@@ -58,7 +58,7 @@ def seeds_arg(text: str) -> list[int]:
     return [int(v) for v in text.split(",")]
 
 
-def _engine(preset: str, adjust: bool, seed: int):
+def _engine(preset: str, adjust: bool, seed: int, scene=None):
     from naogait.engine import WalkEngine
     from naogait.model import NaoModel
     from naogait.sim import Simulation, walk_config_for
@@ -66,7 +66,7 @@ def _engine(preset: str, adjust: bool, seed: int):
     model = NaoModel.default()
     config = dataclasses.replace(walk_config_for(preset), step_adjustment=adjust)
     engine = WalkEngine(model, config)
-    sim = Simulation(model, preset=preset, seed=seed, period=config.period)
+    sim = Simulation(model, preset=preset, seed=seed, period=config.period, scene=scene)
     return engine, sim
 
 
@@ -144,13 +144,17 @@ def recovery(preset: str, seed: int, vx: float, impulse: float, direction: float
 
     from naogait.physics import GRAVITY
     from naogait.sim import Push
+    from naogait.sim.builder import SceneConfig
 
     out.mkdir(parents=True, exist_ok=True)
     push_time = LEAD_IN + PUSH_AFTER
     fig, axes = plt.subplots(1, 2, figsize=(11, 5.5), sharex=True, sharey=True)
     summary = {}
+    # the camera in front of the robot (it walks along +x), a little to its right: a
+    # sideways step shows (the camera does not touch the physics)
+    scene = SceneConfig(camera_offset=(1.1, -0.35, 0.3))
     for ax, adjust in zip(axes, (False, True), strict=True):
-        engine, sim = _engine(preset, adjust, seed)
+        engine, sim = _engine(preset, adjust, seed, scene)
         omega = math.sqrt(GRAVITY / engine.config.posture.com_height)
         foot = sim.model.foot
         corners = np.array([[foot.heel_x, foot.inner_y], [foot.toe_x, foot.inner_y],
