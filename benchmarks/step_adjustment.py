@@ -6,7 +6,8 @@ and off; the robot of each seed, 1.5 s standing, then the command:
 
 - ``speeds``: 30 s at each command (forward, backward, sideways, turning); a walk passes
   with no fall and at least 80 % of the commanded displacement (or turn) counted from the
-  first step (the walk's start plus the 0.5 s queue time).
+  first step (the walk's start plus the 0.5 s queue time). The engine clips the command to
+  its limits (``--reach-limits``: those of the legs' reach instead of the defaults).
 - ``pushes``: a 1.5 N s push (0.1 s pulse on the torso) in each of 8 directions, 3.5 s after
   the walk's start, on the spot, forward at 0.1 m/s and forward at 0.25 m/s, then 4 s;
   survived without a fall.
@@ -58,13 +59,15 @@ def seeds_arg(text: str) -> list[int]:
     return [int(v) for v in text.split(",")]
 
 
-def _engine(preset: str, adjust: bool, seed: int, scene=None):
+def _engine(preset: str, adjust: bool, seed: int, scene=None, reach_limits: bool = False):
     from naogait.engine import WalkEngine
     from naogait.model import NaoModel
     from naogait.sim import Simulation, walk_config_for
 
     model = NaoModel.default()
     config = dataclasses.replace(walk_config_for(preset), step_adjustment=adjust)
+    if reach_limits:  # the command limits of the legs' reach (naogait.walk.speed_limits)
+        config = dataclasses.replace(config, command=None)
     engine = WalkEngine(model, config)
     sim = Simulation(model, preset=preset, seed=seed, period=config.period, scene=scene)
     return engine, sim
@@ -72,7 +75,8 @@ def _engine(preset: str, adjust: bool, seed: int, scene=None):
 
 def speed_walk(job: dict) -> dict:
     """30 s at one command: fell, and the progress from the first step."""
-    engine, sim = _engine(job["preset"], job["adjust"], job["seed"])
+    engine, sim = _engine(job["preset"], job["adjust"], job["seed"],
+                          reach_limits=job["reach_limits"])
     command = tuple(job["command"])
     duration = job["duration"]
     track: dict = {"start": None, "yaw": 0.0, "last": None}
@@ -224,6 +228,8 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=30.0, help="speeds: walk [s]")
     parser.add_argument("--energies", default="1.89", help="ball: energies [J], comma list")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--reach-limits", action="store_true",
+                        help="speeds: the command limits of the legs' reach (command=None)")
     parser.add_argument("--json", type=Path)
     parser.add_argument("--seed", type=int, default=2, help="recovery: the robot")
     parser.add_argument("--vx", type=float, default=0.1, help="recovery: speed [m/s]")
@@ -241,7 +247,8 @@ def main() -> None:
         if args.part == "speeds":
             for name, command in SPEEDS.items():
                 jobs = [{"preset": args.preset, "adjust": adjust, "seed": s,
-                         "command": command, "duration": args.duration} for s in args.seeds]
+                         "command": command, "duration": args.duration,
+                         "reach_limits": args.reach_limits} for s in args.seeds]
                 res = run_all(speed_walk, jobs, args.jobs)
                 out += res
                 rows.append((label, name, f"{sum(r['passed'] for r in res)}/{len(res)}",
