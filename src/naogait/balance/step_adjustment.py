@@ -54,7 +54,7 @@ reach the target in that time, and 4 of 4 walks fell to 1.5 N s pushes that 2 of
 survived without; ignoring the step-timing delays of an adjusted step; limiting ``t_r`` in
 (2) to 0.12 s; no slowing down (34 falls against 32); and a larger footstep region for the
 adjusted steps (reach fractions 0.6 and 0.8 of the leg, which the IK reaches at touchdown:
-no fewer falls to sagittal pushes, 27 and 28 of 48 against 28).
+no fewer falls: 30 and 31 of 48 against 30).
 """
 
 from __future__ import annotations
