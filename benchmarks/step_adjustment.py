@@ -160,9 +160,10 @@ def recovery(preset: str, seed: int, vx: float, impulse: float, direction: float
     for ax, adjust in zip(axes, (False, True), strict=True):
         engine, sim = _engine(preset, adjust, seed, scene)
         omega = math.sqrt(GRAVITY / engine.config.posture.com_height)
-        foot = sim.model.foot
-        corners = np.array([[foot.heel_x, foot.inner_y], [foot.toe_x, foot.inner_y],
-                            [foot.toe_x, foot.outer_y], [foot.heel_x, foot.outer_y]])
+        corners = {}
+        for side in ("left", "right"):
+            x0, x1, y0, y1 = sim.model.foot.sole_rectangle(side)
+            corners[side] = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
         rows, soles, last = [], [], {"com": None, "support": None}
 
         def on_cycle(s, frame, cmd, rows=rows, soles=soles, last=last, omega=omega,
@@ -178,9 +179,7 @@ def recovery(preset: str, seed: int, vx: float, impulse: float, direction: float
             if t.support != last["support"]:
                 last["support"] = t.support
                 pos, rot = s.truth.sole_pose(s.mj_data, t.support)
-                mirror = 1.0 if t.support == "left" else -1.0
-                local = corners * np.array([1.0, mirror])
-                soles.append((s.time, pos[:2] + local @ rot[:2, :2].T))
+                soles.append((s.time, pos[:2] + corners[t.support] @ rot[:2, :2].T))
 
         push = Push(time=push_time, impulse=impulse, direction=direction)
         video = str(out / "recovery.mp4") if adjust else None

@@ -22,25 +22,20 @@ from naogait.balance.step_adjustment import (
 from naogait.errors import InvalidInput
 from naogait.model.nao import NaoModel
 from naogait.physics import GRAVITY
-from naogait.walk.reach import FootstepLimits, is_feasible, nearest_feasible
+from naogait.walk.reach import FootstepLimits, footstep_region, is_feasible
 
 HEIGHT = 0.26
 OMEGA = math.sqrt(GRAVITY / HEIGHT)
 PERIOD = 0.01
 #: Left sole edges from the ankle (heel, toe, inner, outer) [m], the NAO's rounded.
 SOLE = (-0.055, 0.1, -0.039, 0.052)
+#: Both soles as (x_min, x_max, y_min, y_max), the right one mirrored.
+SOLES = {"left": SOLE, "right": (SOLE[0], SOLE[1], -SOLE[3], -SOLE[2])}
 EXACT = StepAdjustmentConfig(zmp_reach=0.0)
 
 
-def region_of(limits: FootstepLimits):
-    """The footstep region as the controller asks it (the engine's wiring does the same)."""
-    def region(side, x, y, yaw):
-        return nearest_feasible(limits, 1.0 if side == "left" else -1.0, x, y, yaw)
-    return region
-
-
 def controller(limits, config=EXACT) -> StepAdjustment:
-    return StepAdjustment(region_of(limits), SOLE, PERIOD, config, com_height=HEIGHT)
+    return StepAdjustment(footstep_region(limits), SOLES, PERIOD, config, com_height=HEIGHT)
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +102,7 @@ def test_footstep_region_is_honoured(limits):
 def test_beyond_reach_goes_as_far_as_the_region_allows(limits):
     d = decide(limits, (0.0, 0.1))  # far outward for the left foot
     assert d.shortfall > 0.0
-    x, y, _ = adjusted_footstep(region_of(limits), "left", (0.03, 0.1), 0.0, (0.0, 1.0))
+    x, y, _ = adjusted_footstep(footstep_region(limits), "left", (0.03, 0.1), 0.0, (0.0, 1.0))
     assert d.target == pytest.approx((x, y), abs=0.01)
 
 

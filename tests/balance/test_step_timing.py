@@ -330,14 +330,13 @@ def test_pendulum_rate_and_target_energy_values():
 
 def test_the_stage_gives_the_controller_the_planned_com_turned_by_the_estimated_tilt():
     """Thesis 5.4 / 6.3.2.1: the CoM state relative to the support sole is the planned one
-    turned by the estimated sole tilt (``com_estimate``, read by ``step_timing``).
-    Reference: the rotation written out for a pure roll r
+    turned by the estimated sole tilt. Reference: the rotation written out for a pure roll r
     of a point (0, y, z) moving at (0, v, 0) while the sole rolls at rate w:
     y' = y cos r - z sin r, v' = v cos r - w (y sin r + z cos r)."""
     from types import SimpleNamespace
 
     from naogait.balance.supervisor import LoopMode
-    from naogait.engine.stages.controllers import CoMEstimateStage, StepTimingStage
+    from naogait.engine.stages.controllers import StepTimingStage
     from naogait.model.transforms import rot_x, rot_y
     from naogait.walk.ground import GroundPose
 
@@ -350,7 +349,7 @@ def test_the_stage_gives_the_controller_the_planned_com_turned_by_the_estimated_
             return "decision"
 
     z, roll, rate = 0.26, math.radians(5.0), 0.4
-    estimate, stage = CoMEstimateStage(z), StepTimingStage(Recorder(), 0.01)
+    stage = StepTimingStage(Recorder(), 0.01, z)
     support = GroundPose(0.3, -0.2, math.pi / 2)  # heading +y: the local y is the world -x
     y_local, v_local = 0.02, -0.1
     attitude = SimpleNamespace(roll=roll, pitch=0.0, roll_rate=rate, pitch_rate=0.0,
@@ -361,7 +360,6 @@ def test_the_stage_gives_the_controller_the_planned_com_turned_by_the_estimated_
         step_end_tick=15,
         com_state_corrected=(np.array([0.3 - y_local, -v_local, 0.0]),
                              np.array([-0.2, 0.0, 0.0])))  # fmt: skip
-    estimate.update(record)
     stage.update(record)
     assert record.exchange_timing == "decision"
     y_expected = y_local * math.cos(roll) - z * math.sin(roll)

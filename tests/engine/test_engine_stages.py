@@ -23,8 +23,8 @@ SWITCHES = ("angular_momentum", "step_timing", "open_loop", "compliance", "gyro_
 #: The cycle of the default configuration, in order (the engine's module docstring).
 DEFAULT_ORDER = (
     "sensor_input", "motion", "calibration_hold", "schedule", "mpc_state", "torso_kinematics",
-    "attitude", "supervisor", "angular_momentum", "com_estimate", "step_timing",
-    "capture_point", "step_adjustment", "vertical_rate",
+    "attitude", "supervisor", "angular_momentum", "step_timing", "capture_point",
+    "step_adjustment", "vertical_rate",
     "encoder_odometry", "heading_hold", "schedule_preview", "zmp_reference", "swing",
     "com_mpc", "ik", "compliance", "gyro_damping", "swing_levelling", "joint_command",
     "telemetry",

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from naogait.errors import InvalidInput
-from naogait.model.joints import LEG_JOINT_INDEX, SIDES
+from naogait.model.joints import SIDES, leg_angles
 from naogait.model.kinematics import FastLegKinematics
 
 __all__ = ["CapturePointConfig", "CapturePointEstimate", "CapturePointEstimator"]
@@ -152,11 +152,8 @@ class CapturePointEstimator:
             joints: Encoder readings (26,) [rad]; a NaN entry takes ``fallback``'s.
             fallback: Angles for missing readings (26,) [rad].
         """
-        qs = []
-        for side in SIDES:
-            qs.append([float(joints[i]) if math.isfinite(joints[i]) else float(fallback[i])
-                       for i in LEG_JOINT_INDEX[side]])  # fmt: skip
-        com, rl, pl, rr, pr = self.legs.com_and_soles(qs[0], qs[1])
+        com, rl, pl, rr, pr = self.legs.com_and_soles(leg_angles("left", joints, fallback),
+                                                      leg_angles("right", joints, fallback))
         r, p = (rl, pl) if support == "left" else (rr, pr)
         d0, d1, d2 = com[0] - p[0], com[1] - p[1], com[2] - p[2]
         # R_sole_torso = R_torso_sole^T (r is row-major R_torso_sole)
@@ -221,14 +218,8 @@ class CapturePointEstimator:
             if index == 0:
                 self._steps[side] += 1
             nx, ny = self._nominal[side][index]
-            rate = self.config.nominal_rate if key_seen(self._seen, self._open) else 1.0
+            rate = self.config.nominal_rate if self._open in self._seen else 1.0
+            self._seen.add(self._open)
             self._nominal[side][index] = (nx + rate * (sx / n - nx), ny + rate * (sy / n - ny))
         self._sum = (0.0, 0.0, 0)
 
-
-def key_seen(seen: set[tuple[str, int]], key: tuple[str, int]) -> bool:
-    """Whether ``key`` was learnt before; marks it learnt (its first mean is taken whole)."""
-    if key in seen:
-        return True
-    seen.add(key)
-    return False

@@ -60,7 +60,7 @@ no fewer falls: 30 and 31 of 48 against 30).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from naogait.errors import InvalidInput
@@ -96,8 +96,9 @@ class StepAdjustmentConfig:
         retarget_end: Step phase after which the target is no longer changed [-]; the swing's
             horizontal motion ends at 0.9 of the step (thesis 4.4), and a later target
             would have to be reached in too short a time.
-        slowdown_distance: An adjustment larger than this slows the walk [m]; 30 mm, twice
-            the deadband.
+        slowdown_distance: An adjustment larger than this slows the walk [m]; 30 mm, chosen
+            as twice the 15 mm round deadband the first design had, and kept with the ZMP
+            margins (slowing down or not: 32 against 34 falls, training seeds 0-5).
         slowdown_factor: Command scale right after such an adjustment [-]; 0.3.
         slowdown_recovery: Time over which the scale returns to 1 [s]; 2 s, eight steps.
     """
@@ -174,8 +175,8 @@ class StepAdjustment:
 
     Args:
         region: The footstep region (the planner's).
-        sole: The sole's edges from the ankle ``(heel_x, toe_x, inner_y, outer_y)`` of the
-            left sole [m] (``NaoModel.foot``; mirrored for the right).
+        soles: Each sole's edges from its ankle ``(x_min, x_max, y_min, y_max)`` [m], by
+            side (``NaoModel.foot.sole_rectangle``).
         period: Control period [s].
         config: Tunables.
         com_height: CoM height of the LIPM [m] (the gait's).
@@ -189,20 +190,20 @@ class StepAdjustment:
     #: millimetre the retarget would only churn.
     _MIN_CHANGE = 1e-4
 
-    def __init__(self, region: FootstepRegion, sole: tuple[float, float, float, float],
-                 period: float, config: StepAdjustmentConfig | None = None, *,
-                 com_height: float, gravity: float = GRAVITY) -> None:
+    def __init__(self, region: FootstepRegion,
+                 soles: Mapping[str, tuple[float, float, float, float]], period: float,
+                 config: StepAdjustmentConfig | None = None, *, com_height: float,
+                 gravity: float = GRAVITY) -> None:
         for name, value in (("period", period), ("com_height", com_height)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise InvalidInput(f"{name} must be a positive finite number, got {value!r}")
         self.region = region
         self.period = float(period)
         self.config = config or StepAdjustmentConfig()
-        heel, toe, inner, outer = (float(v) for v in sole)
         k = self.config.zmp_reach
         # margins (forward, backward, left, right) of each support foot [m]
-        self._margins = {"left": (k * toe, -k * heel, k * outer, -k * inner),
-                         "right": (k * toe, -k * heel, -k * inner, k * outer)}
+        self._margins = {side: (k * x_max, -k * x_min, k * y_max, -k * y_min)
+                         for side, (x_min, x_max, y_min, y_max) in soles.items()}
         self.omega = math.sqrt(gravity / com_height)
         self.reset()
 
@@ -213,11 +214,6 @@ class StepAdjustment:
         self._target = (0.0, 0.0)
         self._scale = 1.0
         self.last: AdjustmentDecision | None = None
-
-    @property
-    def speed_scale(self) -> float:
-        """Scale of the walk command now [-]."""
-        return self._scale
 
     def idle(self) -> float:
         """A cycle without a step to adjust: the speed scale recovers; returns it."""

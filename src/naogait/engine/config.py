@@ -78,8 +78,8 @@ class WalkConfig:
         step_timing: Run the step-timing controller (thesis 5.4).
         step_adjustment: Move the running step's landing point with the capture point
             (:mod:`naogait.balance.step_adjustment`, beyond the thesis): a wider, longer or
-            shorter step, an earlier emergency touchdown, and a slower walk after a large
-            adjustment. Runs with the loop closed only.
+            shorter step, and a slower walk after a large adjustment. Runs with the loop
+            closed only.
         open_loop: Read no sensors at all: the chapter 4 gait.
         compliance: Add the servo-compliance feed-forward to the leg commands
             (:mod:`naogait.walk.compliance`): each joint is commanded past its planned angle
@@ -175,8 +175,7 @@ class WalkConfig:
 
     def __post_init__(self) -> None:
         for name in ("angular_momentum", "step_timing", "step_adjustment", "open_loop",
-                     "compliance",
-                     "gyro_damping", "heading", "swing_levelling"):
+                     "compliance", "gyro_damping", "heading", "swing_levelling"):
             value = getattr(self, name)
             if not isinstance(value, bool):
                 raise InvalidInput(f"WalkConfig.{name} must be True or False, got {value!r}")

@@ -13,7 +13,7 @@ the engine is built (:mod:`naogait.engine.wiring` registers them). In order (the
 2. ``schedule``: footsteps committed 0.5 s ahead, the support exchange (thesis 4.5).
 3. ``mpc_state``, ``torso_kinematics``, ``attitude``, ``supervisor``: the CoM state the cycle
    starts from, the torso in the support-sole frame, the sole's tilt (5.2), the loop mode.
-4. ``angular_momentum`` (5.3), ``com_estimate``, ``step_timing`` (5.4), ``capture_point``,
+4. ``angular_momentum`` (5.3), ``step_timing`` (5.4), ``capture_point``,
    ``step_adjustment``, ``vertical_rate``, ``encoder_odometry``, ``heading_hold``: the
    closed-loop corrections and the measured steps.
 5. ``schedule_preview``, ``zmp_reference``, ``swing``, ``com_mpc``, ``ik``: the open-loop

@@ -50,7 +50,6 @@ from naogait.engine.stage import Stage, StandIn
 from naogait.engine.stages.controllers import (
     AngularMomentumStage,
     CapturePointStage,
-    CoMEstimateStage,
     HeadingStage,
     StepAdjustmentStage,
     StepTimingStage,
@@ -83,7 +82,7 @@ from naogait.engine.stages.sensing import (
 from naogait.engine.telemetry import TelemetryStage
 from naogait.errors import InvalidInput
 from naogait.model.ik import LegIK, walking_stance
-from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS
+from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS, SIDES
 from naogait.model.kinematics import FastLegKinematics
 from naogait.model.nao import NaoModel
 from naogait.model.postures import WALKING_UPPER_BODY
@@ -95,7 +94,7 @@ from naogait.walk.footsteps import FootstepConfig, FootstepPlanner
 from naogait.walk.ground import GroundPose
 from naogait.walk.odometry import MeasuredOdometry
 from naogait.walk.path import PathController
-from naogait.walk.reach import FootstepLimits, nearest_feasible
+from naogait.walk.reach import FootstepLimits, footstep_region
 from naogait.walk.schedule import PhaseScheduler
 from naogait.walk.speed_limits import derived_command_limits
 
@@ -238,9 +237,9 @@ class EngineParts:
                                                 pendulum_rate(height, GRAVITY),
                                                 cfg.capture_point),
             step_adjustment=StepAdjustment(
-                _footstep_region(limits), (model.foot.heel_x, model.foot.toe_x, model.foot.inner_y,
-                         model.foot.outer_y),
-                period, cfg.step_adjustment_control, com_height=height),
+                footstep_region(limits),
+                {side: model.foot.sole_rectangle(side) for side in SIDES}, period,
+                cfg.step_adjustment_control, com_height=height),
             heading=HeadingHold(period, cfg.heading_control),
             compliance=ComplianceCompensator(model, stance_q, cfg.compliance_model),
             gyro_damping=GyroDamping(cfg.gyro_damping_control),
@@ -269,15 +268,6 @@ def _derived_limits(model: NaoModel, footsteps: FootstepConfig, com_height: floa
         cached = (model, derived_command_limits(model, footsteps, com_height, period))
         _DERIVED[key] = cached
     return cached[1]
-
-
-def _footstep_region(limits: FootstepLimits):
-    """The planner's footstep region as the step adjustment asks it (thesis 4.3)."""
-
-    def region(swing_side: str, x: float, y: float, yaw: float) -> tuple[float, float, bool]:
-        return nearest_feasible(limits, 1.0 if swing_side == "left" else -1.0, x, y, yaw)
-
-    return region
 
 
 def _torso_offset(model: NaoModel, stance: dict[str, float]) -> GroundPose:
@@ -313,9 +303,8 @@ def build_stages(config: WalkConfig, parts: EngineParts) -> list[Stage]:
         AngularMomentumStage(p.angular_momentum) if c.angular_momentum
         else StandIn("no_angular_momentum", copies={"com_state_corrected": "com_state_start"},
                      com_shift=None),
-        *((CoMEstimateStage(c.posture.com_height), StepTimingStage(p.step_timing, p.period))
-          if c.step_timing else
-          (StandIn("no_step_timing", com_estimate=None, exchange_timing=None),)),
+        StepTimingStage(p.step_timing, p.period, c.posture.com_height) if c.step_timing
+        else StandIn("no_step_timing", exchange_timing=None),
         *((CapturePointStage(p.capture_point), StepAdjustmentStage(p.step_adjustment, p.period))
           if c.step_adjustment else
           (StandIn("no_step_adjustment", capture_point=None, footstep_adjustment=None,

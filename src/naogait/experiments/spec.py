@@ -14,19 +14,17 @@ from typing import Any
 
 from naogait.errors import InvalidInput
 
-__all__ = ["ALL_CONTROLLERS", "CONTROLLERS", "CONTROLLER_NAMES", "MAP_CONTROLLERS",
-           "ParamValue", "TrialRecord", "TrialSpec"]
+__all__ = ["CONTROLLERS", "CONTROLLER_NAMES", "MAP_CONTROLLERS", "ParamValue", "TrialRecord",
+           "TrialSpec"]
 
 #: Controller configurations of the thesis' chapter 6: the open-loop pattern generator; with
 #: the angular-momentum controller (5.3); with angular-momentum and step-timing control (5.4).
 CONTROLLERS: tuple[str, ...] = ("open_loop", "am", "am_timing")
 
-#: The push-recovery map's configurations: the thesis' three and, beyond the thesis, AM +
-#: timing with the capture-point step adjustment (:mod:`naogait.balance.step_adjustment`).
+#: The push-recovery map's configurations, every one a trial may name: the thesis' three
+#: and, beyond the thesis, AM + timing with the capture-point step adjustment
+#: (:mod:`naogait.balance.step_adjustment`).
 MAP_CONTROLLERS: tuple[str, ...] = (*CONTROLLERS, "am_timing_step")
-
-#: Every configuration a trial may name.
-ALL_CONTROLLERS: tuple[str, ...] = MAP_CONTROLLERS
 
 #: Readable names of the controller configurations (tables, figures, claims).
 CONTROLLER_NAMES: dict[str, str] = {
@@ -47,7 +45,7 @@ class TrialSpec:
         experiment: Report section the trial belongs to (``"6.2"``, ``"6.3.1"``, ``"map"``).
         kind: Trial function to run (a key of ``naogait.experiments.trials.TRIALS``).
         seed: Seed of the simulation (reality-gap draws, noise) [-].
-        controller: One of :data:`ALL_CONTROLLERS`.
+        controller: One of :data:`MAP_CONTROLLERS`.
         params: Sorted ``(name, value)`` pairs, values in SI units (see :meth:`make`).
     """
 
@@ -58,8 +56,8 @@ class TrialSpec:
     params: tuple[tuple[str, ParamValue], ...] = ()
 
     def __post_init__(self) -> None:
-        if self.controller not in ALL_CONTROLLERS:
-            raise InvalidInput(f"controller must be one of {ALL_CONTROLLERS}, got "
+        if self.controller not in MAP_CONTROLLERS:
+            raise InvalidInput(f"controller must be one of {MAP_CONTROLLERS}, got "
                                f"{self.controller!r}")  # fmt: skip
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise InvalidInput(f"seed must be a non-negative int, got {self.seed!r}")

@@ -9,6 +9,8 @@ LoLA (NAO V6) order has 25 entries and no ``RHipYawPitch`` (see ``shared/nao/lol
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 #: NAOqi joint order for the NAO H25 (ALMotion "Body" names).
@@ -57,6 +59,24 @@ LOLA_TO_NAOQI: np.ndarray = np.array([JOINT_INDEX[n] for n in LOLA_JOINT_NAMES],
 HAND_JOINTS: tuple[str, ...] = ("LHand", "RHand")
 
 SIDES: tuple[str, str] = ("left", "right")
+
+
+def leg_angles(side: str, measured: np.ndarray | None, fallback: np.ndarray) -> list[float]:
+    """The six angles of one leg, hip to ankle [rad], with a fallback for missing readings.
+
+    The readings, ``fallback``'s where one is not finite (or all of them when ``measured``
+    is ``None``).
+
+    Args:
+        side: ``"left"`` or ``"right"``.
+        measured: Readings in NAOqi order, (26,) [rad], or ``None``.
+        fallback: Angles in NAOqi order, (26,) [rad].
+    """
+    idx = LEG_JOINT_INDEX[side]
+    if measured is None:
+        return [float(fallback[i]) for i in idx]
+    return [float(measured[i]) if math.isfinite(measured[i]) else float(fallback[i])
+            for i in idx]  # fmt: skip
 
 
 def other_side(side: str) -> str:

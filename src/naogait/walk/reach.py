@@ -161,3 +161,16 @@ def nearest_feasible(limits: FootstepLimits, side_sign: float, x: float, y: floa
     if best is None:
         return hx, hy, True
     return best[0], best[1], True
+
+
+def footstep_region(limits: FootstepLimits):
+    """:func:`nearest_feasible` by swing side: ``(side, x, y, yaw) -> (x, y, clipped)``.
+
+    The footstep region as a controller outside ``walk`` takes it
+    (:data:`naogait.balance.step_adjustment.FootstepRegion`).
+    """
+
+    def region(swing_side: str, x: float, y: float, yaw: float) -> tuple[float, float, bool]:
+        return nearest_feasible(limits, 1.0 if swing_side == "left" else -1.0, x, y, yaw)
+
+    return region

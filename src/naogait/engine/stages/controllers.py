@@ -9,14 +9,12 @@ result to the stage that owns what it changes:
   ``P theta T`` (``com_state_corrected``; ``com_mpc`` steps from it, thesis Fig. 5.7).
 - ``step_timing`` (thesis 5.4): whether the support exchange waits one more cycle
   (``exchange_timing``; ``schedule_preview`` delays its step before this cycle's preview).
-- ``com_estimate``: the CoM state relative to the support sole, the plan turned by the
-  estimated sole tilt (thesis 5.4), for the step timing and the step adjustment.
 - ``capture_point`` (beyond the thesis): the capture point measured from the encoders and
   the attitude, against the undisturbed gait's own.
 - ``step_adjustment`` (beyond the thesis): the running step's landing point from the
-  capture point (``footstep_adjustment``;
-  ``schedule_preview`` moves its step, ``swing`` retargets), and the walk command's scale
-  after a large adjustment (``speed_scale``; ``schedule`` applies it next cycle).
+  capture point (``footstep_adjustment``; ``schedule_preview`` moves its step, ``swing``
+  retargets), and the walk command's scale after a large adjustment (``speed_scale``;
+  ``schedule`` applies it next cycle).
 - ``heading_hold`` (beyond the thesis): the turn rate added to the footsteps
   (``turn_correction``; ``schedule_preview`` gives it to the planner, for the preview of
   this cycle and the steps committed from the next).
@@ -43,8 +41,6 @@ from naogait.walk.ground import GroundPose
 __all__ = [
     "AngularMomentumStage",
     "CapturePointStage",
-    "CoMEstimate",
-    "CoMEstimateStage",
     "FootstepAdjustment",
     "HeadingStage",
     "StepAdjustmentStage",
@@ -87,89 +83,37 @@ class AngularMomentumStage(Stage):
             record.com_shift = None
 
 
-@dataclass(frozen=True)
-class CoMEstimate:
-    """The CoM state relative to the support sole: estimated and planned, one cycle.
-
-    Attributes:
-        estimate: Estimated ``(x, y, vx, vy)`` [m, m/s], support-sole frame.
-        plan: Planned ``(x, y, vx, vy)``, the same frame.
-    """
-
-    estimate: tuple[float, float, float, float]
-    plan: tuple[float, float, float, float]
-
-
-class CoMEstimateStage(Stage):
-    """The estimated CoM state relative to the support sole, while a step runs (loop closed).
-
-    The planned CoM (after the angular-momentum shift) in the support-sole frame,
-    ``c = (x, y, z_c)`` with the gait's CoM height, turned by the estimated sole tilt
-    ``R = Ry(pitch) Rx(roll)`` (thesis 5.4, after 5.17; 6.3.2.1: the CoM "after rotating
-    the reference frame with the sole angle estimated")::
-
-        c_est = R c,        c_est_dot = R c_dot + w x (R c),   w = (roll_rate, pitch_rate, 0)
-
-    Provides ``com_estimate`` (:class:`CoMEstimate`, ``None`` where it is not estimated);
-    the step-timing controller and the step adjustment read it.
-
-    Args:
-        com_height: The gait's CoM height above the sole [m].
-    """
-
-    name = "com_estimate"
-    requires = ("loop_mode", "attitude", "support_pose", "step", "com_state_corrected")
-    provides = ("com_estimate",)
-
-    def __init__(self, com_height: float) -> None:
-        self._com_height = com_height
-
-    def reset(self, record: Any) -> None:
-        """Nothing to restart."""
-
-    def update(self, record: Any) -> None:
-        """``c_est`` and its rate, or ``None``."""
-        attitude = record.attitude
-        if not (record.loop_mode.closed and attitude is not None and record.step is not None):
-            record.com_estimate = None
-            return
-        support = record.support_pose
-        x, y = record.com_state_corrected
-        cx, cy = support.local_point(float(x[0]), float(y[0]))
-        vx, vy = support.local_vector(float(x[1]), float(y[1]))
-        rot = attitude.sole_in_ground()
-        com = rot @ np.array([cx, cy, self._com_height])
-        velocity = rot @ np.array([vx, vy, 0.0])
-        # w x (R c) with w = (roll_rate, pitch_rate, 0): (pitch_rate z, -roll_rate z, .)
-        z = float(com[2])
-        record.com_estimate = CoMEstimate(
-            estimate=(float(com[0]), float(com[1]),
-                      float(velocity[0]) + attitude.pitch_rate * z,
-                      float(velocity[1]) - attitude.roll_rate * z),
-            plan=(cx, cy, vx, vy))  # fmt: skip
-
-
 class StepTimingStage(Stage):
     """Whether the support exchange waits one more cycle (thesis 5.4), while a step runs.
 
-    The controller takes the lateral components of the estimated CoM state relative to the
-    support sole (``com_estimate``, :class:`CoMEstimateStage`), with the landing ankle in
-    the same frame; the time to the exchange counts the delays granted so far. Provides
+    The controller takes the estimated CoM state relative to the support sole (thesis 5.4,
+    after 5.17): the planned CoM (after the angular-momentum shift) in the support-sole frame,
+    ``c = (x, y, z_c)`` with the gait's CoM height, turned by the estimated sole tilt
+    ``R = Ry(pitch) Rx(roll)`` (thesis 6.3.2.1: the CoM "after rotating the reference frame
+    with the sole angle estimated")::
+
+        c_est = R c,        c_est_dot = R c_dot + w x (R c),   w = (roll_rate, pitch_rate, 0)
+
+    of which the lateral components go to the controller, with the landing ankle in the same
+    frame; the time to the exchange counts the delays granted so far. Provides
     ``exchange_timing``, the decision (``None`` where the controller does not run).
 
     Args:
         controller: The step-timing controller.
         period: Control period [s].
+        com_height: The gait's CoM height above the sole [m].
     """
 
     name = "step_timing"
-    requires = ("tick", "com_estimate", "support_pose", "support_side", "step",
-                "step_end_tick")
+    requires = ("tick", "loop_mode", "attitude", "support_pose", "support_side", "step",
+                "step_end_tick", "com_state_corrected")
     provides = ("exchange_timing",)
 
-    def __init__(self, controller: StepTimingController, period: float) -> None:
+    def __init__(self, controller: StepTimingController, period: float,
+                 com_height: float) -> None:
         self.controller = controller
         self._period = period
+        self._com_height = com_height
 
     def reset(self, record: Any) -> None:
         """Forget the current step and the last decision."""
@@ -177,13 +121,22 @@ class StepTimingStage(Stage):
 
     def update(self, record: Any) -> None:
         """One cycle of the timing rule, or ``None``."""
-        com = record.com_estimate
-        if com is None:
+        step = record.step
+        if not (record.loop_mode.closed and record.attitude is not None and step is not None):
             record.exchange_timing = None
             return
-        step = record.step
-        _, com_y, _, com_vy = com.estimate
-        next_ankle_y = record.support_pose.relative(step.target).y
+        support = record.support_pose
+        x, y = record.com_state_corrected
+        attitude = record.attitude
+        cx, cy = support.local_point(float(x[0]), float(y[0]))
+        vx, vy = support.local_vector(float(x[1]), float(y[1]))
+        rot = attitude.sole_in_ground()
+        com = rot @ np.array([cx, cy, self._com_height])
+        velocity = rot @ np.array([vx, vy, 0.0])
+        # lateral component of w x (R c) with w = (roll_rate, pitch_rate, 0)
+        com_vy = float(velocity[1]) - attitude.roll_rate * float(com[2])
+        com_y = float(com[1])
+        next_ankle_y = support.relative(step.target).y
         time_to_exchange = (record.step_end_tick - record.tick) * self._period
         record.exchange_timing = self.controller.step(com_y, com_vy, record.support_side,
                                                       next_ankle_y, time_to_exchange)
@@ -194,7 +147,7 @@ class CapturePointStage(Stage):
 
     Loop closed, with a fresh attitude estimate and a frame: provides ``capture_point``
     (:class:`~naogait.balance.capture_point.CapturePointEstimate`); otherwise ``None``, and
-    the estimator restarts its velocity and plan history.
+    the estimator restarts its velocity and its open phase bin.
 
     Args:
         estimator: The capture-point estimator.
@@ -233,9 +186,9 @@ class StepAdjustmentStage(Stage):
 
     :mod:`naogait.balance.step_adjustment`: while a step runs with the loop closed, the
     capture-point error (``capture_point``) gives the landing point in the support-sole
-    frame. Provides ``footstep_adjustment``
-    (:class:`FootstepAdjustment`, ``None`` where the controller does not run) and
-    ``speed_scale``, the scale of the walk command (the schedule applies it next cycle).
+    frame. Provides ``footstep_adjustment`` (:class:`FootstepAdjustment`, ``None`` where the
+    controller does not run) and ``speed_scale``, the scale of the walk command (the
+    schedule applies it next cycle).
 
     Args:
         controller: The step adjustment.
@@ -282,8 +235,8 @@ class FootstepAdjustment:
     """What the step adjustment changes in the running step this cycle.
 
     Attributes:
-        changed: The landing point or the touchdown changed this cycle (the schedule moves
-            the step, the swing retargets).
+        changed: The landing point changed this cycle (the schedule moves the step, the
+            swing retargets).
         target: The landing pose of the swing sole, world frame.
         decision: The controller's decision (diagnostics).
     """

@@ -30,7 +30,7 @@ from naogait.balance.attitude import AttitudeEstimator
 from naogait.balance.heading import vertical_rate
 from naogait.balance.supervisor import BalanceSupervisor, LoopMode
 from naogait.engine.stage import Stage
-from naogait.model.joints import LEG_JOINT_INDEX
+from naogait.model.joints import leg_angles
 from naogait.model.kinematics import FastLegKinematics
 from naogait.walk.odometry import MeasuredOdometry
 
@@ -72,13 +72,7 @@ def torso_in_support(legs: FastLegKinematics, support: str, planned: np.ndarray,
         planned: Last cycle's planned angles, (26,) [rad]: used where a reading is NaN.
         measured: Encoder readings, (26,) [rad]; ``None`` uses ``planned`` throughout.
     """
-    idx = LEG_JOINT_INDEX[support]
-    if measured is None:
-        q = [float(planned[i]) for i in idx]
-    else:
-        q = [float(measured[i]) if math.isfinite(measured[i]) else float(planned[i])
-             for i in idx]  # fmt: skip
-    _, r, _ = legs.leg(support, q)  # R_torso_sole, row-major
+    _, r, _ = legs.leg(support, leg_angles(support, measured, planned))  # row-major R_torso_sole
     return np.array([[r[0], r[3], r[6]], [r[1], r[4], r[7]], [r[2], r[5], r[8]]])
 
 
