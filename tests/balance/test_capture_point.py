@@ -109,3 +109,44 @@ def _leaned(stance, lean):
 def test_config_validation(field, value):
     with pytest.raises(InvalidInput):
         CapturePointConfig(**{field: value})
+
+
+def test_the_stage_with_missing_or_bad_readings(model, stance):
+    """No frame, a held (dropout) estimate or an open loop: no capture point, and the
+    velocity restarts; a NaN encoder takes the planned angle and the estimate stays
+    finite."""
+    from types import SimpleNamespace
+
+    from naogait.balance.supervisor import LoopMode
+    from naogait.engine.stages.controllers import CapturePointStage
+
+    est = estimator(model, stance)
+    stage = CapturePointStage(est)
+    attitude = SimpleNamespace(held=False, sole_in_ground=lambda: np.eye(3))
+    joints = stance.copy()
+    joints[JOINT_INDEX["RKneePitch"]] = math.nan
+
+    def record(**changes):
+        base = dict(loop_mode=LoopMode.CLOSED_LOOP, attitude=attitude,
+                    sensor_frame=SimpleNamespace(joint_positions=joints),
+                    support_side="right", support_pose=GroundPose(0.1, 0.0, 0.2),
+                    step=None, step_phase=0.0, planned_positions=stance)
+        return SimpleNamespace(**{**base, **changes})
+
+    good = record()
+    stage.update(good)
+    assert good.capture_point is not None
+    assert all(math.isfinite(v) for v in good.capture_point.measured)
+    for bad in (record(sensor_frame=None), record(attitude=None),
+                record(attitude=SimpleNamespace(held=True, sole_in_ground=np.eye)),
+                record(loop_mode=LoopMode.OPEN_LOOP)):
+        stage.update(bad)
+        assert bad.capture_point is None
+        # the velocity restarts: the robot 1 cm further on the next good frame has moved
+        # over no cycle, so its capture point relative to the sole is the one before
+        moved = record(support_pose=GroundPose(0.11, 0.0, 0.2))
+        stage.update(moved)
+        assert moved.capture_point.measured == pytest.approx(good.capture_point.measured,
+                                                             abs=1e-12)
+        stage.update(record(support_pose=GroundPose(0.1, 0.0, 0.2)))  # back, then bad again
+        stage.update(bad)
