@@ -4,11 +4,24 @@
 - ``sim_advance_us``: one control period of physics (10 ms: four steps and the servo law).
 - ``sim_sensor_frame_us``: one :meth:`Simulation.sensor_frame` through the reality gap
   (the foot contacts and :class:`~naogait.sim.sensor_path.SensorPath`, uncached).
-- ``sim_physics_realtime_factor``: simulated time over wall time of :meth:`advance` alone.
-- ``realtime_factor``: simulated time over wall time of the closed loop of
-  :meth:`Simulation.run` (thesis preset: gap, sensor frame, ``WalkEngine.tick``, command,
-  physics, logging) walking forward at 0.1 m/s for 4 s (2 s with ``--quick``), before the
-  current gait's first fall in that preset. Target at least 10.
+- ``sim_physics_realtime_factor``: simulated time over wall time of :meth:`advance` alone,
+  standing.
+
+The closed loop, measured in one walk so that its figures compare on the same machine state
+(thesis preset, seed 0, the engine matched to it with every controller on, forward at
+0.1 m/s for 10 s, 4 s with ``--quick``; no fall on that seed):
+
+- ``closed_loop_tick_us``: each :meth:`WalkEngine.tick` of that walk, fed the simulator's
+  frames (median and p99 over the cycles after the first second's start-up).
+- ``realtime_factor``: simulated time over wall time of the whole closed loop of
+  :meth:`Simulation.run` (gap, sensor frame, engine, command, physics, logging).
+- ``physics_realtime_factor``: simulated time over wall time of :meth:`advance` alone, the
+  same walk's commands replayed into a new simulation of the same robot (the physics and
+  the servo law of a walking robot, which cost more than standing: more contacts). The
+  replay must retrace the walk; its final state is checked against the walk's.
+- ``closed_loop_fraction_of_physics``: ``realtime_factor / physics_realtime_factor``, the
+  share of the physics' own speed that the closed loop keeps.
+- ``closed_loop_fell``: whether that walk fell (then the figures are of a shorter walk).
 """
 
 from __future__ import annotations
@@ -16,6 +29,7 @@ from __future__ import annotations
 import time
 
 import mujoco
+import numpy as np
 
 from naogait.bench import stage, time_call_us
 from naogait.model import NaoModel
@@ -69,15 +83,72 @@ def physics_realtime_factor(quick: bool) -> float:
     return n * sim.period / (time.perf_counter() - t0)
 
 
-@stage("realtime_factor")
-def realtime_factor(quick: bool) -> float:
-    """Simulated / wall time of the closed loop: engine + physics + gap + logging."""
+class _TimedEngine:
+    """An engine that times each of its ticks and keeps the commands it returned."""
+
+    def __init__(self, engine) -> None:
+        self.engine = engine
+        self.samples: list[float] = []
+        self.commands: list = []
+
+    def __getattr__(self, name: str):
+        return getattr(self.engine, name)
+
+    def tick(self, frame):
+        t0 = time.perf_counter()
+        command = self.engine.tick(frame)
+        self.samples.append(time.perf_counter() - t0)
+        self.commands.append(command)
+        return command
+
+
+def closed_loop(quick: bool) -> dict[str, object]:
+    """The closed-loop walk and its physics replay (see the module docstring)."""
     from naogait.engine import WalkEngine
+    from naogait.sim import walk_config_for
 
     model = NaoModel.default()
-    engine = WalkEngine(model)
+    engine = _TimedEngine(WalkEngine(model, walk_config_for("thesis")))
     sim = Simulation(model, preset="thesis", seed=0, period=engine.period)
-    duration = 2.0 if quick else 4.0
+    duration = 4.0 if quick else 10.0
     t0 = time.perf_counter()
     result = sim.run(engine, duration, command=(0.1, 0.0, 0.0), stop_after_fall=duration)
-    return result.duration / (time.perf_counter() - t0)
+    loop_wall = time.perf_counter() - t0
+    final = sim.mj_data.qpos.copy()
+    replay = Simulation(model, preset="thesis", seed=0, period=engine.period)
+    replay.reset(engine.stance)
+    physics_wall = 0.0
+    for command in engine.commands:
+        replay.apply(command)
+        t0 = time.perf_counter()
+        replay.advance()
+        physics_wall += time.perf_counter() - t0
+    if not np.array_equal(replay.mj_data.qpos, final):
+        raise RuntimeError("the physics replay did not retrace the closed-loop walk")
+    ticks = np.array(engine.samples[round(1.0 / engine.period):]) * 1e6
+    loop_rtf = result.duration / loop_wall
+    physics_rtf = len(engine.commands) * replay.period / physics_wall
+    return {"closed_loop_tick_us": {"median": float(np.median(ticks)),
+                                    "p99": float(np.percentile(ticks, 99))},
+            "realtime_factor": loop_rtf, "physics_realtime_factor": physics_rtf,
+            "closed_loop_fraction_of_physics": loop_rtf / physics_rtf,
+            "closed_loop_fell": result.fell}  # fmt: skip
+
+
+_CLOSED_LOOP: dict[bool, dict[str, object]] = {}
+
+
+def _closed_loop_key(key: str):
+    """A benchmark stage reading ``key`` of the (once per run) closed-loop measurement."""
+
+    def measure(quick: bool) -> object:
+        if quick not in _CLOSED_LOOP:
+            _CLOSED_LOOP[quick] = closed_loop(quick)
+        return _CLOSED_LOOP[quick][key]
+
+    return measure
+
+
+for _key in ("closed_loop_tick_us", "realtime_factor", "physics_realtime_factor",
+             "closed_loop_fraction_of_physics", "closed_loop_fell"):
+    stage(_key)(_closed_loop_key(_key))
