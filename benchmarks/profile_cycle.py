@@ -1,0 +1,137 @@
+"""Where a closed-loop control cycle spends its time: per stage, per simulator part, per function.
+
+The walk is the one of ``naogait bench``'s closed-loop figures (thesis preset, seed 0, the
+engine matched to it with every controller on, forward at 0.1 m/s). Three views:
+
+- ``stages``: each engine stage's median, p99 and mean cost [us] over the cycles after the
+  first second (each stage's ``update`` wrapped by a timer; the wrapping adds about 0.1 us
+  per stage);
+- ``parts``: the simulator's parts of one cycle (sensor frame, engine tick, command, log,
+  physics) [us], and the rest of :meth:`Simulation.run`'s loop;
+- ``functions``: cProfile of the same walk, the functions with the largest own time (the
+  profiler multiplies the cost of small Python calls, so read it for the ranking).
+
+Usage::
+
+    python benchmarks/profile_cycle.py [stages|parts|functions] [--seconds 10] [--top 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import time
+from collections import defaultdict
+
+import numpy as np
+
+from naogait.engine import WalkEngine
+from naogait.model import NaoModel
+from naogait.sim import Simulation, walk_config_for
+from naogait.sim import runner as sim_runner
+
+COMMAND = (0.1, 0.0, 0.0)
+#: Cycles of start-up (standing, the first steps) left out of the statistics.
+SKIP = 100
+
+
+def _walk() -> tuple[Simulation, WalkEngine]:
+    model = NaoModel.default()
+    engine = WalkEngine(model, walk_config_for("thesis"))
+    return Simulation(model, preset="thesis", seed=0, period=engine.period), engine
+
+
+def _table(samples: dict[str, list[float]]) -> None:
+    total = 0.0
+    print(f"{'':22s} {'median':>8s} {'p99':>8s} {'mean':>8s}   [us]")
+    for name, values in samples.items():
+        v = np.asarray(values[SKIP:]) * 1e6
+        total += float(np.median(v))
+        print(f"{name:22s} {np.median(v):8.1f} {np.percentile(v, 99):8.1f} {v.mean():8.1f}")
+    print(f"{'sum of the medians':22s} {total:8.1f}")
+
+
+def stages(seconds: float) -> None:
+    """Each stage's cost."""
+    sim, engine = _walk()
+    samples: dict[str, list[float]] = defaultdict(list)
+
+    def timed(update, name):
+        out = samples[name]
+
+        def run(record) -> None:
+            t0 = time.perf_counter()
+            update(record)
+            out.append(time.perf_counter() - t0)
+
+        return run
+
+    engine._updates = tuple(timed(s.update, s.name) for s in engine.stages)
+    sim.run(engine, seconds, command=COMMAND)
+    _table(samples)
+
+
+def parts(seconds: float) -> None:
+    """The simulator's parts of a cycle."""
+    sim, engine = _walk()
+    samples: dict[str, list[float]] = defaultdict(list)
+
+    def timed(fn, name):
+        out = samples[name]
+
+        def run(*args):
+            t0 = time.perf_counter()
+            value = fn(*args)
+            out.append(time.perf_counter() - t0)
+            return value
+
+        return run
+
+    sim.sensor_frame = timed(sim.sensor_frame, "sim.sensor_frame")
+    engine.tick = timed(engine.tick, "engine.tick")
+    sim.apply = timed(sim.apply, "sim.apply")
+    sim.advance = timed(sim.advance, "sim.advance")
+    record = sim_runner.RunLog.record
+    sim_runner.RunLog.record = timed(record, "log.record")
+    try:
+        t0 = time.perf_counter()
+        result = sim.run(engine, seconds, command=COMMAND)
+        wall = time.perf_counter() - t0
+    finally:
+        sim_runner.RunLog.record = record
+    _table(samples)
+    cycles = len(samples["engine.tick"])
+    timed_total = sum(sum(v) for v in samples.values())
+    print(f"{'rest of the loop':22s} {(wall - timed_total) / cycles * 1e6:8.1f} (mean)")
+    print(f"closed loop {result.duration / wall:.1f} x real time")
+
+
+def functions(seconds: float, top: int) -> None:
+    """cProfile of the walk."""
+    sim, engine = _walk()
+    profile = cProfile.Profile()
+    profile.enable()
+    sim.run(engine, seconds, command=COMMAND)
+    profile.disable()
+    pstats.Stats(profile).sort_stats("tottime").print_stats(top)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("view", nargs="?", default="stages",
+                        choices=("stages", "parts", "functions"))
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--top", type=int, default=30)
+    args = parser.parse_args()
+    if args.view == "stages":
+        stages(args.seconds)
+    elif args.view == "parts":
+        parts(args.seconds)
+    else:
+        functions(args.seconds, args.top)
+
+
+if __name__ == "__main__":
+    main()
