@@ -8,9 +8,14 @@ outline it drops, one at a time, the vertex whose removal loses the least hull a
 before the hull would keep less than ``keep`` of the outline's area. For the NAO's 32-point
 outline (HULKs) and ``keep = 0.97`` that leaves 10 vertices: the toe, the heel and the inner and
 outer edges stay where they are.
+
+The search costs about 40 ms for that outline and every simulation builds both soles, so the
+answer is kept per outline and ``keep`` (a read-only array).
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
@@ -36,6 +41,13 @@ def sole_pads(outline: np.ndarray, keep: float = 0.97) -> np.ndarray:
         raise InvalidInput(f"outline must be (n >= 3, 2) [m], got shape {pts.shape}")
     if not 0.0 < keep <= 1.0:
         raise InvalidInput(f"keep must be in (0, 1], got {keep!r}")
+    return _pads(pts.tobytes(), len(pts), float(keep))
+
+
+@functools.lru_cache(maxsize=16)
+def _pads(outline: bytes, n: int, keep: float) -> np.ndarray:
+    """:func:`sole_pads` of the outline given as the bytes of a float (n, 2) array."""
+    pts = np.frombuffer(outline, dtype=float).reshape(n, 2)
     full = polygon_area(pts)
     kept = list(range(len(pts)))
     while len(kept) > 3:
@@ -44,4 +56,6 @@ def sole_pads(outline: np.ndarray, keep: float = 0.97) -> np.ndarray:
         if areas[j] < keep * full:
             break
         kept.pop(j)
-    return pts[kept]
+    pads = pts[kept]
+    pads.flags.writeable = False
+    return pads
