@@ -12,8 +12,12 @@ keeps:
 - the SHA-256 of the commands and of the engine's telemetry, cycle by cycle.
 
 Record (only when the behaviour is meant to change, e.g. a new simulated plant):
-``python tests/reference_logs.py --record``. The file names the platform it was recorded on;
-the exact comparison applies on that platform (see ``tests/test_reference_logs.py``).
+``python tests/reference_logs.py --record``. Before recording, ``--compare`` says how far the
+current code is from the file: per case, the largest difference of the commanded positions
+over the first 100 and 300 cycles and over the whole case, and the first cycle that differs,
+for the engine replayed on the recorded frames and for the closed loop. The file names the
+platform it was recorded on; the exact comparison applies on that platform (see
+``tests/test_reference_logs.py``).
 """
 
 from __future__ import annotations
@@ -291,6 +295,32 @@ def record(path: Path = REFERENCE_FILE) -> None:
     print(f"wrote {path} ({path.stat().st_size / 1e3:.0f} kB)")
 
 
+def compare(path: Path = REFERENCE_FILE) -> None:
+    """Print how far the current engine and closed loop are from the reference file."""
+    arrays, meta = load(path)
+
+    def row(label: str, new: np.ndarray, old: np.ndarray) -> str:
+        n = min(len(new), len(old))
+        d = np.abs(new[:n] - old[:n]).max(axis=1)
+        first = next((k for k, v in enumerate(d) if v != 0.0), None)
+        return (f"  {label:12s} max |dq| first 100: {d[:100].max():.1e}, "
+                f"300: {d[:300].max():.1e}, all: {d.max():.1e} rad; first differing cycle "
+                f"{first}; {len(new)} cycles against {len(old)}")
+
+    for case in CASES:
+        ref = meta["cases"][case.name]
+        frames = {key: arrays[f"{case.name}/{key}"] for key in ("time", *FRAME_KEYS)}
+        cal = None
+        if f"{case.name}/gyro_offset" in arrays:
+            cal = (arrays[f"{case.name}/gyro_offset"], arrays[f"{case.name}/accel_offset"])
+        commands = [(int(k), tuple(v)) for k, v in ref["commands"]]
+        _, _, replayed = replay_engine(case, frames, cal, commands)
+        recorded = arrays[f"{case.name}/cmd_positions"]
+        print(case.name)
+        print(row("replay", replayed, recorded))
+        print(row("closed loop", run_case(case).log["cmd_positions"], recorded))
+
+
 def load(path: Path = REFERENCE_FILE) -> tuple[dict[str, np.ndarray], dict]:
     """The reference arrays and metadata."""
     with np.load(path, allow_pickle=False) as data:
@@ -302,8 +332,13 @@ def load(path: Path = REFERENCE_FILE) -> tuple[dict[str, np.ndarray], dict]:
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--record", action="store_true", help="run the cases, write the file")
+    parser.add_argument("--compare", action="store_true",
+                        help="print how far the current code is from the file")
     args = parser.parse_args()
-    if not args.record:
+    if args.compare:
+        compare()
+    elif args.record:
+        record()
+    else:
         parser.print_help()
         sys.exit(2)
-    record()
