@@ -66,7 +66,7 @@ import numpy as np
 
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES
-from naogait.model.transforms import roll_pitch, rot_x, rot_y
+from naogait.model.transforms import roll_pitch, rot_x, rot_y, tilt_matrix
 from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:
@@ -236,8 +236,33 @@ class AttitudeEstimate:
         return self.initialised and not self.sensors_lost
 
     def sole_in_ground(self) -> np.ndarray:
-        """Rotation of the support sole in the ground frame ``Ry(pitch) Rx(roll)``, 3x3."""
-        return rot_y(self.pitch) @ rot_x(self.roll)
+        """Rotation of the support sole in the ground frame ``Ry(pitch) Rx(roll)``, 3x3.
+
+        Computed once per estimate (several controllers read it each cycle) and read-only.
+        """
+        rot = self.__dict__.get("_sole_in_ground")
+        if rot is None:
+            rot = tilt_matrix(self.roll, self.pitch)
+            rot.setflags(write=False)
+            object.__setattr__(self, "_sole_in_ground", rot)
+        return rot
+
+
+def _new_estimate(fields: dict) -> AttitudeEstimate:
+    """``AttitudeEstimate(**fields)``, ``fields`` naming every field, built cheaply.
+
+    The frozen dataclass sets each field through ``object.__setattr__``; it has no
+    ``__post_init__``, so filling ``__dict__`` gives the same object (tested) at a fifth of
+    the cost.
+    """
+    est = object.__new__(AttitudeEstimate)
+    est.__dict__.update(fields)
+    return est
+
+
+def _all_finite(values: list[float]) -> bool:
+    """All entries finite: their sum is, unless one is not (or the sum overflows: check all)."""
+    return math.isfinite(sum(values)) or all(map(math.isfinite, values))
 
 
 class _PlaneFilter:
@@ -317,6 +342,7 @@ class AttitudeEstimator:
         self._var_double = c.double_contact_angle_noise**2
         self._var_rate = c.gyro_rate_noise**2
         self._calibration = calibration
+        self._offset_floats: tuple[Calibration | None, list[float], list[float]] = (None, [], [])
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -367,7 +393,7 @@ class AttitudeEstimator:
 
     # ------------------------------------------------------------------ one cycle
     def step(self, frame: SensorFrame | None, torso_in_support: np.ndarray, support: str, *,
-             standing: bool = False) -> AttitudeEstimate:
+             standing: bool = False, check: bool = True) -> AttitudeEstimate:
         """Filter one cycle of IMU and FSR readings (thesis 5.2).
 
         Args:
@@ -379,6 +405,8 @@ class AttitudeEstimator:
             support: ``"left"`` or ``"right"``, the foot whose sole tilt is estimated.
             standing: True while the engine commands the static stand posture; only such
                 cycles feed the gyro-offset calibration.
+            check: Validate ``support`` and ``torso_in_support``. The engine's per-cycle call
+                skips it: it passes a known side and a (3, 3) float array.
 
         Returns:
             The estimate (also kept in :attr:`last`).
@@ -386,23 +414,26 @@ class AttitudeEstimator:
         Raises:
             InvalidInput: unknown ``support`` or a ``torso_in_support`` of the wrong shape.
         """
-        if support not in SIDES:
-            raise InvalidInput(f"support must be 'left' or 'right', got {support!r}")
-        rot = np.asarray(torso_in_support, dtype=float)
-        if rot.shape == (4, 4):
-            rot = rot[:3, :3]
-        elif rot.shape != (3, 3):
-            raise InvalidInput(f"torso_in_support must be a 3x3 rotation or a 4x4 pose, "
-                               f"got shape {rot.shape}")  # fmt: skip
+        if check:
+            if support not in SIDES:
+                raise InvalidInput(f"support must be 'left' or 'right', got {support!r}")
+            rot = np.asarray(torso_in_support, dtype=float)
+            if rot.shape == (4, 4):
+                rot = rot[:3, :3]
+            elif rot.shape != (3, 3):
+                raise InvalidInput(f"torso_in_support must be a 3x3 rotation or a 4x4 pose, "
+                                   f"got shape {rot.shape}")  # fmt: skip
+        else:
+            rot = torso_in_support
         if frame is None:
             return self._dropout(support)
-        gyro, accel = frame.gyro, frame.accel
-        gx, gy, gz = float(gyro[0]), float(gyro[1]), float(gyro[2])
-        if not (math.isfinite(gx) and math.isfinite(gy) and np.all(np.isfinite(accel))
-                and np.all(np.isfinite(rot))):  # fmt: skip
+        gx, gy, gz = frame.gyro.tolist()
+        ax, ay, az = frame.accel.tolist()
+        r0, r1, r2 = rot.tolist()
+        if not (math.isfinite(gx) and math.isfinite(gy) and _all_finite([ax, ay, az])
+                and _all_finite(r0 + r1 + r2)):  # fmt: skip
             return self._dropout(support)
-        if self._frozen(frame, (gx, gy, gz, float(accel[0]), float(accel[1]),
-                                float(accel[2]))):  # fmt: skip
+        if self._frozen(frame, (gx, gy, gz, ax, ay, az)):
             return self._dropout(support)
         if not math.isfinite(gz):
             gz = 0.0
@@ -410,41 +441,41 @@ class AttitudeEstimator:
         self._consecutive = 0
         c = self.config
         if standing and self._calibration is None:
-            self._calibrate_sample(np.array([gx, gy, gz]), accel, rot)
+            self._calibrate_sample(np.array([gx, gy, gz]), frame.accel, rot)
         cal = self._calibration
         if cal is not None:
-            go, ao = cal.gyro_offset, cal.accel_offset
-            gx, gy, gz = gx - go[0], gy - go[1], gz - go[2]
-            fx, fy, fz = (float(accel[0] - ao[0]), float(accel[1] - ao[1]),
-                          float(accel[2] - ao[2]))  # fmt: skip
+            (go0, go1, go2), (ao0, ao1, ao2) = self._offsets(cal)
+            gx, gy, gz = gx - go0, gy - go1, gz - go2
+            fx, fy, fz = ax - ao0, ay - ao1, az - ao2
         else:
-            fx, fy, fz = float(accel[0]), float(accel[1]), float(accel[2])
+            fx, fy, fz = ax, ay, az
         prev = self._prev_rotation
         if prev is not None and self._prev_support not in (None, support) and self._initialised:
             self._carry_over(prev, rot)
         # Sole angular velocity in the sole frame: R w_gyro - w_rel (torso vs sole).
-        r = rot.tolist()
-        wx = r[0][0] * gx + r[0][1] * gy + r[0][2] * gz
-        wy = r[1][0] * gx + r[1][1] * gy + r[1][2] * gz
-        wz = r[2][0] * gx + r[2][1] * gy + r[2][2] * gz
+        wx = r0[0] * gx + r0[1] * gy + r0[2] * gz
+        wy = r1[0] * gx + r1[1] * gy + r1[2] * gz
+        wz = r2[0] * gx + r2[1] * gy + r2[2] * gz
         if prev is not None and self._prev_support == support:
-            d = rot @ prev.T  # ~ I + [w_rel]x T
+            # ~ I + [w_rel]x T; numpy's product (its rounding is kept: it may fuse products)
+            d0, d1, d2 = (rot @ prev.T).tolist()
             inv_t = 0.5 / self.period
-            wx -= (d[2, 1] - d[1, 2]) * inv_t
-            wy -= (d[0, 2] - d[2, 0]) * inv_t
-            wz -= (d[1, 0] - d[0, 1]) * inv_t
+            wx -= (d2[1] - d1[2]) * inv_t
+            wy -= (d0[2] - d2[0]) * inv_t
+            wz -= (d1[0] - d0[1]) * inv_t
         self._prev_rotation = rot.copy()
         self._prev_support = support
         # Gravity direction in the sole frame.
-        ux = r[0][0] * fx + r[0][1] * fy + r[0][2] * fz
-        uy = r[1][0] * fx + r[1][1] * fy + r[1][2] * fz
-        uz = r[2][0] * fx + r[2][1] * fy + r[2][2] * fz
+        ux = r0[0] * fx + r0[1] * fy + r0[2] * fz
+        uy = r1[0] * fx + r1[1] * fy + r1[2] * fz
+        uz = r2[0] * fx + r2[1] * fy + r2[2] * fz
         norm = math.sqrt(ux * ux + uy * uy + uz * uz)
         accel_ok = abs(norm - c.gravity) <= c.accel_magnitude_gate
         pitch_acc = math.atan2(-ux, math.hypot(uy, uz))
         roll_acc = math.atan2(uy, uz)
-        fsr = frame.fsr
-        left, right = float(np.sum(fsr[:4])), float(np.sum(fsr[4:]))
+        # Each foot's four FSRs summed in order (as numpy sums four numbers).
+        f = frame.fsr.tolist()
+        left, right = f[0] + f[1] + f[2] + f[3], f[4] + f[5] + f[6] + f[7]
         double = (left > c.contact_force_threshold) and (right > c.contact_force_threshold)
         sag, front = self._sag, self._front
         if not self._initialised and not (accel_ok or double):
@@ -477,6 +508,12 @@ class AttitudeEstimator:
         return self._emit(support, double, held=False)
 
     # ------------------------------------------------------------------ helpers
+    def _offsets(self, cal: Calibration) -> tuple[list[float], list[float]]:
+        """The calibration's gyro and accelerometer offsets as floats (kept per calibration)."""
+        if self._offset_floats[0] is not cal:
+            self._offset_floats = (cal, cal.gyro_offset.tolist(), cal.accel_offset.tolist())
+        return self._offset_floats[1], self._offset_floats[2]
+
     def _frozen(self, frame: SensorFrame, imu: tuple[float, ...]) -> bool:
         """True while the IMU counts as frozen (module docstring); updates the count."""
         joints = frame.joint_positions
@@ -558,13 +595,13 @@ class AttitudeEstimator:
         lost = (self._consecutive >= c.max_consecutive_dropouts
                 or self._window_count >= c.max_dropouts_in_window)  # fmt: skip
         sag, front = self._sag, self._front
-        est = AttitudeEstimate(
-            roll=front.angle, pitch=sag.angle, roll_rate=front.rate, pitch_rate=sag.rate,
-            roll_std=math.sqrt(max(front.p00, 0.0)), pitch_std=math.sqrt(max(sag.p00, 0.0)),
-            support=support, double_contact=double, held=held,
-            consecutive_dropouts=self._consecutive, total_dropouts=self._total,
-            sensors_lost=lost, calibrated=self._calibration is not None,
-            initialised=self._initialised,
-            imu_frozen=self._frozen_count >= c.max_frozen_cycles)  # fmt: skip
+        est = _new_estimate({
+            "roll": front.angle, "pitch": sag.angle, "roll_rate": front.rate,
+            "pitch_rate": sag.rate, "roll_std": math.sqrt(max(front.p00, 0.0)),
+            "pitch_std": math.sqrt(max(sag.p00, 0.0)), "support": support,
+            "double_contact": double, "held": held, "consecutive_dropouts": self._consecutive,
+            "total_dropouts": self._total, "sensors_lost": lost,
+            "calibrated": self._calibration is not None, "initialised": self._initialised,
+            "imu_frozen": self._frozen_count >= c.max_frozen_cycles})  # fmt: skip
         self.last = est
         return est

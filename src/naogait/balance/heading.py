@@ -76,20 +76,33 @@ class HeadingConfig:
                                    f"got {value!r}")  # fmt: skip
 
 
-def vertical_rate(gyro: np.ndarray, torso_in_support: np.ndarray, roll: float,
+def vertical_rate(gyro: np.ndarray | list[float], torso_in_support: np.ndarray, roll: float,
                   pitch: float) -> float:
     """Eq. (1): the torso's rate about the world vertical [rad/s].
 
     Args:
         gyro: Calibrated gyro rate in the torso frame [rad/s], (3,).
-        torso_in_support: Rotation of the torso in the support-sole frame, 3x3.
+        torso_in_support: Rotation of the torso in the support-sole frame, 3x3 (an array or
+            nested rows).
         roll: Estimated support-sole roll [rad].
         pitch: Estimated support-sole pitch [rad].
     """
     cp = math.cos(pitch)
-    up_sole = np.array([-math.sin(pitch), math.sin(roll) * cp, math.cos(roll) * cp])
-    up_torso = np.asarray(torso_in_support, dtype=float).T @ up_sole
-    return float(np.asarray(gyro, dtype=float) @ up_torso)
+    u0, u1, u2 = -math.sin(pitch), math.sin(roll) * cp, math.cos(roll) * cp  # up, sole frame
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = _rows(torso_in_support)
+    g0, g1, g2 = gyro.tolist() if isinstance(gyro, np.ndarray) else map(float, gyro)
+    # u_torso = R_sole_torso^T u_sole, then w . u_torso, summed in numpy's order (bit-equal)
+    t0 = r00 * u0 + r10 * u1 + r20 * u2
+    t1 = r01 * u0 + r11 * u1 + r21 * u2
+    t2 = r02 * u0 + r12 * u1 + r22 * u2
+    return g0 * t0 + g1 * t1 + g2 * t2
+
+
+def _rows(rotation: np.ndarray | list[list[float]]) -> list[list[float]]:
+    """A 3x3 rotation's rows as Python floats."""
+    if isinstance(rotation, np.ndarray):
+        return rotation.tolist()
+    return [[float(v) for v in row] for row in rotation]
 
 
 class HeadingHold:

@@ -150,6 +150,7 @@ def torso_tilt(roll: float, pitch: float, torso_in_support: object) -> float:
         torso_in_support: ``R_sole_torso`` as a 3x3 nested sequence or array.
     """
     r = torso_in_support
+    r = r.tolist() if hasattr(r, "tolist") else r  # an array's rows as floats
     # Row 2 of Ry(pitch) Rx(roll), dotted with column 2 of R_sole_torso.
     a0 = -math.sin(pitch)
     a1 = math.cos(pitch) * math.sin(roll)

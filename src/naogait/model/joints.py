@@ -74,9 +74,18 @@ def leg_angles(side: str, measured: np.ndarray | None, fallback: np.ndarray) -> 
     """
     idx = LEG_JOINT_INDEX[side]
     if measured is None:
-        return [float(fallback[i]) for i in idx]
-    return [float(measured[i]) if math.isfinite(measured[i]) else float(fallback[i])
-            for i in idx]  # fmt: skip
+        return _pick(fallback, idx)
+    q = _pick(measured, idx)
+    if math.isfinite(sum(q)):  # all six finite (a NaN or an inf makes the sum non-finite)
+        return q
+    fb = _pick(fallback, idx)
+    return [v if math.isfinite(v) else f for v, f in zip(q, fb, strict=True)]
+
+
+def _pick(values: np.ndarray, idx: tuple[int, ...]) -> list[float]:
+    """``values[i]`` for ``i`` in ``idx`` as Python floats (one ``tolist`` for an array)."""
+    v = values.tolist() if isinstance(values, np.ndarray) else values
+    return [float(v[i]) for i in idx]
 
 
 def other_side(side: str) -> str:

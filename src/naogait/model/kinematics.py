@@ -15,13 +15,16 @@ support-sole frame are ``inv(T_torso_sole_support) @ X_torso`` (thesis 3.11, 3.1
 
 :class:`FastLegKinematics` is the per-cycle path of the inverse kinematics: the same chain for
 the legs only, in scalar arithmetic, with the fixed upper body's mass moment precomputed; it
-gives the CoM and both soles and equals :func:`forward_kinematics` to rounding.
+gives the CoM and both soles and equals :func:`forward_kinematics` to rounding. On the NAO's
+leg structure (HipRoll, HipPitch and AnkleRoll at the origin of the previous joint, the knee
+and the ankle straight below it) it skips the products with the zero offsets, bit for bit the
+same values, and it remembers the last result of each leg.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -310,6 +313,26 @@ class FastLegKinematics:
             values.append(self.foot_height)
             self._params[side] = tuple(values)
             self.leg_mass[side] = mass
+        self._chains: dict[str, tuple[_Chain, tuple[float, ...]]] = {
+            side: _chain_for(self._params[side]) for side in SIDES}
+        #: Per side the last ``(angles, result)`` (results are tuples: safe to share).
+        self._memo: dict[str, list] = {side: [None, None] for side in SIDES}
+
+    def _leg(self, side: str, q: tuple[float, ...]) -> _LegResult:
+        """The chain of ``side`` at the six angles ``q``, or the last result if ``q`` repeats.
+
+        Two legs' calls in a cycle often read the same angles (the torso kinematics and the
+        capture point both use the measured support leg). A repeat is the same floats bit for
+        bit (``==`` and, for a zero, the same sign), so the remembered result is exact.
+        """
+        memo = self._memo[side]
+        last = memo[0]
+        if q == last and (0.0 not in q or _same_zero_signs(q, last)):
+            return memo[1]
+        chain, params = self._chains[side]
+        out = chain(params, *q)
+        memo[0], memo[1] = q, out
+        return out
 
     def leg(self, side: str, q: tuple[float, ...] | list[float]) -> tuple[
             tuple[float, float, float], tuple[float, ...], tuple[float, float, float]]:
@@ -323,7 +346,7 @@ class FastLegKinematics:
         Returns:
             ``(sum_i m_i C_i [kg m], R_torso_sole (9-tuple), p_torso_sole [m])``.
         """
-        return _leg_chain(self._params[side], q[0], q[1], q[2], q[3], q[4], q[5])
+        return self._leg(side, (q[0], q[1], q[2], q[3], q[4], q[5]))
 
     def com_and_soles(self, q_left: tuple[float, ...] | list[float],
                       q_right: tuple[float, ...] | list[float]) -> tuple[
@@ -338,8 +361,8 @@ class FastLegKinematics:
         Returns:
             ``(com [m], R_left (9-tuple), p_left [m], R_right, p_right)``, torso frame.
         """
-        (ml, rl, pl) = _leg_chain(self._params["left"], *q_left)
-        (mr, rr, pr) = _leg_chain(self._params["right"], *q_right)
+        (ml, rl, pl) = self._leg("left", tuple(q_left))
+        (mr, rr, pr) = self._leg("right", tuple(q_right))
         um = self.upper_body_moment
         inv_m = 1.0 / self.total_mass
         com = ((um[0] + ml[0] + mr[0]) * inv_m, (um[1] + ml[1] + mr[1]) * inv_m,
@@ -438,6 +461,111 @@ def _leg_chain(params: tuple[float, ...], q1: float, q2: float, q3: float, q4: f
     px += a00 * o6x + a01 * o6y + a02 * o6z
     py += a10 * o6x + a11 * o6y + a12 * o6z
     pz += a20 * o6x + a21 * o6y + a22 * o6z
+    c, s = cos(q6), sin(q6)
+    a01, a02 = c * a01 + s * a02, c * a02 - s * a01
+    a11, a12 = c * a11 + s * a12, c * a12 - s * a11
+    a21, a22 = c * a21 + s * a22, c * a22 - s * a21
+    mx += m6 * px + a00 * k6x + a01 * k6y + a02 * k6z
+    my += m6 * py + a10 * k6x + a11 * k6y + a12 * k6z
+    mz += m6 * pz + a20 * k6x + a21 * k6y + a22 * k6z
+    # Sole frame: the ankle moved by FootHeight against the foot's z axis (thesis 3.6).
+    return ((mx, my, mz), (a00, a01, a02, a10, a11, a12, a20, a21, a22),
+            (px - fh * a02, py - fh * a12, pz - fh * a22))  # fmt: skip
+
+
+_LegResult = tuple[tuple[float, float, float], tuple[float, ...], tuple[float, float, float]]
+_Chain = Callable[..., _LegResult]
+
+
+def _same_zero_signs(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
+    """For ``a == b``: the zeros of ``a`` and ``b`` have the same signs (bit-equal tuples)."""
+    return all(math.copysign(1.0, x) == math.copysign(1.0, y) for x, y in zip(a, b, strict=True))
+
+
+def _chain_for(params: tuple[float, ...]) -> tuple[_Chain, tuple[float, ...]]:
+    """The chain for a leg's :func:`_leg_chain` parameters, and its parameters.
+
+    :func:`_nao_leg_chain` where the NAO's offsets allow it (HipRoll, HipPitch and AnkleRoll
+    at the previous joint's origin, knee and ankle pitch offsets along z only, a hip origin
+    without a negative zero), else the general :func:`_leg_chain`.
+    """
+    (px, py, pz, ay, az,
+     o2x, o2y, o2z, o3x, o3y, o3z, o4x, o4y, o4z, o5x, o5y, o5z, o6x, o6y, o6z,
+     m1, k1x, k1y, k1z, m2, k2x, k2y, k2z, m3, k3x, k3y, k3z, *rest) = params  # fmt: skip
+    zero = (o2x, o2y, o2z, o3x, o3y, o3z, o4x, o4y, o5x, o5y, o6x, o6y, o6z)
+    if any(v != 0.0 for v in zero) or any(math.copysign(1.0, v) < 0.0 and v == 0.0
+                                          for v in (px, py, pz)):  # fmt: skip
+        return _leg_chain, params
+    # The constant parts of joint 1's rotation and of the first three links' m_i p_i (the
+    # position stays at the hip origin up to the knee): the same products _leg_chain forms.
+    nao = (ay, az, -ay, -az, ay * ay, ay * az, az * az, o4z, o5z,
+           m1 * px, m1 * py, m1 * pz, k1x, k1y, k1z, m2 * px, m2 * py, m2 * pz, k2x, k2y, k2z,
+           m3 * px, m3 * py, m3 * pz, k3x, k3y, k3z, *rest)  # fmt: skip
+    return _nao_leg_chain, (px, py, pz, *nao)
+
+
+def _nao_leg_chain(params: tuple[float, ...], q1: float, q2: float, q3: float, q4: float,
+                   q5: float, q6: float) -> _LegResult:
+    """:func:`_leg_chain` without the products with the NAO's zero offsets (bit-identical).
+
+    The hip's translation ``p`` stays at the HipYawPitch origin through joints 2 and 3
+    (their offsets are 0), so ``m_i p`` of links 1-3 are constants; the knee and the ankle
+    pitch translate by ``R e_z l`` only, and the ankle roll not at all. Adding an exact
+    ``0.0`` product to a value that is not a negative zero leaves it unchanged, so every
+    result equals the general chain's bit for bit (tested).
+    """
+    (px, py, pz, ay, az, nay, naz, ayy, ayz, azz, l4, l5,
+     c1x, c1y, c1z, k1x, k1y, k1z, c2x, c2y, c2z, k2x, k2y, k2z, c3x, c3y, c3z, k3x, k3y, k3z,
+     m4, k4x, k4y, k4z, m5, k5x, k5y, k5z, m6, k6x, k6y, k6z, fh) = params  # fmt: skip
+    cos, sin = math.cos, math.sin
+    # Joint 1: rotation about (0, ay, az) (Rodrigues' formula).
+    c, s = cos(q1), sin(q1)
+    v = 1.0 - c
+    a00, a01, a02 = c, naz * s, ay * s
+    a10, a11, a12 = az * s, c + ayy * v, ayz * v
+    a20, a21, a22 = nay * s, a12, c + azz * v
+    mx = c1x + a00 * k1x + a01 * k1y + a02 * k1z
+    my = c1y + a10 * k1x + a11 * k1y + a12 * k1z
+    mz = c1z + a20 * k1x + a21 * k1y + a22 * k1z
+    # Joint 2: roll about x (columns 1 and 2 mix), no offset.
+    c, s = cos(q2), sin(q2)
+    a01, a02 = c * a01 + s * a02, c * a02 - s * a01
+    a11, a12 = c * a11 + s * a12, c * a12 - s * a11
+    a21, a22 = c * a21 + s * a22, c * a22 - s * a21
+    mx += c2x + a00 * k2x + a01 * k2y + a02 * k2z
+    my += c2y + a10 * k2x + a11 * k2y + a12 * k2z
+    mz += c2z + a20 * k2x + a21 * k2y + a22 * k2z
+    # Joint 3: pitch about y (columns 0 and 2 mix), no offset.
+    c, s = cos(q3), sin(q3)
+    a00, a02 = c * a00 - s * a02, s * a00 + c * a02
+    a10, a12 = c * a10 - s * a12, s * a10 + c * a12
+    a20, a22 = c * a20 - s * a22, s * a20 + c * a22
+    mx += c3x + a00 * k3x + a01 * k3y + a02 * k3z
+    my += c3y + a10 * k3x + a11 * k3y + a12 * k3z
+    mz += c3z + a20 * k3x + a21 * k3y + a22 * k3z
+    # Joint 4 (knee): translate by (0, 0, l4), pitch about y.
+    px += a02 * l4
+    py += a12 * l4
+    pz += a22 * l4
+    c, s = cos(q4), sin(q4)
+    a00, a02 = c * a00 - s * a02, s * a00 + c * a02
+    a10, a12 = c * a10 - s * a12, s * a10 + c * a12
+    a20, a22 = c * a20 - s * a22, s * a20 + c * a22
+    mx += m4 * px + a00 * k4x + a01 * k4y + a02 * k4z
+    my += m4 * py + a10 * k4x + a11 * k4y + a12 * k4z
+    mz += m4 * pz + a20 * k4x + a21 * k4y + a22 * k4z
+    # Joint 5 (ankle pitch): translate by (0, 0, l5), pitch about y.
+    px += a02 * l5
+    py += a12 * l5
+    pz += a22 * l5
+    c, s = cos(q5), sin(q5)
+    a00, a02 = c * a00 - s * a02, s * a00 + c * a02
+    a10, a12 = c * a10 - s * a12, s * a10 + c * a12
+    a20, a22 = c * a20 - s * a22, s * a20 + c * a22
+    mx += m5 * px + a00 * k5x + a01 * k5y + a02 * k5z
+    my += m5 * py + a10 * k5x + a11 * k5y + a12 * k5z
+    mz += m5 * pz + a20 * k5x + a21 * k5y + a22 * k5z
+    # Joint 6 (ankle roll): roll about x, no offset.
     c, s = cos(q6), sin(q6)
     a01, a02 = c * a01 + s * a02, c * a02 - s * a01
     a11, a12 = c * a11 + s * a12, c * a12 - s * a11

@@ -58,6 +58,19 @@ def matrix_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
     )
 
 
+def tilt_matrix(roll: float, pitch: float) -> np.ndarray:
+    """``Ry(pitch) Rx(roll)`` [rad], 3x3, unrolled: bit for bit ``rot_y(p) @ rot_x(r)``.
+
+    Each entry is one product (or a sine, a cosine); numpy's matrix product adds exact zeros
+    to it, which only decides the sign of an entry that is zero: ``+ 0.0`` gives it the same
+    (a zero product has a ``+0`` term beside it, since ``sin(a) = 0`` means ``cos(a) = 1``).
+    """
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cr, sr = math.cos(roll), math.sin(roll)
+    return np.array(((cp, sp * sr + 0.0, sp * cr + 0.0), (0.0, cr, 0.0 - sr),
+                     (0.0 - sp, cp * sr + 0.0, cp * cr)))
+
+
 def roll_pitch(rotation: np.ndarray) -> tuple[float, float]:
     """Roll and pitch [rad] of a rotation ``Rz Ry Rx`` (yaw discarded; also of ``Ry Rx``).
 

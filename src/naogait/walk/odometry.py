@@ -51,11 +51,18 @@ def relative_sole_pose(legs: FastLegKinematics, q: np.ndarray, old: str,
         old: The sole of reference.
         new: The other sole.
     """
-    _, r_old, p_old = legs.leg(old, [float(q[i]) for i in LEG_JOINT_INDEX[old]])
-    _, r_new, p_new = legs.leg(new, [float(q[i]) for i in LEG_JOINT_INDEX[new]])
+    _, r_old, p_old = legs.leg(old, _leg(q, old))
+    _, r_new, p_new = legs.leg(new, _leg(q, new))
+    # numpy's 4x4 products, whose rounding (fused products) the plain sums would not keep
     rel = invert_pose(pose(np.reshape(r_old, (3, 3)), p_old)) \
         @ pose(np.reshape(r_new, (3, 3)), p_new)
     return GroundPose(float(rel[0, 3]), float(rel[1, 3]), math.atan2(rel[1, 0], rel[0, 0]))
+
+
+def _leg(q: np.ndarray, side: str) -> list[float]:
+    """``side``'s six leg angles of the joint vector ``q`` (26,), as Python floats."""
+    v = q.tolist() if isinstance(q, np.ndarray) else q
+    return [float(v[i]) for i in LEG_JOINT_INDEX[side]]
 
 
 class MeasuredOdometry:
@@ -80,6 +87,7 @@ class MeasuredOdometry:
         self.support = support
         self.torso_yaw = float(support_pose.yaw)
         self._gyro = False
+        self._pose: tuple[object, ...] = ()
 
     def integrate(self, yaw_rate: float | None, period: float) -> None:
         """Add one cycle of the torso's rate about the vertical [rad/s] (``None``: none)."""
@@ -114,12 +122,31 @@ class MeasuredOdometry:
 
     def _torso_yaw_in(self, side: str, q: np.ndarray) -> float:
         """Yaw of the torso in ``side``'s sole frame (encoders)."""
-        _, r, _ = self.legs.leg(side, [float(q[i]) for i in LEG_JOINT_INDEX[side]])
+        _, r, _ = self.legs.leg(side, _leg(q, side))
         # r is R_torso_sole row-major; the torso in the sole is its transpose
         return math.atan2(r[1], r[0])
 
     @property
     def pose(self) -> GroundPose:
         """The robot's pose (x, y, theta) in the odometry frame."""
-        sign = 1.0 if self.support == "left" else -1.0
-        return self.support_pose @ GroundPose(0.0, -sign * self.hip_half_width, 0.0)
+        return self._current_pose()[3]
+
+    def pose_vector(self) -> np.ndarray:
+        """:attr:`pose` as a read-only (3,) array; the same array while the pose is unchanged."""
+        return self._current_pose()[4]
+
+    def _current_pose(self) -> tuple[object, ...]:
+        """``(support_pose, support, hip_half_width, pose, pose array)``, kept.
+
+        Recomputed when one of the first three changes (the pose changes at an exchange).
+        """
+        cached = self._pose
+        if not cached or cached[0] is not self.support_pose or cached[1] != self.support \
+                or cached[2] != self.hip_half_width:
+            sign = 1.0 if self.support == "left" else -1.0
+            pose = self.support_pose @ GroundPose(0.0, -sign * self.hip_half_width, 0.0)
+            vector = np.array(pose, dtype=float)
+            vector.setflags(write=False)
+            cached = (self.support_pose, self.support, self.hip_half_width, pose, vector)
+            self._pose = cached
+        return cached

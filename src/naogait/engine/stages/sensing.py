@@ -73,7 +73,9 @@ def torso_in_support(legs: FastLegKinematics, support: str, planned: np.ndarray,
         measured: Encoder readings, (26,) [rad]; ``None`` uses ``planned`` throughout.
     """
     _, r, _ = legs.leg(support, leg_angles(support, measured, planned))  # row-major R_torso_sole
-    return np.array([[r[0], r[3], r[6]], [r[1], r[4], r[7]], [r[2], r[5], r[8]]])
+    rot = np.array((r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8]))  # its transpose
+    rot.shape = (3, 3)
+    return rot
 
 
 class MeasuredTorsoKinematics(Stage):
@@ -142,7 +144,7 @@ class AttitudeStage(Stage):
         frame = record.sensor_frame
         if record.sensing:
             record.attitude = est.step(frame, record.torso_in_support, record.support_side,
-                                       standing=not record.walking)
+                                       standing=not record.walking, check=False)
         else:
             record.attitude = None
         record.calibrated = est.calibrated
@@ -228,8 +230,8 @@ class VerticalRate(Stage):
         rate = None
         if (record.loop_mode.closed and est is not None and est.calibrated and not est.held
                 and record.sensor_frame is not None and rot is not None):  # fmt: skip
-            gyro = record.gyro_rate
-            if np.isfinite(gyro).all():
+            gyro = record.gyro_rate.tolist()
+            if all(map(math.isfinite, gyro)):
                 rate = vertical_rate(gyro, rot, est.roll, est.pitch)
         record.yaw_rate = rate
 
@@ -257,7 +259,7 @@ class EncoderOdometry(Stage):
     def reset(self, record: Any) -> None:
         """Start from the support sole the schedule starts with."""
         self.odometry.reset(record.support_pose, record.support_side)
-        record.measured_odometry = np.array(self.odometry.pose, dtype=float)
+        record.measured_odometry = self.odometry.pose_vector()
 
     def update(self, record: Any) -> None:
         """Chain the exchange, add the cycle's yaw rate; ``measured_odometry`` (x, y, theta)."""
@@ -267,4 +269,4 @@ class EncoderOdometry(Stage):
             odo.exchange(record.support_side, None if frame is None else frame.joint_positions,
                          record.planned_positions)  # fmt: skip
         odo.integrate(record.yaw_rate, self._period)
-        record.measured_odometry = np.array(odo.pose, dtype=float)
+        record.measured_odometry = odo.pose_vector()  # read-only, shared while unchanged
