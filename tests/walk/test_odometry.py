@@ -89,3 +89,23 @@ def test_in_the_simulation_it_sees_the_longer_steps_the_plan_does_not(command) -
     assert plan_error > 0.1  # the plan under-reports (about 20 % of the distance)
     assert measured_error < 0.5 * plan_error, (measured_error, plan_error)
     assert abs(t.measured_odometry[2] - result.heading_change) < 0.1
+
+
+def test_the_pose_vector_is_kept_between_exchanges_and_read_only(model) -> None:
+    stance = joint_vector(walking_stance(model))
+    odo = MeasuredOdometry(FastLegKinematics(model, stance), 0.05)
+    odo.reset(GroundPose(1.0, 2.0, 0.5), "right")
+    first = odo.pose_vector()
+    odo.integrate(0.1, 0.01)  # the torso turns; the pose changes only at an exchange
+    assert odo.pose_vector() is first
+    np.testing.assert_array_equal(first, np.array(odo.pose))
+    with pytest.raises(ValueError):
+        first[0] = 0.0
+    odo.exchange("left", None, stance)
+    after = odo.pose_vector()
+    assert after is not first
+    np.testing.assert_array_equal(after, np.array(odo.support_pose @ GroundPose(0.0, -0.05)))
+    odo.support_pose = GroundPose(0.0, 0.0, 0.0)  # set from outside: the pose follows
+    np.testing.assert_array_equal(odo.pose_vector(), [0.0, -0.05, 0.0])
+    odo.hip_half_width = 0.06
+    np.testing.assert_array_equal(odo.pose_vector(), [0.0, -0.06, 0.0])

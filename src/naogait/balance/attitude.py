@@ -249,13 +249,8 @@ class AttitudeEstimate:
 
 
 def _new_estimate(fields: dict) -> AttitudeEstimate:
-    """``AttitudeEstimate(**fields)``, ``fields`` naming every field, built cheaply.
-
-    The frozen dataclass sets each field through ``object.__setattr__``; it has no
-    ``__post_init__``, so filling ``__dict__`` gives the same object (tested) at a fifth of
-    the cost.
-    """
-    est = object.__new__(AttitudeEstimate)
+    """``AttitudeEstimate(**fields)`` (all fields) at a fifth of the frozen ``__init__``'s cost."""
+    est = object.__new__(AttitudeEstimate)  # no __post_init__: the same object (tested)
     est.__dict__.update(fields)
     return est
 
@@ -342,7 +337,7 @@ class AttitudeEstimator:
         self._var_double = c.double_contact_angle_noise**2
         self._var_rate = c.gyro_rate_noise**2
         self._calibration = calibration
-        self._offset_floats: tuple[Calibration | None, list[float], list[float]] = (None, [], [])
+        self._offsets: tuple = (None,)  # (calibration, its six offsets as floats)
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -444,7 +439,9 @@ class AttitudeEstimator:
             self._calibrate_sample(np.array([gx, gy, gz]), frame.accel, rot)
         cal = self._calibration
         if cal is not None:
-            (go0, go1, go2), (ao0, ao1, ao2) = self._offsets(cal)
+            if self._offsets[0] is not cal:  # the offsets as floats, once per calibration
+                self._offsets = (cal, *cal.gyro_offset.tolist(), *cal.accel_offset.tolist())
+            _, go0, go1, go2, ao0, ao1, ao2 = self._offsets
             gx, gy, gz = gx - go0, gy - go1, gz - go2
             fx, fy, fz = ax - ao0, ay - ao1, az - ao2
         else:
@@ -508,12 +505,6 @@ class AttitudeEstimator:
         return self._emit(support, double, held=False)
 
     # ------------------------------------------------------------------ helpers
-    def _offsets(self, cal: Calibration) -> tuple[list[float], list[float]]:
-        """The calibration's gyro and accelerometer offsets as floats (kept per calibration)."""
-        if self._offset_floats[0] is not cal:
-            self._offset_floats = (cal, cal.gyro_offset.tolist(), cal.accel_offset.tolist())
-        return self._offset_floats[1], self._offset_floats[2]
-
     def _frozen(self, frame: SensorFrame, imu: tuple[float, ...]) -> bool:
         """True while the IMU counts as frozen (module docstring); updates the count."""
         joints = frame.joint_positions

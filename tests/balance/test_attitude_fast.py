@@ -1,0 +1,119 @@
+"""The sensing path's float arithmetic against the numpy formulas it replaces.
+
+- :func:`tilt_matrix` (``AttitudeEstimate.sole_in_ground``) against ``rot_y @ rot_x``, bit for
+  bit, zeros of either sign included; the matrix is computed once and read-only;
+- the estimate built by filling ``__dict__`` against the dataclass constructor;
+- the unchecked per-cycle step against the checked one;
+- :func:`vertical_rate` and :func:`torso_tilt` against their numpy formulas.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from naogait.balance.attitude import AttitudeEstimate, AttitudeEstimator, _new_estimate
+from naogait.balance.heading import vertical_rate
+from naogait.balance.supervisor import torso_tilt
+from naogait.model.transforms import rot_x, rot_y, rot_z, tilt_matrix
+from naogait.signals import SensorFrame
+
+
+def _angles(seed: int, n: int) -> list[tuple[float, float]]:
+    rng = np.random.default_rng(seed)
+    out = [tuple(v) for v in rng.uniform(-3.2, 3.2, (n, 2)).tolist()]
+    out += [(a, b) for a in (0.0, -0.0, 0.3, -1e-170) for b in (0.0, -0.0, -0.2, 1e-170)]
+    return out
+
+
+def test_tilt_matrix_is_the_numpy_product_bit_for_bit() -> None:
+    for roll, pitch in _angles(1, 3000):
+        fast = tilt_matrix(roll, pitch)
+        ref = rot_y(pitch) @ rot_x(roll)
+        assert fast.tobytes() == ref.tobytes(), (roll, pitch)
+
+
+def _estimate(**changes: object) -> AttitudeEstimate:
+    fields = dict(roll=0.02, pitch=-0.03, roll_rate=0.1, pitch_rate=-0.2, roll_std=0.01,
+                  pitch_std=0.02, support="left", double_contact=False, held=False,
+                  consecutive_dropouts=0, total_dropouts=2, sensors_lost=False, calibrated=True,
+                  initialised=True, imu_frozen=False)  # fmt: skip
+    fields.update(changes)
+    return _new_estimate(fields)
+
+
+def test_the_cheap_estimate_is_the_dataclass() -> None:
+    est = _estimate()
+    ref = AttitudeEstimate(**{f.name: getattr(est, f.name)
+                              for f in dataclasses.fields(AttitudeEstimate)})  # fmt: skip
+    assert est == ref and vars(est) == vars(ref)
+    assert [f.name for f in dataclasses.fields(AttitudeEstimate)] == list(vars(est))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        est.roll = 1.0  # type: ignore[misc]
+
+
+def test_sole_in_ground_is_computed_once_and_read_only() -> None:
+    est = _estimate()
+    rot = est.sole_in_ground()
+    assert est.sole_in_ground() is rot
+    np.testing.assert_array_equal(rot, rot_y(est.pitch) @ rot_x(est.roll))
+    with pytest.raises(ValueError):
+        rot[0, 0] = 2.0
+    assert est == _estimate()  # the kept matrix is not a field
+
+
+def _frames(n: int, seed: int, still_cycles: int = 150) -> list[tuple[SensorFrame, np.ndarray]]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        still = k < still_cycles  # standing still: the gyro calibrates
+        s = 0.0 if still else 1.0
+        rot = rot_z(0.1 * s * math.sin(k / 7)) @ rot_y(0.05 * s * math.sin(k / 5)) \
+            @ rot_x(0.04 * s * math.cos(k / 3))
+        fsr = np.full(8, 6.0) if still or k % 40 < 5 else np.r_[np.zeros(4), np.full(4, 12.0)]
+        noise = 0.01 if still else 0.2
+        frame = SensorFrame(time=0.01 * k, joint_positions=rng.normal(0.0, 0.1, 26),
+                            gyro=rng.normal(0.0, noise, 3),
+                            accel=rot.T @ np.array([0.0, 0.0, 9.81]) + rng.normal(0.0, noise, 3),
+                            fsr=fsr)  # fmt: skip
+        out.append((frame, rot))
+    return out
+
+
+def test_the_unchecked_step_equals_the_checked_one() -> None:
+    checked, unchecked = AttitudeEstimator(0.01), AttitudeEstimator(0.01)
+    for k, (frame, rot) in enumerate(_frames(400, 4)):
+        support = "left" if k < 150 or (k // 50) % 2 == 0 else "right"
+        standing = k < 150
+        if k % 97 == 13 and k > 150:
+            frame = None
+        a = checked.step(frame, rot, support, standing=standing)
+        b = unchecked.step(frame, rot, support, standing=standing, check=False)
+        assert a == b
+    assert checked.calibrated and unchecked.calibrated
+
+
+def test_vertical_rate_is_the_numpy_formula_bit_for_bit() -> None:
+    rng = np.random.default_rng(6)
+    for _ in range(2000):
+        rot = rot_z(rng.uniform(-3, 3)) @ rot_y(rng.uniform(-1, 1)) @ rot_x(rng.uniform(-1, 1))
+        gyro = rng.normal(0.0, 1.0, 3)
+        roll, pitch = rng.uniform(-0.5, 0.5, 2)
+        cp = math.cos(pitch)
+        up_sole = np.array([-math.sin(pitch), math.sin(roll) * cp, math.cos(roll) * cp])
+        ref = float(gyro @ (rot.T @ up_sole))
+        assert vertical_rate(gyro, rot, roll, pitch) == ref
+        assert vertical_rate(gyro.tolist(), rot.tolist(), roll, pitch) == ref
+
+
+def test_torso_tilt_reads_arrays_and_rows_alike() -> None:
+    rng = np.random.default_rng(8)
+    for _ in range(200):
+        rot = rot_z(rng.uniform(-3, 3)) @ rot_y(rng.uniform(-1, 1)) @ rot_x(rng.uniform(-1, 1))
+        roll, pitch = rng.uniform(-0.5, 0.5, 2)
+        ref = math.acos(min(1.0, (rot_y(pitch) @ rot_x(roll) @ rot)[2, 2]))
+        assert torso_tilt(roll, pitch, rot) == pytest.approx(ref, abs=1e-12)
+        assert torso_tilt(roll, pitch, rot) == torso_tilt(roll, pitch, rot.tolist())
