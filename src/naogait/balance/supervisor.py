@@ -49,7 +49,13 @@ class LoopMode(enum.Enum):
     @property
     def closed(self) -> bool:
         """True when the balance controllers run."""
-        return self is LoopMode.CLOSED_LOOP
+        return self is _CLOSED_LOOP
+
+
+# The members as module globals: a global read is cheaper than the enum class's attribute.
+_OPEN_LOOP, _CALIBRATING, _CLOSED_LOOP = (LoopMode.OPEN_LOOP, LoopMode.CALIBRATING,
+                                          LoopMode.CLOSED_LOOP)
+_SENSORS_LOST, _FALLEN = LoopMode.SENSORS_LOST, LoopMode.FALLEN
 
 
 @dataclass(frozen=True)
@@ -208,31 +214,31 @@ class BalanceSupervisor:
         Returns:
             The mode for this cycle.
         """
-        if self.mode is LoopMode.FALLEN:
+        if self.mode is _FALLEN:
             return self.mode
         c = self.config
         if est.initialised and not est.sensors_lost:
             self.tilt = torso_tilt(est.roll, est.pitch, torso_in_support)
             self._beyond = self._beyond + 1 if self.tilt > c.fall_tilt else 0
             if self._beyond >= c.fall_confirm_cycles:
-                self._switch(LoopMode.FALLEN, time, "fallen",
+                self._switch(_FALLEN, time, "fallen",
                              f"estimated torso tilt {math.degrees(self.tilt):.0f} deg")
                 return self.mode
         good = not est.held and not est.sensors_lost
         self._good = self._good + 1 if good else 0
-        if self.mode is LoopMode.OPEN_LOOP:
+        if self.mode is _OPEN_LOOP:
             if est.calibrated:
-                self._switch(LoopMode.CLOSED_LOOP, time, "closed_loop", "calibration known")
+                self._switch(_CLOSED_LOOP, time, "closed_loop", "calibration known")
             else:
-                self._switch(LoopMode.CALIBRATING, time, "calibrating", "first sensor frame")
-        if self.mode is LoopMode.CALIBRATING:
+                self._switch(_CALIBRATING, time, "calibrating", "first sensor frame")
+        if self.mode is _CALIBRATING:
             self._waited += 1
             if est.calibrated:
-                self._switch(LoopMode.CLOSED_LOOP, time, "closed_loop", "gyro calibrated")
+                self._switch(_CLOSED_LOOP, time, "closed_loop", "gyro calibrated")
             elif self._waited >= self._timeout_cycles and not self._timed_out:
                 self._timed_out = True
                 if c.calibration_timeout_action == "open_loop":
-                    self._switch(LoopMode.SENSORS_LOST, time, "calibration_timeout",
+                    self._switch(_SENSORS_LOST, time, "calibration_timeout",
                                  f"no still standing for {c.calibration_timeout:.1f} s: "
                                  f"open loop")  # fmt: skip
                     return self.mode
@@ -240,13 +246,13 @@ class BalanceSupervisor:
                     time, "calibration_timeout",
                     f"no still standing for {c.calibration_timeout:.1f} s: standing until the "
                     f"robot is still"))  # fmt: skip
-        if self.mode is LoopMode.CLOSED_LOOP and est.sensors_lost:
+        if self.mode is _CLOSED_LOOP and est.sensors_lost:
             frozen = " (IMU frozen)" if est.imu_frozen else ""
-            self._switch(LoopMode.SENSORS_LOST, time, "sensors_lost",
+            self._switch(_SENSORS_LOST, time, "sensors_lost",
                          f"{est.consecutive_dropouts} consecutive dropouts{frozen}, "
                          f"{est.total_dropouts} in total: open loop")
-        elif self.mode is LoopMode.SENSORS_LOST and est.calibrated \
+        elif self.mode is _SENSORS_LOST and est.calibrated \
                 and self._good >= self._recovery_cycles:
-            self._switch(LoopMode.CLOSED_LOOP, time, "sensors_recovered",
+            self._switch(_CLOSED_LOOP, time, "sensors_recovered",
                          f"{c.recovery_time:.1f} s of good readings")
         return self.mode

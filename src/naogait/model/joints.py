@@ -76,16 +76,17 @@ def leg_angles(side: str, measured: np.ndarray | None, fallback: np.ndarray) -> 
     if measured is None:
         return _pick(fallback, idx)
     q = _pick(measured, idx)
-    if math.isfinite(sum(q)):  # all six finite (a NaN or an inf makes the sum non-finite)
+    if math.isfinite(q[0] + q[1] + q[2] + q[3] + q[4] + q[5]):  # all six finite
         return q
-    fb = _pick(fallback, idx)
+    fb = _pick(fallback, idx)  # a NaN or an inf made the sum non-finite (or it overflowed)
     return [v if math.isfinite(v) else f for v, f in zip(q, fb, strict=True)]
 
 
 def _pick(values: np.ndarray, idx: tuple[int, ...]) -> list[float]:
-    """``values[i]`` for ``i`` in ``idx`` as Python floats (one ``tolist`` for an array)."""
+    """``values[i]`` for the six ``i`` in ``idx``, as Python floats (an array's via ``tolist``)."""
     v = values.tolist() if isinstance(values, np.ndarray) else values
-    return [float(v[i]) for i in idx]
+    i0, i1, i2, i3, i4, i5 = idx
+    return [float(v[i0]), float(v[i1]), float(v[i2]), float(v[i3]), float(v[i4]), float(v[i5])]
 
 
 def other_side(side: str) -> str:

@@ -152,7 +152,7 @@ class AttitudeStage(Stage):
             record.gyro_rate = None
         else:
             cal = est.calibration
-            gyro = np.asarray(frame.gyro, dtype=float)
+            gyro = frame.gyro  # a float array (SensorFrame)
             record.gyro_rate = gyro if cal is None else gyro - cal.gyro_offset
 
 
