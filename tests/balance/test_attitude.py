@@ -274,8 +274,7 @@ def test_plane_filter_equals_textbook_matrix_kalman_filter():
     for _ in range(200):
         z = rng.normal(0.0, [0.1, 0.3])
         f.predict()
-        f.update_angle(z[0], r_angle)
-        f.update_rate(z[1], r_rate)
+        f.update(z[0], r_angle, z[1], r_rate)
         x = a @ x
         p = a @ p @ a.T + q
         k = p @ np.linalg.inv(p + r)

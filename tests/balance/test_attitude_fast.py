@@ -15,10 +15,10 @@ import math
 import numpy as np
 import pytest
 
-from naogait.balance.attitude import AttitudeEstimate, AttitudeEstimator, _new_estimate
+from naogait.balance.attitude import AttitudeEstimate, AttitudeEstimator, Calibration
 from naogait.balance.heading import vertical_rate
 from naogait.balance.supervisor import torso_tilt
-from naogait.model.transforms import rot_x, rot_y, rot_z, tilt_matrix
+from naogait.model.transforms import rot_x, rot_y, rot_z, skew_of_product, tilt_matrix
 from naogait.signals import SensorFrame
 
 
@@ -36,21 +36,31 @@ def test_tilt_matrix_is_the_numpy_product_bit_for_bit() -> None:
         assert fast.tobytes() == ref.tobytes(), (roll, pitch)
 
 
-def _estimate(**changes: object) -> AttitudeEstimate:
-    fields = dict(roll=0.02, pitch=-0.03, roll_rate=0.1, pitch_rate=-0.2, roll_std=0.01,
-                  pitch_std=0.02, support="left", double_contact=False, held=False,
-                  consecutive_dropouts=0, total_dropouts=2, sensors_lost=False, calibrated=True,
-                  initialised=True, imu_frozen=False)  # fmt: skip
-    fields.update(changes)
-    return _new_estimate(fields)
+def test_skew_of_product_is_the_numpy_formula() -> None:
+    rng = np.random.default_rng(2)
+    for _ in range(2000):
+        r = rot_z(rng.uniform(-3, 3)) @ rot_y(rng.uniform(-1, 1)) @ rot_x(rng.uniform(-1, 1))
+        p = r @ rot_x(rng.normal(0, 0.01)) @ rot_y(rng.normal(0, 0.01))
+        d = r @ p.T
+        ref = (d[2, 1] - d[1, 2], d[0, 2] - d[2, 0], d[1, 0] - d[0, 1])
+        # numpy's product may fuse multiply-adds: equal to the last bits
+        np.testing.assert_allclose(skew_of_product(r.tolist(), p.tolist()), ref, rtol=0,
+                                   atol=1e-15)
+
+
+def _estimate() -> AttitudeEstimate:
+    """An estimate as the estimator builds it (its ``_emit``)."""
+    est = AttitudeEstimator(0.01)
+    frame, rot = _frames(1, 3)[0]
+    return est.step(frame, rot, "left")
 
 
 def test_the_cheap_estimate_is_the_dataclass() -> None:
     est = _estimate()
-    ref = AttitudeEstimate(**{f.name: getattr(est, f.name)
-                              for f in dataclasses.fields(AttitudeEstimate)})  # fmt: skip
-    assert est == ref and vars(est) == vars(ref)
-    assert [f.name for f in dataclasses.fields(AttitudeEstimate)] == list(vars(est))
+    names = [f.name for f in dataclasses.fields(AttitudeEstimate)]
+    ref = AttitudeEstimate(**{name: getattr(est, name) for name in names})
+    assert type(est) is AttitudeEstimate and est == ref and vars(est) == vars(ref)
+    assert list(vars(est)) == names
     with pytest.raises(dataclasses.FrozenInstanceError):
         est.roll = 1.0  # type: ignore[misc]
 
@@ -62,7 +72,17 @@ def test_sole_in_ground_is_computed_once_and_read_only() -> None:
     np.testing.assert_array_equal(rot, rot_y(est.pitch) @ rot_x(est.roll))
     with pytest.raises(ValueError):
         rot[0, 0] = 2.0
-    assert est == _estimate()  # the kept matrix is not a field
+    assert est == _estimate() and vars(est) != vars(_estimate())  # kept, but not a field
+
+
+def test_the_gyro_rate_is_the_reading_less_the_offset() -> None:
+    est = AttitudeEstimator(0.01)
+    gyro = np.array([0.1, -0.2, np.nan])
+    assert est.gyro_rate(gyro) is gyro  # not calibrated: the reading
+    est.reset(Calibration(np.array([0.01, 0.02, -0.03]), np.zeros(3)))
+    rate = est.gyro_rate(gyro)
+    ref = gyro - est.calibration.gyro_offset
+    assert rate.tobytes() == ref.tobytes()
 
 
 def _frames(n: int, seed: int, still_cycles: int = 150) -> list[tuple[SensorFrame, np.ndarray]]:

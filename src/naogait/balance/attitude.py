@@ -66,7 +66,7 @@ import numpy as np
 
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES
-from naogait.model.transforms import roll_pitch, rot_x, rot_y, tilt_matrix
+from naogait.model.transforms import roll_pitch, rot_x, rot_y, skew_of_product, tilt_matrix
 from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:
@@ -248,27 +248,14 @@ class AttitudeEstimate:
         return rot
 
 
-def _new_estimate(fields: dict) -> AttitudeEstimate:
-    """``AttitudeEstimate(**fields)`` (all fields) at a fifth of the frozen ``__init__``'s cost."""
-    est = object.__new__(AttitudeEstimate)  # no __post_init__: the same object (tested)
-    est.__dict__.update(fields)
-    return est
-
-
-def _all_finite(values: list[float]) -> bool:
-    """All entries finite: their sum is, unless one is not (or the sum overflows: check all)."""
-    return math.isfinite(sum(values)) or all(map(math.isfinite, values))
-
-
 class _PlaneFilter:
     """Two-state Kalman filter (angle, rate) with H = I, as scalar float arithmetic."""
 
     __slots__ = ("angle", "p00", "p01", "p11", "q00", "q01", "q11", "rate", "t")
 
     def __init__(self, period: float, accel_noise: float) -> None:
-        t = period
+        self.t = t = period
         s2 = accel_noise * accel_noise
-        self.t = t
         self.q00, self.q01, self.q11 = s2 * t**4 / 4.0, s2 * t**3 / 2.0, s2 * t * t
         self.angle = self.rate = 0.0
         self.p00 = self.p01 = self.p11 = 0.0
@@ -288,22 +275,20 @@ class _PlaneFilter:
         self.angle += self.t * self.rate
         self.predict_covariance()
 
-    def update_angle(self, z: float, var: float) -> None:
-        s = self.p00 + var
-        k0, k1 = self.p00 / s, self.p01 / s
-        innov = z - self.angle
-        self.angle += k0 * innov
-        self.rate += k1 * innov
-        p00, p01, p11 = self.p00, self.p01, self.p11
-        self.p00, self.p01, self.p11 = p00 - k0 * p00, p01 - k0 * p01, p11 - k1 * p01
-
-    def update_rate(self, z: float, var: float) -> None:
-        s = self.p11 + var
-        k0, k1 = self.p01 / s, self.p11 / s
-        innov = z - self.rate
-        self.angle += k0 * innov
-        self.rate += k1 * innov
-        p00, p01, p11 = self.p00, self.p01, self.p11
+    def update(self, angle: float | None, angle_var: float, rate: float, rate_var: float) -> None:
+        """The angle measurement (none if ``angle`` is ``None``), then the rate measurement."""
+        a, r, p00, p01, p11 = self.angle, self.rate, self.p00, self.p01, self.p11
+        if angle is not None:
+            s = p00 + angle_var
+            k0, k1 = p00 / s, p01 / s
+            innov = angle - a
+            a += k0 * innov
+            r += k1 * innov
+            p00, p01, p11 = p00 - k0 * p00, p01 - k0 * p01, p11 - k1 * p01
+        s = p11 + rate_var
+        k0, k1 = p01 / s, p11 / s
+        innov = rate - r
+        self.angle, self.rate = a + k0 * innov, r + k1 * innov
         self.p00, self.p01, self.p11 = p00 - k0 * p01, p01 - k0 * p11, p11 - k1 * p11
 
 
@@ -353,7 +338,7 @@ class AttitudeEstimator:
         self._sag = _PlaneFilter(self.period, c.tilt_acceleration_noise)
         self._front = _PlaneFilter(self.period, c.tilt_acceleration_noise)
         self._initialised = False
-        self._prev_rotation: np.ndarray | None = None
+        self._prev_rotation: list[list[float]] | None = None  # last R_sole_torso, rows
         self._prev_support: str | None = None
         self._consecutive = 0
         self._total = 0
@@ -385,6 +370,21 @@ class AttitudeEstimator:
         self._cal_gyro = np.zeros(3)
         self._cal_accel = np.zeros(3)
         self._cal_up = np.zeros(3)
+
+    def gyro_rate(self, gyro: np.ndarray) -> np.ndarray:
+        """``gyro`` (3,) [rad/s] less the calibrated offset (``gyro`` before the calibration)."""
+        cal = self._calibration
+        if cal is None:
+            return gyro
+        g0, g1, g2 = gyro.tolist()
+        _, o0, o1, o2, *_ = self._offset_floats(cal)
+        return np.array((g0 - o0, g1 - o1, g2 - o2))
+
+    def _offset_floats(self, cal: Calibration) -> tuple:
+        """``(cal, gyro offset, accel offset)``, the offsets as six floats converted once."""
+        if self._offsets[0] is not cal:
+            self._offsets = (cal, *cal.gyro_offset.tolist(), *cal.accel_offset.tolist())
+        return self._offsets
 
     # ------------------------------------------------------------------ one cycle
     def step(self, frame: SensorFrame | None, torso_in_support: np.ndarray, support: str, *,
@@ -424,9 +424,9 @@ class AttitudeEstimator:
             return self._dropout(support)
         gx, gy, gz = frame.gyro.tolist()
         ax, ay, az = frame.accel.tolist()
-        r0, r1, r2 = rot.tolist()
-        if not (math.isfinite(gx) and math.isfinite(gy) and _all_finite([ax, ay, az])
-                and _all_finite(r0 + r1 + r2)):  # fmt: skip
+        r0, r1, r2 = r = rot.tolist()
+        v = [gx, gy, ax, ay, az, *r0, *r1, *r2]
+        if not (math.isfinite(sum(v)) or all(map(math.isfinite, v))):  # (a sum may overflow)
             return self._dropout(support)
         if self._frozen(frame, (gx, gy, gz, ax, ay, az)):
             return self._dropout(support)
@@ -439,28 +439,25 @@ class AttitudeEstimator:
             self._calibrate_sample(np.array([gx, gy, gz]), frame.accel, rot)
         cal = self._calibration
         if cal is not None:
-            if self._offsets[0] is not cal:  # the offsets as floats, once per calibration
-                self._offsets = (cal, *cal.gyro_offset.tolist(), *cal.accel_offset.tolist())
-            _, go0, go1, go2, ao0, ao1, ao2 = self._offsets
+            _, go0, go1, go2, ao0, ao1, ao2 = self._offset_floats(cal)
             gx, gy, gz = gx - go0, gy - go1, gz - go2
             fx, fy, fz = ax - ao0, ay - ao1, az - ao2
         else:
             fx, fy, fz = ax, ay, az
         prev = self._prev_rotation
         if prev is not None and self._prev_support not in (None, support) and self._initialised:
-            self._carry_over(prev, rot)
+            self._carry_over(np.array(prev), rot)
         # Sole angular velocity in the sole frame: R w_gyro - w_rel (torso vs sole).
         wx = r0[0] * gx + r0[1] * gy + r0[2] * gz
         wy = r1[0] * gx + r1[1] * gy + r1[2] * gz
         wz = r2[0] * gx + r2[1] * gy + r2[2] * gz
         if prev is not None and self._prev_support == support:
-            # ~ I + [w_rel]x T; numpy's product (its rounding is kept: it may fuse products)
-            d0, d1, d2 = (rot @ prev.T).tolist()
+            dx, dy, dz = skew_of_product(r, prev)  # R P^T ~ I + [w_rel]x T, P last cycle's
             inv_t = 0.5 / self.period
-            wx -= (d2[1] - d1[2]) * inv_t
-            wy -= (d0[2] - d2[0]) * inv_t
-            wz -= (d1[0] - d0[1]) * inv_t
-        self._prev_rotation = rot.copy()
+            wx -= dx * inv_t
+            wy -= dy * inv_t
+            wz -= dz * inv_t
+        self._prev_rotation = r  # fresh lists, not the caller's array
         self._prev_support = support
         # Gravity direction in the sole frame.
         ux = r0[0] * fx + r0[1] * fy + r0[2] * fz
@@ -494,14 +491,12 @@ class AttitudeEstimator:
         tp = math.tan(max(-_MAX_EULER_PITCH, min(_MAX_EULER_PITCH, pitch)))
         roll_rate = wx + tp * (sr * wy + cr * wz)
         pitch_rate = cr * wy - sr * wz
-        if accel_ok:
-            sag.update_angle(pitch_acc, self._var_sag)
+        sag.update(pitch_acc if accel_ok else None, self._var_sag, pitch_rate, self._var_rate)
         if double:
-            front.update_angle(0.0, self._var_double)
-        elif accel_ok:
-            front.update_angle(roll_acc, self._var_front)
-        sag.update_rate(pitch_rate, self._var_rate)
-        front.update_rate(roll_rate, self._var_rate)
+            front.update(0.0, self._var_double, roll_rate, self._var_rate)
+        else:
+            front.update(roll_acc if accel_ok else None, self._var_front, roll_rate,
+                         self._var_rate)
         return self._emit(support, double, held=False)
 
     # ------------------------------------------------------------------ helpers
@@ -521,8 +516,7 @@ class AttitudeEstimator:
         c = self.config
         n = self._cal_n
         if n > 0:
-            mean_g = self._cal_gyro / n
-            mean_a = self._cal_accel / n
+            mean_g, mean_a = self._cal_gyro / n, self._cal_accel / n
             if (np.max(np.abs(gyro - mean_g)) > c.still_gyro_tolerance
                     or np.max(np.abs(accel - mean_a)) > c.still_accel_tolerance):  # fmt: skip
                 self._restart_calibration_window()
@@ -586,13 +580,16 @@ class AttitudeEstimator:
         lost = (self._consecutive >= c.max_consecutive_dropouts
                 or self._window_count >= c.max_dropouts_in_window)  # fmt: skip
         sag, front = self._sag, self._front
-        est = _new_estimate({
+        # AttitudeEstimate(**fields) at a tenth of the cost of the frozen dataclass's __init__:
+        # it has no __post_init__, so the object with these fields as its __dict__ is the same
+        est = object.__new__(AttitudeEstimate)
+        object.__setattr__(est, "__dict__", {
             "roll": front.angle, "pitch": sag.angle, "roll_rate": front.rate,
             "pitch_rate": sag.rate, "roll_std": math.sqrt(max(front.p00, 0.0)),
             "pitch_std": math.sqrt(max(sag.p00, 0.0)), "support": support,
             "double_contact": double, "held": held, "consecutive_dropouts": self._consecutive,
             "total_dropouts": self._total, "sensors_lost": lost,
             "calibrated": self._calibration is not None, "initialised": self._initialised,
-            "imu_frozen": self._frozen_count >= c.max_frozen_cycles})  # fmt: skip
+            "imu_frozen": self._frozen_count >= c.max_frozen_cycles})  # fmt: skip (tested)
         self.last = est
         return est

@@ -8,6 +8,7 @@ Convention (thesis 3.5): roll, pitch and yaw are rotations about x, y and z, com
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -69,6 +70,23 @@ def tilt_matrix(roll: float, pitch: float) -> np.ndarray:
     cr, sr = math.cos(roll), math.sin(roll)
     return np.array(((cp, sp * sr + 0.0, sp * cr + 0.0), (0.0, cr, 0.0 - sr),
                      (0.0 - sp, cp * sr + 0.0, cp * cr)))
+
+
+def skew_of_product(r: Sequence[Sequence[float]],
+                    p: Sequence[Sequence[float]]) -> tuple[float, float, float]:
+    """``vee(D - D^T)`` of ``D = R P^T``, from the rows of two rotations, as plain floats.
+
+    For nearby rotations ``D ~ I + [phi]x`` and this is ``2 phi``, the rotation from ``P`` to
+    ``R`` in the outer frame. Entries of ``D`` are row dot products ``D_ij = r_i . p_j``.
+    """
+    r0, r1, r2 = r
+    p0, p1, p2 = p
+    return ((r2[0] * p1[0] + r2[1] * p1[1] + r2[2] * p1[2])
+            - (r1[0] * p2[0] + r1[1] * p2[1] + r1[2] * p2[2]),  # D21 - D12
+            (r0[0] * p2[0] + r0[1] * p2[1] + r0[2] * p2[2])
+            - (r2[0] * p0[0] + r2[1] * p0[1] + r2[2] * p0[2]),  # D02 - D20
+            (r1[0] * p0[0] + r1[1] * p0[1] + r1[2] * p0[2])
+            - (r0[0] * p1[0] + r0[1] * p1[1] + r0[2] * p1[2]))  # D10 - D01
 
 
 def roll_pitch(rotation: np.ndarray) -> tuple[float, float]:

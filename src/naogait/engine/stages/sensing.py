@@ -151,9 +151,7 @@ class AttitudeStage(Stage):
         if frame is None:
             record.gyro_rate = None
         else:
-            cal = est.calibration
-            gyro = frame.gyro  # a float array (SensorFrame)
-            record.gyro_rate = gyro if cal is None else gyro - cal.gyro_offset
+            record.gyro_rate = est.gyro_rate(frame.gyro)
 
 
 class SupervisorStage(Stage):
