@@ -109,3 +109,18 @@ def test_the_pose_vector_is_kept_between_exchanges_and_read_only(model) -> None:
     np.testing.assert_array_equal(odo.pose_vector(), [0.0, -0.05, 0.0])
     odo.hip_half_width = 0.06
     np.testing.assert_array_equal(odo.pose_vector(), [0.0, -0.06, 0.0])
+
+
+def test_relative_sole_pose_is_the_numpy_pose_product_bit_for_bit(model) -> None:
+    from naogait.model.transforms import invert_pose, pose
+
+    rng = np.random.default_rng(9)
+    legs = FastLegKinematics(model, np.zeros(26))
+    for _ in range(300):
+        q = rng.uniform(-0.6, 0.6, 26)
+        _, r_old, p_old = legs.leg("right", [q[i] for i in (8, 15, 16, 17, 18, 19)])
+        _, r_new, p_new = legs.leg("left", [q[i] for i in (8, 9, 10, 11, 12, 13)])
+        rel = invert_pose(pose(np.reshape(r_old, (3, 3)), p_old)) \
+            @ pose(np.reshape(r_new, (3, 3)), p_new)
+        ref = (float(rel[0, 3]), float(rel[1, 3]), math.atan2(rel[1, 0], rel[0, 0]))
+        assert tuple(relative_sole_pose(legs, q, "right", "left")) == ref

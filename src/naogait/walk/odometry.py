@@ -33,12 +33,14 @@ import math
 
 import numpy as np
 
-from naogait.model.joints import LEG_JOINT_INDEX
+from naogait.model.joints import leg_angles
 from naogait.model.kinematics import FastLegKinematics
-from naogait.model.transforms import invert_pose, pose
 from naogait.walk.ground import GroundPose
 
 __all__ = ["MeasuredOdometry", "relative_sole_pose"]
+
+#: One leg's ``(mass moment, R_torso_sole (row-major 9-tuple), p_torso_sole)``.
+_Leg = tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]
 
 
 def relative_sole_pose(legs: FastLegKinematics, q: np.ndarray, old: str,
@@ -51,18 +53,31 @@ def relative_sole_pose(legs: FastLegKinematics, q: np.ndarray, old: str,
         old: The sole of reference.
         new: The other sole.
     """
-    _, r_old, p_old = legs.leg(old, _leg(q, old))
-    _, r_new, p_new = legs.leg(new, _leg(q, new))
-    # numpy's 4x4 products, whose rounding (fused products) the plain sums would not keep
-    rel = invert_pose(pose(np.reshape(r_old, (3, 3)), p_old)) \
-        @ pose(np.reshape(r_new, (3, 3)), p_new)
-    return GroundPose(float(rel[0, 3]), float(rel[1, 3]), math.atan2(rel[1, 0], rel[0, 0]))
+    return _relative(legs.leg(old, leg_angles(old, None, q)),
+                     legs.leg(new, leg_angles(new, None, q)))
 
 
-def _leg(q: np.ndarray, side: str) -> list[float]:
-    """``side``'s six leg angles of the joint vector ``q`` (26,), as Python floats."""
-    v = q.tolist() if isinstance(q, np.ndarray) else q
-    return [float(v[i]) for i in LEG_JOINT_INDEX[side]]
+def _relative(old: _Leg, new: _Leg) -> GroundPose:
+    """Eq. (1) from two legs' ``(moment, R_torso_sole, p_torso_sole)`` (row-major rotations).
+
+    ``inv(T_torso_old)`` is built from floats as :func:`~naogait.model.transforms.invert_pose`
+    computes it (``[[R^T, -R^T p], [0, 1]]``, bit for bit; tested); the 4x4 product stays
+    numpy's, whose rounding (fused multiply-adds) plain sums would not keep.
+    """
+    _, (r0, r1, r2, r3, r4, r5, r6, r7, r8), (px, py, pz) = old
+    _, (n0, n1, n2, n3, n4, n5, n6, n7, n8), (qx, qy, qz) = new
+    old_inv = np.array(((r0, r3, r6, -r0 * px + -r3 * py + -r6 * pz),
+                        (r1, r4, r7, -r1 * px + -r4 * py + -r7 * pz),
+                        (r2, r5, r8, -r2 * px + -r5 * py + -r8 * pz), (0.0, 0.0, 0.0, 1.0)))
+    t_new = np.array(((n0, n1, n2, qx), (n3, n4, n5, qy), (n6, n7, n8, qz), (0.0, 0.0, 0.0, 1.0)))
+    (a00, _, _, a03), (a10, _, _, a13), _, _ = (old_inv @ t_new).tolist()
+    return GroundPose(a03, a13, math.atan2(a10, a00))
+
+
+def _torso_yaw(leg: _Leg) -> float:
+    """Yaw of the torso in a leg's sole frame: ``R_torso_sole`` (row-major) transposed."""
+    r = leg[1]
+    return math.atan2(r[1], r[0])
 
 
 class MeasuredOdometry:
@@ -104,27 +119,18 @@ class MeasuredOdometry:
         """
         if new_support == self.support:
             return
-        q = np.array(commanded, dtype=float)
-        if measured is not None:
-            m = np.asarray(measured, dtype=float)
-            good = np.isfinite(m)
-            q[good] = m[good]
-        step = relative_sole_pose(self.legs, q, self.support, new_support)
+        old_leg = self.legs.leg(self.support, leg_angles(self.support, measured, commanded))
+        new_leg = self.legs.leg(new_support, leg_angles(new_support, measured, commanded))
+        step = _relative(old_leg, new_leg)
         if not self._gyro:
             self.support_pose = self.support_pose @ step
         else:  # eq. (2)
-            yaw_old = self.torso_yaw - self._torso_yaw_in(self.support, q)
+            yaw_old = self.torso_yaw - _torso_yaw(old_leg)
             old = self.support_pose
             x, y = GroundPose(old.x, old.y, yaw_old).point(step.x, step.y)
-            yaw_new = self.torso_yaw - self._torso_yaw_in(new_support, q)
+            yaw_new = self.torso_yaw - _torso_yaw(new_leg)
             self.support_pose = GroundPose(x, y, yaw_new)
         self.support = new_support
-
-    def _torso_yaw_in(self, side: str, q: np.ndarray) -> float:
-        """Yaw of the torso in ``side``'s sole frame (encoders)."""
-        _, r, _ = self.legs.leg(side, _leg(q, side))
-        # r is R_torso_sole row-major; the torso in the sole is its transpose
-        return math.atan2(r[1], r[0])
 
     @property
     def pose(self) -> GroundPose:
