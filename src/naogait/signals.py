@@ -30,6 +30,13 @@ def _array(value, shape: tuple[int, ...], name: str) -> np.ndarray:
     return arr
 
 
+#: The defaults of :meth:`SensorFrame.trusted`: no IMU fusion, all temperatures normal.
+_NO_ANGLES = np.full(2, np.nan)
+_NO_ANGLES.setflags(write=False)
+_NORMAL_TEMPERATURES = np.zeros(N_JOINTS)
+_NORMAL_TEMPERATURES.setflags(write=False)
+
+
 @dataclass(frozen=True)
 class SensorFrame:
     """One cycle of sensor readings, as a backend delivers them.
@@ -67,6 +74,30 @@ class SensorFrame:
         object.__setattr__(self, "torso_angles", _array(self.torso_angles, (2,), "torso_angles"))
         object.__setattr__(self, "temperature_status",
                            _array(self.temperature_status, (N_JOINTS,), "temperature_status"))
+
+    @classmethod
+    def trusted(cls, time: float, joint_positions: np.ndarray, gyro: np.ndarray,
+                accel: np.ndarray, fsr: np.ndarray, torso_angles: np.ndarray | None = None,
+                temperature_status: np.ndarray | None = None,
+                chest_button: bool = False) -> SensorFrame:
+        """A frame from arrays the caller hands over: no copies, no checks (a backend's cycle).
+
+        The checked constructor copies each array and checks its shape; this one takes
+        float64 arrays of the shapes documented above as they are and makes them read-only,
+        so the caller must own them (not views of a buffer it writes again). Omitted
+        ``torso_angles`` / ``temperature_status`` share one read-only NaN / zero array.
+        """
+        for arr in (joint_positions, gyro, accel, fsr, torso_angles, temperature_status):
+            if arr is not None:
+                arr.setflags(write=False)
+        frame = object.__new__(cls)  # the dataclass's fields as __dict__, as __init__ sets them
+        object.__setattr__(frame, "__dict__", {
+            "time": time, "joint_positions": joint_positions, "gyro": gyro, "accel": accel,
+            "fsr": fsr, "torso_angles": _NO_ANGLES if torso_angles is None else torso_angles,
+            "temperature_status": (_NORMAL_TEMPERATURES if temperature_status is None
+                                   else temperature_status),
+            "chest_button": chest_button})  # fmt: skip
+        return frame
 
     def joint(self, name: str) -> float:
         """Measured angle of one joint by NAOqi name [rad]."""
