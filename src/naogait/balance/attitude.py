@@ -272,8 +272,12 @@ class _PlaneFilter:
         self.p11 = p11 + self.q11
 
     def predict(self) -> None:
-        self.angle += self.t * self.rate
-        self.predict_covariance()
+        t = self.t
+        self.angle += t * self.rate
+        p00, p01, p11 = self.p00, self.p01, self.p11  # predict_covariance(), inlined
+        self.p00 = p00 + 2.0 * t * p01 + t * t * p11 + self.q00
+        self.p01 = p01 + t * p11 + self.q01
+        self.p11 = p11 + self.q11
 
     def update(self, angle: float | None, angle_var: float, rate: float, rate_var: float) -> None:
         """The angle measurement (none if ``angle`` is ``None``), then the rate measurement."""
@@ -585,8 +589,8 @@ class AttitudeEstimator:
         est = object.__new__(AttitudeEstimate)
         object.__setattr__(est, "__dict__", {
             "roll": front.angle, "pitch": sag.angle, "roll_rate": front.rate,
-            "pitch_rate": sag.rate, "roll_std": math.sqrt(max(front.p00, 0.0)),
-            "pitch_std": math.sqrt(max(sag.p00, 0.0)), "support": support,
+            "pitch_rate": sag.rate, "roll_std": math.sqrt(0.0 if front.p00 < 0.0 else front.p00),
+            "pitch_std": math.sqrt(0.0 if sag.p00 < 0.0 else sag.p00), "support": support,
             "double_contact": double, "held": held, "consecutive_dropouts": self._consecutive,
             "total_dropouts": self._total, "sensors_lost": lost,
             "calibrated": self._calibration is not None, "initialised": self._initialised,
