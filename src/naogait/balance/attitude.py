@@ -66,7 +66,7 @@ import numpy as np
 
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES
-from naogait.model.transforms import roll_pitch, rot_x, rot_y
+from naogait.model.transforms import roll_pitch, rot_x, rot_y, skew_of_product, tilt_matrix
 from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:
@@ -236,8 +236,16 @@ class AttitudeEstimate:
         return self.initialised and not self.sensors_lost
 
     def sole_in_ground(self) -> np.ndarray:
-        """Rotation of the support sole in the ground frame ``Ry(pitch) Rx(roll)``, 3x3."""
-        return rot_y(self.pitch) @ rot_x(self.roll)
+        """Rotation of the support sole in the ground frame ``Ry(pitch) Rx(roll)``, 3x3.
+
+        Computed once per estimate (several controllers read it each cycle) and read-only.
+        """
+        rot = self.__dict__.get("_sole_in_ground")
+        if rot is None:
+            rot = tilt_matrix(self.roll, self.pitch)
+            rot.setflags(write=False)
+            object.__setattr__(self, "_sole_in_ground", rot)
+        return rot
 
 
 class _PlaneFilter:
@@ -246,9 +254,8 @@ class _PlaneFilter:
     __slots__ = ("angle", "p00", "p01", "p11", "q00", "q01", "q11", "rate", "t")
 
     def __init__(self, period: float, accel_noise: float) -> None:
-        t = period
+        self.t = t = period
         s2 = accel_noise * accel_noise
-        self.t = t
         self.q00, self.q01, self.q11 = s2 * t**4 / 4.0, s2 * t**3 / 2.0, s2 * t * t
         self.angle = self.rate = 0.0
         self.p00 = self.p01 = self.p11 = 0.0
@@ -265,25 +272,27 @@ class _PlaneFilter:
         self.p11 = p11 + self.q11
 
     def predict(self) -> None:
-        self.angle += self.t * self.rate
-        self.predict_covariance()
+        t = self.t
+        self.angle += t * self.rate
+        p00, p01, p11 = self.p00, self.p01, self.p11  # predict_covariance(), inlined
+        self.p00 = p00 + 2.0 * t * p01 + t * t * p11 + self.q00
+        self.p01 = p01 + t * p11 + self.q01
+        self.p11 = p11 + self.q11
 
-    def update_angle(self, z: float, var: float) -> None:
-        s = self.p00 + var
-        k0, k1 = self.p00 / s, self.p01 / s
-        innov = z - self.angle
-        self.angle += k0 * innov
-        self.rate += k1 * innov
-        p00, p01, p11 = self.p00, self.p01, self.p11
-        self.p00, self.p01, self.p11 = p00 - k0 * p00, p01 - k0 * p01, p11 - k1 * p01
-
-    def update_rate(self, z: float, var: float) -> None:
-        s = self.p11 + var
-        k0, k1 = self.p01 / s, self.p11 / s
-        innov = z - self.rate
-        self.angle += k0 * innov
-        self.rate += k1 * innov
-        p00, p01, p11 = self.p00, self.p01, self.p11
+    def update(self, angle: float | None, angle_var: float, rate: float, rate_var: float) -> None:
+        """The angle measurement (none if ``angle`` is ``None``), then the rate measurement."""
+        a, r, p00, p01, p11 = self.angle, self.rate, self.p00, self.p01, self.p11
+        if angle is not None:
+            s = p00 + angle_var
+            k0, k1 = p00 / s, p01 / s
+            innov = angle - a
+            a += k0 * innov
+            r += k1 * innov
+            p00, p01, p11 = p00 - k0 * p00, p01 - k0 * p01, p11 - k1 * p01
+        s = p11 + rate_var
+        k0, k1 = p01 / s, p11 / s
+        innov = rate - r
+        self.angle, self.rate = a + k0 * innov, r + k1 * innov
         self.p00, self.p01, self.p11 = p00 - k0 * p01, p01 - k0 * p11, p11 - k1 * p11
 
 
@@ -317,6 +326,7 @@ class AttitudeEstimator:
         self._var_double = c.double_contact_angle_noise**2
         self._var_rate = c.gyro_rate_noise**2
         self._calibration = calibration
+        self._offsets: tuple = (None,)  # (calibration, its six offsets as floats)
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -332,7 +342,7 @@ class AttitudeEstimator:
         self._sag = _PlaneFilter(self.period, c.tilt_acceleration_noise)
         self._front = _PlaneFilter(self.period, c.tilt_acceleration_noise)
         self._initialised = False
-        self._prev_rotation: np.ndarray | None = None
+        self._prev_rotation: list[list[float]] | None = None  # last R_sole_torso, rows
         self._prev_support: str | None = None
         self._consecutive = 0
         self._total = 0
@@ -365,9 +375,24 @@ class AttitudeEstimator:
         self._cal_accel = np.zeros(3)
         self._cal_up = np.zeros(3)
 
+    def gyro_rate(self, gyro: np.ndarray) -> np.ndarray:
+        """``gyro`` (3,) [rad/s] less the calibrated offset (``gyro`` before the calibration)."""
+        cal = self._calibration
+        if cal is None:
+            return gyro
+        g0, g1, g2 = gyro.tolist()
+        _, o0, o1, o2, *_ = self._offset_floats(cal)
+        return np.array((g0 - o0, g1 - o1, g2 - o2))
+
+    def _offset_floats(self, cal: Calibration) -> tuple:
+        """``(cal, gyro offset, accel offset)``, the offsets as six floats converted once."""
+        if self._offsets[0] is not cal:
+            self._offsets = (cal, *cal.gyro_offset.tolist(), *cal.accel_offset.tolist())
+        return self._offsets
+
     # ------------------------------------------------------------------ one cycle
     def step(self, frame: SensorFrame | None, torso_in_support: np.ndarray, support: str, *,
-             standing: bool = False) -> AttitudeEstimate:
+             standing: bool = False, check: bool = True) -> AttitudeEstimate:
         """Filter one cycle of IMU and FSR readings (thesis 5.2).
 
         Args:
@@ -379,6 +404,8 @@ class AttitudeEstimator:
             support: ``"left"`` or ``"right"``, the foot whose sole tilt is estimated.
             standing: True while the engine commands the static stand posture; only such
                 cycles feed the gyro-offset calibration.
+            check: Validate ``support`` and ``torso_in_support``. The engine's per-cycle call
+                skips it: it passes a known side and a (3, 3) float array.
 
         Returns:
             The estimate (also kept in :attr:`last`).
@@ -386,23 +413,26 @@ class AttitudeEstimator:
         Raises:
             InvalidInput: unknown ``support`` or a ``torso_in_support`` of the wrong shape.
         """
-        if support not in SIDES:
-            raise InvalidInput(f"support must be 'left' or 'right', got {support!r}")
-        rot = np.asarray(torso_in_support, dtype=float)
-        if rot.shape == (4, 4):
-            rot = rot[:3, :3]
-        elif rot.shape != (3, 3):
-            raise InvalidInput(f"torso_in_support must be a 3x3 rotation or a 4x4 pose, "
-                               f"got shape {rot.shape}")  # fmt: skip
+        if check:
+            if support not in SIDES:
+                raise InvalidInput(f"support must be 'left' or 'right', got {support!r}")
+            rot = np.asarray(torso_in_support, dtype=float)
+            if rot.shape == (4, 4):
+                rot = rot[:3, :3]
+            elif rot.shape != (3, 3):
+                raise InvalidInput(f"torso_in_support must be a 3x3 rotation or a 4x4 pose, "
+                                   f"got shape {rot.shape}")  # fmt: skip
+        else:
+            rot = torso_in_support
         if frame is None:
             return self._dropout(support)
-        gyro, accel = frame.gyro, frame.accel
-        gx, gy, gz = float(gyro[0]), float(gyro[1]), float(gyro[2])
-        if not (math.isfinite(gx) and math.isfinite(gy) and np.all(np.isfinite(accel))
-                and np.all(np.isfinite(rot))):  # fmt: skip
+        gx, gy, gz = frame.gyro.tolist()
+        ax, ay, az = frame.accel.tolist()
+        r0, r1, r2 = r = rot.tolist()
+        v = [gx, gy, ax, ay, az, *r0, *r1, *r2]
+        if not (math.isfinite(sum(v)) or all(map(math.isfinite, v))):  # (a sum may overflow)
             return self._dropout(support)
-        if self._frozen(frame, (gx, gy, gz, float(accel[0]), float(accel[1]),
-                                float(accel[2]))):  # fmt: skip
+        if self._frozen(frame, (gx, gy, gz, ax, ay, az)):
             return self._dropout(support)
         if not math.isfinite(gz):
             gz = 0.0
@@ -410,41 +440,40 @@ class AttitudeEstimator:
         self._consecutive = 0
         c = self.config
         if standing and self._calibration is None:
-            self._calibrate_sample(np.array([gx, gy, gz]), accel, rot)
+            self._calibrate_sample(np.array([gx, gy, gz]), frame.accel, rot)
         cal = self._calibration
         if cal is not None:
-            go, ao = cal.gyro_offset, cal.accel_offset
-            gx, gy, gz = gx - go[0], gy - go[1], gz - go[2]
-            fx, fy, fz = (float(accel[0] - ao[0]), float(accel[1] - ao[1]),
-                          float(accel[2] - ao[2]))  # fmt: skip
+            _, go0, go1, go2, ao0, ao1, ao2 = self._offset_floats(cal)
+            gx, gy, gz = gx - go0, gy - go1, gz - go2
+            fx, fy, fz = ax - ao0, ay - ao1, az - ao2
         else:
-            fx, fy, fz = float(accel[0]), float(accel[1]), float(accel[2])
+            fx, fy, fz = ax, ay, az
         prev = self._prev_rotation
         if prev is not None and self._prev_support not in (None, support) and self._initialised:
-            self._carry_over(prev, rot)
+            self._carry_over(np.array(prev), rot)
         # Sole angular velocity in the sole frame: R w_gyro - w_rel (torso vs sole).
-        r = rot.tolist()
-        wx = r[0][0] * gx + r[0][1] * gy + r[0][2] * gz
-        wy = r[1][0] * gx + r[1][1] * gy + r[1][2] * gz
-        wz = r[2][0] * gx + r[2][1] * gy + r[2][2] * gz
+        wx = r0[0] * gx + r0[1] * gy + r0[2] * gz
+        wy = r1[0] * gx + r1[1] * gy + r1[2] * gz
+        wz = r2[0] * gx + r2[1] * gy + r2[2] * gz
         if prev is not None and self._prev_support == support:
-            d = rot @ prev.T  # ~ I + [w_rel]x T
+            dx, dy, dz = skew_of_product(r, prev)  # R P^T ~ I + [w_rel]x T, P last cycle's
             inv_t = 0.5 / self.period
-            wx -= (d[2, 1] - d[1, 2]) * inv_t
-            wy -= (d[0, 2] - d[2, 0]) * inv_t
-            wz -= (d[1, 0] - d[0, 1]) * inv_t
-        self._prev_rotation = rot.copy()
+            wx -= dx * inv_t
+            wy -= dy * inv_t
+            wz -= dz * inv_t
+        self._prev_rotation = r  # fresh lists, not the caller's array
         self._prev_support = support
         # Gravity direction in the sole frame.
-        ux = r[0][0] * fx + r[0][1] * fy + r[0][2] * fz
-        uy = r[1][0] * fx + r[1][1] * fy + r[1][2] * fz
-        uz = r[2][0] * fx + r[2][1] * fy + r[2][2] * fz
+        ux = r0[0] * fx + r0[1] * fy + r0[2] * fz
+        uy = r1[0] * fx + r1[1] * fy + r1[2] * fz
+        uz = r2[0] * fx + r2[1] * fy + r2[2] * fz
         norm = math.sqrt(ux * ux + uy * uy + uz * uz)
         accel_ok = abs(norm - c.gravity) <= c.accel_magnitude_gate
         pitch_acc = math.atan2(-ux, math.hypot(uy, uz))
         roll_acc = math.atan2(uy, uz)
-        fsr = frame.fsr
-        left, right = float(np.sum(fsr[:4])), float(np.sum(fsr[4:]))
+        # Each foot's four FSRs summed in order (as numpy sums four numbers).
+        f = frame.fsr.tolist()
+        left, right = f[0] + f[1] + f[2] + f[3], f[4] + f[5] + f[6] + f[7]
         double = (left > c.contact_force_threshold) and (right > c.contact_force_threshold)
         sag, front = self._sag, self._front
         if not self._initialised and not (accel_ok or double):
@@ -466,14 +495,12 @@ class AttitudeEstimator:
         tp = math.tan(max(-_MAX_EULER_PITCH, min(_MAX_EULER_PITCH, pitch)))
         roll_rate = wx + tp * (sr * wy + cr * wz)
         pitch_rate = cr * wy - sr * wz
-        if accel_ok:
-            sag.update_angle(pitch_acc, self._var_sag)
+        sag.update(pitch_acc if accel_ok else None, self._var_sag, pitch_rate, self._var_rate)
         if double:
-            front.update_angle(0.0, self._var_double)
-        elif accel_ok:
-            front.update_angle(roll_acc, self._var_front)
-        sag.update_rate(pitch_rate, self._var_rate)
-        front.update_rate(roll_rate, self._var_rate)
+            front.update(0.0, self._var_double, roll_rate, self._var_rate)
+        else:
+            front.update(roll_acc if accel_ok else None, self._var_front, roll_rate,
+                         self._var_rate)
         return self._emit(support, double, held=False)
 
     # ------------------------------------------------------------------ helpers
@@ -493,8 +520,7 @@ class AttitudeEstimator:
         c = self.config
         n = self._cal_n
         if n > 0:
-            mean_g = self._cal_gyro / n
-            mean_a = self._cal_accel / n
+            mean_g, mean_a = self._cal_gyro / n, self._cal_accel / n
             if (np.max(np.abs(gyro - mean_g)) > c.still_gyro_tolerance
                     or np.max(np.abs(accel - mean_a)) > c.still_accel_tolerance):  # fmt: skip
                 self._restart_calibration_window()
@@ -558,13 +584,16 @@ class AttitudeEstimator:
         lost = (self._consecutive >= c.max_consecutive_dropouts
                 or self._window_count >= c.max_dropouts_in_window)  # fmt: skip
         sag, front = self._sag, self._front
-        est = AttitudeEstimate(
-            roll=front.angle, pitch=sag.angle, roll_rate=front.rate, pitch_rate=sag.rate,
-            roll_std=math.sqrt(max(front.p00, 0.0)), pitch_std=math.sqrt(max(sag.p00, 0.0)),
-            support=support, double_contact=double, held=held,
-            consecutive_dropouts=self._consecutive, total_dropouts=self._total,
-            sensors_lost=lost, calibrated=self._calibration is not None,
-            initialised=self._initialised,
-            imu_frozen=self._frozen_count >= c.max_frozen_cycles)  # fmt: skip
+        # AttitudeEstimate(**fields) at a tenth of the cost of the frozen dataclass's __init__:
+        # it has no __post_init__, so the object with these fields as its __dict__ is the same
+        est = object.__new__(AttitudeEstimate)
+        object.__setattr__(est, "__dict__", {
+            "roll": front.angle, "pitch": sag.angle, "roll_rate": front.rate,
+            "pitch_rate": sag.rate, "roll_std": math.sqrt(0.0 if front.p00 < 0.0 else front.p00),
+            "pitch_std": math.sqrt(0.0 if sag.p00 < 0.0 else sag.p00), "support": support,
+            "double_contact": double, "held": held, "consecutive_dropouts": self._consecutive,
+            "total_dropouts": self._total, "sensors_lost": lost,
+            "calibrated": self._calibration is not None, "initialised": self._initialised,
+            "imu_frozen": self._frozen_count >= c.max_frozen_cycles})  # fmt: skip (tested)
         self.last = est
         return est
