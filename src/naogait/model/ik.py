@@ -58,9 +58,10 @@ from naogait.model.ik_geometry import (
     LegGeometry,
     solve_legs,
 )
-from naogait.model.ik_result import IKConfig, IKResult, IKStatus
+from naogait.model.ik_result import IKConfig, IKResult, IKStatus, judged_result
 from naogait.model.ik_targets import (
     IKTargets,
+    _targets_from_floats,
     parse_targets,
     upper_body_vector,
     validated_targets,
@@ -79,7 +80,6 @@ __all__ = [
 ]
 
 _TWO_PI = 2.0 * math.pi
-_SQRT8 = math.sqrt(8.0)
 
 #: Slices of the left and right leg joints (hip to ankle) in NAOqi order.
 _LEFT_LEG = slice(JOINT_INDEX["LHipYawPitch"], JOINT_INDEX["LAnkleRoll"] + 1)
@@ -98,6 +98,34 @@ def _rpy_rows(roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
     return (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
             sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
             -sp, cp * sr, cp * cr)  # fmt: skip
+
+
+def _cycle_targets(support: object, com: object, swing_sole: object, torso_rp: object,
+                   foot_height: float, clip: float) -> IKTargets | str:
+    """:func:`.ik_targets.parse_targets`, without numpy for the engine's own call.
+
+    The engine passes ``com`` and ``torso_rp`` as tuples of floats and ``swing_sole`` as a
+    float 4x4 array: those are read as floats directly (the same numbers
+    ``parse_targets`` reads through ``np.asarray``). Anything else goes to
+    ``parse_targets``. Never raises; a refused target returns the reason.
+    """
+    if not (type(com) is tuple and type(torso_rp) is tuple and type(swing_sole) is np.ndarray
+            and len(com) == 3 and len(torso_rp) == 2 and swing_sole.shape == (4, 4)
+            and swing_sole.dtype.char == "d" and type(support) is str
+            and (support == "left" or support == "right")):
+        return parse_targets(support, com, swing_sole, torso_rp, foot_height, clip)
+    try:
+        c = [float(com[0]), float(com[1]), float(com[2])]
+        rp = [float(torso_rp[0]), float(torso_rp[1])]
+    except (TypeError, ValueError):
+        return parse_targets(support, com, swing_sole, torso_rp, foot_height, clip)
+    t = swing_sole.tolist()
+    isfinite = math.isfinite
+    if not (isfinite(c[0]) and isfinite(c[1]) and isfinite(c[2]) and isfinite(rp[0])
+            and isfinite(rp[1]) and all(map(isfinite, t[0])) and all(map(isfinite, t[1]))
+            and all(map(isfinite, t[2]))):
+        return "targets must be finite"
+    return _targets_from_floats(support, c, t, rp, foot_height, clip)  # type: ignore[arg-type]
 
 
 def _solver_parts(model: NaoDescription, upper_q: np.ndarray) -> tuple[FastLegKinematics,
@@ -209,12 +237,18 @@ class LegIK:
             rs, ps, rw, pw = rr, pr, rl, pl
         s00, s01, s02, s10, s11, s12, s20, s21, s22 = rs
         px, py, pz = ps
-
-        def to_support(v: tuple[float, float, float]) -> tuple[float, float, float]:
-            x, y, z = v[0] - px, v[1] - py, v[2] - pz
-            return (s00 * x + s10 * y + s20 * z, s01 * x + s11 * y + s21 * z,
-                    s02 * x + s12 * y + s22 * z)  # fmt: skip
-
+        # v in the support frame: Rs^T (v - ps), for the CoM, the support hip, the swing sole.
+        x, y, z = com_t[0] - px, com_t[1] - py, com_t[2] - pz
+        com_s = (s00 * x + s10 * y + s20 * z, s01 * x + s11 * y + s21 * z,
+                 s02 * x + s12 * y + s22 * z)  # fmt: skip
+        hip_t = self._geo.hip_in_torso[support]
+        x, y, z = hip_t[0] - px, hip_t[1] - py, hip_t[2] - pz
+        hip_s = (s00 * x + s10 * y + s20 * z, s01 * x + s11 * y + s21 * z,
+                 s02 * x + s12 * y + s22 * z)  # fmt: skip
+        x, y, z = pw[0] - px, pw[1] - py, pw[2] - pz
+        swing_pos = (s00 * x + s10 * y + s20 * z, s01 * x + s11 * y + s21 * z,
+                     s02 * x + s12 * y + s22 * z)  # fmt: skip
+        # Rs^T Rw, row-major.
         w00, w01, w02, w10, w11, w12, w20, w21, w22 = rw
         swing_rot = (
             s00 * w00 + s10 * w10 + s20 * w20, s00 * w01 + s10 * w11 + s20 * w21,
@@ -224,8 +258,8 @@ class LegIK:
             s02 * w00 + s12 * w10 + s22 * w20, s02 * w01 + s12 * w11 + s22 * w21,
             s02 * w02 + s12 * w12 + s22 * w22,
         )  # fmt: skip
-        out = (to_support(com_t), to_support(self._geo.hip_in_torso[support]),
-               (s00, s10, s20, s01, s11, s21, s02, s12, s22), swing_rot, to_support(pw))
+        out = (com_s, hip_s, (s00, s10, s20, s01, s11, s21, s02, s12, s22), swing_rot,
+               swing_pos)  # fmt: skip
         self._view = (support, out)
         return out
 
@@ -310,7 +344,7 @@ class LegIK:
             ``config.max_target_distance`` are clipped to it. The residuals of a held
             result are ``inf`` (there is no valid target to measure against).
         """
-        tgt = parse_targets(support, com, swing_sole, torso_rp, self._geo.foot_height,
+        tgt = _cycle_targets(support, com, swing_sole, torso_rp, self._geo.foot_height,
                              self.config.max_target_distance)  # fmt: skip
         if isinstance(tgt, str):
             return self._held(support, tgt)
@@ -458,52 +492,10 @@ class LegIK:
 
     def _result(self, tgt: IKTargets, sol: GeometricSolution, iterations: int,
                 standalone: bool, tolerance: float) -> IKResult:
-        """The result of the current solution; its status from the residuals.
-
-        OK when the CoM and swing-sole position errors [m] and the swing-sole orientation
-        and torso roll and pitch errors [rad] are all at most ``tolerance``; otherwise
-        UNREACHABLE if stage 3 found a hip-to-ankle distance out of range, JOINT_LIMIT if
-        it clipped a joint, NOT_CONVERGED for a standalone solve, and OK per cycle (where
-        the CoM error is the lag of one iteration a cycle behind a moving target).
-        """
-        com_s, _, torso_rot, swing_rot, swing_pos = self._support_view(tgt.support)
-        # math.dist: overflow-safe Euclidean distance (huge finite targets give inf, no error).
-        com_err = math.dist(com_s, tgt.raw_com)
-        pos_err = math.dist(swing_pos, tgt.raw_position)
-        frob = math.dist(swing_rot, tgt.rotation)
-        rot_err = 2.0 * math.asin(min(1.0, frob / _SQRT8))
-        yaw_err = _wrap(tgt.yaw - math.atan2(swing_rot[3], swing_rot[0]))
-        pitch = math.asin(max(-1.0, min(1.0, -torso_rot[6])))
-        roll = math.atan2(torso_rot[7], torso_rot[8])
-        roll_err = abs(_wrap(roll - tgt.roll))
-        pitch_err = abs(pitch - tgt.pitch)
-        if not (standalone or sol.unreachable or sol.limited_joints):
-            # Per cycle, nothing clipped: the CoM error is the lag of one iteration a cycle
-            # behind a moving target, by design.
-            status = IKStatus.OK
-        elif max(com_err, pos_err, rot_err, roll_err, pitch_err) <= tolerance:
-            status = IKStatus.OK
-        elif sol.unreachable:
-            status = IKStatus.UNREACHABLE
-        elif sol.limited_joints:
-            status = IKStatus.JOINT_LIMIT
-        else:
-            status = IKStatus.NOT_CONVERGED
-        notes: list[str] = []
-        if status is not IKStatus.OK:
-            notes.extend(sol.unreachable)
-            if sol.limited_joints:
-                notes.append("at limit: " + ", ".join(sol.limited_joints))
-            if status is IKStatus.NOT_CONVERGED:
-                notes.append(f"not converged after {iterations} iterations")
-            notes.append(f"residual: CoM {com_err * 1e3:.2f} mm, swing sole "
-                         f"{pos_err * 1e3:.2f} mm / {math.degrees(rot_err):.2f} deg, torso "
-                         f"roll {math.degrees(roll_err):.2f} deg, pitch "
-                         f"{math.degrees(pitch_err):.2f} deg")  # fmt: skip
-        return IKResult(
-            _readonly(np.array(self._full_q())), status, sol.limited_joints, tgt.support,
-            math.atan2(torso_rot[3], torso_rot[0]), com_err, pos_err, rot_err, yaw_err,
-            roll_err, pitch_err, iterations, "; ".join(notes), com_s + swing_rot + swing_pos)
+        """The result of the current solution (:func:`.ik_result.judged_result`)."""
+        return judged_result(tgt, sol, self._support_view(tgt.support),
+                             _readonly(np.array(self._full_q())), iterations, standalone,
+                             tolerance)  # fmt: skip
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:

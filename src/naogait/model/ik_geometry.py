@@ -178,6 +178,43 @@ def _knee_from_length(geo: LegGeometry, length_sq: float, leg: str,
     return math.acos(max(-1.0, min(1.0, cos_knee)))
 
 
+class _SideConstants(NamedTuple):
+    """What :func:`solve_legs` reads for one support side, looked up once per model."""
+
+    lo_s: tuple[float, ...]
+    hi_s: tuple[float, ...]
+    names_s: tuple[str, ...]
+    lo_w: tuple[float, ...]
+    hi_w: tuple[float, ...]
+    names_w: tuple[str, ...]
+    phi: float
+    cos_phi: float
+    sin_phi: float
+    sigma: float
+    hip_offset: tuple[float, float, float]  # swing hip minus support hip, torso frame [m]
+    cos_phi_w: float
+    sin_phi_w: float
+
+
+def _side_constants(geo: LegGeometry, support: str) -> _SideConstants:
+    """The per-side constants of ``geo`` (cached on it: the geometry is immutable)."""
+    cache = geo.__dict__.get("_solve_constants")
+    if cache is None:
+        cache = {}
+        for side in SIDES:
+            swing = other_side(side)
+            hs, hw = geo.hip_in_torso[side], geo.hip_in_torso[swing]
+            phi, phi_w = geo.hyp_axis_angle[side], geo.hyp_axis_angle[swing]
+            cache[side] = _SideConstants(
+                geo.lower[side], geo.upper[side], geo.names[side], geo.lower[swing],
+                geo.upper[swing], geo.names[swing], phi, math.cos(phi), math.sin(phi),
+                geo.roll_sign[side], (hw[0] - hs[0], hw[1] - hs[1], hw[2] - hs[2]),
+                math.cos(phi_w), math.sin(phi_w))  # fmt: skip
+        # frozen dataclass: a derived cache, not a field (equality and repr ignore it)
+        object.__setattr__(geo, "_solve_constants", cache)
+    return cache[support]
+
+
 def solve_legs(geo: LegGeometry, support: str, hip: tuple[float, float, float],
                torso: tuple[float, ...], swing_ankle: tuple[float, float, float],
                swing_normal: tuple[float, float, float]) -> GeometricSolution:
@@ -195,22 +232,28 @@ def solve_legs(geo: LegGeometry, support: str, hip: tuple[float, float, float],
     Returns:
         The eleven angles (support and swing HipYawPitch are equal) and what was clamped.
     """
-    swing = other_side(support)
+    k = _side_constants(geo, support)
     thl, tbl, fh = geo.thigh, geo.tibia, geo.foot_height
-    lo_s, hi_s, names_s = geo.lower[support], geo.upper[support], geo.names[support]
-    lo_w, hi_w, names_w = geo.lower[swing], geo.upper[swing], geo.names[swing]
+    lo_s, hi_s, names_s, lo_w, hi_w, names_w = k.lo_s, k.hi_s, k.names_s, k.lo_w, k.hi_w, \
+        k.names_w
     hits: list[str] = []
     notes: list[str] = []
     cos, sin, atan2, sqrt = math.cos, math.sin, math.atan2, math.sqrt
+    # Each angle is checked against its limits inline and only clamped (``_clamp``, which
+    # records the hit) when outside them.
 
     # --- 1. support ankle and knee (3.17-3.25): d = SHipPos - (0, 0, FootHeight).
     dx, dy, dz = hip[0], hip[1], hip[2] - fh
     knee = _knee_from_length(geo, dx * dx + dy * dy + dz * dz, "support", notes)
-    knee = _clamp(knee, lo_s[3], hi_s[3], names_s[3], hits)
+    if knee < lo_s[3] or knee > hi_s[3]:
+        knee = _clamp(knee, lo_s[3], hi_s[3], names_s[3], hits)
     vx, vz = -thl * sin(knee), tbl + thl * cos(knee)
-    ankle_roll = _clamp(atan2(dy, dz), lo_s[5], hi_s[5], names_s[5], hits)
+    ankle_roll = atan2(dy, dz)
+    if ankle_roll < lo_s[5] or ankle_roll > hi_s[5]:
+        ankle_roll = _clamp(ankle_roll, lo_s[5], hi_s[5], names_s[5], hits)
     ankle_pitch = atan2(vx, vz) - atan2(dx, sqrt(dy * dy + dz * dz))
-    ankle_pitch = _clamp(ankle_pitch, lo_s[4], hi_s[4], names_s[4], hits)
+    if ankle_pitch < lo_s[4] or ankle_pitch > hi_s[4]:
+        ankle_pitch = _clamp(ankle_pitch, lo_s[4], hi_s[4], names_s[4], hits)
 
     # --- 2. support hip (3.26-3.32): M = O^T Rx(-ankle_roll) Ry(-(knee + ankle_pitch)).
     t00, t01, t02, t10, t11, t12, t20, t21, t22 = torso
@@ -229,26 +272,30 @@ def solve_legs(geo: LegGeometry, support: str, hip: tuple[float, float, float],
     m12 = t01 * x02 + t11 * x12 + t21 * x22
     m20 = t02 * x00 + t12 * x10 + t22 * x20
     m22 = t02 * x02 + t12 * x12 + t22 * x22
-    phi = geo.hyp_axis_angle[support]
-    cp, sp = cos(phi), sin(phi)
+    phi, cp, sp = k.phi, k.cos_phi, k.sin_phi
     # N = Rx(-phi) M = Ry(q1) Rx(b) Ry(c).
     n01 = m01
     n21 = -sp * m11 + cp * m21
     n10 = cp * m10 + sp * m20
     n11 = cp * m11 + sp * m21
     n12 = cp * m12 + sp * m22
-    sigma = geo.roll_sign[support]
+    sigma = k.sigma
     b = sigma * atan2(sqrt(n10 * n10 + n12 * n12), n11)
-    hyp_free = atan2(sigma * n01, sigma * n21)
+    hyp = atan2(sigma * n01, sigma * n21)
     hip_roll, hip_pitch = b + phi, atan2(sigma * n10, -sigma * n12)
-    hyp = _clamp(hyp_free, lo_s[0], hi_s[0], names_s[0], hits)
-    if hyp != hyp_free:
-        # HipYawPitch at its limit: the torso can no longer reach the full orientation,
-        # but its yaw is free (stage 1's job); keep roll and pitch exact if possible.
-        hip_roll, hip_pitch = _hip_for_torso_tilt(geo, support, hyp, torso, knee + ankle_pitch,
-                                                  ankle_roll, hip_roll)  # fmt: skip
-    hip_roll = _clamp(hip_roll, lo_s[1], hi_s[1], names_s[1], hits)
-    hip_pitch = _clamp(hip_pitch, lo_s[2], hi_s[2], names_s[2], hits)
+    if hyp < lo_s[0] or hyp > hi_s[0]:
+        hyp_free = hyp
+        hyp = _clamp(hyp, lo_s[0], hi_s[0], names_s[0], hits)
+        if hyp != hyp_free:
+            # HipYawPitch at its limit: the torso can no longer reach the full orientation,
+            # but its yaw is free (stage 1's job); keep roll and pitch exact if possible.
+            hip_roll, hip_pitch = _hip_for_torso_tilt(geo, support, hyp, torso,
+                                                      knee + ankle_pitch, ankle_roll,
+                                                      hip_roll)  # fmt: skip
+    if hip_roll < lo_s[1] or hip_roll > hi_s[1]:
+        hip_roll = _clamp(hip_roll, lo_s[1], hi_s[1], names_s[1], hits)
+    if hip_pitch < lo_s[2] or hip_pitch > hi_s[2]:
+        hip_pitch = _clamp(hip_pitch, lo_s[2], hi_s[2], names_s[2], hits)
     q_support = (hyp, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll)
 
     if hits or notes:
@@ -257,16 +304,15 @@ def solve_legs(geo: LegGeometry, support: str, hip: tuple[float, float, float],
         t00, t01, t02, t10, t11, t12, t20, t21, t22 = torso
 
     # --- 3. swing hip roll (3.33-3.39): e = R_hyp_w(q1)^T O^T (WAnklePos - WHipPos).
-    hs, hw = geo.hip_in_torso[support], geo.hip_in_torso[swing]
+    ox, oy, oz = k.hip_offset
     ax, ay, az = swing_ankle[0] - hip[0], swing_ankle[1] - hip[1], swing_ankle[2] - hip[2]
-    ex = t00 * ax + t10 * ay + t20 * az - (hw[0] - hs[0])
-    ey = t01 * ax + t11 * ay + t21 * az - (hw[1] - hs[1])
-    ez = t02 * ax + t12 * ay + t22 * az - (hw[2] - hs[2])
+    ex = t00 * ax + t10 * ay + t20 * az - ox
+    ey = t01 * ax + t11 * ay + t21 * az - oy
+    ez = t02 * ax + t12 * ay + t22 * az - oz
     nx, ny, nz = swing_normal
     nx, ny, nz = t00 * nx + t10 * ny + t20 * nz, t01 * nx + t11 * ny + t21 * nz, \
         t02 * nx + t12 * ny + t22 * nz
-    phi_w = geo.hyp_axis_angle[swing]
-    cw, sw = cos(phi_w), sin(phi_w)
+    cw, sw = k.cos_phi_w, k.sin_phi_w
     cq, sq = cos(hyp), sin(hyp)
     # R_hyp_w(q1)^T = Rx(phi_w) Ry(-q1) Rx(-phi_w), applied to e and to the normal.
     # Rx(-phi_w):
@@ -278,26 +324,34 @@ def solve_legs(geo: LegGeometry, support: str, hip: tuple[float, float, float],
     # Rx(phi_w):
     ey, ez = cw * ey - sw * ez, sw * ey + cw * ez
     ny, nz = cw * ny - sw * nz, sw * ny + cw * nz
-    hip_roll_w = _clamp(atan2(ey, -ez), lo_w[1], hi_w[1], names_w[1], hits)
+    hip_roll_w = atan2(ey, -ez)
+    if hip_roll_w < lo_w[1] or hip_roll_w > hi_w[1]:
+        hip_roll_w = _clamp(hip_roll_w, lo_w[1], hi_w[1], names_w[1], hits)
 
     # --- 4. swing hip pitch and knee (3.40-3.45).
     knee_w = _knee_from_length(geo, ex * ex + ey * ey + ez * ez, "swing", notes)
-    knee_w = _clamp(knee_w, lo_w[3], hi_w[3], names_w[3], hits)
+    if knee_w < lo_w[3] or knee_w > hi_w[3]:
+        knee_w = _clamp(knee_w, lo_w[3], hi_w[3], names_w[3], hits)
     hip_pitch_w = atan2(-ex, sqrt(ey * ey + ez * ez)) - atan2(tbl * sin(knee_w),
                                                               thl + tbl * cos(knee_w))
-    hip_pitch_w = _clamp(hip_pitch_w, lo_w[2], hi_w[2], names_w[2], hits)
+    if hip_pitch_w < lo_w[2] or hip_pitch_w > hi_w[2]:
+        hip_pitch_w = _clamp(hip_pitch_w, lo_w[2], hi_w[2], names_w[2], hits)
 
     # --- 5. swing ankle pitch and roll (3.46-3.49): m = Ry(-(p + k)) Rx(-roll) n.
     cr, sr = cos(hip_roll_w), sin(hip_roll_w)
     ck, sk = cos(hip_pitch_w + knee_w), sin(hip_pitch_w + knee_w)
     my, mz = cr * ny + sr * nz, -sr * ny + cr * nz             # Rx(-roll)
     mx, mz = ck * nx - sk * mz, sk * nx + ck * mz              # Ry(-(pitch + knee))
-    ankle_pitch_w = _clamp(atan2(mx, mz), lo_w[4], hi_w[4], names_w[4], hits)
-    ankle_roll_w = _clamp(atan2(-my, sqrt(mx * mx + mz * mz)), lo_w[5], hi_w[5], names_w[5],
-                          hits)  # fmt: skip
+    ankle_pitch_w = atan2(mx, mz)
+    if ankle_pitch_w < lo_w[4] or ankle_pitch_w > hi_w[4]:
+        ankle_pitch_w = _clamp(ankle_pitch_w, lo_w[4], hi_w[4], names_w[4], hits)
+    ankle_roll_w = atan2(-my, sqrt(mx * mx + mz * mz))
+    if ankle_roll_w < lo_w[5] or ankle_roll_w > hi_w[5]:
+        ankle_roll_w = _clamp(ankle_roll_w, lo_w[5], hi_w[5], names_w[5], hits)
     q_swing = (hyp, hip_roll_w, hip_pitch_w, knee_w, ankle_pitch_w, ankle_roll_w)
-    return GeometricSolution(q_support, q_swing,
-                             tuple(dict.fromkeys(hits)) if hits else (), tuple(notes))
+    if hits:
+        return GeometricSolution(q_support, q_swing, tuple(dict.fromkeys(hits)), tuple(notes))
+    return GeometricSolution(q_support, q_swing, (), tuple(notes) if notes else ())
 
 
 def _hip_for_torso_tilt(geo: LegGeometry, support: str, hyp: float, torso: tuple[float, ...],

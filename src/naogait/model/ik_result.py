@@ -13,9 +13,14 @@ import numpy as np
 
 from naogait.errors import InvalidInput
 from naogait.model.ik_chain import ChainConfig
+from naogait.model.ik_geometry import GeometricSolution
+from naogait.model.ik_targets import IKTargets
 from naogait.model.joints import JOINT_NAMES
 
-__all__ = ["IKConfig", "IKResult", "IKStatus", "pose_from"]
+__all__ = ["IKConfig", "IKResult", "IKStatus", "judged_result", "make_result", "pose_from"]
+
+_TWO_PI = 2.0 * math.pi
+_SQRT8 = math.sqrt(8.0)
 
 
 class IKStatus(enum.Enum):
@@ -185,6 +190,98 @@ class IKResult:
     def ok(self) -> bool:
         """True when the status is :attr:`IKStatus.OK`."""
         return self.status is IKStatus.OK
+
+
+_new_object = object.__new__
+
+
+def make_result(q_vector: np.ndarray, status: IKStatus, limited_joints: tuple[str, ...],
+                support: str, torso_yaw: float, com_error: float, swing_position_error: float,
+                swing_orientation_error: float, swing_yaw_error: float,
+                torso_roll_error: float, torso_pitch_error: float, iterations: int,
+                detail: str, reached: tuple[float, ...]) -> IKResult:
+    """An :class:`IKResult`, as ``IKResult(...)`` builds it, for the per-cycle path.
+
+    The frozen dataclass' ``__init__`` sets each of the 14 fields through
+    ``object.__setattr__``; this fills the instance dictionary in one update (the same
+    object: equality, hash, repr and immutability are the dataclass'). The arguments are
+    trusted (the solver builds them).
+    """
+    result = _new_object(IKResult)
+    result.__dict__.update(
+        q_vector=q_vector, status=status, limited_joints=limited_joints, support=support,
+        torso_yaw=torso_yaw, com_error=com_error, swing_position_error=swing_position_error,
+        swing_orientation_error=swing_orientation_error, swing_yaw_error=swing_yaw_error,
+        torso_roll_error=torso_roll_error, torso_pitch_error=torso_pitch_error,
+        iterations=iterations, detail=detail, reached=reached)  # fmt: skip
+    return result
+
+
+def _wrap(angle: float) -> float:
+    """Angle wrapped to [-pi, pi) [rad]."""
+    return (angle + math.pi) % _TWO_PI - math.pi
+
+
+def judged_result(tgt: IKTargets, sol: GeometricSolution, view: tuple, q_vector: np.ndarray,
+                  iterations: int, standalone: bool, tolerance: float) -> IKResult:
+    """The result of a solution, its status from the residuals.
+
+    OK when the CoM and swing-sole position errors [m] and the swing-sole orientation
+    and torso roll and pitch errors [rad] are all at most ``tolerance``; otherwise
+    UNREACHABLE if stage 3 found a hip-to-ankle distance out of range, JOINT_LIMIT if
+    it clipped a joint, NOT_CONVERGED for a standalone solve, and OK per cycle (where
+    the CoM error is the lag of one iteration a cycle behind a moving target).
+
+    Args:
+        tgt: The targets.
+        sol: The stage-3 solution (what it clamped, what it could not reach).
+        view: Forward kinematics of the solution in the support-sole frame,
+            ``(com, hip, torso_rotation, swing_rotation, swing_position)`` (row-major
+            9-tuples for the rotations).
+        q_vector: The solution's 26 angles, read-only (kept by the result).
+        iterations: Iterations run for it.
+        standalone: A standalone solve (else one per-cycle iteration).
+        tolerance: What a reached target is [m, rad].
+    """
+    com_s, _, torso_rot, swing_rot, swing_pos = view
+    # math.dist: overflow-safe Euclidean distance (huge finite targets give inf, no error).
+    com_err = math.dist(com_s, tgt.raw_com)
+    pos_err = math.dist(swing_pos, tgt.raw_position)
+    frob = math.dist(swing_rot, tgt.rotation)
+    rot_err = 2.0 * math.asin(min(1.0, frob / _SQRT8))
+    yaw_err = _wrap(tgt.yaw - math.atan2(swing_rot[3], swing_rot[0]))
+    pitch = math.asin(max(-1.0, min(1.0, -torso_rot[6])))
+    roll = math.atan2(torso_rot[7], torso_rot[8])
+    roll_err = abs(_wrap(roll - tgt.roll))
+    pitch_err = abs(pitch - tgt.pitch)
+    if not (standalone or sol.unreachable or sol.limited_joints):
+        # Per cycle, nothing clipped: the CoM error is the lag of one iteration a cycle
+        # behind a moving target, by design.
+        status = IKStatus.OK
+    elif max(com_err, pos_err, rot_err, roll_err, pitch_err) <= tolerance:
+        status = IKStatus.OK
+    elif sol.unreachable:
+        status = IKStatus.UNREACHABLE
+    elif sol.limited_joints:
+        status = IKStatus.JOINT_LIMIT
+    else:
+        status = IKStatus.NOT_CONVERGED
+    detail = ""
+    if status is not IKStatus.OK:
+        notes = list(sol.unreachable)
+        if sol.limited_joints:
+            notes.append("at limit: " + ", ".join(sol.limited_joints))
+        if status is IKStatus.NOT_CONVERGED:
+            notes.append(f"not converged after {iterations} iterations")
+        notes.append(f"residual: CoM {com_err * 1e3:.2f} mm, swing sole "
+                     f"{pos_err * 1e3:.2f} mm / {math.degrees(rot_err):.2f} deg, torso "
+                     f"roll {math.degrees(roll_err):.2f} deg, pitch "
+                     f"{math.degrees(pitch_err):.2f} deg")  # fmt: skip
+        detail = "; ".join(notes)
+    return make_result(q_vector, status, sol.limited_joints, tgt.support,
+                       math.atan2(torso_rot[3], torso_rot[0]), com_err, pos_err, rot_err,
+                       yaw_err, roll_err, pitch_err, iterations, detail,
+                       com_s + swing_rot + swing_pos)  # fmt: skip
 
 
 def pose_from(rotation: tuple[float, ...], position: tuple[float, ...]) -> np.ndarray:

@@ -321,8 +321,8 @@ class IKStage(Stage):
                  torso_roll_pitch: tuple[float, float]) -> None:
         self.ik = ik
         self._stance = stance
-        self._height = com_height
-        self._torso = torso_roll_pitch
+        self._height = float(com_height)
+        self._torso = (float(torso_roll_pitch[0]), float(torso_roll_pitch[1]))
 
     def reset(self, record: Any) -> None:
         """Start from the walking stance."""
@@ -333,7 +333,7 @@ class IKStage(Stage):
     def update(self, record: Any) -> None:
         """Solve; hold the previous angles when the result is unusable."""
         com_x, com_y = record.com_in_support
-        result = self.ik.step(record.support_side, np.array([com_x, com_y, self._height]),
+        result = self.ik.step(record.support_side, (com_x, com_y, self._height),
                               record.swing_in_support, self._torso)  # fmt: skip
         q = result.q_vector
         held = result.status is IKStatus.HELD_PREVIOUS or not np.isfinite(q).all()
