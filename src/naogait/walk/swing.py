@@ -24,14 +24,13 @@ the remaining pieces restart from the current position and velocity, so neither 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 #: Components of a swing pose, in order.
 POSE_AXES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
-_HORIZONTAL = (0, 1, 3, 4, 5)  # components that move during the horizontal phase
-_VERTICAL = (2,)
 
 
 @dataclass(frozen=True)
@@ -58,30 +57,90 @@ _DEFAULT_CONFIG = SwingConfig()
 class BezierPath:
     """A C1 chain of cubic Bezier pieces in R^d, built from knots (thesis 4.1-4.3).
 
+    The pieces are kept as Python floats (a swing is evaluated once per control cycle and
+    rebuilt when its target moves: numpy's per-call overhead would dominate at d = 6);
+    :attr:`times`, :attr:`durations` and :attr:`control_points` are numpy views of them,
+    built on first access.
+
     Args:
         times: Knot times [s], strictly increasing, (n+1,).
         points: Knot positions, (n+1, d).
         velocities: Knot velocities [unit/s], (n+1, d).
     """
 
-    def __init__(self, times: np.ndarray, points: np.ndarray, velocities: np.ndarray) -> None:
-        self.times = np.asarray(times, dtype=float)
-        k = np.asarray(points, dtype=float)
-        v = np.asarray(velocities, dtype=float)
-        durations = np.diff(self.times)
-        self.durations = durations
-        # control points (n, 4, d): the Bezier form of each cubic Hermite piece
-        ctrl = np.empty((len(durations), 4, k.shape[1]))
-        ctrl[:, 0] = k[:-1]
-        ctrl[:, 1] = k[:-1] + v[:-1] * durations[:, None] / 3.0
-        ctrl[:, 2] = k[1:] - v[1:] * durations[:, None] / 3.0
-        ctrl[:, 3] = k[1:]
-        self.control_points = ctrl
-        # power-basis coefficients in s for fast evaluation: b(s) = c0 + c1 s + c2 s^2 + c3 s^3
-        p0, p1, p2, p3 = ctrl[:, 0], ctrl[:, 1], ctrl[:, 2], ctrl[:, 3]
-        self._coeffs = np.stack([p0, 3.0 * (p1 - p0), 3.0 * (p0 - 2.0 * p1 + p2),
-                                 p3 - p0 + 3.0 * (p1 - p2)], axis=1)  # fmt: skip
-        self._times_list = self.times.tolist()
+    def __init__(self, times: Sequence[float] | np.ndarray,
+                 points: Sequence[Sequence[float]] | np.ndarray,
+                 velocities: Sequence[Sequence[float]] | np.ndarray) -> None:
+        self._set(np.asarray(times, dtype=float).tolist(),
+                  np.asarray(points, dtype=float).tolist(),
+                  np.asarray(velocities, dtype=float).tolist())
+
+    @classmethod
+    def from_lists(cls, times: list[float], points: list[list[float]],
+                   velocities: list[list[float]]) -> BezierPath:
+        """The path of knots given as lists of floats (kept, not copied)."""
+        path = cls.__new__(cls)
+        path._set(times, points, velocities)
+        return path
+
+    def _set(self, times: list[float], knots: list[list[float]],
+             rates: list[list[float]]) -> None:
+        self._times_list = times
+        self._knots, self._rates = knots, rates
+        durations = [times[j + 1] - times[j] for j in range(len(times) - 1)]
+        self._durations_list = durations
+        # power-basis coefficients of each piece, computed on first use (_coefficients)
+        self._coeffs: list[list[tuple[float, float, float, float]] | None] = \
+            [None] * len(durations)
+        self._dim = len(knots[0])
+        self._arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def _coefficients(self, j: int) -> list[tuple[float, float, float, float]]:
+        """Per axis, the power basis of piece ``j``: ``b(s) = c0 + c1 s + c2 s^2 + c3 s^3``.
+
+        From the Bezier form of the cubic Hermite piece: ``P0 = K_a``,
+        ``P1 = K_a + V_a T / 3``, ``P2 = K_b - V_b T / 3``, ``P3 = K_b``.
+        """
+        piece = self._coeffs[j]
+        if piece is None:
+            dur, knots, rates = self._durations_list[j], self._knots, self._rates
+            piece = []
+            for a, u, d, w in zip(knots[j], rates[j], knots[j + 1], rates[j + 1], strict=True):
+                b = a + u * dur / 3.0
+                c = d - w * dur / 3.0
+                piece.append((a, 3.0 * (b - a), 3.0 * (a - 2.0 * b + c), d - a + 3.0 * (b - c)))
+            self._coeffs[j] = piece
+        return piece
+
+    def _numpy(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self._arrays is None:
+            k, v = np.array(self._knots), np.array(self._rates)
+            durations = np.array(self._durations_list)
+            ctrl = np.empty((len(durations), 4, self._dim))
+            ctrl[:, 0] = k[:-1]
+            ctrl[:, 1] = k[:-1] + v[:-1] * durations[:, None] / 3.0
+            ctrl[:, 2] = k[1:] - v[1:] * durations[:, None] / 3.0
+            ctrl[:, 3] = k[1:]
+            arrays = (np.array(self._times_list), durations, ctrl)
+            for arr in arrays:
+                arr.setflags(write=False)
+            self._arrays = arrays
+        return self._arrays
+
+    @property
+    def times(self) -> np.ndarray:
+        """Knot times [s], (n+1,), read-only."""
+        return self._numpy()[0]
+
+    @property
+    def durations(self) -> np.ndarray:
+        """Piece durations [s], (n,), read-only."""
+        return self._numpy()[1]
+
+    @property
+    def control_points(self) -> np.ndarray:
+        """Control points ``P0 .. P3`` of each piece, (n, 4, d), read-only."""
+        return self._numpy()[2]
 
     @property
     def start_time(self) -> float:
@@ -104,21 +163,31 @@ class BezierPath:
             j += 1
         return j, (t - times[j]) / (times[j + 1] - times[j])
 
-    def position(self, t: float) -> np.ndarray:
-        """Position at time ``t`` [s] (clamped to the path's time span), (d,)."""
+    def position_values(self, t: float) -> list[float]:
+        """:meth:`position` as a new list of floats."""
         j, s = self._piece(t)
         if s >= 1.0:  # exact end points (touchdown lands exactly on the target)
-            return self.control_points[j, 3].copy()
-        c = self._coeffs[j]
-        return c[0] + s * (c[1] + s * (c[2] + s * c[3]))
+            return list(self._knots[j + 1])
+        # Horner: c0 + s (c1 + s (c2 + s c3))
+        return [c0 + s * (c1 + s * (c2 + s * c3)) for c0, c1, c2, c3 in self._coefficients(j)]
+
+    def velocity_values(self, t: float) -> list[float]:
+        """:meth:`velocity` as a new list of floats."""
+        if t < self._times_list[0] or t > self._times_list[-1]:
+            return [0.0] * self._dim
+        j, s = self._piece(t)
+        dur = self._durations_list[j]
+        # d/dt of the Horner form: (c1 + s (2 c2 + 3 s c3)) / T
+        return [(c1 + s * (2.0 * c2 + 3.0 * s * c3)) / dur
+                for _, c1, c2, c3 in self._coefficients(j)]
+
+    def position(self, t: float) -> np.ndarray:
+        """Position at time ``t`` [s] (clamped to the path's time span), (d,)."""
+        return np.array(self.position_values(t))
 
     def velocity(self, t: float) -> np.ndarray:
         """Time derivative at ``t`` [unit/s], (d,); zero outside the path's time span."""
-        if t < self._times_list[0] or t > self._times_list[-1]:
-            return np.zeros(self._coeffs.shape[2])
-        j, s = self._piece(t)
-        c = self._coeffs[j]
-        return (c[1] + s * (2.0 * c[2] + 3.0 * s * c[3])) / self.durations[j]
+        return np.array(self.velocity_values(t))
 
     def piece_end_derivatives(self, j: int) -> tuple[np.ndarray, np.ndarray]:
         """Velocity at the start and at the end of piece ``j`` from its control points (4.3)."""
@@ -126,22 +195,26 @@ class BezierPath:
         return 3.0 * (ctrl[1] - ctrl[0]) / dur, 3.0 * (ctrl[3] - ctrl[2]) / dur
 
 
-def _hermite(t: float, t0: float, t1: float, p0: np.ndarray, v0: np.ndarray, p1: np.ndarray,
-             v1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Position and velocity at ``t`` of the cubic Hermite segment (t0, p0, v0) -> (t1, p1, v1)."""
+def _hermite_basis(t: float, t0: float, t1: float) -> tuple[float, ...]:
+    """The cubic Hermite basis of the segment ``t0 -> t1`` at ``t`` and its derivative.
+
+    Returns ``(T, h00, h10, h01, h11, d00, d10, d01, d11)`` with ``T = t1 - t0``: the
+    position is ``h00 p0 + h10 T v0 + h01 p1 + h11 T v1``, the velocity
+    ``d00 p0 + d10 v0 + d01 p1 + d11 v1`` (:func:`_hermite`).
+    """
     dur = t1 - t0
     s = (t - t0) / dur
-    h00 = 2 * s**3 - 3 * s**2 + 1
-    h10 = s**3 - 2 * s**2 + s
-    h01 = -2 * s**3 + 3 * s**2
-    h11 = s**3 - s**2
-    pos = h00 * p0 + h10 * dur * v0 + h01 * p1 + h11 * dur * v1
-    d00 = (6 * s**2 - 6 * s) / dur
-    d10 = 3 * s**2 - 4 * s + 1
-    d01 = (-6 * s**2 + 6 * s) / dur
-    d11 = 3 * s**2 - 2 * s
-    vel = d00 * p0 + d10 * v0 + d01 * p1 + d11 * v1
-    return pos, vel
+    return (dur, 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2,
+            s**3 - s**2, (6 * s**2 - 6 * s) / dur, 3 * s**2 - 4 * s + 1,
+            (-6 * s**2 + 6 * s) / dur, 3 * s**2 - 2 * s)  # fmt: skip
+
+
+def _hermite(t: float, t0: float, t1: float, p0: float, v0: float, p1: float,
+             v1: float) -> tuple[float, float]:
+    """Position and velocity at ``t`` of the cubic Hermite segment (t0, p0, v0) -> (t1, p1, v1)."""
+    dur, h00, h10, h01, h11, d00, d10, d01, d11 = _hermite_basis(t, t0, t1)
+    return (h00 * p0 + h10 * dur * v0 + h01 * p1 + h11 * dur * v1,
+            d00 * p0 + d10 * v0 + d01 * p1 + d11 * v1)
 
 
 class SwingTrajectory:
@@ -154,50 +227,59 @@ class SwingTrajectory:
         config: Shape parameters.
     """
 
-    def __init__(self, start: np.ndarray, target: np.ndarray, duration: float,
-                 config: SwingConfig = _DEFAULT_CONFIG) -> None:
+    def __init__(self, start: Sequence[float] | np.ndarray, target: Sequence[float] | np.ndarray,
+                 duration: float, config: SwingConfig = _DEFAULT_CONFIG) -> None:
         self.config = config
         self.duration = float(duration)
-        self.start = np.asarray(start, dtype=float).copy()
-        self.target = np.asarray(target, dtype=float).copy()
+        self._start = _six_floats(start)
+        self._target = _six_floats(target)
         self._t_horizontal = config.horizontal_end_fraction * self.duration
         self._t_apex = config.apex_fraction * self.duration
-        zero = np.zeros(6)
-        self.path = self._build(0.0, self.start, zero)
+        self.path = self._build(0.0, self._start, [0.0] * 6)
 
-    def _build(self, t0: float, p0: np.ndarray, v0: np.ndarray) -> BezierPath:
+    @property
+    def start(self) -> np.ndarray:
+        """Pose at lift-off, (6,) (a new array)."""
+        return np.array(self._start)
+
+    @property
+    def target(self) -> np.ndarray:
+        """Landing pose in force, (6,) (a new array)."""
+        return np.array(self._target)
+
+    def _build(self, t0: float, p0: list[float], v0: list[float]) -> BezierPath:
         """Knots after ``t0`` for the horizontal and vertical profiles, joined into one path."""
         t_end = self.duration
         t_h = self._t_horizontal if t0 < self._t_horizontal else t_end
-        apex = self.start[2] + self.config.step_height if t0 < self._t_apex else None
-        knot_times = [t0] + [t for t in sorted({self._t_apex, t_h, t_end}) if t > t0 + 1e-12]
+        t_apex = self._t_apex
+        apex = self._start[2] + self.config.step_height if t0 < t_apex else None
+        knot_times = [t0] + [t for t in sorted({t_apex, t_h, t_end}) if t > t0 + 1e-12]
         if len(knot_times) == 1:  # retarget at or after touchdown: stand still at the target
             knot_times.append(t0 + 1e-6)
-        pts = np.empty((len(knot_times), 6))
-        vel = np.empty((len(knot_times), 6))
-        pts[0], vel[0] = p0, v0
-        hz = list(_HORIZONTAL)
-        zero6 = np.zeros(6)
-        for n, t in enumerate(knot_times[1:], start=1):
+        target = self._target
+        pts, vel = [list(p0)], [list(v0)]
+        for t in knot_times[1:]:
             # horizontal: one cubic from (t0, p0, v0) to (t_h, target, 0), then at rest
             if t < t_h:
-                p, v = _hermite(t, t0, t_h, p0, v0, self.target, zero6)
+                dur, h00, h10, h01, h11, d00, d10, d01, d11 = _hermite_basis(t, t0, t_h)
+                p = [h00 * a + h10 * dur * u + h01 * b + h11 * dur * 0.0
+                     for a, u, b in zip(p0, v0, target, strict=True)]  # fmt: skip
+                v = [d00 * a + d10 * u + d01 * b + d11 * 0.0
+                     for a, u, b in zip(p0, v0, target, strict=True)]  # fmt: skip
             else:
-                p, v = self.target, zero6
-            pts[n, hz], vel[n, hz] = p[hz], v[hz]
+                p, v = list(target), [0.0] * 6
             # vertical: up to the apex (if still ahead), then down to the target height at t_end
-            if apex is not None and t <= self._t_apex:
-                pz, vz = _hermite(t, t0, self._t_apex, p0, v0,
-                                  np.full(6, apex), zero6)  # fmt: skip
+            if apex is not None and t <= t_apex:
+                p[2], v[2] = _hermite(t, t0, t_apex, p0[2], v0[2], apex, 0.0)
             elif apex is not None:
-                pz, vz = _hermite(t, self._t_apex, t_end, np.full(6, apex), zero6,
-                                  self.target, zero6)  # fmt: skip
+                p[2], v[2] = _hermite(t, t_apex, t_end, apex, 0.0, target[2], 0.0)
             else:
-                pz, vz = _hermite(t, t0, t_end, p0, v0, self.target, zero6)
-            pts[n, 2], vel[n, 2] = pz[2], vz[2]
-        return BezierPath(np.array(knot_times), pts, vel)
+                p[2], v[2] = _hermite(t, t0, t_end, p0[2], v0[2], target[2], 0.0)
+            pts.append(p)
+            vel.append(v)
+        return BezierPath.from_lists(knot_times, pts, vel)
 
-    def retarget(self, t: float, target: np.ndarray) -> None:
+    def retarget(self, t: float, target: Sequence[float] | np.ndarray) -> None:
         """Change the landing pose at time ``t`` [s] without a jump in position or velocity.
 
         The remaining knots are rebuilt from the current position and velocity (thesis 4.4:
@@ -211,8 +293,8 @@ class SwingTrajectory:
         if t >= self.duration:
             return
         t = max(t, 0.0)
-        p, v = self.path.position(t), self.path.velocity(t)
-        self.target = np.asarray(target, dtype=float).copy()
+        p, v = self.path.position_values(t), self.path.velocity_values(t)
+        self._target = _six_floats(target)
         self.path = self._build(t, p, v)
 
     def pose(self, t: float) -> np.ndarray:
@@ -225,8 +307,17 @@ class SwingTrajectory:
 
     def pose_matrix(self, t: float) -> np.ndarray:
         """Pose at ``t`` as a 4x4 homogeneous matrix in the support-sole frame."""
-        x, y, z, roll, pitch, yaw = self.pose(t).tolist()
+        x, y, z, roll, pitch, yaw = self.path.position_values(t)
         return pose_matrix(x, y, z, roll, pitch, yaw)
+
+
+def _six_floats(pose: Sequence[float] | np.ndarray) -> list[float]:
+    """A pose ``(x, y, z, roll, pitch, yaw)`` as six floats."""
+    values = [float(v) for v in pose]
+    if len(values) != 6:
+        raise ValueError(f"a swing pose has 6 components (x, y, z, roll, pitch, yaw), "
+                         f"got {values!r}")
+    return values
 
 
 def pose_matrix(x: float, y: float, z: float, roll: float, pitch: float,
@@ -235,9 +326,10 @@ def pose_matrix(x: float, y: float, z: float, roll: float, pitch: float,
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
     cy, sy = math.cos(yaw), math.sin(yaw)
+    # the 16 entries row-major (a flat list and a reshape cost less than nested rows)
     return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr, x],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr, y],
-        [-sp, cp * sr, cp * cr, z],
-        [0.0, 0.0, 0.0, 1.0],
-    ])  # fmt: skip
+        cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr, x,
+        sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr, y,
+        -sp, cp * sr, cp * cr, z,
+        0.0, 0.0, 0.0, 1.0,
+    ]).reshape(4, 4)  # fmt: skip

@@ -47,8 +47,9 @@ __all__ = [
 ]
 
 
-def _six(pose: GroundPose) -> np.ndarray:
-    return np.array([pose.x, pose.y, 0.0, 0.0, 0.0, pose.yaw])
+def _six(pose: GroundPose) -> list[float]:
+    """A sole's ground pose as a swing pose ``(x, y, z, roll, pitch, yaw)``."""
+    return [pose.x, pose.y, 0.0, 0.0, 0.0, pose.yaw]
 
 
 class ScheduleStage(Stage):
@@ -176,7 +177,10 @@ class SchedulePreview(Stage):
 class ZmpReferenceStage(Stage):
     """The ZMP reference of cycles ``tick .. tick + N - 1``, (2, N) world frame [m].
 
-    The array is reused from cycle to cycle: a reader that keeps it must copy it.
+    The timeline is sampled once for ``2 N`` cycles when it changes (the scheduler hands out
+    the same timeline object until its steps, their timing or the command change); the
+    following cycles are read-only views into those samples, ``tick`` cycles further on.
+    A view's values never change (a new timeline gets a new buffer).
 
     Args:
         horizon: N [cycles].
@@ -188,15 +192,24 @@ class ZmpReferenceStage(Stage):
 
     def __init__(self, horizon: int) -> None:
         self._horizon = horizon
-        self._ref = np.empty((2, horizon))
+        self._span = 2 * horizon  # cycles sampled per buffer
 
     def reset(self, record: Any) -> None:
-        """Nothing to restart."""
+        """No samples."""
+        self._timeline: object = None
+        self._first_tick = 0
+        self._samples = np.empty((2, 0))
 
     def update(self, record: Any) -> None:
         """Sample the support timeline at the ankles (thesis 4.5)."""
-        record.zmp_reference = zmp_reference(record.support_timeline, record.tick,
-                                             self._horizon, self._ref)  # fmt: skip
+        tick, timeline = record.tick, record.support_timeline
+        offset = tick - self._first_tick
+        if (timeline is not self._timeline or offset < 0
+                or offset + self._horizon > self._span):  # fmt: skip
+            self._samples = zmp_reference(timeline, tick, self._span)
+            self._samples.setflags(write=False)
+            self._timeline, self._first_tick, offset = timeline, tick, 0
+        record.zmp_reference = self._samples[:, offset:offset + self._horizon]
 
 
 class SwingStage(Stage):
