@@ -206,14 +206,29 @@ class CoMMpc:
                                    f"got {zmp_ref.shape}")  # fmt: skip
             if not np.all(np.isfinite(zmp_ref)):
                 raise InvalidInput("zmp_ref must be finite [m], got non-finite values")
+        return np.array(self.advance(c, v, a, zmp_ref))
+
+    def advance(self, c: float, v: float, a: float,
+                zmp_ref: np.ndarray) -> tuple[float, float, float]:
+        """:meth:`step` from the state ``(c, v, a)``, unchecked, the next state as floats.
+
+        ``u_k = K Z_ref - (K Px) x_k``, ``x_{k+1} = A x_k + B u_k`` (thesis 4.11, 4.5); the
+        result becomes the internal state. The engine's per-cycle call.
+
+        Args:
+            c: CoM position at cycle k [m].
+            v: Its velocity [m/s].
+            a: Its acceleration [m/s^2].
+            zmp_ref: ZMP reference for cycles k+1..k+N [m], (N,) float array.
+        """
         g0, g1, g2 = self._gain_state
         u = float(self._gain_ref.dot(zmp_ref)) - (g0 * c + g1 * v + g2 * a)
         t = self.period
         b0, b1, b2 = self._b_tuple
-        nxt = [c + t * v + 0.5 * t * t * a + b0 * u, v + t * a + b1 * u, a + b2 * u]
-        self._state = (nxt[0], nxt[1], nxt[2])
+        nxt = (c + t * v + 0.5 * t * t * a + b0 * u, v + t * a + b1 * u, a + b2 * u)
+        self._state = nxt
         self._jerk = u
-        return np.array(nxt)
+        return nxt
 
 
 def _values(state: np.ndarray) -> tuple[float, float, float]:

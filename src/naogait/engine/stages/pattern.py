@@ -283,8 +283,8 @@ class ComMpcStage(Stage):
 
     The LIPM separates the horizontal axes in any fixed frame, so the MPC runs in the world
     (odometry) frame, where its state stays continuous across support exchanges. Provides
-    this cycle's state ``com_state`` (x and y, (3,) each) and the CoM in the support-sole
-    frame ``com_in_support`` (x, y) [m].
+    this cycle's state ``com_state`` (x and y, three floats each: position, velocity,
+    acceleration) and the CoM in the support-sole frame ``com_in_support`` (x, y) [m].
 
     Args:
         mpc_x: The MPC of the x axis.
@@ -306,10 +306,13 @@ class ComMpcStage(Stage):
         mpc_x, mpc_y = self._mpc
         ref = record.zmp_reference
         start_x, start_y = record.com_state_corrected
-        sx = mpc_x.step(start_x, ref[0], check=False)
-        sy = mpc_y.step(start_y, ref[1], check=False)
+        # floats, also when the angular-momentum controller hands (3,) arrays
+        cx, vx, ax = start_x.tolist() if type(start_x) is np.ndarray else start_x
+        cy, vy, ay = start_y.tolist() if type(start_y) is np.ndarray else start_y
+        sx = mpc_x.advance(cx, vx, ax, ref[0])
+        sy = mpc_y.advance(cy, vy, ay, ref[1])
         record.com_state = (sx, sy)
-        record.com_in_support = record.support_pose.local_point(float(sx[0]), float(sy[0]))
+        record.com_in_support = record.support_pose.local_point(sx[0], sy[0])
 
 
 class IKStage(Stage):
