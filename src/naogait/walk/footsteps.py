@@ -358,6 +358,19 @@ def stopping_state(state: PlanState, limits: FootstepLimits, config: FootstepCon
     return state
 
 
+def _as_artificial(step: Footstep) -> Footstep:
+    """``dataclasses.replace(step, artificial=True)``, without re-running the field checks.
+
+    The same frozen dataclass instance, its field dictionary copied (``replace`` goes
+    through ``fields()`` and keyword arguments, several times dearer).
+    """
+    out = object.__new__(Footstep)
+    fields = out.__dict__
+    fields.update(step.__dict__)
+    fields["artificial"] = True
+    return out
+
+
 class ExplicitFootstep(Protocol):
     """An explicit footstep as the planner needs it (a ``ClippedFootstep``).
 
@@ -413,6 +426,8 @@ class FootstepPlanner:
         self.held = False
         self._artificial_key: tuple | None = None
         self._artificial: tuple[Footstep, ...] = ()
+        # (state, footsteps, closing) after each artificial step
+        self._artificial_chain: list[tuple[PlanState, tuple, bool]] = []
         self._stop_key: PlanState | None = None
         self._stop_state = self.state
 
@@ -490,20 +505,35 @@ class FootstepPlanner:
 
         The remaining explicit footsteps and the closing step, or the command in force
         repeated; they end early (with the robot standing) at a stop. Cached until the
-        state, the command or the footsteps change.
+        state, the command or the footsteps change. When the state moved on by exactly the
+        first cached step (it was committed as a real one, nothing else changed), the
+        cached steps after it are kept and only the last one is planned.
         """
         key = (self.state, self.command, self.turn_correction, count, self.footsteps,
                self.closing, self.held)
         if key != self._artificial_key:
-            steps = []
+            steps: list[Footstep] = []
+            chain: list[tuple[PlanState, tuple, bool]] = []
             state, footsteps, closing = self.state, self.footsteps, self.closing
             if not (self.held and self.explicit):
-                for _ in range(count):
+                old, old_chain = self._artificial, self._artificial_chain
+                if (old_chain and self._artificial_key is not None
+                        and key[1:] == (self._artificial_key[1:4] + old_chain[0][1:]
+                                        + (self.held,))
+                        and old_chain[0][0] == state):  # fmt: skip
+                    steps, chain = list(old[1:]), old_chain[1:]
+                    if len(old) < count:  # the cached plan stopped early: so does this one
+                        count = len(steps)
+                    state, footsteps, closing = chain[-1] if chain else (state, footsteps,
+                                                                         closing)
+                while len(steps) < count:
                     step, state, footsteps, closing = self._next(state, footsteps, closing)
                     if step is None:
                         break
-                    steps.append(replace(step, artificial=True))
+                    steps.append(_as_artificial(step))
+                    chain.append((state, footsteps, closing))
             self._artificial = tuple(steps)
+            self._artificial_chain = chain
             self._artificial_key = key
         return self._artificial
 

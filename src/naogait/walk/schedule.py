@@ -67,6 +67,11 @@ class CommittedPlan:
     stop_turn: float = 0.0
 
 
+#: The scheduler's events, built once (frozen): (exchanged, started, stopped) -> event.
+_EVENTS = {(e, b, s): PhaseEvent(e, b, s) for e in (False, True) for b in (False, True)
+           for s in (False, True)}  # fmt: skip
+
+
 class PhaseScheduler:
     """Runs the committed footsteps tick by tick.
 
@@ -95,6 +100,8 @@ class PhaseScheduler:
         self._version = 0  # bumped whenever the committed steps or their timing change
         self._timeline_key: tuple | None = None
         self._timeline: list[SupportSegment] = []
+        self._committed_key: tuple | None = None
+        self._committed: CommittedPlan | None = None
 
     # ------------------------------------------------------------------ queries
     @property
@@ -174,16 +181,25 @@ class PhaseScheduler:
         return segments_from_steps(first, steps, before, durations)
 
     def committed(self) -> CommittedPlan:
-        """The committed steps: from the last exchange's pose to the pose after the last one."""
+        """The committed steps: from the last exchange's pose to the pose after the last one.
+
+        Cached until the committed steps change (``_version``) or the planner's state does.
+        """
+        state = self.planner.state
+        key = self._committed_key
+        if key is not None and key[0] == self._version and key[1] is state:
+            return self._committed  # type: ignore[return-value]
         if self.current is not None:
             anchor, anchor_turn = self.current.odometry_before, self.current.turn_before
         else:
             anchor, anchor_turn = self.standing_odometry, self.standing_turn_added
         last = self.pending[-1] if self.pending else self.current
-        end, stop = self.planner.state, self.planner.stopping_state()
-        return CommittedPlan(anchor=anchor, end=end.odometry, stop=stop.odometry,
+        stop = self.planner.stopping_state()
+        plan = CommittedPlan(anchor=anchor, end=state.odometry, stop=stop.odometry,
                              final=last is not None and last.final, anchor_turn=anchor_turn,
-                             end_turn=end.turn_added, stop_turn=stop.turn_added)  # fmt: skip
+                             end_turn=state.turn_added, stop_turn=stop.turn_added)  # fmt: skip
+        self._committed_key, self._committed = (self._version, state), plan
+        return plan
 
     # ------------------------------------------------------------------ control
     def drop_pending(self) -> None:
@@ -276,7 +292,7 @@ class PhaseScheduler:
             stopped = False
         if exchanged:
             self._version += 1
-        return PhaseEvent(exchanged=exchanged, started=started, stopped=stopped)
+        return _EVENTS[exchanged, started, stopped]
 
     def _commit(self, tick: int) -> None:
         if not self.walking:  # (the standing timeline does not depend on first_start)

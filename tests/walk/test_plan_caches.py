@@ -1,0 +1,68 @@
+"""The planner's and the scheduler's caches give what a fresh computation gives, bit for bit.
+
+``FootstepPlanner.artificial`` keeps its cached steps after a real step was committed from
+them; ``PhaseScheduler.committed`` is cached until the committed steps or the plan change.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from naogait.walk import FootstepPlanner, PhaseScheduler, WalkCommand
+from naogait.walk.footsteps import _as_artificial
+from naogait.walk.schedule import CommittedPlan
+
+
+def _fresh_artificial(planner: FootstepPlanner, count: int):
+    """The artificial steps of a planner with no cache, in the same state."""
+    fresh = FootstepPlanner(planner.limits, planner.config, 0.01)
+    fresh.state, fresh.command = planner.state, planner.command
+    fresh.turn_correction, fresh.footsteps = planner.turn_correction, planner.footsteps
+    fresh.closing, fresh.held = planner.closing, planner.held
+    return fresh.artificial(count)
+
+
+def _fresh_committed(sched: PhaseScheduler) -> CommittedPlan:
+    sched._committed_key = None
+    return sched.committed()
+
+
+def test_artificial_steps_and_committed_plan_match_a_fresh_computation(
+        limits, footstep_config) -> None:
+    planner = FootstepPlanner(limits, footstep_config, 0.01)
+    sched = PhaseScheduler(planner, 50)
+    rng = np.random.default_rng(7)
+    commands = [WalkCommand(0.1, 0.0, 0.0), WalkCommand(0.05, 0.03, 0.2),
+                WalkCommand(-0.04, -0.02, -0.3), None, WalkCommand(0.08, 0.0, 0.1)]
+    planner.set_command(commands[0])
+    for tick in range(1, 900):
+        if tick % 150 == 0:
+            planner.set_command(commands[(tick // 150) % len(commands)])
+        if tick % 97 == 0:
+            planner.set_turn_correction(float(rng.uniform(-0.2, 0.2)))
+        sched.advance(tick)
+        if tick % 41 == 0 and sched.current is not None:
+            target = sched.current.target
+            sched.adjust_current(target._replace(x=target.x + 0.003))
+        timeline = sched.timeline(100)
+        cached = planner.artificial(6)
+        fresh = _fresh_artificial(planner, 6)
+        assert repr(cached) == repr(fresh)  # bit for bit, the signs of zeros included
+        assert cached == fresh
+        assert repr(sched.committed()) == repr(_fresh_committed(sched))
+        key = sched._timeline_key
+        sched._timeline_key = None
+        assert repr(sched.timeline(100)) == repr(timeline)
+        sched._timeline_key = key
+
+
+def test_as_artificial_equals_replace(limits, footstep_config) -> None:
+    planner = FootstepPlanner(limits, footstep_config, 0.01)
+    planner.set_command(WalkCommand(0.1, 0.02, 0.1))
+    step = planner.plan_real()
+    assert step is not None
+    copy = _as_artificial(step)
+    assert copy == replace(step, artificial=True)
+    assert copy.artificial and not step.artificial
