@@ -179,13 +179,47 @@ class PlanState:
 
 def _rate_limit(previous: tuple[float, float, float], target: tuple[float, float, float],
                 config: FootstepConfig) -> tuple[float, float, float]:
-    limits = (config.max_stride_change_x, config.max_stride_change_y,
-              config.max_stride_change_yaw)  # fmt: skip
-    out = []
-    for p, t, m in zip(previous, target, limits, strict=True):
-        change = t - p
-        out.append(p + (m if change > m else (-m if change < -m else change)))
-    return (out[0], out[1], out[2])
+    """``previous + clip(target - previous, -m, m)`` per component (x, y, yaw)."""
+    return (_limited(previous[0], target[0], config.max_stride_change_x),
+            _limited(previous[1], target[1], config.max_stride_change_y),
+            _limited(previous[2], target[2], config.max_stride_change_yaw))
+
+
+def _limited(previous: float, target: float, m: float) -> float:
+    change = target - previous
+    return previous + (m if change > m else (-m if change < -m else change))
+
+
+_new_object = object.__new__
+
+
+def _new_footstep(swing_side: str, start: GroundPose, target: GroundPose,
+                  support: GroundPose, stride: tuple[float, float, float],
+                  odometry_before: GroundPose, odometry_after: GroundPose,
+                  duration_ticks: int, clipped: bool, final: bool, turn_before: float,
+                  turn_after: float) -> Footstep:
+    """``Footstep(...)`` of a real step, for the planner's own (trusted) values.
+
+    The same frozen dataclass instance, its field dictionary filled in one update (the
+    generated ``__init__`` sets each of the 13 fields through ``object.__setattr__``).
+    """
+    step = _new_object(Footstep)
+    step.__dict__.update(
+        swing_side=swing_side, start=start, target=target, support=support, stride=stride,
+        odometry_before=odometry_before, odometry_after=odometry_after,
+        duration_ticks=duration_ticks, clipped=clipped, final=final, artificial=False,
+        turn_before=turn_before, turn_after=turn_after)  # fmt: skip
+    return step
+
+
+def _new_state(odometry: GroundPose, left: GroundPose, right: GroundPose, next_swing: str,
+               stride: tuple[float, float, float], walking: bool,
+               turn_added: float) -> PlanState:
+    """``PlanState(...)`` for the planner's own values (as :func:`_new_footstep`)."""
+    state = _new_object(PlanState)
+    state.__dict__.update(odometry=odometry, left=left, right=right, next_swing=next_swing,
+                          stride=stride, walking=walking, turn_added=turn_added)  # fmt: skip
+    return state
 
 
 def _first_swing(command: WalkCommand, config: FootstepConfig) -> str:
@@ -232,7 +266,8 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
         if not state.walking:
             return None, state
         if state.stride == (0.0, 0.0, 0.0):  # the last step closed the feet: stand
-            return None, replace(state, walking=False)
+            return None, _new_state(state.odometry, state.left, state.right,
+                                    state.next_swing, state.stride, False, state.turn_added)
         goal = (0.0, 0.0, 0.0)
     else:
         goal = (command.vx * step_time, command.vy * step_time, command.vtheta * step_time)
@@ -259,17 +294,12 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
         target = support @ GroundPose(x, y, rel.yaw)
     odometry_after = target @ GroundPose(0.0, -sign * w, 0.0)
     turn_after = state.turn_added + added
-    step = Footstep(swing_side=swing, start=state.foot(swing), target=target, support=support,
-                    stride=stride, odometry_before=state.odometry,
-                    odometry_after=odometry_after, duration_ticks=duration_ticks,
-                    clipped=clipped, final=final, turn_before=state.turn_added,
-                    turn_after=turn_after)  # fmt: skip
-    new_state = PlanState(
-        odometry=odometry_after,
-        left=target if swing == "left" else state.left,
-        right=target if swing == "right" else state.right,
-        next_swing=support_side, stride=stride, walking=not final,
-        turn_added=turn_after)  # fmt: skip
+    step = _new_footstep(swing, state.foot(swing), target, support, stride, state.odometry,
+                         odometry_after, duration_ticks, clipped, final, state.turn_added,
+                         turn_after)  # fmt: skip
+    new_state = _new_state(odometry_after, target if swing == "left" else state.left,
+                           target if swing == "right" else state.right, support_side, stride,
+                           not final, turn_after)  # fmt: skip
     return step, new_state
 
 
