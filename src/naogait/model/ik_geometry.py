@@ -232,19 +232,26 @@ def solve_legs(geo: LegGeometry, support: str, hip: tuple[float, float, float],
     Returns:
         The eleven angles (support and swing HipYawPitch are equal) and what was clamped.
     """
-    k = _side_constants(geo, support)
+    (lo_s, hi_s, names_s, lo_w, hi_w, names_w, phi, cp, sp, sigma, (ox, oy, oz), cw,
+     sw) = _side_constants(geo, support)
     thl, tbl, fh = geo.thigh, geo.tibia, geo.foot_height
-    lo_s, hi_s, names_s, lo_w, hi_w, names_w = k.lo_s, k.hi_s, k.names_s, k.lo_w, k.hi_w, \
-        k.names_w
+    # the law of cosines' terms, as _knee_from_length computes them
+    thl2, tbl2, two_thl_tbl = thl * thl, tbl * tbl, 2.0 * thl * tbl
     hits: list[str] = []
     notes: list[str] = []
-    cos, sin, atan2, sqrt = math.cos, math.sin, math.atan2, math.sqrt
+    cos, sin, atan2, sqrt, acos = math.cos, math.sin, math.atan2, math.sqrt, math.acos
     # Each angle is checked against its limits inline and only clamped (``_clamp``, which
-    # records the hit) when outside them.
+    # records the hit) when outside them; likewise the knees' acos arguments
+    # (``_knee_from_length`` when outside [-1, 1]).
 
     # --- 1. support ankle and knee (3.17-3.25): d = SHipPos - (0, 0, FootHeight).
     dx, dy, dz = hip[0], hip[1], hip[2] - fh
-    knee = _knee_from_length(geo, dx * dx + dy * dy + dz * dz, "support", notes)
+    length_sq = dx * dx + dy * dy + dz * dz
+    cos_knee = (length_sq - thl2 - tbl2) / two_thl_tbl
+    if -1.0 <= cos_knee <= 1.0:
+        knee = acos(cos_knee)
+    else:
+        knee = _knee_from_length(geo, length_sq, "support", notes)
     if knee < lo_s[3] or knee > hi_s[3]:
         knee = _clamp(knee, lo_s[3], hi_s[3], names_s[3], hits)
     vx, vz = -thl * sin(knee), tbl + thl * cos(knee)
@@ -272,14 +279,12 @@ def solve_legs(geo: LegGeometry, support: str, hip: tuple[float, float, float],
     m12 = t01 * x02 + t11 * x12 + t21 * x22
     m20 = t02 * x00 + t12 * x10 + t22 * x20
     m22 = t02 * x02 + t12 * x12 + t22 * x22
-    phi, cp, sp = k.phi, k.cos_phi, k.sin_phi
     # N = Rx(-phi) M = Ry(q1) Rx(b) Ry(c).
     n01 = m01
     n21 = -sp * m11 + cp * m21
     n10 = cp * m10 + sp * m20
     n11 = cp * m11 + sp * m21
     n12 = cp * m12 + sp * m22
-    sigma = k.sigma
     b = sigma * atan2(sqrt(n10 * n10 + n12 * n12), n11)
     hyp = atan2(sigma * n01, sigma * n21)
     hip_roll, hip_pitch = b + phi, atan2(sigma * n10, -sigma * n12)
@@ -304,7 +309,6 @@ def solve_legs(geo: LegGeometry, support: str, hip: tuple[float, float, float],
         t00, t01, t02, t10, t11, t12, t20, t21, t22 = torso
 
     # --- 3. swing hip roll (3.33-3.39): e = R_hyp_w(q1)^T O^T (WAnklePos - WHipPos).
-    ox, oy, oz = k.hip_offset
     ax, ay, az = swing_ankle[0] - hip[0], swing_ankle[1] - hip[1], swing_ankle[2] - hip[2]
     ex = t00 * ax + t10 * ay + t20 * az - ox
     ey = t01 * ax + t11 * ay + t21 * az - oy
@@ -312,7 +316,6 @@ def solve_legs(geo: LegGeometry, support: str, hip: tuple[float, float, float],
     nx, ny, nz = swing_normal
     nx, ny, nz = t00 * nx + t10 * ny + t20 * nz, t01 * nx + t11 * ny + t21 * nz, \
         t02 * nx + t12 * ny + t22 * nz
-    cw, sw = k.cos_phi_w, k.sin_phi_w
     cq, sq = cos(hyp), sin(hyp)
     # R_hyp_w(q1)^T = Rx(phi_w) Ry(-q1) Rx(-phi_w), applied to e and to the normal.
     # Rx(-phi_w):
@@ -329,7 +332,12 @@ def solve_legs(geo: LegGeometry, support: str, hip: tuple[float, float, float],
         hip_roll_w = _clamp(hip_roll_w, lo_w[1], hi_w[1], names_w[1], hits)
 
     # --- 4. swing hip pitch and knee (3.40-3.45).
-    knee_w = _knee_from_length(geo, ex * ex + ey * ey + ez * ez, "swing", notes)
+    length_sq = ex * ex + ey * ey + ez * ez
+    cos_knee = (length_sq - thl2 - tbl2) / two_thl_tbl
+    if -1.0 <= cos_knee <= 1.0:
+        knee_w = acos(cos_knee)
+    else:
+        knee_w = _knee_from_length(geo, length_sq, "swing", notes)
     if knee_w < lo_w[3] or knee_w > hi_w[3]:
         knee_w = _clamp(knee_w, lo_w[3], hi_w[3], names_w[3], hits)
     hip_pitch_w = atan2(-ex, sqrt(ey * ey + ez * ez)) - atan2(tbl * sin(knee_w),

@@ -21,6 +21,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -352,7 +353,9 @@ class IKStage(Stage):
         result = self.ik.step(record.support_side, (com_x, com_y, self._height),
                               record.swing_in_support, self._torso)  # fmt: skip
         q = result.q_vector
-        held = result.status is IKStatus.HELD_PREVIOUS or not np.isfinite(q).all()
+        # q . q is finite only if every angle is (NaN and inf propagate; a finite angle
+        # too large to square is no angle either): one numpy call instead of two.
+        held = result.status is IKStatus.HELD_PREVIOUS or not math.isfinite(q.dot(q))
         if not held:
             self._positions = q
         record.ik_result = result

@@ -1,0 +1,126 @@
+"""The open-loop pattern stages' fast paths give what the plain computations give.
+
+The ZMP reference's views into samples of the timeline, the CoM MPC on floats and the IK
+stage's finiteness guard.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from naogait.engine.stages.pattern import ComMpcStage, IKStage, ZmpReferenceStage
+from naogait.model import NaoModel
+from naogait.model.ik import IKResult, IKStatus, LegIK
+from naogait.walk.com_mpc import CoMMpc
+from naogait.walk.ground import GroundPose
+from naogait.walk.zmp_reference import SupportSegment, zmp_reference
+
+
+def _timeline(rng: np.random.Generator, start: int) -> list[SupportSegment]:
+    ticks = start + np.cumsum(rng.integers(1, 40, 8))
+    out = [SupportSegment(-(2**62), *rng.uniform(-0.2, 0.2, 2).tolist())]
+    out += [SupportSegment(int(t), *rng.uniform(-0.2, 0.2, 2).tolist()) for t in ticks]
+    return out
+
+
+def test_zmp_reference_views_equal_the_sampled_reference() -> None:
+    rng = np.random.default_rng(5)
+    horizon = 100
+    stage = ZmpReferenceStage(horizon)
+    record = SimpleNamespace()
+    stage.reset(record)
+    timeline = _timeline(rng, 0)
+    kept = []
+    for tick in range(1, 400):
+        if tick % 37 == 0:  # a new timeline (new steps)
+            timeline = _timeline(rng, tick - 30)
+        record.tick, record.support_timeline = tick, timeline
+        stage.update(record)
+        ref = record.zmp_reference
+        np.testing.assert_array_equal(ref, zmp_reference(timeline, tick, horizon))
+        assert ref.shape == (2, horizon) and not ref.flags.writeable
+        with pytest.raises(ValueError):
+            ref[0, 0] = 1.0
+        kept.append((ref, ref.copy()))
+    for ref, copy in kept:  # a view's values never change
+        np.testing.assert_array_equal(ref, copy)
+
+
+def test_com_mpc_stage_equals_com_mpc_step() -> None:
+    rng = np.random.default_rng(2)
+    stage_x, stage_y, ref_x, ref_y = CoMMpc(), CoMMpc(), CoMMpc(), CoMMpc()
+    stage = ComMpcStage(stage_x, stage_y)
+    record = SimpleNamespace(support_pose=GroundPose(0.1, -0.05, 0.3))
+    for k in range(50):
+        zmp = rng.uniform(-0.1, 0.1, (2, 100))
+        start_x, start_y = rng.uniform(-0.1, 0.1, 3), rng.uniform(-0.1, 0.1, 3)
+        # the angular-momentum controller hands arrays, the MPC's own state tuples
+        record.com_state_corrected = ((start_x, start_y) if k % 2
+                                      else (tuple(start_x.tolist()), tuple(start_y.tolist())))
+        record.zmp_reference = zmp
+        stage.update(record)
+        sx, sy = record.com_state
+        np.testing.assert_array_equal(sx, ref_x.step(start_x, zmp[0]))
+        np.testing.assert_array_equal(sy, ref_y.step(start_y, zmp[1]))
+        assert stage_x.jerk == ref_x.jerk and stage_y.jerk == ref_y.jerk
+        assert record.com_in_support == record.support_pose.local_point(float(sx[0]),
+                                                                        float(sy[0]))
+
+
+class _FixedIK:
+    """Returns a result with the given angles (the IK stage's guard is what is tested)."""
+
+    def __init__(self, q: np.ndarray, status: IKStatus = IKStatus.OK) -> None:
+        self.q, self.status = q, status
+
+    def reset(self, q: np.ndarray) -> None:
+        pass
+
+    def step(self, *args: object) -> IKResult:
+        return IKResult(self.q, self.status, (), "left", 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                        1, "", (0.0,) * 15)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_ik_stage_holds_the_previous_angles_on_a_non_finite_angle(bad: float) -> None:
+    stance = np.linspace(-0.5, 0.5, 26)
+    q = np.full(26, 0.1)
+    ik = _FixedIK(q)
+    stage = IKStage(ik, stance, 0.26, (0.0, 0.0))  # type: ignore[arg-type]
+    record = SimpleNamespace(support_side="left", com_in_support=(0.0, -0.05),
+                             swing_in_support=np.eye(4))
+    stage.reset(record)
+    stage.update(record)
+    assert not record.ik_held and record.planned_positions is q
+    ik.q = q.copy()
+    ik.q[7] = bad
+    stage.update(record)
+    assert record.ik_held and record.planned_positions is q  # last cycle's angles
+    ik.q, ik.status = np.full(26, 0.2), IKStatus.HELD_PREVIOUS
+    stage.update(record)
+    assert record.ik_held and record.planned_positions is q
+
+
+def test_ik_stage_matches_leg_ik_with_array_targets() -> None:
+    model = NaoModel.default()
+    fast, plain = LegIK(model), LegIK(model)
+    stance = fast.q_vector
+    stage = IKStage(fast, stance, 0.26, (0.01, -0.02))
+    record = SimpleNamespace(support_side="left")
+    stage.reset(record)
+    plain.reset(stance)
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        com = rng.uniform(-0.02, 0.02, 2) + np.array([0.0, -0.05])
+        swing = np.eye(4)
+        swing[:3, 3] = rng.uniform(-0.02, 0.02, 3) + np.array([0.0, -0.1, 0.01])
+        record.com_in_support, record.swing_in_support = tuple(com.tolist()), swing
+        stage.update(record)
+        expected = plain.step("left", np.array([com[0], com[1], 0.26]), swing,
+                              np.array([0.01, -0.02]))
+        result = record.ik_result
+        np.testing.assert_array_equal(result.q_vector, expected.q_vector)
+        assert repr(result) == repr(expected)  # every field, bit for bit (repr of floats)
