@@ -6,9 +6,10 @@ them; ``PhaseScheduler.committed`` is cached until the committed steps or the pl
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import FrozenInstanceError, replace
 
 import numpy as np
+import pytest
 
 from naogait.walk import FootstepPlanner, PhaseScheduler, WalkCommand
 from naogait.walk.footsteps import _as_artificial
@@ -66,3 +67,30 @@ def test_as_artificial_equals_replace(limits, footstep_config) -> None:
     copy = _as_artificial(step)
     assert copy == replace(step, artificial=True)
     assert copy.artificial and not step.artificial
+
+
+def test_deferred_committed_plan_computes_its_stop_on_first_read(limits,
+                                                                 footstep_config) -> None:
+    planner = FootstepPlanner(limits, footstep_config, 0.01)
+    planner.set_command(WalkCommand(0.1, 0.0, 0.2))
+    for _ in range(3):
+        planner.plan_real()
+    state = planner.state
+    calls = []
+
+    def stopping():
+        calls.append(1)
+        return planner.stopping_state(state)
+
+    plan = CommittedPlan.deferred(state.odometry, state.odometry, stopping, False, 0.1,
+                                  state.turn_added)
+    planner.plan_real()  # the planner moves on: the plan keeps its own state
+    assert not calls
+    stop = planner.stopping_state(state)
+    eager = CommittedPlan(state.odometry, state.odometry, stop.odometry, False, 0.1,
+                          state.turn_added, stop.turn_added)
+    assert plan == eager and hash(plan) == hash(eager) and repr(plan) == repr(eager)
+    assert plan.stop == stop.odometry and plan.stop_turn == stop.turn_added
+    assert len(calls) == 1  # computed once
+    with pytest.raises(FrozenInstanceError):
+        plan.end = stop.odometry  # type: ignore[misc]

@@ -567,13 +567,18 @@ class FootstepPlanner:
             self._artificial_key = key
         return self._artificial
 
-    def stopping_state(self) -> PlanState:
+    def stopping_state(self, state: PlanState | None = None) -> PlanState:
         """Where the plan would stand if the command became a stop now (:func:`stopping_state`).
+
+        Args:
+            state: The plan's state to stop from; ``None`` is the current one.
 
         Cached until the state changes.
         """
-        if self.state != self._stop_key:
-            self._stop_state = stopping_state(self.state, self.limits, self.config,
+        if state is None:
+            state = self.state
+        if state != self._stop_key:
+            self._stop_state = stopping_state(state, self.limits, self.config,
                                               self.duration_ticks, self.step_time)
-            self._stop_key = self.state
+            self._stop_key = state
         return self._stop_state

@@ -18,7 +18,9 @@ controller that steers the walk (:mod:`naogait.walk.path`).
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, replace
+from collections.abc import Callable
+from dataclasses import FrozenInstanceError, dataclass, replace
+from functools import partial
 
 from naogait.walk.footsteps import Footstep, FootstepPlanner, PlanState
 from naogait.walk.ground import GroundPose
@@ -41,9 +43,8 @@ class PhaseEvent:
     stopped: bool = False
 
 
-@dataclass(frozen=True)
 class CommittedPlan:
-    """Where the committed steps take the robot, in the plan's odometry frame.
+    """Where the committed steps take the robot, in the plan's odometry frame (immutable).
 
     Attributes:
         anchor: Planned robot pose at the last support exchange: the start of the running
@@ -56,15 +57,86 @@ class CommittedPlan:
             [rad] (``PlanState.turn_added``).
         end_turn: The same up to ``end`` [rad].
         stop_turn: The same up to ``stop`` [rad].
+
+    The scheduler builds it with :meth:`deferred`: ``stop`` and ``stop_turn`` (a ramp of
+    planned steps down to standing) are then computed when first read, which only a
+    controller steering the walk does.
     """
+
+    __slots__ = ("_stop", "_stopping", "anchor", "anchor_turn", "end", "end_turn", "final")
 
     anchor: GroundPose
     end: GroundPose
-    stop: GroundPose
-    final: bool = False
-    anchor_turn: float = 0.0
-    end_turn: float = 0.0
-    stop_turn: float = 0.0
+    final: bool
+    anchor_turn: float
+    end_turn: float
+
+    def __init__(self, anchor: GroundPose, end: GroundPose, stop: GroundPose,
+                 final: bool = False, anchor_turn: float = 0.0, end_turn: float = 0.0,
+                 stop_turn: float = 0.0) -> None:
+        self._set(anchor, end, final, anchor_turn, end_turn, (stop, stop_turn), None)
+
+    def _set(self, anchor: GroundPose, end: GroundPose, final: bool, anchor_turn: float,
+             end_turn: float, stop: tuple[GroundPose, float] | None,
+             stopping: Callable[[], PlanState] | None) -> None:
+        put = object.__setattr__
+        put(self, "anchor", anchor)
+        put(self, "end", end)
+        put(self, "final", final)
+        put(self, "anchor_turn", anchor_turn)
+        put(self, "end_turn", end_turn)
+        put(self, "_stop", stop)
+        put(self, "_stopping", stopping)
+
+    @classmethod
+    def deferred(cls, anchor: GroundPose, end: GroundPose, stopping: Callable[[], PlanState],
+                 final: bool, anchor_turn: float, end_turn: float) -> CommittedPlan:
+        """The plan whose stop is ``stopping()``'s standing state, computed on first read."""
+        plan = object.__new__(cls)
+        plan._set(anchor, end, final, anchor_turn, end_turn, None, stopping)
+        return plan
+
+    def _stop_values(self) -> tuple[GroundPose, float]:
+        stop = self._stop
+        if stop is None:
+            state = self._stopping()  # type: ignore[misc]
+            stop = (state.odometry, state.turn_added)
+            object.__setattr__(self, "_stop", stop)
+            object.__setattr__(self, "_stopping", None)
+        return stop
+
+    @property
+    def stop(self) -> GroundPose:
+        """Planned standing pose if the command became a stop now."""
+        return self._stop_values()[0]
+
+    @property
+    def stop_turn(self) -> float:
+        """Yaw the heading correction has added to the plan up to ``stop`` [rad]."""
+        return self._stop_values()[1]
+
+    def _values(self) -> tuple:
+        return (self.anchor, self.end, self.stop, self.final, self.anchor_turn,
+                self.end_turn, self.stop_turn)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise FrozenInstanceError(f"cannot assign to field {name!r}")
+
+    def __delattr__(self, name: str) -> None:
+        raise FrozenInstanceError(f"cannot delete field {name!r}")
+
+    def __eq__(self, other: object) -> bool:
+        if other.__class__ is not self.__class__:
+            return NotImplemented
+        return self._values() == other._values()  # type: ignore[attr-defined]
+
+    def __hash__(self) -> int:
+        return hash(self._values())
+
+    def __repr__(self) -> str:
+        a, e, s, f, at, et, st = self._values()
+        return (f"CommittedPlan(anchor={a!r}, end={e!r}, stop={s!r}, final={f!r}, "
+                f"anchor_turn={at!r}, end_turn={et!r}, stop_turn={st!r})")
 
 
 #: The scheduler's events, built once (frozen): (exchanged, started, stopped) -> event.
@@ -194,10 +266,10 @@ class PhaseScheduler:
         else:
             anchor, anchor_turn = self.standing_odometry, self.standing_turn_added
         last = self.pending[-1] if self.pending else self.current
-        stop = self.planner.stopping_state()
-        plan = CommittedPlan(anchor=anchor, end=state.odometry, stop=stop.odometry,
-                             final=last is not None and last.final, anchor_turn=anchor_turn,
-                             end_turn=state.turn_added, stop_turn=stop.turn_added)  # fmt: skip
+        plan = CommittedPlan.deferred(anchor, state.odometry,
+                                      partial(self.planner.stopping_state, state),
+                                      last is not None and last.final, anchor_turn,
+                                      state.turn_added)  # fmt: skip
         self._committed_key, self._committed = (self._version, state), plan
         return plan
 
