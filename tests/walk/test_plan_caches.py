@@ -94,3 +94,18 @@ def test_deferred_committed_plan_computes_its_stop_on_first_read(limits,
     assert len(calls) == 1  # computed once
     with pytest.raises(FrozenInstanceError):
         plan.end = stop.odometry  # type: ignore[misc]
+
+
+def test_progress_is_phase_odometry_and_turn(limits, footstep_config) -> None:
+    planner = FootstepPlanner(limits, footstep_config, 0.01)
+    sched = PhaseScheduler(planner, 50)
+    planner.set_command(WalkCommand(0.08, 0.02, 0.3))
+    planner.set_turn_correction(0.1)
+    for tick in range(1, 300):
+        sched.advance(tick)
+        if tick % 50 == 3:
+            sched.delay_exchange()
+        phase, odometry, turn = sched.progress(tick)
+        assert phase == sched.phase(tick)
+        assert repr(odometry) == repr(sched.odometry(tick))
+        assert repr(turn) == repr(sched.turn_added(tick))

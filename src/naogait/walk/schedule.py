@@ -208,6 +208,15 @@ class PhaseScheduler:
         step = self.current
         return step.turn_before + (step.turn_after - step.turn_before) * self.phase(tick)
 
+    def progress(self, tick: int) -> tuple[float, GroundPose, float]:
+        """``(phase(tick), odometry(tick), turn_added(tick))``, the phase computed once."""
+        step = self.current
+        if step is None:
+            return 0.0, self.standing_odometry, self.standing_turn_added
+        phase = min(1.0, (tick - self.current_start) / step.duration_ticks)
+        return (phase, step.odometry_before.interpolate(step.odometry_after, phase),
+                step.turn_before + (step.turn_after - step.turn_before) * phase)
+
     def next_start(self) -> int:
         """Tick at which the next pending (or next planned) step starts."""
         if self.current is not None:

@@ -126,9 +126,7 @@ class ScheduleStage(Stage):
         record.step_start_tick = sched.current_start
         record.step_end_tick = sched.current_end
         record.walking = sched.walking
-        record.step_phase = sched.phase(tick)
-        record.odometry = sched.odometry(tick)
-        record.turn_added = sched.turn_added(tick)
+        record.step_phase, record.odometry, record.turn_added = sched.progress(tick)
         record.committed_plan = sched.committed()
 
 
