@@ -47,3 +47,36 @@ def test_steps_give_support_ankles_and_standing_midpoint(limits, footstep_config
     # the reference jumps (no double support): one value change per exchange
     changes = np.count_nonzero(np.any(np.diff(ref, axis=1) != 0.0, axis=0))
     assert changes == len(steps) + 1
+
+
+def _sliced_reference(segments, first_tick, horizon, out):
+    """The reference filled span by span (the plain formulation of ``zmp_reference``)."""
+    n = len(segments)
+    for i, seg in enumerate(segments):
+        a = seg.start_tick - first_tick
+        b = segments[i + 1].start_tick - first_tick if i + 1 < n else horizon
+        a, b = max(a, 0), min(b, horizon)
+        if a < b:
+            out[0, a:b] = seg.x
+            out[1, a:b] = seg.y
+    return out
+
+
+def test_zmp_reference_equals_the_span_by_span_fill() -> None:
+    rng = np.random.default_rng(11)
+    for trial in range(200):
+        ticks = np.sort(rng.integers(-50, 150, rng.integers(1, 10))).tolist()
+        if trial % 3:
+            ticks[0] = -(2**62)  # covers the start (the engine's timelines)
+        segments = [SupportSegment(int(t), *rng.uniform(-0.3, 0.3, 2).tolist()) for t in ticks]
+        first, horizon = int(rng.integers(-20, 60)), int(rng.integers(1, 120))
+        base = rng.uniform(size=(2, horizon))
+        expected = _sliced_reference(segments, first, horizon, base.copy())
+        np.testing.assert_array_equal(zmp_reference(segments, first, horizon, base.copy()),
+                                      expected)
+        if segments[0].start_tick <= first:
+            got = zmp_reference(segments, first, horizon)
+            assert got.dtype == float and got.shape == (2, horizon)
+            np.testing.assert_array_equal(got, expected)
+    ints = [SupportSegment(-(2**62), 1, 2), SupportSegment(3, 4, 5)]
+    assert zmp_reference(ints, 0, 6).dtype == float

@@ -77,7 +77,10 @@ def zmp_reference(segments: Sequence[SupportSegment], first_tick: int, horizon: 
     Returns:
         (2, N) array: row 0 the x, row 1 the y reference [m] (world frame).
     """
-    ref = np.empty((2, horizon)) if out is None else out
+    xs: list[float] = []
+    ys: list[float] = []
+    counts: list[int] = []
+    spans: list[tuple[int, int]] = []
     n = len(segments)
     for i, seg in enumerate(segments):
         a = seg.start_tick - first_tick
@@ -89,6 +92,19 @@ def zmp_reference(segments: Sequence[SupportSegment], first_tick: int, horizon: 
             b = horizon
         if b <= a:
             continue
-        ref[0, a:b] = seg.x
-        ref[1, a:b] = seg.y
+        xs.append(seg.x)
+        ys.append(seg.y)
+        counts.append(b - a)
+        spans.append((a, b))
+    if spans and spans[0][0] == 0 and sum(counts) == horizon:
+        # the segments cover the horizon: each value repeated over its span, one call
+        samples = np.repeat(np.array((xs, ys), dtype=float), counts, axis=1)
+        if out is None:
+            return samples
+        out[:] = samples
+        return out
+    ref = np.empty((2, horizon)) if out is None else out
+    for x, y, (a, b) in zip(xs, ys, spans, strict=True):
+        ref[0, a:b] = x
+        ref[1, a:b] = y
     return ref
