@@ -204,9 +204,10 @@ def _hermite_basis(t: float, t0: float, t1: float) -> tuple[float, ...]:
     """
     dur = t1 - t0
     s = (t - t0) / dur
-    return (dur, 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2,
-            s**3 - s**2, (6 * s**2 - 6 * s) / dur, 3 * s**2 - 4 * s + 1,
-            (-6 * s**2 + 6 * s) / dur, 3 * s**2 - 2 * s)  # fmt: skip
+    s2, s3 = s**2, s**3
+    return (dur, 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2,
+            (6 * s2 - 6 * s) / dur, 3 * s2 - 4 * s + 1, (-6 * s2 + 6 * s) / dur,
+            3 * s2 - 2 * s)  # fmt: skip
 
 
 def _hermite(t: float, t0: float, t1: float, p0: float, v0: float, p1: float,
