@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from naogait.walk import FootstepPlanner, PhaseScheduler, WalkCommand
-from naogait.walk.footsteps import _as_artificial
+from naogait.walk.footsteps import _as_artificial, replaced
 from naogait.walk.schedule import CommittedPlan
 
 
@@ -109,3 +109,17 @@ def test_progress_is_phase_odometry_and_turn(limits, footstep_config) -> None:
         assert phase == sched.phase(tick)
         assert repr(odometry) == repr(sched.odometry(tick))
         assert repr(turn) == repr(sched.turn_added(tick))
+
+
+def test_replaced_equals_dataclasses_replace(limits, footstep_config) -> None:
+    planner = FootstepPlanner(limits, footstep_config, 0.01)
+    planner.set_command(WalkCommand(0.1, 0.02, 0.1))
+    step = planner.plan_real()
+    state = planner.state
+    assert step is not None
+    moved = step.target._replace(x=step.target.x + 0.01)
+    for obj, changes in ((step, {"target": moved, "final": True}),
+                         (state, {"odometry": moved, "walking": False}), (step, {})):
+        fast, plain = replaced(obj, **changes), replace(obj, **changes)
+        assert type(fast) is type(plain) and fast == plain and repr(fast) == repr(plain)
+        assert hash(fast) == hash(plain) and fast is not obj

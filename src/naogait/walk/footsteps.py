@@ -34,8 +34,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
-from typing import Protocol
+from dataclasses import dataclass
+from typing import Protocol, TypeVar
 
 from naogait.errors import InvalidInput
 from naogait.model.joints import other_side
@@ -191,6 +191,7 @@ def _limited(previous: float, target: float, m: float) -> float:
 
 
 _new_object = object.__new__
+_Frozen = TypeVar("_Frozen", "Footstep", "PlanState")
 
 
 def _new_footstep(swing_side: str, start: GroundPose, target: GroundPose,
@@ -272,7 +273,7 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
     else:
         goal = (command.vx * step_time, command.vy * step_time, command.vtheta * step_time)
         if not state.walking:
-            state = replace(state, next_swing=_first_swing(command, config))
+            state = replaced(state, next_swing=_first_swing(command, config))
     stride = _rate_limit(state.stride, goal, config)
     swing = state.next_swing
     sign = 1.0 if swing == "left" else -1.0
@@ -305,10 +306,10 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
 
 def _landed(state: PlanState, swing: str, target: GroundPose, odometry: GroundPose,
             stride: tuple[float, float, float], walking: bool) -> PlanState:
-    return replace(state, odometry=odometry,
-                   left=target if swing == "left" else state.left,
-                   right=target if swing == "right" else state.right,
-                   next_swing=other_side(swing), stride=stride, walking=walking)  # fmt: skip
+    return replaced(state, odometry=odometry,
+                    left=target if swing == "left" else state.left,
+                    right=target if swing == "right" else state.right,
+                    next_swing=other_side(swing), stride=stride, walking=walking)  # fmt: skip
 
 
 def plan_explicit_step(state: PlanState, step: ExplicitFootstep,
@@ -357,7 +358,7 @@ def plan_closing_step(state: PlanState, limits: FootstepLimits,
         ``(footstep, standing state)``; ``footstep`` is ``None`` when the robot is standing
         or its feet already stand side by side.
     """
-    standing = replace(state, stride=(0.0, 0.0, 0.0), walking=False)
+    standing = replaced(state, stride=(0.0, 0.0, 0.0), walking=False)
     swing = state.next_swing
     sign = 1.0 if swing == "left" else -1.0
     target = state.odometry @ GroundPose(0.0, sign * limits.hip_half_width, 0.0)
@@ -388,17 +389,24 @@ def stopping_state(state: PlanState, limits: FootstepLimits, config: FootstepCon
     return state
 
 
-def _as_artificial(step: Footstep) -> Footstep:
-    """``dataclasses.replace(step, artificial=True)``, without re-running the field checks.
+def replaced(obj: _Frozen, **changes: object) -> _Frozen:
+    """``dataclasses.replace(obj, **changes)`` for :class:`Footstep` and :class:`PlanState`.
 
-    The same frozen dataclass instance, its field dictionary copied (``replace`` goes
-    through ``fields()`` and keyword arguments, several times dearer).
+    The same frozen dataclass instance, its field dictionary copied and updated
+    (``replace`` goes through ``fields()`` and the generated ``__init__``, several times
+    dearer). Neither class has a ``__post_init__`` or derived fields; ``changes`` must
+    name fields.
     """
-    out = object.__new__(Footstep)
-    fields = out.__dict__
-    fields.update(step.__dict__)
-    fields["artificial"] = True
+    out = _new_object(type(obj))
+    values = out.__dict__
+    values.update(obj.__dict__)
+    values.update(changes)
     return out
+
+
+def _as_artificial(step: Footstep) -> Footstep:
+    """``replace(step, artificial=True)``."""
+    return replaced(step, artificial=True)
 
 
 class ExplicitFootstep(Protocol):

@@ -19,10 +19,10 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable
-from dataclasses import FrozenInstanceError, dataclass, replace
+from dataclasses import FrozenInstanceError, dataclass
 from functools import partial
 
-from naogait.walk.footsteps import Footstep, FootstepPlanner, PlanState
+from naogait.walk.footsteps import Footstep, FootstepPlanner, PlanState, replaced
 from naogait.walk.ground import GroundPose
 from naogait.walk.zmp_reference import SupportSegment, segments_from_steps
 
@@ -315,24 +315,25 @@ class PhaseScheduler:
         if step is None:
             return False
         dx, dy = target.x - step.target.x, target.y - step.target.y
-        self.current = replace(step, target=GroundPose(target.x, target.y, step.target.yaw),
-                               odometry_after=_shifted(step.odometry_after, dx, dy))
+        self.current = replaced(step, target=GroundPose(target.x, target.y, step.target.yaw),
+                                odometry_after=_shifted(step.odometry_after, dx, dy))
         support_side = step.support_side
         unmoved = self.feet[support_side]
         pending = []
         for queued in self.pending:
             start = queued.start if queued.start == unmoved else _shifted(queued.start, dx, dy)
-            pending.append(replace(queued, start=start, target=_shifted(queued.target, dx, dy),
-                                   support=_shifted(queued.support, dx, dy),
-                                   odometry_before=_shifted(queued.odometry_before, dx, dy),
-                                   odometry_after=_shifted(queued.odometry_after, dx, dy)))
+            pending.append(replaced(queued, start=start,
+                                    target=_shifted(queued.target, dx, dy),
+                                    support=_shifted(queued.support, dx, dy),
+                                    odometry_before=_shifted(queued.odometry_before, dx, dy),
+                                    odometry_after=_shifted(queued.odometry_after, dx, dy)))
         self.pending = deque(pending)
         state = self.planner.state
         swung = {step.swing_side} | {queued.swing_side for queued in pending}
         left = _shifted(state.left, dx, dy) if "left" in swung else state.left
         right = _shifted(state.right, dx, dy) if "right" in swung else state.right
-        self.planner.restart_from(replace(state, odometry=_shifted(state.odometry, dx, dy),
-                                          left=left, right=right))
+        self.planner.restart_from(replaced(state, odometry=_shifted(state.odometry, dx, dy),
+                                           left=left, right=right))
         self._version += 1
         return True
 
