@@ -11,11 +11,12 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from naogait.engine.stages.pattern import ComMpcStage, IKStage, ZmpReferenceStage
+from naogait.engine.stages.pattern import ComMpcStage, IKStage, SwingStage, ZmpReferenceStage
 from naogait.model import NaoModel
 from naogait.model.ik import IKResult, IKStatus, LegIK
 from naogait.walk.com_mpc import CoMMpc
 from naogait.walk.ground import GroundPose
+from naogait.walk.swing import SwingConfig
 from naogait.walk.zmp_reference import SupportSegment, zmp_reference
 
 
@@ -124,3 +125,19 @@ def test_ik_stage_matches_leg_ik_with_array_targets() -> None:
         result = record.ik_result
         np.testing.assert_array_equal(result.q_vector, expected.q_vector)
         assert repr(result) == repr(expected)  # every field, bit for bit (repr of floats)
+
+
+def test_swing_stage_standing_matrix_follows_the_feet() -> None:
+    stage = SwingStage(0.01, SwingConfig())
+    record = SimpleNamespace(tick=1, step=None, step_started=False, step_start_tick=0,
+                             footstep_adjustment=None)
+    stage.reset(record)
+    support, other = GroundPose(0.1, 0.05, 0.2), GroundPose(0.12, -0.05, 0.25)
+    for k in range(3):
+        if k == 2:
+            other = GroundPose(0.13, -0.06, 0.3)
+        record.support_pose, record.swing_foot = support, other
+        stage.update(record)
+        np.testing.assert_array_equal(record.swing_in_support,
+                                      support.relative(other).matrix())
+        assert not record.swing_in_support.flags.writeable

@@ -217,7 +217,7 @@ class SwingStage(Stage):
     A step's trajectory is built when it starts (lift-off to landing pose, in the support
     frame) and retargets, from its current position and velocity, when the step adjustment
     moves the landing point; standing, the other sole is where the schedule
-    has it.
+    has it (one read-only matrix while the feet stay).
 
     Args:
         period: Control period [s].
@@ -236,6 +236,8 @@ class SwingStage(Stage):
     def reset(self, record: Any) -> None:
         """No trajectory."""
         self._swing: SwingTrajectory | None = None
+        self._standing_feet: tuple[GroundPose, GroundPose] | None = None
+        self._standing = np.eye(4)
 
     def update(self, record: Any) -> None:
         """The trajectory's pose at the time since lift-off, or the standing foot's."""
@@ -251,7 +253,13 @@ class SwingStage(Stage):
                 self._swing.retarget(t, _six(support.relative(adjustment.target)))
             record.swing_in_support = self._swing.pose_matrix(t)
         else:
-            record.swing_in_support = support.relative(record.swing_foot).matrix()
+            swing_foot, last = record.swing_foot, self._standing_feet
+            # the standing matrix, until the schedule has a foot elsewhere (new pose objects)
+            if last is None or last[0] is not support or last[1] is not swing_foot:
+                standing = support.relative(swing_foot).matrix()
+                standing.setflags(write=False)
+                self._standing_feet, self._standing = (support, swing_foot), standing
+            record.swing_in_support = self._standing
 
 
 class MpcStateStage(Stage):
