@@ -59,8 +59,8 @@ class BezierPath:
 
     The pieces are kept as Python floats (a swing is evaluated once per control cycle and
     rebuilt when its target moves: numpy's per-call overhead would dominate at d = 6);
-    :attr:`times`, :attr:`durations` and :attr:`control_points` are numpy views of them,
-    built on first access.
+    :attr:`times`, :attr:`durations` and :attr:`control_points` are read-only numpy arrays
+    built from them on first access.
 
     Args:
         times: Knot times [s], strictly increasing, (n+1,).
