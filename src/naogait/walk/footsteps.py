@@ -34,8 +34,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
-from typing import Protocol
+from dataclasses import dataclass
+from typing import Protocol, TypeVar
 
 from naogait.errors import InvalidInput
 from naogait.model.joints import other_side
@@ -179,13 +179,48 @@ class PlanState:
 
 def _rate_limit(previous: tuple[float, float, float], target: tuple[float, float, float],
                 config: FootstepConfig) -> tuple[float, float, float]:
-    limits = (config.max_stride_change_x, config.max_stride_change_y,
-              config.max_stride_change_yaw)  # fmt: skip
-    out = []
-    for p, t, m in zip(previous, target, limits, strict=True):
-        change = t - p
-        out.append(p + (m if change > m else (-m if change < -m else change)))
-    return (out[0], out[1], out[2])
+    """``previous + clip(target - previous, -m, m)`` per component (x, y, yaw)."""
+    return (_limited(previous[0], target[0], config.max_stride_change_x),
+            _limited(previous[1], target[1], config.max_stride_change_y),
+            _limited(previous[2], target[2], config.max_stride_change_yaw))
+
+
+def _limited(previous: float, target: float, m: float) -> float:
+    change = target - previous
+    return previous + (m if change > m else (-m if change < -m else change))
+
+
+_new_object = object.__new__
+_Frozen = TypeVar("_Frozen", "Footstep", "PlanState")
+
+
+def _new_footstep(swing_side: str, start: GroundPose, target: GroundPose,
+                  support: GroundPose, stride: tuple[float, float, float],
+                  odometry_before: GroundPose, odometry_after: GroundPose,
+                  duration_ticks: int, clipped: bool, final: bool, turn_before: float,
+                  turn_after: float) -> Footstep:
+    """``Footstep(...)`` of a real step, for the planner's own (trusted) values.
+
+    The same frozen dataclass instance, its field dictionary filled in one update (the
+    generated ``__init__`` sets each of the 13 fields through ``object.__setattr__``).
+    """
+    step = _new_object(Footstep)
+    step.__dict__.update(
+        swing_side=swing_side, start=start, target=target, support=support, stride=stride,
+        odometry_before=odometry_before, odometry_after=odometry_after,
+        duration_ticks=duration_ticks, clipped=clipped, final=final, artificial=False,
+        turn_before=turn_before, turn_after=turn_after)  # fmt: skip
+    return step
+
+
+def _new_state(odometry: GroundPose, left: GroundPose, right: GroundPose, next_swing: str,
+               stride: tuple[float, float, float], walking: bool,
+               turn_added: float) -> PlanState:
+    """``PlanState(...)`` for the planner's own values (as :func:`_new_footstep`)."""
+    state = _new_object(PlanState)
+    state.__dict__.update(odometry=odometry, left=left, right=right, next_swing=next_swing,
+                          stride=stride, walking=walking, turn_added=turn_added)  # fmt: skip
+    return state
 
 
 def _first_swing(command: WalkCommand, config: FootstepConfig) -> str:
@@ -232,12 +267,13 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
         if not state.walking:
             return None, state
         if state.stride == (0.0, 0.0, 0.0):  # the last step closed the feet: stand
-            return None, replace(state, walking=False)
+            return None, _new_state(state.odometry, state.left, state.right,
+                                    state.next_swing, state.stride, False, state.turn_added)
         goal = (0.0, 0.0, 0.0)
     else:
         goal = (command.vx * step_time, command.vy * step_time, command.vtheta * step_time)
         if not state.walking:
-            state = replace(state, next_swing=_first_swing(command, config))
+            state = replaced(state, next_swing=_first_swing(command, config))
     stride = _rate_limit(state.stride, goal, config)
     swing = state.next_swing
     sign = 1.0 if swing == "left" else -1.0
@@ -259,26 +295,21 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
         target = support @ GroundPose(x, y, rel.yaw)
     odometry_after = target @ GroundPose(0.0, -sign * w, 0.0)
     turn_after = state.turn_added + added
-    step = Footstep(swing_side=swing, start=state.foot(swing), target=target, support=support,
-                    stride=stride, odometry_before=state.odometry,
-                    odometry_after=odometry_after, duration_ticks=duration_ticks,
-                    clipped=clipped, final=final, turn_before=state.turn_added,
-                    turn_after=turn_after)  # fmt: skip
-    new_state = PlanState(
-        odometry=odometry_after,
-        left=target if swing == "left" else state.left,
-        right=target if swing == "right" else state.right,
-        next_swing=support_side, stride=stride, walking=not final,
-        turn_added=turn_after)  # fmt: skip
+    step = _new_footstep(swing, state.foot(swing), target, support, stride, state.odometry,
+                         odometry_after, duration_ticks, clipped, final, state.turn_added,
+                         turn_after)  # fmt: skip
+    new_state = _new_state(odometry_after, target if swing == "left" else state.left,
+                           target if swing == "right" else state.right, support_side, stride,
+                           not final, turn_after)  # fmt: skip
     return step, new_state
 
 
 def _landed(state: PlanState, swing: str, target: GroundPose, odometry: GroundPose,
             stride: tuple[float, float, float], walking: bool) -> PlanState:
-    return replace(state, odometry=odometry,
-                   left=target if swing == "left" else state.left,
-                   right=target if swing == "right" else state.right,
-                   next_swing=other_side(swing), stride=stride, walking=walking)  # fmt: skip
+    return replaced(state, odometry=odometry,
+                    left=target if swing == "left" else state.left,
+                    right=target if swing == "right" else state.right,
+                    next_swing=other_side(swing), stride=stride, walking=walking)  # fmt: skip
 
 
 def plan_explicit_step(state: PlanState, step: ExplicitFootstep,
@@ -327,7 +358,7 @@ def plan_closing_step(state: PlanState, limits: FootstepLimits,
         ``(footstep, standing state)``; ``footstep`` is ``None`` when the robot is standing
         or its feet already stand side by side.
     """
-    standing = replace(state, stride=(0.0, 0.0, 0.0), walking=False)
+    standing = replaced(state, stride=(0.0, 0.0, 0.0), walking=False)
     swing = state.next_swing
     sign = 1.0 if swing == "left" else -1.0
     target = state.odometry @ GroundPose(0.0, sign * limits.hip_half_width, 0.0)
@@ -356,6 +387,26 @@ def stopping_state(state: PlanState, limits: FootstepLimits, config: FootstepCon
         if step is None:
             break
     return state
+
+
+def replaced(obj: _Frozen, **changes: object) -> _Frozen:
+    """``dataclasses.replace(obj, **changes)`` for :class:`Footstep` and :class:`PlanState`.
+
+    The same frozen dataclass instance, its field dictionary copied and updated
+    (``replace`` goes through ``fields()`` and the generated ``__init__``, several times
+    dearer). Neither class has a ``__post_init__`` or derived fields; ``changes`` must
+    name fields.
+    """
+    out = _new_object(type(obj))
+    values = out.__dict__
+    values.update(obj.__dict__)
+    values.update(changes)
+    return out
+
+
+def _as_artificial(step: Footstep) -> Footstep:
+    """``replace(step, artificial=True)``."""
+    return replaced(step, artificial=True)
 
 
 class ExplicitFootstep(Protocol):
@@ -413,6 +464,8 @@ class FootstepPlanner:
         self.held = False
         self._artificial_key: tuple | None = None
         self._artificial: tuple[Footstep, ...] = ()
+        # (state, footsteps, closing) after each artificial step
+        self._artificial_chain: list[tuple[PlanState, tuple, bool]] = []
         self._stop_key: PlanState | None = None
         self._stop_state = self.state
 
@@ -490,30 +543,50 @@ class FootstepPlanner:
 
         The remaining explicit footsteps and the closing step, or the command in force
         repeated; they end early (with the robot standing) at a stop. Cached until the
-        state, the command or the footsteps change.
+        state, the command or the footsteps change. When the state moved on by exactly the
+        first cached step (it was committed as a real one, nothing else changed), the
+        cached steps after it are kept and only the last one is planned.
         """
         key = (self.state, self.command, self.turn_correction, count, self.footsteps,
                self.closing, self.held)
         if key != self._artificial_key:
-            steps = []
+            steps: list[Footstep] = []
+            chain: list[tuple[PlanState, tuple, bool]] = []
             state, footsteps, closing = self.state, self.footsteps, self.closing
             if not (self.held and self.explicit):
-                for _ in range(count):
+                old, old_chain = self._artificial, self._artificial_chain
+                if (old_chain and self._artificial_key is not None
+                        and key[1:] == (self._artificial_key[1:4] + old_chain[0][1:]
+                                        + (self.held,))
+                        and old_chain[0][0] == state):  # fmt: skip
+                    steps, chain = list(old[1:]), old_chain[1:]
+                    if len(old) < count:  # the cached plan stopped early: so does this one
+                        count = len(steps)
+                    state, footsteps, closing = chain[-1] if chain else (state, footsteps,
+                                                                         closing)
+                while len(steps) < count:
                     step, state, footsteps, closing = self._next(state, footsteps, closing)
                     if step is None:
                         break
-                    steps.append(replace(step, artificial=True))
+                    steps.append(_as_artificial(step))
+                    chain.append((state, footsteps, closing))
             self._artificial = tuple(steps)
+            self._artificial_chain = chain
             self._artificial_key = key
         return self._artificial
 
-    def stopping_state(self) -> PlanState:
+    def stopping_state(self, state: PlanState | None = None) -> PlanState:
         """Where the plan would stand if the command became a stop now (:func:`stopping_state`).
+
+        Args:
+            state: The plan's state to stop from; ``None`` is the current one.
 
         Cached until the state changes.
         """
-        if self.state != self._stop_key:
-            self._stop_state = stopping_state(self.state, self.limits, self.config,
+        if state is None:
+            state = self.state
+        if state != self._stop_key:
+            self._stop_state = stopping_state(state, self.limits, self.config,
                                               self.duration_ticks, self.step_time)
-            self._stop_key = self.state
+            self._stop_key = state
         return self._stop_state

@@ -18,9 +18,11 @@ controller that steers the walk (:mod:`naogait.walk.path`).
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, replace
+from collections.abc import Callable
+from dataclasses import FrozenInstanceError, dataclass
+from functools import partial
 
-from naogait.walk.footsteps import Footstep, FootstepPlanner, PlanState
+from naogait.walk.footsteps import Footstep, FootstepPlanner, PlanState, replaced
 from naogait.walk.ground import GroundPose
 from naogait.walk.zmp_reference import SupportSegment, segments_from_steps
 
@@ -41,9 +43,8 @@ class PhaseEvent:
     stopped: bool = False
 
 
-@dataclass(frozen=True)
 class CommittedPlan:
-    """Where the committed steps take the robot, in the plan's odometry frame.
+    """Where the committed steps take the robot, in the plan's odometry frame (immutable).
 
     Attributes:
         anchor: Planned robot pose at the last support exchange: the start of the running
@@ -56,15 +57,91 @@ class CommittedPlan:
             [rad] (``PlanState.turn_added``).
         end_turn: The same up to ``end`` [rad].
         stop_turn: The same up to ``stop`` [rad].
+
+    The scheduler builds it with :meth:`deferred`: ``stop`` and ``stop_turn`` (a ramp of
+    planned steps down to standing) are then computed when first read, which only a
+    controller steering the walk does.
     """
+
+    __slots__ = ("_stop", "_stopping", "anchor", "anchor_turn", "end", "end_turn", "final")
 
     anchor: GroundPose
     end: GroundPose
-    stop: GroundPose
-    final: bool = False
-    anchor_turn: float = 0.0
-    end_turn: float = 0.0
-    stop_turn: float = 0.0
+    final: bool
+    anchor_turn: float
+    end_turn: float
+
+    def __init__(self, anchor: GroundPose, end: GroundPose, stop: GroundPose,
+                 final: bool = False, anchor_turn: float = 0.0, end_turn: float = 0.0,
+                 stop_turn: float = 0.0) -> None:
+        self._set(anchor, end, final, anchor_turn, end_turn, (stop, stop_turn), None)
+
+    def _set(self, anchor: GroundPose, end: GroundPose, final: bool, anchor_turn: float,
+             end_turn: float, stop: tuple[GroundPose, float] | None,
+             stopping: Callable[[], PlanState] | None) -> None:
+        put = object.__setattr__
+        put(self, "anchor", anchor)
+        put(self, "end", end)
+        put(self, "final", final)
+        put(self, "anchor_turn", anchor_turn)
+        put(self, "end_turn", end_turn)
+        put(self, "_stop", stop)
+        put(self, "_stopping", stopping)
+
+    @classmethod
+    def deferred(cls, anchor: GroundPose, end: GroundPose, stopping: Callable[[], PlanState],
+                 final: bool, anchor_turn: float, end_turn: float) -> CommittedPlan:
+        """The plan whose stop is ``stopping()``'s standing state, computed on first read."""
+        plan = object.__new__(cls)
+        plan._set(anchor, end, final, anchor_turn, end_turn, None, stopping)
+        return plan
+
+    def _stop_values(self) -> tuple[GroundPose, float]:
+        stop = self._stop
+        if stop is None:
+            state = self._stopping()  # type: ignore[misc]
+            stop = (state.odometry, state.turn_added)
+            object.__setattr__(self, "_stop", stop)
+            object.__setattr__(self, "_stopping", None)
+        return stop
+
+    @property
+    def stop(self) -> GroundPose:
+        """Planned standing pose if the command became a stop now."""
+        return self._stop_values()[0]
+
+    @property
+    def stop_turn(self) -> float:
+        """Yaw the heading correction has added to the plan up to ``stop`` [rad]."""
+        return self._stop_values()[1]
+
+    def _values(self) -> tuple:
+        return (self.anchor, self.end, self.stop, self.final, self.anchor_turn,
+                self.end_turn, self.stop_turn)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise FrozenInstanceError(f"cannot assign to field {name!r}")
+
+    def __delattr__(self, name: str) -> None:
+        raise FrozenInstanceError(f"cannot delete field {name!r}")
+
+    def __eq__(self, other: object) -> bool:
+        if other.__class__ is not self.__class__:
+            return NotImplemented
+        return self._values() == other._values()  # type: ignore[attr-defined]
+
+    def __hash__(self) -> int:
+        return hash(self._values())
+
+    def __repr__(self) -> str:
+        a, e, s, f, at, et, st = self._values()
+        return (f"CommittedPlan(anchor={a!r}, end={e!r}, stop={s!r}, final={f!r}, "
+                f"anchor_turn={at!r}, end_turn={et!r}, stop_turn={st!r})")
+
+
+#: The scheduler's events, built once (frozen): (exchanged, started, stopped) -> event.
+_EVENTS = {(e, b, s): PhaseEvent(e, b, s) for e in (False, True) for b in (False, True)
+           for s in (False, True)}  # fmt: skip
 
 
 class PhaseScheduler:
@@ -95,6 +172,8 @@ class PhaseScheduler:
         self._version = 0  # bumped whenever the committed steps or their timing change
         self._timeline_key: tuple | None = None
         self._timeline: list[SupportSegment] = []
+        self._committed_key: tuple | None = None
+        self._committed: CommittedPlan | None = None
 
     # ------------------------------------------------------------------ queries
     @property
@@ -128,6 +207,15 @@ class PhaseScheduler:
             return self.standing_turn_added
         step = self.current
         return step.turn_before + (step.turn_after - step.turn_before) * self.phase(tick)
+
+    def progress(self, tick: int) -> tuple[float, GroundPose, float]:
+        """``(phase(tick), odometry(tick), turn_added(tick))``, the phase computed once."""
+        step = self.current
+        if step is None:
+            return 0.0, self.standing_odometry, self.standing_turn_added
+        phase = min(1.0, (tick - self.current_start) / step.duration_ticks)
+        return (phase, step.odometry_before.interpolate(step.odometry_after, phase),
+                step.turn_before + (step.turn_after - step.turn_before) * phase)
 
     def next_start(self) -> int:
         """Tick at which the next pending (or next planned) step starts."""
@@ -174,16 +262,25 @@ class PhaseScheduler:
         return segments_from_steps(first, steps, before, durations)
 
     def committed(self) -> CommittedPlan:
-        """The committed steps: from the last exchange's pose to the pose after the last one."""
+        """The committed steps: from the last exchange's pose to the pose after the last one.
+
+        Cached until the committed steps change (``_version``) or the planner's state does.
+        """
+        state = self.planner.state
+        key = self._committed_key
+        if key is not None and key[0] == self._version and key[1] is state:
+            return self._committed  # type: ignore[return-value]
         if self.current is not None:
             anchor, anchor_turn = self.current.odometry_before, self.current.turn_before
         else:
             anchor, anchor_turn = self.standing_odometry, self.standing_turn_added
         last = self.pending[-1] if self.pending else self.current
-        end, stop = self.planner.state, self.planner.stopping_state()
-        return CommittedPlan(anchor=anchor, end=end.odometry, stop=stop.odometry,
-                             final=last is not None and last.final, anchor_turn=anchor_turn,
-                             end_turn=end.turn_added, stop_turn=stop.turn_added)  # fmt: skip
+        plan = CommittedPlan.deferred(anchor, state.odometry,
+                                      partial(self.planner.stopping_state, state),
+                                      last is not None and last.final, anchor_turn,
+                                      state.turn_added)  # fmt: skip
+        self._committed_key, self._committed = (self._version, state), plan
+        return plan
 
     # ------------------------------------------------------------------ control
     def drop_pending(self) -> None:
@@ -218,24 +315,25 @@ class PhaseScheduler:
         if step is None:
             return False
         dx, dy = target.x - step.target.x, target.y - step.target.y
-        self.current = replace(step, target=GroundPose(target.x, target.y, step.target.yaw),
-                               odometry_after=_shifted(step.odometry_after, dx, dy))
+        self.current = replaced(step, target=GroundPose(target.x, target.y, step.target.yaw),
+                                odometry_after=_shifted(step.odometry_after, dx, dy))
         support_side = step.support_side
         unmoved = self.feet[support_side]
         pending = []
         for queued in self.pending:
             start = queued.start if queued.start == unmoved else _shifted(queued.start, dx, dy)
-            pending.append(replace(queued, start=start, target=_shifted(queued.target, dx, dy),
-                                   support=_shifted(queued.support, dx, dy),
-                                   odometry_before=_shifted(queued.odometry_before, dx, dy),
-                                   odometry_after=_shifted(queued.odometry_after, dx, dy)))
+            pending.append(replaced(queued, start=start,
+                                    target=_shifted(queued.target, dx, dy),
+                                    support=_shifted(queued.support, dx, dy),
+                                    odometry_before=_shifted(queued.odometry_before, dx, dy),
+                                    odometry_after=_shifted(queued.odometry_after, dx, dy)))
         self.pending = deque(pending)
         state = self.planner.state
         swung = {step.swing_side} | {queued.swing_side for queued in pending}
         left = _shifted(state.left, dx, dy) if "left" in swung else state.left
         right = _shifted(state.right, dx, dy) if "right" in swung else state.right
-        self.planner.restart_from(replace(state, odometry=_shifted(state.odometry, dx, dy),
-                                          left=left, right=right))
+        self.planner.restart_from(replaced(state, odometry=_shifted(state.odometry, dx, dy),
+                                           left=left, right=right))
         self._version += 1
         return True
 
@@ -276,7 +374,7 @@ class PhaseScheduler:
             stopped = False
         if exchanged:
             self._version += 1
-        return PhaseEvent(exchanged=exchanged, started=started, stopped=stopped)
+        return _EVENTS[exchanged, started, stopped]
 
     def _commit(self, tick: int) -> None:
         if not self.walking:  # (the standing timeline does not depend on first_start)

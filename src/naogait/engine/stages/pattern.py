@@ -21,6 +21,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -47,8 +48,9 @@ __all__ = [
 ]
 
 
-def _six(pose: GroundPose) -> np.ndarray:
-    return np.array([pose.x, pose.y, 0.0, 0.0, 0.0, pose.yaw])
+def _six(pose: GroundPose) -> list[float]:
+    """A sole's ground pose as a swing pose ``(x, y, z, roll, pitch, yaw)``."""
+    return [pose.x, pose.y, 0.0, 0.0, 0.0, pose.yaw]
 
 
 class ScheduleStage(Stage):
@@ -124,9 +126,7 @@ class ScheduleStage(Stage):
         record.step_start_tick = sched.current_start
         record.step_end_tick = sched.current_end
         record.walking = sched.walking
-        record.step_phase = sched.phase(tick)
-        record.odometry = sched.odometry(tick)
-        record.turn_added = sched.turn_added(tick)
+        record.step_phase, record.odometry, record.turn_added = sched.progress(tick)
         record.committed_plan = sched.committed()
 
 
@@ -176,7 +176,10 @@ class SchedulePreview(Stage):
 class ZmpReferenceStage(Stage):
     """The ZMP reference of cycles ``tick .. tick + N - 1``, (2, N) world frame [m].
 
-    The array is reused from cycle to cycle: a reader that keeps it must copy it.
+    The timeline is sampled once for ``2 N`` cycles when it changes (the scheduler hands out
+    the same timeline object until its steps, their timing or the command change); the
+    following cycles are read-only views into those samples, ``tick`` cycles further on.
+    A view's values never change (a new timeline gets a new buffer).
 
     Args:
         horizon: N [cycles].
@@ -188,15 +191,24 @@ class ZmpReferenceStage(Stage):
 
     def __init__(self, horizon: int) -> None:
         self._horizon = horizon
-        self._ref = np.empty((2, horizon))
+        self._span = 2 * horizon  # cycles sampled per buffer
 
     def reset(self, record: Any) -> None:
-        """Nothing to restart."""
+        """No samples."""
+        self._timeline: object = None
+        self._first_tick = 0
+        self._samples = np.empty((2, 0))
 
     def update(self, record: Any) -> None:
         """Sample the support timeline at the ankles (thesis 4.5)."""
-        record.zmp_reference = zmp_reference(record.support_timeline, record.tick,
-                                             self._horizon, self._ref)  # fmt: skip
+        tick, timeline = record.tick, record.support_timeline
+        offset = tick - self._first_tick
+        if (timeline is not self._timeline or offset < 0
+                or offset + self._horizon > self._span):  # fmt: skip
+            self._samples = zmp_reference(timeline, tick, self._span)
+            self._samples.setflags(write=False)
+            self._timeline, self._first_tick, offset = timeline, tick, 0
+        record.zmp_reference = self._samples[:, offset:offset + self._horizon]
 
 
 class SwingStage(Stage):
@@ -205,7 +217,7 @@ class SwingStage(Stage):
     A step's trajectory is built when it starts (lift-off to landing pose, in the support
     frame) and retargets, from its current position and velocity, when the step adjustment
     moves the landing point; standing, the other sole is where the schedule
-    has it.
+    has it (one read-only matrix while the feet stay).
 
     Args:
         period: Control period [s].
@@ -224,6 +236,8 @@ class SwingStage(Stage):
     def reset(self, record: Any) -> None:
         """No trajectory."""
         self._swing: SwingTrajectory | None = None
+        self._standing_feet: tuple[GroundPose, GroundPose] | None = None
+        self._standing = np.eye(4)
 
     def update(self, record: Any) -> None:
         """The trajectory's pose at the time since lift-off, or the standing foot's."""
@@ -239,7 +253,13 @@ class SwingStage(Stage):
                 self._swing.retarget(t, _six(support.relative(adjustment.target)))
             record.swing_in_support = self._swing.pose_matrix(t)
         else:
-            record.swing_in_support = support.relative(record.swing_foot).matrix()
+            swing_foot, last = record.swing_foot, self._standing_feet
+            # the standing matrix, until the schedule has a foot elsewhere (new pose objects)
+            if last is None or last[0] is not support or last[1] is not swing_foot:
+                standing = support.relative(swing_foot).matrix()
+                standing.setflags(write=False)
+                self._standing_feet, self._standing = (support, swing_foot), standing
+            record.swing_in_support = self._standing
 
 
 class MpcStateStage(Stage):
@@ -270,8 +290,8 @@ class ComMpcStage(Stage):
 
     The LIPM separates the horizontal axes in any fixed frame, so the MPC runs in the world
     (odometry) frame, where its state stays continuous across support exchanges. Provides
-    this cycle's state ``com_state`` (x and y, (3,) each) and the CoM in the support-sole
-    frame ``com_in_support`` (x, y) [m].
+    this cycle's state ``com_state`` (x and y, three floats each: position, velocity,
+    acceleration) and the CoM in the support-sole frame ``com_in_support`` (x, y) [m].
 
     Args:
         mpc_x: The MPC of the x axis.
@@ -293,10 +313,13 @@ class ComMpcStage(Stage):
         mpc_x, mpc_y = self._mpc
         ref = record.zmp_reference
         start_x, start_y = record.com_state_corrected
-        sx = mpc_x.step(start_x, ref[0], check=False)
-        sy = mpc_y.step(start_y, ref[1], check=False)
+        # floats, also when the angular-momentum controller hands (3,) arrays
+        cx, vx, ax = start_x.tolist() if type(start_x) is np.ndarray else start_x
+        cy, vy, ay = start_y.tolist() if type(start_y) is np.ndarray else start_y
+        sx = mpc_x.advance(cx, vx, ax, ref[0])
+        sy = mpc_y.advance(cy, vy, ay, ref[1])
         record.com_state = (sx, sy)
-        record.com_in_support = record.support_pose.local_point(float(sx[0]), float(sy[0]))
+        record.com_in_support = record.support_pose.local_point(sx[0], sy[0])
 
 
 class IKStage(Stage):
@@ -321,8 +344,8 @@ class IKStage(Stage):
                  torso_roll_pitch: tuple[float, float]) -> None:
         self.ik = ik
         self._stance = stance
-        self._height = com_height
-        self._torso = torso_roll_pitch
+        self._height = float(com_height)
+        self._torso = (float(torso_roll_pitch[0]), float(torso_roll_pitch[1]))
 
     def reset(self, record: Any) -> None:
         """Start from the walking stance."""
@@ -333,10 +356,12 @@ class IKStage(Stage):
     def update(self, record: Any) -> None:
         """Solve; hold the previous angles when the result is unusable."""
         com_x, com_y = record.com_in_support
-        result = self.ik.step(record.support_side, np.array([com_x, com_y, self._height]),
+        result = self.ik.step(record.support_side, (com_x, com_y, self._height),
                               record.swing_in_support, self._torso)  # fmt: skip
         q = result.q_vector
-        held = result.status is IKStatus.HELD_PREVIOUS or not np.isfinite(q).all()
+        # q . q is finite only if every angle is (NaN and inf propagate; a finite angle
+        # too large to square is no angle either): one numpy call instead of two.
+        held = result.status is IKStatus.HELD_PREVIOUS or not math.isfinite(q.dot(q))
         if not held:
             self._positions = q
         record.ik_result = result
