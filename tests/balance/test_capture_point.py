@@ -122,7 +122,7 @@ def test_the_stage_with_missing_or_bad_readings(model, stance):
 
     est = estimator(model, stance)
     stage = CapturePointStage(est)
-    attitude = SimpleNamespace(held=False, sole_in_ground=lambda: np.eye(3))
+    attitude = SimpleNamespace(held=False, roll=0.0, pitch=0.0)
     joints = stance.copy()
     joints[JOINT_INDEX["RKneePitch"]] = math.nan
 
@@ -138,7 +138,7 @@ def test_the_stage_with_missing_or_bad_readings(model, stance):
     assert good.capture_point is not None
     assert all(math.isfinite(v) for v in good.capture_point.measured)
     for bad in (record(sensor_frame=None), record(attitude=None),
-                record(attitude=SimpleNamespace(held=True, sole_in_ground=np.eye)),
+                record(attitude=SimpleNamespace(held=True, roll=0.0, pitch=0.0)),
                 record(loop_mode=LoopMode.OPEN_LOOP)):
         stage.update(bad)
         assert bad.capture_point is None

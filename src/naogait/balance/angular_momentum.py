@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -100,23 +100,45 @@ class AngularMomentumConfig:
                                f"and finite, got {self.frontal_inward_limit!r}")  # fmt: skip
 
 
-@dataclass(frozen=True)
-class AngularMomentumOutput:
-    """Result of one :meth:`AngularMomentumController.step`.
+class AngularMomentumOutput(NamedTuple):
+    """Result of one :meth:`AngularMomentumController.step` (an immutable named tuple).
+
+    The states and shifts are kept as floats; the array properties build a new array at
+    each access.
 
     Attributes:
-        com_x: New MPC state of the x axis ``(c, c_d, c_dd)`` in the MPC frame, (3,).
-        com_y: New MPC state of the y axis, (3,).
-        shift_requested: ``(P pitch T, -P roll T)`` in the support-sole frame [m], (2,).
-        shift_applied: The shift after the phase-space bounds [m], (2,).
+        x_state: New MPC state of the x axis ``(c, c_d, c_dd)`` in the MPC frame, three floats.
+        y_state: New MPC state of the y axis, three floats.
+        requested: ``(P pitch T, -P roll T)`` in the support-sole frame [m].
+        applied: The shift after the phase-space bounds [m].
         bounded: Per plane (sagittal, frontal), whether the bounds cut the shift.
     """
 
-    com_x: np.ndarray
-    com_y: np.ndarray
-    shift_requested: np.ndarray
-    shift_applied: np.ndarray
+    x_state: tuple[float, float, float]
+    y_state: tuple[float, float, float]
+    requested: tuple[float, float]
+    applied: tuple[float, float]
     bounded: tuple[bool, bool]
+
+    @property
+    def com_x(self) -> np.ndarray:
+        """New MPC state of the x axis ``(c, c_d, c_dd)``, (3,) (a new array)."""
+        return np.array(self.x_state)
+
+    @property
+    def com_y(self) -> np.ndarray:
+        """New MPC state of the y axis, (3,) (a new array)."""
+        return np.array(self.y_state)
+
+    @property
+    def shift_requested(self) -> np.ndarray:
+        """``requested`` as an array (2,) [m] (a new array)."""
+        return np.array(self.requested)
+
+    @property
+    def shift_applied(self) -> np.ndarray:
+        """``applied`` as an array (2,) [m] (a new array)."""
+        return np.array(self.applied)
 
 
 def angular_momentum_shift(roll: float, pitch: float, gain_sagittal: float, gain_frontal: float,
@@ -245,27 +267,43 @@ class AngularMomentumController:
             raise InvalidInput(f"support_pose must be (x, y, yaw), got {support_pose!r}") from exc
         if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(yaw)):
             raise InvalidInput(f"support_pose must be finite, got {support_pose!r}")
+        x0, x1, x2 = sx.tolist()
+        y0, y1, y2 = sy.tolist()
+        return self.step_values(roll, pitch, (x0, x1, x2), (y0, y1, y2), (px, py, yaw), support)
+
+    def step_values(self, roll: float, pitch: float, com_x: tuple[float, float, float],
+                    com_y: tuple[float, float, float], support_pose: tuple[float, float, float],
+                    support: str) -> AngularMomentumOutput:
+        """:meth:`step` without the input checks: the engine's per-cycle path.
+
+        The caller guarantees what :meth:`step` checks: finite states of three floats each
+        (the MPC's own, ``CoMMpc.state_values``), a finite support pose and a side
+        ``"left"``/``"right"``. Non-finite tilt gives no shift, as in :meth:`step`.
+        """
         c = self.config
         req_x, req_y = angular_momentum_shift(roll, pitch, c.gain_sagittal, c.gain_frontal,
                                               self.period, c.tilt_deadband)  # fmt: skip
+        px, py, yaw = support_pose
+        x0, x1, x2 = com_x
+        y0, y1, y2 = com_y
         cy_, sy_ = math.cos(yaw), math.sin(yaw)
-        # State in the support-sole frame.
-        dx, dy = sx[0] - px, sy[0] - py
-        pos_s = (cy_ * dx + sy_ * dy, -sy_ * dx + cy_ * dy)
-        vel_s = (cy_ * sx[1] + sy_ * sy[1], -sy_ * sx[1] + cy_ * sy[1])
+        # State in the support-sole frame: R(-yaw) (c - p), R(-yaw) c_d.
+        dx, dy = x0 - px, y0 - py
+        pos_sx, pos_sy = cy_ * dx + sy_ * dy, -sy_ * dx + cy_ * dy
+        vel_sx, vel_sy = cy_ * x1 + sy_ * y1, -sy_ * x1 + cy_ * y1
         k = self._k
         lo, hi = self._sagittal_bounds
-        app_x = bounded_shift(pos_s[0], vel_s[0], req_x, lo, hi, k)
-        side = 1.0 if support == "left" else -1.0
+        app_x = bounded_shift(pos_sx, vel_sx, req_x, lo, hi, k)
         lo, hi = self._frontal_bounds
-        app_y = side * bounded_shift(side * pos_s[1], side * vel_s[1], side * req_y, lo, hi, k)
-        new_x, new_y = sx.copy(), sy.copy()
-        new_x[0] += cy_ * app_x - sy_ * app_y
-        new_y[0] += sy_ * app_x + cy_ * app_y
+        if support == "left":
+            app_y = bounded_shift(pos_sy, vel_sy, req_y, lo, hi, k)
+        else:  # the outward coordinate o = -y
+            app_y = -bounded_shift(-pos_sy, -vel_sy, -req_y, lo, hi, k)
+        # The shift back in the MPC frame: R(yaw) (app_x, app_y), added to the positions.
         out = AngularMomentumOutput(
-            com_x=new_x, com_y=new_y, shift_requested=np.array([req_x, req_y]),
-            shift_applied=np.array([app_x, app_y]),
-            bounded=(abs(app_x - req_x) > 1e-15, abs(app_y - req_y) > 1e-15))  # fmt: skip
+            (x0 + (cy_ * app_x - sy_ * app_y), x1, x2),
+            (y0 + (sy_ * app_x + cy_ * app_y), y1, y2), (req_x, req_y), (app_x, app_y),
+            (abs(app_x - req_x) > 1e-15, abs(app_y - req_y) > 1e-15))  # fmt: skip
         self.last = out
         return out
 

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -82,9 +83,8 @@ class CapturePointConfig:
                                f"got {self.velocity_filter!r}")  # fmt: skip
 
 
-@dataclass(frozen=True)
-class CapturePointEstimate:
-    """One cycle of :class:`CapturePointEstimator`, support-sole frame.
+class CapturePointEstimate(NamedTuple):
+    """One cycle of :class:`CapturePointEstimator`, support-sole frame (a named tuple).
 
     Attributes:
         measured: Measured capture point ``(x, y)`` [m].
@@ -124,6 +124,7 @@ class CapturePointEstimator:
         bins = self.config.nominal_bins + 1  # the phase bins, then standing
         self._nominal = {side: [(0.0, 0.0)] * bins for side in SIDES}
         self._steps = {side: 0 for side in SIDES}
+        self._ready = False
         self._seen: set[tuple[str, int]] = set()
         self.last: CapturePointEstimate | None = None
 
@@ -138,7 +139,7 @@ class CapturePointEstimator:
     @property
     def ready(self) -> bool:
         """The gait's own capture point has been learnt over ``warmup_steps`` of each foot."""
-        return min(self._steps.values()) >= self.config.warmup_steps
+        return self._ready
 
     def measured_com(self, support: str, support_pose: tuple[float, float, float],
                      sole_in_ground: np.ndarray, joints: np.ndarray,
@@ -152,6 +153,17 @@ class CapturePointEstimator:
             joints: Encoder readings (26,) [rad]; a NaN entry takes ``fallback``'s.
             fallback: Angles for missing readings (26,) [rad].
         """
+        px, py, yaw = support_pose
+        return self._measured_com(support, px, py, math.cos(yaw), math.sin(yaw),
+                                  _top_rows(sole_in_ground), joints, fallback)  # fmt: skip
+
+    def _measured_com(self, support: str, px: float, py: float, c: float, s: float,
+                      rows: tuple[float, ...], joints: np.ndarray,
+                      fallback: np.ndarray) -> tuple[float, float]:
+        """(1) from the support pose's position and ``cos, sin`` of its yaw.
+
+        ``rows`` are the first two rows of ``R_ground_sole``, six floats, row-major.
+        """
         com, rl, pl, rr, pr = self.legs.com_and_soles(leg_angles("left", joints, fallback),
                                                       leg_angles("right", joints, fallback))
         r, p = (rl, pl) if support == "left" else (rr, pr)
@@ -160,11 +172,9 @@ class CapturePointEstimator:
         sx = r[0] * d0 + r[3] * d1 + r[6] * d2
         sy = r[1] * d0 + r[4] * d1 + r[7] * d2
         sz = r[2] * d0 + r[5] * d1 + r[8] * d2
-        g = sole_in_ground
-        gx = float(g[0, 0] * sx + g[0, 1] * sy + g[0, 2] * sz)
-        gy = float(g[1, 0] * sx + g[1, 1] * sy + g[1, 2] * sz)
-        px, py, yaw = support_pose
-        c, s = math.cos(yaw), math.sin(yaw)
+        g00, g01, g02, g10, g11, g12 = rows
+        gx = g00 * sx + g01 * sy + g02 * sz
+        gy = g10 * sx + g11 * sy + g12 * sz
         return px + c * gx - s * gy, py + s * gx + c * gy
 
     def update(self, support: str, support_pose: tuple[float, float, float],
@@ -180,8 +190,30 @@ class CapturePointEstimator:
             fallback: Angles for missing readings (26,) [rad].
             phase: Step phase [-], ``None`` standing.
         """
+        return self._update(support, support_pose, _top_rows(sole_in_ground), joints, fallback,
+                            phase)  # fmt: skip
+
+    def update_from_tilt(self, support: str, support_pose: tuple[float, float, float],
+                         roll: float, pitch: float, joints: np.ndarray, fallback: np.ndarray,
+                         phase: float | None) -> CapturePointEstimate:
+        """:meth:`update` with ``R_ground_sole = Ry(pitch) Rx(roll)`` given by its angles [rad].
+
+        The engine's per-cycle path (the attitude estimate's tilt): no 3x3 matrix is built.
+        """
+        cr, sr = math.cos(roll), math.sin(roll)
+        cp, sp = math.cos(pitch), math.sin(pitch)
+        # rows 0 and 1 of Ry(pitch) Rx(roll): (cp, sp sr, sp cr), (0, cr, -sr)
+        return self._update(support, support_pose, (cp, sp * sr, sp * cr, 0.0, cr, -sr),
+                            joints, fallback, phase)  # fmt: skip
+
+    def _update(self, support: str, support_pose: tuple[float, float, float],
+                rows: tuple[float, ...], joints: np.ndarray, fallback: np.ndarray,
+                phase: float | None) -> CapturePointEstimate:
+        """:meth:`update` with the first two rows of ``R_ground_sole`` as six floats."""
         omega = self.omega
-        x, y = self.measured_com(support, support_pose, sole_in_ground, joints, fallback)
+        px, py, yaw = support_pose
+        c, s = math.cos(yaw), math.sin(yaw)
+        x, y = self._measured_com(support, px, py, c, s, rows, joints, fallback)
         if self._last is None:
             vx, vy = 0.0, 0.0
         elif support != self._support:  # another leg's chain and pose: no difference
@@ -192,10 +224,8 @@ class CapturePointEstimator:
             vx = self._velocity[0] + a * (rx - self._velocity[0])
             vy = self._velocity[1] + a * (ry - self._velocity[1])
         self._last, self._velocity, self._support = (x, y), (vx, vy), support
-        px, py, yaw = support_pose
-        c, s = math.cos(yaw), math.sin(yaw)
         dx, dy = x + vx / omega - px, y + vy / omega - py
-        measured = (c * dx + s * dy, -s * dx + c * dy)  # in the support-sole frame
+        mx, my = c * dx + s * dy, -s * dx + c * dy  # in the support-sole frame
         bins = self.config.nominal_bins
         index = bins if phase is None else min(bins - 1, max(0, int(phase * bins)))
         key = (support, index)
@@ -203,10 +233,10 @@ class CapturePointEstimator:
             self._close_bin()
             self._open = key
         sx, sy, n = self._sum
-        self._sum = (sx + measured[0], sy + measured[1], n + 1)
+        self._sum = (sx + mx, sy + my, n + 1)
         nx, ny = self._nominal[support][index]
-        error = (measured[0] - nx, measured[1] - ny) if self.ready else (0.0, 0.0)
-        estimate = CapturePointEstimate(measured=measured, nominal=(nx, ny), error=error)
+        error = (mx - nx, my - ny) if self._ready else (0.0, 0.0)
+        estimate = CapturePointEstimate((mx, my), (nx, ny), error)
         self.last = estimate
         return estimate
 
@@ -217,9 +247,17 @@ class CapturePointEstimator:
             side, index = self._open
             if index == 0:
                 self._steps[side] += 1
+                self._ready = min(self._steps.values()) >= self.config.warmup_steps
             nx, ny = self._nominal[side][index]
             rate = self.config.nominal_rate if self._open in self._seen else 1.0
             self._seen.add(self._open)
             self._nominal[side][index] = (nx + rate * (sx / n - nx), ny + rate * (sy / n - ny))
         self._sum = (0.0, 0.0, 0)
 
+
+
+def _top_rows(rotation: np.ndarray) -> tuple[float, ...]:
+    """The first two rows of a 3x3 rotation as six floats, row-major."""
+    g = rotation
+    return (float(g[0, 0]), float(g[0, 1]), float(g[0, 2]),
+            float(g[1, 0]), float(g[1, 1]), float(g[1, 2]))  # fmt: skip

@@ -62,13 +62,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES, other_side
 from naogait.physics import GRAVITY
 
 #: The footstep region: ``(swing_side, x, y, yaw) -> (x, y, clipped)``, the nearest landing
-#: point inside it in the support-sole frame (:func:`naogait.walk.reach.nearest_feasible`).
+#: point inside it in the support-sole frame (:func:`naogait.walk.reach.nearest_feasible`);
+#: a pure function of its arguments (:class:`StepAdjustment` reuses its last answer).
 FootstepRegion = Callable[[str, float, float, float], tuple[float, float, bool]]
 
 __all__ = [
@@ -146,9 +148,8 @@ def adjusted_footstep(region: FootstepRegion, swing_side: str, nominal: tuple[fl
     return x, y, (math.hypot(want_x - x, want_y - y) if clipped else 0.0)
 
 
-@dataclass(frozen=True)
-class AdjustmentDecision:
-    """One cycle of :meth:`StepAdjustment.step`, in the support-sole frame.
+class AdjustmentDecision(NamedTuple):
+    """One cycle of :meth:`StepAdjustment.step`, in the support-sole frame (a named tuple).
 
     Attributes:
         target: Landing ankle ``(x, y)`` [m] (the nominal one when nothing is adjusted).
@@ -205,6 +206,12 @@ class StepAdjustment:
         self._margins = {side: (k * x_max, -k * x_min, k * y_max, -k * y_min)
                          for side, (x_min, x_max, y_min, y_max) in soles.items()}
         self.omega = math.sqrt(gravity / com_height)
+        c = self.config
+        self._recovery_per_cycle = (1.0 - c.slowdown_factor) / c.slowdown_recovery * self.period
+        # the last question to the region and its answer: region, (side, x, y, yaw), (x, y,
+        # clipped)
+        self._region_memo: tuple[FootstepRegion, tuple[str, float, float, float],
+                                 tuple[float, float, bool]] | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -221,9 +228,23 @@ class StepAdjustment:
         return self._scale
 
     def _recover(self) -> None:
-        c = self.config
-        rate = (1.0 - c.slowdown_factor) / c.slowdown_recovery
-        self._scale = min(1.0, self._scale + rate * self.period)
+        """The scale recovers by ``(1 - slowdown_factor) / slowdown_recovery`` per second."""
+        self._scale = min(1.0, self._scale + self._recovery_per_cycle)
+
+    def _region(self, swing_side: str, x: float, y: float, yaw: float) -> tuple[
+            float, float, bool]:
+        """The region's answer, asked again only for another question.
+
+        The question repeats cycle after cycle while the error stays within the margins.
+        """
+        question = (swing_side, x, y, yaw)
+        memo = self._region_memo
+        region = self.region
+        if memo is not None and memo[0] is region and memo[1] == question:
+            return memo[2]
+        answer = region(swing_side, x, y, yaw)
+        self._region_memo = (region, question, answer)
+        return answer
 
     def step(self, step_key: tuple, swing_side: str, nominal: tuple[float, float], yaw: float,
              capture_error: tuple[float, float], remaining: float,
@@ -258,7 +279,9 @@ class StepAdjustment:
         previous = self._target
         shortfall = 0.0
         growth = 0.0
-        if not all(math.isfinite(v) for v in (ex, ey, remaining, phase, yaw)):
+        isfinite = math.isfinite
+        if not (isfinite(ex) and isfinite(ey) and isfinite(remaining) and isfinite(phase)
+                and isfinite(yaw)):  # fmt: skip
             ex = ey = 0.0
         else:
             growth = math.exp(self.omega * max(0.0, remaining))
@@ -267,19 +290,18 @@ class StepAdjustment:
                 rx = max(0.0, ex - front) if ex > 0.0 else min(0.0, ex + back)
                 ry = max(0.0, ey - left) if ey > 0.0 else min(0.0, ey + right)
                 keep = c.gain * growth
-                x, y, shortfall = adjusted_footstep(self.region, swing_side, self._nominal, yaw,
+                x, y, shortfall = adjusted_footstep(self._region, swing_side, self._nominal, yaw,
                                                     (keep * rx, keep * ry))  # fmt: skip
                 if (abs(x - previous[0]) > self._MIN_CHANGE
                         or abs(y - previous[1]) > self._MIN_CHANGE):  # fmt: skip
                     self._target = (x, y)
-        offset = (self._target[0] - self._nominal[0], self._target[1] - self._nominal[1])
-        if math.hypot(*offset) > c.slowdown_distance:
+        target = self._target
+        offset = (target[0] - self._nominal[0], target[1] - self._nominal[1])
+        if math.hypot(offset[0], offset[1]) > c.slowdown_distance:
             self._scale = min(self._scale, c.slowdown_factor)
         else:
             self._recover()
-        decision = AdjustmentDecision(
-            target=self._target, offset=offset, capture_error=(ex, ey),
-            predicted_error=(ex * growth, ey * growth), shortfall=shortfall,
-            changed=self._target != previous, speed_scale=self._scale)
+        decision = AdjustmentDecision(target, offset, (ex, ey), (ex * growth, ey * growth),
+                                      shortfall, target != previous, self._scale)
         self.last = decision
         return decision

@@ -49,7 +49,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 from naogait.balance.lipm import (
     apex_exchange_time,
@@ -140,9 +140,8 @@ class DelayReason(enum.Enum):
     LIMIT_REACHED = "limit_reached"
 
 
-@dataclass(frozen=True)
-class ExchangePrediction:
-    """Result of :func:`predict_exchange`.
+class ExchangePrediction(NamedTuple):
+    """Result of :func:`predict_exchange` (an immutable named tuple).
 
     Attributes:
         remaining: Predicted time to the support exchange dt_s [s], clipped to the horizon;
@@ -199,9 +198,8 @@ def _clip(value: float, limit: float) -> float:
     return limit if value > limit else (-limit if value < -limit else value)
 
 
-@dataclass(frozen=True)
-class StepTimingDecision:
-    """Output of one :meth:`StepTimingController.step`.
+class StepTimingDecision(NamedTuple):
+    """Output of one :meth:`StepTimingController.step` (an immutable named tuple).
 
     Attributes:
         delay: True when the engine must move the scheduled exchange ``delay_time`` later.
@@ -271,6 +269,8 @@ class StepTimingController:
         self._k = pendulum_rate(self.com_height, self.gravity)
         self._support: str | None = None
         self._step_delay = 0.0
+        # E_t of the last ankle distance: ``(ankle_distance, E_t)`` (steps repeat it)
+        self._energy_memo: tuple[float, float] = (math.nan, math.nan)
         self.last: StepTimingDecision | None = None
 
     @property
@@ -325,25 +325,27 @@ class StepTimingController:
         velocity = inward * com_vy
         step_length = inward * (next_edge - edge)
         ankle_distance = inward * next_ankle_y
-        finite = all(math.isfinite(v) for v in (com_y, com_vy, next_ankle_y, time_to_exchange))
-        geometry_ok = finite and ankle_distance >= c.min_ankle_distance
+        isfinite = math.isfinite
+        geometry_ok = (isfinite(com_y) and isfinite(com_vy) and isfinite(next_ankle_y)
+                       and isfinite(time_to_exchange)
+                       and ankle_distance >= c.min_ankle_distance)  # fmt: skip
         if target_energy is None and geometry_ok:
-            target_energy = self.target_energy(ankle_distance)
-        if (not geometry_ok or target_energy is None or not math.isfinite(target_energy)):
+            target_energy = self._memo_target_energy(ankle_distance)
+        if (not geometry_ok or target_energy is None or not isfinite(target_energy)):
             decision = StepTimingDecision(
                 delay=False, delay_time=0.0, reason=DelayReason.NONE, predicted_remaining=0.0,
-                scheduled_remaining=time_to_exchange if math.isfinite(time_to_exchange) else 0.0,
+                scheduled_remaining=time_to_exchange if isfinite(time_to_exchange) else 0.0,
                 status=OrbitStatus.INVALID_GEOMETRY, energy=0.0, energy_next=0.0,
                 target_energy=target_energy if target_energy is not None
-                and math.isfinite(target_energy) else 0.0,
+                and isfinite(target_energy) else 0.0,
                 progress=0.0, step_delay=self._step_delay)  # fmt: skip
             self.last = decision
             return decision
-        pred = predict_exchange(position, velocity, step_length, target_energy, self._k,
-                                c.prediction_horizon)  # fmt: skip
+        remaining, status, energy, energy_next = predict_exchange(
+            position, velocity, step_length, target_energy, self._k, c.prediction_horizon)
         progress = position / step_length
         reason = DelayReason.NONE
-        if pred.remaining - time_to_exchange > c.sensorimotor_lag:
+        if remaining - time_to_exchange > c.sensorimotor_lag:
             reason = DelayReason.LATE_PREDICTION
         elif time_to_exchange < _DUE_PERIODS * self.period and progress < c.min_progress:
             reason = DelayReason.INSUFFICIENT_PROGRESS
@@ -353,9 +355,15 @@ class StepTimingController:
         if delay:
             self._step_delay += self.period
         decision = StepTimingDecision(
-            delay=delay, delay_time=self.period if delay else 0.0, reason=reason,
-            predicted_remaining=pred.remaining, scheduled_remaining=time_to_exchange,
-            status=pred.status, energy=pred.energy, energy_next=pred.energy_next,
-            target_energy=target_energy, progress=progress, step_delay=self._step_delay)
+            delay, self.period if delay else 0.0, reason, remaining, time_to_exchange, status,
+            energy, energy_next, target_energy, progress, self._step_delay)
         self.last = decision
         return decision
+
+    def _memo_target_energy(self, ankle_distance: float) -> float:
+        """:meth:`target_energy`, computed again only when the ankle distance changes."""
+        key, value = self._energy_memo
+        if ankle_distance != key:
+            value = self.target_energy(ankle_distance)
+            self._energy_memo = (ankle_distance, value)
+        return value

@@ -25,8 +25,8 @@ fields (the unshifted state, no delay, no correction).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+import math
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -36,7 +36,7 @@ from naogait.balance.heading import HeadingHold
 from naogait.balance.step_adjustment import AdjustmentDecision, StepAdjustment
 from naogait.balance.step_timing import StepTimingController
 from naogait.engine.stage import Stage
-from naogait.walk.ground import GroundPose
+from naogait.walk.ground import GroundPose, wrap_angle
 
 __all__ = [
     "AngularMomentumStage",
@@ -73,10 +73,10 @@ class AngularMomentumStage(Stage):
         """Shift the start state by ``P theta T`` per plane, within the phase-space bounds."""
         est = record.attitude
         if record.loop_mode.closed and est is not None:
-            com_x, com_y = record.com_state_start
-            out = self.controller.step(est.roll, est.pitch, com_x, com_y, record.support_pose,
-                                       record.support_side)  # fmt: skip
-            record.com_state_corrected = (out.com_x, out.com_y)
+            com_x, com_y = record.com_state_start  # the MPC's own floats: finite
+            out = self.controller.step_values(est.roll, est.pitch, com_x, com_y,
+                                              record.support_pose, record.support_side)
+            record.com_state_corrected = (out.x_state, out.y_state)
             record.com_shift = out
         else:
             record.com_state_corrected = record.com_state_start
@@ -125,18 +125,25 @@ class StepTimingStage(Stage):
         if not (record.loop_mode.closed and record.attitude is not None and step is not None):
             record.exchange_timing = None
             return
-        support = record.support_pose
         x, y = record.com_state_corrected
+        px, py, yaw = record.support_pose
         attitude = record.attitude
-        cx, cy = support.local_point(float(x[0]), float(y[0]))
-        vx, vy = support.local_vector(float(x[1]), float(y[1]))
-        rot = attitude.sole_in_ground()
-        com = rot @ np.array([cx, cy, self._com_height])
-        velocity = rot @ np.array([vx, vy, 0.0])
+        c, s = math.cos(yaw), math.sin(yaw)
+        # planned CoM and its velocity in the support-sole frame: R(-yaw) (c - p), R(-yaw) v
+        dx, dy = float(x[0]) - px, float(y[0]) - py
+        cx, cy = c * dx + s * dy, -s * dx + c * dy
+        vy = -s * float(x[1]) + c * float(y[1])
+        cr, sr = math.cos(attitude.roll), math.sin(attitude.roll)
+        cp, sp = math.cos(attitude.pitch), math.sin(attitude.pitch)
+        # rows 1 and 2 of R c, R = Ry(pitch) Rx(roll) (numpy's product: the same bits as
+        # ``attitude.sole_in_ground() @ c``); row 1 of R c_dot is cr vy (its z is 0)
+        com_y, com_z = (np.array([[0.0, cr, -sr], [-sp, cp * sr, cp * cr]])
+                        @ np.array([cx, cy, self._com_height])).tolist()  # fmt: skip
         # lateral component of w x (R c) with w = (roll_rate, pitch_rate, 0)
-        com_vy = float(velocity[1]) - attitude.roll_rate * float(com[2])
-        com_y = float(com[1])
-        next_ankle_y = support.relative(step.target).y
+        com_vy = cr * vy - attitude.roll_rate * com_z
+        target = step.target
+        tx, ty = target.x - px, target.y - py
+        next_ankle_y = -s * tx + c * ty  # support.relative(step.target).y
         time_to_exchange = (record.step_end_tick - record.tick) * self._period
         record.exchange_timing = self.controller.step(com_y, com_vy, record.support_side,
                                                       next_ankle_y, time_to_exchange)
@@ -174,9 +181,8 @@ class CapturePointStage(Stage):
             self.estimator.forget_motion()
             record.capture_point = None
             return
-        pose = record.support_pose
-        record.capture_point = self.estimator.update(
-            record.support_side, (pose.x, pose.y, pose.yaw), est.sole_in_ground(),
+        record.capture_point = self.estimator.update_from_tilt(
+            record.support_side, record.support_pose, est.roll, est.pitch,
             frame.joint_positions, record.planned_positions,
             None if record.step is None else record.step_phase)
 
@@ -216,23 +222,26 @@ class StepAdjustmentStage(Stage):
         if cp is None or step is None or step.final:
             record.speed_scale = self.controller.idle()
             return
-        support = record.support_pose
-        tick, period = record.tick, self._period
-        nominal = support.relative(step.target)
+        px, py, pyaw = record.support_pose
+        c, s = math.cos(pyaw), math.sin(pyaw)
+        target = step.target
+        # the nominal landing pose in the support-sole frame (support.relative(target))
+        tx, ty = target.x - px, target.y - py
+        nominal_yaw = wrap_angle(target.yaw - pyaw)
         decision = self.controller.step(
             (record.step_start_tick, step.swing_side), step.swing_side,
-            (nominal.x, nominal.y), nominal.yaw, cp.error,
-            (record.step_end_tick - tick) * period, record.step_phase)  # fmt: skip
+            (c * tx + s * ty, -s * tx + c * ty), nominal_yaw, cp.error,
+            (record.step_end_tick - record.tick) * self._period, record.step_phase)
         record.speed_scale = decision.speed_scale
         x, y = decision.target
+        # back in the world frame: support @ GroundPose(x, y, nominal_yaw)
         record.footstep_adjustment = FootstepAdjustment(
-            changed=decision.changed, target=support @ GroundPose(x, y, nominal.yaw),
-            decision=decision)
+            decision.changed, GroundPose(px + c * x - s * y, py + s * x + c * y,
+                                         pyaw + nominal_yaw), decision)  # fmt: skip
 
 
-@dataclass(frozen=True)
-class FootstepAdjustment:
-    """What the step adjustment changes in the running step this cycle.
+class FootstepAdjustment(NamedTuple):
+    """What the step adjustment changes in the running step this cycle (a named tuple).
 
     Attributes:
         changed: The landing point changed this cycle (the schedule moves the step, the
