@@ -158,12 +158,14 @@ class CapturePointEstimator:
                                   _top_rows(sole_in_ground), joints, fallback)  # fmt: skip
 
     def _measured_com(self, support: str, px: float, py: float, c: float, s: float,
-                      rows: tuple[float, ...], joints: np.ndarray,
+                      rows: tuple[float, ...], joints: np.ndarray | list[float],
                       fallback: np.ndarray) -> tuple[float, float]:
         """(1) from the support pose's position and ``cos, sin`` of its yaw.
 
         ``rows`` are the first two rows of ``R_ground_sole``, six floats, row-major.
         """
+        if isinstance(joints, np.ndarray):
+            joints = joints.tolist()  # one conversion, not twelve numpy scalars
         com, rl, pl, rr, pr = self.legs.com_and_soles(leg_angles("left", joints, fallback),
                                                       leg_angles("right", joints, fallback))
         r, p = (rl, pl) if support == "left" else (rr, pr)

@@ -28,8 +28,6 @@ from __future__ import annotations
 import math
 from typing import Any, NamedTuple
 
-import numpy as np
-
 from naogait.balance.angular_momentum import AngularMomentumController
 from naogait.balance.capture_point import CapturePointEstimator
 from naogait.balance.heading import HeadingHold
@@ -135,10 +133,11 @@ class StepTimingStage(Stage):
         vy = -s * float(x[1]) + c * float(y[1])
         cr, sr = math.cos(attitude.roll), math.sin(attitude.roll)
         cp, sp = math.cos(attitude.pitch), math.sin(attitude.pitch)
-        # rows 1 and 2 of R c, R = Ry(pitch) Rx(roll) (numpy's product: the same bits as
-        # ``attitude.sole_in_ground() @ c``); row 1 of R c_dot is cr vy (its z is 0)
-        com_y, com_z = (np.array([[0.0, cr, -sr], [-sp, cp * sr, cp * cr]])
-                        @ np.array([cx, cy, self._com_height])).tolist()  # fmt: skip
+        # rows 1 and 2 of R c, R = Ry(pitch) Rx(roll) = [[cp, sp sr, sp cr], [0, cr, -sr],
+        # [-sp, cp sr, cp cr]]; row 1 of R c_dot is cr vy (its z is 0)
+        h = self._com_height
+        com_y = cr * cy - sr * h
+        com_z = -sp * cx + cp * sr * cy + cp * cr * h
         # lateral component of w x (R c) with w = (roll_rate, pitch_rate, 0)
         com_vy = cr * vy - attitude.roll_rate * com_z
         target = step.target
