@@ -60,6 +60,10 @@ from naogait.physics import GRAVITY
 if TYPE_CHECKING:
     from naogait.model import NaoModel
 
+#: Builds a named tuple from a tuple of its fields without its Python-level ``__new__``
+#: (the per-cycle results).
+_new_tuple = tuple.__new__
+
 
 @dataclass(frozen=True)
 class AngularMomentumConfig:
@@ -292,18 +296,33 @@ class AngularMomentumController:
         pos_sx, pos_sy = cy_ * dx + sy_ * dy, -sy_ * dx + cy_ * dy
         vel_sx, vel_sy = cy_ * x1 + sy_ * y1, -sy_ * x1 + cy_ * y1
         k = self._k
+        # bounded_shift per plane, written out (the per-cycle path): a shift toward a side
+        # stops at its limit min/max(bound, bound - c_d / k), never beyond the position
         lo, hi = self._sagittal_bounds
-        app_x = bounded_shift(pos_sx, vel_sx, req_x, lo, hi, k)
+        if req_x > 0.0:
+            app_x = min(pos_sx + req_x, max(min(hi, hi - vel_sx / k), pos_sx)) - pos_sx
+        elif req_x < 0.0:
+            app_x = max(pos_sx + req_x, min(max(lo, lo - vel_sx / k), pos_sx)) - pos_sx
+        else:
+            app_x = 0.0
+        # frontal: in the outward coordinate o = s y (s = +1 left, -1 right), shift s req_y
         lo, hi = self._frontal_bounds
         if support == "left":
-            app_y = bounded_shift(pos_sy, vel_sy, req_y, lo, hi, k)
-        else:  # the outward coordinate o = -y
-            app_y = -bounded_shift(-pos_sy, -vel_sy, -req_y, lo, hi, k)
+            pos_o, vel_o, req_o = pos_sy, vel_sy, req_y
+        else:
+            pos_o, vel_o, req_o = -pos_sy, -vel_sy, -req_y
+        if req_o > 0.0:
+            app_o = min(pos_o + req_o, max(min(hi, hi - vel_o / k), pos_o)) - pos_o
+        elif req_o < 0.0:
+            app_o = max(pos_o + req_o, min(max(lo, lo - vel_o / k), pos_o)) - pos_o
+        else:
+            app_o = 0.0
+        app_y = app_o if support == "left" else -app_o
         # The shift back in the MPC frame: R(yaw) (app_x, app_y), added to the positions.
-        out = AngularMomentumOutput(
+        out = _new_tuple(AngularMomentumOutput, (
             (x0 + (cy_ * app_x - sy_ * app_y), x1, x2),
             (y0 + (sy_ * app_x + cy_ * app_y), y1, y2), (req_x, req_y), (app_x, app_y),
-            (abs(app_x - req_x) > 1e-15, abs(app_y - req_y) > 1e-15))  # fmt: skip
+            (abs(app_x - req_x) > 1e-15, abs(app_y - req_y) > 1e-15)))  # fmt: skip
         self.last = out
         return out
 

@@ -49,6 +49,10 @@ from naogait.model.kinematics import FastLegKinematics
 
 __all__ = ["CapturePointConfig", "CapturePointEstimate", "CapturePointEstimator"]
 
+#: Builds a named tuple from a tuple of its fields without its Python-level ``__new__``
+#: (the per-cycle results).
+_new_tuple = tuple.__new__
+
 
 @dataclass(frozen=True)
 class CapturePointConfig:
@@ -238,7 +242,7 @@ class CapturePointEstimator:
         self._sum = (sx + mx, sy + my, n + 1)
         nx, ny = self._nominal[support][index]
         error = (mx - nx, my - ny) if self._ready else (0.0, 0.0)
-        estimate = CapturePointEstimate((mx, my), (nx, ny), error)
+        estimate = _new_tuple(CapturePointEstimate, ((mx, my), (nx, ny), error))
         self.last = estimate
         return estimate
 

@@ -73,6 +73,10 @@ from naogait.physics import GRAVITY
 #: a pure function of its arguments (:class:`StepAdjustment` reuses its last answer).
 FootstepRegion = Callable[[str, float, float, float], tuple[float, float, bool]]
 
+#: Builds a named tuple from a tuple of its fields without its Python-level ``__new__``
+#: (the per-cycle results).
+_new_tuple = tuple.__new__
+
 __all__ = [
     "AdjustmentDecision",
     "FootstepRegion",
@@ -205,6 +209,8 @@ class StepAdjustment:
         # margins (forward, backward, left, right) of each support foot [m]
         self._margins = {side: (k * x_max, -k * x_min, k * y_max, -k * y_min)
                          for side, (x_min, x_max, y_min, y_max) in soles.items()}
+        # the same by swing side (the support is the other foot)
+        self._swing_margins = {other_side(side): m for side, m in self._margins.items()}
         self.omega = math.sqrt(gravity / com_height)
         c = self.config
         self._recovery_per_cycle = (1.0 - c.slowdown_factor) / c.slowdown_recovery * self.period
@@ -286,12 +292,14 @@ class StepAdjustment:
         else:
             growth = math.exp(self.omega * max(0.0, remaining))
             if phase <= c.retarget_end:
-                front, back, left, right = self._margins[other_side(swing_side)]
+                front, back, left, right = self._swing_margins[swing_side]
                 rx = max(0.0, ex - front) if ex > 0.0 else min(0.0, ex + back)
                 ry = max(0.0, ey - left) if ey > 0.0 else min(0.0, ey + right)
                 keep = c.gain * growth
-                x, y, shortfall = adjusted_footstep(self._region, swing_side, self._nominal, yaw,
-                                                    (keep * rx, keep * ry))  # fmt: skip
+                # adjusted_footstep(region, swing_side, nominal, yaw, (keep rx, keep ry))
+                want_x, want_y = self._nominal[0] + keep * rx, self._nominal[1] + keep * ry
+                x, y, clipped = self._region(swing_side, want_x, want_y, yaw)
+                shortfall = math.hypot(want_x - x, want_y - y) if clipped else 0.0
                 if (abs(x - previous[0]) > self._MIN_CHANGE
                         or abs(y - previous[1]) > self._MIN_CHANGE):  # fmt: skip
                     self._target = (x, y)
@@ -299,9 +307,10 @@ class StepAdjustment:
         offset = (target[0] - self._nominal[0], target[1] - self._nominal[1])
         if math.hypot(offset[0], offset[1]) > c.slowdown_distance:
             self._scale = min(self._scale, c.slowdown_factor)
-        else:
-            self._recover()
-        decision = AdjustmentDecision(target, offset, (ex, ey), (ex * growth, ey * growth),
-                                      shortfall, target != previous, self._scale)
+        else:  # _recover()
+            self._scale = min(1.0, self._scale + self._recovery_per_cycle)
+        decision = _new_tuple(AdjustmentDecision, (
+            target, offset, (ex, ey), (ex * growth, ey * growth), shortfall,
+            target != previous, self._scale))
         self.last = decision
         return decision

@@ -52,12 +52,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
 from naogait.balance.lipm import (
-    apex_exchange_time,
-    apex_phase,
     crossing_position,
-    energy_relative_to,
     nominal_target_energy,
-    orbital_energy,
     pendulum_rate,
     time_to_reach,
 )
@@ -69,6 +65,10 @@ from naogait.physics import GRAVITY
 if TYPE_CHECKING:
     from naogait.model import NaoModel
 
+
+#: Builds a named tuple from a tuple of its fields without its Python-level ``__new__``
+#: (the per-cycle results).
+_new_tuple = tuple.__new__
 
 #: The exchange counts as due when it is less than this many periods away: in this cycle or
 #: the next (a convention of the call interface, not a tunable).
@@ -172,16 +172,31 @@ def predict_exchange(position: float, velocity: float, step_length: float, targe
     Returns:
         The prediction; finite for finite input (see the module docstring for the branches).
     """
-    energy = orbital_energy(position, velocity, k)
-    energy_next = energy_relative_to(position, velocity, k, step_length)
-    phase = apex_phase(position, velocity, k)
-    if phase is not None:
-        t_n, apex = phase
-        t_s = apex_exchange_time(apex, k, step_length, target_energy)
-        if t_s is None:
-            return ExchangePrediction(0.0, OrbitStatus.TARGET_BELOW_ORBIT, energy, energy_next)
-        remaining = _clip(t_s - t_n, horizon)
-        return ExchangePrediction(remaining, OrbitStatus.ON_ORBIT, energy, energy_next)
+    # The lipm helpers written out for the on-orbit branch (every cycle of a normal step):
+    # orbital_energy, energy_relative_to (5.11, 5.18), apex_phase (5.16-5.17) and
+    # apex_exchange_time (5.19), the same expressions.
+    kk = k * k
+    vv = velocity * velocity
+    energy = 0.5 * (vv - kk * position * position)
+    d = position - step_length
+    energy_next = 0.5 * (vv - kk * d * d)
+    if position > 0.0:
+        ratio = velocity / (k * position)
+        if abs(ratio) < 1.0:
+            t_n = math.atanh(ratio) / k
+            apex = position / math.cosh(k * t_n)
+            arg = (2.0 * target_energy + kk * (step_length * step_length + apex * apex)) / (
+                2.0 * apex * k * k * step_length)
+            if not arg >= 1.0:
+                return _new_tuple(ExchangePrediction, (
+                    0.0, OrbitStatus.TARGET_BELOW_ORBIT, energy, energy_next))
+            remaining = math.acosh(arg) / k - t_n
+            if remaining > horizon:  # _clip
+                remaining = horizon
+            elif remaining < -horizon:
+                remaining = -horizon
+            return _new_tuple(ExchangePrediction, (
+                remaining, OrbitStatus.ON_ORBIT, energy, energy_next))
     if position <= 0.0:
         status = OrbitStatus.BEYOND_EDGE
     elif velocity > 0.0:
@@ -330,7 +345,10 @@ class StepTimingController:
                        and isfinite(time_to_exchange)
                        and ankle_distance >= c.min_ankle_distance)  # fmt: skip
         if target_energy is None and geometry_ok:
-            target_energy = self._memo_target_energy(ankle_distance)
+            key, target_energy = self._energy_memo  # E_t again only for another distance
+            if ankle_distance != key:
+                target_energy = self.target_energy(ankle_distance)
+                self._energy_memo = (ankle_distance, target_energy)
         if (not geometry_ok or target_energy is None or not isfinite(target_energy)):
             decision = StepTimingDecision(
                 delay=False, delay_time=0.0, reason=DelayReason.NONE, predicted_remaining=0.0,
@@ -354,16 +372,8 @@ class StepTimingController:
             delay, reason = False, DelayReason.LIMIT_REACHED
         if delay:
             self._step_delay += self.period
-        decision = StepTimingDecision(
+        decision = _new_tuple(StepTimingDecision, (
             delay, self.period if delay else 0.0, reason, remaining, time_to_exchange, status,
-            energy, energy_next, target_energy, progress, self._step_delay)
+            energy, energy_next, target_energy, progress, self._step_delay))
         self.last = decision
         return decision
-
-    def _memo_target_energy(self, ankle_distance: float) -> float:
-        """:meth:`target_energy`, computed again only when the ankle distance changes."""
-        key, value = self._energy_memo
-        if ankle_distance != key:
-            value = self.target_energy(ankle_distance)
-            self._energy_memo = (ankle_distance, value)
-        return value

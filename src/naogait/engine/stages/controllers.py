@@ -33,8 +33,16 @@ from naogait.balance.capture_point import CapturePointEstimator
 from naogait.balance.heading import HeadingHold
 from naogait.balance.step_adjustment import AdjustmentDecision, StepAdjustment
 from naogait.balance.step_timing import StepTimingController
+from naogait.balance.supervisor import LoopMode
 from naogait.engine.stage import Stage
 from naogait.walk.ground import GroundPose, wrap_angle
+
+#: Builds a named tuple from a tuple of its fields without its Python-level ``__new__``
+#: (the per-cycle results).
+_new_tuple = tuple.__new__
+
+#: ``loop_mode.closed`` is ``loop_mode is _CLOSED`` (no property call per stage).
+_CLOSED = LoopMode.CLOSED_LOOP
 
 __all__ = [
     "AngularMomentumStage",
@@ -70,7 +78,7 @@ class AngularMomentumStage(Stage):
     def update(self, record: Any) -> None:
         """Shift the start state by ``P theta T`` per plane, within the phase-space bounds."""
         est = record.attitude
-        if record.loop_mode.closed and est is not None:
+        if record.loop_mode is _CLOSED and est is not None:
             com_x, com_y = record.com_state_start  # the MPC's own floats: finite
             out = self.controller.step_values(est.roll, est.pitch, com_x, com_y,
                                               record.support_pose, record.support_side)
@@ -120,7 +128,7 @@ class StepTimingStage(Stage):
     def update(self, record: Any) -> None:
         """One cycle of the timing rule, or ``None``."""
         step = record.step
-        if not (record.loop_mode.closed and record.attitude is not None and step is not None):
+        if not (record.loop_mode is _CLOSED and record.attitude is not None and step is not None):
             record.exchange_timing = None
             return
         x, y = record.com_state_corrected
@@ -175,7 +183,7 @@ class CapturePointStage(Stage):
     def update(self, record: Any) -> None:
         """(1)-(2) of :mod:`naogait.balance.capture_point`, or ``None``."""
         est, frame = record.attitude, record.sensor_frame
-        if not (record.loop_mode.closed and est is not None and not est.held
+        if not (record.loop_mode is _CLOSED and est is not None and not est.held
                 and frame is not None):  # fmt: skip
             self.estimator.forget_motion()
             record.capture_point = None
@@ -234,9 +242,9 @@ class StepAdjustmentStage(Stage):
         record.speed_scale = decision.speed_scale
         x, y = decision.target
         # back in the world frame: support @ GroundPose(x, y, nominal_yaw)
-        record.footstep_adjustment = FootstepAdjustment(
+        record.footstep_adjustment = _new_tuple(FootstepAdjustment, (
             decision.changed, GroundPose(px + c * x - s * y, py + s * x + c * y,
-                                         pyaw + nominal_yaw), decision)  # fmt: skip
+                                         pyaw + nominal_yaw), decision))  # fmt: skip
 
 
 class FootstepAdjustment(NamedTuple):
@@ -283,7 +291,7 @@ class HeadingStage(Stage):
         """Eq. (1)-(2) of :mod:`naogait.balance.heading`."""
         hold = self.hold
         correction = self._correction
-        if not (record.loop_mode.closed and record.attitude is not None):
+        if not (record.loop_mode is _CLOSED and record.attitude is not None):
             hold.reset()
             correction = 0.0
         else:
