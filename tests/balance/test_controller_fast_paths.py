@@ -1,0 +1,206 @@
+"""The balance controllers' per-cycle paths against independent references.
+
+The per-cycle paths write out in floats what the references compute with numpy or with the
+small helpers they call (:mod:`naogait.balance.lipm`, ``bounded_shift``,
+``adjusted_footstep``, ``Ry(pitch) Rx(roll)``); each is compared here on random inputs with
+the reference kept in the test.
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from naogait.balance.angular_momentum import (
+    AngularMomentumController,
+    angular_momentum_shift,
+    bounded_shift,
+)
+from naogait.balance.capture_point import CapturePointEstimator
+from naogait.balance.lipm import (
+    apex_exchange_time,
+    apex_phase,
+    crossing_position,
+    energy_relative_to,
+    orbital_energy,
+    pendulum_rate,
+    time_to_reach,
+)
+from naogait.balance.step_adjustment import StepAdjustment, StepAdjustmentConfig
+from naogait.balance.step_timing import OrbitStatus, predict_exchange
+from naogait.balance.supervisor import LoopMode
+from naogait.engine.stages.controllers import StepTimingStage
+from naogait.model.joints import JOINT_INDEX, JOINT_NAMES
+from naogait.model.kinematics import FastLegKinematics
+from naogait.model.nao import NaoModel
+from naogait.model.postures import WALKING_COM_HEIGHT, WALKING_UPPER_BODY
+from naogait.model.transforms import rot_x, rot_y, rot_z
+from naogait.walk.ground import GroundPose
+
+PERIOD = 0.01
+MODEL = NaoModel.default()
+K = pendulum_rate(WALKING_COM_HEIGHT)
+
+
+def reference_shift(ctrl: AngularMomentumController, roll, pitch, com_x, com_y, pose,
+                    support):
+    """The shift with numpy rotations and ``bounded_shift`` per plane."""
+    c = ctrl.config
+    req = np.array(angular_momentum_shift(roll, pitch, c.gain_sagittal, c.gain_frontal,
+                                          ctrl.period, c.tilt_deadband))  # fmt: skip
+    rot = rot_z(pose[2])[:2, :2]
+    pos = rot.T @ (np.array([com_x[0], com_y[0]]) - np.array(pose[:2]))
+    vel = rot.T @ np.array([com_x[1], com_y[1]])
+    app_x = bounded_shift(pos[0], vel[0], req[0], *ctrl.sagittal_bounds, ctrl._k)
+    app_y = bounded_shift(pos[1], vel[1], req[1], *ctrl.frontal_bounds(support), ctrl._k)
+    new = np.array([com_x[0], com_y[0]]) + rot @ np.array([app_x, app_y])
+    return new, req, np.array([app_x, app_y])
+
+
+def test_angular_momentum_step_values_is_the_reference():
+    rng = np.random.default_rng(3)
+    ctrl = AngularMomentumController(MODEL, PERIOD)
+    bounded = 0
+    for _ in range(3000):
+        roll, pitch = rng.normal(0.0, 0.3, 2)
+        yaw = rng.uniform(-4.0, 4.0)
+        pose = (rng.normal(0.0, 0.5), rng.normal(0.0, 0.5), yaw)
+        local = rng.normal(0.0, 0.06, 2)  # CoM near the sole, velocities up to ~1 m/s
+        world = np.array(pose[:2]) + rot_z(yaw)[:2, :2] @ local
+        vel = rng.normal(0.0, 0.4, 2)
+        com_x = (float(world[0]), float(vel[0]), float(rng.normal()))
+        com_y = (float(world[1]), float(vel[1]), float(rng.normal()))
+        support = "left" if rng.random() < 0.5 else "right"
+        out = ctrl.step_values(roll, pitch, com_x, com_y, pose, support)
+        new, req, app = reference_shift(ctrl, roll, pitch, com_x, com_y, pose, support)
+        np.testing.assert_allclose(out.applied, app, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(out.requested, req, rtol=0, atol=0)
+        np.testing.assert_allclose([out.x_state[0], out.y_state[0]], new, rtol=0, atol=1e-14)
+        assert out.x_state[1:] == com_x[1:] and out.y_state[1:] == com_y[1:]
+        bounded += any(out.bounded)
+        checked = ctrl.step(roll, pitch, np.array(com_x), np.array(com_y), pose, support)
+        assert checked == out  # the checked API takes the same path
+        np.testing.assert_array_equal(checked.com_x, out.x_state)
+    assert 300 < bounded < 2700  # both regimes were exercised
+
+
+def reference_prediction(position, velocity, step_length, target_energy, k, horizon):
+    """predict_exchange composed of the lipm helpers."""
+    energy = orbital_energy(position, velocity, k)
+    energy_next = energy_relative_to(position, velocity, k, step_length)
+    phase = apex_phase(position, velocity, k)
+    if phase is not None:
+        t_n, apex = phase
+        t_s = apex_exchange_time(apex, k, step_length, target_energy)
+        if t_s is None:
+            return 0.0, OrbitStatus.TARGET_BELOW_ORBIT, energy, energy_next
+        return min(max(t_s - t_n, -horizon), horizon), OrbitStatus.ON_ORBIT, energy, energy_next
+    if position <= 0.0:
+        status = OrbitStatus.BEYOND_EDGE
+    elif velocity > 0.0:
+        status = OrbitStatus.NO_APEX_INWARD
+    else:
+        status = OrbitStatus.ESCAPING_OUTWARD
+    t = time_to_reach(position, velocity, k,
+                      crossing_position(position, velocity, k, step_length, target_energy))
+    return horizon if t is None else min(max(t, -horizon), horizon), status, energy, energy_next
+
+
+def test_predict_exchange_is_the_lipm_composition():
+    rng = np.random.default_rng(4)
+    statuses = set()
+    for _ in range(5000):
+        position = rng.normal(0.05, 0.05)
+        velocity = rng.normal(0.0, 0.3)
+        step_length = rng.uniform(0.1, 0.3)
+        target = rng.normal(-0.05, 0.05)
+        got = predict_exchange(position, velocity, step_length, target, K, 1.0)
+        want = reference_prediction(position, velocity, step_length, target, K, 1.0)
+        assert tuple(got) == want  # bit for bit
+        statuses.add(got.status)
+    assert statuses >= {OrbitStatus.ON_ORBIT, OrbitStatus.TARGET_BELOW_ORBIT,
+                        OrbitStatus.BEYOND_EDGE, OrbitStatus.NO_APEX_INWARD}  # fmt: skip
+
+
+class _Recorder:
+    """A step-timing controller that keeps its arguments."""
+
+    def step(self, *args):
+        self.args = args
+        return "decision"
+
+
+def test_step_timing_stage_tilts_the_com_as_the_rotation_matrix():
+    rng = np.random.default_rng(5)
+    height = WALKING_COM_HEIGHT
+    ctrl = _Recorder()
+    stage = StepTimingStage(ctrl, PERIOD, height)  # type: ignore[arg-type]
+    for _ in range(2000):
+        roll, pitch, roll_rate, pitch_rate = rng.normal(0.0, 0.2, 4)
+        support = GroundPose(*rng.normal(0.0, 0.5, 2), rng.uniform(-4.0, 4.0))
+        target = GroundPose(*rng.normal(0.0, 0.5, 2), rng.uniform(-4.0, 4.0))
+        x = tuple(float(v) for v in rng.normal(0.0, 0.5, 3))
+        y = tuple(float(v) for v in rng.normal(0.0, 0.5, 3))
+        record = SimpleNamespace(
+            tick=10, step_end_tick=25, loop_mode=LoopMode.CLOSED_LOOP, support_side="left",
+            attitude=SimpleNamespace(roll=roll, pitch=pitch, roll_rate=roll_rate,
+                                     pitch_rate=pitch_rate),
+            support_pose=support, step=SimpleNamespace(target=target),
+            com_state_corrected=(x, y))  # fmt: skip
+        stage.update(record)
+        assert record.exchange_timing == "decision"
+        com_y, com_vy, side, next_ankle_y, remaining = ctrl.args
+        # reference: the sole frame by GroundPose, the tilt by the numpy rotation matrix
+        rot = rot_y(pitch) @ rot_x(roll)
+        com = rot @ np.array([*support.local_point(x[0], y[0]), height])
+        vel = rot @ np.array([*support.local_vector(x[1], y[1]), 0.0])
+        omega = np.array([roll_rate, pitch_rate, 0.0])
+        assert com_y == pytest.approx(com[1], rel=0, abs=1e-15)
+        assert com_vy == pytest.approx((vel + np.cross(omega, com))[1], rel=0, abs=1e-14)
+        assert next_ankle_y == support.relative(target).y
+        assert (side, remaining) == ("left", 15 * PERIOD)
+
+
+def test_capture_point_from_tilt_is_the_matrix_path():
+    pose = WALKING_UPPER_BODY
+    stance = np.zeros(len(JOINT_NAMES))
+    for name, value in pose.items():
+        stance[JOINT_INDEX[name]] = value
+    legs = FastLegKinematics(MODEL, stance)
+    fast = CapturePointEstimator(legs, PERIOD, K)
+    matrix = CapturePointEstimator(legs, PERIOD, K)
+    rng = np.random.default_rng(6)
+    for i in range(300):
+        joints = stance + rng.normal(0.0, 0.05, len(stance))
+        if i % 7 == 0:
+            joints[JOINT_INDEX["LKneePitch"]] = math.nan  # a missing reading: the fallback's
+        roll, pitch = rng.normal(0.0, 0.1, 2)
+        support = "left" if (i // 25) % 2 == 0 else "right"
+        sole = GroundPose(0.01 * i, 0.0, 0.002 * i)
+        phase = None if i % 50 == 49 else (i % 25) / 25
+        a = fast.update_from_tilt(support, sole, roll, pitch, joints, stance, phase)
+        b = matrix.update(support, sole, rot_y(pitch) @ rot_x(roll), joints, stance, phase)
+        assert a == b  # bit for bit: the matrix's entries are the same products
+        assert all(math.isfinite(v) for v in (*a.measured, *a.error))
+
+
+def test_step_adjustment_asks_the_region_again_only_for_another_question():
+    calls = []
+
+    def region(side, x, y, yaw):
+        calls.append((side, x, y, yaw))
+        return min(x, 0.05), y, x > 0.05
+
+    soles = {"left": (-0.05, 0.1, -0.04, 0.05), "right": (-0.05, 0.1, -0.05, 0.04)}
+    adj = StepAdjustment(region, soles, PERIOD, StepAdjustmentConfig(), com_height=0.26)
+    first = adj.step((1, "right"), "right", (0.02, -0.1), 0.0, (0.0, 0.0), 0.2, 0.1)
+    again = adj.step((1, "right"), "right", (0.02, -0.1), 0.0, (0.0, 0.0), 0.19, 0.2)
+    assert len(calls) == 1 and first.target == again.target == (0.02, -0.1)
+    far = adj.step((1, "right"), "right", (0.02, -0.1), 0.0, (0.2, 0.0), 0.18, 0.3)
+    assert len(calls) == 2 and far.target[0] == 0.05 and far.shortfall > 0.0
+    adj.region = lambda side, x, y, yaw: (x, y, False)  # another region: asked afresh
+    moved = adj.step((1, "right"), "right", (0.02, -0.1), 0.0, (0.2, 0.0), 0.18, 0.3)
+    assert len(calls) == 2 and moved.target[0] > 0.05 and moved.shortfall == 0.0
