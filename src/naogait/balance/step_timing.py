@@ -49,15 +49,11 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 from naogait.balance.lipm import (
-    apex_exchange_time,
-    apex_phase,
     crossing_position,
-    energy_relative_to,
     nominal_target_energy,
-    orbital_energy,
     pendulum_rate,
     time_to_reach,
 )
@@ -69,6 +65,10 @@ from naogait.physics import GRAVITY
 if TYPE_CHECKING:
     from naogait.model import NaoModel
 
+
+#: Builds a named tuple from a tuple of its fields without its Python-level ``__new__``
+#: (the per-cycle results).
+_new_tuple = tuple.__new__
 
 #: The exchange counts as due when it is less than this many periods away: in this cycle or
 #: the next (a convention of the call interface, not a tunable).
@@ -140,9 +140,8 @@ class DelayReason(enum.Enum):
     LIMIT_REACHED = "limit_reached"
 
 
-@dataclass(frozen=True)
-class ExchangePrediction:
-    """Result of :func:`predict_exchange`.
+class ExchangePrediction(NamedTuple):
+    """Result of :func:`predict_exchange` (an immutable named tuple).
 
     Attributes:
         remaining: Predicted time to the support exchange dt_s [s], clipped to the horizon;
@@ -173,16 +172,31 @@ def predict_exchange(position: float, velocity: float, step_length: float, targe
     Returns:
         The prediction; finite for finite input (see the module docstring for the branches).
     """
-    energy = orbital_energy(position, velocity, k)
-    energy_next = energy_relative_to(position, velocity, k, step_length)
-    phase = apex_phase(position, velocity, k)
-    if phase is not None:
-        t_n, apex = phase
-        t_s = apex_exchange_time(apex, k, step_length, target_energy)
-        if t_s is None:
-            return ExchangePrediction(0.0, OrbitStatus.TARGET_BELOW_ORBIT, energy, energy_next)
-        remaining = _clip(t_s - t_n, horizon)
-        return ExchangePrediction(remaining, OrbitStatus.ON_ORBIT, energy, energy_next)
+    # The lipm helpers written out for the on-orbit branch (every cycle of a normal step):
+    # orbital_energy, energy_relative_to (5.11, 5.18), apex_phase (5.16-5.17) and
+    # apex_exchange_time (5.19), the same expressions.
+    kk = k * k
+    vv = velocity * velocity
+    energy = 0.5 * (vv - kk * position * position)
+    d = position - step_length
+    energy_next = 0.5 * (vv - kk * d * d)
+    if position > 0.0:
+        ratio = velocity / (k * position)
+        if abs(ratio) < 1.0:
+            t_n = math.atanh(ratio) / k
+            apex = position / math.cosh(k * t_n)
+            arg = (2.0 * target_energy + kk * (step_length * step_length + apex * apex)) / (
+                2.0 * apex * k * k * step_length)
+            if not arg >= 1.0:
+                return _new_tuple(ExchangePrediction, (
+                    0.0, OrbitStatus.TARGET_BELOW_ORBIT, energy, energy_next))
+            remaining = math.acosh(arg) / k - t_n
+            if remaining > horizon:  # _clip
+                remaining = horizon
+            elif remaining < -horizon:
+                remaining = -horizon
+            return _new_tuple(ExchangePrediction, (
+                remaining, OrbitStatus.ON_ORBIT, energy, energy_next))
     if position <= 0.0:
         status = OrbitStatus.BEYOND_EDGE
     elif velocity > 0.0:
@@ -199,9 +213,8 @@ def _clip(value: float, limit: float) -> float:
     return limit if value > limit else (-limit if value < -limit else value)
 
 
-@dataclass(frozen=True)
-class StepTimingDecision:
-    """Output of one :meth:`StepTimingController.step`.
+class StepTimingDecision(NamedTuple):
+    """Output of one :meth:`StepTimingController.step` (an immutable named tuple).
 
     Attributes:
         delay: True when the engine must move the scheduled exchange ``delay_time`` later.
@@ -271,6 +284,8 @@ class StepTimingController:
         self._k = pendulum_rate(self.com_height, self.gravity)
         self._support: str | None = None
         self._step_delay = 0.0
+        # E_t of the last ankle distance: ``(ankle_distance, E_t)`` (steps repeat it)
+        self._energy_memo: tuple[float, float] = (math.nan, math.nan)
         self.last: StepTimingDecision | None = None
 
     @property
@@ -325,25 +340,30 @@ class StepTimingController:
         velocity = inward * com_vy
         step_length = inward * (next_edge - edge)
         ankle_distance = inward * next_ankle_y
-        finite = all(math.isfinite(v) for v in (com_y, com_vy, next_ankle_y, time_to_exchange))
-        geometry_ok = finite and ankle_distance >= c.min_ankle_distance
+        isfinite = math.isfinite
+        geometry_ok = (isfinite(com_y) and isfinite(com_vy) and isfinite(next_ankle_y)
+                       and isfinite(time_to_exchange)
+                       and ankle_distance >= c.min_ankle_distance)  # fmt: skip
         if target_energy is None and geometry_ok:
-            target_energy = self.target_energy(ankle_distance)
-        if (not geometry_ok or target_energy is None or not math.isfinite(target_energy)):
+            key, target_energy = self._energy_memo  # E_t again only for another distance
+            if ankle_distance != key:
+                target_energy = self.target_energy(ankle_distance)
+                self._energy_memo = (ankle_distance, target_energy)
+        if (not geometry_ok or target_energy is None or not isfinite(target_energy)):
             decision = StepTimingDecision(
                 delay=False, delay_time=0.0, reason=DelayReason.NONE, predicted_remaining=0.0,
-                scheduled_remaining=time_to_exchange if math.isfinite(time_to_exchange) else 0.0,
+                scheduled_remaining=time_to_exchange if isfinite(time_to_exchange) else 0.0,
                 status=OrbitStatus.INVALID_GEOMETRY, energy=0.0, energy_next=0.0,
                 target_energy=target_energy if target_energy is not None
-                and math.isfinite(target_energy) else 0.0,
+                and isfinite(target_energy) else 0.0,
                 progress=0.0, step_delay=self._step_delay)  # fmt: skip
             self.last = decision
             return decision
-        pred = predict_exchange(position, velocity, step_length, target_energy, self._k,
-                                c.prediction_horizon)  # fmt: skip
+        remaining, status, energy, energy_next = predict_exchange(
+            position, velocity, step_length, target_energy, self._k, c.prediction_horizon)
         progress = position / step_length
         reason = DelayReason.NONE
-        if pred.remaining - time_to_exchange > c.sensorimotor_lag:
+        if remaining - time_to_exchange > c.sensorimotor_lag:
             reason = DelayReason.LATE_PREDICTION
         elif time_to_exchange < _DUE_PERIODS * self.period and progress < c.min_progress:
             reason = DelayReason.INSUFFICIENT_PROGRESS
@@ -352,10 +372,8 @@ class StepTimingController:
             delay, reason = False, DelayReason.LIMIT_REACHED
         if delay:
             self._step_delay += self.period
-        decision = StepTimingDecision(
-            delay=delay, delay_time=self.period if delay else 0.0, reason=reason,
-            predicted_remaining=pred.remaining, scheduled_remaining=time_to_exchange,
-            status=pred.status, energy=pred.energy, energy_next=pred.energy_next,
-            target_energy=target_energy, progress=progress, step_delay=self._step_delay)
+        decision = _new_tuple(StepTimingDecision, (
+            delay, self.period if delay else 0.0, reason, remaining, time_to_exchange, status,
+            energy, energy_next, target_energy, progress, self._step_delay))
         self.last = decision
         return decision

@@ -25,18 +25,24 @@ fields (the unshifted state, no delay, no correction).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
-
-import numpy as np
+import math
+from typing import Any, NamedTuple
 
 from naogait.balance.angular_momentum import AngularMomentumController
 from naogait.balance.capture_point import CapturePointEstimator
 from naogait.balance.heading import HeadingHold
 from naogait.balance.step_adjustment import AdjustmentDecision, StepAdjustment
 from naogait.balance.step_timing import StepTimingController
+from naogait.balance.supervisor import LoopMode
 from naogait.engine.stage import Stage
-from naogait.walk.ground import GroundPose
+from naogait.walk.ground import GroundPose, wrap_angle
+
+#: Builds a named tuple from a tuple of its fields without its Python-level ``__new__``
+#: (the per-cycle results).
+_new_tuple = tuple.__new__
+
+#: ``loop_mode.closed`` is ``loop_mode is _CLOSED`` (no property call per stage).
+_CLOSED = LoopMode.CLOSED_LOOP
 
 __all__ = [
     "AngularMomentumStage",
@@ -72,11 +78,11 @@ class AngularMomentumStage(Stage):
     def update(self, record: Any) -> None:
         """Shift the start state by ``P theta T`` per plane, within the phase-space bounds."""
         est = record.attitude
-        if record.loop_mode.closed and est is not None:
-            com_x, com_y = record.com_state_start
-            out = self.controller.step(est.roll, est.pitch, com_x, com_y, record.support_pose,
-                                       record.support_side)  # fmt: skip
-            record.com_state_corrected = (out.com_x, out.com_y)
+        if record.loop_mode is _CLOSED and est is not None:
+            com_x, com_y = record.com_state_start  # the MPC's own floats: finite
+            out = self.controller.step_values(est.roll, est.pitch, com_x, com_y,
+                                              record.support_pose, record.support_side)
+            record.com_state_corrected = (out.x_state, out.y_state)
             record.com_shift = out
         else:
             record.com_state_corrected = record.com_state_start
@@ -122,21 +128,29 @@ class StepTimingStage(Stage):
     def update(self, record: Any) -> None:
         """One cycle of the timing rule, or ``None``."""
         step = record.step
-        if not (record.loop_mode.closed and record.attitude is not None and step is not None):
+        if not (record.loop_mode is _CLOSED and record.attitude is not None and step is not None):
             record.exchange_timing = None
             return
-        support = record.support_pose
         x, y = record.com_state_corrected
+        px, py, yaw = record.support_pose
         attitude = record.attitude
-        cx, cy = support.local_point(float(x[0]), float(y[0]))
-        vx, vy = support.local_vector(float(x[1]), float(y[1]))
-        rot = attitude.sole_in_ground()
-        com = rot @ np.array([cx, cy, self._com_height])
-        velocity = rot @ np.array([vx, vy, 0.0])
+        c, s = math.cos(yaw), math.sin(yaw)
+        # planned CoM and its velocity in the support-sole frame: R(-yaw) (c - p), R(-yaw) v
+        dx, dy = float(x[0]) - px, float(y[0]) - py
+        cx, cy = c * dx + s * dy, -s * dx + c * dy
+        vy = -s * float(x[1]) + c * float(y[1])
+        cr, sr = math.cos(attitude.roll), math.sin(attitude.roll)
+        cp, sp = math.cos(attitude.pitch), math.sin(attitude.pitch)
+        # rows 1 and 2 of R c, R = Ry(pitch) Rx(roll) = [[cp, sp sr, sp cr], [0, cr, -sr],
+        # [-sp, cp sr, cp cr]]; row 1 of R c_dot is cr vy (its z is 0)
+        h = self._com_height
+        com_y = cr * cy - sr * h
+        com_z = -sp * cx + cp * sr * cy + cp * cr * h
         # lateral component of w x (R c) with w = (roll_rate, pitch_rate, 0)
-        com_vy = float(velocity[1]) - attitude.roll_rate * float(com[2])
-        com_y = float(com[1])
-        next_ankle_y = support.relative(step.target).y
+        com_vy = cr * vy - attitude.roll_rate * com_z
+        target = step.target
+        tx, ty = target.x - px, target.y - py
+        next_ankle_y = -s * tx + c * ty  # support.relative(step.target).y
         time_to_exchange = (record.step_end_tick - record.tick) * self._period
         record.exchange_timing = self.controller.step(com_y, com_vy, record.support_side,
                                                       next_ankle_y, time_to_exchange)
@@ -169,14 +183,13 @@ class CapturePointStage(Stage):
     def update(self, record: Any) -> None:
         """(1)-(2) of :mod:`naogait.balance.capture_point`, or ``None``."""
         est, frame = record.attitude, record.sensor_frame
-        if not (record.loop_mode.closed and est is not None and not est.held
+        if not (record.loop_mode is _CLOSED and est is not None and not est.held
                 and frame is not None):  # fmt: skip
             self.estimator.forget_motion()
             record.capture_point = None
             return
-        pose = record.support_pose
-        record.capture_point = self.estimator.update(
-            record.support_side, (pose.x, pose.y, pose.yaw), est.sole_in_ground(),
+        record.capture_point = self.estimator.update_from_tilt(
+            record.support_side, record.support_pose, est.roll, est.pitch,
             frame.joint_positions, record.planned_positions,
             None if record.step is None else record.step_phase)
 
@@ -216,23 +229,26 @@ class StepAdjustmentStage(Stage):
         if cp is None or step is None or step.final:
             record.speed_scale = self.controller.idle()
             return
-        support = record.support_pose
-        tick, period = record.tick, self._period
-        nominal = support.relative(step.target)
+        px, py, pyaw = record.support_pose
+        c, s = math.cos(pyaw), math.sin(pyaw)
+        target = step.target
+        # the nominal landing pose in the support-sole frame (support.relative(target))
+        tx, ty = target.x - px, target.y - py
+        nominal_yaw = wrap_angle(target.yaw - pyaw)
         decision = self.controller.step(
             (record.step_start_tick, step.swing_side), step.swing_side,
-            (nominal.x, nominal.y), nominal.yaw, cp.error,
-            (record.step_end_tick - tick) * period, record.step_phase)  # fmt: skip
+            (c * tx + s * ty, -s * tx + c * ty), nominal_yaw, cp.error,
+            (record.step_end_tick - record.tick) * self._period, record.step_phase)
         record.speed_scale = decision.speed_scale
         x, y = decision.target
-        record.footstep_adjustment = FootstepAdjustment(
-            changed=decision.changed, target=support @ GroundPose(x, y, nominal.yaw),
-            decision=decision)
+        # back in the world frame: support @ GroundPose(x, y, nominal_yaw)
+        record.footstep_adjustment = _new_tuple(FootstepAdjustment, (
+            decision.changed, GroundPose(px + c * x - s * y, py + s * x + c * y,
+                                         pyaw + nominal_yaw), decision))  # fmt: skip
 
 
-@dataclass(frozen=True)
-class FootstepAdjustment:
-    """What the step adjustment changes in the running step this cycle.
+class FootstepAdjustment(NamedTuple):
+    """What the step adjustment changes in the running step this cycle (a named tuple).
 
     Attributes:
         changed: The landing point changed this cycle (the schedule moves the step, the
@@ -275,7 +291,7 @@ class HeadingStage(Stage):
         """Eq. (1)-(2) of :mod:`naogait.balance.heading`."""
         hold = self.hold
         correction = self._correction
-        if not (record.loop_mode.closed and record.attitude is not None):
+        if not (record.loop_mode is _CLOSED and record.attitude is not None):
             hold.reset()
             correction = 0.0
         else:
