@@ -3,7 +3,8 @@
 The ``telemetry`` stage runs last and gathers the cycle's fields into a
 :class:`WalkTelemetry` (``WalkEngine.telemetry``). The sole poses of the support and of the
 landing target are world matrices computed once per step, shared (read-only) by the records
-of the step's cycles.
+of the step's cycles. The vector fields of one record are read-only views of one array made
+for that record: a record stays as it was after later cycles.
 """
 
 from __future__ import annotations
@@ -22,13 +23,13 @@ from naogait.walk.path import PathProgress
 
 __all__ = ["TelemetryStage", "WalkTelemetry"]
 
-_NAN2 = np.full(2, np.nan)
-_NAN2.setflags(write=False)
-
-
 def _readonly(arr: np.ndarray) -> np.ndarray:
     arr.setflags(write=False)
     return arr
+
+
+_new = object.__new__
+_set = object.__setattr__
 
 
 @dataclass(frozen=True)
@@ -139,6 +140,11 @@ class TelemetryStage(Stage):
     Without sensing (every frame ``None`` so far, or ``open_loop``) the balance fields keep
     their defaults.
 
+    The record is built from plain floats: the vector fields are read-only views of one
+    float array per cycle (one allocation instead of a dozen), and the frozen record gets
+    its complete field dict at once (:func:`_telemetry`) instead of the generated
+    ``__init__``'s one ``object.__setattr__`` per field.
+
     Args:
         period: Control period [s].
         com_height: CoM height of the gait [m].
@@ -176,44 +182,76 @@ class TelemetryStage(Stage):
             self._target_matrix = _readonly(adjust.target.matrix())
         support_m = self._support_matrix
         side = record.support_side
-        swing_m = support_m @ record.swing_in_support
+        swing_m = _readonly(support_m @ record.swing_in_support)
         left, right = (support_m, swing_m) if side == "left" else (swing_m, support_m)
-        sx, sy = record.com_state
+        com_x, com_y = record.com_state
+        (x0, x1, x2), (y0, y1, y2) = com_x.tolist(), com_y.tolist()
         h_over_g = self._h_over_g
         ref = record.zmp_reference
         odo = record.odometry
         cmd = record.command_in_force
         result = record.ik_result
-        common = (tick * self._period, tick, record.walk_state, side, record.step_phase,
-                  record.exchanged, None if cmd is None else cmd.as_tuple(),
-                  np.array([sx[0], sy[0], self._height]), np.array([sx[1], sy[1]]),
-                  np.array([sx[2], sy[2]]),
-                  np.array([sx[0] - h_over_g * sx[2], sy[0] - h_over_g * sy[2]]),
-                  np.array([ref[0, 0], ref[1, 0]]), left, right,
-                  None if step is None else self._target_matrix,
-                  np.array([odo.x, odo.y, odo.yaw]), result.status, result.com_error,
-                  record.ik_held)  # fmt: skip
         est, mode = record.attitude, record.loop_mode
-        if est is None and mode is LoopMode.OPEN_LOOP:
-            record.telemetry = WalkTelemetry(*common,
-                                             measured_odometry=record.measured_odometry,
-                                             path=record.path_progress)
-            return
         am, timing = record.com_shift, record.exchange_timing
-        record.telemetry = WalkTelemetry(
-            *common, measured_odometry=record.measured_odometry, mode=mode.value,
-            closed_loop=mode.closed, calibrated=record.calibrated,
-            sole_tilt=_NAN2 if est is None else np.array([est.roll, est.pitch]),
-            sole_tilt_rate=_NAN2 if est is None else np.array([est.roll_rate, est.pitch_rate]),
-            torso_tilt=record.torso_tilt, sensor_held=bool(est is not None and est.held),
-            am_shift=np.zeros(2) if am is None else am.shift_applied,
-            am_bounded=(False, False) if am is None else am.bounded,
-            exchange_delayed=bool(timing is not None and timing.delay),
-            step_delay=0.0 if timing is None else timing.step_delay,
-            predicted_exchange=math.nan if timing is None else timing.predicted_remaining,
-            step_offset=np.zeros(2) if adjust is None else np.array(adjust.decision.offset),
-            capture_error=_NAN2 if adjust is None
-            else np.array(adjust.decision.capture_error),
-            step_shortfall=0.0 if adjust is None else adjust.decision.shortfall,
-            heading_error=record.heading_error, heading_correction=record.turn_correction,
-            path=record.path_progress)
+        sensing = not (est is None and mode is LoopMode.OPEN_LOOP)
+        # the balance vectors: the defaults of WalkTelemetry without sensing
+        if est is None:
+            tilt = (math.nan, math.nan, math.nan, math.nan)
+        else:
+            tilt = (float(est.roll), float(est.pitch), float(est.roll_rate),
+                    float(est.pitch_rate))
+        shift = (0.0, 0.0) if am is None or not sensing else am.shift_applied
+        if adjust is None or not sensing:
+            offset, error = (0.0, 0.0), (math.nan, math.nan)
+        else:
+            offset, error = adjust.decision.offset, adjust.decision.capture_error
+        # one array per record; the vector fields are views of it, in the order of the fields
+        vec = np.array((x0, y0, self._height, x1, y1, x2, y2,
+                        x0 - h_over_g * x2, y0 - h_over_g * y2, float(ref[0, 0]),
+                        float(ref[1, 0]), odo.x, odo.y, odo.yaw,
+                        *record.measured_odometry.tolist(), *tilt, shift[0], shift[1],
+                        offset[0], offset[1], error[0], error[1]), dtype=float)  # fmt: skip
+        vec.setflags(write=False)
+        values = {
+            "time": tick * self._period, "tick": tick, "state": record.walk_state,
+            "support": side, "phase": record.step_phase, "exchanged": record.exchanged,
+            "command": None if cmd is None else cmd.as_tuple(),
+            "com": vec[0:3], "com_velocity": vec[3:5], "com_acceleration": vec[5:7],
+            "zmp_mpc": vec[7:9], "zmp_ref": vec[9:11], "left_sole": left, "right_sole": right,
+            "swing_target": None if step is None else self._target_matrix,
+            "odometry": vec[11:14], "ik_status": result.status,
+            "ik_com_error": result.com_error, "held": record.ik_held,
+            "measured_odometry": vec[14:17], "path": record.path_progress,
+        }
+        if sensing:
+            values.update(
+                mode=mode.value, closed_loop=mode.closed, calibrated=record.calibrated,
+                sole_tilt=vec[17:19], sole_tilt_rate=vec[19:21], torso_tilt=record.torso_tilt,
+                sensor_held=bool(est is not None and est.held), am_shift=vec[21:23],
+                am_bounded=(False, False) if am is None else am.bounded,
+                exchange_delayed=bool(timing is not None and timing.delay),
+                step_delay=0.0 if timing is None else timing.step_delay,
+                predicted_exchange=math.nan if timing is None else timing.predicted_remaining,
+                step_offset=vec[23:25], capture_error=vec[25:27],
+                step_shortfall=0.0 if adjust is None else adjust.decision.shortfall,
+                heading_error=record.heading_error, heading_correction=record.turn_correction)
+        else:
+            values.update(
+                mode="open_loop", closed_loop=False, calibrated=False, sole_tilt=vec[17:19],
+                sole_tilt_rate=vec[19:21], torso_tilt=math.nan, sensor_held=False,
+                am_shift=vec[21:23], am_bounded=(False, False), exchange_delayed=False,
+                step_delay=0.0, predicted_exchange=math.nan, step_offset=vec[23:25],
+                capture_error=vec[25:27], step_shortfall=0.0, heading_error=0.0,
+                heading_correction=0.0)
+        record.telemetry = _telemetry(values)
+
+
+def _telemetry(values: dict[str, Any]) -> WalkTelemetry:
+    """The frozen record with these field values (every field of :class:`WalkTelemetry`).
+
+    The same object as ``WalkTelemetry(**values)`` (tested), without its generated
+    ``__init__``: frozen, that one sets each of the 38 fields through ``object.__setattr__``.
+    """
+    telemetry = _new(WalkTelemetry)
+    _set(telemetry, "__dict__", values)
+    return telemetry

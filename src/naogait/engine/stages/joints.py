@@ -20,6 +20,7 @@ The planned angles stay the engine's reference (warm start, crouch ramp, kinemat
 from __future__ import annotations
 
 import math
+import operator
 from typing import Any
 
 import numpy as np
@@ -28,9 +29,8 @@ from naogait.balance.gyro_damping import GyroDamping
 from naogait.balance.supervisor import LoopMode
 from naogait.balance.swing_levelling import SwingLevelling
 from naogait.engine.stage import Stage
-from naogait.model.joints import LEG_JOINT_INDEX, other_side
+from naogait.model.joints import LEG_JOINT_INDEX, SIDES, other_side
 from naogait.model.kinematics import FastLegKinematics
-from naogait.model.transforms import roll_pitch
 from naogait.physics import GRAVITY
 from naogait.signals import JointCommand
 from naogait.walk.compliance import ComplianceCompensator
@@ -119,6 +119,8 @@ class SwingLevellingStage(Stage):
     def __init__(self, levelling: SwingLevelling, legs: FastLegKinematics) -> None:
         self.levelling = levelling
         self._legs = legs
+        # the six leg angles hip to ankle of a joint vector (as a list)
+        self._leg_angles = {side: operator.itemgetter(*LEG_JOINT_INDEX[side]) for side in SIDES}
 
     def reset(self, record: Any) -> None:
         """Forget the learnt offsets."""
@@ -136,17 +138,41 @@ class SwingLevellingStage(Stage):
             self._swing_roll(record, swing))
 
     def _swing_roll(self, record: Any, swing: str) -> float | None:
+        """Roll of the swing sole in the ground frame, eq. (1), or ``None`` unmeasured."""
         attitude, frame, rot = record.attitude, record.sensor_frame, record.torso_in_support
         if not (record.loop_mode.closed and attitude is not None and attitude.valid
                 and frame is not None and rot is not None):
             return None
-        measured = frame.joint_positions
-        q = [float(measured[i]) for i in LEG_JOINT_INDEX[swing]]
-        if not all(math.isfinite(v) for v in q):
+        q = self._leg_angles[swing](frame.joint_positions.tolist())
+        if not all(map(math.isfinite, q)):
             return None
         _, r, _ = self._legs.leg(swing, q)  # R_torso_sole of the swing leg, row-major
-        torso_swing = np.array(r).reshape(3, 3)
-        return roll_pitch(attitude.sole_in_ground() @ rot @ torso_swing)[0]
+        return ground_roll(float(attitude.roll), float(attitude.pitch), rot.tolist(), r)
+
+
+def ground_roll(roll: float, pitch: float, rot: list[list[float]],
+                torso_swing: tuple[float, ...]) -> float:
+    """Roll of ``R = Ry(pitch) Rx(roll) R_support_torso R_torso_swing`` (eq. (1)) [rad].
+
+    The roll of :func:`~naogait.model.transforms.roll_pitch` is ``atan2(R[2, 1], R[2, 2])``,
+    so only the last row of the product is formed: the last row of ``Ry(pitch) Rx(roll)``
+    (the attitude estimate's ``sole_in_ground()``) is ``g = (-sin p, cos p sin r,
+    cos p cos r)``, then ``u = g R_support_torso`` and ``R[2, j] = u . R_torso_swing[:, j]``.
+
+    Args:
+        roll: Estimated support-sole roll [rad].
+        pitch: Estimated support-sole pitch [rad].
+        rot: ``R_support_torso``, 3x3 as nested lists (row-major).
+        torso_swing: ``R_torso_swing``, 9-tuple row-major.
+    """
+    cp = math.cos(pitch)
+    g0, g1, g2 = -math.sin(pitch), cp * math.sin(roll), cp * math.cos(roll)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rot
+    u0 = g0 * r00 + g1 * r10 + g2 * r20
+    u1 = g0 * r01 + g1 * r11 + g2 * r21
+    u2 = g0 * r02 + g1 * r12 + g2 * r22
+    _, t01, t02, _, t11, t12, _, t21, t22 = torso_swing
+    return math.atan2(u0 * t01 + u1 * t11 + u2 * t21, u0 * t02 + u1 * t12 + u2 * t22)
 
 
 class JointCommandStage(Stage):
@@ -206,12 +232,22 @@ class JointCommandStage(Stage):
             state = "fallen"
             stiffness = self._crouch_stiffness
         else:
-            positions = record.levelled_positions
-            if (positions < self._lower).any() or (positions > self._upper).any():
-                positions = np.clip(positions, self._lower, self._upper)
+            positions = _clipped(record.levelled_positions, self._lower, self._upper)
             state = "walking" if record.walking else "standing"
             stiffness = self._stiffness
-        self._last_positions = positions
+        joint_command = JointCommand(positions, stiffness, state)
+        self._last_positions = joint_command.positions
         record.walk_state = state
         record.command_in_force = command
-        record.joint_command = JointCommand(positions, stiffness, state)
+        record.joint_command = joint_command
+
+
+def _clipped(positions: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``min(max(positions, lower), upper)``: a new array, ``positions`` is not modified.
+
+    The value of ``np.clip``; a position within its limits is kept as it is (bit for bit,
+    bar the sign of a zero equal to a zero limit). Cheaper than testing for a violation
+    first (a comparison's ``.any()`` costs more than the two ufuncs). A NaN stays NaN.
+    """
+    out = np.maximum(positions, lower)
+    return np.minimum(out, upper, out=out)
