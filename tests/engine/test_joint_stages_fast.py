@@ -8,6 +8,7 @@ closed-loop walk.
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -15,7 +16,7 @@ import pytest
 
 from naogait.engine import WalkEngine
 from naogait.engine.stages.joints import _clipped, ground_roll
-from naogait.engine.telemetry import WalkTelemetry, _telemetry
+from naogait.engine.telemetry import WalkTelemetry
 from naogait.model import NaoModel
 from naogait.model.transforms import matrix_from_rpy, roll_pitch, rot_x, rot_y
 from naogait.sim import Simulation, walk_config_for
@@ -53,46 +54,80 @@ def test_the_clip_equals_np_clip_and_keeps_the_positions_within_limits() -> None
     assert math.isnan(_clipped(positions, lower, upper)[3])
 
 
+FIELDS = tuple(WalkTelemetry.__dataclass_fields__)
+
+
+def _fields(tel: WalkTelemetry) -> dict[str, object]:
+    return {name: getattr(tel, name) for name in FIELDS}
+
+
 @pytest.fixture(scope="module")
-def walk() -> tuple[WalkEngine, list[WalkTelemetry], list[dict[str, object]]]:
-    """A closed-loop walk; every cycle's telemetry and a deep copy of its fields then."""
+def walk() -> tuple[list[WalkTelemetry], list[dict[str, object]]]:
+    """A closed-loop walk: every cycle's telemetry, unread, and its fields read at the cycle
+    (from a shallow copy, the record itself is read only later)."""
     model = NaoModel.default()
     engine = WalkEngine(model, walk_config_for("thesis"))
     sim = Simulation(model, preset="thesis", seed=0, period=engine.period)
-    kept, copies = [], []
+    kept, at_cycle = [], []
 
     def keep(*_) -> None:
         tel = engine.telemetry
         kept.append(tel)
-        copies.append({name: (np.array(value) if isinstance(value, np.ndarray) else value)
-                       for name, value in vars(tel).items()})
+        at_cycle.append({name: (np.array(value) if isinstance(value, np.ndarray) else value)
+                         for name, value in _fields(copy.copy(tel)).items()})
 
     sim.run(engine, 3.0, command=(0.1, 0.0, 0.0), on_cycle=keep)
-    return engine, kept, copies
+    return kept, at_cycle
 
 
-def test_telemetry_stays_as_it_was_after_later_cycles(walk) -> None:
-    _, kept, copies = walk
+def test_telemetry_read_later_is_what_it_was_at_its_cycle(walk) -> None:
+    kept, at_cycle = walk
     assert len(kept) > 100 and {t.mode for t in kept} >= {"calibrating", "closed_loop"}
-    for tel, copy in zip(kept, copies, strict=True):
-        for name, value in copy.items():
-            now = getattr(tel, name)
+    for tel, then in zip(kept, at_cycle, strict=True):
+        for name, value in _fields(tel).items():
             if isinstance(value, np.ndarray):
-                assert now.tobytes() == value.tobytes(), name
-                assert not now.flags.writeable, name
+                assert value.tobytes() == then[name].tobytes(), name
+                assert not value.flags.writeable, name
             else:
-                assert now is value or now == value, name
+                assert value is then[name] or value == then[name], name
 
 
 def test_the_fast_record_is_the_dataclass_record(walk) -> None:
-    _, kept, _ = walk
-    names = list(WalkTelemetry.__dataclass_fields__)
+    kept, _ = walk
     for tel in kept[::37]:
-        assert sorted(vars(tel)) == sorted(names)
-        values = {name: getattr(tel, name) for name in names}
+        values = _fields(tel)
         built = WalkTelemetry(**values)
-        again = _telemetry(dict(values))
-        for name in names:
-            assert getattr(built, name) is getattr(tel, name) is getattr(again, name)
+        assert repr(built) == repr(tel)
+        assert set(FIELDS) <= set(vars(tel))  # every field is kept once read
         with pytest.raises(AttributeError):
             tel.tick = 0  # frozen
+        with pytest.raises(AttributeError):
+            _ = tel.no_such_field
+
+
+def test_the_vectors_hold_the_cycles_values() -> None:
+    """The numpy formulas of the stage before, against the record's fields."""
+    model = NaoModel.default()
+    engine = WalkEngine(model, walk_config_for("thesis"))
+    engine.command(0.1, 0.0, 0.0)
+    for _ in range(60):
+        engine.tick()
+    record = engine._record
+    tel = record.telemetry
+    sx, sy = record.com_state
+    h_over_g = engine._graph.stage("telemetry")._h_over_g
+    np.testing.assert_array_equal(tel.com, [sx[0], sy[0], engine.config.posture.com_height])
+    np.testing.assert_array_equal(tel.com_velocity, [sx[1], sy[1]])
+    np.testing.assert_array_equal(tel.com_acceleration, [sx[2], sy[2]])
+    np.testing.assert_array_equal(tel.zmp_mpc, [sx[0] - h_over_g * sx[2],
+                                                sy[0] - h_over_g * sy[2]])
+    np.testing.assert_array_equal(tel.zmp_ref, record.zmp_reference[:, 0])
+    np.testing.assert_array_equal(tel.odometry, list(record.odometry))
+    np.testing.assert_array_equal(tel.measured_odometry, record.measured_odometry)
+    support = record.support_pose.matrix()
+    swing = support @ record.swing_in_support
+    left, right = (support, swing) if record.support_side == "left" else (swing, support)
+    np.testing.assert_array_equal(tel.left_sole, left)
+    np.testing.assert_array_equal(tel.right_sole, right)
+    assert tel.mode == "open_loop" and np.isnan(tel.sole_tilt).all()
+    np.testing.assert_array_equal(tel.am_shift, [0.0, 0.0])

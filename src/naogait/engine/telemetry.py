@@ -3,8 +3,13 @@
 The ``telemetry`` stage runs last and gathers the cycle's fields into a
 :class:`WalkTelemetry` (``WalkEngine.telemetry``). The sole poses of the support and of the
 landing target are world matrices computed once per step, shared (read-only) by the records
-of the step's cycles. The vector fields of one record are read-only views of one array made
-for that record: a record stays as it was after later cycles.
+of the step's cycles.
+
+A record of the stage keeps its vectors (the CoM, the ZMPs, the odometries, the balance
+vectors) as one tuple of floats and the swing sole as the support matrix and a copy of the
+swing pose; each such field is built on its first read (read-only views of one array made
+from the tuple, :meth:`WalkTelemetry.__getattr__`) and kept. The floats are taken at the
+cycle: a record stays as it was after later cycles.
 """
 
 from __future__ import annotations
@@ -23,13 +28,34 @@ from naogait.walk.path import PathProgress
 
 __all__ = ["TelemetryStage", "WalkTelemetry"]
 
+
 def _readonly(arr: np.ndarray) -> np.ndarray:
     arr.setflags(write=False)
     return arr
 
 
-_new = object.__new__
-_set = object.__setattr__
+def _constant(*values: float) -> np.ndarray:
+    return _readonly(np.array(values, dtype=float))
+
+
+#: The vector fields a record of the stage builds on first read: name -> slice of its floats.
+_VECTOR_FIELDS: dict[str, slice] = {
+    "com": slice(0, 3), "com_velocity": slice(3, 5), "com_acceleration": slice(5, 7),
+    "zmp_mpc": slice(7, 9), "zmp_ref": slice(9, 11), "odometry": slice(11, 14),
+    "measured_odometry": slice(14, 17), "sole_tilt": slice(17, 19),
+    "sole_tilt_rate": slice(19, 21), "am_shift": slice(21, 23), "step_offset": slice(23, 25),
+    "capture_error": slice(25, 27),
+}  # fmt: skip
+#: The fields of a record without sensing that keep their defaults (shared, read-only).
+_OPEN_LOOP_DEFAULTS: dict[str, Any] = {
+    "mode": "open_loop", "closed_loop": False, "calibrated": False,
+    "sole_tilt": _constant(math.nan, math.nan), "sole_tilt_rate": _constant(math.nan, math.nan),
+    "torso_tilt": math.nan, "sensor_held": False, "am_shift": _constant(0.0, 0.0),
+    "am_bounded": (False, False), "exchange_delayed": False, "step_delay": 0.0,
+    "predicted_exchange": math.nan, "step_offset": _constant(0.0, 0.0),
+    "capture_error": _constant(math.nan, math.nan), "step_shortfall": 0.0,
+    "heading_error": 0.0, "heading_correction": 0.0,
+}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -133,6 +159,30 @@ class WalkTelemetry:
     heading_correction: float = 0.0
     path: PathProgress | None = None
 
+    def __getattr__(self, name: str) -> Any:
+        """A vector or sole field of a record of :class:`TelemetryStage`, on its first read.
+
+        Called only for a name the instance does not hold. The stage leaves out the fields
+        of :data:`_VECTOR_FIELDS` (kept as the floats ``_floats``) and the soles (kept as
+        ``_soles``: the support matrix, a copy of the swing pose in the support frame and
+        the support side): the vectors become read-only views of one array of the floats,
+        the swing sole ``support @ swing_in_support``; each is kept once built.
+        """
+        state = self.__dict__
+        if name in _VECTOR_FIELDS and "_floats" in state:
+            vector = state.get("_vector")
+            if vector is None:
+                vector = state["_vector"] = _readonly(np.array(state["_floats"], dtype=float))
+            value = state[name] = vector[_VECTOR_FIELDS[name]]
+            return value
+        if name in ("left_sole", "right_sole") and "_soles" in state:
+            support, swing_in_support, side = state["_soles"]
+            swing = _readonly(support @ swing_in_support)
+            state["left_sole"], state["right_sole"] = ((support, swing) if side == "left"
+                                                       else (swing, support))  # fmt: skip
+            return state[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
 
 class TelemetryStage(Stage):
     """Gathers the cycle into a :class:`WalkTelemetry` (``telemetry``).
@@ -140,10 +190,10 @@ class TelemetryStage(Stage):
     Without sensing (every frame ``None`` so far, or ``open_loop``) the balance fields keep
     their defaults.
 
-    The record is built from plain floats: the vector fields are read-only views of one
-    float array per cycle (one allocation instead of a dozen), and the frozen record gets
-    its complete field dict at once (:func:`_telemetry`) instead of the generated
-    ``__init__``'s one ``object.__setattr__`` per field.
+    The record is built from plain floats: its vectors and the swing sole are built when
+    they are first read (module docstring), and the frozen record gets its dict at once
+    (:func:`_telemetry`) instead of the generated ``__init__``'s one ``object.__setattr__``
+    per field.
 
     Args:
         period: Control period [s].
@@ -180,78 +230,69 @@ class TelemetryStage(Stage):
             self._target_matrix = None if step is None else _readonly(step.target.matrix())
         elif adjust is not None and adjust.changed:
             self._target_matrix = _readonly(adjust.target.matrix())
-        support_m = self._support_matrix
         side = record.support_side
-        swing_m = _readonly(support_m @ record.swing_in_support)
-        left, right = (support_m, swing_m) if side == "left" else (swing_m, support_m)
         com_x, com_y = record.com_state
         (x0, x1, x2), (y0, y1, y2) = com_x.tolist(), com_y.tolist()
         h_over_g = self._h_over_g
         ref = record.zmp_reference
         odo = record.odometry
+        mo0, mo1, mo2 = record.measured_odometry.tolist()
         cmd = record.command_in_force
         result = record.ik_result
-        est, mode = record.attitude, record.loop_mode
-        am, timing = record.com_shift, record.exchange_timing
-        sensing = not (est is None and mode is LoopMode.OPEN_LOOP)
-        # the balance vectors: the defaults of WalkTelemetry without sensing
-        if est is None:
-            tilt = (math.nan, math.nan, math.nan, math.nan)
-        else:
-            tilt = (float(est.roll), float(est.pitch), float(est.roll_rate),
-                    float(est.pitch_rate))
-        shift = (0.0, 0.0) if am is None or not sensing else am.shift_applied
-        if adjust is None or not sensing:
-            offset, error = (0.0, 0.0), (math.nan, math.nan)
-        else:
-            offset, error = adjust.decision.offset, adjust.decision.capture_error
-        # one array per record; the vector fields are views of it, in the order of the fields
-        vec = np.array((x0, y0, self._height, x1, y1, x2, y2,
-                        x0 - h_over_g * x2, y0 - h_over_g * y2, float(ref[0, 0]),
-                        float(ref[1, 0]), odo.x, odo.y, odo.yaw,
-                        *record.measured_odometry.tolist(), *tilt, shift[0], shift[1],
-                        offset[0], offset[1], error[0], error[1]), dtype=float)  # fmt: skip
-        vec.setflags(write=False)
+        # the floats of _VECTOR_FIELDS, in their order
+        floats = (x0, y0, self._height, x1, y1, x2, y2, x0 - h_over_g * x2, y0 - h_over_g * y2,
+                  float(ref[0, 0]), float(ref[1, 0]), odo.x, odo.y, odo.yaw, mo0, mo1, mo2)
         values = {
             "time": tick * self._period, "tick": tick, "state": record.walk_state,
             "support": side, "phase": record.step_phase, "exchanged": record.exchanged,
             "command": None if cmd is None else cmd.as_tuple(),
-            "com": vec[0:3], "com_velocity": vec[3:5], "com_acceleration": vec[5:7],
-            "zmp_mpc": vec[7:9], "zmp_ref": vec[9:11], "left_sole": left, "right_sole": right,
             "swing_target": None if step is None else self._target_matrix,
-            "odometry": vec[11:14], "ik_status": result.status,
-            "ik_com_error": result.com_error, "held": record.ik_held,
-            "measured_odometry": vec[14:17], "path": record.path_progress,
+            "ik_status": result.status, "ik_com_error": result.com_error,
+            "held": record.ik_held, "path": record.path_progress,
+            "_soles": (self._support_matrix, record.swing_in_support.copy(), side),
         }
-        if sensing:
-            values.update(
-                mode=mode.value, closed_loop=mode.closed, calibrated=record.calibrated,
-                sole_tilt=vec[17:19], sole_tilt_rate=vec[19:21], torso_tilt=record.torso_tilt,
-                sensor_held=bool(est is not None and est.held), am_shift=vec[21:23],
-                am_bounded=(False, False) if am is None else am.bounded,
-                exchange_delayed=bool(timing is not None and timing.delay),
-                step_delay=0.0 if timing is None else timing.step_delay,
-                predicted_exchange=math.nan if timing is None else timing.predicted_remaining,
-                step_offset=vec[23:25], capture_error=vec[25:27],
-                step_shortfall=0.0 if adjust is None else adjust.decision.shortfall,
-                heading_error=record.heading_error, heading_correction=record.turn_correction)
+        est, mode = record.attitude, record.loop_mode
+        if est is None and mode is LoopMode.OPEN_LOOP:
+            values.update(_OPEN_LOOP_DEFAULTS)
+            values["_floats"] = floats
+            record.telemetry = _telemetry(values)
+            return
+        if est is None:
+            tilt: tuple[float, ...] = (math.nan, math.nan, math.nan, math.nan)
         else:
-            values.update(
-                mode="open_loop", closed_loop=False, calibrated=False, sole_tilt=vec[17:19],
-                sole_tilt_rate=vec[19:21], torso_tilt=math.nan, sensor_held=False,
-                am_shift=vec[21:23], am_bounded=(False, False), exchange_delayed=False,
-                step_delay=0.0, predicted_exchange=math.nan, step_offset=vec[23:25],
-                capture_error=vec[25:27], step_shortfall=0.0, heading_error=0.0,
-                heading_correction=0.0)
+            tilt = (float(est.roll), float(est.pitch), float(est.roll_rate),
+                    float(est.pitch_rate))
+        am, timing = record.com_shift, record.exchange_timing
+        shift = (0.0, 0.0) if am is None else am.shift_applied
+        if adjust is None:
+            offset, error = (0.0, 0.0), (math.nan, math.nan)
+        else:
+            offset, error = adjust.decision.offset, adjust.decision.capture_error
+        values["_floats"] = (*floats, *tilt, float(shift[0]), float(shift[1]),
+                             float(offset[0]), float(offset[1]), float(error[0]),
+                             float(error[1]))  # fmt: skip
+        values["mode"] = mode.value
+        values["closed_loop"] = mode.closed
+        values["calibrated"] = record.calibrated
+        values["torso_tilt"] = record.torso_tilt
+        values["sensor_held"] = bool(est is not None and est.held)
+        values["am_bounded"] = (False, False) if am is None else am.bounded
+        values["exchange_delayed"] = bool(timing is not None and timing.delay)
+        values["step_delay"] = 0.0 if timing is None else timing.step_delay
+        values["predicted_exchange"] = (math.nan if timing is None
+                                        else timing.predicted_remaining)  # fmt: skip
+        values["step_shortfall"] = 0.0 if adjust is None else adjust.decision.shortfall
+        values["heading_error"] = record.heading_error
+        values["heading_correction"] = record.turn_correction
         record.telemetry = _telemetry(values)
 
 
 def _telemetry(values: dict[str, Any]) -> WalkTelemetry:
-    """The frozen record with these field values (every field of :class:`WalkTelemetry`).
+    """The frozen record with these values: the fields, or their floats and soles.
 
-    The same object as ``WalkTelemetry(**values)`` (tested), without its generated
+    The same record as ``WalkTelemetry(**fields)`` (tested), without its generated
     ``__init__``: frozen, that one sets each of the 38 fields through ``object.__setattr__``.
     """
-    telemetry = _new(WalkTelemetry)
-    _set(telemetry, "__dict__", values)
+    telemetry = object.__new__(WalkTelemetry)
+    object.__setattr__(telemetry, "__dict__", values)
     return telemetry

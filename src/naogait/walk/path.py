@@ -324,13 +324,23 @@ class PathController:
     # ------------------------------------------------------------------ estimates
     def observe(self, view: OdometryView) -> None:
         """Feed the efficiency estimate one cycle (call it every cycle, walking or not)."""
-        if view.measured is None:
+        self.observe_poses(view.committed.anchor, view.measured, view.closed_loop)
+
+    def observe_poses(self, anchor: GroundPose, measured: GroundPose | None,
+                      closed_loop: bool) -> None:
+        """:meth:`observe` from the view's fields, for a caller with no view this cycle.
+
+        Args:
+            anchor: The committed plan's anchor.
+            measured: The measured robot pose, ``None`` without sensor frames.
+            closed_loop: The balance loop is closed.
+        """
+        if measured is None:
             self._last = None
             return
-        anchor, measured = view.committed.anchor, view.measured
         if self._last is not None and (anchor, measured) != self._last:
             old_anchor, old_measured = self._last
-            if view.closed_loop:
+            if closed_loop:
                 self.efficiency.update(old_anchor.relative(anchor),
                                        old_measured.relative(measured))
         self._last = (anchor, measured)

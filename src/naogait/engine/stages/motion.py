@@ -95,21 +95,29 @@ class MotionStage(Stage):
         record.path_progress = None
 
     def update(self, record: Any) -> None:
-        """Apply a new request once; the command every cycle."""
+        """Apply a new request once; the command every cycle.
+
+        The path controller's view of the odometry is built only on the cycles that read
+        it: a new request, or a walk to a pose under way.
+        """
         request = record.request
-        odometry = record.odometry
-        measured = record.measured_odometry
-        view = OdometryView(plan=odometry, plan_turn=record.turn_added,
-                            committed=record.committed_plan,
-                            measured=GroundPose(*(float(v) for v in measured))
-                            if record.sensing else None,
-                            closed_loop=record.loop_mode.closed,
-                            walking=record.walking)  # fmt: skip
+        committed = record.committed_plan
+        measured = GroundPose(*record.measured_odometry.tolist()) if record.sensing else None
+        closed_loop = record.loop_mode.closed
         path = self.path
-        path.observe(view)
+        path.observe_poses(committed.anchor, measured, closed_loop)
+        new_request = request is not self._request
+        if not (new_request or path.active):
+            record.command = request.command if request.kind == "velocity" else None
+            record.footstep_order = None
+            record.path_progress = path.progress
+            return
+        view = OdometryView(plan=record.odometry, plan_turn=record.turn_added,
+                            committed=committed, measured=measured, closed_loop=closed_loop,
+                            walking=record.walking)  # fmt: skip
         time = record.tick * self._period
         order = None
-        if request is not self._request:
+        if new_request:
             self._request = request
             path.cancel(f"a new {request.kind} request", view, time)
             if request.kind == "walk_to":
