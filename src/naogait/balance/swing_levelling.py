@@ -138,6 +138,14 @@ class SwingLevelling:
         support = max(0.0, 1.0 - phase / c.support_fade)
         return swing, support
 
+    def measures(self, phase: float) -> bool:
+        """The swing sole's roll at the step phase ``phase`` enters the average (eq. (2)).
+
+        ``measure_start <= phase < landing_phase``; :meth:`step` ignores the roll elsewhere.
+        """
+        c = self.config
+        return c.measure_start <= phase < c.landing_phase
+
     def step(self, positions: np.ndarray, swing: str | None, phase: float,
              swing_roll: float | None) -> np.ndarray:
         """One cycle: learn from this cycle's swing-sole roll and apply the offsets.
@@ -160,8 +168,7 @@ class SwingLevelling:
             self._swing = swing
         if swing is None:
             return positions
-        if (swing_roll is not None and c.measure_start <= phase < c.landing_phase
-                and math.isfinite(swing_roll)):
+        if swing_roll is not None and self.measures(phase) and math.isfinite(swing_roll):
             self._sum += swing_roll
             self._count += 1
         support = other_side(swing)

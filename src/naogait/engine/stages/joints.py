@@ -103,7 +103,8 @@ class SwingLevellingStage(Stage):
 
     The swing sole's tilt (eq. (1) of :mod:`naogait.balance.swing_levelling`) is measured
     while the loop is closed with a valid estimate and finite encoder readings of the swing
-    leg; the offsets learnt so far keep being applied when it is not (they are a property of
+    leg, in the part of the swing it is averaged over
+    (:meth:`~naogait.balance.swing_levelling.SwingLevelling.measures`); the offsets learnt so far keep being applied when it is not (they are a property of
     the robot, not of this cycle's readings).
 
     Args:
@@ -133,9 +134,11 @@ class SwingLevellingStage(Stage):
                                                             0.0, None)  # fmt: skip
             return
         swing = other_side(record.support_side)
-        record.levelled_positions = self.levelling.step(
-            record.damped_positions, swing, float(record.step_phase),
-            self._swing_roll(record, swing))
+        phase = float(record.step_phase)
+        levelling = self.levelling
+        # the roll is averaged only over the measured part of the swing: not formed elsewhere
+        roll = self._swing_roll(record, swing) if levelling.measures(phase) else None
+        record.levelled_positions = levelling.step(record.damped_positions, swing, phase, roll)
 
     def _swing_roll(self, record: Any, swing: str) -> float | None:
         """Roll of the swing sole in the ground frame, eq. (1), or ``None`` unmeasured."""
