@@ -162,7 +162,6 @@ class SwingLevelling:
             The command with the offsets, a new (26,) array, or ``positions`` itself when no
             offset applies.
         """
-        c = self.config
         if swing != self._swing:
             self._finish_swing()
             self._swing = swing

@@ -46,6 +46,9 @@ _VECTOR_FIELDS: dict[str, slice] = {
     "sole_tilt_rate": slice(19, 21), "am_shift": slice(21, 23), "step_offset": slice(23, 25),
     "capture_error": slice(25, 27),
 }  # fmt: skip
+#: ``mode`` and ``closed_loop`` of a record by loop mode.
+_MODES: dict[LoopMode, tuple[str, bool]] = {mode: (mode.value, mode.closed) for mode in LoopMode}
+
 #: The fields of a record without sensing that keep their defaults (shared, read-only).
 _OPEN_LOOP_DEFAULTS: dict[str, Any] = {
     "mode": "open_loop", "closed_loop": False, "calibrated": False,
@@ -239,52 +242,48 @@ class TelemetryStage(Stage):
         mo0, mo1, mo2 = record.measured_odometry.tolist()
         cmd = record.command_in_force
         result = record.ik_result
-        # the floats of _VECTOR_FIELDS, in their order
-        floats = (x0, y0, self._height, x1, y1, x2, y2, x0 - h_over_g * x2, y0 - h_over_g * y2,
-                  float(ref[0, 0]), float(ref[1, 0]), odo.x, odo.y, odo.yaw, mo0, mo1, mo2)
+        est, mode = record.attitude, record.loop_mode
+        am, timing = record.com_shift, record.exchange_timing
+        if est is None:
+            tilt: tuple[float, ...] = (math.nan, math.nan, math.nan, math.nan)
+        else:
+            tilt = (float(est.roll), float(est.pitch), float(est.roll_rate),
+                    float(est.pitch_rate))
+        shift = (0.0, 0.0) if am is None else am.shift_applied
+        if adjust is None:
+            offset, error, shortfall = (0.0, 0.0), (math.nan, math.nan), 0.0
+        else:
+            decision = adjust.decision
+            offset, error, shortfall = decision.offset, decision.capture_error, decision.shortfall
+        mode_value, closed_loop = _MODES[mode]
         values = {
             "time": tick * self._period, "tick": tick, "state": record.walk_state,
             "support": side, "phase": record.step_phase, "exchanged": record.exchanged,
             "command": None if cmd is None else cmd.as_tuple(),
             "swing_target": None if step is None else self._target_matrix,
             "ik_status": result.status, "ik_com_error": result.com_error,
-            "held": record.ik_held, "path": record.path_progress,
+            "held": record.ik_held, "mode": mode_value, "closed_loop": closed_loop,
+            "calibrated": record.calibrated, "torso_tilt": record.torso_tilt,
+            "sensor_held": bool(est is not None and est.held),
+            "am_bounded": (False, False) if am is None else am.bounded,
+            "exchange_delayed": bool(timing is not None and timing.delay),
+            "step_delay": 0.0 if timing is None else timing.step_delay,
+            "predicted_exchange": math.nan if timing is None else timing.predicted_remaining,
+            "step_shortfall": shortfall, "heading_error": record.heading_error,
+            "heading_correction": record.turn_correction, "path": record.path_progress,
+            # the floats of _VECTOR_FIELDS, in their order
+            "_floats": (x0, y0, self._height, x1, y1, x2, y2, x0 - h_over_g * x2,
+                        y0 - h_over_g * y2, float(ref[0, 0]), float(ref[1, 0]), odo.x, odo.y,
+                        odo.yaw, mo0, mo1, mo2, *tilt, float(shift[0]), float(shift[1]),
+                        float(offset[0]), float(offset[1]), float(error[0]), float(error[1])),
             "_soles": (self._support_matrix, record.swing_in_support.copy(), side),
-        }
-        est, mode = record.attitude, record.loop_mode
+        }  # fmt: skip
         if est is None and mode is LoopMode.OPEN_LOOP:
             values.update(_OPEN_LOOP_DEFAULTS)
-            values["_floats"] = floats
-            record.telemetry = _telemetry(values)
-            return
-        if est is None:
-            tilt: tuple[float, ...] = (math.nan, math.nan, math.nan, math.nan)
-        else:
-            tilt = (float(est.roll), float(est.pitch), float(est.roll_rate),
-                    float(est.pitch_rate))
-        am, timing = record.com_shift, record.exchange_timing
-        shift = (0.0, 0.0) if am is None else am.shift_applied
-        if adjust is None:
-            offset, error = (0.0, 0.0), (math.nan, math.nan)
-        else:
-            offset, error = adjust.decision.offset, adjust.decision.capture_error
-        values["_floats"] = (*floats, *tilt, float(shift[0]), float(shift[1]),
-                             float(offset[0]), float(offset[1]), float(error[0]),
-                             float(error[1]))  # fmt: skip
-        values["mode"] = mode.value
-        values["closed_loop"] = mode.closed
-        values["calibrated"] = record.calibrated
-        values["torso_tilt"] = record.torso_tilt
-        values["sensor_held"] = bool(est is not None and est.held)
-        values["am_bounded"] = (False, False) if am is None else am.bounded
-        values["exchange_delayed"] = bool(timing is not None and timing.delay)
-        values["step_delay"] = 0.0 if timing is None else timing.step_delay
-        values["predicted_exchange"] = (math.nan if timing is None
-                                        else timing.predicted_remaining)  # fmt: skip
-        values["step_shortfall"] = 0.0 if adjust is None else adjust.decision.shortfall
-        values["heading_error"] = record.heading_error
-        values["heading_correction"] = record.turn_correction
         record.telemetry = _telemetry(values)
+
+
+_new, _set = object.__new__, object.__setattr__
 
 
 def _telemetry(values: dict[str, Any]) -> WalkTelemetry:
@@ -293,6 +292,6 @@ def _telemetry(values: dict[str, Any]) -> WalkTelemetry:
     The same record as ``WalkTelemetry(**fields)`` (tested), without its generated
     ``__init__``: frozen, that one sets each of the 38 fields through ``object.__setattr__``.
     """
-    telemetry = object.__new__(WalkTelemetry)
-    object.__setattr__(telemetry, "__dict__", values)
+    telemetry = _new(WalkTelemetry)
+    _set(telemetry, "__dict__", values)
     return telemetry

@@ -104,8 +104,9 @@ class SwingLevellingStage(Stage):
     The swing sole's tilt (eq. (1) of :mod:`naogait.balance.swing_levelling`) is measured
     while the loop is closed with a valid estimate and finite encoder readings of the swing
     leg, in the part of the swing it is averaged over
-    (:meth:`~naogait.balance.swing_levelling.SwingLevelling.measures`); the offsets learnt so far keep being applied when it is not (they are a property of
-    the robot, not of this cycle's readings).
+    (:meth:`~naogait.balance.swing_levelling.SwingLevelling.measures`); the offsets learnt
+    so far keep being applied when it is not (they are a property of the robot, not of this
+    cycle's readings).
 
     Args:
         levelling: The swing levelling.
@@ -238,6 +239,8 @@ class JointCommandStage(Stage):
             positions = _clipped(record.levelled_positions, self._lower, self._upper)
             state = "walking" if record.walking else "standing"
             stiffness = self._stiffness
+        # a new array each cycle, read-only: the command may keep it without a copy
+        positions.setflags(write=False)
         joint_command = JointCommand(positions, stiffness, state)
         self._last_positions = joint_command.positions
         record.walk_state = state
