@@ -234,3 +234,19 @@ def test_feed_forward_removes_the_sag_of_the_simulated_soft_servos(model):
         sag[comp] = float(np.mean(np.abs(true - np.array(planned)[-20:, knees])))
     assert sag[False] > np.radians(3.0)  # soft servos: the loaded knees sag
     assert sag[True] < 0.3 * sag[False]
+
+
+def test_the_clip_is_the_builtins_bit_for_bit() -> None:
+    """``_clip`` (comparisons) against ``min(upper, max(lower, value))``, signed zeros and NaN
+    included."""
+    import math
+    import struct
+
+    from naogait.walk.compliance import _clip
+
+    rng = np.random.default_rng(3)
+    values = [*rng.normal(0.0, 1.0, 500), 0.0, -0.0, 0.3, -0.3, math.nan, math.inf, -math.inf]
+    for lower, upper in ((-0.3, 0.3), (0.0, 1.0), (-0.0, 0.0), (-1.2, -0.2)):
+        for value in values:
+            fast, reference = _clip(value, lower, upper), min(upper, max(lower, value))
+            assert struct.pack("d", fast) == struct.pack("d", reference), (value, lower, upper)

@@ -66,12 +66,13 @@ lower gains change nothing measurable. While the robot stands,
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 
 import numpy as np
 
 from naogait.errors import InvalidInput, ModelDataError
-from naogait.model.joints import JOINT_INDEX, LEG_JOINTS, SIDES, other_side
+from naogait.model.joints import JOINT_INDEX, LEG_JOINTS, SIDES
 from naogait.model.kinematics import FastLegKinematics, leg_link_names
 from naogait.model.nao import NaoModel
 from naogait.physics import GRAVITY
@@ -135,6 +136,23 @@ class _LegChain:
             if max(abs(u - v) for u, v in zip(axis, want, strict=True)) > _AXIS_TOLERANCE:
                 raise ModelDataError(f"joints.{name}.axis: the compliance model needs an "
                                      f"axis along x or y, got {list(axis)}")  # fmt: skip
+        #: The leg's six angles hip to ankle of a joint list in NAOqi order (a tuple).
+        self.angles = operator.itemgetter(*self.index)
+        #: Joints 2-6 for the chain's loop: (origin, kind, link mass, link mass moment).
+        self.distal_joints = tuple(zip(self.origins[1:], self.kinds[1:], self.masses[1:],
+                                       self.moments[1:], strict=True))  # fmt: skip
+        #: The masses from the foot up, summed: the mass distal to each joint, hip first.
+        self.distal_masses = tuple(_distal_sums(self.masses))
+
+
+def _distal_sums(masses: list[float]) -> list[float]:
+    """``out[k] = masses[k] + ... + masses[-1]``, summed from the last (the foot) up."""
+    out = [0.0] * len(masses)
+    total = 0.0
+    for k in range(len(masses) - 1, -1, -1):
+        total += masses[k]
+        out[k] = total
+    return out
 
 
 def _rotation(axis: tuple[float, float, float], angle: float) -> tuple[float, ...]:
@@ -145,6 +163,16 @@ def _rotation(axis: tuple[float, float, float], angle: float) -> tuple[float, ..
     return (c + x * x * v, x * y * v - z * s, x * z * v + y * s,
             y * x * v + z * s, c + y * y * v, y * z * v - x * s,
             z * x * v - y * s, z * y * v + x * s, c + z * z * v)  # fmt: skip
+
+
+def _clip(value: float, lower: float, upper: float) -> float:
+    """``min(upper, max(lower, value))`` as comparisons (the builtins cost more).
+
+    Bit for bit the builtins' result: ``max(a, b)`` is ``b`` only if ``b > a``, ``min(a, b)``
+    is ``b`` only if ``b < a`` (so a NaN ``value`` gives ``lower``).
+    """
+    value = value if value > lower else lower
+    return value if value < upper else upper
 
 
 def _apply(r: tuple[float, ...], v: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -163,43 +191,41 @@ class _LegState:
         px, py, pz = chain.origins[0]
         points = [(px, py, pz)]
         axes = [chain.axes[0]]
-        moments = []
-        kinds = chain.kinds
-        for k in range(6):
-            if k > 0:
-                ox, oy, oz = chain.origins[k]
-                px += a00 * ox + a01 * oy + a02 * oz
-                py += a10 * ox + a11 * oy + a12 * oz
-                pz += a20 * ox + a21 * oy + a22 * oz
-                points.append((px, py, pz))
-                c, s = math.cos(q[k]), math.sin(q[k])
-                if kinds[k] == 0:  # roll about x: columns 1 and 2 mix
-                    axes.append((a00, a10, a20))
-                    a01, a02 = c * a01 + s * a02, c * a02 - s * a01
-                    a11, a12 = c * a11 + s * a12, c * a12 - s * a11
-                    a21, a22 = c * a21 + s * a22, c * a22 - s * a21
-                else:  # pitch about y: columns 0 and 2 mix
-                    axes.append((a01, a11, a21))
-                    a00, a02 = c * a00 - s * a02, s * a00 + c * a02
-                    a10, a12 = c * a10 - s * a12, s * a10 + c * a12
-                    a20, a22 = c * a20 - s * a22, s * a20 + c * a22
-            m = chain.masses[k]
-            kx, ky, kz = chain.moments[k]
+        m = chain.masses[0]
+        kx, ky, kz = chain.moments[0]
+        moments = [(m * px + a00 * kx + a01 * ky + a02 * kz,
+                    m * py + a10 * kx + a11 * ky + a12 * kz,
+                    m * pz + a20 * kx + a21 * ky + a22 * kz)]  # fmt: skip
+        cos, sin = math.cos, math.sin
+        for ((ox, oy, oz), kind, m, (kx, ky, kz)), qk in zip(chain.distal_joints, q[1:],
+                                                             strict=True):
+            px += a00 * ox + a01 * oy + a02 * oz
+            py += a10 * ox + a11 * oy + a12 * oz
+            pz += a20 * ox + a21 * oy + a22 * oz
+            points.append((px, py, pz))
+            c, s = cos(qk), sin(qk)
+            if kind == 0:  # roll about x: columns 1 and 2 mix
+                axes.append((a00, a10, a20))
+                a01, a02 = c * a01 + s * a02, c * a02 - s * a01
+                a11, a12 = c * a11 + s * a12, c * a12 - s * a11
+                a21, a22 = c * a21 + s * a22, c * a22 - s * a21
+            else:  # pitch about y: columns 0 and 2 mix
+                axes.append((a01, a11, a21))
+                a00, a02 = c * a00 - s * a02, s * a00 + c * a02
+                a10, a12 = c * a10 - s * a12, s * a10 + c * a12
+                a20, a22 = c * a20 - s * a22, s * a20 + c * a22
             moments.append((m * px + a00 * kx + a01 * ky + a02 * kz,
                             m * py + a10 * kx + a11 * ky + a12 * kz,
                             m * pz + a20 * kx + a21 * ky + a22 * kz))  # fmt: skip
         # cumulative sums from the foot up: the links distal to each joint
-        dm = dx = dy = dz = 0.0
-        distal_mass = [0.0] * 6
+        dx = dy = dz = 0.0
         distal_moment: list[tuple[float, float, float]] = [(0.0, 0.0, 0.0)] * 6
         for k in range(5, -1, -1):
-            dm += chain.masses[k]
-            mk = moments[k]
-            dx, dy, dz = dx + mk[0], dy + mk[1], dz + mk[2]
-            distal_mass[k] = dm
+            mx, my, mz = moments[k]
+            dx, dy, dz = dx + mx, dy + my, dz + mz
             distal_moment[k] = (dx, dy, dz)
         self.points, self.axes = points, axes
-        self.distal_mass, self.distal_moment = distal_mass, distal_moment
+        self.distal_mass, self.distal_moment = chain.distal_masses, distal_moment
         self.sole_rotation = (a00, a01, a02, a10, a11, a12, a20, a21, a22)
         fh = chain.foot_height
         self.sole = (px - fh * a02, py - fh * a12, pz - fh * a22)
@@ -209,18 +235,16 @@ class _LegState:
         """Equation (2) for the six joints, torso frame [N m]."""
         gx, gy, gz = gravity
         fx, fy, fz = force
+        atx, aty, atz = at
         out = []
-        for k in range(6):
-            px, py, pz = self.points[k]
-            m = self.distal_mass[k]
-            dx, dy, dz = self.distal_moment[k]
+        for (px, py, pz), m, (dx, dy, dz), (ax, ay, az) in zip(
+                self.points, self.distal_mass, self.distal_moment, self.axes, strict=True):
             # gravity moment (D - m p) x g plus reaction moment (r - p) x F
             ux, uy, uz = dx - m * px, dy - m * py, dz - m * pz
-            rx, ry, rz = at[0] - px, at[1] - py, at[2] - pz
+            rx, ry, rz = atx - px, aty - py, atz - pz
             mx = uy * gz - uz * gy + ry * fz - rz * fy
             my = uz * gx - ux * gz + rz * fx - rx * fz
             mz = ux * gy - uy * gx + rx * fy - ry * fx
-            ax, ay, az = self.axes[k]
             out.append(-(ax * mx + ay * my + az * mz))
         return out
 
@@ -254,10 +278,9 @@ class ComplianceCompensator:
         self._leg_index = [JOINT_INDEX[n] for n in LEG_JOINTS["left"] + LEG_JOINTS["right"]]
         lower, upper = model.joint_limits()
         self._lower_list, self._upper_list = lower.tolist(), upper.tolist()
-        #: Joint torques of the last call, (26,) NAOqi order [N m] (0 off the legs).
-        self.torques = np.zeros(len(JOINT_INDEX))
-        #: Offsets added by the last call, (26,) [rad].
-        self.offsets = np.zeros(len(JOINT_INDEX))
+        # the torques and offsets of the last call (lists; the properties' arrays)
+        self._torques_list = self._offsets_list = [0.0] * len(JOINT_INDEX)
+        self._last_arrays: tuple[np.ndarray, np.ndarray] | None = None
         #: Share of the ground reaction on the left foot in the last call [-].
         self.left_share = 0.5
 
@@ -290,18 +313,17 @@ class ComplianceCompensator:
                  zmp_in_support: tuple[float, float] | None,
                  com_acceleration: tuple[float, float]) -> list[float]:
         """Eq. (2) for the angles ``qs`` (NAOqi order), as a list (see :meth:`joint_torques`)."""
-        legs = {side: _LegState(ch, [qs[i] for i in ch.index])
-                for side, ch in self._chains.items()}  # fmt: skip
-        sup = legs[support]
+        left_chain, right_chain = self._chains["left"], self._chains["right"]
+        left = _LegState(left_chain, left_chain.angles(qs))
+        right = _LegState(right_chain, right_chain.angles(qs))
+        sup = left if support == "left" else right
         rs = sup.sole_rotation  # R_torso_sole, row-major: the sole's axes are its columns
         g = self.gravity
         gravity = (-g * rs[2], -g * rs[5], -g * rs[8])
-        # CoM in the torso frame
+        # CoM in the torso frame: the upper body's moment plus the left's, then the right's
         mass = self.total_mass
-        um = self._upper_moment
-        cx, cy, cz = um
-        for leg in legs.values():
-            dx, dy, dz = leg.distal_moment[0]
+        cx, cy, cz = self._upper_moment
+        for dx, dy, dz in (left.distal_moment[0], right.distal_moment[0]):
             cx, cy, cz = cx + dx, cy + dy, cz + dz
         com = (cx / mass, cy / mass, cz / mass)
         ax, ay = com_acceleration
@@ -316,32 +338,35 @@ class ComplianceCompensator:
             point = (sup.sole[0] + local[0], sup.sole[1] + local[1], sup.sole[2] + local[2])
         f_local = _apply(rs, (mass * ax, mass * ay, mass * g))
         out = [0.0] * len(JOINT_INDEX)
-        shares = {support: 1.0, other_side(support): 0.0}
         if both_feet:
-            left, right = legs["left"].sole, legs["right"].sole
-            ex, ey, ez = left[0] - right[0], left[1] - right[1], left[2] - right[2]
+            ls, rso = left.sole, right.sole
+            ex, ey, ez = ls[0] - rso[0], ls[1] - rso[1], ls[2] - rso[2]
             span2 = ex * ex + ey * ey + ez * ez
             share = 0.5 if span2 <= 0.0 else (
-                ((point[0] - right[0]) * ex + (point[1] - right[1]) * ey
-                 + (point[2] - right[2]) * ez) / span2)  # fmt: skip
+                ((point[0] - rso[0]) * ex + (point[1] - rso[1]) * ey
+                 + (point[2] - rso[2]) * ez) / span2)  # fmt: skip
             share = min(1.0, max(0.0, share))
-            shares = {"left": share, "right": 1.0 - share}
-            mid = [share * a + (1.0 - share) * b for a, b in zip(left, right, strict=True)]
+            left_share, right_share = share, 1.0 - share
+            mid = [share * a + (1.0 - share) * b for a, b in zip(ls, rso, strict=True)]
             offset = (point[0] - mid[0], point[1] - mid[1], point[2] - mid[2])
-        self.left_share = shares["left"]
-        for side, leg in legs.items():
-            w = shares[side]
+        elif support == "left":
+            left_share, right_share = 1.0, 0.0
+        else:
+            left_share, right_share = 0.0, 1.0
+        self.left_share = left_share
+        hyp = JOINT_INDEX["LHipYawPitch"]
+        for leg, w, index in ((left, left_share, left_chain.index),
+                              (right, right_share, right_chain.index)):
             if both_feet:
                 at = (leg.sole[0] + offset[0], leg.sole[1] + offset[1], leg.sole[2] + offset[2])
             else:
                 at = point
             force = (w * f_local[0], w * f_local[1], w * f_local[2])
             tau = leg.torques(gravity, force, at)
-            index = self._chains[side].index
             for k in range(1, 6):
                 out[index[k]] = tau[k]
-            out[JOINT_INDEX["LHipYawPitch"]] += tau[0]
-        out[JOINT_INDEX["RHipYawPitch"]] = out[JOINT_INDEX["LHipYawPitch"]]
+            out[hyp] += tau[0]
+        out[JOINT_INDEX["RHipYawPitch"]] = out[hyp]
         return out
 
     def compensate(self, q: np.ndarray, support: str, both_feet: bool,
@@ -366,8 +391,31 @@ class ComplianceCompensator:
             d = tau[i] * inv_kp
             if not math.isfinite(d):
                 continue
-            d = min(bound, max(-bound, d))
+            d = _clip(d, -bound, bound)
             offsets[i] = d
-            out[i] = min(upper[i], max(lower[i], out[i] + d))
-        self.torques, self.offsets = np.array(tau), np.array(offsets)
+            out[i] = _clip(out[i] + d, lower[i], upper[i])
+        self._torques_list, self._offsets_list = tau, offsets
+        self._last_arrays = None
         return np.array(out)
+
+    @property
+    def torques(self) -> np.ndarray:
+        """Joint torques of the last :meth:`compensate`, (26,) NAOqi order [N m], read-only.
+
+        Zero off the legs; the HipYawPitch motor's (both legs' sum) at both HipYawPitch.
+        """
+        return self._last_call()[0]
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """Offsets added by the last :meth:`compensate`, (26,) [rad]; read-only."""
+        return self._last_call()[1]
+
+    def _last_call(self) -> tuple[np.ndarray, np.ndarray]:
+        """The torques and offsets of the last call as arrays, made at the first read."""
+        if self._last_arrays is None:
+            torques, offsets = np.array(self._torques_list), np.array(self._offsets_list)
+            torques.setflags(write=False)
+            offsets.setflags(write=False)
+            self._last_arrays = (torques, offsets)
+        return self._last_arrays
