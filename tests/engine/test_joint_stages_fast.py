@@ -1,7 +1,7 @@
 """The scalar fast paths of the joint-command end of the cycle against their numpy formulas.
 
-The swing sole's roll (eq. (1) of :mod:`naogait.balance.swing_levelling`) from the last row
-of the product only, the clip of the joint command, and the telemetry record built from one
+The swing sole's roll (eq. (1) of :mod:`naogait.balance.swing_levelling`) with the support
+sole's rotation written out, the clip of the joint command, and the telemetry record built from one
 array per cycle: each against the numpy expression it replaces, on random inputs or on a
 closed-loop walk.
 """
@@ -10,14 +10,19 @@ from __future__ import annotations
 
 import copy
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from naogait.balance.supervisor import LoopMode
+from naogait.balance.swing_levelling import SwingLevelling
 from naogait.engine import WalkEngine
-from naogait.engine.stages.joints import _clipped, ground_roll
+from naogait.engine.stages.joints import SwingLevellingStage, _clipped, sole_in_ground
 from naogait.engine.telemetry import WalkTelemetry
 from naogait.model import NaoModel
+from naogait.model.joints import LEG_JOINT_INDEX
+from naogait.model.kinematics import FastLegKinematics
 from naogait.model.transforms import matrix_from_rpy, roll_pitch, rot_x, rot_y
 from naogait.sim import Simulation, walk_config_for
 
@@ -26,16 +31,35 @@ def _rotation(rng: np.random.Generator) -> np.ndarray:
     return matrix_from_rpy(*rng.uniform(-math.pi, math.pi, 3))[:3, :3]
 
 
-def test_ground_roll_is_the_roll_of_the_whole_product() -> None:
+def test_sole_in_ground_is_the_matrix_product_bit_for_bit() -> None:
     rng = np.random.default_rng(0)
-    for _ in range(500):
-        roll, pitch = rng.uniform(-0.5, 0.5, 2)
-        support_torso, torso_swing = _rotation(rng), _rotation(rng)
-        # the numpy formula of the stage before: sole_in_ground() @ rot @ torso_swing
-        expected = roll_pitch(rot_y(pitch) @ rot_x(roll) @ support_torso @ torso_swing)[0]
-        fast = ground_roll(roll, pitch, support_torso.tolist(),
-                           tuple(torso_swing.ravel().tolist()))
-        assert fast == pytest.approx(expected, abs=1e-12)
+    for roll, pitch in rng.uniform(-0.6, 0.6, (500, 2)):
+        fast = sole_in_ground(roll, pitch)
+        assert fast.tobytes() == (rot_y(pitch) @ rot_x(roll)).tobytes()
+
+
+def test_the_swing_roll_is_the_roll_of_eq_1_bit_for_bit() -> None:
+    """The stage's roll against ``roll_pitch(sole_in_ground() @ R_support_torso @
+    R_torso_swing)``, the formula it replaces, with the leg kinematics as reference."""
+    model = NaoModel.default()
+    legs = FastLegKinematics(model, np.zeros(26))
+    stage = SwingLevellingStage(SwingLevelling(), legs)
+    rng = np.random.default_rng(2)
+    for k in range(300):
+        roll, pitch = rng.uniform(-0.3, 0.3, 2)
+        attitude = SimpleNamespace(roll=roll, pitch=pitch, valid=True)
+        joints = rng.uniform(-0.5, 0.5, 26)
+        support_torso = _rotation(rng)
+        swing = "left" if k % 2 else "right"
+        record = SimpleNamespace(loop_mode=LoopMode.CLOSED_LOOP, attitude=attitude,
+                                 sensor_frame=SimpleNamespace(joint_positions=joints),
+                                 torso_in_support=support_torso)  # fmt: skip
+        _, r, _ = legs.leg(swing, [float(joints[i]) for i in LEG_JOINT_INDEX[swing]])
+        expected = roll_pitch(rot_y(pitch) @ rot_x(roll) @ support_torso
+                              @ np.array(r).reshape(3, 3))[0]  # fmt: skip
+        assert stage._swing_roll(record, swing) == expected
+    joints[LEG_JOINT_INDEX["left"][3]] = math.nan
+    assert stage._swing_roll(record, "left") is None
 
 
 def test_the_clip_equals_np_clip_and_keeps_the_positions_within_limits() -> None:

@@ -151,32 +151,20 @@ class SwingLevellingStage(Stage):
         if not all(map(math.isfinite, q)):
             return None
         _, r, _ = self._legs.leg(swing, q)  # R_torso_sole of the swing leg, row-major
-        return ground_roll(float(attitude.roll), float(attitude.pitch), rot.tolist(), r)
+        rotation = sole_in_ground(attitude.roll, attitude.pitch) @ rot @ np.array(r).reshape(3, 3)
+        return math.atan2(float(rotation[2, 1]), float(rotation[2, 2]))  # roll_pitch's roll
 
 
-def ground_roll(roll: float, pitch: float, rot: list[list[float]],
-                torso_swing: tuple[float, ...]) -> float:
-    """Roll of ``R = Ry(pitch) Rx(roll) R_support_torso R_torso_swing`` (eq. (1)) [rad].
+def sole_in_ground(roll: float, pitch: float) -> np.ndarray:
+    """``Ry(pitch) Rx(roll)``, the attitude estimate's ``sole_in_ground()``, 3x3.
 
-    The roll of :func:`~naogait.model.transforms.roll_pitch` is ``atan2(R[2, 1], R[2, 2])``,
-    so only the last row of the product is formed: the last row of ``Ry(pitch) Rx(roll)``
-    (the attitude estimate's ``sole_in_ground()``) is ``g = (-sin p, cos p sin r,
-    cos p cos r)``, then ``u = g R_support_torso`` and ``R[2, j] = u . R_torso_swing[:, j]``.
-
-    Args:
-        roll: Estimated support-sole roll [rad].
-        pitch: Estimated support-sole pitch [rad].
-        rot: ``R_support_torso``, 3x3 as nested lists (row-major).
-        torso_swing: ``R_torso_swing``, 9-tuple row-major.
+    Written out: each entry of the product is a single product of a sine and a cosine (or
+    one of them, or 0), so the entries are those of ``rot_y(pitch) @ rot_x(roll)`` bit for
+    bit (tested), without two matrices and a matrix product.
     """
-    cp = math.cos(pitch)
-    g0, g1, g2 = -math.sin(pitch), cp * math.sin(roll), cp * math.cos(roll)
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rot
-    u0 = g0 * r00 + g1 * r10 + g2 * r20
-    u1 = g0 * r01 + g1 * r11 + g2 * r21
-    u2 = g0 * r02 + g1 * r12 + g2 * r22
-    _, t01, t02, _, t11, t12, _, t21, t22 = torso_swing
-    return math.atan2(u0 * t01 + u1 * t11 + u2 * t21, u0 * t02 + u1 * t12 + u2 * t22)
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    return np.array(((cp, sp * sr, sp * cr), (0.0, cr, -sr), (-sp, cp * sr, cp * cr)))
 
 
 class JointCommandStage(Stage):
