@@ -20,6 +20,7 @@ The planned angles stay the engine's reference (warm start, crouch ramp, kinemat
 from __future__ import annotations
 
 import math
+import operator
 from typing import Any
 
 import numpy as np
@@ -28,9 +29,8 @@ from naogait.balance.gyro_damping import GyroDamping
 from naogait.balance.supervisor import LoopMode
 from naogait.balance.swing_levelling import SwingLevelling
 from naogait.engine.stage import Stage
-from naogait.model.joints import LEG_JOINT_INDEX, other_side
+from naogait.model.joints import LEG_JOINT_INDEX, SIDES, other_side
 from naogait.model.kinematics import FastLegKinematics
-from naogait.model.transforms import roll_pitch
 from naogait.physics import GRAVITY
 from naogait.signals import JointCommand
 from naogait.walk.compliance import ComplianceCompensator
@@ -103,8 +103,10 @@ class SwingLevellingStage(Stage):
 
     The swing sole's tilt (eq. (1) of :mod:`naogait.balance.swing_levelling`) is measured
     while the loop is closed with a valid estimate and finite encoder readings of the swing
-    leg; the offsets learnt so far keep being applied when it is not (they are a property of
-    the robot, not of this cycle's readings).
+    leg, in the part of the swing it is averaged over
+    (:meth:`~naogait.balance.swing_levelling.SwingLevelling.measures`); the offsets learnt
+    so far keep being applied when it is not (they are a property of the robot, not of this
+    cycle's readings).
 
     Args:
         levelling: The swing levelling.
@@ -119,6 +121,8 @@ class SwingLevellingStage(Stage):
     def __init__(self, levelling: SwingLevelling, legs: FastLegKinematics) -> None:
         self.levelling = levelling
         self._legs = legs
+        # the six leg angles hip to ankle of a joint vector (as a list)
+        self._leg_angles = {side: operator.itemgetter(*LEG_JOINT_INDEX[side]) for side in SIDES}
 
     def reset(self, record: Any) -> None:
         """Forget the learnt offsets."""
@@ -131,22 +135,36 @@ class SwingLevellingStage(Stage):
                                                             0.0, None)  # fmt: skip
             return
         swing = other_side(record.support_side)
-        record.levelled_positions = self.levelling.step(
-            record.damped_positions, swing, float(record.step_phase),
-            self._swing_roll(record, swing))
+        phase = float(record.step_phase)
+        levelling = self.levelling
+        # the roll is averaged only over the measured part of the swing: not formed elsewhere
+        roll = self._swing_roll(record, swing) if levelling.measures(phase) else None
+        record.levelled_positions = levelling.step(record.damped_positions, swing, phase, roll)
 
     def _swing_roll(self, record: Any, swing: str) -> float | None:
+        """Roll of the swing sole in the ground frame, eq. (1), or ``None`` unmeasured."""
         attitude, frame, rot = record.attitude, record.sensor_frame, record.torso_in_support
         if not (record.loop_mode.closed and attitude is not None and attitude.valid
                 and frame is not None and rot is not None):
             return None
-        measured = frame.joint_positions
-        q = [float(measured[i]) for i in LEG_JOINT_INDEX[swing]]
-        if not all(math.isfinite(v) for v in q):
+        q = self._leg_angles[swing](frame.joint_positions.tolist())
+        if not all(map(math.isfinite, q)):
             return None
         _, r, _ = self._legs.leg(swing, q)  # R_torso_sole of the swing leg, row-major
-        torso_swing = np.array(r).reshape(3, 3)
-        return roll_pitch(attitude.sole_in_ground() @ rot @ torso_swing)[0]
+        rotation = sole_in_ground(attitude.roll, attitude.pitch) @ rot @ np.array(r).reshape(3, 3)
+        return math.atan2(float(rotation[2, 1]), float(rotation[2, 2]))  # roll_pitch's roll
+
+
+def sole_in_ground(roll: float, pitch: float) -> np.ndarray:
+    """``Ry(pitch) Rx(roll)``, the attitude estimate's ``sole_in_ground()``, 3x3.
+
+    Written out: each entry of the product is a single product of a sine and a cosine (or
+    one of them, or 0), so the entries are those of ``rot_y(pitch) @ rot_x(roll)`` bit for
+    bit (tested), without two matrices and a matrix product.
+    """
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    return np.array(((cp, sp * sr, sp * cr), (0.0, cr, -sr), (-sp, cp * sr, cp * cr)))
 
 
 class JointCommandStage(Stage):
@@ -206,12 +224,24 @@ class JointCommandStage(Stage):
             state = "fallen"
             stiffness = self._crouch_stiffness
         else:
-            positions = record.levelled_positions
-            if (positions < self._lower).any() or (positions > self._upper).any():
-                positions = np.clip(positions, self._lower, self._upper)
+            positions = _clipped(record.levelled_positions, self._lower, self._upper)
             state = "walking" if record.walking else "standing"
             stiffness = self._stiffness
-        self._last_positions = positions
+        # a new array each cycle, read-only: the command may keep it without a copy
+        positions.setflags(write=False)
+        joint_command = JointCommand(positions, stiffness, state)
+        self._last_positions = joint_command.positions
         record.walk_state = state
         record.command_in_force = command
-        record.joint_command = JointCommand(positions, stiffness, state)
+        record.joint_command = joint_command
+
+
+def _clipped(positions: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``min(max(positions, lower), upper)``: a new array, ``positions`` is not modified.
+
+    The value of ``np.clip``; a position within its limits is kept as it is (bit for bit,
+    bar the sign of a zero equal to a zero limit). Cheaper than testing for a violation
+    first (a comparison's ``.any()`` costs more than the two ufuncs). A NaN stays NaN.
+    """
+    out = np.maximum(positions, lower)
+    return np.minimum(out, upper, out=out)

@@ -1,0 +1,157 @@
+"""The scalar fast paths of the joint-command end of the cycle against their numpy formulas.
+
+The swing sole's roll (eq. (1) of :mod:`naogait.balance.swing_levelling`) with the support
+sole's rotation written out, the clip of the joint command, and the telemetry record built from one
+array per cycle: each against the numpy expression it replaces, on random inputs or on a
+closed-loop walk.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from naogait.balance.supervisor import LoopMode
+from naogait.balance.swing_levelling import SwingLevelling
+from naogait.engine import WalkEngine
+from naogait.engine.stages.joints import SwingLevellingStage, _clipped, sole_in_ground
+from naogait.engine.telemetry import WalkTelemetry
+from naogait.model import NaoModel
+from naogait.model.joints import LEG_JOINT_INDEX
+from naogait.model.kinematics import FastLegKinematics
+from naogait.model.transforms import matrix_from_rpy, roll_pitch, rot_x, rot_y
+from naogait.sim import Simulation, walk_config_for
+
+
+def _rotation(rng: np.random.Generator) -> np.ndarray:
+    return matrix_from_rpy(*rng.uniform(-math.pi, math.pi, 3))[:3, :3]
+
+
+def test_sole_in_ground_is_the_matrix_product_bit_for_bit() -> None:
+    rng = np.random.default_rng(0)
+    for roll, pitch in rng.uniform(-0.6, 0.6, (500, 2)):
+        fast = sole_in_ground(roll, pitch)
+        assert fast.tobytes() == (rot_y(pitch) @ rot_x(roll)).tobytes()
+
+
+def test_the_swing_roll_is_the_roll_of_eq_1_bit_for_bit() -> None:
+    """The stage's roll against ``roll_pitch(sole_in_ground() @ R_support_torso @
+    R_torso_swing)``, the formula it replaces, with the leg kinematics as reference."""
+    model = NaoModel.default()
+    legs = FastLegKinematics(model, np.zeros(26))
+    stage = SwingLevellingStage(SwingLevelling(), legs)
+    rng = np.random.default_rng(2)
+    for k in range(300):
+        roll, pitch = rng.uniform(-0.3, 0.3, 2)
+        attitude = SimpleNamespace(roll=roll, pitch=pitch, valid=True)
+        joints = rng.uniform(-0.5, 0.5, 26)
+        support_torso = _rotation(rng)
+        swing = "left" if k % 2 else "right"
+        record = SimpleNamespace(loop_mode=LoopMode.CLOSED_LOOP, attitude=attitude,
+                                 sensor_frame=SimpleNamespace(joint_positions=joints),
+                                 torso_in_support=support_torso)  # fmt: skip
+        _, r, _ = legs.leg(swing, [float(joints[i]) for i in LEG_JOINT_INDEX[swing]])
+        expected = roll_pitch(rot_y(pitch) @ rot_x(roll) @ support_torso
+                              @ np.array(r).reshape(3, 3))[0]  # fmt: skip
+        assert stage._swing_roll(record, swing) == expected
+    joints[LEG_JOINT_INDEX["left"][3]] = math.nan
+    assert stage._swing_roll(record, "left") is None
+
+
+def test_the_clip_equals_np_clip_and_keeps_the_positions_within_limits() -> None:
+    rng = np.random.default_rng(1)
+    lower, upper = -rng.uniform(0.1, 2.0, 26), rng.uniform(0.1, 2.0, 26)
+    for scale in (0.05, 3.0):
+        positions = rng.normal(0.0, scale, 26)
+        before = positions.copy()
+        out = _clipped(positions, lower, upper)
+        np.testing.assert_array_equal(out, np.clip(positions, lower, upper))
+        inside = (positions >= lower) & (positions <= upper)
+        assert out[inside].tobytes() == positions[inside].tobytes()
+        np.testing.assert_array_equal(positions, before)  # not modified
+        assert out is not positions
+    positions[3] = math.nan
+    assert math.isnan(_clipped(positions, lower, upper)[3])
+
+
+FIELDS = tuple(WalkTelemetry.__dataclass_fields__)
+
+
+def _fields(tel: WalkTelemetry) -> dict[str, object]:
+    return {name: getattr(tel, name) for name in FIELDS}
+
+
+@pytest.fixture(scope="module")
+def walk() -> tuple[list[WalkTelemetry], list[dict[str, object]]]:
+    """A closed-loop walk: every cycle's telemetry, unread, and its fields read at the cycle
+    (from a shallow copy, the record itself is read only later)."""
+    model = NaoModel.default()
+    engine = WalkEngine(model, walk_config_for("thesis"))
+    sim = Simulation(model, preset="thesis", seed=0, period=engine.period)
+    kept, at_cycle = [], []
+
+    def keep(*_) -> None:
+        tel = engine.telemetry
+        kept.append(tel)
+        at_cycle.append({name: (np.array(value) if isinstance(value, np.ndarray) else value)
+                         for name, value in _fields(copy.copy(tel)).items()})
+
+    sim.run(engine, 3.0, command=(0.1, 0.0, 0.0), on_cycle=keep)
+    return kept, at_cycle
+
+
+def test_telemetry_read_later_is_what_it_was_at_its_cycle(walk) -> None:
+    kept, at_cycle = walk
+    assert len(kept) > 100 and {t.mode for t in kept} >= {"calibrating", "closed_loop"}
+    for tel, then in zip(kept, at_cycle, strict=True):
+        for name, value in _fields(tel).items():
+            if isinstance(value, np.ndarray):
+                assert value.tobytes() == then[name].tobytes(), name
+                assert not value.flags.writeable, name
+            else:
+                assert value is then[name] or value == then[name], name
+
+
+def test_the_fast_record_is_the_dataclass_record(walk) -> None:
+    kept, _ = walk
+    for tel in kept[::37]:
+        values = _fields(tel)
+        built = WalkTelemetry(**values)
+        assert repr(built) == repr(tel)
+        assert set(FIELDS) <= set(vars(tel))  # every field is kept once read
+        with pytest.raises(AttributeError):
+            tel.tick = 0  # frozen
+        with pytest.raises(AttributeError):
+            _ = tel.no_such_field
+
+
+def test_the_vectors_hold_the_cycles_values() -> None:
+    """The numpy formulas of the stage before, against the record's fields."""
+    model = NaoModel.default()
+    engine = WalkEngine(model, walk_config_for("thesis"))
+    engine.command(0.1, 0.0, 0.0)
+    for _ in range(60):
+        engine.tick()
+    record = engine._record
+    tel = record.telemetry
+    sx, sy = record.com_state
+    h_over_g = engine._graph.stage("telemetry")._h_over_g
+    np.testing.assert_array_equal(tel.com, [sx[0], sy[0], engine.config.posture.com_height])
+    np.testing.assert_array_equal(tel.com_velocity, [sx[1], sy[1]])
+    np.testing.assert_array_equal(tel.com_acceleration, [sx[2], sy[2]])
+    np.testing.assert_array_equal(tel.zmp_mpc, [sx[0] - h_over_g * sx[2],
+                                                sy[0] - h_over_g * sy[2]])
+    np.testing.assert_array_equal(tel.zmp_ref, record.zmp_reference[:, 0])
+    np.testing.assert_array_equal(tel.odometry, list(record.odometry))
+    np.testing.assert_array_equal(tel.measured_odometry, record.measured_odometry)
+    support = record.support_pose.matrix()
+    swing = support @ record.swing_in_support
+    left, right = (support, swing) if record.support_side == "left" else (swing, support)
+    np.testing.assert_array_equal(tel.left_sole, left)
+    np.testing.assert_array_equal(tel.right_sole, right)
+    assert tel.mode == "open_loop" and np.isnan(tel.sole_tilt).all()
+    np.testing.assert_array_equal(tel.am_shift, [0.0, 0.0])
