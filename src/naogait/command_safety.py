@@ -74,6 +74,11 @@ from naogait.errors import InvalidInput
 from naogait.model.joints import JOINT_INDEX, JOINT_NAMES
 from naogait.signals import N_JOINTS, JointCommand
 
+try:  # the ufunc np.clip ends in, without its Python-level argument handling (same result)
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover - another numpy layout
+    _clip = np.clip
+
 #: Slack on the joint limits [rad]: a position clipped exactly to a limit by the engine (or
 #: read back through float32 on the wire) is not an intervention.
 LIMIT_TOLERANCE = 1e-6
@@ -200,6 +205,18 @@ class CommandSafety:
         self._high = np.where(motor, limits.upper + LIMIT_TOLERANCE, np.inf)
         self._step = np.where(motor, limits.max_step, np.inf)
         self._last: JointCommand | None = None
+        # The quick check of filter(): v = [q, q - q_last, kp] lies in [gate_low, gate_high]
+        # exactly when the command is finite and needs nothing (steps 1-4); the unbounded
+        # RHipYawPitch entries are bounded by the largest float, so that only a non-finite
+        # value falls outside.
+        big = np.finfo(float).max
+        self._gate_low = np.concatenate([np.maximum(self._low, -big),
+                                         np.maximum(-self._step, -big), np.zeros(N_JOINTS)])
+        self._gate_high = np.concatenate([np.minimum(self._high, big),
+                                          np.minimum(self._step, big), np.ones(N_JOINTS)])
+        self._gate = np.empty(3 * N_JOINTS)
+        self._gate_clipped = np.empty(3 * N_JOINTS)
+        self._gate_moved = np.empty(3 * N_JOINTS, dtype=bool)
 
     @property
     def last_safe(self) -> JointCommand | None:
@@ -243,6 +260,9 @@ class CommandSafety:
             raise InvalidInput("CommandSafety.filter needs a reference: call reset() first")
         counts = self.counts
         counts.commands += 1
+        if self._passes(command.positions, command.stiffness, last.positions):
+            self._last = command
+            return command
         if not command.is_finite():
             counts.held_non_finite += 1
             counts.altered += 1
@@ -286,6 +306,22 @@ class CommandSafety:
         safe = JointCommand(positions=safe_q, stiffness=safe_kp, state=command.state)
         self._last = safe
         return safe
+
+    def _passes(self, q: np.ndarray, kp: np.ndarray, last_q: np.ndarray) -> bool:
+        """True if positions ``q`` and stiffness ``kp`` are finite and need no step of the policy.
+
+        ``v = [q, q - last_q, kp]`` equals ``clip(v, gate_low, gate_high)`` exactly when every
+        entry is inside its bounds: ``low <= q <= high`` (step 2), ``|q - last_q| <= max_step``
+        (step 3), ``0 <= kp <= 1`` (step 4); a NaN or an infinity is outside (step 1).
+        """
+        n = N_JOINTS
+        v, clipped, moved = self._gate, self._gate_clipped, self._gate_moved
+        v[:n] = q
+        np.subtract(q, last_q, out=v[n:2 * n])
+        v[2 * n:] = kp
+        _clip(v, self._gate_low, self._gate_high, out=clipped)
+        np.not_equal(clipped, v, out=moved)
+        return not moved.any()
 
 
 def _non_finite(command: JointCommand) -> list[str]:

@@ -160,6 +160,8 @@ class Plant:
         pivot = self.index.ball_pivot
         self._ball_pivot_pose = (self.mj_model.body_pos[pivot].copy(),
                                  self.mj_model.body_quat[pivot].copy())
+        self._imu_index = self._imu_sensor_index()
+        self._imu_sum = np.zeros(6)
         self.reset()
 
     @classmethod
@@ -325,40 +327,48 @@ class Plant:
         every cycle, a bias of up to 0.4 m/s^2 and 0.44 deg/s while walking forward).
         """
         m, d = self.mj_model, self.mj_data
-        ix = self.index
         step0 = self._tick * self._substeps
-        torso = ix.torso_body
         qpos, ctrl = d.qpos, d.ctrl
         control = self.servos.control
-        sensordata = d.sensordata
-        gyro = slice(ix.gyro_adr, ix.gyro_adr + 3)
-        accel = slice(ix.accel_adr, ix.accel_adr + 3)
-        gyro_sum = np.zeros(3)
-        accel_sum = np.zeros(3)
+        mj_step = mujoco.mj_step
+        add = np.add
+        sensordata, imu = d.sensordata, self._imu_index
+        imu_sum = self._imu_sum  # gyro and accelerometer, (6,), summed over the steps
+        imu_sum.fill(0.0)
         for k in range(self._substeps):
             step = step0 + k
             control(step, qpos, ctrl)
             if self._pushes:
                 self._apply_torso_forces(step * self.timestep)
-            mujoco.mj_step(m, d)
-            gyro_sum += sensordata[gyro]
-            accel_sum += sensordata[accel]
-        sensordata[gyro] = gyro_sum / self._substeps
-        sensordata[accel] = accel_sum / self._substeps
+            mj_step(m, d)
+            add(imu_sum, sensordata[imu], out=imu_sum)
+        sensordata[imu] = np.divide(imu_sum, self._substeps, out=imu_sum)
         if self._pushes:
-            d.xfrc_applied[torso] = 0.0
+            d.xfrc_applied[self.index.torso_body] = 0.0
             self._pushes = []
         self._tick += 1
         if self._fall_time is None and self._detect_fall():
             self._fall_time = self.time
             self.record_event("fall", f"torso tilt {math.degrees(self.torso_tilt()):.0f} deg, "
-                                      f"height {self.mj_data.xpos[torso][2]:.3f} m")
+                                      f"height {d.xpos[self.index.torso_body][2]:.3f} m")
+
+    def _imu_sensor_index(self) -> slice | np.ndarray:
+        """Where the gyro and the accelerometer are in ``sensordata``, gyro first.
+
+        A slice (a view, no copy) when the accelerometer follows the gyro, as built.
+        """
+        g, a = self.index.gyro_adr, self.index.accel_adr
+        if a == g + 3:
+            return slice(g, g + 6)
+        return np.r_[g:g + 3, a:a + 3]
 
     def _detect_fall(self) -> bool:
         cfg = self.fall_config
-        height = float(self.mj_data.xpos[self.index.torso_body][2])
-        return self.torso_tilt() > cfg.tilt or height < cfg.height_fraction * \
-            self._standing_height
+        d, ix = self.mj_data, self.index
+        height = float(d.xpos[ix.torso_body, 2])
+        # torso tilt (rotation_tilt of torso_rotation): acos of the rotation's zz entry
+        tilt = math.acos(min(1.0, max(-1.0, float(d.site_xmat[ix.torso_site, 8]))))
+        return tilt > cfg.tilt or height < cfg.height_fraction * self._standing_height
 
     def contacts(self) -> FootContact:
         """True foot contact state of the current cycle (cached per cycle)."""

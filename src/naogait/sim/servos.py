@@ -36,10 +36,14 @@ from naogait.sim.gap import ServoConfig
 from naogait.sim.motors import servo_law
 from naogait.sim.sensors import NaoIndex
 
+try:  # the ufunc np.clip ends in, without its Python-level argument handling (same result)
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover - another numpy layout
+    _clip = np.clip
+
 #: Stiffness the servos hold before the first command arrives, in NAOqi order: the walking
 #: stiffness (:data:`naogait.model.postures.WALKING_STIFFNESS`, thesis 3.4.2).
 DEFAULT_STIFFNESS = np.array([WALKING_STIFFNESS[n] for n in JOINT_NAMES])
-
 
 
 class Servos:
@@ -105,11 +109,12 @@ class Servos:
             while queue and queue[0][0] <= step:
                 _, pos, stiff = queue.popleft()
             self._set(pos, stiff)
+        # q_fb = selector @ qpos; tau = clip(k (q_cmd - q_fb), -s tau_max, s tau_max), in place
         q_out, err = self._q_out, self._err
         np.dot(self._output_selector, qpos, out=q_out)
         np.subtract(self._target_act, q_out, out=err)
-        err *= self._kp_act
-        np.clip(err, self._neg_limit_act, self._limit_act, out=ctrl)
+        np.multiply(err, self._kp_act, out=err)
+        _clip(err, self._neg_limit_act, self._limit_act, out=ctrl)
 
     def _set(self, positions: np.ndarray, stiffness: np.ndarray) -> None:
         """New set points: target angles and per-joint gain and torque limit."""
