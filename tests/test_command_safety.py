@@ -117,3 +117,40 @@ def test_filter_needs_a_reference_and_limits_are_checked():
         SafetyLimits(lower=LIMITS.lower, upper=LIMITS.upper, max_step=np.zeros(26))
     with pytest.raises(InvalidInput, match="period"):
         SafetyLimits.for_model(MODEL, 0.0)
+
+
+def _needs_nothing(safety: CommandSafety, q: np.ndarray, kp: np.ndarray) -> bool:
+    """The policy's steps 1-4 written out with numpy (the reference of the quick check)."""
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(kp))):
+        return False
+    last = safety.last_safe.positions
+    return not ((q < safety._low).any() or (q > safety._high).any()
+                or (np.abs(q - last) > safety._step).any() or ((kp < 0.0) | (kp > 1.0)).any())
+
+
+def test_quick_check_agrees_with_the_policy_steps_on_random_commands():
+    rng = np.random.default_rng(11)
+    safety = policy()
+    last = safety.last_safe.positions
+    specials = [np.nan, np.inf, -np.inf, 0.0, -0.0, 1.0, 1e308, -1e308]
+    for trial in range(3000):
+        q = last + rng.normal(0.0, 0.3, 26) * (trial % 3)
+        kp = rng.uniform(-0.05, 1.05, 26) if trial % 4 == 0 else rng.uniform(0.0, 1.0, 26)
+        if trial % 5 == 0:  # on the bounds exactly, and special values
+            j = rng.integers(26)
+            q[j] = rng.choice([LIMITS.lower[j] - 1e-6, LIMITS.upper[j] + 1e-6,
+                               last[j] + safety._step[j], last[j] - safety._step[j],
+                               *specials])
+            kp[rng.integers(26)] = rng.choice([0.0, -0.0, 1.0, np.nan, np.inf])
+        q = np.asarray(q, dtype=float)
+        assert safety._passes(q, kp, last) == _needs_nothing(safety, q, kp), trial
+
+
+def test_non_finite_right_hip_yaw_pitch_is_still_held():
+    safety = policy()
+    for bad in (np.nan, np.inf, -np.inf):
+        q = STANCE.copy()
+        q[JOINT_INDEX["RHipYawPitch"]] = bad
+        out = safety.filter(JointCommand(positions=q, stiffness=KP))
+        assert out.is_finite()
+        assert safety.counts.held_non_finite >= 1

@@ -446,6 +446,14 @@ class SensorErrors:
         self.fsr_deadband = rng.uniform(0.0, fsr.deadband_max, 8)
         self._imu_noise = bool(imu.gyro_noise_std or imu.accel_noise_std)
         self._clip_imu = math.isfinite(imu.gyro_range) or math.isfinite(imu.accel_range)
+        # measure(): the same numbers as Python floats, per axis gyro x, y, z then accel
+        self._imu_gain = [*self.gyro_gain.tolist(), *self.accel_gain.tolist()]
+        self._imu_offset = [*self.gyro_offset.tolist(), *self.accel_offset.tolist()]
+        self._imu_noise_std = [imu.gyro_noise_std] * 3 + [imu.accel_noise_std] * 3
+        self._imu_range = [imu.gyro_range] * 3 + [imu.accel_range] * 3
+        self._fsr_gain = self.fsr_gain.tolist()
+        self._fsr_deadband = self.fsr_deadband.tolist()
+        self._n_noise = (6 if self._imu_noise else 0) + (8 if fsr.noise_std else 0)
 
     def imu(self, gyro_true: np.ndarray, accel_true: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Measured gyro [rad/s] and accelerometer [m/s^2] from the true values.
@@ -481,8 +489,77 @@ class SensorErrors:
         return out
 
 
-def quantize(values: np.ndarray, step: float) -> np.ndarray:
-    """Round ``values`` to multiples of ``step`` (no-op for ``step <= 0``)."""
+    def measure(self, imu_true: list[float], fsr_true: list[float]
+                ) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`imu` then :meth:`fsr` on Python floats: the same values, the same noise.
+
+        One cycle's readings, per element the same operations in the same order as the array
+        methods (IEEE double either way), and the noise of both in one draw from ``rng``
+        (the generator's normals come in sequence: one draw of 14 is the draw of 6 followed by
+        the draw of 8).
+
+        Args:
+            imu_true: True gyro x, y, z [rad/s] then accelerometer x, y, z [m/s^2].
+            fsr_true: True per-sensor loads [N], 8 values.
+
+        Returns:
+            Measured gyro (3 values), accelerometer (3) and FSR loads (8).
+        """
+        noise = self.rng.standard_normal(self._n_noise).tolist() if self._n_noise else []
+        imu = [k * x + o for k, x, o in zip(self._imu_gain, imu_true, self._imu_offset,
+                                            strict=True)]  # fmt: skip
+        if self._imu_noise:
+            imu = [x + s * n for x, s, n in zip(imu, self._imu_noise_std, noise[:6], strict=True)]
+            noise = noise[6:]
+        if self._clip_imu:
+            imu = [_clip(x, r) for x, r in zip(imu, self._imu_range, strict=True)]
+        gyro, accel = imu[:3], imu[3:]
+        step = self.gap.imu.accel_step
+        if step > 0.0:
+            accel = [step * _rint(x / step) for x in accel]
+        f = self.gap.fsr
+        fsr = [k * _positive(x - b)
+               for k, x, b in zip(self._fsr_gain, fsr_true, self._fsr_deadband, strict=True)]
+        if f.noise_std:
+            std = f.noise_std
+            fsr = [x + std * n for x, n in zip(fsr, noise, strict=True)]
+        top = f.range_max  # np.minimum(np.maximum(x, 0), top) (top = inf: no-op, as skipped)
+        fsr = [top if top <= x else x for x in map(_positive, fsr)]
+        return gyro, accel, fsr
+
+
+# np.minimum / np.maximum on floats: NaN in x stays NaN; on a tie (0.0 and -0.0) the second
+# operand is returned.
+def _positive(x: float) -> float:
+    """``np.maximum(x, 0.0)`` of a float."""
+    return 0.0 if x <= 0.0 else x
+
+
+def _clip(x: float, r: float) -> float:
+    """``np.maximum(np.minimum(x, r), -r)`` of a float."""
+    x = r if r <= x else x
+    return -r if -r >= x else x
+
+
+def _rint(x: float) -> float:
+    """``np.rint`` of a float: the nearest integer, ties to even, keeping the sign (-0.0).
+
+    Python's ``round`` rounds ties to even too; a non-finite ``x`` is returned as it is.
+    """
+    if not math.isfinite(x):
+        return x
+    return math.copysign(round(x), x)
+
+
+def quantize(values: np.ndarray, step: float, out: np.ndarray | None = None) -> np.ndarray:
+    """Round ``values`` to multiples of ``step`` (no-op for ``step <= 0``).
+
+    ``step rint(values / step)``; with ``out`` (may be ``values``) the result is written there.
+    """
     if step <= 0.0:
         return values
-    return step * np.rint(values / step)
+    if out is None:
+        return step * np.rint(values / step)
+    np.divide(values, step, out=out)
+    np.rint(out, out=out)
+    return np.multiply(out, step, out=out)

@@ -34,7 +34,7 @@ class ImuBoardFilter:
     def __init__(self, time_constant: float, period: float) -> None:
         self.time_constant = time_constant
         self.period = period
-        self._angles: np.ndarray | None = None
+        self._angles: tuple[float, float] | None = None
 
     def reset(self) -> None:
         """Forget the estimate: the next update starts at the accelerometer angles."""
@@ -42,19 +42,29 @@ class ImuBoardFilter:
 
     def update(self, gyro: np.ndarray, accel: np.ndarray) -> np.ndarray:
         """One period: the new (roll, pitch) [rad], (2,), from gyro [rad/s] and accel [m/s^2]."""
-        acc_roll = math.atan2(accel[1], accel[2])
-        acc_pitch = math.atan2(-accel[0], math.hypot(accel[1], accel[2]))
+        gx, gy, gz = (float(v) for v in gyro)
+        ax, ay, az = (float(v) for v in accel)
+        return np.array(self.update_floats(gx, gy, gz, ax, ay, az))
+
+    def update_floats(self, gx: float, gy: float, gz: float, ax: float, ay: float,
+                      az: float) -> tuple[float, float]:
+        """:meth:`update` on Python floats: gyro ``(gx, gy, gz)``, accel ``(ax, ay, az)``.
+
+        Returns:
+            The new (roll, pitch) [rad].
+        """
+        acc_roll = math.atan2(ay, az)
+        acc_pitch = math.atan2(-ax, math.hypot(ay, az))
         if self._angles is None:
-            self._angles = np.array([acc_roll, acc_pitch])
-            return self._angles.copy()
+            self._angles = (acc_roll, acc_pitch)
+            return self._angles
         roll, pitch = self._angles
         dt = self.period
         cp = max(math.cos(pitch), 1e-3)
-        roll_rate = gyro[0] + (math.sin(roll) * gyro[1] + math.cos(roll) * gyro[2]) * \
-            math.sin(pitch) / cp
-        pitch_rate = math.cos(roll) * gyro[1] - math.sin(roll) * gyro[2]
+        roll_rate = gx + (math.sin(roll) * gy + math.cos(roll) * gz) * math.sin(pitch) / cp
+        pitch_rate = math.cos(roll) * gy - math.sin(roll) * gz
         alpha = dt / (self.time_constant + dt)
         roll = (1 - alpha) * (roll + dt * roll_rate) + alpha * acc_roll
         pitch = (1 - alpha) * (pitch + dt * pitch_rate) + alpha * acc_pitch
-        self._angles = np.array([roll, pitch])
-        return self._angles.copy()
+        self._angles = (roll, pitch)
+        return self._angles

@@ -179,6 +179,9 @@ class RunLog:
     """Per-cycle arrays of a run of ``n`` cycles (see :meth:`naogait.sim.Simulation.run`).
 
     Raw state is stored each cycle, derived signals are computed once at the end (vectorised).
+    A cycle's vectors are stored with one ``np.concatenate`` into a row of one (n, width)
+    buffer (:attr:`_ROW`, then ``qpos`` and ``sensordata``); :meth:`arrays` hands out views of
+    its columns.
 
     Args:
         n: Number of cycles to make room for.
@@ -193,13 +196,34 @@ class RunLog:
         "sole_zz": (2,), "sole_pos": (2, 3), "com_ref": (3,), "zmp_ref": (3,), "support": (),
         "fallen": (),
     }  # fmt: skip
+    #: The scalars, one (n,) array each.
+    _SCALARS: ClassVar[tuple[str, ...]] = ("time", "support", "fallen")
+    #: The vectors in the order :meth:`record` concatenates them into a row.
+    _ROW: ClassVar[tuple[str, ...]] = (
+        "walk_command", "cmd_positions", "cmd_stiffness", "meas_joints", "meas_gyro",
+        "meas_accel", "meas_fsr", "meas_torso_angles", "true_fsr", "torso_pos", "torso_xmat",
+        "zmp", "cop_left", "cop_right", "foot_force", "sole_zz", "sole_pos", "com_ref",
+        "zmp_ref")  # fmt: skip
 
     def __init__(self, n: int, plant: Plant) -> None:
         self.n = n
         self.plant = plant
-        self.a = {k: np.full((n, *s), np.nan) for k, s in self._SHAPES.items()}
-        self.qpos = np.empty((n, plant.mj_model.nq))
-        self.sensordata = np.empty((n, plant.mj_model.nsensordata))
+        self._columns: dict[str, tuple[int, int]] = {}
+        width = 0
+        for key in self._ROW:
+            size = math.prod(self._SHAPES[key])
+            self._columns[key] = (width, width + size)
+            width += size
+        self._frame_width = (self._columns["meas_torso_angles"][1]
+                             - self._columns["meas_joints"][0])
+        nq, ns = plant.mj_model.nq, plant.mj_model.nsensordata
+        self._columns["qpos"] = (width, width + nq)
+        self._columns["sensordata"] = (width + nq, width + nq + ns)
+        self._rows = np.full((n, width + nq + ns), np.nan)
+        self._scalars = {k: np.full(n, np.nan) for k in self._SCALARS}
+        self._no_frame = np.full(self._frame_width, np.nan)
+        self._no_telemetry = np.full(6, np.nan)
+        self._nan = np.full(1, np.nan)
 
     def record(self, k: int, frame: SensorFrame | None, cmd: JointCommand, walk: np.ndarray,
                telemetry: Telemetry | None) -> None:
@@ -212,38 +236,37 @@ class RunLog:
             walk: Walk velocity in force (vx, vy, vtheta) [m/s, m/s, rad/s].
             telemetry: The engine's telemetry; ``None`` leaves the references NaN.
         """
-        a = self.a
         sim = self.plant
         d = sim.mj_data
         ix = sim.index
         contact = sim.contacts()
-        self.qpos[k] = d.qpos
-        self.sensordata[k] = d.sensordata
-        a["time"][k] = sim.time
-        a["walk_command"][k] = walk
-        a["cmd_positions"][k] = cmd.positions
-        a["cmd_stiffness"][k] = cmd.stiffness
-        if frame is not None:  # a dropped frame leaves the readings NaN
-            a["meas_joints"][k] = frame.joint_positions
-            a["meas_gyro"][k] = frame.gyro
-            a["meas_accel"][k] = frame.accel
-            a["meas_fsr"][k] = frame.fsr
-            a["meas_torso_angles"][k] = frame.torso_angles
-        a["true_fsr"][k] = contact.fsr
-        a["torso_pos"][k] = d.xpos[ix.torso_body]
-        a["torso_xmat"][k] = d.site_xmat[ix.torso_site]
-        a["zmp"][k] = contact.zmp_world
-        a["cop_left"][k] = contact.cop_world[0]
-        a["cop_right"][k] = contact.cop_world[1]
-        a["foot_force"][k] = contact.force
         sites = sim.truth.sole_sites
-        a["sole_pos"][k] = d.site_xpos[sites, :]
-        a["sole_zz"][k] = d.site_xmat[sites, 8]
+        parts = [walk, cmd.positions, cmd.stiffness]
+        if frame is not None:  # a dropped frame leaves the readings NaN
+            parts += (frame.joint_positions, frame.gyro, frame.accel, frame.fsr,
+                      frame.torso_angles)
+        else:
+            parts.append(self._no_frame)
+        parts += (contact.fsr, d.xpos[ix.torso_body], d.site_xmat[ix.torso_site],
+                  contact.zmp_world, contact.cop_world.reshape(6), contact.force,
+                  d.site_xmat[sites, 8], d.site_xpos[sites, :].reshape(6))
+        if telemetry is not None:  # the ZMP reference's z stays NaN
+            parts += (telemetry.com, telemetry.zmp_ref, self._nan)
+        else:
+            parts.append(self._no_telemetry)
+        parts += (d.qpos, d.sensordata)
+        np.concatenate(parts, out=self._rows[k])
+        scalars = self._scalars
+        scalars["time"][k] = sim.time
         if telemetry is not None:
-            a["com_ref"][k] = telemetry.com
-            a["zmp_ref"][k, :2] = telemetry.zmp_ref
-            a["support"][k] = SUPPORT_CODE.get(telemetry.support, -1)
-        a["fallen"][k] = float(sim.fallen)
+            scalars["support"][k] = SUPPORT_CODE.get(telemetry.support, -1)
+        scalars["fallen"][k] = float(sim.fallen)
+
+    def _column(self, key: str, n: int) -> np.ndarray:
+        """The first ``n`` rows of ``key``'s columns, shaped (n, *shape) (a view)."""
+        lo, hi = self._columns[key]
+        shape = self._SHAPES.get(key, (hi - lo,))
+        return self._rows[:n, lo:hi].reshape(n, *shape)
 
     def truncate(self, n: int) -> None:
         """Keep only the first ``n`` cycles."""
@@ -253,9 +276,10 @@ class RunLog:
         """The log: the stored and the derived per-cycle arrays."""
         n = self.n
         ix = self.plant.index
-        out = {k: v[:n] for k, v in self.a.items()}
-        qpos = self.qpos[:n]
-        sd = self.sensordata[:n]
+        out = {k: (self._scalars[k][:n] if k in self._scalars else self._column(k, n))
+               for k in self._SHAPES}
+        qpos = self._column("qpos", n)
+        sd = self._column("sensordata", n)
         out["motor_joints"] = qpos[:, ix.motor_qadr]
         true = out["motor_joints"].copy()
         true[:, ix.has_play] += qpos[:, ix.play_qadr[ix.has_play]]

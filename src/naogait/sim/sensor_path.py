@@ -71,13 +71,14 @@ class SensorPath:
     def read(self, d: mujoco.MjData, contacts: FootContact, time: float) -> SensorFrame:
         """This cycle's frame from ``d`` and its foot contacts, stamped ``time`` [s]."""
         tr = self.truth
-        joints = quantize(tr.joint_positions(d), self.gap.servo.encoder_resolution)
-        gyro, accel = self.errors.imu(tr.gyro(d), tr.accel(d))
-        fsr = self.errors.fsr(contacts.fsr)
+        joints = tr.joint_positions(d)  # a new array: quantised in place
+        quantize(joints, self.gap.servo.encoder_resolution, out=joints)
+        gyro, accel, fsr = self.errors.measure(tr.imu_values(d), contacts.fsr.tolist())
         if self._board is None:
-            angles = np.array(roll_pitch(tr.torso_rotation(d)))
+            angles = roll_pitch(tr.torso_rotation(d))
         else:
-            angles = self._board.update(gyro, accel)
+            angles = self._board.update_floats(*gyro, *accel)
+        # the delay line keeps lists and arrays that nothing writes; the frame copies them
         joints, gyro, accel, fsr, angles = self._line.push((joints, gyro, accel, fsr, angles))
         return SensorFrame(time=time, joint_positions=joints, gyro=gyro, accel=accel, fsr=fsr,
                            torso_angles=angles)

@@ -177,12 +177,14 @@ class TrueSensors:
             a = np.vstack([np.ones(4), pts[:, 0], pts[:, 1]])
             self._fsr_pinv.append(np.linalg.pinv(a).tolist())
             self._fsr_xy.append(pts)
+        self._play_rows = np.nonzero(index.has_play)[0]
+        self._play_qadr = index.play_qadr[index.has_play]
 
     def joint_positions(self, d: mujoco.MjData) -> np.ndarray:
-        """Joint output angles (motor + play) in NAOqi order [rad], (26,)."""
-        ix = self.ix
-        q = d.qpos[ix.motor_qadr].copy()
-        q[ix.has_play] += d.qpos[ix.play_qadr[ix.has_play]]
+        """Joint output angles (motor + play) in NAOqi order [rad], (26,), a new array."""
+        qpos = d.qpos
+        q = qpos[self.ix.motor_qadr]  # fancy indexing: a copy
+        q[self._play_rows] += qpos[self._play_qadr]
         return q
 
     def motor_positions(self, d: mujoco.MjData) -> np.ndarray:
@@ -193,6 +195,14 @@ class TrueSensors:
         """Torso angular rate in the torso frame [rad/s], (3,)."""
         a = self.ix.gyro_adr
         return d.sensordata[a:a + 3].copy()
+
+    def imu_values(self, d: mujoco.MjData) -> list[float]:
+        """:meth:`gyro` then :meth:`accel` as 6 Python floats."""
+        g, a = self.ix.gyro_adr, self.ix.accel_adr
+        sd = d.sensordata
+        if a == g + 3:
+            return sd[g:g + 6].tolist()
+        return sd[g:g + 3].tolist() + sd[a:a + 3].tolist()
 
     def accel(self, d: mujoco.MjData) -> np.ndarray:
         """Specific force at the accelerometer in the torso frame [m/s^2], (3,)."""
@@ -250,46 +260,44 @@ class TrueSensors:
         centre of pressure.
         """
         ix = self.ix
-        sd = d.sensordata
+        sd = d.sensordata.tolist()
         nan = math.nan
-        force = [0.0, 0.0]
-        cop_world = [[nan, nan, nan], [nan, nan, nan]]
-        cop_sole = [[nan, nan], [nan, nan]]
-        fsr = [0.0] * 8
+        # [force (2), cop_world (2 x 3), cop_in_sole (2 x 2), fsr (8), zmp (3)], one array
+        out = [0.0, 0.0, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan,
+               0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, nan, nan, nan]
         site_xpos, site_xmat = d.site_xpos, d.site_xmat
         for k in range(2):
             a = ix.sole_contact_adr[k]
-            found, _, _, f_z, cx, cy, cz = sd[a:a + 7].tolist()
+            found, _, _, f_z, cx, cy, cz = sd[a:a + 7]
             fz = abs(f_z)
             if found <= 0.0 or fz <= 1e-6:
                 continue
-            force[k] = fz
-            cop_world[k] = [cx, cy, cz]
+            out[k] = fz
+            out[2 + 3 * k: 5 + 3 * k] = cx, cy, cz
             site = self.sole_sites[k]
             px, py, pz = site_xpos[site].tolist()
             r = site_xmat[site].tolist()
             dx, dy, dz = cx - px, cy - py, cz - pz
             lx = r[0] * dx + r[3] * dy + r[6] * dz  # R^T (cop - p): sole-frame x
             ly = r[1] * dx + r[4] * dy + r[7] * dz
-            cop_sole[k] = [lx, ly]
+            out[8 + 2 * k: 10 + 2 * k] = lx, ly
             shares = [max(0.0, fz * (row[0] + row[1] * lx + row[2] * ly))
                       for row in self._fsr_pinv[k]]
             total = sum(shares)
             scale = fz / total if total > 0.0 else 0.0
-            fsr[4 * k: 4 * k + 4] = [f * scale for f in shares]
-        total = force[0] + force[1]
+            out[12 + 4 * k: 16 + 4 * k] = [f * scale for f in shares]
+        total = out[0] + out[1]
         if total > 1e-6:
-            wl, wr = force[0] / total, force[1] / total
-            zmp = [(cop_world[0][i] * wl if wl else 0.0) + (cop_world[1][i] * wr if wr else 0.0)
-                   for i in range(3)]
-        else:
-            zmp = [nan, nan, nan]
+            wl, wr = out[0] / total, out[1] / total
+            out[20:23] = [(out[2 + i] * wl if wl else 0.0) + (out[5 + i] * wr if wr else 0.0)
+                          for i in range(3)]
         n_soles = sd[ix.sole_contact_adr[0]] + sd[ix.sole_contact_adr[1]]
-        return FootContact(force=np.array(force), cop_world=np.array(cop_world),
-                           cop_in_sole=np.array(cop_sole), fsr=np.array(fsr),
-                           zmp_world=np.array(zmp),
-                           other_contact=bool(sd[ix.robot_floor_adr] > n_soles),
-                           ball_contact=bool(sd[ix.ball_contact_adr] > 0.0))
+        arr = np.array(out)  # the fields are views of it: fresh each call, never written again
+        return FootContact(force=arr[0:2], cop_world=arr[2:8].reshape(2, 3),
+                           cop_in_sole=arr[8:12].reshape(2, 2), fsr=arr[12:20],
+                           zmp_world=arr[20:23],
+                           other_contact=sd[ix.robot_floor_adr] > n_soles,
+                           ball_contact=sd[ix.ball_contact_adr] > 0.0)
 
 
 def rotation_tilt(rotation: np.ndarray) -> float:

@@ -1,0 +1,161 @@
+"""The simulator's per-cycle fast paths against the numpy formulas they replace."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from naogait.sim import Simulation
+from naogait.sim.gap import (
+    FsrConfig,
+    ImuConfig,
+    SensorErrors,
+    _rint,
+    harsh,
+    ideal,
+    quantize,
+    thesis,
+)
+from naogait.sim.imu_board import ImuBoardFilter
+
+SPECIALS = [0.0, -0.0, 0.5, -0.5, 1.5, -2.5, 1e-300, -1e-300, math.nan, math.inf, -math.inf]
+
+
+def bits(values) -> np.ndarray:
+    """The float64 bit patterns (NaN payloads and the sign of zero count)."""
+    return np.asarray(values, dtype=float).view(np.uint64)
+
+
+def test_rint_is_numpy_rint_bit_for_bit():
+    rng = np.random.default_rng(1)
+    xs = [*SPECIALS, *rng.normal(0.0, 3.0, 2000), *(rng.integers(-50, 50, 200) + 0.5),
+          *rng.uniform(-0.6, 0.6, 500), 2.0**53 + 2.0, -(2.0**60)]
+    np.testing.assert_array_equal(bits([_rint(x) for x in xs]), bits(np.rint(np.array(xs))))
+
+
+def test_quantize_in_place_equals_quantize():
+    x = np.random.default_rng(2).normal(0.0, 1.0, 26)
+    ref = quantize(x, 0.0015)
+    out = x.copy()
+    assert quantize(out, 0.0015, out=out) is out
+    np.testing.assert_array_equal(bits(out), bits(ref))
+
+
+def _gaps():
+    gap = thesis()
+    imu_only = replace(gap, fsr=replace(gap.fsr, noise_std=0.0))
+    fsr_only = replace(gap, imu=replace(gap.imu, gyro_noise_std=0.0, accel_noise_std=0.0))
+    one_range = replace(gap, imu=replace(gap.imu, gyro_range=math.inf),
+                        fsr=FsrConfig(range_max=math.inf))
+    tiny = replace(gap, imu=ImuConfig(gyro_range=0.1, accel_range=0.5, accel_step=0.2))
+    return [gap, ideal(), harsh(), imu_only, fsr_only, one_range, tiny]
+
+
+@pytest.mark.parametrize("gap", _gaps())
+def test_measure_equals_imu_then_fsr_bit_for_bit(gap):
+    fast = SensorErrors(gap, np.random.default_rng(7))
+    ref = SensorErrors(gap, np.random.default_rng(7))
+    rng = np.random.default_rng(3)
+    for trial in range(300):
+        w = rng.normal(0.0, 3.0, 3)
+        a = rng.normal([0.0, 0.0, 9.81], 15.0)
+        f = rng.uniform(-1.0, 30.0, 8)
+        if trial % 3 == 0:
+            w[rng.integers(3)] = rng.choice(SPECIALS)
+            a[rng.integers(3)] = rng.choice(SPECIALS)
+            f[rng.integers(8)] = rng.choice(SPECIALS)
+            f[rng.integers(8)] = fast.fsr_deadband[0]
+        g_ref, a_ref = ref.imu(w.copy(), a.copy())
+        f_ref = ref.fsr(f.copy())
+        g, acc, fsr = fast.measure([*w.tolist(), *a.tolist()], f.tolist())
+        np.testing.assert_array_equal(bits(g), bits(g_ref), err_msg=f"gyro {trial}")
+        np.testing.assert_array_equal(bits(acc), bits(a_ref), err_msg=f"accel {trial}")
+        np.testing.assert_array_equal(bits(fsr), bits(f_ref), err_msg=f"fsr {trial}")
+
+
+def _board_reference(angles, gyro, accel, tau, dt):
+    """The complementary filter of naogait.sim.imu_board's docstring, with numpy arrays."""
+    acc = np.array([math.atan2(accel[1], accel[2]),
+                    math.atan2(-accel[0], math.hypot(accel[1], accel[2]))])
+    if angles is None:
+        return acc
+    roll, pitch = angles
+    cp = max(math.cos(pitch), 1e-3)
+    rate = np.array([gyro[0] + (math.sin(roll) * gyro[1] + math.cos(roll) * gyro[2])
+                     * math.sin(pitch) / cp,
+                     math.cos(roll) * gyro[1] - math.sin(roll) * gyro[2]])
+    alpha = dt / (tau + dt)
+    return (1 - alpha) * (angles + dt * rate) + alpha * acc
+
+
+def test_board_update_floats_equals_the_array_formula():
+    rng = np.random.default_rng(4)
+    board = ImuBoardFilter(0.5, 0.01)
+    angles = None
+    for _ in range(500):
+        gyro, accel = rng.normal(0.0, 1.0, 3), rng.normal([0.0, 0.0, 9.81], 2.0)
+        angles = _board_reference(angles, gyro, accel, 0.5, 0.01)
+        out = board.update_floats(*gyro.tolist(), *accel.tolist())
+        np.testing.assert_array_equal(bits(out), bits(angles))
+    np.testing.assert_array_equal(bits(board.update(gyro, accel)),
+                                  bits(_board_reference(angles, gyro, accel, 0.5, 0.01)))
+
+
+@pytest.fixture(scope="module")
+def walked():
+    from naogait.sim.hold_pose import HoldPose
+
+    sim = Simulation(preset="thesis", seed=0)
+    sim.run(HoldPose(), 0.5)
+    return sim
+
+
+def test_joint_positions_and_imu_values_read_the_truth(walked):
+    sim = walked
+    d, ix = sim.mj_data, sim.index
+    ref = d.qpos[ix.motor_qadr].copy()
+    ref[ix.has_play] += d.qpos[ix.play_qadr[ix.has_play]]
+    q = sim.truth.joint_positions(d)
+    np.testing.assert_array_equal(q, ref)
+    assert not np.shares_memory(q, d.qpos)
+    assert sim.truth.imu_values(d) == [*sim.truth.gyro(d).tolist(), *sim.truth.accel(d).tolist()]
+
+
+def test_contacts_fields_are_fresh_arrays_of_the_right_shape(walked):
+    sim = walked
+    a = sim.truth.contacts(sim.mj_data)
+    b = sim.truth.contacts(sim.mj_data)
+    assert a.force.shape == (2,) and a.cop_world.shape == (2, 3)
+    assert a.cop_in_sole.shape == (2, 2) and a.fsr.shape == (8,) and a.zmp_world.shape == (3,)
+    assert not np.shares_memory(a.fsr, b.fsr)
+    assert isinstance(a.other_contact, bool) and isinstance(a.ball_contact, bool)
+    assert a.force.sum() == pytest.approx(a.fsr.sum())
+
+
+def test_servo_law_equals_np_clip_of_the_gain_times_the_error(walked):
+    sim = walked
+    sv, d = sim.servos, sim.mj_data
+    ctrl = np.empty(sim.mj_model.nu)
+    sv.control(10**9, d.qpos, ctrl)
+    q_fb = sv._output_selector @ d.qpos
+    ref = np.clip(sv._kp_act * (sv._target_act - q_fb), -sv._limit_act, sv._limit_act)
+    np.testing.assert_array_equal(bits(ctrl), bits(ref))
+
+
+def test_run_log_arrays_keep_their_shapes_and_nan_for_a_dropped_frame():
+    from naogait.sim.faults import FrameDrops
+    from naogait.sim.hold_pose import HoldPose
+
+    sim = Simulation(preset="thesis", seed=1)
+    res = sim.run(HoldPose(), 0.3, faults=[FrameDrops(rate=1.0, start=0.1, end=0.2)])
+    log = res.log
+    n = len(log["time"])
+    assert log["sole_pos"].shape == (n, 2, 3) and log["meas_joints"].shape == (n, 26)
+    dropped = (log["time"] >= 0.1 - 1e-9) & (log["time"] < 0.2 - 1e-9)
+    assert dropped.any() and np.isnan(log["meas_gyro"][dropped]).all()
+    assert np.isfinite(log["meas_gyro"][~dropped]).all()
+    assert np.isnan(log["com_ref"]).all() or np.isfinite(log["com_ref"]).all()
+    np.testing.assert_array_equal(log["time"], np.arange(n) * sim.period)
