@@ -506,25 +506,35 @@ class SensorErrors:
             Measured gyro (3 values), accelerometer (3) and FSR loads (8).
         """
         noise = self.rng.standard_normal(self._n_noise).tolist() if self._n_noise else []
-        imu = [k * x + o for k, x, o in zip(self._imu_gain, imu_true, self._imu_offset,
-                                            strict=True)]  # fmt: skip
-        if self._imu_noise:
-            imu = [x + s * n for x, s, n in zip(imu, self._imu_noise_std, noise[:6], strict=True)]
+        if self._imu_noise and self._clip_imu:  # the usual case in one pass
+            imu = [_clip(k * x + o + s * n, r) for k, x, o, s, n, r in zip(
+                self._imu_gain, imu_true, self._imu_offset, self._imu_noise_std, noise[:6],
+                self._imu_range, strict=True)]  # fmt: skip
             noise = noise[6:]
-        if self._clip_imu:
-            imu = [_clip(x, r) for x, r in zip(imu, self._imu_range, strict=True)]
+        else:
+            imu = [k * x + o for k, x, o in zip(self._imu_gain, imu_true, self._imu_offset,
+                                                strict=True)]  # fmt: skip
+            if self._imu_noise:
+                imu = [x + s * n for x, s, n in zip(imu, self._imu_noise_std, noise[:6],
+                                                    strict=True)]  # fmt: skip
+                noise = noise[6:]
+            if self._clip_imu:
+                imu = [_clip(x, r) for x, r in zip(imu, self._imu_range, strict=True)]
         gyro, accel = imu[:3], imu[3:]
         step = self.gap.imu.accel_step
         if step > 0.0:
             accel = [step * _rint(x / step) for x in accel]
         f = self.gap.fsr
-        fsr = [k * _positive(x - b)
-               for k, x, b in zip(self._fsr_gain, fsr_true, self._fsr_deadband, strict=True)]
-        if f.noise_std:
-            std = f.noise_std
-            fsr = [x + std * n for x, n in zip(fsr, noise, strict=True)]
-        top = f.range_max  # np.minimum(np.maximum(x, 0), top) (top = inf: no-op, as skipped)
-        fsr = [top if top <= x else x for x in map(_positive, fsr)]
+        std, top = f.noise_std, f.range_max
+        # clip(k max(x - b, 0) + noise, 0, top): np.minimum(np.maximum(., 0), top) (top = inf:
+        # a no-op, as skipped)
+        if std:
+            fsr = [_clip_to(_positive(k * _positive(x - b) + std * n), top)
+                   for k, x, b, n in zip(self._fsr_gain, fsr_true, self._fsr_deadband, noise,
+                                         strict=True)]  # fmt: skip
+        else:
+            fsr = [_clip_to(_positive(k * _positive(x - b)), top)
+                   for k, x, b in zip(self._fsr_gain, fsr_true, self._fsr_deadband, strict=True)]
         return gyro, accel, fsr
 
 
@@ -533,6 +543,11 @@ class SensorErrors:
 def _positive(x: float) -> float:
     """``np.maximum(x, 0.0)`` of a float."""
     return 0.0 if x <= 0.0 else x
+
+
+def _clip_to(x: float, top: float) -> float:
+    """``np.minimum(x, top)`` of a float."""
+    return top if top <= x else x
 
 
 def _clip(x: float, r: float) -> float:

@@ -224,6 +224,9 @@ class RunLog:
         self._no_frame = np.full(self._frame_width, np.nan)
         self._no_telemetry = np.full(6, np.nan)
         self._nan = np.full(1, np.nan)
+        left, right = plant.truth.sole_sites
+        # the two sole sites' rows of site_xpos / site_xmat: a view when they are adjacent
+        self._sole_sites = slice(left, left + 2) if right == left + 1 else [left, right]
 
     def record(self, k: int, frame: SensorFrame | None, cmd: JointCommand, walk: np.ndarray,
                telemetry: Telemetry | None) -> None:
@@ -240,7 +243,7 @@ class RunLog:
         d = sim.mj_data
         ix = sim.index
         contact = sim.contacts()
-        sites = sim.truth.sole_sites
+        sites = self._sole_sites
         parts = [walk, cmd.positions, cmd.stiffness]
         if frame is not None:  # a dropped frame leaves the readings NaN
             parts += (frame.joint_positions, frame.gyro, frame.accel, frame.fsr,
@@ -249,7 +252,7 @@ class RunLog:
             parts.append(self._no_frame)
         parts += (contact.fsr, d.xpos[ix.torso_body], d.site_xmat[ix.torso_site],
                   contact.zmp_world, contact.cop_world.reshape(6), contact.force,
-                  d.site_xmat[sites, 8], d.site_xpos[sites, :].reshape(6))
+                  d.site_xmat[sites, 8], d.site_xpos[sites].reshape(6))
         if telemetry is not None:  # the ZMP reference's z stays NaN
             parts += (telemetry.com, telemetry.zmp_ref, self._nan)
         else:

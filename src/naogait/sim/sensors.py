@@ -287,10 +287,15 @@ class TrueSensors:
             scale = fz / total if total > 0.0 else 0.0
             out[12 + 4 * k: 16 + 4 * k] = [f * scale for f in shares]
         total = out[0] + out[1]
-        if total > 1e-6:
+        if total > 1e-6:  # the force-weighted mean of the feet's CoPs (a foot off: weight 0)
             wl, wr = out[0] / total, out[1] / total
-            out[20:23] = [(out[2 + i] * wl if wl else 0.0) + (out[5 + i] * wr if wr else 0.0)
-                          for i in range(3)]
+            if wl and wr:
+                out[20:23] = (out[2] * wl + out[5] * wr, out[3] * wl + out[6] * wr,
+                              out[4] * wl + out[7] * wr)
+            elif wl:
+                out[20:23] = (out[2] * wl + 0.0, out[3] * wl + 0.0, out[4] * wl + 0.0)
+            else:
+                out[20:23] = (0.0 + out[5] * wr, 0.0 + out[6] * wr, 0.0 + out[7] * wr)
         n_soles = sd[ix.sole_contact_adr[0]] + sd[ix.sole_contact_adr[1]]
         arr = np.array(out)  # the fields are views of it: fresh each call, never written again
         return FootContact(force=arr[0:2], cop_world=arr[2:8].reshape(2, 3),
