@@ -224,9 +224,13 @@ class RunLog:
         self._no_frame = np.full(self._frame_width, np.nan)
         self._no_telemetry = np.full(6, np.nan)
         self._nan = np.full(1, np.nan)
+        # views of the plant's state the log copies each cycle (mjData's buffers stay put)
+        d, ix = plant.mj_data, plant.index
         left, right = plant.truth.sole_sites
-        # the two sole sites' rows of site_xpos / site_xmat: a view when they are adjacent
-        self._sole_sites = slice(left, left + 2) if right == left + 1 else [left, right]
+        self._state = (d.xpos[ix.torso_body], d.site_xmat[ix.torso_site])
+        self._soles = (d.site_xmat[left, 8:9], d.site_xmat[right, 8:9], d.site_xpos[left],
+                       d.site_xpos[right])
+        self._mj_state = (d.qpos, d.sensordata)
 
     def record(self, k: int, frame: SensorFrame | None, cmd: JointCommand, walk: np.ndarray,
                telemetry: Telemetry | None) -> None:
@@ -240,24 +244,22 @@ class RunLog:
             telemetry: The engine's telemetry; ``None`` leaves the references NaN.
         """
         sim = self.plant
-        d = sim.mj_data
-        ix = sim.index
         contact = sim.contacts()
-        sites = self._sole_sites
         parts = [walk, cmd.positions, cmd.stiffness]
         if frame is not None:  # a dropped frame leaves the readings NaN
             parts += (frame.joint_positions, frame.gyro, frame.accel, frame.fsr,
                       frame.torso_angles)
         else:
             parts.append(self._no_frame)
-        parts += (contact.fsr, d.xpos[ix.torso_body], d.site_xmat[ix.torso_site],
-                  contact.zmp_world, contact.cop_world.reshape(6), contact.force,
-                  d.site_xmat[sites, 8], d.site_xpos[sites].reshape(6))
+        parts.append(contact.fsr)
+        parts += self._state  # torso position, torso rotation
+        parts += (contact.zmp_world, contact.cop_world.reshape(6), contact.force)
+        parts += self._soles  # the soles' zz (left, right), their positions (left, right)
         if telemetry is not None:  # the ZMP reference's z stays NaN
             parts += (telemetry.com, telemetry.zmp_ref, self._nan)
         else:
             parts.append(self._no_telemetry)
-        parts += (d.qpos, d.sensordata)
+        parts += self._mj_state
         np.concatenate(parts, out=self._rows[k])
         scalars = self._scalars
         scalars["time"][k] = sim.time
