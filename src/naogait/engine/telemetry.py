@@ -235,7 +235,7 @@ class TelemetryStage(Stage):
             self._target_matrix = _readonly(adjust.target.matrix())
         side = record.support_side
         com_x, com_y = record.com_state
-        (x0, x1, x2), (y0, y1, y2) = com_x.tolist(), com_y.tolist()
+        (x0, x1, x2), (y0, y1, y2) = com_x, com_y  # the MPC's floats
         h_over_g = self._h_over_g
         ref = record.zmp_reference
         odo = record.odometry
@@ -249,7 +249,7 @@ class TelemetryStage(Stage):
         else:
             tilt = (float(est.roll), float(est.pitch), float(est.roll_rate),
                     float(est.pitch_rate))
-        shift = (0.0, 0.0) if am is None else am.shift_applied
+        shift = (0.0, 0.0) if am is None else am.applied
         if adjust is None:
             offset, error, shortfall = (0.0, 0.0), (math.nan, math.nan), 0.0
         else:
