@@ -1,7 +1,9 @@
 """The per-cycle leg kinematics' fast paths against their references.
 
-- :func:`_nao_leg_chain` (the NAO's zero offsets skipped) against the general
-  :func:`_leg_chain`: bit for bit, zeros of either sign included;
+- :func:`_nao_leg_chain` (the pitch joints chained in their plane) against the general
+  :func:`_leg_chain`: equal to rounding (1e-15), zeros of either sign included;
+- :meth:`FastLegKinematics.fresh_com_and_soles` against :meth:`~FastLegKinematics.com_and_soles`
+  bit for bit, the memo untouched;
 - the one-entry memo of :class:`FastLegKinematics`: a repeat returns the same result, a
   changed angle (or a zero of the other sign) recomputes;
 - :func:`leg_angles` against the plain per-joint fallback rule.
@@ -46,12 +48,40 @@ def _angle_sets(seed: int, n: int) -> list[tuple[float, ...]]:
     return out
 
 
-def test_the_nao_chain_is_the_general_chain_bit_for_bit(legs: FastLegKinematics) -> None:
+def _flat(value: object) -> list[float]:
+    if isinstance(value, tuple):
+        return [x for v in value for x in _flat(v)]
+    return [value]  # type: ignore[list-item]
+
+
+def test_the_nao_chain_is_the_general_chain_to_rounding(legs: FastLegKinematics) -> None:
     for side in ("left", "right"):
         chain, params = legs._chains[side]
         assert chain is _nao_leg_chain  # the shipped model has the NAO's offsets
         for q in _angle_sets(7, 3000):
-            assert _bits(chain(params, *q)) == _bits(_leg_chain(legs._params[side], *q))
+            fast = _flat(chain(params, *q))
+            reference = _flat(_leg_chain(legs._params[side], *q))
+            assert len(fast) == len(reference) == 15
+            # Moments [kg m] ~0.1, rotations ~1, positions [m] ~0.3: rounding is ~1e-16.
+            assert max(abs(a - b) for a, b in zip(fast, reference, strict=True)) < 1e-15
+
+
+def _own_chain(legs: FastLegKinematics, side: str, q: tuple[float, ...]) -> tuple:
+    chain, params = legs._chains[side]
+    return chain(params, *q)
+
+
+def test_the_fresh_chains_are_com_and_soles_without_the_memo(model: NaoModel) -> None:
+    legs = FastLegKinematics(model, np.zeros(26))
+    kept = (0.1, 0.05, -0.4, 0.8, -0.4, -0.05)
+    legs.leg("left", kept)
+    memo = [list(legs._memo[side]) for side in ("left", "right")]
+    for q in _angle_sets(3, 300):
+        other = tuple(-v for v in q)
+        fresh = legs.fresh_com_and_soles(q, other)
+        assert [list(legs._memo[side]) for side in ("left", "right")] == memo
+        assert _bits(fresh) == _bits(legs.com_and_soles(q, other))
+        legs._memo = {"left": list(memo[0]), "right": list(memo[1])}
 
 
 def test_a_model_without_the_nao_offsets_takes_the_general_chain(model: NaoModel) -> None:
@@ -73,10 +103,10 @@ def test_the_memo_returns_the_same_result_and_recomputes_on_a_change(
     assert legs.com_and_soles(q, q)[1] == first[1]
     changed = legs.leg("left", [*q[:5], -0.0500001])
     assert changed is not first
-    assert _bits(changed) == _bits(_leg_chain(legs._params["left"], *q[:5], -0.0500001))
+    assert _bits(changed) == _bits(_own_chain(legs, "left", (*q[:5], -0.0500001)))
     # the right leg's memo is its own
     right = legs.leg("right", q)
-    assert _bits(right) == _bits(_leg_chain(legs._params["right"], *q))
+    assert _bits(right) == _bits(_own_chain(legs, "right", tuple(q)))
     assert legs.leg("left", [*q[:5], -0.0500001]) is changed
 
 
@@ -85,7 +115,7 @@ def test_the_memo_tells_the_signs_of_zeros_apart(legs: FastLegKinematics) -> Non
         legs.leg("right", q)
         flipped = tuple(-v if v == 0.0 else v for v in q)
         out = legs.leg("right", flipped)
-        assert _bits(out) == _bits(_leg_chain(legs._params["right"], *flipped))
+        assert _bits(out) == _bits(_own_chain(legs, "right", flipped))
 
 
 def test_leg_angles_fall_back_joint_by_joint() -> None:

@@ -61,8 +61,8 @@ from naogait.model.ik_geometry import (
 from naogait.model.ik_result import IKConfig, IKResult, IKStatus, judged_result
 from naogait.model.ik_targets import (
     IKTargets,
-    _targets_from_floats,
     parse_targets,
+    targets_from_floats,
     upper_body_vector,
     validated_targets,
 )
@@ -125,7 +125,7 @@ def _cycle_targets(support: object, com: object, swing_sole: object, torso_rp: o
             and isfinite(rp[1]) and all(map(isfinite, t[0])) and all(map(isfinite, t[1]))
             and all(map(isfinite, t[2]))):
         return "targets must be finite"
-    return _targets_from_floats(support, c, t, rp, foot_height, clip)  # type: ignore[arg-type]
+    return targets_from_floats(support, c, t, rp, foot_height, clip)  # type: ignore[arg-type]
 
 
 def _solver_parts(model: NaoDescription, upper_q: np.ndarray) -> tuple[FastLegKinematics,
@@ -170,6 +170,10 @@ class LegIK:
         self.config = config if config is not None else IKConfig()
         upper_q = upper_body_vector(upper_body)
         self._upper_list: list[float] = upper_q.tolist()
+        # The joints before the left leg and after the right leg (NAOqi order: the legs
+        # are contiguous, left then right).
+        self._head = tuple(self._upper_list[:_LEFT_LEG.start])
+        self._tail = tuple(self._upper_list[_RIGHT_LEG.stop:])
         self._fk_model, self._geo = _solver_parts(model, upper_q)
         if self.config.com_gain is None:
             self._com_gain = {side: self._fk_model.total_mass
@@ -216,11 +220,10 @@ class LegIK:
         self._fk = self._fk_model.com_and_soles(left, right)
         self._view = None
 
-    def _full_q(self) -> list[float]:
-        out = list(self._upper_list)
-        out[_LEFT_LEG] = self._q["left"]
-        out[_RIGHT_LEG] = self._q["right"]
-        return out
+    def _full_q(self) -> tuple[float, ...]:
+        """The 26 angles of the current solution in NAOqi order."""
+        q = self._q
+        return self._head + q["left"] + q["right"] + self._tail
 
     def _support_view(self, support: str) -> tuple:
         """FK of the current solution in ``support``'s sole frame.
@@ -311,10 +314,12 @@ class LegIK:
         # Stage 3 (thesis 3.16-3.49).
         sol = solve_legs(self._geo, support, hip, _rpy_rows(tgt.roll, tgt.pitch, torso_yaw),
                          tgt.ankle, tgt.normal)  # fmt: skip
-        if support == "left":
-            self._set_state(sol.q_support, sol.q_swing)
-        else:
-            self._set_state(sol.q_swing, sol.q_support)
+        left, right = ((sol.q_support, sol.q_swing) if support == "left"
+                       else (sol.q_swing, sol.q_support))  # fmt: skip
+        # _set_state, with the chains of the new angles evaluated without the memo.
+        self._q = {"left": left, "right": right}
+        self._fk = self._fk_model.fresh_com_and_soles(left, right)
+        self._view = None
         return sol
 
     def _errors(self, tgt: IKTargets) -> tuple[float, float]:

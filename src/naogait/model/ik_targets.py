@@ -19,7 +19,8 @@ from naogait.errors import InvalidInput, InvalidTarget
 from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, SIDES
 from naogait.model.postures import UPPER_BODY_JOINTS, WALKING_UPPER_BODY
 
-__all__ = ["IKTargets", "parse_targets", "upper_body_vector", "validated_targets"]
+__all__ = ["IKTargets", "parse_targets", "targets_from_floats", "upper_body_vector",
+           "validated_targets"]
 
 #: Tolerance for the orthonormality check of a standalone swing-sole target [-].
 _ROTATION_CHECK_TOLERANCE = 1e-6
@@ -49,8 +50,24 @@ class IKTargets:
         self.raw_position = raw_position  # swing-sole position as given [m]
 
 
-def _targets_from_floats(support: str, com: list[float], pose: list[list[float]],
-                         rp: list[float], foot_height: float, clip: float) -> IKTargets:
+def targets_from_floats(support: str, com: list[float], pose: list[list[float]],
+                        rp: list[float], foot_height: float, clip: float) -> IKTargets:
+    """The targets of already checked floats (the common end of the parsers).
+
+    The CoM and the swing-sole position are clipped to ``[-clip, clip]`` per axis; the
+    sole's normal is its pose's z column, normalised (a degenerate column keeps the sole
+    flat); the swing ankle is the clipped position moved by ``foot_height`` along the normal
+    (thesis 3.34); the yaw is ``atan2(R[1][0], R[0][0])``.
+
+    Args:
+        support: ``"left"`` or ``"right"`` (not checked).
+        com: CoM target in the support-sole frame [m], three finite floats.
+        pose: The swing-sole pose as rows (at least the first three rows of four finite
+            floats, as ``ndarray.tolist()`` of a 4x4 gives them).
+        rp: Torso roll and pitch [rad], two finite floats.
+        foot_height: FootHeight [m].
+        clip: Half-width of the target box around the support sole [m].
+    """
     row0, row1, row2 = pose[0], pose[1], pose[2]
     nx, ny, nz = row0[2], row1[2], row2[2]
     norm = math.sqrt(nx * nx + ny * ny + nz * nz)
@@ -93,7 +110,7 @@ def parse_targets(support: object, com: object, swing_sole: object, torso_rp: ob
     if not (all(map(isfinite, cl)) and all(map(isfinite, rpl)) and all(map(isfinite, tl[0]))
             and all(map(isfinite, tl[1])) and all(map(isfinite, tl[2]))):
         return "targets must be finite"
-    return _targets_from_floats(support, cl, tl, rpl, foot_height, clip)  # type: ignore[arg-type]
+    return targets_from_floats(support, cl, tl, rpl, foot_height, clip)  # type: ignore[arg-type]
 
 
 def validated_targets(support: object, com: object, swing_sole: object, torso_rp: object,
@@ -122,7 +139,7 @@ def validated_targets(support: object, com: object, swing_sole: object, torso_rp
         raise InvalidTarget(
             f"swing_sole must be a rigid 4x4 pose (orthonormal rotation, last row 0 0 0 1), "
             f"got {t.tolist()}")
-    return _targets_from_floats(support, arrays["com"].tolist(), t.tolist(),  # type: ignore[arg-type]
+    return targets_from_floats(support, arrays["com"].tolist(), t.tolist(),  # type: ignore[arg-type]
                                 arrays["torso_rp"].tolist(), foot_height, clip)
 
 

@@ -17,8 +17,9 @@ support-sole frame are ``inv(T_torso_sole_support) @ X_torso`` (thesis 3.11, 3.1
 the legs only, in scalar arithmetic, with the fixed upper body's mass moment precomputed; it
 gives the CoM and both soles and equals :func:`forward_kinematics` to rounding. On the NAO's
 leg structure (HipRoll, HipPitch and AnkleRoll at the origin of the previous joint, the knee
-and the ankle straight below it) it skips the products with the zero offsets, bit for bit the
-same values, and it remembers the last result of each leg.
+and the ankle straight below it, parallel pitch axes) it chains the thigh, tibia and foot in
+the plane of the pitch joints with summed pitch angles (about half the products, equal to the
+general chain to rounding), and it remembers the last result of each leg.
 """
 
 from __future__ import annotations
@@ -317,6 +318,8 @@ class FastLegKinematics:
             side: _chain_for(self._params[side]) for side in SIDES}
         #: Per side the last ``(angles, result)`` (results are tuples: safe to share).
         self._memo: dict[str, list] = {side: [None, None] for side in SIDES}
+        self._left_chain, self._left_params = self._chains["left"]
+        self._right_chain, self._right_params = self._chains["right"]
 
     def _leg(self, side: str, q: tuple[float, ...]) -> _LegResult:
         """The chain of ``side`` at the six angles ``q``, or the last result if ``q`` repeats.
@@ -363,6 +366,28 @@ class FastLegKinematics:
         """
         (ml, rl, pl) = self._leg("left", tuple(q_left))
         (mr, rr, pr) = self._leg("right", tuple(q_right))
+        um = self.upper_body_moment
+        inv_m = 1.0 / self.total_mass
+        com = ((um[0] + ml[0] + mr[0]) * inv_m, (um[1] + ml[1] + mr[1]) * inv_m,
+               (um[2] + ml[2] + mr[2]) * inv_m)  # fmt: skip
+        return com, rl, pl, rr, pr
+
+    def fresh_com_and_soles(self, q_left: tuple[float, ...],
+                            q_right: tuple[float, ...]) -> tuple[
+            tuple[float, float, float], tuple[float, ...], tuple[float, float, float],
+            tuple[float, ...], tuple[float, float, float]]:
+        """:meth:`com_and_soles` of new angles, without the memo.
+
+        Both chains are evaluated and the memo is neither read nor written: the inverse
+        kinematics' solutions differ every call, the memo keeps the measured legs the
+        sensing stages read.
+
+        Args:
+            q_left: The six left leg angles hip to ankle [rad], a tuple.
+            q_right: The six right leg angles [rad], a tuple.
+        """
+        (ml, rl, pl) = self._left_chain(self._left_params, *q_left)
+        (mr, rr, pr) = self._right_chain(self._right_params, *q_right)
         um = self.upper_body_moment
         inv_m = 1.0 / self.total_mass
         com = ((um[0] + ml[0] + mr[0]) * inv_m, (um[1] + ml[1] + mr[1]) * inv_m,
@@ -491,88 +516,86 @@ def _chain_for(params: tuple[float, ...]) -> tuple[_Chain, tuple[float, ...]]:
     """
     (px, py, pz, ay, az,
      o2x, o2y, o2z, o3x, o3y, o3z, o4x, o4y, o4z, o5x, o5y, o5z, o6x, o6y, o6z,
-     m1, k1x, k1y, k1z, m2, k2x, k2y, k2z, m3, k3x, k3y, k3z, *rest) = params  # fmt: skip
+     m1, k1x, k1y, k1z, m2, k2x, k2y, k2z, m3, k3x, k3y, k3z,
+     m4, k4x, k4y, k4z, m5, k5x, k5y, k5z, m6, k6x, k6y, k6z, fh) = params  # fmt: skip
     zero = (o2x, o2y, o2z, o3x, o3y, o3z, o4x, o4y, o5x, o5y, o6x, o6y, o6z)
     if any(v != 0.0 for v in zero) or any(math.copysign(1.0, v) < 0.0 and v == 0.0
                                           for v in (px, py, pz)):  # fmt: skip
         return _leg_chain, params
-    # The constant parts of joint 1's rotation and of the first three links' m_i p_i (the
-    # position stays at the hip origin up to the knee): the same products _leg_chain forms.
-    nao = (ay, az, -ay, -az, ay * ay, ay * az, az * az, o4z, o5z,
-           m1 * px, m1 * py, m1 * pz, k1x, k1y, k1z, m2 * px, m2 * py, m2 * pz, k2x, k2y, k2z,
-           m3 * px, m3 * py, m3 * pz, k3x, k3y, k3z, *rest)  # fmt: skip
-    return _nao_leg_chain, (px, py, pz, *nao)
+    # Constants of _nao_leg_chain: joint 1's axis products, the leg's mass times the hip
+    # origin, and the sums of the moments' components that no rotation of the plane mixes.
+    mass = m1 + m2 + m3 + m4 + m5 + m6
+    nao = (px, py, pz, ay, az, -ay, -az, ay * ay, ay * az, az * az, o4z, o5z,
+           mass * px, mass * py, mass * pz, k1x, k1y, k1z, k2x, k2y + k3y + k4y + k5y, k2z,
+           k3x, k3z, m4, k4x, k4z, m5 + m6, k5x + k6x, k5z, k6y, k6z, fh)  # fmt: skip
+    return _nao_leg_chain, nao
 
 
 def _nao_leg_chain(params: tuple[float, ...], q1: float, q2: float, q3: float, q4: float,
                    q5: float, q6: float) -> _LegResult:
-    """:func:`_leg_chain` without the products with the NAO's zero offsets (bit-identical).
+    """:func:`_leg_chain` for the NAO's leg structure, in the plane of the pitch joints.
 
-    The hip's translation ``p`` stays at the HipYawPitch origin through joints 2 and 3
-    (their offsets are 0), so ``m_i p`` of links 1-3 are constants; the knee and the ankle
-    pitch translate by ``R e_z l`` only, and the ankle roll not at all. Adding an exact
-    ``0.0`` product to a value that is not a negative zero leaves it unchanged, so every
-    result equals the general chain's bit for bit (tested).
+    HipRoll, HipPitch and AnkleRoll sit at the previous joint's origin and the three pitch
+    axes are parallel, so after the hip roll (frame 2, origin at the hip point ``p``) the
+    thigh, the tibia and the foot move in one plane: with ``t3 = q3``, ``t4 = q3 + q4``,
+    ``t5 = q3 + q4 + q5`` the rotations are ``Ry(t3)``, ``Ry(t4)``, ``Ry(t5)``, the knee is
+    at ``l4 (sin t3, 0, cos t3)`` and the ankle ``l5 (sin t4, 0, cos t4)`` below it. The
+    mass moment of links 3-6 about ``p`` in frame 2 is
+
+        S = Ry(t3) k3 + Ry(t4) k4 + Ry(t5) (k5 + Rx(q6) k6) + m4 knee + (m5 + m6) ankle
+
+    and, with ``A1 = Rot(axis_1, q1)`` and ``A2 = A1 Rx(q2)``,
+
+        sum_i m_i C_i = M_leg p + A1 (k1 + Rx(q2) (k2 + S)),
+        R_sole = A2 Ry(t5) Rx(q6),    p_sole = p + A2 ankle - FootHeight R_sole e_z.
+
+    The same transforms as :func:`_leg_chain` (thesis 3.4, 3.6), with about half the
+    products; the values agree with it to rounding (a few 1e-16, tested).
     """
-    (px, py, pz, ay, az, nay, naz, ayy, ayz, azz, l4, l5,
-     c1x, c1y, c1z, k1x, k1y, k1z, c2x, c2y, c2z, k2x, k2y, k2z, c3x, c3y, c3z, k3x, k3y, k3z,
-     m4, k4x, k4y, k4z, m5, k5x, k5y, k5z, m6, k6x, k6y, k6z, fh) = params  # fmt: skip
+    (px, py, pz, ay, az, nay, naz, ayy, ayz, azz, l4, l5, mpx, mpy, mpz,
+     k1x, k1y, k1z, k2x, ky, k2z, k3x, k3z, m4, k4x, k4z, m56, k56x, k5z, k6y, k6z,
+     fh) = params  # fmt: skip
     cos, sin = math.cos, math.sin
-    # Joint 1: rotation about (0, ay, az) (Rodrigues' formula).
+    # A1: rotation about (0, ay, az) (Rodrigues' formula); it is symmetric in (1, 2), (2, 1).
     c, s = cos(q1), sin(q1)
     v = 1.0 - c
     a00, a01, a02 = c, naz * s, ay * s
     a10, a11, a12 = az * s, c + ayy * v, ayz * v
-    a20, a21, a22 = nay * s, a12, c + azz * v
-    mx = c1x + a00 * k1x + a01 * k1y + a02 * k1z
-    my = c1y + a10 * k1x + a11 * k1y + a12 * k1z
-    mz = c1z + a20 * k1x + a21 * k1y + a22 * k1z
-    # Joint 2: roll about x (columns 1 and 2 mix), no offset.
-    c, s = cos(q2), sin(q2)
-    a01, a02 = c * a01 + s * a02, c * a02 - s * a01
-    a11, a12 = c * a11 + s * a12, c * a12 - s * a11
-    a21, a22 = c * a21 + s * a22, c * a22 - s * a21
-    mx += c2x + a00 * k2x + a01 * k2y + a02 * k2z
-    my += c2y + a10 * k2x + a11 * k2y + a12 * k2z
-    mz += c2z + a20 * k2x + a21 * k2y + a22 * k2z
-    # Joint 3: pitch about y (columns 0 and 2 mix), no offset.
-    c, s = cos(q3), sin(q3)
-    a00, a02 = c * a00 - s * a02, s * a00 + c * a02
-    a10, a12 = c * a10 - s * a12, s * a10 + c * a12
-    a20, a22 = c * a20 - s * a22, s * a20 + c * a22
-    mx += c3x + a00 * k3x + a01 * k3y + a02 * k3z
-    my += c3y + a10 * k3x + a11 * k3y + a12 * k3z
-    mz += c3z + a20 * k3x + a21 * k3y + a22 * k3z
-    # Joint 4 (knee): translate by (0, 0, l4), pitch about y.
-    px += a02 * l4
-    py += a12 * l4
-    pz += a22 * l4
-    c, s = cos(q4), sin(q4)
-    a00, a02 = c * a00 - s * a02, s * a00 + c * a02
-    a10, a12 = c * a10 - s * a12, s * a10 + c * a12
-    a20, a22 = c * a20 - s * a22, s * a20 + c * a22
-    mx += m4 * px + a00 * k4x + a01 * k4y + a02 * k4z
-    my += m4 * py + a10 * k4x + a11 * k4y + a12 * k4z
-    mz += m4 * pz + a20 * k4x + a21 * k4y + a22 * k4z
-    # Joint 5 (ankle pitch): translate by (0, 0, l5), pitch about y.
-    px += a02 * l5
-    py += a12 * l5
-    pz += a22 * l5
-    c, s = cos(q5), sin(q5)
-    a00, a02 = c * a00 - s * a02, s * a00 + c * a02
-    a10, a12 = c * a10 - s * a12, s * a10 + c * a12
-    a20, a22 = c * a20 - s * a22, s * a20 + c * a22
-    mx += m5 * px + a00 * k5x + a01 * k5y + a02 * k5z
-    my += m5 * py + a10 * k5x + a11 * k5y + a12 * k5z
-    mz += m5 * pz + a20 * k5x + a21 * k5y + a22 * k5z
-    # Joint 6 (ankle roll): roll about x, no offset.
-    c, s = cos(q6), sin(q6)
-    a01, a02 = c * a01 + s * a02, c * a02 - s * a01
-    a11, a12 = c * a11 + s * a12, c * a12 - s * a11
-    a21, a22 = c * a21 + s * a22, c * a22 - s * a21
-    mx += m6 * px + a00 * k6x + a01 * k6y + a02 * k6z
-    my += m6 * py + a10 * k6x + a11 * k6y + a12 * k6z
-    mz += m6 * pz + a20 * k6x + a21 * k6y + a22 * k6z
-    # Sole frame: the ankle moved by FootHeight against the foot's z axis (thesis 3.6).
-    return ((mx, my, mz), (a00, a01, a02, a10, a11, a12, a20, a21, a22),
-            (px - fh * a02, py - fh * a12, pz - fh * a22))  # fmt: skip
+    a20, a22 = nay * s, c + azz * v
+    # A2 = A1 Rx(q2): columns 1 and 2 mix (column 0 is A1's).
+    c2, s2 = cos(q2), sin(q2)
+    b01, b02 = c2 * a01 + s2 * a02, c2 * a02 - s2 * a01
+    b11, b12 = c2 * a11 + s2 * a12, c2 * a12 - s2 * a11
+    b21, b22 = c2 * a12 + s2 * a22, c2 * a22 - s2 * a12
+    # The pitch plane: cumulative pitch angles t3, t4, t5.
+    c3, s3 = cos(q3), sin(q3)
+    t = q3 + q4
+    c4, s4 = cos(t), sin(t)
+    t += q5
+    c5, s5 = cos(t), sin(t)
+    c6, s6 = cos(q6), sin(q6)
+    kx, kz = l4 * s3, l4 * c3              # knee
+    ax, az_ = kx + l5 * s4, kz + l5 * c4   # ankle
+    # w = k5 + Rx(q6) k6 (its x component is the constant k5x + k6x); y of S: k2y..k5y + ...
+    wy = ky + c6 * k6y - s6 * k6z
+    wz = k5z + s6 * k6y + c6 * k6z
+    sx = (k2x + c3 * k3x + s3 * k3z + c4 * k4x + s4 * k4z + c5 * k56x + s5 * wz
+          + m4 * kx + m56 * ax)  # fmt: skip
+    sz = (k2z - s3 * k3x + c3 * k3z - s4 * k4x + c4 * k4z - s5 * k56x + c5 * wz
+          + m4 * kz + m56 * az_)  # fmt: skip
+    # u = k1 + Rx(q2) (k2 + S), in frame 1.
+    ux, uy, uz = k1x + sx, k1y + c2 * wy - s2 * sz, k1z + s2 * wy + c2 * sz
+    # R_sole = A2 M with M = Ry(t5) Rx(q6) = [[c5, s5 s6, s5 c6], [0, c6, -s6],
+    # [-s5, c5 s6, c5 c6]].
+    m01, m02, m21, m22 = s5 * s6, s5 * c6, c5 * s6, c5 * c6
+    r02 = a00 * m02 - b01 * s6 + b02 * m22
+    r12 = a10 * m02 - b11 * s6 + b12 * m22
+    r22 = a20 * m02 - b21 * s6 + b22 * m22
+    return ((mpx + a00 * ux + a01 * uy + a02 * uz, mpy + a10 * ux + a11 * uy + a12 * uz,
+             mpz + a20 * ux + a12 * uy + a22 * uz),
+            (a00 * c5 - b02 * s5, a00 * m01 + b01 * c6 + b02 * m21, r02,
+             a10 * c5 - b12 * s5, a10 * m01 + b11 * c6 + b12 * m21, r12,
+             a20 * c5 - b22 * s5, a20 * m01 + b21 * c6 + b22 * m21, r22),
+            # The sole: the ankle A2 (ax, 0, az) moved by FootHeight against R_sole e_z.
+            (px + a00 * ax + b02 * az_ - fh * r02, py + a10 * ax + b12 * az_ - fh * r12,
+             pz + a20 * ax + b22 * az_ - fh * r22))  # fmt: skip
