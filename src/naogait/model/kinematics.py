@@ -373,18 +373,12 @@ class FastLegKinematics:
         return com, rl, pl, rr, pr
 
     def fresh_com_and_soles(self, q_left: tuple[float, ...],
-                            q_right: tuple[float, ...]) -> tuple[
-            tuple[float, float, float], tuple[float, ...], tuple[float, float, float],
-            tuple[float, ...], tuple[float, float, float]]:
+                            q_right: tuple[float, ...]) -> _ComAndSoles:
         """:meth:`com_and_soles` of new angles, without the memo.
 
-        Both chains are evaluated and the memo is neither read nor written: the inverse
-        kinematics' solutions differ every call, the memo keeps the measured legs the
-        sensing stages read.
-
-        Args:
-            q_left: The six left leg angles hip to ankle [rad], a tuple.
-            q_right: The six right leg angles [rad], a tuple.
+        Both chains are evaluated, the memo neither read nor written: the inverse kinematics'
+        solutions differ every call, the memo keeps the measured legs the sensing reads.
+        ``q_left`` and ``q_right`` are tuples of six angles each (see :meth:`leg`) [rad].
         """
         (ml, rl, pl) = self._left_chain(self._left_params, *q_left)
         (mr, rr, pr) = self._right_chain(self._right_params, *q_right)
@@ -500,6 +494,9 @@ def _leg_chain(params: tuple[float, ...], q1: float, q2: float, q3: float, q4: f
 
 _LegResult = tuple[tuple[float, float, float], tuple[float, ...], tuple[float, float, float]]
 _Chain = Callable[..., _LegResult]
+#: ``(com, R_left, p_left, R_right, p_right)`` in the torso frame.
+_ComAndSoles = tuple[tuple[float, float, float], tuple[float, ...],
+                     tuple[float, float, float], tuple[float, ...], tuple[float, float, float]]
 
 
 def _same_zero_signs(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
@@ -522,8 +519,7 @@ def _chain_for(params: tuple[float, ...]) -> tuple[_Chain, tuple[float, ...]]:
     if any(v != 0.0 for v in zero) or any(math.copysign(1.0, v) < 0.0 and v == 0.0
                                           for v in (px, py, pz)):  # fmt: skip
         return _leg_chain, params
-    # Constants of _nao_leg_chain: joint 1's axis products, the leg's mass times the hip
-    # origin, and the sums of the moments' components that no rotation of the plane mixes.
+    # Joint 1's axis products, M_leg p and the moments' sums no rotation of the plane mixes.
     mass = m1 + m2 + m3 + m4 + m5 + m6
     nao = (px, py, pz, ay, az, -ay, -az, ay * ay, ay * az, az * az, o4z, o5z,
            mass * px, mass * py, mass * pz, k1x, k1y, k1z, k2x, k2y + k3y + k4y + k5y, k2z,
@@ -547,10 +543,10 @@ def _nao_leg_chain(params: tuple[float, ...], q1: float, q2: float, q3: float, q
     and, with ``A1 = Rot(axis_1, q1)`` and ``A2 = A1 Rx(q2)``,
 
         sum_i m_i C_i = M_leg p + A1 (k1 + Rx(q2) (k2 + S)),
-        R_sole = A2 Ry(t5) Rx(q6),    p_sole = p + A2 ankle - FootHeight R_sole e_z.
+        R_sole = A2 Ry(t5) Rx(q6),    p_sole = p + A2 ankle - FootHeight R_sole e_z:
 
-    The same transforms as :func:`_leg_chain` (thesis 3.4, 3.6), with about half the
-    products; the values agree with it to rounding (a few 1e-16, tested).
+    the transforms of :func:`_leg_chain` (thesis 3.4, 3.6) with about half the products,
+    equal to it to rounding (a few 1e-16, tested).
     """
     (px, py, pz, ay, az, nay, naz, ayy, ayz, azz, l4, l5, mpx, mpy, mpz,
      k1x, k1y, k1z, k2x, ky, k2z, k3x, k3z, m4, k4x, k4z, m56, k56x, k5z, k6y, k6z,
@@ -576,7 +572,7 @@ def _nao_leg_chain(params: tuple[float, ...], q1: float, q2: float, q3: float, q
     c6, s6 = cos(q6), sin(q6)
     kx, kz = l4 * s3, l4 * c3              # knee
     ax, az_ = kx + l5 * s4, kz + l5 * c4   # ankle
-    # w = k5 + Rx(q6) k6 (its x component is the constant k5x + k6x); y of S: k2y..k5y + ...
+    # w = k5 + Rx(q6) k6 (x: the constant k5x + k6x); wy is S's y, the constant k2y..k5y in ky.
     wy = ky + c6 * k6y - s6 * k6z
     wz = k5z + s6 * k6y + c6 * k6z
     sx = (k2x + c3 * k3x + s3 * k3z + c4 * k4x + s4 * k4z + c5 * k56x + s5 * wz
