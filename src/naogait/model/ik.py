@@ -499,8 +499,8 @@ class LegIK:
                 standalone: bool, tolerance: float) -> IKResult:
         """The result of the current solution (:func:`.ik_result.judged_result`)."""
         return judged_result(tgt, sol, self._support_view(tgt.support),
-                             _readonly(np.array(self._full_q())), iterations, standalone,
-                             tolerance)  # fmt: skip
+                             _readonly(np.fromiter(self._full_q(), float, 26)), iterations,
+                             standalone, tolerance)  # fmt: skip
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:

@@ -217,11 +217,6 @@ def make_result(q_vector: np.ndarray, status: IKStatus, limited_joints: tuple[st
     return result
 
 
-def _wrap(angle: float) -> float:
-    """Angle wrapped to [-pi, pi) [rad]."""
-    return (angle + math.pi) % _TWO_PI - math.pi
-
-
 def judged_result(tgt: IKTargets, sol: GeometricSolution, view: tuple, q_vector: np.ndarray,
                   iterations: int, standalone: bool, tolerance: float) -> IKResult:
     """The result of a solution, its status from the residuals.
@@ -244,21 +239,29 @@ def judged_result(tgt: IKTargets, sol: GeometricSolution, view: tuple, q_vector:
         tolerance: What a reached target is [m, rad].
     """
     com_s, _, torso_rot, swing_rot, swing_pos = view
+    dist, atan2, pi = math.dist, math.atan2, math.pi
     # math.dist: overflow-safe Euclidean distance (huge finite targets give inf, no error).
-    com_err = math.dist(com_s, tgt.raw_com)
-    pos_err = math.dist(swing_pos, tgt.raw_position)
-    frob = math.dist(swing_rot, tgt.rotation)
-    rot_err = 2.0 * math.asin(min(1.0, frob / _SQRT8))
-    yaw_err = _wrap(tgt.yaw - math.atan2(swing_rot[3], swing_rot[0]))
-    pitch = math.asin(max(-1.0, min(1.0, -torso_rot[6])))
-    roll = math.atan2(torso_rot[7], torso_rot[8])
-    roll_err = abs(_wrap(roll - tgt.roll))
+    com_err = dist(com_s, tgt.raw_com)
+    pos_err = dist(swing_pos, tgt.raw_position)
+    # The clips below are min(1.0, x) and max(-1.0, min(1.0, x)) as comparisons; the wraps
+    # wrap angles to [-pi, pi).
+    x = dist(swing_rot, tgt.rotation) / _SQRT8
+    rot_err = 2.0 * math.asin(x if x < 1.0 else 1.0)
+    yaw_err = (tgt.yaw - atan2(swing_rot[3], swing_rot[0]) + pi) % _TWO_PI - pi
+    x = -torso_rot[6]
+    x = x if x < 1.0 else 1.0
+    pitch = math.asin(x if x > -1.0 else -1.0)
+    roll = atan2(torso_rot[7], torso_rot[8])
+    roll_err = abs((roll - tgt.roll + pi) % _TWO_PI - pi)
     pitch_err = abs(pitch - tgt.pitch)
     if not (standalone or sol.unreachable or sol.limited_joints):
         # Per cycle, nothing clipped: the CoM error is the lag of one iteration a cycle
         # behind a moving target, by design.
-        status = IKStatus.OK
-    elif max(com_err, pos_err, rot_err, roll_err, pitch_err) <= tolerance:
+        return make_result(q_vector, IKStatus.OK, (), tgt.support,
+                           atan2(torso_rot[3], torso_rot[0]), com_err, pos_err, rot_err,
+                           yaw_err, roll_err, pitch_err, iterations, "",
+                           com_s + swing_rot + swing_pos)  # fmt: skip
+    if max(com_err, pos_err, rot_err, roll_err, pitch_err) <= tolerance:
         status = IKStatus.OK
     elif sol.unreachable:
         status = IKStatus.UNREACHABLE
