@@ -193,6 +193,8 @@ class IKResult:
 
 
 _new_object = object.__new__
+#: The per-cycle status, read once (an enum member's lookup costs ~0.4 us in Python 3.11).
+_OK = IKStatus.OK
 
 
 def make_result(q_vector: np.ndarray, status: IKStatus, limited_joints: tuple[str, ...],
@@ -257,7 +259,7 @@ def judged_result(tgt: IKTargets, sol: GeometricSolution, view: tuple, q_vector:
     if not (standalone or sol.unreachable or sol.limited_joints):
         # Per cycle, nothing clipped: the CoM error is the lag of one iteration a cycle
         # behind a moving target, by design.
-        return make_result(q_vector, IKStatus.OK, (), tgt.support,
+        return make_result(q_vector, _OK, (), tgt.support,
                            atan2(torso_rot[3], torso_rot[0]), com_err, pos_err, rot_err,
                            yaw_err, roll_err, pitch_err, iterations, "",
                            com_s + swing_rot + swing_pos)  # fmt: skip
