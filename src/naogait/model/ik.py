@@ -304,7 +304,9 @@ class LegIK:
         com_s, hip_s, torso_rot, swing_rot, _ = self._support_view(support)
         # Stage 1 (thesis 3.14): torso yaw tracks the swing-foot yaw.
         torso_yaw = math.atan2(torso_rot[3], torso_rot[0])
-        yaw_error = _wrap(tgt.yaw - math.atan2(swing_rot[3], swing_rot[0]))
+        # _wrap inline: the error in [-pi, pi).
+        yaw_error = (tgt.yaw - math.atan2(swing_rot[3], swing_rot[0]) + math.pi) % _TWO_PI \
+            - math.pi
         gain = self.config.yaw_gain if yaw_gain is None else yaw_gain
         torso_yaw = torso_yaw + gain * yaw_error
         # Stage 2 (thesis 3.15): the support hip moves by (M / M^b) (CoM_ref - CoM_FK).

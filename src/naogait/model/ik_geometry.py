@@ -150,6 +150,9 @@ class GeometricSolution(NamedTuple):
     unreachable: tuple[str, ...]
 
 
+_new_tuple = tuple.__new__
+
+
 def _clamp(value: float, lo: float, hi: float, name: str, hits: list[str]) -> float:
     if value < lo:
         if value < lo - LIMIT_REPORT_TOLERANCE:
@@ -359,7 +362,10 @@ def solve_legs(geo: LegGeometry, support: str, hip: tuple[float, float, float],
     q_swing = (hyp, hip_roll_w, hip_pitch_w, knee_w, ankle_pitch_w, ankle_roll_w)
     if hits:
         return GeometricSolution(q_support, q_swing, tuple(dict.fromkeys(hits)), tuple(notes))
-    return GeometricSolution(q_support, q_swing, (), tuple(notes) if notes else ())
+    if notes:
+        return GeometricSolution(q_support, q_swing, (), tuple(notes))
+    # The usual cycle: the named tuple without its Python-level __new__ (the same object).
+    return _new_tuple(GeometricSolution, (q_support, q_swing, (), ()))
 
 
 def _hip_for_torso_tilt(geo: LegGeometry, support: str, hyp: float, torso: tuple[float, ...],
