@@ -43,3 +43,24 @@ def test_a_trusted_frame_is_the_checked_frame(defaults: bool) -> None:
     with pytest.raises(dataclasses.FrozenInstanceError):
         trusted.time = 1.0  # type: ignore[misc]
     assert trusted.joint("LKneePitch") == checked.joint("LKneePitch")
+
+
+def test_a_trusted_command_is_the_checked_command() -> None:
+    from naogait.signals import JointCommand
+
+    rng = np.random.default_rng(3)
+    positions, stiffness = rng.normal(size=26), rng.uniform(0, 1, 26)
+    checked = JointCommand(positions, stiffness, "walking")
+    trusted = JointCommand.trusted(positions, stiffness, "walking")
+    assert type(trusted) is JointCommand and list(vars(trusted)) == list(vars(checked))
+    assert trusted.positions is positions and trusted.stiffness is stiffness  # not copied
+    for name in ("positions", "stiffness"):
+        x, y = getattr(trusted, name), getattr(checked, name)
+        assert x.dtype == y.dtype and x.shape == y.shape and not x.flags.writeable
+        np.testing.assert_array_equal(x, y)
+    assert trusted.state == checked.state and trusted == trusted
+    assert JointCommand.trusted(positions, stiffness).state == "standing"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        trusted.state = "fallen"  # type: ignore[misc]
+    with pytest.raises(ValueError):
+        positions[0] = 1.0

@@ -134,6 +134,24 @@ class JointCommand:
         object.__setattr__(self, "positions", pos)
         object.__setattr__(self, "stiffness", _array(self.stiffness, (N_JOINTS,), "stiffness"))
 
+    @classmethod
+    def trusted(cls, positions: np.ndarray, stiffness: np.ndarray,
+                state: str = "standing") -> JointCommand:
+        """A command from arrays the caller hands over: no copies, no checks (an engine's cycle).
+
+        The checked constructor copies both arrays and checks their shapes; this one takes
+        float64 arrays of shape (26,) as they are and makes them read-only, so the caller
+        must own them and never write them again (a fresh positions array per cycle, a
+        stiffness array kept read-only). Values are not checked either way: a backend's
+        command policy (:mod:`naogait.command_safety`) holds a non-finite command.
+        """
+        positions.setflags(write=False)
+        stiffness.setflags(write=False)
+        command = object.__new__(cls)  # the dataclass's fields as __dict__, as __init__ sets them
+        object.__setattr__(command, "__dict__", {"positions": positions, "stiffness": stiffness,
+                                                 "state": state})  # fmt: skip
+        return command
+
     def is_finite(self) -> bool:
         """True when every position and stiffness is finite (safe to send to motors)."""
         return bool(np.all(np.isfinite(self.positions)) and np.all(np.isfinite(self.stiffness)))

@@ -155,3 +155,19 @@ def test_the_vectors_hold_the_cycles_values() -> None:
     np.testing.assert_array_equal(tel.right_sole, right)
     assert tel.mode == "open_loop" and np.isnan(tel.sole_tilt).all()
     np.testing.assert_array_equal(tel.am_shift, [0.0, 0.0])
+
+
+def test_the_commands_are_trusted_and_stay_as_sent() -> None:
+    model = NaoModel.default()
+    engine = WalkEngine(model, walk_config_for("thesis"))
+    sim = Simulation(model, preset="thesis", seed=0, period=engine.period)
+    sent = []
+    sim.run(engine, 0.6, command=(0.1, 0.0, 0.0),
+            on_cycle=lambda s, frame, cmd: sent.append((cmd, cmd.positions.copy())))
+    first = sent[0][0]
+    for cmd, positions in sent:
+        assert cmd.positions.tobytes() == positions.tobytes()  # never written after the cycle
+        assert not cmd.positions.flags.writeable and not cmd.stiffness.flags.writeable
+        assert cmd.positions.dtype == np.float64 and cmd.positions.shape == (26,)
+        assert cmd.stiffness is first.stiffness  # one read-only stiffness array, shared
+    assert not np.shares_memory(sent[0][0].positions, sent[1][0].positions)

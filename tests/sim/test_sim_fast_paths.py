@@ -159,3 +159,41 @@ def test_run_log_arrays_keep_their_shapes_and_nan_for_a_dropped_frame():
     assert np.isfinite(log["meas_gyro"][~dropped]).all()
     assert np.isnan(log["com_ref"]).all() or np.isfinite(log["com_ref"]).all()
     np.testing.assert_array_equal(log["time"], np.arange(n) * sim.period)
+
+
+def test_joint_positions_into_a_buffer_equal_the_new_array(walked):
+    sim = walked
+    d = sim.mj_data
+    out = np.full(26, np.nan)
+    q = sim.truth.joint_positions(d, out=out)
+    assert q is out
+    np.testing.assert_array_equal(bits(out), bits(sim.truth.joint_positions(d)))
+
+
+def test_contacts_arrays_are_read_only(walked):
+    a = walked.truth.contacts(walked.mj_data)
+    for arr in (a.force, a.cop_world, a.cop_in_sole, a.fsr, a.zmp_world):
+        with pytest.raises(ValueError):
+            arr.setflags(write=True)
+
+
+def test_sensor_path_frame_is_the_checked_frame_and_never_changes():
+    from naogait.signals import SensorFrame
+    from naogait.sim.hold_pose import HoldPose
+
+    sim = Simulation(preset="thesis", seed=2)
+    frames = []
+    sim.run(HoldPose(), 0.2, on_cycle=lambda s, frame, cmd: frames.append(frame))
+    kept = [{f: getattr(fr, f).copy() for f in ("joint_positions", "gyro", "accel", "fsr",
+                                                  "torso_angles")} for fr in frames]
+    sim.run(HoldPose(), 0.2)  # the same buffers would be written again by a later run
+    for frame, values in zip(frames, kept, strict=True):
+        checked = SensorFrame(time=frame.time, **values)
+        for name, value in values.items():
+            arr = getattr(frame, name)
+            assert arr.dtype == np.float64 and arr.shape == getattr(checked, name).shape
+            np.testing.assert_array_equal(bits(arr), bits(value))
+            with pytest.raises(ValueError):
+                arr.setflags(write=True)  # a view of a read-only array: stays read-only
+        np.testing.assert_array_equal(frame.temperature_status, checked.temperature_status)
+    assert not np.shares_memory(frames[0].gyro, frames[1].gyro)

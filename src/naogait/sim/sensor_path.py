@@ -14,6 +14,12 @@ Once per control cycle :meth:`SensorPath.read` turns the simulator's ground trut
 4. all of it through the sensor delay line (``sensor_delay`` rounded to whole periods),
    then packed into a :class:`~naogait.signals.SensorFrame`.
 
+A cycle's readings are written into one fresh array of :data:`FRAME_SIZE` floats (joints,
+gyro, accelerometer, FSRs, board angles: the frame's fields in order), made read-only before
+it enters the delay line; the frame's arrays are views of it
+(:meth:`~naogait.signals.SensorFrame.trusted`, no copies or shape checks). Nothing writes
+the array again, so a frame the engine or the log keeps never changes.
+
 The gyro and accelerometer values in ``mjData`` are already the period's means over its
 physics steps (:meth:`naogait.sim.plant.Plant.advance`).
 """
@@ -24,10 +30,18 @@ import mujoco
 import numpy as np
 
 from naogait.model.transforms import roll_pitch
-from naogait.signals import SensorFrame
+from naogait.signals import N_FSR, N_JOINTS, SensorFrame
 from naogait.sim.gap import DelayLine, RealityGap, SensorErrors, quantize
 from naogait.sim.imu_board import ImuBoardFilter
 from naogait.sim.sensors import FootContact, TrueSensors
+
+#: Where a frame's fields are in the array of one cycle's readings (see the module docstring).
+_GYRO = N_JOINTS
+_ACCEL = _GYRO + 3
+_FSR = _ACCEL + 3
+_ANGLES = _FSR + N_FSR
+#: Floats of one cycle's readings: joints, gyro, accelerometer, FSRs, board roll and pitch.
+FRAME_SIZE = _ANGLES + 2
 
 
 class SensorPath:
@@ -71,14 +85,17 @@ class SensorPath:
     def read(self, d: mujoco.MjData, contacts: FootContact, time: float) -> SensorFrame:
         """This cycle's frame from ``d`` and its foot contacts, stamped ``time`` [s]."""
         tr = self.truth
-        joints = tr.joint_positions(d)  # a new array: quantised in place
+        values = np.empty(FRAME_SIZE)  # fresh each cycle, read-only once filled
+        joints = values[:N_JOINTS]
+        tr.joint_positions(d, out=joints)
         quantize(joints, self.gap.servo.encoder_resolution, out=joints)
         gyro, accel, fsr = self.errors.measure(tr.imu_values(d), contacts.fsr.tolist())
         if self._board is None:
             angles = roll_pitch(tr.torso_rotation(d))
         else:
             angles = self._board.update_floats(*gyro, *accel)
-        # the delay line keeps lists and arrays that nothing writes; the frame copies them
-        joints, gyro, accel, fsr, angles = self._line.push((joints, gyro, accel, fsr, angles))
-        return SensorFrame(time=time, joint_positions=joints, gyro=gyro, accel=accel, fsr=fsr,
-                           torso_angles=angles)
+        values[_GYRO:] = [*gyro, *accel, *fsr, *angles]
+        values.setflags(write=False)
+        values = self._line.push(values)  # the delay line keeps arrays that nothing writes
+        return SensorFrame.trusted(time, values[:_GYRO], values[_GYRO:_ACCEL],
+                                   values[_ACCEL:_FSR], values[_FSR:_ANGLES], values[_ANGLES:])

@@ -180,10 +180,16 @@ class TrueSensors:
         self._play_rows = np.nonzero(index.has_play)[0]
         self._play_qadr = index.play_qadr[index.has_play]
 
-    def joint_positions(self, d: mujoco.MjData) -> np.ndarray:
-        """Joint output angles (motor + play) in NAOqi order [rad], (26,), a new array."""
+    def joint_positions(self, d: mujoco.MjData, out: np.ndarray | None = None) -> np.ndarray:
+        """Joint output angles (motor + play) in NAOqi order [rad], (26,).
+
+        A new array, or written into ``out`` (26,) and returned.
+        """
         qpos = d.qpos
-        q = qpos[self.ix.motor_qadr]  # fancy indexing: a copy
+        if out is None:
+            q = qpos[self.ix.motor_qadr]  # fancy indexing: a copy
+        else:
+            q = np.take(qpos, self.ix.motor_qadr, out=out)
         q[self._play_rows] += qpos[self._play_qadr]
         return q
 
@@ -298,11 +304,18 @@ class TrueSensors:
                 out[20:23] = (0.0 + out[5] * wr, 0.0 + out[6] * wr, 0.0 + out[7] * wr)
         n_soles = sd[ix.sole_contact_adr[0]] + sd[ix.sole_contact_adr[1]]
         arr = np.array(out)  # the fields are views of it: fresh each call, never written again
-        return FootContact(force=arr[0:2], cop_world=arr[2:8].reshape(2, 3),
-                           cop_in_sole=arr[8:12].reshape(2, 2), fsr=arr[12:20],
-                           zmp_world=arr[20:23],
-                           other_contact=sd[ix.robot_floor_adr] > n_soles,
-                           ball_contact=sd[ix.ball_contact_adr] > 0.0)
+        arr.setflags(write=False)
+        # the frozen record's fields set at once (its __init__ sets each by object.__setattr__)
+        contact = _new(FootContact)
+        _set(contact, "__dict__", {
+            "force": arr[0:2], "cop_world": arr[2:8].reshape(2, 3),
+            "cop_in_sole": arr[8:12].reshape(2, 2), "fsr": arr[12:20], "zmp_world": arr[20:23],
+            "other_contact": sd[ix.robot_floor_adr] > n_soles,
+            "ball_contact": sd[ix.ball_contact_adr] > 0.0})  # fmt: skip
+        return contact
+
+
+_new, _set = object.__new__, object.__setattr__
 
 
 def rotation_tilt(rotation: np.ndarray) -> float:

@@ -36,7 +36,13 @@ from naogait.sim.gap import ServoConfig
 from naogait.sim.motors import servo_law
 from naogait.sim.sensors import NaoIndex
 
-try:  # the ufunc np.clip ends in, without its Python-level argument handling (same result)
+# The ufunc np.clip ends in, without its Python-level argument handling (same result, NaN
+# and signed zeros included). Private on purpose: the public spellings cost more per call on
+# these (26,) / (78,) vectors (numpy 2.4: np.clip(..., out=) ~1.6 us more, its wrapper;
+# np.minimum(np.maximum(x, lo, out=buf), hi, out=buf) ~0.35 us more, two ufunc calls), and
+# this runs once per physics step (servo law) or per cycle (command policy). np.clip is the
+# fallback where the private module is absent: the same values.
+try:
     from numpy._core.umath import clip as _clip
 except ImportError:  # pragma: no cover - another numpy layout
     _clip = np.clip

@@ -29,10 +29,11 @@ from naogait.balance.gyro_damping import GyroDamping
 from naogait.balance.supervisor import LoopMode
 from naogait.balance.swing_levelling import SwingLevelling
 from naogait.engine.stage import Stage
+from naogait.errors import InvalidInput
 from naogait.model.joints import LEG_JOINT_INDEX, SIDES, other_side
 from naogait.model.kinematics import FastLegKinematics
 from naogait.physics import GRAVITY
-from naogait.signals import JointCommand
+from naogait.signals import N_JOINTS, JointCommand
 from naogait.walk.compliance import ComplianceCompensator
 
 __all__ = ["ComplianceStage", "GyroDampingStage", "JointCommandStage", "SwingLevellingStage"]
@@ -196,9 +197,10 @@ class JointCommandStage(Stage):
     def __init__(self, stiffness: np.ndarray, crouch: np.ndarray, crouch_stiffness: np.ndarray,
                  crouch_ticks: int, lower: np.ndarray, upper: np.ndarray) -> None:
         self._lower, self._upper = lower, upper
-        self._stiffness = stiffness
+        # read-only copies, checked once: each cycle's command shares one of them
+        self._stiffness = _readonly_joints(stiffness, "stiffness")
         self._crouch = crouch
-        self._crouch_stiffness = crouch_stiffness
+        self._crouch_stiffness = _readonly_joints(crouch_stiffness, "crouch_stiffness")
         self._crouch_ticks = crouch_ticks
 
     def reset(self, record: Any) -> None:
@@ -227,13 +229,22 @@ class JointCommandStage(Stage):
             positions = _clipped(record.levelled_positions, self._lower, self._upper)
             state = "walking" if record.walking else "standing"
             stiffness = self._stiffness
-        # a new array each cycle, read-only: the command may keep it without a copy
-        positions.setflags(write=False)
-        joint_command = JointCommand(positions, stiffness, state)
+        # a new positions array each cycle, made read-only, and a read-only stiffness: the
+        # command keeps both without a copy
+        joint_command = JointCommand.trusted(positions, stiffness, state)
         self._last_positions = joint_command.positions
         record.walk_state = state
         record.command_in_force = command
         record.joint_command = joint_command
+
+
+def _readonly_joints(values: np.ndarray, name: str) -> np.ndarray:
+    """``values`` as a read-only float array of the 26 joints (a copy, shape checked once)."""
+    arr = np.array(values, dtype=float)
+    if arr.shape != (N_JOINTS,):
+        raise InvalidInput(f"{name} must have shape ({N_JOINTS},), got {arr.shape}")
+    arr.setflags(write=False)
+    return arr
 
 
 def _clipped(positions: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
