@@ -196,4 +196,5 @@ def test_sensor_path_frame_is_the_checked_frame_and_never_changes():
             with pytest.raises(ValueError):
                 arr.setflags(write=True)  # a view of a read-only array: stays read-only
         np.testing.assert_array_equal(frame.temperature_status, checked.temperature_status)
-    assert not np.shares_memory(frames[0].gyro, frames[1].gyro)
+    # the delay line repeats its first frame until it fills; afterwards each frame is new
+    assert not np.shares_memory(frames[-2].gyro, frames[-1].gyro)
