@@ -198,3 +198,18 @@ def test_sensor_path_frame_is_the_checked_frame_and_never_changes():
         np.testing.assert_array_equal(frame.temperature_status, checked.temperature_status)
     # the delay line repeats its first frame until it fills; afterwards each frame is new
     assert not np.shares_memory(frames[-2].gyro, frames[-1].gyro)
+
+
+def test_contacts_fsr_shares_equal_the_pseudo_inverse_formula(walked):
+    sim = walked
+    a = sim.truth.contacts(sim.mj_data)
+    pinv = sim.truth._fsr_pinv
+    for k in range(2):
+        fz = a.force[k]
+        if fz <= 0.0:
+            continue
+        lx, ly = a.cop_in_sole[k]
+        shares = np.maximum(0.0, fz * (np.array(pinv[k]) @ [1.0, lx, ly]))
+        ref = shares * (fz / shares.sum())
+        np.testing.assert_allclose(a.fsr[4 * k: 4 * k + 4], ref, rtol=1e-12, atol=1e-12)
+        assert a.fsr[4 * k: 4 * k + 4].sum() == pytest.approx(fz)

@@ -287,11 +287,20 @@ class TrueSensors:
             lx = r[0] * dx + r[3] * dy + r[6] * dz  # R^T (cop - p): sole-frame x
             ly = r[1] * dx + r[4] * dy + r[7] * dz
             out[8 + 2 * k: 10 + 2 * k] = lx, ly
-            shares = [max(0.0, fz * (row[0] + row[1] * lx + row[2] * ly))
-                      for row in self._fsr_pinv[k]]
-            total = sum(shares)
+            # max(0, fz [1 x y] pinv row) per FSR, written out (max(0.0, v) is v if v > 0.0
+            # else 0.0, a NaN included); their sum left to right, as sum() adds floats in 3.11
+            (a0, a1, a2), (b0, b1, b2), (c0, c1, c2), (e0, e1, e2) = self._fsr_pinv[k]
+            s0 = fz * (a0 + a1 * lx + a2 * ly)
+            s0 = s0 if s0 > 0.0 else 0.0
+            s1 = fz * (b0 + b1 * lx + b2 * ly)
+            s1 = s1 if s1 > 0.0 else 0.0
+            s2 = fz * (c0 + c1 * lx + c2 * ly)
+            s2 = s2 if s2 > 0.0 else 0.0
+            s3 = fz * (e0 + e1 * lx + e2 * ly)
+            s3 = s3 if s3 > 0.0 else 0.0
+            total = s0 + s1 + s2 + s3
             scale = fz / total if total > 0.0 else 0.0
-            out[12 + 4 * k: 16 + 4 * k] = [f * scale for f in shares]
+            out[12 + 4 * k: 16 + 4 * k] = s0 * scale, s1 * scale, s2 * scale, s3 * scale
         total = out[0] + out[1]
         if total > 1e-6:  # the force-weighted mean of the feet's CoPs (a foot off: weight 0)
             wl, wr = out[0] / total, out[1] / total
