@@ -506,10 +506,14 @@ class SensorErrors:
             Measured gyro (3 values), accelerometer (3) and FSR loads (8).
         """
         noise = self.rng.standard_normal(self._n_noise).tolist() if self._n_noise else []
-        if self._imu_noise and self._clip_imu:  # the usual case in one pass
-            imu = [_clip(k * x + o + s * n, r) for k, x, o, s, n, r in zip(
-                self._imu_gain, imu_true, self._imu_offset, self._imu_noise_std, noise[:6],
-                self._imu_range, strict=True)]  # fmt: skip
+        if self._imu_noise and self._clip_imu:  # the usual case in one pass, _clip inline
+            imu = []
+            for k, x, o, s, n, r in zip(self._imu_gain, imu_true, self._imu_offset,
+                                        self._imu_noise_std, noise[:6], self._imu_range,
+                                        strict=True):  # fmt: skip
+                v = k * x + o + s * n
+                v = r if r <= v else v
+                imu.append(-r if -r >= v else v)
             noise = noise[6:]
         else:
             imu = [k * x + o for k, x, o in zip(self._imu_gain, imu_true, self._imu_offset,
@@ -528,10 +532,14 @@ class SensorErrors:
         std, top = f.noise_std, f.range_max
         # clip(k max(x - b, 0) + noise, 0, top): np.minimum(np.maximum(., 0), top) (top = inf:
         # a no-op, as skipped)
-        if std:
-            fsr = [_clip_to(_positive(k * _positive(x - b) + std * n), top)
-                   for k, x, b, n in zip(self._fsr_gain, fsr_true, self._fsr_deadband, noise,
-                                         strict=True)]  # fmt: skip
+        if std:  # the usual case, _positive and _clip_to inline
+            fsr = []
+            for k, x, b, n in zip(self._fsr_gain, fsr_true, self._fsr_deadband, noise,
+                                  strict=True):  # fmt: skip
+                v = x - b
+                v = k * (0.0 if v <= 0.0 else v) + std * n
+                v = 0.0 if v <= 0.0 else v
+                fsr.append(top if top <= v else v)
         else:
             fsr = [_clip_to(_positive(k * _positive(x - b)), top)
                    for k, x, b in zip(self._fsr_gain, fsr_true, self._fsr_deadband, strict=True)]
