@@ -171,3 +171,36 @@ def test_the_commands_are_trusted_and_stay_as_sent() -> None:
         assert cmd.positions.dtype == np.float64 and cmd.positions.shape == (26,)
         assert cmd.stiffness is first.stiffness  # one read-only stiffness array, shared
     assert not np.shares_memory(sent[0][0].positions, sent[1][0].positions)
+
+
+def _levelling_reference(lev: SwingLevelling, offsets: dict, positions: np.ndarray, swing: str,
+                         phase: float) -> np.ndarray:
+    """The offsets of SwingLevelling.step as its loop over both legs with weights() wrote it."""
+    support = "right" if swing == "left" else "left"
+    w_swing, w_support = lev.weights(phase)
+    out = positions
+    for side, w in ((swing, w_swing), (support, w_support)):
+        offset = offsets[side]
+        if w > 0.0 and offset != 0.0:
+            if out is positions:
+                out = positions.copy()
+            out[lev._roll_index[side]] += w * offset
+    return out
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_levelling_step_equals_its_loop_over_the_legs(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    lev = SwingLevelling()
+    for _ in range(300):
+        swing = ("left", "right")[rng.integers(2)]
+        phase = float(rng.choice([0.0, 1.0, rng.uniform(0, 1), rng.uniform(-0.1, 1.1)]))
+        for side in ("left", "right"):
+            lev._offset[side] = float(rng.choice([0.0, rng.normal(0, 0.02)]))
+        lev._swing = swing
+        positions = rng.normal(size=26)
+        offsets = dict(lev._offset)
+        out = lev.step(positions, swing, phase, None)
+        ref = _levelling_reference(lev, offsets, positions, swing, phase)
+        assert (out is positions) == (ref is positions)
+        assert out.tobytes() == ref.tobytes()

@@ -167,18 +167,26 @@ class SwingLevelling:
             self._swing = swing
         if swing is None:
             return positions
-        if swing_roll is not None and self.measures(phase) and math.isfinite(swing_roll):
+        c = self.config
+        if swing_roll is not None and c.measure_start <= phase < c.landing_phase \
+                and math.isfinite(swing_roll):  # measures(phase)
             self._sum += swing_roll
             self._count += 1
+        # weights(phase), written out: min(1, max(0, phase / ramp_in)), max(0, 1 - phase / fade)
+        w_swing = phase / c.ramp_in
+        w_swing = 1.0 if w_swing >= 1.0 else w_swing
+        w_support = 1.0 - phase / c.support_fade
+        offset_swing = self._offset[swing]
         support = other_side(swing)
-        w_swing, w_support = self.weights(phase)
+        offset_support = self._offset[support]
         out = positions
-        for side, w in ((swing, w_swing), (support, w_support)):
-            offset = self._offset[side]
-            if w > 0.0 and offset != 0.0:
-                if out is positions:
-                    out = positions.copy()
-                out[self._roll_index[side]] += w * offset
+        if w_swing > 0.0 and offset_swing != 0.0:
+            out = positions.copy()
+            out[self._roll_index[swing]] += w_swing * offset_swing
+        if w_support > 0.0 and offset_support != 0.0:
+            if out is positions:
+                out = positions.copy()
+            out[self._roll_index[support]] += w_support * offset_support
         return out
 
     def _finish_swing(self) -> None:
