@@ -85,6 +85,8 @@ try:
 except ImportError:  # pragma: no cover - another numpy layout
     _clip = np.clip
 
+_copyto, _count_nonzero = np.copyto, np.count_nonzero
+
 #: Slack on the joint limits [rad]: a position clipped exactly to a limit by the engine (or
 #: read back through float32 on the wire) is not an intervention.
 LIMIT_TOLERANCE = 1e-6
@@ -221,6 +223,10 @@ class CommandSafety:
         self._gate_high = np.concatenate([np.minimum(self._high, big),
                                           np.minimum(self._step, big), np.ones(N_JOINTS)])
         self._gate = np.empty(3 * N_JOINTS)
+        # the gate's three parts, views made once
+        self._gate_q = self._gate[:N_JOINTS]
+        self._gate_step = self._gate[N_JOINTS:2 * N_JOINTS]
+        self._gate_kp = self._gate[2 * N_JOINTS:]
         self._gate_clipped = np.empty(3 * N_JOINTS)
         self._gate_moved = np.empty(3 * N_JOINTS, dtype=bool)
 
@@ -320,14 +326,13 @@ class CommandSafety:
         entry is inside its bounds: ``low <= q <= high`` (step 2), ``|q - last_q| <= max_step``
         (step 3), ``0 <= kp <= 1`` (step 4); a NaN or an infinity is outside (step 1).
         """
-        n = N_JOINTS
         v, clipped, moved = self._gate, self._gate_clipped, self._gate_moved
-        v[:n] = q
-        np.subtract(q, last_q, out=v[n:2 * n])
-        v[2 * n:] = kp
+        _copyto(self._gate_q, q)
+        np.subtract(q, last_q, out=self._gate_step)
+        _copyto(self._gate_kp, kp)
         _clip(v, self._gate_low, self._gate_high, out=clipped)
         np.not_equal(clipped, v, out=moved)
-        return not moved.any()
+        return not _count_nonzero(moved)  # moved.any(), without its reduction's wrapper
 
 
 def _non_finite(command: JointCommand) -> list[str]:
