@@ -6,11 +6,11 @@ landing target are world matrices computed once per step, shared (read-only) by 
 of the step's cycles.
 
 A record of the stage keeps its vectors (the CoM, the ZMPs, the odometries, the balance
-vectors) as read-only views of one array of floats and the swing sole as the support matrix
-and a copy of the swing pose. The CoM and the ZMP reference, which every backend logs each
-cycle, are in the record from the start (:data:`_EAGER_FIELDS`); each other such field is
-built on its first read (:meth:`WalkTelemetry.__getattr__`) and kept. The floats are taken at
-the cycle: a record stays as it was after later cycles.
+vectors) as one tuple of floats and the swing sole as the support matrix and a copy of the
+swing pose; each such field is built on its first read (read-only views of one array made
+from the tuple: a :class:`_VectorField` on the class for the vectors,
+:meth:`WalkTelemetry.__getattr__` for the soles) and kept. The floats are taken at the cycle:
+a record stays as it was after later cycles.
 """
 
 from __future__ import annotations
@@ -47,10 +47,6 @@ _VECTOR_FIELDS: dict[str, slice] = {
     "sole_tilt_rate": slice(19, 21), "am_shift": slice(21, 23), "step_offset": slice(23, 25),
     "capture_error": slice(25, 27),
 }  # fmt: skip
-#: The vector fields a record of the stage holds from the start (read by every backend's log
-#: each cycle: a first read through ``__getattr__`` costs more than the two views).
-_EAGER_FIELDS: tuple[str, ...] = ("com", "zmp_ref")
-_COM, _ZMP_REF = _VECTOR_FIELDS["com"], _VECTOR_FIELDS["zmp_ref"]
 #: ``mode`` and ``closed_loop`` of a record by loop mode.
 _MODES: dict[LoopMode, tuple[str, bool]] = {mode: (mode.value, mode.closed) for mode in LoopMode}
 
@@ -168,19 +164,14 @@ class WalkTelemetry:
     path: PathProgress | None = None
 
     def __getattr__(self, name: str) -> Any:
-        """A vector or sole field of a record of :class:`TelemetryStage`, on its first read.
+        """A sole field of a record of :class:`TelemetryStage`, on its first read.
 
-        Called only for a name the instance does not hold. The stage leaves out the fields
-        of :data:`_VECTOR_FIELDS` but :data:`_EAGER_FIELDS` (kept as the read-only array
-        ``_vector`` of their floats) and the soles (kept as ``_soles``: the support matrix, a
-        copy of the swing pose in the support frame and the support side): the vectors
-        become read-only views of ``_vector``, the swing sole ``support @ swing_in_support``;
-        each is kept once built.
+        Called only for a name the instance does not hold (the vectors: :class:`_VectorField`).
+        The stage leaves out the soles (kept as ``_soles``: the support matrix, a copy of the
+        swing pose in the support frame and the support side): the swing sole becomes
+        ``support @ swing_in_support``; both are kept once built.
         """
         state = self.__dict__
-        if name in _VECTOR_FIELDS and "_vector" in state:
-            value = state[name] = state["_vector"][_VECTOR_FIELDS[name]]
-            return value
         if name in ("left_sole", "right_sole") and "_soles" in state:
             support, swing_in_support, side = state["_soles"]
             swing = _readonly(support @ swing_in_support)
@@ -188,6 +179,45 @@ class WalkTelemetry:
                                                        else (swing, support))  # fmt: skip
             return state[name]
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+
+class _VectorField:
+    """A vector field of :class:`WalkTelemetry` as a record of the stage builds it on first read.
+
+    The stage leaves out the fields of :data:`_VECTOR_FIELDS` (kept as the floats
+    ``_floats``): on its first read a vector becomes a read-only view of one array of the
+    floats, stored in the instance (whose value then shadows this non-data descriptor, as
+    it does for a record built by ``__init__``). A descriptor on the class, not
+    ``__getattr__``: a field read every cycle (the backends' logs read ``com`` and
+    ``zmp_ref``) skips the failed lookup and its ``AttributeError``.
+    """
+
+    __slots__ = ("_name", "_part")
+
+    def __init__(self, name: str) -> None:
+        self._name = name
+        self._part = _VECTOR_FIELDS[name]
+
+    def __get__(self, record: WalkTelemetry | None, owner: type | None = None) -> Any:
+        if record is None:
+            return self
+        state = record.__dict__
+        vector = state.get("_vector")
+        if vector is None:
+            floats = state.get("_floats")
+            if floats is None:
+                raise AttributeError(f"{type(record).__name__!r} object has no attribute "
+                                     f"{self._name!r}")  # fmt: skip
+            vector = state["_vector"] = _readonly(np.array(floats, dtype=float))
+        value = state[self._name] = vector[self._part]
+        return value
+
+
+# after the dataclass is made (its fields and __init__ are unchanged): none of these fields
+# has a class attribute (no default, or a default factory)
+for _name in _VECTOR_FIELDS:
+    assert not hasattr(WalkTelemetry, _name), _name
+    setattr(WalkTelemetry, _name, _VectorField(_name))
 
 
 class TelemetryStage(Stage):
@@ -259,12 +289,6 @@ class TelemetryStage(Stage):
             decision = adjust.decision
             offset, error, shortfall = decision.offset, decision.capture_error, decision.shortfall
         mode_value, closed_loop = _MODES[mode]
-        # the floats of _VECTOR_FIELDS, in their order
-        vector = _readonly(np.array((
-            x0, y0, self._height, x1, y1, x2, y2, x0 - h_over_g * x2, y0 - h_over_g * y2,
-            float(ref[0, 0]), float(ref[1, 0]), odo.x, odo.y, odo.yaw, mo0, mo1, mo2, *tilt,
-            float(shift[0]), float(shift[1]), float(offset[0]), float(offset[1]),
-            float(error[0]), float(error[1])), dtype=float))  # fmt: skip
         values = {
             "time": tick * self._period, "tick": tick, "state": record.walk_state,
             "support": side, "phase": record.step_phase, "exchanged": record.exchanged,
@@ -280,7 +304,11 @@ class TelemetryStage(Stage):
             "predicted_exchange": math.nan if timing is None else timing.predicted_remaining,
             "step_shortfall": shortfall, "heading_error": record.heading_error,
             "heading_correction": record.turn_correction, "path": record.path_progress,
-            "_vector": vector, "com": vector[_COM], "zmp_ref": vector[_ZMP_REF],
+            # the floats of _VECTOR_FIELDS, in their order
+            "_floats": (x0, y0, self._height, x1, y1, x2, y2, x0 - h_over_g * x2,
+                        y0 - h_over_g * y2, float(ref[0, 0]), float(ref[1, 0]), odo.x, odo.y,
+                        odo.yaw, mo0, mo1, mo2, *tilt, float(shift[0]), float(shift[1]),
+                        float(offset[0]), float(offset[1]), float(error[0]), float(error[1])),
             "_soles": (self._support_matrix, record.swing_in_support.copy(), side),
         }  # fmt: skip
         if est is None and mode is LoopMode.OPEN_LOOP:
