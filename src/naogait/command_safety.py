@@ -74,10 +74,18 @@ from naogait.errors import InvalidInput
 from naogait.model.joints import JOINT_INDEX, JOINT_NAMES
 from naogait.signals import N_JOINTS, JointCommand
 
-try:  # the ufunc np.clip ends in, without its Python-level argument handling (same result)
+# The ufunc np.clip ends in, without its Python-level argument handling (same result, NaN
+# and signed zeros included). Private on purpose: the public spellings cost more per call on
+# these (26,) / (78,) vectors (numpy 2.4: np.clip(..., out=) ~1.6 us more, its wrapper;
+# np.minimum(np.maximum(x, lo, out=buf), hi, out=buf) ~0.35 us more, two ufunc calls), and
+# this runs once per physics step (servo law) or per cycle (command policy). np.clip is the
+# fallback where the private module is absent: the same values.
+try:
     from numpy._core.umath import clip as _clip
 except ImportError:  # pragma: no cover - another numpy layout
     _clip = np.clip
+
+_copyto, _count_nonzero = np.copyto, np.count_nonzero
 
 #: Slack on the joint limits [rad]: a position clipped exactly to a limit by the engine (or
 #: read back through float32 on the wire) is not an intervention.
@@ -215,6 +223,10 @@ class CommandSafety:
         self._gate_high = np.concatenate([np.minimum(self._high, big),
                                           np.minimum(self._step, big), np.ones(N_JOINTS)])
         self._gate = np.empty(3 * N_JOINTS)
+        # the gate's three parts, views made once
+        self._gate_q = self._gate[:N_JOINTS]
+        self._gate_step = self._gate[N_JOINTS:2 * N_JOINTS]
+        self._gate_kp = self._gate[2 * N_JOINTS:]
         self._gate_clipped = np.empty(3 * N_JOINTS)
         self._gate_moved = np.empty(3 * N_JOINTS, dtype=bool)
 
@@ -314,14 +326,13 @@ class CommandSafety:
         entry is inside its bounds: ``low <= q <= high`` (step 2), ``|q - last_q| <= max_step``
         (step 3), ``0 <= kp <= 1`` (step 4); a NaN or an infinity is outside (step 1).
         """
-        n = N_JOINTS
         v, clipped, moved = self._gate, self._gate_clipped, self._gate_moved
-        v[:n] = q
-        np.subtract(q, last_q, out=v[n:2 * n])
-        v[2 * n:] = kp
+        _copyto(self._gate_q, q)
+        np.subtract(q, last_q, out=self._gate_step)
+        _copyto(self._gate_kp, kp)
         _clip(v, self._gate_low, self._gate_high, out=clipped)
         np.not_equal(clipped, v, out=moved)
-        return not moved.any()
+        return not _count_nonzero(moved)  # moved.any(), without its reduction's wrapper
 
 
 def _non_finite(command: JointCommand) -> list[str]:

@@ -8,8 +8,9 @@ of the step's cycles.
 A record of the stage keeps its vectors (the CoM, the ZMPs, the odometries, the balance
 vectors) as one tuple of floats and the swing sole as the support matrix and a copy of the
 swing pose; each such field is built on its first read (read-only views of one array made
-from the tuple, :meth:`WalkTelemetry.__getattr__`) and kept. The floats are taken at the
-cycle: a record stays as it was after later cycles.
+from the tuple: a :class:`_VectorField` on the class for the vectors,
+:meth:`WalkTelemetry.__getattr__` for the soles) and kept. The floats are taken at the cycle:
+a record stays as it was after later cycles.
 """
 
 from __future__ import annotations
@@ -163,21 +164,14 @@ class WalkTelemetry:
     path: PathProgress | None = None
 
     def __getattr__(self, name: str) -> Any:
-        """A vector or sole field of a record of :class:`TelemetryStage`, on its first read.
+        """A sole field of a record of :class:`TelemetryStage`, on its first read.
 
-        Called only for a name the instance does not hold. The stage leaves out the fields
-        of :data:`_VECTOR_FIELDS` (kept as the floats ``_floats``) and the soles (kept as
-        ``_soles``: the support matrix, a copy of the swing pose in the support frame and
-        the support side): the vectors become read-only views of one array of the floats,
-        the swing sole ``support @ swing_in_support``; each is kept once built.
+        Called only for a name the instance does not hold (the vectors: :class:`_VectorField`).
+        The stage leaves out the soles (kept as ``_soles``: the support matrix, a copy of the
+        swing pose in the support frame and the support side): the swing sole becomes
+        ``support @ swing_in_support``; both are kept once built.
         """
         state = self.__dict__
-        if name in _VECTOR_FIELDS and "_floats" in state:
-            vector = state.get("_vector")
-            if vector is None:
-                vector = state["_vector"] = _readonly(np.array(state["_floats"], dtype=float))
-            value = state[name] = vector[_VECTOR_FIELDS[name]]
-            return value
         if name in ("left_sole", "right_sole") and "_soles" in state:
             support, swing_in_support, side = state["_soles"]
             swing = _readonly(support @ swing_in_support)
@@ -185,6 +179,45 @@ class WalkTelemetry:
                                                        else (swing, support))  # fmt: skip
             return state[name]
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+
+class _VectorField:
+    """A vector field of :class:`WalkTelemetry` as a record of the stage builds it on first read.
+
+    The stage leaves out the fields of :data:`_VECTOR_FIELDS` (kept as the floats
+    ``_floats``): on its first read a vector becomes a read-only view of one array of the
+    floats, stored in the instance (whose value then shadows this non-data descriptor, as
+    it does for a record built by ``__init__``). A descriptor on the class, not
+    ``__getattr__``: a field read every cycle (the backends' logs read ``com`` and
+    ``zmp_ref``) skips the failed lookup and its ``AttributeError``.
+    """
+
+    __slots__ = ("_name", "_part")
+
+    def __init__(self, name: str) -> None:
+        self._name = name
+        self._part = _VECTOR_FIELDS[name]
+
+    def __get__(self, record: WalkTelemetry | None, owner: type | None = None) -> Any:
+        if record is None:
+            return self
+        state = record.__dict__
+        vector = state.get("_vector")
+        if vector is None:
+            floats = state.get("_floats")
+            if floats is None:
+                raise AttributeError(f"{type(record).__name__!r} object has no attribute "
+                                     f"{self._name!r}")  # fmt: skip
+            vector = state["_vector"] = _readonly(np.array(floats, dtype=float))
+        value = state[self._name] = vector[self._part]
+        return value
+
+
+# after the dataclass is made (its fields and __init__ are unchanged): none of these fields
+# has a class attribute (no default, or a default factory)
+for _name in _VECTOR_FIELDS:
+    assert not hasattr(WalkTelemetry, _name), _name
+    setattr(WalkTelemetry, _name, _VectorField(_name))
 
 
 class TelemetryStage(Stage):
