@@ -119,6 +119,10 @@ class CoMMpc:
         gain_ref = pu @ w
         gain_ref.setflags(write=False)
         self._gain_ref = gain_ref  # (N,): u_k = gain_ref . Z_ref - gain_state . x_hat
+        self._gain_dot = gain_ref.dot  # the bound method, K . Z_ref per cycle
+        # x_{k+1} = A x_k + B u_k as floats: T and T^2/2 (as (0.5 T) T, the order of the
+        # expression it replaces), then B
+        self._a_terms = (t, 0.5 * t * t)
         gain_state = gain_ref @ px
         self._gain_state = (float(gain_state[0]), float(gain_state[1]), float(gain_state[2]))
         self._state: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -222,10 +226,11 @@ class CoMMpc:
             zmp_ref: ZMP reference for cycles k+1..k+N [m], (N,) float array.
         """
         g0, g1, g2 = self._gain_state
-        u = float(self._gain_ref.dot(zmp_ref)) - (g0 * c + g1 * v + g2 * a)
-        t = self.period
+        u = float(self._gain_dot(zmp_ref)) - (g0 * c + g1 * v + g2 * a)
+        t, half_t2 = self._a_terms
         b0, b1, b2 = self._b_tuple
-        nxt = (c + t * v + 0.5 * t * t * a + b0 * u, v + t * a + b1 * u, a + b2 * u)
+        # A x + B u, A = [[1, T, T^2/2], [0, 1, T], [0, 0, 1]], B = (b0, b1, b2)
+        nxt = (c + t * v + half_t2 * a + b0 * u, v + t * a + b1 * u, a + b2 * u)
         self._state = nxt
         self._jerk = u
         return nxt

@@ -41,7 +41,8 @@ from naogait.errors import InvalidInput
 from naogait.model.joints import other_side
 from naogait.walk.command import WalkCommand
 from naogait.walk.ground import ORIGIN, GroundPose, wrap_angle
-from naogait.walk.reach import FootstepLimits, nearest_feasible
+from naogait.walk.landing import landing
+from naogait.walk.reach import FootstepLimits
 
 #: A swing foot closer than this to its closing target already stands beside the other
 #: [m] (well below the IK's and the servos' precision).
@@ -284,16 +285,10 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
     if extra_yaw != 0.0 and not final:
         added = _opening(sign, dyaw + extra_yaw) - yaw
         yaw += added
-    move = GroundPose(dx, _opening(sign, dy), yaw)
-    w = limits.hip_half_width
-    target = state.odometry @ move @ GroundPose(0.0, sign * w, 0.0)
     support_side = other_side(swing)
     support = state.foot(support_side)
-    rel = support.relative(target)
-    x, y, clipped = nearest_feasible(limits, sign, rel.x, rel.y, rel.yaw)
-    if clipped:
-        target = support @ GroundPose(x, y, rel.yaw)
-    odometry_after = target @ GroundPose(0.0, -sign * w, 0.0)
+    target, odometry_after, clipped = landing(state.odometry, support, dx, _opening(sign, dy),
+                                              yaw, sign, limits)  # fmt: skip
     turn_after = state.turn_added + added
     step = _new_footstep(swing, state.foot(swing), target, support, stride, state.odometry,
                          odometry_after, duration_ticks, clipped, final, state.turn_added,

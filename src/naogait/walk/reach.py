@@ -147,11 +147,14 @@ def nearest_feasible(limits: FootstepLimits, side_sign: float, x: float, y: floa
         ``(x, y, clipped)`` [m]: the position and whether it was moved. If the region is empty
         (a yaw too large for the reach radius), the swing hip projection is returned.
     """
-    if is_feasible(limits, side_sign, x, y, yaw, tolerance=0.0):
-        return x, y, False
+    # is_feasible(..., tolerance=0.0), its hip and wedge kept for the projection
     hx, hy = swing_hip(limits, side_sign, yaw)
     ax, ay, n1x, n1y, n2x, n2y = collision_apex(limits, side_sign, yaw)
     r = limits.reach_radius
+    if not math.hypot(x - hx, y - hy) > r + 0.0:
+        dx, dy = x - ax, y - ay
+        if not (n1x * dx + n1y * dy > 0.0 and n2x * dx + n2y * dy > 0.0):
+            return x, y, False
     best = None
     for nx, ny in ((n1x, n1y), (n2x, n2y)):
         q = _nearest_in_disk_halfplane(x, y, hx, hy, r, ax, ay, nx, ny)

@@ -23,7 +23,7 @@ from dataclasses import FrozenInstanceError, dataclass
 from functools import partial
 
 from naogait.walk.footsteps import Footstep, FootstepPlanner, PlanState, replaced
-from naogait.walk.ground import GroundPose
+from naogait.walk.ground import GroundPose, wrap_angle
 from naogait.walk.zmp_reference import SupportSegment, segments_from_steps
 
 
@@ -174,6 +174,10 @@ class PhaseScheduler:
         self._timeline: list[SupportSegment] = []
         self._committed_key: tuple | None = None
         self._committed: CommittedPlan | None = None
+        self._queued_key = -1  # _version of _queued_ticks
+        self._queued_ticks = 0  # sum of the pending steps' durations [cycles]
+        self._blend_step: Footstep | None = None  # the step of _blend
+        self._blend: tuple[float, ...] = ()
 
     # ------------------------------------------------------------------ queries
     @property
@@ -209,13 +213,23 @@ class PhaseScheduler:
         return step.turn_before + (step.turn_after - step.turn_before) * self.phase(tick)
 
     def progress(self, tick: int) -> tuple[float, GroundPose, float]:
-        """``(phase(tick), odometry(tick), turn_added(tick))``, the phase computed once."""
+        """``(phase(tick), odometry(tick), turn_added(tick))``, the phase computed once.
+
+        The blend of :meth:`GroundPose.interpolate` written out, its differences
+        ``after - before`` (the yaw's wrapped) taken once per step: bit for bit
+        ``odometry(tick)`` and ``turn_added(tick)``.
+        """
         step = self.current
         if step is None:
             return 0.0, self.standing_odometry, self.standing_turn_added
-        phase = min(1.0, (tick - self.current_start) / step.duration_ticks)
-        return (phase, step.odometry_before.interpolate(step.odometry_after, phase),
-                step.turn_before + (step.turn_after - step.turn_before) * phase)
+        if step is not self._blend_step:
+            self._blend = _blend_of(step)
+            self._blend_step = step
+        x0, dx, y0, dy, yaw0, dyaw, turn0, dturn, duration = self._blend
+        phase = min(1.0, (tick - self.current_start) / duration)
+        return (phase, _new_pose(GroundPose, (x0 + phase * dx, y0 + phase * dy,
+                                              yaw0 + phase * dyaw)),
+                turn0 + dturn * phase)
 
     def next_start(self) -> int:
         """Tick at which the next pending (or next planned) step starts."""
@@ -223,7 +237,10 @@ class PhaseScheduler:
             end = self.current_end
         else:
             end = self.first_start
-        return end + sum(step.duration_ticks for step in self.pending)
+        if self._queued_key != self._version:  # the queue changes only with _version
+            self._queued_ticks = sum(step.duration_ticks for step in self.pending)
+            self._queued_key = self._version
+        return end + self._queued_ticks
 
     def timeline(self, horizon: int) -> list[SupportSegment]:
         """Support timeline covering at least ``horizon`` cycles past the queued steps.
@@ -385,6 +402,21 @@ class PhaseScheduler:
                 return
             self.pending.append(step)
             self._version += 1
+
+
+_new_pose = tuple.__new__
+
+
+def _blend_of(step: Footstep) -> tuple[float, ...]:
+    """What :meth:`PhaseScheduler.progress` blends over ``step``.
+
+    ``(x0, x1 - x0, y0, y1 - y0, yaw0, wrap(yaw1 - yaw0), turn0, turn1 - turn0, duration)``
+    of the planned odometry before (0) and after (1) the step and of its ``turn_added``.
+    """
+    before, after = step.odometry_before, step.odometry_after
+    return (before.x, after.x - before.x, before.y, after.y - before.y, before.yaw,
+            wrap_angle(after.yaw - before.yaw), step.turn_before,
+            step.turn_after - step.turn_before, step.duration_ticks)
 
 
 def _shifted(pose: GroundPose, dx: float, dy: float) -> GroundPose:

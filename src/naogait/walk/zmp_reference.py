@@ -29,6 +29,9 @@ class SupportSegment(NamedTuple):
     y: float
 
 
+_new_segment = tuple.__new__
+
+
 def segments_from_steps(first_start: int, steps: Sequence[Footstep],
                         before: tuple[float, float] | None = None,
                         durations: Sequence[int] | None = None) -> list[SupportSegment]:
@@ -45,13 +48,19 @@ def segments_from_steps(first_start: int, steps: Sequence[Footstep],
         Segments: each step's support ankle; after the last step, the midpoint of the feet if
         it ended the walk, otherwise the ankle of the foot it landed (the next support).
     """
+    seg = _new_segment  # SupportSegment(start_tick, x, y) without the generated __new__
     out: list[SupportSegment] = []
     if before is not None:
-        out.append(SupportSegment(-(2**62), before[0], before[1]))
+        out.append(seg(SupportSegment, (-(2**62), before[0], before[1])))
     tick = first_start
-    for i, step in enumerate(steps):
-        out.append(SupportSegment(tick, step.support.x, step.support.y))
-        tick += step.duration_ticks if durations is None else durations[i]
+    if durations is None:
+        durations = [step.duration_ticks for step in steps]
+    elif len(durations) != len(steps):
+        durations = [durations[i] for i in range(len(steps))]  # (IndexError if too short)
+    for step, duration in zip(steps, durations, strict=True):
+        support = step.support
+        out.append(seg(SupportSegment, (tick, support.x, support.y)))
+        tick += duration
     if steps:
         last = steps[-1]
         if last.final:
@@ -59,7 +68,7 @@ def segments_from_steps(first_start: int, steps: Sequence[Footstep],
                      0.5 * (last.support.y + last.target.y))
         else:
             point = (last.target.x, last.target.y)
-        out.append(SupportSegment(tick, point[0], point[1]))
+        out.append(seg(SupportSegment, (tick, point[0], point[1])))
     return out
 
 

@@ -1,0 +1,142 @@
+"""The pattern generator's float fast paths against their GroundPose / numpy references.
+
+:func:`naogait.walk.landing.landing` (the planner's step geometry),
+:meth:`PhaseScheduler.progress` and :meth:`PhaseScheduler.next_start` (the scheduler's
+per-cycle queries) and :meth:`CoMMpc.advance` give what the formulas they replace give,
+bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+
+import numpy as np
+
+from naogait.walk import FootstepPlanner, PhaseScheduler, WalkCommand
+from naogait.walk.com_mpc import CoMMpc
+from naogait.walk.ground import GroundPose
+from naogait.walk.landing import landing
+from naogait.walk.reach import (
+    _nearest_in_disk_halfplane,
+    collision_apex,
+    is_feasible,
+    nearest_feasible,
+    swing_hip,
+)
+
+
+def _bits(values) -> list[bytes]:
+    """Each float's bytes (tells 0.0 from -0.0)."""
+    return [struct.pack("<d", float(v)) for v in values]
+
+
+def _landing_reference(odometry, support, move_x, move_y, move_yaw, sign, limits):
+    """The planner's geometry by GroundPose compositions (as plan_step had it)."""
+    w = limits.hip_half_width
+    target = odometry @ GroundPose(move_x, move_y, move_yaw) @ GroundPose(0.0, sign * w, 0.0)
+    rel = support.relative(target)
+    x, y, clipped = nearest_feasible(limits, sign, rel.x, rel.y, rel.yaw)
+    if clipped:
+        target = support @ GroundPose(x, y, rel.yaw)
+    return target, target @ GroundPose(0.0, -sign * w, 0.0), clipped
+
+
+def test_landing_matches_the_ground_pose_compositions(limits) -> None:
+    rng = np.random.default_rng(3)
+    clipped_seen = 0
+    for i in range(3000):
+        sign = 1.0 if i % 2 else -1.0
+        odometry = GroundPose(*rng.normal(0.0, 1.0, 2).tolist(), float(rng.uniform(-4.0, 4.0)))
+        # the support foot near its place beside O, or anywhere
+        dx, dy = rng.normal(0.0, 0.02, 2).tolist()
+        near = odometry @ GroundPose(dx, dy - sign * 0.05, float(rng.normal(0.0, 0.2)))
+        support = near if i % 3 else GroundPose(*rng.normal(0.0, 1.0, 3).tolist())
+        move = (float(rng.normal(0.0, 0.05)), float(rng.normal(0.0, 0.05)),
+                float(rng.normal(0.0, 0.3)))
+        if i % 7 == 0:
+            move = (0.0, 0.0, -0.0 if i % 2 else 0.0)
+        got = landing(odometry, support, *move, sign, limits)
+        want = _landing_reference(odometry, support, *move, sign, limits)
+        assert type(got[0]) is GroundPose and type(got[1]) is GroundPose
+        assert _bits(got[0]) == _bits(want[0]) and _bits(got[1]) == _bits(want[1])
+        assert got[2] == want[2]
+        clipped_seen += got[2]
+    assert 100 < clipped_seen < 2900  # both branches exercised
+
+
+def _nearest_reference(limits, sign, x, y, yaw):
+    """nearest_feasible as written with is_feasible first."""
+    if is_feasible(limits, sign, x, y, yaw, tolerance=0.0):
+        return x, y, False
+    hx, hy = swing_hip(limits, sign, yaw)
+    ax, ay, n1x, n1y, n2x, n2y = collision_apex(limits, sign, yaw)
+    best = None
+    for nx, ny in ((n1x, n1y), (n2x, n2y)):
+        q = _nearest_in_disk_halfplane(x, y, hx, hy, limits.reach_radius, ax, ay, nx, ny)
+        if q is not None and (best is None or math.hypot(q[0] - x, q[1] - y)
+                              < math.hypot(best[0] - x, best[1] - y)):  # fmt: skip
+            best = q
+    if best is None:
+        return hx, hy, True
+    return best[0], best[1], True
+
+
+def test_nearest_feasible_matches_its_reference(limits) -> None:
+    rng = np.random.default_rng(9)
+    for i in range(5000):
+        sign = 1.0 if i % 2 else -1.0
+        x, y = rng.normal(0.0, 0.08), sign * 0.1 + rng.normal(0.0, 0.08)
+        yaw = float(rng.normal(0.0, 0.4)) if i % 5 else 0.0
+        got = nearest_feasible(limits, sign, x, y, yaw)
+        want = _nearest_reference(limits, sign, x, y, yaw)
+        assert _bits(got[:2]) == _bits(want[:2]) and got[2] == want[2]
+    assert nearest_feasible(limits, 1.0, math.nan, 0.1, 0.0)[2] == \
+        _nearest_reference(limits, 1.0, math.nan, 0.1, 0.0)[2]
+
+
+def test_progress_and_next_start_match_their_formulas(limits, footstep_config) -> None:
+    planner = FootstepPlanner(limits, footstep_config, 0.01)
+    sched = PhaseScheduler(planner, 50)
+    planner.set_turn_correction(0.05)
+    commands = [WalkCommand(0.1, 0.02, 0.4), WalkCommand(-0.05, -0.03, -0.5), None]
+    rng = np.random.default_rng(5)
+    for tick in range(400):
+        planner.set_command(commands[(tick // 120) % 3])
+        sched.advance(tick)
+        if tick % 37 == 0:
+            sched.delay_exchange()
+        if sched.current is not None and tick % 53 == 0:
+            t = sched.current.target
+            sched.adjust_current(GroundPose(t.x + float(rng.normal(0.0, 0.01)),
+                                            t.y + float(rng.normal(0.0, 0.01)), t.yaw))
+        phase, odometry, turn = sched.progress(tick)
+        assert phase == sched.phase(tick)
+        assert _bits(odometry) == _bits(sched.odometry(tick))
+        assert _bits([turn]) == _bits([sched.turn_added(tick)])
+        end = sched.current_end if sched.current is not None else sched.first_start
+        assert sched.next_start() == end + sum(s.duration_ticks for s in sched.pending)
+
+
+def test_mpc_advance_matches_the_matrix_form() -> None:
+    mpc = CoMMpc(period=0.012, horizon=60)
+    gain_ref, gain_state = mpc.gains
+    t = mpc.period
+    a_mat = np.array([[1.0, t, t * t / 2.0], [0.0, 1.0, t], [0.0, 0.0, 1.0]])
+    b_vec = np.array([t**3 / 6.0, t * t / 2.0, t])
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        x = rng.normal(0.0, 0.1, 3)
+        ref = rng.normal(0.0, 0.1, 60)
+        u = gain_ref.dot(ref) - gain_state.dot(x)
+        want = a_mat @ x + b_vec * u
+        got = mpc.advance(*x.tolist(), ref)
+        assert np.allclose(got, want, rtol=0.0, atol=1e-12)
+        assert math.isclose(mpc.jerk, u, rel_tol=1e-12, abs_tol=1e-12)
+        # the float form as it was written before: the same bits
+        c, v, a = x.tolist()
+        uf = float(gain_ref.dot(ref)) - (gain_state[0] * c + gain_state[1] * v
+                                         + gain_state[2] * a)
+        b0, b1, b2 = b_vec.tolist()
+        old = (c + t * v + 0.5 * t * t * a + b0 * uf, v + t * a + b1 * uf, a + b2 * uf)
+        assert _bits(got) == _bits(old)
