@@ -24,6 +24,7 @@ from naogait.walk.reach import (
     nearest_feasible,
     swing_hip,
 )
+from naogait.walk.swing import BezierPath, SwingTrajectory, pose_matrix
 
 
 def _bits(values) -> list[bytes]:
@@ -140,3 +141,39 @@ def test_mpc_advance_matches_the_matrix_form() -> None:
         b0, b1, b2 = b_vec.tolist()
         old = (c + t * v + 0.5 * t * t * a + b0 * uf, v + t * a + b1 * uf, a + b2 * uf)
         assert _bits(got) == _bits(old)
+
+
+def _pose_matrix_reference(x, y, z, roll, pitch, yaw):
+    """[[Rz(yaw) Ry(pitch) Rx(roll), p], [0, 1]] with all six trigonometric calls."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr, x,
+            sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr, y,
+            -sp, cp * sr, cp * cr, z, 0.0, 0.0, 0.0, 1.0]
+
+
+def test_pose_matrix_skips_the_trigonometry_of_zero_angles_bit_for_bit() -> None:
+    rng = np.random.default_rng(13)
+    for i in range(400):
+        x, y, z, yaw = rng.normal(0.0, 0.1, 4).tolist()
+        yaw = yaw if i % 4 else (-0.0 if i % 8 else 0.0)
+        roll = (0.0, -0.0, float(rng.normal(0.0, 0.1)))[i % 3]
+        pitch = (-0.0, 0.0, float(rng.normal(0.0, 0.1)))[(i // 3) % 3]
+        got = pose_matrix(x, y, z, roll, pitch, yaw).ravel().tolist()
+        assert _bits(got) == _bits(_pose_matrix_reference(x, y, z, roll, pitch, yaw))
+
+
+def test_position_values_search_from_the_last_piece_matches_a_fresh_search() -> None:
+    swing = SwingTrajectory([0.0, 0.1, 0.0, 0.0, 0.0, 0.0], [0.06, 0.12, 0.0, 0.0, 0.0, 0.2],
+                            0.25)
+    path = swing.path
+    rng = np.random.default_rng(17)
+    times = [-0.01, 0.0, 0.1125, 0.225, 0.25, 0.3, *rng.uniform(-0.02, 0.27, 300).tolist()]
+    for t in times:
+        fresh = BezierPath.from_lists(path._times_list, path._knots, path._rates)
+        assert _bits(path.position_values(t)) == _bits(fresh.position_values(t))
+        j, s = fresh._piece(t)
+        want = (list(fresh._knots[j + 1]) if s >= 1.0 else
+                [c0 + s * (c1 + s * (c2 + s * c3)) for c0, c1, c2, c3 in fresh._coefficients(j)])
+        assert _bits(path.position_values(t)) == _bits(want)

@@ -93,6 +93,7 @@ class BezierPath:
         self._coeffs: list[list[tuple[float, float, float, float]] | None] = \
             [None] * len(durations)
         self._dim = len(knots[0])
+        self._last_piece = 0  # where position_values found t last (t mostly grows)
         self._arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def _coefficients(self, j: int) -> list[tuple[float, float, float, float]]:
@@ -165,11 +166,27 @@ class BezierPath:
 
     def position_values(self, t: float) -> list[float]:
         """:meth:`position` as a new list of floats."""
-        j, s = self._piece(t)
-        if s >= 1.0:  # exact end points (touchdown lands exactly on the target)
-            return list(self._knots[j + 1])
+        times = self._times_list
+        # _piece, the last piece's search started where the last call found it
+        if t <= times[0]:
+            j, s = 0, 0.0
+        elif t >= times[-1]:
+            return list(self._knots[-1])  # exact end points (touchdown lands on the target)
+        else:
+            j = self._last_piece
+            if t < times[j]:
+                j = 0
+            while t >= times[j + 1]:
+                j += 1
+            self._last_piece = j
+            s = (t - times[j]) / (times[j + 1] - times[j])
+            if s >= 1.0:  # (rounding) the piece's exact end point, as _piece has it
+                return list(self._knots[j + 1])
+        piece = self._coeffs[j]
+        if piece is None:
+            piece = self._coefficients(j)
         # Horner: c0 + s (c1 + s (c2 + s c3))
-        return [c0 + s * (c1 + s * (c2 + s * c3)) for c0, c1, c2, c3 in self._coefficients(j)]
+        return [c0 + s * (c1 + s * (c2 + s * c3)) for c0, c1, c2, c3 in piece]
 
     def velocity_values(self, t: float) -> list[float]:
         """:meth:`velocity` as a new list of floats."""
@@ -324,8 +341,10 @@ def _six_floats(pose: Sequence[float] | np.ndarray) -> list[float]:
 def pose_matrix(x: float, y: float, z: float, roll: float, pitch: float,
                 yaw: float) -> np.ndarray:
     """4x4 pose ``[[Rz(yaw) Ry(pitch) Rx(roll), p], [0, 1]]`` [m, rad] (thesis 3.8-3.10)."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
+    # cos(+-0) = 1 and sin(+-0) = +-0 exactly: the soles are kept parallel (roll = pitch = 0)
+    # for the whole swing, so their four calls are mostly skipped (the same values)
+    cr, sr = (1.0, roll) if roll == 0.0 else (math.cos(roll), math.sin(roll))
+    cp, sp = (1.0, pitch) if pitch == 0.0 else (math.cos(pitch), math.sin(pitch))
     cy, sy = math.cos(yaw), math.sin(yaw)
     # the 16 entries row-major (a flat list and a reshape cost less than nested rows)
     return np.array([
