@@ -24,6 +24,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from naogait.balance.supervisor import LoopMode
 from naogait.engine.stage import Stage
 from naogait.walk.command import WalkCommand
@@ -32,6 +34,8 @@ from naogait.walk.ground import GroundPose
 from naogait.walk.path import OdometryView, PathController
 
 __all__ = ["REQUEST_KINDS", "FootstepOrder", "MotionRequest", "MotionStage"]
+
+_new_pose = tuple.__new__
 
 #: The kinds of :class:`MotionRequest`.
 REQUEST_KINDS = ("velocity", "stand", "walk_to", "footsteps", "stop")
@@ -92,7 +96,22 @@ class MotionStage(Stage):
         """No request seen, no target."""
         self.path.reset()
         self._request: MotionRequest | None = None
+        self._measured: tuple[object, GroundPose | None] = (None, None)
         record.path_progress = None
+
+    def _measured_pose(self, pose: np.ndarray) -> GroundPose:
+        """The measured odometry ``(x, y, yaw)`` as a pose, kept while the array is the same.
+
+        The encoder odometry hands out one read-only array while its pose is unchanged
+        (between support exchanges); a pose is built (without the generated ``__new__``)
+        for a new array. A writeable array is never kept (its values could change).
+        """
+        last, measured = self._measured
+        if pose is last:
+            return measured  # type: ignore[return-value]
+        measured = _new_pose(GroundPose, pose.tolist())
+        self._measured = (None, None) if pose.flags.writeable else (pose, measured)
+        return measured
 
     def update(self, record: Any) -> None:
         """Apply a new request once; the command every cycle.
@@ -102,7 +121,7 @@ class MotionStage(Stage):
         """
         request = record.request
         committed = record.committed_plan
-        measured = GroundPose(*record.measured_odometry.tolist()) if record.sensing else None
+        measured = self._measured_pose(record.measured_odometry) if record.sensing else None
         closed_loop = record.loop_mode.closed
         path = self.path
         path.observe_poses(committed.anchor, measured, closed_loop)
