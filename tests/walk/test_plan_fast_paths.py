@@ -177,3 +177,15 @@ def test_position_values_search_from_the_last_piece_matches_a_fresh_search() -> 
         want = (list(fresh._knots[j + 1]) if s >= 1.0 else
                 [c0 + s * (c1 + s * (c2 + s * c3)) for c0, c1, c2, c3 in fresh._coefficients(j)])
         assert _bits(path.position_values(t)) == _bits(want)
+
+
+def test_local_point_is_local_vector_of_the_difference_bit_for_bit() -> None:
+    rng = np.random.default_rng(19)
+    for i in range(500):
+        frame = GroundPose(*rng.normal(0.0, 1.0, 2).tolist(),
+                           float(rng.uniform(-4.0, 4.0)) if i % 5 else 0.0)
+        x, y = rng.normal(0.0, 1.0, 2).tolist()
+        if i % 7 == 0:
+            x, y = frame.x, frame.y
+        got = frame.local_point(x, y)
+        assert _bits(got) == _bits(frame.local_vector(x - frame.x, y - frame.y))

@@ -199,8 +199,8 @@ def _new_footstep(swing_side: str, start: GroundPose, target: GroundPose,
                   support: GroundPose, stride: tuple[float, float, float],
                   odometry_before: GroundPose, odometry_after: GroundPose,
                   duration_ticks: int, clipped: bool, final: bool, turn_before: float,
-                  turn_after: float) -> Footstep:
-    """``Footstep(...)`` of a real step, for the planner's own (trusted) values.
+                  turn_after: float, artificial: bool = False) -> Footstep:
+    """``Footstep(...)`` of a planned step, for the planner's own (trusted) values.
 
     The same frozen dataclass instance, its field dictionary filled in one update (the
     generated ``__init__`` sets each of the 13 fields through ``object.__setattr__``).
@@ -209,7 +209,7 @@ def _new_footstep(swing_side: str, start: GroundPose, target: GroundPose,
     step.__dict__.update(
         swing_side=swing_side, start=start, target=target, support=support, stride=stride,
         odometry_before=odometry_before, odometry_after=odometry_after,
-        duration_ticks=duration_ticks, clipped=clipped, final=final, artificial=False,
+        duration_ticks=duration_ticks, clipped=clipped, final=final, artificial=artificial,
         turn_before=turn_before, turn_after=turn_after)  # fmt: skip
     return step
 
@@ -244,7 +244,8 @@ def _opening(sign: float, value: float) -> float:
 
 def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLimits,
               config: FootstepConfig, duration_ticks: int, step_time: float,
-              extra_yaw: float = 0.0) -> tuple[Footstep | None, PlanState]:
+              extra_yaw: float = 0.0, *,
+              artificial: bool = False) -> tuple[Footstep | None, PlanState]:
     """Plan the next step after ``state`` (thesis 4.3); pure function.
 
     ``extra_yaw`` [rad] is added to the stride's yaw after the rate limit (the heading
@@ -260,6 +261,7 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
         duration_ticks: Step duration [cycles].
         step_time: Step duration [s] (``duration_ticks`` times the period).
         extra_yaw: Heading correction for this step [rad].
+        artificial: Mark the step as artificial (it only fills the preview).
 
     Returns:
         ``(footstep, new_state)``; ``footstep`` is ``None`` when the robot is (now) standing.
@@ -277,7 +279,8 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
             state = replaced(state, next_swing=_first_swing(command, config))
     stride = _rate_limit(state.stride, goal, config)
     swing = state.next_swing
-    sign = 1.0 if swing == "left" else -1.0
+    left = swing == "left"
+    sign = 1.0 if left else -1.0
     dx, dy, dyaw = stride
     final = command is None and stride == (0.0, 0.0, 0.0)
     yaw = _opening(sign, dyaw)
@@ -285,16 +288,17 @@ def plan_step(state: PlanState, command: WalkCommand | None, limits: FootstepLim
     if extra_yaw != 0.0 and not final:
         added = _opening(sign, dyaw + extra_yaw) - yaw
         yaw += added
-    support_side = other_side(swing)
-    support = state.foot(support_side)
+    # other_side(swing), state.foot(support_side) and state.foot(swing)
+    support_side, support, start = (("right", state.right, state.left) if left
+                                    else ("left", state.left, state.right))  # fmt: skip
     target, odometry_after, clipped = landing(state.odometry, support, dx, _opening(sign, dy),
                                               yaw, sign, limits)  # fmt: skip
     turn_after = state.turn_added + added
-    step = _new_footstep(swing, state.foot(swing), target, support, stride, state.odometry,
+    step = _new_footstep(swing, start, target, support, stride, state.odometry,
                          odometry_after, duration_ticks, clipped, final, state.turn_added,
-                         turn_after)  # fmt: skip
-    new_state = _new_state(odometry_after, target if swing == "left" else state.left,
-                           target if swing == "right" else state.right, support_side, stride,
+                         turn_after, artificial)  # fmt: skip
+    new_state = _new_state(odometry_after, target if left else state.left,
+                           state.right if left else target, support_side, stride,
                            not final, turn_after)  # fmt: skip
     return step, new_state
 
@@ -512,8 +516,12 @@ class FootstepPlanner:
         return bool(self.footsteps) or self.closing
 
     def _next(self, state: PlanState, footsteps: tuple[ExplicitFootstep, ...],
-              closing: bool) -> tuple[Footstep | None, PlanState, tuple, bool]:
-        """The step after ``state``: an explicit one, the closing one, or the command's."""
+              closing: bool, artificial: bool = False
+              ) -> tuple[Footstep | None, PlanState, tuple, bool]:
+        """The step after ``state``: an explicit one, the closing one, or the command's.
+
+        ``artificial`` marks the command's step as artificial (not the others).
+        """
         if footsteps:
             step, state = plan_explicit_step(state, footsteps[0], self.limits)
             return step, state, footsteps[1:], closing
@@ -522,7 +530,8 @@ class FootstepPlanner:
             return step, state, (), False
         step, state = plan_step(state, self.command, self.limits, self.config,
                                 self.duration_ticks, self.step_time,
-                                self.turn_correction * self.step_time)  # fmt: skip
+                                self.turn_correction * self.step_time,
+                                artificial=artificial)  # fmt: skip
         return step, state, (), False
 
     def plan_real(self) -> Footstep | None:
@@ -560,10 +569,11 @@ class FootstepPlanner:
                     state, footsteps, closing = chain[-1] if chain else (state, footsteps,
                                                                          closing)
                 while len(steps) < count:
-                    step, state, footsteps, closing = self._next(state, footsteps, closing)
+                    step, state, footsteps, closing = self._next(state, footsteps, closing,
+                                                                 True)  # fmt: skip
                     if step is None:
                         break
-                    steps.append(_as_artificial(step))
+                    steps.append(step if step.artificial else _as_artificial(step))
                     chain.append((state, footsteps, closing))
             self._artificial = tuple(steps)
             self._artificial_chain = chain

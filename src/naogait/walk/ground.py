@@ -48,8 +48,13 @@ class GroundPose(NamedTuple):
         return GroundPose(x, y, wrap_angle(other.yaw - self.yaw))
 
     def local_point(self, x: float, y: float) -> tuple[float, float]:
-        """A point given in the parent frame, in this frame [m]: ``R(-yaw) (p - xy)``."""
-        return self.local_vector(x - self.x, y - self.y)
+        """A point given in the parent frame, in this frame [m]: ``R(-yaw) (p - xy)``.
+
+        :meth:`local_vector` of ``p - xy``, written out (one call less).
+        """
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        x, y = x - self.x, y - self.y
+        return c * x + s * y, -s * x + c * y
 
     def local_vector(self, x: float, y: float) -> tuple[float, float]:
         """A vector given in the parent frame (a velocity, an acceleration), in this frame.
