@@ -189,3 +189,23 @@ def test_local_point_is_local_vector_of_the_difference_bit_for_bit() -> None:
             x, y = frame.x, frame.y
         got = frame.local_point(x, y)
         assert _bits(got) == _bits(frame.local_vector(x - frame.x, y - frame.y))
+
+
+def test_commit_skips_only_the_cycles_before_a_step_is_due(limits, footstep_config) -> None:
+    planner = FootstepPlanner(limits, footstep_config, 0.01)
+    sched = PhaseScheduler(planner, 50)
+    reference = PhaseScheduler(FootstepPlanner(limits, footstep_config, 0.01), 50)
+    for tick in range(500):
+        command = WalkCommand(0.08, 0.0, 0.1) if tick < 300 else None
+        for s in (sched, reference):
+            s.planner.set_command(command)
+            if tick % 41 == 0:
+                s.delay_exchange()
+            s.planner.hold(150 <= tick < 170)
+        sched.advance(tick)
+        reference._due_key = -1  # no kept due tick: the loop's test every cycle
+        reference.advance(tick)
+        assert [s.__dict__ for s in sched.pending] == [s.__dict__ for s in reference.pending]
+        assert (sched.current_end, sched.first_start) == (reference.current_end,
+                                                          reference.first_start)
+        assert sched.next_start() == reference.next_start()

@@ -175,6 +175,8 @@ class PhaseScheduler:
         self._committed_key: tuple | None = None
         self._committed: CommittedPlan | None = None
         self._queued_key = -1  # _version of _queued_ticks
+        self._due_key = -1  # _version of _due_tick
+        self._due_tick = 0  # walking, the tick the next step is committed at
         self._queued_ticks = 0  # sum of the pending steps' durations [cycles]
         self._blend_step: Footstep | None = None  # the step of _blend
         self._blend: tuple[float, ...] = ()
@@ -394,9 +396,21 @@ class PhaseScheduler:
         return _EVENTS[exchanged, started, stopped]
 
     def _commit(self, tick: int) -> None:
+        """Commit the steps that start within the queue time: ``next_start - tick <= queue``.
+
+        Walking, the tick the next one is due at (``next_start - queue``) is kept until the
+        queue or its timing change (``_version``): the cycles before it return at once.
+        """
         if not self.walking:  # (the standing timeline does not depend on first_start)
             self.first_start = tick + self.queue_ticks
-        while self.next_start() - tick <= self.queue_ticks:
+        elif self._due_key == self._version and tick < self._due_tick:
+            return
+        while True:
+            due = self.next_start() - self.queue_ticks
+            if tick < due:
+                if self.walking:
+                    self._due_key, self._due_tick = self._version, due
+                return
             step = self.planner.plan_real()
             if step is None:
                 return
