@@ -147,9 +147,16 @@ def nearest_feasible(limits: FootstepLimits, side_sign: float, x: float, y: floa
         ``(x, y, clipped)`` [m]: the position and whether it was moved. If the region is empty
         (a yaw too large for the reach radius), the swing hip projection is returned.
     """
-    # is_feasible(..., tolerance=0.0), its hip and wedge kept for the projection
-    hx, hy = swing_hip(limits, side_sign, yaw)
-    ax, ay, n1x, n1y, n2x, n2y = collision_apex(limits, side_sign, yaw)
+    # is_feasible(..., tolerance=0.0), its hip and wedge kept for the projection; the hip
+    # (swing_hip) and the wedge (collision_apex) written out, the same expressions
+    d = 2.0 * limits.hip_half_width * side_sign
+    hx, hy = -d * math.sin(0.5 * yaw), d * math.cos(0.5 * yaw)
+    cx = limits.heel_x if side_sign * yaw >= 0.0 else limits.toe_x
+    w = limits.inner_half_width
+    c, s = math.cos(yaw), math.sin(yaw)
+    ax = cx - (c * cx + s * side_sign * w)
+    ay = side_sign * w - (s * cx - c * side_sign * w)
+    n1x, n1y, n2x, n2y = 0.0, -side_sign, side_sign * s, -side_sign * c
     r = limits.reach_radius
     if not math.hypot(x - hx, y - hy) > r + 0.0:
         dx, dy = x - ax, y - ay
