@@ -119,6 +119,7 @@ def test_the_stage_with_missing_or_bad_readings(model, stance):
 
     from naogait.balance.supervisor import LoopMode
     from naogait.engine.stages.controllers import CapturePointStage
+    from naogait.model.joints import both_leg_angles
 
     est = estimator(model, stance)
     stage = CapturePointStage(est)
@@ -127,10 +128,13 @@ def test_the_stage_with_missing_or_bad_readings(model, stance):
     joints[JOINT_INDEX["RKneePitch"]] = math.nan
 
     def record(**changes):
+        # the legs' angles as the torso kinematics stage reads them (NaN: the planned angle)
         base = dict(loop_mode=LoopMode.CLOSED_LOOP, attitude=attitude,
+                    attitude_trig=(1.0, 0.0, 1.0, 0.0),
                     sensor_frame=SimpleNamespace(joint_positions=joints),
+                    measured_leg_angles=both_leg_angles(joints, stance),
                     support_side="right", support_pose=GroundPose(0.1, 0.0, 0.2),
-                    step=None, step_phase=0.0, planned_positions=stance)
+                    step=None, step_phase=0.0)
         return SimpleNamespace(**{**base, **changes})
 
     good = record()

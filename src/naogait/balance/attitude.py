@@ -59,11 +59,13 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from naogait.balance.attitude_filters import _PlaneFilter, filter_tilt
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES
 from naogait.model.transforms import roll_pitch, rot_x, rot_y, skew_of_product, tilt_matrix
@@ -71,11 +73,6 @@ from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:
     from naogait.signals import SensorFrame
-
-
-#: Pitch clip in the ZYX rate map [rad]: keeps tan(pitch) finite near gimbal lock (only a
-#: robot lying on the ground gets there; it is a numerical guard, not a tunable).
-_MAX_EULER_PITCH = 1.4
 
 
 @dataclass(frozen=True)
@@ -248,54 +245,6 @@ class AttitudeEstimate:
         return rot
 
 
-class _PlaneFilter:
-    """Two-state Kalman filter (angle, rate) with H = I, as scalar float arithmetic."""
-
-    __slots__ = ("angle", "p00", "p01", "p11", "q00", "q01", "q11", "rate", "t")
-
-    def __init__(self, period: float, accel_noise: float) -> None:
-        self.t = t = period
-        s2 = accel_noise * accel_noise
-        self.q00, self.q01, self.q11 = s2 * t**4 / 4.0, s2 * t**3 / 2.0, s2 * t * t
-        self.angle = self.rate = 0.0
-        self.p00 = self.p01 = self.p11 = 0.0
-
-    def init(self, angle: float, rate: float, angle_var: float, rate_var: float) -> None:
-        self.angle, self.rate = angle, rate
-        self.p00, self.p01, self.p11 = angle_var, 0.0, rate_var
-
-    def predict_covariance(self) -> None:
-        t = self.t
-        p00, p01, p11 = self.p00, self.p01, self.p11
-        self.p00 = p00 + 2.0 * t * p01 + t * t * p11 + self.q00
-        self.p01 = p01 + t * p11 + self.q01
-        self.p11 = p11 + self.q11
-
-    def predict(self) -> None:
-        t = self.t
-        self.angle += t * self.rate
-        p00, p01, p11 = self.p00, self.p01, self.p11  # predict_covariance(), inlined
-        self.p00 = p00 + 2.0 * t * p01 + t * t * p11 + self.q00
-        self.p01 = p01 + t * p11 + self.q01
-        self.p11 = p11 + self.q11
-
-    def update(self, angle: float | None, angle_var: float, rate: float, rate_var: float) -> None:
-        """The angle measurement (none if ``angle`` is ``None``), then the rate measurement."""
-        a, r, p00, p01, p11 = self.angle, self.rate, self.p00, self.p01, self.p11
-        if angle is not None:
-            s = p00 + angle_var
-            k0, k1 = p00 / s, p01 / s
-            innov = angle - a
-            a += k0 * innov
-            r += k1 * innov
-            p00, p01, p11 = p00 - k0 * p00, p01 - k0 * p01, p11 - k1 * p01
-        s = p11 + rate_var
-        k0, k1 = p01 / s, p11 / s
-        innov = rate - r
-        self.angle, self.rate = a + k0 * innov, r + k1 * innov
-        self.p00, self.p01, self.p11 = p00 - k0 * p01, p01 - k0 * p11, p11 - k1 * p11
-
-
 class AttitudeEstimator:
     """Per-plane Kalman filters on the support sole's tilt (thesis 5.1-5.2).
 
@@ -404,8 +353,8 @@ class AttitudeEstimator:
             support: ``"left"`` or ``"right"``, the foot whose sole tilt is estimated.
             standing: True while the engine commands the static stand posture; only such
                 cycles feed the gyro-offset calibration.
-            check: Validate ``support`` and ``torso_in_support``. The engine's per-cycle call
-                skips it: it passes a known side and a (3, 3) float array.
+            check: Validate ``support`` and ``torso_in_support``. Unchecked, ``support`` must
+                be a known side and ``torso_in_support`` a (3, 3) float array.
 
         Returns:
             The estimate (also kept in :attr:`last`).
@@ -426,86 +375,32 @@ class AttitudeEstimator:
             rot = torso_in_support
         if frame is None:
             return self._dropout(support)
+        return self.step_rows(frame, rot.tolist(), support, standing)
+
+    def step_rows(self, frame: SensorFrame | None, rows: Sequence[Sequence[float]],
+                  support: str, standing: bool = False) -> AttitudeEstimate:
+        """:meth:`step` unchecked, ``R_sole_torso`` given by its three rows of floats.
+
+        The engine's per-cycle path: ``support`` is a known side and ``rows`` three sequences
+        of three floats (NaN counts as a dropout). The rows are kept until the next cycle
+        (for the torso's rate relative to the sole): pass tuples or lists not changed later.
+        """
+        if frame is None:
+            return self._dropout(support)
         gx, gy, gz = frame.gyro.tolist()
         ax, ay, az = frame.accel.tolist()
-        r0, r1, r2 = r = rot.tolist()
-        v = [gx, gy, ax, ay, az, *r0, *r1, *r2]
-        if not (math.isfinite(sum(v)) or all(map(math.isfinite, v))):  # (a sum may overflow)
-            return self._dropout(support)
-        if self._frozen(frame, (gx, gy, gz, ax, ay, az)):
-            return self._dropout(support)
-        if not math.isfinite(gz):
-            gz = 0.0
-        self._record(False)
-        self._consecutive = 0
+        r0, r1, r2 = rows
+        r00, r01, r02 = r0
+        r10, r11, r12 = r1
+        r20, r21, r22 = r2
+        isfinite = math.isfinite
+        if not isfinite(gx + gy + ax + ay + az + r00 + r01 + r02 + r10 + r11 + r12 + r20 + r21
+                        + r22) and not all(map(isfinite, (
+                            gx, gy, ax, ay, az, r00, r01, r02, r10, r11, r12, r20, r21, r22))):
+            return self._dropout(support)  # (the sum may overflow: then each one is checked)
         c = self.config
-        if standing and self._calibration is None:
-            self._calibrate_sample(np.array([gx, gy, gz]), frame.accel, rot)
-        cal = self._calibration
-        if cal is not None:
-            _, go0, go1, go2, ao0, ao1, ao2 = self._offset_floats(cal)
-            gx, gy, gz = gx - go0, gy - go1, gz - go2
-            fx, fy, fz = ax - ao0, ay - ao1, az - ao2
-        else:
-            fx, fy, fz = ax, ay, az
-        prev = self._prev_rotation
-        if prev is not None and self._prev_support not in (None, support) and self._initialised:
-            self._carry_over(np.array(prev), rot)
-        # Sole angular velocity in the sole frame: R w_gyro - w_rel (torso vs sole).
-        wx = r0[0] * gx + r0[1] * gy + r0[2] * gz
-        wy = r1[0] * gx + r1[1] * gy + r1[2] * gz
-        wz = r2[0] * gx + r2[1] * gy + r2[2] * gz
-        if prev is not None and self._prev_support == support:
-            dx, dy, dz = skew_of_product(r, prev)  # R P^T ~ I + [w_rel]x T, P last cycle's
-            inv_t = 0.5 / self.period
-            wx -= dx * inv_t
-            wy -= dy * inv_t
-            wz -= dz * inv_t
-        self._prev_rotation = r  # fresh lists, not the caller's array
-        self._prev_support = support
-        # Gravity direction in the sole frame.
-        ux = r0[0] * fx + r0[1] * fy + r0[2] * fz
-        uy = r1[0] * fx + r1[1] * fy + r1[2] * fz
-        uz = r2[0] * fx + r2[1] * fy + r2[2] * fz
-        norm = math.sqrt(ux * ux + uy * uy + uz * uz)
-        accel_ok = abs(norm - c.gravity) <= c.accel_magnitude_gate
-        pitch_acc = math.atan2(-ux, math.hypot(uy, uz))
-        roll_acc = math.atan2(uy, uz)
-        # Each foot's four FSRs summed in order (as numpy sums four numbers).
-        f = frame.fsr.tolist()
-        left, right = f[0] + f[1] + f[2] + f[3], f[4] + f[5] + f[6] + f[7]
-        double = (left > c.contact_force_threshold) and (right > c.contact_force_threshold)
-        sag, front = self._sag, self._front
-        if not self._initialised and not (accel_ok or double):
-            # No usable angle measurement yet (impact, free fall): starting from 0 would be a
-            # guess; wait for the first reading that gives the tilt.
-            return self._emit(support, double, held=False)
-        if not self._initialised:
-            rate_var = c.initial_rate_std**2
-            roll0 = 0.0 if double else roll_acc
-            pitch0 = pitch_acc if accel_ok else 0.0
-            front.init(roll0, 0.0, self._var_double if double else self._var_front, rate_var)
-            sag.init(pitch0, 0.0, self._var_sag, rate_var)
-            self._initialised = True
-        else:
-            sag.predict()
-            front.predict()
-        roll, pitch = front.angle, sag.angle
-        cr, sr = math.cos(roll), math.sin(roll)
-        tp = math.tan(max(-_MAX_EULER_PITCH, min(_MAX_EULER_PITCH, pitch)))
-        roll_rate = wx + tp * (sr * wy + cr * wz)
-        pitch_rate = cr * wy - sr * wz
-        sag.update(pitch_acc if accel_ok else None, self._var_sag, pitch_rate, self._var_rate)
-        if double:
-            front.update(0.0, self._var_double, roll_rate, self._var_rate)
-        else:
-            front.update(roll_acc if accel_ok else None, self._var_front, roll_rate,
-                         self._var_rate)
-        return self._emit(support, double, held=False)
-
-    # ------------------------------------------------------------------ helpers
-    def _frozen(self, frame: SensorFrame, imu: tuple[float, ...]) -> bool:
-        """True while the IMU counts as frozen (module docstring); updates the count."""
+        # A frozen IMU (module docstring): the six readings repeat while the joints change.
+        imu = (gx, gy, gz, ax, ay, az)
         joints = frame.joint_positions
         if imu == self._prev_imu and not np.array_equal(joints, self._prev_joints,
                                                         equal_nan=True):  # fmt: skip
@@ -514,8 +409,77 @@ class AttitudeEstimator:
             self._frozen_count = 0
         self._prev_imu = imu
         self._prev_joints = joints
-        return self._frozen_count >= self.config.max_frozen_cycles
+        if self._frozen_count >= c.max_frozen_cycles:
+            return self._dropout(support)
+        if not isfinite(gz):
+            gz = 0.0
+        window = self._window  # _record(False)
+        if len(window) == c.dropout_window and window[0]:
+            self._window_count -= 1
+        window.append(False)
+        self._consecutive = 0
+        if standing and self._calibration is None:
+            self._calibrate_sample(np.array([gx, gy, gz]), frame.accel, np.array(rows))
+        cal = self._calibration
+        if cal is not None:
+            offsets = self._offsets
+            if offsets[0] is not cal:
+                offsets = self._offset_floats(cal)
+            _, go0, go1, go2, ao0, ao1, ao2 = offsets
+            gx, gy, gz = gx - go0, gy - go1, gz - go2
+            fx, fy, fz = ax - ao0, ay - ao1, az - ao2
+        else:
+            fx, fy, fz = ax, ay, az
+        prev = self._prev_rotation
+        prev_support = self._prev_support
+        if prev is not None and prev_support is not None and prev_support != support \
+                and self._initialised:
+            self._carry_over(np.array(prev), np.array(rows))
+        # Sole angular velocity in the sole frame: R w_gyro - w_rel (torso vs sole).
+        wx = r00 * gx + r01 * gy + r02 * gz
+        wy = r10 * gx + r11 * gy + r12 * gz
+        wz = r20 * gx + r21 * gy + r22 * gz
+        if prev is not None and prev_support == support:
+            dx, dy, dz = skew_of_product(rows, prev)  # R P^T ~ I + [w_rel]x T, P last cycle's
+            inv_t = 0.5 / self.period
+            wx -= dx * inv_t
+            wy -= dy * inv_t
+            wz -= dz * inv_t
+        self._prev_rotation = rows
+        self._prev_support = support
+        # Gravity direction in the sole frame.
+        ux = r00 * fx + r01 * fy + r02 * fz
+        uy = r10 * fx + r11 * fy + r12 * fz
+        uz = r20 * fx + r21 * fy + r22 * fz
+        norm = math.sqrt(ux * ux + uy * uy + uz * uz)
+        accel_ok = abs(norm - c.gravity) <= c.accel_magnitude_gate
+        pitch_acc = math.atan2(-ux, math.hypot(uy, uz)) if accel_ok else None
+        # Each foot's four FSRs summed in order (as numpy sums four numbers).
+        f0, f1, f2, f3, f4, f5, f6, f7 = frame.fsr.tolist()
+        threshold = c.contact_force_threshold
+        double = (f0 + f1 + f2 + f3 > threshold) and (f4 + f5 + f6 + f7 > threshold)
+        sag, front = self._sag, self._front
+        if not self._initialised:
+            if not (accel_ok or double):
+                # No usable angle measurement yet (impact, free fall): starting from 0 would
+                # be a guess; wait for the first reading that gives the tilt.
+                return self._emit(support, double, held=False)
+            rate_var = c.initial_rate_std**2
+            roll0 = 0.0 if double else math.atan2(uy, uz)
+            front.init(roll0, 0.0, self._var_double if double else self._var_front, rate_var)
+            sag.init(pitch_acc if accel_ok else 0.0, 0.0, self._var_sag, rate_var)
+            self._initialised, predict = True, False
+        else:
+            predict = True
+        if double:
+            roll_acc, roll_var = 0.0, self._var_double
+        else:
+            roll_acc, roll_var = (math.atan2(uy, uz) if accel_ok else None), self._var_front
+        filter_tilt(sag, front, predict, wx, wy, wz, pitch_acc, self._var_sag, roll_acc,
+                    roll_var, self._var_rate)  # fmt: skip
+        return self._emit(support, double, held=False)
 
+    # ------------------------------------------------------------------ helpers
     def _calibrate_sample(self, gyro: np.ndarray, accel: np.ndarray, rot: np.ndarray) -> None:
         c = self.config
         n = self._cal_n

@@ -38,6 +38,7 @@ correlations 0.61 and 0.97, because it does not see the legs' flex.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -120,6 +121,7 @@ class CapturePointEstimator:
         self.omega = float(omega)
         self.config = config or CapturePointConfig()
         self._alpha = 1.0 - math.exp(-self.period / self.config.velocity_filter)
+        self._bins = self.config.nominal_bins
         self.reset()
 
     def reset(self) -> None:
@@ -170,8 +172,15 @@ class CapturePointEstimator:
         """
         if isinstance(joints, np.ndarray):
             joints = joints.tolist()  # one conversion, not twelve numpy scalars
-        com, rl, pl, rr, pr = self.legs.com_and_soles(leg_angles("left", joints, fallback),
-                                                      leg_angles("right", joints, fallback))
+        return self._com_from_legs(support, px, py, c, s, rows,
+                                   leg_angles("left", joints, fallback),
+                                   leg_angles("right", joints, fallback))  # fmt: skip
+
+    def _com_from_legs(self, support: str, px: float, py: float, c: float, s: float,
+                       rows: tuple[float, ...], q_left: Sequence[float],
+                       q_right: Sequence[float]) -> tuple[float, float]:
+        """(1) from both legs' six angles hip to ankle (see :meth:`_measured_com`)."""
+        com, rl, pl, rr, pr = self.legs.com_and_soles(q_left, q_right)
         r, p = (rl, pl) if support == "left" else (rr, pr)
         d0, d1, d2 = com[0] - p[0], com[1] - p[1], com[2] - p[2]
         # R_sole_torso = R_torso_sole^T (r is row-major R_torso_sole)
@@ -212,28 +221,59 @@ class CapturePointEstimator:
         return self._update(support, support_pose, (cp, sp * sr, sp * cr, 0.0, cr, -sr),
                             joints, fallback, phase)  # fmt: skip
 
+    def update_from_legs(self, support: str, support_pose: tuple[float, float, float],
+                         trig: tuple[float, float, float, float],
+                         legs: tuple[Sequence[float], Sequence[float]],
+                         phase: float | None) -> CapturePointEstimate:
+        """:meth:`update` from the legs' angles and the tilt's cosines and sines.
+
+        The engine's per-cycle path: ``trig`` is ``(cos roll, sin roll, cos pitch,
+        sin pitch)`` of ``R_ground_sole = Ry(pitch) Rx(roll)`` (the attitude stage's) and
+        ``legs`` the left and the right leg's six angles hip to ankle as read (the fallback's
+        where a reading is missing: the torso kinematics stage's). The same numbers as
+        :meth:`update_from_tilt` with those readings.
+        """
+        cr, sr, cp, sp = trig
+        px, py, yaw = support_pose
+        c, s = math.cos(yaw), math.sin(yaw)
+        # rows 0 and 1 of Ry(pitch) Rx(roll): (cp, sp sr, sp cr), (0, cr, -sr)
+        x, y = self._com_from_legs(support, px, py, c, s, (cp, sp * sr, sp * cr, 0.0, cr, -sr),
+                                   legs[0], legs[1])  # fmt: skip
+        return self._track(support, px, py, c, s, x, y, phase)
+
     def _update(self, support: str, support_pose: tuple[float, float, float],
                 rows: tuple[float, ...], joints: np.ndarray, fallback: np.ndarray,
                 phase: float | None) -> CapturePointEstimate:
         """:meth:`update` with the first two rows of ``R_ground_sole`` as six floats."""
-        omega = self.omega
         px, py, yaw = support_pose
         c, s = math.cos(yaw), math.sin(yaw)
         x, y = self._measured_com(support, px, py, c, s, rows, joints, fallback)
-        if self._last is None:
+        return self._track(support, px, py, c, s, x, y, phase)
+
+    def _track(self, support: str, px: float, py: float, c: float, s: float, x: float,
+               y: float, phase: float | None) -> CapturePointEstimate:
+        """The velocity of the measured CoM ``(x, y)``, the capture point and (2)."""
+        omega = self.omega
+        last = self._last
+        if last is None:
             vx, vy = 0.0, 0.0
         elif support != self._support:  # another leg's chain and pose: no difference
             vx, vy = self._velocity
         else:
             a = self._alpha
-            rx, ry = (x - self._last[0]) / self.period, (y - self._last[1]) / self.period
-            vx = self._velocity[0] + a * (rx - self._velocity[0])
-            vy = self._velocity[1] + a * (ry - self._velocity[1])
+            v0, v1 = self._velocity
+            rx, ry = (x - last[0]) / self.period, (y - last[1]) / self.period
+            vx = v0 + a * (rx - v0)
+            vy = v1 + a * (ry - v1)
         self._last, self._velocity, self._support = (x, y), (vx, vy), support
         dx, dy = x + vx / omega - px, y + vy / omega - py
         mx, my = c * dx + s * dy, -s * dx + c * dy  # in the support-sole frame
-        bins = self.config.nominal_bins
-        index = bins if phase is None else min(bins - 1, max(0, int(phase * bins)))
+        bins = self._bins
+        if phase is None:
+            index = bins
+        else:  # min(bins - 1, max(0, int(phase * bins)))
+            index = int(phase * bins)
+            index = 0 if index < 0 else (bins - 1 if index >= bins else index)
         key = (support, index)
         if key != self._open:
             self._close_bin()

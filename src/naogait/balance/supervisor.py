@@ -162,7 +162,7 @@ def torso_tilt(roll: float, pitch: float, torso_in_support: object) -> float:
     a1 = math.cos(pitch) * math.sin(roll)
     a2 = math.cos(pitch) * math.cos(roll)
     zz = a0 * float(r[0][2]) + a1 * float(r[1][2]) + a2 * float(r[2][2])
-    return math.acos(max(-1.0, min(1.0, zz)))
+    return math.acos(max(-1.0, min(1.0, zz)))  # update_from_vertical's tilt, from the same zz
 
 
 class BalanceSupervisor:
@@ -216,9 +216,28 @@ class BalanceSupervisor:
         """
         if self.mode is _FALLEN:
             return self.mode
+        tilt = math.nan
+        if est.initialised and not est.sensors_lost:
+            tilt = torso_tilt(est.roll, est.pitch, torso_in_support)
+        return self._update(time, est, tilt)
+
+    def update_from_vertical(self, time: float, est: AttitudeEstimate,
+                             vertical_z: float) -> LoopMode:
+        """:meth:`update` given the z component of the vertical in the torso frame.
+
+        ``vertical_z`` is ``R_ground_torso[2, 2]``, the torso tilt's cosine (module
+        docstring; :func:`~naogait.balance.attitude_filters.vertical_in_torso`, which the
+        engine's attitude stage computes once per cycle).
+        """
+        if self.mode is _FALLEN:
+            return self.mode
+        return self._update(time, est, math.acos(max(-1.0, min(1.0, vertical_z))))
+
+    def _update(self, time: float, est: AttitudeEstimate, tilt: float) -> LoopMode:
+        """:meth:`update` with the torso tilt [rad] of this cycle's estimate, not fallen."""
         c = self.config
         if est.initialised and not est.sensors_lost:
-            self.tilt = torso_tilt(est.roll, est.pitch, torso_in_support)
+            self.tilt = tilt
             self._beyond = self._beyond + 1 if self.tilt > c.fall_tilt else 0
             if self._beyond >= c.fall_confirm_cycles:
                 self._switch(_FALLEN, time, "fallen",

@@ -10,6 +10,7 @@ LoLA (NAO V6) order has 25 entries and no ``RHipYawPitch`` (see ``shared/nao/lol
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 
@@ -80,6 +81,35 @@ def leg_angles(side: str, measured: np.ndarray | None, fallback: np.ndarray) -> 
         return q
     fb = _pick(fallback, idx)  # a NaN or an inf made the sum non-finite (or it overflowed)
     return [v if math.isfinite(v) else f for v, f in zip(q, fb, strict=True)]
+
+
+#: Per side, the six leg angles of a joint vector as a tuple (an ``operator.itemgetter``).
+_LEG_GETTERS = tuple(operator.itemgetter(*LEG_JOINT_INDEX[side]) for side in SIDES)
+
+
+def both_leg_angles(measured: np.ndarray | None, fallback: np.ndarray) -> tuple[
+        tuple[float, ...], tuple[float, ...]]:
+    """:func:`leg_angles` of the left and the right leg, as two 6-tuples.
+
+    The readings are converted once (a float array's ``tolist``); a leg with a reading that
+    is not finite takes :func:`leg_angles`' joint-by-joint fallback.
+
+    Args:
+        measured: Readings in NAOqi order, (26,) float array [rad], or ``None``.
+        fallback: Angles in NAOqi order, (26,) [rad].
+    """
+    if measured is None:
+        return tuple(leg_angles("left", None, fallback)), tuple(leg_angles("right", None,
+                                                                            fallback))
+    values = measured.tolist()
+    left, right = _LEG_GETTERS
+    q_left, q_right = left(values), right(values)
+    if not math.isfinite(q_left[0] + q_left[1] + q_left[2] + q_left[3] + q_left[4] + q_left[5]):
+        q_left = tuple(leg_angles("left", measured, fallback))
+    if not math.isfinite(q_right[0] + q_right[1] + q_right[2] + q_right[3] + q_right[4]
+                         + q_right[5]):  # fmt: skip
+        q_right = tuple(leg_angles("right", measured, fallback))
+    return q_left, q_right
 
 
 def _pick(values: np.ndarray, idx: tuple[int, ...]) -> list[float]:

@@ -160,17 +160,17 @@ class CapturePointStage(Stage):
     """The measured capture point against the gait's own (:mod:`naogait.balance.capture_point`).
 
     Loop closed, with a fresh attitude estimate and a frame: provides ``capture_point``
-    (:class:`~naogait.balance.capture_point.CapturePointEstimate`); otherwise ``None``, and
-    the estimator restarts its velocity and its open phase bin.
+    (:class:`~naogait.balance.capture_point.CapturePointEstimate`) from the legs' angles as
+    read (``measured_leg_angles``) and the tilt's cosines and sines (``attitude_trig``);
+    otherwise ``None``, and the estimator restarts its velocity and its open phase bin.
 
     Args:
         estimator: The capture-point estimator.
     """
 
     name = "capture_point"
-    requires = ("loop_mode", "attitude", "sensor_frame", "support_side", "support_pose",
-                "step", "step_phase")
-    uses = ("planned_positions",)
+    requires = ("loop_mode", "attitude", "attitude_trig", "sensor_frame", "measured_leg_angles",
+                "support_side", "support_pose", "step", "step_phase")
     provides = ("capture_point",)
 
     def __init__(self, estimator: CapturePointEstimator) -> None:
@@ -182,16 +182,15 @@ class CapturePointStage(Stage):
 
     def update(self, record: Any) -> None:
         """(1)-(2) of :mod:`naogait.balance.capture_point`, or ``None``."""
-        est, frame = record.attitude, record.sensor_frame
+        est = record.attitude
         if not (record.loop_mode is _CLOSED and est is not None and not est.held
-                and frame is not None):  # fmt: skip
+                and record.sensor_frame is not None):  # fmt: skip
             self.estimator.forget_motion()
             record.capture_point = None
             return
-        record.capture_point = self.estimator.update_from_tilt(
-            record.support_side, record.support_pose, est.roll, est.pitch,
-            frame.joint_positions, record.planned_positions,
-            None if record.step is None else record.step_phase)
+        record.capture_point = self.estimator.update_from_legs(
+            record.support_side, record.support_pose, record.attitude_trig,
+            record.measured_leg_angles, None if record.step is None else record.step_phase)
 
 
 class StepAdjustmentStage(Stage):

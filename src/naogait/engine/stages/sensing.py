@@ -5,9 +5,12 @@
   the reset (once one has, ``None`` is a missing reading).
 - ``torso_kinematics``: ``R_sole_torso``, the torso in the support-sole frame, by forward
   kinematics of the support leg from the encoders (NaN readings replaced by last cycle's
-  planned angle): the estimate is then the sole's tilt, not the legs' flex.
+  planned angle): the estimate is then the sole's tilt, not the legs' flex. Also as rows of
+  floats, and both legs' angles as read (the capture point's kinematics).
 - ``attitude``: the support sole's tilt (:class:`~naogait.balance.AttitudeEstimator`), the
-  calibration state and the calibrated gyro rate.
+  calibration state and the calibrated gyro rate; the tilt's cosines and sines and the
+  world vertical in the torso frame, which the supervisor, the vertical rate and the
+  controllers read.
 - ``supervisor``: the loop mode and the torso tilt of fall detection
   (:class:`~naogait.balance.supervisor.BalanceSupervisor`).
 - ``calibration_hold``: the footstep command, ``None`` while walking waits for the gyro
@@ -27,10 +30,10 @@ from typing import Any
 import numpy as np
 
 from naogait.balance.attitude import AttitudeEstimator
-from naogait.balance.heading import vertical_rate
+from naogait.balance.attitude_filters import tilt_trig, vertical_in_torso
 from naogait.balance.supervisor import BalanceSupervisor, LoopMode
 from naogait.engine.stage import Stage
-from naogait.model.joints import leg_angles
+from naogait.model.joints import both_leg_angles, leg_angles
 from naogait.model.kinematics import FastLegKinematics
 from naogait.walk.odometry import MeasuredOdometry
 
@@ -40,6 +43,9 @@ __all__ = ["AttitudeStage", "CalibrationHold", "EncoderOdometry",
 
 #: Loop modes in which walking waits for the gyro calibration.
 _WAITING = (LoopMode.OPEN_LOOP, LoopMode.CALIBRATING)
+
+#: ``loop_mode.closed`` is ``loop_mode is _CLOSED`` (no property call).
+_CLOSED = LoopMode.CLOSED_LOOP
 
 
 class SensorInput(Stage):
@@ -87,6 +93,11 @@ class MeasuredTorsoKinematics(Stage):
     torso as commanded relative to the sole (5.2); on the identified robot that assumption
     reads 5-8 degrees of flex as tilt (``docs/balance-design.md``).
 
+    Provides ``torso_in_support`` (3x3 array), ``torso_rows`` (the same rotation as three
+    3-tuples of floats, its rows) and ``measured_leg_angles`` (the left and the right leg's
+    six angles hip to ankle as read, the planned angle where a reading is missing), all
+    ``None`` while not sensing.
+
     Args:
         legs: The leg kinematics of the model.
     """
@@ -94,7 +105,7 @@ class MeasuredTorsoKinematics(Stage):
     name = "torso_kinematics"
     requires = ("sensing", "sensor_frame", "support_side")
     uses = ("planned_positions",)
-    provides = ("torso_in_support",)
+    provides = ("torso_in_support", "torso_rows", "measured_leg_angles")
 
     def __init__(self, legs: FastLegKinematics) -> None:
         self._legs = legs
@@ -105,12 +116,19 @@ class MeasuredTorsoKinematics(Stage):
     def update(self, record: Any) -> None:
         """The rotation while sensing, else ``None``."""
         if not record.sensing:
-            record.torso_in_support = None
+            record.torso_in_support = record.torso_rows = record.measured_leg_angles = None
             return
         frame = record.sensor_frame
-        record.torso_in_support = torso_in_support(
-            self._legs, record.support_side, record.planned_positions,
-            None if frame is None else frame.joint_positions)  # fmt: skip
+        support = record.support_side
+        legs = both_leg_angles(None if frame is None else frame.joint_positions,
+                               record.planned_positions)  # fmt: skip
+        _, r, _ = self._legs.leg(support, legs[0] if support == "left" else legs[1])
+        # r is R_torso_sole row-major; R_sole_torso is its transpose
+        rot = np.array((r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8]))
+        rot.shape = (3, 3)
+        record.torso_in_support = rot
+        record.torso_rows = ((r[0], r[3], r[6]), (r[1], r[4], r[7]), (r[2], r[5], r[8]))
+        record.measured_leg_angles = legs
 
 
 class AttitudeStage(Stage):
@@ -118,12 +136,17 @@ class AttitudeStage(Stage):
 
     ``calibrated`` is the estimator's state after this cycle (read by the calibration hold in
     the next one); ``gyro_rate`` the frame's gyro less the calibrated offset (the raw
-    reading before the calibration), ``None`` without a frame.
+    reading before the calibration), ``None`` without a frame. With the estimate come
+    ``attitude_trig``, ``(cos roll, sin roll, cos pitch, sin pitch)`` of its tilt
+    (:func:`~naogait.balance.attitude_filters.tilt_trig`), and ``vertical_in_torso``, the
+    world vertical in the torso frame
+    (:func:`~naogait.balance.attitude_filters.vertical_in_torso`); both ``None`` while not
+    sensing.
     """
 
     name = "attitude"
-    requires = ("sensing", "sensor_frame", "torso_in_support", "support_side", "walking")
-    provides = ("attitude", "calibrated", "gyro_rate")
+    requires = ("sensing", "sensor_frame", "torso_rows", "support_side", "walking")
+    provides = ("attitude", "calibrated", "gyro_rate", "attitude_trig", "vertical_in_torso")
 
     def __init__(self, estimator: AttitudeEstimator) -> None:
         self.estimator = estimator
@@ -143,10 +166,13 @@ class AttitudeStage(Stage):
         est = self.estimator
         frame = record.sensor_frame
         if record.sensing:
-            record.attitude = est.step(frame, record.torso_in_support, record.support_side,
-                                       standing=not record.walking, check=False)
+            rows = record.torso_rows
+            attitude = est.step_rows(frame, rows, record.support_side, not record.walking)
+            record.attitude = attitude
+            record.attitude_trig = trig = tilt_trig(attitude.roll, attitude.pitch)
+            record.vertical_in_torso = vertical_in_torso(rows, trig)
         else:
-            record.attitude = None
+            record.attitude = record.attitude_trig = record.vertical_in_torso = None
         record.calibrated = est.calibrated
         if frame is None:
             record.gyro_rate = None
@@ -163,7 +189,7 @@ class SupervisorStage(Stage):
     """
 
     name = "supervisor"
-    requires = ("tick", "sensing", "attitude", "torso_in_support")
+    requires = ("tick", "sensing", "attitude", "vertical_in_torso")
     provides = ("loop_mode", "torso_tilt")
 
     def __init__(self, supervisor: BalanceSupervisor, period: float) -> None:
@@ -179,7 +205,8 @@ class SupervisorStage(Stage):
         """The mode of this cycle; the torso tilt while sensing (NaN otherwise)."""
         sup = self.supervisor
         if record.sensing:
-            sup.update(record.tick * self._period, record.attitude, record.torso_in_support)
+            sup.update_from_vertical(record.tick * self._period, record.attitude,
+                                     record.vertical_in_torso[2])  # fmt: skip
             record.torso_tilt = sup.tilt
         else:
             record.torso_tilt = math.nan
@@ -213,10 +240,12 @@ class VerticalRate(Stage):
     """The torso's calibrated rate about the vertical (heading eq. 1), loop closed only.
 
     ``None`` unless the loop is closed with a calibrated, fresh estimate and a finite gyro.
+    Eq. (1) is ``w_gyro . u`` with ``u`` the vertical in the torso frame
+    (``vertical_in_torso``, the attitude stage's).
     """
 
     name = "vertical_rate"
-    requires = ("loop_mode", "attitude", "sensor_frame", "torso_in_support", "gyro_rate")
+    requires = ("loop_mode", "attitude", "sensor_frame", "vertical_in_torso", "gyro_rate")
     provides = ("yaw_rate",)
 
     def reset(self, record: Any) -> None:
@@ -224,13 +253,15 @@ class VerticalRate(Stage):
 
     def update(self, record: Any) -> None:
         """Eq. (1) of :mod:`naogait.balance.heading`, or ``None``."""
-        est, rot = record.attitude, record.torso_in_support
+        est, up = record.attitude, record.vertical_in_torso
         rate = None
-        if (record.loop_mode.closed and est is not None and est.calibrated and not est.held
-                and record.sensor_frame is not None and rot is not None):  # fmt: skip
-            gyro = record.gyro_rate.tolist()
-            if all(map(math.isfinite, gyro)):
-                rate = vertical_rate(gyro, rot, est.roll, est.pitch)
+        if (record.loop_mode is _CLOSED and est is not None and est.calibrated and not est.held
+                and record.sensor_frame is not None and up is not None):  # fmt: skip
+            g0, g1, g2 = record.gyro_rate.tolist()
+            isfinite = math.isfinite
+            if isfinite(g0) and isfinite(g1) and isfinite(g2):
+                t0, t1, t2 = up
+                rate = g0 * t0 + g1 * t1 + g2 * t2  # heading.vertical_rate, summed alike
         record.yaw_rate = rate
 
 
