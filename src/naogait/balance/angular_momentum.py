@@ -285,8 +285,12 @@ class AngularMomentumController:
         ``"left"``/``"right"``. Non-finite tilt gives no shift, as in :meth:`step`.
         """
         c = self.config
-        req_x, req_y = angular_momentum_shift(roll, pitch, c.gain_sagittal, c.gain_frontal,
-                                              self.period, c.tilt_deadband)  # fmt: skip
+        if c.tilt_deadband > 0.0 or not (math.isfinite(roll) and math.isfinite(pitch)):
+            req_x, req_y = angular_momentum_shift(roll, pitch, c.gain_sagittal, c.gain_frontal,
+                                                  self.period, c.tilt_deadband)  # fmt: skip
+        else:  # angular_momentum_shift without a deadband
+            t = self.period
+            req_x, req_y = c.gain_sagittal * pitch * t, -c.gain_frontal * roll * t
         px, py, yaw = support_pose
         x0, x1, x2 = com_x
         y0, y1, y2 = com_y

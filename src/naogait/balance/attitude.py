@@ -68,7 +68,7 @@ import numpy as np
 from naogait.balance.attitude_filters import _PlaneFilter, filter_tilt
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES
-from naogait.model.transforms import roll_pitch, rot_x, rot_y, skew_of_product, tilt_matrix
+from naogait.model.transforms import roll_pitch, rot_x, rot_y, tilt_matrix
 from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:
@@ -274,6 +274,7 @@ class AttitudeEstimator:
         self._var_front = c.accel_angle_noise_frontal**2
         self._var_double = c.double_contact_angle_noise**2
         self._var_rate = c.gyro_rate_noise**2
+        self._half_rate = 0.5 / self.period  # 1 / (2 T) of w_rel
         self._calibration = calibration
         self._offsets: tuple = (None,)  # (calibration, its six offsets as floats)
         self.reset()
@@ -327,11 +328,7 @@ class AttitudeEstimator:
     def gyro_rate(self, gyro: np.ndarray) -> np.ndarray:
         """``gyro`` (3,) [rad/s] less the calibrated offset (``gyro`` before the calibration)."""
         cal = self._calibration
-        if cal is None:
-            return gyro
-        g0, g1, g2 = gyro.tolist()
-        _, o0, o1, o2, *_ = self._offset_floats(cal)
-        return np.array((g0 - o0, g1 - o1, g2 - o2))
+        return gyro if cal is None else gyro - cal.gyro_offset  # a new array
 
     def _offset_floats(self, cal: Calibration) -> tuple:
         """``(cal, gyro offset, accel offset)``, the offsets as six floats converted once."""
@@ -440,11 +437,16 @@ class AttitudeEstimator:
         wy = r10 * gx + r11 * gy + r12 * gz
         wz = r20 * gx + r21 * gy + r22 * gz
         if prev is not None and prev_support == support:
-            dx, dy, dz = skew_of_product(rows, prev)  # R P^T ~ I + [w_rel]x T, P last cycle's
-            inv_t = 0.5 / self.period
-            wx -= dx * inv_t
-            wy -= dy * inv_t
-            wz -= dz * inv_t
+            # skew_of_product(rows, prev) written out: vee(D - D^T) of D = R P^T, P last
+            # cycle's rows (R P^T ~ I + [w_rel]x T), D_ij = r_i . p_j
+            (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = prev
+            inv_t = self._half_rate
+            wx -= ((r20 * p10 + r21 * p11 + r22 * p12)
+                   - (r10 * p20 + r11 * p21 + r12 * p22)) * inv_t  # fmt: skip
+            wy -= ((r00 * p20 + r01 * p21 + r02 * p22)
+                   - (r20 * p00 + r21 * p01 + r22 * p02)) * inv_t  # fmt: skip
+            wz -= ((r10 * p00 + r11 * p01 + r12 * p02)
+                   - (r00 * p10 + r01 * p11 + r02 * p12)) * inv_t  # fmt: skip
         self._prev_rotation = rows
         self._prev_support = support
         # Gravity direction in the sole frame.

@@ -26,10 +26,11 @@ MAX_EULER_PITCH = 1.4
 class _PlaneFilter:
     """Two-state Kalman filter (angle, rate) with H = I, as scalar float arithmetic."""
 
-    __slots__ = ("angle", "p00", "p01", "p11", "q00", "q01", "q11", "rate", "t")
+    __slots__ = ("angle", "p00", "p01", "p11", "q00", "q01", "q11", "rate", "t", "t2", "tt")
 
     def __init__(self, period: float, accel_noise: float) -> None:
         self.t = t = period
+        self.t2, self.tt = 2.0 * t, t * t  # the products of the covariance prediction
         s2 = accel_noise * accel_noise
         self.q00, self.q01, self.q11 = s2 * t**4 / 4.0, s2 * t**3 / 2.0, s2 * t * t
         self.angle = self.rate = 0.0
@@ -83,16 +84,16 @@ def filter_tilt(sag: _PlaneFilter, front: _PlaneFilter, predict: bool, wx: float
     (``None``: none this cycle). Equal, bit for bit, to ``sag.predict(); front.predict()``,
     the map, ``sag.update(...)`` and ``front.update(...)``, written out (tested).
     """
-    t = sag.t
     sa, sr_, s00, s01, s11 = sag.angle, sag.rate, sag.p00, sag.p01, sag.p11
     fa, fr, f00, f01, f11 = front.angle, front.rate, front.p00, front.p01, front.p11
-    if predict:
+    if predict:  # x = A x, P = A P A^T + Q; t2 = 2 t and tt = t t as predict() forms them
+        t = sag.t
         sa += t * sr_
-        s00, s01, s11 = (s00 + 2.0 * t * s01 + t * t * s11 + sag.q00, s01 + t * s11 + sag.q01,
+        s00, s01, s11 = (s00 + sag.t2 * s01 + sag.tt * s11 + sag.q00, s01 + t * s11 + sag.q01,
                          s11 + sag.q11)  # fmt: skip
         t = front.t
         fa += t * fr
-        f00, f01, f11 = (f00 + 2.0 * t * f01 + t * t * f11 + front.q00,
+        f00, f01, f11 = (f00 + front.t2 * f01 + front.tt * f11 + front.q00,
                          f01 + t * f11 + front.q01, f11 + front.q11)  # fmt: skip
     cr, sr = math.cos(fa), math.sin(fa)
     tp = math.tan(max(-MAX_EULER_PITCH, min(MAX_EULER_PITCH, sa)))

@@ -298,7 +298,13 @@ class StepAdjustment:
                 keep = c.gain * growth
                 # adjusted_footstep(region, swing_side, nominal, yaw, (keep rx, keep ry))
                 want_x, want_y = self._nominal[0] + keep * rx, self._nominal[1] + keep * ry
-                x, y, clipped = self._region(swing_side, want_x, want_y, yaw)
+                # _region(swing_side, want_x, want_y, yaw): the last answer for the same question
+                memo = self._region_memo
+                question = (swing_side, want_x, want_y, yaw)
+                if memo is not None and memo[0] is self.region and memo[1] == question:
+                    x, y, clipped = memo[2]
+                else:
+                    x, y, clipped = self._region(swing_side, want_x, want_y, yaw)
                 shortfall = math.hypot(want_x - x, want_y - y) if clipped else 0.0
                 if (abs(x - previous[0]) > self._MIN_CHANGE
                         or abs(y - previous[1]) > self._MIN_CHANGE):  # fmt: skip

@@ -229,9 +229,22 @@ class BalanceSupervisor:
         docstring; :func:`~naogait.balance.attitude_filters.vertical_in_torso`, which the
         engine's attitude stage computes once per cycle).
         """
-        if self.mode is _FALLEN:
+        mode = self.mode
+        if mode is _FALLEN:
+            return mode
+        tilt = math.acos(max(-1.0, min(1.0, vertical_z)))
+        if mode is not _CLOSED_LOOP or est.sensors_lost or not est.initialised:
+            return self._update(time, est, tilt)
+        # The usual cycle, _update's closed-loop path: the fall check, the good readings.
+        self.tilt = tilt
+        c = self.config
+        self._beyond = self._beyond + 1 if tilt > c.fall_tilt else 0
+        if self._beyond >= c.fall_confirm_cycles:
+            self._switch(_FALLEN, time, "fallen",
+                         f"estimated torso tilt {math.degrees(tilt):.0f} deg")
             return self.mode
-        return self._update(time, est, math.acos(max(-1.0, min(1.0, vertical_z))))
+        self._good = 0 if est.held else self._good + 1
+        return mode
 
     def _update(self, time: float, est: AttitudeEstimate, tilt: float) -> LoopMode:
         """:meth:`update` with the torso tilt [rad] of this cycle's estimate, not fallen."""

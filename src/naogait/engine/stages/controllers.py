@@ -111,8 +111,8 @@ class StepTimingStage(Stage):
     """
 
     name = "step_timing"
-    requires = ("tick", "loop_mode", "attitude", "support_pose", "support_side", "step",
-                "step_end_tick", "com_state_corrected")
+    requires = ("tick", "loop_mode", "attitude", "attitude_trig", "support_pose",
+                "support_side", "step", "step_end_tick", "com_state_corrected")
     provides = ("exchange_timing",)
 
     def __init__(self, controller: StepTimingController, period: float,
@@ -128,19 +128,18 @@ class StepTimingStage(Stage):
     def update(self, record: Any) -> None:
         """One cycle of the timing rule, or ``None``."""
         step = record.step
-        if not (record.loop_mode is _CLOSED and record.attitude is not None and step is not None):
+        attitude = record.attitude
+        if not (record.loop_mode is _CLOSED and attitude is not None and step is not None):
             record.exchange_timing = None
             return
-        x, y = record.com_state_corrected
+        (x0, x1, _), (y0, y1, _) = record.com_state_corrected  # floats (the MPC's, shifted)
         px, py, yaw = record.support_pose
-        attitude = record.attitude
         c, s = math.cos(yaw), math.sin(yaw)
         # planned CoM and its velocity in the support-sole frame: R(-yaw) (c - p), R(-yaw) v
-        dx, dy = float(x[0]) - px, float(y[0]) - py
+        dx, dy = x0 - px, y0 - py
         cx, cy = c * dx + s * dy, -s * dx + c * dy
-        vy = -s * float(x[1]) + c * float(y[1])
-        cr, sr = math.cos(attitude.roll), math.sin(attitude.roll)
-        cp, sp = math.cos(attitude.pitch), math.sin(attitude.pitch)
+        vy = -s * x1 + c * y1
+        cr, sr, cp, sp = record.attitude_trig
         # rows 1 and 2 of R c, R = Ry(pitch) Rx(roll) = [[cp, sp sr, sp cr], [0, cr, -sr],
         # [-sp, cp sr, cp cr]]; row 1 of R c_dot is cr vy (its z is 0)
         h = self._com_height
@@ -149,11 +148,10 @@ class StepTimingStage(Stage):
         # lateral component of w x (R c) with w = (roll_rate, pitch_rate, 0)
         com_vy = cr * vy - attitude.roll_rate * com_z
         target = step.target
-        tx, ty = target.x - px, target.y - py
-        next_ankle_y = -s * tx + c * ty  # support.relative(step.target).y
-        time_to_exchange = (record.step_end_tick - record.tick) * self._period
-        record.exchange_timing = self.controller.step(com_y, com_vy, record.support_side,
-                                                      next_ankle_y, time_to_exchange)
+        next_ankle_y = -s * (target.x - px) + c * (target.y - py)  # support.relative(target).y
+        record.exchange_timing = self.controller.step(
+            com_y, com_vy, record.support_side, next_ankle_y,
+            (record.step_end_tick - record.tick) * self._period)  # fmt: skip
 
 
 class CapturePointStage(Stage):
@@ -215,11 +213,30 @@ class StepAdjustmentStage(Stage):
     def __init__(self, controller: StepAdjustment, period: float) -> None:
         self.controller = controller
         self._period = period
+        self._nominal: tuple = (None, None, None)  # (step, support pose, what _nominal_of gives)
 
     def reset(self, record: Any) -> None:
         """Full speed, no step."""
         self.controller.reset()
         record.speed_scale = 1.0
+        self._nominal = (None, None, None)
+
+    def _nominal_of(self, step: Any, support: GroundPose) -> tuple:
+        """The support's ``cos, sin`` of yaw and the nominal landing pose, ``(c, s, (x, y), yaw)``.
+
+        The landing pose is ``support.relative(step.target)``, in the support-sole frame; kept
+        while the step and the support pose are the same objects (both are immutable).
+        """
+        step0, support0, nominal = self._nominal
+        if step is step0 and support is support0:
+            return nominal
+        px, py, pyaw = support
+        c, s = math.cos(pyaw), math.sin(pyaw)
+        target = step.target
+        tx, ty = target.x - px, target.y - py
+        nominal = (c, s, (c * tx + s * ty, -s * tx + c * ty), wrap_angle(target.yaw - pyaw))
+        self._nominal = (step, support, nominal)
+        return nominal
 
     def update(self, record: Any) -> None:
         """Adjust the running step, or let the speed recover."""
@@ -228,22 +245,19 @@ class StepAdjustmentStage(Stage):
         if cp is None or step is None or step.final:
             record.speed_scale = self.controller.idle()
             return
-        px, py, pyaw = record.support_pose
-        c, s = math.cos(pyaw), math.sin(pyaw)
-        target = step.target
-        # the nominal landing pose in the support-sole frame (support.relative(target))
-        tx, ty = target.x - px, target.y - py
-        nominal_yaw = wrap_angle(target.yaw - pyaw)
+        support = record.support_pose
+        c, s, nominal, nominal_yaw = self._nominal_of(step, support)
+        swing = step.swing_side
         decision = self.controller.step(
-            (record.step_start_tick, step.swing_side), step.swing_side,
-            (c * tx + s * ty, -s * tx + c * ty), nominal_yaw, cp.error,
+            (record.step_start_tick, swing), swing, nominal, nominal_yaw, cp.error,
             (record.step_end_tick - record.tick) * self._period, record.step_phase)
         record.speed_scale = decision.speed_scale
         x, y = decision.target
+        px, py, pyaw = support
         # back in the world frame: support @ GroundPose(x, y, nominal_yaw)
         record.footstep_adjustment = _new_tuple(FootstepAdjustment, (
-            decision.changed, GroundPose(px + c * x - s * y, py + s * x + c * y,
-                                         pyaw + nominal_yaw), decision))  # fmt: skip
+            decision.changed, _new_tuple(GroundPose, (px + c * x - s * y, py + s * x + c * y,
+                                                      pyaw + nominal_yaw)), decision))  # fmt: skip
 
 
 class FootstepAdjustment(NamedTuple):
