@@ -19,6 +19,7 @@ from naogait.balance.angular_momentum import (
     angular_momentum_shift,
     bounded_shift,
 )
+from naogait.balance.attitude_filters import tilt_trig
 from naogait.balance.capture_point import CapturePointEstimator
 from naogait.balance.lipm import (
     apex_exchange_time,
@@ -33,7 +34,7 @@ from naogait.balance.step_adjustment import StepAdjustment, StepAdjustmentConfig
 from naogait.balance.step_timing import OrbitStatus, predict_exchange
 from naogait.balance.supervisor import LoopMode
 from naogait.engine.stages.controllers import StepTimingStage
-from naogait.model.joints import JOINT_INDEX, JOINT_NAMES
+from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, both_leg_angles
 from naogait.model.kinematics import FastLegKinematics
 from naogait.model.nao import NaoModel
 from naogait.model.postures import WALKING_COM_HEIGHT, WALKING_UPPER_BODY
@@ -148,7 +149,8 @@ def test_step_timing_stage_tilts_the_com_as_the_rotation_matrix():
             tick=10, step_end_tick=25, loop_mode=LoopMode.CLOSED_LOOP, support_side="left",
             attitude=SimpleNamespace(roll=roll, pitch=pitch, roll_rate=roll_rate,
                                      pitch_rate=pitch_rate),
-            support_pose=support, step=SimpleNamespace(target=target),
+            attitude_trig=tilt_trig(roll, pitch), support_pose=support,
+            step=SimpleNamespace(target=target),
             com_state_corrected=(x, y))  # fmt: skip
         stage.update(record)
         assert record.exchange_timing == "decision"
@@ -172,6 +174,7 @@ def test_capture_point_from_tilt_is_the_matrix_path():
     legs = FastLegKinematics(MODEL, stance)
     fast = CapturePointEstimator(legs, PERIOD, K)
     matrix = CapturePointEstimator(legs, PERIOD, K)
+    legs_path = CapturePointEstimator(legs, PERIOD, K)  # the engine's: legs and trig given
     rng = np.random.default_rng(6)
     for i in range(300):
         joints = stance + rng.normal(0.0, 0.05, len(stance))
@@ -183,7 +186,9 @@ def test_capture_point_from_tilt_is_the_matrix_path():
         phase = None if i % 50 == 49 else (i % 25) / 25
         a = fast.update_from_tilt(support, sole, roll, pitch, joints, stance, phase)
         b = matrix.update(support, sole, rot_y(pitch) @ rot_x(roll), joints, stance, phase)
-        assert a == b  # bit for bit: the matrix's entries are the same products
+        c = legs_path.update_from_legs(support, sole, tilt_trig(roll, pitch),
+                                       both_leg_angles(joints, stance), phase)  # fmt: skip
+        assert a == b == c  # bit for bit: the matrix's entries are the same products
         assert all(math.isfinite(v) for v in (*a.measured, *a.error))
 
 

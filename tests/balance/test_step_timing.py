@@ -335,6 +335,7 @@ def test_the_stage_gives_the_controller_the_planned_com_turned_by_the_estimated_
     y' = y cos r - z sin r, v' = v cos r - w (y sin r + z cos r)."""
     from types import SimpleNamespace
 
+    from naogait.balance.attitude_filters import tilt_trig
     from naogait.balance.supervisor import LoopMode
     from naogait.engine.stages.controllers import StepTimingStage
     from naogait.model.transforms import rot_x, rot_y
@@ -356,10 +357,9 @@ def test_the_stage_gives_the_controller_the_planned_com_turned_by_the_estimated_
                                sole_in_ground=lambda: rot_y(0.0) @ rot_x(roll))
     record = SimpleNamespace(
         tick=10, loop_mode=LoopMode.CLOSED_LOOP, attitude=attitude, support_pose=support,
-        support_side="left", step=SimpleNamespace(target=GroundPose(0.4, -0.2, math.pi / 2)),
-        step_end_tick=15,
-        com_state_corrected=(np.array([0.3 - y_local, -v_local, 0.0]),
-                             np.array([-0.2, 0.0, 0.0])))  # fmt: skip
+        attitude_trig=tilt_trig(roll, 0.0), support_side="left",
+        step=SimpleNamespace(target=GroundPose(0.4, -0.2, math.pi / 2)), step_end_tick=15,
+        com_state_corrected=((0.3 - y_local, -v_local, 0.0), (-0.2, 0.0, 0.0)))  # fmt: skip
     stage.update(record)
     assert record.exchange_timing == "decision"
     y_expected = y_local * math.cos(roll) - z * math.sin(roll)
