@@ -150,3 +150,28 @@ def test_tilt_release_bad_arguments() -> None:
         TiltRelease(0.2, edge="front")
     with pytest.raises(InvalidInput, match="angle"):
         TiltRelease(-0.2)
+
+
+def test_a_disturbance_does_not_read_the_state_left_under_its_id_by_another() -> None:
+    # The soak drops finished disturbances; Python may give a new one the id of a dropped
+    # one whose state is still in the run's table (a push once read a ball's state there).
+    from naogait.sim.disturbances import _BallState
+
+    sim = Simulation(MODEL, preset="ideal", seed=0)
+    hold = HoldPose(period=sim.period)
+    push = Push(0.0, 1.0, "left", duration=0.1)
+    ball = PendulumBall(5.0, side="back", energy=1.0)
+    gone = object()
+    sim.disturbance_state[id(push)] = (gone, _BallState())
+    sim.disturbance_state[id(ball)] = (gone, _BallState(impact=0.0))
+    for _ in range(3):
+        for dist in (push, ball):
+            dist.before_cycle(sim)
+        sim.apply(hold.tick(sim.sensor_frame()))
+        sim.advance()
+        for dist in (push, ball):
+            dist.after_cycle(sim)
+    owner, angle = sim.disturbance_state[id(push)]
+    assert owner is push and math.isfinite(angle)  # the push's own world direction
+    assert sim.disturbance_state[id(ball)][0] is gone  # not released: the stale entry unread
+    assert not any(e.kind == "ball_caught" for e in sim.events)

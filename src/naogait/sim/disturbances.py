@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
@@ -80,8 +80,10 @@ class Host(Protocol):
         model: The controller's NAO model (foot geometry: the sole edges).
         scene: Scene shapes: the torso's collision box, where the ball is parked.
         period: Control period [s].
-        disturbance_state: Per-run state of the disturbances, keyed by ``id(disturbance)``;
-            cleared when the simulation is reset.
+        disturbance_state: Per-run state of the disturbances, keyed by ``id(disturbance)``,
+            each entry ``(disturbance, state)`` (:func:`_state`, :func:`_set_state`: an id is
+            reused once its object is gone, and the entry keeps the owner to tell); cleared
+            when the simulation is reset.
     """
 
     mj_model: mujoco.MjModel
@@ -91,7 +93,7 @@ class Host(Protocol):
     model: NaoModel
     scene: SceneConfig
     period: float
-    disturbance_state: dict[int, object]
+    disturbance_state: dict[int, tuple[object, object]]
 
     @property
     def time(self) -> float:
@@ -126,6 +128,23 @@ class Host(Protocol):
     def robot_relocated(self) -> None:
         """The robot was moved outside the physics: readings and the IMU board restart."""
         ...
+
+
+def _state(sim: Host, disturbance: object) -> Any:
+    """The run state of ``disturbance`` in ``sim.disturbance_state``, or None.
+
+    An entry keyed by the same id but made for another object (one that is gone, whose id
+    Python gave to ``disturbance``) is not its state.
+    """
+    entry = sim.disturbance_state.get(id(disturbance))
+    if entry is None or entry[0] is not disturbance:
+        return None
+    return entry[1]
+
+
+def _set_state(sim: Host, disturbance: object, state: object) -> None:
+    """Keep ``state`` for ``disturbance`` (with the object itself, see :func:`_state`)."""
+    sim.disturbance_state[id(disturbance)] = (disturbance, state)
 
 
 @dataclass(frozen=True)
@@ -175,8 +194,10 @@ class Push:
             sim.record_event("push", f"{self.impulse:.3g} N s, {self.force:.3g} N for "
                                      f"{self.duration:.3g} s")
         # The direction is fixed in the world when the push starts (a hand pushes along a line).
-        angle = sim.disturbance_state.setdefault(
-            id(self), sim.torso_yaw() + _heading_angle(self.direction))
+        angle = _state(sim, self)
+        if angle is None:
+            angle = sim.torso_yaw() + _heading_angle(self.direction)
+            _set_state(sim, self, angle)
         force = self.force * np.array([math.cos(angle), math.sin(angle), 0.0])
         sim.add_torso_force(force, self.height, self.time, self.time + self.duration)
 
@@ -239,10 +260,10 @@ class PendulumBall:
             angle = math.acos(1.0 - h / length)
             travel = sim.torso_yaw() + _BALL_SIDES[self.side]
             self._release(sim, travel, angle)
-            sim.disturbance_state[id(self)] = _BallState()
+            _set_state(sim, self, _BallState())
             sim.record_event("ball_release", f"{self.energy:.3g} J from {h * 1000:.0f} mm, "
                                              f"side {self.side}")
-        state = sim.disturbance_state.get(id(self))
+        state = _state(sim, self)
         if isinstance(state, _BallState) and state.in_play and state.impact is not None and \
                 sim.time >= state.impact + self.catch_after:
             self._park(sim)
@@ -251,7 +272,7 @@ class PendulumBall:
 
     def after_cycle(self, sim: Host) -> None:
         """Record the first impact: the first cycle that ends with the ball touching the robot."""
-        state = sim.disturbance_state.get(id(self))
+        state = _state(sim, self)
         if isinstance(state, _BallState) and state.impact is None and \
                 sim.contacts().ball_contact:
             state.impact = sim.time

@@ -106,7 +106,8 @@ class Plant:
         truth: Ground-truth reader (:class:`~naogait.sim.sensors.TrueSensors`).
         servos: The joint servos (:class:`~naogait.sim.servos.Servos`).
         sensor_path: The sensor path (:class:`~naogait.sim.sensor_path.SensorPath`).
-        disturbance_state: Per-run state of the disturbances (keyed by ``id(disturbance)``),
+        disturbance_state: Per-run state of the disturbances (keyed by ``id(disturbance)``, each
+            entry the disturbance and its state, :mod:`naogait.sim.disturbances`),
             cleared by :meth:`reset`.
 
     Raises:
@@ -252,7 +253,7 @@ class Plant:
         self._events: list[Event] = []
         self._fall_time: float | None = None
         self._pushes: list[tuple[float, float, np.ndarray, float | None]] = []
-        self.disturbance_state: dict[int, object] = {}
+        self.disturbance_state: dict[int, tuple[object, object]] = {}
         self.sensor_path.reset()
         self._frame: tuple[int, SensorFrame] | None = None
         self._contacts: tuple[int, FootContact] | None = None
