@@ -196,6 +196,7 @@ def test_sensor_path_frame_is_the_checked_frame_and_never_changes():
             with pytest.raises(ValueError):
                 arr.setflags(write=True)  # a view of a read-only array: stays read-only
         np.testing.assert_array_equal(frame.temperature_status, checked.temperature_status)
+        assert frame.chest_button is checked.chest_button
     # the delay line repeats its first frame until it fills; afterwards each frame is new
     assert not np.shares_memory(frames[-2].gyro, frames[-1].gyro)
 
@@ -213,3 +214,24 @@ def test_contacts_fsr_shares_equal_the_pseudo_inverse_formula(walked):
         ref = shares * (fz / shares.sum())
         np.testing.assert_allclose(a.fsr[4 * k: 4 * k + 4], ref, rtol=1e-12, atol=1e-12)
         assert a.fsr[4 * k: 4 * k + 4].sum() == pytest.approx(fz)
+
+
+def test_slice_runs_add_equals_fancy_indexing():
+    from naogait.sim.sensors import _slice_runs
+
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        n = int(rng.integers(0, 12))
+        rows = np.sort(rng.choice(26, n, replace=False))
+        cols = np.sort(rng.choice(44, n, replace=False))
+        a, b = rng.normal(size=26), rng.normal(size=44)
+        ref = a.copy()
+        ref[rows] += b[cols]  # the numpy formula the runs replace
+        runs = _slice_runs(rows.tolist(), cols.tolist())
+        if runs is None:
+            continue
+        for r, c in runs:
+            a[r] += b[c]
+        np.testing.assert_array_equal(bits(a), bits(ref))
+    runs = _slice_runs([9, 10, 11, 15, 16], [17, 19, 21, 28, 30])
+    assert runs == [(slice(9, 12), slice(17, 22, 2)), (slice(15, 17), slice(28, 31, 2))]

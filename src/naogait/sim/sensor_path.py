@@ -30,7 +30,7 @@ import mujoco
 import numpy as np
 
 from naogait.model.transforms import roll_pitch
-from naogait.signals import N_FSR, N_JOINTS, SensorFrame
+from naogait.signals import _NORMAL_TEMPERATURES, N_FSR, N_JOINTS, SensorFrame
 from naogait.sim.gap import DelayLine, RealityGap, SensorErrors, quantize
 from naogait.sim.imu_board import ImuBoardFilter
 from naogait.sim.sensors import FootContact, TrueSensors
@@ -97,5 +97,22 @@ class SensorPath:
         values[_GYRO:] = [*gyro, *accel, *fsr, *angles]
         values.setflags(write=False)
         values = self._line.push(values)  # the delay line keeps arrays that nothing writes
-        return SensorFrame.trusted(time, values[:_GYRO], values[_GYRO:_ACCEL],
-                                   values[_ACCEL:_FSR], values[_FSR:_ANGLES], values[_ANGLES:])
+        return _frame(time, values)
+
+
+def _frame(time: float, values: np.ndarray) -> SensorFrame:
+    """The frame of one cycle's read-only readings ``values`` (:data:`FRAME_SIZE`,).
+
+    What :meth:`~naogait.signals.SensorFrame.trusted` builds from the five views, without its
+    ``setflags`` calls: views of a read-only array are read-only already.
+    """
+    frame = _new(SensorFrame)  # the dataclass's fields as __dict__, as __init__ sets them
+    _set(frame, "__dict__", {
+        "time": time, "joint_positions": values[:_GYRO], "gyro": values[_GYRO:_ACCEL],
+        "accel": values[_ACCEL:_FSR], "fsr": values[_FSR:_ANGLES],
+        "torso_angles": values[_ANGLES:], "temperature_status": _NORMAL_TEMPERATURES,
+        "chest_button": False})  # fmt: skip
+    return frame
+
+
+_new, _set = object.__new__, object.__setattr__

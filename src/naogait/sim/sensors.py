@@ -179,6 +179,7 @@ class TrueSensors:
             self._fsr_xy.append(pts)
         self._play_rows = np.nonzero(index.has_play)[0]
         self._play_qadr = index.play_qadr[index.has_play]
+        self._play_runs = _slice_runs(self._play_rows.tolist(), self._play_qadr.tolist())
 
     def joint_positions(self, d: mujoco.MjData, out: np.ndarray | None = None) -> np.ndarray:
         """Joint output angles (motor + play) in NAOqi order [rad], (26,).
@@ -190,7 +191,13 @@ class TrueSensors:
             q = qpos[self.ix.motor_qadr]  # fancy indexing: a copy
         else:
             q = np.take(qpos, self.ix.motor_qadr, out=out)
-        q[self._play_rows] += qpos[self._play_qadr]
+        if self._play_runs is None:
+            q[self._play_rows] += qpos[self._play_qadr]
+            return q
+        add = np.add
+        for rows, qadr in self._play_runs:  # q[rows] += qpos[qadr] by strided views, in place
+            view = q[rows]
+            add(view, qpos[qadr], out=view)
         return q
 
     def motor_positions(self, d: mujoco.MjData) -> np.ndarray:
@@ -325,6 +332,28 @@ class TrueSensors:
 
 
 _new, _set = object.__new__, object.__setattr__
+
+
+def _slice_runs(rows: list[int], cols: list[int]) -> list[tuple[slice, slice]] | None:
+    """``rows`` and ``cols`` as runs of (rows slice, cols slice) of equal steps, or None.
+
+    Each run is consecutive ``rows`` (step 1) against ``cols`` of one constant positive step,
+    so ``a[r] += b[c]`` over the runs is ``a[rows] += b[cols]`` element by element. None when
+    the pairs split into more than 4 runs (fancy indexing is then as cheap).
+    """
+    runs: list[tuple[slice, slice]] = []
+    k = 0
+    while k < len(rows):
+        j = k + 1
+        step = cols[j] - cols[k] if j < len(rows) else 1
+        while (j < len(rows) and rows[j] == rows[j - 1] + 1 and step > 0
+               and cols[j] - cols[j - 1] == step):
+            j += 1
+        if j == k + 1:
+            step = 1
+        runs.append((slice(rows[k], rows[j - 1] + 1), slice(cols[k], cols[j - 1] + 1, step)))
+        k = j
+    return runs if len(runs) <= 4 else None
 
 
 def rotation_tilt(rotation: np.ndarray) -> float:
