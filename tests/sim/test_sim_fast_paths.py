@@ -235,3 +235,33 @@ def test_slice_runs_add_equals_fancy_indexing():
         np.testing.assert_array_equal(bits(a), bits(ref))
     runs = _slice_runs([9, 10, 11, 15, 16], [17, 19, 21, 28, 30])
     assert runs == [(slice(9, 12), slice(17, 22, 2)), (slice(15, 17), slice(28, 31, 2))]
+
+
+def test_run_log_row_from_whole_arrays_equals_the_row_from_the_fields(walked):
+    from naogait.signals import JointCommand, SensorFrame
+    from naogait.sim.result import RunLog
+    from naogait.sim.sensors import FootContact
+
+    sim = walked
+    frame = sim.sensor_frame()
+    assert sim.sensor_path.readings_of(frame) is not None
+    fields = ("joint_positions", "gyro", "accel", "fsr", "torso_angles")
+    copied = SensorFrame(time=frame.time, **{f: getattr(frame, f) for f in fields})
+    assert sim.sensor_path.readings_of(copied) is None
+    c = sim.contacts()
+    names = ("force", "cop_world", "cop_in_sole", "fsr", "zmp_world", "other_contact",
+             "ball_contact")
+    kept = FootContact(**{f: np.copy(getattr(c, f)) if isinstance(getattr(c, f), np.ndarray)
+                          else getattr(c, f) for f in names})
+    cmd = JointCommand(positions=np.zeros(26), stiffness=np.ones(26))
+    fast, slow = RunLog(1, sim), RunLog(1, sim)
+    fast.record(0, frame, cmd, np.zeros(3), None)
+    sim._contacts = (sim._tick, kept)  # the fields one by one: not views of one array
+    try:
+        slow.record(0, copied, cmd, np.zeros(3), None)
+    finally:
+        sim._contacts = (sim._tick, c)
+    a, b = fast.arrays(), slow.arrays()
+    assert a.keys() == b.keys() and "cop_in_sole" not in a
+    for key in a:
+        np.testing.assert_array_equal(bits(a[key]), bits(b[key]))

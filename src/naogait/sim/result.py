@@ -199,11 +199,17 @@ class RunLog:
     #: The scalars, one (n,) array each.
     _SCALARS: ClassVar[tuple[str, ...]] = ("time", "support", "fallen")
     #: The vectors in the order :meth:`record` concatenates them into a row.
+    #: The ``meas_*`` columns are a frame's readings in :mod:`~naogait.sim.sensor_path`'s
+    #: order and the contact columns (``foot_force`` to ``zmp``, with the soles' CoPs
+    #: :data:`_UNLOGGED`) the array of :meth:`~naogait.sim.sensors.TrueSensors.contacts`, so
+    #: each goes in as one piece.
     _ROW: ClassVar[tuple[str, ...]] = (
         "walk_command", "cmd_positions", "cmd_stiffness", "meas_joints", "meas_gyro",
-        "meas_accel", "meas_fsr", "meas_torso_angles", "true_fsr", "torso_pos", "torso_xmat",
-        "zmp", "cop_left", "cop_right", "foot_force", "sole_zz", "sole_pos", "com_ref",
-        "zmp_ref")  # fmt: skip
+        "meas_accel", "meas_fsr", "meas_torso_angles", "foot_force", "cop_left", "cop_right",
+        "cop_in_sole", "true_fsr", "zmp", "torso_pos", "torso_xmat", "sole_zz", "sole_pos",
+        "com_ref", "zmp_ref")  # fmt: skip
+    #: Row columns that are not in the log: the soles' CoPs in the sole frames (2 x 2).
+    _UNLOGGED: ClassVar[dict[str, int]] = {"cop_in_sole": 4}
 
     def __init__(self, n: int, plant: Plant) -> None:
         self.n = n
@@ -211,11 +217,12 @@ class RunLog:
         self._columns: dict[str, tuple[int, int]] = {}
         width = 0
         for key in self._ROW:
-            size = math.prod(self._SHAPES[key])
+            size = self._UNLOGGED.get(key) or math.prod(self._SHAPES[key])
             self._columns[key] = (width, width + size)
             width += size
         self._frame_width = (self._columns["meas_torso_angles"][1]
                              - self._columns["meas_joints"][0])
+        self._contact_width = self._columns["zmp"][1] - self._columns["foot_force"][0]
         nq, ns = plant.mj_model.nq, plant.mj_model.nsensordata
         self._columns["qpos"] = (width, width + nq)
         self._columns["sensordata"] = (width + nq, width + nq + ns)
@@ -246,14 +253,23 @@ class RunLog:
         sim = self.plant
         contact = sim.contacts()
         parts = [walk, cmd.positions, cmd.stiffness]
-        if frame is not None:  # a dropped frame leaves the readings NaN
-            parts += (frame.joint_positions, frame.gyro, frame.accel, frame.fsr,
-                      frame.torso_angles)
-        else:
+        if frame is None:  # a dropped frame leaves the readings NaN
             parts.append(self._no_frame)
-        parts.append(contact.fsr)
+        else:
+            values = sim.sensor_path.readings_of(frame)  # the frame's fields as one array
+            if values is not None:
+                parts.append(values)
+            else:  # a frame the faults made
+                parts += (frame.joint_positions, frame.gyro, frame.accel, frame.fsr,
+                          frame.torso_angles)
+        force = contact.force.base  # force, CoPs, CoPs in the soles, FSRs, ZMP: one array
+        if (force is not None and force.size == self._contact_width
+                and contact.zmp_world.base is force):
+            parts.append(force)
+        else:
+            parts += (contact.force, contact.cop_world.reshape(6),
+                      contact.cop_in_sole.reshape(4), contact.fsr, contact.zmp_world)
         parts += self._state  # torso position, torso rotation
-        parts += (contact.zmp_world, contact.cop_world.reshape(6), contact.force)
         parts += self._soles  # the soles' zz (left, right), their positions (left, right)
         if telemetry is not None:  # the ZMP reference's z stays NaN
             parts += (telemetry.com, telemetry.zmp_ref, self._nan)

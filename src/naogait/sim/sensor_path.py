@@ -75,6 +75,7 @@ class SensorPath:
         self.errors = SensorErrors(self.gap, np.random.default_rng(self._calibration_seed))
         self.errors.rng = np.random.default_rng(self._noise_seed)
         self._line = DelayLine(self._delay_cycles)
+        self._last: tuple[SensorFrame, np.ndarray] | None = None
         self.restart_board()
 
     def restart_board(self) -> None:
@@ -97,7 +98,17 @@ class SensorPath:
         values[_GYRO:] = [*gyro, *accel, *fsr, *angles]
         values.setflags(write=False)
         values = self._line.push(values)  # the delay line keeps arrays that nothing writes
-        return _frame(time, values)
+        frame = _frame(time, values)
+        self._last = (frame, values)
+        return frame
+
+    def readings_of(self, frame: SensorFrame) -> np.ndarray | None:
+        """The read-only array of :data:`FRAME_SIZE` readings whose views ``frame``'s fields are.
+
+        Only for the frame :meth:`read` returned last (``None`` for any other frame).
+        """
+        last = self._last
+        return last[1] if last is not None and last[0] is frame else None
 
 
 def _frame(time: float, values: np.ndarray) -> SensorFrame:
