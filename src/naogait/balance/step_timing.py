@@ -140,6 +140,11 @@ class DelayReason(enum.Enum):
     LIMIT_REACHED = "limit_reached"
 
 
+# the members of every cycle, read once (an enum member's lookup costs ~0.1 us)
+_ON_ORBIT = OrbitStatus.ON_ORBIT
+_NO_DELAY = DelayReason.NONE
+
+
 class ExchangePrediction(NamedTuple):
     """Result of :func:`predict_exchange` (an immutable named tuple).
 
@@ -196,7 +201,7 @@ def predict_exchange(position: float, velocity: float, step_length: float, targe
             elif remaining < -horizon:
                 remaining = -horizon
             return _new_tuple(ExchangePrediction, (
-                remaining, OrbitStatus.ON_ORBIT, energy, energy_next))
+                remaining, _ON_ORBIT, energy, energy_next))
     if position <= 0.0:
         status = OrbitStatus.BEYOND_EDGE
     elif velocity > 0.0:
@@ -362,12 +367,12 @@ class StepTimingController:
         remaining, status, energy, energy_next = predict_exchange(
             position, velocity, step_length, target_energy, self._k, c.prediction_horizon)
         progress = position / step_length
-        reason = DelayReason.NONE
+        reason = _NO_DELAY
         if remaining - time_to_exchange > c.sensorimotor_lag:
             reason = DelayReason.LATE_PREDICTION
         elif time_to_exchange < _DUE_PERIODS * self.period and progress < c.min_progress:
             reason = DelayReason.INSUFFICIENT_PROGRESS
-        delay = reason is not DelayReason.NONE
+        delay = reason is not _NO_DELAY
         if delay and self._step_delay + self.period > c.max_delay_per_step + 1e-12:
             delay, reason = False, DelayReason.LIMIT_REACHED
         if delay:

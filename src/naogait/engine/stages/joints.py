@@ -38,6 +38,10 @@ from naogait.walk.compliance import ComplianceCompensator
 
 __all__ = ["ComplianceStage", "GyroDampingStage", "JointCommandStage", "SwingLevellingStage"]
 
+# the loop modes read every cycle, looked up once (an enum member's lookup costs ~0.1 us)
+_CALIBRATING = LoopMode.CALIBRATING
+_FALLEN = LoopMode.FALLEN
+
 
 class ComplianceStage(Stage):
     """The planned angles plus the servo deflection under their load (``feedforward_positions``).
@@ -93,7 +97,7 @@ class GyroDampingStage(Stage):
         positions = record.feedforward_positions
         rot = record.torso_in_support
         if record.sensor_frame is not None and rot is not None \
-                and record.loop_mode is LoopMode.CALIBRATING:
+                and record.loop_mode is _CALIBRATING:
             positions = self.damping.apply(positions, record.gyro_rate, rot,
                                            record.support_side, record.step is None)  # fmt: skip
         record.damped_positions = positions
@@ -212,7 +216,7 @@ class JointCommandStage(Stage):
     def update(self, record: Any) -> None:
         """The walking stiffness; after a fall, the crouch ramp from the last command."""
         command = record.command
-        if record.loop_mode is LoopMode.FALLEN:
+        if record.loop_mode is _FALLEN:
             tick = record.tick
             if self._fall_tick is None:
                 self._fall_tick = tick

@@ -36,6 +36,8 @@ from naogait.walk.path import OdometryView, PathController
 __all__ = ["REQUEST_KINDS", "FootstepOrder", "MotionRequest", "MotionStage"]
 
 _new_pose = tuple.__new__
+# the loop modes read every cycle, looked up once (an enum member's lookup costs ~0.1 us)
+_CLOSED, _FALLEN = LoopMode.CLOSED_LOOP, LoopMode.FALLEN
 
 #: The kinds of :class:`MotionRequest`.
 REQUEST_KINDS = ("velocity", "stand", "walk_to", "footsteps", "stop")
@@ -122,7 +124,7 @@ class MotionStage(Stage):
         request = record.request
         committed = record.committed_plan
         measured = self._measured_pose(record.measured_odometry) if record.sensing else None
-        closed_loop = record.loop_mode.closed
+        closed_loop = record.loop_mode is _CLOSED  # LoopMode.closed
         path = self.path
         path.observe_poses(committed.anchor, measured, closed_loop)
         new_request = request is not self._request
@@ -147,7 +149,7 @@ class MotionStage(Stage):
                 order = FootstepOrder("stop")
             else:
                 order = FootstepOrder("clear")
-        if record.loop_mode is LoopMode.FALLEN:
+        if record.loop_mode is _FALLEN:
             path.cancel("the robot fell", view, time)
         if request.kind == "velocity":
             command = request.command
