@@ -280,8 +280,7 @@ class TelemetryStage(Stage):
         if est is None:
             tilt: tuple[float, ...] = (math.nan, math.nan, math.nan, math.nan)
         else:
-            tilt = (float(est.roll), float(est.pitch), float(est.roll_rate),
-                    float(est.pitch_rate))
+            tilt = (est.roll, est.pitch, est.roll_rate, est.pitch_rate)
         shift = (0.0, 0.0) if am is None else am.applied
         if adjust is None:
             offset, error, shortfall = (0.0, 0.0), (math.nan, math.nan), 0.0
@@ -304,11 +303,11 @@ class TelemetryStage(Stage):
             "predicted_exchange": math.nan if timing is None else timing.predicted_remaining,
             "step_shortfall": shortfall, "heading_error": record.heading_error,
             "heading_correction": record.turn_correction, "path": record.path_progress,
-            # the floats of _VECTOR_FIELDS, in their order
+            # the floats of _VECTOR_FIELDS, in their order (Python or numpy floats: read
+            # only as np.array(_floats, dtype=float), the same values either way)
             "_floats": (x0, y0, self._height, x1, y1, x2, y2, x0 - h_over_g * x2,
-                        y0 - h_over_g * y2, float(ref[0, 0]), float(ref[1, 0]), odo.x, odo.y,
-                        odo.yaw, mo0, mo1, mo2, *tilt, float(shift[0]), float(shift[1]),
-                        float(offset[0]), float(offset[1]), float(error[0]), float(error[1])),
+                        y0 - h_over_g * y2, ref[0, 0], ref[1, 0], odo.x, odo.y, odo.yaw,
+                        mo0, mo1, mo2, *tilt, *shift, *offset, *error),
             "_soles": (self._support_matrix, record.swing_in_support.copy(), side),
         }  # fmt: skip
         if est is None and mode is LoopMode.OPEN_LOOP:
