@@ -30,11 +30,12 @@ def _array(value, shape: tuple[int, ...], name: str) -> np.ndarray:
     return arr
 
 
-#: The defaults of :meth:`SensorFrame.trusted`: no IMU fusion, all temperatures normal.
+#: The defaults of :meth:`SensorFrame.trusted`: no IMU fusion, all temperatures normal
+#: (read-only, shared by the frames that take them).
 _NO_ANGLES = np.full(2, np.nan)
 _NO_ANGLES.setflags(write=False)
-_NORMAL_TEMPERATURES = np.zeros(N_JOINTS)
-_NORMAL_TEMPERATURES.setflags(write=False)
+NORMAL_TEMPERATURES = np.zeros(N_JOINTS)
+NORMAL_TEMPERATURES.setflags(write=False)
 
 
 @dataclass(frozen=True)
@@ -94,7 +95,7 @@ class SensorFrame:
         object.__setattr__(frame, "__dict__", {
             "time": time, "joint_positions": joint_positions, "gyro": gyro, "accel": accel,
             "fsr": fsr, "torso_angles": _NO_ANGLES if torso_angles is None else torso_angles,
-            "temperature_status": (_NORMAL_TEMPERATURES if temperature_status is None
+            "temperature_status": (NORMAL_TEMPERATURES if temperature_status is None
                                    else temperature_status),
             "chest_button": chest_button})  # fmt: skip
         return frame

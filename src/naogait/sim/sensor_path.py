@@ -30,7 +30,7 @@ import mujoco
 import numpy as np
 
 from naogait.model.transforms import roll_pitch
-from naogait.signals import _NORMAL_TEMPERATURES, N_FSR, N_JOINTS, SensorFrame
+from naogait.signals import N_FSR, N_JOINTS, NORMAL_TEMPERATURES, SensorFrame
 from naogait.sim.gap import DelayLine, RealityGap, SensorErrors, quantize
 from naogait.sim.imu_board import ImuBoardFilter
 from naogait.sim.sensors import FootContact, TrueSensors
@@ -121,7 +121,7 @@ def _frame(time: float, values: np.ndarray) -> SensorFrame:
     _set(frame, "__dict__", {
         "time": time, "joint_positions": values[:_GYRO], "gyro": values[_GYRO:_ACCEL],
         "accel": values[_ACCEL:_FSR], "fsr": values[_FSR:_ANGLES],
-        "torso_angles": values[_ANGLES:], "temperature_status": _NORMAL_TEMPERATURES,
+        "torso_angles": values[_ANGLES:], "temperature_status": NORMAL_TEMPERATURES,
         "chest_button": False})  # fmt: skip
     return frame
 
