@@ -2,9 +2,8 @@
 
 - :class:`_PlaneFilter`: the two-state Kalman filter of one plane (angle, rate) with
   ``H = I``, as scalar arithmetic;
-- :func:`filter_tilt`: one cycle of both planes' filters, predict, the ZYX Euler rate map and
-  the updates fused in one call (the same expressions as the filters' methods, in the same
-  order: the estimate is the same bit for bit);
+- :func:`filter_tilt`: one cycle of both planes' filters: predict, the ZYX Euler rate map
+  at the predicted angles, the updates;
 - :func:`tilt_trig` and :func:`vertical_in_torso`: the estimate's cosines and sines and the
   world vertical in the torso frame, which several stages of the cycle read.
 
@@ -26,11 +25,10 @@ MAX_EULER_PITCH = 1.4
 class _PlaneFilter:
     """Two-state Kalman filter (angle, rate) with H = I, as scalar float arithmetic."""
 
-    __slots__ = ("angle", "p00", "p01", "p11", "q00", "q01", "q11", "rate", "t", "t2", "tt")
+    __slots__ = ("angle", "p00", "p01", "p11", "q00", "q01", "q11", "rate", "t")
 
     def __init__(self, period: float, accel_noise: float) -> None:
         self.t = t = period
-        self.t2, self.tt = 2.0 * t, t * t  # the products of the covariance prediction
         s2 = accel_noise * accel_noise
         self.q00, self.q01, self.q11 = s2 * t**4 / 4.0, s2 * t**3 / 2.0, s2 * t * t
         self.angle = self.rate = 0.0
@@ -48,12 +46,8 @@ class _PlaneFilter:
         self.p11 = p11 + self.q11
 
     def predict(self) -> None:
-        t = self.t
-        self.angle += t * self.rate
-        p00, p01, p11 = self.p00, self.p01, self.p11  # predict_covariance(), inlined
-        self.p00 = p00 + 2.0 * t * p01 + t * t * p11 + self.q00
-        self.p01 = p01 + t * p11 + self.q01
-        self.p11 = p11 + self.q11
+        self.angle += self.t * self.rate
+        self.predict_covariance()
 
     def update(self, angle: float | None, angle_var: float, rate: float, rate_var: float) -> None:
         """The angle measurement (none if ``angle`` is ``None``), then the rate measurement."""
@@ -73,58 +67,24 @@ class _PlaneFilter:
 
 
 def filter_tilt(sag: _PlaneFilter, front: _PlaneFilter, predict: bool, wx: float, wy: float,
-                wz: float, pitch: float | None, pitch_var: float, roll: float | None,
+                wz: float, pitch: float | None, pitch_var: float, roll_meas: float | None,
                 roll_var: float, rate_var: float) -> None:
     """One cycle of both planes: predict (if ``predict``), the rates, the two updates.
 
     The sole's angular velocity ``w`` (sole frame) gives the tilt rates by the ZYX Euler
     kinematics at the predicted angles, ``roll_d = w_x + tan(p)(sin(r) w_y + cos(r) w_z)``,
     ``pitch_d = cos(r) w_y - sin(r) w_z`` (module docstring of
-    :mod:`naogait.balance.attitude`); ``pitch`` and ``roll`` are the angle measurements
-    (``None``: none this cycle). Equal, bit for bit, to ``sag.predict(); front.predict()``,
-    the map, ``sag.update(...)`` and ``front.update(...)``, written out (tested).
+    :mod:`naogait.balance.attitude`); ``pitch`` and ``roll_meas`` are the angle measurements
+    (``None``: none this cycle).
     """
-    sa, sr_, s00, s01, s11 = sag.angle, sag.rate, sag.p00, sag.p01, sag.p11
-    fa, fr, f00, f01, f11 = front.angle, front.rate, front.p00, front.p01, front.p11
-    if predict:  # x = A x, P = A P A^T + Q; t2 = 2 t and tt = t t as predict() forms them
-        t = sag.t
-        sa += t * sr_
-        s00, s01, s11 = (s00 + sag.t2 * s01 + sag.tt * s11 + sag.q00, s01 + t * s11 + sag.q01,
-                         s11 + sag.q11)  # fmt: skip
-        t = front.t
-        fa += t * fr
-        f00, f01, f11 = (f00 + front.t2 * f01 + front.tt * f11 + front.q00,
-                         f01 + t * f11 + front.q01, f11 + front.q11)  # fmt: skip
-    cr, sr = math.cos(fa), math.sin(fa)
-    tp = math.tan(max(-MAX_EULER_PITCH, min(MAX_EULER_PITCH, sa)))
-    roll_rate = wx + tp * (sr * wy + cr * wz)
-    pitch_rate = cr * wy - sr * wz
-    # _PlaneFilter.update of the sagittal plane
-    if pitch is not None:
-        s = s00 + pitch_var
-        k0, k1 = s00 / s, s01 / s
-        innov = pitch - sa
-        sa += k0 * innov
-        sr_ += k1 * innov
-        s00, s01, s11 = s00 - k0 * s00, s01 - k0 * s01, s11 - k1 * s01
-    s = s11 + rate_var
-    k0, k1 = s01 / s, s11 / s
-    innov = pitch_rate - sr_
-    sag.angle, sag.rate = sa + k0 * innov, sr_ + k1 * innov
-    sag.p00, sag.p01, sag.p11 = s00 - k0 * s01, s01 - k0 * s11, s11 - k1 * s11
-    # and of the frontal plane
-    if roll is not None:
-        s = f00 + roll_var
-        k0, k1 = f00 / s, f01 / s
-        innov = roll - fa
-        fa += k0 * innov
-        fr += k1 * innov
-        f00, f01, f11 = f00 - k0 * f00, f01 - k0 * f01, f11 - k1 * f01
-    s = f11 + rate_var
-    k0, k1 = f01 / s, f11 / s
-    innov = roll_rate - fr
-    front.angle, front.rate = fa + k0 * innov, fr + k1 * innov
-    front.p00, front.p01, front.p11 = f00 - k0 * f01, f01 - k0 * f11, f11 - k1 * f11
+    if predict:
+        sag.predict()
+        front.predict()
+    roll, pitch_angle = front.angle, sag.angle
+    cr, sr = math.cos(roll), math.sin(roll)
+    tp = math.tan(max(-MAX_EULER_PITCH, min(MAX_EULER_PITCH, pitch_angle)))
+    sag.update(pitch, pitch_var, cr * wy - sr * wz, rate_var)
+    front.update(roll_meas, roll_var, wx + tp * (sr * wy + cr * wz), rate_var)
 
 
 def tilt_trig(roll: float, pitch: float) -> tuple[float, float, float, float]:
