@@ -241,6 +241,22 @@ def run_case(case: Case) -> Recorded:
         command_sha=command_sha, telemetry_sha=telemetry_sha)  # fmt: skip
 
 
+def recorded_inputs(case: Case, arrays: dict[str, np.ndarray], meta: dict) -> tuple[
+        dict[str, np.ndarray], tuple[np.ndarray, np.ndarray] | None,
+        list[tuple[int, tuple[float, float, float]]]]:  # fmt: skip
+    """What the engine of ``case`` was given: its frames, calibration and walk commands.
+
+    In the order :func:`replay_engine` takes them, from the reference file's ``arrays`` and
+    ``meta`` (:func:`load`).
+    """
+    frames = {key: arrays[f"{case.name}/{key}"] for key in ("time", *FRAME_KEYS)}
+    cal = None
+    if f"{case.name}/gyro_offset" in arrays:
+        cal = (arrays[f"{case.name}/gyro_offset"], arrays[f"{case.name}/accel_offset"])
+    commands = [(int(k), tuple(v)) for k, v in meta["cases"][case.name]["commands"]]
+    return frames, cal, commands
+
+
 def replay_engine(case: Case, frames: dict[str, np.ndarray],
                   cal: tuple[np.ndarray, np.ndarray] | None,
                   commands: list[tuple[int, tuple[float, float, float]]],
@@ -308,13 +324,7 @@ def compare(path: Path = REFERENCE_FILE) -> None:
                 f"{first}; {len(new)} cycles against {len(old)}")
 
     for case in CASES:
-        ref = meta["cases"][case.name]
-        frames = {key: arrays[f"{case.name}/{key}"] for key in ("time", *FRAME_KEYS)}
-        cal = None
-        if f"{case.name}/gyro_offset" in arrays:
-            cal = (arrays[f"{case.name}/gyro_offset"], arrays[f"{case.name}/accel_offset"])
-        commands = [(int(k), tuple(v)) for k, v in ref["commands"]]
-        _, _, replayed = replay_engine(case, frames, cal, commands)
+        _, _, replayed = replay_engine(case, *recorded_inputs(case, arrays, meta))
         recorded = arrays[f"{case.name}/cmd_positions"]
         print(case.name)
         print(row("replay", replayed, recorded))

@@ -23,6 +23,7 @@ from reference_logs import (
     array_digests,
     load,
     platform_fingerprint,
+    recorded_inputs,
     replay_engine,
     run_case,
 )
@@ -63,12 +64,8 @@ def test_closed_loop_reproduces_reference(case):
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_engine_replay_reproduces_reference(case):
     ref = META["cases"][case.name]
-    frames = {key: ARRAYS[f"{case.name}/{key}"] for key in ("time", *FRAME_KEYS)}
-    cal = None
-    if f"{case.name}/gyro_offset" in ARRAYS:
-        cal = (ARRAYS[f"{case.name}/gyro_offset"], ARRAYS[f"{case.name}/accel_offset"])
-    commands = [(int(k), tuple(v)) for k, v in ref["commands"]]
-    command_sha, telemetry_sha, positions = replay_engine(case, frames, cal, commands)
+    command_sha, telemetry_sha, positions = replay_engine(
+        case, *recorded_inputs(case, ARRAYS, META))
     if SAME_PLATFORM:
         first = next((k for k, (a, b) in enumerate(zip(command_sha, ref["command_sha"],
                                                        strict=True)) if a != b), None)
