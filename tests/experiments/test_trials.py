@@ -71,3 +71,40 @@ def test_run_rejects_unknown_kinds_and_missing_parameters():
     with pytest.raises(InvalidInput, match="mode must be standing, on_spot or forward"):
         run(TrialSpec.make("map", "push", 0, "am", mode="running", impulse=1.0,
                            direction=0.0, push_time=1.0, duration=2.0))  # fmt: skip
+
+
+def push_spec(impulse: float, direction: float, controller: str = "am_timing_step",
+              **extra) -> TrialSpec:  # fmt: skip
+    return TrialSpec.make("map", "push", 0, controller, mode="forward", vx=0.1,
+                          impulse=impulse, direction=direction, push_time=2.5, duration=4.0,
+                          **extra)  # fmt: skip
+
+
+def push_from_the_start(spec: TrialSpec) -> dict:
+    """The push trial run from t = 0, without a lead-in (the reference)."""
+    from naogait.experiments.rig import DEFAULT_TRIAL, base_result, setup, simulate
+    from naogait.sim import Push
+
+    impulse = spec.param("impulse")
+    pushes = [Push(2.5, impulse, spec.param("direction"))] if impulse > 0 else []
+    sim, engine, applied = setup(spec, DEFAULT_TRIAL)
+    command = [(0.0, None), (DEFAULT_TRIAL.lead_in, (0.1, 0.0, 0.0))]
+    result, probe, video, verr = simulate(sim, engine, spec, DEFAULT_TRIAL, 4.0, command, pushes)
+    return base_result(result, applied, probe, video, verr)
+
+
+def test_push_trials_share_their_lead_in_and_match_runs_from_the_start() -> None:
+    from naogait.experiments import rig
+
+    rig._lead_ins.clear()
+    specs = [push_spec(0.0, 0.0), push_spec(0.5, math.pi / 2), push_spec(5.0, 0.0)]
+    results = [run(s) for s in specs]
+    assert len(rig._lead_ins) == 1  # one lead-in served the three
+    for spec, result in zip(specs, results, strict=True):
+        reference = push_from_the_start(spec)
+        for key, value in reference.items():
+            assert result[key] == value, (spec.label, key)
+    assert [r["fell"] for r in results] == [False, False, True]  # both outcomes compared
+    # another configuration is another lead-in; the first is still there
+    run(push_spec(1.0, 0.0, controller="am"))
+    assert len(rig._lead_ins) == 2

@@ -104,6 +104,13 @@ class SafetyConfig:
     crouch_stiffness_upper_body: float = 0.1
     crouch_posture: Mapping[str, float] = field(default_factory=lambda: CROUCH_POSTURE)
 
+    def __deepcopy__(self, memo: dict) -> SafetyConfig:
+        """The configuration itself (immutable; its posture is a read-only mapping).
+
+        ``copy.deepcopy`` cannot copy a read-only mapping; an immutable value needs no copy.
+        """
+        return self
+
     def __post_init__(self) -> None:
         if self.calibration_timeout_action not in ("wait", "open_loop"):
             raise InvalidInput(f"SafetyConfig.calibration_timeout_action must be 'wait' or "

@@ -13,6 +13,9 @@
   step-timing delays, whether the balance loop was closed, and the planned odometry.
 - :func:`simulate`, :func:`base_result` and :func:`decimate`: one run (and its video), the
   result fields every trial shares, and short time series for figures.
+- :func:`from_lead_in`: a copy of a run part-way, simulated once per worker process for all
+  the trials that share it (the push map's pushes of every size and direction share their
+  lead-in up to the push).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import tempfile
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,8 +33,8 @@ import numpy as np
 from naogait.errors import InvalidInput
 from naogait.experiments.spec import TrialSpec
 
-__all__ = ["DEFAULT_TRIAL", "Probe", "TrialConfig", "base_result", "controller_config",
-           "decimate", "setup", "simulate"]  # fmt: skip
+__all__ = ["DEFAULT_TRIAL", "LEAD_INS_KEPT", "Probe", "TrialConfig", "base_result",
+           "controller_config", "decimate", "from_lead_in", "setup", "simulate"]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -194,6 +198,51 @@ class Probe:
         self.cycles += 1
         if tel.closed_loop:
             self.closed_loop += 1
+
+
+#: Lead-ins kept per worker process (:func:`from_lead_in`), the least recently used dropped
+#: first. The push map has 36 distinct lead-ins (3 gaits x 4 configurations x 3 seeds), all in
+#: use at once while its searches run side by side; one lead-in holds about 7 MB (the
+#: simulation, the engine and the log), so 40 of them take under 0.3 GB per worker.
+LEAD_INS_KEPT = 40
+
+_lead_ins: OrderedDict[tuple, Any] = OrderedDict()
+
+
+def from_lead_in(spec: TrialSpec, config: TrialConfig, until: float, duration: float,
+                 command: object, free: tuple[str, ...],
+                 ) -> tuple[Any, Probe, dict[str, Any]]:  # fmt: skip
+    """The run of ``spec`` (set up as :func:`setup`, without disturbances) at ``until`` [s].
+
+    Trials that differ only in the parameters named in ``free`` (a push's size and direction)
+    share their run up to ``until`` (the push's start): it is simulated once per worker
+    process and kept (the last :data:`LEAD_INS_KEPT`), and each trial gets a copy
+    (:meth:`naogait.sim.runner.ClosedLoop.snapshot`), which goes on bit for bit as a run from
+    the start would. The caller adds its disturbances (those that act from ``until`` on) and
+    runs the copy to the end.
+
+    Returns:
+        ``(run, probe, applied)``: the copied :class:`~naogait.sim.runner.ClosedLoop` (ended
+        already if the robot fell before ``until``), its :class:`Probe` and what
+        :func:`setup` set.
+    """
+    key = (spec.kind, spec.seed, spec.controller, config, until, duration, repr(command),
+           tuple(p for p in spec.params if p[0] not in free))  # fmt: skip
+    kept = _lead_ins.get(key)
+    if kept is None:
+        sim, engine, applied = setup(spec, config)
+        run = sim.start_run(engine, duration, command=command, on_cycle=Probe(engine),
+                            stop_after_fall=config.stop_after_fall)  # fmt: skip
+        run.run_until(until)
+        kept = (run, applied)
+        _lead_ins[key] = kept
+        while len(_lead_ins) > LEAD_INS_KEPT:
+            _lead_ins.popitem(last=False)
+    else:
+        _lead_ins.move_to_end(key)
+    run, applied = kept
+    copy = run.snapshot()
+    return copy, copy.on_cycle, dict(applied)
 
 
 def simulate(sim: Any, engine: Any, spec: TrialSpec, config: TrialConfig, duration: float,

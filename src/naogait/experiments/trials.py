@@ -50,6 +50,7 @@ from naogait.experiments.rig import (
     TrialConfig,
     base_result,
     decimate,
+    from_lead_in,
     setup,
     simulate,
 )
@@ -159,8 +160,18 @@ def push_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str
     duration = float(spec.param("duration"))
     command = _gait_command(spec, config)
     pushes = [Push(push_time, impulse, direction, duration=0.1)] if impulse > 0.0 else []
-    sim, engine, applied = setup(spec, config)
-    result, probe, video, verr = simulate(sim, engine, spec, config, duration, command, pushes)
+    if spec.param("video", False):
+        sim, engine, applied = setup(spec, config)
+        result, probe, video, verr = simulate(sim, engine, spec, config, duration, command,
+                                              pushes)  # fmt: skip
+    else:  # every size and direction of push shares the run up to the push
+        run, probe, applied = from_lead_in(spec, config, push_time, duration, command,
+                                           ("impulse", "direction", "record"))  # fmt: skip
+        if not run.ended:
+            for push in pushes:
+                run.add_disturbance(push)
+            run.run_until()
+        result, video, verr = run.finish(), None, None
     out = base_result(result, applied, probe, video, verr)
     log = result.log
     t = log["time"]

@@ -231,13 +231,31 @@ class RunLog:
         self._no_frame = np.full(self._frame_width, np.nan)
         self._no_telemetry = np.full(6, np.nan)
         self._nan = np.full(1, np.nan)
-        # views of the plant's state the log copies each cycle (mjData's buffers stay put)
+        self._bind_views()
+
+    def _bind_views(self) -> None:
+        """Take the views of the plant's state that the log copies each cycle.
+
+        mjData's buffers stay put, so views taken once serve the whole run.
+        """
+        plant = self.plant
         d, ix = plant.mj_data, plant.index
         left, right = plant.truth.sole_sites
         self._state = (d.xpos[ix.torso_body], d.site_xmat[ix.torso_site])
         self._soles = (d.site_xmat[left, 8:9], d.site_xmat[right, 8:9], d.site_xpos[left],
                        d.site_xpos[right])
         self._mj_state = (d.qpos, d.sensordata)
+
+    _VIEWS: ClassVar[tuple[str, ...]] = ("_state", "_soles", "_mj_state")
+
+    def __getstate__(self) -> dict[str, object]:
+        """The log without its views of mjData (a copy would detach them from the data)."""
+        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore a copied log and take its views of the (copied) plant's mjData again."""
+        self.__dict__.update(state)
+        self._bind_views()
 
     def record(self, k: int, frame: SensorFrame | None, cmd: JointCommand, walk: np.ndarray,
                telemetry: Telemetry | None) -> None:

@@ -119,6 +119,11 @@ class CommittedPlan:
         return (self.anchor, self.end, self.stop, self.final, self.anchor_turn,
                 self.end_turn, self.stop_turn)
 
+    def __reduce__(self) -> tuple:
+        """Copy and pickle support: the fields as they are (a deferred stop stays deferred)."""
+        return (_restored_plan, (self.anchor, self.end, self.final, self.anchor_turn,
+                                 self.end_turn, self._stop, self._stopping))
+
     def __setattr__(self, name: str, value: object) -> None:
         raise FrozenInstanceError(f"cannot assign to field {name!r}")
 
@@ -142,6 +147,15 @@ class CommittedPlan:
 #: The scheduler's events, built once (frozen): (exchanged, started, stopped) -> event.
 _EVENTS = {(e, b, s): PhaseEvent(e, b, s) for e in (False, True) for b in (False, True)
            for s in (False, True)}  # fmt: skip
+
+
+def _restored_plan(anchor: GroundPose, end: GroundPose, final: bool, anchor_turn: float,
+                   end_turn: float, stop: tuple[GroundPose, float] | None,
+                   stopping: Callable[[], PlanState] | None) -> CommittedPlan:
+    """A :class:`CommittedPlan` from its fields (:meth:`CommittedPlan.__reduce__`)."""
+    plan = object.__new__(CommittedPlan)
+    plan._set(anchor, end, final, anchor_turn, end_turn, stop, stopping)
+    return plan
 
 
 class PhaseScheduler:
