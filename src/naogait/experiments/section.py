@@ -12,7 +12,8 @@ sums the CPU time and returns the :class:`~naogait.experiments.results.SectionRe
 - :class:`TrialSection`: a fixed set of trials, every cell run with every seed (thesis
   6.2 to 6.3.3).
 - :class:`SearchSection`: one bisection per cell for the largest survived value of a
-  disturbance, every level run with every seed (the push-recovery map, the fastest speeds).
+  disturbance, each level run with its seeds until its outcome is decided (the push-recovery
+  map, the fastest speeds).
 """
 
 from __future__ import annotations
@@ -62,7 +63,8 @@ class Grid:
 
     Attributes:
         axes: The axes, the slowest-varying first; exactly one is :data:`CONTROLLER`.
-        seeds: Seeds run in every cell (or at every level of a search).
+        seeds: Seeds run in every cell (or at every level of a search, until the level
+            is decided).
     """
 
     axes: tuple[Axis, ...]
@@ -268,7 +270,8 @@ class SearchSection:
         if [o.problem.key for o in outcomes] != [self.name(c) for c in grid.cells]:
             raise InvalidInput(f"section {self.key}: outcomes must be those of its "
                                f"searches, in their order")  # fmt: skip
-        records = list({r.spec: r for o in outcomes for r in o.records}.values())  # shared
+        # the trials the levels were decided with; a shared trial counts once
+        records = list({r.spec: r for o in outcomes for r in o.records}.values())
         analysis = self.analyse(plan, dict(zip(grid.cells, outcomes, strict=True)))
         return _result(self.key, self.title, grid.seeds, records, analysis, {}, None)
 
