@@ -25,6 +25,9 @@ reproduce`` and ``held-out``). Output: one table row per configuration and comma
 0.15 and 0.2 m/s and sideways at 0.1 m/s, undisturbed::
 
     python benchmarks/balance_design.py held-out --duration 20 --jobs 2
+
+``held-out --set path=value`` reports the engine's defaults with one value per setting (a
+variant, e.g. without one of the defaults' additions) on the same walks.
 """
 
 from __future__ import annotations
@@ -240,15 +243,19 @@ HELD_OUT_COMMANDS = ((0.0, 0.0, 0.0), (0.08, 0.0, 0.0), (0.15, 0.0, 0.0), (0.2, 
 HELD_OUT_CONTROLLERS = ("default", "am_timing", "am", "open_loop")
 
 
-def held_out(seeds: list[int], duration: float, jobs: int, json_path: Path | None) -> None:
+def held_out(seeds: list[int], duration: float, jobs: int, json_path: Path | None,
+             overrides: dict | None = None) -> None:
     """The undisturbed walks of ``HELD_OUT_COMMANDS`` for every configuration on the
     held-out seeds: falls, the loaded sole's tilt, the gyro std and the estimator's error.
-    A measurement, no choice: nothing in it is swept."""
+    A measurement, no choice: nothing in it is swept. With ``overrides`` (one value per
+    setting) only the engine's defaults run, with them: the report of a variant, such as
+    the defaults without one of their additions."""
     if any(s < 10 for s in seeds):
         raise SystemExit("the held-out report runs on seeds 10-29 only")
-    jobs_list = [{"controller": c, "overrides": {}, "seed": s, "command": cmd,
+    controllers = ("default",) if overrides else HELD_OUT_CONTROLLERS
+    jobs_list = [{"controller": c, "overrides": overrides or {}, "seed": s, "command": cmd,
                   "duration": duration, "preset": "thesis", "push": None}
-                 for c in HELD_OUT_CONTROLLERS for cmd in HELD_OUT_COMMANDS for s in seeds]
+                 for c in controllers for cmd in HELD_OUT_COMMANDS for s in seeds]
     with ProcessPoolExecutor(jobs) as pool:
         records = list(pool.map(run_walk, jobs_list))
     lines = summarise(records, key=lambda r: (r["controller"], str(tuple(r["command"]))),
@@ -277,8 +284,14 @@ def main() -> None:
     parser.add_argument("--every", type=int, default=5, help="trace: every n-th cycle")
     args = parser.parse_args()
     if args.part == "held-out":
+        overrides = {}
+        for item in args.sets:
+            path, value = item.split("=")
+            if "," in value:
+                parser.error("held-out: one value per --set (it reports, it does not sweep)")
+            overrides[path] = parse_value(value)
         held_out(args.seeds if args.seeds != list(range(10)) else list(range(10, 30)),
-                 args.duration, args.jobs, args.json)  # fmt: skip
+                 args.duration, args.jobs, args.json, overrides)  # fmt: skip
         return
     if any(s >= 10 for s in args.seeds):
         parser.error("design sweeps use the training seeds 0-9 only")

@@ -10,7 +10,9 @@ and off; the robot of each seed, 1.5 s standing, then the command:
   its limits (``--reach-limits``: those of the legs' reach instead of the defaults).
 - ``pushes``: a 1.5 N s push (0.1 s pulse on the torso) in each of 8 directions, 3.5 s after
   the walk's start, on the spot, forward at 0.1 m/s and forward at 0.25 m/s, then 4 s;
-  survived without a fall.
+  survived without a fall. The pushes (and the balls) of one robot and gait start from one
+  copy of the walk up to the disturbance (``Simulation.start_run``; bit for bit a whole
+  run).
 - ``ball``: the pendulum ball from behind at 1.89 J (thesis 6.3.3) on the spot and forward at
   0.12 m/s, and the survival against the ball's energy from 1 J up.
 
@@ -59,13 +61,17 @@ def seeds_arg(text: str) -> list[int]:
     return [int(v) for v in text.split(",")]
 
 
-def _engine(preset: str, adjust: bool, seed: int, scene=None, reach_limits: bool = False):
+def _engine(preset: str, adjust: bool, seed: int, scene=None, reach_limits: bool = False,
+            pitch_gain: float | None = None):
     from naogait.engine import WalkEngine
     from naogait.model import NaoModel
     from naogait.sim import Simulation, walk_config_for
 
     model = NaoModel.default()
     config = dataclasses.replace(walk_config_for(preset), step_adjustment=adjust)
+    if pitch_gain is not None:  # the swing sole's pitch feedback (swing_levelling eq. (3))
+        config = dataclasses.replace(config, swing_levelling_control=dataclasses.replace(
+            config.swing_levelling_control, pitch_gain=pitch_gain))
     if reach_limits:  # the command limits of the legs' reach (naogait.walk.speed_limits)
         config = dataclasses.replace(config, command=None)
     engine = WalkEngine(model, config)
@@ -112,29 +118,48 @@ def speed_walk(job: dict) -> dict:
             "passed": bool(not result.fell and progress >= 0.8)}
 
 
-def push_walk(job: dict) -> dict:
-    """A push during a walk: survived or not."""
+def _lead_in(job: dict, duration: float):
+    """The walk of ``job`` up to the disturbance, shared by every disturbance of the job."""
+    engine, sim = _engine(job["preset"], job["adjust"], job["seed"],
+                          pitch_gain=job.get("pitch_gain"))
+    run = sim.start_run(engine, duration, command=[(0.0, None), (LEAD_IN, (job["vx"], 0.0, 0.0))],
+                        stop_after_fall=0.0)  # fmt: skip
+    run.run_until(LEAD_IN + PUSH_AFTER)
+    return run
+
+
+def _disturbed(run, disturbance) -> object:
+    """A copy of the lead-in with ``disturbance``, run to the end (bit for bit a whole run)."""
+    copy = run.snapshot()
+    if not copy.ended:
+        copy.add_disturbance(disturbance)
+        copy.run_until()
+    return copy.finish()
+
+
+def push_walk(job: dict) -> list[dict]:
+    """Pushes in every direction of ``job["directions"]``: survived or not."""
     from naogait.sim import Push
 
-    engine, sim = _engine(job["preset"], job["adjust"], job["seed"])
-    push = Push(time=LEAD_IN + PUSH_AFTER, impulse=job["impulse"], direction=job["direction"])
-    result = sim.run(engine, LEAD_IN + PUSH_AFTER + 4.0,
-                     command=[(0.0, None), (LEAD_IN, (job["vx"], 0.0, 0.0))],
-                     disturbances=[push], stop_after_fall=0.0)  # fmt: skip
-    return {**job, "fell": bool(result.fell),
-            "fell_before_push": bool(result.fell and result.fall_time < push.time)}
+    t = LEAD_IN + PUSH_AFTER
+    run = _lead_in(job, t + 4.0)
+    out = []
+    for direction in job["directions"]:
+        result = _disturbed(run, Push(time=t, impulse=job["impulse"], direction=direction))
+        out.append({**job, "direction": direction, "fell": bool(result.fell),
+                    "fell_before_push": bool(result.fell and result.fall_time < t)})
+    return out
 
 
-def ball_walk(job: dict) -> dict:
-    """The pendulum ball from behind during a walk: survived or not."""
+def ball_walk(job: dict) -> list[dict]:
+    """The pendulum ball from behind at each of ``job["energies"]``: survived or not."""
     from naogait.sim import PendulumBall
 
-    engine, sim = _engine(job["preset"], job["adjust"], job["seed"])
-    ball = PendulumBall(LEAD_IN + PUSH_AFTER, side="back", energy=job["energy"])
-    result = sim.run(engine, LEAD_IN + PUSH_AFTER + 5.0,
-                     command=[(0.0, None), (LEAD_IN, (job["vx"], 0.0, 0.0))],
-                     disturbances=[ball], stop_after_fall=0.0)  # fmt: skip
-    return {**job, "fell": bool(result.fell)}
+    t = LEAD_IN + PUSH_AFTER
+    run = _lead_in(job, t + 5.0)
+    return [{**job, "energy": energy,
+             "fell": bool(_disturbed(run, PendulumBall(t, side="back", energy=energy)).fell)}
+            for energy in job["energies"]]  # fmt: skip
 
 
 def recovery(preset: str, seed: int, vx: float, impulse: float, direction: float,
@@ -229,6 +254,9 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--reach-limits", action="store_true",
                         help="speeds: the command limits of the legs' reach (command=None)")
+    parser.add_argument("--pitch-gain", type=float, default=None,
+                        help="pushes, ball: the swing sole's pitch feedback gain (0: off; "
+                             "default: the engine's)")
     parser.add_argument("--json", type=Path)
     parser.add_argument("--seed", type=int, default=2, help="recovery: the robot")
     parser.add_argument("--vx", type=float, default=0.1, help="recovery: speed [m/s]")
@@ -255,25 +283,29 @@ def main() -> None:
                              f"{np.median([r['progress'] for r in res]):.2f}"))
         elif args.part == "pushes":
             for mode, vx in MODES.items():
+                jobs = [{"preset": args.preset, "adjust": adjust, "seed": s, "vx": vx,
+                         "impulse": PUSH_IMPULSE, "directions": DIRECTIONS,
+                         "pitch_gain": args.pitch_gain} for s in args.seeds]  # fmt: skip
+                res = [r for walks in run_all(push_walk, jobs, args.jobs) for r in walks]
+                out += res
                 for direction in DIRECTIONS:
-                    jobs = [{"preset": args.preset, "adjust": adjust, "seed": s, "vx": vx,
-                             "impulse": PUSH_IMPULSE, "direction": direction}
-                            for s in args.seeds]
-                    res = run_all(push_walk, jobs, args.jobs)
-                    out += res
-                    survived = sum(not r["fell"] for r in res)
-                    early = sum(r["fell_before_push"] for r in res)
+                    these = [r for r in res if r["direction"] == direction]
+                    survived = sum(not r["fell"] for r in these)
+                    early = sum(r["fell_before_push"] for r in these)
                     rows.append((label, mode, f"{math.degrees(direction):.0f}",
-                                 f"{survived}/{len(res)}", str(early)))
+                                 f"{survived}/{len(these)}", str(early)))
         else:
+            energies = [float(e) for e in args.energies.split(",")]
             for mode, vx in (("on the spot", 0.0), ("forward 0.12 m/s", 0.12)):
-                for energy in (float(e) for e in args.energies.split(",")):
-                    jobs = [{"preset": args.preset, "adjust": adjust, "seed": s, "vx": vx,
-                             "energy": energy} for s in args.seeds]
-                    res = run_all(ball_walk, jobs, args.jobs)
-                    out += res
+                jobs = [{"preset": args.preset, "adjust": adjust, "seed": s, "vx": vx,
+                         "energies": energies, "pitch_gain": args.pitch_gain}
+                        for s in args.seeds]  # fmt: skip
+                res = [r for walks in run_all(ball_walk, jobs, args.jobs) for r in walks]
+                out += res
+                for energy in energies:
+                    these = [r for r in res if r["energy"] == energy]
                     rows.append((label, mode, f"{energy:g}",
-                                 f"{sum(not r['fell'] for r in res)}/{len(res)}"))
+                                 f"{sum(not r['fell'] for r in these)}/{len(these)}"))
     headers = {"speeds": ("configuration", "command", "passed", "falls", "median progress"),
                "pushes": ("configuration", "mode", "direction [deg]", "survived",
                           "fell before the push"),

@@ -210,3 +210,122 @@ def test_the_stage_learns_nothing_from_a_nan_encoder_or_an_invalid_estimate():
         stage.update(record(i / 25, good, stance))
     stage.update(record(0.0, good, stance, swing_side="right"))
     assert stage.levelling.offsets["right"] == pytest.approx(-0.5 * 0.05, abs=1e-9)
+
+
+# ---------------------------------------------------------------------------- the pitch, eq. (3)
+
+
+def ankle_pitch(side: str) -> int:
+    return JOINT_INDEX[("L" if side == "left" else "R") + "AnklePitch"]
+
+
+def test_the_pitch_feedback_law():
+    c = SwingLevellingConfig()
+    levelling = SwingLevelling(c)
+    deg = math.radians
+    for pitch in (deg(5.0), deg(-7.5), deg(3.01), deg(13.0)):
+        expected = -c.pitch_gain * math.copysign(abs(pitch) - c.pitch_deadband, pitch)
+        assert levelling.pitch_offset(pitch) == pytest.approx(expected, abs=1e-15)
+    for far in (deg(14.0), deg(-40.0), deg(90.0)):  # bounded: a falling robot's estimate
+        assert levelling.pitch_offset(far) == -math.copysign(c.max_pitch_offset, far)
+    for quiet in (0.0, deg(2.99), -c.pitch_deadband, None, math.nan, math.inf):
+        assert levelling.pitch_offset(quiet) == 0.0
+    off = SwingLevelling(SwingLevellingConfig(pitch_gain=0.0))
+    assert not off.holds_pitch and off.pitch_offset(deg(20.0)) == 0.0
+    assert levelling.holds_pitch
+
+
+def test_the_pitch_offset_goes_to_the_swing_ankle_pitch_in_every_phase():
+    levelling = SwingLevelling()
+    zero = np.zeros(26)
+    pitch = math.radians(6.0)
+    for swing in ("left", "right"):
+        for phase in (0.0, 0.35, 0.99):
+            out = levelling.step(zero, swing, phase, None, pitch)
+            moved = np.flatnonzero(out)
+            assert list(moved) == [ankle_pitch(swing)]
+            assert out[ankle_pitch(swing)] == levelling.pitch_offset(pitch)
+    assert levelling.step(zero, "left", 0.5, None, math.radians(1.0)) is zero  # in the band
+    assert levelling.step(zero, None, 0.5, None, pitch) is zero  # no step: nothing
+
+
+def test_the_stage_levels_the_pitched_swing_sole_by_the_models_own_kinematics():
+    """The stage's pitch, measured through its fast leg chain, and the offset it commands,
+    checked with the model's generic forward kinematics: the commanded offset turns the
+    swing sole back toward the ground by k (|p| - p_0)."""
+    from types import SimpleNamespace
+
+    from naogait.balance.supervisor import LoopMode
+    from naogait.engine.stages.joints import SwingLevellingStage
+    from naogait.model import NaoModel
+    from naogait.model.ik import walking_stance
+    from naogait.model.kinematics import FastLegKinematics, joint_vector
+
+    model = NaoModel.default()
+    stance = joint_vector(walking_stance(model))
+    c = SwingLevellingConfig()
+    for tip in (math.radians(7.0), math.radians(-6.0)):
+        q = stance.copy()
+        q[ankle_pitch("right")] += tip  # the right (swing) sole pitched
+        fk = model.forward_kinematics(q, support="left")
+        before = roll_pitch(fk.sole["right"][:3, :3])[1]
+        assert abs(before) > c.pitch_deadband + math.radians(2.0)
+        stage = SwingLevellingStage(SwingLevelling(c), FastLegKinematics(model, stance))
+        record = SimpleNamespace(
+            loop_mode=LoopMode.CLOSED_LOOP,
+            attitude=SimpleNamespace(roll=0.0, pitch=0.0, valid=True),  # the support sole flat
+            sensor_frame=SimpleNamespace(joint_positions=q),
+            torso_in_support=fk.torso[:3, :3], support_side="left", step=object(),
+            step_phase=0.2, damped_positions=q)  # fmt: skip
+        stage.update(record)
+        command = record.levelled_positions
+        offset = command[ankle_pitch("right")] - q[ankle_pitch("right")]
+        assert np.flatnonzero(command != q).tolist() == [ankle_pitch("right")]
+        after = roll_pitch(model.forward_kinematics(command, support="left")
+                           .sole["right"][:3, :3])[1]  # fmt: skip
+        expected = before - c.pitch_gain * math.copysign(abs(before) - c.pitch_deadband,
+                                                         before)  # fmt: skip
+        assert after == pytest.approx(expected, abs=1e-6)
+        assert abs(after) < abs(before) and offset * before < 0.0
+
+
+@pytest.mark.parametrize("bad", [{"pitch_gain": -0.1}, {"pitch_gain": math.nan},
+                                 {"pitch_gain": True}, {"pitch_deadband": -0.01},
+                                 {"pitch_deadband": math.inf}, {"max_pitch_offset": -0.1},
+                                 {"max_pitch_offset": math.nan}])  # fmt: skip
+def test_bad_pitch_settings_are_refused(bad):
+    with pytest.raises(InvalidInput, match="SwingLevellingConfig"):
+        SwingLevellingConfig(**bad)
+
+
+PUSH_SEEDS = (0, 1, 2, 3)  # fixed before any run (training seeds)
+
+
+def test_a_forward_push_that_fells_the_walk_is_survived_with_the_pitch_fed_back():
+    """Physics: on the spot, the engine's defaults for the thesis robot, pushed forward by
+    1.5 N s (the swing toe stubs without eq. (3)); the same robots with the pitch feedback
+    on and off."""
+    pytest.importorskip("mujoco")
+    from dataclasses import replace
+
+    from naogait.engine import WalkEngine
+    from naogait.model import NaoModel
+    from naogait.sim import Push, Simulation, walk_config_for
+
+    model = NaoModel.default()
+    fell = {}
+    for gain in (0.0, SwingLevellingConfig().pitch_gain):
+        base = walk_config_for("thesis")
+        config = replace(base, swing_levelling_control=replace(base.swing_levelling_control,
+                                                               pitch_gain=gain))
+        fell[gain] = []
+        for seed in PUSH_SEEDS:
+            sim = Simulation(model, preset="thesis", seed=seed)
+            result = sim.run(WalkEngine(model, config), 8.5,
+                             command=[(0.0, None), (1.5, (0.0, 0.0, 0.0))],
+                             disturbances=[Push(5.0, 1.5, 0.0)], stop_after_fall=0.0)
+            assert not (result.fell and result.fall_time < 5.0)  # fell to the push
+            fell[gain].append(result.fell)
+    without, with_ = fell[0.0], fell[SwingLevellingConfig().pitch_gain]
+    assert sum(with_) < sum(without)
+    assert any(a and not b for a, b in zip(without, with_, strict=True))  # a walk rescued

@@ -38,8 +38,8 @@ def test_sole_in_ground_is_the_matrix_product_bit_for_bit() -> None:
         assert fast.tobytes() == (rot_y(pitch) @ rot_x(roll)).tobytes()
 
 
-def test_the_swing_roll_is_the_roll_of_eq_1_bit_for_bit() -> None:
-    """The stage's roll against ``roll_pitch(sole_in_ground() @ R_support_torso @
+def test_the_swing_tilt_is_the_roll_and_pitch_of_eq_1_bit_for_bit() -> None:
+    """The stage's roll and pitch against ``roll_pitch(sole_in_ground() @ R_support_torso @
     R_torso_swing)``, the formula it replaces, with the leg kinematics as reference."""
     model = NaoModel.default()
     legs = FastLegKinematics(model, np.zeros(26))
@@ -56,10 +56,10 @@ def test_the_swing_roll_is_the_roll_of_eq_1_bit_for_bit() -> None:
                                  torso_in_support=support_torso)  # fmt: skip
         _, r, _ = legs.leg(swing, [float(joints[i]) for i in LEG_JOINT_INDEX[swing]])
         expected = roll_pitch(rot_y(pitch) @ rot_x(roll) @ support_torso
-                              @ np.array(r).reshape(3, 3))[0]  # fmt: skip
-        assert stage._swing_roll(record, swing) == expected
+                              @ np.array(r).reshape(3, 3))  # fmt: skip
+        assert stage._swing_tilt(record, swing) == expected
     joints[LEG_JOINT_INDEX["left"][3]] = math.nan
-    assert stage._swing_roll(record, "left") is None
+    assert stage._swing_tilt(record, "left") is None
 
 
 def test_the_clip_equals_np_clip_and_keeps_the_positions_within_limits() -> None:

@@ -1,4 +1,4 @@
-"""Swing-foot levelling: the swing sole lands parallel to the ground, learnt from the encoders.
+"""Swing-foot levelling: the swing sole lands parallel to the ground, from the encoders.
 
 Beyond the thesis. The MPC and the swing trajectory assume the swing sole parallel to the
 support sole, and the IK commands it so. On the NAO the swing leg hangs on its gear play
@@ -47,6 +47,48 @@ and the robot turned by 2 rad in 20 s (seed 2, 0.2 rad without levelling); roll 
 0.8 / 1.2 degrees on the spot and forward, 2.5 and 2.8 degrees sideways at 0.05 and 0.1 m/s
 (4.3 and 5.7 without), turning 0.4 rad in the same sideways walk. None of the others is in
 the code.
+
+The pitch, held each cycle. A push along the walk tips the body over the support ankle
+(the support leg's soft servos yield under the load) and the swing leg turns with it: its
+sole pitches by 8-9 degrees in the air, so its toe, 100 mm ahead of the ankle, drops by
+14 mm, about the swing's height, and stubs on the floor. The foot is stopped short of its
+target: on training seed 0, pushed forward by 1.5 N s on the spot, the swing foot touched the
+floor 50 ms early and landed 62 mm behind the target the step adjustment had moved forward,
+and the robot then fell backward over the short step. That is no repeating error to learn
+(the pitch learning above alternated from step to step): the swing sole's pitch ``p`` in the
+ground frame, from the same rotation (1), is fed back in the same cycle to that leg's
+AnklePitch, beyond a deadband::
+
+    u = -sign(p) min(k max(0, |p| - p_0), u_max)                                       (3)
+
+all through the swing (``u_max`` = 16 degrees bounds it when a falling robot's estimate
+tilts far). The ankle is the last joint of the leg, so an offset ``u`` turns the
+sole by ``u`` about its y axis. Chosen on the training seeds 0-5 (1.5 N s pushes in 8
+directions 3.5 s after the walk's start, on the spot and forward at 0.1 and 0.25 m/s: 144
+walks; and 42 undisturbed walks of 20 s at 7 commands), the engine's defaults otherwise:
+
+| ``k`` | ``p_0`` [deg] | pushes survived of 144 | undisturbed falls of 42 |
+|---|---|---|---|
+| 0 (without (3)) | | 65 | 2 |
+| 1 | 1 | 105 | 2 |
+| 1 | 2 | 101 | 2 |
+| 1.5 | 2 | 109 | 2 |
+| **1.5** | **3** | **112** | **1** |
+| 1.5 | 4 | 101 | 1 |
+| 1.5 | 5 | 104 | 1 |
+| 2 | 3 | 111 | 2 |
+| 2 | 1 | 106 | 6 |
+| 3 | 1 | 82 | |
+| 1.5, ``u_max`` 16 degrees | 3 | 111 | 1 |
+
+On the seeds 6-9 (the same protocol, checked after the choice): 48 of 96 pushes survived
+without (3), 67 with; no undisturbed fall of 28 either way. The sensorimotor lag (20 ms and
+the cycle) puts a pure-delay loop's limit at ``k = 1``; the servo's soft, lagging response
+to an ankle offset takes part of the gain, and ``k = 2`` already costs undisturbed walks.
+The same law on the swing sole's roll (``k = 1``, ``p_0 = 3`` degrees, on top of the learnt
+offsets) changed nothing (111 pushes survived) and is not in the code; a Smith predictor on
+the pitch (the offsets applied 2-4 cycles ago taken out of the measured pitch) fell more
+(47-82 of 144).
 """
 
 from __future__ import annotations
@@ -82,6 +124,16 @@ class SwingLevellingConfig:
             phase 0.4 on (module docstring).
         max_offset: Largest offset per joint [rad]; 0.14 (8 degrees), twice the measured
             landing roll; a larger error is not play and is not learnt away.
+        pitch_gain: ``k`` of the pitch feedback (3) [-]; 1.5 (module docstring); 0 turns it
+            off.
+        pitch_deadband: ``p_0`` of (3) [rad]; 3 degrees: the undisturbed swing sole's pitch
+            stays within about 2 degrees of the ground, and (3) acts on the pitch of a
+            body tipped by a push.
+        max_pitch_offset: Largest pitch offset (3) [rad]; 16 degrees, twice the offset a
+            stubbing swing needed (8.4 degrees for the 8.6 degrees traced), so that a
+            falling robot's estimate does not drive the ankle to its limit (training seeds
+            0-5: 111 of 144 pushes survived against 112 without a limit; 8 and 12 degrees
+            gave 103 and 109).
     """
 
     learning_rate: float = 0.5
@@ -90,6 +142,9 @@ class SwingLevellingConfig:
     ramp_in: float = 0.2
     max_offset: float = math.radians(8.0)
     support_fade: float = 0.45
+    pitch_gain: float = 1.5
+    pitch_deadband: float = math.radians(3.0)
+    max_pitch_offset: float = math.radians(16.0)
 
     def __post_init__(self) -> None:
         if not 0.0 < self.learning_rate <= 1.0:
@@ -105,10 +160,16 @@ class SwingLevellingConfig:
         if not (math.isfinite(self.max_offset) and self.max_offset > 0.0):
             raise InvalidInput(f"SwingLevellingConfig.max_offset must be positive [rad], got "
                                f"{self.max_offset!r}")  # fmt: skip
+        for name in ("pitch_gain", "pitch_deadband", "max_pitch_offset"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) \
+                    or not (math.isfinite(value) and value >= 0.0):
+                raise InvalidInput(f"SwingLevellingConfig.{name} must be a finite number "
+                                   f">= 0, got {value!r}")  # fmt: skip
 
 
 class SwingLevelling:
-    """Eq. (1)-(2): the learnt ankle offsets of each leg and their profile over a swing.
+    """Eq. (1)-(3): the learnt roll offsets, their profile over a swing, the pitch fed back.
 
     Args:
         config: Tunables; defaults per :class:`SwingLevellingConfig`.
@@ -117,7 +178,27 @@ class SwingLevelling:
     def __init__(self, config: SwingLevellingConfig | None = None) -> None:
         self.config = config or SwingLevellingConfig()
         self._roll_index = {s: JOINT_INDEX[f"{s[0].upper()}AnkleRoll"] for s in SIDES}
+        self._pitch_index = {s: JOINT_INDEX[f"{s[0].upper()}AnklePitch"] for s in SIDES}
         self.reset()
+
+    @property
+    def holds_pitch(self) -> bool:
+        """The pitch feedback (3) is on (``pitch_gain > 0``)."""
+        return self.config.pitch_gain > 0.0
+
+    def pitch_offset(self, pitch: float | None) -> float:
+        """Eq. (3): the swing AnklePitch offset for the swing sole's pitch ``pitch`` [rad].
+
+        ``-sign(p) min(k max(0, |p| - p_0), u_max)``; 0 for ``None`` or a non-finite pitch
+        (nothing measured this cycle).
+        """
+        if pitch is None or not math.isfinite(pitch):
+            return 0.0
+        c = self.config
+        excess = abs(pitch) - c.pitch_deadband
+        if excess <= 0.0:
+            return 0.0
+        return -math.copysign(min(c.pitch_gain * excess, c.max_pitch_offset), pitch)
 
     def reset(self) -> None:
         """Forget the learnt offsets and the current swing."""
@@ -147,7 +228,7 @@ class SwingLevelling:
         return c.measure_start <= phase < c.landing_phase
 
     def step(self, positions: np.ndarray, swing: str | None, phase: float,
-             swing_roll: float | None) -> np.ndarray:
+             swing_roll: float | None, swing_pitch: float | None = None) -> np.ndarray:
         """One cycle: learn from this cycle's swing-sole roll and apply the offsets.
 
         Args:
@@ -157,6 +238,8 @@ class SwingLevelling:
             swing_roll: Roll of the swing sole in the ground frame, eq. (1) [rad], or
                 ``None`` when it is not measured this cycle (no frame, estimate not valid, a
                 non-finite reading).
+            swing_pitch: Pitch of the swing sole in the ground frame [rad] for (3), or
+                ``None`` (not measured: no pitch offset this cycle).
 
         Returns:
             The command with the offsets, a new (26,) array, or ``positions`` itself when no
@@ -187,6 +270,11 @@ class SwingLevelling:
             if out is positions:
                 out = positions.copy()
             out[self._roll_index[support]] += w_support * offset_support
+        pitch_offset = self.pitch_offset(swing_pitch) if swing_pitch is not None else 0.0
+        if pitch_offset != 0.0:
+            if out is positions:
+                out = positions.copy()
+            out[self._pitch_index[swing]] += pitch_offset
         return out
 
     def _finish_swing(self) -> None:

@@ -9,7 +9,8 @@ In the order of the cycle, each stage takes the positions of the one before:
 - ``gyro_damping``: ankle offsets from the torso's rate (:mod:`naogait.balance.gyro_damping`)
   while the engine stands and calibrates the gyro (loop mode ``CALIBRATING``).
 - ``swing_levelling``: the swing leg's ankle offsets that land its sole parallel to the
-  ground, learnt from the encoders over the steps (:mod:`naogait.balance.swing_levelling`).
+  ground, from the encoders: the roll learnt over the steps, the pitch fed back each cycle
+  (:mod:`naogait.balance.swing_levelling`).
 - ``joint_command``: the command with the walking stiffness, or after a detected fall the
   ramp from the last command to :data:`~naogait.model.postures.CROUCH_POSTURE` at the crouch
   stiffness; the fall also stops the walk (``command_in_force`` becomes ``None``).
@@ -142,12 +143,25 @@ class SwingLevellingStage(Stage):
         swing = other_side(record.support_side)
         phase = float(record.step_phase)
         levelling = self.levelling
-        # the roll is averaged only over the measured part of the swing: not formed elsewhere
-        roll = self._swing_roll(record, swing) if levelling.measures(phase) else None
-        record.levelled_positions = levelling.step(record.damped_positions, swing, phase, roll)
+        # the roll is averaged only over the measured part of the swing, the pitch is fed
+        # back all through it (eq. (3)): the tilt is not formed when neither needs it
+        measures = levelling.measures(phase)
+        roll = pitch = None
+        if measures or levelling.holds_pitch:
+            tilt = self._swing_tilt(record, swing)
+            if tilt is not None:
+                roll = tilt[0] if measures else None
+                pitch = tilt[1]
+        record.levelled_positions = levelling.step(record.damped_positions, swing, phase, roll,
+                                                   pitch)  # fmt: skip
 
-    def _swing_roll(self, record: Any, swing: str) -> float | None:
-        """Roll of the swing sole in the ground frame, eq. (1), or ``None`` unmeasured."""
+    def _swing_tilt(self, record: Any, swing: str) -> tuple[float, float] | None:
+        """Roll and pitch of the swing sole in the ground frame, eq. (1), or ``None``.
+
+        ``None`` when unmeasured: the loop open, no valid estimate, no frame or a non-finite
+        encoder reading of the swing leg. The angles are those of ``R = Ry(pitch) Rx(roll)``
+        (:func:`naogait.model.transforms.roll_pitch`).
+        """
         attitude, frame, rot = record.attitude, record.sensor_frame, record.torso_in_support
         if not (record.loop_mode.closed and attitude is not None and attitude.valid
                 and frame is not None and rot is not None):
@@ -157,7 +171,9 @@ class SwingLevellingStage(Stage):
             return None
         _, r, _ = self._legs.leg(swing, q)  # R_torso_sole of the swing leg, row-major
         rotation = sole_in_ground(attitude.roll, attitude.pitch) @ rot @ np.array(r).reshape(3, 3)
-        return math.atan2(float(rotation[2, 1]), float(rotation[2, 2]))  # roll_pitch's roll
+        # roll_pitch(rotation), written out (the estimator's convention)
+        return (math.atan2(float(rotation[2, 1]), float(rotation[2, 2])),
+                math.asin(max(-1.0, min(1.0, -float(rotation[2, 0])))))
 
 
 def sole_in_ground(roll: float, pitch: float) -> np.ndarray:
