@@ -82,7 +82,7 @@ def _engine(preset: str, adjust: bool, seed: int, scene=None, reach_limits: bool
 def speed_walk(job: dict) -> dict:
     """30 s at one command: fell, and the progress from the first step."""
     engine, sim = _engine(job["preset"], job["adjust"], job["seed"],
-                          reach_limits=job["reach_limits"])
+                          reach_limits=job["reach_limits"], pitch_gain=job.get("pitch_gain"))
     command = tuple(job["command"])
     duration = job["duration"]
     track: dict = {"start": None, "yaw": 0.0, "last": None}
@@ -255,8 +255,8 @@ def main() -> None:
     parser.add_argument("--reach-limits", action="store_true",
                         help="speeds: the command limits of the legs' reach (command=None)")
     parser.add_argument("--pitch-gain", type=float, default=None,
-                        help="pushes, ball: the swing sole's pitch feedback gain (0: off; "
-                             "default: the engine's)")
+                        help="the swing sole's pitch feedback gain (0: off; default: the "
+                             "engine's)")
     parser.add_argument("--json", type=Path)
     parser.add_argument("--seed", type=int, default=2, help="recovery: the robot")
     parser.add_argument("--vx", type=float, default=0.1, help="recovery: speed [m/s]")
@@ -275,7 +275,8 @@ def main() -> None:
             for name, command in SPEEDS.items():
                 jobs = [{"preset": args.preset, "adjust": adjust, "seed": s,
                          "command": command, "duration": args.duration,
-                         "reach_limits": args.reach_limits} for s in args.seeds]
+                         "reach_limits": args.reach_limits, "pitch_gain": args.pitch_gain}
+                        for s in args.seeds]  # fmt: skip
                 res = run_all(speed_walk, jobs, args.jobs)
                 out += res
                 rows.append((label, name, f"{sum(r['passed'] for r in res)}/{len(res)}",
