@@ -310,7 +310,9 @@ def test_a_fall_commands_the_safe_crouch(model) -> None:
         robot.step(robot.frame())
     fall_tilt = engine.config.safety.fall_tilt
     outs, tilts = [], []
-    for k in range(1, 61):  # falling backwards at 3 rad/s
+    # falling backwards at 3 rad/s: the fall is confirmed near cycle 30 and the crouch ramp
+    # takes 30 more, so 80 cycles end with the ramp done whatever the exact detection cycle
+    for k in range(1, 81):
         tilts.append(-3.0 * k * engine.period)
         outs.append(robot.step(robot.frame(pitch=tilts[-1], rate=(0.0, -3.0, 0.0))))
     states = [o.state for o in outs]
