@@ -1,6 +1,12 @@
 """Plot of a run's key signals, one panel each on a shared time axis.
 
 CoM and ZMP (reference vs true), sole tilt, gyro, FSR contact and support phases.
+
+The references are the engine's, in its own frame: the plan's odometry frame, which starts
+on the world frame and leaves it as the plan's steps differ from the ones the robot took
+(slip, and the heading hold's turns that undo the gait's drift). Over a long walk the
+references and the truth part by that difference (0.85 m sideways after 20 s at 0.15 m/s,
+``make demo``), not by a tracking error.
 """
 
 from __future__ import annotations
@@ -49,13 +55,15 @@ def plot_run(log: Mapping[str, np.ndarray] | object, path: str | Path,
     ax = axes[0]
     for i, (axis, color) in enumerate((("x", "C0"), ("y", "C1"))):
         ax.plot(t, log["com"][:, i], color=color, label=f"CoM {axis} true")
-        ax.plot(t, log["com_ref"][:, i], color=color, ls="--", label=f"CoM {axis} reference")
+        ax.plot(t, log["com_ref"][:, i], color=color, ls="--",
+                label=f"CoM {axis} reference (engine's frame)")
     ax.set_ylabel("CoM [m]")
     ax.legend(loc="upper left", fontsize=7, ncol=2)
     ax = axes[1]
     for i, (axis, color) in enumerate((("x", "C0"), ("y", "C1"))):
         ax.plot(t, log["zmp"][:, i], color=color, lw=0.8, label=f"ZMP {axis} true (CoP)")
-        ax.plot(t, log["zmp_ref"][:, i], color=color, ls="--", label=f"ZMP {axis} reference")
+        ax.plot(t, log["zmp_ref"][:, i], color=color, ls="--",
+                label=f"ZMP {axis} reference (engine's frame)")
     ax.set_ylabel("ZMP [m]")
     ax.legend(loc="upper left", fontsize=7, ncol=2)
     ax = axes[2]
