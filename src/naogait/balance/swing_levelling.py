@@ -89,7 +89,7 @@ The same law on the swing sole's roll (``k = 1``, ``p_0 = 3`` degrees, on top of
 offsets) changed nothing (111 pushes survived) and is not in the code; a Smith predictor on
 the pitch (the offsets applied 2-4 cycles ago taken out of the measured pitch) fell more
 (47-82 of 144); a larger gain for a heel-down pitch only (2, 2.5 and 3, for the backward
-pushes, with the bound): 106, 115 and 104 of 144 against 111, the backward pushes 5, 8 and
+pushes, with the bound): 106, 115 and 104 of 144 against 111, the backward pushes 6, 8 and
 4 of 18 against 5, no consistent gain.
 """
 
