@@ -82,9 +82,10 @@ walks; and 42 undisturbed walks of 20 s at 7 commands), the engine's defaults ot
 | 1.5, ``u_max`` 16 degrees | 3 | 111 | 1 |
 
 On the seeds 6-9 (the same protocol, checked after the choice): 48 of 96 pushes survived
-without (3), 67 with; no undisturbed fall of 28 either way. The sensorimotor lag (20 ms and
-the cycle) puts a pure-delay loop's limit at ``k = 1``; the servo's soft, lagging response
-to an ankle offset takes part of the gain, and ``k = 2`` already costs undisturbed walks.
+without (3), 67 with (66 with the bound); no undisturbed fall of 28 either way. The
+sensorimotor lag (20 ms and the cycle) puts a pure-delay loop's limit at ``k = 1``; the
+servo's soft, lagging response to an ankle offset takes part of the gain, and ``k = 2``
+already costs undisturbed walks.
 The same law on the swing sole's roll (``k = 1``, ``p_0 = 3`` degrees, on top of the learnt
 offsets) changed nothing (111 pushes survived) and is not in the code; a Smith predictor on
 the pitch (the offsets applied 2-4 cycles ago taken out of the measured pitch) fell more
