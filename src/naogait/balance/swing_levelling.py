@@ -273,7 +273,7 @@ class SwingLevelling:
             if out is positions:
                 out = positions.copy()
             out[self._roll_index[support]] += w_support * offset_support
-        pitch_offset = self.pitch_offset(swing_pitch) if swing_pitch is not None else 0.0
+        pitch_offset = self.pitch_offset(swing_pitch)
         if pitch_offset != 0.0:
             if out is positions:
                 out = positions.copy()
