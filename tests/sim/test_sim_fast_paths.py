@@ -265,3 +265,66 @@ def test_run_log_row_from_whole_arrays_equals_the_row_from_the_fields(walked):
     assert a.keys() == b.keys() and "cop_in_sole" not in a
     for key in a:
         np.testing.assert_array_equal(bits(a[key]), bits(b[key]))
+
+
+def _joints_by_fancy_indexing(qpos, motor, play):
+    """The joint output angles as :meth:`TrueSensors.joint_positions` formed them before."""
+    motor, play = np.asarray(motor), np.asarray(play)
+    q = qpos[motor]
+    q[play >= 0] += qpos[play[play >= 0]]
+    return q
+
+
+def test_joint_groups_reduceat_equals_motor_plus_play_bit_for_bit(walked):
+    from naogait.sim.sensors import _joint_groups
+
+    ix = walked.index
+    motor, play = ix.motor_qadr.tolist(), ix.play_qadr.tolist()
+    span, starts = _joint_groups(motor, play)  # the builder's layout has its groups
+    rng = np.random.default_rng(11)
+    nq = walked.mj_model.nq
+    for trial in range(300):
+        qpos = rng.normal(0.0, 1.0, nq)
+        if trial % 3 == 0:  # special values in random places
+            at = rng.choice(nq, 12, replace=False)
+            qpos[at] = rng.choice(SPECIALS, 12)
+        ref = _joints_by_fancy_indexing(qpos, motor, play)
+        out = np.full(26, np.nan)
+        got = np.add.reduceat(qpos[span], starts, out=out)
+        assert got is out
+        np.testing.assert_array_equal(bits(out), bits(ref))
+    # and through the reader, new array and buffer alike
+    d = walked.mj_data
+    ref = _joints_by_fancy_indexing(d.qpos, motor, play)
+    np.testing.assert_array_equal(bits(walked.truth.joint_positions(d)), bits(ref))
+
+
+def test_joint_groups_only_for_motor_then_play_runs():
+    from naogait.sim.sensors import _joint_groups
+
+    span, starts = _joint_groups([3, 4, 6, 7], [-1, 5, -1, 8])
+    assert span == slice(3, 9) and starts.tolist() == [0, 1, 3, 4]
+    assert _joint_groups([3, 5], [-1, -1]) is None  # a gap
+    assert _joint_groups([3, 4], [5, -1]) is None  # play not right after its motor
+    assert _joint_groups([4, 3], [-1, -1]) is None  # not in order
+    assert _joint_groups([], []) is None
+    rng = np.random.default_rng(12)
+    for _ in range(200):  # random layouts: groups where they exist, the same angles
+        n = int(rng.integers(1, 8))
+        has = rng.random(n) < 0.5
+        motor, play, pos = [], [], int(rng.integers(0, 4))
+        for h in has:
+            motor.append(pos)
+            pos += 1
+            play.append(pos if h else -1)
+            pos += bool(h)
+        if rng.random() < 0.3:  # swap two entries: usually no longer a run
+            i, j = rng.choice(n, 2)
+            motor[i], motor[j] = motor[j], motor[i]
+        qpos = rng.normal(size=pos + 3)
+        groups = _joint_groups(motor, play)
+        if groups is None:
+            continue
+        got = np.add.reduceat(qpos[groups[0]], groups[1])
+        ref = _joints_by_fancy_indexing(qpos, motor, play)
+        np.testing.assert_array_equal(bits(got), bits(ref))

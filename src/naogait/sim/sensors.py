@@ -180,6 +180,7 @@ class TrueSensors:
         self._play_rows = np.nonzero(index.has_play)[0]
         self._play_qadr = index.play_qadr[index.has_play]
         self._play_runs = _slice_runs(self._play_rows.tolist(), self._play_qadr.tolist())
+        self._groups = _joint_groups(index.motor_qadr.tolist(), index.play_qadr.tolist())
 
     def joint_positions(self, d: mujoco.MjData, out: np.ndarray | None = None) -> np.ndarray:
         """Joint output angles (motor + play) in NAOqi order [rad], (26,).
@@ -187,6 +188,10 @@ class TrueSensors:
         A new array, or written into ``out`` (26,) and returned.
         """
         qpos = d.qpos
+        groups = self._groups
+        if groups is not None:  # each joint's motor angle, plus its play, in one call
+            span, starts = groups
+            return _add_reduceat(qpos[span], starts, out=out)
         if out is None:
             q = qpos[self.ix.motor_qadr]  # fancy indexing: a copy
         else:
@@ -332,6 +337,34 @@ class TrueSensors:
 
 
 _new, _set = object.__new__, object.__setattr__
+
+
+def _joint_groups(motor: list[int], play: list[int]) -> tuple[slice, np.ndarray] | None:
+    """The qpos span and group starts that make ``add.reduceat`` the joint output angles.
+
+    When the joints' hinges fill one run of qpos in NAOqi order, each joint's motor hinge
+    followed by its play hinge (``play`` -1 without one), as the builder lays them out,
+    ``np.add.reduceat(qpos[span], starts)`` is per joint the motor angle alone or
+    ``motor + play``: the same sums as ``qpos[motor]`` with ``qpos[play]`` added, and a
+    one-element group is the element itself (a -0.0 stays -0.0). None for any other layout.
+    """
+    if not motor:
+        return None
+    lo = pos = motor[0]
+    starts = []
+    for m, p in zip(motor, play, strict=True):
+        if m != pos:
+            return None
+        starts.append(pos - lo)
+        pos += 1
+        if p >= 0:
+            if p != pos:
+                return None
+            pos += 1
+    return slice(lo, pos), np.array(starts, dtype=np.intp)
+
+
+_add_reduceat = np.add.reduceat
 
 
 def _slice_runs(rows: list[int], cols: list[int]) -> list[tuple[slice, slice]] | None:
