@@ -76,6 +76,43 @@ def test_measure_equals_imu_then_fsr_bit_for_bit(gap):
         np.testing.assert_array_equal(bits(fsr), bits(f_ref), err_msg=f"fsr {trial}")
 
 
+@pytest.mark.parametrize("gap", _gaps())
+def test_measure_flat_equals_imu_then_fsr_bit_for_bit(gap):
+    from naogait.sim.readings import measure_flat
+
+    fast = SensorErrors(gap, np.random.default_rng(8))
+    ref = SensorErrors(gap, np.random.default_rng(8))
+    if fast.usual is None:  # the presets without noise or ranges keep the general path
+        assert gap.imu.accel_step <= 0.0 or not gap.fsr.noise_std or not (
+            gap.imu.gyro_noise_std or gap.imu.accel_noise_std) or not (
+            math.isfinite(gap.imu.gyro_range) or math.isfinite(gap.imu.accel_range))
+        return
+    rng = np.random.default_rng(9)
+    for trial in range(400):
+        w = rng.normal(0.0, 3.0, 3)
+        a = rng.normal([0.0, 0.0, 9.81], 15.0)
+        f = rng.uniform(-1.0, 30.0, 8)
+        if trial % 3 == 0:
+            w[rng.integers(3)] = rng.choice(SPECIALS)
+            a[rng.integers(3)] = rng.choice(SPECIALS)
+            f[rng.integers(8)] = rng.choice(SPECIALS)
+            f[rng.integers(8)] = fast.fsr_deadband[0]
+        if trial % 7 == 0:  # on the accelerometer's rounding ties and the ranges
+            a[rng.integers(3)] = (rng.integers(-20, 20) + 0.5) * gap.imu.accel_step
+            w[rng.integers(3)] = gap.imu.gyro_range * rng.choice([1.0, -1.0, 2.0])
+        g_ref, a_ref = ref.imu(w.copy(), a.copy())  # the array formulas, then their noise
+        f_ref = ref.fsr(f.copy())
+        out = measure_flat(fast.usual, fast.rng, [*w.tolist(), *a.tolist()], f.tolist())
+        np.testing.assert_array_equal(bits(out), bits([*g_ref, *a_ref, *f_ref]),
+                                      err_msg=f"trial {trial}")
+
+
+def test_measure_flat_is_used_by_the_noisy_presets():
+    for gap in (thesis(), harsh()):
+        assert SensorErrors(gap, np.random.default_rng(0)).usual is not None
+    assert SensorErrors(ideal(), np.random.default_rng(0)).usual is None
+
+
 def _board_reference(angles, gyro, accel, tau, dt):
     """The complementary filter of naogait.sim.imu_board's docstring, with numpy arrays."""
     acc = np.array([math.atan2(accel[1], accel[2]),

@@ -40,6 +40,7 @@ import numpy as np
 
 from naogait.errors import InvalidInput
 from naogait.physics import GRAVITY
+from naogait.sim.readings import usual_constants
 
 _DEG = math.pi / 180.0
 
@@ -454,6 +455,12 @@ class SensorErrors:
         self._fsr_gain = self.fsr_gain.tolist()
         self._fsr_deadband = self.fsr_deadband.tolist()
         self._n_noise = (6 if self._imu_noise else 0) + (8 if fsr.noise_std else 0)
+        #: The constants of :func:`naogait.sim.readings.measure_flat` where it applies (noise
+        #: on both, finite IMU ranges, a quantised accelerometer), else None.
+        self.usual = (usual_constants(
+            self._imu_gain, self._imu_offset, self._imu_noise_std, self._imu_range,
+            imu.accel_step, self._fsr_gain, self._fsr_deadband, fsr.noise_std, fsr.range_max)
+            if self._n_noise == 14 and self._clip_imu and imu.accel_step > 0.0 else None)
 
     def imu(self, gyro_true: np.ndarray, accel_true: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Measured gyro [rad/s] and accelerometer [m/s^2] from the true values.

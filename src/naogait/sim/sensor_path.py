@@ -33,6 +33,7 @@ from naogait.model.transforms import roll_pitch
 from naogait.signals import N_FSR, N_JOINTS, NORMAL_TEMPERATURES, SensorFrame
 from naogait.sim.gap import DelayLine, RealityGap, SensorErrors, quantize
 from naogait.sim.imu_board import ImuBoardFilter
+from naogait.sim.readings import measure_flat
 from naogait.sim.sensors import FootContact, TrueSensors
 
 #: Where a frame's fields are in the array of one cycle's readings (see the module docstring).
@@ -90,12 +91,18 @@ class SensorPath:
         joints = values[:N_JOINTS]
         tr.joint_positions(d, out=joints)
         quantize(joints, self.gap.servo.encoder_resolution, out=joints)
-        gyro, accel, fsr = self.errors.measure(tr.imu_values(d), contacts.fsr.tolist())
-        if self._board is None:
-            angles = roll_pitch(tr.torso_rotation(d))
+        errors = self.errors
+        usual = errors.usual
+        if usual is not None:  # gyro, accel, FSRs as one list, each element written out
+            measured = measure_flat(usual, errors.rng, tr.imu_values(d), contacts.fsr.tolist())
         else:
-            angles = self._board.update_floats(*gyro, *accel)
-        values[_GYRO:] = [*gyro, *accel, *fsr, *angles]
+            gyro, accel, fsr = errors.measure(tr.imu_values(d), contacts.fsr.tolist())
+            measured = [*gyro, *accel, *fsr]
+        if self._board is None:
+            measured += roll_pitch(tr.torso_rotation(d))
+        else:
+            measured += self._board.update_floats(*measured[:6])
+        values[_GYRO:] = measured
         values.setflags(write=False)
         values = self._line.push(values)  # the delay line keeps arrays that nothing writes
         frame = _frame(time, values)
