@@ -129,6 +129,21 @@ def test_the_fast_record_is_the_dataclass_record(walk) -> None:
             _ = tel.no_such_field
 
 
+def test_references_are_the_com_and_zmp_reference_vectors(walk) -> None:
+    kept, at_cycle = walk
+    for tel, then in zip(kept, at_cycle, strict=True):
+        fresh = copy.copy(tel)  # unread vectors (a shallow copy keeps only what was read)
+        for key in ("_vector", "com", "zmp_ref"):
+            vars(fresh).pop(key, None)
+        refs = fresh.references()
+        assert "_vector" not in vars(fresh)  # read without building the vectors
+        ref = [*then["com"].tolist(), *then["zmp_ref"].tolist()]
+        assert np.array(refs).tobytes() == np.array(ref).tobytes()
+        assert all(type(v) is float for v in refs)
+    built = WalkTelemetry(**_fields(kept[-1]))  # a record of __init__: from its vectors
+    assert built.references() == tuple([*built.com.tolist(), *built.zmp_ref.tolist()])
+
+
 def test_the_vectors_hold_the_cycles_values() -> None:
     """The numpy formulas of the stage before, against the record's fields."""
     model = NaoModel.default()

@@ -304,6 +304,32 @@ def test_run_log_row_from_whole_arrays_equals_the_row_from_the_fields(walked):
         np.testing.assert_array_equal(bits(a[key]), bits(b[key]))
 
 
+def test_run_log_row_with_the_engines_references_equals_the_row_from_the_vectors():
+    from naogait.engine import WalkEngine
+    from naogait.model import NaoModel
+    from naogait.sim import walk_config_for
+    from naogait.sim.result import RunLog
+
+    class Vectors:  # a telemetry with only the protocol's fields (no references())
+        def __init__(self, tel):
+            self.com, self.zmp_ref, self.support = tel.com, tel.zmp_ref, tel.support
+
+    model = NaoModel.default()
+    engine = WalkEngine(model, walk_config_for("thesis"))
+    sim = Simulation(model, preset="thesis", seed=0, period=engine.period)
+    loop = sim.start_run(engine, 1.0, command=(0.1, 0.0, 0.0))
+    loop.run_until(0.8)
+    frame = sim.sensor_frame()
+    cmd = engine.tick(frame)
+    fast, slow = RunLog(1, sim), RunLog(1, sim)
+    fast.record(0, frame, cmd, np.zeros(3), engine.telemetry)
+    slow.record(0, frame, cmd, np.zeros(3), Vectors(engine.telemetry))
+    a, b = fast.arrays(), slow.arrays()
+    assert np.isfinite(a["com_ref"]).all() and np.isnan(a["zmp_ref"][:, 2]).all()
+    for key in a:
+        np.testing.assert_array_equal(bits(a[key]), bits(b[key]))
+
+
 def _joints_by_fancy_indexing(qpos, motor, play):
     """The joint output angles as :meth:`TrueSensors.joint_positions` formed them before."""
     motor, play = np.asarray(motor), np.asarray(play)

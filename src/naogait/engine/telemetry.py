@@ -163,6 +163,18 @@ class WalkTelemetry:
     heading_correction: float = 0.0
     path: PathProgress | None = None
 
+    def references(self) -> tuple[float, float, float, float, float]:
+        """The CoM reference (x, y, z) and the ZMP reference (x, y) [m] as five floats.
+
+        The values of ``com`` and ``zmp_ref``, read from the stage's floats where the record
+        has them, so that a backend logging them each cycle does not build the vectors.
+        """
+        floats = self.__dict__.get("_floats")
+        if floats is None:
+            return (*self.com.tolist(), *self.zmp_ref.tolist())  # type: ignore[return-value]
+        return (float(floats[0]), float(floats[1]), float(floats[2]), float(floats[9]),
+                float(floats[10]))
+
     def __getattr__(self, name: str) -> Any:
         """A sole field of a record of :class:`TelemetryStage`, on its first read.
 

@@ -231,6 +231,7 @@ class RunLog:
         self._no_frame = np.full(self._frame_width, np.nan)
         self._no_telemetry = np.full(6, np.nan)
         self._nan = np.full(1, np.nan)
+        self._refs = np.full(6, np.nan)  # the references' columns, filled each cycle
         self._bind_views()
 
     def _bind_views(self) -> None:
@@ -290,7 +291,13 @@ class RunLog:
         parts += self._state  # torso position, torso rotation
         parts += self._soles  # the soles' zz (left, right), their positions (left, right)
         if telemetry is not None:  # the ZMP reference's z stays NaN
-            parts += (telemetry.com, telemetry.zmp_ref, self._nan)
+            references = getattr(type(telemetry), "references", None)
+            if references is not None:  # the engine's floats, without its vectors
+                refs = self._refs
+                refs[:5] = references(telemetry)
+                parts.append(refs)
+            else:
+                parts += (telemetry.com, telemetry.zmp_ref, self._nan)
         else:
             parts.append(self._no_telemetry)
         parts += self._mj_state
