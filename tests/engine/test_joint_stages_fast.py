@@ -36,6 +36,12 @@ def test_sole_in_ground_is_the_matrix_product_bit_for_bit() -> None:
     for roll, pitch in rng.uniform(-0.6, 0.6, (500, 2)):
         fast = sole_in_ground(roll, pitch)
         assert fast.tobytes() == (rot_y(pitch) @ rot_x(roll)).tobytes()
+    for roll, pitch in [(0.0, -0.0), (-0.0, 0.0), (-0.0, -0.0), (1e-300, -1e-300)]:
+        # the signs of zero entries: those of the entries as written before (the matrix
+        # product adds +0.0 terms)
+        cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+        before = np.array(((cp, sp * sr, sp * cr), (0.0, cr, -sr), (-sp, cp * sr, cp * cr)))
+        assert sole_in_ground(roll, pitch).tobytes() == before.tobytes()
 
 
 def test_the_swing_tilt_is_the_roll_and_pitch_of_eq_1_bit_for_bit() -> None:
@@ -45,8 +51,10 @@ def test_the_swing_tilt_is_the_roll_and_pitch_of_eq_1_bit_for_bit() -> None:
     legs = FastLegKinematics(model, np.zeros(26))
     stage = SwingLevellingStage(SwingLevelling(), legs)
     rng = np.random.default_rng(2)
+    specials = [(0.0, 0.0), (-0.0, -0.0), (0.0, -0.0), (-0.0, 0.3), (0.3, 0.0),
+                (math.pi / 2, 0.0), (0.0, math.pi / 2), (-1e-300, 1e-300)]
     for k in range(300):
-        roll, pitch = rng.uniform(-0.3, 0.3, 2)
+        roll, pitch = specials[k] if k < len(specials) else rng.uniform(-0.3, 0.3, 2)
         attitude = SimpleNamespace(roll=roll, pitch=pitch, valid=True)
         joints = rng.uniform(-0.5, 0.5, 26)
         support_torso = _rotation(rng)
@@ -58,6 +66,11 @@ def test_the_swing_tilt_is_the_roll_and_pitch_of_eq_1_bit_for_bit() -> None:
         expected = roll_pitch(rot_y(pitch) @ rot_x(roll) @ support_torso
                               @ np.array(r).reshape(3, 3))  # fmt: skip
         assert stage._swing_tilt(record, swing) == expected
+    twin = copy.deepcopy(stage)  # a copy's buffers are its own, its flat views view them
+    for ground, ground_entries, sole, sole_entries in (twin._factors, stage._factors):
+        assert np.shares_memory(ground, ground_entries) and np.shares_memory(sole, sole_entries)
+    assert not np.shares_memory(twin._factors[0], stage._factors[0])
+    assert twin._swing_tilt(record, swing) == stage._swing_tilt(record, swing) == expected
     joints[LEG_JOINT_INDEX["left"][3]] = math.nan
     assert stage._swing_tilt(record, "left") is None
 

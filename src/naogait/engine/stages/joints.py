@@ -129,6 +129,21 @@ class SwingLevellingStage(Stage):
         self._legs = legs
         # the six leg angles hip to ankle of a joint vector (as a list)
         self._leg_angles = {side: operator.itemgetter(*LEG_JOINT_INDEX[side]) for side in SIDES}
+        self._bind_factors()
+
+    def _bind_factors(self) -> None:
+        """Eq. (1)'s outer factors: two 3x3 buffers and their flat views, written each cycle."""
+        ground, sole = np.empty((3, 3)), np.empty((3, 3))
+        self._factors = (ground, ground.reshape(9), sole, sole.reshape(9))
+
+    def __getstate__(self) -> dict[str, object]:
+        """The stage without its buffers (a copied view would no longer view its buffer)."""
+        return {k: v for k, v in self.__dict__.items() if k != "_factors"}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore a copied stage with buffers of its own."""
+        self.__dict__.update(state)
+        self._bind_factors()
 
     def reset(self, record: Any) -> None:
         """Forget the learnt offsets."""
@@ -170,10 +185,14 @@ class SwingLevellingStage(Stage):
         if not all(map(math.isfinite, q)):
             return None
         _, r, _ = self._legs.leg(swing, q)  # R_torso_sole of the swing leg, row-major
-        rotation = sole_in_ground(attitude.roll, attitude.pitch) @ rot @ np.array(r).reshape(3, 3)
+        # sole_in_ground() @ rot @ R_torso_sole, the factors written into two buffers in
+        # place of two new arrays (the same products of the same entries)
+        ground, ground_entries, sole, sole_entries = self._factors
+        ground_entries[:] = _sole_in_ground_entries(attitude.roll, attitude.pitch)
+        sole_entries[:] = r
+        r20, r21, r22 = (ground @ rot @ sole)[2].tolist()
         # roll_pitch(rotation), written out (the estimator's convention)
-        return (math.atan2(float(rotation[2, 1]), float(rotation[2, 2])),
-                math.asin(max(-1.0, min(1.0, -float(rotation[2, 0])))))
+        return math.atan2(r21, r22), math.asin(max(-1.0, min(1.0, -r20)))
 
 
 def sole_in_ground(roll: float, pitch: float) -> np.ndarray:
@@ -183,9 +202,15 @@ def sole_in_ground(roll: float, pitch: float) -> np.ndarray:
     one of them, or 0), so the entries are those of ``rot_y(pitch) @ rot_x(roll)`` bit for
     bit (tested), without two matrices and a matrix product.
     """
+    e = _sole_in_ground_entries(roll, pitch)
+    return np.array((e[0:3], e[3:6], e[6:9]))
+
+
+def _sole_in_ground_entries(roll: float, pitch: float) -> tuple[float, ...]:
+    """The entries of :func:`sole_in_ground`, row-major (9 floats)."""
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
-    return np.array(((cp, sp * sr, sp * cr), (0.0, cr, -sr), (-sp, cp * sr, cp * cr)))
+    return (cp, sp * sr, sp * cr, 0.0, cr, -sr, -sp, cp * sr, cp * cr)
 
 
 class JointCommandStage(Stage):
