@@ -26,6 +26,19 @@ def test_controller_configurations_report_what_they_set():
         controller_config("closed_loop")
 
 
+def test_the_experiments_run_the_thesis_swing_and_the_engine_its_own():
+    from naogait.engine import WalkConfig
+    from naogait.walk.swing import SwingConfig
+
+    thesis = SwingConfig()  # 4.4: 20 mm, the horizontal motion done by 90 % of the step
+    assert (thesis.step_height, thesis.horizontal_end_fraction) == (0.02, 0.9)
+    for name in ("open_loop", "am", "am_timing", "am_timing_step"):
+        assert controller_config(name)[0].swing == thesis
+    engine = WalkConfig().swing
+    assert (engine.step_height, engine.horizontal_end_fraction) == (0.025, 0.85)
+    assert engine.apex_fraction == thesis.apex_fraction
+
+
 def test_probe_reads_the_engine_telemetry():
     # The probe records, per cycle, the telemetry's estimated sole tilt, its planned
     # odometry, whether the step-timing controller delayed the exchange and whether the

@@ -71,19 +71,23 @@ def test_the_stance_gives_the_hip_width(model) -> None:
     assert odo.support_pose.y == pytest.approx(2.0 + math.cos(0.5) * width, abs=1e-9)
 
 
-# Largest share of the plan's error left in the measured odometry. On seeds 0-3 (12 s, thesis
-# preset) it was 0.20-0.41 forward and 0.34-0.57 sideways (slipping stance feet, which the
-# encoders cannot see, make most of the sideways error): a last-bit change in the engine
-# moves seed 0 sideways from 0.50 to 0.52, so the sideways bound sits above that spread.
+# Largest share of the plan's error left in the measured odometry, with the thesis' swing
+# (``THESIS_SWING``: with the engine's own swing the robot walks closer to the plan, and the
+# plan's error forward is 8 cm instead of the 20 % of the distance this test is about). On
+# seeds 0-3 (12 s, thesis preset) it was 0.20-0.41 forward and 0.34-0.57 sideways (slipping
+# stance feet, which the encoders cannot see, make most of the sideways error): a last-bit
+# change in the engine moves seed 0 sideways from 0.50 to 0.52, so the sideways bound sits
+# above that spread.
 @pytest.mark.parametrize(("command", "share"), [((0.15, 0.0, 0.0), 0.5), ((0.0, 0.05, 0.0), 0.75)])
 def test_in_the_simulation_it_sees_the_longer_steps_the_plan_does_not(command, share) -> None:
     # physics as the reference: the simulator's true torso displacement (thesis, seed 0)
     pytest.importorskip("mujoco")
     from naogait.engine import WalkConfig, WalkEngine
+    from naogait.engine.config import THESIS_SWING
     from naogait.sim import Simulation, walk_config_for
 
     model = NaoModel.default()
-    engine = WalkEngine(model, walk_config_for("thesis", WalkConfig()))
+    engine = WalkEngine(model, walk_config_for("thesis", WalkConfig(swing=THESIS_SWING)))
     result = Simulation(model, preset="thesis", seed=0).run(engine, 12.0, command=command)
     assert not result.fell
     t = engine.telemetry

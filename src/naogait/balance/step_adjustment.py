@@ -102,9 +102,14 @@ class StepAdjustmentConfig:
         retarget_end: Step phase after which the target is no longer changed [-]; the swing's
             horizontal motion ends at 0.9 of the step (thesis 4.4), and a later target
             would have to be reached in too short a time.
-        slowdown_distance: An adjustment larger than this slows the walk [m]; 30 mm, chosen
-            as twice the 15 mm round deadband the first design had, and kept with the ZMP
-            margins (slowing down or not: 32 against 34 falls, training seeds 0-5).
+        slowdown_distance: An adjustment larger than this slows the walk [m]; 60 mm: above
+            what the undisturbed gait adjusts walking fast (training seeds 0-5, 20 s walks:
+            no step beyond 10 mm at 0.1 m/s or less, 1 % of the steps beyond 30 mm at
+            0.2 m/s, but 15 % beyond 30 mm and 5 % beyond 60 mm at 0.25 m/s), so that a fast
+            walk is not slowed by its own gait. 30 mm before (twice the 15 mm round deadband
+            of the first design): on the training seeds 0-9 at 0.25 m/s forward, 1 of 10
+            walks kept 80 % of the commanded distance against 9 with 60 mm, and the 1.5 N s
+            pushes in 8 directions survived 177 against 174 of 240.
         slowdown_factor: Command scale right after such an adjustment [-]; 0.3.
         slowdown_recovery: Time over which the scale returns to 1 [s]; 2 s, eight steps.
     """
@@ -112,7 +117,7 @@ class StepAdjustmentConfig:
     gain: float = 1.0
     zmp_reach: float = 0.5
     retarget_end: float = 0.6
-    slowdown_distance: float = 0.03
+    slowdown_distance: float = 0.06
     slowdown_factor: float = 0.3
     slowdown_recovery: float = 2.0
 

@@ -58,6 +58,22 @@ class StiffnessConfig:
     upper_body: float = UPPER_BODY_STIFFNESS
 
 
+#: The engine's swing: 25 mm high, its horizontal motion done by 85 % of the step (the
+#: thesis' :class:`~naogait.walk.swing.SwingConfig` is 20 mm and 90 %). On the identified
+#: robot the swing foot leaves the floor late and lands early (in the air 0.155 s of a
+#: 0.25 s step walking sideways at 0.1 m/s, training seed 0): what the horizontal motion
+#: still had to do after the touchdown was lost, and a sideways step landed 17 mm short of
+#: its 47 mm opening. Chosen on the training seeds 0-9 (``docs/balance-design.md``
+#: section 11): 60 walks of 30 s at six commands (forward 0.2 and 0.25 m/s, backward 0.15,
+#: sideways 0.1, turning 0.5 rad/s and a mixed command, the legs' reach as the command
+#: limits) passed 50 times against 36 with the thesis' swing (3 falls each), and the
+#: 1.5 N s pushes in 8 directions (240 walks) were survived 176 times against 174.
+ENGINE_SWING = SwingConfig(step_height=0.025, horizontal_end_fraction=0.85)
+#: The thesis' swing (4.4: 20 mm, the horizontal motion done by 90 % of the step), which the
+#: experiments run.
+THESIS_SWING = SwingConfig()
+
+
 @dataclass(frozen=True)
 class WalkConfig:
     """Everything the engine can tune: the feature switches and one frozen config per stage.
@@ -116,11 +132,14 @@ class WalkConfig:
             (:func:`naogait.walk.speed_limits.derived_command_limits`: 0.28 m/s forward and
             backward, 0.14 m/s sideways and 0.5 rad/s at the 0.25 s step). The default is
             the thesis' best walks (:class:`~naogait.walk.command.CommandLimits`): on the
-            identified robot the gait falls well inside the legs' reach (training seeds
-            0-4, 15 s: backward 4 falls in 5 at 0.12 m/s, none at 0.10; sideways 2 in 5
-            at 0.14 m/s; forward 1 in 5 at 0.28 m/s), so the reach is not yet the limit.
+            identified robot the gait falls well inside the legs' reach (held-out seeds
+            10-29, 30 s, the engine's defaults: forward at 0.28 m/s 11 of 20 walks kept
+            80 % of the distance and 4 fell, against 18 and 2 at 0.2 m/s; sideways at
+            0.14 m/s none, covering about 55 %; backward at 0.2 m/s 19 of 20,
+            ``docs/balance-design.md`` section 11), so the reach is not yet the limit.
         footsteps: Footstep planner.
-        swing: Swing-foot trajectory.
+        swing: Swing-foot trajectory; :data:`ENGINE_SWING` (the thesis' shape is
+            ``SwingConfig()``, which the experiments run).
         mpc: CoM MPC.
         posture: CoM height and torso orientation.
         stiffness: Joint stiffness.
@@ -153,7 +172,7 @@ class WalkConfig:
     swing_levelling: bool = True
     command: CommandLimits | None = field(default_factory=CommandLimits)
     footsteps: FootstepConfig = field(default_factory=FootstepConfig)
-    swing: SwingConfig = field(default_factory=SwingConfig)
+    swing: SwingConfig = ENGINE_SWING
     mpc: MpcConfig = field(default_factory=MpcConfig)
     posture: PostureConfig = field(default_factory=PostureConfig)
     stiffness: StiffnessConfig = field(default_factory=StiffnessConfig)

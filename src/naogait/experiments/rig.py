@@ -104,7 +104,10 @@ def controller_config(controller: str, step_duration: float | None = None
     are off in all four (the heading hold, :mod:`naogait.balance.heading`; the servo-compliance
     feed-forward, :mod:`naogait.walk.compliance`; the gyro damping,
     :mod:`naogait.balance.gyro_damping`; the swing-foot levelling,
-    :mod:`naogait.balance.swing_levelling`): the experiments reproduce the thesis' system, whose
+    :mod:`naogait.balance.swing_levelling`), and the swing has the thesis' shape
+    (:data:`~naogait.engine.config.THESIS_SWING`, not the engine's
+    :data:`~naogait.engine.config.ENGINE_SWING`): the
+    experiments reproduce the thesis' system, whose
     open loop is the gait the plant identification measures (``naogait identify``).
 
     Args:
@@ -121,8 +124,10 @@ def controller_config(controller: str, step_duration: float | None = None
 
     if controller not in _SWITCHES:
         raise InvalidInput(f"controller must be one of {tuple(_SWITCHES)}, got {controller!r}")
+    from naogait.engine.config import THESIS_SWING
+
     switches = dict(_SWITCHES[controller])
-    config = WalkConfig(**switches)
+    config = WalkConfig(**switches, swing=THESIS_SWING)
     if step_duration is not None:
         config = dataclasses.replace(
             config, footsteps=dataclasses.replace(config.footsteps, step_duration=step_duration))
