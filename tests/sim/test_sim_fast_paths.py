@@ -351,9 +351,10 @@ def test_joint_groups_reduceat_equals_motor_plus_play_bit_for_bit(walked):
         if trial % 3 == 0:  # special values in random places
             at = rng.choice(nq, 12, replace=False)
             qpos[at] = rng.choice(SPECIALS, 12)
-        ref = _joints_by_fancy_indexing(qpos, motor, play)
-        out = np.full(26, np.nan)
-        got = np.add.reduceat(qpos[span], starts, out=out)
+        with np.errstate(invalid="ignore"):  # inf - inf among the special values
+            ref = _joints_by_fancy_indexing(qpos, motor, play)
+            out = np.full(26, np.nan)
+            got = np.add.reduceat(qpos[span], starts, out=out)
         assert got is out
         np.testing.assert_array_equal(bits(out), bits(ref))
     # and through the reader, new array and buffer alike
