@@ -22,6 +22,12 @@ Seeds default to the held-out 10-29 (choices were made on 0-9). Usage::
     python benchmarks/step_adjustment.py pushes --preset harsh --seeds 10-29
     python benchmarks/step_adjustment.py ball --energies 1,1.89,2.5,3,4
     python benchmarks/step_adjustment.py recovery --seed 2 --out docs/step-adjustment
+    python benchmarks/step_adjustment.py speeds --reach-limits --commands "0.2,0,0;0,0.1,0" \
+        --set swing.step_height=0.02 --set swing.horizontal_end_fraction=0.9
+
+``--commands`` replaces the speed targets by other commands; ``--set path=value`` (repeated)
+overrides one engine setting, e.g. the thesis' swing and the 30 mm slowdown of
+``docs/balance-design.md`` section 11's "before".
 
 ``recovery`` walks one push with the adjustment on and off (same robot, same push) and
 writes the video of the adjusted walk and a figure of the true capture point against the
@@ -31,6 +37,7 @@ support polygon through the recovery.
 from __future__ import annotations
 
 import argparse
+import ast
 import dataclasses
 import json
 import math
@@ -61,14 +68,31 @@ def seeds_arg(text: str) -> list[int]:
     return [int(v) for v in text.split(",")]
 
 
+def set_arg(text: str) -> tuple[str, object]:
+    """``path=value``: a dotted WalkConfig field and a Python literal."""
+    path, _, value = text.partition("=")
+    if not path or not value:
+        raise argparse.ArgumentTypeError(f"expected path=value, got {text!r}")
+    return path, ast.literal_eval(value)
+
+
+def _replaced(obj, path: list[str], value):
+    if len(path) == 1:
+        return dataclasses.replace(obj, **{path[0]: value})
+    return dataclasses.replace(obj, **{path[0]: _replaced(getattr(obj, path[0]), path[1:],
+                                                          value)})
+
+
 def _engine(preset: str, adjust: bool, seed: int, scene=None, reach_limits: bool = False,
-            pitch_gain: float | None = None):
+            pitch_gain: float | None = None, sets: tuple = ()):
     from naogait.engine import WalkEngine
     from naogait.model import NaoModel
     from naogait.sim import Simulation, walk_config_for
 
     model = NaoModel.default()
     config = dataclasses.replace(walk_config_for(preset), step_adjustment=adjust)
+    for path, value in sets:
+        config = _replaced(config, path.split("."), value)
     if pitch_gain is not None:  # the swing sole's pitch feedback (swing_levelling eq. (3))
         config = dataclasses.replace(config, swing_levelling_control=dataclasses.replace(
             config.swing_levelling_control, pitch_gain=pitch_gain))
@@ -82,7 +106,8 @@ def _engine(preset: str, adjust: bool, seed: int, scene=None, reach_limits: bool
 def speed_walk(job: dict) -> dict:
     """30 s at one command: fell, and the progress from the first step."""
     engine, sim = _engine(job["preset"], job["adjust"], job["seed"],
-                          reach_limits=job["reach_limits"], pitch_gain=job.get("pitch_gain"))
+                          reach_limits=job["reach_limits"], pitch_gain=job.get("pitch_gain"),
+                          sets=job.get("sets", ()))
     command = tuple(job["command"])
     duration = job["duration"]
     track: dict = {"start": None, "yaw": 0.0, "last": None}
@@ -121,7 +146,7 @@ def speed_walk(job: dict) -> dict:
 def _lead_in(job: dict, duration: float):
     """The walk of ``job`` up to the disturbance, shared by every disturbance of the job."""
     engine, sim = _engine(job["preset"], job["adjust"], job["seed"],
-                          pitch_gain=job.get("pitch_gain"))
+                          pitch_gain=job.get("pitch_gain"), sets=job.get("sets", ()))
     run = sim.start_run(engine, duration, command=[(0.0, None), (LEAD_IN, (job["vx"], 0.0, 0.0))],
                         stop_after_fall=0.0)  # fmt: skip
     run.run_until(LEAD_IN + PUSH_AFTER)
@@ -257,6 +282,10 @@ def main() -> None:
     parser.add_argument("--pitch-gain", type=float, default=None,
                         help="the swing sole's pitch feedback gain (0: off; default: the "
                              "engine's)")
+    parser.add_argument("--commands", default=None,
+                        help='speeds: "vx,vy,vt;..." instead of the targets')
+    parser.add_argument("--set", dest="sets", type=set_arg, action="append", default=[],
+                        help="override an engine setting: path=value (repeatable)")
     parser.add_argument("--json", type=Path)
     parser.add_argument("--seed", type=int, default=2, help="recovery: the robot")
     parser.add_argument("--vx", type=float, default=0.1, help="recovery: speed [m/s]")
@@ -272,11 +301,13 @@ def main() -> None:
     for adjust in (False, True):
         label = "step adjustment " + ("on" if adjust else "off")
         if args.part == "speeds":
-            for name, command in SPEEDS.items():
+            speeds = SPEEDS if args.commands is None else {
+                c: tuple(float(v) for v in c.split(",")) for c in args.commands.split(";")}
+            for name, command in speeds.items():
                 jobs = [{"preset": args.preset, "adjust": adjust, "seed": s,
                          "command": command, "duration": args.duration,
-                         "reach_limits": args.reach_limits, "pitch_gain": args.pitch_gain}
-                        for s in args.seeds]  # fmt: skip
+                         "reach_limits": args.reach_limits, "pitch_gain": args.pitch_gain,
+                         "sets": args.sets} for s in args.seeds]  # fmt: skip
                 res = run_all(speed_walk, jobs, args.jobs)
                 out += res
                 rows.append((label, name, f"{sum(r['passed'] for r in res)}/{len(res)}",
@@ -286,7 +317,8 @@ def main() -> None:
             for mode, vx in MODES.items():
                 jobs = [{"preset": args.preset, "adjust": adjust, "seed": s, "vx": vx,
                          "impulse": PUSH_IMPULSE, "directions": DIRECTIONS,
-                         "pitch_gain": args.pitch_gain} for s in args.seeds]  # fmt: skip
+                         "pitch_gain": args.pitch_gain, "sets": args.sets}
+                        for s in args.seeds]  # fmt: skip
                 res = [r for walks in run_all(push_walk, jobs, args.jobs) for r in walks]
                 out += res
                 for direction in DIRECTIONS:
@@ -299,8 +331,8 @@ def main() -> None:
             energies = [float(e) for e in args.energies.split(",")]
             for mode, vx in (("on the spot", 0.0), ("forward 0.12 m/s", 0.12)):
                 jobs = [{"preset": args.preset, "adjust": adjust, "seed": s, "vx": vx,
-                         "energies": energies, "pitch_gain": args.pitch_gain}
-                        for s in args.seeds]  # fmt: skip
+                         "energies": energies, "pitch_gain": args.pitch_gain,
+                         "sets": args.sets} for s in args.seeds]  # fmt: skip
                 res = [r for walks in run_all(ball_walk, jobs, args.jobs) for r in walks]
                 out += res
                 for energy in energies:
