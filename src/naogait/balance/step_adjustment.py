@@ -100,8 +100,8 @@ class StepAdjustmentConfig:
             adjustment, and none where the walk without it had none; 0.3 gave 32, with
             falls on the spot that the walk without it survived.
         retarget_end: Step phase after which the target is no longer changed [-]; the swing's
-            horizontal motion ends at 0.9 of the step (thesis 4.4), and a later target
-            would have to be reached in too short a time.
+            horizontal motion ends at 0.85 of the step (the engine's swing; 0.9 in the
+            thesis' 4.4), and a later target would have to be reached in too short a time.
         slowdown_distance: An adjustment larger than this slows the walk [m]; 60 mm: above
             what the undisturbed gait adjusts walking fast (training seeds 0-5, 20 s walks:
             no step beyond 10 mm at 0.1 m/s or less, 1 % of the steps beyond 30 mm at

@@ -138,8 +138,8 @@ class WalkConfig:
             0.14 m/s none, covering about 55 %; backward at 0.2 m/s 19 of 20,
             ``docs/balance-design.md`` section 11), so the reach is not yet the limit.
         footsteps: Footstep planner.
-        swing: Swing-foot trajectory; :data:`ENGINE_SWING` (the thesis' shape is
-            ``SwingConfig()``, which the experiments run).
+        swing: Swing-foot trajectory; :data:`ENGINE_SWING` (the experiments run the
+            thesis' shape, :data:`THESIS_SWING`).
         mpc: CoM MPC.
         posture: CoM height and torso orientation.
         stiffness: Joint stiffness.

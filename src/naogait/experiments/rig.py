@@ -106,9 +106,9 @@ def controller_config(controller: str, step_duration: float | None = None
     :mod:`naogait.balance.gyro_damping`; the swing-foot levelling,
     :mod:`naogait.balance.swing_levelling`), and the swing has the thesis' shape
     (:data:`~naogait.engine.config.THESIS_SWING`, not the engine's
-    :data:`~naogait.engine.config.ENGINE_SWING`): the
-    experiments reproduce the thesis' system, whose
-    open loop is the gait the plant identification measures (``naogait identify``).
+    :data:`~naogait.engine.config.ENGINE_SWING`): the experiments reproduce the thesis'
+    system, whose open loop is the gait the plant identification measures
+    (``naogait identify``).
 
     Args:
         controller: ``"open_loop"``, ``"am"``, ``"am_timing"`` or ``"am_timing_step"``.
