@@ -47,6 +47,8 @@ _VECTOR_FIELDS: dict[str, slice] = {
     "sole_tilt_rate": slice(19, 21), "am_shift": slice(21, 23), "step_offset": slice(23, 25),
     "capture_error": slice(25, 27),
 }  # fmt: skip
+#: Where :meth:`WalkTelemetry.references` reads the CoM and ZMP references.
+_COM, _ZMP_REF = _VECTOR_FIELDS["com"], _VECTOR_FIELDS["zmp_ref"]
 #: ``mode`` and ``closed_loop`` of a record by loop mode.
 _MODES: dict[LoopMode, tuple[str, bool]] = {mode: (mode.value, mode.closed) for mode in LoopMode}
 
@@ -172,8 +174,9 @@ class WalkTelemetry:
         floats = self.__dict__.get("_floats")
         if floats is None:
             return (*self.com.tolist(), *self.zmp_ref.tolist())  # type: ignore[return-value]
-        return (float(floats[0]), float(floats[1]), float(floats[2]), float(floats[9]),
-                float(floats[10]))
+        x, y, z = floats[_COM]
+        zx, zy = floats[_ZMP_REF]
+        return float(x), float(y), float(z), float(zx), float(zy)
 
     def __getattr__(self, name: str) -> Any:
         """A sole field of a record of :class:`TelemetryStage`, on its first read.
