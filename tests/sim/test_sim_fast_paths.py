@@ -54,20 +54,27 @@ def _gaps():
     return [gap, ideal(), harsh(), imu_only, fsr_only, one_range, tiny]
 
 
+def _true_readings(rng, trial: int, deadband: float):
+    """Random true gyro (3), accelerometer (3) and FSR loads (8); every third trial with
+    special values in random places and one FSR exactly at its dead band."""
+    w = rng.normal(0.0, 3.0, 3)
+    a = rng.normal([0.0, 0.0, 9.81], 15.0)
+    f = rng.uniform(-1.0, 30.0, 8)
+    if trial % 3 == 0:
+        w[rng.integers(3)] = rng.choice(SPECIALS)
+        a[rng.integers(3)] = rng.choice(SPECIALS)
+        f[rng.integers(8)] = rng.choice(SPECIALS)
+        f[rng.integers(8)] = deadband
+    return w, a, f
+
+
 @pytest.mark.parametrize("gap", _gaps())
 def test_measure_equals_imu_then_fsr_bit_for_bit(gap):
     fast = SensorErrors(gap, np.random.default_rng(7))
     ref = SensorErrors(gap, np.random.default_rng(7))
     rng = np.random.default_rng(3)
     for trial in range(300):
-        w = rng.normal(0.0, 3.0, 3)
-        a = rng.normal([0.0, 0.0, 9.81], 15.0)
-        f = rng.uniform(-1.0, 30.0, 8)
-        if trial % 3 == 0:
-            w[rng.integers(3)] = rng.choice(SPECIALS)
-            a[rng.integers(3)] = rng.choice(SPECIALS)
-            f[rng.integers(8)] = rng.choice(SPECIALS)
-            f[rng.integers(8)] = fast.fsr_deadband[0]
+        w, a, f = _true_readings(rng, trial, fast.fsr_deadband[0])
         g_ref, a_ref = ref.imu(w.copy(), a.copy())
         f_ref = ref.fsr(f.copy())
         g, acc, fsr = fast.measure([*w.tolist(), *a.tolist()], f.tolist())
@@ -89,14 +96,7 @@ def test_measure_flat_equals_imu_then_fsr_bit_for_bit(gap):
         return
     rng = np.random.default_rng(9)
     for trial in range(400):
-        w = rng.normal(0.0, 3.0, 3)
-        a = rng.normal([0.0, 0.0, 9.81], 15.0)
-        f = rng.uniform(-1.0, 30.0, 8)
-        if trial % 3 == 0:
-            w[rng.integers(3)] = rng.choice(SPECIALS)
-            a[rng.integers(3)] = rng.choice(SPECIALS)
-            f[rng.integers(8)] = rng.choice(SPECIALS)
-            f[rng.integers(8)] = fast.fsr_deadband[0]
+        w, a, f = _true_readings(rng, trial, fast.fsr_deadband[0])
         if trial % 7 == 0:  # on the accelerometer's rounding ties and the ranges
             a[rng.integers(3)] = (rng.integers(-20, 20) + 0.5) * gap.imu.accel_step
             w[rng.integers(3)] = gap.imu.gyro_range * rng.choice([1.0, -1.0, 2.0])
