@@ -37,7 +37,6 @@ support polygon through the recovery.
 from __future__ import annotations
 
 import argparse
-import ast
 import dataclasses
 import json
 import math
@@ -45,6 +44,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+from balance_design import apply_overrides, parse_value  # the benchmarks' --set, one parser
 
 #: Standing before the command [s], as the experiments' protocol.
 LEAD_IN = 1.5
@@ -69,18 +69,11 @@ def seeds_arg(text: str) -> list[int]:
 
 
 def set_arg(text: str) -> tuple[str, object]:
-    """``path=value``: a dotted WalkConfig field and a Python literal."""
+    """``path=value``: a dotted WalkConfig field and its value (``balance_design``'s parse)."""
     path, _, value = text.partition("=")
     if not path or not value:
         raise argparse.ArgumentTypeError(f"expected path=value, got {text!r}")
-    return path, ast.literal_eval(value)
-
-
-def _replaced(obj, path: list[str], value):
-    if len(path) == 1:
-        return dataclasses.replace(obj, **{path[0]: value})
-    return dataclasses.replace(obj, **{path[0]: _replaced(getattr(obj, path[0]), path[1:],
-                                                          value)})
+    return path, parse_value(value)
 
 
 def _engine(preset: str, adjust: bool, seed: int, scene=None, reach_limits: bool = False,
@@ -90,9 +83,8 @@ def _engine(preset: str, adjust: bool, seed: int, scene=None, reach_limits: bool
     from naogait.sim import Simulation, walk_config_for
 
     model = NaoModel.default()
-    config = dataclasses.replace(walk_config_for(preset), step_adjustment=adjust)
-    for path, value in sets:
-        config = _replaced(config, path.split("."), value)
+    config = apply_overrides(dataclasses.replace(walk_config_for(preset),
+                                                 step_adjustment=adjust), dict(sets))
     if pitch_gain is not None:  # the swing sole's pitch feedback (swing_levelling eq. (3))
         config = dataclasses.replace(config, swing_levelling_control=dataclasses.replace(
             config.swing_levelling_control, pitch_gain=pitch_gain))
