@@ -1,7 +1,8 @@
 """The per-cycle leg kinematics' fast paths against their references.
 
-- :func:`_nao_leg_chain` (the pitch joints chained in their plane) against the general
-  :func:`_leg_chain`: equal to rounding (1e-15), zeros of either sign included;
+- :func:`_nao_leg_chain` (the pitch joints chained in their plane; compiled or not, as the
+  model uses it) against the general :func:`_leg_chain`: equal to rounding (1e-15), zeros
+  of either sign included;
 - :meth:`FastLegKinematics.fresh_com_and_soles` against :meth:`~FastLegKinematics.com_and_soles`
   bit for bit, the memo untouched;
 - the one-entry memo of :class:`FastLegKinematics`: a repeat returns the same result, a
@@ -20,6 +21,10 @@ import pytest
 from naogait.model import JOINT_INDEX, NaoModel
 from naogait.model.joints import LEG_JOINT_INDEX, leg_angles
 from naogait.model.kinematics import FastLegKinematics, _leg_chain, _nao_leg_chain
+from naogait.native import kernels
+
+#: The chain the NAO's legs use: the compiled one where it is built.
+_NAO_CHAIN = _nao_leg_chain if kernels is None else kernels.nao_leg_chain
 
 
 def _bits(value: object) -> bytes:
@@ -57,7 +62,7 @@ def _flat(value: object) -> list[float]:
 def test_the_nao_chain_is_the_general_chain_to_rounding(legs: FastLegKinematics) -> None:
     for side in ("left", "right"):
         chain, params = legs._chains[side]
-        assert chain is _nao_leg_chain  # the shipped model has the NAO's offsets
+        assert chain is _NAO_CHAIN  # the shipped model has the NAO's offsets
         for q in _angle_sets(7, 3000):
             fast = _flat(chain(params, *q))
             reference = _flat(_leg_chain(legs._params[side], *q))
@@ -92,7 +97,7 @@ def test_a_model_without_the_nao_offsets_takes_the_general_chain(model: NaoModel
     other = replace(model, joints=joints, _cache={})
     legs = FastLegKinematics(other, np.zeros(26))
     assert legs._chains["left"][0] is _leg_chain
-    assert legs._chains["right"][0] is _nao_leg_chain
+    assert legs._chains["right"][0] is _NAO_CHAIN
 
 
 def test_the_memo_returns_the_same_result_and_recomputes_on_a_change(

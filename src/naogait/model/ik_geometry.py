@@ -47,6 +47,7 @@ from typing import NamedTuple
 from naogait.errors import ModelDataError
 from naogait.model.description import NaoDescription
 from naogait.model.joints import LEG_JOINTS, SIDES, other_side
+from naogait.native import kernels as _kernels
 
 #: A joint angle that passes its limit by less than this is clamped silently [rad]
 #: (rounding in the closed forms, not a real limit hit).
@@ -197,6 +198,10 @@ class _SideConstants(NamedTuple):
     hip_offset: tuple[float, float, float]  # swing hip minus support hip, torso frame [m]
     cos_phi_w: float
     sin_phi_w: float
+    #: The floats ``naogait._kernels.solve_legs_fast`` reads: ``lo_s``, ``hi_s``, ``lo_w``,
+    #: ``hi_w``, ``phi``, ``cos_phi``, ``sin_phi``, ``sigma``, ``hip_offset``, ``cos_phi_w``,
+    #: ``sin_phi_w``, thigh, tibia and foot height.
+    kernel_constants: tuple[float, ...]
 
 
 def _side_constants(geo: LegGeometry, support: str) -> _SideConstants:
@@ -208,11 +213,16 @@ def _side_constants(geo: LegGeometry, support: str) -> _SideConstants:
             swing = other_side(side)
             hs, hw = geo.hip_in_torso[side], geo.hip_in_torso[swing]
             phi, phi_w = geo.hyp_axis_angle[side], geo.hyp_axis_angle[swing]
+            offset = (hw[0] - hs[0], hw[1] - hs[1], hw[2] - hs[2])
+            floats = (phi, math.cos(phi), math.sin(phi), geo.roll_sign[side])
+            tail = (math.cos(phi_w), math.sin(phi_w))
+            kernel = tuple(float(v) for v in (
+                *geo.lower[side], *geo.upper[side], *geo.lower[swing], *geo.upper[swing],
+                *floats, *offset, *tail, geo.thigh, geo.tibia, geo.foot_height))
             cache[side] = _SideConstants(
                 geo.lower[side], geo.upper[side], geo.names[side], geo.lower[swing],
-                geo.upper[swing], geo.names[swing], phi, math.cos(phi), math.sin(phi),
-                geo.roll_sign[side], (hw[0] - hs[0], hw[1] - hs[1], hw[2] - hs[2]),
-                math.cos(phi_w), math.sin(phi_w))  # fmt: skip
+                geo.upper[swing], geo.names[swing], *floats, offset, *tail,
+                kernel)  # fmt: skip
         # frozen dataclass: a derived cache, not a field (equality and repr ignore it)
         object.__setattr__(geo, "_solve_constants", cache)
     return cache[support]
@@ -234,9 +244,19 @@ def solve_legs(geo: LegGeometry, support: str, hip: tuple[float, float, float],
 
     Returns:
         The eleven angles (support and swing HipYawPitch are equal) and what was clamped.
+
+    With the compiled kernels (:mod:`naogait.native`) the usual case, nothing clamped and
+    both knees within reach, is ``naogait._kernels.solve_legs_fast``, this function's
+    transcription (the same floats bit for bit); it declines every other case to the code
+    below.
     """
     (lo_s, hi_s, names_s, lo_w, hi_w, names_w, phi, cp, sp, sigma, (ox, oy, oz), cw,
-     sw) = _side_constants(geo, support)
+     sw, kernel_constants) = _side_constants(geo, support)
+    if _kernels is not None:
+        legs = _kernels.solve_legs_fast(kernel_constants, hip, torso, swing_ankle,
+                                        swing_normal)  # fmt: skip
+        if legs is not None:
+            return _new_tuple(GeometricSolution, (legs[0], legs[1], (), ()))
     thl, tbl, fh = geo.thigh, geo.tibia, geo.foot_height
     # the law of cosines' terms, as _knee_from_length computes them
     thl2, tbl2, two_thl_tbl = thl * thl, tbl * tbl, 2.0 * thl * tbl

@@ -34,6 +34,7 @@ from naogait.errors import InvalidInput, ModelDataError
 from naogait.model.description import NaoDescription
 from naogait.model.joints import JOINT_INDEX, JOINT_NAMES, LEG_JOINTS, SIDES, other_side
 from naogait.model.transforms import invert_pose, rpy_from_matrix
+from naogait.native import kernels as _kernels
 
 _FOOT_LINK = {"left": "LFoot", "right": "RFoot"}
 
@@ -509,7 +510,8 @@ def _chain_for(params: tuple[float, ...]) -> tuple[_Chain, tuple[float, ...]]:
 
     :func:`_nao_leg_chain` where the NAO's offsets allow it (HipRoll, HipPitch and AnkleRoll
     at the previous joint's origin, knee and ankle pitch offsets along z only, a hip origin
-    without a negative zero), else the general :func:`_leg_chain`.
+    without a negative zero), else the general :func:`_leg_chain`; the former compiled
+    (``naogait._kernels.nao_leg_chain``, the same floats) with :mod:`naogait.native`.
     """
     (px, py, pz, ay, az,
      o2x, o2y, o2z, o3x, o3y, o3z, o4x, o4y, o4z, o5x, o5y, o5z, o6x, o6y, o6z,
@@ -524,7 +526,7 @@ def _chain_for(params: tuple[float, ...]) -> tuple[_Chain, tuple[float, ...]]:
     nao = (px, py, pz, ay, az, -ay, -az, ay * ay, ay * az, az * az, o4z, o5z,
            mass * px, mass * py, mass * pz, k1x, k1y, k1z, k2x, k2y + k3y + k4y + k5y, k2z,
            k3x, k3z, m4, k4x, k4z, m5 + m6, k5x + k6x, k5z, k6y, k6z, fh)  # fmt: skip
-    return _nao_leg_chain, nao
+    return (_nao_leg_chain if _kernels is None else _kernels.nao_leg_chain), nao
 
 
 def _nao_leg_chain(params: tuple[float, ...], q1: float, q2: float, q3: float, q4: float,

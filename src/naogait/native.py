@@ -1,0 +1,43 @@
+"""The compiled kernels of :mod:`naogait._kernels`, when they are built and allowed.
+
+``naogait._kernels`` is an optional C extension (``setup.py``) with bit-identical
+transcriptions of two pure-Python float kernels, the leg forward kinematics
+(:func:`naogait.model.kinematics._nao_leg_chain`) and the usual case of the IK's closed form
+(:func:`naogait.model.ik_geometry.solve_legs`). The Python functions stay the reference and
+the fallback: :data:`kernels` is ``None`` when the extension was not built (no C compiler or
+Python headers at install time) or when the environment sets ``NAOGAIT_PURE_PYTHON`` to
+anything but ``""`` or ``"0"`` (read once, at import), and every caller then runs its
+Python function. Both paths give the same numbers bit for bit (tested), so the choice
+changes only the speed.
+"""
+
+from __future__ import annotations
+
+import os
+from types import ModuleType
+
+__all__ = ["PURE_PYTHON_VARIABLE", "kernels", "load_kernels"]
+
+#: The environment variable that turns the compiled kernels off.
+PURE_PYTHON_VARIABLE = "NAOGAIT_PURE_PYTHON"
+
+
+def load_kernels(environ: os._Environ[str] | dict[str, str] | None = None) -> ModuleType | None:
+    """``naogait._kernels``, or ``None`` if it is not built or turned off.
+
+    Args:
+        environ: The environment to read :data:`PURE_PYTHON_VARIABLE` from (``os.environ``
+            when ``None``).
+    """
+    env = os.environ if environ is None else environ
+    if env.get(PURE_PYTHON_VARIABLE, "") not in ("", "0"):
+        return None
+    try:
+        from naogait import _kernels
+    except ImportError:
+        return None
+    return _kernels
+
+
+#: The compiled kernels this process uses, or ``None`` (pure Python).
+kernels: ModuleType | None = load_kernels()

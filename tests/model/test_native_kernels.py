@@ -1,0 +1,213 @@
+"""The compiled kernels (``naogait._kernels``) against the Python functions they transcribe.
+
+Both paths must give the same floats bit for bit (signs of zeros included), so the choice
+between them changes only the speed:
+
+- :func:`nao_leg_chain` against :func:`naogait.model.kinematics._nao_leg_chain` on random
+  angles, exact zeros of either sign, huge and non-finite angles;
+- :func:`solve_legs_fast` against :func:`naogait.model.ik_geometry.solve_legs`'s Python code
+  on random targets across and beyond the workspace: where the kernel answers it is the
+  Python result; where a joint limit or a knee's reach is involved it declines (None) and
+  the Python code decides;
+- the whole engine: a reference case run with ``NAOGAIT_PURE_PYTHON=1`` in a fresh process
+  gives the reference digests, which this process (compiled, where built) also gives
+  (``tests/test_reference_logs.py``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import struct
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import naogait.model.ik_geometry as ik_geometry
+from naogait.model import NaoModel
+from naogait.model.ik import _rpy_rows
+from naogait.model.ik_geometry import LegGeometry, _side_constants, solve_legs
+from naogait.model.kinematics import FastLegKinematics, _nao_leg_chain
+from naogait.native import PURE_PYTHON_VARIABLE, kernels, load_kernels
+
+needs_kernels = pytest.mark.skipif(kernels is None, reason="naogait._kernels is not built")
+
+
+def _bits(value: object) -> bytes:
+    """IEEE bytes of a float or nested tuples of floats (a NaN's payload ignored)."""
+    if isinstance(value, tuple):
+        return b"".join(_bits(v) for v in value)
+    return b"nan" if math.isnan(value) else struct.pack("<d", value)  # type: ignore[arg-type]
+
+
+def test_the_environment_variable_turns_the_kernels_off() -> None:
+    assert load_kernels({PURE_PYTHON_VARIABLE: "1"}) is None
+    assert load_kernels({PURE_PYTHON_VARIABLE: "yes"}) is None
+    built = load_kernels({})
+    assert load_kernels({PURE_PYTHON_VARIABLE: "0"}) is built
+    assert load_kernels({PURE_PYTHON_VARIABLE: ""}) is built
+
+
+def test_the_kernels_are_built_where_the_machine_can_build_them() -> None:
+    # The install (``pip install -e .``) compiles them when a C compiler and Python's headers
+    # are there; a machine without them runs the Python functions.
+    include = Path(sysconfig.get_paths()["include"]) / "Python.h"
+    if os.environ.get(PURE_PYTHON_VARIABLE, "") not in ("", "0"):
+        pytest.skip("the kernels are turned off in this process")
+    if not (include.exists() and (shutil.which("cc") or shutil.which("gcc"))):
+        pytest.skip("no C compiler or Python headers here")
+    assert kernels is not None, "naogait._kernels was not built (run pip install -e . again)"
+
+
+@pytest.fixture(scope="module")
+def legs(model: NaoModel) -> FastLegKinematics:
+    return FastLegKinematics(model, np.zeros(26))
+
+
+def _angles(seed: int, n: int) -> list[tuple[float, ...]]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        q = rng.uniform(-3.5, 3.5, 6)
+        if k % 4 == 1:
+            q[rng.integers(0, 6, 3)] = rng.choice([0.0, -0.0], 3)
+        if k % 16 == 3:
+            q[rng.integers(0, 6)] = rng.choice([1e300, -1e-310, math.pi, 5e-324])
+        out.append(tuple(q.tolist()))
+    return out
+
+
+@needs_kernels
+def test_the_compiled_chain_is_the_python_chain_bit_for_bit(legs: FastLegKinematics) -> None:
+    for side in ("left", "right"):
+        _, params = legs._chains[side]
+        for q in _angles(11, 20000):
+            assert _bits(kernels.nao_leg_chain(params, *q)) == _bits(_nao_leg_chain(params, *q))
+        nan = (0.1, math.nan, -0.4, 0.8, -0.4, 0.0)
+        assert _bits(kernels.nao_leg_chain(params, *nan)) == _bits(_nao_leg_chain(params, *nan))
+        # an infinite angle, or angles whose sum overflows: math.cos refuses it, and so does
+        # the kernel
+        for q in ((0.1, math.inf, -0.4, 0.8, -0.4, 0.0), (0.0, 0.0, 1e308, 1e308, 0.0, 0.0),
+                  (0.0, 0.0, 0.0, 1e308, 1e308, 0.0), (0.0, 0.0, 0.0, 0.0, 0.0, -math.inf)):
+            for chain in (kernels.nao_leg_chain, _nao_leg_chain):
+                with pytest.raises(ValueError, match="math domain error"):
+                    chain(params, *q)
+
+
+@needs_kernels
+def test_the_compiled_chain_refuses_malformed_arguments(legs: FastLegKinematics) -> None:
+    _, params = legs._chains["left"]
+    with pytest.raises(TypeError):
+        kernels.nao_leg_chain(params[:-1], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    with pytest.raises(TypeError):
+        kernels.nao_leg_chain(params, 0.0, 0.0, 0.0, 0.0, 0.0)
+    with pytest.raises(TypeError):
+        kernels.nao_leg_chain(params, "a", 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def _python_solve(geo: LegGeometry, *args: object) -> object:
+    saved = ik_geometry._kernels
+    ik_geometry._kernels = None
+    try:
+        return solve_legs(geo, *args)  # type: ignore[arg-type]
+    finally:
+        ik_geometry._kernels = saved
+
+
+def _targets(seed: int, n: int) -> list[tuple]:
+    """Support side, hip, torso, swing ankle and normal: the walk's range and well beyond."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        support = "left" if k % 2 else "right"
+        side = 1.0 if support == "left" else -1.0
+        wide = 3.0 if k % 5 == 0 else 1.0  # every fifth target far out: limits, reach
+        # the hip 0.2 m above the ankle walking (the leg is 0.203 m long, the sole 0.045 m)
+        hip = (rng.normal(0, 0.02 * wide), side * rng.normal(0.0, 0.015 * wide),
+               rng.uniform(0.17, 0.23 + 0.01 * wide))
+        torso = _rpy_rows(*rng.normal(0.0, [0.08 * wide, 0.08 * wide, 0.25 * wide]))
+        ankle = (rng.normal(0, 0.05 * wide), -side * rng.normal(0.1, 0.03 * wide),
+                 0.045 + abs(rng.normal(0, 0.02 * wide)))
+        normal = rng.normal(0.0, [0.05 * wide, 0.05 * wide, 0.0]) + np.array([0.0, 0.0, 1.0])
+        normal /= np.linalg.norm(normal)
+        out.append((support, tuple(float(v) for v in hip), torso, ankle,
+                    tuple(normal.tolist())))
+    return out
+
+
+@needs_kernels
+def test_the_compiled_closed_form_is_the_python_one_or_declines(model: NaoModel) -> None:
+    geo = LegGeometry.from_model(model)
+    answered = declined = 0
+    for support, hip, torso, ankle, normal in _targets(5, 20000):
+        reference = _python_solve(geo, support, hip, torso, ankle, normal)
+        fast = kernels.solve_legs_fast(_side_constants(geo, support).kernel_constants, hip,
+                                       torso, ankle, normal)  # fmt: skip
+        if fast is None:
+            declined += 1
+        else:
+            answered += 1
+            # an answer only where the Python code clamps nothing and notes nothing
+            assert reference.limited_joints == () and reference.unreachable == ()
+            assert _bits(fast) == _bits((reference.q_support, reference.q_swing))
+        # and solve_legs itself (with the kernel) returns the Python result either way
+        assert solve_legs(geo, support, hip, torso, ankle, normal) == reference
+    # both branches are exercised by these targets
+    assert answered > 5000 and declined > 1000
+
+
+@needs_kernels
+def test_the_compiled_closed_form_declines_clamped_and_malformed_targets(
+        model: NaoModel) -> None:
+    geo = LegGeometry.from_model(model)
+    constants = _side_constants(geo, "left").kernel_constants
+    upright = _rpy_rows(0.0, 0.0, 0.0)
+    # hip beyond the leg's reach: the Python code notes it and straightens the knee
+    far = ((0.0, 0.05, 0.5), upright, (0.0, -0.1, 0.05), (0.0, 0.0, 1.0))
+    assert _python_solve(geo, "left", *far).unreachable
+    assert kernels.solve_legs_fast(constants, *far) is None
+    # a torso yawed past HipYawPitch's range: clamped
+    yawed = ((0.0, 0.0, 0.22), _rpy_rows(0.0, 0.0, 1.5), (0.0, -0.1, 0.05), (0.0, 0.0, 1.0))
+    assert _python_solve(geo, "left", *yawed).limited_joints
+    assert kernels.solve_legs_fast(constants, *yawed) is None
+    # lists, short tuples and NaN go to the Python code, which reports them its own way
+    flat = ((0.0, 0.0, 0.22), upright, (0.0, -0.1, 0.05), (0.0, 0.0, 1.0))
+    assert kernels.solve_legs_fast(constants, *flat) is not None
+    assert kernels.solve_legs_fast(constants, [0.0, 0.0, 0.22], *flat[1:]) is None
+    assert kernels.solve_legs_fast(constants, (0.0, 0.0), *flat[1:]) is None
+    assert kernels.solve_legs_fast(constants, (math.nan, 0.0, 0.22), *flat[1:]) is None
+    with pytest.raises(TypeError):
+        kernels.solve_legs_fast(constants[:-1], *flat)
+
+
+def test_the_pure_python_engine_reproduces_the_reference_run() -> None:
+    """A reference case in a fresh process with the kernels off: the reference digests."""
+    tests = Path(__file__).parent.parent
+    script = (
+        "import json, sys\n"
+        "sys.path.insert(0, sys.argv[1])\n"
+        "import naogait.native as native\n"
+        "from reference_logs import CASES, load, platform_fingerprint, run_case\n"
+        "arrays, meta = load()\n"
+        "case = next(c for c in CASES if c.name == 'ideal_sideways')\n"
+        "rec = run_case(case)\n"
+        "ref = meta['cases'][case.name]\n"
+        "print(json.dumps({'kernels': native.kernels is not None,\n"
+        "                  'same': meta['platform'] == platform_fingerprint(),\n"
+        "                  'command': rec.command_sha == ref['command_sha'],\n"
+        "                  'telemetry': rec.telemetry_sha == ref['telemetry_sha']}))\n"
+    )
+    env = dict(os.environ, **{PURE_PYTHON_VARIABLE: "1"})
+    out = subprocess.run([sys.executable, "-c", script, str(tests)], env=env, check=True,
+                         capture_output=True, text=True, timeout=300)  # fmt: skip
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert result["kernels"] is False
+    if not result["same"]:
+        pytest.skip("the reference logs were recorded on another platform")
+    assert result["command"] and result["telemetry"]
