@@ -1,4 +1,4 @@
-/* naogait._kernels: the engine's two hottest float kernels, compiled.
+/* naogait._kernels: the engine's hottest float kernels, compiled.
  *
  * Each function is a line-for-line transcription of a pure-Python function of naogait, with
  * the same floating-point operations in the same order, and returns bit for bit what that
@@ -9,7 +9,10 @@
  *   solve_legs_fast  the usual case of naogait.model.ik_geometry.solve_legs (the closed
  *                    form of the IK's stage 3, thesis 3.16-3.49): every angle inside its
  *                    limits and both knees' acos arguments in [-1, 1]. Any other case
- *                    returns None and the Python function solves it.
+ *                    returns None and the Python function solves it;
+ *   ik_iterate       one iteration of naogait.model.ik.LegIK._iterate (stages 1-3 and the
+ *                    new solution's leg kinematics, thesis 3.14-3.49) where stage 3 is that
+ *                    usual case, else None.
  *
  * Bit-identity rests on three facts: the build turns off floating-point contraction
  * (-ffp-contract=off: no fused multiply-add, which Python's floats never do) and the
@@ -85,35 +88,11 @@ float_tuple(const double *v, Py_ssize_t n)
 
 #define NAO_CHAIN_PARAMS 32
 
-PyDoc_STRVAR(nao_leg_chain_doc,
-"nao_leg_chain(params, q1, q2, q3, q4, q5, q6)\n--\n\n"
-"naogait.model.kinematics._nao_leg_chain, compiled: ((moment 3), (R_sole 9), (p_sole 3)).");
-
-static PyObject *
-nao_leg_chain(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+/* _nao_leg_chain of the 32 parameters p and the angles q1..q6 into out[15]. */
+static void
+chain_compute(const double *p, double q1, double q2, double q3, double q4, double q5,
+              double q6, double *out)
 {
-    (void)module;
-    if (nargs != 7) {
-        PyErr_SetString(PyExc_TypeError, "nao_leg_chain takes params and six angles");
-        return NULL;
-    }
-    double p[NAO_CHAIN_PARAMS];
-    if (read_floats(args[0], p, NAO_CHAIN_PARAMS, "params") < 0) {
-        return NULL;
-    }
-    int failed = 0;
-    const double q1 = arg_float(args[1], &failed), q2 = arg_float(args[2], &failed),
-                 q3 = arg_float(args[3], &failed), q4 = arg_float(args[4], &failed),
-                 q5 = arg_float(args[5], &failed), q6 = arg_float(args[6], &failed);
-    if (failed) {
-        return NULL;
-    }
-    /* Python's math.cos and math.sin refuse an infinite argument (a NaN goes through). */
-    if (isinf(q1) || isinf(q2) || isinf(q3) || isinf(q6) || isinf(q3 + q4)
-        || isinf(q3 + q4 + q5)) {
-        PyErr_SetString(PyExc_ValueError, "math domain error");
-        return NULL;
-    }
     const double px = p[0], py = p[1], pz = p[2], ay = p[3], az = p[4], nay = p[5],
                  naz = p[6], ayy = p[7], ayz = p[8], azz = p[9], l4 = p[10], l5 = p[11],
                  mpx = p[12], mpy = p[13], mpz = p[14], k1x = p[15], k1y = p[16],
@@ -151,21 +130,63 @@ nao_leg_chain(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     const double r02 = a00 * m02 - b01 * s6 + b02 * m22;
     const double r12 = a10 * m02 - b11 * s6 + b12 * m22;
     const double r22 = a20 * m02 - b21 * s6 + b22 * m22;
-    const double moment[3] = {
-        mpx + a00 * ux + a01 * uy + a02 * uz,
-        mpy + a10 * ux + a11 * uy + a12 * uz,
-        mpz + a20 * ux + a12 * uy + a22 * uz,
-    };
-    const double rotation[9] = {
-        a00 * c5 - b02 * s5, a00 * m01 + b01 * c6 + b02 * m21, r02,
-        a10 * c5 - b12 * s5, a10 * m01 + b11 * c6 + b12 * m21, r12,
-        a20 * c5 - b22 * s5, a20 * m01 + b21 * c6 + b22 * m21, r22,
-    };
-    const double position[3] = {
-        px + a00 * ax + b02 * az_ - fh * r02,
-        py + a10 * ax + b12 * az_ - fh * r12,
-        pz + a20 * ax + b22 * az_ - fh * r22,
-    };
+    /* the mass moment (3), the sole rotation (9, row-major), the sole position (3) */
+    out[0] = mpx + a00 * ux + a01 * uy + a02 * uz;
+    out[1] = mpy + a10 * ux + a11 * uy + a12 * uz;
+    out[2] = mpz + a20 * ux + a12 * uy + a22 * uz;
+    out[3] = a00 * c5 - b02 * s5;
+    out[4] = a00 * m01 + b01 * c6 + b02 * m21;
+    out[5] = r02;
+    out[6] = a10 * c5 - b12 * s5;
+    out[7] = a10 * m01 + b11 * c6 + b12 * m21;
+    out[8] = r12;
+    out[9] = a20 * c5 - b22 * s5;
+    out[10] = a20 * m01 + b21 * c6 + b22 * m21;
+    out[11] = r22;
+    out[12] = px + a00 * ax + b02 * az_ - fh * r02;
+    out[13] = py + a10 * ax + b12 * az_ - fh * r12;
+    out[14] = pz + a20 * ax + b22 * az_ - fh * r22;
+}
+
+/* Python's math.cos and math.sin refuse an infinite argument (a NaN goes through). */
+static int
+chain_domain_error(const double *q)
+{
+    return isinf(q[0]) || isinf(q[1]) || isinf(q[2]) || isinf(q[5]) || isinf(q[2] + q[3])
+           || isinf(q[2] + q[3] + q[4]);
+}
+
+PyDoc_STRVAR(nao_leg_chain_doc,
+"nao_leg_chain(params, q1, q2, q3, q4, q5, q6)\n--\n\n"
+"naogait.model.kinematics._nao_leg_chain, compiled: ((moment 3), (R_sole 9), (p_sole 3)).");
+
+static PyObject *
+nao_leg_chain(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "nao_leg_chain takes params and six angles");
+        return NULL;
+    }
+    double p[NAO_CHAIN_PARAMS];
+    if (read_floats(args[0], p, NAO_CHAIN_PARAMS, "params") < 0) {
+        return NULL;
+    }
+    int failed = 0;
+    const double q1 = arg_float(args[1], &failed), q2 = arg_float(args[2], &failed),
+                 q3 = arg_float(args[3], &failed), q4 = arg_float(args[4], &failed),
+                 q5 = arg_float(args[5], &failed), q6 = arg_float(args[6], &failed);
+    if (failed) {
+        return NULL;
+    }
+    const double q[6] = {q1, q2, q3, q4, q5, q6};
+    if (chain_domain_error(q)) {
+        PyErr_SetString(PyExc_ValueError, "math domain error");
+        return NULL;
+    }
+    double leg[15];
+    chain_compute(p, q1, q2, q3, q4, q5, q6, leg);
+    const double *moment = leg, *rotation = leg + 3, *position = leg + 12;
     PyObject *m = float_tuple(moment, 3);
     PyObject *r = float_tuple(rotation, 9);
     PyObject *pos = float_tuple(position, 3);
@@ -195,34 +216,15 @@ nao_leg_chain(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
  * cos phi_w, sin phi_w, thigh, tibia, foot height. */
 #define SOLVE_CONSTANTS 36
 
-PyDoc_STRVAR(solve_legs_fast_doc,
-"solve_legs_fast(constants, hip, torso, swing_ankle, swing_normal)\n--\n\n"
-"The usual case of naogait.model.ik_geometry.solve_legs, compiled: (q_support, q_swing),\n"
-"or None when a joint limit or a knee's reach is involved (the Python function decides).");
+#define DECLINE0_IF(cond) do { if (cond) { return 0; } } while (0)
 
-#define DECLINE_IF(cond) do { if (cond) { Py_RETURN_NONE; } } while (0)
-
-static PyObject *
-solve_legs_fast(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+/* The usual case of solve_legs for the constants k, the support hip, the torso rotation
+ * (row-major), the swing ankle and the swing sole's normal: 1 with the angles in q_support
+ * and q_swing, or 0 where the Python function must decide. */
+static int
+solve_compute(const double *k, const double *hip, const double *torso,
+              const double *ankle, const double *normal, double *q_support, double *q_swing)
 {
-    (void)module;
-    if (nargs != 5) {
-        PyErr_SetString(PyExc_TypeError,
-                        "solve_legs_fast takes constants, hip, torso, swing_ankle, swing_normal");
-        return NULL;
-    }
-    double k[SOLVE_CONSTANTS], hip[3], torso[9], ankle[3], normal[3];
-    if (read_floats(args[0], k, SOLVE_CONSTANTS, "constants") < 0) {
-        return NULL;
-    }
-    /* Targets that are not tuples of floats go to the Python function, which reports them. */
-    if (read_floats(args[1], hip, 3, "hip") < 0
-        || read_floats(args[2], torso, 9, "torso") < 0
-        || read_floats(args[3], ankle, 3, "swing_ankle") < 0
-        || read_floats(args[4], normal, 3, "swing_normal") < 0) {
-        PyErr_Clear();
-        Py_RETURN_NONE;
-    }
     const double *lo_s = k, *hi_s = k + 6, *lo_w = k + 12, *hi_w = k + 18;
     const double phi = k[24], cp = k[25], sp = k[26], sigma = k[27];
     const double ox = k[28], oy = k[29], oz = k[30], cw = k[31], sw = k[32];
@@ -233,14 +235,14 @@ solve_legs_fast(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     const double dx = hip[0], dy = hip[1], dz = hip[2] - fh;
     double length_sq = dx * dx + dy * dy + dz * dz;
     double cos_knee = (length_sq - thl2 - tbl2) / two_thl_tbl;
-    DECLINE_IF(!(-1.0 <= cos_knee && cos_knee <= 1.0));
+    DECLINE0_IF(!(-1.0 <= cos_knee && cos_knee <= 1.0));
     const double knee = acos(cos_knee);
-    DECLINE_IF(knee < lo_s[3] || knee > hi_s[3]);
+    DECLINE0_IF(knee < lo_s[3] || knee > hi_s[3]);
     const double vx = -thl * sin(knee), vz = tbl + thl * cos(knee);
     const double ankle_roll = atan2(dy, dz);
-    DECLINE_IF(ankle_roll < lo_s[5] || ankle_roll > hi_s[5]);
+    DECLINE0_IF(ankle_roll < lo_s[5] || ankle_roll > hi_s[5]);
     const double ankle_pitch = atan2(vx, vz) - atan2(dx, sqrt(dy * dy + dz * dz));
-    DECLINE_IF(ankle_pitch < lo_s[4] || ankle_pitch > hi_s[4]);
+    DECLINE0_IF(ankle_pitch < lo_s[4] || ankle_pitch > hi_s[4]);
 
     /* 2. support hip (3.26-3.32). */
     const double t00 = torso[0], t01 = torso[1], t02 = torso[2], t10 = torso[3],
@@ -267,9 +269,9 @@ solve_legs_fast(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     const double b = sigma * atan2(sqrt(n10 * n10 + n12 * n12), n11);
     const double hyp = atan2(sigma * n01, sigma * n21);
     const double hip_roll = b + phi, hip_pitch = atan2(sigma * n10, -sigma * n12);
-    DECLINE_IF(hyp < lo_s[0] || hyp > hi_s[0]);
-    DECLINE_IF(hip_roll < lo_s[1] || hip_roll > hi_s[1]);
-    DECLINE_IF(hip_pitch < lo_s[2] || hip_pitch > hi_s[2]);
+    DECLINE0_IF(hyp < lo_s[0] || hyp > hi_s[0]);
+    DECLINE0_IF(hip_roll < lo_s[1] || hip_roll > hi_s[1]);
+    DECLINE0_IF(hip_pitch < lo_s[2] || hip_pitch > hi_s[2]);
 
     /* 3. swing hip roll (3.33-3.39). */
     const double ax = ankle[0] - hip[0], ay = ankle[1] - hip[1], az = ankle[2] - hip[2];
@@ -296,17 +298,17 @@ solve_legs_fast(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     u = cw * ey - sw * ez; w = sw * ey + cw * ez; ey = u; ez = w;
     u = cw * ny - sw * nz; w = sw * ny + cw * nz; ny = u; nz = w;
     const double hip_roll_w = atan2(ey, -ez);
-    DECLINE_IF(hip_roll_w < lo_w[1] || hip_roll_w > hi_w[1]);
+    DECLINE0_IF(hip_roll_w < lo_w[1] || hip_roll_w > hi_w[1]);
 
     /* 4. swing hip pitch and knee (3.40-3.45). */
     length_sq = ex * ex + ey * ey + ez * ez;
     cos_knee = (length_sq - thl2 - tbl2) / two_thl_tbl;
-    DECLINE_IF(!(-1.0 <= cos_knee && cos_knee <= 1.0));
+    DECLINE0_IF(!(-1.0 <= cos_knee && cos_knee <= 1.0));
     const double knee_w = acos(cos_knee);
-    DECLINE_IF(knee_w < lo_w[3] || knee_w > hi_w[3]);
+    DECLINE0_IF(knee_w < lo_w[3] || knee_w > hi_w[3]);
     const double hip_pitch_w = atan2(-ex, sqrt(ey * ey + ez * ez))
                                - atan2(tbl * sin(knee_w), thl + tbl * cos(knee_w));
-    DECLINE_IF(hip_pitch_w < lo_w[2] || hip_pitch_w > hi_w[2]);
+    DECLINE0_IF(hip_pitch_w < lo_w[2] || hip_pitch_w > hi_w[2]);
 
     /* 5. swing ankle pitch and roll (3.46-3.49). */
     const double cr = cos(hip_roll_w), sr = sin(hip_roll_w);
@@ -316,16 +318,58 @@ solve_legs_fast(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     const double mx = ck * nx - sk * mz;
     mz = sk * nx + ck * mz;
     const double ankle_pitch_w = atan2(mx, mz);
-    DECLINE_IF(ankle_pitch_w < lo_w[4] || ankle_pitch_w > hi_w[4]);
+    DECLINE0_IF(ankle_pitch_w < lo_w[4] || ankle_pitch_w > hi_w[4]);
     const double ankle_roll_w = atan2(-my, sqrt(mx * mx + mz * mz));
-    DECLINE_IF(ankle_roll_w < lo_w[5] || ankle_roll_w > hi_w[5]);
+    DECLINE0_IF(ankle_roll_w < lo_w[5] || ankle_roll_w > hi_w[5]);
 
-    const double q_support[6] = {hyp, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll};
-    const double q_swing[6] = {hyp, hip_roll_w, hip_pitch_w, knee_w, ankle_pitch_w,
-                               ankle_roll_w};
+    q_support[0] = hyp;
+    q_support[1] = hip_roll;
+    q_support[2] = hip_pitch;
+    q_support[3] = knee;
+    q_support[4] = ankle_pitch;
+    q_support[5] = ankle_roll;
+    q_swing[0] = hyp;
+    q_swing[1] = hip_roll_w;
+    q_swing[2] = hip_pitch_w;
+    q_swing[3] = knee_w;
+    q_swing[4] = ankle_pitch_w;
+    q_swing[5] = ankle_roll_w;
     for (int i = 0; i < 6; i++) {
         /* a NaN passed every limit check above: the Python function reports it */
-        DECLINE_IF(!isfinite(q_support[i]) || !isfinite(q_swing[i]));
+        DECLINE0_IF(!isfinite(q_support[i]) || !isfinite(q_swing[i]));
+    }
+    return 1;
+}
+
+PyDoc_STRVAR(solve_legs_fast_doc,
+"solve_legs_fast(constants, hip, torso, swing_ankle, swing_normal)\n--\n\n"
+"The usual case of naogait.model.ik_geometry.solve_legs, compiled: (q_support, q_swing),\n"
+"or None when a joint limit or a knee's reach is involved (the Python function decides).");
+
+static PyObject *
+solve_legs_fast(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError,
+                        "solve_legs_fast takes constants, hip, torso, swing_ankle, swing_normal");
+        return NULL;
+    }
+    double k[SOLVE_CONSTANTS], hip[3], torso[9], ankle[3], normal[3];
+    if (read_floats(args[0], k, SOLVE_CONSTANTS, "constants") < 0) {
+        return NULL;
+    }
+    /* Targets that are not tuples of floats go to the Python function, which reports them. */
+    if (read_floats(args[1], hip, 3, "hip") < 0
+        || read_floats(args[2], torso, 9, "torso") < 0
+        || read_floats(args[3], ankle, 3, "swing_ankle") < 0
+        || read_floats(args[4], normal, 3, "swing_normal") < 0) {
+        PyErr_Clear();
+        Py_RETURN_NONE;
+    }
+    double q_support[6], q_swing[6];
+    if (!solve_compute(k, hip, torso, ankle, normal, q_support, q_swing)) {
+        Py_RETURN_NONE;
     }
     PyObject *a = float_tuple(q_support, 6);
     PyObject *bt = float_tuple(q_swing, 6);
@@ -345,6 +389,228 @@ solve_legs_fast(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     return out;
 }
 
+/* ------------------------------------------------------------------ ik_iterate */
+
+static const double PI = 3.14159265358979323846;   /* math.pi */
+
+/* Python's float remainder vx % wx for wx != 0 (CPython's float_rem). */
+static double
+py_remainder(double vx, double wx)
+{
+    double mod = fmod(vx, wx);
+    if (mod != 0.0) {
+        if ((wx < 0) != (mod < 0)) {
+            mod += wx;
+        }
+    } else {
+        mod = copysign(0.0, wx);
+    }
+    return mod;
+}
+
+/* LegIK._support_view: the leg kinematics fk = (com 3, R_left 9, p_left 3, R_right 9,
+ * p_right 3) in the support sole's frame, into view = (com 3, hip 3, torso rotation 9,
+ * swing rotation 9, swing position 3). */
+static void
+support_view(const double *fk, int support_left, const double *hip_t, double *view)
+{
+    const double *com_t = fk, *rs, *ps, *rw, *pw;
+    if (support_left) {
+        rs = fk + 3; ps = fk + 12; rw = fk + 15; pw = fk + 24;
+    } else {
+        rs = fk + 15; ps = fk + 24; rw = fk + 3; pw = fk + 12;
+    }
+    const double s00 = rs[0], s01 = rs[1], s02 = rs[2], s10 = rs[3], s11 = rs[4],
+                 s12 = rs[5], s20 = rs[6], s21 = rs[7], s22 = rs[8];
+    const double px = ps[0], py = ps[1], pz = ps[2];
+    double x = com_t[0] - px, y = com_t[1] - py, z = com_t[2] - pz;
+    view[0] = s00 * x + s10 * y + s20 * z;
+    view[1] = s01 * x + s11 * y + s21 * z;
+    view[2] = s02 * x + s12 * y + s22 * z;
+    x = hip_t[0] - px; y = hip_t[1] - py; z = hip_t[2] - pz;
+    view[3] = s00 * x + s10 * y + s20 * z;
+    view[4] = s01 * x + s11 * y + s21 * z;
+    view[5] = s02 * x + s12 * y + s22 * z;
+    view[6] = s00; view[7] = s10; view[8] = s20;
+    view[9] = s01; view[10] = s11; view[11] = s21;
+    view[12] = s02; view[13] = s12; view[14] = s22;
+    const double w00 = rw[0], w01 = rw[1], w02 = rw[2], w10 = rw[3], w11 = rw[4],
+                 w12 = rw[5], w20 = rw[6], w21 = rw[7], w22 = rw[8];
+    view[15] = s00 * w00 + s10 * w10 + s20 * w20;
+    view[16] = s00 * w01 + s10 * w11 + s20 * w21;
+    view[17] = s00 * w02 + s10 * w12 + s20 * w22;
+    view[18] = s01 * w00 + s11 * w10 + s21 * w20;
+    view[19] = s01 * w01 + s11 * w11 + s21 * w21;
+    view[20] = s01 * w02 + s11 * w12 + s21 * w22;
+    view[21] = s02 * w00 + s12 * w10 + s22 * w20;
+    view[22] = s02 * w01 + s12 * w11 + s22 * w21;
+    view[23] = s02 * w02 + s12 * w12 + s22 * w22;
+    x = pw[0] - px; y = pw[1] - py; z = pw[2] - pz;
+    view[24] = s00 * x + s10 * y + s20 * z;
+    view[25] = s01 * x + s11 * y + s21 * z;
+    view[26] = s02 * x + s12 * y + s22 * z;
+}
+
+/* A tuple of tuples of floats: the lengths in sizes (count of them), the floats in v. */
+static PyObject *
+nested_tuple(const double *v, const Py_ssize_t *sizes, Py_ssize_t count)
+{
+    PyObject *t = PyTuple_New(count);
+    if (t == NULL) {
+        return NULL;
+    }
+    for (Py_ssize_t i = 0; i < count; i++) {
+        PyObject *item = float_tuple(v, sizes[i]);
+        if (item == NULL) {
+            Py_DECREF(t);
+            return NULL;
+        }
+        PyTuple_SET_ITEM(t, i, item);
+        v += sizes[i];
+    }
+    return t;
+}
+
+/* Reads the nested tuple of floats obj of the given shape into out; 0 on success. */
+static int
+read_nested(PyObject *obj, double *out, const Py_ssize_t *sizes, Py_ssize_t count,
+            const char *what)
+{
+    if (!PyTuple_CheckExact(obj) || PyTuple_GET_SIZE(obj) != count) {
+        PyErr_Format(PyExc_TypeError, "%s must be a tuple of %zd tuples", what, count);
+        return -1;
+    }
+    for (Py_ssize_t i = 0; i < count; i++) {
+        if (read_floats(PyTuple_GET_ITEM(obj, i), out, sizes[i], what) < 0) {
+            return -1;
+        }
+        out += sizes[i];
+    }
+    return 0;
+}
+
+static const Py_ssize_t FK_SIZES[5] = {3, 9, 3, 9, 3};
+static const Py_ssize_t VIEW_SIZES[5] = {3, 3, 9, 9, 3};
+
+PyDoc_STRVAR(ik_iterate_doc,
+"ik_iterate(side, chains, fk, com, yaw, roll, pitch, ankle, normal, yaw_gain)\n--\n\n"
+"One iteration of naogait.model.ik.LegIK._iterate, compiled, where stage 3 is its usual\n"
+"case: (q_support, q_swing, fk, view), or None (the Python method decides).\n\n"
+"side: ((solve constants), (hip in torso), com gain, support is left); chains: ((left\n"
+"chain parameters), (right ones), (upper-body mass moment), 1 / total mass); fk: the leg\n"
+"kinematics of the current solution; the targets' CoM, yaw, torso roll and pitch, swing\n"
+"ankle and normal; the stage-1 gain.");
+
+static PyObject *
+ik_iterate(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 10) {
+        PyErr_SetString(PyExc_TypeError, "ik_iterate takes ten arguments");
+        return NULL;
+    }
+    PyObject *side = args[0], *chains = args[1];
+    if (!PyTuple_CheckExact(side) || PyTuple_GET_SIZE(side) != 4
+        || !PyTuple_CheckExact(chains) || PyTuple_GET_SIZE(chains) != 4) {
+        PyErr_SetString(PyExc_TypeError, "ik_iterate: malformed side or chains");
+        return NULL;
+    }
+    double side_floats[SOLVE_CONSTANTS + 3], chain_floats[2 * NAO_CHAIN_PARAMS + 3];
+    double fk[27], com[3], ankle[3], normal[3];
+    int failed = 0;
+    const double com_gain = arg_float(PyTuple_GET_ITEM(side, 2), &failed);
+    const int support_left = PyObject_IsTrue(PyTuple_GET_ITEM(side, 3));
+    const double inv_m = arg_float(PyTuple_GET_ITEM(chains, 3), &failed);
+    const double yaw = arg_float(args[4], &failed), roll = arg_float(args[5], &failed),
+                 pitch = arg_float(args[6], &failed), gain = arg_float(args[9], &failed);
+    if (failed || support_left < 0
+        || read_floats(PyTuple_GET_ITEM(side, 0), side_floats, SOLVE_CONSTANTS, "side") < 0
+        || read_floats(PyTuple_GET_ITEM(side, 1), side_floats + SOLVE_CONSTANTS, 3, "side") < 0
+        || read_floats(PyTuple_GET_ITEM(chains, 0), chain_floats, NAO_CHAIN_PARAMS, "chains") < 0
+        || read_floats(PyTuple_GET_ITEM(chains, 1), chain_floats + NAO_CHAIN_PARAMS,
+                       NAO_CHAIN_PARAMS, "chains") < 0
+        || read_floats(PyTuple_GET_ITEM(chains, 2), chain_floats + 2 * NAO_CHAIN_PARAMS, 3,
+                       "chains") < 0
+        || read_nested(args[2], fk, FK_SIZES, 5, "fk") < 0
+        || read_floats(args[3], com, 3, "com") < 0
+        || read_floats(args[7], ankle, 3, "ankle") < 0
+        || read_floats(args[8], normal, 3, "normal") < 0) {
+        return NULL;
+    }
+    const double *constants = side_floats, *hip_t = side_floats + SOLVE_CONSTANTS;
+    const double *left_params = chain_floats, *right_params = chain_floats + NAO_CHAIN_PARAMS;
+    const double *um = chain_floats + 2 * NAO_CHAIN_PARAMS;
+
+    double view[27];
+    support_view(fk, support_left, hip_t, view);
+    const double *com_s = view, *hip_s = view + 3, *torso_rot = view + 6,
+                 *swing_rot = view + 15;
+    /* Stage 1 (thesis 3.14): the torso yaw tracks the swing-foot yaw. */
+    double torso_yaw = atan2(torso_rot[3], torso_rot[0]);
+    const double two_pi = 2.0 * PI;
+    const double yaw_error = py_remainder(yaw - atan2(swing_rot[3], swing_rot[0]) + PI, two_pi)
+                             - PI;
+    torso_yaw = torso_yaw + gain * yaw_error;
+    /* Stage 2 (thesis 3.15): the support hip moves by (M / M^b) (CoM_ref - CoM_FK). */
+    const double hip[3] = {hip_s[0] + com_gain * (com[0] - com_s[0]),
+                           hip_s[1] + com_gain * (com[1] - com_s[1]),
+                           hip_s[2] + com_gain * (com[2] - com_s[2])};
+    /* _rpy_rows(roll, pitch, torso_yaw) */
+    const double cr = cos(roll), sr = sin(roll), cp = cos(pitch), sp = sin(pitch),
+                 cy = cos(torso_yaw), sy = sin(torso_yaw);
+    const double rows[9] = {cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
+                            sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
+                            -sp, cp * sr, cp * cr};
+    /* Stage 3 (thesis 3.16-3.49). */
+    double q[12];   /* support then swing */
+    if (!solve_compute(constants, hip, rows, ankle, normal, q, q + 6)) {
+        Py_RETURN_NONE;
+    }
+    const double *q_left = support_left ? q : q + 6, *q_right = support_left ? q + 6 : q;
+    /* FastLegKinematics.fresh_com_and_soles */
+    double ml[15], mr[15];
+    chain_compute(left_params, q_left[0], q_left[1], q_left[2], q_left[3], q_left[4],
+                  q_left[5], ml);
+    chain_compute(right_params, q_right[0], q_right[1], q_right[2], q_right[3], q_right[4],
+                  q_right[5], mr);
+    double fk_new[27];
+    fk_new[0] = (um[0] + ml[0] + mr[0]) * inv_m;
+    fk_new[1] = (um[1] + ml[1] + mr[1]) * inv_m;
+    fk_new[2] = (um[2] + ml[2] + mr[2]) * inv_m;
+    for (int i = 0; i < 12; i++) {
+        fk_new[3 + i] = ml[3 + i];
+        fk_new[15 + i] = mr[3 + i];
+    }
+    double view_new[27];
+    support_view(fk_new, support_left, hip_t, view_new);
+    static const Py_ssize_t Q_SIZES[2] = {6, 6};
+    PyObject *qs = nested_tuple(q, Q_SIZES, 2);
+    PyObject *fk_out = nested_tuple(fk_new, FK_SIZES, 5);
+    PyObject *view_out = nested_tuple(view_new, VIEW_SIZES, 5);
+    if (qs == NULL || fk_out == NULL || view_out == NULL) {
+        Py_XDECREF(qs);
+        Py_XDECREF(fk_out);
+        Py_XDECREF(view_out);
+        return NULL;
+    }
+    PyObject *out = PyTuple_New(4);
+    if (out == NULL) {
+        Py_DECREF(qs);
+        Py_DECREF(fk_out);
+        Py_DECREF(view_out);
+        return NULL;
+    }
+    PyObject *q_support = PyTuple_GET_ITEM(qs, 0), *q_swing = PyTuple_GET_ITEM(qs, 1);
+    Py_INCREF(q_support);
+    Py_INCREF(q_swing);
+    Py_DECREF(qs);
+    PyTuple_SET_ITEM(out, 0, q_support);
+    PyTuple_SET_ITEM(out, 1, q_swing);
+    PyTuple_SET_ITEM(out, 2, fk_out);
+    PyTuple_SET_ITEM(out, 3, view_out);
+    return out;
+}
+
 /* ------------------------------------------------------------------ module */
 
 static PyMethodDef kernel_methods[] = {
@@ -352,6 +618,7 @@ static PyMethodDef kernel_methods[] = {
      nao_leg_chain_doc},
     {"solve_legs_fast", (PyCFunction)(void (*)(void))solve_legs_fast, METH_FASTCALL,
      solve_legs_fast_doc},
+    {"ik_iterate", (PyCFunction)(void (*)(void))ik_iterate, METH_FASTCALL, ik_iterate_doc},
     {NULL, NULL, 0, NULL},
 };
 

@@ -9,6 +9,9 @@ between them changes only the speed:
   on random targets across and beyond the workspace: where the kernel answers it is the
   Python result; where a joint limit or a knee's reach is involved it declines (None) and
   the Python code decides;
+- :func:`ik_iterate` through :class:`naogait.model.ik.LegIK`: two solvers, one with the
+  kernel and one without, fed the same walking-like target sequences (and targets out of
+  reach), give the same results, iteration after iteration, per cycle and standalone;
 - the whole engine: a reference case run with ``NAOGAIT_PURE_PYTHON=1`` in a fresh process
   gives the reference digests, which this process (compiled, where built) also gives
   (``tests/test_reference_logs.py``).
@@ -31,9 +34,10 @@ import pytest
 
 import naogait.model.ik_geometry as ik_geometry
 from naogait.model import NaoModel
-from naogait.model.ik import _rpy_rows
+from naogait.model.ik import LegIK, _rpy_rows
 from naogait.model.ik_geometry import LegGeometry, _side_constants, solve_legs
 from naogait.model.kinematics import FastLegKinematics, _nao_leg_chain
+from naogait.model.transforms import pose_from_xyz_rpy
 from naogait.native import PURE_PYTHON_VARIABLE, kernels, load_kernels
 
 needs_kernels = pytest.mark.skipif(kernels is None, reason="naogait._kernels is not built")
@@ -184,6 +188,63 @@ def test_the_compiled_closed_form_declines_clamped_and_malformed_targets(
     assert kernels.solve_legs_fast(constants, (math.nan, 0.0, 0.22), *flat[1:]) is None
     with pytest.raises(TypeError):
         kernels.solve_legs_fast(constants[:-1], *flat)
+
+
+def _result_bits(result: object) -> tuple:
+    """Every field of an IKResult, floats by their bytes."""
+    fields = []
+    for name in ("status", "limited_joints", "support", "iterations", "detail"):
+        fields.append(getattr(result, name))
+    for name in ("torso_yaw", "com_error", "swing_position_error", "swing_orientation_error",
+                 "swing_yaw_error", "torso_roll_error", "torso_pitch_error"):
+        fields.append(_bits(getattr(result, name)))
+    fields.append(_bits(tuple(result.q_vector.tolist())))
+    fields.append(_bits(tuple(result.reached)))
+    return tuple(fields)
+
+
+def _walk_targets(seed: int, n: int) -> list[tuple]:
+    """Per-cycle targets that move smoothly, change support, and now and then jump far out."""
+    rng = np.random.default_rng(seed)
+    out = []
+    phase = 0.0
+    for k in range(n):
+        phase += 0.04
+        support = "left" if (k // 25) % 2 == 0 else "right"
+        side = 1.0 if support == "left" else -1.0
+        com = (0.01 * math.sin(phase), -side * 0.05 + 0.01 * math.cos(phase), 0.26)
+        swing = (0.04 * math.sin(phase), -side * 0.1, 0.015 * max(0.0, math.sin(2 * phase)))
+        rpy = (0.0, 0.05 * math.sin(phase), 0.2 * math.sin(0.5 * phase))
+        if k % 37 == 5:  # far out of reach, or a deep crouch: clamps, reach notes
+            com = (rng.normal(0, 0.1), rng.normal(0, 0.1), rng.uniform(0.1, 0.4))
+        out.append((support, com, pose_from_xyz_rpy(swing, rpy), (0.02, 0.05)))
+    return out
+
+
+@needs_kernels
+def test_the_compiled_iteration_is_the_python_one(model: NaoModel) -> None:
+    compiled, python = LegIK(model), LegIK(model)
+    assert compiled._kernel_setup is not None
+    python._kernel_setup = None
+    for support, com, swing, rp in _walk_targets(3, 1500):
+        a = compiled.step(support, com, swing, rp)
+        b = _pure(python.step, support, com, swing, rp)
+        assert _result_bits(a) == _result_bits(b)
+    # standalone solves (Newton's yaw gain, many iterations) from the same warm start
+    for support, com, swing, rp in _walk_targets(4, 300)[::10]:
+        a = compiled.solve(support, com, swing, rp)
+        b = _pure(python.solve, support, com, swing, rp)
+        assert _result_bits(a) == _result_bits(b)
+
+
+def _pure(method, *args):
+    """``method(*args)`` with stage 3's kernel off too (a solver without ``_kernel_setup``)."""
+    saved = ik_geometry._kernels
+    ik_geometry._kernels = None
+    try:
+        return method(*args)
+    finally:
+        ik_geometry._kernels = saved
 
 
 def test_the_pure_python_engine_reproduces_the_reference_run() -> None:

@@ -56,19 +56,20 @@ from naogait.model.ik_geometry import (
     LIMIT_REPORT_TOLERANCE,
     GeometricSolution,
     LegGeometry,
+    kernel_setup,
     solve_legs,
 )
 from naogait.model.ik_result import IKConfig, IKResult, IKStatus, judged_result
 from naogait.model.ik_targets import (
     IKTargets,
-    parse_targets,
-    targets_from_floats,
+    cycle_targets,
     upper_body_vector,
     validated_targets,
 )
 from naogait.model.joints import JOINT_INDEX, LEG_JOINTS, SIDES, other_side
 from naogait.model.kinematics import FastLegKinematics, joint_vector
 from naogait.model.postures import WALKING_COM_HEIGHT
+from naogait.native import kernels as _kernels
 
 __all__ = [
     "IKConfig",
@@ -80,6 +81,7 @@ __all__ = [
 ]
 
 _TWO_PI = 2.0 * math.pi
+_new_tuple = tuple.__new__
 
 #: Slices of the left and right leg joints (hip to ankle) in NAOqi order.
 _LEFT_LEG = slice(JOINT_INDEX["LHipYawPitch"], JOINT_INDEX["LAnkleRoll"] + 1)
@@ -98,34 +100,6 @@ def _rpy_rows(roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
     return (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
             sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
             -sp, cp * sr, cp * cr)  # fmt: skip
-
-
-def _cycle_targets(support: object, com: object, swing_sole: object, torso_rp: object,
-                   foot_height: float, clip: float) -> IKTargets | str:
-    """:func:`.ik_targets.parse_targets`, without numpy for the engine's own call.
-
-    The engine passes ``com`` and ``torso_rp`` as tuples of floats and ``swing_sole`` as a
-    float 4x4 array: those are read as floats directly (the same numbers
-    ``parse_targets`` reads through ``np.asarray``). Anything else goes to
-    ``parse_targets``. Never raises; a refused target returns the reason.
-    """
-    if not (type(com) is tuple and type(torso_rp) is tuple and type(swing_sole) is np.ndarray
-            and len(com) == 3 and len(torso_rp) == 2 and swing_sole.shape == (4, 4)
-            and swing_sole.dtype.char == "d" and type(support) is str
-            and (support == "left" or support == "right")):
-        return parse_targets(support, com, swing_sole, torso_rp, foot_height, clip)
-    try:
-        c = [float(com[0]), float(com[1]), float(com[2])]
-        rp = [float(torso_rp[0]), float(torso_rp[1])]
-    except (TypeError, ValueError):
-        return parse_targets(support, com, swing_sole, torso_rp, foot_height, clip)
-    t = swing_sole.tolist()
-    isfinite = math.isfinite
-    if not (isfinite(c[0]) and isfinite(c[1]) and isfinite(c[2]) and isfinite(rp[0])
-            and isfinite(rp[1]) and all(map(isfinite, t[0])) and all(map(isfinite, t[1]))
-            and all(map(isfinite, t[2]))):
-        return "targets must be finite"
-    return targets_from_floats(support, c, t, rp, foot_height, clip)  # type: ignore[arg-type]
 
 
 def _solver_parts(model: NaoDescription, upper_q: np.ndarray) -> tuple[FastLegKinematics,
@@ -182,6 +156,7 @@ class LegIK:
         else:
             self._com_gain = {side: float(self.config.com_gain) for side in SIDES}
         self._leg_index = {side: [JOINT_INDEX[n] for n in LEG_JOINTS[side]] for side in SIDES}
+        self._kernel_setup = kernel_setup(self._fk_model, self._geo, self._com_gain)
         self._q: dict[str, tuple[float, ...]] = {}
         self._fk: tuple = ()
         self._view: tuple | None = None
@@ -299,8 +274,25 @@ class LegIK:
         return min(hi, max(lo, 1.0 / slope))
 
     def _iterate(self, tgt: IKTargets, yaw_gain: float | None = None) -> GeometricSolution:
-        """Stages 1 and 2 from the FK of the current solution, then stage 3."""
+        """Stages 1 and 2 from the FK of the current solution, then stage 3.
+
+        With the compiled kernels (:mod:`naogait.native`) the iteration is
+        ``naogait._kernels.ik_iterate``, the transcription of this method (the same floats
+        bit for bit) where stage 3 is :func:`.ik_geometry.solve_legs`'s usual case (nothing
+        clamped, both knees within reach); it declines every other case to the code below.
+        """
         support = tgt.support
+        setup = self._kernel_setup
+        if setup is not None:
+            out = _kernels.ik_iterate(  # type: ignore[union-attr]
+                setup[0][support], setup[1], self._fk, tgt.com, tgt.yaw, tgt.roll, tgt.pitch,
+                tgt.ankle, tgt.normal, self.config.yaw_gain if yaw_gain is None else yaw_gain)
+            if out is not None:
+                q_support, q_swing, self._fk, view = out
+                self._q = ({"left": q_support, "right": q_swing} if support == "left"
+                           else {"left": q_swing, "right": q_support})  # fmt: skip
+                self._view = (support, view)
+                return _new_tuple(GeometricSolution, (q_support, q_swing, (), ()))
         com_s, hip_s, torso_rot, swing_rot, _ = self._support_view(support)
         # Stage 1 (thesis 3.14): torso yaw tracks the swing-foot yaw.
         torso_yaw = math.atan2(torso_rot[3], torso_rot[0])
@@ -351,7 +343,7 @@ class LegIK:
             ``config.max_target_distance`` are clipped to it. The residuals of a held
             result are ``inf`` (there is no valid target to measure against).
         """
-        tgt = _cycle_targets(support, com, swing_sole, torso_rp, self._geo.foot_height,
+        tgt = cycle_targets(support, com, swing_sole, torso_rp, self._geo.foot_height,
                              self.config.max_target_distance)  # fmt: skip
         if isinstance(tgt, str):
             return self._held(support, tgt)

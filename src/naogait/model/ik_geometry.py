@@ -41,13 +41,17 @@ and every branch returns finite angles for finite input.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from naogait.errors import ModelDataError
 from naogait.model.description import NaoDescription
 from naogait.model.joints import LEG_JOINTS, SIDES, other_side
 from naogait.native import kernels as _kernels
+
+if TYPE_CHECKING:
+    from naogait.model.kinematics import FastLegKinematics
 
 #: A joint angle that passes its limit by less than this is clamped silently [rad]
 #: (rounding in the closed forms, not a real limit hit).
@@ -479,3 +483,23 @@ def support_leg_pose(geo: LegGeometry, support: str, q: tuple[float, ...]) -> tu
     v = (-geo.thigh * math.sin(q[3]), 0.0, geo.tibia + geo.thigh * math.cos(q[3]))
     d = _rx(_ry(v, math.cos(q[4]), -math.sin(q[4])), math.cos(q[5]), -math.sin(q[5]))
     return torso, (d[0], d[1], d[2] + geo.foot_height)
+
+
+def kernel_setup(fk: FastLegKinematics, geo: LegGeometry,
+                  com_gain: Mapping[str, float]) -> tuple[dict[str, tuple], tuple] | None:
+    """The constant arguments of ``naogait._kernels.ik_iterate``, or ``None`` without it.
+
+    For :class:`naogait.model.ik.LegIK`. ``None`` too when a leg does not take the NAO chain
+    (the kernel computes only that one).
+    Returns ``({side: (solve constants, hip in torso, com gain, side is left)}, (left chain
+    parameters, right ones, upper-body mass moment, 1 / total mass))``.
+    """
+    if _kernels is None or any(fk._chains[side][0] is not _kernels.nao_leg_chain
+                               for side in SIDES):  # fmt: skip
+        return None
+    sides = {side: (_side_constants(geo, side).kernel_constants,
+                    tuple(float(v) for v in geo.hip_in_torso[side]), float(com_gain[side]),
+                    side == "left") for side in SIDES}  # fmt: skip
+    chains = (fk._chains["left"][1], fk._chains["right"][1],
+              tuple(float(v) for v in fk.upper_body_moment), 1.0 / fk.total_mass)
+    return sides, chains

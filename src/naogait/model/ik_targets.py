@@ -172,3 +172,31 @@ def upper_body_vector(upper_body: Mapping[str, float] | None) -> np.ndarray:
     for name, value in posture.items():
         out[JOINT_INDEX[name]] = value
     return out
+
+
+def cycle_targets(support: object, com: object, swing_sole: object, torso_rp: object,
+                   foot_height: float, clip: float) -> IKTargets | str:
+    """:func:`.ik_targets.parse_targets`, without numpy for the engine's own call.
+
+    The engine passes ``com`` and ``torso_rp`` as tuples of floats and ``swing_sole`` as a
+    float 4x4 array: those are read as floats directly (the same numbers
+    ``parse_targets`` reads through ``np.asarray``). Anything else goes to
+    ``parse_targets``. Never raises; a refused target returns the reason.
+    """
+    if not (type(com) is tuple and type(torso_rp) is tuple and type(swing_sole) is np.ndarray
+            and len(com) == 3 and len(torso_rp) == 2 and swing_sole.shape == (4, 4)
+            and swing_sole.dtype.char == "d" and type(support) is str
+            and (support == "left" or support == "right")):
+        return parse_targets(support, com, swing_sole, torso_rp, foot_height, clip)
+    try:
+        c = [float(com[0]), float(com[1]), float(com[2])]
+        rp = [float(torso_rp[0]), float(torso_rp[1])]
+    except (TypeError, ValueError):
+        return parse_targets(support, com, swing_sole, torso_rp, foot_height, clip)
+    t = swing_sole.tolist()
+    isfinite = math.isfinite
+    if not (isfinite(c[0]) and isfinite(c[1]) and isfinite(c[2]) and isfinite(rp[0])
+            and isfinite(rp[1]) and all(map(isfinite, t[0])) and all(map(isfinite, t[1]))
+            and all(map(isfinite, t[2]))):
+        return "targets must be finite"
+    return targets_from_floats(support, c, t, rp, foot_height, clip)  # type: ignore[arg-type]
