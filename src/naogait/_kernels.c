@@ -10,9 +10,11 @@
  *                    form of the IK's stage 3, thesis 3.16-3.49): every angle inside its
  *                    limits and both knees' acos arguments in [-1, 1]. Any other case
  *                    returns None and the Python function solves it;
- *   ik_iterate       one iteration of naogait.model.ik.LegIK._iterate (stages 1-3 and the
- *                    new solution's leg kinematics, thesis 3.14-3.49) where stage 3 is that
- *                    usual case, else None.
+ *   ik_step          naogait.model.ik.LegIK.step's usual cycle: the parsing of its targets,
+ *                    its iterations (LegIK._iterate: stages 1-3 and the new solution's leg
+ *                    kinematics, thesis 3.14-3.49) where stage 3 is that usual case, and the
+ *                    residuals of its result (math.dist called for its own rounding); any
+ *                    other cycle returns None and the Python method runs it.
  *
  * Bit-identity rests on three facts: the build turns off floating-point contraction
  * (-ffp-contract=off: no fused multiply-add, which Python's floats never do) and the
@@ -27,6 +29,9 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include <string.h>
+
+#define DECLINE_UNLESS_FINITE(v) do { if (!isfinite(v)) { Py_RETURN_NONE; } } while (0)
 
 /* ------------------------------------------------------------------ helpers */
 
@@ -389,7 +394,7 @@ solve_legs_fast(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     return out;
 }
 
-/* ------------------------------------------------------------------ ik_iterate */
+/* ------------------------------------------------------------------ the IK's iteration */
 
 static const double PI = 3.14159265358979323846;   /* math.pi */
 
@@ -492,57 +497,56 @@ read_nested(PyObject *obj, double *out, const Py_ssize_t *sizes, Py_ssize_t coun
 static const Py_ssize_t FK_SIZES[5] = {3, 9, 3, 9, 3};
 static const Py_ssize_t VIEW_SIZES[5] = {3, 3, 9, 9, 3};
 
-PyDoc_STRVAR(ik_iterate_doc,
-"ik_iterate(side, chains, fk, com, yaw, roll, pitch, ankle, normal, yaw_gain)\n--\n\n"
-"One iteration of naogait.model.ik.LegIK._iterate, compiled, where stage 3 is its usual\n"
-"case: (q_support, q_swing, fk, view), or None (the Python method decides).\n\n"
-"side: ((solve constants), (hip in torso), com gain, support is left); chains: ((left\n"
-"chain parameters), (right ones), (upper-body mass moment), 1 / total mass); fk: the leg\n"
-"kinematics of the current solution; the targets' CoM, yaw, torso roll and pitch, swing\n"
-"ankle and normal; the stage-1 gain.");
+/* The constants of one support side and of both chains, read from their tuples. */
+typedef struct {
+    double constants[SOLVE_CONSTANTS];
+    double hip_t[3];
+    double com_gain;
+    int support_left;
+    double left_params[NAO_CHAIN_PARAMS];
+    double right_params[NAO_CHAIN_PARAMS];
+    double um[3];
+    double inv_m;
+} IterationSetup;
 
-static PyObject *
-ik_iterate(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+/* side = ((solve constants), (hip in torso), com gain, support is left); chains = ((left
+ * chain parameters), (right ones), (upper-body mass moment), 1 / total mass). */
+static int
+read_setup(PyObject *side, PyObject *chains, IterationSetup *setup)
 {
-    (void)module;
-    if (nargs != 10) {
-        PyErr_SetString(PyExc_TypeError, "ik_iterate takes ten arguments");
-        return NULL;
-    }
-    PyObject *side = args[0], *chains = args[1];
     if (!PyTuple_CheckExact(side) || PyTuple_GET_SIZE(side) != 4
         || !PyTuple_CheckExact(chains) || PyTuple_GET_SIZE(chains) != 4) {
-        PyErr_SetString(PyExc_TypeError, "ik_iterate: malformed side or chains");
-        return NULL;
+        PyErr_SetString(PyExc_TypeError, "malformed side or chains");
+        return -1;
     }
-    double side_floats[SOLVE_CONSTANTS + 3], chain_floats[2 * NAO_CHAIN_PARAMS + 3];
-    double fk[27], com[3], ankle[3], normal[3];
     int failed = 0;
-    const double com_gain = arg_float(PyTuple_GET_ITEM(side, 2), &failed);
-    const int support_left = PyObject_IsTrue(PyTuple_GET_ITEM(side, 3));
-    const double inv_m = arg_float(PyTuple_GET_ITEM(chains, 3), &failed);
-    const double yaw = arg_float(args[4], &failed), roll = arg_float(args[5], &failed),
-                 pitch = arg_float(args[6], &failed), gain = arg_float(args[9], &failed);
-    if (failed || support_left < 0
-        || read_floats(PyTuple_GET_ITEM(side, 0), side_floats, SOLVE_CONSTANTS, "side") < 0
-        || read_floats(PyTuple_GET_ITEM(side, 1), side_floats + SOLVE_CONSTANTS, 3, "side") < 0
-        || read_floats(PyTuple_GET_ITEM(chains, 0), chain_floats, NAO_CHAIN_PARAMS, "chains") < 0
-        || read_floats(PyTuple_GET_ITEM(chains, 1), chain_floats + NAO_CHAIN_PARAMS,
-                       NAO_CHAIN_PARAMS, "chains") < 0
-        || read_floats(PyTuple_GET_ITEM(chains, 2), chain_floats + 2 * NAO_CHAIN_PARAMS, 3,
+    setup->com_gain = arg_float(PyTuple_GET_ITEM(side, 2), &failed);
+    setup->inv_m = arg_float(PyTuple_GET_ITEM(chains, 3), &failed);
+    setup->support_left = PyObject_IsTrue(PyTuple_GET_ITEM(side, 3));
+    if (failed || setup->support_left < 0
+        || read_floats(PyTuple_GET_ITEM(side, 0), setup->constants, SOLVE_CONSTANTS, "side") < 0
+        || read_floats(PyTuple_GET_ITEM(side, 1), setup->hip_t, 3, "side") < 0
+        || read_floats(PyTuple_GET_ITEM(chains, 0), setup->left_params, NAO_CHAIN_PARAMS,
                        "chains") < 0
-        || read_nested(args[2], fk, FK_SIZES, 5, "fk") < 0
-        || read_floats(args[3], com, 3, "com") < 0
-        || read_floats(args[7], ankle, 3, "ankle") < 0
-        || read_floats(args[8], normal, 3, "normal") < 0) {
-        return NULL;
+        || read_floats(PyTuple_GET_ITEM(chains, 1), setup->right_params, NAO_CHAIN_PARAMS,
+                       "chains") < 0
+        || read_floats(PyTuple_GET_ITEM(chains, 2), setup->um, 3, "chains") < 0) {
+        return -1;
     }
-    const double *constants = side_floats, *hip_t = side_floats + SOLVE_CONSTANTS;
-    const double *left_params = chain_floats, *right_params = chain_floats + NAO_CHAIN_PARAMS;
-    const double *um = chain_floats + 2 * NAO_CHAIN_PARAMS;
+    return 0;
+}
 
+/* One LegIK._iterate from the leg kinematics fk (27 floats) to the new angles q (support
+ * then swing, 12), their kinematics fk_new and its view (27 each): 1, or 0 where stage 3
+ * declines. */
+static int
+iterate_compute(const IterationSetup *st, const double *fk, const double *com, double yaw,
+                double roll, double pitch, const double *ankle, const double *normal,
+                double gain, double *q, double *fk_new, double *view_new)
+{
+    const int support_left = st->support_left;
     double view[27];
-    support_view(fk, support_left, hip_t, view);
+    support_view(fk, support_left, st->hip_t, view);
     const double *com_s = view, *hip_s = view + 3, *torso_rot = view + 6,
                  *swing_rot = view + 15;
     /* Stage 1 (thesis 3.14): the torso yaw tracks the swing-foot yaw. */
@@ -552,9 +556,10 @@ ik_iterate(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
                              - PI;
     torso_yaw = torso_yaw + gain * yaw_error;
     /* Stage 2 (thesis 3.15): the support hip moves by (M / M^b) (CoM_ref - CoM_FK). */
-    const double hip[3] = {hip_s[0] + com_gain * (com[0] - com_s[0]),
-                           hip_s[1] + com_gain * (com[1] - com_s[1]),
-                           hip_s[2] + com_gain * (com[2] - com_s[2])};
+    const double g = st->com_gain;
+    const double hip[3] = {hip_s[0] + g * (com[0] - com_s[0]),
+                           hip_s[1] + g * (com[1] - com_s[1]),
+                           hip_s[2] + g * (com[2] - com_s[2])};
     /* _rpy_rows(roll, pitch, torso_yaw) */
     const double cr = cos(roll), sr = sin(roll), cp = cos(pitch), sp = sin(pitch),
                  cy = cos(torso_yaw), sy = sin(torso_yaw);
@@ -562,18 +567,17 @@ ik_iterate(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
                             sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
                             -sp, cp * sr, cp * cr};
     /* Stage 3 (thesis 3.16-3.49). */
-    double q[12];   /* support then swing */
-    if (!solve_compute(constants, hip, rows, ankle, normal, q, q + 6)) {
-        Py_RETURN_NONE;
+    if (!solve_compute(st->constants, hip, rows, ankle, normal, q, q + 6)) {
+        return 0;
     }
     const double *q_left = support_left ? q : q + 6, *q_right = support_left ? q + 6 : q;
     /* FastLegKinematics.fresh_com_and_soles */
     double ml[15], mr[15];
-    chain_compute(left_params, q_left[0], q_left[1], q_left[2], q_left[3], q_left[4],
+    chain_compute(st->left_params, q_left[0], q_left[1], q_left[2], q_left[3], q_left[4],
                   q_left[5], ml);
-    chain_compute(right_params, q_right[0], q_right[1], q_right[2], q_right[3], q_right[4],
-                  q_right[5], mr);
-    double fk_new[27];
+    chain_compute(st->right_params, q_right[0], q_right[1], q_right[2], q_right[3],
+                  q_right[4], q_right[5], mr);
+    const double *um = st->um, inv_m = st->inv_m;
     fk_new[0] = (um[0] + ml[0] + mr[0]) * inv_m;
     fk_new[1] = (um[1] + ml[1] + mr[1]) * inv_m;
     fk_new[2] = (um[2] + ml[2] + mr[2]) * inv_m;
@@ -581,33 +585,228 @@ ik_iterate(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
         fk_new[3 + i] = ml[3 + i];
         fk_new[15 + i] = mr[3 + i];
     }
-    double view_new[27];
-    support_view(fk_new, support_left, hip_t, view_new);
-    static const Py_ssize_t Q_SIZES[2] = {6, 6};
-    PyObject *qs = nested_tuple(q, Q_SIZES, 2);
+    support_view(fk_new, support_left, st->hip_t, view_new);
+    return 1;
+}
+
+/* (q_support, q_swing, fk, view) of an iteration's output, or NULL. */
+static PyObject *
+iteration_tuples(const double *q, const double *fk_new, const double *view_new)
+{
+    PyObject *q_support = float_tuple(q, 6), *q_swing = float_tuple(q + 6, 6);
     PyObject *fk_out = nested_tuple(fk_new, FK_SIZES, 5);
     PyObject *view_out = nested_tuple(view_new, VIEW_SIZES, 5);
-    if (qs == NULL || fk_out == NULL || view_out == NULL) {
-        Py_XDECREF(qs);
+    if (q_support == NULL || q_swing == NULL || fk_out == NULL || view_out == NULL) {
+        Py_XDECREF(q_support);
+        Py_XDECREF(q_swing);
         Py_XDECREF(fk_out);
         Py_XDECREF(view_out);
         return NULL;
     }
     PyObject *out = PyTuple_New(4);
     if (out == NULL) {
-        Py_DECREF(qs);
+        Py_DECREF(q_support);
+        Py_DECREF(q_swing);
         Py_DECREF(fk_out);
         Py_DECREF(view_out);
         return NULL;
     }
-    PyObject *q_support = PyTuple_GET_ITEM(qs, 0), *q_swing = PyTuple_GET_ITEM(qs, 1);
-    Py_INCREF(q_support);
-    Py_INCREF(q_swing);
-    Py_DECREF(qs);
     PyTuple_SET_ITEM(out, 0, q_support);
     PyTuple_SET_ITEM(out, 1, q_swing);
     PyTuple_SET_ITEM(out, 2, fk_out);
     PyTuple_SET_ITEM(out, 3, view_out);
+    return out;
+}
+
+/* ------------------------------------------------------------------ ik_step */
+
+static PyObject *math_dist = NULL;   /* math.dist: Python's own rounding of a distance */
+
+/* math.dist(a, b) as a double; -1.0 with an exception set on failure. */
+static double
+py_dist(PyObject *a, PyObject *b)
+{
+    PyObject *pair[2] = {a, b};
+    PyObject *r = PyObject_Vectorcall(math_dist, pair, 2, NULL);
+    if (r == NULL) {
+        return -1.0;
+    }
+    double v = PyFloat_AsDouble(r);
+    Py_DECREF(r);
+    return v;
+}
+
+/* The first three rows of a C-readable 4x4 float64 buffer into rows (12); 0 on success. */
+static int
+read_pose_rows(PyObject *obj, double *rows)
+{
+    Py_buffer view;
+    if (PyObject_GetBuffer(obj, &view, PyBUF_RECORDS_RO) < 0) {
+        PyErr_Clear();
+        return -1;
+    }
+    int ok = view.ndim == 2 && view.shape[0] == 4 && view.shape[1] == 4
+             && view.itemsize == 8 && view.format != NULL && strcmp(view.format, "d") == 0;
+    if (ok) {
+        for (int i = 0; i < 3; i++) {
+            for (int j = 0; j < 4; j++) {
+                rows[4 * i + j] = *(const double *)((const char *)view.buf
+                                                    + i * view.strides[0]
+                                                    + j * view.strides[1]);
+            }
+        }
+    }
+    PyBuffer_Release(&view);
+    return ok ? 0 : -1;
+}
+
+PyDoc_STRVAR(ik_step_doc,
+"ik_step(side, chains, fk, com, swing_sole, torso_rp, foot_height, clip, yaw_gain,\n"
+"        iterations)\n--\n\n"
+"naogait.model.ik.LegIK.step's usual cycle, compiled: the targets parsed as\n"
+"naogait.model.ik_targets.cycle_targets parses a tuple CoM, a tuple torso roll and pitch and\n"
+"a 4x4 float64 swing-sole pose; max(1, iterations) iterations of LegIK._iterate; the residuals\n"
+"of naogait.model.ik_result.judged_result (math.dist's own rounding). Returns (q_support,\n"
+"q_swing, fk, view, (torso_yaw, com_error, swing_position_error, swing_orientation_error,\n"
+"swing_yaw_error, torso_roll_error, torso_pitch_error), reached), or None where the targets\n"
+"are of another type or not finite, or stage 3 declines (the Python method decides).");
+
+static PyObject *
+ik_step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 10) {
+        PyErr_SetString(PyExc_TypeError, "ik_step takes ten arguments");
+        return NULL;
+    }
+    IterationSetup st;
+    double fk[27];
+    int failed = 0;
+    const double fh = arg_float(args[6], &failed), clip = arg_float(args[7], &failed),
+                 gain = arg_float(args[8], &failed);
+    const long iterations = PyLong_AsLong(args[9]);
+    if (failed || (iterations == -1 && PyErr_Occurred())
+        || read_setup(args[0], args[1], &st) < 0
+        || read_nested(args[2], fk, FK_SIZES, 5, "fk") < 0) {
+        return NULL;
+    }
+    /* cycle_targets: a tuple CoM and roll-pitch, a float64 4x4 pose, all finite */
+    double c[3], rp[2], t[12];
+    if (read_floats(args[3], c, 3, "com") < 0 || read_floats(args[5], rp, 2, "torso_rp") < 0) {
+        PyErr_Clear();
+        Py_RETURN_NONE;
+    }
+    if (read_pose_rows(args[4], t) < 0) {
+        Py_RETURN_NONE;
+    }
+    for (int i = 0; i < 3; i++) {
+        DECLINE_UNLESS_FINITE(c[i]);
+    }
+    for (int i = 0; i < 2; i++) {
+        DECLINE_UNLESS_FINITE(rp[i]);
+    }
+    for (int i = 0; i < 12; i++) {
+        DECLINE_UNLESS_FINITE(t[i]);
+    }
+    /* targets_from_floats */
+    double nx = t[2], ny = t[6], nz = t[10];
+    const double norm = sqrt(nx * nx + ny * ny + nz * nz);
+    if (norm > 1e-9 && norm < INFINITY) {
+        nx = nx / norm;
+        ny = ny / norm;
+        nz = nz / norm;
+    } else {
+        nx = 0.0;
+        ny = 0.0;
+        nz = 1.0;
+    }
+    const double lo = -clip;
+    double com[3], pos[3];
+    const double raw_pos[3] = {t[3], t[7], t[11]};
+    for (int i = 0; i < 3; i++) {
+        com[i] = c[i] < lo ? lo : (c[i] > clip ? clip : c[i]);
+        pos[i] = raw_pos[i] < lo ? lo : (raw_pos[i] > clip ? clip : raw_pos[i]);
+    }
+    const double rotation[9] = {t[0], t[1], t[2], t[4], t[5], t[6], t[8], t[9], t[10]};
+    const double ankle[3] = {pos[0] + fh * nx, pos[1] + fh * ny, pos[2] + fh * nz};
+    const double normal[3] = {nx, ny, nz};
+    const double yaw = atan2(t[4], t[0]);
+    const double roll = rp[0], pitch = rp[1];
+    /* the iterations */
+    double q[12], fk_new[27], view[27];
+    const long n = iterations < 1 ? 1 : iterations;
+    for (long k = 0; k < n; k++) {
+        if (!iterate_compute(&st, fk, com, yaw, roll, pitch, ankle, normal, gain, q, fk_new,
+                             view)) {
+            Py_RETURN_NONE;
+        }
+        memcpy(fk, fk_new, sizeof fk);
+    }
+    PyObject *it = iteration_tuples(q, fk_new, view);
+    if (it == NULL) {
+        return NULL;
+    }
+    /* judged_result's per-cycle residuals */
+    PyObject *view_t = PyTuple_GET_ITEM(it, 3);
+    PyObject *com_s = PyTuple_GET_ITEM(view_t, 0), *swing_rot_t = PyTuple_GET_ITEM(view_t, 3),
+             *swing_pos_t = PyTuple_GET_ITEM(view_t, 4);
+    PyObject *raw_com_t = float_tuple(c, 3), *raw_pos_t = float_tuple(raw_pos, 3),
+             *rotation_t = float_tuple(rotation, 9);
+    double com_err = -1.0, pos_err = -1.0, dist_rot = -1.0;
+    int error = raw_com_t == NULL || raw_pos_t == NULL || rotation_t == NULL;
+    if (!error) {
+        com_err = py_dist(com_s, raw_com_t);
+        error = com_err == -1.0 && PyErr_Occurred();
+    }
+    if (!error) {
+        pos_err = py_dist(swing_pos_t, raw_pos_t);
+        error = pos_err == -1.0 && PyErr_Occurred();
+    }
+    if (!error) {
+        dist_rot = py_dist(swing_rot_t, rotation_t);
+        error = dist_rot == -1.0 && PyErr_Occurred();
+    }
+    Py_XDECREF(raw_com_t);
+    Py_XDECREF(raw_pos_t);
+    Py_XDECREF(rotation_t);
+    if (error) {
+        Py_DECREF(it);
+        return NULL;
+    }
+    const double *torso_rot = view + 6, *swing_rot = view + 15;
+    double x = dist_rot / sqrt(8.0);
+    const double rot_err = 2.0 * asin(x < 1.0 ? x : 1.0);
+    const double two_pi = 2.0 * PI;
+    const double yaw_err = py_remainder(yaw - atan2(swing_rot[3], swing_rot[0]) + PI, two_pi)
+                           - PI;
+    x = -torso_rot[6];
+    x = x < 1.0 ? x : 1.0;
+    const double torso_pitch = asin(x > -1.0 ? x : -1.0);
+    const double torso_roll = atan2(torso_rot[7], torso_rot[8]);
+    const double roll_err = fabs(py_remainder(torso_roll - roll + PI, two_pi) - PI);
+    const double pitch_err = fabs(torso_pitch - pitch);
+    const double errors[7] = {atan2(torso_rot[3], torso_rot[0]), com_err, pos_err, rot_err,
+                              yaw_err, roll_err, pitch_err};
+    double reached[15];
+    for (int i = 0; i < 3; i++) {
+        reached[i] = view[i];             /* CoM */
+        reached[12 + i] = view[24 + i];   /* swing-sole position */
+    }
+    for (int i = 0; i < 9; i++) {
+        reached[3 + i] = view[15 + i];    /* swing-sole rotation */
+    }
+    PyObject *errors_t = float_tuple(errors, 7), *reached_t = float_tuple(reached, 15);
+    if (errors_t == NULL || reached_t == NULL) {
+        Py_XDECREF(errors_t);
+        Py_XDECREF(reached_t);
+        Py_DECREF(it);
+        return NULL;
+    }
+    PyObject *out = PyTuple_Pack(6, PyTuple_GET_ITEM(it, 0), PyTuple_GET_ITEM(it, 1),
+                                 PyTuple_GET_ITEM(it, 2), view_t, errors_t, reached_t);
+    Py_DECREF(it);
+    Py_DECREF(errors_t);
+    Py_DECREF(reached_t);
     return out;
 }
 
@@ -618,7 +817,7 @@ static PyMethodDef kernel_methods[] = {
      nao_leg_chain_doc},
     {"solve_legs_fast", (PyCFunction)(void (*)(void))solve_legs_fast, METH_FASTCALL,
      solve_legs_fast_doc},
-    {"ik_iterate", (PyCFunction)(void (*)(void))ik_iterate, METH_FASTCALL, ik_iterate_doc},
+    {"ik_step", (PyCFunction)(void (*)(void))ik_step, METH_FASTCALL, ik_step_doc},
     {NULL, NULL, 0, NULL},
 };
 
@@ -634,5 +833,14 @@ static struct PyModuleDef kernel_module = {
 PyMODINIT_FUNC
 PyInit__kernels(void)
 {
+    PyObject *math = PyImport_ImportModule("math");
+    if (math == NULL) {
+        return NULL;
+    }
+    math_dist = PyObject_GetAttrString(math, "dist");
+    Py_DECREF(math);
+    if (math_dist == NULL) {
+        return NULL;
+    }
     return PyModule_Create(&kernel_module);
 }

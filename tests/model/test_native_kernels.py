@@ -9,9 +9,10 @@ between them changes only the speed:
   on random targets across and beyond the workspace: where the kernel answers it is the
   Python result; where a joint limit or a knee's reach is involved it declines (None) and
   the Python code decides;
-- :func:`ik_iterate` through :class:`naogait.model.ik.LegIK`: two solvers, one with the
-  kernel and one without, fed the same walking-like target sequences (and targets out of
-  reach), give the same results, iteration after iteration, per cycle and standalone;
+- :func:`ik_step` through :class:`naogait.model.ik.LegIK`: two solvers, one with the
+  kernels and one without, fed the same walking-like target sequences (with targets out of
+  reach, of other types, non-finite), give the same results cycle after cycle, and then the
+  same standalone solves;
 - the whole engine: a reference case run with ``NAOGAIT_PURE_PYTHON=1`` in a fresh process
   gives the reference digests, which this process (compiled, where built) also gives
   (``tests/test_reference_logs.py``).
@@ -226,7 +227,19 @@ def test_the_compiled_iteration_is_the_python_one(model: NaoModel) -> None:
     compiled, python = LegIK(model), LegIK(model)
     assert compiled._kernel_setup is not None
     python._kernel_setup = None
-    for support, com, swing, rp in _walk_targets(3, 1500):
+    for k, (support, com, swing, rp) in enumerate(_walk_targets(3, 1500)):
+        # other types of targets (the Python parser's), a Fortran-ordered pose (read through
+        # its strides), a NaN (held), an unknown support (held)
+        if k % 7 == 3:
+            com = np.array(com)
+        if k % 11 == 4:
+            swing = np.asfortranarray(swing)
+        if k % 13 == 5:
+            rp = np.array(rp)
+        if k % 97 == 50:
+            com = (math.nan, com[1], com[2])
+        if k % 199 == 100:
+            support = "middle"
         a = compiled.step(support, com, swing, rp)
         b = _pure(python.step, support, com, swing, rp)
         assert _result_bits(a) == _result_bits(b)

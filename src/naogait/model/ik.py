@@ -59,7 +59,7 @@ from naogait.model.ik_geometry import (
     kernel_setup,
     solve_legs,
 )
-from naogait.model.ik_result import IKConfig, IKResult, IKStatus, judged_result
+from naogait.model.ik_result import IKConfig, IKResult, IKStatus, judged_result, make_result
 from naogait.model.ik_targets import (
     IKTargets,
     cycle_targets,
@@ -81,7 +81,8 @@ __all__ = [
 ]
 
 _TWO_PI = 2.0 * math.pi
-_new_tuple = tuple.__new__
+#: The per-cycle status, read once (an enum member's lookup costs ~0.4 us in Python 3.11).
+_OK = IKStatus.OK
 
 #: Slices of the left and right leg joints (hip to ankle) in NAOqi order.
 _LEFT_LEG = slice(JOINT_INDEX["LHipYawPitch"], JOINT_INDEX["LAnkleRoll"] + 1)
@@ -274,25 +275,8 @@ class LegIK:
         return min(hi, max(lo, 1.0 / slope))
 
     def _iterate(self, tgt: IKTargets, yaw_gain: float | None = None) -> GeometricSolution:
-        """Stages 1 and 2 from the FK of the current solution, then stage 3.
-
-        With the compiled kernels (:mod:`naogait.native`) the iteration is
-        ``naogait._kernels.ik_iterate``, the transcription of this method (the same floats
-        bit for bit) where stage 3 is :func:`.ik_geometry.solve_legs`'s usual case (nothing
-        clamped, both knees within reach); it declines every other case to the code below.
-        """
+        """Stages 1 and 2 from the FK of the current solution, then stage 3."""
         support = tgt.support
-        setup = self._kernel_setup
-        if setup is not None:
-            out = _kernels.ik_iterate(  # type: ignore[union-attr]
-                setup[0][support], setup[1], self._fk, tgt.com, tgt.yaw, tgt.roll, tgt.pitch,
-                tgt.ankle, tgt.normal, self.config.yaw_gain if yaw_gain is None else yaw_gain)
-            if out is not None:
-                q_support, q_swing, self._fk, view = out
-                self._q = ({"left": q_support, "right": q_swing} if support == "left"
-                           else {"left": q_swing, "right": q_support})  # fmt: skip
-                self._view = (support, view)
-                return _new_tuple(GeometricSolution, (q_support, q_swing, (), ()))
         com_s, hip_s, torso_rot, swing_rot, _ = self._support_view(support)
         # Stage 1 (thesis 3.14): torso yaw tracks the swing-foot yaw.
         torso_yaw = math.atan2(torso_rot[3], torso_rot[0])
@@ -342,7 +326,28 @@ class LegIK:
             (status UNREACHABLE or JOINT_LIMIT). Finite targets beyond
             ``config.max_target_distance`` are clipped to it. The residuals of a held
             result are ``inf`` (there is no valid target to measure against).
+
+        With the compiled kernels (:mod:`naogait.native`) the usual cycle (a tuple CoM and
+        roll-pitch, a float64 pose, finite, stage 3 in its usual case) is
+        ``naogait._kernels.ik_step``, this method's transcription (the same floats bit for
+        bit); every other cycle runs the code below.
         """
+        setup = self._kernel_setup
+        if setup is not None and type(support) is str and support in setup[0]:
+            # naogait._kernels.ik_step: this method's usual cycle, the same floats bit for bit
+            cfg = self.config
+            out = _kernels.ik_step(  # type: ignore[union-attr]
+                setup[0][support], setup[1], self._fk, com, swing_sole, torso_rp,
+                self._geo.foot_height, cfg.max_target_distance, cfg.yaw_gain,
+                cfg.cycle_iterations)
+            if out is not None:
+                q_support, q_swing, self._fk, view, errors, reached = out
+                self._q = ({"left": q_support, "right": q_swing} if support == "left"
+                           else {"left": q_swing, "right": q_support})  # fmt: skip
+                self._view = (support, view)
+                return make_result(_readonly(np.fromiter(self._full_q(), float, 26)), _OK, (),
+                                   support, *errors, max(1, cfg.cycle_iterations), "",
+                                   reached)  # fmt: skip
         tgt = cycle_targets(support, com, swing_sole, torso_rp, self._geo.foot_height,
                              self.config.max_target_distance)  # fmt: skip
         if isinstance(tgt, str):

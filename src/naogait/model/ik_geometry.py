@@ -487,7 +487,7 @@ def support_leg_pose(geo: LegGeometry, support: str, q: tuple[float, ...]) -> tu
 
 def kernel_setup(fk: FastLegKinematics, geo: LegGeometry,
                   com_gain: Mapping[str, float]) -> tuple[dict[str, tuple], tuple] | None:
-    """The constant arguments of ``naogait._kernels.ik_iterate``, or ``None`` without it.
+    """The constant arguments of ``naogait._kernels.ik_step``, or ``None`` without it.
 
     For :class:`naogait.model.ik.LegIK`. ``None`` too when a leg does not take the NAO chain
     (the kernel computes only that one).
