@@ -660,12 +660,40 @@ read_pose_rows(PyObject *obj, double *rows)
     return ok ? 0 : -1;
 }
 
+/* n floats from a tuple of floats or a 1-D float64 buffer of n (a numpy vector); 0 on
+ * success, -1 (no exception) for anything else. */
+static int
+read_vector(PyObject *obj, double *out, Py_ssize_t n)
+{
+    if (PyTuple_CheckExact(obj)) {
+        if (read_floats(obj, out, n, "vector") < 0) {
+            PyErr_Clear();
+            return -1;
+        }
+        return 0;
+    }
+    Py_buffer view;
+    if (PyObject_GetBuffer(obj, &view, PyBUF_RECORDS_RO) < 0) {
+        PyErr_Clear();
+        return -1;
+    }
+    int ok = view.ndim == 1 && view.shape[0] == n && view.itemsize == 8
+             && view.format != NULL && strcmp(view.format, "d") == 0;
+    if (ok) {
+        for (Py_ssize_t i = 0; i < n; i++) {
+            out[i] = *(const double *)((const char *)view.buf + i * view.strides[0]);
+        }
+    }
+    PyBuffer_Release(&view);
+    return ok ? 0 : -1;
+}
+
 PyDoc_STRVAR(ik_step_doc,
 "ik_step(side, chains, fk, com, swing_sole, torso_rp, foot_height, clip, yaw_gain,\n"
 "        iterations)\n--\n\n"
 "naogait.model.ik.LegIK.step's usual cycle, compiled: the targets parsed as\n"
-"naogait.model.ik_targets.cycle_targets parses a tuple CoM, a tuple torso roll and pitch and\n"
-"a 4x4 float64 swing-sole pose; max(1, iterations) iterations of LegIK._iterate; the residuals\n"
+"naogait.model.ik_targets.parse_targets parses a CoM and a torso roll and pitch (tuples of\n"
+"floats or float64 vectors) and a 4x4 float64 swing-sole pose; max(1, iterations) iterations of LegIK._iterate; the residuals\n"
 "of naogait.model.ik_result.judged_result (math.dist's own rounding). Returns (q_support,\n"
 "q_swing, fk, view, (torso_yaw, com_error, swing_position_error, swing_orientation_error,\n"
 "swing_yaw_error, torso_roll_error, torso_pitch_error), reached), or None where the targets\n"
@@ -690,10 +718,10 @@ ik_step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
         || read_nested(args[2], fk, FK_SIZES, 5, "fk") < 0) {
         return NULL;
     }
-    /* cycle_targets: a tuple CoM and roll-pitch, a float64 4x4 pose, all finite */
+    /* parse_targets: the CoM and roll-pitch (tuples or float64 vectors), a float64 4x4 pose,
+     * all finite */
     double c[3], rp[2], t[12];
-    if (read_floats(args[3], c, 3, "com") < 0 || read_floats(args[5], rp, 2, "torso_rp") < 0) {
-        PyErr_Clear();
+    if (read_vector(args[3], c, 3) < 0 || read_vector(args[5], rp, 2) < 0) {
         Py_RETURN_NONE;
     }
     if (read_pose_rows(args[4], t) < 0) {

@@ -236,6 +236,8 @@ def test_the_compiled_iteration_is_the_python_one(model: NaoModel) -> None:
             swing = np.asfortranarray(swing)
         if k % 13 == 5:
             rp = np.array(rp)
+        if k % 17 == 6:  # a float32 vector, a list: the Python parser's
+            com = np.array(com, dtype=np.float32) if k % 2 else list(com)
         if k % 97 == 50:
             com = (math.nan, com[1], com[2])
         if k % 199 == 100:

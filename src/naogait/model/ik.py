@@ -327,8 +327,9 @@ class LegIK:
             ``config.max_target_distance`` are clipped to it. The residuals of a held
             result are ``inf`` (there is no valid target to measure against).
 
-        With the compiled kernels (:mod:`naogait.native`) the usual cycle (a tuple CoM and
-        roll-pitch, a float64 pose, finite, stage 3 in its usual case) is
+        With the compiled kernels (:mod:`naogait.native`) the usual cycle (the CoM and the
+        roll-pitch tuples of floats or float64 vectors, a float64 pose, all finite, stage 3 in
+        its usual case) is
         ``naogait._kernels.ik_step``, this method's transcription (the same floats bit for
         bit); every other cycle runs the code below.
         """
