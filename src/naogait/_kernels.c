@@ -19,9 +19,10 @@
  * Bit-identity rests on three facts: the build turns off floating-point contraction
  * (-ffp-contract=off: no fused multiply-add, which Python's floats never do) and the
  * builtins that could merge sin and cos into sincos (-fno-builtin); x86-64 and aarch64
- * compute doubles in IEEE double precision; sin, cos, atan2, acos and sqrt are the C
- * library's, the same functions Python's math module calls. The tests compare both paths
- * on random and edge inputs.
+ * compute doubles in IEEE double precision; sin, cos, atan2, asin, acos, fmod and sqrt are
+ * the C library's, the same functions Python's math module and float remainder call (the
+ * distances are Python's own math.dist, called). The tests compare both paths on random and
+ * edge inputs.
  *
  * The Python functions stay the reference and the fallback: naogait runs without this
  * module (it is an optional extension; NAOGAIT_PURE_PYTHON=1 turns it off).
