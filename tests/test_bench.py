@@ -14,6 +14,7 @@ from click.testing import CliRunner
 
 from naogait.bench import sim as bench_sim
 from naogait.cli import main
+from naogait.native import kernels
 
 
 def test_closed_loop_figures_are_consistent():
@@ -51,5 +52,7 @@ def test_bench_json_has_the_closed_loop_keys():
     assert result.exit_code == 0, result.output
     data = json.loads(result.output.strip().splitlines()[-1])
     assert set(data) == {"closed_loop_tick_us", "closed_loop_fell", "realtime_factor",
-                         "physics_realtime_factor", "closed_loop_fraction_of_physics"}
+                         "physics_realtime_factor", "closed_loop_fraction_of_physics",
+                         "compiled_kernels"}
+    assert data["compiled_kernels"] is (kernels is not None)
     assert set(data["closed_loop_tick_us"]) == {"median", "p99"}

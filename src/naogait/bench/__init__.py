@@ -2,7 +2,8 @@
 
 Each area module defines functions decorated with :func:`stage`; :func:`run_all` runs them and
 returns ``{key: {"median": us, "p99": us}}`` (or a plain number where the stage measures a
-ratio, such as ``realtime_factor``). Timings are wall-clock on the current machine; they are
+ratio, such as ``realtime_factor``), after ``compiled_kernels`` (whether the compiled kernels
+of :mod:`naogait.native` run). Timings are wall-clock on the current machine; they are
 never asserted in tests.
 """
 
@@ -45,10 +46,16 @@ def time_call_us(fn: Callable[[], object], repeats: int, warmup: int = 50) -> di
 
 
 def run_all(quick: bool = False, only: tuple[str, ...] = ()) -> dict[str, object]:
-    """Run every registered stage (or those whose key starts with one of ``only``)."""
+    """Run every registered stage (or those whose key starts with one of ``only``).
+
+    The results start with ``compiled_kernels``: whether this process runs the compiled
+    kernels (:mod:`naogait.native`), which the engine's figures depend on.
+    """
+    from naogait.native import kernels
+
     for area in AREAS:
         importlib.import_module(f"naogait.bench.{area}")
-    results: dict[str, object] = {}
+    results: dict[str, object] = {"compiled_kernels": kernels is not None}
     for key, fn in _STAGES.items():
         if only and not any(key.startswith(o) for o in only):
             continue
