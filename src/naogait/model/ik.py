@@ -329,9 +329,8 @@ class LegIK:
 
         With the compiled kernels (:mod:`naogait.native`) the usual cycle (the CoM and the
         roll-pitch tuples of floats or float64 vectors, a float64 pose, all finite, stage 3 in
-        its usual case) is
-        ``naogait._kernels.ik_step``, this method's transcription (the same floats bit for
-        bit); every other cycle runs the code below.
+        its usual case) is ``naogait._kernels.ik_step``, this method's transcription (the
+        same floats bit for bit); every other cycle runs the code below.
         """
         setup = self._kernel_setup
         if setup is not None and type(support) is str and support in setup[0]:
