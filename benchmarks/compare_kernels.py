@@ -5,8 +5,8 @@ preset, seed 0, every controller on, 10 s forward at 0.1 m/s) run in pairs, the 
 path first, then the kernels (:mod:`naogait.native`), each time on a new model and engine.
 Interleaving in one process puts both paths under the same machine state, which on a shared
 virtual machine wanders by 10-30 % from minute to minute; the table gives each path's median
-and range over the pairs. Both paths walk the same walk bit for bit
-(``tests/model/test_native_kernels.py``), so only the speed differs.
+and range over the pairs. Both paths walk the same walk bit for bit (checked: the final
+physics state of every run is the same), so only the speed differs.
 
 Usage::
 
@@ -40,7 +40,7 @@ def _measure(use_kernels: bool) -> dict[str, float]:
             module._kernels = kernels
     tick = out["closed_loop_tick_us"]
     return {"tick median": tick["median"], "tick p99": tick["p99"],
-            **{k: out[k] for k in KEYS[2:]}}  # fmt: skip
+            **{k: out[k] for k in KEYS[2:]}, "final_state": out["final_state"]}  # fmt: skip
 
 
 def main() -> None:
@@ -55,6 +55,9 @@ def main() -> None:
             runs[use].append(_measure(use))
         print(f"pair {pair + 1}: tick median {runs[False][-1]['tick median']:.1f} -> "
               f"{runs[True][-1]['tick median']:.1f} us", flush=True)  # fmt: skip
+    states = {r["final_state"] for use in runs for r in runs[use]}
+    if len(states) != 1:
+        raise SystemExit("the walks differ between the paths (final physics states differ)")
     print(f"{'':34s} {'pure Python':>24s} {'kernels':>24s}")
     for key in KEYS:
         cells = []

@@ -26,6 +26,7 @@ The closed loop, measured in one walk so that its figures compare on the same ma
 
 from __future__ import annotations
 
+import hashlib
 import time
 
 import mujoco
@@ -132,7 +133,8 @@ def closed_loop(quick: bool) -> dict[str, object]:
                                     "p99": float(np.percentile(ticks, 99))},
             "realtime_factor": loop_rtf, "physics_realtime_factor": physics_rtf,
             "closed_loop_fraction_of_physics": loop_rtf / physics_rtf,
-            "closed_loop_fell": result.fell}  # fmt: skip
+            "closed_loop_fell": result.fell,
+            "final_state": hashlib.sha256(final.tobytes()).hexdigest()}  # fmt: skip
 
 
 _CLOSED_LOOP: dict[bool, dict[str, object]] = {}
