@@ -262,6 +262,17 @@ def _pure(method, *args):
         ik_geometry._kernels = saved
 
 
+@needs_kernels
+def test_the_engine_runs_the_kernels(model: NaoModel) -> None:
+    """The walk engine's IK and leg kinematics take the compiled path (not only a test's)."""
+    from naogait.engine import WalkEngine
+
+    engine = WalkEngine(model)
+    assert engine._parts.ik._kernel_setup is not None
+    for legs in (engine._parts.legs, engine._parts.ik._fk_model):
+        assert all(legs._chains[side][0] is kernels.nao_leg_chain for side in ("left", "right"))
+
+
 def test_the_pure_python_engine_reproduces_the_reference_run() -> None:
     """A reference case in a fresh process with the kernels off: the reference digests."""
     tests = Path(__file__).parent.parent
