@@ -90,6 +90,49 @@ float_tuple(const double *v, Py_ssize_t n)
     return t;
 }
 
+/* A tuple of tuples of floats: the lengths in sizes (count of them), the floats in v. */
+static PyObject *
+nested_tuple(const double *v, const Py_ssize_t *sizes, Py_ssize_t count)
+{
+    PyObject *t = PyTuple_New(count);
+    if (t == NULL) {
+        return NULL;
+    }
+    for (Py_ssize_t i = 0; i < count; i++) {
+        PyObject *item = float_tuple(v, sizes[i]);
+        if (item == NULL) {
+            Py_DECREF(t);
+            return NULL;
+        }
+        PyTuple_SET_ITEM(t, i, item);
+        v += sizes[i];
+    }
+    return t;
+}
+
+/* A tuple of the n new references in items (stolen), or NULL with all of them released
+ * when any is NULL (a failed allocation) or the tuple cannot be made. */
+static PyObject *
+steal_tuple(PyObject **items, Py_ssize_t n)
+{
+    PyObject *t = NULL;
+    int complete = 1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        complete = complete && items[i] != NULL;
+    }
+    if (complete) {
+        t = PyTuple_New(n);
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        if (t != NULL) {
+            PyTuple_SET_ITEM(t, i, items[i]);
+        } else {
+            Py_XDECREF(items[i]);
+        }
+    }
+    return t;
+}
+
 /* ------------------------------------------------------------------ nao_leg_chain */
 
 #define NAO_CHAIN_PARAMS 32
@@ -190,34 +233,15 @@ nao_leg_chain(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
         PyErr_SetString(PyExc_ValueError, "math domain error");
         return NULL;
     }
-    double leg[15];
+    double leg[15];   /* the mass moment (3), the sole rotation (9), the sole position (3) */
     chain_compute(p, q1, q2, q3, q4, q5, q6, leg);
-    const double *moment = leg, *rotation = leg + 3, *position = leg + 12;
-    PyObject *m = float_tuple(moment, 3);
-    PyObject *r = float_tuple(rotation, 9);
-    PyObject *pos = float_tuple(position, 3);
-    if (m == NULL || r == NULL || pos == NULL) {
-        Py_XDECREF(m);
-        Py_XDECREF(r);
-        Py_XDECREF(pos);
-        return NULL;
-    }
-    PyObject *out = PyTuple_New(3);
-    if (out == NULL) {
-        Py_DECREF(m);
-        Py_DECREF(r);
-        Py_DECREF(pos);
-        return NULL;
-    }
-    PyTuple_SET_ITEM(out, 0, m);
-    PyTuple_SET_ITEM(out, 1, r);
-    PyTuple_SET_ITEM(out, 2, pos);
-    return out;
+    static const Py_ssize_t LEG_SIZES[3] = {3, 9, 3};
+    return nested_tuple(leg, LEG_SIZES, 3);
 }
 
 /* ------------------------------------------------------------------ solve_legs_fast */
 
-/* The per-side constants, in this order (naogait.model.ik_geometry._fast_constants):
+/* The per-side constants, in this order (ik_geometry._SideConstants.kernel_constants):
  * lo_s[6], hi_s[6], lo_w[6], hi_w[6], phi, cos phi, sin phi, sigma, (ox, oy, oz),
  * cos phi_w, sin phi_w, thigh, tibia, foot height. */
 #define SOLVE_CONSTANTS 36
@@ -373,26 +397,12 @@ solve_legs_fast(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
         PyErr_Clear();
         Py_RETURN_NONE;
     }
-    double q_support[6], q_swing[6];
-    if (!solve_compute(k, hip, torso, ankle, normal, q_support, q_swing)) {
+    double q[12];   /* support then swing */
+    if (!solve_compute(k, hip, torso, ankle, normal, q, q + 6)) {
         Py_RETURN_NONE;
     }
-    PyObject *a = float_tuple(q_support, 6);
-    PyObject *bt = float_tuple(q_swing, 6);
-    if (a == NULL || bt == NULL) {
-        Py_XDECREF(a);
-        Py_XDECREF(bt);
-        return NULL;
-    }
-    PyObject *out = PyTuple_New(2);
-    if (out == NULL) {
-        Py_DECREF(a);
-        Py_DECREF(bt);
-        return NULL;
-    }
-    PyTuple_SET_ITEM(out, 0, a);
-    PyTuple_SET_ITEM(out, 1, bt);
-    return out;
+    static const Py_ssize_t LEGS_SIZES[2] = {6, 6};
+    return nested_tuple(q, LEGS_SIZES, 2);
 }
 
 /* ------------------------------------------------------------------ the IK's iteration */
@@ -457,26 +467,6 @@ support_view(const double *fk, int support_left, const double *hip_t, double *vi
     view[26] = s02 * x + s12 * y + s22 * z;
 }
 
-/* A tuple of tuples of floats: the lengths in sizes (count of them), the floats in v. */
-static PyObject *
-nested_tuple(const double *v, const Py_ssize_t *sizes, Py_ssize_t count)
-{
-    PyObject *t = PyTuple_New(count);
-    if (t == NULL) {
-        return NULL;
-    }
-    for (Py_ssize_t i = 0; i < count; i++) {
-        PyObject *item = float_tuple(v, sizes[i]);
-        if (item == NULL) {
-            Py_DECREF(t);
-            return NULL;
-        }
-        PyTuple_SET_ITEM(t, i, item);
-        v += sizes[i];
-    }
-    return t;
-}
-
 /* Reads the nested tuple of floats obj of the given shape into out; 0 on success. */
 static int
 read_nested(PyObject *obj, double *out, const Py_ssize_t *sizes, Py_ssize_t count,
@@ -498,42 +488,29 @@ read_nested(PyObject *obj, double *out, const Py_ssize_t *sizes, Py_ssize_t coun
 static const Py_ssize_t FK_SIZES[5] = {3, 9, 3, 9, 3};
 static const Py_ssize_t VIEW_SIZES[5] = {3, 3, 9, 9, 3};
 
-/* The constants of one support side and of both chains, read from their tuples. */
+/* The constants of one support side and of both chains, all doubles (no padding), in this
+ * order: naogait.model.ik_geometry.kernel_setup packs them, one bytes object per side. */
 typedef struct {
     double constants[SOLVE_CONSTANTS];
     double hip_t[3];
     double com_gain;
-    int support_left;
+    double support_left;   /* 1.0 or 0.0 */
     double left_params[NAO_CHAIN_PARAMS];
     double right_params[NAO_CHAIN_PARAMS];
     double um[3];
     double inv_m;
 } IterationSetup;
 
-/* side = ((solve constants), (hip in torso), com gain, support is left); chains = ((left
- * chain parameters), (right ones), (upper-body mass moment), 1 / total mass). */
+/* The setup packed in the bytes object obj; 0 on success. */
 static int
-read_setup(PyObject *side, PyObject *chains, IterationSetup *setup)
+read_setup(PyObject *obj, IterationSetup *setup)
 {
-    if (!PyTuple_CheckExact(side) || PyTuple_GET_SIZE(side) != 4
-        || !PyTuple_CheckExact(chains) || PyTuple_GET_SIZE(chains) != 4) {
-        PyErr_SetString(PyExc_TypeError, "malformed side or chains");
+    if (!PyBytes_CheckExact(obj) || PyBytes_GET_SIZE(obj) != (Py_ssize_t)sizeof *setup) {
+        PyErr_Format(PyExc_TypeError, "the setup must be bytes of %zu doubles",
+                     sizeof *setup / sizeof(double));
         return -1;
     }
-    int failed = 0;
-    setup->com_gain = arg_float(PyTuple_GET_ITEM(side, 2), &failed);
-    setup->inv_m = arg_float(PyTuple_GET_ITEM(chains, 3), &failed);
-    setup->support_left = PyObject_IsTrue(PyTuple_GET_ITEM(side, 3));
-    if (failed || setup->support_left < 0
-        || read_floats(PyTuple_GET_ITEM(side, 0), setup->constants, SOLVE_CONSTANTS, "side") < 0
-        || read_floats(PyTuple_GET_ITEM(side, 1), setup->hip_t, 3, "side") < 0
-        || read_floats(PyTuple_GET_ITEM(chains, 0), setup->left_params, NAO_CHAIN_PARAMS,
-                       "chains") < 0
-        || read_floats(PyTuple_GET_ITEM(chains, 1), setup->right_params, NAO_CHAIN_PARAMS,
-                       "chains") < 0
-        || read_floats(PyTuple_GET_ITEM(chains, 2), setup->um, 3, "chains") < 0) {
-        return -1;
-    }
+    memcpy(setup, PyBytes_AS_STRING(obj), sizeof *setup);
     return 0;
 }
 
@@ -545,7 +522,7 @@ iterate_compute(const IterationSetup *st, const double *fk, const double *com, d
                 double roll, double pitch, const double *ankle, const double *normal,
                 double gain, double *q, double *fk_new, double *view_new)
 {
-    const int support_left = st->support_left;
+    const int support_left = st->support_left != 0.0;
     double view[27];
     support_view(fk, support_left, st->hip_t, view);
     const double *com_s = view, *hip_s = view + 3, *torso_rot = view + 6,
@@ -588,35 +565,6 @@ iterate_compute(const IterationSetup *st, const double *fk, const double *com, d
     }
     support_view(fk_new, support_left, st->hip_t, view_new);
     return 1;
-}
-
-/* (q_support, q_swing, fk, view) of an iteration's output, or NULL. */
-static PyObject *
-iteration_tuples(const double *q, const double *fk_new, const double *view_new)
-{
-    PyObject *q_support = float_tuple(q, 6), *q_swing = float_tuple(q + 6, 6);
-    PyObject *fk_out = nested_tuple(fk_new, FK_SIZES, 5);
-    PyObject *view_out = nested_tuple(view_new, VIEW_SIZES, 5);
-    if (q_support == NULL || q_swing == NULL || fk_out == NULL || view_out == NULL) {
-        Py_XDECREF(q_support);
-        Py_XDECREF(q_swing);
-        Py_XDECREF(fk_out);
-        Py_XDECREF(view_out);
-        return NULL;
-    }
-    PyObject *out = PyTuple_New(4);
-    if (out == NULL) {
-        Py_DECREF(q_support);
-        Py_DECREF(q_swing);
-        Py_DECREF(fk_out);
-        Py_DECREF(view_out);
-        return NULL;
-    }
-    PyTuple_SET_ITEM(out, 0, q_support);
-    PyTuple_SET_ITEM(out, 1, q_swing);
-    PyTuple_SET_ITEM(out, 2, fk_out);
-    PyTuple_SET_ITEM(out, 3, view_out);
-    return out;
 }
 
 /* ------------------------------------------------------------------ ik_step */
@@ -690,42 +638,43 @@ read_vector(PyObject *obj, double *out, Py_ssize_t n)
 }
 
 PyDoc_STRVAR(ik_step_doc,
-"ik_step(side, chains, fk, com, swing_sole, torso_rp, foot_height, clip, yaw_gain,\n"
-"        iterations)\n--\n\n"
+"ik_step(setup, fk, com, swing_sole, torso_rp, foot_height, clip, yaw_gain, iterations)\n--\n\n"
 "naogait.model.ik.LegIK.step's usual cycle, compiled: the targets parsed as\n"
 "naogait.model.ik_targets.parse_targets parses a CoM and a torso roll and pitch (tuples of\n"
-"floats or float64 vectors) and a 4x4 float64 swing-sole pose; max(1, iterations) iterations of LegIK._iterate; the residuals\n"
-"of naogait.model.ik_result.judged_result (math.dist's own rounding). Returns (q_support,\n"
-"q_swing, fk, view, (torso_yaw, com_error, swing_position_error, swing_orientation_error,\n"
-"swing_yaw_error, torso_roll_error, torso_pitch_error), reached), or None where the targets\n"
-"are of another type or not finite, or stage 3 declines (the Python method decides).");
+"floats or float64 vectors) and a 4x4 float64 swing-sole pose; max(1, iterations)\n"
+"iterations of LegIK._iterate; the residuals of naogait.model.ik_result.judged_result\n"
+"(math.dist's own rounding). setup: the support side's constants packed by\n"
+"naogait.model.ik_geometry.kernel_setup; fk: the leg kinematics of the current solution.\n"
+"Returns (q_support, q_swing, fk, view, (torso_yaw, com_error, swing_position_error,\n"
+"swing_orientation_error, swing_yaw_error, torso_roll_error, torso_pitch_error), reached),\n"
+"or None where the targets are of another type or not finite, or stage 3 declines (the\n"
+"Python method decides).");
 
 static PyObject *
 ik_step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
 {
     (void)module;
-    if (nargs != 10) {
-        PyErr_SetString(PyExc_TypeError, "ik_step takes ten arguments");
+    if (nargs != 9) {
+        PyErr_SetString(PyExc_TypeError, "ik_step takes nine arguments");
         return NULL;
     }
     IterationSetup st;
     double fk[27];
     int failed = 0;
-    const double fh = arg_float(args[6], &failed), clip = arg_float(args[7], &failed),
-                 gain = arg_float(args[8], &failed);
-    const long iterations = PyLong_AsLong(args[9]);
-    if (failed || (iterations == -1 && PyErr_Occurred())
-        || read_setup(args[0], args[1], &st) < 0
-        || read_nested(args[2], fk, FK_SIZES, 5, "fk") < 0) {
+    const double fh = arg_float(args[5], &failed), clip = arg_float(args[6], &failed),
+                 gain = arg_float(args[7], &failed);
+    const long iterations = PyLong_AsLong(args[8]);
+    if (failed || (iterations == -1 && PyErr_Occurred()) || read_setup(args[0], &st) < 0
+        || read_nested(args[1], fk, FK_SIZES, 5, "fk") < 0) {
         return NULL;
     }
     /* parse_targets: the CoM and roll-pitch (tuples or float64 vectors), a float64 4x4 pose,
      * all finite */
     double c[3], rp[2], t[12];
-    if (read_vector(args[3], c, 3) < 0 || read_vector(args[5], rp, 2) < 0) {
+    if (read_vector(args[2], c, 3) < 0 || read_vector(args[4], rp, 2) < 0) {
         Py_RETURN_NONE;
     }
-    if (read_pose_rows(args[4], t) < 0) {
+    if (read_pose_rows(args[3], t) < 0) {
         Py_RETURN_NONE;
     }
     for (int i = 0; i < 3; i++) {
@@ -771,37 +720,31 @@ ik_step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
         }
         memcpy(fk, fk_new, sizeof fk);
     }
-    PyObject *it = iteration_tuples(q, fk_new, view);
-    if (it == NULL) {
+    PyObject *view_t = nested_tuple(view, VIEW_SIZES, 5);
+    if (view_t == NULL) {
         return NULL;
     }
-    /* judged_result's per-cycle residuals */
-    PyObject *view_t = PyTuple_GET_ITEM(it, 3);
-    PyObject *com_s = PyTuple_GET_ITEM(view_t, 0), *swing_rot_t = PyTuple_GET_ITEM(view_t, 3),
-             *swing_pos_t = PyTuple_GET_ITEM(view_t, 4);
-    PyObject *raw_com_t = float_tuple(c, 3), *raw_pos_t = float_tuple(raw_pos, 3),
-             *rotation_t = float_tuple(rotation, 9);
-    double com_err = -1.0, pos_err = -1.0, dist_rot = -1.0;
-    int error = raw_com_t == NULL || raw_pos_t == NULL || rotation_t == NULL;
-    if (!error) {
-        com_err = py_dist(com_s, raw_com_t);
-        error = com_err == -1.0 && PyErr_Occurred();
+    /* judged_result's per-cycle residuals: the distances of the CoM, the swing-sole position
+     * and its rotation from their targets as given, by math.dist */
+    PyObject *reached_parts[3] = {PyTuple_GET_ITEM(view_t, 0), PyTuple_GET_ITEM(view_t, 4),
+                                  PyTuple_GET_ITEM(view_t, 3)};
+    PyObject *targets[3] = {float_tuple(c, 3), float_tuple(raw_pos, 3),
+                            float_tuple(rotation, 9)};
+    double dists[3] = {-1.0, -1.0, -1.0};
+    int error = 0;
+    for (int i = 0; i < 3; i++) {
+        if (!error) {
+            error = targets[i] == NULL
+                    || ((dists[i] = py_dist(reached_parts[i], targets[i])) == -1.0
+                        && PyErr_Occurred());
+        }
+        Py_XDECREF(targets[i]);
     }
-    if (!error) {
-        pos_err = py_dist(swing_pos_t, raw_pos_t);
-        error = pos_err == -1.0 && PyErr_Occurred();
-    }
-    if (!error) {
-        dist_rot = py_dist(swing_rot_t, rotation_t);
-        error = dist_rot == -1.0 && PyErr_Occurred();
-    }
-    Py_XDECREF(raw_com_t);
-    Py_XDECREF(raw_pos_t);
-    Py_XDECREF(rotation_t);
     if (error) {
-        Py_DECREF(it);
+        Py_DECREF(view_t);
         return NULL;
     }
+    const double com_err = dists[0], pos_err = dists[1], dist_rot = dists[2];
     const double *torso_rot = view + 6, *swing_rot = view + 15;
     double x = dist_rot / sqrt(8.0);
     const double rot_err = 2.0 * asin(x < 1.0 ? x : 1.0);
@@ -824,19 +767,10 @@ ik_step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     for (int i = 0; i < 9; i++) {
         reached[3 + i] = view[15 + i];    /* swing-sole rotation */
     }
-    PyObject *errors_t = float_tuple(errors, 7), *reached_t = float_tuple(reached, 15);
-    if (errors_t == NULL || reached_t == NULL) {
-        Py_XDECREF(errors_t);
-        Py_XDECREF(reached_t);
-        Py_DECREF(it);
-        return NULL;
-    }
-    PyObject *out = PyTuple_Pack(6, PyTuple_GET_ITEM(it, 0), PyTuple_GET_ITEM(it, 1),
-                                 PyTuple_GET_ITEM(it, 2), view_t, errors_t, reached_t);
-    Py_DECREF(it);
-    Py_DECREF(errors_t);
-    Py_DECREF(reached_t);
-    return out;
+    PyObject *items[6] = {float_tuple(q, 6), float_tuple(q + 6, 6),
+                          nested_tuple(fk_new, FK_SIZES, 5), view_t, float_tuple(errors, 7),
+                          float_tuple(reached, 15)};
+    return steal_tuple(items, 6);
 }
 
 /* ------------------------------------------------------------------ module */

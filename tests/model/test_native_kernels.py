@@ -70,11 +70,6 @@ def test_the_kernels_are_built_where_the_machine_can_build_them() -> None:
     assert kernels is not None, "naogait._kernels was not built (run pip install -e . again)"
 
 
-@pytest.fixture(scope="module")
-def legs(model: NaoModel) -> FastLegKinematics:
-    return FastLegKinematics(model, np.zeros(26))
-
-
 def _angles(seed: int, n: int) -> list[tuple[float, ...]]:
     rng = np.random.default_rng(seed)
     out = []
@@ -250,6 +245,23 @@ def test_the_compiled_iteration_is_the_python_one(model: NaoModel) -> None:
         a = compiled.solve(support, com, swing, rp)
         b = _pure(python.solve, support, com, swing, rp)
         assert _result_bits(a) == _result_bits(b)
+
+
+@needs_kernels
+def test_the_compiled_step_refuses_a_malformed_setup_or_state(model: NaoModel) -> None:
+    ik = LegIK(model)
+    setup = ik._kernel_setup["left"]
+    args = ((0.0, -0.05, 0.26), pose_from_xyz_rpy((0.0, -0.1, 0.0), (0.0, 0.0, 0.0)),
+            (0.0, 0.0), 0.045, 0.5, 0.5, 1)
+    assert kernels.ik_step(setup, ik._fk, *args) is not None
+    with pytest.raises(TypeError):
+        kernels.ik_step(setup[:-8], ik._fk, *args)  # one double short
+    with pytest.raises(TypeError):
+        kernels.ik_step(tuple(setup), ik._fk, *args)
+    with pytest.raises(TypeError):
+        kernels.ik_step(setup, ik._fk[:4], *args)
+    with pytest.raises(TypeError):
+        kernels.ik_step(setup, ik._fk, *args[:-1])
 
 
 def _pure(method, *args):

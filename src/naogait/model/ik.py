@@ -333,13 +333,12 @@ class LegIK:
         same floats bit for bit); every other cycle runs the code below.
         """
         setup = self._kernel_setup
-        if setup is not None and type(support) is str and support in setup[0]:
+        if setup is not None and type(support) is str and support in setup:
             # naogait._kernels.ik_step: this method's usual cycle, the same floats bit for bit
             cfg = self.config
             out = _kernels.ik_step(  # type: ignore[union-attr]
-                setup[0][support], setup[1], self._fk, com, swing_sole, torso_rp,
-                self._geo.foot_height, cfg.max_target_distance, cfg.yaw_gain,
-                cfg.cycle_iterations)
+                setup[support], self._fk, com, swing_sole, torso_rp, self._geo.foot_height,
+                cfg.max_target_distance, cfg.yaw_gain, cfg.cycle_iterations)
             if out is not None:
                 q_support, q_swing, self._fk, view, errors, reached = out
                 self._q = ({"left": q_support, "right": q_swing} if support == "left"

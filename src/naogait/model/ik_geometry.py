@@ -41,6 +41,7 @@ and every branch returns finite angles for finite input.
 from __future__ import annotations
 
 import math
+from array import array
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
@@ -486,20 +487,21 @@ def support_leg_pose(geo: LegGeometry, support: str, q: tuple[float, ...]) -> tu
 
 
 def kernel_setup(fk: FastLegKinematics, geo: LegGeometry,
-                  com_gain: Mapping[str, float]) -> tuple[dict[str, tuple], tuple] | None:
-    """The constant arguments of ``naogait._kernels.ik_step``, or ``None`` without it.
+                 com_gain: Mapping[str, float]) -> dict[str, bytes] | None:
+    """The constants ``naogait._kernels.ik_step`` reads, or ``None`` without it.
 
-    For :class:`naogait.model.ik.LegIK`. ``None`` too when a leg does not take the NAO chain
-    (the kernel computes only that one).
-    Returns ``({side: (solve constants, hip in torso, com gain, side is left)}, (left chain
-    parameters, right ones, upper-body mass moment, 1 / total mass))``.
+    For :class:`naogait.model.ik.LegIK`: per support side, one ``bytes`` of doubles in the
+    kernel's ``IterationSetup`` order (solve constants, hip in torso, com gain, 1.0 if the
+    side is left else 0.0, the left and the right chain's parameters, upper-body mass moment,
+    1 / total mass), packed once so that the cycle reads them in one copy. ``None`` too when
+    a leg does not take the NAO chain (the kernel computes only that one).
     """
     if _kernels is None or any(fk._chains[side][0] is not _kernels.nao_leg_chain
                                for side in SIDES):  # fmt: skip
         return None
-    sides = {side: (_side_constants(geo, side).kernel_constants,
-                    tuple(float(v) for v in geo.hip_in_torso[side]), float(com_gain[side]),
-                    side == "left") for side in SIDES}  # fmt: skip
-    chains = (fk._chains["left"][1], fk._chains["right"][1],
-              tuple(float(v) for v in fk.upper_body_moment), 1.0 / fk.total_mass)
-    return sides, chains
+    chains = (*fk._chains["left"][1], *fk._chains["right"][1], *fk.upper_body_moment,
+              1.0 / fk.total_mass)  # fmt: skip
+    return {side: array("d", (*_side_constants(geo, side).kernel_constants,
+                              *geo.hip_in_torso[side], com_gain[side],
+                              1.0 if side == "left" else 0.0, *chains)).tobytes()
+            for side in SIDES}  # fmt: skip
