@@ -16,7 +16,6 @@ import math
 import struct
 
 import numpy as np
-import pytest
 
 from naogait.model import JOINT_INDEX, NaoModel
 from naogait.model.joints import LEG_JOINT_INDEX, leg_angles
@@ -32,11 +31,6 @@ def _bits(value: object) -> bytes:
     if isinstance(value, tuple):
         return b"".join(_bits(v) for v in value)
     return struct.pack("<d", value)
-
-
-@pytest.fixture(scope="module")
-def legs(model: NaoModel) -> FastLegKinematics:
-    return FastLegKinematics(model, np.zeros(26))
 
 
 def _angle_sets(seed: int, n: int) -> list[tuple[float, ...]]:
