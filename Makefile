@@ -25,12 +25,13 @@ demo: $(STAMP)
 	$(BIN)/naogait demo --out $(OUT)
 
 test: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks setup.py
 	$(BIN)/python -m pytest -n 2 -q
 
+# The code is laid out by hand (line length 99, `# fmt: skip` where a layout carries
+# meaning); the linter checks it, no formatter rewrites it.
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks
-	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks setup.py
 
 bench: $(STAMP)
 	$(BIN)/naogait bench

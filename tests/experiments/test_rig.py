@@ -32,10 +32,12 @@ def test_the_experiments_run_the_thesis_swing_and_the_engine_its_own():
 
     thesis = SwingConfig()  # 4.4: 20 mm, the horizontal motion done by 90 % of the step
     assert (thesis.step_height, thesis.horizontal_end_fraction) == (0.02, 0.9)
+    assert thesis.lateral_lead == 0.0
     for name in ("open_loop", "am", "am_timing", "am_timing_step"):
         assert controller_config(name)[0].swing == thesis
     engine = WalkConfig().swing
     assert (engine.step_height, engine.horizontal_end_fraction) == (0.025, 0.85)
+    assert engine.lateral_lead == 0.02
     assert engine.apex_fraction == thesis.apex_fraction
 
 

@@ -369,6 +369,10 @@ def test_rotated_urdf_walk_is_the_same_closed_loop(rotated) -> None:
 #: How far the 15 s distance of ``run`` may move with round-off [m]: a 1e-6 rad change of one
 #: joint of the start pose moves it by up to 3 cm (ideal) and 7 cm (worn) on the original.
 _WALK_SPREAD = {"ideal": 0.05, "thesis": 0.1}
+#: How far the 15 s heading change may move with round-off [rad]: on the identified robot
+#: (``thesis``), 1e-6 rad changes of one leg joint of the start pose (10 joints, both signs)
+#: spread it over 0.065 rad (-0.048 to +0.016, standard deviation 0.019).
+_HEADING_SPREAD = 0.08
 
 
 #: ``ideal`` and the identified robot the engine's default controllers were chosen on.
@@ -387,7 +391,8 @@ def test_rotated_urdf_walks_as_the_original(rotated, preset: str) -> None:
     assert turned.forward_distance > 0.3 * 1.5
     assert turned.forward_distance == pytest.approx(original.forward_distance,
                                                     abs=_WALK_SPREAD[preset])
-    assert turned.heading_change == pytest.approx(original.heading_change, abs=0.05)
+    assert turned.heading_change == pytest.approx(original.heading_change,
+                                                  abs=_HEADING_SPREAD)
 
 
 def test_from_urdf_rejects_malformed_frames(tmp_path: Path) -> None:

@@ -151,3 +151,43 @@ def test_pose_matrix_matches_the_model_convention() -> None:
     np.testing.assert_allclose(m[:3, :3], matrix_from_rpy(0.05, -0.1, 0.7), atol=1e-15)
     np.testing.assert_array_equal(m[:3, 3], [0.1, -0.2, 0.03])
     np.testing.assert_array_equal(m[3], [0.0, 0.0, 0.0, 1.0])
+
+
+def test_lateral_lead_runs_only_the_lateral_coordinate_ahead() -> None:
+    lead = 0.02
+    led = SwingTrajectory(START, TARGET, DURATION, SwingConfig(lateral_lead=lead))
+    plain = SwingTrajectory(START, TARGET, DURATION)  # the same curve without the lead
+    for t in np.linspace(0.0, DURATION, 51):
+        ahead = min(t + lead, DURATION)
+        pose, reference = led.pose(t), plain.pose(t)
+        assert pose[1] == plain.pose(ahead)[1]
+        np.testing.assert_array_equal(np.delete(pose, 1), np.delete(reference, 1))
+        assert led.velocity(t)[1] == plain.velocity(ahead)[1]
+        np.testing.assert_array_equal(led.pose_matrix(t)[:3, 3], pose[:3])
+    # the lateral motion is done ``lead`` sooner; the rest of the pose is not
+    t_h = SwingConfig().horizontal_end_fraction * DURATION
+    assert led.pose(t_h - lead)[1] == TARGET[1]
+    assert plain.pose(t_h - lead)[1] != TARGET[1]
+    assert led.pose(t_h - lead)[0] != TARGET[0]
+    np.testing.assert_array_equal(led.pose(DURATION), TARGET)
+    # at lift-off the reference starts a little along the lateral cubic, which leaves at rest
+    jump = led.pose(0.0)[1] - START[1]
+    assert 0.0 < jump < 0.05 * (TARGET[1] - START[1])
+
+
+def test_lateral_lead_follows_a_retarget() -> None:
+    lead = 0.02
+    led = SwingTrajectory(START, TARGET, DURATION, SwingConfig(lateral_lead=lead))
+    plain = SwingTrajectory(START, TARGET, DURATION)
+    moved = TARGET + np.array([0.01, -0.03, 0.0, 0.0, 0.0, 0.0])
+    for swing in (led, plain):
+        swing.retarget(0.1, moved)
+    for t in np.linspace(0.1, DURATION, 16):
+        assert led.pose(t)[1] == plain.pose(min(t + lead, DURATION))[1]
+    np.testing.assert_array_equal(led.pose(DURATION), moved)
+
+
+@pytest.mark.parametrize("lead", [-0.01, float("nan"), float("inf")])
+def test_lateral_lead_must_be_a_finite_time(lead: float) -> None:
+    with pytest.raises(ValueError, match="lateral_lead"):
+        SwingConfig(lateral_lead=lead)

@@ -68,7 +68,16 @@ class StiffnessConfig:
 #: sideways 0.1, turning 0.5 rad/s and a mixed command, the legs' reach as the command
 #: limits) passed 50 times against 36 with the thesis' swing (3 falls each), and the
 #: 1.5 N s pushes in 8 directions (240 walks) were survived 176 times against 174.
-ENGINE_SWING = SwingConfig(step_height=0.025, horizontal_end_fraction=0.85)
+#: Its lateral coordinate runs 20 ms ahead of the step's clock (``lateral_lead``, swing (L)):
+#: walking sideways the foot still landed before its lateral motion was done, and the walk
+#: covered 79-81 % of the commanded distance at 0.1 m/s (section 12). On the same training
+#: walks (30 s, with sideways at -0.1 m/s added: 70 walks) 65 passed against 58, with 4 falls
+#: either way; the pushes 173 against 176 of 240 (178 with 30 ms); 15-30 ms is a plateau, and
+#: 40 ms made 9 of 10 walks at the sideways reach (0.14 m/s) fall. A lead of the forward
+#: coordinate too (20 ms) made all 10 walks at 0.25 m/s fall: the forward strides are not
+#: short (they land long from 0.2 m/s on).
+ENGINE_SWING = SwingConfig(step_height=0.025, horizontal_end_fraction=0.85,
+                           lateral_lead=0.02)
 #: The thesis' swing (4.4: 20 mm, the horizontal motion done by 90 % of the step), which the
 #: experiments run.
 THESIS_SWING = SwingConfig()

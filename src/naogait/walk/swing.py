@@ -19,6 +19,18 @@ P_2^n = P_3^n); the horizontal motion (x, y, yaw; soles kept parallel, roll = pi
 90 % of the step; the height rises to the step height at the apex and comes back to the ground
 at the end of the step. A new landing target can be set during the swing (:meth:`retarget`):
 the remaining pieces restart from the current position and velocity, so neither jumps.
+
+Beyond the thesis, the lateral coordinate can run ahead of the step's clock: the reference
+handed to the IK is
+
+    y_ref(t) = y(min(t + tau_y, T))                                                     (L)
+
+with the other coordinates at ``t`` (``SwingConfig.lateral_lead``). The servos follow their
+reference late (the command's transport delay and the soft servos' lag, thesis 3.4), and
+on the identified robot the swing foot touches down before the planned end of the step, so
+the lateral motion still due at the touchdown is lost against the floor; (L) lets the
+lateral motion finish ``tau_y`` sooner. At lift-off ``y_ref`` starts at ``y(tau_y)``, a few
+per cent of the step's lateral distance from the start (the cubic leaves at rest).
 """
 
 from __future__ import annotations
@@ -44,11 +56,19 @@ class SwingConfig:
             complete [-]; 0.9 (thesis 4.4: "only 90 % of the stride duration").
         apex_fraction: Fraction of the step at which the foot is highest [-]; 0.45, half of
             the horizontal motion, where the swing foot passes the support foot.
+        lateral_lead: How far the lateral coordinate of the reference runs ahead of the
+            step's clock, ``tau_y`` of (L) [s]; 0, the thesis' swing.
     """
 
     step_height: float = 0.02
     horizontal_end_fraction: float = 0.9
     apex_fraction: float = 0.45
+    lateral_lead: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.lateral_lead) and self.lateral_lead >= 0.0):
+            raise ValueError(f"lateral_lead must be a finite time >= 0 [s], "
+                             f"got {self.lateral_lead!r}")
 
 
 _DEFAULT_CONFIG = SwingConfig()
@@ -253,6 +273,7 @@ class SwingTrajectory:
         self._target = _six_floats(target)
         self._t_horizontal = config.horizontal_end_fraction * self.duration
         self._t_apex = config.apex_fraction * self.duration
+        self._lead = float(config.lateral_lead)
         self.path = self._build(0.0, self._start, [0.0] * 6)
 
     @property
@@ -316,16 +337,29 @@ class SwingTrajectory:
         self.path = self._build(t, p, v)
 
     def pose(self, t: float) -> np.ndarray:
-        """Pose ``(x, y, z, roll, pitch, yaw)`` at time ``t`` [s] after lift-off, (6,)."""
-        return self.path.position(t)
+        """Reference pose ``(x, y, z, roll, pitch, yaw)`` at ``t`` [s] after lift-off, (6,).
+
+        The path's pose with the lateral lead (L) applied (:attr:`path` itself is not led).
+        """
+        return np.array(self.pose_values(t))
+
+    def pose_values(self, t: float) -> list[float]:
+        """:meth:`pose` as a new list of floats."""
+        values = self.path.position_values(t)
+        if self._lead:
+            values[1] = self.path.position_values(min(t + self._lead, self.duration))[1]
+        return values
 
     def velocity(self, t: float) -> np.ndarray:
-        """Pose rate at time ``t`` [m/s, rad/s], (6,)."""
-        return self.path.velocity(t)
+        """Rate of the reference pose at ``t`` [m/s, rad/s], (6,) (the lead (L) applied)."""
+        values = self.path.velocity_values(t)
+        if self._lead:
+            values[1] = self.path.velocity_values(min(t + self._lead, self.duration))[1]
+        return np.array(values)
 
     def pose_matrix(self, t: float) -> np.ndarray:
-        """Pose at ``t`` as a 4x4 homogeneous matrix in the support-sole frame."""
-        x, y, z, roll, pitch, yaw = self.path.position_values(t)
+        """:meth:`pose` at ``t`` as a 4x4 homogeneous matrix in the support-sole frame."""
+        x, y, z, roll, pitch, yaw = self.pose_values(t)
         return pose_matrix(x, y, z, roll, pitch, yaw)
 
 
