@@ -274,7 +274,9 @@ def main() -> None:
     parser.add_argument("--steps", type=float, nargs="*", default=[])
     parser.add_argument("--sidesteps", type=float, nargs="*", default=[])
     parser.add_argument("--speed", action="append", default=[])
-    parser.add_argument("--seeds", type=seeds_arg, default=list(range(10)))
+    parser.add_argument("--seeds", type=seeds_arg, default=None,
+                        help="default: the training seeds 0-9 (sweep, trace), the held-out "
+                             "10-29 (held-out)")
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--push", action="append", default=[],
                         help="IMPULSE,DIRECTION (N s; forward/backward/left/right or rad), "
@@ -290,9 +292,13 @@ def main() -> None:
             if "," in value:
                 parser.error("held-out: one value per --set (it reports, it does not sweep)")
             overrides[path] = parse_value(value)
-        held_out(args.seeds if args.seeds != list(range(10)) else list(range(10, 30)),
-                 args.duration, args.jobs, args.json, overrides)  # fmt: skip
+        seeds = list(range(10, 30)) if args.seeds is None else args.seeds
+        if any(s < 10 for s in seeds):  # asked for training seeds: refused, not replaced
+            parser.error("held-out reports on the held-out seeds 10-29 only")
+        held_out(seeds, args.duration, args.jobs, args.json, overrides)
         return
+    if args.seeds is None:
+        args.seeds = list(range(10))
     if any(s >= 10 for s in args.seeds):
         parser.error("design sweeps use the training seeds 0-9 only")
     step_duration = 0.25
