@@ -138,6 +138,35 @@ def test_a_robot_that_does_not_move_is_given_up() -> None:
     assert CFG.stall_time <= t <= CFG.stall_time + 2.0  # then it stood and settled
 
 
+@pytest.mark.parametrize("fraction", [0.04, 0.05, 0.06])
+def test_slow_last_corrections_that_close_in_are_not_given_up(fraction: float) -> None:
+    # a robot whose steps cover only a few per cent of the plan needs longer than stall_time
+    # to close the last centimetres, with its time to go under stall_progress all along (the
+    # error shrinks with the time constant position_time / fraction, 12-19 s: halving it
+    # takes 9-13 s, closing 4.5 cm to the tolerance over 27 s):
+    # with stall_fraction 1 (the time to go must shrink by a second, impossible under one
+    # second) it is given up; halving the time to go counts as progress, and it arrives
+    target = GroundPose(0.045, 0.0, 0.0)  # 0.9 s to go at the largest speed
+    outcome = {}
+    for config in (CFG, PathConfig(stall_fraction=1.0)):
+        robot = _Robot(fraction=fraction)
+        controller = PathController(config, CommandLimits(), 0.25)
+        controller.start(target, robot.view(None), 0.0)
+        t = _drive(robot, controller, 200.0)
+        outcome[config.stall_fraction] = (controller.progress, t)
+    arrived, t_arrived = outcome[CFG.stall_fraction]
+    assert arrived.status is PathStatus.ARRIVED, arrived
+    assert t_arrived > CFG.stall_time  # it took longer than the stall time
+    given_up, _ = outcome[1.0]
+    assert given_up.status is PathStatus.UNREACHABLE and "no progress" in given_up.reason
+
+
+def test_a_stall_fraction_outside_0_1_is_refused() -> None:
+    for bad in (0.0, -0.5, 1.5, math.nan):
+        with pytest.raises(InvalidInput, match="stall_fraction"):
+            PathConfig(stall_fraction=bad)
+
+
 def test_a_non_finite_target_is_refused() -> None:
     robot = _Robot(1.0)
     controller = PathController(CFG, CommandLimits(), 0.01)

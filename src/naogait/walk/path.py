@@ -42,9 +42,11 @@ planner clips each step to the footstep region (:mod:`naogait.walk.reach`).
 **Stopping.** When ``P_stop`` is within half the tolerances of the target (``aim_factor``)
 the controller stands. Standing, it checks the odometry's pose: within the tolerances it
 has arrived; otherwise it walks again (a correction). It gives up after ``max_corrections``
-corrections, or when the time to go has not shrunk by ``stall_progress`` in ``stall_time``
-of walking; it then stands, and is *unreachable* unless the pose it stands at is within the
-tolerances after all. The time to go is
+corrections, or when the time to go has not shrunk by ``stall_progress``, or by
+``stall_fraction`` of its best value so far where that is less (near the target, where the
+time to go is under a second), in ``stall_time`` of walking; it then stands, and is
+*unreachable* unless the pose it stands at is within the tolerances after all. The time to
+go is
 ``d / v_max + (w (|b| + |wrap(e_yaw - b)|) + (1 - w) |e_yaw|) / w_max``, the turn to face
 a far target and from there to the final heading, so that turning toward it counts.
 """
@@ -110,6 +112,12 @@ class PathConfig:
         stall_time: Walking time without progress before giving up [s]; longer than a turn
             of pi at the smallest speeds.
         stall_progress: Progress of the time to go that counts [s].
+        stall_fraction: Near the target, a shrink of the time to go by this fraction of its
+            best value so far counts as progress too [-]; 0.5. With ``stall_progress`` alone,
+            a time to go under 1 s could not progress, and the last corrections gave up
+            after ``stall_time`` whether or not they closed in (training seeds 0-9, walking
+            to random targets: 6 of 10 arrived with 0.5 against 3 without it, 5 with 0.25 and
+            0.75, no fall; 8 against 7 with the swing before its lateral lead).
     """
 
     forward_speed: float = 0.05
@@ -131,6 +139,7 @@ class PathConfig:
     max_corrections: int = 6
     stall_time: float = 15.0
     stall_progress: float = 1.0
+    stall_fraction: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ("forward_speed", "backward_speed", "sideways_speed", "turn_rate",
@@ -139,6 +148,10 @@ class PathConfig:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
                 raise InvalidInput(f"PathConfig.{name} must be a positive number, got {value!r}")
+        if not (isinstance(self.stall_fraction, int | float)
+                and 0.0 < self.stall_fraction <= 1.0):
+            raise InvalidInput(f"PathConfig.stall_fraction must be in (0, 1], got "
+                               f"{self.stall_fraction!r}")
         if not 0.0 <= self.strafe_distance < self.face_distance:
             raise InvalidInput(f"PathConfig needs 0 <= strafe_distance < face_distance, got "
                                f"{self.strafe_distance} and {self.face_distance}")
@@ -463,7 +476,8 @@ class PathController:
     def _watch_progress(self, now: GroundPose, walking: bool) -> None:
         c = self.config
         measure = self._time_to_go(now)
-        if measure < self._best - c.stall_progress:
+        best = self._best
+        if measure < best - min(c.stall_progress, c.stall_fraction * best):
             self._best = measure
             self._stall = 0.0
         elif walking:
