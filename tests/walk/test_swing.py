@@ -7,6 +7,7 @@ from math import comb
 import numpy as np
 import pytest
 
+from naogait.errors import InvalidInput
 from naogait.walk import SwingConfig, SwingTrajectory
 from naogait.walk.swing import BezierPath
 
@@ -187,7 +188,7 @@ def test_lateral_lead_follows_a_retarget() -> None:
     np.testing.assert_array_equal(led.pose(DURATION), moved)
 
 
-@pytest.mark.parametrize("lead", [-0.01, float("nan"), float("inf")])
-def test_lateral_lead_must_be_a_finite_time(lead: float) -> None:
-    with pytest.raises(ValueError, match="lateral_lead"):
-        SwingConfig(lateral_lead=lead)
+@pytest.mark.parametrize("lead", [-0.01, float("nan"), float("inf"), "0.02", None])
+def test_lateral_lead_must_be_a_finite_time(lead: object) -> None:
+    with pytest.raises(InvalidInput, match="lateral_lead"):
+        SwingConfig(lateral_lead=lead)  # type: ignore[arg-type]

@@ -117,7 +117,8 @@ class PathConfig:
             a time to go under 1 s could not progress, and the last corrections gave up
             after ``stall_time`` whether or not they closed in (training seeds 0-9, walking
             to random targets: 6 of 10 arrived with 0.5 against 3 without it, 5 with 0.25 and
-            0.75, no fall; 8 against 7 with the swing before its lateral lead).
+            0.75, no fall; with the swing before its lateral lead 8 against 7, one fall
+            either way).
     """
 
     forward_speed: float = 0.05

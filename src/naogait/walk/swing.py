@@ -41,6 +41,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from naogait.errors import InvalidInput
+
 #: Components of a swing pose, in order.
 POSE_AXES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
 
@@ -66,9 +68,10 @@ class SwingConfig:
     lateral_lead: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.lateral_lead) and self.lateral_lead >= 0.0):
-            raise ValueError(f"lateral_lead must be a finite time >= 0 [s], "
-                             f"got {self.lateral_lead!r}")
+        lead = self.lateral_lead
+        if not (isinstance(lead, int | float) and math.isfinite(lead) and lead >= 0.0):
+            raise InvalidInput(f"SwingConfig.lateral_lead must be a finite time >= 0 [s], "
+                               f"got {lead!r}")
 
 
 _DEFAULT_CONFIG = SwingConfig()
