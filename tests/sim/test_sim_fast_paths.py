@@ -102,7 +102,8 @@ def test_measure_flat_equals_imu_then_fsr_bit_for_bit(gap):
             w[rng.integers(3)] = gap.imu.gyro_range * rng.choice([1.0, -1.0, 2.0])
         g_ref, a_ref = ref.imu(w.copy(), a.copy())  # the array formulas, then their noise
         f_ref = ref.fsr(f.copy())
-        out = measure_flat(fast.usual, fast.rng, [*w.tolist(), *a.tolist()], f.tolist())
+        out = measure_flat(fast.usual, fast.rng.standard_normal(14).tolist(),
+                           [*w.tolist(), *a.tolist()], f.tolist())
         np.testing.assert_array_equal(bits(out), bits([*g_ref, *a_ref, *f_ref]),
                                       err_msg=f"trial {trial}")
 

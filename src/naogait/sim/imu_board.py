@@ -34,11 +34,12 @@ class ImuBoardFilter:
     def __init__(self, time_constant: float, period: float) -> None:
         self.time_constant = time_constant
         self.period = period
-        self._angles: tuple[float, float] | None = None
+        #: The last (roll, pitch) [rad], None before the first update.
+        self.angles: tuple[float, float] | None = None
 
     def reset(self) -> None:
         """Forget the estimate: the next update starts at the accelerometer angles."""
-        self._angles = None
+        self.angles = None
 
     def update(self, gyro: np.ndarray, accel: np.ndarray) -> np.ndarray:
         """One period: the new (roll, pitch) [rad], (2,), from gyro [rad/s] and accel [m/s^2]."""
@@ -55,10 +56,10 @@ class ImuBoardFilter:
         """
         acc_roll = math.atan2(ay, az)
         acc_pitch = math.atan2(-ax, math.hypot(ay, az))
-        if self._angles is None:
-            self._angles = (acc_roll, acc_pitch)
-            return self._angles
-        roll, pitch = self._angles
+        if self.angles is None:
+            self.angles = (acc_roll, acc_pitch)
+            return self.angles
+        roll, pitch = self.angles
         dt = self.period
         cp = max(math.cos(pitch), 1e-3)
         roll_rate = gx + (math.sin(roll) * gy + math.cos(roll) * gz) * math.sin(pitch) / cp
@@ -66,5 +67,5 @@ class ImuBoardFilter:
         alpha = dt / (self.time_constant + dt)
         roll = (1 - alpha) * (roll + dt * roll_rate) + alpha * acc_roll
         pitch = (1 - alpha) * (pitch + dt * pitch_rate) + alpha * acc_pitch
-        self._angles = (roll, pitch)
-        return self._angles
+        self.angles = (roll, pitch)
+        return self.angles

@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 #: The constants :func:`measure_flat` takes, as :func:`usual_constants` lays them out.
 UsualConstants = tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]
 
@@ -45,9 +43,13 @@ def usual_constants(gain: list[float], offset: list[float], noise_std: list[floa
     return tuple(imu), (accel_step, fsr_std, fsr_top), tuple(fsr)
 
 
-def measure_flat(constants: UsualConstants, rng: np.random.Generator,
+def measure_flat(constants: UsualConstants, normals: list[float],
                  imu_true: list[float], fsr_true: list[float]) -> list[float]:
     """The measured gyro (3), accelerometer (3) and FSR loads (8) as one list of 14 floats.
+
+    ``normals`` are the cycle's 14 standard normal draws (``rng.standard_normal(14)``, as
+    :meth:`~naogait.sim.gap.SensorErrors.measure` draws them): the six IMU axes', then the
+    eight FSRs'.
 
     Per IMU axis ``clip(k x + o + s n, -r, r)`` (``np.minimum`` then ``np.maximum``: a NaN
     stays NaN), the accelerometer's then ``step rint(v / step)``; per FSR
@@ -57,8 +59,7 @@ def measure_flat(constants: UsualConstants, rng: np.random.Generator,
     (k0, o0, s0, r0, q0, k1, o1, s1, r1, q1, k2, o2, s2, r2, q2,
      k3, o3, s3, r3, q3, k4, o4, s4, r4, q4, k5, o5, s5, r5, q5), \
         (step, std, top), fsr = constants  # fmt: skip
-    (n0, n1, n2, n3, n4, n5, m0, m1, m2, m3, m4, m5, m6, m7) = \
-        rng.standard_normal(14).tolist()  # fmt: skip
+    n0, n1, n2, n3, n4, n5, m0, m1, m2, m3, m4, m5, m6, m7 = normals
     x0, x1, x2, x3, x4, x5 = imu_true
     v = k0 * x0 + o0 + s0 * n0
     v = r0 if r0 <= v else v

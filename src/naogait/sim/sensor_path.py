@@ -30,6 +30,7 @@ import mujoco
 import numpy as np
 
 from naogait.model.transforms import roll_pitch
+from naogait.native import kernels as _kernels
 from naogait.signals import N_FSR, N_JOINTS, NORMAL_TEMPERATURES, SensorFrame
 from naogait.sim.gap import DelayLine, RealityGap, SensorErrors, quantize
 from naogait.sim.imu_board import ImuBoardFilter
@@ -75,6 +76,7 @@ class SensorPath:
         """Draw the calibration again from its seed, restart the noise, empty the delay line."""
         self.errors = SensorErrors(self.gap, np.random.default_rng(self._calibration_seed))
         self.errors.rng = np.random.default_rng(self._noise_seed)
+        self._kernel_args = self._compiled_arguments()
         self._line = DelayLine(self._delay_cycles)
         self._last: tuple[SensorFrame, np.ndarray] | None = None
         self.restart_board()
@@ -84,17 +86,48 @@ class SensorPath:
         if self._board is not None:
             self._board.reset()
 
+    def _compiled_arguments(self) -> tuple | None:
+        """The constants of ``naogait._kernels.sensor_readings``, or None where it does not apply.
+
+        It applies in the usual case of the errors (:func:`naogait.sim.readings.measure_flat`)
+        with the inertial board's filter and the joints' hinges in reduceat groups.
+        """
+        usual, board, groups = self.errors.usual, self._board, self.truth.joint_groups
+        if _kernels is None or usual is None or board is None or groups is None:
+            return None
+        span, starts = groups
+        imu, shared, fsr = usual
+        ix = self.truth.ix
+        return ((span.start, span.stop), tuple(starts.tolist()), self.gap.servo.encoder_resolution,
+                ix.gyro_adr, ix.accel_adr, (*imu, *shared, *fsr),
+                (board.time_constant, board.period))  # fmt: skip
+
     def read(self, d: mujoco.MjData, contacts: FootContact, time: float) -> SensorFrame:
         """This cycle's frame from ``d`` and its foot contacts, stamped ``time`` [s]."""
         tr = self.truth
         values = np.empty(FRAME_SIZE)  # fresh each cycle, read-only once filled
+        errors = self.errors
+        usual = errors.usual
+        normals = None
+        args = self._kernel_args
+        if args is not None:  # the same floats, compiled (naogait.native)
+            start, starts, step, gyro, accel, constants, board = args
+            normals = errors.rng.standard_normal(14)
+            angles = _kernels.sensor_readings(values, d.qpos, start, starts, step,
+                                              d.sensordata, gyro, accel, contacts.fsr,
+                                              constants, normals, board,
+                                              self._board.angles)  # fmt: skip
+            if angles is not None:
+                self._board.angles = angles
+                return self._finish(values, time)
+            # declined (FSR loads that are not a float64 vector): the same draws in Python
         joints = values[:N_JOINTS]
         tr.joint_positions(d, out=joints)
         quantize(joints, self.gap.servo.encoder_resolution, out=joints)
-        errors = self.errors
-        usual = errors.usual
         if usual is not None:  # gyro, accel, FSRs as one list, each element written out
-            measured = measure_flat(usual, errors.rng, tr.imu_values(d), contacts.fsr.tolist())
+            draws = (errors.rng.standard_normal(14) if normals is None else normals).tolist()
+            measured = measure_flat(usual, draws, tr.imu_values(d),
+                                    np.asarray(contacts.fsr, dtype=float).tolist())
         else:
             gyro, accel, fsr = errors.measure(tr.imu_values(d), contacts.fsr.tolist())
             measured = [*gyro, *accel, *fsr]
@@ -103,6 +136,10 @@ class SensorPath:
         else:
             measured += self._board.update_floats(*measured[:6])
         values[_GYRO:] = measured
+        return self._finish(values, time)
+
+    def _finish(self, values: np.ndarray, time: float) -> SensorFrame:
+        """The frame of this cycle's ``values``, through the delay line."""
         values.setflags(write=False)
         values = self._line.push(values)  # the delay line keeps arrays that nothing writes
         frame = _frame(time, values)

@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 
 from naogait.model.joints import JOINT_NAMES
+from naogait.native import kernels as _kernels
 from naogait.sim.builder import FSR_SITES
 
 _SIDES = ("left", "right")
@@ -177,10 +178,17 @@ class TrueSensors:
             a = np.vstack([np.ones(4), pts[:, 0], pts[:, 1]])
             self._fsr_pinv.append(np.linalg.pinv(a).tolist())
             self._fsr_xy.append(pts)
+        # the compiled contacts' constants (naogait._kernels.foot_contacts)
+        self._kernel_layout = (*index.sole_contact_adr, *self.sole_sites,
+                               index.robot_floor_adr, index.ball_contact_adr)
+        self._kernel_pinv = tuple(float(v) for rows in self._fsr_pinv for row in rows
+                                  for v in row)  # fmt: skip
         self._play_rows = np.nonzero(index.has_play)[0]
         self._play_qadr = index.play_qadr[index.has_play]
         self._play_runs = _slice_runs(self._play_rows.tolist(), self._play_qadr.tolist())
-        self._groups = _joint_groups(index.motor_qadr.tolist(), index.play_qadr.tolist())
+        #: The qpos span and reduceat group starts of the joint output angles, or None
+        #: (:func:`_joint_groups`).
+        self.joint_groups = _joint_groups(index.motor_qadr.tolist(), index.play_qadr.tolist())
 
     def joint_positions(self, d: mujoco.MjData, out: np.ndarray | None = None) -> np.ndarray:
         """Joint output angles (motor + play) in NAOqi order [rad], (26,).
@@ -188,7 +196,7 @@ class TrueSensors:
         A new array, or written into ``out`` (26,) and returned.
         """
         qpos = d.qpos
-        groups = self._groups
+        groups = self.joint_groups
         if groups is not None:  # each joint's motor angle, plus its play, in one call
             span, starts = groups
             return _add_reduceat(qpos[span], starts, out=out)
@@ -277,6 +285,13 @@ class TrueSensors:
         force-weighted centroid of the contact points, which on the flat floor is the foot's
         centre of pressure.
         """
+        if _kernels is not None:  # the same floats, compiled (naogait.native)
+            arr = np.empty(23)
+            flags = _kernels.foot_contacts(arr, d.sensordata, d.site_xpos, d.site_xmat,
+                                           self._kernel_layout, self._kernel_pinv)  # fmt: skip
+            if flags is not None:
+                arr.setflags(write=False)
+                return _foot_contact(arr, *flags)
         ix = self.ix
         sd = d.sensordata.tolist()
         nan = math.nan
@@ -326,14 +341,19 @@ class TrueSensors:
         n_soles = sd[ix.sole_contact_adr[0]] + sd[ix.sole_contact_adr[1]]
         arr = np.array(out)  # the fields are views of it: fresh each call, never written again
         arr.setflags(write=False)
-        # the frozen record's fields set at once (its __init__ sets each by object.__setattr__)
-        contact = _new(FootContact)
-        _set(contact, "__dict__", {
-            "force": arr[0:2], "cop_world": arr[2:8].reshape(2, 3),
-            "cop_in_sole": arr[8:12].reshape(2, 2), "fsr": arr[12:20], "zmp_world": arr[20:23],
-            "other_contact": sd[ix.robot_floor_adr] > n_soles,
-            "ball_contact": sd[ix.ball_contact_adr] > 0.0})  # fmt: skip
-        return contact
+        return _foot_contact(arr, sd[ix.robot_floor_adr] > n_soles,
+                             sd[ix.ball_contact_adr] > 0.0)  # fmt: skip
+
+
+def _foot_contact(arr: np.ndarray, other_contact: bool, ball_contact: bool) -> FootContact:
+    """The contact whose array fields are views of the read-only 23 floats ``arr``."""
+    # the frozen record's fields set at once (its __init__ sets each by object.__setattr__)
+    contact = _new(FootContact)
+    _set(contact, "__dict__", {
+        "force": arr[0:2], "cop_world": arr[2:8].reshape(2, 3),
+        "cop_in_sole": arr[8:12].reshape(2, 2), "fsr": arr[12:20], "zmp_world": arr[20:23],
+        "other_contact": other_contact, "ball_contact": ball_contact})  # fmt: skip
+    return contact
 
 
 _new, _set = object.__new__, object.__setattr__
