@@ -8,6 +8,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
+from naogait import command_safety
 from naogait.command_safety import (
     SERVO_SATURATION_ERROR,
     CommandSafety,
@@ -128,7 +129,13 @@ def _needs_nothing(safety: CommandSafety, q: np.ndarray, kp: np.ndarray) -> bool
                 or (np.abs(q - last) > safety._step).any() or ((kp < 0.0) | (kp > 1.0)).any())
 
 
-def test_quick_check_agrees_with_the_policy_steps_on_random_commands():
+@pytest.mark.parametrize("compiled", [True, False])
+def test_quick_check_agrees_with_the_policy_steps_on_random_commands(compiled, monkeypatch):
+    """Both paths of the quick check: the compiled gate (where built) and numpy's."""
+    if compiled and command_safety._kernels is None:
+        pytest.skip("naogait._kernels is not built")
+    if not compiled:
+        monkeypatch.setattr(command_safety, "_kernels", None)
     rng = np.random.default_rng(11)
     safety = policy()
     last = safety.last_safe.positions
@@ -143,7 +150,20 @@ def test_quick_check_agrees_with_the_policy_steps_on_random_commands():
                                *specials])
             kp[rng.integers(26)] = rng.choice([0.0, -0.0, 1.0, np.nan, np.inf])
         q = np.asarray(q, dtype=float)
-        assert safety._passes(q, kp, last) == _needs_nothing(safety, q, kp), trial
+        assert safety._passes(q, kp, last) is _needs_nothing(safety, q, kp), trial
+
+
+def test_compiled_gate_declines_what_it_cannot_read():
+    if command_safety._kernels is None:
+        pytest.skip("naogait._kernels is not built")
+    safety = policy()
+    gate, last = command_safety._kernels.command_gate, safety.last_safe.positions
+    bounds = (safety._gate_low, safety._gate_high)
+    assert gate(STANCE, KP, last, *bounds) is True
+    assert gate(STANCE[:25], KP, last, *bounds) is None  # lengths that do not match
+    assert gate(STANCE.astype(np.float32), KP, last, *bounds) is None
+    assert gate(STANCE[::2], KP[::2], last[::2], *bounds) is None  # not contiguous
+    assert safety._passes(STANCE.astype(np.float32), KP, last) is True  # numpy decides
 
 
 def test_non_finite_right_hip_yaw_pitch_is_still_held():

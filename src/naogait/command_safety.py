@@ -72,6 +72,7 @@ import numpy as np
 
 from naogait.errors import InvalidInput
 from naogait.model.joints import JOINT_INDEX, JOINT_NAMES
+from naogait.native import kernels as _kernels
 from naogait.signals import N_JOINTS, JointCommand
 
 # The ufunc np.clip ends in, without its Python-level argument handling (same result, NaN
@@ -326,6 +327,10 @@ class CommandSafety:
         entry is inside its bounds: ``low <= q <= high`` (step 2), ``|q - last_q| <= max_step``
         (step 3), ``0 <= kp <= 1`` (step 4); a NaN or an infinity is outside (step 1).
         """
+        if _kernels is not None:  # the same test, compiled (naogait.native)
+            passes = _kernels.command_gate(q, kp, last_q, self._gate_low, self._gate_high)
+            if passes is not None:
+                return passes
         v, clipped, moved = self._gate, self._gate_clipped, self._gate_moved
         _copyto(self._gate_q, q)
         np.subtract(q, last_q, out=self._gate_step)

@@ -4,6 +4,7 @@
   bit, zeros of either sign included; the matrix is computed once and read-only;
 - the estimate built by filling ``__dict__`` against the dataclass constructor;
 - the unchecked per-cycle step against the checked one;
+- the compiled cycle (``naogait._kernels.attitude_update``) against the Python one;
 - :func:`vertical_rate` and :func:`torso_tilt` against their numpy formulas.
 """
 
@@ -15,6 +16,7 @@ import math
 import numpy as np
 import pytest
 
+from naogait.balance import attitude
 from naogait.balance.attitude import AttitudeEstimate, AttitudeEstimator, Calibration
 from naogait.balance.heading import vertical_rate
 from naogait.balance.supervisor import torso_tilt
@@ -137,3 +139,65 @@ def test_torso_tilt_reads_arrays_and_rows_alike() -> None:
         ref = math.acos(min(1.0, (rot_y(pitch) @ rot_x(roll) @ rot)[2, 2]))
         assert torso_tilt(roll, pitch, rot) == pytest.approx(ref, abs=1e-12)
         assert torso_tilt(roll, pitch, rot) == torso_tilt(roll, pitch, rot.tolist())
+
+
+def _estimate_bits(est: AttitudeEstimate) -> tuple:
+    """The estimate's fields, floats as their IEEE bytes (a zero's sign counts)."""
+    return tuple(np.float64(v).tobytes() if isinstance(v, float) else v
+                 for v in vars(est).values())
+
+
+@pytest.mark.skipif(attitude._kernels is None, reason="naogait._kernels is not built")
+@pytest.mark.parametrize("seed", [5, 6])
+def test_the_compiled_cycle_equals_the_python_cycle(seed, monkeypatch) -> None:
+    """Two estimators, one compiled (naogait._kernels.attitude_update) and one Python, fed
+    the same walk-like frames: standing and calibrating, support exchanges, dropouts, the
+    accelerometer beyond its gate, a non-finite yaw rate and rows given as lists."""
+    compiled, python = AttitudeEstimator(0.01), AttitudeEstimator(0.01)
+    rng = np.random.default_rng(seed)
+    for k, (frame, rot) in enumerate(_frames(600, seed)):
+        support = "left" if k < 150 or (k // 50) % 2 == 0 else "right"
+        if frame is not None and k > 150 and k % 11 == 0:  # impacts, a non-finite yaw rate
+            accel = frame.accel * rng.choice([0.2, 3.0, 1.0])
+            gyro = frame.gyro.copy()
+            if k % 33 == 0:
+                gyro[2] = rng.choice([math.nan, math.inf])
+            frame = dataclasses.replace(frame, accel=accel, gyro=gyro)
+        if k % 97 == 13 and k > 150:
+            frame = None
+        rows = rot.tolist() if k % 5 == 0 else tuple(map(tuple, rot.tolist()))
+        a = compiled.step_rows(frame, rows, support, k < 150)
+        with monkeypatch.context() as m:
+            m.setattr(attitude, "_kernels", None)
+            b = python.step_rows(frame, rows, support, k < 150)
+        assert _estimate_bits(a) == _estimate_bits(b), k
+    assert compiled.calibrated
+
+
+@pytest.mark.skipif(attitude._kernels is None, reason="naogait._kernels is not built")
+def test_the_compiled_cycle_raises_as_python_does() -> None:
+    """A zero innovation variance divides by zero in both paths; nothing is written first."""
+    from naogait.balance.attitude_filters import _PlaneFilter
+
+    def filters():
+        sag, front = _PlaneFilter(0.01, 0.0), _PlaneFilter(0.01, 0.0)
+        sag.init(0.01, 0.0, 0.0, 0.0)
+        front.init(0.02, 0.0, 0.0, 0.0)
+        return sag, front
+
+    rows = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    constants = (50.0, 9.81, 3.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.4)
+    fsr = np.zeros(8)
+    sag, front = filters()
+    with pytest.raises(ZeroDivisionError):
+        attitude._kernels.attitude_update(rows, None, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81), fsr,
+                                          sag, front, constants)  # fmt: skip
+    assert (sag.angle, front.angle) == (0.01, 0.02)
+    from naogait.balance.attitude_filters import filter_tilt
+    with pytest.raises(ZeroDivisionError):
+        filter_tilt(*filters(), True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert attitude._kernels.attitude_update([[1.0]], None, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81),
+                                             fsr, sag, front, constants) is None
+    assert attitude._kernels.attitude_update(rows, None, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81),
+                                             np.zeros(8, np.float32), sag, front,
+                                             constants) is None  # fmt: skip

@@ -133,7 +133,7 @@ def _same_frame(a, b) -> None:
 
 @pytest.mark.parametrize("preset", ["thesis", "harsh"])
 def test_compiled_readings_equal_the_python_readings_along_a_walk(walk_states, preset):
-    sim0, states = walk_states
+    _, states = walk_states
     sim, compiled, python = _paths(preset, 11)
     assert compiled._kernel_args is not None  # the usual case applies to these presets
     truth = sim.truth

@@ -65,10 +65,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from naogait.balance.attitude_filters import _PlaneFilter, filter_tilt
+from naogait.balance.attitude_filters import MAX_EULER_PITCH, _PlaneFilter, filter_tilt
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES
 from naogait.model.transforms import roll_pitch, rot_x, rot_y, tilt_matrix
+from naogait.native import kernels as _kernels
 from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:
@@ -275,6 +276,10 @@ class AttitudeEstimator:
         self._var_double = c.double_contact_angle_noise**2
         self._var_rate = c.gyro_rate_noise**2
         self._half_rate = 0.5 / self.period  # 1 / (2 T) of w_rel
+        # the constants of the compiled cycle (naogait._kernels.attitude_update)
+        self._kernel_constants = (self._half_rate, c.gravity, c.accel_magnitude_gate,
+                                  c.contact_force_threshold, self._var_sag, self._var_front,
+                                  self._var_double, self._var_rate, MAX_EULER_PITCH)
         self._calibration = calibration
         self._offsets: tuple = (None,)  # (calibration, its six offsets as floats)
         self.reset()
@@ -432,6 +437,14 @@ class AttitudeEstimator:
         if prev is not None and prev_support is not None and prev_support != support \
                 and self._initialised:
             self._carry_over(np.array(prev), np.array(rows))
+        if _kernels is not None and self._initialised:  # the same floats, compiled
+            double = _kernels.attitude_update(
+                rows, prev if prev_support == support else None, (gx, gy, gz), (fx, fy, fz),
+                frame.fsr, self._sag, self._front, self._kernel_constants)
+            if double is not None:
+                self._prev_rotation = rows
+                self._prev_support = support
+                return self._emit(support, double, held=False)
         # Sole angular velocity in the sole frame: R w_gyro - w_rel (torso vs sole).
         wx = r00 * gx + r01 * gy + r02 * gz
         wy = r10 * gx + r11 * gy + r12 * gz
