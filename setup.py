@@ -1,8 +1,9 @@
 """Build of naogait's optional compiled kernels (everything else is in pyproject.toml).
 
-``naogait._kernels`` transcribes two float kernels of the engine to C, bit for bit
-(``src/naogait/_kernels.c``). It is optional: without a C compiler or Python's headers the
-build goes on without it and naogait runs its pure-Python functions, which stay the reference.
+``naogait._kernels`` transcribes the hottest float code of the engine and the simulator to C,
+bit for bit (``src/naogait/_kernels.c``). It is optional: without a C compiler or Python's
+headers the build goes on without it and naogait runs its pure-Python functions, which stay the
+reference.
 """
 
 from setuptools import Extension, setup

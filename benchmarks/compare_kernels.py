@@ -18,14 +18,18 @@ from __future__ import annotations
 import argparse
 import statistics
 
+import naogait.balance.attitude as attitude
+import naogait.command_safety as command_safety
 import naogait.model.ik as ik_module
 import naogait.model.ik_geometry as ik_geometry
 import naogait.model.kinematics as kinematics
+import naogait.sim.sensor_path as sensor_path
+import naogait.sim.sensors as sensors
 from naogait.bench.sim import closed_loop
 from naogait.native import kernels
 
 #: The modules that read the kernels (each binds ``naogait.native.kernels`` at import).
-_READERS = (kinematics, ik_geometry, ik_module)
+_READERS = (kinematics, ik_geometry, ik_module, attitude, command_safety, sensors, sensor_path)
 KEYS = ("tick median", "tick p99", "realtime_factor", "physics_realtime_factor",
         "closed_loop_fraction_of_physics")  # fmt: skip
 

@@ -14,15 +14,27 @@
  *                    its iterations (LegIK._iterate: stages 1-3 and the new solution's leg
  *                    kinematics, thesis 3.14-3.49) where stage 3 is that usual case, and the
  *                    residuals of its result (math.dist called for its own rounding); any
- *                    other cycle returns None and the Python method runs it.
+ *                    other cycle returns None and the Python method runs it;
+ *   attitude_update  the initialised cycle of naogait.balance.attitude.AttitudeEstimator
+ *                    .step_rows after its checks (thesis 5.1-5.2: the sole's angular
+ *                    velocity, the gravity direction, the double-support test and the two
+ *                    plane filters of naogait.balance.attitude_filters.filter_tilt);
+ *   command_gate     naogait.command_safety.CommandSafety._passes, the command policy's
+ *                    quick check (the simulator's and the LoLA client's);
+ *   foot_contacts    naogait.sim.sensors.TrueSensors.contacts' arithmetic (simulator);
+ *   sensor_readings  the usual case of naogait.sim.sensor_path.SensorPath.read: encoders,
+ *                    IMU and FSR errors (naogait.sim.readings.measure_flat) and the inertial
+ *                    board's filter (naogait.sim.imu_board) (simulator).
  *
  * Bit-identity rests on three facts: the build turns off floating-point contraction
  * (-ffp-contract=off: no fused multiply-add, which Python's floats never do) and the
  * builtins that could merge sin and cos into sincos (-fno-builtin); x86-64 and aarch64
  * compute doubles in IEEE double precision; sin, cos, atan2, asin, acos, fmod and sqrt are
  * the C library's, the same functions Python's math module and float remainder call (the
- * distances are Python's own math.dist, called). The tests compare both paths on random and
- * edge inputs.
+ * distances and norms are Python's own math.dist and math.hypot, called; math.atan2's own
+ * special cases, a NaN argument giving the positive NaN, are written out, and where Python
+ * raises, for a division by zero or the sine of an infinity, so does the kernel). The tests
+ * compare both paths on random and edge inputs, the sign of a zero and of a NaN included.
  *
  * The Python functions stay the reference and the fallback: naogait runs without this
  * module (it is an optional extension; NAOGAIT_PURE_PYTHON=1 turns it off).

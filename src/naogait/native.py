@@ -1,14 +1,18 @@
 """The compiled kernels of :mod:`naogait._kernels`, when they are built and allowed.
 
 ``naogait._kernels`` is an optional C extension (``setup.py``) with bit-identical
-transcriptions of two pure-Python float kernels, the leg forward kinematics
-(:func:`naogait.model.kinematics._nao_leg_chain`) and the usual case of the IK's closed form
-(:func:`naogait.model.ik_geometry.solve_legs`). The Python functions stay the reference and
-the fallback: :data:`kernels` is ``None`` when the extension was not built (no C compiler or
-Python headers at install time) or when the environment sets ``NAOGAIT_PURE_PYTHON`` to
-anything but ``""`` or ``"0"`` (read once, at import), and every caller then runs its
-Python function. Both paths give the same numbers bit for bit (tested), so the choice
-changes only the speed.
+transcriptions of pure-Python float code: in the engine, the leg forward kinematics
+(:func:`naogait.model.kinematics._nao_leg_chain`), the usual case of the IK's closed form
+(:func:`naogait.model.ik_geometry.solve_legs`) and cycle (:meth:`naogait.model.ik.LegIK.step`)
+and the attitude estimator's cycle
+(:meth:`naogait.balance.attitude.AttitudeEstimator.step_rows`); the command policy's quick
+check (:class:`naogait.command_safety.CommandSafety`); in the simulator, the foot contacts and
+the usual case of the sensor path's readings (:mod:`naogait.sim.sensors`,
+:mod:`naogait.sim.sensor_path`). The Python functions stay the reference and the fallback:
+:data:`kernels` is ``None`` when the extension was not built (no C compiler or Python headers
+at install time) or when the environment sets ``NAOGAIT_PURE_PYTHON`` to anything but ``""`` or
+``"0"`` (read once, at import), and every caller then runs its Python function. Both paths give
+the same numbers bit for bit (tested), so the choice changes only the speed.
 """
 
 from __future__ import annotations

@@ -16,9 +16,16 @@ The closed loop, measured in one walk so that its figures compare on the same ma
 - ``realtime_factor``: simulated time over wall time of the whole closed loop of
   :meth:`Simulation.run` (gap, sensor frame, engine, command, physics, logging).
 - ``physics_realtime_factor``: simulated time over wall time of :meth:`advance` alone, the
-  same walk's commands replayed into a new simulation of the same robot (the physics and
+  same walk's commands replayed into a second simulation of the same robot (the physics and
   the servo law of a walking robot, which cost more than standing: more contacts). The
-  replay must retrace the walk; its final state is checked against the walk's.
+  replay runs interleaved with the walk in chunks of :data:`REPLAY_CHUNK` cycles: after
+  every chunk of the walk, its commands are replayed in one run of ``advance`` calls (the
+  physics alone, in the cache state it has on its own), and that time is taken out of the
+  closed loop's. Both figures so cover the same seconds of the machine's state: a host
+  whose speed drifts by tens of percent within a minute, as shared ones do, moves both
+  alike (measured one after the other, the fraction of one code spread 0.37-0.72 over an
+  hour on such a host). The replay must retrace the walk; its final state is checked
+  against the walk's.
 - ``closed_loop_fraction_of_physics``: ``realtime_factor / physics_realtime_factor``, the
   share of the physics' own speed that the closed loop keeps.
 - ``closed_loop_fell``: whether that walk fell (then the figures are of a shorter walk).
@@ -84,13 +91,27 @@ def physics_realtime_factor(quick: bool) -> float:
     return n * sim.period / (time.perf_counter() - t0)
 
 
-class _TimedEngine:
-    """An engine that times each of its ticks and keeps the commands it returned."""
+#: Cycles of the walk between two replays of its commands (1 s): long enough that the
+#: replayed physics runs as it does alone, short against the host's drift.
+REPLAY_CHUNK = 100
 
-    def __init__(self, engine) -> None:
+
+class _TimedEngine:
+    """An engine that times each of its ticks and replays its commands into ``replay``.
+
+    Every :data:`REPLAY_CHUNK` ticks the commands since the last replay are applied to
+    ``replay`` and simulated there (:meth:`flush`); ``physics`` sums the wall time of the
+    replay's ``advance`` calls, ``outside`` the time the replays took from the closed loop.
+    """
+
+    def __init__(self, engine, replay: Simulation) -> None:
         self.engine = engine
+        self.replay = replay
         self.samples: list[float] = []
-        self.commands: list = []
+        self.pending: list = []
+        self.physics = 0.0
+        self.outside = 0.0
+        self.cycles = 0
 
     def __getattr__(self, name: str):
         return getattr(self.engine, name)
@@ -98,37 +119,48 @@ class _TimedEngine:
     def tick(self, frame):
         t0 = time.perf_counter()
         command = self.engine.tick(frame)
-        self.samples.append(time.perf_counter() - t0)
-        self.commands.append(command)
+        t1 = time.perf_counter()
+        self.samples.append(t1 - t0)
+        self.pending.append(command)
+        if len(self.pending) >= REPLAY_CHUNK:
+            self.flush()
+            self.outside += time.perf_counter() - t1
         return command
+
+    def flush(self) -> None:
+        """Replay the pending commands (the physics alone, timed)."""
+        replay, clock = self.replay, time.perf_counter
+        for command in self.pending:
+            replay.apply(command)
+            t0 = clock()
+            replay.advance()
+            self.physics += clock() - t0
+        self.cycles += len(self.pending)
+        self.pending.clear()
 
 
 def closed_loop(quick: bool) -> dict[str, object]:
-    """The closed-loop walk and its physics replay (see the module docstring)."""
+    """The closed-loop walk and its interleaved physics replay (see the module docstring)."""
     from naogait.engine import WalkEngine
     from naogait.sim import walk_config_for
 
     model = NaoModel.default()
-    engine = _TimedEngine(WalkEngine(model, walk_config_for("thesis")))
+    walk_engine = WalkEngine(model, walk_config_for("thesis"))
+    replay = Simulation(model, preset="thesis", seed=0, period=walk_engine.period)
+    replay.reset(walk_engine.stance)
+    engine = _TimedEngine(walk_engine, replay)
     sim = Simulation(model, preset="thesis", seed=0, period=engine.period)
     duration = 4.0 if quick else 10.0
     t0 = time.perf_counter()
     result = sim.run(engine, duration, command=(0.1, 0.0, 0.0), stop_after_fall=duration)
-    loop_wall = time.perf_counter() - t0
+    loop_wall = time.perf_counter() - t0 - engine.outside
+    engine.flush()  # the last chunk's commands
     final = sim.mj_data.qpos.copy()
-    replay = Simulation(model, preset="thesis", seed=0, period=engine.period)
-    replay.reset(engine.stance)
-    physics_wall = 0.0
-    for command in engine.commands:
-        replay.apply(command)
-        t0 = time.perf_counter()
-        replay.advance()
-        physics_wall += time.perf_counter() - t0
     if not np.array_equal(replay.mj_data.qpos, final):
         raise RuntimeError("the physics replay did not retrace the closed-loop walk")
     ticks = np.array(engine.samples[round(1.0 / engine.period):]) * 1e6
     loop_rtf = result.duration / loop_wall
-    physics_rtf = len(engine.commands) * replay.period / physics_wall
+    physics_rtf = engine.cycles * replay.period / engine.physics
     return {"closed_loop_tick_us": {"median": float(np.median(ticks)),
                                     "p99": float(np.percentile(ticks, 99))},
             "realtime_factor": loop_rtf, "physics_realtime_factor": physics_rtf,
