@@ -327,8 +327,12 @@ def test_run_log_row_with_the_engines_references_equals_the_row_from_the_vectors
     slow.record(0, frame, cmd, np.zeros(3), Vectors(engine.telemetry))
     a, b = fast.arrays(), slow.arrays()
     assert np.isfinite(a["com_ref"]).all() and np.isnan(a["zmp_ref"][:, 2]).all()
-    for key in a:
+    for key in a.keys() - {"support_ref"}:
         np.testing.assert_array_equal(bits(a[key]), bits(b[key]))
+    # the planned support sole comes only from a telemetry that gives it
+    pose = engine.support_pose()
+    np.testing.assert_allclose(a["support_ref"][0], (pose.x, pose.y, pose.yaw), atol=1e-15)
+    assert np.isnan(b["support_ref"]).all()
 
 
 def _joints_by_fancy_indexing(qpos, motor, play):

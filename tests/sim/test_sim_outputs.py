@@ -69,3 +69,56 @@ def test_walk_cli_bad_arguments(args: list[str], message: str) -> None:
     res = CliRunner().invoke(main, ["walk", *args])
     assert res.exit_code != 0
     assert message in res.output
+
+
+def test_references_carried_by_the_support_foot_against_pose_composition() -> None:
+    """carried_by_support against GroundPose compositions, S_true (+) (S_plan^-1 (+) r)."""
+    from naogait.sim.result import carried_by_support
+    from naogait.walk.ground import GroundPose
+
+    rng = np.random.default_rng(4)
+    n = 200
+    support = rng.integers(-1, 2, n)
+    plan = np.column_stack([rng.normal(0, 1, n), rng.normal(0, 1, n), rng.uniform(-3, 3, n)])
+    sole_pos = rng.normal(0, 1, (n, 2, 3))
+    heading = rng.uniform(-3, 3, (n, 2))
+    ref = rng.normal(0, 1, (n, 3))
+    log = {"support_ref": plan, "support": support, "sole_pos": sole_pos,
+           "sole_heading": heading}
+    out = carried_by_support(log, ref)
+    for k in range(n):
+        if support[k] < 0:
+            assert np.isnan(out[k, :2]).all()
+            continue
+        s_true = GroundPose(*sole_pos[k, support[k], :2], heading[k, support[k]])
+        point = s_true @ (GroundPose(*plan[k]).inverse() @ GroundPose(ref[k, 0], ref[k, 1]))
+        np.testing.assert_allclose(out[k, :2], (point.x, point.y), atol=1e-12)
+    np.testing.assert_array_equal(out[:, 2], ref[:, 2])
+
+
+def test_the_log_keeps_the_planned_and_the_true_support_poses() -> None:
+    """support_ref is the engine's support sole, sole_heading the soles' true headings."""
+    from naogait.engine import WalkEngine
+    from naogait.sim import walk_config_for
+
+    engine = WalkEngine(MODEL, walk_config_for("thesis"))
+    sim = Simulation(MODEL, preset="thesis", seed=1, period=engine.period)
+    planned, headings = [], []
+
+    def keep(s, _frame, _command) -> None:
+        pose = engine.support_pose()
+        planned.append((pose.x, pose.y, pose.yaw))
+        xmat = s.mj_data.site_xmat
+        headings.append([np.arctan2(xmat[site, 3], xmat[site, 0])
+                         for site in s.truth.sole_sites])
+
+    result = sim.run(engine, 4.0, command=(0.1, 0.05, 0.1), on_cycle=keep)
+    np.testing.assert_allclose(result.log["support_ref"], planned, atol=1e-12)
+    np.testing.assert_allclose(result.log["sole_heading"], headings, atol=1e-12)
+    assert np.ptp(result.log["support_ref"][:, 2]) > 0.05  # the plan turned
+
+
+def test_a_log_without_the_support_poses_is_plotted_in_the_engines_frame(tmp_path) -> None:
+    result = Simulation(MODEL, preset="thesis", seed=0).run(HoldPose(), 0.3)
+    log = {k: v for k, v in result.log.items() if k not in ("support_ref", "sole_heading")}
+    assert plot_run(log, tmp_path / "old.png").stat().st_size > 10_000

@@ -178,6 +178,19 @@ class WalkTelemetry:
         zx, zy = floats[_ZMP_REF]
         return float(x), float(y), float(z), float(zx), float(zy)
 
+    def support_sole_pose(self) -> tuple[float, float, float]:
+        """The planned support sole's pose on the ground ``(x, y, yaw)`` [m, m, rad].
+
+        From the support sole's 4x4 (``left_sole`` or ``right_sole`` by ``support``): its
+        position's x and y and the heading of its x axis.
+        """
+        soles = self.__dict__.get("_soles")
+        if soles is not None and soles[2] == self.support:
+            m = soles[0]
+        else:
+            m = self.left_sole if self.support == "left" else self.right_sole
+        return float(m[0, 3]), float(m[1, 3]), math.atan2(float(m[1, 0]), float(m[0, 0]))
+
     def __getattr__(self, name: str) -> Any:
         """A sole field of a record of :class:`TelemetryStage`, on its first read.
 

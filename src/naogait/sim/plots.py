@@ -2,11 +2,18 @@
 
 CoM and ZMP (reference vs true), sole tilt, gyro, FSR contact and support phases.
 
-The references are the engine's, in its own frame: the plan's odometry frame, which starts
-on the world frame and leaves it as the plan's steps differ from the ones the robot took
-(slip, and the heading hold's turns that undo the gait's drift). Over a long walk the
-references and the truth part by that difference (0.85 m sideways after 20 s at 0.15 m/s,
-``make demo``), not by a tracking error.
+The engine's references are in its own frame, the plan's odometry frame, which starts on
+the world frame and leaves it as the plan's steps differ from the ones the robot took (slip,
+and the heading hold's turns that undo the gait's drift): over 20 s at 0.15 m/s the two part
+by 0.85 m sideways (``make demo``), which is no tracking error. The figure therefore shows
+them carried by the support foot: each cycle's reference ``r`` goes from the planned support
+sole ``S_plan`` to the true one in the world ``S_true``,
+
+    r_world = S_true (+) (S_plan^-1 (+) r),
+
+so that reference and truth differ by what the robot does relative to the foot it stands
+on. A log without the support poses (``support_ref``, ``sole_heading``: older logs, other
+engines) is drawn in the engine's frame.
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from naogait.errors import InvalidInput
+from naogait.sim.result import carried_by_support
 
 #: Total FSR force above which a foot counts as in contact [N] (a low threshold, thesis 3.3.1).
 CONTACT_THRESHOLD = 5.0
@@ -51,19 +59,26 @@ def plot_run(log: Mapping[str, np.ndarray] | object, path: str | Path,
     if missing:
         raise InvalidInput(f"log lacks the signals {missing}")
     t = np.asarray(log["time"])
+    carried = "support_ref" in log and "sole_heading" in log
+    if carried:
+        com_ref = carried_by_support(log, log["com_ref"])
+        zmp_ref = carried_by_support(log, log["zmp_ref"])
+        frame = "carried by the support foot"
+    else:
+        com_ref, zmp_ref, frame = log["com_ref"], log["zmp_ref"], "engine's frame"
     fig, axes = plt.subplots(6, 1, figsize=(10, 13), sharex=True)
     ax = axes[0]
     for i, (axis, color) in enumerate((("x", "C0"), ("y", "C1"))):
         ax.plot(t, log["com"][:, i], color=color, label=f"CoM {axis} true")
-        ax.plot(t, log["com_ref"][:, i], color=color, ls="--",
-                label=f"CoM {axis} reference (engine's frame)")
+        ax.plot(t, com_ref[:, i], color=color, ls="--",
+                label=f"CoM {axis} reference ({frame})")
     ax.set_ylabel("CoM [m]")
     ax.legend(loc="upper left", fontsize=7, ncol=2)
     ax = axes[1]
     for i, (axis, color) in enumerate((("x", "C0"), ("y", "C1"))):
         ax.plot(t, log["zmp"][:, i], color=color, lw=0.8, label=f"ZMP {axis} true (CoP)")
-        ax.plot(t, log["zmp_ref"][:, i], color=color, ls="--",
-                label=f"ZMP {axis} reference (engine's frame)")
+        ax.plot(t, zmp_ref[:, i], color=color, ls="--",
+                label=f"ZMP {axis} reference ({frame})")
     ax.set_ylabel("ZMP [m]")
     ax.legend(loc="upper left", fontsize=7, ncol=2)
     ax = axes[2]
@@ -119,3 +134,4 @@ def plot_run(log: Mapping[str, np.ndarray] | object, path: str | Path,
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+

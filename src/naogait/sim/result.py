@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -60,6 +61,33 @@ def rms_xy(true: np.ndarray, ref: np.ndarray) -> float:
     return float(math.sqrt(np.mean(np.sum(diff**2, axis=1))))
 
 
+def carried_by_support(log: Mapping[str, np.ndarray], reference: np.ndarray) -> np.ndarray:
+    """The engine's references ``(n, >= 2)`` carried by the support foot into the world.
+
+    ``S_true (+) (S_plan^-1 (+) r)`` per cycle (:mod:`naogait.sim.plots`): ``S_plan`` is the log's
+    ``support_ref`` (the planned support sole, the engine's frame), ``S_true`` the true pose
+    of the same sole (``sole_pos``, ``sole_heading``) for the engine's support side
+    (``support``). Cycles without a support side or pose are NaN. Only x and y are carried;
+    the columns beyond stay as they are.
+    """
+    ref = np.array(reference, dtype=float)
+    plan = np.asarray(log["support_ref"], dtype=float)
+    support = np.asarray(log["support"])
+    n = len(ref)
+    side = np.clip(support, 0, 1).astype(int)
+    rows = np.arange(n)
+    true_xy = np.asarray(log["sole_pos"], dtype=float)[rows, side, :2]
+    true_yaw = np.asarray(log["sole_heading"], dtype=float)[rows, side]
+    dx, dy = ref[:, 0] - plan[:, 0], ref[:, 1] - plan[:, 1]
+    c, s = np.cos(plan[:, 2]), np.sin(plan[:, 2])
+    lx, ly = c * dx + s * dy, -s * dx + c * dy  # in the planned support sole
+    c, s = np.cos(true_yaw), np.sin(true_yaw)
+    ref[:, 0] = true_xy[:, 0] + c * lx - s * ly
+    ref[:, 1] = true_xy[:, 1] + s * lx + c * ly
+    ref[support < 0, :2] = np.nan
+    return ref
+
+
 @dataclass
 class SimResult:
     """Outcome and log of one :meth:`naogait.sim.Simulation.run`.
@@ -76,9 +104,10 @@ class SimResult:
             first ``min(5 s, duration / 2)`` [rad/s]; the thesis' per-axis 6.2 measure is
             :func:`naogait.experiments.metrics.gyro_std`.
         com_error_rms: RMS horizontal distance between the true CoM and the engine's CoM
-            reference before any fall [m]; NaN without telemetry.
-        zmp_error_rms: RMS horizontal distance between the true ZMP (net contact CoP) and the
-            engine's ZMP reference [m]; NaN without telemetry.
+            reference carried by the support foot into the world
+            (:func:`carried_by_support`) before any fall [m]; NaN without telemetry.
+        zmp_error_rms: The same for the true ZMP (net contact CoP) and the engine's ZMP
+            reference [m].
         max_sole_tilt: Largest tilt of the loaded sole before any fall [rad].
         bad_commands: Number of refused commands.
         events: What happened, in time order.
@@ -153,8 +182,10 @@ def summarize(plant: Plant, log: dict[str, np.ndarray], start: np.ndarray,
     fall_time = plant.fall_time
     before_fall = t < (fall_time if fall_time is not None else np.inf)
     gyro_std = gyro_stability(t, log["meas_gyro"], min(5.0, 0.5 * duration))
-    com_err = rms_xy(log["com"][before_fall], log["com_ref"][before_fall])
-    zmp_err = rms_xy(log["zmp"][before_fall], log["zmp_ref"][before_fall])
+    # the references carried by the support foot into the world (the engine's own frame
+    # parts from the world by the plan's drift, no tracking error)
+    com_err = rms_xy(log["com"][before_fall], carried_by_support(log, log["com_ref"])[before_fall])
+    zmp_err = rms_xy(log["zmp"][before_fall], carried_by_support(log, log["zmp_ref"])[before_fall])
     ff = log["foot_force"][before_fall]
     tilt = log["sole_tilt"][before_fall]
     if len(ff):
@@ -193,8 +224,8 @@ class RunLog:
         "meas_joints": (26,), "meas_gyro": (3,), "meas_accel": (3,), "meas_fsr": (8,),
         "meas_torso_angles": (2,), "true_fsr": (8,), "torso_pos": (3,), "torso_xmat": (9,),
         "zmp": (3,), "cop_left": (3,), "cop_right": (3,), "foot_force": (2,),
-        "sole_zz": (2,), "sole_pos": (2, 3), "com_ref": (3,), "zmp_ref": (3,), "support": (),
-        "fallen": (),
+        "sole_zz": (2,), "sole_pos": (2, 3), "sole_axis": (2, 2), "com_ref": (3,),
+        "zmp_ref": (3,), "support_ref": (3,), "support": (), "fallen": (),
     }  # fmt: skip
     #: The scalars, one (n,) array each.
     _SCALARS: ClassVar[tuple[str, ...]] = ("time", "support", "fallen")
@@ -207,7 +238,7 @@ class RunLog:
         "walk_command", "cmd_positions", "cmd_stiffness", "meas_joints", "meas_gyro",
         "meas_accel", "meas_fsr", "meas_torso_angles", "foot_force", "cop_left", "cop_right",
         "cop_in_sole", "true_fsr", "zmp", "torso_pos", "torso_xmat", "sole_zz", "sole_pos",
-        "com_ref", "zmp_ref")  # fmt: skip
+        "sole_axis", "com_ref", "zmp_ref", "support_ref")  # fmt: skip
     #: Row columns that are not in the log: the soles' CoPs in the sole frames (2 x 2).
     _UNLOGGED: ClassVar[dict[str, int]] = {"cop_in_sole": 4}
 
@@ -229,9 +260,10 @@ class RunLog:
         self._rows = np.full((n, width + nq + ns), np.nan)
         self._scalars = {k: np.full(n, np.nan) for k in self._SCALARS}
         self._no_frame = np.full(self._frame_width, np.nan)
-        self._no_telemetry = np.full(6, np.nan)
+        self._no_telemetry = np.full(9, np.nan)
         self._nan = np.full(1, np.nan)
-        self._refs = np.full(6, np.nan)  # the references' columns, filled each cycle
+        self._refs = np.full(9, np.nan)  # the references' columns, filled each cycle
+        self._support_ref: tuple = (None, (math.nan,) * 3)  # (telemetry's soles, pose)
         self._bind_views()
 
     def _bind_views(self) -> None:
@@ -243,8 +275,10 @@ class RunLog:
         d, ix = plant.mj_data, plant.index
         left, right = plant.truth.sole_sites
         self._state = (d.xpos[ix.torso_body], d.site_xmat[ix.torso_site])
+        # the soles' zz, positions and x axes' (x, y) (xmat entries 0 and 3)
         self._soles = (d.site_xmat[left, 8:9], d.site_xmat[right, 8:9], d.site_xpos[left],
-                       d.site_xpos[right])
+                       d.site_xpos[right], d.site_xmat[left, 0:4:3],
+                       d.site_xmat[right, 0:4:3])  # fmt: skip
         self._mj_state = (d.qpos, d.sensordata)
 
     _VIEWS: ClassVar[tuple[str, ...]] = ("_state", "_soles", "_mj_state")
@@ -289,15 +323,16 @@ class RunLog:
             parts += (contact.force, contact.cop_world.reshape(6),
                       contact.cop_in_sole.reshape(4), contact.fsr, contact.zmp_world)
         parts += self._state  # torso position, torso rotation
-        parts += self._soles  # the soles' zz (left, right), their positions (left, right)
+        parts += self._soles  # the soles' zz, positions and x axes (left, right each)
         if telemetry is not None:  # the ZMP reference's z stays NaN
+            refs = self._refs
             references = getattr(type(telemetry), "references", None)
             if references is not None:  # the engine's floats, without its vectors
-                refs = self._refs
                 refs[:5] = references(telemetry)
-                parts.append(refs)
             else:
-                parts += (telemetry.com, telemetry.zmp_ref, self._nan)
+                refs[:3], refs[3:5] = telemetry.com, telemetry.zmp_ref[:2]
+            refs[6:9] = self._support_pose(telemetry)
+            parts.append(refs)
         else:
             parts.append(self._no_telemetry)
         parts += self._mj_state
@@ -307,6 +342,21 @@ class RunLog:
         if telemetry is not None:
             scalars["support"][k] = SUPPORT_CODE.get(telemetry.support, -1)
         scalars["fallen"][k] = float(sim.fallen)
+
+    def _support_pose(self, telemetry: Telemetry) -> tuple[float, ...]:
+        """The planned support sole's ``(x, y, yaw)``, NaN for a telemetry without it.
+
+        A :class:`~naogait.engine.telemetry.WalkTelemetry`'s support matrix is shared by a
+        step's cycles: its pose is worked out once per matrix.
+        """
+        pose_of = getattr(type(telemetry), "support_sole_pose", None)
+        if pose_of is None:
+            return self._support_ref[1]
+        soles = telemetry.__dict__.get("_soles")
+        key = None if soles is None else soles[0]
+        if key is None or key is not self._support_ref[0]:
+            self._support_ref = (key, pose_of(telemetry))
+        return self._support_ref[1]
 
     def _column(self, key: str, n: int) -> np.ndarray:
         """The first ``n`` rows of ``key``'s columns, shaped (n, *shape) (a view)."""
@@ -338,6 +388,8 @@ class RunLog:
             np.arctan2(r[:, 2, 1], r[:, 2, 2]), np.arcsin(np.clip(-r[:, 2, 0], -1.0, 1.0)),
             np.arctan2(r[:, 1, 0], r[:, 0, 0])])
         out["sole_tilt"] = np.arccos(np.clip(out.pop("sole_zz"), -1.0, 1.0))
+        axis = out.pop("sole_axis")
+        out["sole_heading"] = np.arctan2(axis[:, :, 1], axis[:, :, 0])
         out["fallen"] = out["fallen"] > 0.5
         out["support"] = np.nan_to_num(out["support"], nan=-1.0).astype(np.int8)
         return out

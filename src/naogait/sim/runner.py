@@ -130,8 +130,10 @@ class Simulation(Plant):
             angles), ``motor_joints``, ``true_gyro``, ``true_accel``, ``true_fsr``,
             ``torso_pos``, ``torso_rpy``, ``com``, ``zmp`` (net CoP), ``cop_left``,
             ``cop_right`` (world), ``foot_force`` (2,), ``sole_tilt`` (2,), ``sole_pos``
-            (2, 3), ``com_ref``, ``zmp_ref`` (engine telemetry, NaN if none), ``support``
-            (0 left, 1 right, -1 unknown), ``fallen``; with faults also ``frame_faults``
+            (2, 3), ``sole_heading`` (2,) (the soles' x axes' headings in the world),
+            ``com_ref``, ``zmp_ref``, ``support_ref`` (the planned support sole's ``(x, y,
+            yaw)``; engine telemetry in the engine's frame, NaN if none), ``support`` (0 left,
+            1 right, -1 unknown), ``fallen``; with faults also ``frame_faults``
             (per cycle the bit mask of the faults that changed the frame).
 
         Raises:
