@@ -129,8 +129,8 @@ def test_ik_stage_matches_leg_ik_with_array_targets() -> None:
 
 def test_swing_stage_standing_matrix_follows_the_feet() -> None:
     stage = SwingStage(0.01, SwingConfig())
-    record = SimpleNamespace(tick=1, step=None, step_started=False, step_start_tick=0,
-                             footstep_adjustment=None)
+    record = SimpleNamespace(tick=1, step=None, next_step=None, step_started=False,
+                             step_start_tick=0, step_phase=0.0, footstep_adjustment=None)
     stage.reset(record)
     support, other = GroundPose(0.1, 0.05, 0.2), GroundPose(0.12, -0.05, 0.25)
     for k in range(3):
@@ -141,3 +141,39 @@ def test_swing_stage_standing_matrix_follows_the_feet() -> None:
         np.testing.assert_array_equal(record.swing_in_support,
                                       support.relative(other).matrix())
         assert not record.swing_in_support.flags.writeable
+
+
+def test_the_next_swing_built_ahead_is_the_swing_built_at_the_exchange() -> None:
+    """A pushed walk with step adjustments: at every step start the swing in use (built
+    ahead or not) gives the poses of one built there from the step and its support."""
+    from naogait.engine import WalkEngine
+    from naogait.sim import Push, Simulation, walk_config_for
+    from naogait.walk.swing import SwingTrajectory
+
+    model = NaoModel.default()
+    engine = WalkEngine(model, walk_config_for("thesis"))
+    stage = engine._graph.stage("swing")
+    update = stage.update
+    used = {"ahead": 0, "built": 0}
+
+    def checked(record) -> None:
+        starting = record.step_started and record.step is not None
+        ready = stage._next
+        ahead = (starting and ready is not None and ready[0] is record.step
+                 and ready[1] is record.support_pose)  # fmt: skip
+        update(record)
+        if starting:
+            used["ahead" if ahead else "built"] += 1
+            step, support = record.step, record.support_pose
+            start, target = support.relative(step.start), support.relative(step.target)
+            fresh = SwingTrajectory((start.x, start.y, 0.0, 0.0, 0.0, start.yaw),
+                                    (target.x, target.y, 0.0, 0.0, 0.0, target.yaw),
+                                    step.duration_ticks * engine.period, stage._config)
+            for t in np.linspace(0.0, step.duration_ticks * engine.period, 7):
+                assert stage._swing.pose_values(t) == fresh.pose_values(t)
+
+    engine._updates = tuple(checked if u == update else u for u in engine._updates)
+    sim = Simulation(model, preset="thesis", seed=2, period=engine.period)
+    sim.run(engine, 8.0, command=(0.1, 0.0, 0.1),
+            disturbances=[Push(4.0, impulse=1.2, direction="backward")])  # fmt: skip
+    assert used["ahead"] > 15 and used["built"] >= 1  # the first step is built at its start

@@ -209,3 +209,64 @@ def test_commit_skips_only_the_cycles_before_a_step_is_due(limits, footstep_conf
         assert (sched.current_end, sched.first_start) == (reference.current_end,
                                                           reference.first_start)
         assert sched.next_start() == reference.next_start()
+
+
+def _python(monkeypatch):
+    """The Python paths of the landing and the footstep region (no compiled kernels)."""
+    import naogait.walk.landing as landing_module
+    import naogait.walk.reach as reach_module
+
+    monkeypatch.setattr(landing_module, "_kernels", None)
+    monkeypatch.setattr(reach_module, "_kernels", None)
+
+
+def _outcome(fn, *args):
+    """What ``fn(*args)`` gives: its floats' bytes and flags, or the exception's type."""
+    try:
+        out = fn(*args)
+    except (ValueError, ZeroDivisionError) as error:
+        return type(error)
+    flat = []
+    for item in out:
+        flat.extend(_bits(item) if isinstance(item, tuple) else
+                    [item] if isinstance(item, bool) else _bits([item]))
+    return flat
+
+
+def test_compiled_landing_and_region_equal_the_python_code(limits, monkeypatch) -> None:
+    """naogait._kernels.landing and .nearest_feasible against the Python functions, bit for
+    bit: random steps clipped and not, region queries around both feet, special values."""
+    import naogait.walk.landing as landing_module
+    import naogait.walk.reach as reach_module
+
+    if reach_module._kernels is None:
+        import pytest
+
+        pytest.skip("naogait._kernels is not built")
+    rng = np.random.default_rng(21)
+    specials = [0.0, -0.0, math.nan, math.inf, -math.inf, 1e300]
+    cases = []
+    for i in range(4000):
+        sign = 1.0 if i % 2 else -1.0
+        odometry = GroundPose(*rng.normal(0.0, 1.0, 2).tolist(), float(rng.uniform(-4.0, 4.0)))
+        support = odometry @ GroundPose(*rng.normal(0.0, 0.03, 2).tolist(),
+                                        float(rng.normal(0.0, 0.3)))
+        move = [float(v) for v in rng.normal(0.0, [0.06, 0.06, 0.4])]
+        region = [float(rng.normal(0.0, 0.1)), sign * 0.1 + float(rng.normal(0.0, 0.1)),
+                  float(rng.normal(0.0, 0.6))]
+        if i % 9 == 0:  # a special value somewhere
+            move[rng.integers(3)] = float(rng.choice(specials))
+            region[rng.integers(3)] = float(rng.choice(specials))
+        cases.append((odometry, support, move, sign, region))
+    compiled = [(_outcome(landing_module.landing, o, s, *m, sign, limits),
+                 _outcome(reach_module.nearest_feasible, limits, sign, *r))
+                for o, s, m, sign, r in cases]
+    _python(monkeypatch)
+    python = [(_outcome(landing_module.landing, o, s, *m, sign, limits),
+               _outcome(reach_module.nearest_feasible, limits, sign, *r))
+              for o, s, m, sign, r in cases]
+    assert compiled == python
+    clipped = sum(1 for (step, _) in python if isinstance(step, list) and step[-1] is True)
+    errors = sum(1 for (step, region) in python if not isinstance(step, list)
+                 or not isinstance(region, list))  # fmt: skip
+    assert clipped > 200 and errors > 10  # both branches, and the math errors, exercised

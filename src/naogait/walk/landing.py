@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 
+from naogait.native import kernels as _kernels
 from naogait.walk.ground import GroundPose, wrap_angle
 from naogait.walk.reach import FootstepLimits, nearest_feasible
 
@@ -42,7 +43,15 @@ def landing(odometry: GroundPose, support: GroundPose, move_x: float, move_y: fl
     Returns:
         ``(target, odometry_after, clipped)``: the landing pose, ``O`` after the step and
         whether the target was moved into the footstep region.
+
+    With the compiled kernels (:mod:`naogait.native`) the arithmetic is
+    ``naogait._kernels.landing``, its transcription (the same floats bit for bit).
     """
+    if _kernels is not None:
+        tx, ty, tyaw, ax, ay, ayaw, clipped = _kernels.landing(
+            odometry, support, move_x, move_y, move_yaw, sign, limits.floats)
+        return (_new_pose(GroundPose, (tx, ty, tyaw)), _new_pose(GroundPose, (ax, ay, ayaw)),
+                clipped)  # fmt: skip
     w = limits.hip_half_width
     side_y = sign * w
     # m = O (+) move

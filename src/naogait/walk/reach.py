@@ -25,10 +25,12 @@ region is replaced by the nearest allowed point, keeping its yaw (thesis 4.3).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 from naogait.model.nao import NaoModel
+from naogait.native import kernels as _kernels
 
 
 @dataclass(frozen=True)
@@ -66,6 +68,12 @@ class FootstepLimits:
                    heel_x=model.foot.heel_x,
                    inner_half_width=abs(model.foot.inner_y) + 0.5 * collision_clearance,
                    reach_radius=reach_fraction * leg)  # fmt: skip
+
+    @functools.cached_property
+    def floats(self) -> tuple[float, float, float, float, float]:
+        """The five limits as floats in field order (what the compiled kernels read)."""
+        return (float(self.hip_half_width), float(self.toe_x), float(self.heel_x),
+                float(self.inner_half_width), float(self.reach_radius))
 
     @property
     def nominal_width(self) -> float:
@@ -146,7 +154,12 @@ def nearest_feasible(limits: FootstepLimits, side_sign: float, x: float, y: floa
     Returns:
         ``(x, y, clipped)`` [m]: the position and whether it was moved. If the region is empty
         (a yaw too large for the reach radius), the swing hip projection is returned.
+
+    With the compiled kernels (:mod:`naogait.native`) this is ``naogait._kernels
+    .nearest_feasible``, its transcription (the same floats bit for bit).
     """
+    if _kernels is not None:
+        return _kernels.nearest_feasible(limits.floats, side_sign, x, y, yaw)
     # is_feasible(..., tolerance=0.0), its hip and wedge kept for the projection; the hip
     # (swing_hip) and the wedge (collision_apex) written out, the same expressions
     d = 2.0 * limits.hip_half_width * side_sign

@@ -63,8 +63,9 @@ class ScheduleStage(Stage):
     wait while walking is held for the calibration.
 
     Provides the support exchange (``exchanged``, ``step_started``), the support foot and
-    its world pose, the other foot's pose, the running step (``None`` standing) with its
-    start and (delays so far included) end tick, whether a step runs or is queued, the
+    its world pose, the other foot's pose, the running step (``None`` standing) and the
+    queued one after it (``next_step``, ``None`` if none) with the running step's start and
+    (delays so far included) end tick, whether a step runs or is queued, the
     step's phase, the planned odometry at this tick (with the heading correction's share
     of its yaw, ``turn_added``) and the committed steps' summary (``committed_plan``).
 
@@ -77,8 +78,8 @@ class ScheduleStage(Stage):
     requires = ("tick", "footstep_command", "footstep_order", "walk_held")
     uses = ("speed_scale",)
     provides = ("exchanged", "step_started", "support_side", "support_pose", "swing_foot",
-                "step", "step_start_tick", "step_end_tick", "walking", "step_phase", "odometry",
-                "turn_added", "committed_plan")
+                "step", "next_step", "step_start_tick", "step_end_tick", "walking",
+                "step_phase", "odometry", "turn_added", "committed_plan")
 
     def __init__(self, planner: FootstepPlanner, scheduler: PhaseScheduler) -> None:
         self.planner = planner
@@ -123,6 +124,8 @@ class ScheduleStage(Stage):
         record.support_pose = sched.feet[side]
         record.swing_foot = sched.feet[other_side(side)]
         record.step = sched.current
+        pending = sched.pending
+        record.next_step = pending[0] if pending else None
         record.step_start_tick = sched.current_start
         record.step_end_tick = sched.current_end
         record.walking = sched.walking
@@ -219,15 +222,28 @@ class SwingStage(Stage):
     moves the landing point; standing, the other sole is where the schedule
     has it (one read-only matrix while the feet stay).
 
+    The next step's trajectory is built ahead, in the running step's first cycle at phase
+    :data:`PREPARE_PHASE` or later: its support sole is the running step's landing pose, and
+    the schedule's queued step gives its start, target and duration. At the exchange it is
+    used if the step that starts and its support pose are the very objects it was built
+    from (immutable: the same floats, so the same trajectory), and built again otherwise (a
+    queue replanned, a landing point moved later). The exchange's cycle, the dearest of the
+    gait, so no longer builds the curve.
+
     Args:
         period: Control period [s].
         config: The swing trajectory's tunables.
     """
 
     name = "swing"
-    requires = ("tick", "step", "step_started", "step_start_tick", "support_pose", "swing_foot",
-                "footstep_adjustment")
+    requires = ("tick", "step", "next_step", "step_started", "step_start_tick", "step_phase",
+                "support_pose", "swing_foot", "footstep_adjustment")
     provides = ("swing_in_support",)
+
+    #: Phase of the running step from which the next step's trajectory is built [-]: after
+    #: the step adjustment's window (it moves the landing point, the next step's support,
+    #: until 60 % of the step) and well before the exchange.
+    PREPARE_PHASE = 0.75
 
     def __init__(self, period: float, config: SwingConfig) -> None:
         self._period = period
@@ -236,22 +252,37 @@ class SwingStage(Stage):
     def reset(self, record: Any) -> None:
         """No trajectory."""
         self._swing: SwingTrajectory | None = None
+        self._next: tuple[Any, GroundPose, SwingTrajectory] | None = None
         self._standing_feet: tuple[GroundPose, GroundPose] | None = None
         self._standing = np.eye(4)
+
+    def _trajectory(self, step: Any, support: GroundPose) -> SwingTrajectory:
+        """The trajectory of ``step`` from lift-off, in the frame of ``support``."""
+        return SwingTrajectory(_six(support.relative(step.start)),
+                               _six(support.relative(step.target)),
+                               step.duration_ticks * self._period, self._config)
 
     def update(self, record: Any) -> None:
         """The trajectory's pose at the time since lift-off, or the standing foot's."""
         step, support = record.step, record.support_pose
         if record.step_started and step is not None:
-            self._swing = SwingTrajectory(_six(support.relative(step.start)),
-                                          _six(support.relative(step.target)),
-                                          step.duration_ticks * self._period, self._config)
+            ready = self._next
+            if ready is not None and ready[0] is step and ready[1] is support:
+                self._swing = ready[2]
+            else:
+                self._swing = self._trajectory(step, support)
+            self._next = None
         if step is not None and self._swing is not None:
             t = (record.tick - record.step_start_tick) * self._period
             adjustment = record.footstep_adjustment
             if adjustment is not None and adjustment.changed:
                 self._swing.retarget(t, _six(support.relative(adjustment.target)))
             record.swing_in_support = self._swing.pose_matrix(t)
+            following = record.next_step
+            if (following is not None and record.step_phase >= self.PREPARE_PHASE
+                    and (self._next is None or self._next[0] is not following
+                         or self._next[1] is not step.target)):  # fmt: skip
+                self._next = (following, step.target, self._trajectory(following, step.target))
         else:
             swing_foot, last = record.swing_foot, self._standing_feet
             # the standing matrix, until the schedule has a foot elsewhere (new pose objects)
