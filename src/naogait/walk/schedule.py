@@ -259,11 +259,12 @@ class PhaseScheduler:
         return end + self._queued_ticks
 
     def timeline(self, horizon: int) -> list[SupportSegment]:
-        """Support timeline covering at least ``horizon`` cycles past the queued steps.
+        """Support timeline covering the ``horizon`` cycles the ZMP reference reads.
 
         Real steps (running and queued), then artificial ones repeating the command in force
-        (thesis 4.5), then the standing midpoint if the walk ends. Cached until the queue,
-        its timing, the command or the explicit footsteps change.
+        (thesis 4.5; as many as :meth:`_preview_steps` says), then the standing midpoint if
+        the walk ends. Cached until the queue, its timing, the command or the explicit
+        footsteps change.
         """
         planner = self.planner
         key = (self._version, planner.command, planner.turn_correction, horizon,
@@ -287,12 +288,36 @@ class PhaseScheduler:
             before = (mid.x, mid.y)
         steps.extend(self.pending)
         if not (steps and steps[-1].final):
-            steps.extend(self.planner.artificial(horizon // self.planner.duration_ticks + 2))
+            steps.extend(self.planner.artificial(self._preview_steps(horizon)))
         if not steps:
             mid = self.standing_odometry
             return [SupportSegment(-(2**62), mid.x, mid.y)]
         durations.extend(step.duration_ticks for step in steps[len(durations):])
         return segments_from_steps(first, steps, before, durations)
+
+    def _preview_steps(self, horizon: int) -> int:
+        """How many artificial steps the timeline of ``horizon`` cycles needs.
+
+        While a step runs, the timeline is read up to the running step's end plus
+        ``horizon - 1`` cycles: it is built again at the exchange at the latest (a new
+        version; a delay is one too), and the ZMP reference reads ``horizon`` cycles from each
+        tick. The queued steps, the artificial ones and, after the last of them, its landing
+        pose (the support of the step after it, for one more step of ``d`` cycles) must
+        cover those ``horizon`` cycles: ``ceil((horizon - queued - d) / d)`` artificial
+        steps of the planner's ``d``. The timeline up to there is the same whatever the
+        count, since each step is planned from the one before. Standing, held, or with
+        explicit footsteps or a closing step still to plan (their steps' durations are their
+        own), a timeline can be read for many cycles: then ``horizon // d + 2``, which covers
+        ``horizon`` cycles from wherever the steps begin with a step to spare.
+        """
+        planner = self.planner
+        d = planner.duration_ticks
+        if self.current is None or planner.footsteps or planner.closing:
+            return horizon // d + 2
+        queued = 0
+        for step in self.pending:
+            queued += step.duration_ticks
+        return max(0, -(-(horizon - queued - d) // d))
 
     def committed(self) -> CommittedPlan:
         """The committed steps: from the last exchange's pose to the pose after the last one.
