@@ -25,11 +25,14 @@ import naogait.model.ik_geometry as ik_geometry
 import naogait.model.kinematics as kinematics
 import naogait.sim.sensor_path as sensor_path
 import naogait.sim.sensors as sensors
+import naogait.walk.landing as landing
+import naogait.walk.reach as reach
 from naogait.bench.sim import closed_loop
 from naogait.native import kernels
 
 #: The modules that read the kernels (each binds ``naogait.native.kernels`` at import).
-_READERS = (kinematics, ik_geometry, ik_module, attitude, command_safety, sensors, sensor_path)
+_READERS = (kinematics, ik_geometry, ik_module, attitude, command_safety, sensors, sensor_path,
+            landing, reach)
 KEYS = ("tick median", "tick p99", "realtime_factor", "physics_realtime_factor",
         "closed_loop_fraction_of_physics")  # fmt: skip
 

@@ -19,6 +19,8 @@
  *                    .step_rows after its checks (thesis 5.1-5.2: the sole's angular
  *                    velocity, the gravity direction, the double-support test and the two
  *                    plane filters of naogait.balance.attitude_filters.filter_tilt);
+ *   landing          naogait.walk.landing.landing, where a planned step lands (thesis 4.3),
+ *   nearest_feasible and naogait.walk.reach.nearest_feasible, the footstep region;
  *   command_gate     naogait.command_safety.CommandSafety._passes, the command policy's
  *                    quick check (the simulator's and the LoLA client's);
  *   foot_contacts    naogait.sim.sensors.TrueSensors.contacts' arithmetic (simulator);

@@ -5,9 +5,10 @@ transcriptions of pure-Python float code: in the engine, the leg forward kinemat
 (:func:`naogait.model.kinematics._nao_leg_chain`), the usual case of the IK's closed form
 (:func:`naogait.model.ik_geometry.solve_legs`) and cycle (:meth:`naogait.model.ik.LegIK.step`)
 and the attitude estimator's cycle
-(:meth:`naogait.balance.attitude.AttitudeEstimator.step_rows`); the command policy's quick
-check (:class:`naogait.command_safety.CommandSafety`); in the simulator, the foot contacts and
-the usual case of the sensor path's readings (:mod:`naogait.sim.sensors`,
+(:meth:`naogait.balance.attitude.AttitudeEstimator.step_rows`); the footstep planner's landing
+and footstep region (:mod:`naogait.walk.landing`, :mod:`naogait.walk.reach`); the command
+policy's quick check (:class:`naogait.command_safety.CommandSafety`); in the simulator, the
+foot contacts and the usual case of the sensor path's readings (:mod:`naogait.sim.sensors`,
 :mod:`naogait.sim.sensor_path`). The Python functions stay the reference and the fallback:
 :data:`kernels` is ``None`` when the extension was not built (no C compiler or Python headers
 at install time) or when the environment sets ``NAOGAIT_PURE_PYTHON`` to anything but ``""`` or
