@@ -50,11 +50,12 @@
 
 /* ------------------------------------------------------------------ helpers */
 
-/* The floats of a tuple of exactly n Python floats into out; 0 on success. */
+/* The floats of a tuple of exactly n Python numbers (a tuple subclass, say a NamedTuple,
+ * included) into out; 0 on success. */
 static int
 read_floats(PyObject *tuple, double *out, Py_ssize_t n, const char *what)
 {
-    if (!PyTuple_CheckExact(tuple) || PyTuple_GET_SIZE(tuple) != n) {
+    if (!PyTuple_Check(tuple) || PyTuple_GET_SIZE(tuple) != n) {
         PyErr_Format(PyExc_TypeError, "%s must be a tuple of %zd floats", what, n);
         return -1;
     }
@@ -807,6 +808,23 @@ get_doubles(PyObject *obj, Py_buffer *view, Py_ssize_t n, int writable)
     return 0;
 }
 
+/* The n ints of a tuple of exactly n Python ints into out; 0 on success. */
+static int
+read_indices(PyObject *tuple, Py_ssize_t *out, Py_ssize_t n, const char *what)
+{
+    if (!PyTuple_CheckExact(tuple) || PyTuple_GET_SIZE(tuple) != n) {
+        PyErr_Format(PyExc_TypeError, "%s must be a tuple of %zd ints", what, n);
+        return -1;
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        out[i] = PyLong_AsSsize_t(PyTuple_GET_ITEM(tuple, i));
+        if (out[i] == -1 && PyErr_Occurred()) {
+            return -1;
+        }
+    }
+    return 0;
+}
+
 PyDoc_STRVAR(foot_contacts_doc,
 "foot_contacts(out, sensordata, site_xpos, site_xmat, layout, pinv)\n--\n\n"
 "naogait.sim.sensors.TrueSensors.contacts' arithmetic, compiled: the 23 floats of the\n"
@@ -825,17 +843,9 @@ foot_contacts(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
         PyErr_SetString(PyExc_TypeError, "foot_contacts takes six arguments");
         return NULL;
     }
-    PyObject *layout = args[4];
-    if (!PyTuple_CheckExact(layout) || PyTuple_GET_SIZE(layout) != 6) {
-        PyErr_SetString(PyExc_TypeError, "layout must be a tuple of six ints");
-        return NULL;
-    }
     Py_ssize_t ix[6];
-    for (int i = 0; i < 6; i++) {
-        ix[i] = PyLong_AsSsize_t(PyTuple_GET_ITEM(layout, i));
-        if (ix[i] == -1 && PyErr_Occurred()) {
-            return NULL;
-        }
+    if (read_indices(args[4], ix, 6, "layout") < 0) {
+        return NULL;
     }
     double pinv[24];
     if (read_floats(args[5], pinv, 24, "pinv") < 0) {
@@ -1009,17 +1019,9 @@ sensor_readings(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
         PyErr_SetString(PyExc_TypeError, "sensor_readings takes thirteen arguments");
         return NULL;
     }
-    PyObject *starts_t = args[3];
-    if (!PyTuple_CheckExact(starts_t) || PyTuple_GET_SIZE(starts_t) != 26) {
-        PyErr_SetString(PyExc_TypeError, "starts must be a tuple of 26 ints");
-        return NULL;
-    }
     Py_ssize_t starts[26];
-    for (int i = 0; i < 26; i++) {
-        starts[i] = PyLong_AsSsize_t(PyTuple_GET_ITEM(starts_t, i));
-        if (starts[i] == -1 && PyErr_Occurred()) {
-            return NULL;
-        }
+    if (read_indices(args[3], starts, 26, "starts") < 0) {
+        return NULL;
     }
     PyObject *span = args[2];
     if (!PyTuple_CheckExact(span) || PyTuple_GET_SIZE(span) != 2) {
@@ -1415,23 +1417,6 @@ attitude_update(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
 
 /* ------------------------------------------------------------------ landing */
 
-/* The n floats of a tuple (a subclass, say a NamedTuple, included); 0 on success. */
-static int
-read_tuple_floats(PyObject *tuple, double *out, Py_ssize_t n, const char *what)
-{
-    if (!PyTuple_Check(tuple) || PyTuple_GET_SIZE(tuple) != n) {
-        PyErr_Format(PyExc_TypeError, "%s must be a tuple of %zd numbers", what, n);
-        return -1;
-    }
-    for (Py_ssize_t i = 0; i < n; i++) {
-        out[i] = PyFloat_AsDouble(PyTuple_GET_ITEM(tuple, i));
-        if (out[i] == -1.0 && PyErr_Occurred()) {
-            return -1;
-        }
-    }
-    return 0;
-}
-
 /* Python's math.hypot of two floats into *out; 0 on success. */
 static int
 hypot_of(double x, double y, double *out)
@@ -1586,7 +1571,7 @@ nearest_feasible(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     }
     double lim[L_COUNT], out[2];
     int failed = 0;
-    if (read_tuple_floats(args[0], lim, L_COUNT, "limits") < 0) {
+    if (read_floats(args[0], lim, L_COUNT, "limits") < 0) {
         return NULL;
     }
     const double sign = arg_float(args[1], &failed), x = arg_float(args[2], &failed),
@@ -1618,9 +1603,9 @@ landing(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     }
     double o[3], sp[3], lim[L_COUNT];
     int failed = 0;
-    if (read_tuple_floats(args[0], o, 3, "odometry") < 0
-        || read_tuple_floats(args[1], sp, 3, "support") < 0
-        || read_tuple_floats(args[6], lim, L_COUNT, "limits") < 0) {
+    if (read_floats(args[0], o, 3, "odometry") < 0
+        || read_floats(args[1], sp, 3, "support") < 0
+        || read_floats(args[6], lim, L_COUNT, "limits") < 0) {
         return NULL;
     }
     const double move_x = arg_float(args[2], &failed), move_y = arg_float(args[3], &failed),
