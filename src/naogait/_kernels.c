@@ -988,6 +988,19 @@ py_atan2(double y, double x)
     return atan2(y, x);
 }
 
+/* Python's math.sin and math.cos of x: ValueError for an infinite x; 0 on success. */
+static int
+py_sin_cos(double x, double *s, double *c)
+{
+    if (isinf(x)) {
+        PyErr_SetString(PyExc_ValueError, "math domain error");
+        return -1;
+    }
+    *c = cos(x);
+    *s = sin(x);
+    return 0;
+}
+
 /* v clipped as measure_flat clips: r if r <= v, then q if q >= v (a NaN stays NaN). */
 static double
 clip_reading(double v, double r, double q)
@@ -1055,8 +1068,8 @@ sensor_readings(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     PyObject *result = NULL;
     int fits = got == 5;
     const Py_ssize_t n_q = fits ? views[1].len / 8 : 0, n_sd = fits ? views[2].len / 8 : 0;
-    fits = fits && span_start >= 0 && span_stop <= n_q && gyro_adr >= 0 && gyro_adr + 3 <= n_sd && accel_adr >= 0
-           && accel_adr + 3 <= n_sd;
+    fits = fits && span_start >= 0 && span_stop <= n_q && gyro_adr >= 0
+           && gyro_adr + 3 <= n_sd && accel_adr >= 0 && accel_adr + 3 <= n_sd;
     Py_ssize_t ends[26];
     for (int i = 0; fits && i < 26; i++) {
         ends[i] = i < 25 ? starts[i + 1] : span_stop - span_start;
@@ -1119,10 +1132,13 @@ sensor_readings(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
             const double tau = board[0], dt = board[1];
             roll = angles[0];
             pitch = angles[1];
-            double cp = cos(pitch);
+            double sp, cp, sr, cr;
+            if (py_sin_cos(pitch, &sp, &cp) < 0 || py_sin_cos(roll, &sr, &cr) < 0) {
+                goto done;  /* math.cos of an infinite angle: ValueError, as in Python */
+            }
             cp = 1e-3 > cp ? 1e-3 : cp;
-            const double roll_rate = gx + (sin(roll) * gy + cos(roll) * gz) * sin(pitch) / cp;
-            const double pitch_rate = cos(roll) * gy - sin(roll) * gz;
+            const double roll_rate = gx + (sr * gy + cr * gz) * sp / cp;
+            const double pitch_rate = cr * gy - sr * gz;
             const double alpha = dt / (tau + dt);
             roll = (1.0 - alpha) * (roll + dt * roll_rate) + alpha * acc_roll;
             pitch = (1.0 - alpha) * (pitch + dt * pitch_rate) + alpha * acc_pitch;
@@ -1293,19 +1309,6 @@ filter_update(double *f, int has_angle, double angle, double angle_var, double r
     f[F_P00] = p00 - k0 * p01;
     f[F_P01] = p01 - k0 * p11;
     f[F_P11] = p11 - k1 * p11;
-    return 0;
-}
-
-/* Python's math.sin and math.cos of x: ValueError for an infinite x; 0 on success. */
-static int
-py_sin_cos(double x, double *s, double *c)
-{
-    if (isinf(x)) {
-        PyErr_SetString(PyExc_ValueError, "math domain error");
-        return -1;
-    }
-    *c = cos(x);
-    *s = sin(x);
     return 0;
 }
 

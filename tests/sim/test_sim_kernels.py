@@ -206,3 +206,42 @@ def test_a_compiled_walk_is_the_python_walk(monkeypatch):
     monkeypatch.setattr(sensor_path, "_kernels", None)
     python = walk()
     np.testing.assert_array_equal(bits(compiled), bits(python))
+
+
+def test_an_infinite_gyro_reading_fails_alike_in_both_paths(walk_states):
+    """With an unbounded gyro the board's angle can become infinite; its next update then
+    takes the cosine of an infinity, which Python's math refuses (ValueError): so must the
+    compiled path, and until then both give the same frames."""
+    from dataclasses import replace
+
+    from naogait.sim.gap import thesis
+
+    _, states = walk_states
+    model = NaoModel.default()
+    gap = thesis()
+    gap = replace(gap, imu=replace(gap.imu, gyro_range=math.inf))
+    sim = Simulation(model, preset=gap, seed=14)
+    compiled = sim.sensor_path
+    python = copy.deepcopy(compiled)
+    python._kernel_args = None
+    assert compiled._kernel_args is not None  # the accelerometer's range is finite
+    truth, ix = sim.truth, sim.truth.ix
+    outcomes = []
+    for k, state in enumerate(states[:6]):
+        d = copy.copy(state)
+        if k == 2:
+            d.sensordata[ix.gyro_adr] = math.inf
+        contacts = truth.contacts(d)
+        results = []
+        for path in (compiled, python):
+            try:
+                results.append(path.read(d, contacts, 0.01 * k))
+            except ValueError as error:
+                results.append(str(error))
+        if isinstance(results[0], str) or isinstance(results[1], str):
+            assert results[0] == results[1] == "math domain error"
+            outcomes.append("error")
+        else:
+            _same_frame(*results)
+            outcomes.append("frame")
+    assert "error" in outcomes and outcomes[0] == "frame"
