@@ -77,6 +77,7 @@ class SensorPath:
         self.errors = SensorErrors(self.gap, np.random.default_rng(self._calibration_seed))
         self.errors.rng = np.random.default_rng(self._noise_seed)
         self._kernel_args = self._compiled_arguments()
+        self._normals = np.empty(14)  # the compiled path's draws, one buffer
         self._line = DelayLine(self._delay_cycles)
         self._last: tuple[SensorFrame, np.ndarray] | None = None
         self.restart_board()
@@ -112,7 +113,7 @@ class SensorPath:
         args = self._kernel_args
         if args is not None:  # the same floats, compiled (naogait.native)
             start, starts, step, gyro, accel, constants, board = args
-            normals = errors.rng.standard_normal(14)
+            normals = errors.rng.standard_normal(out=self._normals)  # 14, in place
             angles = _kernels.sensor_readings(values, d.qpos, start, starts, step,
                                               d.sensordata, gyro, accel, contacts.fsr,
                                               constants, normals, board,
