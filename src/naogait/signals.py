@@ -179,7 +179,10 @@ class Telemetry(Protocol):
     """What a backend logs of an engine's last cycle.
 
     :class:`naogait.engine.telemetry.WalkTelemetry` is the engine's record; a backend reads
-    only these fields of it.
+    only these fields of it, and where the record has them the optional
+    ``support_sole_pose()`` (the planned support sole's ``(x, y, yaw)``, for the simulator
+    log's ``support_ref``; NaN without it) and ``references()`` (the CoM and ZMP references
+    as five floats, read instead of the vectors).
     """
 
     @property
