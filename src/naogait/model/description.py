@@ -206,8 +206,15 @@ class NaoDescription:
     # ------------------------------------------------------------------ derived facts
     @property
     def total_mass(self) -> float:
-        """Sum of link masses [kg]."""
-        return float(sum(link.mass for link in self.links.values()))
+        """Sum of link masses [kg].
+
+        Added left to right from 0.0, as ``sum()`` did up to Python 3.11 (3.12's compensates
+        the rounding of floats), so that the mass and every CoM are the same on every Python.
+        """
+        total = 0.0
+        for link in self.links.values():
+            total = total + float(link.mass)
+        return total
 
     @property
     def leg_length(self) -> float:

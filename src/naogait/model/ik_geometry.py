@@ -446,7 +446,13 @@ def _ry(v: tuple[float, float, float], c: float, s: float) -> tuple[float, float
 
 
 def _matmul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, ...]:
-    return tuple(sum(a[3 * i + k] * b[3 * k + j] for k in range(3))
+    """The 3x3 product of two row-major 9-tuples.
+
+    Each entry is ``0.0 + a_i0 b_0j + a_i1 b_1j + a_i2 b_2j`` added left to right, what
+    ``sum()`` gave up to Python 3.11 (3.12's ``sum()`` compensates the rounding of floats),
+    so that the IK's numbers are the same on every Python.
+    """
+    return tuple(0.0 + a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j]
                  for i in range(3) for j in range(3))  # fmt: skip
 
 
