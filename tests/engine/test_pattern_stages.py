@@ -169,6 +169,10 @@ def test_the_next_swing_built_ahead_is_the_swing_built_at_the_exchange() -> None
             fresh = SwingTrajectory((start.x, start.y, 0.0, 0.0, 0.0, start.yaw),
                                     (target.x, target.y, 0.0, 0.0, 0.0, target.yaw),
                                     step.duration_ticks * engine.period, stage._config)
+            adjustment = record.footstep_adjustment
+            if adjustment is not None and adjustment.changed:  # retargeted in its first cycle
+                moved = support.relative(adjustment.target)
+                fresh.retarget(0.0, (moved.x, moved.y, 0.0, 0.0, 0.0, moved.yaw))
             for t in np.linspace(0.0, step.duration_ticks * engine.period, 7):
                 assert stage._swing.pose_values(t) == fresh.pose_values(t)
 
