@@ -112,7 +112,7 @@ CASES: tuple[Case, ...] = (
     Case("push_on_spot", "am_timing", duration=4.0, disturbances=_push),
     Case("ball_on_spot", "am_timing", seed=2, duration=4.5, disturbances=_ball),
     # the tilted robot's first accelerometer reading lies on a quantisation step (0.175 m/s^2):
-    # a last-bit difference (CPython 3.12's builds against 3.11's) flips it by a step and the
+    # a last-bit difference (as 3.12's sum() once gave against 3.11's) flips it by a step and the
     # inertial board's angle by 0.3 rad, so another platform compares its engine replay only
     Case("tilt_release", "am", duration=3.0, disturbances=_tilt, foreign_cycles=0),
     Case("ideal_sideways", "default", preset="ideal", seed=3, command=(0.0, 0.05, 0.2),

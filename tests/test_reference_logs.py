@@ -32,8 +32,9 @@ ARRAYS, META = load()
 SAME_PLATFORM = META["platform"] == platform_fingerprint()
 #: Cycles compared on another platform in the closed loop (1 s at 100 Hz).
 FOREIGN_CYCLES = 100
-#: Cycles of the engine replay compared on another platform (3 s at 100 Hz): on CPython 3.12
-#: the step timing of ``am_timing_on_spot`` decides one cycle differently at cycle 379.
+#: Cycles of the engine replay compared on another platform (3 s at 100 Hz): with the float
+#: sums of Python 3.12's ``sum()`` (before the engine added them itself) the step timing of
+#: ``am_timing_on_spot`` decided one cycle differently at cycle 379.
 FOREIGN_REPLAY_CYCLES = 300
 #: Tolerance on another platform [rad] (encoder quantum 1.5e-3 rad; a last-bit change is 1e-16).
 FOREIGN_ATOL = 1e-9
