@@ -133,3 +133,44 @@ def test_lower_packages_do_not_import_the_layers_above(package):
                    if name == package or name.startswith(package + ".") for dep in deps
                    if any(dep == f or dep.startswith(f + ".") for f in LAYERS[package]))
     assert not wrong, f"{package} imports {wrong}"
+
+
+#: The packages whose numbers must be the same on every Python: the engine and what it runs
+#: on, and the simulator.
+_NUMERIC = ("model", "walk", "balance", "engine", "sim", "backends")
+#: The builtin ``sum()`` calls allowed there, by (file, enclosing function): integers only
+#: (cycle counts), and the soak's summary (its report rounds what it adds).
+_INTEGER_SUMS = {("walk/schedule.py", "next_start"), ("walk/zmp_reference.py", "zmp_reference"),
+                 ("sim/soak.py", "summarize_chunks")}
+
+
+def _sum_calls(path: Path) -> list[tuple[str, int]]:
+    """The builtin ``sum(...)`` calls of a module: (enclosing function, line)."""
+    tree = ast.parse(path.read_text())
+    found = []
+
+    def visit(node: ast.AST, function: str) -> None:
+        for child in ast.iter_child_nodes(node):
+            name = child.name if isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef) \
+                else function
+            if (isinstance(child, ast.Call) and isinstance(child.func, ast.Name)
+                    and child.func.id == "sum"):
+                found.append((function, child.lineno))
+            visit(child, name)
+
+    visit(tree, "<module>")
+    return found
+
+
+def test_the_numeric_code_adds_floats_without_the_builtin_sum():
+    """Since Python 3.12 ``sum()`` compensates the rounding of floats, so its result differs
+    in the last bit from 3.11's; in a walk such a bit can decide how the gear play settles
+    (the mirrored legs 3.12 once gave at cycle 2). The engine and the simulator add floats
+    left to right instead, and call ``sum()`` only on integers."""
+    calls = []
+    for package in _NUMERIC:
+        for path in sorted((SRC / package).rglob("*.py")):
+            rel = path.relative_to(SRC).as_posix()
+            calls += [(rel, function, line) for function, line in _sum_calls(path)
+                      if (rel, function) not in _INTEGER_SUMS]
+    assert not calls, f"builtin sum() over what may be floats: {calls}"
