@@ -140,8 +140,8 @@ def test_lower_packages_do_not_import_the_layers_above(package):
 _NUMERIC = ("model", "walk", "balance", "engine", "sim", "backends")
 #: The builtin ``sum()`` calls allowed there, by (file, enclosing function): integers only
 #: (cycle counts), and the soak's summary (its report rounds what it adds).
-_INTEGER_SUMS = {("walk/schedule.py", "next_start"), ("walk/zmp_reference.py", "zmp_reference"),
-                 ("sim/soak.py", "summarize_chunks")}
+_INTEGER_SUMS = {("walk/schedule.py", "_queued_duration"),
+                 ("walk/zmp_reference.py", "zmp_reference"), ("sim/soak.py", "summarize_chunks")}
 
 
 def _sum_calls(path: Path) -> list[tuple[str, int]]:

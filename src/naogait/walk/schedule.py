@@ -253,10 +253,14 @@ class PhaseScheduler:
             end = self.current_end
         else:
             end = self.first_start
+        return end + self._queued_duration()
+
+    def _queued_duration(self) -> int:
+        """The queued steps' total duration [cycles], kept while ``_version`` stays."""
         if self._queued_key != self._version:  # the queue changes only with _version
             self._queued_ticks = sum(step.duration_ticks for step in self.pending)
             self._queued_key = self._version
-        return end + self._queued_ticks
+        return self._queued_ticks
 
     def timeline(self, horizon: int) -> list[SupportSegment]:
         """Support timeline covering the ``horizon`` cycles the ZMP reference reads.
@@ -314,10 +318,7 @@ class PhaseScheduler:
         d = planner.duration_ticks
         if self.current is None or planner.footsteps or planner.closing:
             return horizon // d + 2
-        queued = 0
-        for step in self.pending:
-            queued += step.duration_ticks
-        return max(0, -(-(horizon - queued - d) // d))
+        return max(0, -(-(horizon - self._queued_duration() - d) // d))
 
     def committed(self) -> CommittedPlan:
         """The committed steps: from the last exchange's pose to the pose after the last one.
