@@ -808,6 +808,29 @@ get_doubles(PyObject *obj, Py_buffer *view, Py_ssize_t n, int writable)
     return 0;
 }
 
+/* get_doubles of args[which[i]] (at least sizes[i] doubles; the first writable if
+ * first_writable) into views[i], i < n, stopping at the first that does not fit. Returns how
+ * many were taken: n when all fit; release_doubles releases that many either way. */
+static int
+get_all_doubles(PyObject *const *args, const int *which, const Py_ssize_t *sizes, int n,
+                int first_writable, Py_buffer *views)
+{
+    int got = 0;
+    while (got < n && get_doubles(args[which[got]], &views[got], sizes[got],
+                                  got == 0 && first_writable) == 0) {
+        got++;
+    }
+    return got;
+}
+
+static void
+release_doubles(Py_buffer *views, int got)
+{
+    for (int i = 0; i < got; i++) {
+        PyBuffer_Release(&views[i]);
+    }
+}
+
 /* The n ints of a tuple of exactly n Python ints into out; 0 on success. */
 static int
 read_indices(PyObject *tuple, Py_ssize_t *out, Py_ssize_t n, const char *what)
@@ -851,27 +874,16 @@ foot_contacts(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     if (read_floats(args[5], pinv, 24, "pinv") < 0) {
         return NULL;
     }
-    Py_buffer out_v, sd_v, pos_v, mat_v;
-    if (get_doubles(args[0], &out_v, 23, 1) < 0) {
+    Py_buffer views[4];   /* out, sensordata, site_xpos, site_xmat */
+    static const int which[4] = {0, 1, 2, 3};
+    static const Py_ssize_t sizes[4] = {23, 0, 0, 0};
+    const int got = get_all_doubles(args, which, sizes, 4, 1, views);
+    if (got < 4) {
+        release_doubles(views, got);
         Py_RETURN_NONE;
     }
-    if (get_doubles(args[1], &sd_v, 0, 0) < 0) {
-        PyBuffer_Release(&out_v);
-        Py_RETURN_NONE;
-    }
-    if (get_doubles(args[2], &pos_v, 0, 0) < 0) {
-        PyBuffer_Release(&out_v);
-        PyBuffer_Release(&sd_v);
-        Py_RETURN_NONE;
-    }
-    if (get_doubles(args[3], &mat_v, 0, 0) < 0) {
-        PyBuffer_Release(&out_v);
-        PyBuffer_Release(&sd_v);
-        PyBuffer_Release(&pos_v);
-        Py_RETURN_NONE;
-    }
-    const Py_ssize_t n_sd = sd_v.len / 8, n_sites = pos_v.len / 24;
-    int fits = mat_v.len / 72 >= n_sites;
+    const Py_ssize_t n_sd = views[1].len / 8, n_sites = views[2].len / 24;
+    int fits = views[3].len / 72 >= n_sites;
     for (int k = 0; k < 2; k++) {
         fits = fits && ix[k] >= 0 && ix[k] + 7 <= n_sd && ix[2 + k] >= 0 && ix[2 + k] < n_sites;
     }
@@ -881,9 +893,10 @@ foot_contacts(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
         result = Py_None;
         Py_INCREF(result);
     } else {
-        const double *sd = (const double *)sd_v.buf, *site_xpos = (const double *)pos_v.buf,
-                     *site_xmat = (const double *)mat_v.buf;
-        double *out = (double *)out_v.buf;
+        const double *sd = (const double *)views[1].buf,
+                     *site_xpos = (const double *)views[2].buf,
+                     *site_xmat = (const double *)views[3].buf;
+        double *out = (double *)views[0].buf;
         const double nan = NAN;
         const double init[23] = {0.0, 0.0, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan,
                                  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, nan, nan, nan};
@@ -937,10 +950,7 @@ foot_contacts(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
         result = Py_BuildValue("(OO)", sd[ix[4]] > n_soles ? Py_True : Py_False,
                                sd[ix[5]] > 0.0 ? Py_True : Py_False);
     }
-    PyBuffer_Release(&out_v);
-    PyBuffer_Release(&sd_v);
-    PyBuffer_Release(&pos_v);
-    PyBuffer_Release(&mat_v);
+    release_doubles(views, got);
     return result;
 }
 
@@ -1058,13 +1068,10 @@ sensor_readings(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     if (started && read_floats(args[12], angles, 2, "angles") < 0) {
         return NULL;
     }
-    Py_buffer views[5];
-    const int which[5] = {0, 1, 5, 8, 10};
-    const Py_ssize_t sizes[5] = {42, 0, 0, 8, 14};
-    int got = 0;
-    while (got < 5 && get_doubles(args[which[got]], &views[got], sizes[got], got == 0) == 0) {
-        got++;
-    }
+    Py_buffer views[5];   /* out, qpos, sensordata, fsr, normals */
+    static const int which[5] = {0, 1, 5, 8, 10};
+    static const Py_ssize_t sizes[5] = {42, 0, 0, 8, 14};
+    const int got = get_all_doubles(args, which, sizes, 5, 1, views);
     PyObject *result = NULL;
     int fits = got == 5;
     const Py_ssize_t n_q = fits ? views[1].len / 8 : 0, n_sd = fits ? views[2].len / 8 : 0;
@@ -1150,9 +1157,7 @@ sensor_readings(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
         result = float_tuple(new_angles, 2);
     }
 done:
-    for (int i = 0; i < got; i++) {
-        PyBuffer_Release(&views[i]);
-    }
+    release_doubles(views, got);
     return result;
 }
 
@@ -1181,11 +1186,10 @@ command_gate(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
         PyErr_SetString(PyExc_TypeError, "command_gate takes five arguments");
         return NULL;
     }
-    Py_buffer views[5];
-    int got = 0;
-    while (got < 5 && get_doubles(args[got], &views[got], 0, 0) == 0) {
-        got++;
-    }
+    Py_buffer views[5];   /* q, kp, last_q, gate_low, gate_high */
+    static const int which[5] = {0, 1, 2, 3, 4};
+    static const Py_ssize_t sizes[5] = {0, 0, 0, 0, 0};
+    const int got = get_all_doubles(args, which, sizes, 5, 0, views);
     PyObject *result = Py_None;
     if (got == 5) {
         const Py_ssize_t n = views[0].len / 8;
@@ -1203,9 +1207,7 @@ command_gate(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
             result = passes ? Py_True : Py_False;
         }
     }
-    for (int i = 0; i < got; i++) {
-        PyBuffer_Release(&views[i]);
-    }
+    release_doubles(views, got);
     Py_INCREF(result);
     return result;
 }
