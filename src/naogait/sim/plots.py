@@ -134,4 +134,3 @@ def plot_run(log: Mapping[str, np.ndarray] | object, path: str | Path,
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
-

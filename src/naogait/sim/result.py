@@ -88,6 +88,10 @@ def carried_by_support(log: Mapping[str, np.ndarray], reference: np.ndarray) -> 
     return ref
 
 
+#: The log's planned support pose for a telemetry that gives none.
+_NO_POSE = (math.nan, math.nan, math.nan)
+
+
 @dataclass
 class SimResult:
     """Outcome and log of one :meth:`naogait.sim.Simulation.run`.
@@ -261,9 +265,8 @@ class RunLog:
         self._scalars = {k: np.full(n, np.nan) for k in self._SCALARS}
         self._no_frame = np.full(self._frame_width, np.nan)
         self._no_telemetry = np.full(9, np.nan)
-        self._nan = np.full(1, np.nan)
         self._refs = np.full(9, np.nan)  # the references' columns, filled each cycle
-        self._support_ref: tuple = (None, (math.nan,) * 3)  # (telemetry's soles, pose)
+        self._support_ref: tuple = (None, _NO_POSE)  # (telemetry's support matrix, pose)
         self._bind_views()
 
     def _bind_views(self) -> None:
@@ -351,7 +354,7 @@ class RunLog:
         """
         pose_of = getattr(type(telemetry), "support_sole_pose", None)
         if pose_of is None:
-            return self._support_ref[1]
+            return _NO_POSE
         soles = telemetry.__dict__.get("_soles")
         key = None if soles is None else soles[0]
         if key is None or key is not self._support_ref[0]:
