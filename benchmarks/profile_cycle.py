@@ -1,11 +1,13 @@
 """Where a closed-loop control cycle spends its time: per stage, per simulator part, per function.
 
 The walk is the one of ``naogait bench``'s closed-loop figures (thesis preset, seed 0, the
-engine matched to it with every controller on, forward at 0.1 m/s). Three views:
+engine matched to it with every controller on, forward at 0.1 m/s). Four views:
 
 - ``stages``: each engine stage's median, p99 and mean cost [us] over the cycles after the
   first second (each stage's ``update`` wrapped by a timer; the wrapping adds about 0.1 us
   per stage);
+- ``exchange``: each stage's median cost [us] at the support exchanges (the cycles that set
+  the tick's p99) and at the other cycles, and the difference;
 - ``parts``: the simulator's parts of one cycle (sensor frame, engine tick, command, log,
   physics) [us], and the rest of :meth:`Simulation.run`'s loop;
 - ``functions``: cProfile of the same walk, the functions with the largest own time (the
@@ -13,7 +15,8 @@ engine matched to it with every controller on, forward at 0.1 m/s). Three views:
 
 Usage::
 
-    python benchmarks/profile_cycle.py [stages|parts|functions] [--seconds 10] [--top 30]
+    python benchmarks/profile_cycle.py [stages|exchange|parts|functions] [--seconds 10]
+        [--top 30]
 """
 
 from __future__ import annotations
@@ -72,6 +75,38 @@ def stages(seconds: float) -> None:
     _table(samples)
 
 
+def exchange(seconds: float) -> None:
+    """Each stage's cost at the support exchanges and elsewhere."""
+    sim, engine = _walk()
+    samples: dict[str, list[float]] = defaultdict(list)
+    exchanged: list[bool] = []
+
+    def timed(update, name):
+        out = samples[name]
+
+        def run(record) -> None:
+            t0 = time.perf_counter()
+            update(record)
+            out.append(time.perf_counter() - t0)
+
+        return run
+
+    engine._updates = tuple(timed(s.update, s.name) for s in engine.stages)
+    sim.run(engine, seconds, command=COMMAND,
+            on_cycle=lambda *_: exchanged.append(engine.telemetry.exchanged))
+    at = np.asarray(exchanged[SKIP:])
+    print(f"{at.sum()} exchanges in {at.size} cycles")
+    print(f"{'':22s} {'exchange':>9s} {'other':>8s} {'extra':>8s}   [us, medians]")
+    totals = np.zeros(3)
+    for name, values in samples.items():
+        v = np.asarray(values[SKIP:]) * 1e6
+        row = np.array((np.median(v[at]), np.median(v[~at]), 0.0))
+        row[2] = row[0] - row[1]
+        totals += row
+        print(f"{name:22s} {row[0]:9.1f} {row[1]:8.1f} {row[2]:8.1f}")
+    print(f"{'sum':22s} {totals[0]:9.1f} {totals[1]:8.1f} {totals[2]:8.1f}")
+
+
 def parts(seconds: float) -> None:
     """The simulator's parts of a cycle."""
     sim, engine = _walk()
@@ -121,12 +156,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("view", nargs="?", default="stages",
-                        choices=("stages", "parts", "functions"))
+                        choices=("stages", "exchange", "parts", "functions"))
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--top", type=int, default=30)
     args = parser.parse_args()
     if args.view == "stages":
         stages(args.seconds)
+    elif args.view == "exchange":
+        exchange(args.seconds)
     elif args.view == "parts":
         parts(args.seconds)
     else:

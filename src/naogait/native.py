@@ -7,13 +7,19 @@ transcriptions of pure-Python float code: in the engine, the leg forward kinemat
 and the attitude estimator's cycle
 (:meth:`naogait.balance.attitude.AttitudeEstimator.step_rows`); the footstep planner's landing
 and footstep region (:mod:`naogait.walk.landing`, :mod:`naogait.walk.reach`); the command
-policy's quick check (:class:`naogait.command_safety.CommandSafety`); in the simulator, the
-foot contacts and the usual case of the sensor path's readings (:mod:`naogait.sim.sensors`,
-:mod:`naogait.sim.sensor_path`). The Python functions stay the reference and the fallback:
+policy's quick check (:class:`naogait.command_safety.CommandSafety`); the small matrix
+products of the swing sole's tilt (:class:`naogait.engine.stages.joints.SwingLevellingStage`),
+the attitude's carry-over at a support exchange and the encoder odometry's step
+(:mod:`naogait.walk.odometry`); in the simulator, the foot contacts and the usual case of the
+sensor path's readings (:mod:`naogait.sim.sensors`, :mod:`naogait.sim.sensor_path`). The
+Python functions stay the reference and the fallback:
 :data:`kernels` is ``None`` when the extension was not built (no C compiler or Python headers
 at install time) or when the environment sets ``NAOGAIT_PURE_PYTHON`` to anything but ``""`` or
 ``"0"`` (read once, at import), and every caller then runs its Python function. Both paths give
-the same numbers bit for bit (tested), so the choice changes only the speed.
+the same numbers bit for bit (tested), so the choice changes only the speed. The matrix
+products are the one qualification: their Python paths are numpy's, whose rounding is its
+BLAS's; the kernels round as OpenBLAS does on x86-64 with FMA (each entry fused multiply-adds
+from zero), which is numpy's rounding there and within an ulp of it elsewhere.
 """
 
 from __future__ import annotations

@@ -193,7 +193,9 @@ def test_the_stage_learns_nothing_from_a_nan_encoder_or_an_invalid_estimate():
     def record(phase, attitude, joints, swing_side="left"):
         return SimpleNamespace(loop_mode=LoopMode.CLOSED_LOOP, attitude=attitude,
                                sensor_frame=SimpleNamespace(joint_positions=joints),
-                               torso_in_support=np.eye(3), support_side=swing_side,
+                               torso_in_support=np.eye(3),
+                               torso_rows=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),
+                               support_side=swing_side,
                                step=object(), step_phase=phase, damped_positions=stance)
 
     for attitude, joints in ((good, nan_leg), (invalid, stance)):
@@ -275,7 +277,9 @@ def test_the_stage_levels_the_pitched_swing_sole_by_the_models_own_kinematics():
             loop_mode=LoopMode.CLOSED_LOOP,
             attitude=SimpleNamespace(roll=0.0, pitch=0.0, valid=True),  # the support sole flat
             sensor_frame=SimpleNamespace(joint_positions=q),
-            torso_in_support=fk.torso[:3, :3], support_side="left", step=object(),
+            torso_in_support=fk.torso[:3, :3],
+            torso_rows=tuple(map(tuple, fk.torso[:3, :3].tolist())), support_side="left",
+            step=object(),
             step_phase=0.2, damped_positions=q)  # fmt: skip
         stage.update(record)
         command = record.levelled_positions

@@ -18,6 +18,7 @@ import pytest
 from naogait.balance.supervisor import LoopMode
 from naogait.balance.swing_levelling import SwingLevelling
 from naogait.engine import WalkEngine
+from naogait.engine.stages import joints as joint_stages
 from naogait.engine.stages.joints import SwingLevellingStage, _clipped, sole_in_ground
 from naogait.engine.telemetry import WalkTelemetry
 from naogait.model import NaoModel
@@ -44,9 +45,11 @@ def test_sole_in_ground_is_the_matrix_product_bit_for_bit() -> None:
         assert sole_in_ground(roll, pitch).tobytes() == before.tobytes()
 
 
-def test_the_swing_tilt_is_the_roll_and_pitch_of_eq_1_bit_for_bit() -> None:
+def test_the_swing_tilt_is_the_roll_and_pitch_of_eq_1_bit_for_bit(monkeypatch) -> None:
     """The stage's roll and pitch against ``roll_pitch(sole_in_ground() @ R_support_torso @
-    R_torso_swing)``, the formula it replaces, with the leg kinematics as reference."""
+    R_torso_swing)``, the formula it replaces, with the leg kinematics as reference (the
+    Python path; the compiled one in ``tests/test_fused_kernels.py``)."""
+    monkeypatch.setattr(joint_stages, "_kernels", None)
     model = NaoModel.default()
     legs = FastLegKinematics(model, np.zeros(26))
     stage = SwingLevellingStage(SwingLevelling(), legs)
@@ -61,7 +64,8 @@ def test_the_swing_tilt_is_the_roll_and_pitch_of_eq_1_bit_for_bit() -> None:
         swing = "left" if k % 2 else "right"
         record = SimpleNamespace(loop_mode=LoopMode.CLOSED_LOOP, attitude=attitude,
                                  sensor_frame=SimpleNamespace(joint_positions=joints),
-                                 torso_in_support=support_torso)  # fmt: skip
+                                 torso_in_support=support_torso,
+                                 torso_rows=tuple(map(tuple, support_torso.tolist())))
         _, r, _ = legs.leg(swing, [float(joints[i]) for i in LEG_JOINT_INDEX[swing]])
         expected = roll_pitch(rot_y(pitch) @ rot_x(roll) @ support_torso
                               @ np.array(r).reshape(3, 3))  # fmt: skip

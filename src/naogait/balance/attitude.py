@@ -436,7 +436,7 @@ class AttitudeEstimator:
         prev_support = self._prev_support
         if prev is not None and prev_support is not None and prev_support != support \
                 and self._initialised:
-            self._carry_over(np.array(prev), np.array(rows))
+            self._carry_over(prev, rows)
         if _kernels is not None and self._initialised:  # the same floats, compiled
             double = _kernels.attitude_update(
                 rows, prev if prev_support == support else None, (gx, gy, gz), (fx, fy, fz),
@@ -526,7 +526,8 @@ class AttitudeEstimator:
             self._initialised = True
             self._restart_calibration_window()
 
-    def _carry_over(self, old_sole_torso: np.ndarray, new_sole_torso: np.ndarray) -> None:
+    def _carry_over(self, old_rows: Sequence[Sequence[float]],
+                    new_rows: Sequence[Sequence[float]]) -> None:
         """Re-express the tilt in the new support sole at a support exchange.
 
         The torso's attitude is continuous across the exchange: ``R_ground_torso =
@@ -535,9 +536,18 @@ class AttitudeEstimator:
         follows the support sole's heading). Without this, the old sole's tilt at push-off
         would be taken for the new sole's and only the slow accelerometer correction would
         remove the difference.
+
+        Args:
+            old_rows: ``R_old_torso``'s rows (last cycle's ``R_sole_torso``).
+            new_rows: ``R_new_torso``'s rows (this cycle's).
         """
         sag, front = self._sag, self._front
-        g = rot_y(sag.angle) @ rot_x(front.angle) @ old_sole_torso @ new_sole_torso.T
+        if _kernels is not None:  # the same floats where numpy's BLAS rounds with FMA
+            tilt = _kernels.carry_over_tilt(front.angle, sag.angle, old_rows, new_rows)
+            if tilt is not None:
+                front.angle, sag.angle = tilt
+                return
+        g = rot_y(sag.angle) @ rot_x(front.angle) @ np.array(old_rows) @ np.array(new_rows).T
         front.angle, sag.angle = roll_pitch(g)
 
     def _record(self, dropped: bool) -> None:

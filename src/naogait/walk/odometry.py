@@ -35,6 +35,7 @@ import numpy as np
 
 from naogait.model.joints import leg_angles
 from naogait.model.kinematics import FastLegKinematics
+from naogait.native import kernels as _kernels
 from naogait.walk.ground import GroundPose
 
 __all__ = ["MeasuredOdometry", "relative_sole_pose"]
@@ -62,8 +63,14 @@ def _relative(old: _Leg, new: _Leg) -> GroundPose:
 
     ``inv(T_torso_old)`` is built from floats as :func:`~naogait.model.transforms.invert_pose`
     computes it (``[[R^T, -R^T p], [0, 1]]``, bit for bit; tested); the 4x4 product stays
-    numpy's, whose rounding (fused multiply-adds) plain sums would not keep.
+    numpy's, whose rounding (fused multiply-adds) plain sums would not keep. With the compiled
+    kernels (:mod:`naogait.native`) it is ``naogait._kernels.relative_sole``, which rounds the
+    product as numpy's BLAS does with FMA (the same floats there).
     """
+    if _kernels is not None:
+        pose = _kernels.relative_sole(old, new)
+        if pose is not None:
+            return GroundPose(*pose)
     _, (r0, r1, r2, r3, r4, r5, r6, r7, r8), (px, py, pz) = old
     _, (n0, n1, n2, n3, n4, n5, n6, n7, n8), (qx, qy, qz) = new
     old_inv = np.array(((r0, r3, r6, -r0 * px + -r3 * py + -r6 * pz),

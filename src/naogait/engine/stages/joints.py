@@ -33,6 +33,7 @@ from naogait.engine.stage import Stage
 from naogait.errors import InvalidInput
 from naogait.model.joints import LEG_JOINT_INDEX, SIDES, other_side
 from naogait.model.kinematics import FastLegKinematics
+from naogait.native import kernels as _kernels
 from naogait.physics import GRAVITY
 from naogait.signals import N_JOINTS, JointCommand
 from naogait.walk.compliance import ComplianceCompensator
@@ -120,8 +121,8 @@ class SwingLevellingStage(Stage):
     """
 
     name = "swing_levelling"
-    requires = ("loop_mode", "sensor_frame", "attitude", "torso_in_support", "support_side",
-                "step", "step_phase", "damped_positions")
+    requires = ("loop_mode", "sensor_frame", "attitude", "torso_in_support", "torso_rows",
+                "support_side", "step", "step_phase", "damped_positions")
     provides = ("levelled_positions",)
 
     def __init__(self, levelling: SwingLevelling, legs: FastLegKinematics) -> None:
@@ -185,6 +186,10 @@ class SwingLevellingStage(Stage):
         if not all(map(math.isfinite, q)):
             return None
         _, r, _ = self._legs.leg(swing, q)  # R_torso_sole of the swing leg, row-major
+        if _kernels is not None:  # the same floats where numpy's BLAS rounds with FMA
+            tilt = _kernels.swing_sole_tilt(attitude.roll, attitude.pitch, record.torso_rows, r)
+            if tilt is not None:
+                return tilt
         # sole_in_ground() @ rot @ R_torso_sole, the factors written into two buffers in
         # place of two new arrays (the same products of the same entries)
         ground, ground_entries, sole, sole_entries = self._factors
