@@ -250,7 +250,7 @@ def test_kinematics_uses_the_measured_joints_and_the_command_where_nan(model) ->
     record = SimpleNamespace(sensing=True, sensor_frame=frame, support_side=side,
                              planned_positions=planned)
     _stage(engine, "torso_kinematics").update(record)
-    np.testing.assert_allclose(record.torso_in_support, expected, atol=1e-12)
+    np.testing.assert_allclose(np.array(record.torso_rows), expected, atol=1e-12)
 
 
 def _stage(engine: WalkEngine, name: str):

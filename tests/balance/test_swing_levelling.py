@@ -193,7 +193,6 @@ def test_the_stage_learns_nothing_from_a_nan_encoder_or_an_invalid_estimate():
     def record(phase, attitude, joints, swing_side="left"):
         return SimpleNamespace(loop_mode=LoopMode.CLOSED_LOOP, attitude=attitude,
                                sensor_frame=SimpleNamespace(joint_positions=joints),
-                               torso_in_support=np.eye(3),
                                torso_rows=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),
                                support_side=swing_side,
                                step=object(), step_phase=phase, damped_positions=stance)
@@ -251,6 +250,29 @@ def test_the_pitch_offset_goes_to_the_swing_ankle_pitch_in_every_phase():
     assert levelling.step(zero, None, 0.5, None, pitch) is zero  # no step: nothing
 
 
+def test_the_command_written_into_a_buffer_is_the_new_arrays():
+    """``out=``: the same command as a new array, in the buffer; the input left as it was."""
+    rng = np.random.default_rng(0)
+    with_buffer, without = SwingLevelling(), SwingLevelling()
+    buffer = np.full(26, math.nan)
+    for step in range(6):  # learn some roll, then apply it through swings
+        swing = ("left", "right")[step % 2]
+        for phase in np.linspace(0.0, 0.99, 25):
+            positions = rng.normal(0.0, 0.3, 26)
+            before = positions.copy()
+            roll = float(rng.normal(0.03, 0.01))
+            pitch = float(rng.normal(0.0, 0.1))
+            expected = without.step(positions, swing, phase, roll, pitch)
+            got = with_buffer.step(positions, swing, phase, roll, pitch, out=buffer)
+            np.testing.assert_array_equal(positions, before)
+            if expected is positions:
+                assert got is positions
+            else:
+                assert got is buffer
+                assert got.tobytes() == expected.tobytes()
+    assert with_buffer.offsets == without.offsets != {"left": 0.0, "right": 0.0}
+
+
 def test_the_stage_levels_the_pitched_swing_sole_by_the_models_own_kinematics():
     """The stage's pitch, measured through its fast leg chain, and the offset it commands,
     checked with the model's generic forward kinematics: the commanded offset turns the
@@ -277,7 +299,6 @@ def test_the_stage_levels_the_pitched_swing_sole_by_the_models_own_kinematics():
             loop_mode=LoopMode.CLOSED_LOOP,
             attitude=SimpleNamespace(roll=0.0, pitch=0.0, valid=True),  # the support sole flat
             sensor_frame=SimpleNamespace(joint_positions=q),
-            torso_in_support=fk.torso[:3, :3],
             torso_rows=tuple(map(tuple, fk.torso[:3, :3].tolist())), support_side="left",
             step=object(),
             step_phase=0.2, damped_positions=q)  # fmt: skip

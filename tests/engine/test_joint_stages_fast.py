@@ -64,15 +64,15 @@ def test_the_swing_tilt_is_the_roll_and_pitch_of_eq_1_bit_for_bit(monkeypatch) -
         swing = "left" if k % 2 else "right"
         record = SimpleNamespace(loop_mode=LoopMode.CLOSED_LOOP, attitude=attitude,
                                  sensor_frame=SimpleNamespace(joint_positions=joints),
-                                 torso_in_support=support_torso,
                                  torso_rows=tuple(map(tuple, support_torso.tolist())))
         _, r, _ = legs.leg(swing, [float(joints[i]) for i in LEG_JOINT_INDEX[swing]])
         expected = roll_pitch(rot_y(pitch) @ rot_x(roll) @ support_torso
                               @ np.array(r).reshape(3, 3))  # fmt: skip
         assert stage._swing_tilt(record, swing) == expected
     twin = copy.deepcopy(stage)  # a copy's buffers are its own, its flat views view them
-    for ground, ground_entries, sole, sole_entries in (twin._factors, stage._factors):
-        assert np.shares_memory(ground, ground_entries) and np.shares_memory(sole, sole_entries)
+    for factors in (twin._factors, stage._factors):
+        for matrix, entries in zip(factors[::2], factors[1::2], strict=True):
+            assert np.shares_memory(matrix, entries)
     assert not np.shares_memory(twin._factors[0], stage._factors[0])
     assert twin._swing_tilt(record, swing) == stage._swing_tilt(record, swing) == expected
     joints[LEG_JOINT_INDEX["left"][3]] = math.nan

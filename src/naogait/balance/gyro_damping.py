@@ -106,7 +106,7 @@ class GyroDamping:
             positions: Joint command in NAOqi order, (26,) [rad]; not modified.
             gyro: Torso angular velocity in the torso frame, (3,) [rad/s] (offset removed when
                 it is known); a non-finite x or y leaves ``positions`` as they are.
-            torso_in_support: ``R_sole_torso``, 3x3.
+            torso_in_support: ``R_sole_torso``, 3x3 (an array or three rows of floats).
             support: ``"left"`` or ``"right"``.
             both_feet: Both soles carry the robot (standing): both ankles get the offsets;
                 otherwise (a step runs) only the support ankle.

@@ -231,7 +231,8 @@ class SwingLevelling:
         return c.measure_start <= phase < c.landing_phase
 
     def step(self, positions: np.ndarray, swing: str | None, phase: float,
-             swing_roll: float | None, swing_pitch: float | None = None) -> np.ndarray:
+             swing_roll: float | None, swing_pitch: float | None = None, *,
+             out: np.ndarray | None = None) -> np.ndarray:
         """One cycle: learn from this cycle's swing-sole roll and apply the offsets.
 
         Args:
@@ -243,10 +244,12 @@ class SwingLevelling:
                 non-finite reading).
             swing_pitch: Pitch of the swing sole in the ground frame [rad] for (3), or
                 ``None`` (not measured: no pitch offset this cycle).
+            out: A (26,) float array to write the command with the offsets into, in place of
+                a new one (not ``positions`` itself).
 
         Returns:
-            The command with the offsets, a new (26,) array, or ``positions`` itself when no
-            offset applies.
+            The command with the offsets (``out``, or a new (26,) array without it), or
+            ``positions`` itself when no offset applies.
         """
         if swing != self._swing:
             self._finish_swing()
@@ -265,18 +268,20 @@ class SwingLevelling:
         offset_swing = self._offset[swing]
         support = other_side(swing)
         offset_support = self._offset[support]
-        out = positions
-        if w_swing > 0.0 and offset_swing != 0.0:
-            out = positions.copy()
-            out[self._roll_index[swing]] += w_swing * offset_swing
-        if w_support > 0.0 and offset_support != 0.0:
-            if out is positions:
-                out = positions.copy()
-            out[self._roll_index[support]] += w_support * offset_support
         pitch_offset = self.pitch_offset(swing_pitch)
+        roll_swing = w_swing > 0.0 and offset_swing != 0.0
+        roll_support = w_support > 0.0 and offset_support != 0.0
+        if not (roll_swing or roll_support or pitch_offset != 0.0):
+            return positions
+        if out is None:
+            out = positions.copy()
+        else:
+            np.copyto(out, positions)
+        if roll_swing:
+            out[self._roll_index[swing]] += w_swing * offset_swing
+        if roll_support:
+            out[self._roll_index[support]] += w_support * offset_support
         if pitch_offset != 0.0:
-            if out is positions:
-                out = positions.copy()
             out[self._pitch_index[swing]] += pitch_offset
         return out
 

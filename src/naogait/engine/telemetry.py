@@ -6,11 +6,11 @@ landing target are world matrices computed once per step, shared (read-only) by 
 of the step's cycles.
 
 A record of the stage keeps its vectors (the CoM, the ZMPs, the odometries, the balance
-vectors) as one tuple of floats and the swing sole as the support matrix and a copy of the
-swing pose; each such field is built on its first read (read-only views of one array made
-from the tuple: a :class:`_VectorField` on the class for the vectors,
-:meth:`WalkTelemetry.__getattr__` for the soles) and kept. The floats are taken at the cycle:
-a record stays as it was after later cycles.
+vectors) as one tuple of floats and the swing sole as the support matrix and the swing pose
+(the swing stage's read-only matrix, or a copy of another); each such field is built on its
+first read (read-only views of one array made from the tuple: a :class:`_VectorField` on the
+class for the vectors, :meth:`WalkTelemetry.__getattr__` for the soles) and kept. The floats
+are taken at the cycle: a record stays as it was after later cycles.
 """
 
 from __future__ import annotations
@@ -195,9 +195,9 @@ class WalkTelemetry:
         """A sole field of a record of :class:`TelemetryStage`, on its first read.
 
         Called only for a name the instance does not hold (the vectors: :class:`_VectorField`).
-        The stage leaves out the soles (kept as ``_soles``: the support matrix, a copy of the
-        swing pose in the support frame and the support side): the swing sole becomes
-        ``support @ swing_in_support``; both are kept once built.
+        The stage leaves out the soles (kept as ``_soles``: the support matrix, the swing pose
+        in the support frame, a copy unless it is read-only, and the support side): the swing
+        sole becomes ``support @ swing_in_support``; both are kept once built.
         """
         state = self.__dict__
         if name in ("left_sole", "right_sole") and "_soles" in state:
@@ -316,6 +316,7 @@ class TelemetryStage(Stage):
             decision = adjust.decision
             offset, error, shortfall = decision.offset, decision.capture_error, decision.shortfall
         mode_value, closed_loop = _MODES[mode]
+        swing = record.swing_in_support  # kept as it is if read-only, else copied
         values = {
             "time": tick * self._period, "tick": tick, "state": record.walk_state,
             "support": side, "phase": record.step_phase, "exchanged": record.exchanged,
@@ -336,7 +337,8 @@ class TelemetryStage(Stage):
             "_floats": (x0, y0, self._height, x1, y1, x2, y2, x0 - h_over_g * x2,
                         y0 - h_over_g * y2, ref[0, 0], ref[1, 0], odo.x, odo.y, odo.yaw,
                         mo0, mo1, mo2, *tilt, *shift, *offset, *error),
-            "_soles": (self._support_matrix, record.swing_in_support.copy(), side),
+            "_soles": (self._support_matrix, swing if not swing.flags.writeable
+                       else swing.copy(), side),
         }  # fmt: skip
         if est is None and mode is LoopMode.OPEN_LOOP:
             values.update(_OPEN_LOOP_DEFAULTS)

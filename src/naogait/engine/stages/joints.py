@@ -84,7 +84,7 @@ class GyroDampingStage(Stage):
     """
 
     name = "gyro_damping"
-    requires = ("loop_mode", "sensor_frame", "torso_in_support", "gyro_rate", "support_side",
+    requires = ("loop_mode", "sensor_frame", "torso_rows", "gyro_rate", "support_side",
                 "step", "feedforward_positions")
     provides = ("damped_positions",)
 
@@ -97,7 +97,7 @@ class GyroDampingStage(Stage):
     def update(self, record: Any) -> None:
         """Damp with a frame and the leg kinematics while calibrating."""
         positions = record.feedforward_positions
-        rot = record.torso_in_support
+        rot = record.torso_rows  # R_sole_torso's rows (read as an array by apply)
         if record.sensor_frame is not None and rot is not None \
                 and record.loop_mode is _CALIBRATING:
             positions = self.damping.apply(positions, record.gyro_rate, rot,
@@ -121,8 +121,8 @@ class SwingLevellingStage(Stage):
     """
 
     name = "swing_levelling"
-    requires = ("loop_mode", "sensor_frame", "attitude", "torso_in_support", "torso_rows",
-                "support_side", "step", "step_phase", "damped_positions")
+    requires = ("loop_mode", "sensor_frame", "attitude", "torso_rows", "support_side", "step",
+                "step_phase", "damped_positions")
     provides = ("levelled_positions",)
 
     def __init__(self, levelling: SwingLevelling, legs: FastLegKinematics) -> None:
@@ -133,13 +133,16 @@ class SwingLevellingStage(Stage):
         self._bind_factors()
 
     def _bind_factors(self) -> None:
-        """Eq. (1)'s outer factors: two 3x3 buffers and their flat views, written each cycle."""
-        ground, sole = np.empty((3, 3)), np.empty((3, 3))
-        self._factors = (ground, ground.reshape(9), sole, sole.reshape(9))
+        """Eq. (1)'s factors: three 3x3 buffers and their flat views, written each cycle."""
+        ground, rot, sole = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+        self._factors = (ground, ground.reshape(9), rot, rot.reshape(9), sole, sole.reshape(9))
+        # the levelled command, read by the joint command in the same cycle (which makes its
+        # own array from it)
+        self._levelled = np.empty(N_JOINTS)
 
     def __getstate__(self) -> dict[str, object]:
         """The stage without its buffers (a copied view would no longer view its buffer)."""
-        return {k: v for k, v in self.__dict__.items() if k != "_factors"}
+        return {k: v for k, v in self.__dict__.items() if k not in ("_factors", "_levelled")}
 
     def __setstate__(self, state: dict[str, object]) -> None:
         """Restore a copied stage with buffers of its own."""
@@ -169,7 +172,7 @@ class SwingLevellingStage(Stage):
                 roll = tilt[0] if measures else None
                 pitch = tilt[1]
         record.levelled_positions = levelling.step(record.damped_positions, swing, phase, roll,
-                                                   pitch)  # fmt: skip
+                                                   pitch, out=self._levelled)  # fmt: skip
 
     def _swing_tilt(self, record: Any, swing: str) -> tuple[float, float] | None:
         """Roll and pitch of the swing sole in the ground frame, eq. (1), or ``None``.
@@ -178,22 +181,24 @@ class SwingLevellingStage(Stage):
         encoder reading of the swing leg. The angles are those of ``R = Ry(pitch) Rx(roll)``
         (:func:`naogait.model.transforms.roll_pitch`).
         """
-        attitude, frame, rot = record.attitude, record.sensor_frame, record.torso_in_support
+        attitude, frame, rows = record.attitude, record.sensor_frame, record.torso_rows
         if not (record.loop_mode.closed and attitude is not None and attitude.valid
-                and frame is not None and rot is not None):
+                and frame is not None and rows is not None):
             return None
         q = self._leg_angles[swing](frame.joint_positions.tolist())
         if not all(map(math.isfinite, q)):
             return None
         _, r, _ = self._legs.leg(swing, q)  # R_torso_sole of the swing leg, row-major
         if _kernels is not None:  # the same floats where numpy's BLAS rounds with FMA
-            tilt = _kernels.swing_sole_tilt(attitude.roll, attitude.pitch, record.torso_rows, r)
+            tilt = _kernels.swing_sole_tilt(attitude.roll, attitude.pitch, rows, r)
             if tilt is not None:
                 return tilt
-        # sole_in_ground() @ rot @ R_torso_sole, the factors written into two buffers in
-        # place of two new arrays (the same products of the same entries)
-        ground, ground_entries, sole, sole_entries = self._factors
+        # sole_in_ground() @ R_support_torso @ R_torso_sole, the factors written into three
+        # buffers in place of three new arrays (the same products of the same entries)
+        ground, ground_entries, rot, rot_entries, sole, sole_entries = self._factors
         ground_entries[:] = _sole_in_ground_entries(attitude.roll, attitude.pitch)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rows
+        rot_entries[:] = (r00, r01, r02, r10, r11, r12, r20, r21, r22)
         sole_entries[:] = r
         r20, r21, r22 = (ground @ rot @ sole)[2].tolist()
         # roll_pitch(rotation), written out (the estimator's convention)

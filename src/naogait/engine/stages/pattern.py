@@ -277,7 +277,9 @@ class SwingStage(Stage):
             adjustment = record.footstep_adjustment
             if adjustment is not None and adjustment.changed:
                 self._swing.retarget(t, _six(support.relative(adjustment.target)))
-            record.swing_in_support = self._swing.pose_matrix(t)
+            pose = self._swing.pose_matrix(t)  # a new matrix each cycle, kept read-only
+            pose.flags.writeable = False
+            record.swing_in_support = pose
             following = record.next_step
             if (following is not None and record.step_phase >= self.PREPARE_PHASE
                     and (self._next is None or self._next[0] is not following

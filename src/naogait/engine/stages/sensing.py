@@ -27,19 +27,16 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
-
 from naogait.balance.attitude import AttitudeEstimator
 from naogait.balance.attitude_filters import tilt_trig, vertical_in_torso
 from naogait.balance.supervisor import BalanceSupervisor, LoopMode
 from naogait.engine.stage import Stage
-from naogait.model.joints import both_leg_angles, leg_angles
+from naogait.model.joints import both_leg_angles
 from naogait.model.kinematics import FastLegKinematics
 from naogait.walk.odometry import MeasuredOdometry
 
 __all__ = ["AttitudeStage", "CalibrationHold", "EncoderOdometry",
-           "MeasuredTorsoKinematics", "SensorInput", "SupervisorStage", "VerticalRate",
-           "torso_in_support"]
+           "MeasuredTorsoKinematics", "SensorInput", "SupervisorStage", "VerticalRate"]
 
 #: Loop modes in which walking waits for the gyro calibration.
 _WAITING = (LoopMode.OPEN_LOOP, LoopMode.CALIBRATING)
@@ -68,22 +65,6 @@ class SensorInput(Stage):
         record.sensing = self._sensing
 
 
-def torso_in_support(legs: FastLegKinematics, support: str, planned: np.ndarray,
-                     measured: np.ndarray | None) -> np.ndarray:
-    """``R_sole_torso`` by FK of the support leg, 3x3 (thesis 5.2).
-
-    Args:
-        legs: The leg kinematics of the model.
-        support: The support foot.
-        planned: Last cycle's planned angles, (26,) [rad]: used where a reading is NaN.
-        measured: Encoder readings, (26,) [rad]; ``None`` uses ``planned`` throughout.
-    """
-    _, r, _ = legs.leg(support, leg_angles(support, measured, planned))  # row-major R_torso_sole
-    rot = np.array((r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8]))  # its transpose
-    rot.shape = (3, 3)
-    return rot
-
-
 class MeasuredTorsoKinematics(Stage):
     """``R_sole_torso`` of the support leg from the encoders.
 
@@ -93,10 +74,10 @@ class MeasuredTorsoKinematics(Stage):
     torso as commanded relative to the sole (5.2); on the identified robot that assumption
     reads 5-8 degrees of flex as tilt (``docs/balance-design.md``).
 
-    Provides ``torso_in_support`` (3x3 array), ``torso_rows`` (the same rotation as three
-    3-tuples of floats, its rows) and ``measured_leg_angles`` (the left and the right leg's
-    six angles hip to ankle as read, the planned angle where a reading is missing), all
-    ``None`` while not sensing.
+    Provides ``torso_rows`` (``R_sole_torso`` as three 3-tuples of floats, its rows: no array
+    is made, the consumers read the floats) and ``measured_leg_angles`` (the left and the
+    right leg's six angles hip to ankle as read, the planned angle where a reading is
+    missing), both ``None`` while not sensing.
 
     Args:
         legs: The leg kinematics of the model.
@@ -105,7 +86,7 @@ class MeasuredTorsoKinematics(Stage):
     name = "torso_kinematics"
     requires = ("sensing", "sensor_frame", "support_side")
     uses = ("planned_positions",)
-    provides = ("torso_in_support", "torso_rows", "measured_leg_angles")
+    provides = ("torso_rows", "measured_leg_angles")
 
     def __init__(self, legs: FastLegKinematics) -> None:
         self._legs = legs
@@ -116,7 +97,7 @@ class MeasuredTorsoKinematics(Stage):
     def update(self, record: Any) -> None:
         """The rotation while sensing, else ``None``."""
         if not record.sensing:
-            record.torso_in_support = record.torso_rows = record.measured_leg_angles = None
+            record.torso_rows = record.measured_leg_angles = None
             return
         frame = record.sensor_frame
         support = record.support_side
@@ -124,9 +105,6 @@ class MeasuredTorsoKinematics(Stage):
                                record.planned_positions)  # fmt: skip
         _, r, _ = self._legs.leg(support, legs[0] if support == "left" else legs[1])
         # r is R_torso_sole row-major; R_sole_torso is its transpose
-        rot = np.array((r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8]))
-        rot.shape = (3, 3)
-        record.torso_in_support = rot
         record.torso_rows = ((r[0], r[3], r[6]), (r[1], r[4], r[7]), (r[2], r[5], r[8]))
         record.measured_leg_angles = legs
 
