@@ -27,6 +27,8 @@
  *   sensor_readings  the usual case of naogait.sim.sensor_path.SensorPath.read: encoders,
  *                    IMU and FSR errors (naogait.sim.readings.measure_flat) and the inertial
  *                    board's filter (naogait.sim.imu_board) (simulator);
+ *   am_shift         naogait.balance.angular_momentum.AngularMomentumController.step_values
+ *                    without a deadband, for a finite tilt (thesis 5.10);
  *   swing_sole_tilt  the arithmetic of naogait.engine.stages.joints.SwingLevellingStage
  *                    ._swing_tilt (the swing sole's roll and pitch);
  *   carry_over_tilt  that of naogait.balance.attitude.AttitudeEstimator._carry_over (the
@@ -1897,6 +1899,103 @@ relative_sole(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     return Py_BuildValue("(ddd)", a03, a13, py_atan2(a10, a00));
 }
 
+/* ------------------------------------------------------------------ am_shift */
+
+/* Python's two-argument min and max: the first argument unless the second is smaller
+ * (larger); a NaN second argument is never taken. */
+static double
+py_min(double a, double b)
+{
+    return b < a ? b : a;
+}
+
+static double
+py_max(double a, double b)
+{
+    return b > a ? b : a;
+}
+
+/* One plane of AngularMomentumController.step_values' bounded shift: the shift req of the
+ * position pos (velocity vel) stops at the bound min/max(bound, bound - vel / k) toward its
+ * side, never beyond the position itself. 0 on success, -1 with ZeroDivisionError. */
+static int
+bounded_plane(double pos, double vel, double req, double lo, double hi, double k, double *app)
+{
+    double ratio;
+    if (req > 0.0) {
+        if (py_divide(vel, k, &ratio) < 0) {
+            return -1;
+        }
+        *app = py_min(pos + req, py_max(py_min(hi, hi - ratio), pos)) - pos;
+    } else if (req < 0.0) {
+        if (py_divide(vel, k, &ratio) < 0) {
+            return -1;
+        }
+        *app = py_max(pos + req, py_min(py_max(lo, lo - ratio), pos)) - pos;
+    } else {
+        *app = 0.0;
+    }
+    return 0;
+}
+
+PyDoc_STRVAR(am_shift_doc,
+"am_shift(roll, pitch, com_x, com_y, support_pose, left, constants)\n--\n\n"
+"naogait.balance.angular_momentum.AngularMomentumController.step_values without a\n"
+"deadband, for a finite tilt (thesis 5.10 and the phase-space bounds of Fig. 5.6),\n"
+"compiled: com_x and com_y the MPC's (c, c_d, c_dd) tuples, support_pose (x, y, yaw),\n"
+"left whether the left foot supports, constants (gain_sagittal, gain_frontal, period, k,\n"
+"sagittal lower, upper, frontal lower, upper). Returns the fields of AngularMomentumOutput:\n"
+"((x state), (y state), (requested), (applied), (bounded x, bounded y)).");
+
+static PyObject *
+am_shift(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "am_shift takes seven arguments");
+        return NULL;
+    }
+    int failed = 0;
+    const double roll = arg_float(args[0], &failed), pitch = arg_float(args[1], &failed);
+    double cx[3], cyv[3], pose[3], k8[8];
+    if (failed || read_floats(args[2], cx, 3, "com_x") < 0
+        || read_floats(args[3], cyv, 3, "com_y") < 0
+        || read_floats(args[4], pose, 3, "support_pose") < 0
+        || read_floats(args[6], k8, 8, "constants") < 0) {
+        return NULL;
+    }
+    const int left = PyObject_IsTrue(args[5]);
+    if (left < 0) {
+        return NULL;
+    }
+    const double gain_s = k8[0], gain_f = k8[1], t = k8[2], k = k8[3];
+    const double req_x = gain_s * pitch * t, req_y = -gain_f * roll * t;
+    double s, c;
+    if (py_sin_cos(pose[2], &s, &c) < 0) {
+        return NULL;
+    }
+    /* the state in the support-sole frame: R(-yaw) (c - p), R(-yaw) c_d */
+    const double dx = cx[0] - pose[0], dy = cyv[0] - pose[1];
+    const double pos_sx = c * dx + s * dy, pos_sy = -s * dx + c * dy;
+    const double vel_sx = c * cx[1] + s * cyv[1], vel_sy = -s * cx[1] + c * cyv[1];
+    double app_x, app_o;
+    if (bounded_plane(pos_sx, vel_sx, req_x, k8[4], k8[5], k, &app_x) < 0) {
+        return NULL;
+    }
+    /* frontal: in the outward coordinate o = s y (s = +1 left, -1 right) */
+    const double pos_o = left ? pos_sy : -pos_sy, vel_o = left ? vel_sy : -vel_sy,
+                 req_o = left ? req_y : -req_y;
+    if (bounded_plane(pos_o, vel_o, req_o, k8[6], k8[7], k, &app_o) < 0) {
+        return NULL;
+    }
+    const double app_y = left ? app_o : -app_o;
+    return Py_BuildValue("((ddd)(ddd)(dd)(dd)(OO))",
+                         cx[0] + (c * app_x - s * app_y), cx[1], cx[2],
+                         cyv[0] + (s * app_x + c * app_y), cyv[1], cyv[2], req_x, req_y,
+                         app_x, app_y, fabs(app_x - req_x) > 1e-15 ? Py_True : Py_False,
+                         fabs(app_y - req_y) > 1e-15 ? Py_True : Py_False);
+}
+
 /* ------------------------------------------------------------------ module */
 
 static PyMethodDef kernel_methods[] = {
@@ -1922,6 +2021,7 @@ static PyMethodDef kernel_methods[] = {
      carry_over_tilt_doc},
     {"relative_sole", (PyCFunction)(void (*)(void))relative_sole, METH_FASTCALL,
      relative_sole_doc},
+    {"am_shift", (PyCFunction)(void (*)(void))am_shift, METH_FASTCALL, am_shift_doc},
     {NULL, NULL, 0, NULL},
 };
 

@@ -315,3 +315,46 @@ def test_bad_inputs_raise():
     out = ctrl.step(math.nan, math.inf, np.ones(3), np.ones(3), (0.0, 0.0, 0.0), "left")
     np.testing.assert_array_equal(out.com_x, np.ones(3))
     np.testing.assert_array_equal(out.shift_applied, [0.0, 0.0])
+
+
+def _outputs_bits(out) -> tuple:
+    """Every float of an output as its bytes (the sign of a zero included), and the flags."""
+    floats = [*out.x_state, *out.y_state, *out.requested, *out.applied]
+    return tuple(np.array(floats).tobytes()), tuple(out.bounded)
+
+
+def test_the_compiled_cycle_gives_the_python_floats_bit_for_bit(monkeypatch):
+    """``naogait._kernels.am_shift`` against :meth:`step_values`' Python path, on states
+    inside, at and beyond the bounds, with zero, tiny and large tilts of either sign."""
+    from naogait.balance import angular_momentum as module
+
+    if module._kernels is None:
+        pytest.skip("the compiled kernels are not built")
+    compiled = AngularMomentumController(NaoModel.default(), 0.01)
+    python = AngularMomentumController(NaoModel.default(), 0.01)
+    rng = np.random.default_rng(11)
+    tilts = [0.0, -0.0, 1e-300, -1e-300, 0.02, -0.02, 0.4, -0.4]
+    bounded = 0
+    for k in range(3000):
+        roll = tilts[k % 8] if k < 64 else float(rng.normal(0.0, 0.05))
+        pitch = tilts[(k // 8) % 8] if k < 64 else float(rng.normal(0.0, 0.05))
+        pose = (float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)),
+                float(rng.uniform(-math.pi, math.pi)))
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        # the CoM within a few centimetres of the support sole, bounds active or not
+        lx, ly = rng.normal(0.0, 0.05, 2)
+        com_x = (pose[0] + c * lx - s * ly, float(rng.normal(0, 0.3)), float(rng.normal(0, 1)))
+        com_y = (pose[1] + s * lx + c * ly, float(rng.normal(0, 0.3)), float(rng.normal(0, 1)))
+        support = "left" if k % 2 else "right"
+        out = compiled.step_values(roll, pitch, com_x, com_y, pose, support)
+        monkeypatch.setattr(module, "_kernels", None)
+        reference = python.step_values(roll, pitch, com_x, com_y, pose, support)
+        monkeypatch.undo()
+        assert type(out) is type(reference)
+        assert _outputs_bits(out) == _outputs_bits(reference)
+        assert compiled.last is out
+        bounded += any(out.bounded)
+    assert 300 < bounded < 2700  # both branches of the bounds were taken
+    # a non-finite tilt takes the Python path (no shift) with the kernel built
+    out = compiled.step_values(math.nan, 0.1, com_x, com_y, pose, "left")
+    assert out.applied == (0.0, 0.0) and out.x_state == com_x

@@ -55,6 +55,7 @@ from naogait.balance.lipm import pendulum_rate
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES
 from naogait.model.postures import WALKING_COM_HEIGHT
+from naogait.native import kernels as _kernels
 from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:
@@ -224,6 +225,10 @@ class AngularMomentumController:
         self._sagittal_bounds = (foot.heel_x + c.sagittal_margin, foot.toe_x - c.sagittal_margin)
         # Frontal bounds in the "outward" coordinate o = s y (s = +1 left, -1 right).
         self._frontal_bounds = (-c.frontal_inward_limit, foot.outer_y - c.frontal_outer_margin)
+        # the constants of the compiled cycle (naogait._kernels.am_shift)
+        self._kernel_constants = (float(c.gain_sagittal), float(c.gain_frontal), self.period,
+                                  float(self._k), *map(float, self._sagittal_bounds),
+                                  *map(float, self._frontal_bounds))  # fmt: skip
         self.last: AngularMomentumOutput | None = None
 
     @property
@@ -285,6 +290,13 @@ class AngularMomentumController:
         ``"left"``/``"right"``. Non-finite tilt gives no shift, as in :meth:`step`.
         """
         c = self.config
+        if _kernels is not None and c.tilt_deadband <= 0.0 and math.isfinite(roll) \
+                and math.isfinite(pitch):  # the same floats, compiled
+            out = _new_tuple(AngularMomentumOutput, _kernels.am_shift(
+                roll, pitch, com_x, com_y, support_pose, support == "left",
+                self._kernel_constants))  # fmt: skip
+            self.last = out
+            return out
         if c.tilt_deadband > 0.0 or not (math.isfinite(roll) and math.isfinite(pitch)):
             req_x, req_y = angular_momentum_shift(roll, pitch, c.gain_sagittal, c.gain_frontal,
                                                   self.period, c.tilt_deadband)  # fmt: skip

@@ -278,7 +278,7 @@ class SwingStage(Stage):
             if adjustment is not None and adjustment.changed:
                 self._swing.retarget(t, _six(support.relative(adjustment.target)))
             pose = self._swing.pose_matrix(t)  # a new matrix each cycle, kept read-only
-            pose.flags.writeable = False
+            pose.setflags(write=False)
             record.swing_in_support = pose
             following = record.next_step
             if (following is not None and record.step_phase >= self.PREPARE_PHASE
