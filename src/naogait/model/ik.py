@@ -44,6 +44,7 @@ The tunables and the result (:class:`IKConfig`, :class:`IKResult`, :class:`IKSta
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 
@@ -196,6 +197,14 @@ class LegIK:
         self._fk = self._fk_model.com_and_soles(left, right)
         self._view = None
 
+    def _q_vector(self) -> np.ndarray:
+        """:meth:`_full_q` as a read-only (26,) array.
+
+        A view of the angles packed as doubles: the same floats, made at half the cost of an
+        array filled and then frozen.
+        """
+        return _frombuffer(_pack_joints(*self._full_q()))
+
     def _full_q(self) -> tuple[float, ...]:
         """The 26 angles of the current solution in NAOqi order."""
         q = self._q
@@ -344,7 +353,7 @@ class LegIK:
                 self._q = ({"left": q_support, "right": q_swing} if support == "left"
                            else {"left": q_swing, "right": q_support})  # fmt: skip
                 self._view = (support, view)
-                return make_result(_readonly(np.fromiter(self._full_q(), float, 26)), _OK, (),
+                return make_result(self._q_vector(), _OK, (),
                                    support, *errors, max(1, cfg.cycle_iterations), "",
                                    reached)  # fmt: skip
         tgt = cycle_targets(support, com, swing_sole, torso_rp, self._geo.foot_height,
@@ -488,7 +497,7 @@ class LegIK:
         com_s, _, torso_rot, swing_rot, swing_pos = self._support_view(side)  # type: ignore[arg-type]
         unknown = math.inf
         return IKResult(
-            _readonly(np.array(self._full_q())), IKStatus.HELD_PREVIOUS, (), side,  # type: ignore[arg-type]
+            self._q_vector(), IKStatus.HELD_PREVIOUS, (), side,  # type: ignore[arg-type]
             math.atan2(torso_rot[3], torso_rot[0]), unknown, unknown, unknown, unknown,
             unknown, unknown, 0, f"target refused, previous solution held: {reason}",
             com_s + swing_rot + swing_pos)
@@ -497,13 +506,13 @@ class LegIK:
                 standalone: bool, tolerance: float) -> IKResult:
         """The result of the current solution (:func:`.ik_result.judged_result`)."""
         return judged_result(tgt, sol, self._support_view(tgt.support),
-                             _readonly(np.fromiter(self._full_q(), float, 26)), iterations,
+                             self._q_vector(), iterations,
                              standalone, tolerance)  # fmt: skip
 
 
-def _readonly(arr: np.ndarray) -> np.ndarray:
-    arr.setflags(write=False)
-    return arr
+#: The 26 joint angles packed as doubles, and the read-only array viewing such bytes.
+_pack_joints = struct.Struct("26d").pack
+_frombuffer = np.frombuffer
 
 
 def inverse_kinematics(model: NaoDescription, support: str, com: np.ndarray,
