@@ -29,6 +29,8 @@
  *                    board's filter (naogait.sim.imu_board) (simulator);
  *   am_shift         naogait.balance.angular_momentum.AngularMomentumController.step_values
  *                    without a deadband, for a finite tilt (thesis 5.10);
+ *   timing_step      naogait.balance.step_timing.StepTimingController.step on the orbit
+ *                    (thesis 5.11-5.19), every other case left to the Python method;
  *   swing_sole_tilt  the arithmetic of naogait.engine.stages.joints.SwingLevellingStage
  *                    ._swing_tilt (the swing sole's roll and pitch);
  *   carry_over_tilt  that of naogait.balance.attitude.AttitudeEstimator._carry_over (the
@@ -1996,6 +1998,133 @@ am_shift(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
                          fabs(app_y - req_y) > 1e-15 ? Py_True : Py_False);
 }
 
+/* ------------------------------------------------------------------ timing_step */
+
+/* Indices of the decision's reason (naogait.balance.step_timing.DelayReason, in the order
+ * of its _KERNEL_REASONS) and status (OrbitStatus, in the order of _KERNEL_STATUSES). */
+enum { R_NONE, R_LATE_PREDICTION, R_INSUFFICIENT_PROGRESS, R_LIMIT_REACHED };
+enum { S_ON_ORBIT, S_TARGET_BELOW_ORBIT };
+/* The constants of one support side, in the order of StepTimingController._kernel_constants */
+enum { T_EDGE, T_MIN_ANKLE, T_K, T_HORIZON, T_LAG, T_PERIOD, T_MIN_PROGRESS, T_MAX_DELAY,
+       T_DUE, T_COUNT };
+
+PyDoc_STRVAR(timing_step_doc,
+"timing_step(com_y, com_vy, left, next_ankle_y, time_to_exchange, target_energy, memo,\n"
+"            step_delay, constants)\n--\n\n"
+"naogait.balance.step_timing.StepTimingController.step after its side checks, on the\n"
+"orbit (thesis 5.11-5.19: predict_exchange's first branch and the delay rule), compiled:\n"
+"target_energy a float or None (then the memo (ankle distance, E_t) is used if the distance\n"
+"is the same), constants the support side's nine floats. Returns (delay, delay_time,\n"
+"reason index, remaining, status index, energy, energy_next, target_energy, progress,\n"
+"step_delay), or None for any other case (the Python method then decides).");
+
+static PyObject *
+timing_step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 9) {
+        PyErr_SetString(PyExc_TypeError, "timing_step takes nine arguments");
+        return NULL;
+    }
+    int failed = 0;
+    const double com_y = arg_float(args[0], &failed), com_vy = arg_float(args[1], &failed),
+                 next_ankle_y = arg_float(args[3], &failed),
+                 time_to_exchange = arg_float(args[4], &failed),
+                 step_delay = arg_float(args[7], &failed);
+    double t[T_COUNT];
+    if (failed || read_floats(args[8], t, T_COUNT, "constants") < 0) {
+        return NULL;
+    }
+    const int left = PyObject_IsTrue(args[2]);
+    if (left < 0) {
+        return NULL;
+    }
+    const double inward = left ? -1.0 : 1.0, edge = t[T_EDGE];
+    const double next_edge = next_ankle_y - edge;
+    const double position = inward * (com_y - edge), velocity = inward * com_vy;
+    const double step_length = inward * (next_edge - edge);
+    const double ankle_distance = inward * next_ankle_y;
+    if (!(isfinite(com_y) && isfinite(com_vy) && isfinite(next_ankle_y)
+          && isfinite(time_to_exchange) && ankle_distance >= t[T_MIN_ANKLE])) {
+        Py_RETURN_NONE;  /* geometry not ok */
+    }
+    double target_energy;
+    if (args[5] != Py_None) {
+        target_energy = arg_float(args[5], &failed);
+        if (failed) {
+            return NULL;
+        }
+    } else {  /* the memo's E_t, for the same ankle distance only */
+        double memo[2];
+        if (read_floats(args[6], memo, 2, "memo") < 0) {
+            return NULL;
+        }
+        if (ankle_distance != memo[0]) {
+            Py_RETURN_NONE;
+        }
+        target_energy = memo[1];
+    }
+    if (!isfinite(target_energy)) {
+        Py_RETURN_NONE;
+    }
+    /* predict_exchange, the branch on the orbit */
+    const double k = t[T_K], horizon = t[T_HORIZON];
+    const double kk = k * k, vv = velocity * velocity;
+    const double energy = 0.5 * (vv - kk * position * position);
+    const double d = position - step_length;
+    const double energy_next = 0.5 * (vv - kk * d * d);
+    if (!(position > 0.0) || k * position == 0.0) {
+        Py_RETURN_NONE;
+    }
+    const double ratio = velocity / (k * position);
+    if (!(fabs(ratio) < 1.0) || k == 0.0) {
+        Py_RETURN_NONE;
+    }
+    const double t_n = atanh(ratio) / k;
+    const double cosh_kt = cosh(k * t_n);
+    if (!isfinite(cosh_kt)) {
+        Py_RETURN_NONE;  /* Python raises OverflowError there */
+    }
+    const double apex = position / cosh_kt;
+    const double denominator = 2.0 * apex * k * k * step_length;
+    if (denominator == 0.0 || step_length == 0.0) {
+        Py_RETURN_NONE;
+    }
+    const double arg = (2.0 * target_energy + kk * (step_length * step_length + apex * apex))
+                       / denominator;
+    double remaining;
+    int status;
+    if (!(arg >= 1.0)) {
+        remaining = 0.0;
+        status = S_TARGET_BELOW_ORBIT;
+    } else {
+        remaining = acosh(arg) / k - t_n;
+        if (remaining > horizon) {
+            remaining = horizon;
+        } else if (remaining < -horizon) {
+            remaining = -horizon;
+        }
+        status = S_ON_ORBIT;
+    }
+    /* the delay rule */
+    const double progress = position / step_length, period = t[T_PERIOD];
+    int reason = R_NONE;
+    if (remaining - time_to_exchange > t[T_LAG]) {
+        reason = R_LATE_PREDICTION;
+    } else if (time_to_exchange < t[T_DUE] * period && progress < t[T_MIN_PROGRESS]) {
+        reason = R_INSUFFICIENT_PROGRESS;
+    }
+    int delay = reason != R_NONE;
+    if (delay && step_delay + period > t[T_MAX_DELAY] + 1e-12) {
+        delay = 0;
+        reason = R_LIMIT_REACHED;
+    }
+    const double new_delay = delay ? step_delay + period : step_delay;
+    return Py_BuildValue("(Odididdddd)", delay ? Py_True : Py_False, delay ? period : 0.0,
+                         reason, remaining, status, energy, energy_next, target_energy,
+                         progress, new_delay);
+}
+
 /* ------------------------------------------------------------------ module */
 
 static PyMethodDef kernel_methods[] = {
@@ -2022,6 +2151,7 @@ static PyMethodDef kernel_methods[] = {
     {"relative_sole", (PyCFunction)(void (*)(void))relative_sole, METH_FASTCALL,
      relative_sole_doc},
     {"am_shift", (PyCFunction)(void (*)(void))am_shift, METH_FASTCALL, am_shift_doc},
+    {"timing_step", (PyCFunction)(void (*)(void))timing_step, METH_FASTCALL, timing_step_doc},
     {NULL, NULL, 0, NULL},
 };
 

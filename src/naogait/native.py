@@ -5,7 +5,10 @@ transcriptions of pure-Python float code: in the engine, the leg forward kinemat
 (:func:`naogait.model.kinematics._nao_leg_chain`), the usual case of the IK's closed form
 (:func:`naogait.model.ik_geometry.solve_legs`) and cycle (:meth:`naogait.model.ik.LegIK.step`)
 and the attitude estimator's cycle
-(:meth:`naogait.balance.attitude.AttitudeEstimator.step_rows`); the footstep planner's landing
+(:meth:`naogait.balance.attitude.AttitudeEstimator.step_rows`); the angular-momentum and the
+step-timing controllers' usual cycles
+(:meth:`naogait.balance.angular_momentum.AngularMomentumController.step_values`,
+:meth:`naogait.balance.step_timing.StepTimingController.step`); the footstep planner's landing
 and footstep region (:mod:`naogait.walk.landing`, :mod:`naogait.walk.reach`); the command
 policy's quick check (:class:`naogait.command_safety.CommandSafety`); the small matrix
 products of the swing sole's tilt (:class:`naogait.engine.stages.joints.SwingLevellingStage`),

@@ -209,3 +209,56 @@ def test_step_adjustment_asks_the_region_again_only_for_another_question():
     adj.region = lambda side, x, y, yaw: (x, y, False)  # another region: asked afresh
     moved = adj.step((1, "right"), "right", (0.02, -0.1), 0.0, (0.2, 0.0), 0.18, 0.3)
     assert len(calls) == 2 and moved.target[0] > 0.05 and moved.shortfall == 0.0
+
+
+def _bits(decision) -> tuple:
+    """A decision with its floats as bytes (the sign of a zero included)."""
+    return tuple(np.float64(v).tobytes() if isinstance(v, float) else v for v in decision)
+
+
+def test_the_compiled_step_timing_cycle_gives_the_python_decision_bit_for_bit(monkeypatch):
+    """``naogait._kernels.timing_step`` against :meth:`StepTimingController.step`'s Python
+    path: on and off the orbit, with the memo's and given target energies, delays up to the
+    per-step limit, both supports; the kernel declines what it does not transcribe."""
+    from naogait.balance import step_timing as module
+    from naogait.balance.step_timing import StepTimingController
+
+    if module._kernels is None:
+        pytest.skip("the compiled kernels are not built")
+    compiled = StepTimingController(MODEL, PERIOD, step_duration=0.25)
+    python = StepTimingController(MODEL, PERIOD, step_duration=0.25)
+    rng = np.random.default_rng(12)
+    statuses, reasons = set(), set()
+    kernel_calls = []
+    kernel = module._kernels.timing_step
+
+    def counted(*args):
+        out = kernel(*args)
+        kernel_calls.append(out is not None)
+        return out
+
+    for step in range(400):
+        support = "left" if step % 2 else "right"
+        side = 1.0 if support == "left" else -1.0
+        next_y = -side * float(rng.uniform(0.08, 0.12))
+        energy = None if step % 3 else float(rng.uniform(-0.02, 0.02))
+        held = step % 4 == 0  # a due exchange the CoM never approaches: delays to the limit
+        for cycle in range(int(rng.integers(1, 40))):
+            com_y = side * float(rng.normal(0.0, 0.03)) + 0.5 * next_y * cycle / 25
+            com_vy = float(rng.normal(0.0, 0.25))
+            remaining = 0.005 if held else float(rng.uniform(-0.02, 0.25))
+            args = (com_y, com_vy, support, next_y, remaining, energy)
+            monkeypatch.setattr(module._kernels, "timing_step", counted)
+            got = compiled.step(*args)
+            monkeypatch.setattr(module, "_kernels", None)
+            expected = python.step(*args)
+            monkeypatch.undo()
+            assert type(got) is type(expected)
+            assert _bits(got) == _bits(expected)
+            statuses.add(got.status)
+            reasons.add(got.reason)
+    compiled_cycles = sum(kernel_calls)
+    assert len(reasons) == 4  # no delay, both reasons to delay, and the per-step limit
+    assert {OrbitStatus.ON_ORBIT, OrbitStatus.TARGET_BELOW_ORBIT} <= statuses
+    assert len(statuses) >= 4  # off-orbit branches too, by the Python path
+    assert 0.3 * len(kernel_calls) < compiled_cycles < len(kernel_calls)

@@ -60,6 +60,7 @@ from naogait.balance.lipm import (
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES
 from naogait.model.postures import WALKING_COM_HEIGHT
+from naogait.native import kernels as _kernels
 from naogait.physics import GRAVITY
 
 if TYPE_CHECKING:
@@ -143,6 +144,10 @@ class DelayReason(enum.Enum):
 # the members of every cycle, read once (an enum member's lookup costs ~0.1 us)
 _ON_ORBIT = OrbitStatus.ON_ORBIT
 _NO_DELAY = DelayReason.NONE
+#: The reasons and statuses of naogait._kernels.timing_step, by the index it returns.
+_KERNEL_REASONS = (DelayReason.NONE, DelayReason.LATE_PREDICTION,
+                   DelayReason.INSUFFICIENT_PROGRESS, DelayReason.LIMIT_REACHED)
+_KERNEL_STATUSES = (OrbitStatus.ON_ORBIT, OrbitStatus.TARGET_BELOW_ORBIT)
 
 
 class ExchangePrediction(NamedTuple):
@@ -292,6 +297,13 @@ class StepTimingController:
         # E_t of the last ankle distance: ``(ankle_distance, E_t)`` (steps repeat it)
         self._energy_memo: tuple[float, float] = (math.nan, math.nan)
         self.last: StepTimingDecision | None = None
+        # per support side, the constants of the compiled cycle (naogait._kernels.timing_step)
+        c = self.config
+        self._kernel_constants = {side: (
+            self._outer_edge[side], float(c.min_ankle_distance), float(self._k),
+            float(c.prediction_horizon), float(c.sensorimotor_lag), self.period,
+            float(c.min_progress), float(c.max_delay_per_step), float(_DUE_PERIODS))
+            for side in SIDES}  # fmt: skip
 
     @property
     def k(self) -> float:
@@ -331,12 +343,30 @@ class StepTimingController:
         Raises:
             InvalidInput: ``support`` is not ``"left"``/``"right"``. Non-finite numbers do not
                 raise: they give no delay and status ``INVALID_GEOMETRY``.
+
+        With the compiled kernels (:mod:`naogait.native`) a cycle on the orbit (the first
+        branch of :func:`predict_exchange`) with a known E_t is
+        ``naogait._kernels.timing_step``, this method's transcription (the same decision bit
+        for bit); every other cycle runs the code below.
         """
         if support not in SIDES:
             raise InvalidInput(f"support must be 'left' or 'right', got {support!r}")
         if support != self._support:
             self._support = support
             self._step_delay = 0.0
+        if _kernels is not None:  # on the orbit, the same floats compiled; else None
+            out = _kernels.timing_step(com_y, com_vy, support == "left", next_ankle_y,
+                                       time_to_exchange, target_energy, self._energy_memo,
+                                       self._step_delay, self._kernel_constants[support])
+            if out is not None:
+                delay, delay_time, reason, remaining, status, energy, energy_next, used, \
+                    progress, self._step_delay = out
+                decision = _new_tuple(StepTimingDecision, (
+                    delay, delay_time, _KERNEL_REASONS[reason], remaining, time_to_exchange,
+                    _KERNEL_STATUSES[status], energy, energy_next, used, progress,
+                    self._step_delay))  # fmt: skip
+                self.last = decision
+                return decision
         c = self.config
         inward = -1.0 if support == "left" else 1.0
         edge = self._outer_edge[support]
