@@ -85,6 +85,9 @@ def test_the_gyro_rate_is_the_reading_less_the_offset() -> None:
     rate = est.gyro_rate(gyro)
     ref = gyro - est.calibration.gyro_offset
     assert rate.tobytes() == ref.tobytes()
+    assert np.array(est.gyro_rate_values(gyro)).tobytes() == ref.tobytes()
+    est.recalibrate()
+    assert np.array(est.gyro_rate_values(gyro)).tobytes() == gyro.tobytes()
 
 
 def _frames(n: int, seed: int, still_cycles: int = 150) -> list[tuple[SensorFrame, np.ndarray]]:

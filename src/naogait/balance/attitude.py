@@ -335,6 +335,15 @@ class AttitudeEstimator:
         cal = self._calibration
         return gyro if cal is None else gyro - cal.gyro_offset  # a new array
 
+    def gyro_rate_values(self, gyro: np.ndarray) -> tuple[float, float, float]:
+        """:meth:`gyro_rate` as three floats (the same values; no array is made)."""
+        g0, g1, g2 = gyro.tolist()
+        cal = self._calibration
+        if cal is None:
+            return g0, g1, g2
+        _, o0, o1, o2, _, _, _ = self._offset_floats(cal)
+        return g0 - o0, g1 - o1, g2 - o2
+
     def _offset_floats(self, cal: Calibration) -> tuple:
         """``(cal, gyro offset, accel offset)``, the offsets as six floats converted once."""
         if self._offsets[0] is not cal:

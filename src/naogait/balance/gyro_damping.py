@@ -104,8 +104,9 @@ class GyroDamping:
 
         Args:
             positions: Joint command in NAOqi order, (26,) [rad]; not modified.
-            gyro: Torso angular velocity in the torso frame, (3,) [rad/s] (offset removed when
-                it is known); a non-finite x or y leaves ``positions`` as they are.
+            gyro: Torso angular velocity in the torso frame, (3,) [rad/s] (an array or three
+                floats; offset removed when it is known); a non-finite x or y leaves
+                ``positions`` as they are.
             torso_in_support: ``R_sole_torso``, 3x3 (an array or three rows of floats).
             support: ``"left"`` or ``"right"``.
             both_feet: Both soles carry the robot (standing): both ankles get the offsets;

@@ -114,7 +114,7 @@ class AttitudeStage(Stage):
 
     ``calibrated`` is the estimator's state after this cycle (read by the calibration hold in
     the next one); ``gyro_rate`` the frame's gyro less the calibrated offset (the raw
-    reading before the calibration), ``None`` without a frame. With the estimate come
+    reading before the calibration), three floats, ``None`` without a frame. With the estimate come
     ``attitude_trig``, ``(cos roll, sin roll, cos pitch, sin pitch)`` of its tilt
     (:func:`~naogait.balance.attitude_filters.tilt_trig`), and ``vertical_in_torso``, the
     world vertical in the torso frame
@@ -155,7 +155,7 @@ class AttitudeStage(Stage):
         if frame is None:
             record.gyro_rate = None
         else:
-            record.gyro_rate = est.gyro_rate(frame.gyro)
+            record.gyro_rate = est.gyro_rate_values(frame.gyro)
 
 
 class SupervisorStage(Stage):
@@ -235,7 +235,7 @@ class VerticalRate(Stage):
         rate = None
         if (record.loop_mode is _CLOSED and est is not None and est.calibrated and not est.held
                 and record.sensor_frame is not None and up is not None):  # fmt: skip
-            g0, g1, g2 = record.gyro_rate.tolist()
+            g0, g1, g2 = record.gyro_rate
             isfinite = math.isfinite
             if isfinite(g0) and isfinite(g1) and isfinite(g2):
                 t0, t1, t2 = up
