@@ -31,6 +31,8 @@
  *                    without a deadband, for a finite tilt (thesis 5.10);
  *   timing_step      naogait.balance.step_timing.StepTimingController.step on the orbit
  *                    (thesis 5.11-5.19), every other case left to the Python method;
+ *   capture_point_cycle  the arithmetic of naogait.balance.capture_point
+ *                    .CapturePointEstimator.update_from_legs (the measured capture point);
  *   swing_sole_tilt  the arithmetic of naogait.engine.stages.joints.SwingLevellingStage
  *                    ._swing_tilt (the swing sole's roll and pitch);
  *   carry_over_tilt  that of naogait.balance.attitude.AttitudeEstimator._carry_over (the
@@ -1923,7 +1925,7 @@ py_max(double a, double b)
 static int
 bounded_plane(double pos, double vel, double req, double lo, double hi, double k, double *app)
 {
-    double ratio;
+    double ratio = 0.0;
     if (req > 0.0) {
         if (py_divide(vel, k, &ratio) < 0) {
             return -1;
@@ -2125,6 +2127,107 @@ timing_step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
                          progress, new_delay);
 }
 
+/* ------------------------------------------------------------------ capture_point_cycle */
+
+PyDoc_STRVAR(capture_point_cycle_doc,
+"capture_point_cycle(fk, left, trig, support_pose, last, velocity, same_support, phase,\n"
+"                    constants)\n--\n\n"
+"naogait.balance.capture_point.CapturePointEstimator.update_from_legs' arithmetic,\n"
+"compiled: (1) the measured CoM from the leg kinematics' (com, R_left, p_left, R_right,\n"
+"p_right) turned to the ground by the tilt's (cos roll, sin roll, cos pitch, sin pitch),\n"
+"its filtered velocity (last the previous (x, y) or None; same_support whether the support\n"
+"is the previous cycle's), the capture point in the support-sole frame and the phase bin\n"
+"(phase None: standing), constants (alpha, period, omega, bins). Returns (x, y, vx, vy, mx,\n"
+"my, index), or None for a non-finite phase (the Python method then runs).");
+
+static PyObject *
+capture_point_cycle(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 9) {
+        PyErr_SetString(PyExc_TypeError, "capture_point_cycle takes nine arguments");
+        return NULL;
+    }
+    PyObject *fk = args[0];
+    if (!PyTuple_Check(fk) || PyTuple_GET_SIZE(fk) != 5) {
+        PyErr_SetString(PyExc_TypeError, "fk must be (com, R_left, p_left, R_right, p_right)");
+        return NULL;
+    }
+    const int left = PyObject_IsTrue(args[1]), same_support = PyObject_IsTrue(args[6]);
+    if (left < 0 || same_support < 0) {
+        return NULL;
+    }
+    double com[3], r[9], p[3], trig[4], pose[3], velocity[2], last[2], k4[4];
+    if (read_floats(PyTuple_GET_ITEM(fk, 0), com, 3, "com") < 0
+        || read_floats(PyTuple_GET_ITEM(fk, left ? 1 : 3), r, 9, "R_torso_sole") < 0
+        || read_floats(PyTuple_GET_ITEM(fk, left ? 2 : 4), p, 3, "p_torso_sole") < 0
+        || read_floats(args[2], trig, 4, "trig") < 0
+        || read_floats(args[3], pose, 3, "support_pose") < 0
+        || read_floats(args[5], velocity, 2, "velocity") < 0
+        || read_floats(args[8], k4, 4, "constants") < 0) {
+        return NULL;
+    }
+    const int has_last = args[4] != Py_None;
+    if (has_last && read_floats(args[4], last, 2, "last") < 0) {
+        return NULL;
+    }
+    const int standing = args[7] == Py_None;
+    int failed = 0;
+    const double phase = standing ? 0.0 : arg_float(args[7], &failed);
+    if (failed) {
+        return NULL;
+    }
+    const double alpha = k4[0], period = k4[1], omega = k4[2], bins = k4[3];
+    if (!standing && !isfinite(phase * bins)) {
+        Py_RETURN_NONE;  /* int() of it raises in Python */
+    }
+    double s, c;
+    if (py_sin_cos(pose[2], &s, &c) < 0) {
+        return NULL;
+    }
+    const double cr = trig[0], sr = trig[1], cp = trig[2], sp = trig[3];
+    /* (1): the CoM in the support sole (R_sole_torso = R_torso_sole^T), turned to the ground
+     * by the first two rows of Ry(pitch) Rx(roll): (cp, sp sr, sp cr), (0, cr, -sr) */
+    const double d0 = com[0] - p[0], d1 = com[1] - p[1], d2 = com[2] - p[2];
+    const double sx = r[0] * d0 + r[3] * d1 + r[6] * d2;
+    const double sy = r[1] * d0 + r[4] * d1 + r[7] * d2;
+    const double sz = r[2] * d0 + r[5] * d1 + r[8] * d2;
+    const double g00 = cp, g01 = sp * sr, g02 = sp * cr, g10 = 0.0, g11 = cr, g12 = -sr;
+    const double gx = g00 * sx + g01 * sy + g02 * sz;
+    const double gy = g10 * sx + g11 * sy + g12 * sz;
+    const double x = pose[0] + c * gx - s * gy, y = pose[1] + s * gx + c * gy;
+    /* the filtered velocity */
+    double vx = 0.0, vy = 0.0;
+    if (has_last) {
+        if (!same_support) {  /* another leg's chain and pose: no difference */
+            vx = velocity[0];
+            vy = velocity[1];
+        } else {
+            double rx = 0.0, ry = 0.0;
+            if (py_divide(x - last[0], period, &rx) < 0
+                || py_divide(y - last[1], period, &ry) < 0) {
+                return NULL;
+            }
+            vx = velocity[0] + alpha * (rx - velocity[0]);
+            vy = velocity[1] + alpha * (ry - velocity[1]);
+        }
+    }
+    double ox = 0.0, oy = 0.0;
+    if (py_divide(vx, omega, &ox) < 0 || py_divide(vy, omega, &oy) < 0) {
+        return NULL;
+    }
+    const double dx = x + ox - pose[0], dy = y + oy - pose[1];
+    const double mx = c * dx + s * dy, my = -s * dx + c * dy;
+    long index;
+    if (standing) {
+        index = (long)bins;
+    } else {  /* min(bins - 1, max(0, int(phase * bins))), clamped before the conversion */
+        const double f = phase * bins;
+        index = f < 0.0 ? 0 : (f >= bins ? (long)bins - 1 : (long)f);
+    }
+    return Py_BuildValue("(ddddddl)", x, y, vx, vy, mx, my, index);
+}
+
 /* ------------------------------------------------------------------ module */
 
 static PyMethodDef kernel_methods[] = {
@@ -2152,6 +2255,8 @@ static PyMethodDef kernel_methods[] = {
      relative_sole_doc},
     {"am_shift", (PyCFunction)(void (*)(void))am_shift, METH_FASTCALL, am_shift_doc},
     {"timing_step", (PyCFunction)(void (*)(void))timing_step, METH_FASTCALL, timing_step_doc},
+    {"capture_point_cycle", (PyCFunction)(void (*)(void))capture_point_cycle, METH_FASTCALL,
+     capture_point_cycle_doc},
     {NULL, NULL, 0, NULL},
 };
 

@@ -262,3 +262,39 @@ def test_the_compiled_step_timing_cycle_gives_the_python_decision_bit_for_bit(mo
     assert {OrbitStatus.ON_ORBIT, OrbitStatus.TARGET_BELOW_ORBIT} <= statuses
     assert len(statuses) >= 4  # off-orbit branches too, by the Python path
     assert 0.3 * len(kernel_calls) < compiled_cycles < len(kernel_calls)
+
+
+def test_the_compiled_capture_point_cycle_gives_the_python_estimate_bit_for_bit(monkeypatch):
+    """``naogait._kernels.capture_point_cycle`` against ``update_from_legs``' Python path over
+    a walk of steps (support changes, standing cycles, phases past the ends, the learnt
+    nominal capture point): every estimate and the learnt bins the same bits."""
+    from naogait.balance import capture_point as module
+
+    if module._kernels is None:
+        pytest.skip("the compiled kernels are not built")
+    stance = np.zeros(len(JOINT_NAMES))
+    for name, value in WALKING_UPPER_BODY.items():
+        stance[JOINT_INDEX[name]] = value
+    legs = FastLegKinematics(MODEL, stance)
+    compiled = CapturePointEstimator(legs, PERIOD, K)
+    python = CapturePointEstimator(legs, PERIOD, K)
+    rng = np.random.default_rng(13)
+    for i in range(600):
+        joints = stance + rng.normal(0.0, 0.05, len(stance))
+        roll, pitch = rng.normal(0.0, 0.1, 2)
+        support = "left" if (i // 25) % 2 == 0 else "right"
+        sole = GroundPose(0.01 * i, -0.003 * i, 0.002 * i)
+        phase = None if i % 50 == 49 else ((i % 25) - 1) / 23  # -0.04 .. 1.0
+        if i % 97 == 0:
+            compiled.forget_motion()
+            python.forget_motion()
+        args = (support, sole, tilt_trig(roll, pitch), both_leg_angles(joints, stance), phase)
+        got = compiled.update_from_legs(*args)
+        monkeypatch.setattr(module, "_kernels", None)
+        expected = python.update_from_legs(*args)
+        monkeypatch.undo()
+        assert np.array(got).tobytes() == np.array(expected).tobytes()
+        assert (compiled._last, compiled._velocity, compiled._support) == (
+            python._last, python._velocity, python._support)
+    assert compiled.ready and python.ready
+    assert compiled._nominal == python._nominal and compiled._steps == python._steps

@@ -47,6 +47,7 @@ import numpy as np
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES, leg_angles
 from naogait.model.kinematics import FastLegKinematics
+from naogait.native import kernels as _kernels
 
 __all__ = ["CapturePointConfig", "CapturePointEstimate", "CapturePointEstimator"]
 
@@ -122,6 +123,8 @@ class CapturePointEstimator:
         self.config = config or CapturePointConfig()
         self._alpha = 1.0 - math.exp(-self.period / self.config.velocity_filter)
         self._bins = self.config.nominal_bins
+        # the constants of the compiled cycle (naogait._kernels.capture_point_cycle)
+        self._kernel_constants = (self._alpha, self.period, self.omega, float(self._bins))
         self.reset()
 
     def reset(self) -> None:
@@ -233,6 +236,15 @@ class CapturePointEstimator:
         where a reading is missing: the torso kinematics stage's). The same numbers as
         :meth:`update_from_tilt` with those readings.
         """
+        if _kernels is not None:  # the same floats, compiled
+            out = _kernels.capture_point_cycle(
+                self.legs.com_and_soles(legs[0], legs[1]), support == "left", trig,
+                support_pose, self._last, self._velocity, support == self._support, phase,
+                self._kernel_constants)  # fmt: skip
+            if out is not None:
+                x, y, vx, vy, mx, my, index = out
+                self._last, self._velocity, self._support = (x, y), (vx, vy), support
+                return self._bin(support, index, mx, my)
         cr, sr, cp, sp = trig
         px, py, yaw = support_pose
         c, s = math.cos(yaw), math.sin(yaw)
@@ -274,6 +286,10 @@ class CapturePointEstimator:
         else:  # min(bins - 1, max(0, int(phase * bins)))
             index = int(phase * bins)
             index = 0 if index < 0 else (bins - 1 if index >= bins else index)
+        return self._bin(support, index, mx, my)
+
+    def _bin(self, support: str, index: int, mx: float, my: float) -> CapturePointEstimate:
+        """(2) for the capture point ``(mx, my)`` (support-sole frame) in phase bin ``index``."""
         key = (support, index)
         if key != self._open:
             self._close_bin()
