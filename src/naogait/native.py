@@ -8,8 +8,9 @@ and the attitude estimator's cycle
 (:meth:`naogait.balance.attitude.AttitudeEstimator.step_rows`); the angular-momentum and the
 step-timing controllers' usual cycles
 (:meth:`naogait.balance.angular_momentum.AngularMomentumController.step_values`,
-:meth:`naogait.balance.step_timing.StepTimingController.step`); the footstep planner's landing
-and footstep region (:mod:`naogait.walk.landing`, :mod:`naogait.walk.reach`); the command
+:meth:`naogait.balance.step_timing.StepTimingController.step`) and the capture point's
+arithmetic (:meth:`naogait.balance.capture_point.CapturePointEstimator.update_from_legs`);
+the footstep planner's landing and footstep region (:mod:`naogait.walk.landing`, :mod:`naogait.walk.reach`); the command
 policy's quick check (:class:`naogait.command_safety.CommandSafety`); the small matrix
 products of the swing sole's tilt (:class:`naogait.engine.stages.joints.SwingLevellingStage`),
 the attitude's carry-over at a support exchange and the encoder odometry's step
