@@ -33,6 +33,8 @@
  *                    (thesis 5.11-5.19), every other case left to the Python method;
  *   capture_point_cycle  the arithmetic of naogait.balance.capture_point
  *                    .CapturePointEstimator.update_from_legs (the measured capture point);
+ *   horner, pose_matrix_into  the swing curve's evaluation and naogait.walk.swing.pose_matrix
+ *                    (thesis 4.4, 3.8-3.10);
  *   swing_sole_tilt  the arithmetic of naogait.engine.stages.joints.SwingLevellingStage
  *                    ._swing_tilt (the swing sole's roll and pitch);
  *   carry_over_tilt  that of naogait.balance.attitude.AttitudeEstimator._carry_over (the
@@ -2228,6 +2230,95 @@ capture_point_cycle(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     return Py_BuildValue("(ddddddl)", x, y, vx, vy, mx, my, index);
 }
 
+/* ------------------------------------------------------------------ swing curves */
+
+PyDoc_STRVAR(horner_doc,
+"horner(piece, s)\n--\n\n"
+"naogait.walk.swing.CubicPath.position_values' evaluation, compiled: per axis of piece (a\n"
+"sequence of (c0, c1, c2, c3) tuples), c0 + s (c1 + s (c2 + s c3)). Returns a new list.");
+
+static PyObject *
+horner(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "horner takes two arguments");
+        return NULL;
+    }
+    int failed = 0;
+    const double s = arg_float(args[1], &failed);
+    if (failed) {
+        return NULL;
+    }
+    PyObject *piece = PySequence_Fast(args[0], "piece must be a sequence");
+    if (piece == NULL) {
+        return NULL;
+    }
+    const Py_ssize_t n = PySequence_Fast_GET_SIZE(piece);
+    PyObject *out = PyList_New(n);
+    if (out == NULL) {
+        Py_DECREF(piece);
+        return NULL;
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double c[4];
+        PyObject *value;
+        if (read_floats(PySequence_Fast_GET_ITEM(piece, i), c, 4, "a piece's axis") < 0
+            || (value = PyFloat_FromDouble(c[0] + s * (c[1] + s * (c[2] + s * c[3])))) == NULL) {
+            Py_DECREF(out);
+            Py_DECREF(piece);
+            return NULL;
+        }
+        PyList_SET_ITEM(out, i, value);
+    }
+    Py_DECREF(piece);
+    return out;
+}
+
+PyDoc_STRVAR(pose_matrix_into_doc,
+"pose_matrix_into(out, x, y, z, roll, pitch, yaw)\n--\n\n"
+"naogait.walk.swing.pose_matrix, compiled: the 4x4 pose [[Rz(yaw) Ry(pitch) Rx(roll), p],\n"
+"[0, 1]] written into out, a writable C-contiguous float64 array of 16 entries. Returns\n"
+"None.");
+
+static PyObject *
+pose_matrix_into(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "pose_matrix_into takes seven arguments");
+        return NULL;
+    }
+    int failed = 0;
+    double v[6];
+    for (int i = 0; i < 6; i++) {
+        v[i] = arg_float(args[1 + i], &failed);
+    }
+    if (failed) {
+        return NULL;
+    }
+    double cr, sr, cp, sp, cy, sy;
+    if (py_sin_cos(v[3], &sr, &cr) < 0 || py_sin_cos(v[4], &sp, &cp) < 0
+        || py_sin_cos(v[5], &sy, &cy) < 0) {
+        return NULL;
+    }
+    Py_buffer view;
+    if (get_doubles(args[0], &view, 16, 1) < 0) {
+        PyErr_SetString(PyExc_TypeError, "out must be a writable float64 array of 16 entries");
+        return NULL;
+    }
+    double *m = (double *)view.buf;
+    const double entries[16] = {
+        cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr, v[0],
+        sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr, v[1],
+        -sp, cp * sr, cp * cr, v[2],
+        0.0, 0.0, 0.0, 1.0,
+    };
+    memcpy(m, entries, sizeof(entries));
+    PyBuffer_Release(&view);
+    Py_RETURN_NONE;
+}
+
 /* ------------------------------------------------------------------ module */
 
 static PyMethodDef kernel_methods[] = {
@@ -2257,6 +2348,9 @@ static PyMethodDef kernel_methods[] = {
     {"timing_step", (PyCFunction)(void (*)(void))timing_step, METH_FASTCALL, timing_step_doc},
     {"capture_point_cycle", (PyCFunction)(void (*)(void))capture_point_cycle, METH_FASTCALL,
      capture_point_cycle_doc},
+    {"horner", (PyCFunction)(void (*)(void))horner, METH_FASTCALL, horner_doc},
+    {"pose_matrix_into", (PyCFunction)(void (*)(void))pose_matrix_into, METH_FASTCALL,
+     pose_matrix_into_doc},
     {NULL, NULL, 0, NULL},
 };
 

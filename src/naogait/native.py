@@ -1,21 +1,25 @@
 """The compiled kernels of :mod:`naogait._kernels`, when they are built and allowed.
 
 ``naogait._kernels`` is an optional C extension (``setup.py``) with bit-identical
-transcriptions of pure-Python float code: in the engine, the leg forward kinematics
-(:func:`naogait.model.kinematics._nao_leg_chain`), the usual case of the IK's closed form
-(:func:`naogait.model.ik_geometry.solve_legs`) and cycle (:meth:`naogait.model.ik.LegIK.step`)
-and the attitude estimator's cycle
-(:meth:`naogait.balance.attitude.AttitudeEstimator.step_rows`); the angular-momentum and the
-step-timing controllers' usual cycles
-(:meth:`naogait.balance.angular_momentum.AngularMomentumController.step_values`,
-:meth:`naogait.balance.step_timing.StepTimingController.step`) and the capture point's
-arithmetic (:meth:`naogait.balance.capture_point.CapturePointEstimator.update_from_legs`);
-the footstep planner's landing and footstep region (:mod:`naogait.walk.landing`, :mod:`naogait.walk.reach`); the command
-policy's quick check (:class:`naogait.command_safety.CommandSafety`); the small matrix
-products of the swing sole's tilt (:class:`naogait.engine.stages.joints.SwingLevellingStage`),
-the attitude's carry-over at a support exchange and the encoder odometry's step
-(:mod:`naogait.walk.odometry`); in the simulator, the foot contacts and the usual case of the
-sensor path's readings (:mod:`naogait.sim.sensors`, :mod:`naogait.sim.sensor_path`). The
+transcriptions of pure-Python float code. In the engine:
+
+- the leg forward kinematics (:func:`naogait.model.kinematics._nao_leg_chain`), the usual case
+  of the IK's closed form (:func:`naogait.model.ik_geometry.solve_legs`) and cycle
+  (:meth:`naogait.model.ik.LegIK.step`);
+- the attitude estimator's cycle (:meth:`naogait.balance.attitude.AttitudeEstimator.step_rows`);
+- the angular-momentum and the step-timing controllers' usual cycles
+  (:meth:`naogait.balance.angular_momentum.AngularMomentumController.step_values`,
+  :meth:`naogait.balance.step_timing.StepTimingController.step`) and the capture point's
+  arithmetic (:meth:`naogait.balance.capture_point.CapturePointEstimator.update_from_legs`);
+- the swing curve's evaluation and pose (:mod:`naogait.walk.swing`), the footstep planner's
+  landing and footstep region (:mod:`naogait.walk.landing`, :mod:`naogait.walk.reach`);
+- the command policy's quick check (:class:`naogait.command_safety.CommandSafety`);
+- the small matrix products of the swing sole's tilt
+  (:class:`naogait.engine.stages.joints.SwingLevellingStage`), the attitude's carry-over at a
+  support exchange and the encoder odometry's step (:mod:`naogait.walk.odometry`).
+
+In the simulator, the foot contacts and the usual case of the sensor path's readings
+(:mod:`naogait.sim.sensors`, :mod:`naogait.sim.sensor_path`). The
 Python functions stay the reference and the fallback:
 :data:`kernels` is ``None`` when the extension was not built (no C compiler or Python headers
 at install time) or when the environment sets ``NAOGAIT_PURE_PYTHON`` to anything but ``""`` or

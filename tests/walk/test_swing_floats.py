@@ -137,6 +137,8 @@ def test_swing_floats_equal_the_numpy_formulation(seed: int) -> None:
         np.testing.assert_array_equal(fast.velocity(t), ref.path.velocity(t))
         x, y, z, roll, pitch, yaw = ref.path.position(t).tolist()
         np.testing.assert_array_equal(fast.pose_matrix(t), pose_matrix(x, y, z, roll, pitch, yaw))
+        into = fast.pose_matrix_into(t, np.full((4, 4), np.nan))
+        assert into.tobytes() == fast.pose_matrix(t).tobytes()
     np.testing.assert_array_equal(fast.path.control_points, ref.path.control_points)
     np.testing.assert_array_equal(fast.path.durations, ref.path.durations)
     np.testing.assert_array_equal(fast.target, ref.target)
@@ -170,3 +172,41 @@ def test_bezier_path_arrays_are_read_only_and_lists_are_accepted() -> None:
 def test_swing_pose_needs_six_components() -> None:
     with pytest.raises(ValueError, match="6 components"):
         SwingTrajectory([0.0] * 5, [0.0] * 6, 0.25)
+
+
+def test_the_compiled_curve_and_pose_are_the_python_floats_bit_for_bit(monkeypatch) -> None:
+    """``naogait._kernels.horner`` and ``.pose_matrix_into`` against the Python code they
+    transcribe, zeros of either sign and a NaN included; bad input raises as Python does."""
+    from naogait.walk import swing as module
+
+    kernels = module._kernels
+    if kernels is None:
+        pytest.skip("the compiled kernels are not built")
+    rng = np.random.default_rng(4)
+    specials = [0.0, -0.0, 1e-300, -1e-300, np.nan, 1.0, -1.0]
+    for k in range(500):
+        piece = [tuple(rng.normal(0.0, 0.1, 4).tolist()) for _ in range(6)]
+        s = specials[k % 7] if k < 21 else float(rng.uniform(0.0, 1.0))
+        python = [c0 + s * (c1 + s * (c2 + s * c3)) for c0, c1, c2, c3 in piece]
+        assert np.array(kernels.horner(piece, s)).tobytes() == np.array(python).tobytes()
+        values = rng.uniform(-1.0, 1.0, 6).tolist()
+        if k < 63:
+            values[3 + k % 3] = specials[(k // 3) % 7]
+        out = np.full((4, 4), np.nan)
+        assert kernels.pose_matrix_into(out, *values) is None
+        assert out.tobytes() == pose_matrix(*values).tobytes()
+    with pytest.raises(TypeError):
+        kernels.pose_matrix_into(np.zeros((4, 4), dtype=np.float32), 0, 0, 0, 0, 0, 0)
+    with pytest.raises(TypeError):
+        kernels.pose_matrix_into(np.zeros((4, 4))[:, ::2], 0, 0, 0, 0, 0, 0)
+    with pytest.raises(ValueError):
+        kernels.pose_matrix_into(np.zeros((4, 4)), 0.0, 0.0, 0.0, 0.0, np.inf, 0.0)
+    with pytest.raises(ValueError):
+        pose_matrix(0.0, 0.0, 0.0, 0.0, np.inf, 0.0)
+    with pytest.raises(TypeError):
+        kernels.horner([(1.0, 2.0, 3.0)], 0.5)
+    # the trajectory without the kernels writes the same matrix
+    trajectory = SwingTrajectory(np.zeros(6), [0.05, 0.1, 0.0, 0.0, 0.0, 0.2], 0.25)
+    compiled = trajectory.pose_matrix_into(0.1, np.empty((4, 4))).copy()
+    monkeypatch.setattr(module, "_kernels", None)
+    assert trajectory.pose_matrix_into(0.1, np.empty((4, 4))).tobytes() == compiled.tobytes()

@@ -198,11 +198,7 @@ class LegIK:
         self._view = None
 
     def _q_vector(self) -> np.ndarray:
-        """:meth:`_full_q` as a read-only (26,) array.
-
-        A view of the angles packed as doubles: the same floats, made at half the cost of an
-        array filled and then frozen.
-        """
+        """:meth:`_full_q` read-only, (26,): a view of the packed doubles (the same floats)."""
         return _frombuffer(_pack_joints(*self._full_q()))
 
     def _full_q(self) -> tuple[float, ...]:

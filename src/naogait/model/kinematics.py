@@ -332,7 +332,9 @@ class FastLegKinematics:
         """
         memo = self._memo[side]
         last = memo[0]
-        if q == last and (0.0 not in q or _same_zero_signs(q, last)):
+        # equal angles with a zero: the same zero signs, compared as packed doubles (a seventh
+        # of the cost of comparing the signs one by one)
+        if q == last and (0.0 not in q or _pack_six(*q) == _pack_six(*last)):
             return memo[1]
         chain, params = self._chains[side]
         out = chain(params, *q)
@@ -494,24 +496,12 @@ def _leg_chain(params: tuple[float, ...], q1: float, q2: float, q3: float, q4: f
             (px - fh * a02, py - fh * a12, pz - fh * a22))  # fmt: skip
 
 
+_pack_six = struct.Struct("6d").pack
 _LegResult = tuple[tuple[float, float, float], tuple[float, ...], tuple[float, float, float]]
 _Chain = Callable[..., _LegResult]
 #: ``(com, R_left, p_left, R_right, p_right)`` in the torso frame.
 _ComAndSoles = tuple[tuple[float, float, float], tuple[float, ...],
                      tuple[float, float, float], tuple[float, ...], tuple[float, float, float]]
-
-
-def _same_zero_signs(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
-    """For ``a == b``: the zeros of ``a`` and ``b`` have the same signs (bit-equal tuples).
-
-    Compared as packed doubles: for equal numbers the bytes differ only by a zero's sign
-    (a seventh of the cost of comparing the signs one by one).
-    """
-    pack = _pack_six if len(a) == 6 else struct.Struct(f"{len(a)}d").pack
-    return pack(*a) == pack(*b)
-
-
-_pack_six = struct.Struct("6d").pack
 
 
 def _chain_for(params: tuple[float, ...]) -> tuple[_Chain, tuple[float, ...]]:

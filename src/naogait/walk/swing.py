@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from naogait.errors import InvalidInput
+from naogait.native import kernels as _kernels
 
 #: Components of a swing pose, in order.
 POSE_AXES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -208,6 +209,8 @@ class BezierPath:
         piece = self._coeffs[j]
         if piece is None:
             piece = self._coefficients(j)
+        if _kernels is not None:  # the same floats, compiled
+            return _kernels.horner(piece, s)
         # Horner: c0 + s (c1 + s (c2 + s c3))
         return [c0 + s * (c1 + s * (c2 + s * c3)) for c0, c1, c2, c3 in piece]
 
@@ -364,6 +367,18 @@ class SwingTrajectory:
         """:meth:`pose` at ``t`` as a 4x4 homogeneous matrix in the support-sole frame."""
         x, y, z, roll, pitch, yaw = self.pose_values(t)
         return pose_matrix(x, y, z, roll, pitch, yaw)
+
+    def pose_matrix_into(self, t: float, out: np.ndarray) -> np.ndarray:
+        """:meth:`pose_matrix` written into ``out``, a writable (4, 4) float array; returns it.
+
+        The engine's per-cycle path: no array is made (the same floats).
+        """
+        x, y, z, roll, pitch, yaw = self.pose_values(t)
+        if _kernels is not None:
+            _kernels.pose_matrix_into(out, x, y, z, roll, pitch, yaw)
+        else:
+            out[...] = pose_matrix(x, y, z, roll, pitch, yaw)
+        return out
 
 
 def _six_floats(pose: Sequence[float] | np.ndarray) -> list[float]:

@@ -255,6 +255,7 @@ class SwingStage(Stage):
         self._next: tuple[Any, GroundPose, SwingTrajectory] | None = None
         self._standing_feet: tuple[GroundPose, GroundPose] | None = None
         self._standing = np.eye(4)
+        self._pose = np.empty((4, 4))  # the running step's swing pose, written each cycle
 
     def _trajectory(self, step: Any, support: GroundPose) -> SwingTrajectory:
         """The trajectory of ``step`` from lift-off, in the frame of ``support``."""
@@ -277,9 +278,8 @@ class SwingStage(Stage):
             adjustment = record.footstep_adjustment
             if adjustment is not None and adjustment.changed:
                 self._swing.retarget(t, _six(support.relative(adjustment.target)))
-            pose = self._swing.pose_matrix(t)  # a new matrix each cycle, kept read-only
-            pose.setflags(write=False)
-            record.swing_in_support = pose
+            # written into the stage's matrix (read in this cycle; the telemetry copies it)
+            record.swing_in_support = self._swing.pose_matrix_into(t, self._pose)
             following = record.next_step
             if (following is not None and record.step_phase >= self.PREPARE_PHASE
                     and (self._next is None or self._next[0] is not following
