@@ -35,6 +35,7 @@
  *                    .CapturePointEstimator.update_from_legs (the measured capture point);
  *   horner, pose_matrix_into  the swing curve's evaluation and naogait.walk.swing.pose_matrix
  *                    (thesis 4.4, 3.8-3.10);
+ *   clip_joints      naogait.engine.stages.joints._clipped, the command within the limits;
  *   swing_sole_tilt  the arithmetic of naogait.engine.stages.joints.SwingLevellingStage
  *                    ._swing_tilt (the swing sole's roll and pitch);
  *   carry_over_tilt  that of naogait.balance.attitude.AttitudeEstimator._carry_over (the
@@ -2319,6 +2320,52 @@ pose_matrix_into(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     Py_RETURN_NONE;
 }
 
+/* ------------------------------------------------------------------ clip_joints */
+
+PyDoc_STRVAR(clip_joints_doc,
+"clip_joints(positions, lower, upper)\n--\n\n"
+"naogait.engine.stages.joints._clipped, compiled: numpy's minimum(maximum(positions,\n"
+"lower), upper) of three C-contiguous float64 arrays of one length (a NaN position stays\n"
+"NaN; of two equal numbers the limit is taken, as numpy takes its second argument). Returns\n"
+"the doubles as bytes (np.frombuffer makes the read-only array), or None for arrays of\n"
+"another kind (the numpy path then runs).");
+
+static PyObject *
+clip_joints(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "clip_joints takes three arguments");
+        return NULL;
+    }
+    Py_buffer views[3];
+    static const int which[3] = {0, 1, 2};
+    static const Py_ssize_t sizes[3] = {0, 0, 0};
+    const int got = get_all_doubles(args, which, sizes, 3, 0, views);
+    if (got != 3) {
+        release_doubles(views, got);
+        Py_RETURN_NONE;
+    }
+    PyObject *out = NULL;
+    const Py_ssize_t n = views[0].len / 8;
+    if (views[1].len == views[0].len && views[2].len == views[0].len) {
+        out = PyBytes_FromStringAndSize(NULL, views[0].len);
+        if (out != NULL) {
+            const double *p = views[0].buf, *lo = views[1].buf, *hi = views[2].buf;
+            double *q = (double *)PyBytes_AS_STRING(out);
+            for (Py_ssize_t i = 0; i < n; i++) {
+                const double m = isnan(p[i]) ? p[i] : (p[i] > lo[i] ? p[i] : lo[i]);
+                q[i] = isnan(m) ? m : (m < hi[i] ? m : hi[i]);
+            }
+        }
+    } else {
+        out = Py_None;
+        Py_INCREF(out);
+    }
+    release_doubles(views, 3);
+    return out;
+}
+
 /* ------------------------------------------------------------------ module */
 
 static PyMethodDef kernel_methods[] = {
@@ -2349,6 +2396,7 @@ static PyMethodDef kernel_methods[] = {
     {"capture_point_cycle", (PyCFunction)(void (*)(void))capture_point_cycle, METH_FASTCALL,
      capture_point_cycle_doc},
     {"horner", (PyCFunction)(void (*)(void))horner, METH_FASTCALL, horner_doc},
+    {"clip_joints", (PyCFunction)(void (*)(void))clip_joints, METH_FASTCALL, clip_joints_doc},
     {"pose_matrix_into", (PyCFunction)(void (*)(void))pose_matrix_into, METH_FASTCALL,
      pose_matrix_into_doc},
     {NULL, NULL, 0, NULL},

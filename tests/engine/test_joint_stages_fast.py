@@ -79,6 +79,28 @@ def test_the_swing_tilt_is_the_roll_and_pitch_of_eq_1_bit_for_bit(monkeypatch) -
     assert stage._swing_tilt(record, "left") is None
 
 
+def test_the_compiled_clip_is_numpys_bit_for_bit(monkeypatch) -> None:
+    """``naogait._kernels.clip_joints`` against ``np.minimum(np.maximum(...))``: random
+    positions, ones at their limits (a zero limit of either sign), NaN and infinities."""
+    if joint_stages._kernels is None:
+        pytest.skip("the compiled kernels are not built")
+    rng = np.random.default_rng(5)
+    for k in range(300):
+        lower, upper = -rng.uniform(0.0, 2.0, 26), rng.uniform(0.0, 2.0, 26)
+        lower[k % 26], upper[(k + 1) % 26] = (-0.0, 0.0) if k % 2 else (0.0, -0.0)
+        positions = rng.normal(0.0, 1.5, 26)
+        positions[(k + 2) % 26] = lower[(k + 2) % 26]
+        positions[k % 26] = (0.0, -0.0, math.nan, math.inf, -math.inf)[k % 5]
+        positions[(k + 1) % 26] = (-0.0, 0.0)[k % 2]
+        expected = np.minimum(np.maximum(positions, lower), upper)
+        got = _clipped(positions, lower, upper)
+        assert got.tobytes() == expected.tobytes() and not got.flags.writeable
+    assert joint_stages._kernels.clip_joints(positions.astype(np.float32), lower, upper) is None
+    assert joint_stages._kernels.clip_joints(positions[:25], lower, upper) is None
+    monkeypatch.setattr(joint_stages, "_kernels", None)
+    assert _clipped(positions, lower, upper).tobytes() == expected.tobytes()
+
+
 def test_the_clip_equals_np_clip_and_keeps_the_positions_within_limits() -> None:
     rng = np.random.default_rng(1)
     lower, upper = -rng.uniform(0.1, 2.0, 26), rng.uniform(0.1, 2.0, 26)

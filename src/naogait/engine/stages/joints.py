@@ -303,11 +303,16 @@ def _readonly_joints(values: np.ndarray, name: str) -> np.ndarray:
 
 
 def _clipped(positions: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """``min(max(positions, lower), upper)``: a new array, ``positions`` is not modified.
+    """``min(max(positions, lower), upper)``: a new array; ``positions`` is not modified.
 
-    The value of ``np.clip``; a position within its limits is kept as it is (bit for bit,
+    Compiled (:mod:`naogait.native`) the array is read-only, viewing the kernel's doubles. The
+    value of ``np.clip``; a position within its limits is kept as it is (bit for bit,
     bar the sign of a zero equal to a zero limit). Cheaper than testing for a violation
     first (a comparison's ``.any()`` costs more than the two ufuncs). A NaN stays NaN.
     """
+    if _kernels is not None:  # the same floats, compiled (a read-only array)
+        packed = _kernels.clip_joints(positions, lower, upper)
+        if packed is not None:
+            return np.frombuffer(packed)
     out = np.maximum(positions, lower)
     return np.minimum(out, upper, out=out)
