@@ -1,7 +1,8 @@
 """The compiled kernels that stand in for numpy's small matrix products, against exact arithmetic.
 
 Three kernels of :mod:`naogait._kernels` replace numpy's 3x3 and 4x4 products: the swing
-sole's tilt (``swing_sole_tilt``, :class:`naogait.engine.stages.joints.SwingLevellingStage`),
+sole's tilt (``swing_sole_tilt``, :class:`naogait.engine.stages.joints.SwingLevellingStage`,
+after the swing leg's chain),
 the attitude's carry-over at a support exchange (``carry_over_tilt``,
 :meth:`naogait.balance.attitude.AttitudeEstimator._carry_over`) and the measured step of the
 encoder odometry (``relative_sole``, :func:`naogait.walk.odometry._relative`). Each rounds a
@@ -19,13 +20,19 @@ from __future__ import annotations
 
 import math
 from fractions import Fraction
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from naogait.balance import attitude as attitude_module
 from naogait.balance.attitude import AttitudeEstimator
+from naogait.balance.supervisor import LoopMode
+from naogait.balance.swing_levelling import SwingLevelling
 from naogait.engine.stages import joints as joint_stages
+from naogait.model import NaoModel
+from naogait.model.joints import LEG_JOINT_INDEX
+from naogait.model.kinematics import FastLegKinematics
 from naogait.model.transforms import matrix_from_rpy, roll_pitch, rot_x, rot_y
 from naogait.native import kernels
 from naogait.walk import odometry as odometry_module
@@ -91,17 +98,36 @@ def _tilts(rng: np.random.Generator, count: int) -> list[tuple[float, float]]:
     return specials + [tuple(map(float, rng.uniform(-0.4, 0.4, 2))) for _ in range(count)]
 
 
-def test_the_swing_sole_tilt_is_eq_1_with_each_entry_rounded_once_per_term() -> None:
+def test_the_swing_sole_tilt_is_eq_1_with_each_entry_rounded_once_per_term(monkeypatch) -> None:
+    """The kernel (the swing leg's chain, then eq. (1)) against the leg kinematics' rotation
+    and the products rounded once per term; the stage with and without it."""
+    model = NaoModel.default()
+    legs = FastLegKinematics(model, np.zeros(26))
+    stage = joint_stages.SwingLevellingStage(SwingLevelling(), legs)
     rng = np.random.default_rng(3)
-    for roll, pitch in _tilts(rng, 300):
-        support_torso, torso_swing = _rotation(rng), _rotation(rng)
+    for k, (roll, pitch) in enumerate(_tilts(rng, 300)):
+        swing = ("left", "right")[k % 2]
+        joints = rng.uniform(-0.5, 0.5, 26)
+        support_torso = _rotation(rng)
+        _, r, _ = legs.leg(swing, [float(joints[i]) for i in LEG_JOINT_INDEX[swing]])
+        torso_swing = np.array(r).reshape(3, 3)
         ground = joint_stages.sole_in_ground(roll, pitch)
         row = _fused(_fused(ground, support_torso), torso_swing)[2]
-        got = kernels.swing_sole_tilt(roll, pitch, _rows(support_torso),
-                                      tuple(torso_swing.ravel().tolist()))  # fmt: skip
+        got = kernels.swing_sole_tilt(joints, LEG_JOINT_INDEX[swing], legs.compiled_params[swing],
+                                      roll, pitch, _rows(support_torso))  # fmt: skip
         assert got == _tilt_of(row)
-        python = roll_pitch(ground @ support_torso @ torso_swing)
-        _same_as_python(got, python)
+        _same_as_python(got, roll_pitch(ground @ support_torso @ torso_swing))
+        record = SimpleNamespace(loop_mode=LoopMode.CLOSED_LOOP, sensor_frame=SimpleNamespace(
+            joint_positions=joints), attitude=SimpleNamespace(roll=roll, pitch=pitch, valid=True),
+            torso_rows=_rows(support_torso))  # fmt: skip
+        assert stage._swing_tilt(record, swing) == got
+        monkeypatch.setattr(joint_stages, "_kernels", None)
+        _same_as_python(got, stage._swing_tilt(record, swing))
+        monkeypatch.undo()
+    joints[LEG_JOINT_INDEX["left"][4]] = math.nan  # a reading missing: not measured
+    assert kernels.swing_sole_tilt(joints, LEG_JOINT_INDEX["left"], legs.compiled_params["left"],
+                                   0.0, 0.0, _rows(support_torso)) is False  # fmt: skip
+    assert stage._swing_tilt(record, "left") is None
 
 
 def test_the_carry_over_is_the_tilt_in_the_new_sole_rounded_once_per_term(monkeypatch) -> None:
@@ -160,20 +186,23 @@ def test_the_kernels_decline_what_their_python_paths_handle() -> None:
     """Non-finite inputs and other shapes return ``None``: the Python path then runs (and
     gives its NaN, which the engine's guards see)."""
     rows = _rows(np.eye(3))
-    ones = (1.0,) * 9
     leg = ((0.0, 0.0, 0.0), tuple(np.eye(3).ravel().tolist()), (0.0, 0.05, -0.3))
+    legs = FastLegKinematics(NaoModel.default(), np.zeros(26))
+    swing = (np.zeros(26), LEG_JOINT_INDEX["left"], legs.compiled_params["left"])
     for bad in (math.nan, math.inf, -math.inf):
-        assert kernels.swing_sole_tilt(bad, 0.0, rows, ones) is None
-        assert kernels.swing_sole_tilt(0.0, 0.0, rows, (bad, *ones[1:])) is None
+        assert kernels.swing_sole_tilt(*swing, bad, 0.0, rows) is None
+        assert kernels.swing_sole_tilt(*swing, 0.0, 0.0, ((bad, 0.0, 0.0), *rows[1:])) is None
         assert kernels.carry_over_tilt(0.0, bad, rows, rows) is None
         assert kernels.carry_over_tilt(0.0, 0.0, rows, ((bad, 0.0, 0.0), *rows[1:])) is None
         assert kernels.relative_sole(leg, (leg[0], leg[1], (bad, 0.0, 0.0))) is None
-    assert kernels.swing_sole_tilt(0.0, 0.0, rows[:2], ones) is None
+    assert kernels.swing_sole_tilt(*swing, 0.0, 0.0, rows[:2]) is None
+    assert kernels.swing_sole_tilt(np.zeros(26, np.float32), *swing[1:], 0.0, 0.0, rows) is None
+    assert kernels.swing_sole_tilt(np.zeros(12), *swing[1:], 0.0, 0.0, rows) is None
     assert kernels.carry_over_tilt(0.0, 0.0, [list(r) for r in rows], rows) is None
     assert kernels.relative_sole(leg, leg[:2]) is None
     nan_leg = (leg[0], leg[1], (math.nan, 0.0, 0.0))
     assert math.isnan(odometry_module._relative(leg, nan_leg).x)
     with pytest.raises(TypeError):
-        kernels.swing_sole_tilt(0.0, 0.0, rows, ones[:8])
+        kernels.swing_sole_tilt(swing[0], swing[1], swing[2][:8], 0.0, 0.0, rows)
     with pytest.raises(TypeError):
         kernels.carry_over_tilt(0.0, 0.0, ((0.0, "a", 0.0), *rows[1:]), rows)

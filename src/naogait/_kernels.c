@@ -36,8 +36,9 @@
  *   horner, pose_matrix_into  the swing curve's evaluation and naogait.walk.swing.pose_matrix
  *                    (thesis 4.4, 3.8-3.10);
  *   clip_joints      naogait.engine.stages.joints._clipped, the command within the limits;
+ *   offsets_into     the ankle offsets of naogait.balance.swing_levelling.SwingLevelling.step;
  *   swing_sole_tilt  the arithmetic of naogait.engine.stages.joints.SwingLevellingStage
- *                    ._swing_tilt (the swing sole's roll and pitch);
+ *                    ._swing_tilt (the swing leg's chain, then the sole's roll and pitch);
  *   carry_over_tilt  that of naogait.balance.attitude.AttitudeEstimator._carry_over (the
  *                    tilt re-expressed in the new support sole at an exchange);
  *   relative_sole    that of naogait.walk.odometry._relative (the encoders' step).
@@ -1733,40 +1734,69 @@ roll_pitch_of_row(const double *t)
 }
 
 PyDoc_STRVAR(swing_sole_tilt_doc,
-"swing_sole_tilt(roll, pitch, support_torso_rows, torso_swing)\n--\n\n"
+"swing_sole_tilt(joints, indices, params, roll, pitch, support_torso_rows)\n--\n\n"
 "naogait.engine.stages.joints.SwingLevellingStage._swing_tilt's arithmetic, compiled: the\n"
-"roll and pitch of sole_in_ground(roll, pitch) @ R_support_torso @ R_torso_swing (eq. (1)\n"
-"of naogait.balance.swing_levelling), R_support_torso as three row tuples, R_torso_swing as\n"
-"a row-major 9-tuple. Returns (roll, pitch), or None for a non-finite input (the Python\n"
-"path then runs). The two 3x3 products are rounded as numpy's BLAS rounds them with FMA.");
+"swing leg's six readings (joints a float64 array, indices the leg's six joints), its\n"
+"compiled NAO chain (params, as nao_leg_chain) giving R_torso_swing, then the roll and\n"
+"pitch of sole_in_ground(roll, pitch) @ R_support_torso @ R_torso_swing (eq. (1) of\n"
+"naogait.balance.swing_levelling), R_support_torso as three row tuples. Returns (roll,\n"
+"pitch); False when a reading is not finite (the sole is not measured); None for a\n"
+"non-finite tilt or rotation or inputs of another kind (the Python path then runs). The two\n"
+"3x3 products are rounded as numpy's BLAS rounds them with FMA.");
 
 static PyObject *
 swing_sole_tilt(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
 {
     (void)module;
-    if (nargs != 4) {
-        PyErr_SetString(PyExc_TypeError, "swing_sole_tilt takes four arguments");
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "swing_sole_tilt takes six arguments");
         return NULL;
     }
+    Py_ssize_t index[6];
+    double params[NAO_CHAIN_PARAMS], rot[9];
     int failed = 0;
-    const double roll = arg_float(args[0], &failed), pitch = arg_float(args[1], &failed);
+    if (read_indices(args[1], index, 6, "indices") < 0
+        || read_floats(args[2], params, NAO_CHAIN_PARAMS, "params") < 0) {
+        return NULL;
+    }
+    const double roll = arg_float(args[3], &failed), pitch = arg_float(args[4], &failed);
     if (failed) {
         return NULL;
     }
-    double rot[9], sole[9];
-    const int shape = read_rows(args[2], rot);
-    if (shape < 0 || (shape == 0 && read_floats(args[3], sole, 9, "torso_swing") < 0)) {
+    const int shape = read_rows(args[5], rot);
+    if (shape != 0) {
+        if (shape > 0) {
+            Py_RETURN_NONE;
+        }
         return NULL;
     }
-    if (shape > 0) {
+    Py_buffer view;
+    if (get_doubles(args[0], &view, 26, 0) < 0) {
         Py_RETURN_NONE;
+    }
+    const Py_ssize_t n = view.len / 8;
+    double q[6];
+    int in_range = 1, finite = 1;
+    for (int i = 0; i < 6; i++) {
+        in_range = in_range && index[i] >= 0 && index[i] < n;
+        q[i] = in_range ? ((const double *)view.buf)[index[i]] : 0.0;
+        finite = finite && isfinite(q[i]);
+    }
+    PyBuffer_Release(&view);
+    if (!in_range) {
+        Py_RETURN_NONE;
+    }
+    if (!finite) {
+        Py_RETURN_FALSE;
     }
     DECLINE_UNLESS_FINITE(roll);
     DECLINE_UNLESS_FINITE(pitch);
     for (int i = 0; i < 9; i++) {
         DECLINE_UNLESS_FINITE(rot[i]);
-        DECLINE_UNLESS_FINITE(sole[i]);
     }
+    double leg[15];
+    chain_compute(params, q[0], q[1], q[2], q[3], q[4], q[5], leg);
+    const double *sole = leg + 3;  /* R_torso_swing, row-major */
     /* the last row of Ry(pitch) Rx(roll): (-sin p, cos p sin r, cos p cos r) */
     const double cr = cos(roll), sr = sin(roll), cp = cos(pitch), sp = sin(pitch);
     const double g0 = -sp, g1 = cp * sr, g2 = cp * cr;
@@ -2366,6 +2396,62 @@ clip_joints(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     return out;
 }
 
+/* ------------------------------------------------------------------ offsets_into */
+
+PyDoc_STRVAR(offsets_into_doc,
+"offsets_into(out, positions, adds)\n--\n\n"
+"The offsets of naogait.balance.swing_levelling.SwingLevelling.step, compiled: positions\n"
+"copied into out (C-contiguous float64 arrays of one length, out writable), then for each\n"
+"(index, value) pair of the flat tuple adds, in order, out[index] += value. Returns True,\n"
+"or False for arrays of another kind or an index out of range (nothing written).");
+
+static PyObject *
+offsets_into(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "offsets_into takes three arguments");
+        return NULL;
+    }
+    PyObject *adds = args[2];
+    if (!PyTuple_Check(adds) || PyTuple_GET_SIZE(adds) % 2 != 0 || PyTuple_GET_SIZE(adds) > 16) {
+        PyErr_SetString(PyExc_TypeError, "adds must be a flat tuple of (index, value) pairs");
+        return NULL;
+    }
+    const Py_ssize_t pairs = PyTuple_GET_SIZE(adds) / 2;
+    Py_ssize_t index[8];
+    double value[8];
+    for (Py_ssize_t k = 0; k < pairs; k++) {
+        int failed = 0;
+        index[k] = PyLong_AsSsize_t(PyTuple_GET_ITEM(adds, 2 * k));
+        if (index[k] == -1 && PyErr_Occurred()) {
+            return NULL;
+        }
+        value[k] = arg_float(PyTuple_GET_ITEM(adds, 2 * k + 1), &failed);
+        if (failed) {
+            return NULL;
+        }
+    }
+    Py_buffer views[2];
+    static const int which[2] = {0, 1};
+    static const Py_ssize_t sizes[2] = {0, 0};
+    const int got = get_all_doubles(args, which, sizes, 2, 1, views);
+    int ok = got == 2 && views[0].len == views[1].len;
+    const Py_ssize_t n = ok ? views[0].len / 8 : 0;
+    for (Py_ssize_t k = 0; ok && k < pairs; k++) {
+        ok = index[k] >= 0 && index[k] < n;
+    }
+    if (ok) {
+        double *out = views[0].buf;
+        memmove(out, views[1].buf, (size_t)views[0].len);
+        for (Py_ssize_t k = 0; k < pairs; k++) {
+            out[index[k]] += value[k];
+        }
+    }
+    release_doubles(views, got);
+    return PyBool_FromLong(ok);
+}
+
 /* ------------------------------------------------------------------ module */
 
 static PyMethodDef kernel_methods[] = {
@@ -2397,6 +2483,8 @@ static PyMethodDef kernel_methods[] = {
      capture_point_cycle_doc},
     {"horner", (PyCFunction)(void (*)(void))horner, METH_FASTCALL, horner_doc},
     {"clip_joints", (PyCFunction)(void (*)(void))clip_joints, METH_FASTCALL, clip_joints_doc},
+    {"offsets_into", (PyCFunction)(void (*)(void))offsets_into, METH_FASTCALL,
+     offsets_into_doc},
     {"pose_matrix_into", (PyCFunction)(void (*)(void))pose_matrix_into, METH_FASTCALL,
      pose_matrix_into_doc},
     {NULL, NULL, 0, NULL},

@@ -271,6 +271,11 @@ def test_the_command_written_into_a_buffer_is_the_new_arrays():
                 assert got is buffer
                 assert got.tobytes() == expected.tobytes()
     assert with_buffer.offsets == without.offsets != {"left": 0.0, "right": 0.0}
+    # a buffer the compiled copy declines (another dtype) is written by numpy
+    single = np.zeros(26, dtype=np.float32)
+    got = with_buffer.step(positions, swing, 0.5, None, 0.2, out=single)
+    assert got is single
+    np.testing.assert_allclose(got, without.step(positions, swing, 0.5, None, 0.2), atol=1e-6)
 
 
 def test_the_stage_levels_the_pitched_swing_sole_by_the_models_own_kinematics():

@@ -103,6 +103,7 @@ import numpy as np
 
 from naogait.errors import InvalidInput
 from naogait.model.joints import JOINT_INDEX, SIDES, other_side
+from naogait.native import kernels as _kernels
 
 __all__ = ["SwingLevelling", "SwingLevellingConfig"]
 
@@ -273,6 +274,16 @@ class SwingLevelling:
         roll_support = w_support > 0.0 and offset_support != 0.0
         if not (roll_swing or roll_support or pitch_offset != 0.0):
             return positions
+        if out is not None and _kernels is not None:  # the same floats, compiled
+            adds: tuple[int | float, ...] = ()
+            if roll_swing:
+                adds = (self._roll_index[swing], w_swing * offset_swing)
+            if roll_support:
+                adds += (self._roll_index[support], w_support * offset_support)
+            if pitch_offset != 0.0:
+                adds += (self._pitch_index[swing], pitch_offset)
+            if _kernels.offsets_into(out, positions, adds):
+                return out
         if out is None:
             out = positions.copy()
         else:

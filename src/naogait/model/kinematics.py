@@ -318,8 +318,10 @@ class FastLegKinematics:
             self.leg_mass[side] = mass
         self._chains: dict[str, tuple[_Chain, tuple[float, ...]]] = {
             side: _chain_for(self._params[side]) for side in SIDES}
-        #: Per side the last ``(angles, result)`` (results are tuples: safe to share).
-        self._memo: dict[str, list] = {side: [None, None] for side in SIDES}
+        self._memo: dict[str, list] = {side: [None, None] for side in SIDES}  # (angles, result)
+        #: Per side, the parameters of the compiled NAO chain, or ``None`` (a Python chain).
+        self.compiled_params = {side: p if _kernels is not None and c is _kernels.nao_leg_chain
+                                else None for side, (c, p) in self._chains.items()}  # fmt: skip
         self._left_chain, self._left_params = self._chains["left"]
         self._right_chain, self._right_params = self._chains["right"]
 
@@ -332,8 +334,7 @@ class FastLegKinematics:
         """
         memo = self._memo[side]
         last = memo[0]
-        # equal angles with a zero: the same zero signs, compared as packed doubles (a seventh
-        # of the cost of comparing the signs one by one)
+        # with a zero, the same zero signs: packed doubles compare 7 times faster than copysign
         if q == last and (0.0 not in q or _pack_six(*q) == _pack_six(*last)):
             return memo[1]
         chain, params = self._chains[side]

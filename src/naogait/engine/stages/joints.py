@@ -185,14 +185,17 @@ class SwingLevellingStage(Stage):
         if not (record.loop_mode.closed and attitude is not None and attitude.valid
                 and frame is not None and rows is not None):
             return None
+        params = self._legs.compiled_params[swing]
+        if params is not None and _kernels is not None:  # the same floats where numpy's BLAS
+            # rounds with FMA: the swing leg's chain and eq. (1), compiled
+            tilt = _kernels.swing_sole_tilt(frame.joint_positions, LEG_JOINT_INDEX[swing],
+                                            params, attitude.roll, attitude.pitch, rows)
+            if tilt is not None:
+                return tilt if tilt is not False else None
         q = self._leg_angles[swing](frame.joint_positions.tolist())
         if not all(map(math.isfinite, q)):
             return None
         _, r, _ = self._legs.leg(swing, q)  # R_torso_sole of the swing leg, row-major
-        if _kernels is not None:  # the same floats where numpy's BLAS rounds with FMA
-            tilt = _kernels.swing_sole_tilt(attitude.roll, attitude.pitch, rows, r)
-            if tilt is not None:
-                return tilt
         # sole_in_ground() @ R_support_torso @ R_torso_sole, the factors written into three
         # buffers in place of three new arrays (the same products of the same entries)
         ground, ground_entries, rot, rot_entries, sole, sole_entries = self._factors
