@@ -2163,53 +2163,93 @@ timing_step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
 /* ------------------------------------------------------------------ capture_point_cycle */
 
 PyDoc_STRVAR(capture_point_cycle_doc,
-"capture_point_cycle(fk, left, trig, support_pose, last, velocity, same_support, phase,\n"
-"                    constants)\n--\n\n"
+"capture_point_cycle(legs, chains, left, trig, support_pose, last, velocity, same_support,\n"
+"                    phase, constants)\n--\n\n"
 "naogait.balance.capture_point.CapturePointEstimator.update_from_legs' arithmetic,\n"
-"compiled: (1) the measured CoM from the leg kinematics' (com, R_left, p_left, R_right,\n"
-"p_right) turned to the ground by the tilt's (cos roll, sin roll, cos pitch, sin pitch),\n"
-"its filtered velocity (last the previous (x, y) or None; same_support whether the support\n"
-"is the previous cycle's), the capture point in the support-sole frame and the phase bin\n"
-"(phase None: standing), constants (alpha, period, omega, bins). Returns (x, y, vx, vy, mx,\n"
-"my, index), or None for a non-finite phase (the Python method then runs).");
+"compiled: the legs' chains (legs the left and the right leg's six angles, chains their\n"
+"compiled NAO chain parameters, the upper body's mass moment and the total mass, as\n"
+"FastLegKinematics.com_and_soles), (1) the measured CoM turned to the ground by the tilt's\n"
+"(cos roll, sin roll, cos pitch, sin pitch), its filtered velocity (last the previous (x,\n"
+"y) or None; same_support whether the support is the previous cycle's), the capture point\n"
+"in the support-sole frame and the phase bin (phase None: standing), constants (alpha,\n"
+"period, omega, bins). Returns (x, y, vx, vy, mx, my, index), or None for an infinite\n"
+"angle or a non-finite phase (the Python method then runs).");
+
+/* Six floats of a sequence (a list or a tuple) into out; 0 on success. */
+static int
+read_six(PyObject *obj, double *out)
+{
+    PyObject *seq = PySequence_Fast(obj, "a leg's angles must be a sequence");
+    if (seq == NULL) {
+        return -1;
+    }
+    int status = 0;
+    if (PySequence_Fast_GET_SIZE(seq) != 6) {
+        PyErr_SetString(PyExc_TypeError, "a leg has six angles");
+        status = -1;
+    }
+    for (Py_ssize_t i = 0; status == 0 && i < 6; i++) {
+        out[i] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(seq, i));
+        status = out[i] == -1.0 && PyErr_Occurred() ? -1 : 0;
+    }
+    Py_DECREF(seq);
+    return status;
+}
 
 static PyObject *
 capture_point_cycle(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
 {
     (void)module;
-    if (nargs != 9) {
-        PyErr_SetString(PyExc_TypeError, "capture_point_cycle takes nine arguments");
+    if (nargs != 10) {
+        PyErr_SetString(PyExc_TypeError, "capture_point_cycle takes ten arguments");
         return NULL;
     }
-    PyObject *fk = args[0];
-    if (!PyTuple_Check(fk) || PyTuple_GET_SIZE(fk) != 5) {
-        PyErr_SetString(PyExc_TypeError, "fk must be (com, R_left, p_left, R_right, p_right)");
+    PyObject *legs = args[0], *chains = args[1];
+    if (!PyTuple_Check(legs) || PyTuple_GET_SIZE(legs) != 2 || !PyTuple_Check(chains)
+        || PyTuple_GET_SIZE(chains) != 4) {
+        PyErr_SetString(PyExc_TypeError, "legs must be (q_left, q_right) and chains (params "
+                        "left, params right, upper-body moment, total mass)");
         return NULL;
     }
-    const int left = PyObject_IsTrue(args[1]), same_support = PyObject_IsTrue(args[6]);
+    const int left = PyObject_IsTrue(args[2]), same_support = PyObject_IsTrue(args[7]);
     if (left < 0 || same_support < 0) {
         return NULL;
     }
-    double com[3], r[9], p[3], trig[4], pose[3], velocity[2], last[2], k4[4];
-    if (read_floats(PyTuple_GET_ITEM(fk, 0), com, 3, "com") < 0
-        || read_floats(PyTuple_GET_ITEM(fk, left ? 1 : 3), r, 9, "R_torso_sole") < 0
-        || read_floats(PyTuple_GET_ITEM(fk, left ? 2 : 4), p, 3, "p_torso_sole") < 0
-        || read_floats(args[2], trig, 4, "trig") < 0
-        || read_floats(args[3], pose, 3, "support_pose") < 0
-        || read_floats(args[5], velocity, 2, "velocity") < 0
-        || read_floats(args[8], k4, 4, "constants") < 0) {
-        return NULL;
-    }
-    const int has_last = args[4] != Py_None;
-    if (has_last && read_floats(args[4], last, 2, "last") < 0) {
-        return NULL;
-    }
-    const int standing = args[7] == Py_None;
+    double ql[6], qr[6], params_l[NAO_CHAIN_PARAMS], params_r[NAO_CHAIN_PARAMS], um[3];
+    double trig[4], pose[3], velocity[2], last[2], k4[4];
     int failed = 0;
-    const double phase = standing ? 0.0 : arg_float(args[7], &failed);
+    if (read_six(PyTuple_GET_ITEM(legs, 0), ql) < 0 || read_six(PyTuple_GET_ITEM(legs, 1), qr) < 0
+        || read_floats(PyTuple_GET_ITEM(chains, 0), params_l, NAO_CHAIN_PARAMS, "params") < 0
+        || read_floats(PyTuple_GET_ITEM(chains, 1), params_r, NAO_CHAIN_PARAMS, "params") < 0
+        || read_floats(PyTuple_GET_ITEM(chains, 2), um, 3, "upper-body moment") < 0
+        || read_floats(args[3], trig, 4, "trig") < 0
+        || read_floats(args[4], pose, 3, "support_pose") < 0
+        || read_floats(args[6], velocity, 2, "velocity") < 0
+        || read_floats(args[9], k4, 4, "constants") < 0) {
+        return NULL;
+    }
+    const double total_mass = arg_float(PyTuple_GET_ITEM(chains, 3), &failed);
+    const int has_last = args[5] != Py_None;
+    if (failed || (has_last && read_floats(args[5], last, 2, "last") < 0)) {
+        return NULL;
+    }
+    const int standing = args[8] == Py_None;
+    const double phase = standing ? 0.0 : arg_float(args[8], &failed);
     if (failed) {
         return NULL;
     }
+    if (chain_domain_error(ql) || chain_domain_error(qr) || total_mass == 0.0) {
+        Py_RETURN_NONE;  /* Python raises there */
+    }
+    /* FastLegKinematics.com_and_soles: both chains, the whole-body CoM in the torso frame */
+    double leg_l[15], leg_r[15];
+    chain_compute(params_l, ql[0], ql[1], ql[2], ql[3], ql[4], ql[5], leg_l);
+    chain_compute(params_r, qr[0], qr[1], qr[2], qr[3], qr[4], qr[5], leg_r);
+    const double inv_m = 1.0 / total_mass;
+    const double com[3] = {(um[0] + leg_l[0] + leg_r[0]) * inv_m,
+                           (um[1] + leg_l[1] + leg_r[1]) * inv_m,
+                           (um[2] + leg_l[2] + leg_r[2]) * inv_m};
+    const double *r = left ? leg_l + 3 : leg_r + 3, *p = left ? leg_l + 12 : leg_r + 12;
     const double alpha = k4[0], period = k4[1], omega = k4[2], bins = k4[3];
     if (!standing && !isfinite(phase * bins)) {
         Py_RETURN_NONE;  /* int() of it raises in Python */

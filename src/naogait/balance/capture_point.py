@@ -123,8 +123,12 @@ class CapturePointEstimator:
         self.config = config or CapturePointConfig()
         self._alpha = 1.0 - math.exp(-self.period / self.config.velocity_filter)
         self._bins = self.config.nominal_bins
-        # the constants of the compiled cycle (naogait._kernels.capture_point_cycle)
+        # the constants of the compiled cycle (naogait._kernels.capture_point_cycle), and
+        # what it needs of the legs' compiled chains (none: the Python method runs)
         self._kernel_constants = (self._alpha, self.period, self.omega, float(self._bins))
+        params = legs.compiled_params
+        self._kernel_chains = None if None in params.values() else (
+            params["left"], params["right"], legs.upper_body_moment, float(legs.total_mass))
         self.reset()
 
     def reset(self) -> None:
@@ -236,11 +240,11 @@ class CapturePointEstimator:
         where a reading is missing: the torso kinematics stage's). The same numbers as
         :meth:`update_from_tilt` with those readings.
         """
-        if _kernels is not None:  # the same floats, compiled
+        chains = self._kernel_chains
+        if chains is not None and _kernels is not None:  # the same floats, compiled
             out = _kernels.capture_point_cycle(
-                self.legs.com_and_soles(legs[0], legs[1]), support == "left", trig,
-                support_pose, self._last, self._velocity, support == self._support, phase,
-                self._kernel_constants)  # fmt: skip
+                legs, chains, support == "left", trig, support_pose, self._last,
+                self._velocity, support == self._support, phase, self._kernel_constants)
             if out is not None:
                 x, y, vx, vy, mx, my, index = out
                 self._last, self._velocity, self._support = (x, y), (vx, vy), support
