@@ -31,6 +31,8 @@
  *                    without a deadband, for a finite tilt (thesis 5.10);
  *   timing_step      naogait.balance.step_timing.StepTimingController.step on the orbit
  *                    (thesis 5.11-5.19), every other case left to the Python method;
+ *   adjust_step      naogait.balance.step_adjustment.StepAdjustment.step for a finite input
+ *                    (with the footstep region of naogait.walk.reach);
  *   capture_point_cycle  the arithmetic of naogait.balance.capture_point
  *                    .CapturePointEstimator.update_from_legs (the measured capture point);
  *   horner, pose_matrix_into  the swing curve's evaluation and naogait.walk.swing.pose_matrix
@@ -2492,6 +2494,105 @@ offsets_into(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     return PyBool_FromLong(ok);
 }
 
+/* ------------------------------------------------------------------ adjust_step */
+
+/* The constants of StepAdjustment._kernel_constants, in order. */
+enum { A_OMEGA, A_RETARGET_END, A_GAIN, A_MIN_CHANGE, A_SLOWDOWN_DISTANCE, A_SLOWDOWN_FACTOR,
+       A_RECOVERY, A_COUNT };
+
+PyDoc_STRVAR(adjust_step_doc,
+"adjust_step(nominal, previous, yaw, ex, ey, remaining, phase, margins, limits, sign, scale,\n"
+"            constants)\n--\n\n"
+"naogait.balance.step_adjustment.StepAdjustment.step for a finite input, compiled (beyond\n"
+"the thesis: the error beyond the ankle's margins grown to the touchdown by e^{omega t_r},\n"
+"the footstep region's nearest allowed point, the slowdown): nominal and previous the step's\n"
+"nominal and current target (x, y), margins (front, back, left, right) of the support,\n"
+"limits the footstep region's five floats, sign +1 for a left swing. Returns (moved, x, y,\n"
+"offset x, offset y, predicted error x, y, shortfall, scale), or None where the Python method\n"
+"must decide (a non-finite input, an overflowing growth).");
+
+static PyObject *
+adjust_step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 12) {
+        PyErr_SetString(PyExc_TypeError, "adjust_step takes twelve arguments");
+        return NULL;
+    }
+    double nominal[2], previous[2], margins[4], lim[L_COUNT], k[A_COUNT];
+    int failed = 0;
+    if (read_floats(args[0], nominal, 2, "nominal") < 0
+        || read_floats(args[1], previous, 2, "previous") < 0
+        || read_floats(args[7], margins, 4, "margins") < 0
+        || read_floats(args[8], lim, L_COUNT, "limits") < 0
+        || read_floats(args[11], k, A_COUNT, "constants") < 0) {
+        return NULL;
+    }
+    const double yaw = arg_float(args[2], &failed), ex = arg_float(args[3], &failed),
+                 ey = arg_float(args[4], &failed), remaining = arg_float(args[5], &failed),
+                 phase = arg_float(args[6], &failed), sign = arg_float(args[9], &failed);
+    double scale = arg_float(args[10], &failed);
+    if (failed) {
+        return NULL;
+    }
+    if (!(isfinite(ex) && isfinite(ey) && isfinite(remaining) && isfinite(phase)
+          && isfinite(yaw))) {
+        Py_RETURN_NONE;
+    }
+    const double growth = exp(k[A_OMEGA] * (remaining > 0.0 ? remaining : 0.0));
+    if (!isfinite(growth)) {
+        Py_RETURN_NONE;  /* math.exp raises OverflowError */
+    }
+    double x = previous[0], y = previous[1], shortfall = 0.0;
+    int moved = 0;
+    if (phase <= k[A_RETARGET_END]) {
+        const double front = margins[0], back = margins[1], left = margins[2],
+                     right = margins[3];
+        double rx, ry;
+        if (ex > 0.0) {
+            rx = ex - front > 0.0 ? ex - front : 0.0;
+        } else {
+            rx = ex + back < 0.0 ? ex + back : 0.0;
+        }
+        if (ey > 0.0) {
+            ry = ey - left > 0.0 ? ey - left : 0.0;
+        } else {
+            ry = ey + right < 0.0 ? ey + right : 0.0;
+        }
+        const double keep = k[A_GAIN] * growth;
+        const double want_x = nominal[0] + keep * rx, want_y = nominal[1] + keep * ry;
+        double xy[2];
+        const int clipped = nearest_feasible_compute(lim, sign, want_x, want_y, yaw, xy);
+        if (clipped < 0) {
+            return NULL;
+        }
+        if (clipped) {
+            shortfall = py_hypot(want_x - xy[0], want_y - xy[1]);
+            if (shortfall == -1.0 && PyErr_Occurred()) {
+                return NULL;
+            }
+        }
+        if (fabs(xy[0] - previous[0]) > k[A_MIN_CHANGE]
+            || fabs(xy[1] - previous[1]) > k[A_MIN_CHANGE]) {
+            x = xy[0];
+            y = xy[1];
+            moved = 1;
+        }
+    }
+    const double off_x = x - nominal[0], off_y = y - nominal[1];
+    const double distance = py_hypot(off_x, off_y);
+    if (distance == -1.0 && PyErr_Occurred()) {
+        return NULL;
+    }
+    if (distance > k[A_SLOWDOWN_DISTANCE]) {
+        scale = py_min(scale, k[A_SLOWDOWN_FACTOR]);
+    } else {
+        scale = py_min(1.0, scale + k[A_RECOVERY]);
+    }
+    return Py_BuildValue("(Odddddddd)", moved ? Py_True : Py_False, x, y, off_x, off_y,
+                         ex * growth, ey * growth, shortfall, scale);
+}
+
 /* ------------------------------------------------------------------ module */
 
 static PyMethodDef kernel_methods[] = {
@@ -2523,6 +2624,7 @@ static PyMethodDef kernel_methods[] = {
      capture_point_cycle_doc},
     {"horner", (PyCFunction)(void (*)(void))horner, METH_FASTCALL, horner_doc},
     {"clip_joints", (PyCFunction)(void (*)(void))clip_joints, METH_FASTCALL, clip_joints_doc},
+    {"adjust_step", (PyCFunction)(void (*)(void))adjust_step, METH_FASTCALL, adjust_step_doc},
     {"offsets_into", (PyCFunction)(void (*)(void))offsets_into, METH_FASTCALL,
      offsets_into_doc},
     {"pose_matrix_into", (PyCFunction)(void (*)(void))pose_matrix_into, METH_FASTCALL,

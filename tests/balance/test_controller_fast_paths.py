@@ -298,3 +298,56 @@ def test_the_compiled_capture_point_cycle_gives_the_python_estimate_bit_for_bit(
             python._last, python._velocity, python._support)
     assert compiled.ready and python.ready
     assert compiled._nominal == python._nominal and compiled._steps == python._steps
+
+
+def test_the_compiled_step_adjustment_gives_the_python_decision_bit_for_bit(monkeypatch):
+    """``naogait._kernels.adjust_step`` against :meth:`StepAdjustment.step`'s Python path with
+    the planner's footstep region: errors inside and beyond the margins, targets clipped by
+    the region, the retarget window's end, slowdowns and their recovery, non-finite input."""
+    from naogait.balance import step_adjustment as module
+    from naogait.model.joints import SIDES
+    from naogait.walk.reach import FootstepLimits, footstep_region
+
+    if module._kernels is None:
+        pytest.skip("the compiled kernels are not built")
+    region = footstep_region(FootstepLimits.from_model(MODEL, 0.35, 0.005))
+    soles = {side: MODEL.foot.sole_rectangle(side) for side in SIDES}
+    compiled = StepAdjustment(region, soles, PERIOD, StepAdjustmentConfig(), com_height=0.26)
+    python = StepAdjustment(region, soles, PERIOD, StepAdjustmentConfig(), com_height=0.26)
+    rng = np.random.default_rng(14)
+    kernel, calls = module._kernels.adjust_step, []
+
+    def counted(*args):
+        out = kernel(*args)
+        calls.append(out is not None)
+        return out
+
+    clipped = moved = slowed = 0
+    for step in range(200):
+        swing = ("left", "right")[step % 2]
+        side = 1.0 if swing == "left" else -1.0
+        nominal = (float(rng.uniform(-0.03, 0.06)), side * float(rng.uniform(0.09, 0.12)))
+        yaw = float(rng.uniform(-0.2, 0.2))
+        scale = float(rng.choice([0.02, 0.08]))
+        for cycle in range(25):
+            error = tuple(float(v) for v in rng.normal(0.0, scale, 2))
+            if cycle == 7 and step % 9 == 0:
+                error = (math.nan, 0.0)
+            args = ((step, swing), swing, nominal, yaw, error, (24 - cycle) * PERIOD,
+                    cycle / 25)  # fmt: skip
+            monkeypatch.setattr(module._kernels, "adjust_step", counted)
+            got = compiled.step(*args)
+            monkeypatch.setattr(module, "_kernels", None)
+            expected = python.step(*args)
+            monkeypatch.undo()
+            assert type(got) is type(expected)
+            assert np.array([*got.target, *got.offset, *got.capture_error, *got.predicted_error,
+                             got.shortfall, got.speed_scale]).tobytes() == np.array(
+                [*expected.target, *expected.offset, *expected.capture_error,
+                 *expected.predicted_error, expected.shortfall, expected.speed_scale]).tobytes()
+            assert got.changed == expected.changed
+            clipped += got.shortfall > 0.0
+            moved += got.changed
+            slowed += got.speed_scale < 1.0
+    assert clipped > 50 and moved > 200 and slowed > 50  # every branch taken
+    assert 0.9 * len(calls) < sum(calls) < len(calls)  # the NaN cycles run in Python

@@ -66,6 +66,7 @@ from typing import NamedTuple
 
 from naogait.errors import InvalidInput
 from naogait.model.joints import SIDES, other_side
+from naogait.native import kernels as _kernels
 from naogait.physics import GRAVITY
 
 #: The footstep region: ``(swing_side, x, y, yaw) -> (x, y, clipped)``, the nearest landing
@@ -223,6 +224,13 @@ class StepAdjustment:
         # clipped)
         self._region_memo: tuple[FootstepRegion, tuple[str, float, float, float],
                                  tuple[float, float, bool]] | None = None
+        # the compiled cycle (naogait._kernels.adjust_step) for the planner's footstep region,
+        # which carries its limits (naogait.walk.reach.footstep_region); another runs in Python
+        limits = getattr(region, "limits", None)
+        self._region_floats = getattr(limits, "floats", None)
+        self._kernel_constants = (self.omega, float(c.retarget_end), float(c.gain),
+                                  self._MIN_CHANGE, float(c.slowdown_distance),
+                                  float(c.slowdown_factor), self._recovery_per_cycle)
         self.reset()
 
     def reset(self) -> None:
@@ -288,6 +296,21 @@ class StepAdjustment:
             self._target = self._nominal
         ex, ey = capture_error
         previous = self._target
+        limits = self._region_floats
+        if limits is not None and _kernels is not None:  # the same floats, compiled
+            out = _kernels.adjust_step(
+                self._nominal, previous, yaw, ex, ey, remaining, phase,
+                self._swing_margins[swing_side], limits, 1.0 if swing_side == "left" else -1.0,
+                self._scale, self._kernel_constants)  # fmt: skip
+            if out is not None:
+                moved, x, y, off_x, off_y, grown_x, grown_y, shortfall, self._scale = out
+                if moved:
+                    self._target = (x, y)
+                decision = _new_tuple(AdjustmentDecision, (
+                    self._target, (off_x, off_y), (ex, ey), (grown_x, grown_y), shortfall, moved,
+                    self._scale))  # fmt: skip
+                self.last = decision
+                return decision
         shortfall = 0.0
         growth = 0.0
         isfinite = math.isfinite

@@ -190,10 +190,12 @@ def footstep_region(limits: FootstepLimits):
     """:func:`nearest_feasible` by swing side: ``(side, x, y, yaw) -> (x, y, clipped)``.
 
     The footstep region as a controller outside ``walk`` takes it
-    (:data:`naogait.balance.step_adjustment.FootstepRegion`).
+    (:data:`naogait.balance.step_adjustment.FootstepRegion`). It carries ``limits``, which a
+    compiled caller reads (the step adjustment's kernel computes the same region).
     """
 
     def region(swing_side: str, x: float, y: float, yaw: float) -> tuple[float, float, bool]:
         return nearest_feasible(limits, 1.0 if swing_side == "left" else -1.0, x, y, yaw)
 
+    region.limits = limits  # type: ignore[attr-defined]
     return region
