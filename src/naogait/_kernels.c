@@ -31,6 +31,8 @@
  *                    without a deadband, for a finite tilt (thesis 5.10);
  *   timing_step      naogait.balance.step_timing.StepTimingController.step on the orbit
  *                    (thesis 5.11-5.19), every other case left to the Python method;
+ *   torso_in_support naogait.engine.stages.sensing.MeasuredTorsoKinematics' cycle (the legs'
+ *                    angles as read and the support leg's chain, thesis 5.2);
  *   adjust_step      naogait.balance.step_adjustment.StepAdjustment.step for a finite input
  *                    (with the footstep region of naogait.walk.reach);
  *   capture_point_cycle  the arithmetic of naogait.balance.capture_point
@@ -2593,6 +2595,73 @@ adjust_step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
                          ex * growth, ey * growth, shortfall, scale);
 }
 
+/* ------------------------------------------------------------------ torso_in_support */
+
+PyDoc_STRVAR(torso_in_support_doc,
+"torso_in_support(joints, planned, left_indices, right_indices, params, left)\n--\n\n"
+"naogait.engine.stages.sensing.MeasuredTorsoKinematics' cycle, compiled: both legs' six\n"
+"angles as read (joints a float64 array of 26, or None), the planned angle (planned, the\n"
+"same) where a reading is not finite (naogait.model.joints.both_leg_angles), then the\n"
+"support leg's compiled NAO chain (params) and R_sole_torso, its rotation transposed.\n"
+"Returns ((q_left), (q_right), (three rows)), or None for arrays of another kind or an\n"
+"infinite planned angle (the Python code then runs).");
+
+static PyObject *
+torso_in_support(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "torso_in_support takes six arguments");
+        return NULL;
+    }
+    Py_ssize_t idx[12];
+    double params[NAO_CHAIN_PARAMS];
+    if (read_indices(args[2], idx, 6, "left_indices") < 0
+        || read_indices(args[3], idx + 6, 6, "right_indices") < 0
+        || read_floats(args[4], params, NAO_CHAIN_PARAMS, "params") < 0) {
+        return NULL;
+    }
+    const int left = PyObject_IsTrue(args[5]);
+    if (left < 0) {
+        return NULL;
+    }
+    for (int i = 0; i < 12; i++) {
+        if (idx[i] < 0 || idx[i] >= 26) {
+            Py_RETURN_NONE;
+        }
+    }
+    const int measured = args[0] != Py_None;
+    Py_buffer views[2];
+    PyObject *arrays[2] = {measured ? args[0] : args[1], args[1]};
+    static const int which[2] = {0, 1};
+    static const Py_ssize_t sizes[2] = {26, 26};
+    const int got = get_all_doubles(arrays, which, sizes, 2, 0, views);
+    double q[12];
+    if (got == 2) {
+        const double *m = views[0].buf, *f = views[1].buf;
+        for (int i = 0; i < 12; i++) {
+            const double v = m[idx[i]];
+            q[i] = isfinite(v) ? v : f[idx[i]];
+        }
+    }
+    release_doubles(views, got);
+    if (got != 2) {
+        Py_RETURN_NONE;
+    }
+    const double *qs = left ? q : q + 6;
+    if (chain_domain_error(qs)) {
+        Py_RETURN_NONE;  /* math.cos raises ValueError */
+    }
+    double leg[15];
+    chain_compute(params, qs[0], qs[1], qs[2], qs[3], qs[4], qs[5], leg);
+    const double *r = leg + 3;  /* R_torso_sole row-major; R_sole_torso is its transpose */
+    const double rows[9] = {r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8]};
+    static const Py_ssize_t ROW_SIZES[3] = {3, 3, 3};
+    PyObject *items[3] = {float_tuple(q, 6), float_tuple(q + 6, 6),
+                          nested_tuple(rows, ROW_SIZES, 3)};
+    return steal_tuple(items, 3);
+}
+
 /* ------------------------------------------------------------------ module */
 
 static PyMethodDef kernel_methods[] = {
@@ -2625,6 +2694,8 @@ static PyMethodDef kernel_methods[] = {
     {"horner", (PyCFunction)(void (*)(void))horner, METH_FASTCALL, horner_doc},
     {"clip_joints", (PyCFunction)(void (*)(void))clip_joints, METH_FASTCALL, clip_joints_doc},
     {"adjust_step", (PyCFunction)(void (*)(void))adjust_step, METH_FASTCALL, adjust_step_doc},
+    {"torso_in_support", (PyCFunction)(void (*)(void))torso_in_support, METH_FASTCALL,
+     torso_in_support_doc},
     {"offsets_into", (PyCFunction)(void (*)(void))offsets_into, METH_FASTCALL,
      offsets_into_doc},
     {"pose_matrix_into", (PyCFunction)(void (*)(void))pose_matrix_into, METH_FASTCALL,

@@ -351,3 +351,37 @@ def test_the_compiled_step_adjustment_gives_the_python_decision_bit_for_bit(monk
             slowed += got.speed_scale < 1.0
     assert clipped > 50 and moved > 200 and slowed > 50  # every branch taken
     assert 0.9 * len(calls) < sum(calls) < len(calls)  # the NaN cycles run in Python
+
+
+def test_the_compiled_torso_kinematics_gives_the_python_rows_bit_for_bit(monkeypatch):
+    """``naogait._kernels.torso_in_support`` against the stage's Python path: readings with
+    NaN and infinite entries (the planned angle replaces them), no frame at all."""
+    from naogait.engine.stages import sensing
+    from naogait.engine.stages.sensing import MeasuredTorsoKinematics
+
+    if sensing._kernels is None:
+        pytest.skip("the compiled kernels are not built")
+    legs = FastLegKinematics(MODEL, np.zeros(len(JOINT_NAMES)))
+    stage = MeasuredTorsoKinematics(legs)
+    rng = np.random.default_rng(15)
+    for k in range(300):
+        joints = rng.normal(0.0, 0.4, 26)
+        planned = rng.normal(0.0, 0.4, 26)
+        if k % 3 == 0:
+            joints[rng.integers(8, 20, 2)] = (math.nan, math.inf)[k % 2]
+        frame = None if k % 17 == 0 else SimpleNamespace(joint_positions=joints)
+        support = ("left", "right")[k % 2]
+        records = []
+        for compiled in (True, False):
+            record = SimpleNamespace(sensing=True, sensor_frame=frame, support_side=support,
+                                     planned_positions=planned)
+            if not compiled:
+                monkeypatch.setattr(sensing, "_kernels", None)
+            stage.update(record)
+            monkeypatch.undo()
+            records.append(record)
+        a, b = records
+        assert np.array(a.torso_rows).tobytes() == np.array(b.torso_rows).tobytes()
+        assert np.array(a.measured_leg_angles).tobytes() == np.array(
+            b.measured_leg_angles).tobytes()
+        assert all(type(row) is tuple for row in a.torso_rows)

@@ -31,13 +31,16 @@ from naogait.balance.attitude import AttitudeEstimator
 from naogait.balance.attitude_filters import tilt_trig, vertical_in_torso
 from naogait.balance.supervisor import BalanceSupervisor, LoopMode
 from naogait.engine.stage import Stage
-from naogait.model.joints import both_leg_angles
+from naogait.model.joints import LEG_JOINT_INDEX, both_leg_angles
 from naogait.model.kinematics import FastLegKinematics
+from naogait.native import kernels as _kernels
 from naogait.walk.odometry import MeasuredOdometry
 
 __all__ = ["AttitudeStage", "CalibrationHold", "EncoderOdometry",
            "MeasuredTorsoKinematics", "SensorInput", "SupervisorStage", "VerticalRate"]
 
+#: The legs' joints in NAOqi order (the compiled torso kinematics reads them).
+_LEFT, _RIGHT = LEG_JOINT_INDEX["left"], LEG_JOINT_INDEX["right"]
 #: Loop modes in which walking waits for the gyro calibration.
 _WAITING = (LoopMode.OPEN_LOOP, LoopMode.CALIBRATING)
 
@@ -77,7 +80,9 @@ class MeasuredTorsoKinematics(Stage):
     Provides ``torso_rows`` (``R_sole_torso`` as three 3-tuples of floats, its rows: no array
     is made, the consumers read the floats) and ``measured_leg_angles`` (the left and the
     right leg's six angles hip to ankle as read, the planned angle where a reading is
-    missing), both ``None`` while not sensing.
+    missing), both ``None`` while not sensing. With the compiled kernels
+    (:mod:`naogait.native`) and the NAO's chains the cycle is
+    ``naogait._kernels.torso_in_support`` (the same floats).
 
     Args:
         legs: The leg kinematics of the model.
@@ -101,8 +106,16 @@ class MeasuredTorsoKinematics(Stage):
             return
         frame = record.sensor_frame
         support = record.support_side
-        legs = both_leg_angles(None if frame is None else frame.joint_positions,
-                               record.planned_positions)  # fmt: skip
+        joints = None if frame is None else frame.joint_positions
+        params = self._legs.compiled_params[support]
+        if params is not None and _kernels is not None:  # the same floats, compiled
+            out = _kernels.torso_in_support(joints, record.planned_positions, _LEFT, _RIGHT,
+                                            params, support == "left")
+            if out is not None:
+                q_left, q_right, record.torso_rows = out
+                record.measured_leg_angles = (q_left, q_right)
+                return
+        legs = both_leg_angles(joints, record.planned_positions)
         _, r, _ = self._legs.leg(support, legs[0] if support == "left" else legs[1])
         # r is R_torso_sole row-major; R_sole_torso is its transpose
         record.torso_rows = ((r[0], r[3], r[6]), (r[1], r[4], r[7]), (r[2], r[5], r[8]))
