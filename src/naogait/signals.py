@@ -146,8 +146,9 @@ class JointCommand:
         stiffness array kept read-only). Values are not checked either way: a backend's
         command policy (:mod:`naogait.command_safety`) holds a non-finite command.
         """
-        positions.setflags(write=False)
-        stiffness.setflags(write=False)
+        for arr in (positions, stiffness):
+            if arr.flags.writeable:  # the engine's are read-only already
+                arr.setflags(write=False)
         command = object.__new__(cls)  # the dataclass's fields as __dict__, as __init__ sets them
         object.__setattr__(command, "__dict__", {"positions": positions, "stiffness": stiffness,
                                                  "state": state})  # fmt: skip

@@ -282,6 +282,7 @@ class TelemetryStage(Stage):
         """The support pose is taken again at the first cycle."""
         self._support_matrix: np.ndarray | None = None
         self._target_matrix: np.ndarray | None = None
+        self._measured: tuple[Any, list[float]] = (None, [])  # the odometry and its floats
 
     def update(self, record: Any) -> None:
         """This cycle's record."""
@@ -300,7 +301,10 @@ class TelemetryStage(Stage):
         h_over_g = self._h_over_g
         ref = record.zmp_reference
         odo = record.odometry
-        mo0, mo1, mo2 = record.measured_odometry.tolist()
+        measured = record.measured_odometry  # one read-only array while it is unchanged
+        if measured is not self._measured[0]:
+            self._measured = (measured, measured.tolist())
+        mo0, mo1, mo2 = self._measured[1]
         cmd = record.command_in_force
         result = record.ik_result
         est, mode = record.attitude, record.loop_mode
