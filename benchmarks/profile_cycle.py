@@ -55,9 +55,8 @@ def _table(samples: dict[str, list[float]]) -> None:
     print(f"{'sum of the medians':22s} {total:8.1f}")
 
 
-def stages(seconds: float) -> None:
-    """Each stage's cost."""
-    sim, engine = _walk()
+def _timed_stages(engine: WalkEngine) -> dict[str, list[float]]:
+    """Wrap each stage's ``update`` of ``engine`` by a timer; its samples [s] by stage."""
     samples: dict[str, list[float]] = defaultdict(list)
 
     def timed(update, name):
@@ -71,6 +70,13 @@ def stages(seconds: float) -> None:
         return run
 
     engine._updates = tuple(timed(s.update, s.name) for s in engine.stages)
+    return samples
+
+
+def stages(seconds: float) -> None:
+    """Each stage's cost."""
+    sim, engine = _walk()
+    samples = _timed_stages(engine)
     sim.run(engine, seconds, command=COMMAND)
     _table(samples)
 
@@ -78,20 +84,8 @@ def stages(seconds: float) -> None:
 def exchange(seconds: float) -> None:
     """Each stage's cost at the support exchanges and elsewhere."""
     sim, engine = _walk()
-    samples: dict[str, list[float]] = defaultdict(list)
+    samples = _timed_stages(engine)
     exchanged: list[bool] = []
-
-    def timed(update, name):
-        out = samples[name]
-
-        def run(record) -> None:
-            t0 = time.perf_counter()
-            update(record)
-            out.append(time.perf_counter() - t0)
-
-        return run
-
-    engine._updates = tuple(timed(s.update, s.name) for s in engine.stages)
     sim.run(engine, seconds, command=COMMAND,
             on_cycle=lambda *_: exchanged.append(engine.telemetry.exchanged))
     at = np.asarray(exchanged[SKIP:])

@@ -166,11 +166,16 @@ def test_step_timing_stage_tilts_the_com_as_the_rotation_matrix():
         assert (side, remaining) == ("left", 15 * PERIOD)
 
 
-def test_capture_point_from_tilt_is_the_matrix_path():
-    pose = WALKING_UPPER_BODY
+def _walking_stance() -> np.ndarray:
+    """The joint vector of the walking upper body, the legs at zero."""
     stance = np.zeros(len(JOINT_NAMES))
-    for name, value in pose.items():
+    for name, value in WALKING_UPPER_BODY.items():
         stance[JOINT_INDEX[name]] = value
+    return stance
+
+
+def test_capture_point_from_tilt_is_the_matrix_path():
+    stance = _walking_stance()
     legs = FastLegKinematics(MODEL, stance)
     fast = CapturePointEstimator(legs, PERIOD, K)
     matrix = CapturePointEstimator(legs, PERIOD, K)
@@ -211,6 +216,25 @@ def test_step_adjustment_asks_the_region_again_only_for_another_question():
     assert len(calls) == 2 and moved.target[0] > 0.05 and moved.shortfall == 0.0
 
 
+def _both_paths(monkeypatch, module, kernel_name: str, calls: list, compiled_method,
+                python_method, args: tuple) -> tuple:
+    """``compiled_method(*args)`` with ``module._kernels.<kernel_name>`` counted into
+    ``calls`` (True where it did not decline), then ``python_method(*args)``, kernels off."""
+    kernel = getattr(module._kernels, kernel_name)
+
+    def counted(*args):
+        out = kernel(*args)
+        calls.append(out is not None)
+        return out
+
+    monkeypatch.setattr(module._kernels, kernel_name, counted)
+    got = compiled_method(*args)
+    monkeypatch.setattr(module, "_kernels", None)
+    expected = python_method(*args)
+    monkeypatch.undo()
+    return got, expected
+
+
 def _bits(decision) -> tuple:
     """A decision with its floats as bytes (the sign of a zero included)."""
     return tuple(np.float64(v).tobytes() if isinstance(v, float) else v for v in decision)
@@ -229,14 +253,7 @@ def test_the_compiled_step_timing_cycle_gives_the_python_decision_bit_for_bit(mo
     python = StepTimingController(MODEL, PERIOD, step_duration=0.25)
     rng = np.random.default_rng(12)
     statuses, reasons = set(), set()
-    kernel_calls = []
-    kernel = module._kernels.timing_step
-
-    def counted(*args):
-        out = kernel(*args)
-        kernel_calls.append(out is not None)
-        return out
-
+    kernel_calls: list[bool] = []
     for step in range(400):
         support = "left" if step % 2 else "right"
         side = 1.0 if support == "left" else -1.0
@@ -248,11 +265,8 @@ def test_the_compiled_step_timing_cycle_gives_the_python_decision_bit_for_bit(mo
             com_vy = float(rng.normal(0.0, 0.25))
             remaining = 0.005 if held else float(rng.uniform(-0.02, 0.25))
             args = (com_y, com_vy, support, next_y, remaining, energy)
-            monkeypatch.setattr(module._kernels, "timing_step", counted)
-            got = compiled.step(*args)
-            monkeypatch.setattr(module, "_kernels", None)
-            expected = python.step(*args)
-            monkeypatch.undo()
+            got, expected = _both_paths(monkeypatch, module, "timing_step", kernel_calls,
+                                        compiled.step, python.step, args)
             assert type(got) is type(expected)
             assert _bits(got) == _bits(expected)
             statuses.add(got.status)
@@ -272,9 +286,7 @@ def test_the_compiled_capture_point_cycle_gives_the_python_estimate_bit_for_bit(
 
     if module._kernels is None:
         pytest.skip("the compiled kernels are not built")
-    stance = np.zeros(len(JOINT_NAMES))
-    for name, value in WALKING_UPPER_BODY.items():
-        stance[JOINT_INDEX[name]] = value
+    stance = _walking_stance()
     legs = FastLegKinematics(MODEL, stance)
     compiled = CapturePointEstimator(legs, PERIOD, K)
     python = CapturePointEstimator(legs, PERIOD, K)
@@ -315,13 +327,7 @@ def test_the_compiled_step_adjustment_gives_the_python_decision_bit_for_bit(monk
     compiled = StepAdjustment(region, soles, PERIOD, StepAdjustmentConfig(), com_height=0.26)
     python = StepAdjustment(region, soles, PERIOD, StepAdjustmentConfig(), com_height=0.26)
     rng = np.random.default_rng(14)
-    kernel, calls = module._kernels.adjust_step, []
-
-    def counted(*args):
-        out = kernel(*args)
-        calls.append(out is not None)
-        return out
-
+    calls: list[bool] = []
     clipped = moved = slowed = 0
     for step in range(200):
         swing = ("left", "right")[step % 2]
@@ -335,11 +341,8 @@ def test_the_compiled_step_adjustment_gives_the_python_decision_bit_for_bit(monk
                 error = (math.nan, 0.0)
             args = ((step, swing), swing, nominal, yaw, error, (24 - cycle) * PERIOD,
                     cycle / 25)  # fmt: skip
-            monkeypatch.setattr(module._kernels, "adjust_step", counted)
-            got = compiled.step(*args)
-            monkeypatch.setattr(module, "_kernels", None)
-            expected = python.step(*args)
-            monkeypatch.undo()
+            got, expected = _both_paths(monkeypatch, module, "adjust_step", calls,
+                                        compiled.step, python.step, args)
             assert type(got) is type(expected)
             assert np.array([*got.target, *got.offset, *got.capture_error, *got.predicted_error,
                              got.shortfall, got.speed_scale]).tobytes() == np.array(
