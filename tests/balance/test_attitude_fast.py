@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -171,7 +172,11 @@ def test_the_compiled_cycle_equals_the_python_cycle(seed, monkeypatch) -> None:
         rows = rot.tolist() if k % 5 == 0 else tuple(map(tuple, rot.tolist()))
         a = compiled.step_rows(frame, rows, support, k < 150)
         with monkeypatch.context() as m:
-            m.setattr(attitude, "_kernels", None)
+            # the Python cycle; the carry-over's products compiled in both (their rounding is
+            # numpy's BLAS's on FMA hosts only: tests/test_fused_kernels.py)
+            m.setattr(attitude, "_kernels", SimpleNamespace(
+                attitude_update=lambda *args: None,
+                carry_over_tilt=attitude._kernels.carry_over_tilt))
             b = python.step_rows(frame, rows, support, k < 150)
         assert _estimate_bits(a) == _estimate_bits(b), k
     assert compiled.calibrated

@@ -119,8 +119,13 @@ def test_the_pose_vector_is_kept_between_exchanges_and_read_only(model) -> None:
     np.testing.assert_array_equal(odo.pose_vector(), [0.0, -0.06, 0.0])
 
 
-def test_relative_sole_pose_is_the_numpy_pose_product_bit_for_bit(model) -> None:
+def test_relative_sole_pose_is_the_numpy_pose_product_bit_for_bit(model, monkeypatch) -> None:
+    """The Python path (the compiled one, whose product rounds as numpy's BLAS with FMA, is
+    checked in ``tests/test_fused_kernels.py``)."""
     from naogait.model.transforms import invert_pose, pose
+    from naogait.walk import odometry
+
+    monkeypatch.setattr(odometry, "_kernels", None)
 
     rng = np.random.default_rng(9)
     legs = FastLegKinematics(model, np.zeros(26))
