@@ -13,7 +13,8 @@ export MUJOCO_GL ?= egl
 system-deps:
 	bash scripts/install-system-deps.sh $(PYTHON)
 
-$(STAMP): pyproject.toml setup.py src/naogait/_kernels.c scripts/install-system-deps.sh
+$(STAMP): pyproject.toml setup.py src/naogait/_kernels.c $(wildcard src/naogait/_kernels_c/*) \
+		scripts/install-system-deps.sh
 	bash scripts/install-system-deps.sh $(PYTHON)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
