@@ -137,3 +137,26 @@ def test_relative_sole_pose_is_the_numpy_pose_product_bit_for_bit(model, monkeyp
             @ pose(np.reshape(r_new, (3, 3)), p_new)
         ref = (float(rel[0, 3]), float(rel[1, 3]), math.atan2(rel[1, 0], rel[0, 0]))
         assert tuple(relative_sole_pose(legs, q, "right", "left")) == ref
+
+
+def test_the_exchange_from_the_formed_angles_is_the_exchange_from_the_readings(model) -> None:
+    """``exchange_angles`` with ``both_leg_angles``' legs against ``exchange`` with the
+    readings (NaN ones take the commanded angle), with and without the gyro's heading."""
+    from naogait.model.joints import both_leg_angles
+
+    rng = np.random.default_rng(10)
+    legs = FastLegKinematics(model, np.zeros(26))
+    readings, angles = MeasuredOdometry(legs, 0.05), MeasuredOdometry(legs, 0.05)
+    for k in range(60):
+        measured = rng.uniform(-0.4, 0.4, 26)
+        commanded = rng.uniform(-0.4, 0.4, 26)
+        if k % 4 == 0:
+            measured[rng.integers(8, 20)] = math.nan
+        if k > 30:
+            for odo in (readings, angles):
+                odo.integrate(0.1, 0.01)
+        new = "left" if k % 2 else "right"
+        readings.exchange(new, measured, commanded)
+        angles.exchange_angles(new, both_leg_angles(measured, commanded))
+        assert tuple(angles.support_pose) == tuple(readings.support_pose)
+        assert angles.support == readings.support == new

@@ -30,6 +30,7 @@ translation only, turned into the odometry frame by it::
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -126,8 +127,25 @@ class MeasuredOdometry:
         """
         if new_support == self.support:
             return
-        old_leg = self.legs.leg(self.support, leg_angles(self.support, measured, commanded))
-        new_leg = self.legs.leg(new_support, leg_angles(new_support, measured, commanded))
+        self._chain(new_support, leg_angles(self.support, measured, commanded),
+                    leg_angles(new_support, measured, commanded))
+
+    def exchange_angles(self, new_support: str, legs: tuple[Sequence[float], Sequence[float]]
+                        ) -> None:  # fmt: skip
+        """:meth:`exchange` from both legs' six angles, left then right.
+
+        The angles as read, the commanded angle where a reading is missing: the torso
+        kinematics' ``measured_leg_angles``, which the engine has already formed.
+        """
+        if new_support == self.support:
+            return
+        old, new = (legs[0], legs[1]) if new_support == "right" else (legs[1], legs[0])
+        self._chain(new_support, old, new)
+
+    def _chain(self, new_support: str, q_old: Sequence[float], q_new: Sequence[float]) -> None:
+        """Eq. (1)-(2) from the old support leg's and the new one's angles."""
+        old_leg = self.legs.leg(self.support, q_old)
+        new_leg = self.legs.leg(new_support, q_new)
         step = _relative(old_leg, new_leg)
         if not self._gyro:
             self.support_pose = self.support_pose @ step

@@ -268,7 +268,8 @@ class EncoderOdometry(Stage):
     """
 
     name = "encoder_odometry"
-    requires = ("exchanged", "support_side", "support_pose", "sensor_frame", "yaw_rate")
+    requires = ("exchanged", "support_side", "support_pose", "sensor_frame",
+                "measured_leg_angles", "yaw_rate")
     uses = ("planned_positions",)
     provides = ("measured_odometry",)
 
@@ -285,8 +286,13 @@ class EncoderOdometry(Stage):
         """Chain the exchange, add the cycle's yaw rate; ``measured_odometry`` (x, y, theta)."""
         odo = self.odometry
         if record.exchanged:
-            frame = record.sensor_frame
-            odo.exchange(record.support_side, None if frame is None else frame.joint_positions,
-                         record.planned_positions)  # fmt: skip
+            legs = record.measured_leg_angles  # the same readings and fallback, when sensing
+            if legs is not None:
+                odo.exchange_angles(record.support_side, legs)
+            else:
+                frame = record.sensor_frame
+                odo.exchange(record.support_side,
+                             None if frame is None else frame.joint_positions,
+                             record.planned_positions)  # fmt: skip
         odo.integrate(record.yaw_rate, self._period)
         record.measured_odometry = odo.pose_vector()  # read-only, shared while unchanged
