@@ -420,17 +420,9 @@ adjust_step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     if (phase <= k[A_RETARGET_END]) {
         const double front = margins[0], back = margins[1], left = margins[2],
                      right = margins[3];
-        double rx, ry;
-        if (ex > 0.0) {
-            rx = ex - front > 0.0 ? ex - front : 0.0;
-        } else {
-            rx = ex + back < 0.0 ? ex + back : 0.0;
-        }
-        if (ey > 0.0) {
-            ry = ey - left > 0.0 ? ey - left : 0.0;
-        } else {
-            ry = ey + right < 0.0 ? ey + right : 0.0;
-        }
+        /* max(0, ex - front) if ex > 0 else min(0, ex + back), and the same laterally */
+        const double rx = ex > 0.0 ? py_max(0.0, ex - front) : py_min(0.0, ex + back);
+        const double ry = ey > 0.0 ? py_max(0.0, ey - left) : py_min(0.0, ey + right);
         const double keep = k[A_GAIN] * growth;
         const double want_x = nominal[0] + keep * rx, want_y = nominal[1] + keep * ry;
         double xy[2];

@@ -274,26 +274,23 @@ class SwingLevelling:
         roll_support = w_support > 0.0 and offset_support != 0.0
         if not (roll_swing or roll_support or pitch_offset != 0.0):
             return positions
-        if out is not None and _kernels is not None:  # the same floats, compiled
-            adds: tuple[int | float, ...] = ()
-            if roll_swing:
-                adds = (self._roll_index[swing], w_swing * offset_swing)
-            if roll_support:
-                adds += (self._roll_index[support], w_support * offset_support)
-            if pitch_offset != 0.0:
-                adds += (self._pitch_index[swing], pitch_offset)
-            if _kernels.offsets_into(out, positions, adds):
-                return out
+        # the offsets as (joint, offset) pairs, flat, in the order they are added
+        adds: tuple[int | float, ...] = ()
+        if roll_swing:
+            adds = (self._roll_index[swing], w_swing * offset_swing)
+        if roll_support:
+            adds += (self._roll_index[support], w_support * offset_support)
+        if pitch_offset != 0.0:
+            adds += (self._pitch_index[swing], pitch_offset)
+        if out is not None and _kernels is not None \
+                and _kernels.offsets_into(out, positions, adds):  # the same floats, compiled
+            return out
         if out is None:
             out = positions.copy()
         else:
             np.copyto(out, positions)
-        if roll_swing:
-            out[self._roll_index[swing]] += w_swing * offset_swing
-        if roll_support:
-            out[self._roll_index[support]] += w_support * offset_support
-        if pitch_offset != 0.0:
-            out[self._pitch_index[swing]] += pitch_offset
+        for k in range(0, len(adds), 2):
+            out[adds[k]] += adds[k + 1]
         return out
 
     def _finish_swing(self) -> None:

@@ -7,10 +7,11 @@ of the step's cycles.
 
 A record of the stage keeps its vectors (the CoM, the ZMPs, the odometries, the balance
 vectors) as one tuple of floats and the swing sole as the support matrix and the swing pose
-(the swing stage's read-only matrix, or a copy of another); each such field is built on its
-first read (read-only views of one array made from the tuple: a :class:`_VectorField` on the
-class for the vectors, :meth:`WalkTelemetry.__getattr__` for the soles) and kept. The floats
-are taken at the cycle: a record stays as it was after later cycles.
+(a read-only matrix as it is, the standing one; a copy of any other, the running step's
+matrix the swing stage writes again each cycle); each such field is built on its first read
+(read-only views of one array made from the tuple: a :class:`_VectorField` on the class for
+the vectors, :meth:`WalkTelemetry.__getattr__` for the soles) and kept. The floats are taken
+at the cycle: a record stays as it was after later cycles.
 """
 
 from __future__ import annotations

@@ -199,7 +199,8 @@ class LegIK:
 
     def _q_vector(self) -> np.ndarray:
         """:meth:`_full_q` read-only, (26,): a view of the packed doubles (the same floats)."""
-        return _frombuffer(_pack_joints(*self._full_q()))
+        q = self._q
+        return _frombuffer(_pack_joints(*self._head, *q["left"], *q["right"], *self._tail))
 
     def _full_q(self) -> tuple[float, ...]:
         """The 26 angles of the current solution in NAOqi order."""
@@ -346,12 +347,10 @@ class LegIK:
                 cfg.max_target_distance, cfg.yaw_gain, cfg.cycle_iterations)
             if out is not None:
                 q_support, q_swing, self._fk, view, errors, reached = out
-                q_left, q_right = ((q_support, q_swing) if support == "left"
-                                   else (q_swing, q_support))  # fmt: skip
-                self._q = {"left": q_left, "right": q_right}
+                self._q = ({"left": q_support, "right": q_swing} if support == "left"
+                           else {"left": q_swing, "right": q_support})  # fmt: skip
                 self._view = (support, view)
-                q_vector = _frombuffer(_pack_joints(*self._head, *q_left, *q_right, *self._tail))
-                return make_result(q_vector, _OK, (),
+                return make_result(self._q_vector(), _OK, (),
                                    support, *errors, max(1, cfg.cycle_iterations), "",
                                    reached)  # fmt: skip
         tgt = cycle_targets(support, com, swing_sole, torso_rp, self._geo.foot_height,

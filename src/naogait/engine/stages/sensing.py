@@ -268,8 +268,8 @@ class EncoderOdometry(Stage):
     """
 
     name = "encoder_odometry"
-    requires = ("exchanged", "support_side", "support_pose", "sensor_frame",
-                "measured_leg_angles", "yaw_rate")
+    requires = ("exchanged", "support_side", "support_pose", "measured_leg_angles",
+                "yaw_rate")
     uses = ("planned_positions",)
     provides = ("measured_odometry",)
 
@@ -286,13 +286,10 @@ class EncoderOdometry(Stage):
         """Chain the exchange, add the cycle's yaw rate; ``measured_odometry`` (x, y, theta)."""
         odo = self.odometry
         if record.exchanged:
-            legs = record.measured_leg_angles  # the same readings and fallback, when sensing
+            legs = record.measured_leg_angles  # the readings, the planned angle for a missing one
             if legs is not None:
                 odo.exchange_angles(record.support_side, legs)
-            else:
-                frame = record.sensor_frame
-                odo.exchange(record.support_side,
-                             None if frame is None else frame.joint_positions,
-                             record.planned_positions)  # fmt: skip
+            else:  # not sensing: no frame has come, the planned angles throughout
+                odo.exchange(record.support_side, None, record.planned_positions)
         odo.integrate(record.yaw_rate, self._period)
         record.measured_odometry = odo.pose_vector()  # read-only, shared while unchanged
