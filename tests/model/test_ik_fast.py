@@ -4,11 +4,13 @@
   vector with the leg slices assigned;
 - the per-cycle step's reached CoM and swing sole (the planar leg chain, transformed to the
   support sole in floats) against the generic tree :func:`forward_kinematics`;
-- :func:`targets_from_floats` (the public end of both parsers) against the numpy parsing.
+- :func:`targets_from_floats` (the public end of both parsers) against the numpy parsing;
+- :func:`make_result` (the per-cycle result) against the dataclass' own constructor.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -16,6 +18,7 @@ import pytest
 
 from naogait.model import JOINT_INDEX, NaoModel
 from naogait.model.ik import LegIK
+from naogait.model.ik_result import IKResult, IKStatus, make_result
 from naogait.model.ik_targets import parse_targets, targets_from_floats, upper_body_vector
 from naogait.model.joints import LEG_JOINTS
 from naogait.model.kinematics import forward_kinematics
@@ -77,3 +80,16 @@ def test_targets_from_floats_is_the_numpy_parsing() -> None:
         np.testing.assert_allclose(a.ankle, position + 0.045 * normal, atol=1e-15)
         np.testing.assert_array_equal(a.com, np.clip(com, -1.0, 1.0))
         assert a.yaw == math.atan2(pose[1, 0], pose[0, 0])
+
+
+def test_make_result_is_the_dataclass_constructor() -> None:
+    values = (np.arange(26.0), IKStatus.JOINT_LIMIT, ("LKneePitch",), "right", 0.1, 0.2, 0.3,
+              0.4, 0.5, 0.6, 0.7, 3, "a note", tuple(np.linspace(0.0, 1.0, 15).tolist()))
+    made = make_result(*values)
+    names = [f.name for f in dataclasses.fields(IKResult)]
+    built = IKResult(**dict(zip(names, values, strict=True)))
+    assert type(made) is IKResult
+    assert list(made.__dict__) == names == list(built.__dict__)
+    assert all(made.__dict__[n] is built.__dict__[n] for n in names)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        made.com_error = 1.0  # type: ignore[misc]

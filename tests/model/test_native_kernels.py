@@ -218,8 +218,11 @@ def _walk_targets(seed: int, n: int) -> list[tuple]:
 
 
 @needs_kernels
-def test_the_compiled_iteration_is_the_python_one(model: NaoModel) -> None:
-    compiled, python = LegIK(model), LegIK(model)
+@pytest.mark.parametrize("upper_body", [None, {"HeadYaw": 0.3, "LShoulderPitch": 1.2,
+                                               "RHand": 0.5, "RWristYaw": -0.4}])
+def test_the_compiled_iteration_is_the_python_one(model: NaoModel, upper_body) -> None:
+    # (the kernel writes the whole joint vector: a posture of its own checks the upper body)
+    compiled, python = LegIK(model, upper_body), LegIK(model, upper_body)
     assert compiled._kernel_setup is not None
     python._kernel_setup = None
     for k, (support, com, swing, rp) in enumerate(_walk_targets(3, 1500)):

@@ -357,7 +357,11 @@ static const Py_ssize_t FK_SIZES[5] = {3, 9, 3, 9, 3};
 static const Py_ssize_t VIEW_SIZES[5] = {3, 3, 9, 9, 3};
 
 /* The constants of one support side and of both chains, all doubles (no padding), in this
- * order: naogait.model.ik_geometry.kernel_setup packs them, one bytes object per side. */
+ * order: naogait.model.ik_geometry.kernel_setup packs them, one bytes object per side. The
+ * last are the solver's 26 angles in NAOqi order with the fixed upper body's in place; the
+ * legs' (IK_LEFT_LEG, then the right leg's six) are filled in each cycle. */
+#define IK_JOINTS 26
+#define IK_LEFT_LEG 8
 typedef struct {
     double constants[SOLVE_CONSTANTS];
     double hip_t[3];
@@ -367,6 +371,7 @@ typedef struct {
     double right_params[NAO_CHAIN_PARAMS];
     double um[3];
     double inv_m;
+    double joints[IK_JOINTS];   /* the 26 angles in NAOqi order, the upper body's in place */
 } IterationSetup;
 
 /* The setup packed in the bytes object obj; 0 on success. */
@@ -514,7 +519,8 @@ PyDoc_STRVAR(ik_step_doc,
 "(math.dist's own rounding). setup: the support side's constants packed by\n"
 "naogait.model.ik_geometry.kernel_setup; fk: the leg kinematics of the current solution.\n"
 "Returns (q_support, q_swing, fk, view, (torso_yaw, com_error, swing_position_error,\n"
-"swing_orientation_error, swing_yaw_error, torso_roll_error, torso_pitch_error), reached),\n"
+"swing_orientation_error, swing_yaw_error, torso_roll_error, torso_pitch_error), reached,\n"
+"joints), joints the 26 angles packed as doubles in NAOqi order (LegIK._q_vector's bytes),\n"
 "or None where the targets are of another type or not finite, or stage 3 declines (the\n"
 "Python method decides).");
 
@@ -635,8 +641,14 @@ ik_step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     for (int i = 0; i < 9; i++) {
         reached[3 + i] = view[15 + i];    /* swing-sole rotation */
     }
-    PyObject *items[6] = {float_tuple(q, 6), float_tuple(q + 6, 6),
+    /* LegIK._q_vector's packed doubles: the upper body, the left leg, then the right */
+    double *joints = st.joints;
+    const int support_left = st.support_left != 0.0;
+    memcpy(joints + IK_LEFT_LEG, support_left ? q : q + 6, 6 * sizeof(double));
+    memcpy(joints + IK_LEFT_LEG + 6, support_left ? q + 6 : q, 6 * sizeof(double));
+    PyObject *items[7] = {float_tuple(q, 6), float_tuple(q + 6, 6),
                           nested_tuple(fk_new, FK_SIZES, 5), view_t, float_tuple(errors, 7),
-                          float_tuple(reached, 15)};
-    return steal_tuple(items, 6);
+                          float_tuple(reached, 15),
+                          PyBytes_FromStringAndSize((const char *)joints, sizeof st.joints)};
+    return steal_tuple(items, 7);
 }

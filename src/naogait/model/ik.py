@@ -158,7 +158,8 @@ class LegIK:
         else:
             self._com_gain = {side: float(self.config.com_gain) for side in SIDES}
         self._leg_index = {side: [JOINT_INDEX[n] for n in LEG_JOINTS[side]] for side in SIDES}
-        self._kernel_setup = kernel_setup(self._fk_model, self._geo, self._com_gain)
+        self._kernel_setup = kernel_setup(self._fk_model, self._geo, self._com_gain,
+                                          self._upper_list)
         self._q: dict[str, tuple[float, ...]] = {}
         self._fk: tuple = ()
         self._view: tuple | None = None
@@ -346,11 +347,12 @@ class LegIK:
                 setup[support], self._fk, com, swing_sole, torso_rp, self._geo.foot_height,
                 cfg.max_target_distance, cfg.yaw_gain, cfg.cycle_iterations)
             if out is not None:
-                q_support, q_swing, self._fk, view, errors, reached = out
+                q_support, q_swing, self._fk, view, errors, reached, joints = out
                 self._q = ({"left": q_support, "right": q_swing} if support == "left"
                            else {"left": q_swing, "right": q_support})  # fmt: skip
                 self._view = (support, view)
-                return make_result(self._q_vector(), _OK, (),
+                # joints: _q_vector's packed doubles, the kernel's
+                return make_result(_frombuffer(joints), _OK, (),
                                    support, *errors, max(1, cfg.cycle_iterations), "",
                                    reached)  # fmt: skip
         tgt = cycle_targets(support, com, swing_sole, torso_rp, self._geo.foot_height,

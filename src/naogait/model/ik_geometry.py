@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 from array import array
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -492,15 +492,17 @@ def support_leg_pose(geo: LegGeometry, support: str, q: tuple[float, ...]) -> tu
     return torso, (d[0], d[1], d[2] + geo.foot_height)
 
 
-def kernel_setup(fk: FastLegKinematics, geo: LegGeometry,
-                 com_gain: Mapping[str, float]) -> dict[str, bytes] | None:
+def kernel_setup(fk: FastLegKinematics, geo: LegGeometry, com_gain: Mapping[str, float],
+                 joints: Sequence[float]) -> dict[str, bytes] | None:
     """The constants ``naogait._kernels.ik_step`` reads, or ``None`` without it.
 
     For :class:`naogait.model.ik.LegIK`: per support side, one ``bytes`` of doubles in the
     kernel's ``IterationSetup`` order (solve constants, hip in torso, com gain, 1.0 if the
     side is left else 0.0, the left and the right chain's parameters, upper-body mass moment,
-    1 / total mass), packed once so that the cycle reads them in one copy. ``None`` too when
-    a leg does not take the NAO chain (the kernel computes only that one).
+    1 / total mass, and ``joints``: the 26 angles in NAOqi order whose upper-body ones the
+    kernel keeps and whose legs it fills in), packed once so that the cycle reads them in one
+    copy. ``None`` too when a leg does not take the NAO chain (the kernel computes only that
+    one).
     """
     if _kernels is None or any(fk._chains[side][0] is not _kernels.nao_leg_chain
                                for side in SIDES):  # fmt: skip
@@ -509,5 +511,5 @@ def kernel_setup(fk: FastLegKinematics, geo: LegGeometry,
               1.0 / fk.total_mass)  # fmt: skip
     return {side: array("d", (*_side_constants(geo, side).kernel_constants,
                               *geo.hip_in_torso[side], com_gain[side],
-                              1.0 if side == "left" else 0.0, *chains)).tobytes()
+                              1.0 if side == "left" else 0.0, *chains, *joints)).tobytes()
             for side in SIDES}  # fmt: skip

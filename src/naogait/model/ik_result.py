@@ -192,7 +192,7 @@ class IKResult:
         return self.status is IKStatus.OK
 
 
-_new_object = object.__new__
+_new_object, _set_attribute = object.__new__, object.__setattr__
 #: The per-cycle status, read once (an enum member's lookup costs ~0.4 us in Python 3.11).
 _OK = IKStatus.OK
 
@@ -205,17 +205,19 @@ def make_result(q_vector: np.ndarray, status: IKStatus, limited_joints: tuple[st
     """An :class:`IKResult`, as ``IKResult(...)`` builds it, for the per-cycle path.
 
     The frozen dataclass' ``__init__`` sets each of the 14 fields through
-    ``object.__setattr__``; this fills the instance dictionary in one update (the same
-    object: equality, hash, repr and immutability are the dataclass'). The arguments are
-    trusted (the solver builds them).
+    ``object.__setattr__``; this gives the instance its dictionary, built as one literal (the
+    same object: equality, hash, repr and immutability are the dataclass'). The arguments
+    are trusted (the solver builds them).
     """
     result = _new_object(IKResult)
-    result.__dict__.update(
-        q_vector=q_vector, status=status, limited_joints=limited_joints, support=support,
-        torso_yaw=torso_yaw, com_error=com_error, swing_position_error=swing_position_error,
-        swing_orientation_error=swing_orientation_error, swing_yaw_error=swing_yaw_error,
-        torso_roll_error=torso_roll_error, torso_pitch_error=torso_pitch_error,
-        iterations=iterations, detail=detail, reached=reached)  # fmt: skip
+    _set_attribute(result, "__dict__", {
+        "q_vector": q_vector, "status": status, "limited_joints": limited_joints,
+        "support": support, "torso_yaw": torso_yaw, "com_error": com_error,
+        "swing_position_error": swing_position_error,
+        "swing_orientation_error": swing_orientation_error,
+        "swing_yaw_error": swing_yaw_error, "torso_roll_error": torso_roll_error,
+        "torso_pitch_error": torso_pitch_error, "iterations": iterations, "detail": detail,
+        "reached": reached})  # fmt: skip
     return result
 
 
