@@ -45,14 +45,17 @@
  *                    ._swing_tilt (the swing leg's chain, then the sole's roll and pitch);
  *   carry_over_tilt  that of naogait.balance.attitude.AttitudeEstimator._carry_over (the
  *                    tilt re-expressed in the new support sole at an exchange);
- *   relative_sole    that of naogait.walk.odometry._relative (the encoders' step).
+ *   relative_sole    that of naogait.walk.odometry._relative (the encoders' step);
+ *   mpc_advance      naogait.walk.com_mpc.CoMMpc.advance (thesis 4.11, 4.5).
  *
- * The last three replace numpy's 3x3 and 4x4 matrix products. numpy hands those to its BLAS,
- * and OpenBLAS's dgemm kernels on x86-64 with FMA round each entry as fused multiply-adds
- * accumulated from +0.0 in the order of the sum; these kernels call fma() in that order
- * (blas_entry), so they give numpy's floats there. Where a BLAS rounds otherwise (a CPU
- * without FMA, another BLAS), numpy's products themselves differ in the last bit, and the
- * kernels keep the fused rounding. tests/test_fused_kernels.py checks them against exact
+ * The last four replace numpy's products: 3x3 and 4x4 matrices and the MPC's dot product.
+ * numpy hands those to its BLAS. On x86-64 with FMA, OpenBLAS's dgemm kernels round each
+ * entry as fused multiply-adds accumulated from +0.0 in the order of the sum, and its ddot
+ * accumulates blocks of 16 in 16 lanes of fused multiply-adds summed pairwise; these kernels
+ * call fma() in those orders (blas_entry, blas_dot), so they give numpy's floats there.
+ * Where a BLAS rounds otherwise (a CPU without FMA, another BLAS), numpy's products
+ * themselves differ in the last bit, and the kernels keep the fused rounding.
+ * tests/test_fused_kernels.py and tests/walk/test_mpc_kernel.py check them against exact
  * rational arithmetic rounded once per term, and against numpy where numpy rounds so.
  *
  * Bit-identity rests on three facts: the build turns off floating-point contraction
@@ -106,6 +109,7 @@ static PyMethodDef kernel_methods[] = {
     {"nearest_feasible", (PyCFunction)(void (*)(void))nearest_feasible, METH_FASTCALL,
      nearest_feasible_doc},
     {"landing", (PyCFunction)(void (*)(void))landing, METH_FASTCALL, landing_doc},
+    {"mpc_advance", (PyCFunction)(void (*)(void))mpc_advance, METH_FASTCALL, mpc_advance_doc},
     {"swing_sole_tilt", (PyCFunction)(void (*)(void))swing_sole_tilt, METH_FASTCALL,
      swing_sole_tilt_doc},
     {"carry_over_tilt", (PyCFunction)(void (*)(void))carry_over_tilt, METH_FASTCALL,

@@ -16,7 +16,8 @@ transcriptions of pure-Python float code. In the engine:
 - the command policy's quick check (:class:`naogait.command_safety.CommandSafety`);
 - the small matrix products of the swing sole's tilt
   (:class:`naogait.engine.stages.joints.SwingLevellingStage`), the attitude's carry-over at a
-  support exchange and the encoder odometry's step (:mod:`naogait.walk.odometry`).
+  support exchange and the encoder odometry's step (:mod:`naogait.walk.odometry`), and the
+  CoM MPC's cycle with its dot product (:meth:`naogait.walk.com_mpc.CoMMpc.advance`).
 
 In the simulator, the foot contacts and the usual case of the sensor path's readings
 (:mod:`naogait.sim.sensors`, :mod:`naogait.sim.sensor_path`). The
@@ -25,9 +26,10 @@ Python functions stay the reference and the fallback:
 at install time) or when the environment sets ``NAOGAIT_PURE_PYTHON`` to anything but ``""`` or
 ``"0"`` (read once, at import), and every caller then runs its Python function. Both paths give
 the same numbers bit for bit (tested), so the choice changes only the speed. The matrix
-products are the one qualification: their Python paths are numpy's, whose rounding is its
-BLAS's; the kernels round as OpenBLAS does on x86-64 with FMA (each entry fused multiply-adds
-from zero), which is numpy's rounding there and within an ulp of it elsewhere.
+products and the MPC's dot product are the one qualification: their Python paths are numpy's,
+whose rounding is its BLAS's; the kernels round as OpenBLAS does on x86-64 with FMA (each
+entry fused multiply-adds from zero; the dot in 16 fused lanes), which is numpy's rounding
+there and within a few ulps of it elsewhere.
 """
 
 from __future__ import annotations

@@ -248,3 +248,114 @@ relative_sole(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     const double a10 = blas_entry4(row1, col0), a13 = blas_entry4(row1, col3);
     return Py_BuildValue("(ddd)", a03, a13, py_atan2(a10, a00));
 }
+
+/* ------------------------------------------------------------------ mpc_advance */
+
+/* x . y of n doubles as numpy's a.dot(b) rounds it on x86-64 with FMA: OpenBLAS's ddot
+ * (its Haswell kernel, the one the Zen and later targets take) accumulates each complete
+ * block of 16 in 16 lanes, lane l of register k holding the fused multiply-adds of entries
+ * 16 j + 4 k + l from +0.0; it adds each register's upper half to its lower, registers 0 and
+ * 1 and registers 2 and 3, those two, then the two lanes, and adds the rest entry by entry
+ * (multiply, then add: the C loop is not contracted). numpy adds the result to +0.0. */
+static double
+blas_dot(const double *x, const double *y, Py_ssize_t n)
+{
+    const Py_ssize_t blocked = n & ~(Py_ssize_t)15;
+    double dot = 0.0;
+    if (blocked) {
+        double lane[4][4] = {{0.0}};
+        for (Py_ssize_t j = 0; j < blocked; j += 16) {
+            for (int k = 0; k < 4; k++) {
+                for (int l = 0; l < 4; l++) {
+                    const Py_ssize_t i = j + 4 * k + l;
+                    lane[k][l] = fma(x[i], y[i], lane[k][l]);
+                }
+            }
+        }
+        double half[4][2];
+        for (int k = 0; k < 4; k++) {
+            half[k][0] = lane[k][0] + lane[k][2];
+            half[k][1] = lane[k][1] + lane[k][3];
+        }
+        const double low0 = half[0][0] + half[1][0], low1 = half[0][1] + half[1][1];
+        const double high0 = half[2][0] + half[3][0], high1 = half[2][1] + half[3][1];
+        dot = (low0 + high0) + (low1 + high1);
+    }
+    for (Py_ssize_t i = blocked; i < n; i++) {
+        dot += y[i] * x[i];
+    }
+    return 0.0 + dot;
+}
+
+/* A C-contiguous 1-D float64 buffer of obj into view: 0 on success, -1 (no exception set,
+ * view released) for anything else. */
+static int
+contiguous_doubles(PyObject *obj, Py_buffer *view)
+{
+    if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+        PyErr_Clear();
+        return -1;
+    }
+    if (view->ndim != 1 || view->itemsize != 8 || view->format == NULL
+        || strcmp(view->format, "d") != 0) {
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}
+
+PyDoc_STRVAR(mpc_advance_doc,
+"mpc_advance(constants, gain_ref, zmp_ref, c, v, a)\n--\n\n"
+"naogait.walk.com_mpc.CoMMpc.advance's arithmetic, compiled (thesis 4.11, 4.5):\n"
+"u = K . Z_ref - (K Px) x, x' = A x + B u. constants: bytes of the doubles (K Px, T,\n"
+"T^2 / 2, B), eight; gain_ref and zmp_ref C-contiguous float64 vectors of one length.\n"
+"Returns (c', v', a', u), or None for buffers of another kind or a non-finite input or\n"
+"jerk (the Python method then runs). K . Z_ref is rounded as numpy's dot rounds it with\n"
+"OpenBLAS on x86-64 with FMA (blas_dot).");
+
+static PyObject *
+mpc_advance(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "mpc_advance takes six arguments");
+        return NULL;
+    }
+    if (!PyBytes_CheckExact(args[0]) || PyBytes_GET_SIZE(args[0]) != 8 * sizeof(double)) {
+        PyErr_SetString(PyExc_TypeError, "the constants must be bytes of 8 doubles");
+        return NULL;
+    }
+    double k[8];
+    memcpy(k, PyBytes_AS_STRING(args[0]), sizeof k);
+    int failed = 0;
+    const double c = arg_float(args[3], &failed), v = arg_float(args[4], &failed),
+                 a = arg_float(args[5], &failed);
+    if (failed) {
+        return NULL;
+    }
+    Py_buffer gain, ref;
+    if (contiguous_doubles(args[1], &gain) < 0) {
+        Py_RETURN_NONE;
+    }
+    if (contiguous_doubles(args[2], &ref) < 0) {
+        PyBuffer_Release(&gain);
+        Py_RETURN_NONE;
+    }
+    const Py_ssize_t n = gain.shape[0];
+    double dot = NAN;
+    if (ref.shape[0] == n) {
+        dot = blas_dot((const double *)gain.buf, (const double *)ref.buf, n);
+    }
+    PyBuffer_Release(&gain);
+    PyBuffer_Release(&ref);
+    DECLINE_UNLESS_FINITE(dot);
+    DECLINE_UNLESS_FINITE(c);
+    DECLINE_UNLESS_FINITE(v);
+    DECLINE_UNLESS_FINITE(a);
+    const double u = dot - (k[0] * c + k[1] * v + k[2] * a);
+    DECLINE_UNLESS_FINITE(u);
+    const double t = k[3], half_t2 = k[4];
+    const double out[4] = {c + t * v + half_t2 * a + k[5] * u, v + t * a + k[6] * u,
+                           a + k[7] * u, u};
+    return float_tuple(out, 4);
+}

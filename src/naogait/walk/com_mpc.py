@@ -36,6 +36,7 @@ import scipy.linalg
 
 from naogait.errors import InvalidInput
 from naogait.model.postures import WALKING_COM_HEIGHT
+from naogait.native import kernels as _kernels
 from naogait.physics import GRAVITY
 
 
@@ -125,6 +126,9 @@ class CoMMpc:
         self._a_terms = (t, 0.5 * t * t)
         gain_state = gain_ref @ px
         self._gain_state = (float(gain_state[0]), float(gain_state[1]), float(gain_state[2]))
+        # naogait._kernels.mpc_advance's constants: K Px, T, T^2/2, B
+        self._kernel_constants = np.array([*self._gain_state, *self._a_terms,
+                                           *self._b_tuple]).tobytes()  # fmt: skip
         self._state: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._jerk = 0.0
 
@@ -224,7 +228,17 @@ class CoMMpc:
             v: Its velocity [m/s].
             a: Its acceleration [m/s^2].
             zmp_ref: ZMP reference for cycles k+1..k+N [m], (N,) float array.
+
+        With the compiled kernels (:mod:`naogait.native`) a finite cycle on a contiguous
+        float64 reference is ``naogait._kernels.mpc_advance``, the same arithmetic with
+        ``K . Z_ref`` rounded as numpy's BLAS rounds it with FMA.
         """
+        if _kernels is not None:
+            out = _kernels.mpc_advance(self._kernel_constants, self._gain_ref, zmp_ref, c, v, a)
+            if out is not None:
+                c, v, a, self._jerk = out
+                self._state = nxt = (c, v, a)
+                return nxt
         g0, g1, g2 = self._gain_state
         u = float(self._gain_dot(zmp_ref)) - (g0 * c + g1 * v + g2 * a)
         t, half_t2 = self._a_terms
