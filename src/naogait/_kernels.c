@@ -41,12 +41,16 @@
  *                    (thesis 4.4, 3.8-3.10);
  *   clip_joints      naogait.engine.stages.joints._clipped, the command within the limits;
  *   offsets_into     the ankle offsets of naogait.balance.swing_levelling.SwingLevelling.step;
+ *   tilt_frame       naogait.balance.attitude_filters.tilt_frame (the estimate's trig and
+ *                    the vertical in the torso frame);
+ *   finite_square_sum  whether q . q is finite (the IK stage's last guard on its angles);
  *   swing_sole_tilt  the arithmetic of naogait.engine.stages.joints.SwingLevellingStage
  *                    ._swing_tilt (the swing leg's chain, then the sole's roll and pitch);
  *   carry_over_tilt  that of naogait.balance.attitude.AttitudeEstimator._carry_over (the
  *                    tilt re-expressed in the new support sole at an exchange);
  *   relative_sole    that of naogait.walk.odometry._relative (the encoders' step);
- *   mpc_advance      naogait.walk.com_mpc.CoMMpc.advance (thesis 4.11, 4.5).
+ *   mpc_advance      naogait.walk.com_mpc.CoMMpc.advance (thesis 4.11, 4.5), and both axes
+ *                    at once (mpc_advance_pair, naogait.walk.com_mpc.advance_pair).
  *
  * The last four replace numpy's products: 3x3 and 4x4 matrices and the MPC's dot product.
  * numpy hands those to its BLAS. On x86-64 with FMA, OpenBLAS's dgemm kernels round each
@@ -110,6 +114,10 @@ static PyMethodDef kernel_methods[] = {
      nearest_feasible_doc},
     {"landing", (PyCFunction)(void (*)(void))landing, METH_FASTCALL, landing_doc},
     {"mpc_advance", (PyCFunction)(void (*)(void))mpc_advance, METH_FASTCALL, mpc_advance_doc},
+    {"mpc_advance_pair", (PyCFunction)(void (*)(void))mpc_advance_pair, METH_FASTCALL,
+     mpc_advance_pair_doc},
+    {"tilt_frame", (PyCFunction)(void (*)(void))tilt_frame, METH_FASTCALL, tilt_frame_doc},
+    {"finite_square_sum", (PyCFunction)finite_square_sum, METH_O, finite_square_sum_doc},
     {"swing_sole_tilt", (PyCFunction)(void (*)(void))swing_sole_tilt, METH_FASTCALL,
      swing_sole_tilt_doc},
     {"carry_over_tilt", (PyCFunction)(void (*)(void))carry_over_tilt, METH_FASTCALL,

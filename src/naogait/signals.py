@@ -146,9 +146,10 @@ class JointCommand:
         stiffness array kept read-only). Values are not checked either way: a backend's
         command policy (:mod:`naogait.command_safety`) holds a non-finite command.
         """
-        for arr in (positions, stiffness):
-            if arr.flags.writeable:  # the engine's are read-only already
-                arr.setflags(write=False)
+        if positions.flags.writeable:  # the engine's are read-only already
+            positions.setflags(write=False)
+        if stiffness.flags.writeable:
+            stiffness.setflags(write=False)
         command = object.__new__(cls)  # the dataclass's fields as __dict__, as __init__ sets them
         object.__setattr__(command, "__dict__", {"positions": positions, "stiffness": stiffness,
                                                  "state": state})  # fmt: skip

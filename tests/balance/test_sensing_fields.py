@@ -4,6 +4,7 @@
   ``predict``/``update`` and the Euler rate map, bit for bit;
 - :func:`vertical_in_torso` against the numpy product ``R_sole_torso^T R_tilt^T e_z``, and its
   components against :func:`torso_tilt` and :func:`vertical_rate`, bit for bit;
+- :func:`tilt_frame` (compiled) against :func:`tilt_trig` and :func:`vertical_in_torso`;
 - :func:`both_leg_angles` against :func:`leg_angles`;
 - the estimator's ``step_rows`` against ``step``, the supervisor's ``update_from_vertical``
   against ``update``;
@@ -23,6 +24,7 @@ from naogait.balance.attitude_filters import (
     MAX_EULER_PITCH,
     _PlaneFilter,
     filter_tilt,
+    tilt_frame,
     tilt_trig,
     vertical_in_torso,
 )
@@ -32,6 +34,7 @@ from naogait.balance.supervisor import BalanceSupervisor, LoopMode, torso_tilt
 from naogait.engine.stages.controllers import StepAdjustmentStage
 from naogait.model.joints import LEG_JOINT_INDEX, both_leg_angles, leg_angles
 from naogait.model.transforms import rot_x, rot_y, rot_z
+from naogait.native import kernels
 from naogait.signals import SensorFrame
 from naogait.walk.ground import GroundPose
 
@@ -94,6 +97,40 @@ def test_vertical_in_torso_is_the_numpy_product_and_feeds_tilt_and_rate() -> Non
         assert math.acos(max(-1.0, min(1.0, up[2]))) == torso_tilt(roll, pitch, rot)
         g0, g1, g2 = gyro.tolist()
         assert g0 * up[0] + g1 * up[1] + g2 * up[2] == vertical_rate(gyro, rot, roll, pitch)
+
+
+def _bits(values) -> tuple:
+    return tuple(np.float64(v).tobytes() for v in values)
+
+
+@pytest.mark.skipif(kernels is None, reason="the compiled kernels are not built")
+def test_tilt_frame_is_tilt_trig_and_vertical_in_torso() -> None:
+    rng = np.random.default_rng(14)
+    for k in range(3000):
+        rows = tuple(tuple(r) for r in _rotation(rng).tolist())
+        roll, pitch = rng.uniform(-3.3, 3.3, 2).tolist()
+        if k % 50 == 0:
+            roll, pitch = (0.0, -0.0) if k % 100 else (-0.0, 1e-300)
+        trig, up = tilt_frame(roll, pitch, rows)
+        ref_trig = tilt_trig(roll, pitch)
+        assert _bits(trig) == _bits(ref_trig)
+        assert _bits(up) == _bits(vertical_in_torso(rows, ref_trig))
+        assert kernels.tilt_frame(roll, pitch, rows) is not None
+    # declined (the Python functions answer): non-finite values, rows as lists or arrays
+    rows = tuple(tuple(r) for r in np.eye(3).tolist())
+    for args in ((math.nan, 0.1, rows), (0.1, math.inf, rows),
+                 (0.1, 0.2, (rows[0], rows[1], (0.0, math.nan, 1.0))),
+                 (0.1, 0.2, [list(r) for r in rows]), (0.1, 0.2, np.eye(3))):
+        assert kernels.tilt_frame(*args) is None
+        trig, up = tilt_frame(*args) if math.isfinite(args[1]) else (None, None)
+        if trig is not None:
+            ref_trig = tilt_trig(args[0], args[1])
+            assert _bits(trig) == _bits(ref_trig)
+            assert _bits(up) == _bits(vertical_in_torso(args[2], ref_trig))
+    with pytest.raises(ValueError):  # math.sin of an infinity, as the Python function raises
+        tilt_frame(0.1, math.inf, rows)
+    with pytest.raises(TypeError):
+        kernels.tilt_frame(0.1, "0.2", rows)
 
 
 def test_both_leg_angles_are_leg_angles() -> None:

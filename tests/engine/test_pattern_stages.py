@@ -85,7 +85,7 @@ class _FixedIK:
                         1, "", (0.0,) * 15)
 
 
-@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, 1e200])
 def test_ik_stage_holds_the_previous_angles_on_a_non_finite_angle(bad: float) -> None:
     stance = np.linspace(-0.5, 0.5, 26)
     q = np.full(26, 0.1)
@@ -103,6 +103,25 @@ def test_ik_stage_holds_the_previous_angles_on_a_non_finite_angle(bad: float) ->
     ik.q, ik.status = np.full(26, 0.2), IKStatus.HELD_PREVIOUS
     stage.update(record)
     assert record.ik_held and record.planned_positions is q
+
+
+def test_the_guards_compiled_check_is_numpys(monkeypatch) -> None:
+    """``_finite_angles``: the compiled sum of squares and numpy's ``q . q`` agree."""
+    from naogait.engine.stages import pattern
+
+    rng = np.random.default_rng(4)
+    vectors = [rng.normal(0.0, 1.0, 26) for _ in range(50)]
+    for value in (np.nan, np.inf, -np.inf, 1.4e154, 1e150, -0.0):
+        for index in (0, 13, 25):
+            q = rng.normal(0.0, 1.0, 26)
+            q[index] = value
+            vectors.append(q)
+    vectors += [np.full(26, 3e153), np.zeros(0), np.arange(26.0)[::2]]
+    compiled = [pattern._finite_angles(q) for q in vectors]
+    monkeypatch.setattr(pattern, "_kernels", None)
+    with np.errstate(over="ignore", invalid="ignore"):
+        assert compiled == [pattern._finite_angles(q) for q in vectors]
+    assert compiled.count(False) == 9 + 3 + 1  # NaN, inf, -inf, 1.4e154; all at 3e153
 
 
 def test_ik_stage_matches_leg_ik_with_array_targets() -> None:

@@ -146,3 +146,35 @@ def test_the_cycle_declines_what_the_python_method_handles(monkeypatch) -> None:
         kernels.mpc_advance(constants, gain, z, "0", 0.0, 0.0)
     with pytest.raises(TypeError):
         kernels.mpc_advance(constants, gain, z, 0.0, 0.0)
+
+
+def test_both_axes_at_once_are_each_axis_alone(monkeypatch) -> None:
+    """``advance_pair`` (one compiled call) against two :meth:`CoMMpc.advance` calls."""
+    rng = np.random.default_rng(12)
+    horizon = CoMMpc().horizon
+    pair_x, pair_y, alone_x, alone_y = CoMMpc(), CoMMpc(), CoMMpc(), CoMMpc()
+    window = np.repeat(rng.uniform(-0.1, 0.1, (2, 8)), -(-2 * horizon // 8), axis=1)
+    window.setflags(write=False)
+    for k in range(200):
+        rows = window[:, k % horizon:k % horizon + horizon]  # a view, as the engine's
+        x = tuple(rng.normal(0.0, [0.05, 0.2, 1.0]).tolist())
+        y = tuple(rng.normal(0.0, [0.05, 0.2, 1.0]).tolist())
+        sx, sy = com_mpc.advance_pair(pair_x, pair_y, x, y, rows)
+        assert (sx, sy) == (alone_x.advance(*x, rows[0]), alone_y.advance(*y, rows[1]))
+        assert (pair_x.jerk, pair_y.jerk) == (alone_x.jerk, alone_y.jerk)
+        assert (pair_x.state_values, pair_y.state_values) == (sx, sy)
+    # declined: a NaN in either row, rows of another kind; the method answers for both
+    rows = np.array(window[:, :horizon])
+    constants, gain = pair_x._kernel_constants, pair_x._gain_ref
+    for bad in (np.where(np.arange(horizon) == 5, np.nan, rows), rows[:, ::-1],
+                rows.astype(np.float32), rows[:, :-1], rows[:1]):
+        assert kernels.mpc_advance_pair(constants, gain, constants, gain, bad,
+                                        (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)) is None
+    bad = rows.copy()
+    bad[1, 3] = np.nan
+    with np.errstate(invalid="ignore"):
+        sx, sy = com_mpc.advance_pair(pair_x, pair_y, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), bad)
+    assert sx == alone_x.advance(0.0, 0.0, 0.0, bad[0])
+    assert np.isnan(sy[0])
+    with pytest.raises(TypeError):
+        kernels.mpc_advance_pair(constants, gain, constants, gain, rows, (0.0, 0.0), (0.0,) * 3)

@@ -304,6 +304,41 @@ contiguous_doubles(PyObject *obj, Py_buffer *view)
     return 0;
 }
 
+/* One axis of CoMMpc.advance: k its eight constants (K Px, T, T^2 / 2, B), gain and ref n
+ * doubles each, (c, v, a) its state; out (c', v', a', u). 1, or 0 where an input or the jerk
+ * is not finite (the caller declines). */
+static int
+mpc_axis(const double *k, const double *gain, const double *ref, Py_ssize_t n, double c,
+         double v, double a, double *out)
+{
+    const double dot = blas_dot(gain, ref, n);
+    if (!(isfinite(dot) && isfinite(c) && isfinite(v) && isfinite(a))) {
+        return 0;
+    }
+    const double u = dot - (k[0] * c + k[1] * v + k[2] * a);
+    if (!isfinite(u)) {
+        return 0;
+    }
+    const double t = k[3], half_t2 = k[4];
+    out[0] = c + t * v + half_t2 * a + k[5] * u;
+    out[1] = v + t * a + k[6] * u;
+    out[2] = a + k[7] * u;
+    out[3] = u;
+    return 1;
+}
+
+/* The eight constants of an axis from a bytes object; 0 on success. */
+static int
+read_mpc_constants(PyObject *obj, double *k)
+{
+    if (!PyBytes_CheckExact(obj) || PyBytes_GET_SIZE(obj) != 8 * sizeof(double)) {
+        PyErr_SetString(PyExc_TypeError, "the constants must be bytes of 8 doubles");
+        return -1;
+    }
+    memcpy(k, PyBytes_AS_STRING(obj), 8 * sizeof(double));
+    return 0;
+}
+
 PyDoc_STRVAR(mpc_advance_doc,
 "mpc_advance(constants, gain_ref, zmp_ref, c, v, a)\n--\n\n"
 "naogait.walk.com_mpc.CoMMpc.advance's arithmetic, compiled (thesis 4.11, 4.5):\n"
@@ -321,12 +356,10 @@ mpc_advance(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
         PyErr_SetString(PyExc_TypeError, "mpc_advance takes six arguments");
         return NULL;
     }
-    if (!PyBytes_CheckExact(args[0]) || PyBytes_GET_SIZE(args[0]) != 8 * sizeof(double)) {
-        PyErr_SetString(PyExc_TypeError, "the constants must be bytes of 8 doubles");
+    double k[8];
+    if (read_mpc_constants(args[0], k) < 0) {
         return NULL;
     }
-    double k[8];
-    memcpy(k, PyBytes_AS_STRING(args[0]), sizeof k);
     int failed = 0;
     const double c = arg_float(args[3], &failed), v = arg_float(args[4], &failed),
                  a = arg_float(args[5], &failed);
@@ -341,21 +374,68 @@ mpc_advance(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
         PyBuffer_Release(&gain);
         Py_RETURN_NONE;
     }
-    const Py_ssize_t n = gain.shape[0];
-    double dot = NAN;
-    if (ref.shape[0] == n) {
-        dot = blas_dot((const double *)gain.buf, (const double *)ref.buf, n);
-    }
+    double out[4];
+    const int done = ref.shape[0] == gain.shape[0]
+                     && mpc_axis(k, gain.buf, ref.buf, gain.shape[0], c, v, a, out);
     PyBuffer_Release(&gain);
     PyBuffer_Release(&ref);
-    DECLINE_UNLESS_FINITE(dot);
-    DECLINE_UNLESS_FINITE(c);
-    DECLINE_UNLESS_FINITE(v);
-    DECLINE_UNLESS_FINITE(a);
-    const double u = dot - (k[0] * c + k[1] * v + k[2] * a);
-    DECLINE_UNLESS_FINITE(u);
-    const double t = k[3], half_t2 = k[4];
-    const double out[4] = {c + t * v + half_t2 * a + k[5] * u, v + t * a + k[6] * u,
-                           a + k[7] * u, u};
+    if (!done) {
+        Py_RETURN_NONE;
+    }
     return float_tuple(out, 4);
+}
+
+PyDoc_STRVAR(mpc_advance_pair_doc,
+"mpc_advance_pair(constants_x, gain_x, constants_y, gain_y, zmp_rows, x, y)\n--\n\n"
+"naogait.walk.com_mpc.advance_pair, compiled: mpc_advance for the x axis on the first row\n"
+"of zmp_rows and for the y axis on the second. zmp_rows: a float64 array (2, n) whose rows\n"
+"are contiguous; x and y: the axes' states, tuples of three floats. Returns ((c', v', a')\n"
+"of x, the same of y, u_x, u_y), or None where mpc_advance would decline for either axis\n"
+"(the Python function then runs both).");
+
+static PyObject *
+mpc_advance_pair(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "mpc_advance_pair takes seven arguments");
+        return NULL;
+    }
+    double kx[8], ky[8], sx[3], sy[3];
+    if (read_mpc_constants(args[0], kx) < 0 || read_mpc_constants(args[2], ky) < 0
+        || read_floats(args[5], sx, 3, "x") < 0 || read_floats(args[6], sy, 3, "y") < 0) {
+        return NULL;
+    }
+    Py_buffer gx, gy, rows;
+    if (contiguous_doubles(args[1], &gx) < 0) {
+        Py_RETURN_NONE;
+    }
+    if (contiguous_doubles(args[3], &gy) < 0) {
+        PyBuffer_Release(&gx);
+        Py_RETURN_NONE;
+    }
+    int done = 0;
+    double ox[4], oy[4];
+    if (PyObject_GetBuffer(args[4], &rows, PyBUF_STRIDES | PyBUF_FORMAT) < 0) {
+        PyErr_Clear();
+    } else {
+        const Py_ssize_t n = gx.shape[0];
+        if (rows.ndim == 2 && rows.shape[0] == 2 && rows.shape[1] == n && gy.shape[0] == n
+            && rows.itemsize == 8 && rows.format != NULL && strcmp(rows.format, "d") == 0
+            && (rows.strides[1] == 8 || n <= 1)) {
+            const char *base = rows.buf;
+            done = mpc_axis(kx, gx.buf, (const double *)base, n, sx[0], sx[1], sx[2], ox)
+                   && mpc_axis(ky, gy.buf, (const double *)(base + rows.strides[0]), n,
+                               sy[0], sy[1], sy[2], oy);
+        }
+        PyBuffer_Release(&rows);
+    }
+    PyBuffer_Release(&gx);
+    PyBuffer_Release(&gy);
+    if (!done) {
+        Py_RETURN_NONE;
+    }
+    PyObject *items[4] = {float_tuple(ox, 3), float_tuple(oy, 3), PyFloat_FromDouble(ox[3]),
+                          PyFloat_FromDouble(oy[3])};
+    return steal_tuple(items, 4);
 }

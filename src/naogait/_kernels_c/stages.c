@@ -258,3 +258,80 @@ torso_in_support(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
                           nested_tuple(rows, ROW_SIZES, 3)};
     return steal_tuple(items, 3);
 }
+
+/* ------------------------------------------------------------------ tilt_frame */
+
+PyDoc_STRVAR(tilt_frame_doc,
+"tilt_frame(roll, pitch, rows)\n--\n\n"
+"naogait.balance.attitude_filters.tilt_frame, compiled: (cos roll, sin roll, cos pitch,\n"
+"sin pitch) of the estimated sole tilt and the world vertical in the torso frame,\n"
+"R_sole_torso^T (-sin pitch, cos pitch sin roll, cos pitch cos roll), rows being\n"
+"R_sole_torso's three rows. Returns (trig, vertical), or None for a non-finite input or\n"
+"rows of another shape (the Python function then runs).");
+
+static PyObject *
+tilt_frame(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "tilt_frame takes three arguments");
+        return NULL;
+    }
+    int failed = 0;
+    const double roll = arg_float(args[0], &failed), pitch = arg_float(args[1], &failed);
+    if (failed) {
+        return NULL;
+    }
+    double r[9];
+    const int shape = read_rows(args[2], r);
+    if (shape < 0) {
+        return NULL;
+    }
+    if (shape > 0) {
+        Py_RETURN_NONE;
+    }
+    DECLINE_UNLESS_FINITE(roll);
+    DECLINE_UNLESS_FINITE(pitch);
+    for (int i = 0; i < 9; i++) {
+        DECLINE_UNLESS_FINITE(r[i]);
+    }
+    const double trig[4] = {cos(roll), sin(roll), cos(pitch), sin(pitch)};
+    const double cr = trig[0], sr = trig[1], cp = trig[2], sp = trig[3];
+    const double u0 = -sp, u1 = cp * sr, u2 = cp * cr;
+    const double vertical[3] = {r[0] * u0 + r[3] * u1 + r[6] * u2,
+                                r[1] * u0 + r[4] * u1 + r[7] * u2,
+                                r[2] * u0 + r[5] * u1 + r[8] * u2};
+    PyObject *items[2] = {float_tuple(trig, 4), float_tuple(vertical, 3)};
+    return steal_tuple(items, 2);
+}
+
+/* ------------------------------------------------------------------ finite_square_sum */
+
+PyDoc_STRVAR(finite_square_sum_doc,
+"finite_square_sum(vector)\n--\n\n"
+"Whether the sum of the squares of a 1-D float64 buffer's entries, added in order, is\n"
+"finite (True or False): every entry finite and none too large to square.\n"
+"None for a buffer of another kind (the caller then asks numpy).");
+
+static PyObject *
+finite_square_sum(PyObject *module, PyObject *arg)
+{
+    (void)module;
+    Py_buffer view;
+    if (PyObject_GetBuffer(arg, &view, PyBUF_STRIDES | PyBUF_FORMAT) < 0) {
+        PyErr_Clear();
+        Py_RETURN_NONE;
+    }
+    if (view.ndim != 1 || view.itemsize != 8 || view.format == NULL
+        || strcmp(view.format, "d") != 0) {
+        PyBuffer_Release(&view);
+        Py_RETURN_NONE;
+    }
+    double sum = 0.0;
+    for (Py_ssize_t i = 0; i < view.shape[0]; i++) {
+        const double v = *(const double *)((const char *)view.buf + i * view.strides[0]);
+        sum += v * v;
+    }
+    PyBuffer_Release(&view);
+    return PyBool_FromLong(isfinite(sum));
+}

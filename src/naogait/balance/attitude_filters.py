@@ -5,7 +5,8 @@
 - :func:`filter_tilt`: one cycle of both planes' filters: predict, the ZYX Euler rate map
   at the predicted angles, the updates;
 - :func:`tilt_trig` and :func:`vertical_in_torso`: the estimate's cosines and sines and the
-  world vertical in the torso frame, which several stages of the cycle read.
+  world vertical in the torso frame, which several stages of the cycle read; both at once,
+  :func:`tilt_frame`.
 
 The equations are those of :mod:`naogait.balance.attitude`.
 """
@@ -15,7 +16,9 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-__all__ = ["filter_tilt", "tilt_trig", "vertical_in_torso"]
+from naogait.native import kernels as _kernels
+
+__all__ = ["filter_tilt", "tilt_frame", "tilt_trig", "vertical_in_torso"]
 
 #: Pitch clip in the ZYX rate map [rad]: keeps tan(pitch) finite near gimbal lock (only a
 #: robot lying on the ground gets there; it is a numerical guard, not a tunable).
@@ -113,3 +116,18 @@ def vertical_in_torso(torso_rows: Sequence[Sequence[float]],
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = torso_rows
     return (r00 * u0 + r10 * u1 + r20 * u2, r01 * u0 + r11 * u1 + r21 * u2,
             r02 * u0 + r12 * u1 + r22 * u2)  # fmt: skip
+
+
+def tilt_frame(roll: float, pitch: float, torso_rows: Sequence[Sequence[float]]) -> tuple[
+        tuple[float, float, float, float], tuple[float, float, float]]:
+    """:func:`tilt_trig` of a sole tilt and :func:`vertical_in_torso` from it: ``(trig, u)``.
+
+    With the compiled kernels (:mod:`naogait.native`) finite floats and rows given as three
+    tuples are ``naogait._kernels.tilt_frame``, the same floats.
+    """
+    if _kernels is not None:
+        out = _kernels.tilt_frame(roll, pitch, torso_rows)
+        if out is not None:
+            return out
+    trig = tilt_trig(roll, pitch)
+    return trig, vertical_in_torso(torso_rows, trig)

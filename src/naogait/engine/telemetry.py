@@ -50,8 +50,10 @@ _VECTOR_FIELDS: dict[str, slice] = {
 }  # fmt: skip
 #: Where :meth:`WalkTelemetry.references` reads the CoM and ZMP references.
 _COM, _ZMP_REF = _VECTOR_FIELDS["com"], _VECTOR_FIELDS["zmp_ref"]
-#: ``mode`` and ``closed_loop`` of a record by loop mode.
-_MODES: dict[LoopMode, tuple[str, bool]] = {mode: (mode.value, mode.closed) for mode in LoopMode}
+#: ``mode`` and ``closed_loop`` of a record by the loop mode's value (a string: an enum
+#: member's own hash is a Python call, 0.5 us a cycle).
+_MODES: dict[str, tuple[str, bool]] = {mode.value: (mode.value, mode.closed)
+                                       for mode in LoopMode}  # fmt: skip
 
 #: The fields of a record without sensing that keep their defaults (shared, read-only).
 _OPEN_LOOP_DEFAULTS: dict[str, Any] = {
@@ -320,7 +322,7 @@ class TelemetryStage(Stage):
         else:
             decision = adjust.decision
             offset, error, shortfall = decision.offset, decision.capture_error, decision.shortfall
-        mode_value, closed_loop = _MODES[mode]
+        mode_value, closed_loop = _MODES[mode._value_]
         swing = record.swing_in_support  # kept as it is if read-only, else copied
         values = {
             "time": tick * self._period, "tick": tick, "state": record.walk_state,

@@ -250,6 +250,28 @@ class CoMMpc:
         return nxt
 
 
+def advance_pair(mpc_x: CoMMpc, mpc_y: CoMMpc, x: tuple[float, float, float],
+                 y: tuple[float, float, float],
+                 zmp_rows: np.ndarray) -> tuple[tuple[float, float, float],
+                                                tuple[float, float, float]]:
+    """:meth:`CoMMpc.advance` of both horizontal axes; their next states.
+
+    ``mpc_x`` advances from the state ``x`` on the first row of ``zmp_rows`` (2, N), ``mpc_y``
+    from ``y`` on the second. The engine's per-cycle call (the LIPM's axes are independent,
+    thesis 4.5). With the compiled kernels both axes are one
+    ``naogait._kernels.mpc_advance_pair``, the same floats.
+    """
+    if _kernels is not None:
+        out = _kernels.mpc_advance_pair(mpc_x._kernel_constants, mpc_x._gain_ref,
+                                        mpc_y._kernel_constants, mpc_y._gain_ref, zmp_rows,
+                                        x, y)  # fmt: skip
+        if out is not None:
+            sx, sy, mpc_x._jerk, mpc_y._jerk = out
+            mpc_x._state, mpc_y._state = sx, sy
+            return sx, sy
+    return mpc_x.advance(*x, zmp_rows[0]), mpc_y.advance(*y, zmp_rows[1])
+
+
 def _values(state: np.ndarray) -> tuple[float, float, float]:
     x, v, a = state.tolist()
     return x, v, a

@@ -29,7 +29,8 @@ import numpy as np
 from naogait.engine.stage import Stage
 from naogait.model.ik import IKStatus, LegIK
 from naogait.model.joints import other_side
-from naogait.walk.com_mpc import CoMMpc
+from naogait.native import kernels as _kernels
+from naogait.walk.com_mpc import CoMMpc, advance_pair
 from naogait.walk.command import WalkCommand
 from naogait.walk.footsteps import FootstepPlanner
 from naogait.walk.ground import GroundPose
@@ -343,16 +344,27 @@ class ComMpcStage(Stage):
 
     def update(self, record: Any) -> None:
         """State at ``tick`` from the (shifted) state at ``tick - 1``."""
-        mpc_x, mpc_y = self._mpc
-        ref = record.zmp_reference
         start_x, start_y = record.com_state_corrected
         # floats, also when the angular-momentum controller hands (3,) arrays
-        cx, vx, ax = start_x.tolist() if type(start_x) is np.ndarray else start_x
-        cy, vy, ay = start_y.tolist() if type(start_y) is np.ndarray else start_y
-        sx = mpc_x.advance(cx, vx, ax, ref[0])
-        sy = mpc_y.advance(cy, vy, ay, ref[1])
+        x = tuple(start_x.tolist()) if type(start_x) is np.ndarray else tuple(start_x)
+        y = tuple(start_y.tolist()) if type(start_y) is np.ndarray else tuple(start_y)
+        sx, sy = advance_pair(*self._mpc, x, y, record.zmp_reference)
         record.com_state = (sx, sy)
         record.com_in_support = record.support_pose.local_point(sx[0], sy[0])
+
+
+def _finite_angles(q: np.ndarray) -> bool:
+    """Whether ``q . q`` is finite.
+
+    It is finite only if every angle is (NaN and inf propagate; a finite angle too large to
+    square is no angle either): one numpy call instead of two, or one compiled call
+    (``naogait._kernels.finite_square_sum``) for a float64 vector.
+    """
+    if _kernels is not None:
+        finite = _kernels.finite_square_sum(q)
+        if finite is not None:
+            return finite
+    return math.isfinite(q.dot(q))
 
 
 class IKStage(Stage):
@@ -394,9 +406,7 @@ class IKStage(Stage):
         result = self.ik.step(record.support_side, (com_x, com_y, self._height),
                               record.swing_in_support, self._torso)  # fmt: skip
         q = result.q_vector
-        # q . q is finite only if every angle is (NaN and inf propagate; a finite angle
-        # too large to square is no angle either): one numpy call instead of two.
-        held = result.status is self._HELD or not math.isfinite(q.dot(q))
+        held = result.status is self._HELD or not _finite_angles(q)
         if not held:
             self._positions = q
         record.ik_result = result

@@ -28,7 +28,7 @@ import math
 from typing import Any
 
 from naogait.balance.attitude import AttitudeEstimator
-from naogait.balance.attitude_filters import tilt_trig, vertical_in_torso
+from naogait.balance.attitude_filters import tilt_frame
 from naogait.balance.supervisor import BalanceSupervisor, LoopMode
 from naogait.engine.stage import Stage
 from naogait.model.joints import LEG_JOINT_INDEX, both_leg_angles
@@ -131,8 +131,8 @@ class AttitudeStage(Stage):
     ``attitude_trig``, ``(cos roll, sin roll, cos pitch, sin pitch)`` of its tilt
     (:func:`~naogait.balance.attitude_filters.tilt_trig`), and ``vertical_in_torso``, the
     world vertical in the torso frame
-    (:func:`~naogait.balance.attitude_filters.vertical_in_torso`); both ``None`` while not
-    sensing.
+    (:func:`~naogait.balance.attitude_filters.vertical_in_torso`), formed together by
+    :func:`~naogait.balance.attitude_filters.tilt_frame`; both ``None`` while not sensing.
     """
 
     name = "attitude"
@@ -160,8 +160,8 @@ class AttitudeStage(Stage):
             rows = record.torso_rows
             attitude = est.step_rows(frame, rows, record.support_side, not record.walking)
             record.attitude = attitude
-            record.attitude_trig = trig = tilt_trig(attitude.roll, attitude.pitch)
-            record.vertical_in_torso = vertical_in_torso(rows, trig)
+            record.attitude_trig, record.vertical_in_torso = tilt_frame(attitude.roll,
+                                                                       attitude.pitch, rows)
         else:
             record.attitude = record.attitude_trig = record.vertical_in_torso = None
         record.calibrated = est.calibrated
