@@ -350,8 +350,7 @@ class LegIK:
                 q_support, q_swing, self._fk, view, errors, reached, joints = out
                 self._q = ({"left": q_support, "right": q_swing} if support == "left"
                            else {"left": q_swing, "right": q_support})  # fmt: skip
-                self._view = (support, view)
-                # joints: _q_vector's packed doubles, the kernel's
+                self._view = (support, view)  # joints: _q_vector's packed doubles
                 return make_result(_frombuffer(joints), _OK, (),
                                    support, *errors, max(1, cfg.cycle_iterations), "",
                                    reached)  # fmt: skip
