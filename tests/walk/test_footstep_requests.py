@@ -74,7 +74,7 @@ def test_clipping_is_reported_and_lands_inside_the_region(limits) -> None:
     cfg = FootstepConfig()
     plan = clip_footsteps([("left", 0.30, 0.1, 0.0),      # beyond the reach
                            ("right", 0.0, 0.0, 0.0),      # onto the other foot
-                           ("left", 0.0, 0.1, 0.9),       # yaw beyond max_step_yaw
+                           ("left", 0.0, 0.1, 1.2),       # yaw beyond max_step_yaw
                            ("right", 0.0, -0.1, 0.0, 5.0)],  # longer than max_step_duration
                           limits, cfg, PERIOD)  # fmt: skip
     assert plan.clipped == (0, 1, 2, 3)
@@ -89,7 +89,7 @@ def test_clipping_is_reported_and_lands_inside_the_region(limits) -> None:
         assert is_feasible(limits, sign, step.planned.x, step.planned.y, step.planned.yaw)
     report = plan.report()
     assert report[0].startswith("footstep 0 (left): position (0.300, 0.100) m ->")
-    assert "yaw 0.900 rad -> 0.250 rad" in report[2]
+    assert "yaw 1.200 rad -> 0.880 rad" in report[2]
     assert "duration 5.000 s -> 1.000 s" in report[3]
     assert plan.as_dicts()[3]["clipped"] == ["duration"]
 

@@ -61,9 +61,12 @@ def test_each_limit_is_the_edge_of_its_conditions(model, reach_fraction):
     for motion in MOTIONS:
         edge = getattr(strides, motion)
         assert edge > 0.0
-        inside = touchdown_target(motion, edge - 1e-3, w)
+        inside = touchdown_target(motion, edge - 1e-3, w, limits)
         assert is_feasible(limits, 1.0, *inside) and reached_by_fk(model, inside), motion
-        beyond = touchdown_target(motion, edge + 1e-3, w)
+        if motion == "turn":  # the HipYawPitch's speed binds (tests/walk/test_turning_steps)
+            assert strides.bounds[motion] == "joint speed"
+            continue
+        beyond = touchdown_target(motion, edge + 1e-3, w, limits)
         assert not (is_feasible(limits, 1.0, *beyond) and reached_by_fk(model, beyond)), motion
     # with the full leg length as reach, the IK bounds the straight strides, not the region
     if reach_fraction == 1.0:
@@ -78,7 +81,7 @@ def test_derived_limits_and_the_engine(model):
     assert derived.forward == pytest.approx(strides.forward / step_time)
     assert derived.sideways == pytest.approx(strides.sideways / step_time)
     # the turn is capped by the largest footstep yaw: 2 x stride = max_step_yaw
-    assert derived.turn == pytest.approx(cfg.footsteps.max_step_yaw / 2 / step_time)
+    assert derived.turn == pytest.approx(cfg.footsteps.max_step_yaw / 2 / step_time, abs=1e-3)
     engine = WalkEngine(model, dataclasses.replace(cfg, command=None))
     assert engine.command_limits == derived
     assert engine.command(9.0, 0.0, 0.0).vx == pytest.approx(derived.forward)

@@ -201,7 +201,7 @@ class EngineParts:
                                            cfg.footsteps.collision_clearance)  # fmt: skip
         height = cfg.posture.com_height
         command_limits = cfg.command if cfg.command is not None else _derived_limits(
-            model, cfg.footsteps, height, period)
+            model, cfg.footsteps, height, period, cfg.swing.horizontal_end_fraction)
         mpc_x = CoMMpc(period, horizon, height, cfg.mpc.r_over_q)
         mpc_y = CoMMpc(period, horizon, height, cfg.mpc.r_over_q)
         stance = walking_stance(model, height, limits.nominal_width)
@@ -261,11 +261,12 @@ _DERIVED: dict[tuple, tuple[NaoModel, CommandLimits]] = {}
 
 
 def _derived_limits(model: NaoModel, footsteps: FootstepConfig, com_height: float,
-                    period: float) -> CommandLimits:
-    key = (id(model), footsteps, com_height, period)
+                    period: float, horizontal_end_fraction: float) -> CommandLimits:
+    key = (id(model), footsteps, com_height, period, horizontal_end_fraction)
     cached = _DERIVED.get(key)
     if cached is None or cached[0] is not model:
-        cached = (model, derived_command_limits(model, footsteps, com_height, period))
+        cached = (model, derived_command_limits(model, footsteps, com_height, period,
+                                                horizontal_end_fraction))
         _DERIVED[key] = cached
     return cached[1]
 

@@ -68,10 +68,10 @@ class FootstepConfig:
             NAO) leaves margin for the hips, which are not above the support ankle at touchdown.
         collision_clearance: Gap kept between the soles [m]; 5 mm for tracking errors.
         first_swing: Foot that starts a walk when the command has no side to lead [-].
-        max_step_yaw: Largest yaw of an explicit footstep relative to its support foot
-            [rad]; 0.25, the planner's own largest opening (2 x 0.5 rad/s x 0.25 s, the
-            turn limit of :class:`~naogait.walk.command.CommandLimits`), which keeps the
-            HipYawPitch in range.
+        max_step_yaw: Largest yaw of a footstep relative to its support foot [rad]: 0.88,
+            the largest either way that lands clear of the support sole, that the IK reaches
+            and that the HipYawPitch follows at the 0.25 s step within its velocity limit
+            (:func:`naogait.walk.speed_limits.step_yaw_limit`: 0.886, the joint's speed).
         min_step_duration: Shortest explicit footstep [s]; 0.25, the gait's step: the swing
             trajectory and the MPC's ZMP changes were sized for it (thesis 6.2).
         max_step_duration: Longest explicit footstep [s]; 1.0, four steps of single support
@@ -87,7 +87,7 @@ class FootstepConfig:
     reach_fraction: float = 0.35
     collision_clearance: float = 0.005
     first_swing: str = "left"
-    max_step_yaw: float = 0.25
+    max_step_yaw: float = 0.88
     min_step_duration: float = 0.25
     max_step_duration: float = 1.0
 
