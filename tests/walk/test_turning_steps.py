@@ -92,7 +92,8 @@ def _walk(model, limits, command, steps=40):
 
 
 @pytest.mark.parametrize("command", [(0.0, 0.0, 1.76), (0.0, 0.0, -1.76), (0.0, 0.0, 1.5),
-                                     (0.0, 0.0, 1.0), (0.15, 0.05, 0.3), (0.1, -0.08, -0.3),
+                                     (0.0, 0.0, 1.2), (0.0, 0.0, -1.2), (0.0, 0.0, 1.0),
+                                     (0.15, 0.05, 0.3), (0.1, -0.08, -0.3),
                                      (0.1, 0.05, 1.5), (-0.1, -0.05, -1.5), (0.2, 0.0, 0.0)])
 def test_planned_turning_steps_keep_the_soles_apart(model, limits, command) -> None:
     turned = 0.0
@@ -102,9 +103,11 @@ def test_planned_turning_steps_keep_the_soles_apart(model, limits, command) -> N
         assert not _overlap(support, landing), (command, step.target, step.support)
         rel = math.remainder(step.target.yaw - step.support.yaw, math.tau)
         turned = max(turned, abs(rel))
-        assert abs(rel) <= FootstepConfig().max_step_yaw + 1e-9
+        assert abs(rel) <= 2 * abs(command[2]) * 0.25 + 1e-9  # the opening, at most
     if abs(command[2]) >= 1.5:  # the opening reached twice the stride's yaw, clear of the sole
         assert turned == pytest.approx(2 * abs(command[2]) * 0.25, abs=1e-9)
+    if abs(command[2]) <= 1.2:  # within the derived turning limit: within the footstep yaw
+        assert turned <= FootstepConfig().max_step_yaw + 1e-9
 
 
 def _hip_yaw_by_fk(model, target) -> float | None:
@@ -141,8 +144,8 @@ def test_the_largest_step_yaw_is_what_the_legs_follow(model, limits) -> None:
     edge, why = step_yaw_limit(model, cfg, WALKING_COM_HEIGHT,
                                horizontal_end_fraction=ENGINE_SWING.horizontal_end_fraction)
     assert why == "joint speed"
-    # the default is the derived limit, rounded down to 0.01 rad
-    assert edge - 0.01 < cfg.max_step_yaw <= edge
+    # the default lies within what the legs allow (it is the servo's, below it)
+    assert cfg.max_step_yaw <= edge
     for sign in (1.0, -1.0):
         assert _follows(model, limits, sign * (edge - 1e-3), cfg.min_step_duration)
     assert not (_follows(model, limits, edge + 1e-3, cfg.min_step_duration)

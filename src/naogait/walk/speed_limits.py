@@ -30,8 +30,9 @@ and the speed is the stride over the step duration: the command ``v`` plans stri
    motor turns both legs: the feet's relative yaw is about 1.4 times its angle.)
 
 :func:`step_yaw_limit` is the largest yaw of a step beside the support foot, turned outward
-or inward, that meets 1-3 at the planner's shortest step: the derivation of
-``FootstepConfig.max_step_yaw``.
+or inward, that meets 1-3 at the planner's shortest step: the ceiling of
+``FootstepConfig.max_step_yaw`` (0.886 rad; the setting is 0.6, what the servos follow at
+the walking stiffness, below it).
 """
 
 from __future__ import annotations
