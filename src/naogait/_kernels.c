@@ -44,6 +44,8 @@
  *   tilt_frame       naogait.balance.attitude_filters.tilt_frame (the estimate's trig and
  *                    the vertical in the torso frame);
  *   finite_square_sum  whether q . q is finite (the IK stage's last guard on its angles);
+ *   new_record       a frozen slotted dataclass from its field values (record_layout: the
+ *                    slots' offsets, checked once), in place of its __init__;
  *   swing_sole_tilt  the arithmetic of naogait.engine.stages.joints.SwingLevellingStage
  *                    ._swing_tilt (the swing leg's chain, then the sole's roll and pitch);
  *   carry_over_tilt  that of naogait.balance.attitude.AttitudeEstimator._carry_over (the
@@ -80,6 +82,7 @@
 #include <Python.h>
 #include <math.h>
 #include <string.h>
+#include <structmember.h>
 
 #define DECLINE_UNLESS_FINITE(v) do { if (!isfinite(v)) { Py_RETURN_NONE; } } while (0)
 
@@ -118,6 +121,9 @@ static PyMethodDef kernel_methods[] = {
      mpc_advance_pair_doc},
     {"tilt_frame", (PyCFunction)(void (*)(void))tilt_frame, METH_FASTCALL, tilt_frame_doc},
     {"finite_square_sum", (PyCFunction)finite_square_sum, METH_O, finite_square_sum_doc},
+    {"record_layout", (PyCFunction)(void (*)(void))record_layout, METH_FASTCALL,
+     record_layout_doc},
+    {"new_record", (PyCFunction)(void (*)(void))new_record, METH_FASTCALL, new_record_doc},
     {"swing_sole_tilt", (PyCFunction)(void (*)(void))swing_sole_tilt, METH_FASTCALL,
      swing_sole_tilt_doc},
     {"carry_over_tilt", (PyCFunction)(void (*)(void))carry_over_tilt, METH_FASTCALL,

@@ -2,7 +2,8 @@
 
 - :func:`tilt_matrix` (``AttitudeEstimate.sole_in_ground``) against ``rot_y @ rot_x``, bit for
   bit, zeros of either sign included; the matrix is computed once and read-only;
-- the estimate built by filling ``__dict__`` against the dataclass constructor;
+- the estimate made without its ``__init__`` (:mod:`naogait.records`) against the dataclass
+  constructor;
 - the unchecked per-cycle step against the checked one;
 - the compiled cycle (``naogait._kernels.attitude_update``) against the Python one;
 - :func:`vertical_rate` and :func:`torso_tilt` against their numpy formulas.
@@ -62,8 +63,8 @@ def test_the_cheap_estimate_is_the_dataclass() -> None:
     est = _estimate()
     names = [f.name for f in dataclasses.fields(AttitudeEstimate)]
     ref = AttitudeEstimate(**{name: getattr(est, name) for name in names})
-    assert type(est) is AttitudeEstimate and est == ref and vars(est) == vars(ref)
-    assert list(vars(est)) == names
+    assert type(est) is AttitudeEstimate and est == ref and not hasattr(est, "__dict__")
+    assert all(getattr(est, n) is getattr(ref, n) for n in names)
     with pytest.raises(dataclasses.FrozenInstanceError):
         est.roll = 1.0  # type: ignore[misc]
 
@@ -75,7 +76,8 @@ def test_sole_in_ground_is_computed_once_and_read_only() -> None:
     np.testing.assert_array_equal(rot, rot_y(est.pitch) @ rot_x(est.roll))
     with pytest.raises(ValueError):
         rot[0, 0] = 2.0
-    assert est == _estimate() and vars(est) != vars(_estimate())  # kept, but not a field
+    # kept, but not a field
+    assert est == _estimate() and not hasattr(_estimate(), "_sole_in_ground")
 
 
 def test_the_gyro_rate_is_the_reading_less_the_offset() -> None:
@@ -148,7 +150,7 @@ def test_torso_tilt_reads_arrays_and_rows_alike() -> None:
 def _estimate_bits(est: AttitudeEstimate) -> tuple:
     """The estimate's fields, floats as their IEEE bytes (a zero's sign counts)."""
     return tuple(np.float64(v).tobytes() if isinstance(v, float) else v
-                 for v in vars(est).values())
+                 for v in (getattr(est, f.name) for f in dataclasses.fields(est)))
 
 
 @pytest.mark.skipif(attitude._kernels is None, reason="naogait._kernels is not built")

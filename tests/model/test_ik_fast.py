@@ -88,8 +88,8 @@ def test_make_result_is_the_dataclass_constructor() -> None:
     made = make_result(*values)
     names = [f.name for f in dataclasses.fields(IKResult)]
     built = IKResult(**dict(zip(names, values, strict=True)))
-    assert type(made) is IKResult
-    assert list(made.__dict__) == names == list(built.__dict__)
-    assert all(made.__dict__[n] is built.__dict__[n] for n in names)
+    assert type(made) is IKResult and made == built
+    assert all(getattr(made, n) is getattr(built, n) for n in names)
     with pytest.raises(dataclasses.FrozenInstanceError):
         made.com_error = 1.0  # type: ignore[misc]
+    assert dataclasses.replace(made, com_error=1.0).com_error == 1.0

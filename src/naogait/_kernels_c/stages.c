@@ -335,3 +335,82 @@ finite_square_sum(PyObject *module, PyObject *arg)
     PyBuffer_Release(&view);
     return PyBool_FromLong(isfinite(sum));
 }
+
+/* ------------------------------------------------------------------ records */
+
+/* A frozen, slotted dataclass's instance from its field values, without its __init__ (which
+ * sets each field through object.__setattr__). record_layout checks the fields once; the
+ * layout is the class's address, then each field's slot offset. */
+
+PyDoc_STRVAR(record_layout_doc,
+"record_layout(cls, descriptors)\n--\n\n"
+"The layout new_record reads for the slotted class cls: bytes of cls's address and the\n"
+"offset of each of its fields' slots (descriptors: the classes' member descriptors, in\n"
+"field order). Raises TypeError when a descriptor is not an object slot of cls.");
+
+static PyObject *
+record_layout(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 2 || !PyType_Check(args[0]) || !PyTuple_Check(args[1])) {
+        PyErr_SetString(PyExc_TypeError, "record_layout takes a class and a tuple");
+        return NULL;
+    }
+    PyTypeObject *cls = (PyTypeObject *)args[0];
+    const Py_ssize_t n = PyTuple_GET_SIZE(args[1]);
+    PyObject *out = PyBytes_FromStringAndSize(NULL, (n + 1) * (Py_ssize_t)sizeof(Py_ssize_t));
+    if (out == NULL) {
+        return NULL;
+    }
+    Py_ssize_t *layout = (Py_ssize_t *)PyBytes_AS_STRING(out);
+    layout[0] = (Py_ssize_t)cls;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *d = PyTuple_GET_ITEM(args[1], i);
+        if (!Py_IS_TYPE(d, &PyMemberDescr_Type)
+            || ((PyDescrObject *)d)->d_type != cls
+            || ((PyMemberDescrObject *)d)->d_member->type != T_OBJECT_EX
+            || ((PyMemberDescrObject *)d)->d_member->offset < (Py_ssize_t)sizeof(PyObject)
+            || ((PyMemberDescrObject *)d)->d_member->offset
+                   > cls->tp_basicsize - (Py_ssize_t)sizeof(PyObject *)) {
+            Py_DECREF(out);
+            PyErr_SetString(PyExc_TypeError, "each descriptor must be an object slot of cls");
+            return NULL;
+        }
+        layout[i + 1] = ((PyMemberDescrObject *)d)->d_member->offset;
+    }
+    return out;
+}
+
+PyDoc_STRVAR(new_record_doc,
+"new_record(cls, layout, *values)\n--\n\n"
+"A new instance of the slotted class cls with its fields' slots set to values, in field\n"
+"order, as cls(*values) sets them (no __post_init__ runs). layout: record_layout(cls, ...)\n"
+"of as many fields as values. Raises TypeError for a layout of another class or length.");
+
+static PyObject *
+new_record(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs < 2 || !PyBytes_CheckExact(args[1])) {
+        PyErr_SetString(PyExc_TypeError, "new_record takes a class, a layout and the values");
+        return NULL;
+    }
+    const Py_ssize_t n = nargs - 2;
+    const Py_ssize_t *layout = (const Py_ssize_t *)PyBytes_AS_STRING(args[1]);
+    if (PyBytes_GET_SIZE(args[1]) != (n + 1) * (Py_ssize_t)sizeof(Py_ssize_t)
+        || layout[0] != (Py_ssize_t)args[0]) {
+        PyErr_SetString(PyExc_TypeError, "the layout is not that of this class and values");
+        return NULL;
+    }
+    PyTypeObject *cls = (PyTypeObject *)args[0];
+    PyObject *obj = cls->tp_alloc(cls, 0);
+    if (obj == NULL) {
+        return NULL;
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *value = args[2 + i];
+        Py_INCREF(value);
+        *(PyObject **)((char *)obj + layout[i + 1]) = value;
+    }
+    return obj;
+}

@@ -71,6 +71,7 @@ from naogait.model.joints import SIDES
 from naogait.model.transforms import roll_pitch, rot_x, rot_y, tilt_matrix
 from naogait.native import kernels as _kernels
 from naogait.physics import GRAVITY
+from naogait.records import record_maker
 
 if TYPE_CHECKING:
     from naogait.signals import SensorFrame
@@ -190,8 +191,12 @@ class Calibration:
             object.__setattr__(self, name, arr)
 
 
-@dataclass(frozen=True)
-class AttitudeEstimate:
+class _SoleInGround:  # the slot of AttitudeEstimate.sole_in_ground's matrix, set on first use
+    __slots__ = ("_sole_in_ground",)
+
+
+@dataclass(frozen=True, slots=True)
+class AttitudeEstimate(_SoleInGround):
     """Support-sole tilt relative to the ground, one cycle (thesis 5.2).
 
     Attributes:
@@ -238,12 +243,16 @@ class AttitudeEstimate:
 
         Computed once per estimate (several controllers read it each cycle) and read-only.
         """
-        rot = self.__dict__.get("_sole_in_ground")
-        if rot is None:
+        try:
+            return self._sole_in_ground
+        except AttributeError:
             rot = tilt_matrix(self.roll, self.pitch)
             rot.setflags(write=False)
             object.__setattr__(self, "_sole_in_ground", rot)
-        return rot
+            return rot
+
+
+_make_estimate = record_maker(AttitudeEstimate)
 
 
 class AttitudeEstimator:
@@ -581,17 +590,10 @@ class AttitudeEstimator:
         c = self.config
         lost = (self._consecutive >= c.max_consecutive_dropouts
                 or self._window_count >= c.max_dropouts_in_window)  # fmt: skip
-        sag, front = self._sag, self._front
-        # AttitudeEstimate(**fields) at a tenth of the cost of the frozen dataclass's __init__:
-        # it has no __post_init__, so the object with these fields as its __dict__ is the same
-        est = object.__new__(AttitudeEstimate)
-        object.__setattr__(est, "__dict__", {
-            "roll": front.angle, "pitch": sag.angle, "roll_rate": front.rate,
-            "pitch_rate": sag.rate, "roll_std": math.sqrt(0.0 if front.p00 < 0.0 else front.p00),
-            "pitch_std": math.sqrt(0.0 if sag.p00 < 0.0 else sag.p00), "support": support,
-            "double_contact": double, "held": held, "consecutive_dropouts": self._consecutive,
-            "total_dropouts": self._total, "sensors_lost": lost,
-            "calibrated": self._calibration is not None, "initialised": self._initialised,
-            "imu_frozen": self._frozen_count >= c.max_frozen_cycles})  # fmt: skip (tested)
-        self.last = est
+        f, s = self._front, self._sag  # AttitudeEstimate(...) without its __init__ (tested)
+        self.last = est = _make_estimate(
+            f.angle, s.angle, f.rate, s.rate, math.sqrt(0.0 if f.p00 < 0.0 else f.p00),
+            math.sqrt(0.0 if s.p00 < 0.0 else s.p00), support, double, held, self._consecutive,
+            self._total, lost, self._calibration is not None, self._initialised,
+            self._frozen_count >= c.max_frozen_cycles)  # fmt: skip
         return est

@@ -16,6 +16,7 @@ from naogait.model.ik_chain import ChainConfig
 from naogait.model.ik_geometry import GeometricSolution
 from naogait.model.ik_targets import IKTargets
 from naogait.model.joints import JOINT_NAMES
+from naogait.records import record_maker
 
 __all__ = ["IKConfig", "IKResult", "IKStatus", "judged_result", "make_result", "pose_from"]
 
@@ -129,7 +130,7 @@ class IKConfig:
             raise InvalidInput(f"IKConfig.chain must be a ChainConfig, got {self.chain!r}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class IKResult:
     """Joint angles and how well they reach the targets (support-sole frame, SI units).
 
@@ -192,7 +193,7 @@ class IKResult:
         return self.status is IKStatus.OK
 
 
-_new_object, _set_attribute = object.__new__, object.__setattr__
+_make_result = record_maker(IKResult)
 #: The per-cycle status, read once (an enum member's lookup costs ~0.4 us in Python 3.11).
 _OK = IKStatus.OK
 
@@ -204,21 +205,13 @@ def make_result(q_vector: np.ndarray, status: IKStatus, limited_joints: tuple[st
                 detail: str, reached: tuple[float, ...]) -> IKResult:
     """An :class:`IKResult`, as ``IKResult(...)`` builds it, for the per-cycle path.
 
-    The frozen dataclass' ``__init__`` sets each of the 14 fields through
-    ``object.__setattr__``; this gives the instance its dictionary, built as one literal (the
-    same object: equality, hash, repr and immutability are the dataclass'). The arguments
-    are trusted (the solver builds them).
+    Made by :func:`naogait.records.record_maker` (the frozen dataclass' ``__init__`` sets each
+    of the 14 fields through ``object.__setattr__``). The arguments are trusted (the solver
+    builds them).
     """
-    result = _new_object(IKResult)
-    _set_attribute(result, "__dict__", {
-        "q_vector": q_vector, "status": status, "limited_joints": limited_joints,
-        "support": support, "torso_yaw": torso_yaw, "com_error": com_error,
-        "swing_position_error": swing_position_error,
-        "swing_orientation_error": swing_orientation_error,
-        "swing_yaw_error": swing_yaw_error, "torso_roll_error": torso_roll_error,
-        "torso_pitch_error": torso_pitch_error, "iterations": iterations, "detail": detail,
-        "reached": reached})  # fmt: skip
-    return result
+    return _make_result(q_vector, status, limited_joints, support, torso_yaw, com_error,
+                        swing_position_error, swing_orientation_error, swing_yaw_error,
+                        torso_roll_error, torso_pitch_error, iterations, detail, reached)
 
 
 def judged_result(tgt: IKTargets, sol: GeometricSolution, view: tuple, q_vector: np.ndarray,
