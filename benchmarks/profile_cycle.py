@@ -1,7 +1,7 @@
 """Where a closed-loop control cycle spends its time: per stage, per simulator part, per function.
 
 The walk is the one of ``naogait bench``'s closed-loop figures (thesis preset, seed 0, the
-engine matched to it with every controller on, forward at 0.1 m/s). Four views:
+engine matched to it with every controller on, forward at 0.1 m/s). Five views:
 
 - ``stages``: each engine stage's median, p99 and mean cost [us] over the cycles after the
   first second (each stage's ``update`` wrapped by a timer; the wrapping adds about 0.1 us
@@ -10,12 +10,15 @@ engine matched to it with every controller on, forward at 0.1 m/s). Four views:
   the tick's p99) and at the other cycles, and the difference;
 - ``parts``: the simulator's parts of one cycle (sensor frame, engine tick, command, log,
   physics) [us], and the rest of :meth:`Simulation.run`'s loop;
+- ``replay``: the walk's frames fed again to a new engine with no physics between its
+  ticks: each stage's cost there, and the tick's live and replayed (what the physics'
+  eviction of the caches costs);
 - ``functions``: cProfile of the same walk, the functions with the largest own time (the
   profiler multiplies the cost of small Python calls, so read it for the ranking).
 
 Usage::
 
-    python benchmarks/profile_cycle.py [stages|exchange|parts|functions] [--seconds 10]
+    python benchmarks/profile_cycle.py [stages|exchange|parts|replay|functions] [--seconds 10]
         [--top 30]
 """
 
@@ -136,6 +139,40 @@ def parts(seconds: float) -> None:
     print(f"closed loop {result.duration / wall:.1f} x real time")
 
 
+def replay(seconds: float) -> None:
+    """The tick live and replayed: the walk's frames fed again to a new engine, no physics."""
+    sim, engine = _walk()
+    frames: list = []
+    live: list[float] = []
+    tick = engine.tick
+
+    def recorded(frame):
+        frames.append(frame)
+        t0 = time.perf_counter()
+        command = tick(frame)
+        live.append(time.perf_counter() - t0)
+        return command
+
+    engine.tick = recorded
+    sim.run(engine, seconds, command=COMMAND)
+    replayed: list[float] = []
+    for timed_stages in (False, True):  # the tick bare, then each stage timed
+        again = WalkEngine(NaoModel.default(), walk_config_for("thesis"))
+        again.command(*COMMAND)  # as the run gives it, before its first cycle
+        samples = _timed_stages(again) if timed_stages else {}
+        for frame in frames:
+            t0 = time.perf_counter()
+            again.tick(frame)
+            if not timed_stages:
+                replayed.append(time.perf_counter() - t0)
+        if not np.array_equal(again.planned_positions, engine.planned_positions):
+            raise RuntimeError("the replay did not retrace the walk")
+    _table(samples)
+    for name, values in (("tick, live", live), ("tick, replayed", replayed)):
+        v = np.asarray(values[SKIP:]) * 1e6
+        print(f"{name:22s} {np.median(v):8.1f} {np.percentile(v, 99):8.1f} {v.mean():8.1f}")
+
+
 def functions(seconds: float, top: int) -> None:
     """cProfile of the walk."""
     sim, engine = _walk()
@@ -150,7 +187,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("view", nargs="?", default="stages",
-                        choices=("stages", "exchange", "parts", "functions"))
+                        choices=("stages", "exchange", "parts", "replay", "functions"))
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--top", type=int, default=30)
     args = parser.parse_args()
@@ -160,6 +197,8 @@ def main() -> None:
         exchange(args.seconds)
     elif args.view == "parts":
         parts(args.seconds)
+    elif args.view == "replay":
+        replay(args.seconds)
     else:
         functions(args.seconds, args.top)
 
