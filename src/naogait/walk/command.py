@@ -29,9 +29,10 @@ class CommandLimits:
             landing of backward steps has a shorter lever behind the ankle (the ankle sits
             closer to the heel than to the toe, thesis 4.5).
         sideways: Largest sideways speed [m/s]; 0.10 m/s, the thesis' best sideways walk (6.2).
-        turn: Largest turning rate [rad/s]; 0.5 rad/s keeps the leading foot's yaw per step
-            (2 x 0.5 x 0.25 s = 0.25 rad) inside the HipYawPitch range with the feet clear of
-            each other (footstep region, thesis 4.3).
+        turn: Largest turning rate [rad/s]; 0.5 rad/s, the thesis' turning walks (a leading
+            foot's yaw of 2 x 0.5 x 0.25 s = 0.25 rad a step). The planner allows openings
+            up to ``FootstepConfig.max_step_yaw`` (0.6 rad, 1.2 rad/s), where the simulated
+            robot turns at about 0.7 rad/s (``docs/balance-design.md`` section 14).
     """
 
     forward: float = 0.20
