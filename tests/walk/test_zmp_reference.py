@@ -80,3 +80,40 @@ def test_zmp_reference_equals_the_span_by_span_fill() -> None:
             np.testing.assert_array_equal(got, expected)
     ints = [SupportSegment(-(2**62), 1, 2), SupportSegment(3, 4, 5)]
     assert zmp_reference(ints, 0, 6).dtype == float
+
+
+def test_the_compiled_sampling_is_the_python_one(monkeypatch) -> None:
+    """``naogait._kernels.zmp_samples`` against the numpy path, sample by sample (bytes)."""
+    import importlib
+
+    from naogait.native import kernels
+
+    module = importlib.import_module("naogait.walk.zmp_reference")
+
+    if kernels is None:
+        return
+    rng = np.random.default_rng(12)
+    cases = []
+    for trial in range(300):
+        ticks = np.sort(rng.integers(-50, 150, rng.integers(1, 10))).tolist()
+        ticks[0] = -(2**62) if trial % 4 else ticks[0]
+        values = rng.uniform(-0.3, 0.3, (len(ticks), 2))
+        values[rng.random(values.shape) < 0.05] = -0.0
+        segments = [SupportSegment(int(t), *v)
+                    for t, v in zip(ticks, values.tolist(), strict=True)]
+        cases.append((segments, int(rng.integers(-20, 60)), int(rng.integers(1, 120))))
+    compiled = [zmp_reference(*case) for case in cases]
+    declined = sum(kernels.zmp_samples(*case) is None for case in cases)
+    monkeypatch.setattr(module, "_kernels", None)
+    for case, got in zip(cases, compiled, strict=True):
+        segments, first, _ = case
+        if segments[0].start_tick <= first:  # (else the Python path leaves samples unset)
+            assert got.tobytes() == zmp_reference(*case).tobytes()
+    assert 0 < declined < len(cases)  # the timelines that start late are declined
+    # declined: integer positions, a tuple of segments, a segment starting after the first
+    # sample, and an empty horizon
+    ints = [SupportSegment(-(2**62), 1, 2), SupportSegment(3, 4, 5)]
+    late = [SupportSegment(2, 0.1, 0.2)]
+    for args in ((ints, 0, 6), (late, 0, 6), (late, 0, 0)):
+        assert kernels.zmp_samples(*args) is None
+    assert zmp_reference(tuple(ints), 0, 6).dtype == float

@@ -244,3 +244,87 @@ landing(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     items[6] = PyBool_FromLong(clipped);
     return steal_tuple(items, 7);
 }
+
+/* ------------------------------------------------------------------ zmp_samples */
+
+PyDoc_STRVAR(zmp_samples_doc,
+"zmp_samples(segments, first_tick, horizon)\n--\n\n"
+"naogait.walk.zmp_reference.zmp_reference without out, compiled: the piecewise-constant\n"
+"reference of the timeline segments (tuples (start_tick, x, y), sorted) sampled at ticks\n"
+"first_tick .. first_tick + horizon - 1. Returns bytes of the (2, horizon) samples, row\n"
+"by row, or None where the segments do not cover the horizon from its first sample, a\n"
+"segment is not a tuple of an int and two floats, or horizon is not positive (the Python\n"
+"function then samples).");
+
+static PyObject *
+zmp_samples(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "zmp_samples takes three arguments");
+        return NULL;
+    }
+    const long long first = PyLong_AsLongLong(args[1]);
+    const Py_ssize_t horizon = PyLong_AsSsize_t(args[2]);
+    if ((first == -1 || horizon == -1) && PyErr_Occurred()) {
+        PyErr_Clear();
+        Py_RETURN_NONE;
+    }
+    PyObject *segments = args[0];
+    if (horizon <= 0 || !PyList_CheckExact(segments)) {
+        Py_RETURN_NONE;
+    }
+    const Py_ssize_t n = PyList_GET_SIZE(segments);
+    PyObject *out = PyBytes_FromStringAndSize(NULL, 2 * horizon * (Py_ssize_t)sizeof(double));
+    if (out == NULL) {
+        return NULL;
+    }
+    double *xs = (double *)PyBytes_AS_STRING(out), *ys = xs + horizon;
+    Py_ssize_t filled = 0;   /* samples 0 .. filled - 1 are set, in order */
+    long long start = 0, next_start = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *seg = PyList_GET_ITEM(segments, i);
+        PyObject *nxt = i + 1 < n ? PyList_GET_ITEM(segments, i + 1) : NULL;
+        if (!PyTuple_Check(seg) || PyTuple_GET_SIZE(seg) != 3
+            || !PyFloat_CheckExact(PyTuple_GET_ITEM(seg, 1))
+            || !PyFloat_CheckExact(PyTuple_GET_ITEM(seg, 2))
+            || (nxt != NULL && (!PyTuple_Check(nxt) || PyTuple_GET_SIZE(nxt) != 3))) {
+            Py_DECREF(out);
+            Py_RETURN_NONE;
+        }
+        start = i == 0 ? PyLong_AsLongLong(PyTuple_GET_ITEM(seg, 0)) : next_start;
+        next_start = nxt != NULL ? PyLong_AsLongLong(PyTuple_GET_ITEM(nxt, 0)) : 0;
+        if (PyErr_Occurred()) {
+            PyErr_Clear();
+            Py_DECREF(out);
+            Py_RETURN_NONE;
+        }
+        /* the Python loop's span [a, b), clamped to the horizon */
+        long long a = start - first;
+        long long b = nxt != NULL ? next_start - first : (long long)horizon;
+        if (a >= horizon) {
+            break;
+        }
+        a = a < 0 ? 0 : a;
+        b = b > horizon ? (long long)horizon : b;
+        if (b <= a) {
+            continue;
+        }
+        if (a != filled) {   /* a gap or an overlap: not a covering timeline */
+            Py_DECREF(out);
+            Py_RETURN_NONE;
+        }
+        const double x = PyFloat_AS_DOUBLE(PyTuple_GET_ITEM(seg, 1)),
+                     y = PyFloat_AS_DOUBLE(PyTuple_GET_ITEM(seg, 2));
+        for (long long k = a; k < b; k++) {
+            xs[k] = x;
+            ys[k] = y;
+        }
+        filled = (Py_ssize_t)b;
+    }
+    if (filled != horizon) {
+        Py_DECREF(out);
+        Py_RETURN_NONE;
+    }
+    return out;
+}

@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from naogait.native import kernels as _kernels
 from naogait.walk.footsteps import Footstep
 
 
@@ -84,8 +85,14 @@ def zmp_reference(segments: Sequence[SupportSegment], first_tick: int, horizon: 
         out: Optional (2, N) array to fill in place.
 
     Returns:
-        (2, N) array: row 0 the x, row 1 the y reference [m] (world frame).
+        (2, N) array: row 0 the x, row 1 the y reference [m] (world frame). Without ``out``,
+        with the compiled kernels, a timeline of float positions that covers the horizon is
+        ``naogait._kernels.zmp_samples``: the same samples, read-only.
     """
+    if out is None and _kernels is not None and type(segments) is list:
+        packed = _kernels.zmp_samples(segments, first_tick, horizon)
+        if packed is not None:
+            return np.frombuffer(packed).reshape(2, horizon)
     xs: list[float] = []
     ys: list[float] = []
     counts: list[int] = []
