@@ -36,7 +36,13 @@ import pytest
 import naogait.model.ik_geometry as ik_geometry
 from naogait.model import NaoModel
 from naogait.model.ik import LegIK, _rpy_rows
-from naogait.model.ik_geometry import LegGeometry, _side_constants, solve_legs
+from naogait.model.ik_geometry import (
+    FK_SIZES,
+    LegGeometry,
+    _side_constants,
+    nested_floats,
+    solve_legs,
+)
 from naogait.model.kinematics import FastLegKinematics, _nao_leg_chain
 from naogait.model.transforms import pose_from_xyz_rpy
 from naogait.native import PURE_PYTHON_VARIABLE, kernels, load_kernels
@@ -263,6 +269,14 @@ def test_the_compiled_step_refuses_a_malformed_setup_or_state(model: NaoModel) -
         kernels.ik_step(tuple(setup), ik._fk, *args)
     with pytest.raises(TypeError):
         kernels.ik_step(setup, ik._fk[:4], *args)
+    # the kernel's own packed kinematics, as it hands them back, and the same as tuples
+    packed = kernels.ik_step(setup, ik._fk, *args)[2]
+    assert type(packed) is bytes
+    nested = nested_floats(packed, FK_SIZES)
+    assert [len(part) for part in nested] == list(FK_SIZES)
+    assert kernels.ik_step(setup, packed, *args) == kernels.ik_step(setup, nested, *args)
+    with pytest.raises(TypeError):
+        kernels.ik_step(setup, packed[:-8], *args)
     with pytest.raises(TypeError):
         kernels.ik_step(setup, ik._fk, *args[:-1])
 

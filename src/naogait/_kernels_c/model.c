@@ -354,7 +354,6 @@ read_nested(PyObject *obj, double *out, const Py_ssize_t *sizes, Py_ssize_t coun
 }
 
 static const Py_ssize_t FK_SIZES[5] = {3, 9, 3, 9, 3};
-static const Py_ssize_t VIEW_SIZES[5] = {3, 3, 9, 9, 3};
 
 /* The constants of one support side and of both chains, all doubles (no padding), in this
  * order: naogait.model.ik_geometry.kernel_setup packs them, one bytes object per side. The
@@ -520,7 +519,8 @@ PyDoc_STRVAR(ik_step_doc,
 "naogait.model.ik_geometry.kernel_setup; fk: the leg kinematics of the current solution.\n"
 "Returns (q_support, q_swing, fk, view, (torso_yaw, com_error, swing_position_error,\n"
 "swing_orientation_error, swing_yaw_error, torso_roll_error, torso_pitch_error), reached,\n"
-"joints), joints the 26 angles packed as doubles in NAOqi order (LegIK._q_vector's bytes),\n"
+"joints): fk and view as bytes of their 27 doubles (fk may be given so), joints the 26\n"
+"angles packed as doubles in NAOqi order (LegIK._q_vector's bytes),\n"
 "or None where the targets are of another type or not finite, or stage 3 declines (the\n"
 "Python method decides).");
 
@@ -538,8 +538,17 @@ ik_step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     const double fh = arg_float(args[5], &failed), clip = arg_float(args[6], &failed),
                  gain = arg_float(args[7], &failed);
     const long iterations = PyLong_AsLong(args[8]);
-    if (failed || (iterations == -1 && PyErr_Occurred()) || read_setup(args[0], &st) < 0
-        || read_nested(args[1], fk, FK_SIZES, 5, "fk") < 0) {
+    if (failed || (iterations == -1 && PyErr_Occurred()) || read_setup(args[0], &st) < 0) {
+        return NULL;
+    }
+    /* fk: the kernel's own packed doubles of the last cycle, or the Python path's tuples */
+    if (PyBytes_CheckExact(args[1])) {
+        if (PyBytes_GET_SIZE(args[1]) != (Py_ssize_t)sizeof fk) {
+            PyErr_SetString(PyExc_TypeError, "fk must be bytes of 27 doubles");
+            return NULL;
+        }
+        memcpy(fk, PyBytes_AS_STRING(args[1]), sizeof fk);
+    } else if (read_nested(args[1], fk, FK_SIZES, 5, "fk") < 0) {
         return NULL;
     }
     /* parse_targets: the CoM and roll-pitch (tuples or float64 vectors), a float64 4x4 pose,
@@ -594,28 +603,40 @@ ik_step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
         }
         memcpy(fk, fk_new, sizeof fk);
     }
-    PyObject *view_t = nested_tuple(view, VIEW_SIZES, 5);
-    if (view_t == NULL) {
-        return NULL;
-    }
     /* judged_result's per-cycle residuals: the distances of the CoM, the swing-sole position
-     * and its rotation from their targets as given, by math.dist */
-    PyObject *reached_parts[3] = {PyTuple_GET_ITEM(view_t, 0), PyTuple_GET_ITEM(view_t, 4),
-                                  PyTuple_GET_ITEM(view_t, 3)};
+     * and its rotation from their targets as given, by math.dist; the reached parts are also
+     * the result's reached (CoM, swing-sole rotation, then position: the same floats) */
+    PyObject *reached_parts[3] = {float_tuple(view, 3), float_tuple(view + 24, 3),
+                                  float_tuple(view + 15, 9)};
     PyObject *targets[3] = {float_tuple(c, 3), float_tuple(raw_pos, 3),
                             float_tuple(rotation, 9)};
     double dists[3] = {-1.0, -1.0, -1.0};
     int error = 0;
     for (int i = 0; i < 3; i++) {
         if (!error) {
-            error = targets[i] == NULL
+            error = reached_parts[i] == NULL || targets[i] == NULL
                     || ((dists[i] = py_dist(reached_parts[i], targets[i])) == -1.0
                         && PyErr_Occurred());
         }
         Py_XDECREF(targets[i]);
     }
-    if (error) {
-        Py_DECREF(view_t);
+    PyObject *reached = error ? NULL : PyTuple_New(15);
+    if (reached != NULL) {
+        static const int order[3] = {0, 2, 1};   /* CoM, rotation, position */
+        Py_ssize_t k = 0;
+        for (int j = 0; j < 3; j++) {
+            PyObject *part = reached_parts[order[j]];
+            for (Py_ssize_t i = 0; i < PyTuple_GET_SIZE(part); i++) {
+                PyObject *v = PyTuple_GET_ITEM(part, i);
+                Py_INCREF(v);
+                PyTuple_SET_ITEM(reached, k++, v);
+            }
+        }
+    }
+    for (int i = 0; i < 3; i++) {
+        Py_XDECREF(reached_parts[i]);
+    }
+    if (reached == NULL) {
         return NULL;
     }
     const double com_err = dists[0], pos_err = dists[1], dist_rot = dists[2];
@@ -633,22 +654,17 @@ ik_step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     const double pitch_err = fabs(torso_pitch - pitch);
     const double errors[7] = {atan2(torso_rot[3], torso_rot[0]), com_err, pos_err, rot_err,
                               yaw_err, roll_err, pitch_err};
-    double reached[15];
-    for (int i = 0; i < 3; i++) {
-        reached[i] = view[i];             /* CoM */
-        reached[12 + i] = view[24 + i];   /* swing-sole position */
-    }
-    for (int i = 0; i < 9; i++) {
-        reached[3 + i] = view[15 + i];    /* swing-sole rotation */
-    }
     /* LegIK._q_vector's packed doubles: the upper body, the left leg, then the right */
     double *joints = st.joints;
     const int support_left = st.support_left != 0.0;
     memcpy(joints + IK_LEFT_LEG, support_left ? q : q + 6, 6 * sizeof(double));
     memcpy(joints + IK_LEFT_LEG + 6, support_left ? q + 6 : q, 6 * sizeof(double));
+    /* the kinematics and the view as packed doubles (naogait.model.ik_geometry
+     * .nested_floats reads them as tuples where the Python path needs them) */
     PyObject *items[7] = {float_tuple(q, 6), float_tuple(q + 6, 6),
-                          nested_tuple(fk_new, FK_SIZES, 5), view_t, float_tuple(errors, 7),
-                          float_tuple(reached, 15),
+                          PyBytes_FromStringAndSize((const char *)fk_new, sizeof fk_new),
+                          PyBytes_FromStringAndSize((const char *)view, sizeof view),
+                          float_tuple(errors, 7), reached,
                           PyBytes_FromStringAndSize((const char *)joints, sizeof st.joints)};
     return steal_tuple(items, 7);
 }

@@ -54,10 +54,13 @@ from naogait.errors import InvalidInput
 from naogait.model.description import NaoDescription
 from naogait.model.ik_chain import StartTable, solve_chain
 from naogait.model.ik_geometry import (
+    FK_SIZES,
     LIMIT_REPORT_TOLERANCE,
+    VIEW_SIZES,
     GeometricSolution,
     LegGeometry,
     kernel_setup,
+    nested_floats,
     solve_legs,
 )
 from naogait.model.ik_result import IKConfig, IKResult, IKStatus, judged_result, make_result
@@ -161,7 +164,7 @@ class LegIK:
         self._kernel_setup = kernel_setup(self._fk_model, self._geo, self._com_gain,
                                           self._upper_list)
         self._q: dict[str, tuple[float, ...]] = {}
-        self._fk: tuple = ()
+        self._fk: tuple | bytes = ()  # (the kernel's as packed doubles)
         self._view: tuple | None = None
         self.reset()
 
@@ -215,8 +218,8 @@ class LegIK:
         """
         view = self._view
         if view is not None and view[0] == support:
-            return view[1]
-        com_t, rl, pl, rr, pr = self._fk
+            return nested_floats(view[1], VIEW_SIZES)
+        com_t, rl, pl, rr, pr = nested_floats(self._fk, FK_SIZES)
         if support == "left":
             rs, ps, rw, pw = rl, pl, rr, pr
         else:
@@ -334,15 +337,12 @@ class LegIK:
             ``config.max_target_distance`` are clipped to it. The residuals of a held
             result are ``inf`` (there is no valid target to measure against).
 
-        With the compiled kernels (:mod:`naogait.native`) the usual cycle (the CoM and the
-        roll-pitch tuples of floats or float64 vectors, a float64 pose, all finite, stage 3 in
-        its usual case) is ``naogait._kernels.ik_step``, this method's transcription (the
-        same floats bit for bit); every other cycle runs the code below.
+        Compiled (:mod:`naogait.native`), the usual cycle (CoM and roll-pitch tuples or float64
+        vectors, a float64 pose, all finite, stage 3's usual case) is ``_kernels.ik_step``.
         """
         setup = self._kernel_setup
         if setup is not None and type(support) is str and support in setup:
-            # naogait._kernels.ik_step: this method's usual cycle, the same floats bit for bit
-            cfg = self.config
+            cfg = self.config  # _kernels.ik_step: this method's usual cycle, the same floats
             out = _kernels.ik_step(  # type: ignore[union-attr]
                 setup[support], self._fk, com, swing_sole, torso_rp, self._geo.foot_height,
                 cfg.max_target_distance, cfg.yaw_gain, cfg.cycle_iterations)

@@ -513,3 +513,24 @@ def kernel_setup(fk: FastLegKinematics, geo: LegGeometry, com_gain: Mapping[str,
                               *geo.hip_in_torso[side], com_gain[side],
                               1.0 if side == "left" else 0.0, *chains, *joints)).tobytes()
             for side in SIDES}  # fmt: skip
+
+
+#: The lengths of the leg kinematics' parts ``(com, R_left, p_left, R_right, p_right)`` and of
+#: a support view's ``(com, hip, torso_rotation, swing_rotation, swing_position)``.
+FK_SIZES, VIEW_SIZES = (3, 9, 3, 9, 3), (3, 3, 9, 9, 3)
+
+
+def nested_floats(packed: bytes | tuple, sizes: tuple[int, ...]) -> tuple:
+    """``packed`` as a tuple of float tuples of ``sizes``; a tuple is returned as it is.
+
+    ``naogait._kernels.ik_step`` keeps the IK's kinematics and view as packed doubles; the
+    Python path reads them as the tuples it builds itself (the same floats).
+    """
+    if type(packed) is tuple:
+        return packed
+    flat = array("d", packed).tolist()
+    out, k = [], 0
+    for n in sizes:
+        out.append(tuple(flat[k:k + n]))
+        k += n
+    return tuple(out)
