@@ -211,3 +211,41 @@ def test_the_compiled_cycle_raises_as_python_does() -> None:
     assert attitude._kernels.attitude_update(rows, None, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81),
                                              np.zeros(8, np.float32), sag, front,
                                              constants) is None  # fmt: skip
+
+
+@pytest.mark.skipif(attitude._kernels is None, reason="naogait._kernels is not built")
+def test_the_compiled_cycle_reads_filters_of_any_kind_alike() -> None:
+    """The kernel reads the plane filters' slots directly; a filter of another class, one
+    holding an int, and one with an unset slot take the attribute path: the same floats."""
+    from naogait.balance.attitude_filters import _PlaneFilter
+
+    def filters():
+        sag, front = _PlaneFilter(0.01, 0.5), _PlaneFilter(0.01, 0.5)
+        sag.init(0.01, 0.1, 0.02, 0.3)
+        front.init(-0.02, 0.0, 0.01, 0.3)
+        return sag, front
+
+    def state(f):
+        return tuple(np.float64(getattr(f, n)).tobytes() for n in _PlaneFilter.__slots__)
+
+    rows = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    constants = (50.0, 9.81, 3.0, 1.0, 0.01, 0.02, 0.03, 0.04, 1.4)
+    args = ((0.1, -0.2, 0.05), (0.3, -0.1, 9.7), np.full(8, 5.0))
+    reference = filters()
+    attitude._kernels.attitude_update(rows, None, *args, *reference, constants)
+    expected = [state(f) for f in reference]
+    foreign = [SimpleNamespace(**{n: getattr(f, n) for n in _PlaneFilter.__slots__})
+               for f in filters()]
+    holding_an_int = filters()
+    holding_an_int[0].rate = 0  # an int where a float was
+    held_rate = filters()
+    held_rate[0].rate = 0.0
+    for sag, front in (foreign, holding_an_int):
+        attitude._kernels.attitude_update(rows, None, *args, sag, front, constants)
+    assert [state(f) for f in foreign] == expected
+    attitude._kernels.attitude_update(rows, None, *args, *held_rate, constants)
+    assert [state(f) for f in holding_an_int] == [state(f) for f in held_rate]
+    unset = filters()
+    del unset[1].t
+    with pytest.raises(AttributeError):
+        attitude._kernels.attitude_update(rows, None, *args, *unset, constants)

@@ -10,12 +10,61 @@ static const char *const FILTER_SLOTS[F_COUNT] = {"angle", "rate", "p00", "p01",
                                                   "q00", "q01", "q11", "t"};
 static PyObject *filter_names[F_COUNT];
 
+/* The slots' offsets in the filter's class, found on the first filter read (its member
+ * descriptors: what getattr and setattr would use); a filter of another class goes through
+ * getattr and setattr. */
+static PyTypeObject *filter_type = NULL;
+static Py_ssize_t filter_offsets[F_COUNT];
+
+/* 1 if filter's class has the nine object slots (their offsets then known), else 0. */
+static int
+filter_slots(PyObject *filter)
+{
+    PyTypeObject *type = Py_TYPE(filter);
+    if (type == filter_type) {
+        return 1;
+    }
+    if (filter_type != NULL) {
+        return 0;
+    }
+    Py_ssize_t offsets[F_COUNT];
+    for (int i = 0; i < F_COUNT; i++) {
+        /* the class's attribute: a slot's member descriptor (a descriptor read from its class
+         * is the descriptor itself) */
+        PyObject *d = PyObject_GetAttr((PyObject *)type, filter_names[i]);
+        if (d == NULL) {
+            PyErr_Clear();
+            return 0;
+        }
+        const int slot = Py_IS_TYPE(d, &PyMemberDescr_Type)
+                         && ((PyMemberDescrObject *)d)->d_member->type == T_OBJECT_EX;
+        if (slot) {
+            offsets[i] = ((PyMemberDescrObject *)d)->d_member->offset;
+        }
+        Py_DECREF(d);
+        if (!slot) {
+            return 0;
+        }
+    }
+    memcpy(filter_offsets, offsets, sizeof offsets);
+    Py_INCREF(type);
+    filter_type = type;
+    return 1;
+}
+
 /* A plane filter's nine floats; 0 on success. */
 static int
 read_filter(PyObject *filter, double *f)
 {
+    const int slots = filter_slots(filter);
     for (int i = 0; i < F_COUNT; i++) {
-        PyObject *v = PyObject_GetAttr(filter, filter_names[i]);
+        PyObject *v = slots ? *(PyObject **)((char *)filter + filter_offsets[i]) : NULL;
+        if (v != NULL && PyFloat_CheckExact(v)) {
+            f[i] = PyFloat_AS_DOUBLE(v);
+            continue;
+        }
+        /* another class, an unset slot (getattr raises) or a number of another type */
+        v = PyObject_GetAttr(filter, filter_names[i]);
         if (v == NULL) {
             return -1;
         }
@@ -32,10 +81,18 @@ read_filter(PyObject *filter, double *f)
 static int
 write_filter(PyObject *filter, const double *f)
 {
+    const int slots = filter_slots(filter);
     for (int i = F_ANGLE; i <= F_P11; i++) {
         PyObject *v = PyFloat_FromDouble(f[i]);
         if (v == NULL) {
             return -1;
+        }
+        if (slots) {   /* as the slot's descriptor sets it */
+            PyObject **slot = (PyObject **)((char *)filter + filter_offsets[i]);
+            PyObject *old = *slot;
+            *slot = v;
+            Py_XDECREF(old);
+            continue;
         }
         const int failed = PyObject_SetAttr(filter, filter_names[i], v);
         Py_DECREF(v);
