@@ -42,6 +42,7 @@ __all__ = ["ComplianceStage", "GyroDampingStage", "JointCommandStage", "SwingLev
 
 # the loop modes read every cycle, looked up once (an enum member's lookup costs ~0.1 us)
 _CALIBRATING = LoopMode.CALIBRATING
+_CLOSED = LoopMode.CLOSED_LOOP  # ``loop_mode.closed`` is ``loop_mode is _CLOSED``
 _FALLEN = LoopMode.FALLEN
 
 
@@ -182,7 +183,7 @@ class SwingLevellingStage(Stage):
         (:func:`naogait.model.transforms.roll_pitch`).
         """
         attitude, frame, rows = record.attitude, record.sensor_frame, record.torso_rows
-        if not (record.loop_mode.closed and attitude is not None and attitude.valid
+        if not (record.loop_mode is _CLOSED and attitude is not None and attitude.valid
                 and frame is not None and rows is not None):
             return None
         params = self._legs.compiled_params[swing]
