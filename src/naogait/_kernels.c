@@ -22,6 +22,8 @@
  *   landing          naogait.walk.landing.landing, where a planned step lands (thesis 4.3),
  *   nearest_feasible and naogait.walk.reach.nearest_feasible, the footstep region;
  *   zmp_samples      naogait.walk.zmp_reference.zmp_reference, the timeline sampled;
+ *   compliance_compensate  naogait.walk.compliance.ComplianceCompensator.compensate (the
+ *                    servos' deflection under the legs' load, fed forward);
  *   command_gate     naogait.command_safety.CommandSafety._passes, the command policy's
  *                    quick check (the simulator's and the LoLA client's);
  *   foot_contacts    naogait.sim.sensors.TrueSensors.contacts' arithmetic (simulator);
@@ -118,6 +120,8 @@ static PyMethodDef kernel_methods[] = {
      nearest_feasible_doc},
     {"landing", (PyCFunction)(void (*)(void))landing, METH_FASTCALL, landing_doc},
     {"zmp_samples", (PyCFunction)(void (*)(void))zmp_samples, METH_FASTCALL, zmp_samples_doc},
+    {"compliance_compensate", (PyCFunction)(void (*)(void))compliance_compensate, METH_FASTCALL,
+     compliance_compensate_doc},
     {"mpc_advance", (PyCFunction)(void (*)(void))mpc_advance, METH_FASTCALL, mpc_advance_doc},
     {"mpc_advance_pair", (PyCFunction)(void (*)(void))mpc_advance_pair, METH_FASTCALL,
      mpc_advance_pair_doc},

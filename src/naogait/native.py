@@ -12,7 +12,9 @@ transcriptions of pure-Python float code. In the engine:
   :meth:`naogait.balance.step_timing.StepTimingController.step`) and the capture point's
   arithmetic (:meth:`naogait.balance.capture_point.CapturePointEstimator.update_from_legs`);
 - the swing curve's evaluation and pose (:mod:`naogait.walk.swing`), the footstep planner's
-  landing and footstep region (:mod:`naogait.walk.landing`, :mod:`naogait.walk.reach`);
+  landing and footstep region (:mod:`naogait.walk.landing`, :mod:`naogait.walk.reach`), the
+  ZMP reference's samples (:mod:`naogait.walk.zmp_reference`) and the compliance
+  feed-forward (:meth:`naogait.walk.compliance.ComplianceCompensator.compensate`);
 - the command policy's quick check (:class:`naogait.command_safety.CommandSafety`);
 - the small matrix products of the swing sole's tilt
   (:class:`naogait.engine.stages.joints.SwingLevellingStage`), the attitude's carry-over at a

@@ -250,3 +250,43 @@ def test_the_clip_is_the_builtins_bit_for_bit() -> None:
         for value in values:
             fast, reference = _clip(value, lower, upper), min(upper, max(lower, value))
             assert struct.pack("d", fast) == struct.pack("d", reference), (value, lower, upper)
+
+
+def _bits(values) -> bytes:
+    return np.asarray(values, dtype=float).tobytes()
+
+
+def test_the_compiled_compensation_is_the_python_one(model, stance_q) -> None:
+    """``naogait._kernels.compliance_compensate`` against the Python method, byte for byte:
+    single and double support, a ZMP or none, and the inputs it leaves to Python."""
+    from naogait.native import kernels
+
+    if kernels is None:
+        pytest.skip("the compiled kernels are not built")
+    compiled = ComplianceCompensator(model, stance_q)
+    python = ComplianceCompensator(model, stance_q)
+    python._kernel_setup = None
+    rng = np.random.default_rng(21)
+    for k, q in enumerate(_configs(stance_q, 400, seed=5)):
+        support = "left" if k % 2 else "right"
+        both = k % 3 == 0
+        zmp = None if k % 4 == 0 else tuple(rng.uniform(-0.06, 0.06, 2).tolist())
+        acc = tuple(rng.uniform(-3.0, 3.0, 2).tolist())
+        a = compiled.compensate(q, support, both, zmp, acc)
+        b = python.compensate(q, support, both, zmp, acc)
+        assert a.tobytes() == b.tobytes() and a.flags.writeable
+        assert _bits(compiled.torques) == _bits(python.torques)
+        assert _bits(compiled.offsets) == _bits(python.offsets)
+        assert compiled.left_share == python.left_share
+    setup = compiled._kernel_setup
+    q = stance_q.copy()
+    q[10] = np.nan  # a leg angle: the Python method decides
+    assert kernels.compliance_compensate(setup, q, True, False, None, (0.0, 0.0)) is None
+    for other in (stance_q.astype(np.float32), stance_q[:-1]):
+        assert kernels.compliance_compensate(setup, other, True, False, None, (0.0, 0.0)) is None
+    assert kernels.compliance_compensate(setup, stance_q, True, False, (0.0, np.inf),
+                                         (0.0, 0.0)) is None  # fmt: skip
+    np.testing.assert_array_equal(compiled.compensate(q, "left", False),
+                                  python.compensate(q, "left", False))
+    with pytest.raises(TypeError):
+        kernels.compliance_compensate(setup[:-8], stance_q, True, False, None, (0.0, 0.0))

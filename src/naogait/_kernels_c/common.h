@@ -100,3 +100,20 @@ steal_tuple(PyObject **items, Py_ssize_t n)
     }
     return t;
 }
+
+/* A C-contiguous 1-D float64 buffer of obj into view: 0 on success, -1 (no exception set,
+ * view released) for anything else. */
+static int
+contiguous_doubles(PyObject *obj, Py_buffer *view)
+{
+    if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+        PyErr_Clear();
+        return -1;
+    }
+    if (view->ndim != 1 || view->itemsize != 8 || view->format == NULL
+        || strcmp(view->format, "d") != 0) {
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}

@@ -328,3 +328,271 @@ zmp_samples(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     }
     return out;
 }
+
+/* ------------------------------------------------------------------ compliance_compensate */
+
+/* naogait.walk.compliance.ComplianceCompensator's constants, in the order its
+ * _kernel_setup packs them: per leg (left, right) the HipYawPitch axis, the six joint
+ * origins, the five other joints' kinds (0: about x, 1: about y), the six link masses and
+ * mass moments, the masses distal to each joint, the foot height and the chain's six joint
+ * indices; then gravity, the total mass, the upper body's mass moment, 1 / kp, the largest
+ * offset, the two HipYawPitch indices, the twelve leg joints' indices and the joint limits. */
+typedef struct {
+    double axis0[3];
+    double origins[6][3];
+    double kinds[5];
+    double masses[6];
+    double moments[6][3];
+    double distal_masses[6];
+    double foot_height;
+    double index[6];
+} ComplianceLeg;
+
+typedef struct {
+    ComplianceLeg legs[2];
+    double gravity, total_mass, upper_moment[3], inv_kp, bound, hyp, rhyp;
+    double leg_index[12];
+    double lower[26], upper[26];
+} ComplianceSetup;
+
+/* _LegState: the chain's points, axes, distal moments and sole for the angles q. */
+typedef struct {
+    double points[6][3], axes[6][3], distal_moment[6][3], sole_rotation[9], sole[3];
+} LegState;
+
+static void
+leg_state(const ComplianceLeg *c, const double *q, LegState *s)
+{
+    /* _rotation(axis0, q0): Rodrigues */
+    const double x = c->axis0[0], y = c->axis0[1], z = c->axis0[2];
+    const double cq = cos(q[0]), sq = sin(q[0]), v = 1.0 - cq;
+    double a00 = cq + x * x * v, a01 = x * y * v - z * sq, a02 = x * z * v + y * sq,
+           a10 = y * x * v + z * sq, a11 = cq + y * y * v, a12 = y * z * v - x * sq,
+           a20 = z * x * v - y * sq, a21 = z * y * v + x * sq, a22 = cq + z * z * v;
+    double px = c->origins[0][0], py = c->origins[0][1], pz = c->origins[0][2];
+    double moments[6][3];
+    s->points[0][0] = px; s->points[0][1] = py; s->points[0][2] = pz;
+    s->axes[0][0] = x; s->axes[0][1] = y; s->axes[0][2] = z;
+    double m = c->masses[0], kx = c->moments[0][0], ky = c->moments[0][1],
+           kz = c->moments[0][2];
+    moments[0][0] = m * px + a00 * kx + a01 * ky + a02 * kz;
+    moments[0][1] = m * py + a10 * kx + a11 * ky + a12 * kz;
+    moments[0][2] = m * pz + a20 * kx + a21 * ky + a22 * kz;
+    for (int k = 1; k < 6; k++) {
+        const double ox = c->origins[k][0], oy = c->origins[k][1], oz = c->origins[k][2];
+        px += a00 * ox + a01 * oy + a02 * oz;
+        py += a10 * ox + a11 * oy + a12 * oz;
+        pz += a20 * ox + a21 * oy + a22 * oz;
+        s->points[k][0] = px; s->points[k][1] = py; s->points[k][2] = pz;
+        const double ck = cos(q[k]), sk = sin(q[k]);
+        if (c->kinds[k - 1] == 0.0) {   /* roll about x: columns 1 and 2 mix */
+            s->axes[k][0] = a00; s->axes[k][1] = a10; s->axes[k][2] = a20;
+            const double b01 = ck * a01 + sk * a02, b02 = ck * a02 - sk * a01;
+            const double b11 = ck * a11 + sk * a12, b12 = ck * a12 - sk * a11;
+            const double b21 = ck * a21 + sk * a22, b22 = ck * a22 - sk * a21;
+            a01 = b01; a02 = b02; a11 = b11; a12 = b12; a21 = b21; a22 = b22;
+        } else {   /* pitch about y: columns 0 and 2 mix */
+            s->axes[k][0] = a01; s->axes[k][1] = a11; s->axes[k][2] = a21;
+            const double b00 = ck * a00 - sk * a02, b02 = sk * a00 + ck * a02;
+            const double b10 = ck * a10 - sk * a12, b12 = sk * a10 + ck * a12;
+            const double b20 = ck * a20 - sk * a22, b22 = sk * a20 + ck * a22;
+            a00 = b00; a02 = b02; a10 = b10; a12 = b12; a20 = b20; a22 = b22;
+        }
+        m = c->masses[k];
+        kx = c->moments[k][0]; ky = c->moments[k][1]; kz = c->moments[k][2];
+        moments[k][0] = m * px + a00 * kx + a01 * ky + a02 * kz;
+        moments[k][1] = m * py + a10 * kx + a11 * ky + a12 * kz;
+        moments[k][2] = m * pz + a20 * kx + a21 * ky + a22 * kz;
+    }
+    double dx = 0.0, dy = 0.0, dz = 0.0;
+    for (int k = 5; k >= 0; k--) {
+        dx = dx + moments[k][0];
+        dy = dy + moments[k][1];
+        dz = dz + moments[k][2];
+        s->distal_moment[k][0] = dx; s->distal_moment[k][1] = dy; s->distal_moment[k][2] = dz;
+    }
+    const double r[9] = {a00, a01, a02, a10, a11, a12, a20, a21, a22};
+    memcpy(s->sole_rotation, r, sizeof r);
+    const double fh = c->foot_height;
+    s->sole[0] = px - fh * a02;
+    s->sole[1] = py - fh * a12;
+    s->sole[2] = pz - fh * a22;
+}
+
+/* _LegState.torques: eq. (2) for the six joints, torso frame. */
+static void
+leg_torques(const LegState *s, const double *distal_mass, const double *g, const double *f,
+            const double *at, double *out)
+{
+    for (int k = 0; k < 6; k++) {
+        const double px = s->points[k][0], py = s->points[k][1], pz = s->points[k][2];
+        const double m = distal_mass[k];
+        const double ux = s->distal_moment[k][0] - m * px, uy = s->distal_moment[k][1] - m * py,
+                     uz = s->distal_moment[k][2] - m * pz;
+        const double rx = at[0] - px, ry = at[1] - py, rz = at[2] - pz;
+        const double mx = uy * g[2] - uz * g[1] + ry * f[2] - rz * f[1];
+        const double my = uz * g[0] - ux * g[2] + rz * f[0] - rx * f[2];
+        const double mz = ux * g[1] - uy * g[0] + rx * f[1] - ry * f[0];
+        out[k] = -(s->axes[k][0] * mx + s->axes[k][1] * my + s->axes[k][2] * mz);
+    }
+}
+
+PyDoc_STRVAR(compliance_compensate_doc,
+"compliance_compensate(setup, q, support_left, both_feet, zmp, acceleration)\n--\n\n"
+"naogait.walk.compliance.ComplianceCompensator.compensate, compiled (eq. (1)-(2) of its\n"
+"module): setup the compensator's constants (its _kernel_setup), q a float64 vector of\n"
+"the 26 angles, zmp None or two floats, acceleration two floats. Returns (the command as\n"
+"a bytearray of 26 doubles, the torques (26 floats), the offsets (26 floats), the left\n"
+"foot's share), or None for arrays of another kind or a non-finite leg angle, ZMP or\n"
+"acceleration (the Python method then runs).");
+
+static PyObject *
+compliance_compensate(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)module;
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "compliance_compensate takes six arguments");
+        return NULL;
+    }
+    if (!PyBytes_CheckExact(args[0])
+        || PyBytes_GET_SIZE(args[0]) != (Py_ssize_t)sizeof(ComplianceSetup)) {
+        PyErr_SetString(PyExc_TypeError, "the setup must be the compensator's packed doubles");
+        return NULL;
+    }
+    ComplianceSetup st;
+    memcpy(&st, PyBytes_AS_STRING(args[0]), sizeof st);
+    const int support_left = PyObject_IsTrue(args[2]), both_feet = PyObject_IsTrue(args[3]);
+    if (support_left < 0 || both_feet < 0) {
+        return NULL;
+    }
+    double zmp[2] = {0.0, 0.0}, acc[2];
+    const int has_zmp = args[4] != Py_None;
+    if ((has_zmp && read_floats(args[4], zmp, 2, "zmp") < 0)
+        || read_floats(args[5], acc, 2, "acceleration") < 0) {
+        return NULL;
+    }
+    Py_buffer view;
+    if (contiguous_doubles(args[1], &view) < 0) {
+        Py_RETURN_NONE;
+    }
+    double q[26];
+    const int sized = view.shape[0] == 26;
+    if (sized) {
+        memcpy(q, view.buf, sizeof q);
+    }
+    PyBuffer_Release(&view);
+    if (!sized) {
+        Py_RETURN_NONE;
+    }
+    double legq[2][6];
+    for (int side = 0; side < 2; side++) {
+        for (int k = 0; k < 6; k++) {
+            legq[side][k] = q[(int)st.legs[side].index[k]];
+            DECLINE_UNLESS_FINITE(legq[side][k]);
+        }
+    }
+    for (int i = 0; i < 2; i++) {
+        DECLINE_UNLESS_FINITE(zmp[i]);
+        DECLINE_UNLESS_FINITE(acc[i]);
+    }
+    LegState legs[2];
+    leg_state(&st.legs[0], legq[0], &legs[0]);
+    leg_state(&st.legs[1], legq[1], &legs[1]);
+    const LegState *sup = support_left ? &legs[0] : &legs[1];
+    const double *rs = sup->sole_rotation;
+    const double g = st.gravity;
+    const double gravity[3] = {-g * rs[2], -g * rs[5], -g * rs[8]};
+    const double mass = st.total_mass;
+    double cx = st.upper_moment[0], cy = st.upper_moment[1], cz = st.upper_moment[2];
+    for (int side = 0; side < 2; side++) {
+        cx = cx + legs[side].distal_moment[0][0];
+        cy = cy + legs[side].distal_moment[0][1];
+        cz = cz + legs[side].distal_moment[0][2];
+    }
+    const double com[3] = {cx / mass, cy / mass, cz / mass};
+    double point[3];
+    if (!has_zmp) {
+        const double h = (com[0] - sup->sole[0]) * rs[2] + (com[1] - sup->sole[1]) * rs[5]
+                         + (com[2] - sup->sole[2]) * rs[8];
+        point[0] = com[0] - h * rs[2];
+        point[1] = com[1] - h * rs[5];
+        point[2] = com[2] - h * rs[8];
+    } else {
+        const double zx = zmp[0], zy = zmp[1];
+        const double local[3] = {rs[0] * zx + rs[1] * zy + rs[2] * 0.0,
+                                 rs[3] * zx + rs[4] * zy + rs[5] * 0.0,
+                                 rs[6] * zx + rs[7] * zy + rs[8] * 0.0};
+        point[0] = sup->sole[0] + local[0];
+        point[1] = sup->sole[1] + local[1];
+        point[2] = sup->sole[2] + local[2];
+    }
+    const double fx = mass * acc[0], fy = mass * acc[1], fz = mass * g;
+    const double f_local[3] = {rs[0] * fx + rs[1] * fy + rs[2] * fz,
+                               rs[3] * fx + rs[4] * fy + rs[5] * fz,
+                               rs[6] * fx + rs[7] * fy + rs[8] * fz};
+    double shares[2], offset[3] = {0.0, 0.0, 0.0};
+    if (both_feet) {
+        const double *ls = legs[0].sole, *rso = legs[1].sole;
+        const double ex = ls[0] - rso[0], ey = ls[1] - rso[1], ez = ls[2] - rso[2];
+        const double span2 = ex * ex + ey * ey + ez * ez;
+        double share = span2 <= 0.0 ? 0.5
+                       : ((point[0] - rso[0]) * ex + (point[1] - rso[1]) * ey
+                          + (point[2] - rso[2]) * ez) / span2;
+        share = share > 0.0 ? share : 0.0;   /* max(0.0, share) */
+        share = share < 1.0 ? share : 1.0;   /* min(1.0, ...) */
+        shares[0] = share;
+        shares[1] = 1.0 - share;
+        for (int i = 0; i < 3; i++) {
+            const double mid = share * ls[i] + (1.0 - share) * rso[i];
+            offset[i] = point[i] - mid;
+        }
+    } else if (support_left) {
+        shares[0] = 1.0;
+        shares[1] = 0.0;
+    } else {
+        shares[0] = 0.0;
+        shares[1] = 1.0;
+    }
+    double tau[26] = {0.0};
+    const int hyp = (int)st.hyp;
+    for (int side = 0; side < 2; side++) {
+        const LegState *leg = &legs[side];
+        double at[3];
+        if (both_feet) {
+            for (int i = 0; i < 3; i++) {
+                at[i] = leg->sole[i] + offset[i];
+            }
+        } else {
+            memcpy(at, point, sizeof at);
+        }
+        const double w = shares[side];
+        const double force[3] = {w * f_local[0], w * f_local[1], w * f_local[2]};
+        double t[6];
+        leg_torques(leg, st.legs[side].distal_masses, gravity, force, at, t);
+        for (int k = 1; k < 6; k++) {
+            tau[(int)st.legs[side].index[k]] = t[k];
+        }
+        tau[hyp] += t[0];
+    }
+    tau[(int)st.rhyp] = tau[hyp];
+    /* compensate: q plus clip(tau / kp, +-bound), within the limits, on the leg joints */
+    double offsets[26] = {0.0};
+    const double lo_bound = -st.bound, hi_bound = st.bound;
+    for (int j = 0; j < 12; j++) {
+        const int i = (int)st.leg_index[j];
+        double d = tau[i] * st.inv_kp;
+        if (!isfinite(d)) {
+            continue;
+        }
+        d = d > lo_bound ? d : lo_bound;
+        d = d < hi_bound ? d : hi_bound;
+        offsets[i] = d;
+        double v = q[i] + d;
+        v = v > st.lower[i] ? v : st.lower[i];
+        q[i] = v < st.upper[i] ? v : st.upper[i];
+    }
+    PyObject *items[4] = {PyByteArray_FromStringAndSize((const char *)q, sizeof q),
+                          float_tuple(tau, 26), float_tuple(offsets, 26),
+                          PyFloat_FromDouble(shares[0])};
+    return steal_tuple(items, 4);
+}

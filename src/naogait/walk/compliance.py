@@ -67,6 +67,7 @@ from __future__ import annotations
 
 import math
 import operator
+from array import array
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,6 +76,7 @@ from naogait.errors import InvalidInput, ModelDataError
 from naogait.model.joints import JOINT_INDEX, LEG_JOINTS, SIDES
 from naogait.model.kinematics import FastLegKinematics, leg_link_names
 from naogait.model.nao import NaoModel
+from naogait.native import kernels as _kernels
 from naogait.physics import GRAVITY
 
 __all__ = ["ComplianceCompensator", "ComplianceConfig"]
@@ -283,6 +285,21 @@ class ComplianceCompensator:
         self._last_arrays: tuple[np.ndarray, np.ndarray] | None = None
         #: Share of the ground reaction on the left foot in the last call [-].
         self.left_share = 0.5
+        self._kernel_setup = None if _kernels is None else self._packed_constants()
+
+    def _packed_constants(self) -> bytes:
+        """The constants ``naogait._kernels.compliance_compensate`` reads, as its doubles."""
+        values: list[float] = []
+        for side in SIDES:
+            chain = self._chains[side]
+            values += [*chain.axes[0], *(v for o in chain.origins for v in o), *chain.kinds[1:],
+                       *chain.masses, *(v for m in chain.moments for v in m),
+                       *chain.distal_masses, chain.foot_height, *chain.index]  # fmt: skip
+        values += [self.gravity, self.total_mass, *self._upper_moment, 1.0 / self.config.kp,
+                   self.config.max_offset, JOINT_INDEX["LHipYawPitch"],
+                   JOINT_INDEX["RHipYawPitch"], *self._leg_index, *self._lower_list,
+                   *self._upper_list]  # fmt: skip
+        return array("d", values).tobytes()
 
     def joint_torques(self, q: np.ndarray, support: str, both_feet: bool,
                       zmp_in_support: tuple[float, float] | None = None,
@@ -380,7 +397,19 @@ class ComplianceCompensator:
         Returns:
             A new (26,) array: ``q`` plus ``clip(tau / kp, +-max_offset)`` on the leg joints,
             clipped to the joint limits. Non-finite torques (non-finite input) leave ``q``.
+
+        With the compiled kernels (:mod:`naogait.native`) a float64 ``q`` with finite leg
+        angles (and a finite ZMP and acceleration) is ``naogait._kernels
+        .compliance_compensate``, this method's transcription: the same floats.
         """
+        if self._kernel_setup is not None and type(q) is np.ndarray:  # the same floats
+            packed = _kernels.compliance_compensate(  # type: ignore[union-attr]
+                self._kernel_setup, q, support == "left", both_feet, zmp_in_support,
+                com_acceleration)  # fmt: skip
+            if packed is not None:
+                command, self._torques_list, self._offsets_list, self.left_share = packed
+                self._last_arrays = None
+                return np.frombuffer(command)
         cfg = self.config
         out = np.array(q, dtype=float).tolist()
         tau = self._torques(out, support, both_feet, zmp_in_support, com_acceleration)
