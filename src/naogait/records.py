@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import types
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -32,8 +33,8 @@ def record_maker(cls: type[T]) -> Callable[..., T]:
     """
     names = [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
     descriptors = tuple(cls.__dict__.get(n) for n in names)
-    if "__slots__" not in cls.__dict__ or any(
-            type(d).__name__ != "member_descriptor" for d in descriptors):
+    if "__slots__" not in cls.__dict__ or not all(
+            isinstance(d, types.MemberDescriptorType) for d in descriptors):
         raise TypeError(f"{cls.__name__} is not a slotted dataclass")
     if _kernels is not None:
         return functools.partial(_kernels.new_record, cls,

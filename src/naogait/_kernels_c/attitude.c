@@ -36,13 +36,9 @@ filter_slots(PyObject *filter)
             PyErr_Clear();
             return 0;
         }
-        const int slot = Py_IS_TYPE(d, &PyMemberDescr_Type)
-                         && ((PyMemberDescrObject *)d)->d_member->type == T_OBJECT_EX;
-        if (slot) {
-            offsets[i] = ((PyMemberDescrObject *)d)->d_member->offset;
-        }
+        offsets[i] = object_slot_offset(d, type);
         Py_DECREF(d);
-        if (!slot) {
+        if (offsets[i] < 0) {
             return 0;
         }
     }

@@ -101,19 +101,18 @@ steal_tuple(PyObject **items, Py_ssize_t n)
     return t;
 }
 
-/* A C-contiguous 1-D float64 buffer of obj into view: 0 on success, -1 (no exception set,
- * view released) for anything else. */
-static int
-contiguous_doubles(PyObject *obj, Py_buffer *view)
+/* The offset of an object slot of cls: d a member descriptor of cls itself, holding an object
+ * (T_OBJECT_EX) within cls's instances; -1 for anything else. */
+static Py_ssize_t
+object_slot_offset(PyObject *d, PyTypeObject *cls)
 {
-    if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
-        PyErr_Clear();
+    if (!Py_IS_TYPE(d, &PyMemberDescr_Type) || ((PyDescrObject *)d)->d_type != cls) {
         return -1;
     }
-    if (view->ndim != 1 || view->itemsize != 8 || view->format == NULL
-        || strcmp(view->format, "d") != 0) {
-        PyBuffer_Release(view);
+    const PyMemberDef *member = ((PyMemberDescrObject *)d)->d_member;
+    if (member->type != T_OBJECT_EX || member->offset < (Py_ssize_t)sizeof(PyObject)
+        || member->offset > cls->tp_basicsize - (Py_ssize_t)sizeof(PyObject *)) {
         return -1;
     }
-    return 0;
+    return member->offset;
 }

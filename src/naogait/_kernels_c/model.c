@@ -292,6 +292,16 @@ py_remainder(double vx, double wx)
     return mod;
 }
 
+/* Rs^T (v - p) of the row-major rotation rs and the point p: v in that frame, into out. */
+static void
+in_sole_frame(const double *rs, const double *p, const double *v, double *out)
+{
+    const double x = v[0] - p[0], y = v[1] - p[1], z = v[2] - p[2];
+    out[0] = rs[0] * x + rs[3] * y + rs[6] * z;
+    out[1] = rs[1] * x + rs[4] * y + rs[7] * z;
+    out[2] = rs[2] * x + rs[5] * y + rs[8] * z;
+}
+
 /* LegIK._support_view: the leg kinematics fk = (com 3, R_left 9, p_left 3, R_right 9,
  * p_right 3) in the support sole's frame, into view = (com 3, hip 3, torso rotation 9,
  * swing rotation 9, swing position 3). */
@@ -306,15 +316,10 @@ support_view(const double *fk, int support_left, const double *hip_t, double *vi
     }
     const double s00 = rs[0], s01 = rs[1], s02 = rs[2], s10 = rs[3], s11 = rs[4],
                  s12 = rs[5], s20 = rs[6], s21 = rs[7], s22 = rs[8];
-    const double px = ps[0], py = ps[1], pz = ps[2];
-    double x = com_t[0] - px, y = com_t[1] - py, z = com_t[2] - pz;
-    view[0] = s00 * x + s10 * y + s20 * z;
-    view[1] = s01 * x + s11 * y + s21 * z;
-    view[2] = s02 * x + s12 * y + s22 * z;
-    x = hip_t[0] - px; y = hip_t[1] - py; z = hip_t[2] - pz;
-    view[3] = s00 * x + s10 * y + s20 * z;
-    view[4] = s01 * x + s11 * y + s21 * z;
-    view[5] = s02 * x + s12 * y + s22 * z;
+    /* v in the support frame, Rs^T (v - ps): the CoM, the support hip, the swing sole */
+    in_sole_frame(rs, ps, com_t, view);
+    in_sole_frame(rs, ps, hip_t, view + 3);
+    in_sole_frame(rs, ps, pw, view + 24);
     view[6] = s00; view[7] = s10; view[8] = s20;
     view[9] = s01; view[10] = s11; view[11] = s21;
     view[12] = s02; view[13] = s12; view[14] = s22;
@@ -329,10 +334,6 @@ support_view(const double *fk, int support_left, const double *hip_t, double *vi
     view[21] = s02 * w00 + s12 * w10 + s22 * w20;
     view[22] = s02 * w01 + s12 * w11 + s22 * w21;
     view[23] = s02 * w02 + s12 * w12 + s22 * w22;
-    x = pw[0] - px; y = pw[1] - py; z = pw[2] - pz;
-    view[24] = s00 * x + s10 * y + s20 * z;
-    view[25] = s01 * x + s11 * y + s21 * z;
-    view[26] = s02 * x + s12 * y + s22 * z;
 }
 
 /* Reads the nested tuple of floats obj of the given shape into out; 0 on success. */

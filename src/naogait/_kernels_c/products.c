@@ -287,6 +287,23 @@ blas_dot(const double *x, const double *y, Py_ssize_t n)
     return 0.0 + dot;
 }
 
+/* A C-contiguous 1-D float64 buffer of obj into view: 0 on success, -1 (no exception set,
+ * view released) for anything else. */
+static int
+contiguous_doubles(PyObject *obj, Py_buffer *view)
+{
+    if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+        PyErr_Clear();
+        return -1;
+    }
+    if (view->ndim != 1 || view->itemsize != 8 || view->format == NULL
+        || strcmp(view->format, "d") != 0) {
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}
+
 /* One axis of CoMMpc.advance: k its eight constants (K Px, T, T^2 / 2, B), gain and ref n
  * doubles each, (c, v, a) its state; out (c', v', a', u). 1, or 0 where an input or the jerk
  * is not finite (the caller declines). */

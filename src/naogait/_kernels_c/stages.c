@@ -365,18 +365,12 @@ record_layout(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     Py_ssize_t *layout = (Py_ssize_t *)PyBytes_AS_STRING(out);
     layout[0] = (Py_ssize_t)cls;
     for (Py_ssize_t i = 0; i < n; i++) {
-        PyObject *d = PyTuple_GET_ITEM(args[1], i);
-        if (!Py_IS_TYPE(d, &PyMemberDescr_Type)
-            || ((PyDescrObject *)d)->d_type != cls
-            || ((PyMemberDescrObject *)d)->d_member->type != T_OBJECT_EX
-            || ((PyMemberDescrObject *)d)->d_member->offset < (Py_ssize_t)sizeof(PyObject)
-            || ((PyMemberDescrObject *)d)->d_member->offset
-                   > cls->tp_basicsize - (Py_ssize_t)sizeof(PyObject *)) {
+        layout[i + 1] = object_slot_offset(PyTuple_GET_ITEM(args[1], i), cls);
+        if (layout[i + 1] < 0) {
             Py_DECREF(out);
             PyErr_SetString(PyExc_TypeError, "each descriptor must be an object slot of cls");
             return NULL;
         }
-        layout[i + 1] = ((PyMemberDescrObject *)d)->d_member->offset;
     }
     return out;
 }

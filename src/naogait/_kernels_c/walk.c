@@ -440,8 +440,8 @@ leg_torques(const LegState *s, const double *distal_mass, const double *g, const
 PyDoc_STRVAR(compliance_compensate_doc,
 "compliance_compensate(setup, q, support_left, both_feet, zmp, acceleration)\n--\n\n"
 "naogait.walk.compliance.ComplianceCompensator.compensate, compiled (eq. (1)-(2) of its\n"
-"module): setup the compensator's constants (its _kernel_setup), q a float64 vector of\n"
-"the 26 angles, zmp None or two floats, acceleration two floats. Returns (the command as\n"
+"module): setup the compensator's constants (its _kernel_setup), q the 26 angles (a\n"
+"float64 vector or a tuple of floats), zmp None or two floats, acceleration two floats. Returns (the command as\n"
 "a bytearray of 26 doubles, the torques (26 floats), the offsets (26 floats), the left\n"
 "foot's share), or None for arrays of another kind or a non-finite leg angle, ZMP or\n"
 "acceleration (the Python method then runs).");
@@ -471,17 +471,8 @@ compliance_compensate(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
         || read_floats(args[5], acc, 2, "acceleration") < 0) {
         return NULL;
     }
-    Py_buffer view;
-    if (contiguous_doubles(args[1], &view) < 0) {
-        Py_RETURN_NONE;
-    }
     double q[26];
-    const int sized = view.shape[0] == 26;
-    if (sized) {
-        memcpy(q, view.buf, sizeof q);
-    }
-    PyBuffer_Release(&view);
-    if (!sized) {
+    if (read_vector(args[1], q, 26) < 0) {
         Py_RETURN_NONE;
     }
     double legq[2][6];
