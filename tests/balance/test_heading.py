@@ -75,8 +75,32 @@ def test_correction_is_clipped():
     assert hold.correction == 0.0
 
 
+def test_a_robot_that_lags_the_planned_turn_keeps_the_correction_turning_it():
+    """The plan turns 1.5 rad/s, the robot 1.0: 30 s later the lag is 15 rad, and the
+    correction still adds turn at every step (unbounded, the error wrapped at -pi after
+    6 s and the correction took turn away for 6 s out of each 12.6)."""
+    period, step = 0.01, 25
+    hold = HeadingHold(period, HeadingConfig())
+    hold.update(0.0, 0.0, walking=False)
+    corrections, errors = [], []
+    for k in range(1, 3001):
+        hold.update(1.0, 1.5 * k * period, walking=True)
+        errors.append(hold.error)
+        if k % step == 0:
+            corrections.append(hold.refresh())
+    assert min(errors) == pytest.approx(-0.5 * math.pi)
+    assert max(errors) < 0.0
+    np.testing.assert_allclose(corrections[20:], 0.1)  # saturated, the right way
+    assert min(corrections) > 0.0
+    # the robot catches up: the error shrinks at once, no quarter turn to walk back first
+    for k in range(200):
+        hold.update(1.5 + 0.5, 1.5 * (3001 + k) * period, walking=True)
+    assert hold.error == pytest.approx(-0.5 * math.pi + 1.0, abs=0.02)  # 0.5 rad/s for 2 s
+
+
 @pytest.mark.parametrize("kwargs", [{"gain": -1.0}, {"max_correction": math.nan},
-                                    {"gain": "1"}])
+                                    {"gain": "1"}, {"max_error": math.pi},
+                                    {"max_error": 0.0}])
 def test_config_rejects_bad_values(kwargs):
     with pytest.raises(InvalidInput):
         HeadingConfig(**kwargs)

@@ -97,6 +97,36 @@ def test_hip_yaw_pitch_coupled(ideal: Simulation) -> None:
     assert right == pytest.approx(left, abs=2e-3)
 
 
+def test_hip_yaw_pitch_pair_runs_at_its_one_motors_speed() -> None:
+    """At full duty the coupled pair reaches the datasheet's ``(tau_s - f) / D`` (motors eq. 1).
+
+    The motor's back-EMF damping, rotor inertia and gear friction act once on the pair: with
+    them on both joints the pair ran at half the no-load speed. In zero gravity, in the air, the
+    steady speed does not depend on the legs' inertia; the right joint follows as a gear does.
+    """
+    from naogait.sim.motors import joint_motors
+
+    sim = Simulation(MODEL, preset="thesis", seed=0)
+    m, d = sim.mj_model, sim.mj_data
+    m.opt.gravity[:] = 0.0
+    mujoco.mj_resetData(m, d)
+    d.qpos[sim.index.root_qadr + 2] = 1.0
+    left, right = m.joint("LHipYawPitch"), m.joint("RHipYawPitch")
+    motor = joint_motors()["LHipYawPitch"]
+    d.ctrl[m.actuator("LHipYawPitch").id] = -motor.stall_torque
+    speeds, gaps = [], []
+    while d.qpos[left.qposadr[0]] > -0.8:
+        mujoco.mj_step(m, d)
+        if d.qpos[left.qposadr[0]] < -0.2:
+            speeds.append(d.qvel[left.dofadr[0]])
+            gaps.append(d.qpos[right.qposadr[0]] - d.qpos[left.qposadr[0]])
+    friction = m.dof_frictionloss[left.dofadr[0]]
+    expected = (motor.stall_torque - friction) / motor.back_emf_damping
+    assert -np.mean(speeds) == pytest.approx(expected, rel=0.03)
+    assert np.max(np.abs(gaps)) < 2e-3
+    assert m.dof_damping[right.dofadr[0]] == 0.0 and m.dof_frictionloss[right.dofadr[0]] == 0.0
+
+
 def test_play_joints_accumulate_the_thesis_torso_play() -> None:
     """With every play joint of the left leg at its stop, the torso turns by the accumulated
     play relative to the left sole, as MuJoCo's kinematics computes it: the preset's chains

@@ -89,7 +89,7 @@ def test_clipping_is_reported_and_lands_inside_the_region(limits) -> None:
         assert is_feasible(limits, sign, step.planned.x, step.planned.y, step.planned.yaw)
     report = plan.report()
     assert report[0].startswith("footstep 0 (left): position (0.300, 0.100) m ->")
-    assert "yaw 1.200 rad -> 0.600 rad" in report[2]
+    assert f"yaw 1.200 rad -> {cfg.max_step_yaw:.3f} rad" in report[2]
     assert "duration 5.000 s -> 1.000 s" in report[3]
     assert plan.as_dicts()[3]["clipped"] == ["duration"]
 

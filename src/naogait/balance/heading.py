@@ -37,6 +37,14 @@ stability) and leaves a steady error of ``drift / gain``: 2-3 degrees for the dr
 ``max_correction`` 0.1 rad/s is twice the largest drift measured and a fifth of the turn
 limit, so a faulty gyro cannot make the robot spin.
 
+The error is bounded: beyond ``max_error`` the measured heading is moved back with the plan,
+``psi <- psi_plan + clip(e, -max_error, max_error)``. When the robot cannot follow the turn
+it is asked for (the servos cannot open the feet as fast as the plan turns them), the plan's
+yaw runs away from the measured one without bound; unbounded, the error wrapped at +-pi and
+the correction changed sign, taking 0.1 rad/s off the turn for as long as it had added it.
+``max_error`` pi/2 keeps the wrap out of reach and leaves eq. (2) saturated while the robot
+lags, and a heading lost beyond a quarter turn is not walked back.
+
 The gyro's residual offset after the standing calibration (thesis 5.2; the noise of a 1 s
 average, about 0.03 deg/s in the simulator) and its gain error (5 % in the ``thesis`` preset)
 are what the heading keeps: a drift of about 1 degree per 30 s, and a turn 5 % off its
@@ -63,10 +71,12 @@ class HeadingConfig:
     Attributes:
         gain: Turn rate per radian of heading error [1/s]; 1.0 (module docstring).
         max_correction: Largest turn rate the correction adds [rad/s]; 0.1.
+        max_error: Largest heading error kept [rad], below pi; pi/2 (module docstring).
     """
 
     gain: float = 1.0
     max_correction: float = 0.1
+    max_error: float = 0.5 * math.pi
 
     def __post_init__(self) -> None:
         for name in ("gain", "max_correction"):
@@ -74,6 +84,9 @@ class HeadingConfig:
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
                 raise InvalidInput(f"HeadingConfig.{name} must be a finite number >= 0, "
                                    f"got {value!r}")  # fmt: skip
+        e = self.max_error
+        if not (isinstance(e, int | float) and 0.0 < e < math.pi):
+            raise InvalidInput(f"HeadingConfig.max_error must be in (0, pi) [rad], got {e!r}")
 
 
 def vertical_rate(gyro: np.ndarray | list[float], torso_in_support: np.ndarray, roll: float,
@@ -143,7 +156,12 @@ class HeadingHold:
             return
         if rate is not None and math.isfinite(rate):
             self._heading += rate * self.period
-        self.error = math.remainder(self._heading - planned_yaw, math.tau)
+        error = math.remainder(self._heading - planned_yaw, math.tau)
+        bound = self.config.max_error
+        if not -bound <= error <= bound:  # the robot lags the plan: move the heading with it
+            error = bound if error > 0.0 else -bound
+            self._heading = planned_yaw + error
+        self.error = error
         self._error_sum += self.error
         self._error_count += 1
 

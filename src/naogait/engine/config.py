@@ -139,7 +139,7 @@ class WalkConfig:
         command: Command clipping ellipsoid (read back as ``WalkEngine.command_limits``).
             ``None`` derives it from the legs' reach at the planner's step duration
             (:func:`naogait.walk.speed_limits.derived_command_limits`: 0.28 m/s forward and
-            backward, 0.14 m/s sideways and 1.2 rad/s at the 0.25 s step, the last from the
+            backward, 0.14 m/s sideways and 1.76 rad/s at the 0.25 s step, the last from the
             largest footstep yaw, ``FootstepConfig.max_step_yaw``). The default is
             the thesis' best walks (:class:`~naogait.walk.command.CommandLimits`): on the
             identified robot the gait falls well inside the legs' reach (held-out seeds

@@ -12,7 +12,9 @@ The model:
 * Gear play (:class:`~naogait.sim.gap.BacklashConfig`): a second, unactuated hinge
   ``<joint>_play`` on the same axis in the same body, free within +-width/2. The body's
   rotation is motor angle + play; the encoders read the sum.
-* ``RHipYawPitch`` follows ``LHipYawPitch`` through a joint equality (one motor drives both).
+* ``RHipYawPitch`` follows ``LHipYawPitch`` through a joint equality as stiff as the play stops
+  (one motor drives both through gears; the motor's armature, damping and friction are on
+  ``LHipYawPitch`` alone).
 * One torque actuator per motor, named after its joint (no ``RHipYawPitch``). The position
   servo law runs in the simulation loop because the NAO closes it on the output angle, behind
   the play (:class:`~naogait.sim.gap.ServoConfig`).
@@ -109,8 +111,10 @@ class SceneConfig:
         ball_park: Position of the pendulum pivot when no ball is used [m].
         offscreen_size: Largest offscreen frame (width, height) [px].
         stop_solref: Constraint time constant [s] and damping ratio of the gear-play stops
-            (metal teeth meeting: as stiff as the 3.3 ms step allows, two steps).
-        stop_solimp: Constraint impedance of the play stops (near-hard: 99-99.9 %).
+            and of the HipYawPitch coupling (metal teeth meeting: as stiff as the 3.3 ms
+            step allows, two steps).
+        stop_solimp: Constraint impedance of the play stops and of the HipYawPitch coupling
+            (near-hard: 99-99.9 %).
         camera_offset: Position of the ``follow`` camera relative to the robot CoM, world
             axes [m] (front left, slightly above, looking at the CoM).
     """
@@ -259,6 +263,7 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
     if couple_hip_yaw_pitch:
         spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1="RHipYawPitch",
                           name2="LHipYawPitch", data=[0.0, 1.0, 0.0, 0.0, 0.0] + [0.0] * 7)
+    _stiffen_hip_yaw_pitch_coupling(spec, scene)
     for name in JOINT_NAMES:
         if name == "RHipYawPitch":
             continue
@@ -282,6 +287,26 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
     torso = BodyAxes(spec.body(frames.link_body["Torso"]), frames.link_axes("Torso"))
     torso.add_camera(name="follow", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
                      pos=list(offset), xyaxes=camera_xyaxes(-offset))
+
+
+def _stiffen_hip_yaw_pitch_coupling(spec: mujoco.MjSpec, scene: SceneConfig) -> None:
+    """Make the HipYawPitch coupling a gear: as stiff as the play stops (``stop_solref``).
+
+    MuJoCo's default equality (0.02 s time constant) let RHipYawPitch trail its motor by
+    0.035 rad at 1.6 rad/s. The coupling is found by its joints, whether added here or
+    imported from a URDF ``<mimic>``.
+
+    Raises:
+        InvalidInput: the description has no joint equality between the two joints.
+    """
+    pair = {"LHipYawPitch", "RHipYawPitch"}
+    found = [eq for eq in spec.equalities
+             if eq.type == mujoco.mjtEq.mjEQ_JOINT and {eq.name1, eq.name2} == pair]
+    if not found:
+        raise InvalidInput("the description does not couple RHipYawPitch to LHipYawPitch")
+    for eq in found:
+        eq.solref = list(scene.stop_solref)
+        eq.solimp = list(scene.stop_solimp)
 
 
 def _add_sites(spec: mujoco.MjSpec, frames: RobotFrames) -> None:
@@ -310,12 +335,18 @@ def _add_sites(spec: mujoco.MjSpec, frames: RobotFrames) -> None:
 
 
 def _add_joint_dynamics(spec: mujoco.MjSpec, gap: RealityGap, scene: SceneConfig) -> None:
+    """The motors' armature, back-EMF damping and gear friction, and the gear play.
+
+    One motor drives both HipYawPitch joints: its terms go on ``LHipYawPitch`` only, so the
+    coupled pair has the motor's no-load speed (on both joints it had half of it).
+    """
     servo, play = gap.servo, gap.backlash
     for name in JOINT_NAMES:
         joint = spec.joint(name)
-        joint.armature = servo.armature
-        joint.damping = [servo_law(servo, name).damping, 0.0, 0.0]
-        joint.frictionloss = servo.frictionloss
+        if name != "RHipYawPitch":
+            joint.armature = servo.armature
+            joint.damping = [servo_law(servo, name).damping, 0.0, 0.0]
+            joint.frictionloss = servo.frictionloss
         width = play.width(name)
         if width > 0.0:
             body = joint.parent

@@ -31,8 +31,9 @@ class CommandLimits:
         sideways: Largest sideways speed [m/s]; 0.10 m/s, the thesis' best sideways walk (6.2).
         turn: Largest turning rate [rad/s]; 0.5 rad/s, the thesis' turning walks (a leading
             foot's yaw of 2 x 0.5 x 0.25 s = 0.25 rad a step). The planner allows openings
-            up to ``FootstepConfig.max_step_yaw`` (0.6 rad, 1.2 rad/s), where the simulated
-            robot turns at about 0.7 rad/s (``docs/balance-design.md`` section 14).
+            up to ``FootstepConfig.max_step_yaw`` (0.88 rad, 1.76 rad/s); asked for 1.5
+            rad/s the simulated robot turns at about 1.1 rad/s (``docs/balance-design.md``
+            section 15).
     """
 
     forward: float = 0.20

@@ -68,12 +68,11 @@ class FootstepConfig:
             NAO) leaves margin for the hips, which are not above the support ankle at touchdown.
         collision_clearance: Gap kept between the soles [m]; 5 mm for tracking errors.
         first_swing: Foot that starts a walk when the command has no side to lead [-].
-        max_step_yaw: Largest yaw of a footstep relative to its support foot [rad]; 0.6.
-            The legs allow 0.886 (:func:`naogait.walk.speed_limits.step_yaw_limit`: clear
-            of the support sole, reached by the IK, within the HipYawPitch's no-load speed
-            at the 0.25 s step), but at the walking stiffness the joint moves at about 1.7
-            rad/s: turning on the spot at the limit (training seeds 0-9, 30 s, either way)
-            fell 1 of 20 at 0.5 and 0.6, 2 at 0.7, 9 at 0.88 (``docs/balance-design.md`` 14).
+        max_step_yaw: Largest yaw of a footstep relative to its support foot [rad]; 0.88,
+            just inside the legs' 0.886 (:func:`naogait.walk.speed_limits.step_yaw_limit`:
+            clear of the support sole, reached by the IK, within the HipYawPitch's no-load
+            speed at the 0.25 s step); chosen on training seeds turning on the spot
+            (``docs/balance-design.md`` section 15: no fall at 0.7-0.88, the most turn).
         min_step_duration: Shortest explicit footstep [s]; 0.25, the gait's step: the swing
             trajectory and the MPC's ZMP changes were sized for it (thesis 6.2).
         max_step_duration: Longest explicit footstep [s]; 1.0, four steps of single support
@@ -89,7 +88,7 @@ class FootstepConfig:
     reach_fraction: float = 0.35
     collision_clearance: float = 0.005
     first_swing: str = "left"
-    max_step_yaw: float = 0.6
+    max_step_yaw: float = 0.88
     min_step_duration: float = 0.25
     max_step_duration: float = 1.0
 

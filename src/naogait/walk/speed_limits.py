@@ -31,8 +31,7 @@ and the speed is the stride over the step duration: the command ``v`` plans stri
 
 :func:`step_yaw_limit` is the largest yaw of a step beside the support foot, turned outward
 or inward, that meets 1-3 at the planner's shortest step: the ceiling of
-``FootstepConfig.max_step_yaw`` (0.886 rad; the setting is 0.6, what the servos follow at
-the walking stiffness, below it).
+``FootstepConfig.max_step_yaw`` (0.886 rad; the setting is 0.88).
 """
 
 from __future__ import annotations
