@@ -45,6 +45,34 @@ def test_from_urdf_loads_and_stands() -> None:
     assert np.all(result.log["foot_force"][-10:] > 10.0)
 
 
+@pytest.mark.parametrize("source", ["urdf", "nao_model"])
+def test_the_hip_yaw_pitch_coupling_is_a_gear_whatever_the_source(source: str) -> None:
+    """The URDF's ``<mimic>`` and the built-in equality both get the play stops' stiffness,
+    and the motor's damping sits on LHipYawPitch alone."""
+    from naogait.sim.builder import SceneConfig
+
+    sim = (Simulation.from_urdf(URDF, preset="thesis", seed=0) if source == "urdf"
+           else Simulation(MODEL, preset="thesis", seed=0))
+    m = sim.mj_model
+    left, right = m.joint("LHipYawPitch").id, m.joint("RHipYawPitch").id
+    joint_eqs = [k for k in range(m.neq) if m.eq_type[k] == mujoco.mjtEq.mjEQ_JOINT]
+    coupling = [k for k in joint_eqs if {m.eq_obj1id[k], m.eq_obj2id[k]} == {left, right}]
+    assert len(coupling) == 1
+    np.testing.assert_allclose(m.eq_solref[coupling[0]], SceneConfig().stop_solref)
+    assert m.dof_damping[m.jnt_dofadr[right]] == 0.0
+    assert m.dof_damping[m.jnt_dofadr[left]] > 2.0
+
+
+def test_a_description_without_the_coupling_is_refused() -> None:
+    from naogait.sim.builder import finish_spec, nao_frames
+
+    spec = mujoco.MjSpec()
+    for name in ("LHipYawPitch", "RHipYawPitch"):
+        spec.worldbody.add_body(name=f"b_{name}").add_joint(name=name)
+    with pytest.raises(InvalidInput, match="does not couple"):
+        finish_spec(spec, MODEL, ideal(), nao_frames(MODEL), couple_hip_yaw_pitch=False)
+
+
 def test_from_urdf_mass_and_frames_come_from_the_urdf() -> None:
     sim = Simulation.from_urdf(URDF, preset="ideal", seed=0)
     mass = sim.mj_model.body_mass[sim.index.robot_bodies].sum()

@@ -258,12 +258,12 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
     spec.visual.global_.offwidth = scene.offscreen_size[0]
     spec.visual.global_.offheight = scene.offscreen_size[1]
     spec.visual.quality.shadowsize = 0
-    _add_floor(spec, scene)
-    _add_joint_dynamics(spec, gap, scene)
     if couple_hip_yaw_pitch:
         spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1="RHipYawPitch",
                           name2="LHipYawPitch", data=[0.0, 1.0, 0.0, 0.0, 0.0] + [0.0] * 7)
     _stiffen_hip_yaw_pitch_coupling(spec, scene)
+    _add_floor(spec, scene)
+    _add_joint_dynamics(spec, gap, scene)
     for name in JOINT_NAMES:
         if name == "RHipYawPitch":
             continue
@@ -292,9 +292,11 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
 def _stiffen_hip_yaw_pitch_coupling(spec: mujoco.MjSpec, scene: SceneConfig) -> None:
     """Make the HipYawPitch coupling a gear: as stiff as the play stops (``stop_solref``).
 
-    MuJoCo's default equality (0.02 s time constant) let RHipYawPitch trail its motor by
-    0.035 rad at 1.6 rad/s. The coupling is found by its joints, whether added here or
-    imported from a URDF ``<mimic>``.
+    MuJoCo's default equality (0.02 s time constant) is a number of the library, not of the
+    robot's gears (with it, and the motor's damping on both joints, RHipYawPitch trailed by
+    0.035 rad at 1.6 rad/s); with the right joint undamped it let the thesis' open loop fall
+    at every step size (``docs/plant-identification.md``). The coupling is found by its
+    joints, whether added here or imported from a URDF ``<mimic>``.
 
     Raises:
         InvalidInput: the description has no joint equality between the two joints.
