@@ -73,6 +73,10 @@ FSR_SITES: tuple[str, ...] = ("LFsrFL", "LFsrFR", "LFsrRL", "LFsrRR",
 _HAND_CHILD = {"LHand": "LFingers", "RHand": "RFingers"}
 
 #: MuJoCo integrators by :attr:`SceneConfig.integrator` name.
+#: The HipYawPitch motor's joint, and the joint it drives through the coupling (no motor of
+#: its own: no actuator, and none of the motor's armature, damping or friction).
+_HYP_MOTOR, _HYP_FOLLOWER = "LHipYawPitch", "RHipYawPitch"
+
 _INTEGRATORS = {"implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
                 "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
                 "rk4": mujoco.mjtIntegrator.mjINT_RK4}  # fmt: skip
@@ -259,13 +263,13 @@ def finish_spec(spec: mujoco.MjSpec, model: NaoModel, gap: RealityGap, frames: R
     spec.visual.global_.offheight = scene.offscreen_size[1]
     spec.visual.quality.shadowsize = 0
     if couple_hip_yaw_pitch:
-        spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1="RHipYawPitch",
-                          name2="LHipYawPitch", data=[0.0, 1.0, 0.0, 0.0, 0.0] + [0.0] * 7)
+        spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1=_HYP_FOLLOWER,
+                          name2=_HYP_MOTOR, data=[0.0, 1.0, 0.0, 0.0, 0.0] + [0.0] * 7)
     _stiffen_hip_yaw_pitch_coupling(spec, scene)
     _add_floor(spec, scene)
     _add_joint_dynamics(spec, gap, scene)
     for name in JOINT_NAMES:
-        if name == "RHipYawPitch":
+        if name == _HYP_FOLLOWER:
             continue
         limit = servo_law(gap.servo, name).torque_limit
         act = spec.add_actuator(name=name, target=name,
@@ -301,11 +305,11 @@ def _stiffen_hip_yaw_pitch_coupling(spec: mujoco.MjSpec, scene: SceneConfig) -> 
     Raises:
         InvalidInput: the description has no joint equality between the two joints.
     """
-    pair = {"LHipYawPitch", "RHipYawPitch"}
+    pair = {_HYP_MOTOR, _HYP_FOLLOWER}
     found = [eq for eq in spec.equalities
              if eq.type == mujoco.mjtEq.mjEQ_JOINT and {eq.name1, eq.name2} == pair]
     if not found:
-        raise InvalidInput("the description does not couple RHipYawPitch to LHipYawPitch")
+        raise InvalidInput(f"the description does not couple {_HYP_FOLLOWER} to {_HYP_MOTOR}")
     for eq in found:
         eq.solref = list(scene.stop_solref)
         eq.solimp = list(scene.stop_solimp)
@@ -345,7 +349,7 @@ def _add_joint_dynamics(spec: mujoco.MjSpec, gap: RealityGap, scene: SceneConfig
     servo, play = gap.servo, gap.backlash
     for name in JOINT_NAMES:
         joint = spec.joint(name)
-        if name != "RHipYawPitch":
+        if name != _HYP_FOLLOWER:
             joint.armature = servo.armature
             joint.damping = [servo_law(servo, name).damping, 0.0, 0.0]
             joint.frictionloss = servo.frictionloss
