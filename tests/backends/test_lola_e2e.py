@@ -190,7 +190,8 @@ def test_client_walks_the_simulated_nao_to_a_pose(sock_path):
     got = (c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2])
     # The odometry arrives within 2 mm; the truth ends 3.2 cm from the target (2.9 cm before
     # the HipYawPitch pair got its one motor's speed), where the same walk run directly from
-    # rest (naogait.sim.walk_to.run_walk_to) ends 6 mm away: the difference is the peer's 3 s
-    # hold before the client starts, not the transport (the test above: within 2 mm).
+    # rest (naogait.sim.walk_to.run_walk_to) ends 6 mm away. The transport is not the cause
+    # (the test above: within 2 mm); the runs start differently (the peer holds the robot 3 s
+    # before the client ramps up), and what makes the 3 cm is not known.
     assert np.hypot(got[0] - target[0], got[1] - target[1]) < 0.035
     assert abs(got[2] - target[2]) < np.radians(3.0)
