@@ -129,8 +129,8 @@ def test_predict_exchange_is_the_lipm_composition():
 class _Recorder:
     """A step-timing controller that keeps its arguments."""
 
-    def step(self, *args):
-        self.args = args
+    def step(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
         return "decision"
 
 
@@ -150,7 +150,7 @@ def test_step_timing_stage_tilts_the_com_as_the_rotation_matrix():
             attitude=SimpleNamespace(roll=roll, pitch=pitch, roll_rate=roll_rate,
                                      pitch_rate=pitch_rate),
             attitude_trig=tilt_trig(roll, pitch), support_pose=support,
-            step=SimpleNamespace(target=target),
+            step=SimpleNamespace(target=target, duration_ticks=30),
             com_state_corrected=(x, y))  # fmt: skip
         stage.update(record)
         assert record.exchange_timing == "decision"
@@ -164,6 +164,7 @@ def test_step_timing_stage_tilts_the_com_as_the_rotation_matrix():
         assert com_vy == pytest.approx((vel + np.cross(omega, com))[1], rel=0, abs=1e-14)
         assert next_ankle_y == support.relative(target).y
         assert (side, remaining) == ("left", 15 * PERIOD)
+        assert ctrl.kwargs == {"step_duration": 30 * PERIOD}  # the running step's
 
 
 def _walking_stance() -> np.ndarray:

@@ -232,6 +232,26 @@ def test_insufficient_progress_delays_a_due_exchange():
     assert d.delay and d.reason is DelayReason.INSUFFICIENT_PROGRESS
 
 
+def test_a_step_of_another_duration_meets_its_own_target_energy():
+    """A longer step (a fast turn's) is judged by E_t of its duration (5.18), as a gait
+    of that step would be; the gait's own duration is the nominal case."""
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        y, vy = rng.uniform(-0.02, 0.05), rng.uniform(-0.4, 0.3)
+        remaining = rng.uniform(0.0, 0.3)
+        for duration in (0.30, 0.40):
+            mixed = StepTimingController(MODEL, T, step_duration=TS)
+            own = StepTimingController(MODEL, T, step_duration=duration)
+            a = mixed.step(y, vy, "left", -W, remaining, step_duration=duration)
+            b = own.step(y, vy, "left", -W, remaining)
+            assert a == b
+            assert a.target_energy == nominal_target_energy(duration, W, EDGE, Z)
+        nominal = StepTimingController(MODEL, T, step_duration=TS)
+        plain = StepTimingController(MODEL, T, step_duration=TS)
+        assert (nominal.step(y, vy, "right", W, remaining, step_duration=TS)
+                == plain.step(y, vy, "right", W, remaining))  # fmt: skip
+
+
 def test_delay_limit_per_step_and_reset_on_new_step():
     config = StepTimingConfig(max_delay_per_step=0.05)
     ctrl = StepTimingController(MODEL, T, config, step_duration=TS)
@@ -344,9 +364,10 @@ def test_the_stage_gives_the_controller_the_planned_com_turned_by_the_estimated_
     seen = {}
 
     class Recorder:
-        def step(self, com_y, com_vy, support, next_ankle_y, time_to_exchange):
+        def step(self, com_y, com_vy, support, next_ankle_y, time_to_exchange,
+                 step_duration=None):
             seen.update(com_y=com_y, com_vy=com_vy, support=support, ankle=next_ankle_y,
-                        remaining=time_to_exchange)
+                        remaining=time_to_exchange, duration=step_duration)
             return "decision"
 
     z, roll, rate = 0.26, math.radians(5.0), 0.4
@@ -358,7 +379,8 @@ def test_the_stage_gives_the_controller_the_planned_com_turned_by_the_estimated_
     record = SimpleNamespace(
         tick=10, loop_mode=LoopMode.CLOSED_LOOP, attitude=attitude, support_pose=support,
         attitude_trig=tilt_trig(roll, 0.0), support_side="left",
-        step=SimpleNamespace(target=GroundPose(0.4, -0.2, math.pi / 2)), step_end_tick=15,
+        step=SimpleNamespace(target=GroundPose(0.4, -0.2, math.pi / 2), duration_ticks=30),
+        step_end_tick=15,
         com_state_corrected=((0.3 - y_local, -v_local, 0.0), (-0.2, 0.0, 0.0)))  # fmt: skip
     stage.update(record)
     assert record.exchange_timing == "decision"
@@ -369,3 +391,4 @@ def test_the_stage_gives_the_controller_the_planned_com_turned_by_the_estimated_
     assert seen["ankle"] == pytest.approx(-0.1)
     assert seen["remaining"] == pytest.approx(0.05)
     assert seen["support"] == "left"
+    assert seen["duration"] == pytest.approx(0.30)  # the running step's own

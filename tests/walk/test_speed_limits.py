@@ -27,6 +27,7 @@ from naogait.walk.speed_limits import (
     derived_command_limits,
     stride_limits,
     touchdown_target,
+    turn_rate_limit,
 )
 from naogait.walk.swing import pose_matrix
 
@@ -76,12 +77,16 @@ def test_each_limit_is_the_edge_of_its_conditions(model, reach_fraction):
 def test_derived_limits_and_the_engine(model):
     cfg = WalkConfig()
     strides = stride_limits(model, cfg.footsteps, cfg.posture.com_height)
-    derived = derived_command_limits(model, cfg.footsteps, cfg.posture.com_height, cfg.period)
+    fraction = cfg.swing.horizontal_end_fraction  # the engine's swing, as the engine passes
+    derived = derived_command_limits(model, cfg.footsteps, cfg.posture.com_height, cfg.period,
+                                     fraction)  # fmt: skip
     step_time = 0.25
     assert derived.forward == pytest.approx(strides.forward / step_time)
     assert derived.sideways == pytest.approx(strides.sideways / step_time)
-    # the turn is capped by the largest footstep yaw: 2 x stride = max_step_yaw
-    assert derived.turn == pytest.approx(cfg.footsteps.max_step_yaw / 2 / step_time, abs=1e-3)
+    # the turn is the fast turn's, on its longer steps (tests/walk/test_turning_steps.py)
+    assert derived.turn == turn_rate_limit(model, cfg.footsteps, cfg.posture.com_height,
+                                           cfg.period, fraction)[0]  # fmt: skip
+    assert derived.turn > cfg.footsteps.max_step_yaw / 2 / step_time
     engine = WalkEngine(model, dataclasses.replace(cfg, command=None))
     assert engine.command_limits == derived
     assert engine.command(9.0, 0.0, 0.0).vx == pytest.approx(derived.forward)

@@ -19,14 +19,20 @@ import numpy as np
 import pytest
 
 from naogait.engine.config import ENGINE_SWING
+from naogait.errors import InvalidInput
 from naogait.model.ik import LegIK
 from naogait.model.joints import JOINT_INDEX, JOINT_NAMES
 from naogait.model.nao import NaoModel
 from naogait.model.postures import WALKING_COM_HEIGHT, WALKING_UPPER_BODY
 from naogait.walk import FootstepConfig, FootstepPlanner
-from naogait.walk.command import WalkCommand
+from naogait.walk.command import WalkCommand, command_step_ticks
 from naogait.walk.reach import FootstepLimits
-from naogait.walk.speed_limits import step_yaw_limit, stride_limits, touchdown_target
+from naogait.walk.speed_limits import (
+    step_yaw_limit,
+    stride_limits,
+    touchdown_target,
+    turn_rate_limit,
+)
 from naogait.walk.swing import pose_matrix
 
 PERIOD = 0.01
@@ -97,17 +103,68 @@ def _walk(model, limits, command, steps=40):
                                      (0.1, 0.05, 1.5), (-0.1, -0.05, -1.5), (0.2, 0.0, 0.0)])
 def test_planned_turning_steps_keep_the_soles_apart(model, limits, command) -> None:
     turned = 0.0
+    duration = _step_time(command[2])
     for step in _walk(model, limits, command):
+        assert step.duration_ticks * PERIOD == pytest.approx(duration)
         support = _sole(model, step.support_side, step.support)
         landing = _sole(model, step.swing_side, step.target)
         assert not _overlap(support, landing), (command, step.target, step.support)
         rel = math.remainder(step.target.yaw - step.support.yaw, math.tau)
         turned = max(turned, abs(rel))
-        assert abs(rel) <= 2 * abs(command[2]) * 0.25 + 1e-9  # the opening, at most
+        assert abs(rel) <= 2 * abs(command[2]) * duration + 1e-9  # the opening, at most
     if abs(command[2]) >= 1.5:  # the opening reached twice the stride's yaw, clear of the sole
-        assert turned == pytest.approx(2 * abs(command[2]) * 0.25, abs=1e-9)
+        assert turned == pytest.approx(2 * abs(command[2]) * duration, abs=1e-9)
     if abs(command[2]) <= 1.2:  # within the derived turning limit: within the footstep yaw
         assert turned <= FootstepConfig().max_step_yaw + 1e-9
+
+
+def _step_time(rate: float) -> float:
+    """The step of a turn at ``rate`` [s], written out: 0.25 s, or ``|rate| / 5`` beyond."""
+    return max(0.25, round(abs(rate) / 5.0 / PERIOD) * PERIOD)
+
+
+def test_a_fast_turn_takes_longer_steps_at_its_rate() -> None:
+    cfg = FootstepConfig()
+    assert cfg.max_turn_acceleration == 5.0  # the rule _step_time writes out
+    for rate in (0.0, 0.5, -1.0, 1.25, 1.3, -1.5, 1.76, 2.0, 10.0):
+        ticks = command_step_ticks(rate, 25, PERIOD, cfg.max_turn_acceleration,
+                                   cfg.max_step_duration)  # fmt: skip
+        want = min(_step_time(rate), cfg.max_step_duration)
+        assert ticks * PERIOD == pytest.approx(want), rate
+    assert command_step_ticks(1.5, 25, PERIOD, 5.0, 1.0) == 30
+
+
+def test_the_slowdown_keeps_the_step_of_the_command(limits) -> None:
+    planner = FootstepPlanner(limits, FootstepConfig(), PERIOD)
+    planner.set_command(WalkCommand(0.0, 0.0, 1.5), speed_scale=0.3)
+    strides = []
+    for _ in range(30):
+        step = planner.plan_real()
+        assert step.duration_ticks == 30  # the unscaled command's step
+        strides.append(step.stride[2])
+    # the stride ramps (0.06 rad a step) to the scaled rate over that step
+    assert strides[-1] == pytest.approx(0.3 * 1.5 * 0.30)
+    planner.set_command(WalkCommand(0.0, 0.0, 0.45))
+    assert planner.plan_real().duration_ticks == 25  # the same speed, asked for: the gait's
+
+
+def test_the_derived_turning_rate_is_what_the_legs_follow_at_its_step(model, limits) -> None:
+    cfg = FootstepConfig()
+    fraction = ENGINE_SWING.horizontal_end_fraction
+    rate, why = turn_rate_limit(model, cfg, WALKING_COM_HEIGHT, PERIOD, fraction)
+    assert why == "joint speed"
+    assert rate > cfg.max_step_yaw / 2 / 0.25  # beyond what the gait's own step allows
+    inside, beyond = rate - 2e-3, rate + 2e-3
+    assert _step_time(inside) > 0.25  # a longer step than the gait's
+    # the opening step turns outward (the closing one only back to parallel)
+    assert _follows(model, limits, 2 * inside * _step_time(inside), _step_time(inside))
+    assert not _follows(model, limits, 2 * beyond * _step_time(beyond), _step_time(beyond))
+
+
+def test_a_non_positive_turn_acceleration_is_refused() -> None:
+    for bad in (0.0, -1.0, math.nan, math.inf):
+        with pytest.raises(InvalidInput, match="max_turn_acceleration"):
+            FootstepConfig(max_turn_acceleration=bad)
 
 
 def _hip_yaw_by_fk(model, target) -> float | None:

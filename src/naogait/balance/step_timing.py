@@ -322,7 +322,8 @@ class StepTimingController:
                                      self.com_height, self.gravity)  # fmt: skip
 
     def step(self, com_y: float, com_vy: float, support: str, next_ankle_y: float,
-             time_to_exchange: float, target_energy: float | None = None) -> StepTimingDecision:
+             time_to_exchange: float, target_energy: float | None = None,
+             step_duration: float | None = None) -> StepTimingDecision:
         """One cycle of the timing rule (thesis 5.4).
 
         Args:
@@ -335,6 +336,9 @@ class StepTimingController:
                 exchange [s], including the delays already granted (0: this cycle).
             target_energy: E_t [m^2/s^2]; ``None`` computes it from the nominal gait for this
                 step's ankle distance (:meth:`target_energy`).
+            step_duration: This step's scheduled duration T_s [s] when it is not the gait's
+                (a fast turn's longer step, an explicit footstep): E_t is then eq. (5.18) at
+                it; ``None`` or the gait's own duration use the nominal gait's.
 
         Returns:
             The decision with its diagnostics; the engine adds ``delay_time`` to the
@@ -354,6 +358,13 @@ class StepTimingController:
         if support != self._support:
             self._support = support
             self._step_delay = 0.0
+        if (target_energy is None and step_duration is not None
+                and step_duration != self.step_duration):  # fmt: skip
+            ankle_distance = (-1.0 if support == "left" else 1.0) * next_ankle_y
+            if math.isfinite(ankle_distance) and ankle_distance >= self.config.min_ankle_distance:
+                target_energy = nominal_target_energy(step_duration, ankle_distance,
+                                                      self._edge_offset, self.com_height,
+                                                      self.gravity)  # fmt: skip
         if _kernels is not None:  # on the orbit, the same floats compiled; else None
             out = _kernels.timing_step(com_y, com_vy, support == "left", next_ankle_y,
                                        time_to_exchange, target_energy, self._energy_memo,

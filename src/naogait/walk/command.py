@@ -30,10 +30,10 @@ class CommandLimits:
             closer to the heel than to the toe, thesis 4.5).
         sideways: Largest sideways speed [m/s]; 0.10 m/s, the thesis' best sideways walk (6.2).
         turn: Largest turning rate [rad/s]; 0.5 rad/s, the thesis' turning walks (a leading
-            foot's yaw of 2 x 0.5 x 0.25 s = 0.25 rad a step). The planner allows openings
-            up to ``FootstepConfig.max_step_yaw`` (0.88 rad, 1.76 rad/s); asked for 1.5
-            rad/s the simulated robot turns at about 1.1 rad/s (``docs/balance-design.md``
-            section 15).
+            foot's yaw of 2 x 0.5 x 0.25 s = 0.25 rad a step). The legs allow 1.85 rad/s,
+            beyond 1.25 rad/s on longer steps (:func:`command_step_ticks`); asked for 1.5
+            rad/s the simulated robot turns at about 1.2-1.3 rad/s
+            (``docs/balance-design.md`` section 16).
     """
 
     forward: float = 0.20
@@ -59,6 +59,31 @@ class WalkCommand:
     def as_tuple(self) -> tuple[float, float, float]:
         """``(vx, vy, vtheta)``."""
         return (self.vx, self.vy, self.vtheta)
+
+
+def command_step_ticks(vtheta: float, base_ticks: int, period: float,
+                       max_turn_acceleration: float, max_step_duration: float) -> int:
+    """Duration of a commanded step [cycles]: the gait's, or longer for a fast turn.
+
+    A walk turning at ``vtheta`` turns the torso by ``vtheta T`` every step of duration ``T``,
+    from rest to rest (the coupled HipYawPitch legs turn it with the swing foot, and both
+    soles rest at the exchange), so its peak yaw acceleration, which the loaded sole's
+    friction must provide, grows as ``vtheta / T`` (``6 vtheta / (f^2 T)`` for the swing's
+    cubic over the horizontal part ``f T`` of the step). The step is therefore
+
+        T = max(T_gait, |vtheta| / max_turn_acceleration),   at most max_step_duration,
+
+    rounded to whole cycles, and the stride ``vtheta T`` keeps the commanded rate.
+
+    Args:
+        vtheta: Commanded turning rate [rad/s].
+        base_ticks: The gait's step [cycles] (``FootstepConfig.step_duration``).
+        period: Control period [s].
+        max_turn_acceleration: ``FootstepConfig.max_turn_acceleration`` [rad/s^2].
+        max_step_duration: ``FootstepConfig.max_step_duration`` [s].
+    """
+    longest = min(abs(vtheta) / max_turn_acceleration, max_step_duration)
+    return max(base_ticks, round(longest / period))
 
 
 def clip_command(vx: float, vy: float, vtheta: float,

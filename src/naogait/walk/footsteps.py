@@ -1,7 +1,9 @@
 """Footstep planner: alternating footsteps from a velocity command (thesis 4.3).
 
-Each step lasts ``T_s`` (250 ms by default) and has a *stride* ``d = v T_s`` [m, m, rad], the
-command times the step duration. Consecutive strides differ by at most a per-component limit
+Each step lasts ``T_s`` (250 ms by default; longer for a turn faster than
+``FootstepConfig.max_turn_acceleration`` allows at it, :func:`naogait.walk.command.
+command_step_ticks`) and has a *stride* ``d = v T_s`` [m, m, rad], the command times the step
+duration. Consecutive strides differ by at most a per-component limit
 (thesis 4.3: "we limit the maximum variation in each component"):
 
     d_k = d_{k-1} + clip(v T_s - d_{k-1}, -delta_max, +delta_max).
@@ -39,7 +41,8 @@ from typing import Protocol, TypeVar
 
 from naogait.errors import InvalidInput
 from naogait.model.joints import other_side
-from naogait.walk.command import WalkCommand
+from naogait.walk.command import WalkCommand, command_step_ticks
+from naogait.walk.footstep_config import FootstepConfig
 from naogait.walk.ground import ORIGIN, GroundPose, wrap_angle
 from naogait.walk.landing import landing
 from naogait.walk.reach import FootstepLimits
@@ -49,48 +52,6 @@ from naogait.walk.reach import FootstepLimits
 _CLOSED_POSITION = 1e-4
 #: The same for the yaw [rad].
 _CLOSED_YAW = 1e-4
-
-
-@dataclass(frozen=True)
-class FootstepConfig:
-    """Tunables of the footstep planner (thesis 4.3).
-
-    Attributes:
-        step_duration: Duration of one step [s]; 250 ms (thesis 6.2). Rounded to whole cycles.
-        max_stride_change_x: Largest change of the forward stride between steps [m]; 20 mm
-            reaches the full 50 mm stride in three steps, smoothing the CoM's acceleration.
-        max_stride_change_y: Largest change of the sideways stride between steps [m]; 10 mm,
-            smaller than forward because the lateral ZMP range (sole width) is smaller.
-        max_stride_change_yaw: Largest change of the turning stride between steps [rad]; 0.06.
-        queue_time: How far ahead real footsteps are committed [s]; 0.5 s (thesis 4.5). The
-            first step after standing starts this long after the command.
-        reach_fraction: Reach radius over ThighLength + TibiaLength [-]; 0.35 (71 mm on the
-            NAO) leaves margin for the hips, which are not above the support ankle at touchdown.
-        collision_clearance: Gap kept between the soles [m]; 5 mm for tracking errors.
-        first_swing: Foot that starts a walk when the command has no side to lead [-].
-        max_step_yaw: Largest yaw of a footstep relative to its support foot [rad]; 0.88,
-            just inside the legs' 0.886 (:func:`naogait.walk.speed_limits.step_yaw_limit`:
-            clear of the support sole, reached by the IK, within the HipYawPitch's no-load
-            speed at the 0.25 s step); chosen on training seeds turning on the spot
-            (``docs/balance-design.md`` section 15: no fall at 0.7-0.88, the most turn).
-        min_step_duration: Shortest explicit footstep [s]; 0.25, the gait's step: the swing
-            trajectory and the MPC's ZMP changes were sized for it (thesis 6.2).
-        max_step_duration: Longest explicit footstep [s]; 1.0, four steps of single support
-            (the CoM stays over the support ankle; longer adds nothing but the risk of a
-            backlashed ankle drifting).
-    """
-
-    step_duration: float = 0.25
-    max_stride_change_x: float = 0.02
-    max_stride_change_y: float = 0.01
-    max_stride_change_yaw: float = 0.06
-    queue_time: float = 0.5
-    reach_fraction: float = 0.35
-    collision_clearance: float = 0.005
-    first_swing: str = "left"
-    max_step_yaw: float = 0.88
-    min_step_duration: float = 0.25
-    max_step_duration: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -450,6 +411,7 @@ class FootstepPlanner:
                  odometry: GroundPose = ORIGIN) -> None:
         self.limits = limits
         self.config = config
+        self.period = float(period)
         self.duration_ticks = max(1, round(config.step_duration / period))
         self.step_time = self.duration_ticks * period
         self.reset(odometry)
@@ -458,6 +420,7 @@ class FootstepPlanner:
         """Stand at ``odometry`` with no command, no footsteps and no turn correction."""
         self.state = PlanState.standing(odometry, self.limits, self.config.first_swing)
         self.command: WalkCommand | None = None
+        self.step_ticks = self.duration_ticks
         self.turn_correction = 0.0
         self.footsteps: tuple[ExplicitFootstep, ...] = ()
         self.closing = False
@@ -469,8 +432,17 @@ class FootstepPlanner:
         self._stop_key: PlanState | None = None
         self._stop_state = self.state
 
-    def set_command(self, command: WalkCommand | None) -> None:
-        """Velocity for the steps planned from now on (``None``: stop)."""
+    def set_command(self, command: WalkCommand | None, speed_scale: float = 1.0) -> None:
+        """Velocity for the steps planned from now on (``None``: stop).
+
+        ``speed_scale`` scales it (the step adjustment's slowdown); the steps' duration
+        follows the command as given (:meth:`command_ticks`), so that a slowdown does not
+        change the step's rhythm while the robot catches itself.
+        """
+        self.step_ticks = self.command_ticks(command)
+        if command is not None and speed_scale != 1.0:
+            command = WalkCommand(command.vx * speed_scale, command.vy * speed_scale,
+                                  command.vtheta * speed_scale)  # fmt: skip
         self.command = command
 
     def set_footsteps(self, steps: Sequence[ExplicitFootstep]) -> None:
@@ -511,6 +483,14 @@ class FootstepPlanner:
             raise InvalidInput(f"turn correction must be a finite number [rad/s], got {rate!r}")
         self.turn_correction = float(rate)
 
+    def command_ticks(self, command: WalkCommand | None) -> int:
+        """Duration of a step of ``command`` [cycles] (:func:`command_step_ticks`)."""
+        if command is None:
+            return self.duration_ticks
+        c = self.config
+        return command_step_ticks(command.vtheta, self.duration_ticks, self.period,
+                                  c.max_turn_acceleration, c.max_step_duration)
+
     @property
     def explicit(self) -> bool:
         """Explicit footsteps or a closing step are still to be planned."""
@@ -529,9 +509,10 @@ class FootstepPlanner:
         if closing:
             step, state = plan_closing_step(state, self.limits, self.duration_ticks)
             return step, state, (), False
-        step, state = plan_step(state, self.command, self.limits, self.config,
-                                self.duration_ticks, self.step_time,
-                                self.turn_correction * self.step_time,
+        ticks = self.step_ticks
+        step_time = ticks * self.period
+        step, state = plan_step(state, self.command, self.limits, self.config, ticks,
+                                step_time, self.turn_correction * step_time,
                                 artificial=artificial)  # fmt: skip
         return step, state, (), False
 
@@ -552,8 +533,8 @@ class FootstepPlanner:
         first cached step (it was committed as a real one, nothing else changed), the
         cached steps after it are kept and only the last one is planned.
         """
-        key = (self.state, self.command, self.turn_correction, count, self.footsteps,
-               self.closing, self.held)
+        key = (self.state, self.command, self.step_ticks, self.turn_correction, count,
+               self.footsteps, self.closing, self.held)
         if key != self._artificial_key:
             steps: list[Footstep] = []
             chain: list[tuple[PlanState, tuple, bool]] = []
@@ -561,7 +542,7 @@ class FootstepPlanner:
             if not (self.held and self.explicit):
                 old, old_chain = self._artificial, self._artificial_chain
                 if (old_chain and self._artificial_key is not None
-                        and key[1:] == (self._artificial_key[1:4] + old_chain[0][1:]
+                        and key[1:] == (self._artificial_key[1:5] + old_chain[0][1:]
                                         + (self.held,))
                         and old_chain[0][0] == state):  # fmt: skip
                     steps, chain = list(old[1:]), old_chain[1:]

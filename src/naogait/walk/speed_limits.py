@@ -32,6 +32,12 @@ and the speed is the stride over the step duration: the command ``v`` plans stri
 :func:`step_yaw_limit` is the largest yaw of a step beside the support foot, turned outward
 or inward, that meets 1-3 at the planner's shortest step: the ceiling of
 ``FootstepConfig.max_step_yaw`` (0.886 rad; the setting is 0.88).
+
+A command turning faster than ``FootstepConfig.max_turn_acceleration`` allows at the gait's
+step walks on longer steps (:func:`naogait.walk.command.command_step_ticks`), on which
+condition 3 allows a larger opening: :func:`turn_rate_limit`, the derived ellipsoid's
+turning rate, checks each rate's opening at its own step's duration (1.85 rad/s on 0.37 s
+steps with the engine's swing).
 """
 
 from __future__ import annotations
@@ -45,13 +51,13 @@ from naogait.model.ik import LegIK
 from naogait.model.joints import JOINT_INDEX
 from naogait.model.nao import NaoModel
 from naogait.model.postures import WALKING_UPPER_BODY
-from naogait.walk.command import CommandLimits
+from naogait.walk.command import CommandLimits, command_step_ticks
 from naogait.walk.footsteps import FootstepConfig
 from naogait.walk.reach import FootstepLimits, collision_apex, is_feasible
 from naogait.walk.swing import SwingConfig, pose_matrix
 
 __all__ = ["StrideLimits", "clear_of_soles", "derived_command_limits", "step_yaw_limit",
-           "stride_limits", "touchdown_target"]
+           "stride_limits", "touchdown_target", "turn_rate_limit"]
 
 #: The joint whose speed bounds the turning step (condition 3 of the module docstring).
 _HIP_YAW = "LHipYawPitch"
@@ -164,15 +170,21 @@ class _TurnCheck:
             raise ValueError("the IK does not reach the feet side by side")
         self.q0 = float(q0[self.index])
 
-    def failure(self, target: tuple[float, float, float]) -> str | None:
-        """``"region"``, ``"ik"``, ``"joint speed"`` or ``None`` (every condition holds)."""
+    def failure(self, target: tuple[float, float, float],
+                horizontal_time: float | None = None) -> str | None:
+        """``"region"``, ``"ik"``, ``"joint speed"`` or ``None`` (every condition holds).
+
+        ``horizontal_time``: the swing's horizontal part [s]; ``None`` is the constructor's.
+        """
+        if horizontal_time is None:
+            horizontal_time = self.horizontal_time
         if not is_feasible(self.limits, 1.0, *target):
             return "region"
         q = _ik_solve(self.ik, self.lower, self.upper, target, self.com_height,
                       self.tolerance)  # fmt: skip
         if q is None:
             return "ik"
-        if 1.5 * abs(float(q[self.index]) - self.q0) / self.horizontal_time > self.max_rate:
+        if 1.5 * abs(float(q[self.index]) - self.q0) / horizontal_time > self.max_rate:
             return "joint speed"
         return None
 
@@ -260,6 +272,36 @@ def step_yaw_limit(model: NaoModel, footsteps: FootstepConfig, com_height: float
     return _bisect(failure, 0.0, 1.5, resolution)
 
 
+def turn_rate_limit(model: NaoModel, footsteps: FootstepConfig, com_height: float,
+                    period: float, horizontal_end_fraction: float = _THESIS_END, *,
+                    ik_tolerance: float = 1e-4, resolution: float = 1e-4) -> tuple[float, str]:
+    """The largest commanded turning rate [rad/s], and what bounds it.
+
+    A command turning at ``w`` plans steps of ``T(w)`` (:func:`command_step_ticks`: the gait's
+    step, longer beyond ``FootstepConfig.max_turn_acceleration``) and strides ``w T(w)``;
+    the leading step's yaw ``2 w T(w)`` must meet conditions 1-3 of the module docstring at
+    that step's duration, and at the gait's own step also ``FootstepConfig.max_step_yaw``.
+    Found by bisection on ``w`` up to 4 rad/s (``"search range"`` if it is reached).
+    """
+    limits = FootstepLimits.from_model(model, footsteps.reach_fraction,
+                                       footsteps.collision_clearance)  # fmt: skip
+    base = max(1, round(footsteps.step_duration / period))
+    turn = _TurnCheck(model, limits, com_height, ik_tolerance,
+                      horizontal_end_fraction * base * period)  # fmt: skip
+    w = limits.hip_half_width
+
+    def failure(rate: float) -> str | None:
+        ticks = command_step_ticks(rate, base, period, footsteps.max_turn_acceleration,
+                                   footsteps.max_step_duration)  # fmt: skip
+        stride = rate * ticks * period
+        target = touchdown_target("turn", stride, w, limits)
+        if ticks == base and target[2] > footsteps.max_step_yaw + 1e-12:
+            return "yaw"
+        return turn.failure(target, horizontal_end_fraction * ticks * period)
+
+    return _bisect(failure, 0.0, 4.0, resolution)
+
+
 def derived_command_limits(model: NaoModel, footsteps: FootstepConfig, com_height: float,
                            period: float, horizontal_end_fraction: float = _THESIS_END
                            ) -> CommandLimits:  # fmt: skip
@@ -267,10 +309,12 @@ def derived_command_limits(model: NaoModel, footsteps: FootstepConfig, com_heigh
 
     The step duration is the planner's, rounded to whole cycles of ``period``
     (:class:`naogait.walk.footsteps.FootstepPlanner`); ``horizontal_end_fraction`` is the
-    swing's (:func:`stride_limits`).
+    swing's (:func:`stride_limits`). The turning rate is :func:`turn_rate_limit`'s, whose
+    fast turns take longer steps.
     """
     step_time = max(1, round(footsteps.step_duration / period)) * period
     s = stride_limits(model, footsteps, com_height,
                       horizontal_end_fraction=horizontal_end_fraction)
+    turn, _ = turn_rate_limit(model, footsteps, com_height, period, horizontal_end_fraction)
     return CommandLimits(forward=s.forward / step_time, backward=s.backward / step_time,
-                         sideways=s.sideways / step_time, turn=s.turn / step_time)
+                         sideways=s.sideways / step_time, turn=turn)

@@ -151,7 +151,8 @@ class StepTimingStage(Stage):
         next_ankle_y = -s * (target.x - px) + c * (target.y - py)  # support.relative(target).y
         record.exchange_timing = self.controller.step(
             com_y, com_vy, record.support_side, next_ankle_y,
-            (record.step_end_tick - record.tick) * self._period)  # fmt: skip
+            (record.step_end_tick - record.tick) * self._period,
+            step_duration=step.duration_ticks * self._period)  # fmt: skip
 
 
 class CapturePointStage(Stage):

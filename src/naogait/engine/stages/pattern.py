@@ -31,7 +31,6 @@ from naogait.model.ik import IKStatus, LegIK
 from naogait.model.joints import other_side
 from naogait.native import kernels as _kernels
 from naogait.walk.com_mpc import CoMMpc, advance_pair
-from naogait.walk.command import WalkCommand
 from naogait.walk.footsteps import FootstepPlanner
 from naogait.walk.ground import GroundPose
 from naogait.walk.schedule import PhaseScheduler
@@ -113,10 +112,7 @@ class ScheduleStage(Stage):
                 else:
                     planner.close()
         planner.hold(record.walk_held)
-        command, scale = record.footstep_command, record.speed_scale
-        if command is not None and scale != 1.0:
-            command = WalkCommand(command.vx * scale, command.vy * scale, command.vtheta * scale)
-        planner.set_command(command)
+        planner.set_command(record.footstep_command, record.speed_scale)
         event = sched.advance(tick)
         side = sched.support_side
         record.exchanged = event.exchanged
