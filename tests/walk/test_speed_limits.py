@@ -86,7 +86,7 @@ def test_derived_limits_and_the_engine(model):
     # the turn is the fast turn's, on its longer steps (tests/walk/test_turning_steps.py)
     assert derived.turn == turn_rate_limit(model, cfg.footsteps, cfg.posture.com_height,
                                            cfg.period, fraction)[0]  # fmt: skip
-    assert derived.turn > cfg.footsteps.max_step_yaw / 2 / step_time
+    assert derived.turn == pytest.approx(cfg.footsteps.max_turn_opening / 2 / 0.30, abs=1e-3)
     engine = WalkEngine(model, dataclasses.replace(cfg, command=None))
     assert engine.command_limits == derived
     assert engine.command(9.0, 0.0, 0.0).vx == pytest.approx(derived.forward)

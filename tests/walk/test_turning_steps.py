@@ -148,8 +148,20 @@ def test_the_slowdown_keeps_the_step_of_the_command(limits) -> None:
     assert planner.plan_real().duration_ticks == 25  # the same speed, asked for: the gait's
 
 
-def test_the_derived_turning_rate_is_what_the_legs_follow_at_its_step(model, limits) -> None:
+def test_the_derived_turning_rate_opens_the_largest_walked_opening(model, limits) -> None:
     cfg = FootstepConfig()
+    fraction = ENGINE_SWING.horizontal_end_fraction
+    rate, why = turn_rate_limit(model, cfg, WALKING_COM_HEIGHT, PERIOD, fraction)
+    assert why == "opening"
+    # 2 w T(w) = max_turn_opening: 0.9 rad on the 0.30 s step of 1.5 rad/s
+    assert 2 * rate * _step_time(rate) == pytest.approx(cfg.max_turn_opening, abs=1e-3)
+    assert rate == pytest.approx(1.5, abs=1e-3) and _step_time(rate) == pytest.approx(0.30)
+    assert 2 * (rate + 2e-3) * _step_time(rate + 2e-3) > cfg.max_turn_opening
+    assert _follows(model, limits, 2 * rate * _step_time(rate), _step_time(rate))  # reached
+
+
+def test_without_the_opening_bound_the_legs_bound_the_turn(model, limits) -> None:
+    cfg = FootstepConfig(max_turn_opening=3.0)
     fraction = ENGINE_SWING.horizontal_end_fraction
     rate, why = turn_rate_limit(model, cfg, WALKING_COM_HEIGHT, PERIOD, fraction)
     assert why == "joint speed"
@@ -161,10 +173,11 @@ def test_the_derived_turning_rate_is_what_the_legs_follow_at_its_step(model, lim
     assert not _follows(model, limits, 2 * beyond * _step_time(beyond), _step_time(beyond))
 
 
-def test_a_non_positive_turn_acceleration_is_refused() -> None:
-    for bad in (0.0, -1.0, math.nan, math.inf):
-        with pytest.raises(InvalidInput, match="max_turn_acceleration"):
-            FootstepConfig(max_turn_acceleration=bad)
+def test_a_non_positive_turn_acceleration_or_opening_is_refused() -> None:
+    for name in ("max_turn_acceleration", "max_turn_opening"):
+        for bad in (0.0, -1.0, math.nan, math.inf):
+            with pytest.raises(InvalidInput, match=name):
+                FootstepConfig(**{name: bad})
 
 
 def _hip_yaw_by_fk(model, target) -> float | None:

@@ -139,9 +139,10 @@ class WalkConfig:
         command: Command clipping ellipsoid (read back as ``WalkEngine.command_limits``).
             ``None`` derives it from the legs' reach at the planner's step duration
             (:func:`naogait.walk.speed_limits.derived_command_limits`: 0.28 m/s forward and
-            backward, 0.14 m/s sideways at the 0.25 s step, and 1.85 rad/s on the longer
-            steps of a fast turn, ``FootstepConfig.max_turn_acceleration``, where the
-            HipYawPitch's speed binds). The default is
+            backward, 0.14 m/s sideways at the 0.25 s step, and 1.5 rad/s on the 0.30 s
+            steps of a fast turn, ``FootstepConfig.max_turn_acceleration``, whose opening
+            is the largest the gait walks, ``FootstepConfig.max_turn_opening``). The default
+            is
             the thesis' best walks (:class:`~naogait.walk.command.CommandLimits`): on the
             identified robot the gait falls well inside the legs' reach (held-out seeds
             10-29, 30 s, the engine's defaults: forward at 0.28 m/s 11 of 20 walks kept

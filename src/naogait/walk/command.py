@@ -30,9 +30,9 @@ class CommandLimits:
             closer to the heel than to the toe, thesis 4.5).
         sideways: Largest sideways speed [m/s]; 0.10 m/s, the thesis' best sideways walk (6.2).
         turn: Largest turning rate [rad/s]; 0.5 rad/s, the thesis' turning walks (a leading
-            foot's yaw of 2 x 0.5 x 0.25 s = 0.25 rad a step). The legs allow 1.85 rad/s,
-            beyond 1.25 rad/s on longer steps (:func:`command_step_ticks`); asked for 1.5
-            rad/s the simulated robot turns at about 1.2-1.3 rad/s
+            foot's yaw of 2 x 0.5 x 0.25 s = 0.25 rad a step). The derived limit is 1.5
+            rad/s, beyond 1.25 rad/s on longer steps (:func:`command_step_ticks`); asked
+            for it the simulated robot turns at about 1.2-1.3 rad/s
             (``docs/balance-design.md`` section 16).
     """
 

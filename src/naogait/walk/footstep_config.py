@@ -44,6 +44,13 @@ class FootstepConfig:
             ``vtheta / T``). 5.0: the gait's 0.25 s step up to 1.25 rad/s and 0.30 s at
             1.5 rad/s; chosen on training seeds turning on the spot
             (``docs/balance-design.md`` section 16).
+        max_turn_opening: Largest yaw of a commanded turning step's opening relative to
+            its support foot [rad], on any step's duration (the derived turning limit,
+            :func:`naogait.walk.speed_limits.turn_rate_limit`); 0.9: on the training seeds,
+            1.5 rad/s walked on 0.30 s steps opening 0.90 rad without a fall, while 1.0 rad
+            openings (0.33 s steps) fell in 5 of 20 walks, 1.13 rad (0.38 s) in 20 of 20,
+            and 1.7 and 1.85 rad/s (1.16 and 1.37 rad) in 19 of 20, though the legs reach
+            them within the HipYawPitch's speed.
     """
 
     step_duration: float = 0.25
@@ -58,9 +65,11 @@ class FootstepConfig:
     min_step_duration: float = 0.25
     max_step_duration: float = 1.0
     max_turn_acceleration: float = 5.0
+    max_turn_opening: float = 0.9
 
     def __post_init__(self) -> None:
-        a = self.max_turn_acceleration
-        if not (isinstance(a, int | float) and math.isfinite(a) and a > 0.0):
-            raise InvalidInput("FootstepConfig.max_turn_acceleration must be a finite number "
-                               f"> 0 [rad/s^2], got {a!r}")
+        for name, unit in (("max_turn_acceleration", "rad/s^2"), ("max_turn_opening", "rad")):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
+                raise InvalidInput(f"FootstepConfig.{name} must be a finite number > 0 "
+                                   f"[{unit}], got {value!r}")

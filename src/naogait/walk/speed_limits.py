@@ -37,7 +37,8 @@ A command turning faster than ``FootstepConfig.max_turn_acceleration`` allows at
 step walks on longer steps (:func:`naogait.walk.command.command_step_ticks`), on which
 condition 3 allows a larger opening: :func:`turn_rate_limit`, the derived ellipsoid's
 turning rate, checks each rate's opening at its own step's duration (1.85 rad/s on 0.37 s
-steps with the engine's swing).
+steps with the engine's swing) and bounds it by the largest opening the gait walks,
+``FootstepConfig.max_turn_opening``: 1.5 rad/s on 0.30 s steps.
 """
 
 from __future__ import annotations
@@ -280,8 +281,10 @@ def turn_rate_limit(model: NaoModel, footsteps: FootstepConfig, com_height: floa
     A command turning at ``w`` plans steps of ``T(w)`` (:func:`command_step_ticks`: the gait's
     step, longer beyond ``FootstepConfig.max_turn_acceleration``) and strides ``w T(w)``;
     the leading step's yaw ``2 w T(w)`` must meet conditions 1-3 of the module docstring at
-    that step's duration, and at the gait's own step also ``FootstepConfig.max_step_yaw``.
-    Found by bisection on ``w`` up to 4 rad/s (``"search range"`` if it is reached).
+    that step's duration, at the gait's own step also ``FootstepConfig.max_step_yaw``, and
+    at any step ``FootstepConfig.max_turn_opening`` (``"opening"``: the largest opening the
+    gait walks, below what the legs reach on the longer steps). Found by bisection on ``w``
+    up to 4 rad/s (``"search range"`` if it is reached).
     """
     limits = FootstepLimits.from_model(model, footsteps.reach_fraction,
                                        footsteps.collision_clearance)  # fmt: skip
@@ -297,6 +300,8 @@ def turn_rate_limit(model: NaoModel, footsteps: FootstepConfig, com_height: floa
         target = touchdown_target("turn", stride, w, limits)
         if ticks == base and target[2] > footsteps.max_step_yaw + 1e-12:
             return "yaw"
+        if target[2] > footsteps.max_turn_opening + 1e-12:
+            return "opening"
         return turn.failure(target, horizontal_end_fraction * ticks * period)
 
     return _bisect(failure, 0.0, 4.0, resolution)
