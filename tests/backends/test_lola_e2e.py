@@ -176,8 +176,8 @@ def test_client_walks_the_simulated_nao_to_a_pose(sock_path):
             seen["start"] = _torso_ground_pose(sim)  # the pose when the engine got it
         if progress is not None and progress.status != "walking" and "end" not in seen:
             seen["end"] = sim.time
-        if "end" in seen and sim.time > seen["end"] + 1.0:
-            seen["final"] = _torso_ground_pose(sim)
+        if "end" in seen and sim.time > seen["end"] + 1.0 and "final" not in seen:
+            seen["final"] = _torso_ground_pose(sim)  # once: the stop then crouches the robot
             c.request_stop()
 
     result = client.run(duration=60.0, on_frame=on_frame)
@@ -188,10 +188,9 @@ def test_client_walks_the_simulated_nao_to_a_pose(sock_path):
     c, s = np.cos(start[2]), np.sin(start[2])
     d = final - start
     got = (c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2])
-    # The odometry arrives within 2 mm; the truth ends 3.2 cm from the target (2.9 cm before
-    # the HipYawPitch pair got its one motor's speed), where the same walk run directly from
-    # rest (naogait.sim.walk_to.run_walk_to) ends 6 mm away. The transport is not the cause
-    # (the test above: within 2 mm); the runs start differently (the peer holds the robot 3 s
-    # before the client ramps up), and what makes the 3 cm is not known.
-    assert np.hypot(got[0] - target[0], got[1] - target[1]) < 0.035
+    # The truth ends 4 mm from the target (the same walk run directly from rest,
+    # naogait.sim.walk_to.run_walk_to, 6 mm). The pose is taken once, before the stop: the
+    # stop crouches the robot, which moves the torso 29 mm forward over its feet (taken on
+    # every frame until the run ended, it read 3.2 cm).
+    assert np.hypot(got[0] - target[0], got[1] - target[1]) < 0.015
     assert abs(got[2] - target[2]) < np.radians(3.0)
