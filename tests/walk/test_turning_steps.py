@@ -136,7 +136,8 @@ def test_a_fast_turn_takes_longer_steps_at_its_rate() -> None:
 
 def test_the_slowdown_keeps_the_step_of_the_command(limits) -> None:
     planner = FootstepPlanner(limits, FootstepConfig(), PERIOD)
-    planner.set_command(WalkCommand(0.0, 0.0, 1.5), speed_scale=0.3)
+    fast = WalkCommand(0.0, 0.0, 1.5)
+    planner.set_command(fast, speed_scale=0.3)
     strides = []
     for _ in range(30):
         step = planner.plan_real()
@@ -144,6 +145,10 @@ def test_the_slowdown_keeps_the_step_of_the_command(limits) -> None:
         strides.append(step.stride[2])
     # the stride ramps (0.06 rad a step) to the scaled rate over that step
     assert strides[-1] == pytest.approx(0.3 * 1.5 * 0.30)
+    planner.set_command(fast, speed_scale=1.0)  # the same command, the slowdown over
+    assert planner.command == fast and planner.step_ticks == 30
+    planner.set_command(fast, speed_scale=0.5)
+    assert planner.command == WalkCommand(0.0, 0.0, 0.75) and planner.step_ticks == 30
     planner.set_command(WalkCommand(0.0, 0.0, 0.45))
     assert planner.plan_real().duration_ticks == 25  # the same speed, asked for: the gait's
 

@@ -421,6 +421,8 @@ class FootstepPlanner:
         self.state = PlanState.standing(odometry, self.limits, self.config.first_swing)
         self.command: WalkCommand | None = None
         self.step_ticks = self.duration_ticks
+        self._given: WalkCommand | None = None  # set_command's last arguments
+        self._given_scale = 1.0
         self.turn_correction = 0.0
         self.footsteps: tuple[ExplicitFootstep, ...] = ()
         self.closing = False
@@ -439,6 +441,9 @@ class FootstepPlanner:
         follows the command as given (:meth:`command_ticks`), so that a slowdown does not
         change the step's rhythm while the robot catches itself.
         """
+        if command is self._given and speed_scale == self._given_scale:
+            return  # the same command again (every cycle while walking)
+        self._given, self._given_scale = command, speed_scale
         self.step_ticks = self.command_ticks(command)
         if command is not None and speed_scale != 1.0:
             command = WalkCommand(command.vx * speed_scale, command.vy * speed_scale,
