@@ -236,11 +236,12 @@ def test_a_step_of_another_duration_meets_its_own_target_energy():
     """A longer step (a fast turn's) is judged by E_t of its duration (5.18), as a gait
     of that step would be; the gait's own duration is the nominal case."""
     rng = np.random.default_rng(3)
+    mixed = StepTimingController(MODEL, T, step_duration=TS)  # its E_t memo across steps
     for _ in range(200):
         y, vy = rng.uniform(-0.02, 0.05), rng.uniform(-0.4, 0.3)
         remaining = rng.uniform(0.0, 0.3)
-        for duration in (0.30, 0.40):
-            mixed = StepTimingController(MODEL, T, step_duration=TS)
+        for duration in (0.30, 0.40, 0.30):
+            mixed.reset()  # a new step each time
             own = StepTimingController(MODEL, T, step_duration=duration)
             a = mixed.step(y, vy, "left", -W, remaining, step_duration=duration)
             b = own.step(y, vy, "left", -W, remaining)

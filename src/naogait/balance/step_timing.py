@@ -296,6 +296,8 @@ class StepTimingController:
         self._step_delay = 0.0
         # E_t of the last ankle distance: ``(ankle_distance, E_t)`` (steps repeat it)
         self._energy_memo: tuple[float, float] = (math.nan, math.nan)
+        # E_t of a step of another duration: ``((duration, ankle_distance), E_t)``
+        self._other_step_memo: tuple[tuple[float, float] | None, float] = (None, math.nan)
         self.last: StepTimingDecision | None = None
         # per support side, the constants of the compiled cycle (naogait._kernels.timing_step)
         c = self.config
@@ -362,9 +364,12 @@ class StepTimingController:
                 and step_duration != self.step_duration):  # fmt: skip
             ankle_distance = (-1.0 if support == "left" else 1.0) * next_ankle_y
             if math.isfinite(ankle_distance) and ankle_distance >= self.config.min_ankle_distance:
-                target_energy = nominal_target_energy(step_duration, ankle_distance,
-                                                      self._edge_offset, self.com_height,
-                                                      self.gravity)  # fmt: skip
+                key = (step_duration, ankle_distance)  # E_t again only for another step
+                if key != self._other_step_memo[0]:
+                    self._other_step_memo = (key, nominal_target_energy(
+                        step_duration, ankle_distance, self._edge_offset, self.com_height,
+                        self.gravity))  # fmt: skip
+                target_energy = self._other_step_memo[1]
         if _kernels is not None:  # on the orbit, the same floats compiled; else None
             out = _kernels.timing_step(com_y, com_vy, support == "left", next_ankle_y,
                                        time_to_exchange, target_energy, self._energy_memo,
