@@ -281,12 +281,14 @@ def main() -> None:
     parser.add_argument("--json", type=Path)
     parser.add_argument("--seed", type=int, default=2, help="recovery: the robot")
     parser.add_argument("--vx", type=float, default=0.1, help="recovery: speed [m/s]")
-    parser.add_argument("--impulse", type=float, default=2.0, help="recovery: [N s]")
+    parser.add_argument("--impulse", type=float, default=None,
+                        help="recovery (default 2.0) and pushes (default 1.5): [N s]")
     parser.add_argument("--direction", type=float, default=90.0, help="recovery: [deg]")
     parser.add_argument("--out", type=Path, default=Path("out/step-adjustment"))
     args = parser.parse_args()
     if args.part == "recovery":
-        print(json.dumps(recovery(args.preset, args.seed, args.vx, args.impulse,
+        impulse = 2.0 if args.impulse is None else args.impulse
+        print(json.dumps(recovery(args.preset, args.seed, args.vx, impulse,
                                   math.radians(args.direction), args.out)))
         return
     rows, out = [], []
@@ -308,7 +310,8 @@ def main() -> None:
         elif args.part == "pushes":
             for mode, vx in MODES.items():
                 jobs = [{"preset": args.preset, "adjust": adjust, "seed": s, "vx": vx,
-                         "impulse": PUSH_IMPULSE, "directions": DIRECTIONS,
+                         "impulse": PUSH_IMPULSE if args.impulse is None else args.impulse,
+                         "directions": DIRECTIONS,
                          "pitch_gain": args.pitch_gain, "sets": args.sets}
                         for s in args.seeds]  # fmt: skip
                 res = [r for walks in run_all(push_walk, jobs, args.jobs) for r in walks]
