@@ -37,8 +37,8 @@ class FootstepConfig:
         max_step_duration: Longest explicit footstep [s]; 1.0, four steps of single support
             (the CoM stays over the support ankle; longer adds nothing but the risk of a
             backlashed ankle drifting). Also the longest commanded step.
-        max_turn_acceleration: Largest turning rate of a commanded walk per second of its
-            step, ``|vtheta| / T`` [rad/s^2]; a faster turn gets longer steps
+        max_turn_acceleration: Largest ratio of a commanded walk's turning rate to its
+            step's duration, ``|vtheta| / T`` [rad/s^2]; a faster turn gets longer steps
             (:func:`naogait.walk.command.command_step_ticks`: the torso's peak yaw
             acceleration, which the loaded sole's friction provides, grows as
             ``vtheta / T``). 5.0: the gait's 0.25 s step up to 1.25 rad/s and 0.30 s at
