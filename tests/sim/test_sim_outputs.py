@@ -59,6 +59,21 @@ def test_walk_cli_json(tmp_path: Path) -> None:
     assert plot.exists() and log.exists()
 
 
+def test_walk_cli_says_when_the_command_is_clipped() -> None:
+    def run(vtheta: str, *more: str) -> str:
+        res = CliRunner().invoke(main, ["walk", "--vx", "0", "--vtheta", vtheta, "--duration",
+                                        "0.3", "--preset", "ideal", "--open-loop", *more])
+        assert res.exit_code == 0, res.output
+        return res.output
+
+    out = run("1.5")
+    assert "clipped to vx=0.000 vy=0.000 vtheta=0.500" in out  # the thesis' 0.5 rad/s
+    assert "--reach-limits" in out
+    assert "clipped" not in run("1.5", "--reach-limits")  # the legs' reach allows 1.5 rad/s
+    out = run("2.0", "--reach-limits")
+    assert "vtheta=1.500 by the limits" in out and "turn 1.50 rad/s" in out
+
+
 @pytest.mark.parametrize(("args", "message"), [
     (["--duration", "0"], "--duration"),
     (["--vx", "nan"], "--vx"),

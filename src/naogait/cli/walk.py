@@ -11,22 +11,28 @@ import click
 
 def _engine_config(preset: str, no_am: bool, no_timing: bool, open_loop: bool,
                    no_heading: bool = False, no_levelling: bool = False,
-                   no_step_adjust: bool = False):
+                   no_step_adjust: bool = False, reach_limits: bool = False):
     """The walk engine's configuration for the controller flags (all controllers on by default).
 
     ``open_loop`` reads no sensors at all (the chapter 4 gait); ``no_am`` and ``no_timing``
     switch off the angular-momentum and the step-timing controller (thesis 5.3, 5.4),
     ``no_heading`` the heading hold (:mod:`naogait.balance.heading`), ``no_levelling`` the
     swing-foot levelling (:mod:`naogait.balance.swing_levelling`), ``no_step_adjust`` the
-    step adjustment (:mod:`naogait.balance.step_adjustment`).
+    step adjustment (:mod:`naogait.balance.step_adjustment`). ``reach_limits`` clips the
+    command to the legs' reach (``WalkConfig(command=None)``,
+    :func:`naogait.walk.speed_limits.derived_command_limits`) instead of the thesis' best
+    walks.
     """
+    import dataclasses
+
     from naogait.engine import WalkConfig
     from naogait.sim import walk_config_for
 
     flags = WalkConfig.from_flags(no_am=no_am, no_timing=no_timing, open_loop=open_loop,
                                   no_heading=no_heading, no_levelling=no_levelling,
                                   no_step_adjust=no_step_adjust)
-    return walk_config_for(preset, flags)
+    config = walk_config_for(preset, flags)
+    return dataclasses.replace(config, command=None) if reach_limits else config
 
 
 #: Longest run of a walk to a pose when ``--duration`` is not given [s].
@@ -64,6 +70,10 @@ WALK_TO_DURATION = 180.0
               help="Switch the swing-foot levelling (learnt ankle-roll offsets) off.")
 @click.option("--no-step-adjust", is_flag=True,
               help="Switch the capture-point step adjustment off.")
+@click.option("--reach-limits", is_flag=True,
+              help="Clip the command to the legs' reach (0.28 m/s forward and backward, "
+                   "0.14 m/s sideways, 1.5 rad/s) instead of the thesis' best walks (0.2, "
+                   "0.1, 0.1 m/s, 0.5 rad/s).")
 @click.option("--json", "as_json", is_flag=True,
               help="Print the metrics as one JSON object on the last line.")
 @click.pass_context
@@ -71,7 +81,7 @@ def walk(ctx: click.Context, target: tuple[float, float, float] | None, vx: floa
          vtheta: float, duration: float | None, preset: str, seed: int, video: str | None,
          log_path: str | None, plot: str | None, open_loop: bool, no_am: bool,
          no_timing: bool, no_heading: bool, no_levelling: bool, no_step_adjust: bool,
-         as_json: bool) -> None:
+         reach_limits: bool, as_json: bool) -> None:
     """Walk the simulated NAO at (VX, VY, VTHETA) for DURATION seconds, or to a pose (--to).
 
     A fall is a result, not an error: the exit status is 0 and the summary says when.
@@ -97,11 +107,12 @@ def walk(ctx: click.Context, target: tuple[float, float, float] | None, vx: floa
     from naogait.engine import WalkEngine
     from naogait.model import NaoModel
     from naogait.sim import Simulation
+    from naogait.walk.command import clip_command
 
     model = NaoModel.default()
     engine = WalkEngine(model, _engine_config(preset, no_am, no_timing, open_loop,
                                                   no_heading, no_levelling,
-                                                  no_step_adjust))
+                                                  no_step_adjust, reach_limits))
     sim = Simulation(model, preset=preset, seed=seed, period=engine.period)
     if target is not None:
         _walk_to(model, engine, sim, target, duration, video, log_path, plot, open_loop,
@@ -118,6 +129,14 @@ def walk(ctx: click.Context, target: tuple[float, float, float] | None, vx: floa
                f"{result.duration:.2f} s)") if result.fell else "did not fall"
     click.echo(f"{duration:.1f} s at vx={vx} m/s vy={vy} m/s vtheta={vtheta} rad/s, "
                f"preset {preset}, seed {seed}: {outcome}")
+    used, clipped = clip_command(vx, vy, vtheta, engine.command_limits)
+    if clipped:
+        limits = engine.command_limits
+        click.echo(f"  the command was clipped to vx={used.vx:.3f} vy={used.vy:.3f} "
+                   f"vtheta={used.vtheta:.3f} by the limits (forward {limits.forward:.2f}, "
+                   f"backward {limits.backward:.2f}, sideways {limits.sideways:.2f} m/s, "
+                   f"turn {limits.turn:.2f} rad/s"
+                   + ("" if reach_limits else "; --reach-limits for the legs' reach") + ")")
     click.echo(f"  distance {result.distance:.3f} m (forward {result.forward_distance:.3f} m), "
                f"mean velocity {result.mean_velocity:.3f} m/s, heading change "
                f"{math.degrees(result.heading_change):.1f} deg")
