@@ -318,9 +318,13 @@ class StepTimingController:
         self._step_delay = 0.0
         self.last = None
 
-    def target_energy(self, ankle_distance: float) -> float:
-        """E_t for a step of lateral ankle-to-ankle distance ``ankle_distance`` [m] (5.18)."""
-        return nominal_target_energy(self.step_duration, ankle_distance, self._edge_offset,
+    def target_energy(self, ankle_distance: float, step_duration: float | None = None) -> float:
+        """E_t for a step of lateral ankle-to-ankle distance ``ankle_distance`` [m] (5.18).
+
+        ``step_duration``: the step's T_s [s]; ``None`` is the gait's.
+        """
+        duration = self.step_duration if step_duration is None else step_duration
+        return nominal_target_energy(duration, ankle_distance, self._edge_offset,
                                      self.com_height, self.gravity)  # fmt: skip
 
     def step(self, com_y: float, com_vy: float, support: str, next_ankle_y: float,
@@ -366,9 +370,8 @@ class StepTimingController:
             if math.isfinite(ankle_distance) and ankle_distance >= self.config.min_ankle_distance:
                 key = (step_duration, ankle_distance)  # E_t again only for another step
                 if key != self._other_step_memo[0]:
-                    self._other_step_memo = (key, nominal_target_energy(
-                        step_duration, ankle_distance, self._edge_offset, self.com_height,
-                        self.gravity))  # fmt: skip
+                    self._other_step_memo = (key, self.target_energy(ankle_distance,
+                                                                     step_duration))
                 target_energy = self._other_step_memo[1]
         if _kernels is not None:  # on the orbit, the same floats compiled; else None
             out = _kernels.timing_step(com_y, com_vy, support == "left", next_ankle_y,

@@ -129,9 +129,9 @@ def walk(ctx: click.Context, target: tuple[float, float, float] | None, vx: floa
                f"{result.duration:.2f} s)") if result.fell else "did not fall"
     click.echo(f"{duration:.1f} s at vx={vx} m/s vy={vy} m/s vtheta={vtheta} rad/s, "
                f"preset {preset}, seed {seed}: {outcome}")
-    used, clipped = clip_command(vx, vy, vtheta, engine.command_limits)
+    limits = engine.command_limits
+    used, clipped = clip_command(vx, vy, vtheta, limits)
     if clipped:
-        limits = engine.command_limits
         click.echo(f"  the command was clipped to vx={used.vx:.3f} vy={used.vy:.3f} "
                    f"vtheta={used.vtheta:.3f} by the limits (forward {limits.forward:.2f}, "
                    f"backward {limits.backward:.2f}, sideways {limits.sideways:.2f} m/s, "
