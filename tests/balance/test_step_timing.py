@@ -303,6 +303,9 @@ def test_invalid_geometry_and_non_finite_input_give_no_delay():
                                           d.target_energy, d.energy))
     d = ctrl.step(-0.02, -0.1, "left", -W, 0.1, target_energy=math.inf)
     assert d.status is OrbitStatus.INVALID_GEOMETRY and d.target_energy == 0.0
+    for duration in (math.nan, math.inf, 0.0, -0.3):  # a step of no duration: no E_t
+        d = ctrl.step(-0.02, -0.1, "left", -W, 0.1, step_duration=duration)
+        assert d.status is OrbitStatus.INVALID_GEOMETRY and not d.delay
 
 
 @settings(max_examples=400, deadline=None)

@@ -344,7 +344,9 @@ class StepTimingController:
                 step's ankle distance (:meth:`target_energy`).
             step_duration: This step's scheduled duration T_s [s] when it is not the gait's
                 (a fast turn's longer step, an explicit footstep): E_t is then eq. (5.18) at
-                it; ``None`` or the gait's own duration use the nominal gait's.
+                it; ``None`` or the gait's own duration use the nominal gait's. A
+                non-finite or non-positive duration has no E_t: status
+                ``INVALID_GEOMETRY``, no delay.
 
         Returns:
             The decision with its diagnostics; the engine adds ``delay_time`` to the
@@ -367,7 +369,10 @@ class StepTimingController:
         if (target_energy is None and step_duration is not None
                 and step_duration != self.step_duration):  # fmt: skip
             ankle_distance = (-1.0 if support == "left" else 1.0) * next_ankle_y
-            if math.isfinite(ankle_distance) and ankle_distance >= self.config.min_ankle_distance:
+            if not (math.isfinite(step_duration) and step_duration > 0.0):
+                target_energy = math.nan  # a step of no duration has no E_t: invalid geometry
+            elif (math.isfinite(ankle_distance)
+                  and ankle_distance >= self.config.min_ankle_distance):  # fmt: skip
                 key = (step_duration, ankle_distance)  # E_t again only for another step
                 if key != self._other_step_memo[0]:
                     self._other_step_memo = (key, self.target_energy(ankle_distance,
