@@ -153,6 +153,14 @@ def test_the_slowdown_keeps_the_step_of_the_command(limits) -> None:
     assert planner.plan_real().duration_ticks == 25  # the same speed, asked for: the gait's
 
 
+def test_a_bad_speed_scale_is_refused(limits) -> None:
+    planner = FootstepPlanner(limits, FootstepConfig(), PERIOD)
+    for bad in (math.nan, math.inf, -0.1, 1.5, "1"):
+        with pytest.raises(InvalidInput, match="speed_scale"):
+            planner.set_command(WalkCommand(0.1, 0.0, 0.0), speed_scale=bad)
+    assert planner.command is None  # nothing taken from a refused call
+
+
 def test_the_derived_turning_rate_opens_the_largest_walked_opening(model, limits) -> None:
     cfg = FootstepConfig()
     fraction = ENGINE_SWING.horizontal_end_fraction

@@ -440,9 +440,14 @@ class FootstepPlanner:
         ``speed_scale`` scales it (the step adjustment's slowdown); the steps' duration
         follows the command as given (:meth:`command_ticks`), so that a slowdown does not
         change the step's rhythm while the robot catches itself.
+
+        Raises:
+            InvalidInput: ``speed_scale`` is not a finite number in [0, 1].
         """
         if command is self._given and speed_scale == self._given_scale:
             return  # the same command again (every cycle while walking)
+        if not (isinstance(speed_scale, int | float) and 0.0 <= speed_scale <= 1.0):
+            raise InvalidInput(f"speed_scale must be a number in [0, 1], got {speed_scale!r}")
         self._given, self._given_scale = command, speed_scale
         self.step_ticks = self.command_ticks(command)
         if command is not None and speed_scale != 1.0:
