@@ -48,7 +48,9 @@ PUSH_AFTER = 3.0
 
 
 def parse_value(text: str):
-    """A ``--set`` value: bool, number or string."""
+    """A ``--set`` value: bool, ``None``, number or string."""
+    if text in ("none", "None"):
+        return None
     if text in ("true", "True"):
         return True
     if text in ("false", "False"):

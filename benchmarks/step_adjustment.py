@@ -196,9 +196,12 @@ def recovery(preset: str, seed: int, vx: float, impulse: float, direction: float
     push_time = LEAD_IN + PUSH_AFTER
     fig, axes = plt.subplots(1, 2, figsize=(11, 5.5), sharex=True, sharey=True)
     summary = {}
-    # the camera in front of the robot (it walks along +x), a little to its right: a
-    # sideways step shows (the camera does not touch the physics)
-    scene = SceneConfig(camera_offset=(1.1, -0.35, 0.3))
+    # the camera in front of the robot (it walks along +x), a little to its right, for a
+    # push with a sideways part: a sideways step shows; for a push forward or backward at its
+    # right side, a little ahead: the adjusted stride shows (the camera does not touch the
+    # physics)
+    sagittal = abs(math.cos(direction)) > 0.9
+    scene = SceneConfig(camera_offset=(0.35, -1.1, 0.3) if sagittal else (1.1, -0.35, 0.3))
     for ax, adjust in zip(axes, (False, True), strict=True):
         engine, sim = _engine(preset, adjust, seed, scene)
         omega = math.sqrt(GRAVITY / engine.config.posture.com_height)
@@ -284,6 +287,10 @@ def main() -> None:
     parser.add_argument("--impulse", type=float, default=None,
                         help="recovery (default 2.0) and pushes (default 1.5): [N s]")
     parser.add_argument("--direction", type=float, default=90.0, help="recovery: [deg]")
+    parser.add_argument("--directions", default=None,
+                        help="pushes: directions [deg], comma list (default: all 8)")
+    parser.add_argument("--adjustment", choices=["both", "on", "off"], default="both",
+                        help="run with the step adjustment on, off or both (default)")
     parser.add_argument("--out", type=Path, default=Path("out/step-adjustment"))
     args = parser.parse_args()
     if args.part == "recovery":
@@ -292,7 +299,9 @@ def main() -> None:
                                   math.radians(args.direction), args.out)))
         return
     rows, out = [], []
-    for adjust in (False, True):
+    directions = DIRECTIONS if args.directions is None else tuple(
+        math.radians(float(d)) for d in args.directions.split(","))
+    for adjust in {"both": (False, True), "on": (True,), "off": (False,)}[args.adjustment]:
         label = "step adjustment " + ("on" if adjust else "off")
         if args.part == "speeds":
             speeds = SPEEDS if args.commands is None else {
@@ -311,12 +320,12 @@ def main() -> None:
             for mode, vx in MODES.items():
                 jobs = [{"preset": args.preset, "adjust": adjust, "seed": s, "vx": vx,
                          "impulse": PUSH_IMPULSE if args.impulse is None else args.impulse,
-                         "directions": DIRECTIONS,
+                         "directions": directions,
                          "pitch_gain": args.pitch_gain, "sets": args.sets}
                         for s in args.seeds]  # fmt: skip
                 res = [r for walks in run_all(push_walk, jobs, args.jobs) for r in walks]
                 out += res
-                for direction in DIRECTIONS:
+                for direction in directions:
                     these = [r for r in res if r["direction"] == direction]
                     survived = sum(not r["fell"] for r in these)
                     early = sum(r["fell_before_push"] for r in these)

@@ -76,8 +76,20 @@ class StiffnessConfig:
 #: 40 ms made 9 of 10 walks at the sideways reach (0.14 m/s) fall. A lead of the forward
 #: coordinate too (20 ms) made all 10 walks at 0.25 m/s fall: the forward strides are not
 #: short (they land long from 0.2 m/s on).
+#: A retargeted step is a catching step (swing (A) and the catching step's apex,
+#: ``docs/balance-design.md`` section 18): its correction runs 30 ms ahead of the step's
+#: clock, and a short step (planned travel up to 80 mm, walking up to about 0.16 m/s)
+#: moved more than 20 mm (beyond the undisturbed gait's capture-point noise of about 1 cm)
+#: before its apex lifts to 35 mm. Pushed backward, the swing foot had touched down 4-5 cm
+#: short of its catching step. Chosen on the training seeds 0-9 (1.5 N s pushes in 8
+#: directions, 240 walks): 198 survived against 173; 202 with the apex raised on every
+#: step, but that made forward walks at 0.2-0.25 m/s, whose strides the adjustment shortens
+#: by 5-6 cm in a quarter of the steps, cover 0.92 and 0.83 of the distance against 0.99 and
+#: 0.93. 20 and 40 ms of lead, and 45 mm of apex, were as good (200-204); 30 mm was not
+#: (190); a lower apex (10-15 mm) made nearly every backward push fall.
 ENGINE_SWING = SwingConfig(step_height=0.025, horizontal_end_fraction=0.85,
-                           lateral_lead=0.02)
+                           lateral_lead=0.02, adjustment_lead=0.03, catch_step_height=0.035,
+                           catch_distance=0.02, catch_max_travel=0.08)
 #: The thesis' swing (4.4: 20 mm, the horizontal motion done by 90 % of the step), which the
 #: experiments run.
 THESIS_SWING = SwingConfig()

@@ -31,6 +31,29 @@ on the identified robot the swing foot touches down before the planned end of th
 the lateral motion still due at the touchdown is lost against the floor; (L) lets the
 lateral motion finish ``tau_y`` sooner. At lift-off ``y_ref`` starts at ``y(tau_y)``, a few
 per cent of the step's lateral distance from the start (the cubic leaves at rest).
+
+Also beyond the thesis, the catching step. Once a step has been retargeted
+(:meth:`SwingTrajectory.retarget`, the step adjustment of
+:mod:`naogait.balance.step_adjustment`), the correction ``d(t) = b(t) - b_0(t)`` of the
+retargeted path ``b`` against the path as first planned ``b_0`` runs ahead of the step's
+clock by ``tau_a`` (``SwingConfig.adjustment_lead``):
+
+    p_ref(t) = b(t) + d(min(t + tau_a, T)) - d(t)                                       (A)
+
+(with (L) on the lateral coordinate of ``b(t)``). A retargeted swing follows its new path
+late for the same reasons as (L), and a catching step must land where it was sent: (A) makes
+the correction's horizontal part complete ``tau_a`` before the horizontal motion ends. At the
+retarget ``d`` and its rate are zero, so ``p_ref`` moves by ``d(t + tau_a)``, the part of the
+correction the path would make in ``tau_a`` from rest: ``h01(s) = 3 s^2 - 2 s^3`` of the move
+with ``s = tau_a`` over the horizontal motion's time left (13 % with 30 ms of 0.13 s).
+
+A step moved by more than ``catch_distance`` from its planned landing point, before its
+apex, lifts to ``catch_step_height`` instead of ``step_height`` if its planned horizontal
+travel is at most ``catch_max_travel``. Pushed, the support sole tips over its edge, the swing
+leg's hip and knee run at their servos' speed, and the lower swing foot touched down
+4-5 cm short of a backward catching step (``docs/balance-design.md`` section 18); the higher
+apex keeps it in the air while it gets there. Long strides are left as they are: their
+swing already asks the legs for their joint speed (section 16).
 """
 
 from __future__ import annotations
@@ -61,18 +84,40 @@ class SwingConfig:
             the horizontal motion, where the swing foot passes the support foot.
         lateral_lead: How far the lateral coordinate of the reference runs ahead of the
             step's clock, ``tau_y`` of (L) [s]; 0, the thesis' swing.
+        adjustment_lead: How far a retargeted step's correction runs ahead of the step's
+            clock, ``tau_a`` of (A) [s]; 0, the thesis' swing.
+        catch_step_height: Apex height of a catching step [m] (see the module's text);
+            ``None``: no catching step, every step lifts ``step_height``.
+        catch_distance: How far a retarget must move the landing point from the planned one
+            for the step to be a catching step [m].
+        catch_max_travel: The longest planned horizontal travel of the swing foot over the
+            step for which a catching step lifts higher [m]; ``inf``: any step.
     """
 
     step_height: float = 0.02
     horizontal_end_fraction: float = 0.9
     apex_fraction: float = 0.45
     lateral_lead: float = 0.0
+    adjustment_lead: float = 0.0
+    catch_step_height: float | None = None
+    catch_distance: float = 0.02
+    catch_max_travel: float = math.inf
 
     def __post_init__(self) -> None:
-        lead = self.lateral_lead
-        if not (isinstance(lead, int | float) and math.isfinite(lead) and lead >= 0.0):
-            raise InvalidInput(f"SwingConfig.lateral_lead must be a finite time >= 0 [s], "
-                               f"got {lead!r}")
+        for name in ("lateral_lead", "adjustment_lead", "catch_distance"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
+                raise InvalidInput(f"SwingConfig.{name} must be a finite number >= 0, "
+                                   f"got {value!r}")
+        height = self.catch_step_height
+        if height is not None and not (isinstance(height, int | float)
+                                       and math.isfinite(height) and height > 0.0):
+            raise InvalidInput(f"SwingConfig.catch_step_height must be None or a finite height "
+                               f"> 0 [m], got {height!r}")
+        travel = self.catch_max_travel
+        if not (isinstance(travel, int | float) and not math.isnan(travel) and travel > 0.0):
+            raise InvalidInput(f"SwingConfig.catch_max_travel must be a distance > 0 [m] "
+                               f"(inf allowed), got {travel!r}")
 
 
 _DEFAULT_CONFIG = SwingConfig()
@@ -280,7 +325,10 @@ class SwingTrajectory:
         self._t_horizontal = config.horizontal_end_fraction * self.duration
         self._t_apex = config.apex_fraction * self.duration
         self._lead = float(config.lateral_lead)
+        self._adjustment_lead = float(config.adjustment_lead)
+        self._height = config.step_height  # the apex above the start: a catching step's
         self.path = self._build(0.0, self._start, [0.0] * 6)
+        self._planned: BezierPath | None = None  # b_0 of (A), kept at the first retarget
 
     @property
     def start(self) -> np.ndarray:
@@ -297,7 +345,7 @@ class SwingTrajectory:
         t_end = self.duration
         t_h = self._t_horizontal if t0 < self._t_horizontal else t_end
         t_apex = self._t_apex
-        apex = self._start[2] + self.config.step_height if t0 < t_apex else None
+        apex = self._start[2] + self._height if t0 < t_apex else None
         knot_times = [t0] + [t for t in sorted({t_apex, t_h, t_end}) if t > t0 + 1e-12]
         if len(knot_times) == 1:  # retarget at or after touchdown: stand still at the target
             knot_times.append(t0 + 1e-6)
@@ -330,6 +378,9 @@ class SwingTrajectory:
         The remaining knots are rebuilt from the current position and velocity (thesis 4.4:
         online modification of the landing position). After 90 % of the step the horizontal
         correction is finished at touchdown instead; at or after touchdown nothing changes.
+        The correction runs ahead by ``adjustment_lead`` (A), and a step moved far enough
+        before its apex becomes a catching step (its apex ``catch_step_height``; it stays one
+        for the rest of the step).
 
         Args:
             t: Time since lift-off [s].
@@ -339,28 +390,52 @@ class SwingTrajectory:
             return
         t = max(t, 0.0)
         p, v = self.path.position_values(t), self.path.velocity_values(t)
+        if self._planned is None:
+            self._planned = self.path
         self._target = _six_floats(target)
+        config = self.config
+        if config.catch_step_height is not None and t < self._t_apex:
+            planned = self._planned.position_values(self.duration)
+            moved = math.hypot(self._target[0] - planned[0], self._target[1] - planned[1])
+            travel = math.hypot(planned[0] - self._start[0], planned[1] - self._start[1])
+            if moved > config.catch_distance and travel <= config.catch_max_travel:
+                self._height = config.catch_step_height
         self.path = self._build(t, p, v)
 
     def pose(self, t: float) -> np.ndarray:
         """Reference pose ``(x, y, z, roll, pitch, yaw)`` at ``t`` [s] after lift-off, (6,).
 
-        The path's pose with the lateral lead (L) applied (:attr:`path` itself is not led).
+        The path's pose with the leads (L) and (A) applied (:attr:`path` itself is not led).
         """
         return np.array(self.pose_values(t))
 
     def pose_values(self, t: float) -> list[float]:
-        """:meth:`pose` as a new list of floats."""
-        values = self.path.position_values(t)
+        """:meth:`pose` as a new list of floats: (L) and, once retargeted, (A)."""
+        path = self.path
+        values = path.position_values(t)
         if self._lead:
-            values[1] = self.path.position_values(min(t + self._lead, self.duration))[1]
+            values[1] = path.position_values(min(t + self._lead, self.duration))[1]
+        planned = self._planned
+        if planned is not None and self._adjustment_lead:
+            ahead = min(t + self._adjustment_lead, self.duration)
+            shift = [a - b - (c - d) for a, b, c, d in zip(
+                path.position_values(ahead), planned.position_values(ahead),
+                path.position_values(t), planned.position_values(t), strict=True)]
+            values = [v + d for v, d in zip(values, shift, strict=True)]
         return values
 
     def velocity(self, t: float) -> np.ndarray:
-        """Rate of the reference pose at ``t`` [m/s, rad/s], (6,) (the lead (L) applied)."""
-        values = self.path.velocity_values(t)
+        """Rate of the reference pose at ``t`` [m/s, rad/s], (6,) (the leads (L), (A) applied)."""
+        path = self.path
+        values = path.velocity_values(t)
         if self._lead:
-            values[1] = self.path.velocity_values(min(t + self._lead, self.duration))[1]
+            values[1] = path.velocity_values(min(t + self._lead, self.duration))[1]
+        planned = self._planned
+        if planned is not None and self._adjustment_lead:
+            ahead = min(t + self._adjustment_lead, self.duration)
+            values = [v + a - b - (c - d) for v, a, b, c, d in zip(
+                values, path.velocity_values(ahead), planned.velocity_values(ahead),
+                path.velocity_values(t), planned.velocity_values(t), strict=True)]
         return np.array(values)
 
     def pose_matrix(self, t: float) -> np.ndarray:
