@@ -326,7 +326,7 @@ class SwingTrajectory:
         self._t_apex = config.apex_fraction * self.duration
         self._lead = float(config.lateral_lead)
         self._adjustment_lead = float(config.adjustment_lead)
-        self._height = config.step_height  # the apex above the start: a catching step's
+        self._height = config.step_height  # the apex above the start (raised: catching step)
         self.path = self._build(0.0, self._start, [0.0] * 6)
         self._planned: BezierPath | None = None  # b_0 of (A), kept at the first retarget
 
@@ -413,14 +413,17 @@ class SwingTrajectory:
         """:meth:`pose` as a new list of floats: (L) and, once retargeted, (A)."""
         path = self.path
         values = path.position_values(t)
-        if self._lead:
-            values[1] = path.position_values(min(t + self._lead, self.duration))[1]
         planned = self._planned
         if planned is not None and self._adjustment_lead:
             ahead = min(t + self._adjustment_lead, self.duration)
             shift = [a - b - (c - d) for a, b, c, d in zip(
                 path.position_values(ahead), planned.position_values(ahead),
-                path.position_values(t), planned.position_values(t), strict=True)]
+                values, planned.position_values(t), strict=True)]
+        else:
+            shift = None
+        if self._lead:
+            values[1] = path.position_values(min(t + self._lead, self.duration))[1]
+        if shift is not None:
             values = [v + d for v, d in zip(values, shift, strict=True)]
         return values
 
