@@ -28,7 +28,8 @@ TILT_LIMIT = {"open_loop": math.radians(10.0), "am": math.radians(20.0),
 #: Tilt-rate decay [1/s] and frequency [rad/s] per controller.
 TILT_DECAY = {"open_loop": (0.4, 6.0), "am": (4.0, 6.0), "am_timing": (4.0, 6.0)}
 #: Largest survived push [N s] per controller (any direction, any mode).
-PUSH_LIMIT = {"open_loop": 0.9, "am": 1.6, "am_timing": 2.3, "am_timing_step": 2.6}
+PUSH_LIMIT = {"open_loop": 0.9, "am": 1.6, "am_timing": 2.3, "am_timing_step": 2.6,
+              "defaults": 2.9}
 #: Time the weight stays on the scheduled swing foot after a push [s] per controller.
 DESYNC_TIME = {"open_loop": 1.5, "am": 1.0, "am_timing": 0.3}
 #: Fastest speed per (axis, controller).
@@ -53,13 +54,15 @@ def tiny_mp4(seconds: float, fps: int = 30) -> bytes:
 
 #: Fraction of cycles the synthetic balance loop was closed, per controller: AM + timing is
 #: made to fall short, so the report must flag it.
-CLOSED_LOOP = {"open_loop": 0.0, "am": 1.0, "am_timing": 0.2, "am_timing_step": 1.0}
+CLOSED_LOOP = {"open_loop": 0.0, "am": 1.0, "am_timing": 0.2, "am_timing_step": 1.0,
+               "defaults": 1.0}
 
 
 def trial(spec):
     out = _trial(spec)
     out["controller"] = {"angular_momentum": spec.controller != "open_loop",
-                         "step_timing": spec.controller in ("am_timing", "am_timing_step")}
+                         "step_timing": spec.controller in ("am_timing", "am_timing_step",
+                                                            "defaults")}
     out["closed_loop_fraction"] = CLOSED_LOOP[spec.controller]
     if spec.param("video", False) and spec.kind != "walk":
         out["video_mp4"] = tiny_mp4(spec.param("duration"))

@@ -26,6 +26,17 @@ def test_controller_configurations_report_what_they_set():
         controller_config("closed_loop")
 
 
+@pytest.mark.parametrize("preset", ["thesis", "ideal"])
+def test_the_engine_defaults_are_the_engine_matched_to_the_robot(preset):
+    from naogait.sim import walk_config_for
+
+    config, applied = controller_config("defaults", preset=preset)
+    assert config == walk_config_for(preset)
+    assert applied == {name: getattr(config, name) for name in applied}
+    assert applied["step_adjustment"] and applied["swing_levelling"] and applied["heading"]
+    assert not applied["open_loop"]
+
+
 def test_the_experiments_run_the_thesis_swing_and_the_engine_its_own():
     from naogait.engine import WalkConfig
     from naogait.walk.swing import SwingConfig
@@ -36,6 +47,7 @@ def test_the_experiments_run_the_thesis_swing_and_the_engine_its_own():
     for name in ("open_loop", "am", "am_timing", "am_timing_step"):
         assert controller_config(name)[0].swing == thesis
     engine = WalkConfig().swing
+    assert controller_config("defaults")[0].swing == engine  # the map's engine defaults
     assert (engine.step_height, engine.horizontal_end_fraction) == (0.025, 0.85)
     assert engine.lateral_lead == 0.02
     assert engine.apex_fraction == thesis.apex_fraction

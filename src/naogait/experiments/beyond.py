@@ -106,7 +106,8 @@ def _map_analyse(plan: Plan, outcomes: dict[Cell, BisectionOutcome]) -> Analysis
             lambda c, d, m=mode: threshold_text(outcomes[(m, d, c)], "falls unpushed")))
     rows = []
     for better, worse in (("am", "open_loop"), ("am_timing", "am"), ("am_timing", "open_loop"),
-                          ("am_timing_step", "am_timing"), ("am_timing_step", "open_loop")):
+                          ("am_timing_step", "am_timing"), ("am_timing_step", "open_loop"),
+                          ("defaults", "am_timing_step")):
         wins = ties = losses = 0
         for mode in plan.map_modes:
             for a, b in zip(values[mode][better], values[mode][worse], strict=True):

@@ -22,7 +22,7 @@ __all__ = ["FIGURES", "FILMSTRIPS", "FILMSTRIP_FRAMES", "FILMSTRIP_RATE", "films
 
 #: Colour of each controller configuration in every figure.
 _COLOURS = {"open_loop": "tab:red", "am": "tab:blue", "am_timing": "tab:green",
-            "am_timing_step": "tab:purple"}
+            "am_timing_step": "tab:purple", "defaults": "tab:orange"}
 #: Sampling rate of the thesis' film strips (Figs. 6.3 and 6.7) [Hz].
 FILMSTRIP_RATE = 12.0
 #: Frames in a film strip [-].

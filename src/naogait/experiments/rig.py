@@ -91,8 +91,15 @@ _SWITCHES: dict[str, dict[str, bool]] = {
 }  # fmt: skip
 
 
-def controller_config(controller: str, step_duration: float | None = None
-                      ) -> tuple[Any, dict[str, Any]]:  # fmt: skip
+#: The switches of :class:`naogait.WalkConfig` a configuration reports (``applied``).
+_SWITCH_NAMES: tuple[str, ...] = tuple(_SWITCHES["open_loop"])
+
+#: Every configuration a trial may name: the four of :data:`_SWITCHES` and ``defaults``.
+_CONTROLLERS: tuple[str, ...] = (*_SWITCHES, "defaults")
+
+
+def controller_config(controller: str, step_duration: float | None = None,
+                      preset: str = "thesis") -> tuple[Any, dict[str, Any]]:  # fmt: skip
     """The engine configuration of a controller configuration, and the switches it sets.
 
     The one place that maps the configuration names to :class:`naogait.WalkConfig`
@@ -100,19 +107,23 @@ def controller_config(controller: str, step_duration: float | None = None
     ``am`` runs the angular-momentum controller (thesis 5.3); ``am_timing`` also the
     step-timing controller (5.4); ``am_timing_step`` (the push map's fourth configuration,
     beyond the thesis) adds the capture-point step adjustment
-    (:mod:`naogait.balance.step_adjustment`). The engine's other additions beyond the thesis
-    are off in all four (the heading hold, :mod:`naogait.balance.heading`; the servo-compliance
-    feed-forward, :mod:`naogait.walk.compliance`; the gyro damping,
-    :mod:`naogait.balance.gyro_damping`; the swing-foot levelling,
-    :mod:`naogait.balance.swing_levelling`), and the swing has the thesis' shape
-    (:data:`~naogait.engine.config.THESIS_SWING`, not the engine's
+    (:mod:`naogait.balance.step_adjustment`); ``defaults`` (the map's fifth) is the engine's
+    own configuration for the simulated robot (:func:`naogait.sim.walk_config_for` of
+    ``preset``: every addition beyond the thesis on, the engine's swing). The engine's other
+    additions beyond the thesis are off in the first four (the heading hold,
+    :mod:`naogait.balance.heading`; the servo-compliance feed-forward,
+    :mod:`naogait.walk.compliance`; the gyro damping, :mod:`naogait.balance.gyro_damping`;
+    the swing-foot levelling, :mod:`naogait.balance.swing_levelling`), and the swing has the
+    thesis' shape (:data:`~naogait.engine.config.THESIS_SWING`, not the engine's
     :data:`~naogait.engine.config.ENGINE_SWING`): the experiments reproduce the thesis'
     system, whose open loop is the gait the plant identification measures
     (``naogait identify``).
 
     Args:
-        controller: ``"open_loop"``, ``"am"``, ``"am_timing"`` or ``"am_timing_step"``.
+        controller: ``"open_loop"``, ``"am"``, ``"am_timing"``, ``"am_timing_step"`` or
+            ``"defaults"``.
         step_duration: Scheduled step duration [s], or None for the engine's default.
+        preset: The simulated robot ``defaults`` is matched to (the others ignore it).
 
     Returns:
         ``(WalkConfig, switches)``: the configuration and each switch with the value set.
@@ -122,12 +133,18 @@ def controller_config(controller: str, step_duration: float | None = None
     """
     from naogait.engine import WalkConfig
 
-    if controller not in _SWITCHES:
-        raise InvalidInput(f"controller must be one of {tuple(_SWITCHES)}, got {controller!r}")
+    if controller not in _CONTROLLERS:
+        raise InvalidInput(f"controller must be one of {_CONTROLLERS}, got {controller!r}")
     from naogait.engine.config import THESIS_SWING
 
-    switches = dict(_SWITCHES[controller])
-    config = WalkConfig(**switches, swing=THESIS_SWING)
+    if controller == "defaults":
+        from naogait.sim import walk_config_for
+
+        config = walk_config_for(preset)
+        switches = {name: getattr(config, name) for name in _SWITCH_NAMES}
+    else:
+        switches = dict(_SWITCHES[controller])
+        config = WalkConfig(**switches, swing=THESIS_SWING)
     if step_duration is not None:
         config = dataclasses.replace(
             config, footsteps=dataclasses.replace(config.footsteps, step_duration=step_duration))
@@ -168,9 +185,10 @@ def setup(spec: TrialSpec, config: TrialConfig) -> tuple[Any, Any, dict[str, Any
     from naogait.engine import WalkEngine
     from naogait.sim import Simulation
 
-    walk_config, applied = controller_config(spec.controller, spec.param("step_duration", None))
-    model = _model()
     preset = spec.param("preset", config.preset)
+    walk_config, applied = controller_config(spec.controller, spec.param("step_duration", None),
+                                             preset)  # fmt: skip
+    model = _model()
     sim = Simulation(model, preset=preset, seed=spec.seed, period=walk_config.period)
     calibration = None
     if spec.controller != "open_loop":

@@ -23,8 +23,9 @@ CONTROLLERS: tuple[str, ...] = ("open_loop", "am", "am_timing")
 
 #: The push-recovery map's configurations, every one a trial may name: the thesis' three
 #: and, beyond the thesis, AM + timing with the capture-point step adjustment
-#: (:mod:`naogait.balance.step_adjustment`).
-MAP_CONTROLLERS: tuple[str, ...] = (*CONTROLLERS, "am_timing_step")
+#: (:mod:`naogait.balance.step_adjustment`), and the engine's own defaults (every addition
+#: beyond the thesis on, the engine's swing with its catching step).
+MAP_CONTROLLERS: tuple[str, ...] = (*CONTROLLERS, "am_timing_step", "defaults")
 
 #: Readable names of the controller configurations (tables, figures, claims).
 CONTROLLER_NAMES: dict[str, str] = {
@@ -32,6 +33,7 @@ CONTROLLER_NAMES: dict[str, str] = {
     "am": "AM",
     "am_timing": "AM + timing",
     "am_timing_step": "AM + timing + step",
+    "defaults": "engine defaults",
 }
 
 ParamValue = float | int | str | bool | tuple
