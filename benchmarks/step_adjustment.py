@@ -141,7 +141,7 @@ def _lead_in(job: dict, duration: float):
                           pitch_gain=job.get("pitch_gain"), sets=job.get("sets", ()))
     run = sim.start_run(engine, duration, command=[(0.0, None), (LEAD_IN, (job["vx"], 0.0, 0.0))],
                         stop_after_fall=0.0)  # fmt: skip
-    run.run_until(LEAD_IN + PUSH_AFTER)
+    run.run_until(LEAD_IN + job.get("push_after", PUSH_AFTER))
     return run
 
 
@@ -158,7 +158,7 @@ def push_walk(job: dict) -> list[dict]:
     """Pushes in every direction of ``job["directions"]``: survived or not."""
     from naogait.sim import Push
 
-    t = LEAD_IN + PUSH_AFTER
+    t = LEAD_IN + job.get("push_after", PUSH_AFTER)
     run = _lead_in(job, t + 4.0)
     out = []
     for direction in job["directions"]:
@@ -289,6 +289,9 @@ def main() -> None:
     parser.add_argument("--direction", type=float, default=90.0, help="recovery: [deg]")
     parser.add_argument("--directions", default=None,
                         help="pushes: directions [deg], comma list (default: all 8)")
+    parser.add_argument("--push-after", type=float, default=PUSH_AFTER,
+                        help=f"pushes: the push's time after the walk's start [s] (default "
+                             f"{PUSH_AFTER:g})")
     parser.add_argument("--adjustment", choices=["both", "on", "off"], default="both",
                         help="run with the step adjustment on, off or both (default)")
     parser.add_argument("--out", type=Path, default=Path("out/step-adjustment"))
@@ -320,7 +323,7 @@ def main() -> None:
             for mode, vx in MODES.items():
                 jobs = [{"preset": args.preset, "adjust": adjust, "seed": s, "vx": vx,
                          "impulse": PUSH_IMPULSE if args.impulse is None else args.impulse,
-                         "directions": directions,
+                         "directions": directions, "push_after": args.push_after,
                          "pitch_gain": args.pitch_gain, "sets": args.sets}
                         for s in args.seeds]  # fmt: skip
                 res = [r for walks in run_all(push_walk, jobs, args.jobs) for r in walks]
