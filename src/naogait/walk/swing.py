@@ -322,6 +322,7 @@ class SwingTrajectory:
         self.duration = float(duration)
         self._start = _six_floats(start)
         self._target = _six_floats(target)
+        self._planned_target = self._target  # the landing pose before any retarget
         self._t_horizontal = config.horizontal_end_fraction * self.duration
         self._t_apex = config.apex_fraction * self.duration
         self._lead = float(config.lateral_lead)
@@ -395,7 +396,7 @@ class SwingTrajectory:
         self._target = _six_floats(target)
         config = self.config
         if config.catch_step_height is not None and t < self._t_apex:
-            planned = self._planned.position_values(self.duration)
+            planned = self._planned_target
             moved = math.hypot(self._target[0] - planned[0], self._target[1] - planned[1])
             travel = math.hypot(planned[0] - self._start[0], planned[1] - self._start[1])
             if moved > config.catch_distance and travel <= config.catch_max_travel:
