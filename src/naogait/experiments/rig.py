@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from naogait.errors import InvalidInput
-from naogait.experiments.spec import TrialSpec
+from naogait.experiments.spec import MAP_CONTROLLERS, TrialSpec
 
 __all__ = ["DEFAULT_TRIAL", "LEAD_INS_KEPT", "Probe", "TrialConfig", "base_result",
            "controller_config", "decimate", "from_lead_in", "setup", "simulate"]  # fmt: skip
@@ -94,9 +94,6 @@ _SWITCHES: dict[str, dict[str, bool]] = {
 #: The switches of :class:`naogait.WalkConfig` a configuration reports (``applied``).
 _SWITCH_NAMES: tuple[str, ...] = tuple(_SWITCHES["open_loop"])
 
-#: Every configuration a trial may name: the four of :data:`_SWITCHES` and ``defaults``.
-_CONTROLLERS: tuple[str, ...] = (*_SWITCHES, "defaults")
-
 
 def controller_config(controller: str, step_duration: float | None = None,
                       preset: str = "thesis") -> tuple[Any, dict[str, Any]]:  # fmt: skip
@@ -133,8 +130,8 @@ def controller_config(controller: str, step_duration: float | None = None,
     """
     from naogait.engine import WalkConfig
 
-    if controller not in _CONTROLLERS:
-        raise InvalidInput(f"controller must be one of {_CONTROLLERS}, got {controller!r}")
+    if controller not in MAP_CONTROLLERS:  # every configuration a trial may name
+        raise InvalidInput(f"controller must be one of {MAP_CONTROLLERS}, got {controller!r}")
     from naogait.engine.config import THESIS_SWING
 
     if controller == "defaults":
