@@ -73,3 +73,7 @@ class FootstepConfig:
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
                 raise InvalidInput(f"FootstepConfig.{name} must be a finite number > 0 "
                                    f"[{unit}], got {value!r}")
+
+    def step_ticks(self, period: float) -> int:
+        """The gait's step [cycles]: ``step_duration`` over ``period``, rounded, at least 1."""
+        return max(1, round(self.step_duration / period))

@@ -412,7 +412,7 @@ class FootstepPlanner:
         self.limits = limits
         self.config = config
         self.period = float(period)
-        self.duration_ticks = max(1, round(config.step_duration / period))
+        self.duration_ticks = config.step_ticks(period)
         self.step_time = self.duration_ticks * period
         self.reset(odometry)
 

@@ -288,7 +288,7 @@ def turn_rate_limit(model: NaoModel, footsteps: FootstepConfig, com_height: floa
     """
     limits = FootstepLimits.from_model(model, footsteps.reach_fraction,
                                        footsteps.collision_clearance)  # fmt: skip
-    base = max(1, round(footsteps.step_duration / period))
+    base = footsteps.step_ticks(period)
     turn = _TurnCheck(model, limits, com_height, ik_tolerance,
                       horizontal_end_fraction * base * period)  # fmt: skip
     w = limits.hip_half_width
@@ -317,7 +317,7 @@ def derived_command_limits(model: NaoModel, footsteps: FootstepConfig, com_heigh
     swing's (:func:`stride_limits`). The turning rate is :func:`turn_rate_limit`'s, whose
     fast turns take longer steps.
     """
-    step_time = max(1, round(footsteps.step_duration / period)) * period
+    step_time = footsteps.step_ticks(period) * period
     s = stride_limits(model, footsteps, com_height,
                       horizontal_end_fraction=horizontal_end_fraction)
     turn, _ = turn_rate_limit(model, footsteps, com_height, period, horizontal_end_fraction)
