@@ -10,7 +10,9 @@ and off; the robot of each seed, 1.5 s standing, then the command:
   its limits (``--reach-limits``: those of the legs' reach instead of the defaults).
 - ``pushes``: a 1.5 N s push (0.1 s pulse on the torso) in each of 8 directions, 3.5 s after
   the walk's start, on the spot, forward at 0.1 m/s and forward at 0.25 m/s, then 4 s;
-  survived without a fall. The pushes (and the balls) of one robot and gait start from one
+  survived without a fall (the walks of the pushes and the balls have the legs' reach as
+  their command limits, so 0.25 m/s is walked, not clipped to the default 0.2 m/s). The
+  pushes (and the balls) of one robot and gait start from one
   copy of the walk up to the disturbance (``Simulation.start_run``; bit for bit a whole
   run).
 - ``ball``: the pendulum ball from behind at 1.89 J (thesis 6.3.3) on the spot and forward at
@@ -136,9 +138,22 @@ def speed_walk(job: dict) -> dict:
 
 
 def _lead_in(job: dict, duration: float):
-    """The walk of ``job`` up to the disturbance, shared by every disturbance of the job."""
-    engine, sim = _engine(job["preset"], job["adjust"], job["seed"],
+    """The walk of ``job`` up to the disturbance, shared by every disturbance of the job.
+
+    The walk runs with the legs' reach as its command limits (``WalkConfig(command=None)``):
+    the engine's default ellipsoid (0.2 m/s forward) would clip the 0.25 m/s mode to
+    0.2 m/s. On the spot and at 0.1 m/s the two limits give the same walk.
+
+    Raises:
+        ValueError: the reach limits would still clip the job's speed.
+    """
+    from naogait.walk.command import clip_command
+
+    engine, sim = _engine(job["preset"], job["adjust"], job["seed"], reach_limits=True,
                           pitch_gain=job.get("pitch_gain"), sets=job.get("sets", ()))
+    if clip_command(job["vx"], 0.0, 0.0, engine.command_limits)[1]:
+        raise ValueError(f"forward {job['vx']} m/s is beyond the command limits "
+                         f"{engine.command_limits}")
     run = sim.start_run(engine, duration, command=[(0.0, None), (LEAD_IN, (job["vx"], 0.0, 0.0))],
                         stop_after_fall=0.0)  # fmt: skip
     run.run_until(LEAD_IN + job.get("push_after", PUSH_AFTER))
@@ -203,7 +218,7 @@ def recovery(preset: str, seed: int, vx: float, impulse: float, direction: float
     sagittal = abs(math.cos(direction)) > 0.9
     scene = SceneConfig(camera_offset=(0.35, -1.1, 0.3) if sagittal else (1.1, -0.35, 0.3))
     for ax, adjust in zip(axes, (False, True), strict=True):
-        engine, sim = _engine(preset, adjust, seed, scene)
+        engine, sim = _engine(preset, adjust, seed, scene, reach_limits=True)
         omega = math.sqrt(GRAVITY / engine.config.posture.com_height)
         corners = {}
         for side in ("left", "right"):

@@ -28,7 +28,7 @@ LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"scenarios", "report"}),
 )
 #: Modules that may import the rest of naogait's robot (engine, walk, balance, model, sim).
-ROBOT_IMPORTS = {"rig": {"engine", "model", "sim"}, "trials": {"sim"}, "beyond": {"walk"},
+ROBOT_IMPORTS = {"rig": {"engine", "model", "sim", "walk"}, "trials": {"sim"}, "beyond": {"walk"},
                  "identification": {"engine", "model", "sim"}}
 ROBOT = ("engine", "walk", "balance", "model", "sim", "backends")
 

@@ -76,3 +76,45 @@ def test_series_decimates_to_the_requested_rate():
     out = decimate(t, 50.0, x=np.sin(t), rate=np.cos(t))
     assert out["t"].dtype == np.float32 and out["t"].size == 100
     np.testing.assert_allclose(out["rate"], np.cos(t[::2]), atol=1e-6)
+
+
+def test_a_trial_walks_the_speed_it_reports():
+    # The engine clips a command to its limits; a trial beyond them would walk another
+    # speed than the one in its record, so setup refuses it. The map's fast mode asks the
+    # legs' reach as the limits (beyond the default 0.2 m/s forward).
+    from naogait.experiments.rig import DEFAULT_TRIAL, setup
+    from naogait.experiments.spec import TrialSpec
+    from naogait.walk.command import CommandLimits, clip_command
+
+    def spec(**extra):
+        return TrialSpec.make("map", "push", 0, "open_loop", mode="forward_fast", vx=0.25,
+                              impulse=0.0, direction=0.0, push_time=1.0, duration=2.0,
+                              **extra)  # fmt: skip
+
+    assert CommandLimits().forward < 0.25
+    with pytest.raises(InvalidInput, match="beyond the command limits"):
+        setup(spec(), DEFAULT_TRIAL)
+    with pytest.raises(InvalidInput, match="command_limits must be"):
+        setup(spec(command_limits="wide"), DEFAULT_TRIAL)
+    _, engine, _ = setup(spec(command_limits="reach"), DEFAULT_TRIAL)
+    assert engine.command_limits != CommandLimits()
+    assert engine.command_limits.forward > 0.25
+    assert not clip_command(0.25, 0.0, 0.0, engine.command_limits)[1]
+
+
+def test_every_push_map_mode_walks_its_speed():
+    # Each mode of the full map: the speed it names, and limits that do not clip it.
+    from naogait.experiments.beyond import MAP
+    from naogait.experiments.plan import FULL
+    from naogait.experiments.rig import DEFAULT_TRIAL, setup
+    from naogait.experiments.spec import TrialSpec
+
+    speeds = {"standing": 0.0, "on_spot": 0.0, "forward": FULL.map_forward_speed,
+              "forward_fast": FULL.map_fast_speed}
+    assert set(FULL.map_modes) == set(speeds) and FULL.map_fast_speed == 0.25
+    for mode in FULL.map_modes:
+        params = MAP.params(FULL, (mode, math.pi, "open_loop"), 1.0, 10)
+        assert params["vx"] == speeds[mode]
+        _, engine, _ = setup(TrialSpec.make("map", "push", 10, "open_loop", **params),
+                             DEFAULT_TRIAL)  # fmt: skip
+        assert engine.command_limits.forward >= speeds[mode]

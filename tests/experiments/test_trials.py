@@ -68,7 +68,7 @@ def test_run_rejects_unknown_kinds_and_missing_parameters():
         run(TrialSpec.make("6.2", "jump", 0, "am"))
     with pytest.raises(InvalidInput, match="missing parameter 'vx'"):
         run(TrialSpec.make("6.2", "walk", 0, "am", duration=1.0))
-    with pytest.raises(InvalidInput, match="mode must be standing, on_spot or forward"):
+    with pytest.raises(InvalidInput, match="mode must be standing, on_spot, forward or "):
         run(TrialSpec.make("map", "push", 0, "am", mode="running", impulse=1.0,
                            direction=0.0, push_time=1.0, duration=2.0))  # fmt: skip
 

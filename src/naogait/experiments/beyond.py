@@ -55,14 +55,28 @@ def _map_bracket(plan: Plan, cell: Cell) -> tuple[float, float, float]:
     return (*plan.map_bracket, plan.map_tolerance)
 
 
+def _map_speed(plan: Plan, mode: str) -> float:
+    """The forward speed of a map mode [m/s]."""
+    return {"forward": plan.map_forward_speed, "forward_fast": plan.map_fast_speed}.get(mode, 0.0)
+
+
+def _map_mode_label(plan: Plan, mode: str) -> str:
+    """A map mode as text: ``on the spot``, ``forward 0.1 m/s``."""
+    if mode in ("forward", "forward_fast"):
+        return f"forward {_map_speed(plan, mode):g} m/s"
+    return mode.replace("_", " ")
+
+
 def _map_params(plan: Plan, cell: Cell, value: float, seed: int) -> dict:
     mode, direction, _ = cell
     impulse = round(value, 6)
-    return {"mode": mode, "vx": plan.map_forward_speed if mode == "forward" else 0.0,
-            "impulse": impulse,
-            # no push has no direction: one shared trial for every direction
-            "direction": direction if impulse > 0.0 else 0.0,
-            "push_time": plan.map_push_time, "duration": plan.map_push_time + plan.map_after}
+    params = {"mode": mode, "vx": _map_speed(plan, mode), "impulse": impulse,
+              # no push has no direction: one shared trial for every direction
+              "direction": direction if impulse > 0.0 else 0.0,
+              "push_time": plan.map_push_time, "duration": plan.map_push_time + plan.map_after}
+    if mode == "forward_fast":  # beyond the default limits: walked, not clipped (Plan)
+        params["command_limits"] = "reach"
+    return params
 
 
 def _map_name(cell: Cell) -> str:
@@ -76,12 +90,14 @@ def _map_analyse(plan: Plan, outcomes: dict[Cell, BisectionOutcome]) -> Analysis
                      "modes": list(plan.map_modes), "pulse_s": 0.1,
                      "bracket_N_s": list(plan.map_bracket), "tolerance_N_s": plan.map_tolerance,
                      "forward_speed_m_s": plan.map_forward_speed,
+                     "fast_speed_m_s": plan.map_fast_speed,
+                     "fast_command_limits": "the legs' reach (WalkConfig(command=None))",
                      "push_time_s": plan.map_push_time, "record_after_push_s": plan.map_after,
                      "level_survived": "every seed survives"}  # fmt: skip
     summary = (
         f"The largest impulse (0.1 s pulse on the torso) that every seed survives, in "
         f"{len(plan.map_directions)} directions, while "
-        f"{', '.join(m.replace('_', ' ') for m in plan.map_modes)}, per "
+        f"{', '.join(_map_mode_label(plan, m) for m in plan.map_modes)}, per "
         f"configuration, by bisection on [{plan.map_bracket[0]:g}, {plan.map_bracket[1]:g}] "
         f"N s to {plan.map_tolerance:g} N s. Directions name where the push moves the robot. "
         f"'>= x' means even the top of the bracket was survived; 'falls unpushed' that the "
@@ -100,7 +116,7 @@ def _map_analyse(plan: Plan, outcomes: dict[Cell, BisectionOutcome]) -> Analysis
                     "lower_N_s": th.lower, "upper_N_s": th.upper, "censored": th.censored,
                     "evaluations": [list(e) for e in th.evaluations]}  # fmt: skip
         tables.append(configuration_table(
-            f"Largest survived impulse [N s], {mode.replace('_', ' ')}",
+            f"Largest survived impulse [N s], {_map_mode_label(plan, mode)}",
             ("push moves the robot",), plan.map_directions, MAP_CONTROLLERS,
             lambda d: (direction_name(d),),
             lambda c, d, m=mode: threshold_text(outcomes[(m, d, c)], "falls unpushed")))
@@ -124,7 +140,8 @@ def _map_analyse(plan: Plan, outcomes: dict[Cell, BisectionOutcome]) -> Analysis
         f"the {plan.map_tolerance:g} N s tolerance), the same, or less",
         ("pair", "more", "same", "less"), tuple(rows)))
     return Analysis(summary, configuration, tables, {}, metrics,
-                    {"map": {"directions": list(plan.map_directions), "values": values}})
+                    {"map": {"directions": list(plan.map_directions), "values": values,
+                             "labels": {m: _map_mode_label(plan, m) for m in plan.map_modes}}})
 
 
 #: The push-recovery map: per gait mode x direction x configuration, the largest impulse

@@ -205,7 +205,7 @@ def _map(data: Mapping[str, Any], path: Path) -> Path:
             v = [*vals, vals[0]]
             ax.plot(a, v, "o-", color=_COLOURS[controller], label=CONTROLLER_NAMES[controller])
         ax.set_theta_zero_location("N")
-        ax.set_title(mode.replace("_", " "), pad=14)
+        ax.set_title(data.get("labels", {}).get(mode, mode.replace("_", " ")), pad=14)
     axes[0, 0].legend(loc="lower left", bbox_to_anchor=(-0.2, -0.2), fontsize=8)
     fig.suptitle("Largest survived impulse [N s] by the direction the push moves the robot\n"
                  "(up = forward, left = to the robot's left)", fontsize=9)

@@ -57,8 +57,13 @@ class Plan:
         forward_ball_speed: Forward speed of 6.3.3 [m/s] (thesis: 0.12 m/s).
         map_directions: Push directions of the push-recovery map [rad] (0 = from behind,
             pushing forward; pi/2 = pushing to the left).
-        map_modes: Gaits of the map: ``standing``, ``on_spot``, ``forward``.
-        map_forward_speed: Forward speed of the map's walking mode [m/s].
+        map_modes: Gaits of the map: ``standing``, ``on_spot``, ``forward`` (at
+            ``map_forward_speed``) and ``forward_fast`` (at ``map_fast_speed``).
+        map_forward_speed: Forward speed of the map's ``forward`` mode [m/s].
+        map_fast_speed: Forward speed of the map's ``forward_fast`` mode [m/s]; 0.25 m/s, the
+            fastest walking cell of the push targets beyond the thesis. Its walks have the
+            legs' reach as their command limits (``WalkConfig(command=None)``), since the
+            engine's default limits (0.2 m/s forward) would clip the command.
         map_seeds: Seeds per level; a level is survived when every seed survives it.
         map_bracket: Impulse bracket of the bisection [N s].
         map_tolerance: Final bracket width [N s].
@@ -93,8 +98,9 @@ class Plan:
     forward_ball_seeds: tuple[int, ...] = tuple(range(10, 20))
     forward_ball_speed: float = 0.12
     map_directions: tuple[float, ...] = tuple(k * math.pi / 4.0 for k in range(8))
-    map_modes: tuple[str, ...] = ("standing", "on_spot", "forward")
+    map_modes: tuple[str, ...] = ("standing", "on_spot", "forward", "forward_fast")
     map_forward_speed: float = 0.1
+    map_fast_speed: float = 0.25
     map_seeds: tuple[int, ...] = (10, 11, 12)
     map_bracket: tuple[float, float] = (0.0, 6.0)
     map_tolerance: float = 0.1

@@ -170,21 +170,34 @@ def setup(spec: TrialSpec, config: TrialConfig) -> tuple[Any, Any, dict[str, Any
     """The simulation and the engine of a trial.
 
     Args:
-        spec: The trial: its seed, controller configuration and, optionally, ``preset`` and
-            ``step_duration`` [s].
+        spec: The trial: its seed, controller configuration and, optionally, ``preset``,
+            ``step_duration`` [s] and ``command_limits`` (``"default"``, the
+            configuration's own; ``"reach"``, the legs' reach, ``WalkConfig(command=None)``).
         config: Shared tunables (default preset, calibration time).
 
     Returns:
         ``(Simulation, WalkEngine, applied)``: ``applied`` holds the switches the
         configuration set and, for the feedback configurations, whether the engine started
         with the calibration of a standing run (``calibrated_beforehand``).
+
+    Raises:
+        InvalidInput: an unknown ``command_limits``, or a trial whose command (``vx``,
+            ``vy``, ``vtheta``) the engine would clip: it would walk another speed than the
+            one it reports.
     """
     from naogait.engine import WalkEngine
     from naogait.sim import Simulation
+    from naogait.walk.command import clip_command
 
     preset = spec.param("preset", config.preset)
     walk_config, applied = controller_config(spec.controller, spec.param("step_duration", None),
                                              preset)  # fmt: skip
+    limits = spec.param("command_limits", "default")
+    if limits == "reach":
+        walk_config = dataclasses.replace(walk_config, command=None)
+    elif limits != "default":
+        raise InvalidInput(f"trial {spec.label}: command_limits must be 'default' or 'reach', "
+                           f"got {limits!r}")  # fmt: skip
     model = _model()
     sim = Simulation(model, preset=preset, seed=spec.seed, period=walk_config.period)
     calibration = None
@@ -192,7 +205,13 @@ def setup(spec: TrialSpec, config: TrialConfig) -> tuple[Any, Any, dict[str, Any
         calibration = _calibration(preset, spec.seed, walk_config.period,
                                    config.calibration_time)  # fmt: skip
         applied["calibrated_beforehand"] = calibration is not None
-    return sim, WalkEngine(model, walk_config, calibration=calibration), applied
+    engine = WalkEngine(model, walk_config, calibration=calibration)
+    command = tuple(float(spec.param(k, 0.0)) for k in ("vx", "vy", "vtheta"))
+    if clip_command(*command, engine.command_limits)[1]:
+        raise InvalidInput(f"trial {spec.label}: the command {command} is beyond the command "
+                           f"limits {engine.command_limits} (command_limits='reach' walks "
+                           f"up to the legs' reach)")  # fmt: skip
+    return sim, engine, applied
 
 
 class Probe:
@@ -221,10 +240,10 @@ class Probe:
 
 
 #: Lead-ins kept per worker process (:func:`from_lead_in`), the least recently used dropped
-#: first. The push map has 36 distinct lead-ins (3 gaits x 4 configurations x 3 seeds), all in
+#: first. The push map has 60 distinct lead-ins (4 gaits x 5 configurations x 3 seeds), all in
 #: use at once while its searches run side by side; one lead-in holds about 7 MB (the
-#: simulation, the engine and the log), so 40 of them take under 0.3 GB per worker.
-LEAD_INS_KEPT = 40
+#: simulation, the engine and the log), so 64 of them take under 0.5 GB per worker.
+LEAD_INS_KEPT = 64
 
 _lead_ins: OrderedDict[tuple, Any] = OrderedDict()
 

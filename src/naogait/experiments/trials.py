@@ -14,9 +14,9 @@ Kinds (parameters in SI units; see :mod:`naogait.experiments.scenarios`):
 - ``tilt``: the standing robot released from ``angle`` about the outer edge of its left
   sole (thesis 6.3.1); rebound reduction and settling time of the true roll rate and roll.
 - ``push``: a 0.1 s push of ``impulse`` [N s] moving the robot along ``direction`` [rad] at
-  ``push_time``, while ``mode`` is ``standing``, ``on_spot`` or ``forward``; for lateral
-  pushes on the spot, the resynchronisation time of the true and planned lateral CoM
-  (thesis 6.3.2.1).
+  ``push_time``, while ``mode`` is ``standing``, ``on_spot``, ``forward`` or ``forward_fast``
+  (both walking at ``vx``); for lateral pushes on the spot, the resynchronisation time of
+  the true and planned lateral CoM (thesis 6.3.2.1).
 - ``ball``: the pendulum ball (thesis 6.3.2.2, 6.3.3) released at ``release_time``.
 
 The simulator and the engine of a trial are set up, run and read by
@@ -144,10 +144,10 @@ def _gait_command(spec: TrialSpec, config: TrialConfig) -> object:
         return None
     if mode == "on_spot":
         return [(0.0, None), (config.lead_in, (0.0, 0.0, 0.0))]
-    if mode == "forward":
+    if mode in ("forward", "forward_fast"):
         return [(0.0, None), (config.lead_in, (float(spec.param("vx")), 0.0, 0.0))]
-    raise InvalidInput(f"trial {spec.label}: mode must be standing, on_spot or forward, got "
-                       f"{mode!r}")  # fmt: skip
+    raise InvalidInput(f"trial {spec.label}: mode must be standing, on_spot, forward or "
+                       f"forward_fast, got {mode!r}")  # fmt: skip
 
 
 def push_trial(spec: TrialSpec, config: TrialConfig = DEFAULT_TRIAL) -> dict[str, Any]:
