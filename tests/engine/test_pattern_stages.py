@@ -200,3 +200,80 @@ def test_the_next_swing_built_ahead_is_the_swing_built_at_the_exchange() -> None
     sim.run(engine, 8.0, command=(0.1, 0.0, 0.1),
             disturbances=[Push(4.0, impulse=1.2, direction="backward")])  # fmt: skip
     assert used["ahead"] > 15 and used["built"] >= 1  # the first step is built at its start
+
+
+def _schedule_stage(footsteps=None):
+    """A ScheduleStage walking the command 0.2 m/s forward (or ``footsteps``)."""
+    from naogait.engine.stages.pattern import ScheduleStage
+    from naogait.walk import FootstepConfig, FootstepLimits, FootstepPlanner, PhaseScheduler
+    from naogait.walk.command import WalkCommand
+
+    config = FootstepConfig()
+    limits = FootstepLimits.from_model(NaoModel.default(), config.reach_fraction,
+                                       config.collision_clearance)  # fmt: skip
+    planner = FootstepPlanner(limits, config, 0.01)
+    scheduler = PhaseScheduler(planner, 50)
+    stage = ScheduleStage(planner, scheduler)
+    record = SimpleNamespace(tick=0, footstep_command=WalkCommand(0.2, 0.0, 0.0),
+                             footstep_order=None, walk_held=False, speed_scale=1.0)
+    stage.reset(record)
+    if footsteps is not None:
+        from naogait.walk.footstep_requests import clip_footsteps
+
+        planner.set_footsteps(clip_footsteps(footsteps, limits, config, 0.01).steps)
+    return stage, record, planner, scheduler
+
+
+def _run(stage, record, ticks, scale) -> None:
+    for _ in range(ticks):
+        record.speed_scale = scale
+        stage.update(record)
+        record.tick += 1
+
+
+def test_a_slowdown_plans_the_queued_steps_again_at_the_slowed_command() -> None:
+    # The step adjustment's slowdown (speed_scale) reaches the steps queued at full speed:
+    # they are planned again from the running step, as a planner restarted there with the
+    # slowed command plans them; the running step is not touched.
+    from naogait.walk import FootstepPlanner
+    from naogait.walk.command import WalkCommand
+    from naogait.walk.footsteps import PlanState
+
+    stage, record, planner, scheduler = _schedule_stage()
+    _run(stage, record, 310, 1.0)  # mid-step (the steps are 25 cycles)
+    full = list(scheduler.pending)
+    running = scheduler.current
+    assert running is not None and len(full) >= 1
+    feet = dict(scheduler.feet)
+    _run(stage, record, 1, 0.3)
+    assert scheduler.current is running
+    slowed = list(scheduler.pending)
+    reference = FootstepPlanner(planner.limits, planner.config, 0.01)
+    reference.restart_from(PlanState.after(running, feet["left"], feet["right"]))
+    reference.set_command(WalkCommand(0.06, 0.0, 0.0))
+    want = [reference.plan_real() for _ in slowed]
+    assert [s.target for s in slowed] == [s.target for s in want]
+    for before, after in zip(full, slowed, strict=False):
+        assert after.stride[0] < before.stride[0]
+    # the scale recovering (or staying) plans nothing again
+    kept = list(scheduler.pending)
+    _run(stage, record, 1, 0.31)
+    assert list(scheduler.pending)[: len(kept)] == kept
+
+
+def test_a_slowdown_keeps_explicit_footsteps() -> None:
+    # Explicit footsteps and the closing step are an order: a slowdown does not plan them
+    # again (the planner has consumed them), every one is walked.
+    steps = [("left", 0.04, 0.1), ("right", 0.04, -0.1), ("left", 0.04, 0.1),
+             ("right", 0.04, -0.1)]
+    stage, record, _, scheduler = _schedule_stage(steps)
+    record.footstep_command = None  # stand after them
+    walked = []
+    for tick in range(400):
+        scale = 0.3 if tick % 40 == 0 and tick > 0 else 1.0
+        current = scheduler.current
+        _run(stage, record, 1, scale)
+        if scheduler.current is not current and scheduler.current is not None:
+            walked.append(scheduler.current)
+    assert [s.swing_side for s in walked] == ["left", "right", "left", "right", "left"]
+    assert walked[-1].final and not any(s.final for s in walked[:-1])

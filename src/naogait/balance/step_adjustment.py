@@ -41,7 +41,10 @@ point; ``shortfall`` says by how much it falls short) and the following steps ad
 
 Slowing down. After an adjustment larger than ``slowdown_distance`` the walk command is
 scaled by ``slowdown_factor``, recovering linearly to 1 over ``slowdown_recovery``: the
-robot leaves the walk's speed until it has caught itself.
+robot leaves the walk's speed until it has caught itself. The steps queued at the full
+speed are planned again at the slowed one when the slowdown begins
+(:class:`naogait.engine.stages.pattern.ScheduleStage`), so the step after the adjusted one
+is already short.
 
 Tried on the training seeds 0-5 and removed (``docs/balance-design.md``): a deadband on
 ``delta_T`` (30 and 40 mm: the undisturbed walk fell in 1-3 of 4); a round deadband of
@@ -103,22 +106,29 @@ class StepAdjustmentConfig:
         retarget_end: Step phase after which the target is no longer changed [-]; the swing's
             horizontal motion ends at 0.85 of the step (the engine's swing; 0.9 in the
             thesis' 4.4), and a later target would have to be reached in too short a time.
-        slowdown_distance: An adjustment larger than this slows the walk [m]; 60 mm: above
-            what the undisturbed gait adjusts walking fast (training seeds 0-5, 20 s walks:
-            no step beyond 10 mm at 0.1 m/s or less, 1 % of the steps beyond 30 mm at
-            0.2 m/s, but 15 % beyond 30 mm and 5 % beyond 60 mm at 0.25 m/s), so that a fast
-            walk is not slowed by its own gait. 30 mm before (twice the 15 mm round deadband
-            of the first design): on the training seeds 0-9 at 0.25 m/s forward, 1 of 10
-            walks kept 80 % of the commanded distance against 9 with 60 mm, and the 1.5 N s
-            pushes in 8 directions survived 177 against 174 of 240.
-        slowdown_factor: Command scale right after such an adjustment [-]; 0.3.
+        slowdown_distance: An adjustment larger than this slows the walk [m]; 80 mm. The
+            undisturbed gait's own adjustments grow with speed: at 0.25 m/s the capture
+            point's nominal, learnt at the speeds of the walk's start, is 2-4 cm off early
+            in each step for a few seconds, and the target moves 5-10 cm for a few cycles
+            before it comes back (training seed 0). A threshold above most of those keeps a
+            fast walk from being slowed by its own gait. Since the queued steps are planned
+            again when a slowdown begins (``docs/balance-design.md`` section 20), 60 mm
+            (before) slowed the undisturbed fast walks at once: training seeds 0-9, 30 s,
+            forward 0.25 m/s 6 of 10 walks kept 80 % of the distance against 9 with 80 mm,
+            and turning at -1.5 rad/s 6 against 10; the 1.5 N s pushes in 8 directions
+            survived 196 against 193 of 240 (100 mm: 195, and sideways at the reach 5 of 10
+            walks passed against 6). 30 mm in the first design (twice its 15 mm round
+            deadband).
+        slowdown_factor: Command scale right after such an adjustment [-]; 0.3 (0.15 and 0.5
+            with the 80 mm threshold: 198 and 195 of the 240 pushes against 193, the
+            undisturbed walks no better).
         slowdown_recovery: Time over which the scale returns to 1 [s]; 2 s, eight steps.
     """
 
     gain: float = 1.0
     zmp_reach: float = 0.5
     retarget_end: float = 0.6
-    slowdown_distance: float = 0.06
+    slowdown_distance: float = 0.08
     slowdown_factor: float = 0.3
     slowdown_recovery: float = 2.0
 

@@ -57,8 +57,16 @@ class ScheduleStage(Stage):
     """The phase scheduler moves to this cycle (thesis 4.2, 4.5).
 
     The walk command is scaled by last cycle's ``speed_scale`` (the step adjustment slows
-    the walk after a large adjustment; 1 otherwise). First the footstep order of the cycle,
-    if any: new explicit footsteps or a stop drop the
+    the walk after a large adjustment; 1 otherwise). When the scale falls (a slowdown
+    begins), the queued steps that have not started are planned again at the slowed command
+    (``PhaseScheduler.drop_pending``; beyond the thesis, which commits the steps 0.5 s
+    ahead, 4.5): otherwise the two steps after the adjusted one would keep the full speed's
+    stride, and a robot pushed while walking at 0.25 m/s would step on at it (training seeds
+    0-9, 1.5 N s pushes in 8 directions at 0.25 m/s: 53 of 80 survive with the queue planned
+    again, 41 without; ``docs/balance-design.md`` section 20). Explicit footsteps and a
+    closing step are never planned again: they are the order, not the command's.
+
+    First the footstep order of the cycle, if any: new explicit footsteps or a stop drop the
     queued steps that have not started (``PhaseScheduler.drop_pending``); explicit steps
     wait while walking is held for the calibration.
 
@@ -89,6 +97,7 @@ class ScheduleStage(Stage):
         """Standing at the planner's state (the planner is reset by the engine)."""
         sched = self.scheduler
         sched.reset()
+        self._last_scale = 1.0
         record.support_side = sched.support_side
         record.support_pose = sched.feet[sched.support_side]
         record.odometry = sched.standing_odometry
@@ -112,7 +121,12 @@ class ScheduleStage(Stage):
                 else:
                     planner.close()
         planner.hold(record.walk_held)
-        planner.set_command(record.footstep_command, record.speed_scale)
+        scale = record.speed_scale
+        if (scale < self._last_scale and order is None and not planner.explicit
+                and not any(step.final for step in sched.pending)):  # fmt: skip
+            sched.drop_pending()  # a slowdown begins: the command's queued steps again
+        self._last_scale = scale
+        planner.set_command(record.footstep_command, scale)
         event = sched.advance(tick)
         side = sched.support_side
         record.exchanged = event.exchanged
