@@ -92,6 +92,7 @@ class ScheduleStage(Stage):
     def __init__(self, planner: FootstepPlanner, scheduler: PhaseScheduler) -> None:
         self.planner = planner
         self.scheduler = scheduler
+        self._last_scale = 1.0  # last cycle's speed_scale: a fall begins a slowdown
 
     def reset(self, record: Any) -> None:
         """Standing at the planner's state (the planner is reset by the engine)."""
