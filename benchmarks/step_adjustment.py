@@ -128,11 +128,13 @@ def speed_walk(job: dict) -> dict:
     dx, dy = end[0] - start[0], end[1] - start[1]
     along = (c * dx + s_ * dy, -s_ * dx + c * dy, track["yaw"])  # in the start's frame
     vx, vy, vt = command
+    norm = math.hypot(vx, vy)
     if vt != 0.0:
         progress = along[2] / (vt * walked)
-    else:
-        norm = math.hypot(vx, vy)
+    elif norm > 0.0:
         progress = (along[0] * vx + along[1] * vy) / (norm * norm * walked)
+    else:  # on the spot nothing is asked: 1, as the experiments' progress
+        progress = 1.0
     return {**job, "fell": bool(result.fell), "progress": float(progress),
             "passed": bool(not result.fell and progress >= 0.8)}
 
