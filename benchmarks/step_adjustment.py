@@ -139,6 +139,19 @@ def speed_walk(job: dict) -> dict:
             "passed": bool(not result.fell and progress >= 0.8)}
 
 
+def _check_walked(engine, vx: float) -> None:
+    """Refuse a forward speed [m/s] the engine's command limits would clip.
+
+    Raises:
+        ValueError: the limits clip ``vx``: the walk would go at another speed.
+    """
+    from naogait.walk.command import clip_command
+
+    if clip_command(vx, 0.0, 0.0, engine.command_limits)[1]:
+        raise ValueError(f"forward {vx} m/s is beyond the command limits "
+                         f"{engine.command_limits}")
+
+
 def _lead_in(job: dict, duration: float):
     """The walk of ``job`` up to the disturbance, shared by every disturbance of the job.
 
@@ -149,13 +162,9 @@ def _lead_in(job: dict, duration: float):
     Raises:
         ValueError: the reach limits would still clip the job's speed.
     """
-    from naogait.walk.command import clip_command
-
     engine, sim = _engine(job["preset"], job["adjust"], job["seed"], reach_limits=True,
                           pitch_gain=job.get("pitch_gain"), sets=job.get("sets", ()))
-    if clip_command(job["vx"], 0.0, 0.0, engine.command_limits)[1]:
-        raise ValueError(f"forward {job['vx']} m/s is beyond the command limits "
-                         f"{engine.command_limits}")
+    _check_walked(engine, job["vx"])
     run = sim.start_run(engine, duration, command=[(0.0, None), (LEAD_IN, (job["vx"], 0.0, 0.0))],
                         stop_after_fall=0.0)  # fmt: skip
     run.run_until(LEAD_IN + job.get("push_after", PUSH_AFTER))
@@ -221,6 +230,7 @@ def recovery(preset: str, seed: int, vx: float, impulse: float, direction: float
     scene = SceneConfig(camera_offset=(0.35, -1.1, 0.3) if sagittal else (1.1, -0.35, 0.3))
     for ax, adjust in zip(axes, (False, True), strict=True):
         engine, sim = _engine(preset, adjust, seed, scene, reach_limits=True)
+        _check_walked(engine, vx)
         omega = math.sqrt(GRAVITY / engine.config.posture.com_height)
         corners = {}
         for side in ("left", "right"):

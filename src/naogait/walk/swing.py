@@ -323,6 +323,10 @@ class SwingTrajectory:
         self._start = _six_floats(start)
         self._target = _six_floats(target)
         self._planned_target = self._target  # the landing pose before any retarget
+        # whether a retarget may make this step a catching step: its planned travel is fixed
+        travel = math.hypot(self._target[0] - self._start[0], self._target[1] - self._start[1])
+        self._may_catch = (config.catch_step_height is not None
+                           and travel <= config.catch_max_travel)  # fmt: skip
         self._t_horizontal = config.horizontal_end_fraction * self.duration
         self._t_apex = config.apex_fraction * self.duration
         self._lead = float(config.lateral_lead)
@@ -395,11 +399,10 @@ class SwingTrajectory:
             self._planned = self.path
         self._target = _six_floats(target)
         config = self.config
-        if config.catch_step_height is not None and t < self._t_apex:
+        if self._may_catch and t < self._t_apex:
             planned = self._planned_target
             moved = math.hypot(self._target[0] - planned[0], self._target[1] - planned[1])
-            travel = math.hypot(planned[0] - self._start[0], planned[1] - self._start[1])
-            if moved > config.catch_distance and travel <= config.catch_max_travel:
+            if moved > config.catch_distance:
                 self._height = config.catch_step_height
         self.path = self._build(t, p, v)
 
@@ -431,7 +434,8 @@ class SwingTrajectory:
     def velocity(self, t: float) -> np.ndarray:
         """Rate of the reference pose at ``t`` [m/s, rad/s], (6,) (the leads (L), (A) applied)."""
         path = self.path
-        values = path.velocity_values(t)
+        rates = path.velocity_values(t)  # the path's own, before the lead (L)
+        values = list(rates)
         if self._lead:
             values[1] = path.velocity_values(min(t + self._lead, self.duration))[1]
         planned = self._planned
@@ -439,7 +443,7 @@ class SwingTrajectory:
             ahead = min(t + self._adjustment_lead, self.duration)
             values = [v + a - b - (c - d) for v, a, b, c, d in zip(
                 values, path.velocity_values(ahead), planned.velocity_values(ahead),
-                path.velocity_values(t), planned.velocity_values(t), strict=True)]
+                rates, planned.velocity_values(t), strict=True)]
         return np.array(values)
 
     def pose_matrix(self, t: float) -> np.ndarray:
