@@ -15,28 +15,20 @@ import math
 
 import pytest
 
-from naogait.engine import WalkEngine
-from naogait.model import NaoModel
-from naogait.sim import Push, Simulation, walk_config_for
+from naogait.sim import walk_config_for
 
 SEEDS = tuple(range(10))
 
 
 @pytest.fixture(scope="module")
-def outcomes() -> dict[tuple[int, bool], bool]:
-    model = NaoModel.default()
+def outcomes(pushed_walk_fell) -> dict[tuple[int, bool], bool]:
     engine_config = walk_config_for("thesis")
     plain = dataclasses.replace(engine_config, swing=dataclasses.replace(
         engine_config.swing, adjustment_lead=0.0, catch_step_height=None))
     fell = {}
     for seed in SEEDS:
         for catching, config in ((True, engine_config), (False, plain)):
-            sim = Simulation(model, preset="thesis", seed=seed)
-            result = sim.run(WalkEngine(model, config), 8.5,
-                             command=[(0.0, None), (1.5, (0.0, 0.0, 0.0))],
-                             disturbances=[Push(time=5.0, impulse=1.5, direction=math.pi)],
-                             stop_after_fall=0.0)  # fmt: skip
-            fell[(seed, catching)] = bool(result.fell)
+            fell[(seed, catching)] = pushed_walk_fell(config, seed, 0.0, math.pi, 8.5)
     return fell
 
 

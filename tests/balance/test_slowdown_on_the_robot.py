@@ -16,17 +16,14 @@ import math
 
 import pytest
 
-from naogait.engine import WalkEngine
-from naogait.model import NaoModel
-from naogait.sim import Push, Simulation, walk_config_for
+from naogait.sim import walk_config_for
 from naogait.walk.schedule import PhaseScheduler
 
 SEEDS = tuple(range(10))
 
 
 @pytest.fixture(scope="module")
-def outcomes() -> dict[tuple[int, bool], bool]:
-    model = NaoModel.default()
+def outcomes(pushed_walk_fell) -> dict[tuple[int, bool], bool]:
     config = dataclasses.replace(walk_config_for("thesis"), command=None)
     fell = {}
     for seed in SEEDS:
@@ -34,12 +31,8 @@ def outcomes() -> dict[tuple[int, bool], bool]:
             with pytest.MonkeyPatch.context() as patch:
                 if not planned_again:
                     patch.setattr(PhaseScheduler, "drop_pending", lambda self: None)
-                sim = Simulation(model, preset="thesis", seed=seed)
-                result = sim.run(WalkEngine(model, config), 9.0,
-                                 command=[(0.0, None), (1.5, (0.25, 0.0, 0.0))],
-                                 disturbances=[Push(time=5.0, impulse=1.5, direction=math.pi)],
-                                 stop_after_fall=0.0)  # fmt: skip
-            fell[(seed, planned_again)] = bool(result.fell)
+                fell[(seed, planned_again)] = pushed_walk_fell(config, seed, 0.25, math.pi,
+                                                               9.0)  # fmt: skip
     return fell
 
 

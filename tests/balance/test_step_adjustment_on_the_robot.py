@@ -13,29 +13,21 @@ import dataclasses
 
 import pytest
 
-from naogait.engine import WalkEngine
-from naogait.model import NaoModel
-from naogait.sim import Push, Simulation, walk_config_for
+from naogait.sim import walk_config_for
 
 SEEDS = (0, 1, 2, 3, 4, 5)
 DIRECTIONS = ("left", "right")
 
 
 @pytest.fixture(scope="module")
-def outcomes() -> dict[tuple[int, str, bool], bool]:
-    model = NaoModel.default()
+def outcomes(pushed_walk_fell) -> dict[tuple[int, str, bool], bool]:
     fell = {}
     for seed in SEEDS:
         for direction in DIRECTIONS:
             for adjust in (False, True):
                 config = dataclasses.replace(walk_config_for("thesis"), step_adjustment=adjust)
-                engine = WalkEngine(model, config)
-                sim = Simulation(model, preset="thesis", seed=seed)
-                result = sim.run(engine, 9.0, command=[(0.0, None), (1.5, (0.1, 0.0, 0.0))],
-                                 disturbances=[Push(time=5.0, impulse=1.5,
-                                                    direction=direction)],
-                                 stop_after_fall=0.0)  # fmt: skip
-                fell[(seed, direction, adjust)] = bool(result.fell)
+                fell[(seed, direction, adjust)] = pushed_walk_fell(config, seed, 0.1, direction,
+                                                                   9.0)  # fmt: skip
     return fell
 
 
